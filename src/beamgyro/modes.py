@@ -1,0 +1,251 @@
+"""Exact uncoupled eigenproblem of the Rayleigh beam carrying an eccentric rigid body.
+
+For one axis (stiffness s, section rotary inertia j_B, body moment Ĵ, mass M̂, eccentricity ê) and
+an electrostatic stiffness k̂ = dF̂/dŵ_c = 2 β V² / (1 − ŵ_cs)³ at the static equilibrium, the
+mode shapes ψ and frequencies ω̂ solve (eqs. 3.34-3.37, re-derived from the energies):
+
+    s ψ'''' + j_B ω̂² ψ'' − ω̂² ψ = 0,     ψ(0) = ψ'(0) = 0,
+    s ψ''(1)  − ω̂² (ê M̂ ψ_c + Ĵ ψ'(1)) = ê k̂ ψ_c,
+    s ψ'''(1) + j_B ω̂² ψ'(1) + M̂ ω̂² ψ_c = −k̂ ψ_c,          ψ_c = ψ(1) + ê ψ'(1).
+
+This agrees with the printed eq. 3.35; the printed dynamic shear conditions 3.6 / 3.28 carry the
+opposite sign of the rotary-inertia term (+α ẅ' instead of −α ẅ'), an erratum (docs/errata.md). The general solution (eq. 3.38) is
+ψ = A₁ sin λ₊x + A₂ cos λ₊x + A₃ sinh λ₋x + A₄ cosh λ₋x with
+λ±² = (√(j_B² ω̂⁴ + 4 s ω̂²) ± j_B ω̂²) / (2 s); the characteristic determinant is bracketed on a
+grid and refined with Brent's method. Shapes are normalised to ∫₀¹ ψ² = 1 with ψ_c > 0
+(thesis section 3.2.2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .device import Device, DeviceError
+from .equilibrium import equilibrium_deflections, static_structure
+from .model import Axis, AxisParameters, NondimensionalModel, check_axis, nondimensionalize
+
+__all__ = [
+    "ModeShape",
+    "ModesResult",
+    "axis_eigenproblem",
+    "electrostatic_stiffness",
+    "gauss_legendre",
+    "natural_frequencies",
+]
+
+
+def gauss_legendre(n: int = 200) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [0, 1]."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    return 0.5 * (x + 1.0), 0.5 * w
+
+
+def _wavenumbers(omega: float, stiffness: float, rotary: float) -> tuple[float, float]:
+    root = math.sqrt(rotary**2 * omega**4 + 4.0 * stiffness * omega**2)
+    lp = math.sqrt((root + rotary * omega**2) / (2.0 * stiffness))
+    lm = math.sqrt((root - rotary * omega**2) / (2.0 * stiffness))
+    return lp, lm
+
+
+def _basis(x: np.ndarray, lp: float, lm: float, derivative: int) -> np.ndarray:
+    """Derivative ``derivative`` of the two clamped basis functions (rows) at points x.
+
+    f₁ = sin λ₊x − (λ₊/λ₋) sinh λ₋x,  f₂ = cos λ₊x − cosh λ₋x  (both satisfy f(0) = f'(0) = 0).
+    Scaled by 1/cosh λ₋ to keep the determinant well conditioned for higher modes.
+    """
+    scale = 1.0 / math.cosh(lm)
+    k = derivative % 4
+    trig_s = [np.sin, np.cos, lambda z: -np.sin(z), lambda z: -np.cos(z)]
+    trig_c = [np.cos, lambda z: -np.sin(z), lambda z: -np.cos(z), np.sin]
+    hyp_s = [np.sinh, np.cosh]
+    hyp_c = [np.cosh, np.sinh]
+    f1 = lp**derivative * trig_s[k](lp * x) - (lp / lm) * lm**derivative * hyp_s[
+        derivative % 2
+    ](lm * x)
+    f2 = lp**derivative * trig_c[k](lp * x) - lm**derivative * hyp_c[derivative % 2](lm * x)
+    return np.vstack([f1, f2]) * scale
+
+
+def _boundary_matrix(omega: float, ax: AxisParameters, groups: NondimensionalModel,
+                     k_e: float) -> np.ndarray:
+    s, jb, jm = ax.stiffness, ax.rotary_inertia, ax.body_inertia
+    e, mass = groups.eccentricity, groups.mass_ratio
+    lp, lm = _wavenumbers(omega, s, jb)
+    one = np.array([1.0])
+    f0, f1, f2, f3 = (_basis(one, lp, lm, d)[:, 0] for d in range(4))
+    fc = f0 + e * f1
+    w2 = omega**2
+    r_moment = s * f2 - w2 * (e * mass * fc + jm * f1) - e * k_e * fc
+    r_shear = s * f3 + jb * w2 * f1 + mass * w2 * fc + k_e * fc
+    return np.vstack([r_moment, r_shear])
+
+
+@dataclass(frozen=True)
+class ModeShape:
+    """A normalised mode shape ψ(x̂) (∫₀¹ ψ² dx̂ = 1) with analytic derivatives.
+
+    Call as ``shape(x, derivative=0)`` for x̂ in [0, 1] (derivative 0-4).
+    """
+
+    omega_hat: float
+    lambda_plus: float
+    lambda_minus: float
+    coefficients: np.ndarray  # weights of the two scaled basis functions
+    eccentricity: float = 0.0
+
+    def __call__(self, x: np.ndarray | float, derivative: int = 0) -> np.ndarray:
+        xs = np.asarray(x, dtype=float)
+        vals = self.coefficients @ _basis(np.atleast_1d(xs).ravel(), self.lambda_plus,
+                                          self.lambda_minus, derivative)
+        return vals.reshape(xs.shape) if xs.ndim else vals[0]
+
+    @property
+    def center_value(self) -> float:
+        """ψ_c = ψ(1) + ê ψ'(1), the body-centre displacement per unit modal coordinate."""
+        return float(self(1.0) + self.eccentricity * self(1.0, 1))
+
+
+def axis_eigenproblem(
+    groups: NondimensionalModel,
+    ax: AxisParameters,
+    electrostatic_stiffness: float = 0.0,
+    count: int = 3,
+) -> tuple[np.ndarray, list[ModeShape]]:
+    """First ``count`` nondimensional frequencies ω̂ and normalised shapes of one axis.
+
+    Parameters
+    ----------
+    groups : nondimensional model.
+    ax : axis parameters (drive or sense).
+    electrostatic_stiffness : k̂ = dF̂/dŵ_c at the static equilibrium (≥ 0 softens).
+    count : number of modes.
+    """
+    if count < 1:
+        raise DeviceError(f"count = {count}: must be >= 1")
+
+    def det(omega: float) -> float:
+        return float(np.linalg.det(_boundary_matrix(omega, ax, groups, electrostatic_stiffness)))
+
+    roots: list[float] = []
+    # scan in μ = sqrt(ω̂), where roots are nearly evenly spaced (≈ π apart in λ₊ ≈ μ)
+    mu_lo, step = 1e-4, 0.02
+    mu_prev, d_prev = mu_lo, det(mu_lo**2)
+    mu = mu_lo
+    while len(roots) < count:
+        mu += step
+        d = det(mu**2)
+        if d == 0.0:
+            roots.append(mu**2)
+        elif np.sign(d) != np.sign(d_prev):
+            roots.append(brentq(lambda m: det(m * m), mu_prev, mu, xtol=1e-15, rtol=1e-15) ** 2)
+        mu_prev, d_prev = mu, d
+        if mu > 200.0:
+            break
+    x, w = gauss_legendre(240)
+    shapes = []
+    for omega in roots:
+        bm = _boundary_matrix(omega, ax, groups, electrostatic_stiffness)
+        _, _, vt = np.linalg.svd(bm)
+        c = vt[-1]
+        lp, lm = _wavenumbers(omega, ax.stiffness, ax.rotary_inertia)
+        vals = c @ _basis(x, lp, lm, 0)
+        norm = math.sqrt(float(np.sum(w * vals**2)))
+        c = c / norm
+        shape = ModeShape(omega, lp, lm, c, groups.eccentricity)
+        ref = shape.center_value
+        if abs(ref) < 1e-12:
+            ref = float(shape(1.0))
+        if ref < 0:
+            shape = ModeShape(omega, lp, lm, -c, groups.eccentricity)
+        shapes.append(shape)
+    return np.array(roots), shapes
+
+
+def electrostatic_stiffness(beta: float, voltage: float, center_deflection: float) -> float:
+    """k̂ = dF̂/dŵ_c = 2 β V² / (1 − ŵ_c)³ (the linearised force of eqs. 3.27-3.28)."""
+    return 2.0 * beta * voltage**2 / (1.0 - center_deflection) ** 3
+
+
+@dataclass(frozen=True)
+class ModesResult:
+    """Natural frequencies and mode shapes of one axis about its static equilibrium.
+
+    Attributes
+    ----------
+    axis : "drive" or "sense".
+    dc_voltage_v : DC voltage [V] of the linearisation.
+    frequencies_hz : natural frequencies [Hz].
+    omega_hat : nondimensional angular frequencies ω̂ = κ ω.
+    mode_shapes : normalised shapes (callables ``shape(x, derivative=0)``).
+    static_center_deflection : equilibrium ŵ_c (gap fraction, stable branch).
+    electrostatic_stiffness : k̂ used.
+    success, message : False with a reason when no stable equilibrium exists.
+    """
+
+    axis: Axis
+    dc_voltage_v: float
+    frequencies_hz: np.ndarray
+    omega_hat: np.ndarray
+    mode_shapes: list[ModeShape] = field(repr=False)
+    static_center_deflection: float
+    electrostatic_stiffness: float
+    success: bool = True
+    message: str = "ok"
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (the ``beamgyro modes --json`` shape)."""
+        return {
+            "axis": self.axis,
+            "dc_voltage_v": self.dc_voltage_v,
+            "frequencies_hz": [float(f) for f in self.frequencies_hz],
+            "static_center_deflection": self.static_center_deflection,
+            "success": self.success,
+            "message": self.message,
+        }
+
+
+def natural_frequencies(
+    device: Device,
+    axis: str = "drive",
+    count: int = 3,
+    dc_voltage: float | None = 0.0,
+) -> ModesResult:
+    """Exact natural frequencies of ``axis`` linearised about the static equilibrium at DC.
+
+    Parameters
+    ----------
+    device : the device.
+    axis : "drive" (w, z) or "sense" (v, y).
+    count : number of modes.
+    dc_voltage : DC voltage [V]; ``None`` takes the device's operating DC of that axis;
+        0 gives the unloaded modes used as assumed modes (thesis section 3.2.2).
+
+    Returns
+    -------
+    ModesResult
+        ``success`` is False (and no frequencies) at or beyond static pull-in.
+    """
+    axis = check_axis(axis)
+    groups = nondimensionalize(device)
+    ax = groups.axis(axis)
+    volts = ax.dc_voltage if dc_voltage is None else float(dc_voltage)
+    if not math.isfinite(volts) or volts < 0:
+        raise DeviceError(f"dc_voltage = {dc_voltage!r}: must be a finite number >= 0")
+    st = static_structure(groups, ax, 0.0)
+    stable, _ = equilibrium_deflections(st.compliance * ax.beta, volts)
+    if not math.isfinite(stable):
+        v_pi = math.sqrt(4.0 / (27.0 * st.compliance * ax.beta))
+        return ModesResult(axis, volts, np.array([]), np.array([]), [], float("nan"),
+                           float("nan"), False,
+                           f"dc_voltage = {volts:g} V is beyond static pull-in ({v_pi:.6g} V): "
+                           "no equilibrium")
+    k_e = electrostatic_stiffness(ax.beta, volts, stable)
+    omegas, shapes = axis_eigenproblem(groups, ax, k_e, count)
+    freqs = np.array([groups.hz_from_nondim(o) for o in omegas])
+    ok = len(omegas) == count
+    return ModesResult(axis, volts, freqs, omegas, shapes, stable, k_e, ok,
+                       "ok" if ok else f"found {len(omegas)} of {count} modes")

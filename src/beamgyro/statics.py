@@ -1,0 +1,293 @@
+"""Static deflection, stable/unstable branches, pull-in and the physical contact limit.
+
+Three methods, both axes (parameterised by ``axis``):
+
+``"exact"``
+    the linear beam - rigid body under the force at its centre of mass, with rotation rate
+    (eqs. 3.40-3.43, re-derived; for Ω = 0 the closed form of eqs. 3.12-3.24). The exact
+    equilibrium obeys w_c (1 − w_c)² = C β V² (see :mod:`beamgyro.equilibrium`).
+``"single-mode"``
+    the single-mode static equation (eqs. 3.45-3.46): with the unloaded mode ψ,
+    (K − Ω̂² N) q = β V² γ / (1 − γ q)², γ = ψ(1) + ê ψ'(1), i.e. the same lumped relation with the
+    single-mode compliance γ² / (K − Ω̂² N).
+
+All deflections are fractions of the gap at the body's centre of mass (w_c, v_c) unless named
+otherwise. Voltages in volts, rates in deg/s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from .device import Device, DeviceError
+from .equilibrium import StaticStructure, equilibrium_deflections, static_structure
+from .model import Axis, check_axis, nondimensionalize
+from .modes import gauss_legendre, natural_frequencies
+
+__all__ = [
+    "ContactLimit",
+    "PullInResult",
+    "StaticCurve",
+    "StaticResult",
+    "check_operating_point",
+    "contact_limit",
+    "pull_in",
+    "static_curve",
+    "static_deflection",
+    "structure_compliance",
+]
+
+Method = Literal["exact", "single-mode"]
+
+
+def _check_method(method: str) -> Method:
+    if method not in ("exact", "single-mode"):
+        raise DeviceError(f"method = {method!r}: must be 'exact' or 'single-mode'")
+    return method  # type: ignore[return-value]
+
+
+def _check_rate(rate_deg_s: float) -> float:
+    if not math.isfinite(rate_deg_s):
+        raise DeviceError(f"rate_deg_s = {rate_deg_s!r}: must be finite")
+    return float(rate_deg_s)
+
+
+def single_mode_compliance(device: Device, axis: Axis, rate_deg_s: float = 0.0) -> float:
+    """Single-mode centre compliance γ² / (K − Ω̂² N) with the unloaded mode (eqs. 3.45-3.46).
+
+    K = s Γ'' and N = Γ − j_B Γ' + M̂ γ² − (Ĵ_ξξ − Ĵ_other) ψ'(1)² (coefficient of Ω̂² q).
+    """
+    groups = nondimensionalize(device)
+    ax = groups.axis(axis)
+    shape = natural_frequencies(device, axis, count=1, dc_voltage=0.0).mode_shapes[0]
+    x, w = gauss_legendre(240)
+    gamma = shape.center_value
+    stiff = ax.stiffness * float(np.sum(w * shape(x, 2) ** 2))
+    n_rate = (
+        float(np.sum(w * shape(x) ** 2))
+        - ax.beam_spin_inertia * float(np.sum(w * shape(x, 1) ** 2))
+        + groups.mass_ratio * gamma**2
+        - ax.spin_inertia_difference * float(shape(1.0, 1)) ** 2
+    )
+    rate_hat = groups.rate_hat_from_deg_s(rate_deg_s)
+    return gamma**2 / (stiff - rate_hat**2 * n_rate)
+
+
+def structure_compliance(
+    device: Device, axis: str = "drive", rate_deg_s: float = 0.0, method: str = "exact"
+) -> float:
+    """Centre-of-mass compliance C (nondimensional) of ``axis`` by ``method``."""
+    axis = check_axis(axis)
+    method = _check_method(method)
+    rate_deg_s = _check_rate(rate_deg_s)
+    if method == "single-mode":
+        return single_mode_compliance(device, axis, rate_deg_s)
+    groups = nondimensionalize(device)
+    st = static_structure(groups, groups.axis(axis), groups.rate_hat_from_deg_s(rate_deg_s))
+    return st.compliance
+
+
+def _structure(device: Device, axis: Axis, rate_deg_s: float) -> StaticStructure:
+    groups = nondimensionalize(device)
+    return static_structure(groups, groups.axis(axis), groups.rate_hat_from_deg_s(rate_deg_s))
+
+
+@dataclass(frozen=True)
+class StaticResult:
+    """Static equilibrium of one axis at a DC voltage.
+
+    Attributes
+    ----------
+    axis, dc_voltage_v, rate_deg_s, method : inputs.
+    center_deflection : w_c on the stable branch (gap fraction), NaN beyond pull-in.
+    unstable_center_deflection : w_c on the unstable branch.
+    tip_deflection : structure tip w(1) + 2ê w'(1) on the stable branch (gap fraction).
+    beam_end_deflection : beam end w(1) on the stable branch (gap fraction).
+    stable : True when a stable equilibrium exists.
+    """
+
+    axis: Axis
+    dc_voltage_v: float
+    rate_deg_s: float
+    method: Method
+    center_deflection: float
+    unstable_center_deflection: float
+    tip_deflection: float
+    beam_end_deflection: float
+    stable: bool
+    success: bool
+    message: str
+
+    def to_dict(self) -> dict:
+        """The ``beamgyro static --json`` shape."""
+        return {
+            "axis": self.axis,
+            "dc_voltage_v": self.dc_voltage_v,
+            "center_deflection": self.center_deflection,
+            "tip_deflection": self.tip_deflection,
+            "stable": self.stable,
+            "unstable_center_deflection": self.unstable_center_deflection,
+            "beam_end_deflection": self.beam_end_deflection,
+            "rate_deg_s": self.rate_deg_s,
+            "method": self.method,
+        }
+
+
+def static_deflection(
+    device: Device,
+    axis: str = "drive",
+    dc_voltage: float | None = None,
+    rate_deg_s: float = 0.0,
+    method: str = "exact",
+) -> StaticResult:
+    """Static equilibrium (stable and unstable branch) of ``axis`` at ``dc_voltage`` [V].
+
+    ``dc_voltage=None`` takes the device's operating DC of that axis. Beyond pull-in the result
+    has ``stable=False``, NaN deflections and a message (no exception).
+    """
+    axis = check_axis(axis)
+    method = _check_method(method)
+    rate_deg_s = _check_rate(rate_deg_s)
+    groups = nondimensionalize(device)
+    ax = groups.axis(axis)
+    volts = ax.dc_voltage if dc_voltage is None else float(dc_voltage)
+    if not math.isfinite(volts) or volts < 0:
+        raise DeviceError(f"dc_voltage = {dc_voltage!r}: must be a finite number >= 0")
+    comp = structure_compliance(device, axis, rate_deg_s, method)
+    st = _structure(device, axis, rate_deg_s)
+    stable, unstable = equilibrium_deflections(comp * ax.beta, volts)
+    ok = math.isfinite(stable)
+    msg = "ok" if ok else (
+        f"dc_voltage = {volts:g} V is beyond static pull-in "
+        f"({math.sqrt(4.0 / (27.0 * comp * ax.beta)):.6g} V): no equilibrium"
+    )
+    return StaticResult(
+        axis=axis,
+        dc_voltage_v=volts,
+        rate_deg_s=rate_deg_s,
+        method=method,
+        center_deflection=stable,
+        unstable_center_deflection=unstable,
+        tip_deflection=stable * st.tip_ratio,
+        beam_end_deflection=stable * st.beam_end_ratio,
+        stable=ok,
+        success=True,
+        message=msg,
+    )
+
+
+@dataclass(frozen=True)
+class PullInResult:
+    """Static pull-in of one axis: voltage [V] and centre deflection (gap fraction)."""
+
+    axis: Axis
+    voltage_v: float
+    center_deflection: float
+    rate_deg_s: float
+    method: Method
+
+    def to_dict(self) -> dict:
+        """The ``beamgyro pull-in --json`` shape."""
+        return {
+            "axis": self.axis,
+            "voltage_v": self.voltage_v,
+            "center_deflection": self.center_deflection,
+            "rate_deg_s": self.rate_deg_s,
+            "method": self.method,
+        }
+
+
+def pull_in(
+    device: Device, axis: str = "drive", rate_deg_s: float = 0.0, method: str = "exact"
+) -> PullInResult:
+    """Static pull-in voltage V_P = sqrt(4 / (27 C β)) at w_c = 1/3 (Table 3.2).
+
+    The structure is linear and loaded at one point, so both the exact and the single-mode
+    models pull in at one third of the gap at the body's centre; they differ through C.
+    """
+    axis = check_axis(axis)
+    method = _check_method(method)
+    groups = nondimensionalize(device)
+    comp = structure_compliance(device, axis, rate_deg_s, method)
+    if not comp > 0:
+        raise DeviceError(
+            f"rate_deg_s = {rate_deg_s:g}: the structure is statically unstable under rotation "
+            "alone (negative stiffness); no pull-in voltage exists"
+        )
+    beta = groups.axis(axis).beta
+    return PullInResult(axis, math.sqrt(4.0 / (27.0 * comp * beta)), 1.0 / 3.0, rate_deg_s, method)
+
+
+@dataclass(frozen=True)
+class ContactLimit:
+    """Physical contact: the structure's tip w(1) + 2ê w'(1) reaches the gap (thesis 3.2.1).
+
+    ``center_deflection`` is the body-centre deflection at contact (gap fraction) and
+    ``voltage_v`` the static voltage at which the equilibrium (unstable branch, when the
+    contact point lies beyond 1/3) reaches it.
+    """
+
+    axis: Axis
+    center_deflection: float
+    voltage_v: float
+
+
+def contact_limit(device: Device, axis: str = "drive", rate_deg_s: float = 0.0) -> ContactLimit:
+    """Centre deflection and static voltage at which the structure's tip touches the electrode."""
+    axis = check_axis(axis)
+    groups = nondimensionalize(device)
+    st = _structure(device, axis, rate_deg_s)
+    u = min(1.0, 1.0 / st.tip_ratio)
+    beta = groups.axis(axis).beta
+    volts = math.sqrt(max(u * (1 - u) ** 2, 0.0) / (st.compliance * beta))
+    return ContactLimit(axis, u, volts)
+
+
+@dataclass(frozen=True)
+class StaticCurve:
+    """Static deflection vs DC voltage: both branches up to pull-in (Fig. 3.1 kind)."""
+
+    axis: Axis
+    voltage_v: np.ndarray
+    stable: np.ndarray
+    unstable: np.ndarray
+    pull_in_v: float
+    contact: ContactLimit
+
+
+def static_curve(
+    device: Device,
+    axis: str = "drive",
+    points: int = 200,
+    rate_deg_s: float = 0.0,
+    method: str = "exact",
+) -> StaticCurve:
+    """Stable and unstable centre deflection for V in [0, V_P] (``points`` samples)."""
+    axis = check_axis(axis)
+    pi = pull_in(device, axis, rate_deg_s, method)
+    comp_beta = 4.0 / (27.0 * pi.voltage_v**2)
+    # cluster samples near pull-in where the branches turn
+    s = np.linspace(0.0, 1.0, points)
+    volts = pi.voltage_v * (1.0 - (1.0 - s) ** 2)
+    pairs = np.array([equilibrium_deflections(comp_beta, v) for v in volts])
+    pairs[-1] = (1.0 / 3.0, 1.0 / 3.0)
+    return StaticCurve(axis, volts, pairs[:, 0], pairs[:, 1], pi.voltage_v,
+                       contact_limit(device, axis, rate_deg_s))
+
+
+def check_operating_point(device: Device) -> None:
+    """Raise :class:`DeviceError` if an operating DC voltage is at or beyond static pull-in."""
+    op = device.operation
+    for axis, volts, field in (
+        ("drive", op.drive_dc, "operation.drive_dc"),
+        ("sense", op.sense_dc, "operation.sense_dc"),
+    ):
+        vp = pull_in(device, axis, op.rotation_rate_deg_s).voltage_v
+        if volts >= vp:
+            raise DeviceError(
+                f"{field} = {volts:g} V: must be below the static pull-in voltage {vp:.6g} V"
+            )
