@@ -6,8 +6,8 @@ unknowns ``u`` and one scalar parameter ``p``, detects and locates folds (limit 
 (eigenvalues) or discrete-time fixed points (e.g. Floquet multipliers of periodic orbits
 computed by shooting). It knows nothing about gyroscopes; units are those of the caller.
 
-Decision on external packages: we evaluated ``bice``, ``pacopy`` and ``PyCont-Lite``
-(``pycont-lite``). ``bice`` is a class-based PDE/ODE framework pulling in findiff,
+Decision on external packages: we evaluated (from their documentation) ``bice``, ``pacopy``,
+``PyCont-Lite`` (``pycont-lite``). ``bice`` is a class-based PDE/ODE framework pulling in findiff,
 numdifftools and matplotlib; ``pacopy`` requires a problem class, offers neither stability
 classification nor fold location; ``PyCont-Lite`` is young, matrix-free (Newton-Krylov,
 no user Jacobian) and has no notion of discrete (multiplier) stability. None offers the
@@ -328,8 +328,12 @@ class _Solver:
                     except Exception as exc:  # noqa: BLE001
                         return None, None, None, k, f"{type(exc).__name__} in callback: {exc}"
                 return z, ju, jq, k, ""
-        return None, None, None, self.max_newton, (
-            f"no convergence in {self.max_newton} Newton iterations"
+        return (
+            None,
+            None,
+            None,
+            self.max_newton,
+            (f"no convergence in {self.max_newton} Newton iterations"),
         )
 
     def correct_fixed_parameter(
@@ -548,24 +552,41 @@ def continue_branch(
 
     try:
         return _run(
-            solver, residual, u0, float(p0), stability, stability_kind, ds, ds_min, ds_max,
-            direction, p_min, p_max, u_bounds, max_steps, locate_special_points, progress,
-            cos_turn, cos_grow, detect_loops, zs, ts, eigs, infos, specials, state, build,
+            solver,
+            u0,
+            float(p0),
+            stability,
+            stability_kind,
+            ds,
+            ds_min,
+            ds_max,
+            direction,
+            p_min,
+            p_max,
+            u_bounds,
+            max_steps,
+            locate_special_points,
+            progress,
+            cos_turn,
+            cos_grow,
+            detect_loops,
+            zs,
+            ts,
+            eigs,
+            infos,
+            specials,
+            state,
+            build,
             eval_stability,
         )
     except KeyboardInterrupt:
-        # a point may have been half-appended when the interrupt arrived
-        m = min(len(zs), len(ts), len(eigs) if stability is not None else len(zs))
-        del zs[m:], ts[m:]
-        if stability is not None:
-            del eigs[m:], infos[m:]
-        state["n_steps"] = max(m - 1, 0)
+        # callbacks run only between complete appends, so the stored lists are consistent
+        state["n_steps"] = max(len(zs) - 1, 0)
         return build(False, "interrupted")
 
 
 def _run(
     solver: _Solver,
-    residual: ResidualFn,
     u0: np.ndarray,
     p0: float,
     stability: StabilityFn | None,
@@ -679,8 +700,11 @@ def _run(
                 except np.linalg.LinAlgError:
                     t_b = None
             if t_b is None:
-                return build(True, f"reached parameter bound {hit_bound:.9g} "
-                                   f"(final correction at the bound failed: {reason})")
+                return build(
+                    True,
+                    f"reached parameter bound {hit_bound:.9g} "
+                    f"(final correction at the bound failed: {reason})",
+                )
             z_b = z_b.copy()
             z_b[n] = qb  # exact (it already equals qb up to rounding)
             z_new, ju_n, jq_n, t_new = z_b, ju_b, jq_b, t_b
@@ -713,16 +737,40 @@ def _run(
             if fold:
                 specials.append(
                     _locate_event(
-                        solver, "fold", i, z, t, z_new, s_new, t[n], t_new[n], None,
-                        stability, kind, locate, eval_stability,
+                        solver,
+                        "fold",
+                        i,
+                        z,
+                        t,
+                        z_new,
+                        s_new,
+                        t[n],
+                        t_new[n],
+                        None,
+                        stability,
+                        kind,
+                        locate,
+                        eval_stability,
                     )
                 )
             if stability is not None:
                 for ev_kind, k in _classify(infos[-1], info_new, kind, fold):
                     specials.append(
                         _locate_event(
-                            solver, ev_kind, i, z, t, z_new, s_new, infos[-1][2][k],
-                            info_new[2][k], k, stability, kind, locate, eval_stability,
+                            solver,
+                            ev_kind,
+                            i,
+                            z,
+                            t,
+                            z_new,
+                            s_new,
+                            infos[-1][2][k],
+                            info_new[2][k],
+                            k,
+                            stability,
+                            kind,
+                            locate,
+                            eval_stability,
                         )
                     )
         except KeyboardInterrupt:

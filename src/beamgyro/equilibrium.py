@@ -21,6 +21,7 @@ w_c (1 − w_c)² = C β V², so the exact static pull-in is at w_c = 1/3 with V
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,8 +32,14 @@ from .model import AxisParameters, NondimensionalModel
 __all__ = [
     "StaticStructure",
     "equilibrium_deflections",
+    "pull_in_voltage",
     "static_structure",
 ]
+
+
+def pull_in_voltage(compliance: float, beta: float) -> float:
+    """Static pull-in voltage [V] of the lumped relation w_c (1 − w_c)² = C β V²: sqrt(4/(27 C β))."""
+    return math.sqrt(4.0 / (27.0 * compliance * beta))
 
 
 def _field_matrix(stiffness: float, a: float, c: float) -> np.ndarray:

@@ -25,7 +25,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .device import Device, DeviceError
-from .equilibrium import equilibrium_deflections, static_structure
+from .equilibrium import equilibrium_deflections, pull_in_voltage, static_structure
 from .model import Axis, AxisParameters, NondimensionalModel, check_axis, nondimensionalize
 
 __all__ = [
@@ -34,6 +34,7 @@ __all__ = [
     "axis_eigenproblem",
     "electrostatic_stiffness",
     "gauss_legendre",
+    "frequency_vs_dc",
     "natural_frequencies",
 ]
 
@@ -238,7 +239,7 @@ def natural_frequencies(
     st = static_structure(groups, ax, 0.0)
     stable, _ = equilibrium_deflections(st.compliance * ax.beta, volts)
     if not math.isfinite(stable):
-        v_pi = math.sqrt(4.0 / (27.0 * st.compliance * ax.beta))
+        v_pi = pull_in_voltage(st.compliance, ax.beta)
         return ModesResult(axis, volts, np.array([]), np.array([]), [], float("nan"),
                            float("nan"), False,
                            f"dc_voltage = {volts:g} V is beyond static pull-in ({v_pi:.6g} V): "
@@ -249,3 +250,30 @@ def natural_frequencies(
     ok = len(omegas) == count
     return ModesResult(axis, volts, freqs, omegas, shapes, stable, k_e, ok,
                        "ok" if ok else f"found {len(omegas)} of {count} modes")
+
+
+@dataclass(frozen=True)
+class FrequencyCurve:
+    """First natural frequency of one axis vs DC voltage up to static pull-in (Fig. 3.2 kind)."""
+
+    axis: Axis
+    voltage_v: np.ndarray
+    frequency_hz: np.ndarray
+    pull_in_v: float
+
+
+def frequency_vs_dc(device: Device, axis: str = "drive", points: int = 60) -> FrequencyCurve:
+    """First exact natural frequency [Hz] of ``axis`` for DC voltages in [0, V_P)."""
+    axis = check_axis(axis)
+    groups = nondimensionalize(device)
+    ax = groups.axis(axis)
+    st = static_structure(groups, ax, 0.0)
+    v_pi = pull_in_voltage(st.compliance, ax.beta)
+    s = np.linspace(0.0, 1.0, points)
+    volts = v_pi * (1.0 - (1.0 - s) ** 2) * (1.0 - 1e-9)
+    freqs = []
+    for v in volts:
+        stable, _ = equilibrium_deflections(st.compliance * ax.beta, float(v))
+        om, _ = axis_eigenproblem(groups, ax, electrostatic_stiffness(ax.beta, float(v), stable), 1)
+        freqs.append(groups.hz_from_nondim(om[0]) if om.size else 0.0)
+    return FrequencyCurve(axis, volts, np.array(freqs), v_pi)

@@ -24,7 +24,12 @@ from typing import Literal
 import numpy as np
 
 from .device import Device, DeviceError
-from .equilibrium import StaticStructure, equilibrium_deflections, static_structure
+from .equilibrium import (
+    StaticStructure,
+    equilibrium_deflections,
+    pull_in_voltage,
+    static_structure,
+)
 from .model import Axis, check_axis, nondimensionalize
 from .modes import gauss_legendre, natural_frequencies
 
@@ -163,7 +168,7 @@ def static_deflection(
     ok = math.isfinite(stable)
     msg = "ok" if ok else (
         f"dc_voltage = {volts:g} V is beyond static pull-in "
-        f"({math.sqrt(4.0 / (27.0 * comp * ax.beta)):.6g} V): no equilibrium"
+        f"({pull_in_voltage(comp, ax.beta):.6g} V): no equilibrium"
     )
     return StaticResult(
         axis=axis,
@@ -219,7 +224,7 @@ def pull_in(
             "alone (negative stiffness); no pull-in voltage exists"
         )
     beta = groups.axis(axis).beta
-    return PullInResult(axis, math.sqrt(4.0 / (27.0 * comp * beta)), 1.0 / 3.0, rate_deg_s, method)
+    return PullInResult(axis, pull_in_voltage(comp, beta), 1.0 / 3.0, rate_deg_s, method)
 
 
 @dataclass(frozen=True)
