@@ -479,14 +479,14 @@ def derive_equations(n_drive: int = 1, n_sense: int = 1) -> DerivedEquations:
         raise AssertionError("bookkeeping symbol left in the kinetic energy")
 
     # ---- potential, co-energy, dissipation -------------------------------------------------
-    def qform(name: str, coords: Sequence[sp.Symbol]) -> sp.Expr:
+    def qform(family: str, coords: Sequence[sp.Symbol]) -> sp.Expr:
         return sp.Add(*[
-            ci * cj * sym(_quadratic_name(_fam(name), i, _fam(name), j))
+            ci * cj * sym(_quadratic_name((family, 2), i, (family, 2), j))
             for i, ci in enumerate(coords, start=1)
             for j, cj in enumerate(coords, start=1)
         ])
 
-    potential = sp.expand(qform("psi2", q) / 2 + delta**2 * r**2 * qform("phi2", p) / 2)
+    potential = sp.expand(qform("psi", q) / 2 + delta**2 * r**2 * qform("phi", p) / 2)
     gamma = tuple(sym(f"psi1_{i}") + e_hat * sym(f"dpsi1_{i}") for i in range(1, n_drive + 1))
     chi = tuple(sym(f"phi1_{j}") + e_hat * sym(f"dphi1_{j}") for j in range(1, n_sense + 1))
     w_c = sp.Add(*[g * c for g, c in zip(gamma, q, strict=True)])
@@ -586,11 +586,6 @@ def derive_equations(n_drive: int = 1, n_sense: int = 1) -> DerivedEquations:
         quantity_names=quantity_names,
         parameter_names=parameter_names,
     )
-
-
-def _fam(name: str) -> tuple[str, int]:
-    """Map the private keys ``psi2``/``phi2`` to (family, derivative 2)."""
-    return (name[:3], 2)
 
 
 # --------------------------------------------------------------------------------------------
@@ -759,7 +754,6 @@ def numeric_coefficients(
     values: dict[str, float] = {}
     values.update({k: float(v) for k, v in quantities.items()})
     values.update({k: float(v) for k, v in params.items()})
-    values.setdefault("g_hat", 1.0)  # g_hat never enters the evaluated (scaled) coefficients
     missing = [n for n in arg_names if n not in values]
     if missing:
         raise KeyError(f"missing quantities/parameters: {missing}")

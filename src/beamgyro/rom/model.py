@@ -1,0 +1,281 @@
+"""Numeric reduced-order model (ROM) generated from the symbolic derivation.
+
+The equations (thesis eqs. 2.75-2.76 / 5.3-5.6, re-derived in :mod:`beamgyro.rom.derive`) are
+
+    M s̈ + (C + Ω̂ G) ṡ + (K + K_Ω(Ω̂)) s = f_rate(Ω̂) + f_el(s, t),
+
+with s = (q_1..q_Nd, p_1..p_Ns) the modal coordinates (w = g_w Σ q_i ψ_i, v = g_v Σ p_j φ_j),
+nondimensional time t̂ = t/κ, and the exact electrostatic force at the body's centre
+
+    f_el,q = β_w (V_w + V_AC cos Ω̂_e t̂)² γ / (1 − γ·q)²,   f_el,p = β_v V_v² χ / (1 − χ·p)².
+
+Damping follows the thesis: c = m ω̂ / Q per coordinate, with m the modal mass and ω̂ the
+zero-DC natural frequency of that mode. The base rate is Ω̂ about the beam axis (x); the
+derivation keeps Ω̂_y, Ω̂_z (``rate_vector``) for cross-axis analyses.
+
+The state vector for integration is x = (s, ṡ). The body-centre displacement is
+w_c = γ·q, v_c = χ·p (gap fractions); contact is w_c ≥ 1 or v_c ≥ 1.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import root
+
+from ..device import Device, DeviceError
+from ..model import NondimensionalModel, nondimensionalize
+from ..modes import ModeShape, natural_frequencies
+from ..statics import check_operating_point
+from . import derive
+
+__all__ = ["ReducedOrderModel"]
+
+
+def _modes_pair(n_modes: int | tuple[int, int]) -> tuple[int, int]:
+    nd, ns = (n_modes, n_modes) if isinstance(n_modes, int) else n_modes
+    if nd < 1 or ns < 1:
+        raise DeviceError(f"n_modes = {n_modes!r}: at least one mode per axis")
+    return int(nd), int(ns)
+
+
+@dataclass(frozen=True, eq=False)
+class ReducedOrderModel:
+    """Nonlinear ROM of a device at its operating point (see module docstring).
+
+    Build with :meth:`from_device`; change the operating point cheaply with
+    :meth:`with_operation` (coefficients are reused).
+
+    Attributes
+    ----------
+    device, groups : the device and its nondimensional groups.
+    n_drive, n_sense : modes per axis.
+    mass, damping, stiffness : (n, n) arrays (stiffness is the elastic, rate-free part).
+    gyroscopic : (n, n), multiplies Ω̂ (rate about x) and ṡ.
+    rate_vector : (Ω̂x, Ω̂y, Ω̂z).
+    gamma, chi : body-centre factors (γ_i = ψ_i(1) + ê ψ_i'(1), χ_j likewise).
+    natural_omega : zero-DC ω̂ of each coordinate.
+    drive_dc, sense_dc, drive_ac : volts.
+    """
+
+    device: Device
+    groups: NondimensionalModel
+    n_drive: int
+    n_sense: int
+    coefficients: dict[str, Any] = field(repr=False)
+    drive_shapes: tuple[ModeShape, ...] = field(repr=False)
+    sense_shapes: tuple[ModeShape, ...] = field(repr=False)
+    natural_omega: np.ndarray
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+    gyroscopic: np.ndarray
+    rate_vector: tuple[float, float, float]
+    gamma: np.ndarray
+    chi: np.ndarray
+    drive_dc: float
+    sense_dc: float
+    drive_ac: float
+
+    # -- construction -----------------------------------------------------------------------
+    @classmethod
+    def from_device(
+        cls, device: Device, n_modes: int | tuple[int, int] = 1, check: bool = True
+    ) -> ReducedOrderModel:
+        """ROM with ``n_modes`` assumed modes per axis (the unloaded exact modes).
+
+        Raises :class:`DeviceError` when an operating DC voltage is at or beyond pull-in
+        (``check=False`` skips that check).
+        """
+        nd, ns = _modes_pair(n_modes)
+        if check:
+            check_operating_point(device)
+        g = nondimensionalize(device)
+        md = natural_frequencies(device, "drive", nd, 0.0)
+        ms = natural_frequencies(device, "sense", ns, 0.0)
+        derived = derive.derive_equations(nd, ns)
+        quantities = derive.modal_quantities(md.mode_shapes, ms.mode_shapes, g.eccentricity)
+        params = {
+            "alpha": g.alpha, "delta": g.delta, "M_hat": g.mass_ratio, "e_hat": g.eccentricity,
+            "J_xi": g.j_xi, "J_eta": g.j_eta, "J_zeta": g.j_zeta, "r": g.gap_ratio,
+            "beta_w": g.beta_drive, "beta_v": g.beta_sense,
+            "g_hat": device.electrodes.drive_gap / device.beam.length,
+        }
+        params |= {f"c_q_{i + 1}": 0.0 for i in range(nd)}
+        params |= {f"c_p_{j + 1}": 0.0 for j in range(ns)}
+        coeffs = derive.numeric_coefficients(derived, quantities, params)
+        omega0 = np.concatenate([md.omega_hat, ms.omega_hat])
+        return cls._assemble(device, g, nd, ns, coeffs, tuple(md.mode_shapes),
+                             tuple(ms.mode_shapes), omega0)
+
+    @classmethod
+    def _assemble(cls, device: Device, g: NondimensionalModel, nd: int, ns: int,
+                  coeffs: dict[str, Any], dshapes: tuple, sshapes: tuple,
+                  omega0: np.ndarray) -> ReducedOrderModel:
+        op = device.operation
+        mass = np.asarray(coeffs["mass"], dtype=float)
+        q_factor = np.array([op.quality_factor_drive] * nd + [op.quality_factor_sense] * ns)
+        damping = np.diag(np.diag(mass) * omega0 / q_factor)
+        rate = (g.kappa * op.rotation_rate, 0.0, 0.0)
+        return cls(
+            device=device, groups=g, n_drive=nd, n_sense=ns, coefficients=coeffs,
+            drive_shapes=dshapes, sense_shapes=sshapes, natural_omega=omega0,
+            mass=mass, damping=damping, stiffness=np.asarray(coeffs["stiffness"], dtype=float),
+            gyroscopic=np.asarray(coeffs["gyroscopic"]["x"], dtype=float), rate_vector=rate,
+            gamma=np.asarray(coeffs["gamma_drive"], dtype=float),
+            chi=np.asarray(coeffs["gamma_sense"], dtype=float),
+            drive_dc=op.drive_dc, sense_dc=op.sense_dc, drive_ac=op.drive_ac,
+        )
+
+    def with_operation(self, check: bool = True, **changes: Any) -> ReducedOrderModel:
+        """Same device geometry at another operating point (``Operation`` field names)."""
+        dev = self.device.with_operation(**changes)
+        if check:
+            check_operating_point(dev)
+        return self._assemble(dev, self.groups if dev.operation.rotation_rate ==
+                              self.device.operation.rotation_rate else nondimensionalize(dev),
+                              self.n_drive, self.n_sense, self.coefficients, self.drive_shapes,
+                              self.sense_shapes, self.natural_omega)
+
+    # -- sizes and conversions ---------------------------------------------------------------
+    @property
+    def n_dof(self) -> int:
+        """Number of modal coordinates."""
+        return self.n_drive + self.n_sense
+
+    @property
+    def rate_hat(self) -> float:
+        """Ω̂ about the beam axis."""
+        return self.rate_vector[0]
+
+    def center_deflections(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Body-centre displacements (w_c, v_c) [gap fractions] of coordinates s (..., n)."""
+        s = np.asarray(s)
+        return s[..., : self.n_drive] @ self.gamma, s[..., self.n_drive:] @ self.chi
+
+    # -- forces ------------------------------------------------------------------------------
+    def rate_stiffness(self, rate: tuple[float, float, float] | None = None) -> np.ndarray:
+        """K + K_Ω(Ω̂) for the rate vector (default: the operating rate)."""
+        return derive.stiffness_matrix(self.coefficients, rate or self.rate_vector)
+
+    def rate_force(self, rate: tuple[float, float, float] | None = None) -> np.ndarray:
+        """Constant generalized forces from Ω̂_y, Ω̂_z (zero for rotation about x alone)."""
+        return derive.rate_force_vector(self.coefficients, rate or self.rate_vector, (0, 0, 0))
+
+    def electrostatic_force(self, s: np.ndarray, drive_voltage: float,
+                            sense_voltage: float) -> np.ndarray:
+        """Exact electrostatic generalized force (one place for it; eq. 2.52)."""
+        return derive.electrostatic_force_vector(self.coefficients, s, drive_voltage,
+                                                 sense_voltage)
+
+    def electrostatic_stiffness(self, s: np.ndarray, drive_voltage: float,
+                                sense_voltage: float) -> np.ndarray:
+        """∂f_el/∂s (n, n)."""
+        nd = self.n_drive
+        s = np.asarray(s, dtype=float)
+        out = np.zeros((self.n_dof, self.n_dof))
+        bw, bv = self.coefficients["beta_drive"], self.coefficients["beta_sense"]
+        wc = self.gamma @ s[:nd]
+        vc = self.chi @ s[nd:]
+        out[:nd, :nd] = 2 * bw * drive_voltage**2 * np.outer(self.gamma, self.gamma) / (1 - wc) ** 3
+        out[nd:, nd:] = 2 * bv * sense_voltage**2 * np.outer(self.chi, self.chi) / (1 - vc) ** 3
+        return out
+
+    # -- equations of motion -----------------------------------------------------------------
+    def drive_voltage(self, t: float | np.ndarray, omega_e: float) -> float | np.ndarray:
+        """V_w(t̂) = V_DC + V_AC cos(Ω̂_e t̂) [V]."""
+        return self.drive_dc + self.drive_ac * np.cos(omega_e * t)
+
+    def rhs(self, t: float, x: np.ndarray, omega_e: float = 0.0) -> np.ndarray:
+        """State derivative of x = (s, ṡ) at nondimensional time t̂ (forcing frequency Ω̂_e)."""
+        n = self.n_dof
+        s, u = x[:n], x[n:]
+        k = self.rate_stiffness()
+        force = (self.rate_force() + self.electrostatic_force(s, self.drive_voltage(t, omega_e),
+                                                               self.sense_dc)
+                 - (self.damping + self.rate_hat * self.gyroscopic) @ u - k @ s)
+        return np.concatenate([u, np.linalg.solve(self.mass, force)])
+
+    def jacobian(self, t: float, x: np.ndarray, omega_e: float = 0.0) -> np.ndarray:
+        """∂rhs/∂x (2n, 2n)."""
+        n = self.n_dof
+        s = x[:n]
+        minv = np.linalg.inv(self.mass)
+        ks = self.rate_stiffness() - self.electrostatic_stiffness(
+            s, self.drive_voltage(t, omega_e), self.sense_dc)
+        jac = np.zeros((2 * n, 2 * n))
+        jac[:n, n:] = np.eye(n)
+        jac[n:, :n] = -minv @ ks
+        jac[n:, n:] = -minv @ (self.damping + self.rate_hat * self.gyroscopic)
+        return jac
+
+    def contact_events(self) -> tuple:
+        """solve_ivp events: 1 − w_c and 1 − v_c (terminal, crossing downward)."""
+        n, nd = self.n_dof, self.n_drive
+
+        def drive_contact(t: float, x: np.ndarray, *args: Any) -> float:
+            return 1.0 - float(self.gamma @ x[:nd])
+
+        def sense_contact(t: float, x: np.ndarray, *args: Any) -> float:
+            return 1.0 - float(self.chi @ x[nd:n])
+
+        for ev in (drive_contact, sense_contact):
+            ev.terminal = True  # type: ignore[attr-defined]
+            ev.direction = -1  # type: ignore[attr-defined]
+        return drive_contact, sense_contact
+
+    # -- statics and linearisation -----------------------------------------------------------
+    def static_equilibrium(self, rate: tuple[float, float, float] | None = None) -> np.ndarray:
+        """Stable static equilibrium s_s under the DC voltages (single-mode statics 3.45-3.46).
+
+        Found by Newton continuation of the DC voltages from 0; raises DeviceError when no
+        equilibrium exists (beyond the ROM's pull-in).
+        """
+        k = self.rate_stiffness(rate)
+        f_rate = self.rate_force(rate)
+        s = np.zeros(self.n_dof)
+        for frac in np.linspace(0.2, 1.0, 5):
+            vw, vv = frac * self.drive_dc, frac * self.sense_dc
+            sol = root(lambda z, vw=vw, vv=vv: k @ z - f_rate - self.electrostatic_force(z, vw, vv),
+                       s, jac=lambda z, vw=vw, vv=vv: k - self.electrostatic_stiffness(z, vw, vv),
+                       method="hybr", options={"xtol": 1e-14})
+            wc, vc = self.center_deflections(sol.x)
+            if not sol.success or wc >= 1.0 / 3.0 + 1e-9 or vc >= 1.0 / 3.0 + 1e-9:
+                raise DeviceError(
+                    f"operation: no stable static equilibrium of the reduced-order model at "
+                    f"V_w = {vw:g} V, V_v = {vv:g} V (beyond the single-mode pull-in)")
+            s = sol.x
+        return s
+
+    def linear_matrices(self, rate_hat: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M, G, K_eff(Ω̂)) of the undamped linearisation about the static equilibrium.
+
+        The equilibrium is taken at the operating rate (eqs. 3.48-3.49, 3.80-3.82 keep q_s
+        fixed); K_eff(Ω̂) = K + K_Ω(Ω̂ e_x) − ∂f_el/∂s, quadratic in Ω̂. G multiplies Ω̂.
+        """
+        s0 = self.static_equilibrium_cached
+        k = self.rate_stiffness((rate_hat, 0.0, 0.0)) - self.electrostatic_stiffness(
+            s0, self.drive_dc, self.sense_dc)
+        return self.mass, self.gyroscopic, k
+
+    @property
+    def static_equilibrium_cached(self) -> np.ndarray:
+        """Static equilibrium at the operating point (computed once)."""
+        cache = self.coefficients.setdefault("_static_cache", {})
+        key = (self.drive_dc, self.sense_dc, self.rate_vector)
+        if key not in cache:
+            cache[key] = self.static_equilibrium()
+        return cache[key]
+
+    def effective_frequencies_hz(self) -> tuple[float, float]:
+        """Drive and sense natural frequencies of the linearisation at zero rate [Hz]."""
+        m, _, k = self.linear_matrices(0.0)
+        nd = self.n_drive
+        wq = math.sqrt(np.min(np.linalg.eigvals(np.linalg.solve(m[:nd, :nd], k[:nd, :nd])).real))
+        wp = math.sqrt(np.min(np.linalg.eigvals(np.linalg.solve(m[nd:, nd:], k[nd:, nd:])).real))
+        return self.groups.hz_from_nondim(wq), self.groups.hz_from_nondim(wp)
+
+

@@ -1,0 +1,322 @@
+"""Rotating-frame modal frequencies, instability band, FM rate sensing and DC tuning (thesis 3.3).
+
+The linearised, undamped reduced-order model about the static equilibrium is
+
+    M q̈ + Ω̂ G q̇ + K(Ω̂) q = 0,    K(Ω̂) = K₀ − k_e − Ω̂² N,
+
+(eqs. 3.48-3.49 re-derived; G skew-symmetric after the gap scaling). With q = s e^{iω̂ t̂} the
+modal frequencies solve det(K − ω̂² M + i ω̂ Ω̂ G) = 0. For the single-mode model this is the
+quartic of eq. 3.54,
+
+    h₄ ω̂⁴ − h₂(Ω̂) ω̂² + c(Ω̂) = 0,   h₄ = m_q m_p,
+    h₂ = m_q k_p(Ω̂) + m_p k_q(Ω̂) + Ω̂² G_qp G_pq',      c = k_q(Ω̂) k_p(Ω̂),
+
+(G_qp G_pq' = g² for a symmetric gap), whose roots are eqs. 3.64-3.65. The rate follows from a
+measured split s = ω̂₂ − ω̂₁ through s² = h₂/h₄ − 2 √(c/h₄) (eq. 3.66 re-derived: a quadratic in
+Ω̂² after squaring). The instability band is c(Ω̂) < 0 (eqs. 3.60-3.61). General N uses the
+quadratic eigenvalue problem.
+
+All public functions take rates in deg/s and return frequencies in Hz.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import eig
+from scipy.optimize import brentq
+
+from .device import Device, DeviceError
+from .modes import natural_frequencies
+from .statics import pull_in
+
+__all__ = [
+    "CharacteristicPolynomial",
+    "FrequencyResult",
+    "InstabilityBand",
+    "ScaleFactor",
+    "TuningResult",
+    "characteristic_polynomial",
+    "instability_band",
+    "modal_frequencies",
+    "rate_from_split",
+    "scale_factor",
+    "split_from_rate",
+    "tune_drive_dc",
+    "tune_sense_dc",
+]
+
+
+def _linear(rom, rate_hat: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return rom.linear_matrices(rate_hat)
+
+
+def _qep_frequencies(mass: np.ndarray, gyro: np.ndarray, stiff: np.ndarray) -> np.ndarray:
+    """Eigenvalues λ of (λ² M + λ G + K) v = 0 via the companion form (sorted by imag part)."""
+    n = mass.shape[0]
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-stiff, -gyro]])
+    b = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), mass]])
+    lam = eig(a, b, right=False)
+    return lam
+
+
+@dataclass(frozen=True)
+class CharacteristicPolynomial:
+    """Single-mode characteristic quartic h₄ ω⁴ − h₂ ω² + c = 0 at one rate (nondimensional).
+
+    h₂ = h20 + h22 Ω̂², c = c0 + c2 Ω̂² + c4 Ω̂⁴ (eqs. 3.54-3.59, 3.80-3.82 re-derived).
+    """
+
+    h4: float
+    h20: float
+    h22: float
+    c0: float
+    c2: float
+    c4: float
+
+    def roots_squared(self, rate_hat: float) -> tuple[complex, complex]:
+        """ω̂₁², ω̂₂² (eqs. 3.64-3.65)."""
+        h2 = self.h20 + self.h22 * rate_hat**2
+        c = self.c0 + self.c2 * rate_hat**2 + self.c4 * rate_hat**4
+        disc = complex(h2**2 - 4.0 * self.h4 * c)
+        r = disc**0.5
+        return ((h2 - r) / (2 * self.h4), (h2 + r) / (2 * self.h4))
+
+
+def characteristic_polynomial(rom) -> CharacteristicPolynomial:
+    """Coefficients of the single-mode quartic from the ROM's linearisation."""
+    if rom.n_dof != 2:
+        raise DeviceError(f"n_modes = {rom.n_dof}: the closed-form quartic needs one mode per axis")
+    m0, g1, k0 = _linear(rom, 0.0)
+    _, _, k1 = _linear(rom, 1.0)
+    n = k0 - k1  # K(Ω̂) = K0 − Ω̂² N
+    mq, mp = m0[0, 0], m0[1, 1]
+    kq0, kp0 = k0[0, 0], k0[1, 1]
+    nq, np_ = n[0, 0], n[1, 1]
+    gg = -g1[0, 1] * g1[1, 0]
+    return CharacteristicPolynomial(
+        h4=mq * mp,
+        h20=mq * kp0 + mp * kq0,
+        h22=-(mq * np_ + mp * nq) + gg,
+        c0=kq0 * kp0,
+        c2=-(kq0 * np_ + kp0 * nq),
+        c4=nq * np_,
+    )
+
+
+@dataclass(frozen=True)
+class FrequencyResult:
+    """Rotating-frame modal frequencies [Hz] at one rate, and the inertial-frame ones (λ ± Ω)."""
+
+    rate_deg_s: float
+    lower_hz: float
+    upper_hz: float
+    split_hz: float
+    inertial_hz: list[float]
+    stable: bool
+
+    def to_dict(self) -> dict:
+        """The ``beamgyro frequencies --json`` shape."""
+        return {
+            "rate_deg_s": self.rate_deg_s,
+            "lower_hz": self.lower_hz,
+            "upper_hz": self.upper_hz,
+            "split_hz": self.split_hz,
+            "inertial_hz": self.inertial_hz,
+            "stable": self.stable,
+        }
+
+
+def modal_frequencies(rom, rate_deg_s: float) -> FrequencyResult:
+    """Undamped modal frequencies in the rotating frame at ``rate_deg_s`` (eq. 3.54).
+
+    The two lowest (fundamental) frequencies are returned; ``inertial_hz`` are the
+    pseudo-modal frequencies λ ± Ω seen from the inertial frame (eqs. 3.62-3.63). Inside the
+    instability band a real positive eigenvalue appears: ``stable`` is False and the lost
+    frequency is reported as 0.
+    """
+    groups = rom.groups
+    rate_hat = groups.rate_hat_from_deg_s(rate_deg_s)
+    m, g, k = _linear(rom, rate_hat)
+    lam = _qep_frequencies(m, rate_hat * g, k)
+    stable = bool(np.all(lam.real < 1e-9 * max(1.0, float(np.max(np.abs(lam))))))
+    omegas = np.sort(np.abs(lam.imag[lam.imag > 0]))
+    if omegas.size < 2:
+        omegas = np.concatenate([np.zeros(2 - omegas.size), omegas])
+    lo, hi = (groups.hz_from_nondim(float(w)) for w in omegas[:2])
+    rate_hz = abs(rate_deg_s) / 360.0
+    inertial = sorted(f for w in (lo, hi) for f in (abs(w - rate_hz), w + rate_hz))
+    return FrequencyResult(float(rate_deg_s), lo, hi, hi - lo, inertial, stable)
+
+
+def split_from_rate(rom, rate_deg_s: float) -> float:
+    """Modal frequency split λ₂ − λ₁ [Hz] at ``rate_deg_s`` (forward FM calibration)."""
+    return modal_frequencies(rom, rate_deg_s).split_hz
+
+
+def rate_from_split(rom, split_hz: float) -> float:
+    """Rotation rate [deg/s] from a measured modal split [Hz] (eq. 3.66 re-derived).
+
+    Solves s² = h₂(X)/h₄ − 2 √(c(X)/h₄) for X = Ω̂² (a quadratic after squaring) and keeps the
+    root on the physical branch (below the instability band). Raises ``DeviceError`` when the
+    split is smaller than the zero-rate mismatch (no real rate produces it).
+    """
+    if not math.isfinite(split_hz) or split_hz < 0:
+        raise DeviceError(f"split_hz = {split_hz!r}: must be a finite number >= 0")
+    cp = characteristic_polynomial(rom)
+    groups = rom.groups
+    s = groups.nondim_from_hz(split_hz)
+    h4 = cp.h4
+    # ((h20 + h22 X)/h4 − s²)² = 4 (c0 + c2 X + c4 X²)/h4
+    a0 = cp.h20 / h4 - s**2
+    a1 = cp.h22 / h4
+    quad = [a1**2 - 4 * cp.c4 / h4, 2 * a0 * a1 - 4 * cp.c2 / h4, a0**2 - 4 * cp.c0 / h4]
+    roots = np.roots(quad) if abs(quad[0]) > 1e-300 else np.array([-quad[2] / quad[1]])
+    split0 = split_from_rate(rom, 0.0)
+    if split_hz < split0 * (1 - 1e-12):
+        raise DeviceError(
+            f"split_hz = {split_hz:g}: below the zero-rate mismatch {split0:.6g} Hz; no rate "
+            "produces it"
+        )
+    cands = []
+    for x in roots:
+        if abs(x.imag) > 1e-12 * max(1.0, abs(x.real)):
+            continue
+        x = float(x.real)
+        if x < -1e-18:
+            continue
+        x = max(x, 0.0)
+        lhs = a0 + a1 * x
+        if lhs < -1e-12 * max(1.0, abs(a0)):
+            continue  # spurious root introduced by squaring
+        cands.append(x)
+    if not cands:
+        raise DeviceError(f"split_hz = {split_hz:g}: no rotation rate below the instability band")
+    rate = groups.rate_deg_s_from_hat(math.sqrt(min(cands)))
+    # polish the closed form (which loses digits to cancellation) with secant steps on the
+    # forward map split(Ω) = split_hz
+    if rate > 0:
+        r0, r1 = rate, rate * (1 + 1e-6)
+        f0, f1 = split_from_rate(rom, r0) - split_hz, split_from_rate(rom, r1) - split_hz
+        for _ in range(4):
+            if f1 == f0:
+                break
+            r0, r1 = r1, r1 - f1 * (r1 - r0) / (f1 - f0)
+            f0, f1 = f1, split_from_rate(rom, r1) - split_hz
+        rate = r1
+    return rate
+
+
+@dataclass(frozen=True)
+class ScaleFactor:
+    """Mechanical scale factor of the FM gyroscope.
+
+    Attributes
+    ----------
+    scale_factor_hz_per_deg_s : (split(Ω₀ + 1 °/s) − split(Ω₀)) / 1 °/s about Ω₀ = 0: the change
+        of the split produced by 1 °/s. For matched frequencies the split is linear in Ω and this
+        equals the small-rate slope; for mismatched frequencies the split grows as Ω² and this
+        is small.
+    split_at_1_deg_s_hz : the split at Ω = 1 °/s itself (the thesis' definition, section 3.3.4),
+        which for mismatched frequencies is dominated by the zero-rate mismatch.
+    small_rate_slope_hz_per_deg_s : d split / dΩ at Ω → 0⁺ (0 when mismatched).
+    mismatch_hz : split at zero rate.
+    """
+
+    scale_factor_hz_per_deg_s: float
+    split_at_1_deg_s_hz: float
+    small_rate_slope_hz_per_deg_s: float
+    mismatch_hz: float
+
+    def to_dict(self) -> dict:
+        """The ``beamgyro scale-factor --json`` shape."""
+        return {
+            "scale_factor_hz_per_deg_s": self.scale_factor_hz_per_deg_s,
+            "split_at_1_deg_s_hz": self.split_at_1_deg_s_hz,
+            "small_rate_slope_hz_per_deg_s": self.small_rate_slope_hz_per_deg_s,
+            "mismatch_hz": self.mismatch_hz,
+        }
+
+
+def scale_factor(rom) -> ScaleFactor:
+    """Scale factor (Hz per deg/s) of the modal split; see :class:`ScaleFactor`."""
+    s0 = split_from_rate(rom, 0.0)
+    s1 = split_from_rate(rom, 1.0)
+    h = 1e-3
+    slope = (split_from_rate(rom, h) - s0) / h
+    return ScaleFactor(s1 - s0, s1, slope, s0)
+
+
+@dataclass(frozen=True)
+class InstabilityBand:
+    """Rotation-rate band [deg/s] where c(Ω) < 0 (eqs. 3.60-3.61); None when there is none."""
+
+    lower_rate_deg_s: float | None
+    upper_rate_deg_s: float | None
+
+    def to_dict(self) -> dict:
+        """The ``beamgyro instability --json`` shape."""
+        return {"lower_rate_deg_s": self.lower_rate_deg_s,
+                "upper_rate_deg_s": self.upper_rate_deg_s}
+
+
+def instability_band(rom) -> InstabilityBand:
+    """Onset and end of the rotation-rate instability (eq. 3.61, re-derived)."""
+    cp = characteristic_polynomial(rom)
+    roots = np.roots([cp.c4, cp.c2, cp.c0]) if cp.c4 != 0 else np.roots([cp.c2, cp.c0])
+    xs = sorted(float(r.real) for r in roots if abs(r.imag) < 1e-12 * abs(r) and r.real > 0)
+    if len(xs) < 2:
+        return InstabilityBand(None, None)
+    g = rom.groups
+    return InstabilityBand(g.rate_deg_s_from_hat(math.sqrt(xs[0])),
+                           g.rate_deg_s_from_hat(math.sqrt(xs[1])))
+
+
+@dataclass(frozen=True)
+class TuningResult:
+    """DC voltages that match the effective drive and sense frequencies."""
+
+    drive_dc_v: float
+    sense_dc_v: float
+    frequency_hz: float
+
+    def to_dict(self) -> dict:
+        """The ``beamgyro tune --json`` shape."""
+        return {"drive_dc_v": self.drive_dc_v, "sense_dc_v": self.sense_dc_v,
+                "frequency_hz": self.frequency_hz}
+
+
+def _tune(device: Device, fixed_axis: str, fixed_dc: float) -> TuningResult:
+    tuned_axis = "drive" if fixed_axis == "sense" else "sense"
+    vp_fixed = pull_in(device, fixed_axis).voltage_v
+    if not (math.isfinite(fixed_dc) and 0 <= fixed_dc < vp_fixed):
+        raise DeviceError(
+            f"{fixed_axis}_dc = {fixed_dc!r}: must be in [0, {vp_fixed:.6g}) V (static pull-in)"
+        )
+    target = natural_frequencies(device, fixed_axis, 1, fixed_dc).frequencies_hz[0]
+
+    def f(v: float) -> float:
+        return natural_frequencies(device, tuned_axis, 1, v).frequencies_hz[0] - target
+
+    vp = pull_in(device, tuned_axis).voltage_v * (1 - 1e-9)
+    if f(0.0) < 0:
+        raise DeviceError(
+            f"{fixed_axis}_dc = {fixed_dc:g} V: the {tuned_axis} axis is already softer "
+            f"({f(0.0) + target:.6g} Hz < {target:.6g} Hz at 0 V); DC tuning can only lower it"
+        )
+    v = brentq(f, 0.0, vp, xtol=1e-12, rtol=1e-12)
+    dd, sd = (v, fixed_dc) if tuned_axis == "drive" else (fixed_dc, v)
+    return TuningResult(float(dd), float(sd), float(target))
+
+
+def tune_drive_dc(device: Device, sense_dc: float) -> TuningResult:
+    """Drive DC voltage whose exact DC-loaded drive frequency equals the sense frequency at
+    ``sense_dc`` (the thesis' matched operating points, e.g. 10.731 V for 3 V)."""
+    return _tune(device, "sense", float(sense_dc))
+
+
+def tune_sense_dc(device: Device, drive_dc: float) -> TuningResult:
+    """Sense DC voltage matching the sense frequency to the drive frequency at ``drive_dc``."""
+    return _tune(device, "drive", float(drive_dc))
