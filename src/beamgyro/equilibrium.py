@@ -38,7 +38,7 @@ __all__ = [
 
 
 def pull_in_voltage(compliance: float, beta: float) -> float:
-    """Static pull-in voltage [V] of the lumped relation w_c (1 − w_c)² = C β V²: sqrt(4/(27 C β))."""
+    """Static pull-in voltage [V] of w_c (1 − w_c)² = C β V²: V_P = sqrt(4/(27 C β))."""
     return math.sqrt(4.0 / (27.0 * compliance * beta))
 
 

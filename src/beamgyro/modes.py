@@ -9,8 +9,8 @@ mode shapes ψ and frequencies ω̂ solve (eqs. 3.34-3.37, re-derived from the e
     s ψ'''(1) + j_B ω̂² ψ'(1) + M̂ ω̂² ψ_c = −k̂ ψ_c,          ψ_c = ψ(1) + ê ψ'(1).
 
 This agrees with the printed eq. 3.35; the printed dynamic shear conditions 3.6 / 3.28 carry the
-opposite sign of the rotary-inertia term (+α ẅ' instead of −α ẅ'), an erratum (docs/errata.md). The general solution (eq. 3.38) is
-ψ = A₁ sin λ₊x + A₂ cos λ₊x + A₃ sinh λ₋x + A₄ cosh λ₋x with
+opposite sign of the rotary-inertia term (+α ẅ' instead of −α ẅ'), an erratum (docs/errata.md).
+The general solution (eq. 3.38) is ψ = A₁ sin λ₊x + A₂ cos λ₊x + A₃ sinh λ₋x + A₄ cosh λ₋x with
 λ±² = (√(j_B² ω̂⁴ + 4 s ω̂²) ± j_B ω̂²) / (2 s); the characteristic determinant is bracketed on a
 grid and refined with Brent's method. Shapes are normalised to ∫₀¹ ψ² = 1 with ψ_c > 0
 (thesis section 3.2.2).

@@ -1,25 +1,18 @@
-"""Matplotlib figures: one function per figure kind, each taking results and returning a Figure.
-
-The functions never compute physics themselves beyond trivial unit handling; pass them the
-result objects of the analysis functions.
-"""
+"""Figures of the statics / modes capability (Figs. 3.1-3.3 kinds)."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-import matplotlib
+import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from .modes import FrequencyCurve  # noqa: E402
-from .statics import StaticCurve  # noqa: E402
+from ..modes import FrequencyCurve
+from ..statics import StaticCurve
 
 __all__ = ["frequency_vs_dc", "static_deflection", "stationary_comparison"]
 
-_MARKERS = ("o", "s", "^", "D", "v", "x")
+MARKERS = ("o", "s", "^", "D", "v", "x")
 
 
 def static_deflection(curves: Mapping[str, Mapping[str, StaticCurve]]) -> Figure:
@@ -32,7 +25,7 @@ def static_deflection(curves: Mapping[str, Mapping[str, StaticCurve]]) -> Figure
                             squeeze=False)
     for ax, axis in zip(axs[0], axes_names, strict=True):
         for k, (label, c) in enumerate(curves[axis].items()):
-            line, = ax.plot(c.voltage_v, c.stable, "-", marker=_MARKERS[k % 6], markevery=25,
+            line, = ax.plot(c.voltage_v, c.stable, "-", marker=MARKERS[k % 6], markevery=25,
                             ms=4, label=f"{label} (V_P = {c.pull_in_v:.4g} V)")
             ax.plot(c.voltage_v, c.unstable, "--", color=line.get_color())
             ax.axhline(c.contact.center_deflection, ls="-.", lw=0.8, color=line.get_color())
@@ -53,7 +46,7 @@ def frequency_vs_dc(curves: Mapping[str, Mapping[str, FrequencyCurve]]) -> Figur
                             squeeze=False)
     for ax, axis in zip(axs[0], axes_names, strict=True):
         for k, (label, c) in enumerate(curves[axis].items()):
-            ax.plot(c.voltage_v, c.frequency_hz / 1e3, "-", marker=_MARKERS[k % 6], markevery=8,
+            ax.plot(c.voltage_v, c.frequency_hz / 1e3, "-", marker=MARKERS[k % 6], markevery=8,
                     ms=4, label=label)
         ax.set_xlabel(f"{axis} DC voltage [V]")
         ax.set_ylabel("first natural frequency [kHz]")

@@ -1,0 +1,99 @@
+"""Shared CLI pieces: the typer app, common options, JSON output and error handling."""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import sys
+from collections.abc import Callable
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from ..device import Device, DeviceError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help="beamgyro: design and nonlinear dynamics of beam - rigid body MEMS gyroscopes.",
+)
+device_app = typer.Typer(no_args_is_help=True, help="Device files.")
+app.add_typer(device_app, name="device")
+
+console = Console()
+err_console = Console(stderr=True)
+
+
+class AxisChoice(StrEnum):
+    drive = "drive"
+    sense = "sense"
+
+
+class StaticMethod(StrEnum):
+    exact = "exact"
+    single_mode = "single-mode"
+
+
+DeviceOpt = Annotated[
+    Path | None,
+    typer.Option("--device", "-d", help="Device TOML file (default: the thesis device)."),
+]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print machine-readable JSON.")]
+
+
+def load_device(path: Path | None) -> Device:
+    """The device from ``path``, or :meth:`Device.thesis` when None."""
+    return Device.thesis() if path is None else Device.from_toml(path)
+
+
+def _clean(obj: Any) -> Any:
+    """Make ``obj`` strict-JSON: NaN/inf -> None, numpy scalars/arrays -> Python."""
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_clean(v) for v in obj]
+    if hasattr(obj, "tolist"):
+        return _clean(obj.tolist())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def emit_json(data: dict) -> None:
+    """Print ``data`` as strict JSON on stdout."""
+    sys.stdout.write(json.dumps(_clean(data), indent=2) + "\n")
+
+
+def friendly_errors(func: Callable) -> Callable:
+    """Turn DeviceError (bad input) into one line on stderr and exit status 2."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return func(*args, **kwargs)
+        except DeviceError as exc:
+            err_console.print(f"error: {exc}", markup=False, highlight=False, soft_wrap=True)
+            raise typer.Exit(code=2) from None
+
+    return wrapper
+
+
+def print_table(title: str, rows: dict[str, Any]) -> None:
+    """Print a two-column rich table."""
+    t = Table(title=title, show_header=False)
+    t.add_column("quantity", style="bold")
+    t.add_column("value")
+    for k, v in rows.items():
+        if isinstance(v, float):
+            v = f"{v:.7g}"
+        elif isinstance(v, list):
+            v = ", ".join(f"{x:.7g}" if isinstance(x, float) else str(x) for x in v)
+        t.add_row(k, str(v))
+    console.print(t)
+
+

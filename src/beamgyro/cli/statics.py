@@ -1,0 +1,102 @@
+"""CLI commands of the foundation: device files, modes, statics, pull-in, report, reproduce."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..device import Device, DeviceError
+from .common import (
+    AxisChoice,
+    DeviceOpt,
+    JsonOpt,
+    StaticMethod,
+    app,
+    console,
+    device_app,
+    emit_json,
+    friendly_errors,
+    load_device,
+    print_table,
+)
+
+
+@device_app.command("init")
+@friendly_errors
+def device_init(
+    path: Annotated[Path, typer.Argument(help="Where to write the file.")] = Path("device.toml"),
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
+) -> None:
+    """Write the reference (thesis) device file for editing."""
+    if path.exists() and not force:
+        raise DeviceError(f"path = {str(path)!r}: file exists (use --force to overwrite)")
+    Device.thesis().save_toml(path)
+    console.print(f"wrote {path}")
+
+
+@app.command()
+@friendly_errors
+def modes(
+    axis: Annotated[AxisChoice, typer.Option(help="drive (w, z) or sense (v, y).")] =
+    AxisChoice.drive,
+    dc: Annotated[float | None, typer.Option(help="DC voltage [V] (default: 0 V, unloaded).")] =
+    None,
+    count: Annotated[int, typer.Option(help="Number of modes.")] = 3,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Exact natural frequencies of one axis, linearised about the static equilibrium."""
+    from ..modes import natural_frequencies
+
+    res = natural_frequencies(load_device(device), axis.value, count, 0.0 if dc is None else dc)
+    if as_json:
+        emit_json(res.to_dict())
+    else:
+        print_table(f"{axis.value} modes", res.to_dict())
+    if not res.success:
+        raise typer.Exit(code=1)
+
+
+@app.command()
+@friendly_errors
+def static(
+    dc: Annotated[float, typer.Option(help="DC voltage [V].")],
+    axis: Annotated[AxisChoice, typer.Option(help="drive or sense.")] = AxisChoice.drive,
+    rate: Annotated[float, typer.Option(help="Rotation rate [deg/s].")] = 0.0,
+    method: Annotated[StaticMethod, typer.Option(help="exact or single-mode.")] =
+    StaticMethod.exact,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Static deflection (gap fractions, stable branch) at a DC voltage."""
+    from ..statics import static_deflection
+
+    res = static_deflection(load_device(device), axis.value, dc, rate, method.value)
+    if as_json:
+        emit_json(res.to_dict())
+    else:
+        print_table(f"{axis.value} static equilibrium", res.to_dict() | {"message": res.message})
+
+
+@app.command("pull-in")
+@friendly_errors
+def pull_in_cmd(
+    axis: Annotated[AxisChoice, typer.Option(help="drive or sense.")] = AxisChoice.drive,
+    rate: Annotated[float, typer.Option(help="Rotation rate [deg/s].")] = 0.0,
+    method: Annotated[StaticMethod, typer.Option(help="exact or single-mode.")] =
+    StaticMethod.exact,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Static pull-in voltage and centre deflection."""
+    from ..statics import pull_in
+
+    res = pull_in(load_device(device), axis.value, rate, method.value)
+    if as_json:
+        emit_json(res.to_dict())
+    else:
+        print_table(f"{axis.value} static pull-in", res.to_dict())
+
+

@@ -1,0 +1,86 @@
+"""Report building blocks: sections, tables and thesis-reproduction rows."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from matplotlib.figure import Figure
+
+__all__ = ["ReproductionRow", "Section", "Table", "fmt", "rows_to_markdown"]
+
+
+def fmt(x: float, digits: int = 6) -> str:
+    """Compact number formatting for report tables."""
+    return f"{x:.{digits}g}"
+
+
+@dataclass
+class Table:
+    """A simple table: header and rows of strings."""
+
+    header: list[str]
+    rows: list[list[str]]
+
+
+@dataclass
+class Section:
+    """One report section: ordered blocks (str paragraph, Table, or (name, Figure))."""
+
+    title: str
+    blocks: list[str | Table | tuple[str, Figure]] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class ReproductionRow:
+    """One thesis number and ours."""
+
+    where: str
+    quantity: str
+    thesis: float | str
+    ours: float | str
+    unit: str
+    explanation: str = ""
+
+    @property
+    def relative_difference(self) -> float | None:
+        """(ours − thesis)/thesis, or None for non-numeric rows."""
+        if isinstance(self.thesis, int | float) and isinstance(self.ours, int | float):
+            if self.thesis == 0 or not math.isfinite(self.ours):
+                return None
+            return (self.ours - self.thesis) / abs(self.thesis)
+        return None
+
+    def to_dict(self) -> dict:
+        """JSON-ready form."""
+        return {
+            "where": self.where,
+            "quantity": self.quantity,
+            "thesis": self.thesis,
+            "ours": self.ours,
+            "unit": self.unit,
+            "relative_difference": self.relative_difference,
+            "explanation": self.explanation,
+        }
+
+
+def _fmt(value: float | str) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+def rows_to_markdown(rows: list[ReproductionRow]) -> str:
+    """Markdown table of reproduction rows."""
+    out = [
+        "| where | quantity | thesis | ours | unit | rel. diff. | explanation |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        rd = r.relative_difference
+        rd_s = "—" if rd is None else f"{100 * rd:+.4f} %"
+        out.append(
+            f"| {r.where} | {r.quantity} | {_fmt(r.thesis)} | {_fmt(r.ours)} | {r.unit} | "
+            f"{rd_s} | {r.explanation} |"
+        )
+    return "\n".join(out)
