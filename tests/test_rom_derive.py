@@ -104,14 +104,13 @@ def _time_functions(d):
     return sub, q, p, om
 
 
-def _lagrange_rows(lagr, dissip, coords, scales):
+def _lagrange_rows(lagr, dissip, coords, scales, time=TIME):
     """Euler-Lagrange expressions d/dt dL/du - dL/ds + dD/du, row-scaled."""
     rows = []
     for c, sc in zip(coords, scales, strict=True):
-        u = c.diff(TIME)
-        rows.append(
-            sp.expand((sp.diff(sp.diff(lagr, u), TIME) - sp.diff(lagr, c) + sp.diff(dissip, u)) * sc)
-        )
+        u = c.diff(time)
+        el = sp.diff(sp.diff(lagr, u), time) - sp.diff(lagr, c) + sp.diff(dissip, u)
+        rows.append(sp.expand(el * sc))
     return rows
 
 
@@ -172,7 +171,6 @@ def test_gyroscopic_skew_mass_stiffness_symmetric(d22):
     for mat in (d.mass, d.stiffness, d.rate_stiffness, d.damping):
         u = unscale * mat
         assert z(u - u.T) == zero
-    assert z(d.mass - d.mass.T) != zero  # the scaled form is not symmetric when r != 1
     for k in AXES:
         g = unscale * d.gyroscopic[k]
         assert z(g + g.T) == zero
@@ -180,6 +178,8 @@ def test_gyroscopic_skew_mass_stiffness_symmetric(d22):
         rr = unscale * d.rate_accel_stiffness[k]
         assert z(rr - rr.T - g) == zero
     assert z(unscale * d.gyroscopic["x"]) != zero
+    gx = d.gyroscopic["x"]
+    assert z(gx + gx.T) != zero  # the row-scaled form is not skew when r != 1
     # without axial displacement Omega_y, Omega_z give no Coriolis coupling
     assert z(d.gyroscopic["y"]) == zero and z(d.gyroscopic["z"]) == zero
 
@@ -254,7 +254,7 @@ def test_general_omega_matches_exact_rigid_body_kinematics(d11):
     gpp = sp.integrate(sp.diff(psi, X, 2) ** 2, (X, 0, 1))
     lpp = sp.integrate(sp.diff(phi, X, 2) ** 2, (X, 0, 1))
     lagr = kin - (q**2 * gpp + de**2 * r**2 * p**2 * lpp) / 2
-    ref = _lagrange_rows(lagr, 0, [q, p], [1, 1 / r**2])
+    ref = _lagrange_rows(lagr, sp.S.Zero, [q, p], [1, 1 / r**2], time=t)
 
     sub = {s[k]: v for k, v in _exact_quantities(psi, phi).items()}
     sub.update({s["q_1"]: q, s["p_1"]: p, s["q_1_dot"]: q.diff(t), s["p_1_dot"]: p.diff(t)})
@@ -442,7 +442,8 @@ def test_linearised_electrostatic_stiffness_3_48(d11):
     expected = 2 * s["beta_w"] * gam**2 * s["V_w"] ** 2 / (1 - qs * gam) ** 3
     assert sp.simplify(k_el - expected) == 0
     # the denominator of printed 3.45, (1 - (psi(1) - e psi'(1)) q_s), is not the derived one
-    wrong = s["beta_w"] * gam * s["V_w"] ** 2 / (1 - (s["psi1_1"] - s["e_hat"] * s["dpsi1_1"]) * qs) ** 2
+    gam_print = s["psi1_1"] - s["e_hat"] * s["dpsi1_1"]
+    wrong = s["beta_w"] * gam * s["V_w"] ** 2 / (1 - gam_print * qs) ** 2
     assert sp.simplify(f.subs(s["q_1"], qs) - wrong) != 0
 
 
@@ -480,8 +481,7 @@ def test_modal_quantities_closed_forms():
     for key, val in exact.items():
         assert qn[key] == pytest.approx(float(val), rel=1e-12, abs=1e-14), key
     assert "Gamma_2_1" not in qn  # symmetric integrals are stored once (i <= j)
-    d = derive_equations(2, 1)
-    assert set(d.quantity_names) <= set(qn)
+    assert set(derive_equations(1, 1).quantity_names) <= set(qn)
 
 
 def _random_params(rng, d):

@@ -7,8 +7,14 @@ one module per capability; importing them registers them on ``app``.
 
 from __future__ import annotations
 
-from . import report, statics  # noqa: F401  (importing registers the commands)
+import importlib
+import pkgutil
+
 from .common import app
+
+# every module of this package registers its commands on ``app`` when imported
+for _mod in sorted(m.name for m in pkgutil.iter_modules(__path__) if m.name != "common"):
+    importlib.import_module(f"{__name__}.{_mod}")
 
 __all__ = ["app", "main"]
 

@@ -1,14 +1,22 @@
 """Matplotlib figures: one function per figure kind, grouped by capability.
 
-Each function takes result objects and returns a :class:`matplotlib.figure.Figure`.
+Each function takes result objects and returns a :class:`matplotlib.figure.Figure`. Every
+submodule's public functions (its ``__all__``) are re-exported here, e.g.
+``beamgyro.plots.static_deflection``.
 """
 
 from __future__ import annotations
+
+import importlib
+import pkgutil
 
 import matplotlib
 
 matplotlib.use("Agg")
 
-from .statics import frequency_vs_dc, static_deflection, stationary_comparison  # noqa: E402
-
-__all__ = ["frequency_vs_dc", "static_deflection", "stationary_comparison"]
+__all__: list[str] = []
+for _m in sorted(m.name for m in pkgutil.iter_modules(__path__)):
+    _mod = importlib.import_module(f"{__name__}.{_m}")
+    for _name in getattr(_mod, "__all__", []):
+        globals()[_name] = getattr(_mod, _name)
+        __all__.append(_name)

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import base64
 import html
+import importlib
 import io
+import pkgutil
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -20,7 +22,6 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from ..device import Device
-from . import statics as _statics
 from .base import ReproductionRow, Section, Table
 from .reproduction import reproduction_rows, reproduction_section
 
@@ -35,7 +36,13 @@ __all__ = [
     "reproduction_rows",
 ]
 
-TOPICS = [_statics]
+_NOT_TOPICS = {"base", "reproduction"}
+# every other module here is a capability's topic: ``SECTIONS``, ``ROWS`` and ``ORDER``
+TOPICS = sorted(
+    (importlib.import_module(f"{__name__}.{m.name}") for m in pkgutil.iter_modules(__path__)
+     if m.name not in _NOT_TOPICS),
+    key=lambda mod: getattr(mod, "ORDER", 100),
+)
 
 SECTION_BUILDERS: list[Callable[[Device], Section]] = [
     b for topic in TOPICS for b in topic.SECTIONS

@@ -122,5 +122,6 @@ def statics_modes_rows() -> list[ReproductionRow]:
 
 
 
+ORDER = 10
 SECTIONS = [summary_section, statics_section]
 ROWS = [statics_modes_rows]
