@@ -528,7 +528,9 @@ def test_numeric_coefficients_match_symbolic(d22):
     syms = d22.coordinates + d22.velocities + d22.accelerations
     values.update(dict(zip(syms, state, strict=True)))
     values.update({s["V_w"]: vw, s["V_v"]: vv})
-    ref = np.array(d22.residual.subs(values), dtype=float).reshape(-1)
+    args = sorted(d22.residual.free_symbols, key=str)
+    ref_fn = sp.lambdify(args, d22.residual, "numpy")
+    ref = np.array(ref_fn(*[values[a] for a in args]), dtype=float).reshape(-1)
     sv, uv, av = state[:4], state[4:8], state[8:]
     num = (
         c["mass"] @ av
@@ -573,8 +575,14 @@ def test_jacobi_integral_conserved(d22):
 
     values = {s[kk]: v for kk, v in {**qn, **par}.items() if kk in s}
     values.update(dict(zip(d22.omega, omega, strict=True)))
-    jac = (d22.kinetic_parts["T2"] - d22.kinetic_parts["T0"] + d22.potential).subs(values)
-    h = sp.lambdify(d22.coordinates + d22.velocities, jac, "numpy")
+    jac = d22.kinetic_parts["T2"] - d22.kinetic_parts["T0"] + d22.potential
+    state = d22.coordinates + d22.velocities
+    consts = sorted(jac.free_symbols - set(state), key=str)
+    h_fn = sp.lambdify(consts + list(state), jac, "numpy")
+    const_vals = [values[c] for c in consts]
+
+    def h(*y):
+        return h_fn(*const_vals, *y)
     y0 = np.concatenate([rng.normal(scale=0.1, size=4), rng.normal(scale=0.1, size=4)])
     sol = solve_ivp(rhs, (0.0, 30.0), y0, method="DOP853", rtol=1e-10, atol=1e-12,
                     t_eval=np.linspace(0.0, 30.0, 400))

@@ -38,7 +38,9 @@ __all__ = [
     "InstabilityBand",
     "ScaleFactor",
     "TuningResult",
+    "FrequencySweep",
     "characteristic_polynomial",
+    "frequency_sweep",
     "instability_band",
     "modal_frequencies",
     "rate_from_split",
@@ -213,21 +215,24 @@ def rate_from_split(rom, split_hz: float) -> float:
 class ScaleFactor:
     """Mechanical scale factor of the FM gyroscope.
 
+    At small rate the split obeys split² = mismatch² + (k Ω)² + O(Ω⁴) (expansion of the
+    re-derived eq. 3.66), so a matched device has split = k Ω while a mismatched one starts
+    quadratically, split ≈ mismatch + (k Ω)²/(2 mismatch).
+
     Attributes
     ----------
-    scale_factor_hz_per_deg_s : (split(Ω₀ + 1 °/s) − split(Ω₀)) / 1 °/s about Ω₀ = 0: the change
-        of the split produced by 1 °/s. For matched frequencies the split is linear in Ω and this
-        equals the small-rate slope; for mismatched frequencies the split grows as Ω² and this
-        is small.
-    split_at_1_deg_s_hz : the split at Ω = 1 °/s itself (the thesis' definition, section 3.3.4),
-        which for mismatched frequencies is dominated by the zero-rate mismatch.
-    small_rate_slope_hz_per_deg_s : d split / dΩ at Ω → 0⁺ (0 when mismatched).
+    scale_factor_hz_per_deg_s : k [Hz per deg/s], the Coriolis (matched-limit) slope of the
+        split; k² = (h₂₂/h₄ − c₂/√(c₀ h₄))/360² in the notation of
+        :class:`CharacteristicPolynomial`.
+    split_at_1_deg_s_hz : the split at Ω = 1 °/s (the thesis' definition, section 3.3.4). For
+        mismatched frequencies it is dominated by the zero-rate mismatch, not by the rate.
+    split_change_at_1_deg_s_hz : split(1 °/s) − split(0): what 1 °/s actually changes.
     mismatch_hz : split at zero rate.
     """
 
     scale_factor_hz_per_deg_s: float
     split_at_1_deg_s_hz: float
-    small_rate_slope_hz_per_deg_s: float
+    split_change_at_1_deg_s_hz: float
     mismatch_hz: float
 
     def to_dict(self) -> dict:
@@ -235,18 +240,19 @@ class ScaleFactor:
         return {
             "scale_factor_hz_per_deg_s": self.scale_factor_hz_per_deg_s,
             "split_at_1_deg_s_hz": self.split_at_1_deg_s_hz,
-            "small_rate_slope_hz_per_deg_s": self.small_rate_slope_hz_per_deg_s,
+            "split_change_at_1_deg_s_hz": self.split_change_at_1_deg_s_hz,
             "mismatch_hz": self.mismatch_hz,
         }
 
 
 def scale_factor(rom) -> ScaleFactor:
     """Scale factor (Hz per deg/s) of the modal split; see :class:`ScaleFactor`."""
+    cp = characteristic_polynomial(rom)
+    k2 = cp.h22 / cp.h4 - cp.c2 / math.sqrt(cp.c0 * cp.h4)
+    k = math.sqrt(max(k2, 0.0)) / 360.0  # nondim split per Ω̂ -> Hz per deg/s
     s0 = split_from_rate(rom, 0.0)
     s1 = split_from_rate(rom, 1.0)
-    h = 1e-3
-    slope = (split_from_rate(rom, h) - s0) / h
-    return ScaleFactor(s1 - s0, s1, slope, s0)
+    return ScaleFactor(k, s1, s1 - s0, s0)
 
 
 @dataclass(frozen=True)
@@ -320,3 +326,33 @@ def tune_drive_dc(device: Device, sense_dc: float) -> TuningResult:
 def tune_sense_dc(device: Device, drive_dc: float) -> TuningResult:
     """Sense DC voltage matching the sense frequency to the drive frequency at ``drive_dc``."""
     return _tune(device, "drive", float(drive_dc))
+
+
+@dataclass(frozen=True)
+class FrequencySweep:
+    """Rotating-frame modal frequencies [Hz] over a range of rates [deg/s] (Figs. 3.4-3.8).
+
+    ``max_real`` is the largest real part of the eigenvalues (nondimensional; > 0 inside the
+    instability band, Fig. 3.5(d)).
+    """
+
+    rate_deg_s: np.ndarray
+    lower_hz: np.ndarray
+    upper_hz: np.ndarray
+    split_hz: np.ndarray
+    max_real: np.ndarray
+
+
+def frequency_sweep(rom, rates_deg_s: np.ndarray) -> FrequencySweep:
+    """Modal frequencies and the largest eigenvalue real part for each rate."""
+    rates = np.asarray(rates_deg_s, dtype=float)
+    lo, hi, re = [], [], []
+    for r in rates:
+        res = modal_frequencies(rom, float(r))
+        m, g, k = _linear(rom, rom.groups.rate_hat_from_deg_s(float(r)))
+        lam = _qep_frequencies(m, rom.groups.rate_hat_from_deg_s(float(r)) * g, k)
+        lo.append(res.lower_hz)
+        hi.append(res.upper_hz)
+        re.append(float(np.max(lam.real)))
+    lo_a, hi_a = np.array(lo), np.array(hi)
+    return FrequencySweep(rates, lo_a, hi_a, hi_a - lo_a, np.array(re))

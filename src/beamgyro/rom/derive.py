@@ -502,44 +502,58 @@ def derive_equations(n_drive: int = 1, n_sense: int = 1) -> DerivedEquations:
     coords = q + p
     vels = qd + pd
     accs = qdd + pdd
+    row_scale = tuple([sp.S.One] * n_drive + [1 / r**2] * n_sense)
+    # Polynomial arithmetic in the state/rate generators keeps the differentiation cheap.
+    gens = coords + vels + accs + omega + omega_dot
+    t_poly = sp.Poly(kinetic, *gens)
+    u_poly = sp.Poly(potential, *gens)
+    d_poly = sp.Poly(dissipation, *gens)
     dt_pairs = list(zip(coords, vels, strict=True)) + list(zip(vels, accs, strict=True))
     dt_pairs += list(zip(omega, omega_dot, strict=True))
-    row_scale = tuple([sp.S.One] * n_drive + [1 / r**2] * n_sense)
-    rows = []
-    el_rows = []
+    rate_polys = {var: sp.Poly(rate, *gens) for var, rate in dt_pairs}
+    struct_rows: list[sp.Poly] = []
+    el_rows: list[sp.Expr] = []
     for s, u, scale in zip(coords, vels, row_scale, strict=True):
-        structural = (
-            _chain_dt(sp.diff(kinetic, u), dt_pairs)
-            - sp.diff(kinetic, s)
-            + sp.diff(potential, s)
-            + sp.diff(dissipation, u)
-        )
-        f_el = sp.factor(sp.diff(coenergy, s) * scale)
-        rows.append(sp.expand(structural * scale))
-        el_rows.append(f_el)
-    residual = sp.ImmutableMatrix([a - b for a, b in zip(rows, el_rows, strict=True)])
+        dt_du = t_poly.diff(u)
+        ddt = sum((dt_du.diff(var) * rate_polys[var] for var, _ in dt_pairs),
+                  sp.Poly(0, *gens))
+        struct_rows.append(ddt - t_poly.diff(s) + u_poly.diff(s) + d_poly.diff(u))
+        el_rows.append(sp.factor(sp.diff(coenergy, s) * scale))
 
-    # ---- structured pieces by differentiation ---------------------------------------------------
-    zero_rates = {**{o: 0 for o in omega}, **{o: 0 for o in omega_dot}}
-    zero_volt = {v_w: 0, v_v: 0}
-    zero_state = {**{s: 0 for s in coords + vels + accs}}
-    struct = residual.subs(zero_volt)  # structural part (V = 0)
-    mass = sp.ImmutableMatrix(residual.jacobian(accs))
-    jac_u = struct.jacobian(vels)
-    damping = sp.ImmutableMatrix(jac_u.subs(zero_rates))
-    gyroscopic = {k: sp.ImmutableMatrix(jac_u.diff(o)) for k, o in zip(AXES, omega, strict=True)}
-    jac_s = struct.jacobian(coords)
-    stiffness = sp.ImmutableMatrix(jac_s.subs(zero_rates))
-    rate_stiffness = sp.ImmutableMatrix(
-        (jac_s.subs({o: 0 for o in omega_dot}) - stiffness).applyfunc(sp.expand)
-    )
-    rate_accel = {
-        k: sp.ImmutableMatrix(jac_s.diff(o)) for k, o in zip(AXES, omega_dot, strict=True)
+    def as_matrix(polys: Sequence[Sequence[sp.Poly]]) -> sp.ImmutableMatrix:
+        return sp.ImmutableMatrix([
+            [sp.expand(pl.as_expr() * sc) for pl in row]
+            for row, sc in zip(polys, row_scale, strict=True)
+        ])
+
+    residual = sp.ImmutableMatrix([
+        sp.expand(pl.as_expr() * sc) - fe
+        for pl, sc, fe in zip(struct_rows, row_scale, el_rows, strict=True)
+    ])
+
+    # ---- structured pieces by differentiation of the (structural) residual rows ----------------
+    def expr_at_zero(pl: sp.Poly, variables: Sequence[sp.Symbol]) -> sp.Poly:
+        return sp.Poly(pl.as_expr().subs({v: 0 for v in variables}), *gens)
+
+    rates_all = omega + omega_dot
+    mass = as_matrix([[row.diff(a) for a in accs] for row in struct_rows])
+    jac_u = [[row.diff(u) for u in vels] for row in struct_rows]
+    damping = as_matrix([[expr_at_zero(e, rates_all) for e in row] for row in jac_u])
+    gyroscopic = {
+        k: as_matrix([[e.diff(o) for e in row] for row in jac_u])
+        for k, o in zip(AXES, omega, strict=True)
     }
-    rate_force = sp.ImmutableMatrix((-struct.subs(zero_state)).applyfunc(sp.expand))
-    electrostatic = sp.ImmutableMatrix(
-        (struct - residual).applyfunc(lambda e: sp.factor(sp.expand(e)))
-    )
+    jac_s = [[row.diff(c) for c in coords] for row in struct_rows]
+    stiffness = as_matrix([[expr_at_zero(e, rates_all) for e in row] for row in jac_s])
+    rate_stiffness = as_matrix([
+        [expr_at_zero(e, omega_dot) - expr_at_zero(e, rates_all) for e in row] for row in jac_s
+    ])
+    rate_accel = {
+        k: as_matrix([[e.diff(o) for e in row] for row in jac_s])
+        for k, o in zip(AXES, omega_dot, strict=True)
+    }
+    rate_force = as_matrix([[-expr_at_zero(row, coords + vels + accs)] for row in struct_rows])
+    electrostatic = sp.ImmutableMatrix(el_rows)
 
     deg_u = sp.Poly(kinetic, *vels)
     parts = {"T2": sp.S.Zero, "T1": sp.S.Zero, "T0": sp.S.Zero}

@@ -24,7 +24,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.optimize import root
 
 from ..device import Device, DeviceError
 from ..model import NondimensionalModel, nondimensionalize
@@ -239,15 +238,21 @@ class ReducedOrderModel:
         s = np.zeros(self.n_dof)
         for frac in np.linspace(0.2, 1.0, 5):
             vw, vv = frac * self.drive_dc, frac * self.sense_dc
-            sol = root(lambda z, vw=vw, vv=vv: k @ z - f_rate - self.electrostatic_force(z, vw, vv),
-                       s, jac=lambda z, vw=vw, vv=vv: k - self.electrostatic_stiffness(z, vw, vv),
-                       method="hybr", options={"xtol": 1e-14})
-            wc, vc = self.center_deflections(sol.x)
-            if not sol.success or wc >= 1.0 / 3.0 + 1e-9 or vc >= 1.0 / 3.0 + 1e-9:
+            ok = False
+            for _ in range(50):
+                res = k @ s - f_rate - self.electrostatic_force(s, vw, vv)
+                step = np.linalg.solve(k - self.electrostatic_stiffness(s, vw, vv), res)
+                s = s - step
+                wc, vc = self.center_deflections(s)
+                if not (wc < 1.0 / 3.0 + 1e-9 and vc < 1.0 / 3.0 + 1e-9):
+                    break
+                if np.max(np.abs(step)) <= 1e-15 * max(1.0, float(np.max(np.abs(s)))):
+                    ok = True
+                    break
+            if not ok:
                 raise DeviceError(
                     f"operation: no stable static equilibrium of the reduced-order model at "
                     f"V_w = {vw:g} V, V_v = {vv:g} V (beyond the single-mode pull-in)")
-            s = sol.x
         return s
 
     def linear_matrices(self, rate_hat: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

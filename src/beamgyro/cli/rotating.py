@@ -1,0 +1,130 @@
+"""CLI commands of the rotating-frame / FM capability: frequencies, fm-rate, scale-factor,
+instability, tune."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..device import DeviceError
+from .common import (
+    DeviceOpt,
+    JsonOpt,
+    app,
+    console,
+    emit_json,
+    friendly_errors,
+    load_device,
+    print_table,
+)
+
+PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Write a PNG figure here.")]
+
+
+def _rom(device_path: Path | None, dc_drive: float | None = None,
+         dc_sense: float | None = None):
+    from ..rom.model import ReducedOrderModel
+
+    dev = load_device(device_path)
+    changes = {}
+    if dc_drive is not None:
+        changes["drive_dc"] = dc_drive
+    if dc_sense is not None:
+        changes["sense_dc"] = dc_sense
+    return ReducedOrderModel.from_device(dev.with_operation(**changes) if changes else dev)
+
+
+@app.command()
+@friendly_errors
+def frequencies(
+    rate: Annotated[float, typer.Option(help="Rotation rate [deg/s].")] = 0.0,
+    dc_drive: Annotated[float | None, typer.Option(help="Drive DC [V] (default: device).")] =
+    None,
+    dc_sense: Annotated[float | None, typer.Option(help="Sense DC [V] (default: device).")] =
+    None,
+    rate_max: Annotated[float | None, typer.Option(
+        help="With --plot: sweep the rate from 0 to this value [deg/s].")] = None,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+    plot: PlotOpt = None,
+) -> None:
+    """Rotating-frame modal frequencies (eq. 3.54) and the inertial-frame ones (λ ± Ω)."""
+    import numpy as np
+
+    from ..rotating import frequency_sweep, modal_frequencies
+
+    rom = _rom(device, dc_drive, dc_sense)
+    res = modal_frequencies(rom, rate)
+    if plot is not None:
+        from .. import plots
+
+        top = rate_max if rate_max is not None else max(abs(rate), 36000.0)
+        sw = frequency_sweep(rom, np.linspace(0.0, top, 60))
+        plots.modal_frequencies_vs_rate({"modal frequencies": {"ROM": sw}}).savefig(plot,
+                                                                                   dpi=110)
+    if as_json:
+        emit_json(res.to_dict())
+    else:
+        print_table(f"modal frequencies at {rate:g} °/s", res.to_dict())
+
+
+@app.command("fm-rate")
+@friendly_errors
+def fm_rate(
+    split_hz: Annotated[float, typer.Option("--split-hz", help="Measured modal split [Hz].")],
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Rotation rate from a measured modal frequency split (FM calibration, eq. 3.66)."""
+    from ..rotating import rate_from_split
+
+    rate = rate_from_split(_rom(device), split_hz)
+    out = {"rate_deg_s": rate, "split_hz": split_hz}
+    emit_json(out) if as_json else print_table("FM rate", out)
+
+
+@app.command("scale-factor")
+@friendly_errors
+def scale_factor_cmd(device: DeviceOpt = None, as_json: JsonOpt = False) -> None:
+    """Mechanical scale factor of the modal split (Hz per deg/s)."""
+    from ..rotating import scale_factor
+
+    res = scale_factor(_rom(device)).to_dict()
+    emit_json(res) if as_json else print_table("scale factor", res)
+
+
+@app.command()
+@friendly_errors
+def instability(device: DeviceOpt = None, as_json: JsonOpt = False) -> None:
+    """Rotation-rate instability band (eqs. 3.60-3.61); null when there is none."""
+    from ..rotating import instability_band
+
+    res = instability_band(_rom(device)).to_dict()
+    emit_json(res) if as_json else print_table("instability band [deg/s]", res)
+
+
+@app.command()
+@friendly_errors
+def tune(
+    sense_dc: Annotated[float | None, typer.Option("--sense-dc", help="Sense DC [V]: find the "
+                                                   "drive DC that matches the frequencies.")] =
+    None,
+    drive_dc: Annotated[float | None, typer.Option("--drive-dc", help="Drive DC [V]: find the "
+                                                   "sense DC instead.")] = None,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """DC tuning: the voltage that matches the effective drive and sense frequencies."""
+    from ..rotating import tune_drive_dc, tune_sense_dc
+
+    dev = load_device(device)
+    if (sense_dc is None) == (drive_dc is None):
+        raise DeviceError("tune: give exactly one of --sense-dc or --drive-dc")
+    res = tune_drive_dc(dev, sense_dc) if sense_dc is not None else tune_sense_dc(dev, drive_dc)
+    if as_json:
+        emit_json(res.to_dict())
+    else:
+        print_table("matched DC voltages", res.to_dict())
+        console.print("frequencies matched with the exact DC-loaded eigenproblem")
