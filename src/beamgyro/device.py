@@ -24,7 +24,9 @@ electrode area is ``electrodes.length * electrodes.width`` and is independent of
 
 from __future__ import annotations
 
+import json
 import math
+import re
 import tomllib
 from pathlib import Path
 from typing import Any, ClassVar, Literal
@@ -57,27 +59,46 @@ def _parse_quantity(value: Any, unit: str, field: str) -> float:
         raise ValueError(f"{field} = {value!r}: {exc}") from None
 
 
+_NUMBER = r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:inf|nan)"
+_UNIT_TOKEN = r"[A-Za-zµμ°Ω_]+(?:\^[+-]?\d+)?"
+_UNIT = rf"(?:1\s*/\s*)?{_UNIT_TOKEN}(?:\s*[*/·]?\s*{_UNIT_TOKEN})*"
+_QUANTITY_RE = re.compile(rf"^\s*(?P<num>{_NUMBER})\s*(?P<unit>{_UNIT})?\s*$")
+_SIGNIFICANT_DIGITS = 15  # parsed values are rounded so that TOML round trips are exact
+
+
 def _to_float(value: Any, unit: str) -> float:
     if isinstance(value, bool):
         raise ValueError(f"expected a quantity in {unit}, got {value!r}")
     if isinstance(value, int | float):
-        out = float(value)
-    elif isinstance(value, str):
         try:
-            q = _UREG.Quantity(value.strip())
+            out = float(value)
+        except OverflowError:
+            raise ValueError("number too large") from None
+    elif isinstance(value, str):
+        match = _QUANTITY_RE.match(value)
+        if match is None:
+            raise ValueError(
+                f"cannot parse as a quantity; write a number and a unit such as '10 um' "
+                f"(expected a quantity in {unit})"
+            )
+        unit_text = match.group("unit")
+        if unit_text and unit == "rad/s" and re.search(r"\bk?Hz\b", unit_text):
+            raise ValueError("ambiguous unit Hz for a rotation rate; use deg/s, rad/s or rpm")
+        try:
+            q = _UREG.Quantity(float(match.group("num")), unit_text or "")
         except Exception as exc:  # pint raises many exception kinds
             raise ValueError(f"cannot parse as a quantity ({exc.__class__.__name__})") from None
-        if q.dimensionless and unit != "dimensionless":
+        if not unit_text and unit != "dimensionless":
             raise ValueError(f"missing unit; expected a quantity in {unit}")
         try:
             out = float(q.to(unit).magnitude)
-        except pint.DimensionalityError:
+        except (pint.DimensionalityError, OverflowError):
             raise ValueError(f"wrong unit; expected a quantity convertible to {unit}") from None
     else:
         raise ValueError(f"expected a quantity in {unit}, got {value!r}")
     if not math.isfinite(out):
         raise ValueError("must be a finite number")
-    return out
+    return float(f"{out:.{_SIGNIFICANT_DIGITS}g}")
 
 
 class _Section(BaseModel):
@@ -318,10 +339,10 @@ class Device(BaseModel):
 
     def to_toml(self) -> str:
         """Serialise to the TOML device format with explicit units."""
-        lines = [f'name = "{self.name}"', ""]
+        lines = [f"name = {json.dumps(self.name)}", ""]
 
         def q(val: float, unit: str) -> str:
-            return f'"{val:.10g} {unit}"'
+            return f'"{val:.15g} {unit}"'
 
         b = self.beam
         lines += [
@@ -367,8 +388,8 @@ class Device(BaseModel):
             f"sense_dc = {q(o.sense_dc, 'V')}",
             f"drive_ac = {q(o.drive_ac, 'V')}",
             f"rotation_rate = {q(o.rotation_rate_deg_s, 'deg/s')}",
-            f"quality_factor_drive = {o.quality_factor_drive:.10g}",
-            f"quality_factor_sense = {o.quality_factor_sense:.10g}",
+            f"quality_factor_drive = {o.quality_factor_drive:.15g}",
+            f"quality_factor_sense = {o.quality_factor_sense:.15g}",
             "",
         ]
         return "\n".join(lines)

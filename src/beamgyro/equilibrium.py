@@ -27,10 +27,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from .model import AxisParameters, NondimensionalModel
+from .device import Device, DeviceError
+from .model import AxisParameters, NondimensionalModel, nondimensionalize
 
 __all__ = [
     "StaticStructure",
+    "check_operating_point",
     "equilibrium_deflections",
     "pull_in_voltage",
     "static_structure",
@@ -141,3 +143,21 @@ def equilibrium_deflections(compliance_beta: float, voltage: float) -> tuple[flo
             u -= f / df
         out.append(float(u))
     return out[0], out[1]
+
+
+def check_operating_point(device: Device) -> None:
+    """Raise :class:`DeviceError` if an operating DC voltage is at or beyond static pull-in.
+
+    Uses the exact static pull-in at the device's rotation rate (statics.pull_in, exact).
+    """
+    groups = nondimensionalize(device)
+    op = device.operation
+    rate_hat = groups.kappa * op.rotation_rate
+    for axis, volts in (("drive", op.drive_dc), ("sense", op.sense_dc)):
+        ax = groups.axis(axis)
+        vp = pull_in_voltage(static_structure(groups, ax, rate_hat).compliance, ax.beta)
+        if volts >= vp:
+            raise DeviceError(
+                f"operation.{axis}_dc = {volts:g} V: must be below the static pull-in voltage "
+                f"{vp:.6g} V"
+            )

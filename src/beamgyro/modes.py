@@ -18,6 +18,7 @@ grid and refined with Brent's method. Shapes are normalised to ∫₀¹ ψ² = 1
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -39,10 +40,18 @@ __all__ = [
 ]
 
 
-def gauss_legendre(n: int = 200) -> tuple[np.ndarray, np.ndarray]:
-    """Gauss-Legendre nodes and weights on [0, 1]."""
+@functools.lru_cache(maxsize=8)
+def _gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
     x, w = np.polynomial.legendre.leggauss(n)
-    return 0.5 * (x + 1.0), 0.5 * w
+    x, w = 0.5 * (x + 1.0), 0.5 * w
+    x.flags.writeable = False
+    w.flags.writeable = False
+    return x, w
+
+
+def gauss_legendre(n: int = 200) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [0, 1] (cached, read-only arrays)."""
+    return _gauss_legendre(int(n))
 
 
 def _wavenumbers(omega: float, stiffness: float, rotary: float) -> tuple[float, float]:
@@ -238,12 +247,12 @@ def natural_frequencies(
         raise DeviceError(f"dc_voltage = {dc_voltage!r}: must be a finite number >= 0")
     st = static_structure(groups, ax, 0.0)
     stable, _ = equilibrium_deflections(st.compliance * ax.beta, volts)
-    if not math.isfinite(stable):
-        v_pi = pull_in_voltage(st.compliance, ax.beta)
+    v_pi = pull_in_voltage(st.compliance, ax.beta)
+    if not math.isfinite(stable) or volts >= v_pi * (1.0 - 1e-12):
         return ModesResult(axis, volts, np.array([]), np.array([]), [], float("nan"),
                            float("nan"), False,
-                           f"dc_voltage = {volts:g} V is beyond static pull-in ({v_pi:.6g} V): "
-                           "no equilibrium")
+                           f"dc_voltage = {volts:g} V is at or beyond static pull-in "
+                           f"({v_pi:.6g} V): no stable equilibrium")
     k_e = electrostatic_stiffness(ax.beta, volts, stable)
     omegas, shapes = axis_eigenproblem(groups, ax, k_e, count)
     freqs = np.array([groups.hz_from_nondim(o) for o in omegas])

@@ -26,12 +26,14 @@ import numpy as np
 from .device import Device, DeviceError
 from .equilibrium import (
     StaticStructure,
+    check_operating_point,
     equilibrium_deflections,
     pull_in_voltage,
     static_structure,
 )
 from .model import Axis, check_axis, nondimensionalize
-from .modes import gauss_legendre, natural_frequencies
+from .modes import natural_frequencies
+from .rom.derive import modal_quantities
 
 __all__ = [
     "ContactLimit",
@@ -69,14 +71,14 @@ def single_mode_compliance(device: Device, axis: Axis, rate_deg_s: float = 0.0) 
     groups = nondimensionalize(device)
     ax = groups.axis(axis)
     shape = natural_frequencies(device, axis, count=1, dc_voltage=0.0).mode_shapes[0]
-    x, w = gauss_legendre(240)
-    gamma = shape.center_value
-    stiff = ax.stiffness * float(np.sum(w * shape(x, 2) ** 2))
+    mq = modal_quantities(shape, shape, groups.eccentricity)  # ψ used as both families
+    gamma = mq["gamma_1"]
+    stiff = ax.stiffness * mq["Gammapp_1_1"]
     n_rate = (
-        float(np.sum(w * shape(x) ** 2))
-        - ax.beam_spin_inertia * float(np.sum(w * shape(x, 1) ** 2))
+        mq["Gamma_1_1"]
+        - ax.beam_spin_inertia * mq["Gammap_1_1"]
         + groups.mass_ratio * gamma**2
-        - ax.spin_inertia_difference * float(shape(1.0, 1)) ** 2
+        - ax.spin_inertia_difference * mq["dpsi1_1"] ** 2
     )
     rate_hat = groups.rate_hat_from_deg_s(rate_deg_s)
     return gamma**2 / (stiff - rate_hat**2 * n_rate)
@@ -282,17 +284,3 @@ def static_curve(
     pairs[-1] = (1.0 / 3.0, 1.0 / 3.0)
     return StaticCurve(axis, volts, pairs[:, 0], pairs[:, 1], pi.voltage_v,
                        contact_limit(device, axis, rate_deg_s))
-
-
-def check_operating_point(device: Device) -> None:
-    """Raise :class:`DeviceError` if an operating DC voltage is at or beyond static pull-in."""
-    op = device.operation
-    for axis, volts, field in (
-        ("drive", op.drive_dc, "operation.drive_dc"),
-        ("sense", op.sense_dc, "operation.sense_dc"),
-    ):
-        vp = pull_in(device, axis, op.rotation_rate_deg_s).voltage_v
-        if volts >= vp:
-            raise DeviceError(
-                f"{field} = {volts:g} V: must be below the static pull-in voltage {vp:.6g} V"
-            )

@@ -92,6 +92,8 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
+from ..modes import gauss_legendre
+
 __all__ = [
     "AXES",
     "OMEGA_PAIRS",
@@ -639,9 +641,7 @@ def modal_quantities(
         plus the conveniences ``gamma_i``, ``chi_j`` and ``e_hat``.
     """
     drive, sense = _as_list(drive_shapes), _as_list(sense_shapes)
-    nodes, weights = np.polynomial.legendre.leggauss(int(n_quad))
-    x = 0.5 * (nodes + 1.0)
-    w = 0.5 * weights
+    x, w = gauss_legendre(int(n_quad))
     one = np.array([1.0])
     fam = {"psi": drive, "phi": sense}
     vals = {

@@ -26,9 +26,9 @@ from typing import Any
 import numpy as np
 
 from ..device import Device, DeviceError
+from ..equilibrium import check_operating_point
 from ..model import NondimensionalModel, nondimensionalize
 from ..modes import ModeShape, natural_frequencies
-from ..statics import check_operating_point
 from . import derive
 
 __all__ = ["ReducedOrderModel"]
