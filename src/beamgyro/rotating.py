@@ -131,26 +131,69 @@ class FrequencyResult:
         }
 
 
+def _two_dof_omegas(mass: np.ndarray, gyro: np.ndarray, stiff: np.ndarray
+                    ) -> tuple[float, float, bool] | None:
+    """Stable closed form of the single-mode quartic (eqs. 3.64-3.65) for Ω̂-scaled G.
+
+    disc = h₂² − 4h₄c is evaluated as (m_q k_p − m_p k_q)² + 2g²(m_q k_p + m_p k_q) + g⁴
+    (g² = −G_qp G_pq already multiplied by Ω̂²), a sum of non-negative terms when both
+    stiffnesses are positive, so small splits keep their digits. Returns None when K is not
+    diagonal (then the QEP is used).
+    """
+    if abs(stiff[0, 1]) + abs(stiff[1, 0]) > 1e-14 * (abs(stiff[0, 0]) + abs(stiff[1, 1])):
+        return None
+    mq, mp = mass[0, 0], mass[1, 1]
+    kq, kp = stiff[0, 0], stiff[1, 1]
+    g2 = -gyro[0, 1] * gyro[1, 0]
+    h4 = mq * mp
+    h2 = mq * kp + mp * kq + g2
+    c = kq * kp
+    disc = (mq * kp - mp * kq) ** 2 + 2.0 * g2 * (mq * kp + mp * kq) + g2**2
+    if disc < 0:
+        return None
+    root = math.sqrt(disc)
+    w2_hi = (h2 + root) / (2.0 * h4)
+    w2_lo = 2.0 * c / (h2 + root)
+    if w2_lo <= 0 or w2_hi <= 0:
+        return (0.0, math.sqrt(max(w2_hi, 0.0)), False)
+    lo, hi = math.sqrt(w2_lo), math.sqrt(w2_hi)
+    return (lo, hi, True)
+
+
 def modal_frequencies(rom, rate_deg_s: float) -> FrequencyResult:
     """Undamped modal frequencies in the rotating frame at ``rate_deg_s`` (eq. 3.54).
 
     The two lowest (fundamental) frequencies are returned; ``inertial_hz`` are the
     pseudo-modal frequencies λ ± Ω seen from the inertial frame (eqs. 3.62-3.63). Inside the
     instability band a real positive eigenvalue appears: ``stable`` is False and the lost
-    frequency is reported as 0.
+    frequency is reported as 0. One mode per axis uses the cancellation-free closed form of
+    the quartic; more modes the quadratic eigenvalue problem.
     """
     groups = rom.groups
     rate_hat = groups.rate_hat_from_deg_s(rate_deg_s)
     m, g, k = _linear(rom, rate_hat)
-    lam = _qep_frequencies(m, rate_hat * g, k)
-    stable = bool(np.all(lam.real < 1e-9 * max(1.0, float(np.max(np.abs(lam))))))
-    omegas = np.sort(np.abs(lam.imag[lam.imag > 0]))
-    if omegas.size < 2:
-        omegas = np.concatenate([np.zeros(2 - omegas.size), omegas])
+    closed = _two_dof_omegas(m, rate_hat * g, k) if rom.n_dof == 2 else None
+    if closed is not None:
+        w_lo, w_hi, stable = closed
+        omegas = np.array([w_lo, w_hi])
+    else:
+        lam = _qep_frequencies(m, rate_hat * g, k)
+        stable = bool(np.all(lam.real < 1e-9 * max(1.0, float(np.max(np.abs(lam))))))
+        omegas = np.sort(np.abs(lam.imag[lam.imag > 0]))
+        if omegas.size < 2:
+            omegas = np.concatenate([np.zeros(2 - omegas.size), omegas])
     lo, hi = (groups.hz_from_nondim(float(w)) for w in omegas[:2])
+    split = groups.hz_from_nondim(float(omegas[1] - omegas[0]))
+    if closed is not None and stable:
+        mq, mp = m[0, 0], m[1, 1]
+        g2 = -(rate_hat * g[0, 1]) * (rate_hat * g[1, 0])
+        disc = (mq * k[1, 1] - mp * k[0, 0]) ** 2 + 2.0 * g2 * (mq * k[1, 1] + mp * k[0, 0]) \
+            + g2**2
+        # ω₂ − ω₁ = (ω₂² − ω₁²)/(ω₂ + ω₁) = √disc / (h₄ (ω₁ + ω₂)): no cancellation
+        split = groups.hz_from_nondim(math.sqrt(disc) / (mq * mp * (omegas[0] + omegas[1])))
     rate_hz = abs(rate_deg_s) / 360.0
     inertial = sorted(f for w in (lo, hi) for f in (abs(w - rate_hz), w + rate_hz))
-    return FrequencyResult(float(rate_deg_s), lo, hi, hi - lo, inertial, stable)
+    return FrequencyResult(float(rate_deg_s), lo, hi, split, inertial, stable)
 
 
 def split_from_rate(rom, rate_deg_s: float) -> float:
@@ -159,56 +202,39 @@ def split_from_rate(rom, rate_deg_s: float) -> float:
 
 
 def rate_from_split(rom, split_hz: float) -> float:
-    """Rotation rate [deg/s] from a measured modal split [Hz] (eq. 3.66 re-derived).
+    """Rotation rate [deg/s] from a measured modal split [Hz] (inverse FM calibration).
 
-    Solves s² = h₂(X)/h₄ − 2 √(c(X)/h₄) for X = Ω̂² (a quadratic after squaring) and keeps the
-    root on the physical branch (below the instability band). Raises ``DeviceError`` when the
-    split is smaller than the zero-rate mismatch (no real rate produces it).
+    The split grows monotonically with |Ω| from the zero-rate mismatch up to the instability
+    band, so the rate is the root of split(Ω) = ``split_hz`` on that interval, found by Brent's
+    method on the eigenvalue-based forward map (eq. 3.66 re-derived gives the same root in
+    closed form, split² = h₂/h₄ − 2 √(c/h₄), but loses digits to cancellation for small
+    splits). Raises ``DeviceError`` when the split is below the zero-rate mismatch or beyond the
+    largest split reachable below the band.
     """
     if not math.isfinite(split_hz) or split_hz < 0:
         raise DeviceError(f"split_hz = {split_hz!r}: must be a finite number >= 0")
-    cp = characteristic_polynomial(rom)
-    groups = rom.groups
-    s = groups.nondim_from_hz(split_hz)
-    h4 = cp.h4
-    # ((h20 + h22 X)/h4 − s²)² = 4 (c0 + c2 X + c4 X²)/h4
-    a0 = cp.h20 / h4 - s**2
-    a1 = cp.h22 / h4
-    quad = [a1**2 - 4 * cp.c4 / h4, 2 * a0 * a1 - 4 * cp.c2 / h4, a0**2 - 4 * cp.c0 / h4]
-    roots = np.roots(quad) if abs(quad[0]) > 1e-300 else np.array([-quad[2] / quad[1]])
     split0 = split_from_rate(rom, 0.0)
     if split_hz < split0 * (1 - 1e-12):
         raise DeviceError(
             f"split_hz = {split_hz:g}: below the zero-rate mismatch {split0:.6g} Hz; no rate "
             "produces it"
         )
-    cands = []
-    for x in roots:
-        if abs(x.imag) > 1e-12 * max(1.0, abs(x.real)):
-            continue
-        x = float(x.real)
-        if x < -1e-18:
-            continue
-        x = max(x, 0.0)
-        lhs = a0 + a1 * x
-        if lhs < -1e-12 * max(1.0, abs(a0)):
-            continue  # spurious root introduced by squaring
-        cands.append(x)
-    if not cands:
-        raise DeviceError(f"split_hz = {split_hz:g}: no rotation rate below the instability band")
-    rate = groups.rate_deg_s_from_hat(math.sqrt(min(cands)))
-    # polish the closed form (which loses digits to cancellation) with secant steps on the
-    # forward map split(Ω) = split_hz
-    if rate > 0:
-        r0, r1 = rate, rate * (1 + 1e-6)
-        f0, f1 = split_from_rate(rom, r0) - split_hz, split_from_rate(rom, r1) - split_hz
-        for _ in range(4):
-            if f1 == f0:
-                break
-            r0, r1 = r1, r1 - f1 * (r1 - r0) / (f1 - f0)
-            f0, f1 = f1, split_from_rate(rom, r1) - split_hz
-        rate = r1
-    return rate
+    if split_hz <= split0:
+        return 0.0
+    band = instability_band(rom)
+    top = band.lower_rate_deg_s if band.lower_rate_deg_s is not None else 1e9
+    top *= 1 - 1e-9
+    # bracket: grow from a Coriolis-slope estimate
+    k = scale_factor(rom).scale_factor_hz_per_deg_s
+    hi = min(top, 2.0 * split_hz / k if k > 0 else top)
+    while split_from_rate(rom, hi) < split_hz and hi < top:
+        hi = min(top, 4.0 * hi)
+    if split_from_rate(rom, hi) < split_hz:
+        raise DeviceError(
+            f"split_hz = {split_hz:g}: larger than any split below the instability band"
+        )
+    return float(brentq(lambda r: split_from_rate(rom, r) - split_hz, 0.0, hi,
+                        xtol=1e-14, rtol=4 * np.finfo(float).eps, maxiter=200))
 
 
 @dataclass(frozen=True)
@@ -269,15 +295,26 @@ class InstabilityBand:
 
 
 def instability_band(rom) -> InstabilityBand:
-    """Onset and end of the rotation-rate instability (eq. 3.61, re-derived)."""
-    cp = characteristic_polynomial(rom)
-    roots = np.roots([cp.c4, cp.c2, cp.c0]) if cp.c4 != 0 else np.roots([cp.c2, cp.c0])
-    xs = sorted(float(r.real) for r in roots if abs(r.imag) < 1e-12 * abs(r) and r.real > 0)
-    if len(xs) < 2:
+    """Onset and end of the rotation-rate instability (eqs. 3.60-3.61, re-derived).
+
+    For one mode per axis c(Ω̂) = k_q(Ω̂) k_p(Ω̂) with k(Ω̂) = k − Ω̂² N, so the band is bounded
+    by Ω̂² = k_q/N_q and k_p/N_p; it is empty (None) when the two coincide (symmetric device)
+    or when an axis never softens (N ≤ 0).
+    """
+    if rom.n_dof != 2:
+        raise DeviceError(f"n_modes = {rom.n_dof}: the band formula needs one mode per axis")
+    _, _, k0 = _linear(rom, 0.0)
+    _, _, k1 = _linear(rom, 1.0)
+    n = np.diag(k0 - k1)
+    k = np.diag(k0)
+    if np.any(n <= 0):
+        return InstabilityBand(None, None)
+    x1, x2 = sorted(k / n)
+    if x2 - x1 <= 1e-9 * x2:
         return InstabilityBand(None, None)
     g = rom.groups
-    return InstabilityBand(g.rate_deg_s_from_hat(math.sqrt(xs[0])),
-                           g.rate_deg_s_from_hat(math.sqrt(xs[1])))
+    return InstabilityBand(g.rate_deg_s_from_hat(math.sqrt(x1)),
+                           g.rate_deg_s_from_hat(math.sqrt(x2)))
 
 
 @dataclass(frozen=True)

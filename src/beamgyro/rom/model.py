@@ -211,15 +211,23 @@ class ReducedOrderModel:
         jac[n:, n:] = -minv @ (self.damping + self.rate_hat * self.gyroscopic)
         return jac
 
-    def contact_events(self) -> tuple:
-        """solve_ivp events: 1 − w_c and 1 − v_c (terminal, crossing downward)."""
+    def contact_events(self, threshold: float = 1.0 - 1e-6) -> tuple:
+        """solve_ivp events for pull-in: ``threshold`` − w_c and ``threshold`` − v_c.
+
+        Terminal, crossing downward. The electrostatic force is singular at w_c = 1, so no
+        integrator reaches the gap itself; a threshold just below it marks the runaway (the
+        remaining time to the gap is negligible). Pass the physical contact limit of
+        :func:`beamgyro.statics.contact_limit` to stop when the body's far end touches instead.
+        """
+        if not 0.0 < threshold <= 1.0:
+            raise DeviceError(f"threshold = {threshold!r}: must be in (0, 1]")
         n, nd = self.n_dof, self.n_drive
 
         def drive_contact(t: float, x: np.ndarray, *args: Any) -> float:
-            return 1.0 - float(self.gamma @ x[:nd])
+            return threshold - float(self.gamma @ x[:nd])
 
         def sense_contact(t: float, x: np.ndarray, *args: Any) -> float:
-            return 1.0 - float(self.chi @ x[nd:n])
+            return threshold - float(self.chi @ x[nd:n])
 
         for ev in (drive_contact, sense_contact):
             ev.terminal = True  # type: ignore[attr-defined]
