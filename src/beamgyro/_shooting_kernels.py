@@ -14,7 +14,8 @@ thesis eq. 1.6's monodromy at τ = 2π) and the sensitivity S = ∂x/∂p to one
 
 Exact electrostatic force at the body centre (the one place for it is
 ``ReducedOrderModel.electrostatic_force``; the kernel receives its coefficients):
-f_el,q = β_w V_w² γ/(1 − γ·q)², f_el,p = β_v V_v² χ/(1 − χ·p)², V_w = V_DC + V_AC cos τ.
+f_el,q = β_w V_w² γ/(1 − γ·q)², f_el,p = β_v V_v² χ/(1 − χ·p)², V_w = V_DC + V_AC cos τ
+(optionally without the V_AC² cos² τ part of V_w², see ``par``).
 
 Integration: fixed-step explicit Runge-Kutta of order 8 (the 12-stage Dormand-Prince 8(5,3)
 tableau of SciPy's DOP853, used here without step control): the fixed step keeps P(x) smooth in
@@ -65,8 +66,9 @@ def _deriv(tau, y, dy, mk, mc, mf, mg, mh, gamma, chi, par, pidx, variational):
     if dw <= 0.0 or dv <= 0.0:
         return False
     cs = math.cos(tau)
-    vw = vdc + vac * cs
-    aw = bw * vw * vw / (dw * dw)
+    vac_cs = vac * cs
+    vw2 = vdc * vdc + 2.0 * vdc * vac_cs + par[6] * vac_cs * vac_cs  # V_w² (par[6] = 1: exact)
+    aw = bw * vw2 / (dw * dw)
     av = bv * vv * vv / (dv * dv)
     # state
     for i in range(n):
@@ -112,7 +114,7 @@ def _deriv(tau, y, dy, mk, mc, mf, mg, mh, gamma, chi, par, pidx, variational):
         for i in range(nn):
             dy[soff + i] -= dy[i] * inv
     else:  # p = V_AC: ∂g/∂V_AC = (0, 2 β_w V_w cos τ γ/(1-w_c)² M⁻¹...)/ω
-        daw = 2.0 * bw * vw * cs / (dw * dw)
+        daw = bw * (2.0 * vdc * cs + 2.0 * par[6] * vac_cs * cs) / (dw * dw)
         for i in range(n):
             dy[soff + n + i] += daw * mg[i] * inv
     return True
@@ -129,7 +131,10 @@ def integrate_period(x0, mk, mc, mf, mg, mh, gamma, chi, par, pidx, n_steps, var
     mk, mc : (n, n) M⁻¹K_eff and M⁻¹C_eff (C_eff = C + Ω̂ G).
     mf, mg, mh : (n,) M⁻¹f_rate, M⁻¹[γ; 0], M⁻¹[0; χ].
     gamma, chi : body-centre factors.
-    par : (β_w, β_v, V_DC, V_AC, V_v, Ω̂_e).
+    par : (β_w, β_v, V_DC, V_AC, V_v, Ω̂_e, k₂, threshold):
+        V_w² = V_DC² + 2 V_DC V_AC cos τ + k₂ V_AC² cos² τ (k₂ = 1 exact; k₂ = 0 drops the
+        V_AC² term, the reading that reproduces thesis ch. 5),
+        contact threshold (w_c or v_c at a step point ≥ it counts as contact; ≤ 1).
     pidx : 0 sensitivity to Ω̂_e, 1 to V_AC.
     n_steps : steps per period.
     variational : integrate Φ and S as well.
@@ -138,7 +143,7 @@ def integrate_period(x0, mk, mc, mf, mg, mh, gamma, chi, par, pidx, n_steps, var
     Returns
     -------
     y : augmented state at τ = 2π (x, Φ row-major, S), or at the step of failure.
-    status : STATUS_OK, STATUS_CONTACT (w_c or v_c reached 1), STATUS_NONFINITE.
+    status : STATUS_OK, STATUS_CONTACT (w_c or v_c reached the threshold), STATUS_NONFINITE.
     traj, dtraj : (n_steps + 1, 2n) states and dx/dτ at τ_k = 2πk/n_steps (empty unless store).
     extremes : (max w_c, min w_c, max v_c, min v_c) over the step points.
     """
@@ -178,7 +183,7 @@ def integrate_period(x0, mk, mc, mf, mg, mh, gamma, chi, par, pidx, n_steps, var
             vc += chi[j] * y[nd + j]
         if not (math.isfinite(wc) and math.isfinite(vc)):
             return y, STATUS_NONFINITE, traj, dtraj, ext
-        if wc >= 1.0 or vc >= 1.0:
+        if wc >= par[7] or vc >= par[7]:
             return y, STATUS_CONTACT, traj, dtraj, ext
         ext[0] = max(ext[0], wc)
         ext[1] = min(ext[1], wc)

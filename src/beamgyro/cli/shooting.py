@@ -1,0 +1,107 @@
+"""CLI command of the shooting capability: ``orbit`` (periodic orbits + Floquet multipliers).
+
+The ``frequency-response`` / ``force-response`` commands with ``--method shooting`` live in
+``cli/response.py`` and call :func:`beamgyro.shooting.frequency_response` /
+:func:`beamgyro.shooting.force_response`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..device import DeviceError
+from .common import DeviceOpt, JsonOpt, app, console, emit_json, friendly_errors, load_device
+
+PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Write a PNG figure here.")]
+
+
+def _parse_initial(text: str) -> list[float]:
+    try:
+        vals = [float(v) for v in text.replace(" ", "").split(",") if v != ""]
+    except ValueError:
+        raise DeviceError(f"initial = {text!r}: must be four numbers x1,x2,x3,x4") from None
+    if len(vals) != 4:
+        raise DeviceError(f"initial = {text!r}: must be four numbers x1,x2,x3,x4")
+    return vals
+
+
+@app.command("orbit")
+@friendly_errors
+def orbit_cmd(
+    sigma: Annotated[float, typer.Option(
+        "--sigma", help="Detuning σ [Hz] from the effective drive frequency f_q of the ROM's "
+        "linearisation: forcing at f_q + σ.")],
+    vac: Annotated[float | None, typer.Option(
+        "--vac", help="AC drive amplitude V_AC [V] (default: the device's).")] = None,
+    initial: Annotated[str | None, typer.Option(
+        "--initial", help="Initial guess 'x1,x2,x3,x4' = (w_c, dw_c/dt̂, v_c, dv_c/dt̂) at "
+        "forcing phase 0: body-centre displacements as gap fractions, velocities in "
+        "NONDIMENSIONAL time t̂ = t/κ (as in thesis §5.6.2). Without it every periodic orbit on "
+        "the frequency-response branch at σ is returned.")] = None,
+    dc_drive: Annotated[float | None, typer.Option(
+        help="Drive DC V_w [V] (default: device).")] = None,
+    dc_sense: Annotated[float | None, typer.Option(
+        help="Sense DC V_v [V] (default: device).")] = None,
+    rate: Annotated[float | None, typer.Option(
+        help="Rotation rate in deg/s (default: device).")] = None,
+    method: Annotated[str, typer.Option(
+        help="'compiled' (numba, fast) or 'scipy' (plain reference path, slow).")] = "compiled",
+    ac_squared: Annotated[bool, typer.Option(
+        "--ac-squared/--no-ac-squared",
+        help="Keep the V_AC² term of the electrostatic force (exact model, default); "
+        "--no-ac-squared is the reading that reproduces the thesis' chapter-5 numbers.")] = True,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+    plot: PlotOpt = None,
+) -> None:
+    """Periodic orbits of the full ROM at (σ, V_AC) by shooting, with Floquet multipliers.
+
+    JSON: an "orbits" list; each orbit has "stable", "multipliers" (pairs re, im),
+    "drive_max", "sense_max", "t" (nondimensional time), "drive" (w_c), "sense" (v_c), ...
+    """
+    from ..rom.model import ReducedOrderModel
+    from ..shooting import periodic_orbits
+
+    if method not in ("compiled", "scipy"):
+        raise DeviceError(f"method = {method!r}: must be 'compiled' or 'scipy'")
+    dev = load_device(device)
+    changes = {}
+    if dc_drive is not None:
+        changes["drive_dc"] = dc_drive
+    if dc_sense is not None:
+        changes["sense_dc"] = dc_sense
+    if rate is not None:
+        changes["rotation_rate"] = f"{rate} deg/s"
+    if vac is not None:
+        changes["drive_ac"] = vac
+    rom = ReducedOrderModel.from_device(dev.with_operation(**changes) if changes else dev)
+    init = _parse_initial(initial) if initial is not None else None
+    res = periodic_orbits(rom, sigma, rom.drive_ac, initial_center=init, method=method,
+                          ac_squared=ac_squared)
+    if plot is not None:
+        from .. import plots
+
+        fig = plots.orbit_portraits({f"σ = {sigma:g} Hz, V_AC = {rom.drive_ac:g} V":
+                                     res.orbits}, ncols=1)
+        fig.savefig(plot, dpi=110)
+    if as_json:
+        emit_json(res.to_dict())
+    else:
+        from rich.table import Table
+
+        t = Table(title=f"periodic orbits at σ = {sigma:g} Hz, V_AC = {rom.drive_ac:g} V")
+        for col in ("#", "stable", "w_c max", "w_c (max−min)/2", "v_c max", "max |μ|"):
+            t.add_column(col)
+        t.add_column("Floquet multipliers", overflow="fold")
+        for i, o in enumerate(res.orbits):
+            mus = ", ".join(f"{m.real:.5f}{m.imag:+.5f}i" for m in o.multipliers)
+            t.add_row(str(i), "yes" if o.stable else "no", f"{o.drive_max:.5f}",
+                      f"{o.drive_dynamic_amplitude:.5f}", f"{o.sense_max:.6f}",
+                      f"{o.multipliers_abs_max:.6f}", mus)
+        console.print(t)
+        console.print(res.message, markup=False, highlight=False)
+    if not res.success:
+        raise typer.Exit(code=1)
