@@ -1,0 +1,200 @@
+"""CLI: ``frequency-response`` and ``force-response`` (perturbation or shooting method)."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.table import Table
+
+from .common import (
+    DeviceOpt,
+    JsonOpt,
+    app,
+    console,
+    emit_json,
+    err_console,
+    friendly_errors,
+    load_device,
+    print_table,
+)
+
+
+class ResponseMethod(StrEnum):
+    perturbation = "perturbation"
+    shooting = "shooting"
+
+
+MethodOpt = Annotated[ResponseMethod, typer.Option(
+    "--method", help="perturbation (multiple scales, ch. 4) or shooting (full ROM, ch. 5).")]
+RateOpt = Annotated[float | None, typer.Option("--rate", help="Rotation rate [deg/s].")]
+DriveDcOpt = Annotated[float | None, typer.Option("--drive-dc", help="Drive DC voltage [V].")]
+SenseDcOpt = Annotated[float | None, typer.Option("--sense-dc", help="Sense DC voltage [V].")]
+QOpt = Annotated[float | None, typer.Option(
+    "--quality-factor", help="Quality factor of both axes.")]
+PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Write a PNG figure here.")]
+
+
+def _rom(device: Path | None, rate: float | None, drive_dc: float | None,
+         sense_dc: float | None, q: float | None) -> tuple[Any, Any]:
+    from ..rom.model import ReducedOrderModel
+
+    dev = load_device(device)
+    changes: dict[str, Any] = {}
+    if rate is not None:
+        changes["rotation_rate"] = f"{rate} deg/s"
+    if drive_dc is not None:
+        changes["drive_dc"] = drive_dc
+    if sense_dc is not None:
+        changes["sense_dc"] = sense_dc
+    if q is not None:
+        changes["quality_factor_drive"] = q
+        changes["quality_factor_sense"] = q
+    if changes:
+        dev = dev.with_operation(**changes)
+    return dev, ReducedOrderModel.from_device(dev)
+
+
+def _engine(method: ResponseMethod, name: str) -> Any:
+    """The response function of the method; shooting is imported lazily (exit 2 if absent)."""
+    if method is ResponseMethod.perturbation:
+        from .. import perturbation
+
+        return getattr(perturbation, name)
+    try:
+        import importlib
+
+        return getattr(importlib.import_module("beamgyro.shooting"), name)
+    except (ImportError, AttributeError):
+        err_console.print(f"error: method = 'shooting': beamgyro.shooting.{name} is not "
+                          "available", markup=False, highlight=False, soft_wrap=True)
+        raise typer.Exit(code=2) from None
+
+
+def _progress(as_json: bool, label: str) -> tuple[Any, Any]:
+    if as_json:
+        return None, None
+    status = console.status(f"{label} ...")
+
+    def cb(i: int, p: float, u: Any) -> None:
+        status.update(f"{label}: point {i}, parameter {p:.6g}")
+
+    return status, cb
+
+
+def _print(res: Any) -> None:
+    pname = res.branches[0].parameter_name if res.branches else "parameter"
+    peak_d = max((float(b.drive_amplitude.max()) for b in res.branches if b.parameter.size),
+                 default=float("nan"))
+    peak_s = max((float(b.sense_amplitude.max()) for b in res.branches if b.parameter.size),
+                 default=float("nan"))
+    print_table(f"{res.kind} ({res.method})", {
+        **{k: v for k, v in res.fixed.items()},
+        "branches": len(res.branches),
+        "points": res.n_points,
+        "largest drive amplitude [gap]": peak_d,
+        "largest sense amplitude [gap]": peak_s,
+        "success": res.success,
+        "message": res.message,
+        "seconds": res.seconds,
+    })
+    if res.folds:
+        t = Table(title="folds (jump points)")
+        for h in (pname, "drive amplitude [gap]", "sense amplitude [gap]"):
+            t.add_column(h)
+        for f in res.folds:
+            t.add_row(f"{f.parameter:.6g}", f"{f.drive_amplitude:.6g}",
+                      f"{f.sense_amplitude:.6g}")
+        console.print(t)
+
+
+def _finish(res: Any, dev: Any, as_json: bool, plot: Path | None) -> None:
+    if plot is not None:
+        import matplotlib.pyplot as plt
+
+        from .. import plots
+
+        fig = plots.response_curves(res, device=dev)
+        fig.savefig(plot, dpi=120)
+        plt.close(fig)
+    if as_json:
+        emit_json(res.to_dict())
+    else:
+        _print(res)
+        if plot is not None:
+            console.print(f"wrote {plot}")
+    if not res.success:
+        raise typer.Exit(code=1)
+
+
+@app.command("frequency-response")
+@friendly_errors
+def frequency_response_cmd(
+    method: MethodOpt = ResponseMethod.perturbation,
+    vac: Annotated[float | None, typer.Option(help="AC drive amplitude [V].")] = None,
+    sigma_min: Annotated[float | None, typer.Option(
+        "--sigma-min", help="Lowest detuning from the effective drive frequency [Hz].")] = None,
+    sigma_max: Annotated[float | None, typer.Option(
+        "--sigma-max", help="Highest detuning [Hz].")] = None,
+    rate: RateOpt = None,
+    drive_dc: DriveDcOpt = None,
+    sense_dc: SenseDcOpt = None,
+    quality_factor: QOpt = None,
+    device: DeviceOpt = None,
+    plot: PlotOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Frequency-response (σ swept): all branches, stability and folds; amplitudes in gaps."""
+    fn = _engine(method, "frequency_response")
+    dev, rom = _rom(device, rate, drive_dc, sense_dc, quality_factor)
+    window = None
+    if sigma_min is not None or sigma_max is not None or method is ResponseMethod.shooting:
+        from ..perturbation import default_sigma_range
+
+        lo, hi = default_sigma_range(rom, vac)
+        window = (lo if sigma_min is None else sigma_min, hi if sigma_max is None else sigma_max)
+    status, cb = _progress(as_json, "frequency-response")
+    if status is not None:
+        with status:
+            res = fn(rom, vac=vac, sigma_hz=window, progress=cb)
+    else:
+        res = fn(rom, vac=vac, sigma_hz=window, progress=cb)
+    _finish(res, dev, as_json, plot)
+
+
+@app.command("force-response")
+@friendly_errors
+def force_response_cmd(
+    sigma: Annotated[float, typer.Option(
+        "--sigma", help="Detuning from the effective drive frequency [Hz].")],
+    method: MethodOpt = ResponseMethod.perturbation,
+    vac_max: Annotated[float | None, typer.Option(
+        "--vac-max", help="Largest AC voltage [V] (default: beyond the last fold).")] = None,
+    vac_min: Annotated[float, typer.Option("--vac-min", help="Smallest AC voltage [V].")] = 0.0,
+    rate: RateOpt = None,
+    drive_dc: DriveDcOpt = None,
+    sense_dc: SenseDcOpt = None,
+    quality_factor: QOpt = None,
+    device: DeviceOpt = None,
+    plot: PlotOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Force-response (V_AC swept at fixed σ): all branches, stability and fold voltages."""
+    fn = _engine(method, "force_response")
+    dev, rom = _rom(device, rate, drive_dc, sense_dc, quality_factor)
+    kwargs: dict[str, Any] = {"vac_min": vac_min}
+    if vac_max is not None:
+        kwargs["vac_max"] = vac_max
+    elif method is ResponseMethod.shooting:
+        from ..perturbation import default_vac_max
+
+        kwargs["vac_max"] = default_vac_max(rom, sigma)
+    status, cb = _progress(as_json, "force-response")
+    if status is not None:
+        with status:
+            res = fn(rom, sigma, progress=cb, **kwargs)
+    else:
+        res = fn(rom, sigma, progress=cb, **kwargs)
+    _finish(res, dev, as_json, plot)

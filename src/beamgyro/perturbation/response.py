@@ -1,0 +1,555 @@
+"""Frequency- and force-response of the slow flow: all branches, stability, folds (thesis 4.3–4.6).
+
+Every branch is traced with the one continuation engine (:func:`beamgyro.continuation.
+continue_branch`) on the Cartesian slow flow (eqs. 4.46–4.50) with its Jacobian (4.51) for
+stability. Branches are seeded and audited with *all* steady states of the slow flow, which the
+normal-form polynomial gives exactly at any σ and V_AC
+(:meth:`~beamgyro.perturbation.slow_flow.SlowFlow.steady_states`): the parameter range is
+scanned, and any steady state not lying on a traced branch (an isolated branch, or a part of
+the curve that left the range and came back) starts a new continuation in both directions.
+
+Amplitudes follow :mod:`beamgyro.response`: the largest body-centre deflection over a forcing
+period of the reconstructed second-order solution (eqs. 4.39–4.40, static part included) and
+(max − min)/2.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..continuation import continue_branch
+from ..device import DeviceError
+from ..response import ResponseBranch, ResponsePoint, ResponseResult
+from .slow_flow import SlowFlow
+
+__all__ = [
+    "MultivaluednessOnset",
+    "default_sigma_range",
+    "default_vac_max",
+    "force_response",
+    "frequency_response",
+    "multivaluedness_onset",
+    "onset_of_multivaluedness",
+]
+
+Progress = Callable[[int, float, np.ndarray], object] | None
+
+_DEFAULTS = {
+    "scan_points": 61,
+    "ds": 0.01,
+    "ds_min": 1e-9,
+    "ds_max": 0.04,
+    "max_steps": 4000,
+    "tol": 1e-11,
+    "max_branches": 8,
+    "form": "taylor",
+    "samples": 48,
+}
+
+
+def _options(options: dict[str, Any]) -> dict[str, Any]:
+    unknown = set(options) - set(_DEFAULTS)
+    if unknown:
+        name = sorted(unknown)[0]
+        raise DeviceError(f"{name} = {options[name]!r}: unknown option (known: "
+                          f"{', '.join(sorted(_DEFAULTS))})")
+    return _DEFAULTS | options
+
+
+def _finite(name: str, value: float) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise DeviceError(f"{name} = {value!r}: must be a number") from None
+    if not math.isfinite(v):
+        raise DeviceError(f"{name} = {value!r}: must be finite")
+    return v
+
+
+# ---------------------------------------------------------------------------------------
+# continuation problem
+# ---------------------------------------------------------------------------------------
+class _Problem:
+    """Scaled residual/Jacobian of the slow flow for the continuation engine.
+
+    u_hat = u / U, residual = f / (U r) with r the drive half-bandwidth, so both are O(1);
+    eigenvalues of the scaled Jacobian are those of eq. 4.51 divided by r > 0.
+    """
+
+    def __init__(self, sf: SlowFlow, kind: str, fixed: float, U: float) -> None:
+        self.sf, self.kind, self.fixed, self.U = sf, kind, fixed, U
+        self.r = max(abs(sf.normal_form(1.0)["lambda"][0].real), 1e-300)
+
+    def _sv(self, p: float) -> tuple[float, float]:
+        return (p, self.fixed) if self.kind == "sigma" else (self.fixed, p)
+
+    def residual(self, uh: np.ndarray, p: float) -> np.ndarray:
+        s, v = self._sv(p)
+        return self.sf.cartesian(self.U * uh, s, v) / (self.U * self.r)
+
+    def jacobian(self, uh: np.ndarray, p: float) -> tuple[np.ndarray, np.ndarray]:
+        s, v = self._sv(p)
+        u = self.U * uh
+        ju = self.sf.jacobian(u, s, v) / self.r
+        jp = (self.sf.d_sigma_hz(u, s, v) if self.kind == "sigma" else self.sf.d_vac(u, s, v))
+        return ju, jp / (self.U * self.r)
+
+    @staticmethod
+    def stability(uh: np.ndarray, p: float, ju: np.ndarray) -> np.ndarray:
+        return np.linalg.eigvals(ju)
+
+
+@dataclass
+class _Branch:
+    u: np.ndarray          # scaled states (n, 4)
+    p: np.ndarray
+    stable: np.ndarray
+    specials: list[tuple[str, float, np.ndarray]]
+    message: str
+    success: bool
+
+
+def _run(problem: _Problem, uh0: np.ndarray, p0: float, lo: float, hi: float,
+         direction: int, opts: dict[str, Any], progress: Progress, offset: int
+         ) -> Any:
+    def prog(step: int, p: float, uh: np.ndarray) -> None:
+        if progress is not None:
+            progress(offset + step, p, problem.U * uh)
+
+    return continue_branch(
+        problem.residual, uh0, p0, jacobian=problem.jacobian, stability=problem.stability,
+        ds=opts["ds"], ds_min=opts["ds_min"], ds_max=opts["ds_max"], direction=direction,
+        p_min=lo, p_max=hi, max_steps=opts["max_steps"], tol=opts["tol"],
+        progress=prog, parameter_scale=hi - lo,
+    )
+
+
+def _as_branch(res: Any) -> _Branch:
+    specials = [(sp.kind, float(sp.parameter), np.asarray(sp.u)) for sp in res.special_points]
+    stable = res.stable if res.stable is not None else np.zeros(len(res.parameter), bool)
+    return _Branch(res.u, res.parameter, stable, specials, res.message, res.success)
+
+
+def _join(back: _Branch, fwd: _Branch) -> _Branch:
+    """Backward run reversed + forward run (both start at the same point)."""
+    return _Branch(
+        np.concatenate([back.u[::-1], fwd.u[1:]]), np.concatenate([back.p[::-1], fwd.p[1:]]),
+        np.concatenate([back.stable[::-1], fwd.stable[1:]]), back.specials[::-1] + fwd.specials,
+        f"{back.message}; {fwd.message}", back.success and fwd.success)
+
+
+def _covered(branches: list[_Branch], p: float, uh: np.ndarray, tol: float,
+             pscale: float) -> bool:
+    """Is (p, uh) within ``tol`` of a traced branch (distance to its segments, scaled)?"""
+    z = np.append(uh, p / pscale)
+    for b in branches:
+        Z = np.column_stack([b.u, b.p / pscale])
+        if Z.shape[0] == 1:
+            if np.linalg.norm(Z[0] - z) < tol:
+                return True
+            continue
+        a, d = Z[:-1], np.diff(Z, axis=0)
+        dd = np.einsum("ij,ij->i", d, d)
+        t = np.clip(np.einsum("ij,ij->i", z - a, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+        dist = np.linalg.norm(a + t[:, None] * d - z, axis=1)
+        if float(np.min(dist)) < tol:
+            return True
+    return False
+
+
+def _trace_all(problem: _Problem, scan: list[tuple[float, list[np.ndarray]]], lo: float,
+               hi: float, opts: dict[str, Any], progress: Progress
+               ) -> tuple[list[_Branch], str]:
+    """Continue from the first scan state, then from every steady state not yet covered."""
+    branches: list[_Branch] = []
+    tried: list[tuple[float, np.ndarray]] = []
+    offset = 0
+    seeds = [(p, u) for p, us in scan for u in us]
+    interrupted = False
+    for p0, uh0 in seeds:
+        if len(branches) >= opts["max_branches"]:
+            break
+        if _covered(branches, p0, uh0, 1e-2, hi - lo):
+            continue
+        if any(abs(p0 - pt) < 1e-12 and np.linalg.norm(uh0 - ut) < 1e-6 for pt, ut in tried):
+            continue
+        tried.append((p0, uh0))
+        fwd = _as_branch(_run(problem, uh0, p0, lo, hi, +1, opts, progress, offset))
+        offset += fwd.p.size
+        if fwd.message == "interrupted":
+            branches.append(fwd)
+            interrupted = True
+            break
+        if fwd.p.size and p0 > lo and "closed loop" not in fwd.message:
+            back = _as_branch(_run(problem, uh0, p0, lo, hi, -1, opts, progress, offset))
+            offset += back.p.size
+            if back.p.size:
+                fwd = _join(back, fwd)
+            if back.message == "interrupted":
+                branches.append(fwd)
+                interrupted = True
+                break
+        if fwd.p.size:
+            branches.append(fwd)
+    return branches, ("interrupted" if interrupted else "ok")
+
+
+# ---------------------------------------------------------------------------------------
+# result assembly
+# ---------------------------------------------------------------------------------------
+def _result(sf: SlowFlow, kind: str, branches: list[_Branch], U: float, fixed: dict[str, float],
+            status: str, t0: float, samples: int) -> ResponseResult:
+    pname = "sigma_hz" if kind == "sigma" else "vac_v"
+    out: list[ResponseBranch] = []
+    folds: list[ResponsePoint] = []
+    special: list[ResponsePoint] = []
+    from ..statics import contact_limit
+
+    contact = contact_limit(sf.rom.device, "drive").center_deflection
+    beyond = False
+    for b in branches:
+        u = U * b.u
+        amp = sf.amplitudes(u, samples)
+        beyond |= bool(np.any(amp["drive_amplitude"] >= contact))
+        out.append(ResponseBranch(
+            parameter_name=pname, parameter=np.asarray(b.p, float),
+            drive_amplitude=amp["drive_amplitude"], sense_amplitude=amp["sense_amplitude"],
+            drive_dynamic_amplitude=amp["drive_dynamic_amplitude"],
+            sense_dynamic_amplitude=amp["sense_dynamic_amplitude"],
+            stable=np.asarray(b.stable, bool),
+            extra={"x_q": u[:, 0], "y_q": u[:, 1], "x_p": u[:, 2], "y_p": u[:, 3]},
+        ))
+        for k, p, uh in b.specials:
+            a = sf.amplitudes(U * uh[None, :], samples)
+            pt = ResponsePoint(pname, float(p), float(a["drive_amplitude"][0]),
+                               float(a["sense_amplitude"][0]), k)
+            target = folds if k == "fold" else special
+            if not any(abs(q.parameter - pt.parameter) <= 1e-9 * max(1.0, abs(pt.parameter))
+                       and abs(q.drive_amplitude - pt.drive_amplitude) <= 1e-7 and q.kind == k
+                       for q in target):
+                target.append(pt)
+    folds.sort(key=lambda f: f.parameter)
+    n_pts = sum(b.p.size for b in branches)
+    ok = status == "ok" and bool(branches) and all(b.success for b in branches)
+    if status != "ok":
+        msg = status
+    elif not branches:
+        msg = "no steady state found"
+    else:
+        msg = (f"{len(branches)} branch(es), {n_pts} points, {len(folds)} fold(s)")
+        bad = [b.message for b in branches if not b.success]
+        if bad:
+            msg += "; continuation stopped early: " + bad[0]
+    if beyond:
+        msg += (f"; part of the response exceeds the physical contact limit "
+                f"w_c = {contact:.4g} (the structure would strike the electrode)")
+    return ResponseResult(
+        kind="frequency-response" if kind == "sigma" else "force-response",
+        method="perturbation", branches=out, folds=folds, fixed=fixed, success=ok,
+        message=msg, special_points=special, seconds=time.perf_counter() - t0,
+    )
+
+
+def _fixed(sf: SlowFlow) -> dict[str, float]:
+    op = sf.rom.device.operation
+    return {"drive_dc_v": op.drive_dc, "sense_dc_v": op.sense_dc,
+            "rate_deg_s": op.rotation_rate_deg_s, "quality_factor_drive": op.quality_factor_drive,
+            "quality_factor_sense": op.quality_factor_sense,
+            "drive_frequency_hz": sf.frequency_hz, "sense_detuning_hz": sf.detuning_hz[1]}
+
+
+def default_sigma_range(rom_or_flow: Any, vac: float | None = None) -> tuple[float, float]:
+    """A σ window [Hz] that holds the resonance(s): the backbone peak ± 4 bandwidths.
+
+    Uses the normal form: the drive peak lies at σ ≈ δ_q + K ρ_max (ρ_max = 4|F|²/h², K the
+    backbone slope), the sense resonance at δ_p, the Coriolis split at ±|κ_qp κ_pq|^{1/2}.
+    """
+    sf = rom_or_flow if isinstance(rom_or_flow, SlowFlow) else SlowFlow(rom_or_flow, vac)
+    v = sf.vac if vac is None else float(vac)
+    nf = sf.normal_form(1.0)
+    hz = sf.rom.groups.hz_from_nondim(1.0)
+    h = abs(nf["lambda"][0].real)
+    rho = 4 * abs(nf["force"][0] * v) ** 2 / h**2
+    peak = (nf["lambda"][0].imag + (nf["nu"][0] / 4).imag * rho) * hz
+    peak = max(peak, -0.2 * sf.frequency_hz)
+    split = math.sqrt(abs(nf["kappa"][0] * nf["kappa"][1])) * hz
+    bw = 2 * h * hz
+    d = sf.detuning_hz
+    lo = min(peak, d[0], d[1]) - split - 4 * bw
+    hi = max(peak, d[0], d[1]) + split + 4 * bw
+    return float(lo), float(hi)
+
+
+def _delegate(name: str, *args: Any, **kwargs: Any) -> ResponseResult:
+    try:
+        from .. import shooting
+    except ImportError:
+        raise DeviceError("method = 'shooting': beamgyro.shooting is not available") from None
+    return getattr(shooting, name)(*args, **kwargs)
+
+
+# ---------------------------------------------------------------------------------------
+# public API
+# ---------------------------------------------------------------------------------------
+def frequency_response(
+    rom: Any,
+    vac: float | None = None,
+    sigma_hz: tuple[float, float] | None = None,
+    method: str = "perturbation",
+    progress: Progress = None,
+    **options: Any,
+) -> ResponseResult:
+    """Frequency-response near primary resonance by multiple scales (thesis §4.4, Figs. 4.2-4.5).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel with one mode per axis (operating point: DC voltages, rate, Q).
+    vac : AC drive amplitude V_AC [V] (None -> ``rom.drive_ac``).
+    sigma_hz : (lo, hi) detuning window [Hz] from the effective drive frequency
+        (None -> :func:`default_sigma_range`).
+    method : "perturbation" (this module) or "shooting" (delegates to
+        :func:`beamgyro.shooting.frequency_response`).
+    progress : ``progress(point_index, sigma_hz, u)`` after every continued point; it may raise
+        KeyboardInterrupt, which returns the partial result.
+    **options : ``scan_points`` (61; σ samples of the steady-state audit), ``ds``, ``ds_min``,
+        ``ds_max``, ``max_steps``, ``tol`` (continuation), ``max_branches`` (8), ``form``
+        ("taylor" | "multiplied"), ``samples`` (48; phases per period for the amplitudes).
+
+    Returns
+    -------
+    ResponseResult
+        All branches (stable and unstable) with drive/sense amplitudes [gap fraction], folds
+        (jump points) and other special points of the slow flow ("hopf": the steady state
+        loses stability to a modulated response; "stability": a branch point).
+    """
+    if method == "shooting":
+        return _delegate("frequency_response", rom, vac=vac, sigma_hz=sigma_hz,
+                         progress=progress, **options)
+    if method != "perturbation":
+        raise DeviceError(f"method = {method!r}: must be 'perturbation' or 'shooting'")
+    t0 = time.perf_counter()
+    opts = _options(options)
+    sf = SlowFlow(rom, vac, opts["form"])
+    v = sf.vac
+    if sigma_hz is None:
+        lo, hi = default_sigma_range(sf, v)
+    else:
+        lo, hi = (_finite("sigma_hz[0]", sigma_hz[0]), _finite("sigma_hz[1]", sigma_hz[1]))
+        if not lo < hi:
+            raise DeviceError(f"sigma_hz = {sigma_hz!r}: need sigma_min < sigma_max")
+    fixed = {"vac_v": v} | _fixed(sf)
+    if v == 0.0:  # no forcing: the static equilibrium is the only steady state
+        br = _Branch(np.zeros((2, 4)), np.array([lo, hi]), np.ones(2, bool), [], "ok", True)
+        return _result(sf, "sigma", [br], 1.0, fixed, "ok", t0, opts["samples"])
+    try:
+        scan_p = np.linspace(lo, hi, int(opts["scan_points"]))
+        raw = [(float(p), sf.steady_candidates(float(p), v)) for p in scan_p]
+    except KeyboardInterrupt:
+        return _result(sf, "sigma", [], 1.0, fixed, "interrupted", t0, opts["samples"])
+    U = max((float(np.max(np.abs(u))) for _, us in raw for u in us), default=0.0) or 1e-12
+    scan = [(p, [u / U for u in us]) for p, us in raw]
+    problem = _Problem(sf, "sigma", v, U)
+    branches, status = _trace_all(problem, scan, lo, hi, opts, progress)
+    return _result(sf, "sigma", branches, U, fixed, status, t0, opts["samples"])
+
+
+def force_response(
+    rom: Any,
+    sigma_hz: float,
+    vac_max: float | None = None,
+    vac_min: float = 0.0,
+    progress: Progress = None,
+    **options: Any,
+) -> ResponseResult:
+    """Force-response: V_AC swept at fixed detuning σ [Hz] (thesis §4.5, Fig. 4.6).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel with one mode per axis.
+    sigma_hz : detuning from the effective drive frequency [Hz].
+    vac_max, vac_min : V_AC range [V]. ``vac_max=None``: 1.25 × the largest fold voltage at
+        this σ (from the normal form), or 3 × ``rom.drive_ac`` (at least 1 V) without folds.
+    progress, **options : as in :func:`frequency_response` (``scan_points`` samples V_AC).
+
+    Returns
+    -------
+    ResponseResult with ``parameter_name = "vac_v"`` and the fold (jump) voltages in ``folds``.
+    """
+    t0 = time.perf_counter()
+    opts = _options(options)
+    sigma = _finite("sigma_hz", sigma_hz)
+    sf = SlowFlow(rom, None, opts["form"])
+    vmin = _finite("vac_min", vac_min)
+    if vmin < 0:
+        raise DeviceError(f"vac_min = {vac_min!r}: must be >= 0")
+    if vac_max is None:
+        vmax = default_vac_max(sf, sigma)
+    else:
+        vmax = _finite("vac_max", vac_max)
+    if not vmax > vmin:
+        raise DeviceError(f"vac_max = {vac_max!r}: must be greater than vac_min = {vmin:g}")
+    fixed = {"sigma_hz": sigma} | _fixed(sf)
+    try:
+        scan_p = np.linspace(vmin, vmax, int(opts["scan_points"]))
+        raw = [(float(p), sf.steady_candidates(sigma, float(p))) for p in scan_p]
+    except KeyboardInterrupt:
+        return _result(sf, "vac", [], 1.0, fixed, "interrupted", t0, opts["samples"])
+    U = max((float(np.max(np.abs(u))) for _, us in raw for u in us), default=0.0) or 1e-12
+    scan = [(p, [u / U for u in us]) for p, us in raw]
+    problem = _Problem(sf, "vac", sigma, U)
+    branches, status = _trace_all(problem, scan, vmin, vmax, opts, progress)
+    return _result(sf, "vac", branches, U, fixed, status, t0, opts["samples"])
+
+
+def _physical(sf: SlowFlow, sp_: dict[str, Any], r: float, cap: float) -> bool:
+    """First-order drive centre amplitude γ sqrt(ρ_q) at r is below ``cap`` [gap]."""
+    return sf.gamma[0] * math.sqrt(max(sp_["rho_q"](r), 0.0)) <= cap
+
+
+def _fold_voltages(sf: SlowFlow, sigma_hz: float, cap: float = 2.0) -> list[float]:
+    """Fold (jump) voltages of the force-response at σ: V² = Q(r*)/c at Q'(r*) = 0.
+
+    Critical points whose drive amplitude exceeds ``cap`` gaps are ignored (the polynomial has
+    unphysical ones at huge sense amplitudes).
+    """
+    sp_ = sf.steady_polynomial(sigma_hz, 1.0)
+    Q, c = sp_["Q"], sp_["rhs_per_volt2"]
+    out = []
+    for r in _positive_real_roots(Q.deriv()):
+        val = Q(r)
+        if val > 0 and _physical(sf, sp_, r, cap):
+            out.append(math.sqrt(val / c))
+    return sorted(out)
+
+
+def default_vac_max(rom_or_flow: Any, sigma_hz: float) -> float:
+    """Default upper V_AC [V] of a force-response at σ: 1.25 × its largest fold voltage.
+
+    Without folds at this σ: 3 × ``rom.drive_ac`` (at least 1 V).
+    """
+    sf = rom_or_flow if isinstance(rom_or_flow, SlowFlow) else SlowFlow(rom_or_flow)
+    folds = _fold_voltages(sf, float(sigma_hz))
+    return 1.25 * max(folds) if folds else max(1.0, 3.0 * float(sf.rom.drive_ac))
+
+
+def _positive_real_roots(poly: np.polynomial.Polynomial, rel: float = 1e-7) -> list[float]:
+    coef = np.trim_zeros(np.asarray(poly.coef, dtype=float), "b")
+    if coef.size < 2:
+        return []
+    roots = np.polynomial.polynomial.polyroots(coef / np.max(np.abs(coef)))
+    return sorted(float(r.real) for r in roots
+                  if r.real > 0 and abs(r.imag) <= rel * max(abs(r), 1e-12))
+
+
+@dataclass(frozen=True)
+class MultivaluednessOnset:
+    """Onset of multi-valuedness (cusp of the fold curve) of the frequency-response.
+
+    Attributes
+    ----------
+    vac_v : largest V_AC with a single-valued frequency-response [V].
+    sigma_hz : detuning of the cusp [Hz].
+    drive_amplitude, sense_amplitude : amplitudes there (max of w_c, v_c) [gap].
+    drive_dynamic_amplitude : (max − min)/2 of w_c there [gap].
+    success, message : outcome.
+    """
+
+    vac_v: float
+    sigma_hz: float
+    drive_amplitude: float
+    sense_amplitude: float
+    drive_dynamic_amplitude: float
+    success: bool
+    message: str
+
+    def to_dict(self) -> dict:
+        """JSON-ready form."""
+        return dict(self.__dict__)
+
+
+def multivaluedness_onset(rom: Any, sigma_hz: tuple[float, float] | None = None,
+                          scan_points: int = 801, form: str = "taylor",
+                          max_drive_amplitude: float = 2.0) -> MultivaluednessOnset:
+    """Cusp of the frequency-response: the V_AC where the first pair of folds is born.
+
+    A point of the frequency-response at V_AC is a fold iff Q'(r) = 0 there, with Q the
+    steady-state polynomial (Q(r) = c V_AC², independent of V_AC otherwise). Scanning σ, the
+    σ-interval where Q has two positive critical points is where folds exist; at its ends the
+    critical points merge (the cusp), located by bisection in σ; V_AC = sqrt(Q(r*)/c) there.
+    The window (default: :func:`default_sigma_range` at a large V_AC) must contain the cusp;
+    critical points with a drive amplitude above ``max_drive_amplitude`` gaps are ignored.
+    """
+    sf = SlowFlow(rom, None, form)
+    if sigma_hz is None:
+        lo, hi = default_sigma_range(sf, 4.0 * max(sf.vac, 0.1))
+    else:
+        lo, hi = float(sigma_hz[0]), float(sigma_hz[1])
+    nf = sf.normal_form(1.0)
+    h = abs(nf["lambda"][0].real)
+    # fixed r-scale: the drive ρ at which the backbone detunes by one half-bandwidth
+    K = abs((nf["nu"][0] / 4).imag)
+    if K == 0:
+        return MultivaluednessOnset(math.inf, math.nan, math.nan, math.nan, math.nan, True,
+                                    "no nonlinearity: the response is single-valued at any V_AC")
+    probe = sf.steady_polynomial(0.0, 1.0)
+    if probe["variable"] == "rho_p":
+        k2 = abs(nf["kappa"][1]) ** 2
+        scale = k2 * (h / K) / max(abs(nf["lambda"][1]) ** 2, h**2)
+    else:
+        scale = h / K
+
+    def crit(s_hz: float) -> tuple[list[float], Any]:
+        sp_ = sf.steady_polynomial(s_hz, 1.0, scale=scale)
+        Q = sp_["Q"]
+        rs = [r for r in _positive_real_roots(Q.deriv(), 1e-9)
+              if Q(r) > 0 and _physical(sf, sp_, r, max_drive_amplitude)]
+        return rs, sp_
+
+    grid = np.linspace(lo, hi, scan_points)
+    has = [len(crit(float(s))[0]) >= 2 for s in grid]
+    candidates = []
+    for k in range(len(grid) - 1):
+        if has[k] != has[k + 1]:
+            a, b = float(grid[k]), float(grid[k + 1])
+            inside_a = has[k]
+            for _ in range(60):
+                m = 0.5 * (a + b)
+                if (len(crit(m)[0]) >= 2) == inside_a:
+                    a = m
+                else:
+                    b = m
+            s_in = a
+            rs, sp_ = crit(s_in)
+            if len(rs) < 2:
+                continue
+            # the merging pair: the two closest critical points
+            pairs = sorted((abs(rs[i + 1] - rs[i]), i) for i in range(len(rs) - 1))
+            i = pairs[0][1]
+            r_c = 0.5 * (rs[i] + rs[i + 1])
+            vc = math.sqrt(sp_["Q"](r_c) / sp_["rhs_per_volt2"])
+            candidates.append((vc, s_in, r_c))
+    if not candidates:
+        return MultivaluednessOnset(math.nan, math.nan, math.nan, math.nan, math.nan, False,
+                                    f"no cusp in sigma = [{lo:.6g}, {hi:.6g}] Hz; widen the "
+                                    "window")
+    vc, s_c, r_c = min(candidates)
+    sp_ = sf.steady_polynomial(s_c, vc, scale=scale)
+    u = sp_["state"](r_c)
+    amp = sf.amplitudes(u[None, :])
+    return MultivaluednessOnset(vc, s_c, float(amp["drive_amplitude"][0]),
+                                float(amp["sense_amplitude"][0]),
+                                float(amp["drive_dynamic_amplitude"][0]), True, "ok")
+
+
+def onset_of_multivaluedness(rom: Any, **options: Any) -> float:
+    """Largest V_AC [V] with a single-valued frequency-response (thesis §4.6: 0.43 V).
+
+    See :func:`multivaluedness_onset` (options: ``sigma_hz``, ``scan_points``, ``form``).
+    """
+    return multivaluedness_onset(rom, **options).vac_v

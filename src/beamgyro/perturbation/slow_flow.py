@@ -1,0 +1,697 @@
+r"""Slow flow (modulation equations) of the single-mode ROM near primary resonance (thesis ch. 4).
+
+Equations
+---------
+Per axis i (0 = drive q, 1 = sense p, one mode each) the ROM row is (:mod:`beamgyro.rom.model`)
+
+.. math::
+    m_i \ddot s_i + c_i \dot s_i + \hat\Omega g_i \dot s_j + k_i s_i + k_{ij} s_j
+    = f_{\mathrm{rate},i} + \beta_i V_i(t)^2 \gamma_i / (1 - \gamma_i s_i)^2,
+
+with V_0(t) = V_DC + V_AC cos Ω_e t, V_1 = V_v, and γ_i the body-centre factor (γ, χ). It is
+written about the static equilibrium, s_i = s̄_i + u_i, in one of two equivalent forms:
+
+``"taylor"`` (default)
+    the exact electrostatic force expanded symbolically to cubic order in u (and to all orders
+    in V_AC); the AC force brings direct forcing and parametric terms (V_AC u cos Ω_e t), the
+    latter of fourth order under the scaling below and so dropped by the expansion;
+``"multiplied"``
+    the thesis' route (eqs. 4.1–4.7): the row multiplied through by (1 − γ s)² / (1 − γ s̄)², an
+    exact polynomial with inertial nonlinearities u ü, u² ü (and damping/Coriolis ones of
+    fourth order). Both forms are the same ODE, so the slow flows agree (tests check it).
+
+Scaling (thesis §4.2): u = ε u₁ + ε² u₂ + ε³ u₃, damping c, rate Ω̂, cross stiffness k_ij and
+V_AC at third order (ε², ε², ε², ε³ in the equation), Ω_e = ω_q + ε² σ (eq. 4.28) and
+ω_p = ω_q + ε² δ (eq. 4.29), with ω_q the effective drive frequency at zero rate
+(``rom.effective_frequencies_hz()[0]``). We use for each oscillator its exact linear frequency
+at the operating rate, ω_i = sqrt(W_i), W_i = (k_i − ∂f_el/∂s)/m_i, and δ_i = ω_i − ω_q; at zero
+rate δ_0 = 0 and δ_1 = f_p − f_q of ``effective_frequencies_hz``, at nonzero rate they carry
+the O(Ω̂²) centrifugal shift, which the thesis drops.
+
+The derivation (:mod:`beamgyro.perturbation.mms`) gives the complex modulation equations
+A_i' = f_i(A, Ā), the second-order solution u_i2 (eqs. 4.22–4.23), the Cartesian slow flow
+(4.46–4.50, A_i = ½(x_i − i y_i) e^{iσT₂}) and its Jacobian (4.51), and the polar form
+(4.33–4.36) with one phase per oscillator, u_i1 = a_i cos(Ω_e t − γ_i); the thesis' phases are
+η₁ = γ_0 and η₂ = γ_0 − γ_1 (eqs. 4.37–4.38). Everything is symbolic in the ROM's coefficient
+symbols, derived once per process (``functools.lru_cache``) and compiled with
+:func:`sympy.lambdify`.
+
+Normal form
+-----------
+For this ROM every f_i has the form λ_i A_i + ν_i A_i² Ā_i + κ_ij A_j + F_i e^{iσT₂} (checked
+symbolically). With X_i = x_i − i y_i the steady states satisfy
+(λ_i − iσ + ν_i |X_i|²/4) X_i + κ_ij X_j + 2F_i = 0, which :meth:`SlowFlow.steady_states`
+reduces to one real polynomial in ρ_p = |X_p|² (degree 9; a cubic in ρ_q without rotation) to
+find *all* steady states at a given σ and V_AC.
+
+Effective nonlinearity
+----------------------
+τ (eq. 4.52) is the coefficient of the drive backbone ω_NL = ω_q + τ a_q² / ω_q, with a_q the
+first-order amplitude of the ROM's modal coordinate q (nondimensional time t̂ = t/κ). τ < 0 is
+softening. It depends on the normalisation of the mode; ``normalization="gap"`` gives the
+invariant κ_gap = τ / (γ² ω_q²), ω_NL / ω_q = 1 + κ_gap (a_w)², a_w the amplitude of the body
+centre w_c in gap fractions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any, Literal
+
+import numpy as np
+import sympy as sp
+
+from ..device import DeviceError
+from .mms import MultipleScalesProblem, MultipleScalesResult, derive_multiple_scales
+
+__all__ = [
+    "NonlinearityCurve",
+    "RomSlowFlowDerivation",
+    "SlowFlow",
+    "SteadyState",
+    "derive_rom_slow_flow",
+    "effective_nonlinearity",
+    "effective_nonlinearity_curve",
+    "printed_effective_nonlinearity",
+    "slow_flow",
+]
+
+Form = Literal["taylor", "multiplied"]
+
+_AXES = ("q", "p")
+#: per-axis coefficient names (symbol ``{name}_{axis}``)
+_AXIS_PARAMS = ("m", "c", "g", "kc", "k", "beta", "gam", "s", "V0", "P", "delta")
+_GLOBAL_PARAMS = ("Om", "omega")
+
+
+def _sym(name: str) -> sp.Symbol:
+    return sp.Symbol(name, real=True)
+
+
+@dataclass(frozen=True, eq=False)
+class RomSlowFlowDerivation:
+    """Symbolic slow flow of the two-oscillator ROM (see the module docstring).
+
+    Attributes
+    ----------
+    form : "taylor" or "multiplied".
+    mms : the multiple-scales result (complex, Cartesian, polar flows, second-order solution).
+    params : ordered ROM parameter symbols (per axis, then Ω̂ and ω).
+    coefficients : expansion coefficient symbols K_* -> expressions of ``params``.
+    flow_params : symbols of the flows: (*coefficients, ω, δ_q, δ_p).
+    sigma, vac : σ and V_AC symbols.
+    state : (x_q, y_q, x_p, y_p).
+    jacobian : ∂f/∂state (4 × 4, eq. 4.51); ``d_sigma``, ``d_vac`` : ∂f/∂σ, ∂f/∂V_AC.
+    normal_form : per oscillator {"lambda", "nu", "kappa", "force"} (complex expressions).
+    tau : effective nonlinearity τ (eq. 4.52) as an expression of ``params``.
+    phi : the phase symbol φ = Ω_e t of ``second_order`` (real u_i2 at a steady state).
+    """
+
+    form: str
+    mms: MultipleScalesResult
+    params: tuple[sp.Symbol, ...]
+    flow_params: tuple[sp.Symbol, ...]
+    coefficients: dict[sp.Symbol, sp.Expr]
+    sigma: sp.Symbol
+    vac: sp.Symbol
+    state: tuple[sp.Symbol, ...]
+    jacobian: sp.Matrix
+    d_sigma: tuple[sp.Expr, ...]
+    d_vac: tuple[sp.Expr, ...]
+    normal_form: tuple[dict[str, sp.Expr], ...]
+    tau: sp.Expr
+    phi: sp.Symbol
+    second_order: tuple[sp.Expr, ...]
+    equations: tuple[sp.Expr, ...] = field(repr=False)
+
+
+def _rom_problem(form: Form) -> tuple[MultipleScalesProblem, dict[str, sp.Symbol],
+                                      dict[sp.Symbol, sp.Expr]]:
+    """The two ROM rows about the static equilibrium in the engine's form (a + W u + N = 0).
+
+    ``N_i`` is returned as a polynomial in (u, v, a, ε, cos Ω_e t, V_AC) with atomic coefficient
+    symbols ``K_i_n`` (fast to expand); the third return value maps them to expressions of the
+    ROM parameters.
+    """
+    eps, C = _sym("epsilon"), _sym("C")
+    sig, vac = _sym("sigma"), _sym("V_ac")
+    sy = {n: _sym(n) for n in _GLOBAL_PARAMS}
+    for name in _AXIS_PARAMS:
+        for ax in _AXES:
+            sy[f"{name}_{ax}"] = _sym(f"{name}_{ax}")
+    u = tuple(_sym(f"u_{ax}") for ax in _AXES)
+    v = tuple(_sym(f"v_{ax}") for ax in _AXES)
+    a = tuple(_sym(f"a_{ax}") for ax in _AXES)
+    X = _sym("X")
+    gens = (*u, *v, *a, eps, C, vac)
+    residuals = []
+    coef: dict[sp.Symbol, sp.Expr] = {}
+    for i, ax in enumerate(_AXES):
+        j = 1 - i
+        m, c, g, kc, k = (sy[f"{n}_{ax}"] for n in ("m", "c", "g", "kc", "k"))
+        beta, gam, s, V0, P = (sy[f"{n}_{ax}"] for n in ("beta", "gam", "s", "V0", "P"))
+        volts = V0 + eps**3 * vac * C if i == 0 else V0
+        weak = eps**2 * (c * v[i] + sy["Om"] * g * v[j] + kc * u[j])
+        force = beta * gam * X**2 / (1 - gam * s - gam * u[i]) ** 2
+        if form == "taylor":
+            f_series = sum(sp.diff(force, u[i], n).subs(u[i], 0) * u[i] ** n / math.factorial(n)
+                           for n in range(4))
+            static = force.subs({u[i]: 0, X: V0})
+            full = m * a[i] + weak + k * u[i] - (f_series.subs(X, volts) - static)
+        elif form == "multiplied":
+            fac = (1 - gam * (s + u[i])) ** 2 / (1 - gam * s) ** 2
+            fs = beta * gam / (1 - gam * s) ** 2
+            full = (fac * (m * a[i] + weak + k * u[i] + P) - fs * volts**2
+                    - (P - fs * V0**2))
+        else:
+            raise DeviceError(f"form = {form!r}: must be 'taylor' or 'multiplied'")
+        poly = sp.Poly(sp.expand(full / m), *gens)
+        expr = sp.Integer(0)
+        for n_term, (monom, cexpr) in enumerate(poly.terms()):
+            mono = sp.Mul(*[gk**pk for gk, pk in zip(gens, monom, strict=True)])
+            if mono == a[i]:  # unit inertia (checked)
+                if sp.cancel(cexpr - 1) != 0:
+                    raise RuntimeError("ROM row is not normalised to unit inertia")
+                continue
+            if mono == u[i]:  # the linear stiffness becomes W_i = (ω + ε² δ_i)²
+                continue
+            ks = _sym(f"K_{ax}_{n_term}")
+            coef[ks] = sp.factor(cexpr)
+            expr += ks * mono
+        residuals.append(expr)
+    deltas = (sy["delta_q"], sy["delta_p"])
+    prob = MultipleScalesProblem(u=u, v=v, a=a, residuals=tuple(residuals), detunings=deltas,
+                                 omega=sy["omega"], sigma=sig, eps=eps, cos_forcing=C)
+    sy["sigma"], sy["V_ac"] = sig, vac
+    return prob, sy, coef
+
+
+def _normal_form(res: MultipleScalesResult) -> tuple[dict[str, sp.Expr], ...]:
+    """λ_i, ν_i, κ_ij, F_i of f_i = λ A_i + ν A_i² Ā_i + κ A_j + F S (checked)."""
+    out = []
+    n = len(res.A)
+    zero = {s: 0 for s in (*res.A, *res.Abar)}
+    for i, f in enumerate(res.complex_flow):
+        j = 1 - i if n == 2 else None
+        lam = sp.diff(f, res.A[i]).subs(zero)
+        nu = sp.diff(f, res.A[i], 2, res.Abar[i]).subs(zero) / 2
+        kap = sp.diff(f, res.A[j]).subs(zero) if j is not None else sp.Integer(0)
+        force = sp.diff(f, res.S).subs(zero)
+        rebuilt = lam * res.A[i] + nu * res.A[i] ** 2 * res.Abar[i] + force * res.S
+        if j is not None:
+            rebuilt += kap * res.A[j]
+        if sp.expand(f - rebuilt) != 0:
+            raise NotImplementedError("slow flow is not of the assumed normal form")
+        out.append({"lambda": sp.expand(lam), "nu": sp.expand(nu), "kappa": sp.expand(kap),
+                    "force": sp.expand(force)})
+    return tuple(out)
+
+
+@lru_cache(maxsize=4)
+def derive_rom_slow_flow(form: Form = "taylor") -> RomSlowFlowDerivation:
+    """Symbolic multiple-scales slow flow of the ROM (cached per process; about a second)."""
+    prob, sy, coef = _rom_problem(form)
+    res = derive_multiple_scales(prob)
+    params = tuple(sy[f"{n}_{ax}"] for n in _AXIS_PARAMS for ax in _AXES) + tuple(
+        sy[n] for n in _GLOBAL_PARAMS)
+    flow_params = (*coef, sy["omega"], sy["delta_q"], sy["delta_p"])
+    state = (res.x[0], res.y[0], res.x[1], res.y[1])
+    f = sp.Matrix(res.cartesian)
+    jac = f.jacobian(sp.Matrix(state))
+    nf = _normal_form(res)
+    # τ: drive backbone ω_NL = ω + (ν_0 / (4 i)) a², τ = ω ν_0 / (4 i)
+    tau = sp.expand(sy["omega"] * nf[0]["nu"] / (4 * sp.I))
+    phi = _sym("phi")
+    second = res.second_order_real(phi)
+    return RomSlowFlowDerivation(
+        form=form, mms=res, params=params, flow_params=flow_params, coefficients=coef,
+        sigma=sy["sigma"], vac=sy["V_ac"], state=state,
+        jacobian=jac, d_sigma=tuple(sp.diff(e, sy["sigma"]) for e in res.cartesian),
+        d_vac=tuple(sp.diff(e, sy["V_ac"]) for e in res.cartesian), normal_form=nf, tau=tau,
+        phi=phi, second_order=second, equations=prob.residuals,
+    )
+
+
+@dataclass(frozen=True)
+class _Compiled:
+    coef: Any
+    flow: Any
+    jac: Any
+    d_sigma: Any
+    d_vac: Any
+    normal: Any
+    tau: Any
+    recon: Any
+
+
+@lru_cache(maxsize=4)
+def _compiled(form: Form) -> _Compiled:
+    """Lambdified numeric functions of :func:`derive_rom_slow_flow` (cached).
+
+    Two stages: ``coef(params) -> flow parameters`` (the expansion coefficients of the ROM
+    about its static equilibrium, then ω, δ_q, δ_p) and the flows in those.
+    """
+    d = derive_rom_slow_flow(form)
+    coef = sp.lambdify(d.params, [*d.coefficients.values(), *d.params[-1:]], "math")
+    fp = d.flow_params
+    args = (*d.state, d.sigma, d.vac, *fp)
+    flow = sp.lambdify(args, list(d.mms.cartesian), "math", cse=True)
+    jac = sp.lambdify(args, d.jacobian.tolist(), "math", cse=True)
+    dsig = sp.lambdify(args, list(d.d_sigma), "math", cse=True)
+    dvac = sp.lambdify(args, list(d.d_vac), "math", cse=True)
+    normal_exprs = [nf[k] for nf in d.normal_form for k in ("lambda", "nu", "kappa", "force")]
+    normal = sp.lambdify((d.vac, *fp), normal_exprs, "numpy")
+    tau = sp.lambdify(fp, d.tau, "numpy")
+    # u_i(φ) = x cos φ + y sin φ + u_i2 and its φ-derivatives (amplitude reconstruction)
+    recon_exprs = []
+    for i in range(2):
+        x, y = d.mms.x[i], d.mms.y[i]
+        ui = x * sp.cos(d.phi) + y * sp.sin(d.phi) + d.second_order[i]
+        recon_exprs += [ui, sp.diff(ui, d.phi), sp.diff(ui, d.phi, 2)]
+    recon = sp.lambdify((d.phi, *d.state, *fp), recon_exprs, "numpy", cse=True)
+    return _Compiled(coef, flow, jac, dsig, dvac, normal, tau, recon)
+
+
+# -------------------------------------------------------------------------------------------
+# numeric slow flow of one ROM
+# -------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SteadyState:
+    """One steady state of the slow flow: Cartesian state u = (x_q, y_q, x_p, y_p)."""
+
+    u: np.ndarray
+    stable: bool
+    eigenvalues: np.ndarray
+
+
+def _rom_parameters(rom: Any) -> tuple[dict[str, float], dict[str, float]]:
+    """Numeric values of the derivation's parameters, and derived frequencies (nondim)."""
+    if getattr(rom, "n_drive", 1) != 1 or getattr(rom, "n_sense", 1) != 1:
+        raise DeviceError(
+            f"n_modes = ({rom.n_drive}, {rom.n_sense}): the multiple-scales analysis (thesis "
+            "chapter 4) is single-mode; build the ROM with n_modes=1")
+    s0 = np.asarray(rom.static_equilibrium_cached, dtype=float)
+    M, C, G = rom.mass, rom.damping, rom.gyroscopic
+    K = rom.rate_stiffness()
+    gam = (float(rom.gamma[0]), float(rom.chi[0]))
+    V0 = (float(rom.drive_dc), float(rom.sense_dc))
+    beta = (float(rom.coefficients["beta_drive"]), float(rom.coefficients["beta_sense"]))
+    ks = rom.electrostatic_stiffness(s0, rom.drive_dc, rom.sense_dc)
+    fel = rom.electrostatic_force(s0, rom.drive_dc, rom.sense_dc)
+    _, _, k_eff0 = rom.linear_matrices(0.0)
+    omega_ref = math.sqrt(k_eff0[0, 0] / M[0, 0])
+    vals: dict[str, float] = {"Om": float(rom.rate_hat), "omega": omega_ref}
+    W = []
+    for i, ax in enumerate(_AXES):
+        j = 1 - i
+        m = float(M[i, i])
+        Wi = (K[i, i] - ks[i, i]) / m
+        if not Wi > 0:
+            raise DeviceError("operation: the static equilibrium is unstable (no oscillation)")
+        W.append(Wi)
+        vals |= {
+            f"m_{ax}": m, f"c_{ax}": float(C[i, i]), f"g_{ax}": float(G[i, j]),
+            f"kc_{ax}": float(K[i, j]), f"k_{ax}": float(K[i, i]), f"beta_{ax}": beta[i],
+            f"gam_{ax}": gam[i], f"s_{ax}": float(s0[i]), f"V0_{ax}": V0[i],
+            f"P_{ax}": float(fel[i]),
+            f"delta_{ax}": math.sqrt(Wi) - omega_ref,
+        }
+    return vals, {"omega_ref": omega_ref, "W_q": W[0], "W_p": W[1]}
+
+
+class SlowFlow:
+    """Numeric slow flow of one ROM (Cartesian eqs. 4.46–4.50, Jacobian 4.51, steady states).
+
+    Build with :func:`slow_flow`. The state is u = (x_q, y_q, x_p, y_p) in the ROM's modal
+    coordinates (q, p); σ in Hz from the effective drive frequency; slow time is nondimensional
+    (t̂ = t/κ). ``vac`` [V] is the default AC amplitude of the methods (each accepts ``vac=``).
+
+    Attributes
+    ----------
+    rom : the ReducedOrderModel.
+    form : derivation form ("taylor" or "multiplied").
+    vac : default V_AC [V].
+    values : numeric parameter values (name -> float).
+    omega_ref : ω_q (nondim); ``frequency_hz`` the same in Hz.
+    detuning_hz : (δ_q, δ_p) [Hz] of the oscillators from ω_q.
+    """
+
+    def __init__(self, rom: Any, vac: float | None = None, form: Form = "taylor") -> None:
+        self.rom = rom
+        self.form = form
+        self.vac = float(rom.drive_ac if vac is None else vac)
+        if not math.isfinite(self.vac) or self.vac < 0:
+            raise DeviceError(f"vac = {vac!r}: must be a finite number >= 0 (volts)")
+        self._fn = _compiled(form)
+        self.derivation = derive_rom_slow_flow(form)
+        self.values, info = _rom_parameters(rom)
+        pv = tuple(self.values[str(s)] for s in self.derivation.params)
+        self._pvec = (*self._fn.coef(*pv)[:-1], self.values["omega"], self.values["delta_q"],
+                      self.values["delta_p"])
+        self.omega_ref = info["omega_ref"]
+        g = rom.groups
+        self._hz = g.hz_from_nondim(1.0)
+        self._nd = g.nondim_from_hz(1.0)
+        self.frequency_hz = self.omega_ref * self._hz
+        self.detuning_hz = (self.values["delta_q"] * self._hz, self.values["delta_p"] * self._hz)
+        self.static = (self.values["s_q"], self.values["s_p"])
+        self._nf1 = self.normal_form(1.0)
+        self.gamma = (self.values["gam_q"], self.values["gam_p"])
+
+    # -- conversions ------------------------------------------------------------------------
+    def sigma_nondim(self, sigma_hz: float) -> float:
+        """σ̂ (nondimensional) from σ [Hz]."""
+        return sigma_hz * self._nd
+
+    # -- flow -------------------------------------------------------------------------------
+    def _args(self, u: np.ndarray, sigma_hz: float, vac: float | None) -> tuple:
+        v = self.vac if vac is None else vac
+        return (*(float(x) for x in u), sigma_hz * self._nd, float(v), *self._pvec)
+
+    def cartesian(self, u: np.ndarray, sigma_hz: float, vac: float | None = None) -> np.ndarray:
+        """(x_q', y_q', x_p', y_p') of the Cartesian slow flow (eqs. 4.46–4.50)."""
+        return np.array(self._fn.flow(*self._args(u, sigma_hz, vac)))
+
+    def jacobian(self, u: np.ndarray, sigma_hz: float, vac: float | None = None) -> np.ndarray:
+        """∂(slow flow)/∂u (4 × 4, eq. 4.51); eigenvalues decide stability."""
+        return np.array(self._fn.jac(*self._args(u, sigma_hz, vac)))
+
+    def d_sigma_hz(self, u: np.ndarray, sigma_hz: float, vac: float | None = None) -> np.ndarray:
+        """∂(slow flow)/∂σ per Hz of σ."""
+        return np.array(self._fn.d_sigma(*self._args(u, sigma_hz, vac))) * self._nd
+
+    def d_vac(self, u: np.ndarray, sigma_hz: float, vac: float | None = None) -> np.ndarray:
+        """∂(slow flow)/∂V_AC per volt."""
+        return np.array(self._fn.d_vac(*self._args(u, sigma_hz, vac)))
+
+    def polar(self, a: np.ndarray, gamma: np.ndarray, sigma_hz: float,
+              vac: float | None = None) -> np.ndarray:
+        """Polar slow flow (a_q', a_q γ_q', a_p', a_p γ_p') with u_i1 = a_i cos(Ω_e t − γ_i).
+
+        The thesis' phases (eqs. 4.37–4.38) are η₁ = γ_q and η₂ = γ_q − γ_p.
+        """
+        d = self.derivation
+        sub = {s: v for s, v in zip(d.flow_params, self._pvec, strict=True)}
+        sub |= {d.sigma: self.sigma_nondim(sigma_hz), d.vac: self.vac if vac is None else vac}
+        sub |= {d.mms.amp[0]: a[0], d.mms.amp[1]: a[1], d.mms.phase[0]: gamma[0],
+                d.mms.phase[1]: gamma[1]}
+        return np.array([float(e.subs(sub)) for e in d.mms.polar])
+
+    # -- normal form and steady states --------------------------------------------------------
+    def normal_form(self, vac: float | None = None) -> dict[str, np.ndarray]:
+        """Complex λ_i, ν_i, κ_ij, F_i of A_i' = λ A_i + ν A_i² Ā_i + κ A_j + F e^{iσT₂}."""
+        v = self.vac if vac is None else vac
+        vals = np.array(self._fn.normal(float(v), *self._pvec), dtype=complex)
+        vals = vals.reshape(2, 4)
+        return {"lambda": vals[:, 0], "nu": vals[:, 1], "kappa": vals[:, 2], "force": vals[:, 3]}
+
+    def steady_polynomial(self, sigma_hz: float, vac: float | None = None,
+                          scale: float | None = None) -> dict[str, Any]:
+        """The steady-state condition at σ as a real polynomial in r = ρ/scale.
+
+        Returns a dict with ``Q`` (numpy Polynomial), ``rhs`` (steady states are the positive
+        roots of Q(r) = rhs), ``rhs_per_volt2`` (rhs = rhs_per_volt2 · V_AC²), ``scale``,
+        ``variable`` ("rho_p" = |X_p|² when the drive couples into the sense, Ω ≠ 0, else
+        "rho_q" = |X_q|² with X_p = 0), ``state`` (r -> Cartesian u at this V_AC) and
+        ``rho_q`` (r -> |X_q|², independent of V_AC).
+        """
+        nf = self._nf1
+        v = self.vac if vac is None else float(vac)
+        s = self.sigma_nondim(sigma_hz)
+        lam, nu, kap, F1 = nf["lambda"], nf["nu"], nf["kappa"], nf["force"]
+        h = max(abs(lam[0].real), 1e-300)
+        rho_lin = max(4 * abs(F1[0]) ** 2 * max(v, 1e-300) ** 2 / h**2, 1e-300)
+        coupled = abs(kap[1]) > 0.0
+        conv = np.convolve
+        if not coupled:
+            sc = rho_lin if scale is None else scale
+            Q = conv([0.0, 1.0], _abs2c(np.array([lam[0] - 1j * s, nu[0] * sc / 4])))
+            per_v2 = 4 * abs(F1[0]) ** 2 / sc
+
+            def state(r: float) -> np.ndarray:
+                Xq = -2 * F1[0] * v / (lam[0] - 1j * s + nu[0] * r * sc / 4)
+                return np.array([Xq.real, -Xq.imag, 0.0, 0.0])
+
+            def rho_q_of(r: float) -> float:
+                return r * sc
+        else:
+            k2 = abs(kap[1]) ** 2
+            if scale is None:
+                sc = k2 * rho_lin / max(abs(lam[1] - 1j * s) ** 2, abs(lam[1].real) ** 2,
+                                        1e-300)
+            else:
+                sc = scale
+            Dp = np.array([lam[1] - 1j * s, nu[1] * sc / 4])
+            rho_q = conv([0.0, 1.0], _abs2c(Dp)) * (sc / k2)        # real, degree 3
+            Dq = rho_q * (nu[0] / 4)
+            Dq[0] += lam[0] - 1j * s
+            prod = conv(Dq, Dp)
+            prod[0] -= kap[0] * kap[1]
+            Q = conv([0.0, 1.0], _abs2c(prod))
+            per_v2 = 4 * abs(F1[0]) ** 2 * k2 / sc
+
+            def state(r: float) -> np.ndarray:
+                rho_p = r * sc
+                dp = lam[1] - 1j * s + nu[1] * rho_p / 4
+                rq = rho_p * abs(dp) ** 2 / k2
+                dq = lam[0] - 1j * s + nu[0] * rq / 4
+                Xq = -2 * F1[0] * v / (dq - kap[0] * kap[1] / dp)
+                Xp = -kap[1] * Xq / dp
+                return np.array([Xq.real, -Xq.imag, Xp.real, -Xp.imag])
+
+            def rho_q_of(r: float) -> float:
+                return float(np.polynomial.polynomial.polyval(r, rho_q))
+        return {"Q": np.polynomial.Polynomial(np.real(Q)), "rhs": per_v2 * v**2,
+                "rhs_per_volt2": per_v2, "scale": sc,
+                "variable": "rho_p" if coupled else "rho_q", "state": state,
+                "rho_q": rho_q_of}
+
+    def steady_candidates(self, sigma_hz: float, vac: float | None = None) -> list[np.ndarray]:
+        """Unpolished steady states u at σ [Hz], V_AC [V] (positive roots of the polynomial)."""
+        v = self.vac if vac is None else float(vac)
+        if v == 0.0:
+            return [np.zeros(4)]
+        sp_ = self.steady_polynomial(sigma_hz, v)
+        coef = sp_["Q"].coef.copy()
+        coef[0] -= sp_["rhs"]
+        return [sp_["state"](r) for r in _positive_roots(coef)]
+
+    def steady_states(self, sigma_hz: float, vac: float | None = None,
+                      polish: bool = True) -> list[SteadyState]:
+        """All steady states at σ [Hz] and V_AC [V] (roots of the normal-form polynomial).
+
+        Each root is polished by Newton on the Cartesian flow and classified by the
+        eigenvalues of the Jacobian. Sorted by increasing drive amplitude.
+        """
+        v = self.vac if vac is None else float(vac)
+        out: list[SteadyState] = []
+        cand = self.steady_candidates(sigma_hz, v)
+        for u in cand:
+            if polish and v != 0.0:
+                u = self._newton(u, sigma_hz, v)
+                if u is None:
+                    continue
+            if any(np.allclose(u, o.u, rtol=1e-7, atol=1e-14) for o in out):
+                continue
+            ev = np.linalg.eigvals(self.jacobian(u, sigma_hz, v))
+            out.append(SteadyState(u, bool(np.all(ev.real < 0)), ev))
+        out.sort(key=lambda st: float(np.hypot(st.u[0], st.u[1])))
+        return out
+
+    def _newton(self, u: np.ndarray, sigma_hz: float, vac: float | None,
+                iters: int = 12) -> np.ndarray | None:
+        u = np.array(u, dtype=float)
+        scale = max(float(np.max(np.abs(u))), 1e-300)
+        for _ in range(iters):
+            f = self.cartesian(u, sigma_hz, vac)
+            J = self.jacobian(u, sigma_hz, vac)
+            try:
+                du = np.linalg.solve(J, f)
+            except np.linalg.LinAlgError:
+                break
+            u = u - du
+            if float(np.max(np.abs(du))) <= 1e-13 * scale:
+                return u
+        f = self.cartesian(u, sigma_hz, vac)
+        jscale = float(np.max(np.abs(self.jacobian(u, sigma_hz, vac)))) * scale
+        return u if float(np.max(np.abs(f))) <= 1e-9 * jscale else None
+
+    # -- reconstruction of the second-order solution (eqs. 4.39–4.40) ----------------------
+    def reconstruct(self, u: np.ndarray, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Centre deflections (w_c, v_c) [gap] at phases φ = Ω_e t for steady states u.
+
+        ``u`` is (..., 4); returns arrays of shape (..., len(phi)) including the static part:
+        w_c = γ (q̄ + q_d), q_d = x cos φ + y sin φ + u₂ (second order).
+        """
+        u = np.asarray(u, dtype=float)
+        ph = np.asarray(phi, dtype=float)
+        cols = [u[..., k, None] for k in range(4)]
+        r = self._fn.recon(ph, *cols, *self._pvec)
+        wq = self.gamma[0] * (self.static[0] + np.asarray(r[0]) + 0 * ph)
+        wp = self.gamma[1] * (self.static[1] + np.asarray(r[3]) + 0 * ph)
+        return wq, wp
+
+    def amplitudes(self, u: np.ndarray, samples: int = 48) -> dict[str, np.ndarray]:
+        """Response amplitudes of steady states u (n, 4) per the :mod:`beamgyro.response` rule.
+
+        drive_amplitude = max over a period of w_c (static + dynamic), sense likewise;
+        ``*_dynamic_amplitude`` = (max − min)/2. Extremes are found on ``samples`` phases and
+        refined by Newton on du/dφ = 0 (the reconstructed solution is a trigonometric
+        polynomial of degree 2).
+        """
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        phi = np.linspace(0.0, 2 * np.pi, samples, endpoint=False)
+        cols = [u[:, k, None] for k in range(4)]
+        r = [np.broadcast_to(np.asarray(x, dtype=float), (u.shape[0], samples))
+             for x in self._fn.recon(phi[None, :], *cols, *self._pvec)]
+        out: dict[str, np.ndarray] = {}
+        for i, name in enumerate(("drive", "sense")):
+            vals = r[3 * i]
+            ext = []
+            for pick in (np.argmax, np.argmin):
+                k = pick(vals, axis=1)
+                p = phi[k].copy()
+                for _ in range(4):
+                    rr = self._fn.recon(p, *[c[:, 0] for c in cols], *self._pvec)
+                    den = np.asarray(rr[3 * i + 2], dtype=float) + 0 * p
+                    num = np.asarray(rr[3 * i + 1], dtype=float) + 0 * p
+                    step = np.where(np.abs(den) > 0, num / np.where(den == 0, 1, den), 0.0)
+                    p = p - np.clip(step, -0.2, 0.2)
+                rr = self._fn.recon(p, *[c[:, 0] for c in cols], *self._pvec)
+                refined = np.asarray(rr[3 * i], dtype=float) + 0 * p
+                grid = vals[np.arange(len(k)), k]
+                ext.append(np.maximum(refined, grid) if pick is np.argmax
+                           else np.minimum(refined, grid))
+            hi, lo = ext
+            g, s = self.gamma[i], self.static[i]
+            out[f"{name}_amplitude"] = g * (s + hi)
+            out[f"{name}_dynamic_amplitude"] = 0.5 * g * (hi - lo)
+        return out
+
+    # -- effective nonlinearity --------------------------------------------------------------
+    def tau(self) -> float:
+        """Effective nonlinearity τ (eq. 4.52), modal normalisation (module docstring)."""
+        return float(np.real(self._fn.tau(*self._pvec)))
+
+
+def _abs2c(c: np.ndarray) -> np.ndarray:
+    """Coefficients of |p(r)|² for real r (p given by complex coefficients, low first)."""
+    return np.convolve(c, np.conj(c)).real
+
+
+def _positive_roots(coef_in: np.ndarray) -> list[float]:
+    coef = np.trim_zeros(np.asarray(coef_in, dtype=float), "b")
+    if coef.size < 2:
+        return []
+    roots = np.polynomial.polynomial.polyroots(coef / np.max(np.abs(coef)))
+    out = []
+    for r in roots:
+        if r.real > 0 and abs(r.imag) <= 1e-6 * max(abs(r), 1e-12):
+            out.append(float(r.real))
+    return sorted(out)
+
+
+def slow_flow(rom: Any, vac: float | None = None, form: Form = "taylor") -> SlowFlow:
+    """The numeric slow flow of a single-mode ROM (polar, Cartesian, Jacobian, steady states).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel with one mode per axis (operating point: DC voltages, rate, Q).
+    vac : default AC amplitude V_AC [V] (None -> ``rom.drive_ac``).
+    form : "taylor" (exact force expanded to cubic order) or "multiplied" (thesis eqs. 4.1-4.7).
+    """
+    return SlowFlow(rom, vac, form)
+
+
+def effective_nonlinearity(rom: Any, normalization: str = "modal", form: Form = "taylor"
+                           ) -> float:
+    """Effective nonlinearity τ of the drive (eq. 4.52), dimensionless.
+
+    ``normalization="modal"``: τ of ω_NL = ω_q + τ a_q²/ω_q with a_q the amplitude of the ROM's
+    modal coordinate q in nondimensional time (the thesis' quantity; depends on the mode
+    normalisation). ``"gap"``: κ_gap = τ/(γ² ω_q²), ω_NL/ω_q = 1 + κ_gap a_w², a_w the amplitude
+    of the body centre [gap fraction] (normalisation-free). Negative = softening.
+    """
+    sf = SlowFlow(rom, 0.0, form)
+    tau = sf.tau()
+    if normalization == "modal":
+        return tau
+    if normalization == "gap":
+        w2 = (sf.omega_ref + sf.values["delta_q"]) ** 2
+        return tau / (sf.gamma[0] ** 2 * w2)
+    raise DeviceError(f"normalization = {normalization!r}: must be 'modal' or 'gap'")
+
+
+def printed_effective_nonlinearity(rom: Any) -> float:
+    """τ from the printed thesis eqs. 4.6, 4.24, 4.25 and 4.52 evaluated with our ROM numbers.
+
+    The thesis' coefficients are mapped as Γ''/γ₁₁ → k/m (the static stiffness that balances
+    the electrostatic force, k = f_el(q_s)/q_s), γ₁,₅ → γ, q_s → q̄. Used to check 4.52
+    against our derivation (docs/errata_perturbation.md).
+    """
+    vals, _ = _rom_parameters(rom)
+    g, qs, m = vals["gam_q"], vals["s_q"], vals["m_q"]
+    kpm = vals["P_q"] / qs / m if qs != 0 else vals["k_q"] / m
+    d2 = (g * qs - 1) ** 2
+    Q1, Q2 = -2 * g / d2, g**2 / d2
+    Q12, Q13 = -2 * g * kpm / d2, g**2 * kpm / d2
+    w2 = kpm * (3 * g * qs - 1) / (g * qs - 1)
+    G1 = (-2 * Q2 * qs * w2 + 3 * Q13 * qs - Q1 * w2 + Q12) / (3 * w2)
+    G2 = (2 * Q2 * qs * w2 - 3 * Q13 * qs + Q1 * w2 - Q12) / w2
+    return (0.25 * (G1 + 2 * G2) * (3 * Q13 * qs + Q12) + 3 / 8 * Q13
+            - w2 / 8 * ((5 * G1 + 2 * G2) * (2 * Q2 * qs + Q1) + 3 * Q2))
+
+
+@dataclass(frozen=True)
+class NonlinearityCurve:
+    """τ vs drive DC voltage (Fig. 4.1 kind).
+
+    Attributes
+    ----------
+    voltage_v : drive DC voltages [V].
+    tau : τ (eq. 4.52, modal normalisation); ``kappa_gap`` the normalisation-free form.
+    frequency_hz : effective drive frequency at each voltage [Hz].
+    pull_in_v : single-mode static pull-in voltage [V].
+    """
+
+    voltage_v: np.ndarray
+    tau: np.ndarray
+    kappa_gap: np.ndarray
+    frequency_hz: np.ndarray
+    pull_in_v: float
+
+    def to_dict(self) -> dict:
+        """JSON-ready form."""
+        return {k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                for k, v in self.__dict__.items()}
+
+
+def effective_nonlinearity_curve(rom: Any, points: int = 60, v_max_fraction: float = 0.999
+                                 ) -> NonlinearityCurve:
+    """τ (eq. 4.52) of the drive vs DC voltage from 0 to ``v_max_fraction`` of pull-in (Fig. 4.1).
+
+    The single-mode static pull-in (the ROM's own) bounds the range; samples cluster near it
+    where τ diverges (ω_q → 0).
+    """
+    from ..statics import pull_in
+
+    vp = pull_in(rom.device, "drive", rom.device.operation.rotation_rate_deg_s,
+                 "single-mode").voltage_v
+    s = np.linspace(0.0, 1.0, points)
+    volts = vp * v_max_fraction * (1.0 - (1.0 - s) ** 2)
+    taus, kap, freq = [], [], []
+    for v in volts:
+        try:
+            r = rom.with_operation(drive_dc=float(v), check=False)
+            sf = SlowFlow(r, 0.0)
+            t = sf.tau()
+            taus.append(t)
+            kap.append(t / (sf.gamma[0] ** 2 * (sf.omega_ref + sf.values["delta_q"]) ** 2))
+            freq.append(sf.frequency_hz)
+        except DeviceError:
+            taus.append(math.nan)
+            kap.append(math.nan)
+            freq.append(math.nan)
+    return NonlinearityCurve(volts, np.array(taus), np.array(kap), np.array(freq), vp)

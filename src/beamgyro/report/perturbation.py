@@ -1,0 +1,295 @@
+"""Report sections and reproduction rows of the multiple-scales analysis (thesis chapter 4)."""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from ..device import Device
+from .base import ReproductionRow, Section, Table, fmt
+
+__all__ = ["ORDER", "ROWS", "SECTIONS", "perturbation_rows"]
+
+ORDER = 40
+
+
+@lru_cache(maxsize=4)
+def _rom_cached(key: str) -> Any:
+    from ..rom.model import ReducedOrderModel
+
+    return ReducedOrderModel.from_device(Device.model_validate_json(key))
+
+
+def _rom(device: Device) -> Any:
+    return _rom_cached(device.model_dump_json())
+
+
+def _peaks(res: Any) -> tuple[float, float]:
+    d = max((float(np.max(b.drive_amplitude)) for b in res.branches if b.parameter.size),
+            default=math.nan)
+    s = max((float(np.max(b.sense_amplitude)) for b in res.branches if b.parameter.size),
+            default=math.nan)
+    return d, s
+
+
+def _fold_text(res: Any, unit: str) -> str:
+    if not res.folds:
+        return "none"
+    return ", ".join(f"{f.parameter:.5g} {unit} ({100 * f.drive_amplitude:.3g} %)"
+                     for f in res.folds)
+
+
+def slow_flow_section(device: Device) -> Section:
+    """Derivation summary, normal-form coefficients, τ check against eq. 4.52, Fig. 4.1."""
+    from .. import plots
+    from ..perturbation import (
+        effective_nonlinearity_curve,
+        multivaluedness_onset,
+        printed_effective_nonlinearity,
+        slow_flow,
+    )
+
+    rom = _rom(device)
+    sf = slow_flow(rom)
+    nf = sf.normal_form(1.0)
+    hz = rom.groups.hz_from_nondim(1.0)
+    tau = sf.tau()
+    tau_printed = printed_effective_nonlinearity(rom)
+    w2 = (sf.omega_ref + sf.values["delta_q"]) ** 2
+    kappa = tau / (sf.gamma[0] ** 2 * w2)
+    onset = multivaluedness_onset(rom)
+    rows = [
+        ["effective drive frequency ω_q", fmt(sf.frequency_hz, 8), "Hz"],
+        ["sense detuning δ = ω_p − ω_q", fmt(sf.detuning_hz[1], 6), "Hz"],
+        ["drive half-bandwidth h = c/(2m)", fmt(abs(nf["lambda"][0].real) * hz, 6), "Hz"],
+        ["sense half-bandwidth", fmt(abs(nf["lambda"][1].real) * hz, 6), "Hz"],
+        ["Coriolis coupling |κ_qp|, |κ_pq| (A_q' ∋ κ_qp A_p)",
+         f"{fmt(abs(nf['kappa'][0]) * hz, 5)}, {fmt(abs(nf['kappa'][1]) * hz, 5)}", "Hz"],
+        ["τ (eq. 4.52, modal q, derived)", fmt(tau, 8), "-"],
+        ["τ from the printed eqs. 4.6, 4.24, 4.25, 4.52", fmt(tau_printed, 8), "-"],
+        ["κ_gap = τ/(γ² ω_q²): ω_NL/ω_q = 1 + κ_gap a_w²", fmt(kappa, 6), "-"],
+        ["backbone shift at a_w = 0.1 gap", fmt(kappa * 0.01 * sf.frequency_hz, 5), "Hz"],
+        ["onset of multi-valuedness (cusp) V_AC", fmt(onset.vac_v, 6), "V"],
+        ["cusp detuning, drive amplitude", f"{fmt(onset.sigma_hz, 5)} Hz, "
+         f"{fmt(100 * onset.drive_amplitude, 4)} % of the gap", ""],
+    ]
+    curve = effective_nonlinearity_curve(rom, points=45)
+    fig = plots.effective_nonlinearity_vs_dc(curve, device.operation.drive_dc)
+    return Section(
+        "Multiple scales: slow flow and effective nonlinearity (thesis 4.2–4.4)",
+        [
+            "The single-mode ROM is expanded about its static equilibrium to cubic order (the "
+            "exact electrostatic force expanded symbolically) and the method of multiple scales "
+            "is applied to second order by our sympy engine (beamgyro.perturbation.mms) with the "
+            "thesis' scaling: damping, Coriolis and AC forcing at third order, detunings σ "
+            "(Ω_e − ω_q) and δ (ω_p − ω_q). The modulation equations reduce to the normal form "
+            "A_i' = λ_i A_i + ν_i A_i²Ā_i + κ_ij A_j + F_i e^{iσT₂}; all steady states at a "
+            "given σ and V_AC are the roots of one polynomial, and every branch is continued "
+            "with the project's continuation engine (stability from the Jacobian, eq. 4.51). "
+            "The thesis' own route (multiplying through by the electrostatic denominator, "
+            "eqs. 4.1–4.7, with inertial u ü, u² ü terms) gives the same slow flow (tests). "
+            "The PyPI package OSCILATE was tried first; it handles these terms but is too "
+            "slow for a CLI (12–19 s per derivation) and prints on stdout (module docstring).",
+            Table(["quantity", "value", "unit"], rows),
+            "τ vs drive DC voltage (Fig. 4.1): negative (softening) and growing in magnitude "
+            "towards pull-in, where ω_q → 0. Left: the thesis' τ, which depends on the mode "
+            "normalisation; right: the normalisation-free κ_gap.",
+            ("fig4_1_effective_nonlinearity", fig),
+        ],
+    )
+
+
+def frequency_response_section(device: Device) -> Section:
+    """Figs. 4.2–4.5: frequency-response for increasing V_AC and Ω, matched DC."""
+    from .. import plots
+    from ..perturbation import frequency_response
+
+    rom = _rom(device)
+    op = device.operation
+    blocks: list[Any] = []
+    table = []
+
+    def family(r: Any, values: list[float], key: str, unit: str, fig_name: str,
+               title: str, dev: Device) -> None:
+        res = {}
+        for val in values:
+            if key == "vac":
+                out = frequency_response(r, vac=val)
+            else:
+                out = frequency_response(r.with_operation(rotation_rate=f"{val} deg/s"))
+            res[f"{key} = {val:g} {unit}"] = out
+            d, s = _peaks(out)
+            table.append([fig_name.split("_")[0], f"{key} = {val:g} {unit}", fmt(100 * d, 4),
+                          fmt(100 * s, 4), _fold_text(out, "Hz")])
+        blocks.append((fig_name, plots.frequency_response(res, device=dev, title=title)))
+
+    vacs = [0.3, 0.7, 1.2]
+    family(rom, vacs, "vac", "V", "fig4_2_frequency_response_vac",
+           f"V_w = {op.drive_dc:g} V, V_v = {op.sense_dc:g} V, Ω = {op.rotation_rate_deg_s:g} °/s",
+           device)
+    family(rom, [180.0, 1800.0, 18000.0], "Ω", "°/s", "fig4_3_frequency_response_rate",
+           f"V_AC = {op.drive_ac:g} V, increasing Ω", device)
+    for vdc, name in ((3.0, "fig4_4_matched_dc_3V"), (op.drive_dc, "fig4_5_matched_dc")):
+        dev = device.with_operation(drive_dc=vdc, sense_dc=vdc)
+        family(rom.with_operation(drive_dc=vdc, sense_dc=vdc), vacs, "vac", "V", name,
+               f"matched DC V_w = V_v = {vdc:g} V, Ω = {op.rotation_rate_deg_s:g} °/s", dev)
+    head = "Frequency-response curves (solid: stable, dashed: unstable, ×: folds), " \
+        "amplitudes = maximum over a period of the body-centre deflection (static included). " \
+        "Red: physical limit (the structure's tip touches); dash-dotted: static saddle."
+    return Section(
+        "Frequency-response by multiple scales (thesis 4.4, Figs. 4.2–4.5)",
+        [head, Table(["figure", "case", "peak drive [% gap]", "peak sense [% gap]",
+                      "folds σ (drive amplitude)"], table)] + blocks,
+    )
+
+
+def force_response_section(device: Device) -> Section:
+    """Fig. 4.6: force-response at σ = −147 Hz (caption) and −245 Hz (text)."""
+    from .. import plots
+    from ..perturbation import force_response
+
+    rom = _rom(device)
+    op = device.operation
+    rows, blocks = [], []
+    for sigma in (-147.0, -245.0):
+        res = {}
+        for label, r in (("matched frequencies", rom),
+                         ("matched DC", rom.with_operation(sense_dc=op.drive_dc))):
+            out = force_response(r, sigma)
+            res[label] = out
+            rows.append([f"{sigma:g}", label, _fold_text(out, "V")])
+        blocks.append((f"fig4_6_force_response_sigma{int(-sigma)}",
+                       plots.force_response(res, device=device,
+                                            title=f"force-response, σ = {sigma:g} Hz")))
+    return Section(
+        "Force-response (thesis 4.5, Fig. 4.6)",
+        ["V_AC swept at fixed σ. The thesis prints σ = −0.245 kHz in the text and −0.147 kHz "
+         "in the caption of Fig. 4.6; its fold voltages 1.888 V and 0.822 V are reproduced "
+         "at σ = −147 Hz (for both matched frequencies and matched DC, as the thesis says).",
+         Table(["σ [Hz]", "case", "fold voltages (drive amplitude)"], rows)] + blocks,
+    )
+
+
+def vac_quality_section(device: Device) -> Section:
+    """Figs. 4.7 and 4.8: effect of V_AC (0.13–1.03 V) and of Q (200–1000)."""
+    from .. import plots
+    from ..perturbation import frequency_response, multivaluedness_onset
+
+    rom = _rom(device)
+    op = device.operation
+    res = {f"V_AC = {v:g} V": frequency_response(rom, vac=v) for v in (0.13, 0.43, 0.73, 1.03)}
+    fig47 = plots.frequency_response(res, device=device, title="effect of V_AC (Fig. 4.7)")
+    md = rom.with_operation(sense_dc=op.drive_dc)
+    mdev = device.with_operation(sense_dc=op.drive_dc)
+    resq = {}
+    for q in (200, 400, 600, 800, 1000):
+        r = md.with_operation(quality_factor_drive=q, quality_factor_sense=q)
+        resq[f"Q = {q}"] = frequency_response(r, vac=0.43)
+    fig48 = plots.frequency_response(resq, device=mdev,
+                                     title="effect of Q at V_AC = 0.43 V, matched DC (Fig. 4.8)")
+    rows = [[k, fmt(100 * _peaks(v)[0], 4), _fold_text(v, "Hz")] for k, v in
+            (res | resq).items()]
+    onset = multivaluedness_onset(rom)
+    return Section(
+        "Effect of the AC voltage and the quality factor (thesis 4.6, Figs. 4.7–4.8)",
+        [f"The frequency-response becomes multi-valued above V_AC = {onset.vac_v:.4g} V "
+         f"(cusp at σ = {onset.sigma_hz:.4g} Hz; thesis: near 0.43 V).",
+         Table(["case", "peak drive [% gap]", "folds σ (drive amplitude)"], rows),
+         ("fig4_7_vac_effect", fig47), ("fig4_8_quality_factor", fig48)],
+    )
+
+
+def perturbation_rows() -> list[ReproductionRow]:
+    """Chapter-4 numbers of the text: sense peaks, folds, onset, 35 %, bandwidth."""
+    from ..perturbation import (
+        force_response,
+        frequency_response,
+        multivaluedness_onset,
+        printed_effective_nonlinearity,
+        slow_flow,
+    )
+
+    dev = Device.thesis()
+    rom = _rom(dev)
+    rows = []
+    static_v = slow_flow(rom).gamma[1] * slow_flow(rom).static[1]
+    sense = {}
+    for rate, value in ((180, 0.442), (1800, 3.617)):
+        out = frequency_response(rom.with_operation(rotation_rate=f"{rate} deg/s"), vac=0.3)
+        tot = _peaks(out)[1]
+        dyn = max(float(np.max(b.sense_dynamic_amplitude)) for b in out.branches)
+        sense[rate] = (tot, dyn)
+        rows.append(ReproductionRow(
+            "§4.4.1", f"sense peak, Ω = {rate} °/s, V_AC = 0.3 V (max v_c, static included)",
+            value, round(100 * tot, 4), "% of gap",
+            f"dynamic part alone {100 * dyn:.4g} %, static v_c = {100 * static_v:.3g} %. "
+            + (f"Ours is {100 * (sense[180][0] / 0.00442 - 1):+.3g} % / "
+               f"{100 * (tot / 0.03617 - 1):+.3g} % off the thesis while the ratio 1800/180 agrees "
+               f"({tot / sense[180][0]:.3g} vs {3.617 / 0.442:.3g}), so a common scale "
+               "factor differs; not identified (the gyroscopic coefficient agrees with the "
+               "thesis, docs/errata_rom.md; candidates: the thesis' damping coefficient, "
+               "eq. 4.6 Q₃ = Γ ω_D/Q, or its sense-peak reading)" if rate == 1800 else
+               "see the 1800 °/s row"),
+        ))
+    for sigma in (-147.0, -245.0):
+        out = force_response(rom, sigma)
+        fv = [f.parameter for f in out.folds]
+        if sigma == -147.0:
+            first = max(fv) if fv else math.nan
+            second = min(fv) if fv else math.nan
+            rows.append(ReproductionRow(
+                "§4.5 / Fig. 4.6", "force-response first fold (loss of stability), "
+                "σ = −147 Hz (caption)", 1.888, round(first, 4), "V",
+                "fold located by the continuation to 1e-9; the thesis' 3 digits were read "
+                f"from a V_AC sweep ({100 * (first / 1.888 - 1):+.2f} %). The text's σ = −245 Hz "
+                "does not reproduce it (row below). Matched DC gives the same folds, as the "
+                "thesis states"))
+            rows.append(ReproductionRow(
+                "§4.5 / Fig. 4.6", "force-response second fold, σ = −147 Hz", 0.822,
+                round(second, 4), "V", "σ = −147 Hz (caption) reproduces; −245 Hz does not"))
+        else:
+            rows.append(ReproductionRow(
+                "§4.5 (text σ)", "force-response folds at σ = −245 Hz (text)",
+                "1.888 / 0.822", " / ".join(f"{v:.4g}" for v in sorted(fv, reverse=True)), "V",
+                "the text's σ = −0.245 kHz is not the σ of the printed folds; with −245 Hz the "
+                "first fold is the chapter-5 multiple-scales value (thesis §5.4: 4.096 V at "
+                "50.2 %)"))
+    onset = multivaluedness_onset(rom)
+    rows.append(ReproductionRow(
+        "§4.6", "onset of multi-valuedness (V_w = 10.731 V, V_v = 3 V)", 0.43,
+        round(onset.vac_v, 4), "V",
+        "the thesis tried 0.13, 0.43, 0.73, 1.03 V and calls 0.43 V the onset; our cusp of the "
+        f"fold curve is located exactly ({100 * (onset.vac_v / 0.43 - 1):+.2f} %)"))
+    md = rom.with_operation(sense_dc=10.731)
+    on_md = multivaluedness_onset(md)
+    fr = frequency_response(md, vac=on_md.vac_v)
+    peak = _peaks(fr)[0]
+    rows.append(ReproductionRow(
+        "§4.4.2", "matched DC 10.731 V: response multi-valued above (peak drive amplitude at "
+        "the onset)", 35.0, round(100 * peak, 3), "% of gap",
+        f"peak of the frequency-response at the onset V_AC = {on_md.vac_v:.4g} V; the fold pair "
+        f"is born lower on the curve, at {100 * on_md.drive_amplitude:.3g} % (the cusp); the "
+        "thesis reads 35 % off Figs. 4.5"))
+    sf = slow_flow(rom)
+    f_p = sf.frequency_hz + sf.detuning_hz[1]
+    rows.append(ReproductionRow(
+        "§4.4.1 (eq. 4.53)", "quality factor for a 50 Hz sense bandwidth, BW = f_p/Q", 400.0,
+        round(f_p / 50.0, 1), "-",
+        f"f_p = {f_p:.1f} Hz; 'about 400' in the text. Our ROM damping c = m ω₀/Q uses the "
+        "zero-DC frequency, so its half-power bandwidth at Q = 400 is "
+        f"{2 * abs(sf.normal_form(1.0)['lambda'][1].real) * rom.groups.hz_from_nondim(1.0):.2f} "
+        "Hz"))
+    tau_d, tau_p = sf.tau(), printed_effective_nonlinearity(rom)
+    rows.append(ReproductionRow(
+        "eq. 4.52", "effective nonlinearity τ: printed formula (4.6, 4.24–4.25, 4.52) vs our "
+        "derivation, thesis device", "printed form", f"{tau_d:.6g} (printed: {tau_p:.6g})", "-",
+        "the printed τ is correct; eq. 4.39 has a sign slip (docs/errata_perturbation.md)"))
+    return rows
+
+
+SECTIONS = [slow_flow_section, frequency_response_section, force_response_section,
+            vac_quality_section]
+ROWS = [perturbation_rows]
