@@ -1,0 +1,249 @@
+"""CLI commands of the global-dynamics capability (thesis §5.6): ``simulate``, ``basin``,
+``separatrix``, ``dynamic-pull-in``.
+
+Initial conditions are body-centre values (w_c, dw_c/dt̂, v_c, dv_c/dt̂): displacements as gap
+fractions, velocities in NONDIMENSIONAL time t̂ = t/κ (the thesis' units, §5.6.2).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..device import DeviceError
+from .common import (
+    AxisChoice,
+    DeviceOpt,
+    JsonOpt,
+    app,
+    console,
+    emit_json,
+    friendly_errors,
+    load_device,
+    print_table,
+)
+
+PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Write a PNG figure here.")]
+VacOpt = Annotated[float | None, typer.Option(
+    "--vac", help="AC drive amplitude V_AC [V] (default: the device's; 0 = unforced).")]
+SigmaOpt = Annotated[float, typer.Option(
+    "--sigma", help="Detuning σ [Hz] from the effective drive frequency f_q of the ROM's "
+    "linearisation: forcing at f_q + σ (the thesis prints σ in 'kHz' where it means Hz).")]
+UndampedOpt = Annotated[bool, typer.Option(
+    "--undamped", help="Zero the damping (conservative case, thesis Fig. 5.8).")]
+AcSquaredOpt = Annotated[bool, typer.Option(
+    "--ac-squared/--no-ac-squared",
+    help="Keep the V_AC² term of the electrostatic force (exact model, default); "
+    "--no-ac-squared is the reading that reproduces the thesis' chapter-5 numbers.")]
+_VEL_HELP = ("velocities in NONDIMENSIONAL time t̂ = t/κ (gap fractions per unit t̂, the "
+             "thesis' units)")
+
+
+def _numbers(name: str, text: str, count: int) -> list[float]:
+    try:
+        vals = [float(v) for v in text.replace(" ", "").split(",") if v != ""]
+    except ValueError:
+        raise DeviceError(f"{name} = {text!r}: must be {count} comma-separated numbers") from None
+    if len(vals) != count:
+        raise DeviceError(f"{name} = {text!r}: must be {count} comma-separated numbers")
+    return vals
+
+
+def _rom(device: Path | None):
+    from ..rom.model import ReducedOrderModel
+
+    return ReducedOrderModel.from_device(load_device(device))
+
+
+@app.command("simulate")
+@friendly_errors
+def simulate_cmd(
+    sigma: SigmaOpt = 0.0,
+    vac: VacOpt = None,
+    initial: Annotated[str | None, typer.Option(
+        "--initial", help="Initial state 'wc,wcdot,vc,vcdot' at forcing phase 0: body-centre "
+        f"displacements as gap fractions, {_VEL_HELP}. Default: static equilibrium at rest. "
+        "Write negative values as --initial=-0.1,0,0,0.")] = None,
+    cycles: Annotated[int, typer.Option(help="Forcing periods to integrate.")] = 200,
+    samples: Annotated[int, typer.Option(
+        "--samples-per-cycle", help="Output samples per forcing period.")] = 32,
+    undamped: UndampedOpt = False,
+    method: Annotated[str, typer.Option(
+        help="'compiled' (numba DOP853, fast) or 'DOP853' (scipy solve_ivp on rom.rhs).")] =
+    "compiled",
+    classify: Annotated[bool, typer.Option(
+        "--classify/--no-classify",
+        help="Match the final state against the periodic attractors at (σ, V_AC).")] = True,
+    ac_squared: AcSquaredOpt = True,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+    plot: PlotOpt = None,
+) -> None:
+    """Long-time integration from an initial condition; outcome bounded / pull-in (cycle).
+
+    JSON: {"outcome", "pull_in_cycle", "final_drive_amplitude", "final_sense_amplitude",
+    "t", "drive", "sense", ...}: t in nondimensional time t̂, drive/sense = w_c, v_c (gap
+    fractions), drive_velocity/sense_velocity nondimensional (thesis units).
+    """
+    from ..dynamics import simulate
+
+    ic = None if initial is None else _numbers("initial", initial, 4)
+    res = simulate(_rom(device), vac, sigma, ic, cycles, damped=not undamped,
+                   samples_per_cycle=samples, method=method, classify=classify,  # type: ignore
+                   ac_squared=ac_squared)
+    if as_json:
+        emit_json(res.to_dict())
+    else:
+        d = res.to_dict(series=False)
+        print_table("simulation (gap fractions; velocities nondimensional)", {
+            k: d[k] for k in ("outcome", "pull_in_cycle", "contact_axis",
+                              "final_drive_amplitude", "final_sense_amplitude",
+                              "classification", "vac_v", "sigma_hz", "initial", "method",
+                              "message")} | {"seconds": round(res.seconds, 3)})
+    if plot is not None:
+        from ..plots.dynamics import time_history
+
+        time_history(res).savefig(plot, dpi=120)
+        if not as_json:
+            console.print(f"wrote {plot}")
+    if not res.success:
+        raise typer.Exit(code=1)
+
+
+@app.command("basin")
+@friendly_errors
+def basin_cmd(
+    sigma: SigmaOpt = 0.0,
+    vac: VacOpt = None,
+    grid: Annotated[int, typer.Option(help="Grid points per axis (N × N).")] = 100,
+    cycles: Annotated[int, typer.Option(
+        help="Maximum forcing periods per trajectory.")] = 100,
+    undamped: UndampedOpt = False,
+    wc_range: Annotated[str | None, typer.Option(
+        "--wc-range", help="'min,max' of w_c(0) [gap fraction] (default: around the unforced "
+        "homoclinic orbit).")] = None,
+    wcdot_range: Annotated[str | None, typer.Option(
+        "--wcdot-range", help=f"'min,max' of dw_c/dt̂(0); {_VEL_HELP}. Write negative values "
+        "as --wcdot-range=-0.8,0.8.")] = None,
+    sense: Annotated[str | None, typer.Option(
+        "--sense", help="'vc,vcdot' of every grid point (default: static v_c at rest).")] =
+    None,
+    checkpoint: Annotated[Path | None, typer.Option(
+        "--checkpoint", help="npz file keeping finished rows; an interrupted run with the "
+        "same settings resumes from it.")] = None,
+    ac_squared: AcSquaredOpt = True,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+    plot: PlotOpt = None,
+) -> None:
+    """Basin of attraction on an (w_c(0), dw_c/dt̂(0)) grid: pull-in (−1) or attractor k.
+
+    ``--vac 0 --undamped`` is the conservative case (Fig. 5.8), ``--vac 0`` the damped-unforced
+    one (Fig. 5.9). JSON: {"safe_fraction", "attractors", "labels", "wc", "wcdot", ...}.
+    """
+    from ..dynamics import basin
+
+    rom = _rom(device)
+    wr = None if wc_range is None else tuple(_numbers("wc_range", wc_range, 2))
+    vr = None if wcdot_range is None else tuple(_numbers("wcdot_range", wcdot_range, 2))
+    si = None if sense is None else tuple(_numbers("sense", sense, 2))
+    if as_json:
+        res = basin(rom, vac, sigma, damped=not undamped, grid=grid, cycles=cycles,
+                    wc_range=wr, wcdot_range=vr, sense_initial=si, checkpoint=checkpoint,
+                    ac_squared=ac_squared)  # type: ignore[arg-type]
+    else:
+        from rich.progress import BarColumn, Progress, TimeRemainingColumn
+
+        with Progress("[progress.description]{task.description}", BarColumn(),
+                      "{task.completed}/{task.total} rows", TimeRemainingColumn(),
+                      console=console) as bar:
+            task = bar.add_task("basin", total=grid)
+
+            def prog(done: int, total: int) -> None:
+                bar.update(task, completed=done, total=total)
+
+            res = basin(rom, vac, sigma, damped=not undamped, grid=grid, cycles=cycles,
+                        wc_range=wr, wcdot_range=vr, sense_initial=si, checkpoint=checkpoint,
+                        progress=prog, ac_squared=ac_squared)  # type: ignore[arg-type]
+    if as_json:
+        emit_json(res.to_dict())
+    else:
+        print_table("basin of attraction", {
+            "safe fraction": res.safe_fraction,
+            "safe area / homoclinic area": res.safe_area_ratio,
+            "integrity (LIM, per attractor)": res.integrity,
+            "attractors (drive amplitude)": [a.drive_amplitude for a in res.attractors],
+            "capture radius": res.capture_radius, "rows done": f"{res.rows_done}/{grid}",
+            "message": res.message, "seconds": round(res.seconds, 2)})
+    if plot is not None:
+        from ..plots.dynamics import basin_of_attraction
+
+        basin_of_attraction(res).savefig(plot, dpi=120)
+        if not as_json:
+            console.print(f"wrote {plot}")
+    if not res.success:
+        raise typer.Exit(code=130)
+
+
+@app.command("separatrix")
+@friendly_errors
+def separatrix_cmd(
+    axis: Annotated[AxisChoice, typer.Option(help="drive or sense.")] = AxisChoice.drive,
+    damped: Annotated[bool, typer.Option(
+        "--damped", help="Damped case: the saddle's stable manifold (Fig. 5.9) instead of the "
+        "homoclinic orbit (Fig. 5.8).")] = False,
+    points: Annotated[int, typer.Option(help="Samples per half of the orbit.")] = 400,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+    plot: PlotOpt = None,
+) -> None:
+    """Centre, saddle and separatrix (homoclinic orbit through the saddle) of the unforced
+    axis equation, sense (other axis) at rest, from the exact energy integral.
+
+    JSON: {"center": [wc, 0], "saddle": [wc, 0], "max_velocity", "curve": [[wc, wcdot], ...]}
+    with wcdot in nondimensional time (thesis units).
+    """
+    from ..dynamics import separatrix
+
+    res = separatrix(_rom(device), axis.value, damped=damped, points=points)
+    if as_json:
+        emit_json(res.to_dict())
+    else:
+        print_table(f"{axis.value} separatrix ({'damped' if damped else 'undamped'})", {
+            "centre w_C": res.center[0], "saddle w_S": res.saddle[0],
+            "left turning point w_L": res.left_turning_point,
+            "max velocity (nondimensional)": res.max_velocity,
+            "energy at saddle": res.energy_saddle, "enclosed area": res.area,
+            "message": res.message})
+    if plot is not None:
+        from ..plots.dynamics import phase_portrait
+
+        phase_portrait(res).savefig(plot, dpi=120)
+        if not as_json:
+            console.print(f"wrote {plot}")
+
+
+@app.command("dynamic-pull-in")
+@friendly_errors
+def dynamic_pull_in_cmd(
+    axis: Annotated[AxisChoice, typer.Option(help="drive or sense.")] = AxisChoice.drive,
+    undamped: UndampedOpt = False,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Smallest DC step voltage reaching contact (from rest), vs the single-mode static pull-in.
+
+    Undamped, the single-mode model is a parallel-plate oscillator: ratio sqrt(27/32) ≈ 0.9186.
+    """
+    from ..dynamics import dynamic_pull_in
+
+    res = dynamic_pull_in(_rom(device), axis.value, damped=not undamped)
+    if as_json:
+        emit_json(res.to_dict())
+    else:
+        print_table(f"{axis.value} dynamic pull-in ({'undamped' if undamped else 'damped'})",
+                     res.to_dict())
+    if not res.success:
+        raise typer.Exit(code=1)
