@@ -17,6 +17,20 @@ from .statics import (
 
 __version__ = "0.1.0"
 
+_LAZY_SUBMODULES = {
+    "continuation", "dynamics", "noise", "perturbation", "plots", "report", "response", "rom",
+    "rotating", "shooting",
+}
+
+
+def __getattr__(name: str):
+    """Import heavy submodules on first use: ``beamgyro.plots``, ``beamgyro.shooting``, ..."""
+    if name in _LAZY_SUBMODULES:
+        import importlib
+
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 __all__ = [
     "Device",
     "DeviceError",

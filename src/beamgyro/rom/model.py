@@ -19,6 +19,7 @@ w_c = γ·q, v_c = χ·p (gap fractions); contact is w_c ≥ 1 or v_c ≥ 1.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -188,27 +189,31 @@ class ReducedOrderModel:
         """V_w(t̂) = V_DC + V_AC cos(Ω̂_e t̂) [V]."""
         return self.drive_dc + self.drive_ac * np.cos(omega_e * t)
 
+    @functools.cached_property
+    def _operating_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(M⁻¹, C + Ω̂ G, K + K_Ω, f_rate) at the operating rate, computed once."""
+        return (np.linalg.inv(self.mass), self.damping + self.rate_hat * self.gyroscopic,
+                self.rate_stiffness(), self.rate_force())
+
     def rhs(self, t: float, x: np.ndarray, omega_e: float = 0.0) -> np.ndarray:
         """State derivative of x = (s, ṡ) at nondimensional time t̂ (forcing frequency Ω̂_e)."""
         n = self.n_dof
         s, u = x[:n], x[n:]
-        k = self.rate_stiffness()
-        force = (self.rate_force() + self.electrostatic_force(s, self.drive_voltage(t, omega_e),
-                                                               self.sense_dc)
-                 - (self.damping + self.rate_hat * self.gyroscopic) @ u - k @ s)
-        return np.concatenate([u, np.linalg.solve(self.mass, force)])
+        minv, cg, k, f_rate = self._operating_matrices
+        force = (f_rate + self.electrostatic_force(s, self.drive_voltage(t, omega_e),
+                                                   self.sense_dc) - cg @ u - k @ s)
+        return np.concatenate([u, minv @ force])
 
     def jacobian(self, t: float, x: np.ndarray, omega_e: float = 0.0) -> np.ndarray:
         """∂rhs/∂x (2n, 2n)."""
         n = self.n_dof
         s = x[:n]
-        minv = np.linalg.inv(self.mass)
-        ks = self.rate_stiffness() - self.electrostatic_stiffness(
-            s, self.drive_voltage(t, omega_e), self.sense_dc)
+        minv, cg, k, _ = self._operating_matrices
+        ks = k - self.electrostatic_stiffness(s, self.drive_voltage(t, omega_e), self.sense_dc)
         jac = np.zeros((2 * n, 2 * n))
         jac[:n, n:] = np.eye(n)
         jac[n:, :n] = -minv @ ks
-        jac[n:, n:] = -minv @ (self.damping + self.rate_hat * self.gyroscopic)
+        jac[n:, n:] = -minv @ cg
         return jac
 
     def contact_events(self, threshold: float = 1.0 - 1e-6) -> tuple:
