@@ -1,0 +1,179 @@
+"""Compiled (numba) stochastic integrator of the reduced-order model with thermal noise.
+
+Used by :func:`beamgyro.noise.simulate_noise`; the plain NumPy reference paths (an exact
+propagator loop and the Euler-Maruyama baseline of the benchmark) live in :mod:`beamgyro.noise`.
+
+Scheme: exponential Strang splitting. With y = s − s_s (s_s the static equilibrium) and
+x = (y, ṡ), the ROM (thesis eqs. 5.3-5.6, :meth:`ReducedOrderModel.rhs`) is split into its
+linearisation about s_s, driven by the first harmonic of the AC force and by the thermal force,
+
+    dx = (A x + b cos Ω̂_e t̂) dt̂ + B dW,
+
+which is advanced *exactly* over one step h (x ← Φ x + Re(z e^{iΩ̂_e t̂_k}) + L η_k, η_k standard
+normal, L Lᵀ = ∫₀ʰ e^{As} B Bᵀ e^{Aᵀs} ds: exact in distribution for any h), and the nonlinear
+electrostatic remainder
+
+    r(s, t̂) = f_el(s, V_w(t̂), V_v) − f_el(s_s, V_DC, V_v) − K_e y − f_AC cos Ω̂_e t̂,
+
+applied as two half kicks ṡ ← ṡ + (h/2) M⁻¹ r (before and after the exact step; first-same-as-
+last, one force evaluation per step). ``nonlinear=False`` drops the kicks: the exact linear
+propagator. The exact electrostatic force (the one place for it is
+``ReducedOrderModel.electrostatic_force``; the kernel receives its coefficients and is checked
+against it by the tests): f_el,q = β_w V_w² γ/(1 − γ·q)², f_el,p = β_v V_v² χ/(1 − χ·p)².
+
+Read-out, per block of ``steps_per_block`` steps (an integer number of forcing periods, so that
+the boxcar average removes the 2Ω̂_e products exactly): with v = χ·(p − p_s), w = γ·(q − q_s)
+sampled after every step at forcing phase θ_k,
+out[b] = (⟨2 v cos θ⟩, ⟨2 v sin θ⟩, ⟨v²⟩, ⟨2 w cos θ⟩, ⟨2 w sin θ⟩).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["STATUS_CONTACT", "STATUS_NONFINITE", "STATUS_OK", "electrostatic_remainder",
+           "run_blocks"]
+
+STATUS_OK = 0
+STATUS_CONTACT = 1
+STATUS_NONFINITE = 2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def electrostatic_remainder(y, out, s0, ke, f0, fac, gamma, chi, nd, beta_w, beta_v, vdc, vac,
+                            vv, cs):
+    """r(s, t̂) (see module doc) into ``out``; y[:n] = s − s_s (n = out.size), cs = cos Ω̂_e t̂.
+
+    Returns False at contact (w_c or v_c ≥ 1).
+    """
+    n = out.shape[0]
+    wc = 0.0
+    for i in range(nd):
+        wc += gamma[i] * (s0[i] + y[i])
+    vc = 0.0
+    for j in range(n - nd):
+        vc += chi[j] * (s0[nd + j] + y[nd + j])
+    dw = 1.0 - wc
+    dv = 1.0 - vc
+    if dw <= 0.0 or dv <= 0.0:
+        return False
+    vw = vdc + vac * cs
+    aw = beta_w * vw * vw / (dw * dw)
+    av = beta_v * vv * vv / (dv * dv)
+    for i in range(nd):
+        out[i] = aw * gamma[i]
+    for j in range(n - nd):
+        out[nd + j] = av * chi[j]
+    for i in range(n):
+        acc = out[i] - f0[i] - fac[i] * cs
+        for k in range(n):
+            acc -= ke[i, k] * y[k]
+        out[i] = acc
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def run_blocks(x, k0, n_blocks, steps_per_block, n_per_period, phi, zre, zim, chol, noise,
+               use_noise, cos_tab, sin_tab, gamma, chi, nd, nonlinear, minv, s0, ke, f0, fac,
+               beta_w, beta_v, vdc, vac, vv, half_h, out):
+    """Advance ``x`` (in place) by ``n_blocks`` blocks; fill ``out[:n_blocks]``.
+
+    Parameters
+    ----------
+    x : (2n,) state (y, ṡ), y = s − s_s.
+    k0 : global step index of the first step (forcing phase θ_k = 2π (k mod N)/N).
+    phi, zre, zim, chol : exact linear step (Φ, Re z, Im z, L).
+    noise : (n_blocks·steps_per_block, 2n) standard normals (ignored unless ``use_noise``).
+    nonlinear : apply the electrostatic remainder kicks (Strang splitting).
+
+    Returns
+    -------
+    (status, blocks_done) — status STATUS_OK, STATUS_CONTACT or STATUS_NONFINITE.
+    """
+    d = x.shape[0]
+    n = d // 2
+    xn = np.empty(d)
+    r = np.zeros(n)
+    acc_kick = np.zeros(n)  # (h/2) M⁻¹ r, shared by the two half kicks around a step
+    k = k0
+    if nonlinear:
+        ok = electrostatic_remainder(x, r, s0, ke, f0, fac, gamma, chi, nd, beta_w, beta_v,
+                                     vdc, vac, vv, cos_tab[k % n_per_period])
+        if not ok:
+            return STATUS_CONTACT, 0
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += minv[i, j] * r[j]
+            acc_kick[i] = half_h * acc
+    idx = 0
+    for b in range(n_blocks):
+        a_i = 0.0
+        a_q = 0.0
+        a_p = 0.0
+        w_i = 0.0
+        w_q = 0.0
+        for _ in range(steps_per_block):
+            ph = k % n_per_period
+            if nonlinear:
+                for i in range(n):
+                    x[n + i] += acc_kick[i]
+            c = cos_tab[ph]
+            s = sin_tab[ph]
+            for i in range(d):
+                acc = zre[i] * c - zim[i] * s
+                for j in range(d):
+                    acc += phi[i, j] * x[j]
+                if use_noise:
+                    for j in range(i + 1):
+                        acc += chol[i, j] * noise[idx, j]
+                xn[i] = acc
+            for i in range(d):
+                x[i] = xn[i]
+            idx += 1
+            k += 1
+            ph = k % n_per_period
+            c = cos_tab[ph]
+            s = sin_tab[ph]
+            if nonlinear:
+                ok = electrostatic_remainder(x, r, s0, ke, f0, fac, gamma, chi, nd, beta_w,
+                                             beta_v, vdc, vac, vv, c)
+                if not ok:
+                    return STATUS_CONTACT, b
+                for i in range(n):
+                    acc = 0.0
+                    for j in range(n):
+                        acc += minv[i, j] * r[j]
+                    acc_kick[i] = half_h * acc
+                    x[n + i] += acc_kick[i]
+            w = 0.0
+            for i in range(nd):
+                w += gamma[i] * x[i]
+            v = 0.0
+            for j in range(n - nd):
+                v += chi[j] * x[nd + j]
+            a_i += v * c
+            a_q += v * s
+            a_p += v * v
+            w_i += w * c
+            w_q += w * s
+        if not np.isfinite(a_i + a_q + w_i + w_q):
+            return STATUS_NONFINITE, b
+        inv = 1.0 / steps_per_block
+        out[b, 0] = 2.0 * a_i * inv
+        out[b, 1] = 2.0 * a_q * inv
+        out[b, 2] = a_p * inv
+        out[b, 3] = 2.0 * w_i * inv
+        out[b, 4] = 2.0 * w_q * inv
+        # contact check on the linear path too (once per block, at the block end)
+        if not nonlinear:
+            wc = 0.0
+            for i in range(nd):
+                wc += gamma[i] * (s0[i] + x[i])
+            vc = 0.0
+            for j in range(n - nd):
+                vc += chi[j] * (s0[nd + j] + x[nd + j])
+            if wc >= 1.0 or vc >= 1.0:
+                return STATUS_CONTACT, b + 1
+    return STATUS_OK, n_blocks

@@ -1,0 +1,117 @@
+"""CLI command ``noise``: mechanical-thermal noise equivalent rate, ARW, stochastic simulation."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from .common import (
+    DeviceOpt,
+    JsonOpt,
+    app,
+    console,
+    emit_json,
+    friendly_errors,
+    load_device,
+    print_table,
+)
+
+
+class SimModelChoice(StrEnum):
+    linear = "linear"
+    nonlinear = "nonlinear"
+
+
+@app.command("noise")
+@friendly_errors
+def noise_cmd(
+    vac: Annotated[float | None, typer.Option(help="AC drive amplitude V_AC [V] (default: "
+                                              "the device's).")] = None,
+    temperature: Annotated[float, typer.Option(help="Absolute temperature T [K].")] = 298.15,
+    bandwidth: Annotated[float | None, typer.Option(
+        help="Noise bandwidth around the carrier [Hz] (default: f_S0/Q_S, eq. 4.53).")] = None,
+    sigma: Annotated[float, typer.Option(help="Excitation detuning from the effective drive "
+                                         "frequency [Hz].")] = 0.0,
+    quality_factor: Annotated[float | None, typer.Option(
+        "--quality-factor", "-q", help="Set Q_D = Q_S (default: the device's).")] = None,
+    simulate: Annotated[bool, typer.Option(
+        "--simulate", help="Also simulate the noisy sensor and read the ARW off an Allan "
+        "deviation.")] = False,
+    duration: Annotated[float, typer.Option(help="Simulated physical time [s].")] = 10.0,
+    seed: Annotated[int, typer.Option(help="Random seed (numpy Generator).")] = 0,
+    model: Annotated[SimModelChoice, typer.Option(
+        help="Simulated model: full nonlinear ROM or its exact linear propagator.")] =
+    SimModelChoice.nonlinear,
+    steps_per_period: Annotated[int | None, typer.Option(
+        help="Time steps per forcing period (default 32 nonlinear, 16 linear).")] = None,
+    nonlinear_analysis: Annotated[bool, typer.Option(
+        "--nonlinear/--no-nonlinear", help="Slow-flow (multiple scales) MTN and onset of "
+        "multi-valuedness.")] = True,
+    plot: Annotated[Path | None, typer.Option(help="Write a PNG: Allan deviation with "
+                                              "--simulate, else MTN vs V_AC.")] = None,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Noise-equivalent rate MTNΩ (thesis ch. 6), rate-noise density and angle random walk.
+
+    Reports the physically consistent value (fluctuation-dissipation at the body centre) and,
+    for comparison, the thesis' convention (Tables 6.1/6.2), see docs/errata_noise.md.
+    """
+    from ..noise import mtn_vs_vac, noise_summary, simulate_noise
+    from ..rom.model import ReducedOrderModel
+
+    dev = load_device(device)
+    if quality_factor is not None:
+        dev = dev.with_operation(quality_factor_drive=quality_factor,
+                                 quality_factor_sense=quality_factor)
+    rom = ReducedOrderModel.from_device(dev)
+    data = noise_summary(rom, vac_v=vac, sigma_hz=sigma, temperature_k=temperature,
+                         bandwidth_hz=bandwidth, nonlinear=nonlinear_analysis)
+    sim = None
+    if simulate:
+        def _progress(done: int, total: int) -> None:
+            if not as_json:
+                console.print(f"  simulated {done}/{total} blocks", end="\r")
+
+        sim = simulate_noise(rom, duration_s=duration, seed=seed, model=model.value,
+                             vac_v=vac, sigma_hz=sigma, temperature_k=temperature,
+                             steps_per_period=steps_per_period, progress=_progress)
+        sd = sim.to_dict()
+        data |= {
+            "simulated_arw_deg_per_sqrt_h": sd["simulated_arw_deg_per_sqrt_h"],
+            "ci": sd["ci"],
+            "allan": {"tau_s": sd["allan"]["tau_s"], "adev_deg_s": sd["allan"]["adev_deg_s"],
+                      "adev_err_deg_s": sd["allan"]["adev_err_deg_s"]},
+            "simulation": {k: sd[k] for k in (
+                "model", "duration_s", "seed", "steps_per_period", "sample_rate_hz",
+                "scale_factor_gap_per_deg_s", "scale_factor_analytic_gap_per_deg_s",
+                "drive_amplitude", "drive_amplitude_analytic", "arw_expected_deg_per_sqrt_h",
+                "outcome", "success",
+                "message", "wall_s", "speed")} | {
+                "ci_level": sd["allan"]["ci_level"], "tau_arw_s": sd["allan"]["tau_arw_s"],
+                "edf": sd["allan"]["edf"]},
+        }
+    if plot is not None:
+        from .. import plots
+
+        if sim is not None:
+            fig = plots.allan_deviation(sim)
+        else:
+            curve = mtn_vs_vac(rom, nonlinear=nonlinear_analysis, temperature_k=temperature,
+                               bandwidth_hz=bandwidth)
+            fig = plots.mtn_vs_vac({dev.name: curve})
+        fig.savefig(plot, dpi=120)
+    if as_json:
+        emit_json(data)
+    else:
+        rows = {k: v for k, v in data.items() if not isinstance(v, dict)}
+        print_table("mechanical-thermal noise", rows)
+        if sim is not None:
+            print_table("stochastic simulation", data["simulation"])
+        if plot is not None:
+            console.print(f"wrote {plot}")
+    if sim is not None and sim.outcome != "ok":
+        raise typer.Exit(code=1)

@@ -1,0 +1,190 @@
+"""Report section and reproduction rows of the mechanical-thermal noise capability (ch. 6)."""
+
+from __future__ import annotations
+
+import math
+
+from .. import plots
+from ..device import Device
+from ..noise import (
+    linear_mtn,
+    mtn_vs_vac,
+    nonlinear_mtn,
+    simulate_noise,
+    single_valued_vac_max,
+)
+from ..rom.model import ReducedOrderModel
+from .base import ReproductionRow, Section, Table, fmt
+
+__all__ = ["ORDER", "ROWS", "SECTIONS", "noise_rows", "noise_section"]
+
+ORDER = 70
+
+#: Tables 6.1 and 6.2: (where, Q, V_w, V_v, printed V_AC or None, nonlinear, linear)
+THESIS_MTN = [
+    ("Table 6.1", 400, 10.731, 3.0, 0.43, 19.101, 14.349),
+    ("Table 6.1", 600, 10.731, 3.0, 0.23, 15.740, 11.923),
+    ("Table 6.1 / 6.2", 800, 10.731, 3.0, 0.15, 13.601, 10.284),
+    ("Table 6.2", 800, 11.400, 5.0, None, 14.651, 11.138),
+    ("Table 6.2", 800, 12.335, 7.0, 0.11, 15.944, 12.114),
+]
+#: V_AC read for the unreadable Table 6.2 entry: the printed linear 11.138 °/s is reproduced
+#: by 0.1300 V (and our onset of multi-valuedness there is 0.1327 V).
+UNREADABLE_VAC = 0.13
+
+_CONV = ("thesis convention: modal damping c = m_p ω_S/Q_S applied as a point force at the body "
+         "centre, k_B = 1.38e-23, T = 298.15 K, BW = f_S0/Q_S, and the sense modal mass of "
+         "eq. 6.16; physically consistent value {phys} °/s (factor m̂_p χ = {fac:.4g}, "
+         "docs/errata_noise.md)")
+
+
+def _rom(device: Device, **op) -> ReducedOrderModel:
+    return ReducedOrderModel.from_device(device.with_operation(**op) if op else device)
+
+
+def noise_section(device: Device) -> Section:
+    """Linear/nonlinear MTNΩ of the device, Figs. 6.1-6.3 kinds, an Allan deviation plot."""
+    rom = _rom(device)
+    op = device.operation
+    lin = linear_mtn(rom)
+    nl = nonlinear_mtn(rom)
+    vmax, vnote = single_valued_vac_max(rom)
+    blocks: list = [
+        "Thermal force with one-sided PSD 4 k_B T c (eq. 1.1, fluctuation-dissipation) on the "
+        "sense mode, c the ROM's modal damping referred to the body centre where the force acts "
+        "(physically consistent default); T = 298.15 K, BW = f_S0/Q_S (eq. 4.53). MTNΩ is the "
+        "rate whose Coriolis-induced sense amplitude equals the rms noise response in BW "
+        "(eq. 6.15); the rate-noise density ρ and the angle random walk 60ρ/√2 are "
+        "bandwidth-free. The thesis' convention (Tables 6.1/6.2) is larger by m̂_p χ: see "
+        "docs/errata_noise.md.",
+        Table(["quantity", "value"], [
+            ["operating point", f"V_w = {op.drive_dc:g} V, V_v = {op.sense_dc:g} V, "
+             f"V_AC = {lin.vac_v:g} V, Q_D = {op.quality_factor_drive:g}, "
+             f"Q_S = {op.quality_factor_sense:g}"],
+            ["drive amplitude of w_c (linear, eq. 6.13) [gap]", fmt(lin.drive_amplitude, 5)],
+            ["noise bandwidth BW [Hz]", fmt(lin.bandwidth_hz, 5)],
+            ["thermal force rms at the body centre [N]", fmt(lin.noise_force_rms_n, 4)],
+            ["MTNΩ linear [°/s] (physical / thesis convention)",
+             f"{fmt(lin.mtn_deg_s, 5)} / {fmt(lin.mtn_thesis_deg_s, 5)}"],
+            ["MTNΩ nonlinear, slow flow [°/s] (physical / thesis convention)",
+             f"{fmt(nl.mtn_deg_s, 5)} / {fmt(nl.mtn_thesis_deg_s, 5)}" if nl.success
+             else nl.message],
+            ["rate-noise density ρ [°/s/√Hz]", fmt(lin.rate_noise_density_deg_s_per_sqrt_hz, 4)],
+            ["angle random walk [°/√h]", fmt(lin.arw_deg_per_sqrt_h, 4)],
+            ["largest single-valued V_AC [V]", fmt(vmax, 4) if math.isfinite(vmax) else vnote],
+        ]),
+    ]
+    # Fig. 6.1: perturbation vs shooting frequency-responses at Ω = 180 °/s
+    blocks += _fig61(device)
+    # Figs. 6.2 / 6.3: MTNΩ vs V_AC up to the onset of multi-valuedness
+    c62, c63 = {}, {}
+    for q in (400, 600, 800):
+        r = _rom(device, drive_dc=10.731, sense_dc=3.0, quality_factor_drive=q,
+                 quality_factor_sense=q, rotation_rate=0.0)
+        c62[f"Q_D = Q_S = {q}, V_w = 10.731 V, V_v = 3 V"] = mtn_vs_vac(r, points=8)
+    for vw, vv in ((10.731, 3.0), (11.4, 5.0), (12.335, 7.0)):
+        r = _rom(device, drive_dc=vw, sense_dc=vv, quality_factor_drive=800,
+                 quality_factor_sense=800, rotation_rate=0.0)
+        c63[f"V_w = {vw:g} V, V_v = {vv:g} V, Q = 800"] = mtn_vs_vac(r, points=8)
+    blocks += [
+        "MTNΩ vs V_AC (Figs. 6.2-6.3 kind), physically consistent values; the dotted line is "
+        "the onset of multi-valuedness (slow flow), which bounds V_AC. Nonlinear ≥ linear: "
+        "the softening drive responds less at the linear resonance; the ratio reaches 1.328 at "
+        "the onset for every operating point (the thesis' Tables give 1.316-1.331).",
+        ("fig6_2_mtn_vs_vac_quality_factor", plots.mtn_vs_vac(c62)),
+        ("fig6_3_mtn_vs_vac_matched_points", plots.mtn_vs_vac(c63)),
+    ]
+    # Allan deviation of a short simulated record (linear exact propagator and full ROM)
+    sims = [simulate_noise(rom, duration_s=8.0, seed=1, model="linear"),
+            simulate_noise(rom, duration_s=4.0, seed=2, model="nonlinear")]
+    rows = []
+    for s in sims:
+        rows.append([s.model, fmt(s.duration_s, 3), fmt(s.arw_deg_per_sqrt_h, 4),
+                     f"[{fmt(s.allan.ci[0], 4)}, {fmt(s.allan.ci[1], 4)}]",
+                     fmt(s.arw_analytic_deg_per_sqrt_h, 4),
+                     fmt(s.arw_expected_deg_per_sqrt_h, 4), fmt(s.drive_amplitude, 5),
+                     fmt(s.speed, 3)])
+    blocks += [
+        "Stochastic simulation (beyond the thesis): thermal force on both axes, drive at "
+        "f_q, synchronous demodulation, rate from a noise-free calibration, overlapping Allan "
+        "deviation (allantools) and ARW read at τ* ≥ 20 τ_c with its 95 % interval. The "
+        "linear analytic ARW uses the linear drive amplitude; the full ROM's drive amplitude "
+        "is smaller where the softening matters, hence its larger ARW: 'expected' rescales "
+        "the analytic value to the simulated drive amplitude.",
+        Table(["model", "record [s]", "ARW [°/√h]", "95 % CI", "analytic (linear)",
+               "expected", "drive amplitude w_c", "simulated s / wall s"], rows),
+        ("allan_deviation", plots.allan_deviation(sims)),
+    ]
+    return Section("Mechanical-thermal noise (thesis chapter 6)", blocks)
+
+
+def _fig61(device: Device) -> list:
+    try:
+        from ..perturbation import frequency_response as pert_fr
+        from ..perturbation import onset_of_multivaluedness
+    except ImportError:
+        return ["Fig. 6.1 skipped: beamgyro.perturbation is not available."]
+    try:
+        from ..shooting import frequency_response as shoot_fr
+    except ImportError:
+        shoot_fr = None
+    panels = {}
+    for q in (400, 600, 800):
+        r = _rom(device, drive_dc=10.731, sense_dc=3.0, quality_factor_drive=q,
+                 quality_factor_sense=q, rotation_rate="180 deg/s")
+        onset = onset_of_multivaluedness(r)
+        for vac in (round(onset, 2), round(1.6 * onset, 2)):
+            from ..perturbation import default_sigma_range
+
+            lo, hi = default_sigma_range(r, vac)
+            p = pert_fr(r, vac, sigma_hz=(lo, hi))
+            s = shoot_fr(r, vac, sigma_hz=(lo, hi)) if shoot_fr is not None else None
+            panels[f"Q = {q}, V_AC = {vac:g} V"] = (p, s)
+    note = "" if shoot_fr is not None else " (shooting unavailable: perturbation only)"
+    return [
+        "Frequency-responses at V_w = 10.731 V, V_v = 3 V, Ω = 180 °/s (Fig. 6.1 kind): "
+        "circles multiple scales, line shooting (dashed unstable)" + note + ". At the first "
+        "V_AC of each Q (the onset rounded to 0.01 V) the response is single-valued; above it "
+        "an unstable branch appears.",
+        ("fig6_1_frequency_response_perturbation_vs_shooting",
+         plots.frequency_response_comparison(panels)),
+    ]
+
+
+def noise_rows() -> list[ReproductionRow]:
+    """Tables 6.1 and 6.2: MTNΩ (nonlinear and linear) and the V_AC bounds."""
+    dev = Device.thesis()
+    base = ReducedOrderModel.from_device(dev)
+    rows: list[ReproductionRow] = []
+    for where, q, vw, vv, vac, nl_printed, lin_printed in THESIS_MTN:
+        rom = base.with_operation(quality_factor_drive=q, quality_factor_sense=q, drive_dc=vw,
+                                  sense_dc=vv, rotation_rate=0.0)
+        v = UNREADABLE_VAC if vac is None else vac
+        lin = linear_mtn(rom, vac_v=v)
+        nl = nonlinear_mtn(rom, vac_v=v)
+        onset, _ = single_valued_vac_max(rom)
+        label = f"Q = {q}, V_w = {vw:g} V, V_v = {vv:g} V, V_AC = {v:g} V"
+        vac_note = (" (V_AC unreadable in the table; 0.13 V reproduces the printed linear "
+                    "value)" if vac is None else "")
+        rows.append(ReproductionRow(
+            where, f"MTNΩ linear, {label}", lin_printed, round(lin.mtn_thesis_deg_s, 4), "°/s",
+            _CONV.format(phys=fmt(lin.mtn_deg_s, 5), fac=lin.thesis_factor) + vac_note))
+        nl_expl = (_CONV.format(phys=fmt(nl.mtn_deg_s, 5), fac=lin.thesis_factor)
+                   + "; slow flow of beamgyro.perturbation with the noise force at third order")
+        if nl.success and abs(nl.mtn_thesis_deg_s / nl_printed - 1) > 0.005:
+            nl_expl += "; difference > 0.5 % unexplained"
+        rows.append(ReproductionRow(
+            where, f"MTNΩ nonlinear, {label}", nl_printed,
+            round(nl.mtn_thesis_deg_s, 4) if nl.success else nl.message, "°/s", nl_expl))
+        if vac is not None and math.isfinite(onset):
+            rows.append(ReproductionRow(
+                where, f"V_AC at the onset of multi-valuedness, Q = {q}, V_w = {vw:g} V, "
+                f"V_v = {vv:g} V", vac, round(onset, 4), "V",
+                "the thesis prints the V_AC used, to 0.01 V; ours is the exact cusp of the "
+                "slow flow's fold curve; the MTN rows use the printed V_AC"
+                if abs(onset / vac - 1) > 0.005 else ""))
+    return rows
+
+
+SECTIONS = [noise_section]
+ROWS = [noise_rows]
