@@ -30,6 +30,8 @@ import numpy as np
 from numba import njit, prange
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
+from .rom.compiled import drive_voltage_squared, plate_force
+
 __all__ = ["advance_batch", "basin_batch", "simulate_one"]
 
 N_STAGES = 12
@@ -75,9 +77,8 @@ def _rhs(t, y, out, row, p):
         cs = np.cos(p[P_OM] * t)
         vdc = p[P_VDC]
         vac = p[P_VAC]
-        vw2 = vdc * vdc + 2.0 * vdc * vac * cs + p[P_K2] * vac * vac * cs * cs
-        fw = p[P_BW] * vw2 / ((1.0 - wc) * (1.0 - wc)) * p[o_g]
-        fv = p[P_BV] * p[P_VV] * p[P_VV] / ((1.0 - vc) * (1.0 - vc)) * p[o_g + 1]
+        fw = plate_force(p[P_BW], drive_voltage_squared(vdc, vac, cs, p[P_K2]), wc) * p[o_g]
+        fv = plate_force(p[P_BV], p[P_VV] * p[P_VV], vc) * p[o_g + 1]
         f0 = (p[o_f] + fw - p[o_dg] * y[2] - p[o_dg + 1] * y[3] - p[o_k] * y[0]
               - p[o_k + 1] * y[1])
         f1 = (p[o_f + 1] + fv - p[o_dg + 2] * y[2] - p[o_dg + 3] * y[3] - p[o_k + 2] * y[0]
@@ -100,9 +101,8 @@ def _rhs(t, y, out, row, p):
     cs = np.cos(p[P_OM] * t)
     vdc = p[P_VDC]
     vac = p[P_VAC]
-    vw2 = vdc * vdc + 2.0 * vdc * vac * cs + p[P_K2] * vac * vac * cs * cs
-    fw = p[P_BW] * vw2 / ((1.0 - wc) * (1.0 - wc))
-    fv = p[P_BV] * p[P_VV] * p[P_VV] / ((1.0 - vc) * (1.0 - vc))
+    fw = plate_force(p[P_BW], drive_voltage_squared(vdc, vac, cs, p[P_K2]), wc)
+    fv = plate_force(p[P_BV], p[P_VV] * p[P_VV], vc)
     for i in range(n):
         out[row, i] = y[n + i]
         out[row, n + i] = 0.0

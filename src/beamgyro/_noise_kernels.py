@@ -32,6 +32,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .rom.compiled import drive_voltage_squared, plate_force
+
 __all__ = ["STATUS_CONTACT", "STATUS_NONFINITE", "STATUS_OK", "electrostatic_remainder",
            "run_blocks"]
 
@@ -58,9 +60,8 @@ def electrostatic_remainder(y, out, s0, ke, f0, fac, gamma, chi, nd, beta_w, bet
     dv = 1.0 - vc
     if dw <= 0.0 or dv <= 0.0:
         return False
-    vw = vdc + vac * cs
-    aw = beta_w * vw * vw / (dw * dw)
-    av = beta_v * vv * vv / (dv * dv)
+    aw = plate_force(beta_w, drive_voltage_squared(vdc, vac, cs, 1.0), wc)
+    av = plate_force(beta_v, vv * vv, vc)
     for i in range(nd):
         out[i] = aw * gamma[i]
     for j in range(n - nd):

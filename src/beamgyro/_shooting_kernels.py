@@ -30,6 +30,8 @@ import numpy as np
 from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
+from .rom.compiled import drive_voltage_squared, plate_force
+
 __all__ = ["STATUS_CONTACT", "STATUS_NONFINITE", "STATUS_OK", "integrate_period"]
 
 _NS = 12
@@ -67,9 +69,9 @@ def _deriv(tau, y, dy, mk, mc, mf, mg, mh, gamma, chi, par, pidx, variational):
         return False
     cs = math.cos(tau)
     vac_cs = vac * cs
-    vw2 = vdc * vdc + 2.0 * vdc * vac_cs + par[6] * vac_cs * vac_cs  # V_w² (par[6] = 1: exact)
-    aw = bw * vw2 / (dw * dw)
-    av = bv * vv * vv / (dv * dv)
+    vw2 = drive_voltage_squared(vdc, vac, cs, par[6])  # V_w² (par[6] = 1: exact)
+    aw = plate_force(bw, vw2, wc)
+    av = plate_force(bv, vv * vv, vc)
     # state
     for i in range(n):
         dy[i] = y[n + i] * inv

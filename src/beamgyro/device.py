@@ -37,6 +37,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 __all__ = [
     "Beam",
     "Body",
+    "check_number",
     "Device",
     "DeviceError",
     "Electrodes",
@@ -49,6 +50,25 @@ _UREG = pint.UnitRegistry()
 
 class DeviceError(ValueError):
     """An invalid device or operating point; the message names the field, the value and the rule."""
+
+
+def check_number(name: str, value: Any, *, positive: bool = False,
+                 nonnegative: bool = False) -> float:
+    """``value`` as a finite float, or :class:`DeviceError` naming ``name``, the value and the rule.
+
+    The one validator for numeric analysis options (voltages, detunings, rates, ...).
+    """
+    try:
+        v = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise DeviceError(f"{name} = {value!r}: must be a number") from None
+    if not math.isfinite(v):
+        raise DeviceError(f"{name} = {value!r}: must be finite")
+    if positive and not v > 0:
+        raise DeviceError(f"{name} = {value!r}: must be > 0")
+    if nonnegative and not v >= 0:
+        raise DeviceError(f"{name} = {value!r}: must be >= 0")
+    return v
 
 
 def _parse_quantity(value: Any, unit: str, field: str) -> float:

@@ -46,7 +46,7 @@ import numpy as np
 from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
 
-from .device import DeviceError
+from .device import DeviceError, check_number
 from .model import check_axis
 from .rom.model import ReducedOrderModel
 
@@ -94,15 +94,6 @@ def _kernels():
 # ---------------------------------------------------------------------------------------------
 # model set-up and coordinates
 # ---------------------------------------------------------------------------------------------
-def _finite(name: str, value: Any) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise DeviceError(f"{name} = {value!r}: must be a number") from None
-    if not math.isfinite(v):
-        raise DeviceError(f"{name} = {value!r}: must be finite")
-    return v
-
 
 def forcing_model(rom: ReducedOrderModel, vac: float | None = None,
                   damped: bool = True) -> ReducedOrderModel:
@@ -111,7 +102,7 @@ def forcing_model(rom: ReducedOrderModel, vac: float | None = None,
     ``damped=False`` returns a copy with the damping matrix zeroed (thesis Fig. 5.8 case).
     """
     if vac is not None:
-        vac = _finite("vac", vac)
+        vac = check_number("vac", vac)
         if vac < 0:
             raise DeviceError(f"vac = {vac:g}: must be >= 0 V")
         if vac != rom.drive_ac:
@@ -123,7 +114,7 @@ def forcing_model(rom: ReducedOrderModel, vac: float | None = None,
 
 def forcing_frequency(rom: ReducedOrderModel, sigma_hz: float) -> float:
     """Nondimensional forcing frequency Ω̂_e for the detuning σ [Hz] from the drive frequency."""
-    sigma_hz = _finite("sigma_hz", sigma_hz)
+    sigma_hz = check_number("sigma_hz", sigma_hz)
     f_q = rom.effective_frequencies_hz()[0]
     if f_q + sigma_hz <= 0:
         raise DeviceError(f"sigma_hz = {sigma_hz:g}: f_q + σ must be > 0 (f_q = {f_q:.6g} Hz)")
@@ -174,7 +165,7 @@ def state_from_body_center(rom: ReducedOrderModel, initial: Sequence[float]) -> 
     The values go on the first mode of each axis (q₁ = w_c/γ₁, p₁ = v_c/χ₁); velocities are
     nondimensional (thesis units).
     """
-    vals = [_finite(f"initial[{i}] ({_BODY[i]})", v) for i, v in enumerate(initial)]
+    vals = [check_number(f"initial[{i}] ({_BODY[i]})", v) for i, v in enumerate(initial)]
     if len(vals) != 4:
         raise DeviceError(f"initial = {list(initial)!r}: needs 4 values w_c, ẇ_c, v_c, v̇_c")
     wc, wcd, vc, vcd = vals
@@ -1143,8 +1134,8 @@ def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.
                                                                                       None)
     wr = tuple(wc_range) if wc_range is not None else dw
     vr = tuple(wcdot_range) if wcdot_range is not None else dv
-    wr = (_finite("wc_range[0]", wr[0]), _finite("wc_range[1]", wr[1]))
-    vr = (_finite("wcdot_range[0]", vr[0]), _finite("wcdot_range[1]", vr[1]))
+    wr = (check_number("wc_range[0]", wr[0]), check_number("wc_range[1]", wr[1]))
+    vr = (check_number("wcdot_range[0]", vr[0]), check_number("wcdot_range[1]", vr[1]))
     if not wr[0] < wr[1] < 1.0:
         raise DeviceError(f"wc_range = {wr}: must be increasing and below 1 (the gap)")
     if not vr[0] < vr[1]:
@@ -1153,7 +1144,7 @@ def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.
     wv = np.linspace(vr[0], vr[1], ny)
     rest = body_center(st.rom, _rest_state(st.rom))
     sense = (float(rest[2]), 0.0) if sense_initial is None else (
-        _finite("sense_initial[0]", sense_initial[0]), _finite("sense_initial[1]",
+        check_number("sense_initial[0]", sense_initial[0]), check_number("sense_initial[1]",
                                                                sense_initial[1]))
     key = _meta_key(st, wc, wv, sense, cycles, rtol, atol)
     labels = np.full((ny, nx), NOT_COMPUTED, dtype=int)

@@ -60,7 +60,7 @@ from typing import Any, Literal
 import numpy as np
 import scipy.linalg as sla
 
-from .device import DeviceError
+from .device import DeviceError, check_number
 
 __all__ = [
     "BOLTZMANN",
@@ -97,19 +97,6 @@ _DEG = math.pi / 180.0
 # =============================================================================================
 # checks and small helpers
 # =============================================================================================
-def _finite(name: str, value: float, *, positive: bool = False, nonneg: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise DeviceError(f"{name} = {value!r}: must be a number") from None
-    if not math.isfinite(v):
-        raise DeviceError(f"{name} = {value!r}: must be finite")
-    if positive and not v > 0:
-        raise DeviceError(f"{name} = {value!r}: must be > 0")
-    if nonneg and not v >= 0:
-        raise DeviceError(f"{name} = {value!r}: must be >= 0")
-    return v
-
 
 def _convention(convention: str) -> Convention:
     if convention not in ("physical", "thesis"):
@@ -146,7 +133,7 @@ def thermal_energy(rom: Any, temperature_k: float = DEFAULT_TEMPERATURE_K,
     ROM, i.e. E₀ = EI_w g_v²/L³. With it the Langevin force in nondimensional time has
     ⟨f_i(t̂) f_j(t̂')⟩ = 2 θ_i C_ij δ(t̂ − t̂') and equipartition reads ⟨½ K s²⟩ = ½ θ per mode.
     """
-    temperature_k = _finite("temperature_k", temperature_k, positive=True)
+    temperature_k = check_number("temperature_k", temperature_k, positive=True)
     e0 = rom.groups.drive_stiffness_scale * rom.device.electrodes.drive_gap ** 2
     scale = np.asarray(rom.coefficients["row_scale"], dtype=float)
     return boltzmann * temperature_k / e0 * scale
@@ -209,7 +196,7 @@ class LinearGyroscope:
         The first-harmonic drive force is 2 V_DC V_AC ∂f_el/∂(V_w²) at the equilibrium
         (the V_AC² terms are dropped, as in eq. 6.6).
         """
-        vac = rom.drive_ac if vac_v is None else _finite("vac_v", vac_v, nonneg=True)
+        vac = rom.drive_ac if vac_v is None else check_number("vac_v", vac_v, nonnegative=True)
         r0 = _rom_at_rate(rom, 0.0)
         m, g, k = r0.linear_matrices(0.0)
         s0 = r0.static_equilibrium_cached
@@ -365,10 +352,10 @@ def linear_mtn(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0,
     -------
     LinearNoiseResult (physical value and the thesis-convention value).
     """
-    sigma_hz = _finite("sigma_hz", sigma_hz)
-    vac = rom.drive_ac if vac_v is None else _finite("vac_v", vac_v, nonneg=True)
-    temperature_k = _finite("temperature_k", temperature_k, positive=True)
-    bw = sense_bandwidth_hz(rom) if bandwidth_hz is None else _finite(
+    sigma_hz = check_number("sigma_hz", sigma_hz)
+    vac = rom.drive_ac if vac_v is None else check_number("vac_v", vac_v, nonnegative=True)
+    temperature_k = check_number("temperature_k", temperature_k, positive=True)
+    bw = sense_bandwidth_hz(rom) if bandwidth_hz is None else check_number(
         "bandwidth_hz", bandwidth_hz, positive=True)
     lg = LinearGyroscope.from_rom(rom, vac, temperature_k, boltzmann)
     fe, om = _excitation(rom, sigma_hz)
@@ -420,7 +407,7 @@ def mtn_closed_form(rom: Any, *, vac_v: float | None = None,
     """
     if rom.n_drive != 1 or rom.n_sense != 1:
         return math.nan
-    vac = rom.drive_ac if vac_v is None else _finite("vac_v", vac_v, nonneg=True)
+    vac = rom.drive_ac if vac_v is None else check_number("vac_v", vac_v, nonnegative=True)
     r0 = _rom_at_rate(rom, 0.0)
     bw = sense_bandwidth_hz(r0) if bandwidth_hz is None else bandwidth_hz
     theta = thermal_energy(r0, temperature_k, boltzmann)
@@ -829,12 +816,12 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
         raise DeviceError(f"noise_axes = {noise_axes!r}: must be 'both' or 'sense'")
     if initial not in ("stationary", "rest"):
         raise DeviceError(f"initial = {initial!r}: must be 'stationary' or 'rest'")
-    duration_s = _finite("duration_s", duration_s, positive=True)
-    sigma_hz = _finite("sigma_hz", sigma_hz)
-    vac = rom.drive_ac if vac_v is None else _finite("vac_v", vac_v, nonneg=True)
-    temperature_k = _finite("temperature_k", temperature_k, positive=True)
-    cal_deg = _finite("calibration_rate_deg_s", calibration_rate_deg_s, positive=True)
-    output_rate_hz = _finite("output_rate_hz", output_rate_hz, positive=True)
+    duration_s = check_number("duration_s", duration_s, positive=True)
+    sigma_hz = check_number("sigma_hz", sigma_hz)
+    vac = rom.drive_ac if vac_v is None else check_number("vac_v", vac_v, nonnegative=True)
+    temperature_k = check_number("temperature_k", temperature_k, positive=True)
+    cal_deg = check_number("calibration_rate_deg_s", calibration_rate_deg_s, positive=True)
+    output_rate_hz = check_number("output_rate_hz", output_rate_hz, positive=True)
     nonlinear = model == "nonlinear"
     npp = int(steps_per_period or (32 if nonlinear else 16))
     if npp < 4:
@@ -1019,8 +1006,8 @@ def nonlinear_mtn(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0
     T_n = √(4 θ_p C_pp κ BW) (physical; the thesis convention multiplies by χ m̂_p). Requires one
     mode per axis. When the slow flow is unavailable the result has NaN and says why.
     """
-    sigma_hz = _finite("sigma_hz", sigma_hz)
-    vac = rom.drive_ac if vac_v is None else _finite("vac_v", vac_v, nonneg=True)
+    sigma_hz = check_number("sigma_hz", sigma_hz)
+    vac = rom.drive_ac if vac_v is None else check_number("vac_v", vac_v, nonnegative=True)
     lin = linear_mtn(rom, vac_v=vac, sigma_hz=sigma_hz, temperature_k=temperature_k,
                      bandwidth_hz=bandwidth_hz, boltzmann=boltzmann)
     if rom.n_drive != 1 or rom.n_sense != 1:
@@ -1173,7 +1160,7 @@ def mtn_vs_vac(rom: Any, vac_v: Sequence[float] | np.ndarray | None = None, *,
             if not math.isfinite(vmax):
                 notes.append(note)
         elif vac_max_v is not None:
-            vmax = _finite("vac_max_v", vac_max_v, positive=True)
+            vmax = check_number("vac_max_v", vac_max_v, positive=True)
         top = vmax if math.isfinite(vmax) else (vac_max_v or 1.0)
         vac = np.linspace(top / points, top, points)
     else:

@@ -49,7 +49,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .continuation import ContinuationResult, continue_branch
-from .device import DeviceError
+from .device import DeviceError, check_number
 from .response import ResponseBranch, ResponsePoint, ResponseResult
 
 __all__ = [
@@ -948,14 +948,8 @@ def _check_rom(rom: Any) -> None:
         raise DeviceError(f"rom = {type(rom).__name__}: must be a ReducedOrderModel")
 
 
-def _check_finite(name: str, value: float) -> float:
-    if value is None or not math.isfinite(float(value)):
-        raise DeviceError(f"{name} = {value!r}: must be a finite number")
-    return float(value)
-
-
 def _check_vac(vac: float) -> float:
-    vac = _check_finite("vac", vac)
+    vac = check_number("vac", vac)
     if vac < 0:
         raise DeviceError(f"vac = {vac!r}: must be >= 0 V")
     return vac
@@ -1069,7 +1063,7 @@ def periodic_orbit(
     """
     _check_rom(rom)
     opts = _options(**options)
-    sigma_hz = _check_finite("sigma_hz", sigma_hz)
+    sigma_hz = check_number("sigma_hz", sigma_hz)
     vac = _check_vac(rom.drive_ac if vac is None else vac)
     data = _RomData(rom)
     if data.f_q + sigma_hz <= 0:
@@ -1274,7 +1268,7 @@ def frequency_response(
     _check_rom(rom)
     opts = _options(**options)
     vac = _check_vac(rom.drive_ac if vac is None else vac)
-    lo, hi = (_check_finite("sigma_hz", s) for s in sigma_hz)
+    lo, hi = (check_number("sigma_hz", s) for s in sigma_hz)
     if not lo < hi:
         raise DeviceError(f"sigma_hz = {tuple(sigma_hz)}: needs lo < hi")
     t0 = time.perf_counter()
@@ -1317,7 +1311,7 @@ def force_response(
     """
     _check_rom(rom)
     opts = _options(**options)
-    sigma_hz = _check_finite("sigma_hz", sigma_hz)
+    sigma_hz = check_number("sigma_hz", sigma_hz)
     lo, hi = _check_vac(vac_min), _check_vac(vac_max)
     if not lo < hi:
         raise DeviceError(f"vac_min, vac_max = {lo}, {hi}: needs vac_min < vac_max")
@@ -1377,7 +1371,7 @@ def periodic_orbits(
     """
     _check_rom(rom)
     t0 = time.perf_counter()
-    sigma_hz = _check_finite("sigma_hz", sigma_hz)
+    sigma_hz = check_number("sigma_hz", sigma_hz)
     vac = _check_vac(rom.drive_ac if vac is None else vac)
     if initial_center is not None:
         o = periodic_orbit(rom, sigma_hz, vac, initial_center=initial_center, **options)

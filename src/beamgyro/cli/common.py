@@ -44,11 +44,48 @@ DeviceOpt = Annotated[
     typer.Option("--device", "-d", help="Device TOML file (default: the thesis device)."),
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print machine-readable JSON.")]
+PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Write a PNG figure here.")]
 
 
 def load_device(path: Path | None) -> Device:
     """The device from ``path``, or :meth:`Device.thesis` when None."""
     return Device.thesis() if path is None else Device.from_toml(path)
+
+
+def device_with_options(
+    path: Path | None,
+    *,
+    drive_dc: float | None = None,
+    sense_dc: float | None = None,
+    drive_ac: float | None = None,
+    rate_deg_s: float | None = None,
+    quality_factor: float | None = None,
+) -> Device:
+    """The device of ``--device`` with the operating-point options a command was given.
+
+    ``quality_factor`` sets both axes; ``None`` keeps the device's value.
+    """
+    dev = load_device(path)
+    changes: dict[str, Any] = {}
+    if drive_dc is not None:
+        changes["drive_dc"] = drive_dc
+    if sense_dc is not None:
+        changes["sense_dc"] = sense_dc
+    if drive_ac is not None:
+        changes["drive_ac"] = drive_ac
+    if rate_deg_s is not None:
+        changes["rotation_rate"] = f"{rate_deg_s} deg/s"
+    if quality_factor is not None:
+        changes["quality_factor_drive"] = quality_factor
+        changes["quality_factor_sense"] = quality_factor
+    return dev.with_operation(**changes) if changes else dev
+
+
+def rom_with_options(path: Path | None, **options: float | None):
+    """:class:`~beamgyro.rom.model.ReducedOrderModel` of :func:`device_with_options`."""
+    from ..rom.model import ReducedOrderModel
+
+    return ReducedOrderModel.from_device(device_with_options(path, **options))
 
 
 def _clean(obj: Any) -> Any:

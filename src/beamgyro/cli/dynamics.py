@@ -17,6 +17,7 @@ from .common import (
     AxisChoice,
     DeviceOpt,
     JsonOpt,
+    PlotOpt,
     app,
     console,
     emit_json,
@@ -25,7 +26,6 @@ from .common import (
     print_table,
 )
 
-PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Write a PNG figure here.")]
 VacOpt = Annotated[float | None, typer.Option(
     "--vac", help="AC drive amplitude V_AC [V] (default: the device's; 0 = unforced).")]
 SigmaOpt = Annotated[float, typer.Option(

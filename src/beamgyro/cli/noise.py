@@ -13,9 +13,9 @@ from .common import (
     JsonOpt,
     app,
     console,
+    device_with_options,
     emit_json,
     friendly_errors,
-    load_device,
     print_table,
 )
 
@@ -63,10 +63,7 @@ def noise_cmd(
     from ..noise import mtn_vs_vac, noise_summary, simulate_noise
     from ..rom.model import ReducedOrderModel
 
-    dev = load_device(device)
-    if quality_factor is not None:
-        dev = dev.with_operation(quality_factor_drive=quality_factor,
-                                 quality_factor_sense=quality_factor)
+    dev = device_with_options(device, quality_factor=quality_factor)
     rom = ReducedOrderModel.from_device(dev)
     data = noise_summary(rom, vac_v=vac, sigma_hz=sigma, temperature_k=temperature,
                          bandwidth_hz=bandwidth, nonlinear=nonlinear_analysis)

@@ -12,12 +12,13 @@ from rich.table import Table
 from .common import (
     DeviceOpt,
     JsonOpt,
+    PlotOpt,
     app,
     console,
+    device_with_options,
     emit_json,
     err_console,
     friendly_errors,
-    load_device,
     print_table,
 )
 
@@ -34,26 +35,14 @@ DriveDcOpt = Annotated[float | None, typer.Option("--drive-dc", help="Drive DC v
 SenseDcOpt = Annotated[float | None, typer.Option("--sense-dc", help="Sense DC voltage [V].")]
 QOpt = Annotated[float | None, typer.Option(
     "--quality-factor", help="Quality factor of both axes.")]
-PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Write a PNG figure here.")]
 
 
 def _rom(device: Path | None, rate: float | None, drive_dc: float | None,
          sense_dc: float | None, q: float | None) -> tuple[Any, Any]:
     from ..rom.model import ReducedOrderModel
 
-    dev = load_device(device)
-    changes: dict[str, Any] = {}
-    if rate is not None:
-        changes["rotation_rate"] = f"{rate} deg/s"
-    if drive_dc is not None:
-        changes["drive_dc"] = drive_dc
-    if sense_dc is not None:
-        changes["sense_dc"] = sense_dc
-    if q is not None:
-        changes["quality_factor_drive"] = q
-        changes["quality_factor_sense"] = q
-    if changes:
-        dev = dev.with_operation(**changes)
+    dev = device_with_options(device, rate_deg_s=rate, drive_dc=drive_dc, sense_dc=sense_dc,
+                              quality_factor=q)
     return dev, ReducedOrderModel.from_device(dev)
 
 

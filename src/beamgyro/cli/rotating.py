@@ -12,28 +12,20 @@ from ..device import DeviceError
 from .common import (
     DeviceOpt,
     JsonOpt,
+    PlotOpt,
     app,
     console,
     emit_json,
     friendly_errors,
     load_device,
     print_table,
+    rom_with_options,
 )
-
-PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Write a PNG figure here.")]
 
 
 def _rom(device_path: Path | None, dc_drive: float | None = None,
          dc_sense: float | None = None):
-    from ..rom.model import ReducedOrderModel
-
-    dev = load_device(device_path)
-    changes = {}
-    if dc_drive is not None:
-        changes["drive_dc"] = dc_drive
-    if dc_sense is not None:
-        changes["sense_dc"] = dc_sense
-    return ReducedOrderModel.from_device(dev.with_operation(**changes) if changes else dev)
+    return rom_with_options(device_path, drive_dc=dc_drive, sense_dc=dc_sense)
 
 
 @app.command()

@@ -7,15 +7,21 @@ The ``frequency-response`` / ``force-response`` commands with ``--method shootin
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from ..device import DeviceError
-from .common import DeviceOpt, JsonOpt, app, console, emit_json, friendly_errors, load_device
-
-PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Write a PNG figure here.")]
+from .common import (
+    DeviceOpt,
+    JsonOpt,
+    PlotOpt,
+    app,
+    console,
+    device_with_options,
+    emit_json,
+    friendly_errors,
+)
 
 
 def _parse_initial(text: str) -> list[float]:
@@ -67,17 +73,8 @@ def orbit_cmd(
 
     if method not in ("compiled", "scipy"):
         raise DeviceError(f"method = {method!r}: must be 'compiled' or 'scipy'")
-    dev = load_device(device)
-    changes = {}
-    if dc_drive is not None:
-        changes["drive_dc"] = dc_drive
-    if dc_sense is not None:
-        changes["sense_dc"] = dc_sense
-    if rate is not None:
-        changes["rotation_rate"] = f"{rate} deg/s"
-    if vac is not None:
-        changes["drive_ac"] = vac
-    rom = ReducedOrderModel.from_device(dev.with_operation(**changes) if changes else dev)
+    rom = ReducedOrderModel.from_device(device_with_options(
+        device, drive_dc=dc_drive, sense_dc=dc_sense, rate_deg_s=rate, drive_ac=vac))
     init = _parse_initial(initial) if initial is not None else None
     res = periodic_orbits(rom, sigma, rom.drive_ac, initial_center=init, method=method,
                           ac_squared=ac_squared)

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..continuation import continue_branch
-from ..device import DeviceError
+from ..device import DeviceError, check_number
 from ..response import ResponseBranch, ResponsePoint, ResponseResult
 from .slow_flow import SlowFlow
 
@@ -61,15 +61,6 @@ def _options(options: dict[str, Any]) -> dict[str, Any]:
                           f"{', '.join(sorted(_DEFAULTS))})")
     return _DEFAULTS | options
 
-
-def _finite(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise DeviceError(f"{name} = {value!r}: must be a number") from None
-    if not math.isfinite(v):
-        raise DeviceError(f"{name} = {value!r}: must be finite")
-    return v
 
 
 # ---------------------------------------------------------------------------------------
@@ -340,7 +331,8 @@ def frequency_response(
     if sigma_hz is None:
         lo, hi = default_sigma_range(sf, v)
     else:
-        lo, hi = (_finite("sigma_hz[0]", sigma_hz[0]), _finite("sigma_hz[1]", sigma_hz[1]))
+        lo = check_number("sigma_hz[0]", sigma_hz[0])
+        hi = check_number("sigma_hz[1]", sigma_hz[1])
         if not lo < hi:
             raise DeviceError(f"sigma_hz = {sigma_hz!r}: need sigma_min < sigma_max")
     fixed = {"vac_v": v} | _fixed(sf)
@@ -383,15 +375,15 @@ def force_response(
     """
     t0 = time.perf_counter()
     opts = _options(options)
-    sigma = _finite("sigma_hz", sigma_hz)
+    sigma = check_number("sigma_hz", sigma_hz)
     sf = SlowFlow(rom, None, opts["form"])
-    vmin = _finite("vac_min", vac_min)
+    vmin = check_number("vac_min", vac_min)
     if vmin < 0:
         raise DeviceError(f"vac_min = {vac_min!r}: must be >= 0")
     if vac_max is None:
         vmax = default_vac_max(sf, sigma)
     else:
-        vmax = _finite("vac_max", vac_max)
+        vmax = check_number("vac_max", vac_max)
     if not vmax > vmin:
         raise DeviceError(f"vac_max = {vac_max!r}: must be greater than vac_min = {vmin:g}")
     fixed = {"sigma_hz": sigma} | _fixed(sf)
