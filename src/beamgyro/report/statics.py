@@ -107,6 +107,14 @@ def statics_modes_rows() -> list[ReproductionRow]:
             "E = 169 GPa, ε = 8.85e-12 F/m, A = L_M h; Table 3.1 as printed gives "
             f"{vp_printed:.4f} V (docs/errata.md)" if rate == 18 else "",
         ))
+    vp_exact = pull_in(dev, "drive", 180000.0).voltage_v
+    vp_single = pull_in(dev, "drive", 180000.0, "single-mode").voltage_v
+    rows.append(ReproductionRow(
+        "§3.3.1 (Fig. 3.3)", "single-mode vs exact stationary pull-in at Ω = 180 000 °/s",
+        "fully agree", f"{100 * (vp_single / vp_exact - 1):+.4f} %", "",
+        f"single-mode {vp_single:.5f} V vs exact {vp_exact:.5f} V; the single-mode model is "
+        "slightly stiffer (Rayleigh quotient), as it must be",
+    ))
     table41 = [("drive", 3.0, 20542.8), ("drive", 10.731, 20340.4),
                ("sense", 3.0, 20340.4), ("sense", 10.731, 20139.9)]
     f_printed = natural_frequencies(printed, "drive", 1, 3.0).frequencies_hz[0]
