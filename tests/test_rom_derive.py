@@ -603,3 +603,30 @@ def test_jacobi_integral_conserved(d22):
                     t_eval=np.linspace(0.0, 30.0, 400))
     hb = np.array([h(*bad.y[:, i]) for i in range(bad.y.shape[1])])
     assert np.max(np.abs(hb - hb[0])) / scale > 1e-5
+
+
+def test_generated_code_cache_matches_derivation_and_recovers(tmp_path, monkeypatch):
+    """The cached generated coefficient code gives the derivation's numbers; a corrupt cache
+    file is regenerated instead of failing."""
+    import numpy as np
+
+    from beamgyro.rom import derive as d
+
+    monkeypatch.setenv("BEAMGYRO_CACHE_DIR", str(tmp_path))
+    rng = np.random.default_rng(4)
+    derived = d.derive_equations(1, 1)
+    _, arg_names = d._numeric_function(derived)
+    values = {n: float(rng.uniform(0.1, 2.0)) for n in arg_names}
+    direct = d._numeric_function(derived)[0](values)
+    for attempt in ("generate", "load", "corrupt"):
+        d.numeric_evaluator.cache_clear()
+        if attempt == "corrupt":
+            for f in tmp_path.glob("rom_coefficients_*.py"):
+                f.write_text("this is not python")
+        evaluate, names = d.numeric_evaluator(1, 1)
+        assert names == arg_names
+        got = evaluate(values)
+        for key, val in direct.items():
+            np.testing.assert_allclose(got[key], val, rtol=1e-14, atol=1e-300)
+        assert list(tmp_path.glob("rom_coefficients_1x1_*.py")), attempt
+    d.numeric_evaluator.cache_clear()

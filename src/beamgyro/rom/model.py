@@ -96,7 +96,6 @@ class ReducedOrderModel:
         g = nondimensionalize(device)
         md = natural_frequencies(device, "drive", nd, 0.0)
         ms = natural_frequencies(device, "sense", ns, 0.0)
-        derived = derive.derive_equations(nd, ns)
         quantities = derive.modal_quantities(md.mode_shapes, ms.mode_shapes, g.eccentricity)
         params = {
             "alpha": g.alpha, "delta": g.delta, "M_hat": g.mass_ratio, "e_hat": g.eccentricity,
@@ -106,7 +105,7 @@ class ReducedOrderModel:
         }
         params |= {f"c_q_{i + 1}": 0.0 for i in range(nd)}
         params |= {f"c_p_{j + 1}": 0.0 for j in range(ns)}
-        coeffs = derive.numeric_coefficients(derived, quantities, params)
+        coeffs = derive.numeric_coefficients((nd, ns), quantities, params)
         omega0 = np.concatenate([md.omega_hat, ms.omega_hat])
         return cls._assemble(device, g, nd, ns, coeffs, tuple(md.mode_shapes),
                              tuple(ms.mode_shapes), omega0)
