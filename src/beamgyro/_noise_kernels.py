@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .rom.compiled import drive_voltage_squared, plate_force
+from .rom.compiled import body_centre, body_centre_about, drive_voltage_squared, plate_force
 
 __all__ = ["STATUS_CONTACT", "STATUS_NONFINITE", "STATUS_OK", "electrostatic_remainder",
            "run_blocks"]
@@ -50,12 +50,7 @@ def electrostatic_remainder(y, out, s0, ke, f0, fac, gamma, chi, nd, beta_w, bet
     Returns False at contact (w_c or v_c ≥ 1).
     """
     n = out.shape[0]
-    wc = 0.0
-    for i in range(nd):
-        wc += gamma[i] * (s0[i] + y[i])
-    vc = 0.0
-    for j in range(n - nd):
-        vc += chi[j] * (s0[nd + j] + y[nd + j])
+    wc, vc = body_centre_about(y, s0, gamma, chi, nd)
     dw = 1.0 - wc
     dv = 1.0 - vc
     if dw <= 0.0 or dv <= 0.0:
@@ -148,12 +143,7 @@ def run_blocks(x, k0, n_blocks, steps_per_block, n_per_period, phi, zre, zim, ch
                         acc += minv[i, j] * r[j]
                     acc_kick[i] = half_h * acc
                     x[n + i] += acc_kick[i]
-            w = 0.0
-            for i in range(nd):
-                w += gamma[i] * x[i]
-            v = 0.0
-            for j in range(n - nd):
-                v += chi[j] * x[nd + j]
+            w, v = body_centre(x, gamma, chi, nd)
             a_i += v * c
             a_q += v * s
             a_p += v * v
@@ -169,12 +159,7 @@ def run_blocks(x, k0, n_blocks, steps_per_block, n_per_period, phi, zre, zim, ch
         out[b, 4] = 2.0 * w_q * inv
         # contact check on the linear path too (once per block, at the block end)
         if not nonlinear:
-            wc = 0.0
-            for i in range(nd):
-                wc += gamma[i] * (s0[i] + x[i])
-            vc = 0.0
-            for j in range(n - nd):
-                vc += chi[j] * (s0[nd + j] + x[nd + j])
+            wc, vc = body_centre_about(x, s0, gamma, chi, nd)
             if wc >= 1.0 or vc >= 1.0:
                 return STATUS_CONTACT, b + 1
     return STATUS_OK, n_blocks

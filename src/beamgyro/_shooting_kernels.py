@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from .rom.compiled import drive_voltage_squared, plate_force
+from .rom.compiled import body_centre, drive_voltage_squared, plate_force
 
 __all__ = ["STATUS_CONTACT", "STATUS_NONFINITE", "STATUS_OK", "integrate_period"]
 
@@ -57,12 +57,7 @@ def _deriv(tau, y, dy, mk, mc, mf, mg, mh, gamma, chi, par, pidx, variational):
     vv = par[4]
     om = par[5]
     inv = 1.0 / om
-    wc = 0.0
-    for i in range(nd):
-        wc += gamma[i] * y[i]
-    vc = 0.0
-    for j in range(n - nd):
-        vc += chi[j] * y[nd + j]
+    wc, vc = body_centre(y, gamma, chi, nd)
     dw = 1.0 - wc
     dv = 1.0 - vc
     if dw <= 0.0 or dv <= 0.0:
@@ -177,12 +172,7 @@ def integrate_period(x0, mk, mc, mf, mg, mh, gamma, chi, par, pidx, n_steps, var
     for step in range(n_steps + 1):
         tau = step * h
         # extremes and storage at the step point
-        wc = 0.0
-        for i in range(nd):
-            wc += gamma[i] * y[i]
-        vc = 0.0
-        for j in range(n - nd):
-            vc += chi[j] * y[nd + j]
+        wc, vc = body_centre(y, gamma, chi, nd)
         if not (math.isfinite(wc) and math.isfinite(vc)):
             return y, STATUS_NONFINITE, traj, dtraj, ext
         if wc >= par[7] or vc >= par[7]:

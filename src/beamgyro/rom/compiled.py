@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from numba import njit
 
-__all__ = ["drive_voltage_squared", "plate_force"]
+__all__ = ["body_centre", "body_centre_about", "drive_voltage_squared", "plate_force"]
 
 
 @njit(cache=True, inline="always")
@@ -27,3 +27,27 @@ def drive_voltage_squared(vdc: float, vac: float, cos_phase: float, ac_squared: 
     """V_w² for V_w = V_DC + V_AC cos τ; ``ac_squared`` = 1 keeps the V_AC² cos² τ term."""
     vac_cs = vac * cos_phase
     return vdc * vdc + 2.0 * vdc * vac_cs + ac_squared * vac_cs * vac_cs
+
+
+@njit(cache=True, inline="always")
+def body_centre(y, gamma, chi, nd):
+    """(w_c, v_c) = (γ·q, χ·p) of a state whose first n entries are s = (q, p)."""
+    wc = 0.0
+    for i in range(nd):
+        wc += gamma[i] * y[i]
+    vc = 0.0
+    for j in range(chi.shape[0]):
+        vc += chi[j] * y[nd + j]
+    return wc, vc
+
+
+@njit(cache=True, inline="always")
+def body_centre_about(y, s0, gamma, chi, nd):
+    """(w_c, v_c) of s = s0 + y (a state measured from the static equilibrium s0)."""
+    wc = 0.0
+    for i in range(nd):
+        wc += gamma[i] * (s0[i] + y[i])
+    vc = 0.0
+    for j in range(chi.shape[0]):
+        vc += chi[j] * (s0[nd + j] + y[nd + j])
+    return wc, vc
