@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import matplotlib.pyplot as plt
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ..rotating import FrequencySweep
@@ -13,38 +14,41 @@ from .statics import MARKERS
 __all__ = ["instability_band_plot", "modal_frequencies_vs_rate", "split_vs_rate"]
 
 
-def modal_frequencies_vs_rate(panels: Mapping[str, Mapping[str, FrequencySweep]]) -> Figure:
-    """Lower/upper modal frequencies vs rate; one panel per family (Fig. 3.4 / 3.7 kind)."""
+def _rate_panels(panels: Mapping[str, Mapping[str, FrequencySweep]], ylabel: str,
+                 draw: Callable[[Axes, FrequencySweep, str, str], None]) -> Figure:
+    """One panel per family, one curve set per sweep, rate on the x axis."""
     fig, axs = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.0), squeeze=False)
     for ax, (title, sweeps) in zip(axs[0], panels.items(), strict=True):
         for k, (label, sw) in enumerate(sweeps.items()):
-            line, = ax.plot(sw.rate_deg_s, sw.lower_hz / 1e3, "-", marker=MARKERS[k % 6],
-                            markevery=10, ms=4, label=label)
-            ax.plot(sw.rate_deg_s, sw.upper_hz / 1e3, "--", marker=MARKERS[k % 6],
-                    markevery=10, ms=4, color=line.get_color())
+            draw(ax, sw, label, MARKERS[k % 6])
         ax.set_xlabel("rotation rate [°/s]")
-        ax.set_ylabel("modal frequency [kHz] (solid lower, dashed upper)")
+        ax.set_ylabel(ylabel)
         ax.set_title(title, fontsize=9)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     fig.tight_layout()
     return fig
+
+
+def modal_frequencies_vs_rate(panels: Mapping[str, Mapping[str, FrequencySweep]]) -> Figure:
+    """Lower/upper modal frequencies vs rate; one panel per family (Fig. 3.4 / 3.7 kind)."""
+
+    def draw(ax: Axes, sw: FrequencySweep, label: str, marker: str) -> None:
+        line, = ax.plot(sw.rate_deg_s, sw.lower_hz / 1e3, "-", marker=marker, markevery=10,
+                        ms=4, label=label)
+        ax.plot(sw.rate_deg_s, sw.upper_hz / 1e3, "--", marker=marker, markevery=10, ms=4,
+                color=line.get_color())
+
+    return _rate_panels(panels, "modal frequency [kHz] (solid lower, dashed upper)", draw)
 
 
 def split_vs_rate(panels: Mapping[str, Mapping[str, FrequencySweep]]) -> Figure:
     """Modal frequency split vs rate (Fig. 3.6 / 3.8 kind)."""
-    fig, axs = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.0), squeeze=False)
-    for ax, (title, sweeps) in zip(axs[0], panels.items(), strict=True):
-        for k, (label, sw) in enumerate(sweeps.items()):
-            ax.plot(sw.rate_deg_s, sw.split_hz, "-", marker=MARKERS[k % 6], markevery=10, ms=4,
-                    label=label)
-        ax.set_xlabel("rotation rate [°/s]")
-        ax.set_ylabel("split λ₂ − λ₁ [Hz]")
-        ax.set_title(title, fontsize=9)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    return fig
+
+    def draw(ax: Axes, sw: FrequencySweep, label: str, marker: str) -> None:
+        ax.plot(sw.rate_deg_s, sw.split_hz, "-", marker=marker, markevery=10, ms=4, label=label)
+
+    return _rate_panels(panels, "split λ₂ − λ₁ [Hz]", draw)
 
 
 def instability_band_plot(sweep: FrequencySweep, band: tuple[float | None, float | None]
