@@ -32,7 +32,7 @@ def device_init(
     """Write the reference (thesis) device file for editing."""
     if path.exists() and not force:
         raise DeviceError(f"path = {str(path)!r}: file exists (use --force to overwrite)")
-    Device.thesis().save_toml(path)
+    Device.thesis().model_copy(update={"name": path.stem}).save_toml(path)
     console.print(f"wrote {path}")
 
 

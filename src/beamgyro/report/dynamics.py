@@ -242,7 +242,7 @@ def safe_basin_section(device: Device) -> Section:
     fig59 = plots.phase_portrait(sepd, b[names[1]],
                                  title="Fig. 5.9 kind: damped-unforced, Q = 400")
     fig510 = plots.phase_portrait(sep, b[names[2]],
-                                  title="Fig. 5.10 kind: damped-forced, V_AC = 0.3 V, "
+                                  title="Fig. 5.10 kind: damped-forced, V_AC = 0.3 V,\n"
                                   "σ = 500 Hz (— unforced homoclinic orbit)")
     rows = []
     for name, res in b.items():
