@@ -226,12 +226,16 @@ def perturbation_rows() -> list[ReproductionRow]:
             "§4.4.1", f"sense peak, Ω = {rate} °/s, V_AC = 0.3 V (max v_c, static included)",
             value, round(100 * tot, 4), "% of gap",
             f"dynamic part alone {100 * dyn:.4g} %, static v_c = {100 * static_v:.3g} %. "
-            + (f"Ours is {100 * (sense[180][0] / 0.00442 - 1):+.3g} % / "
-               f"{100 * (tot / 0.03617 - 1):+.3g} % off the thesis while the ratio 1800/180 agrees "
-               f"({tot / sense[180][0]:.3g} vs {3.617 / 0.442:.3g}), so a common scale "
-               "factor differs; not identified (the gyroscopic coefficient agrees with the "
-               "thesis, docs/errata_rom.md; candidates: the thesis' damping coefficient, "
-               "eq. 4.6 Q₃ = Γ ω_D/Q, or its sense-peak reading)" if rate == 1800 else
+            + (f"Subtracting our static v_c from the thesis values leaves dynamic parts "
+               f"{100 * (0.00442 - static_v):.4g} % and {100 * (0.03617 - static_v):.4g} %, whose "
+               f"ratio {(0.03617 - static_v) / (0.00442 - static_v):.4g} equals ours "
+               f"({dyn / sense[180][1]:.4g}): the rate dependence and the static offset agree, "
+               f"and the thesis' Coriolis-driven amplitude is a constant "
+               f"{(0.03617 - static_v) / dyn:.4g} × ours at both rates (shooting gives the "
+               "same as multiple scales, so it is the model's scale, not the method). Not "
+               "identified: the gyroscopic coefficient agrees with the thesis "
+               "(docs/errata_rom.md); candidates are the V_AC or damping actually used for "
+               "Fig. 4.3, which the text does not state" if rate == 1800 else
                "see the 1800 °/s row"),
         ))
     for sigma in (-147.0, -245.0):
