@@ -120,6 +120,16 @@ def friendly_errors(func: Callable) -> Callable:
     return wrapper
 
 
+def save_figure(fig: Any, path: Path, quiet: bool = False) -> None:
+    """Write a matplotlib figure as PNG, close it, and say so unless ``quiet``."""
+    import matplotlib.pyplot as plt
+
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    if not quiet:
+        console.print(f"wrote {path}")
+
+
 def print_table(title: str, rows: dict[str, Any]) -> None:
     """Print a two-column rich table."""
     t = Table(title=title, show_header=False)

@@ -24,6 +24,7 @@ from .common import (
     friendly_errors,
     load_device,
     print_table,
+    save_figure,
 )
 
 VacOpt = Annotated[float | None, typer.Option(
@@ -105,9 +106,7 @@ def simulate_cmd(
     if plot is not None:
         from ..plots.dynamics import time_history
 
-        time_history(res).savefig(plot, dpi=120)
-        if not as_json:
-            console.print(f"wrote {plot}")
+        save_figure(time_history(res), plot, quiet=as_json)
     if not res.success:
         raise typer.Exit(code=1)
 
@@ -180,9 +179,7 @@ def basin_cmd(
     if plot is not None:
         from ..plots.dynamics import basin_of_attraction
 
-        basin_of_attraction(res).savefig(plot, dpi=120)
-        if not as_json:
-            console.print(f"wrote {plot}")
+        save_figure(basin_of_attraction(res), plot, quiet=as_json)
     if not res.success:
         raise typer.Exit(code=130)
 
@@ -220,9 +217,7 @@ def separatrix_cmd(
     if plot is not None:
         from ..plots.dynamics import phase_portrait
 
-        phase_portrait(res).savefig(plot, dpi=120)
-        if not as_json:
-            console.print(f"wrote {plot}")
+        save_figure(phase_portrait(res), plot, quiet=as_json)
 
 
 @app.command("dynamic-pull-in")

@@ -17,6 +17,7 @@ from .common import (
     emit_json,
     friendly_errors,
     print_table,
+    save_figure,
 )
 
 
@@ -100,7 +101,7 @@ def noise_cmd(
             curve = mtn_vs_vac(rom, nonlinear=nonlinear_analysis, temperature_k=temperature,
                                bandwidth_hz=bandwidth)
             fig = plots.mtn_vs_vac({dev.name: curve})
-        fig.savefig(plot, dpi=120)
+        save_figure(fig, plot, quiet=True)
     if as_json:
         emit_json(data)
     else:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any
@@ -20,6 +21,7 @@ from .common import (
     err_console,
     friendly_errors,
     print_table,
+    save_figure,
 )
 
 
@@ -63,8 +65,9 @@ def _engine(method: ResponseMethod, name: str) -> Any:
 
 
 def _progress(as_json: bool, label: str) -> tuple[Any, Any]:
+    """(context manager, callback): a rich status line, or nothing with --json."""
     if as_json:
-        return None, None
+        return contextlib.nullcontext(), None
     status = console.status(f"{label} ...")
 
     def cb(i: int, p: float, u: Any) -> None:
@@ -100,20 +103,14 @@ def _print(res: Any) -> None:
 
 
 def _finish(res: Any, dev: Any, as_json: bool, plot: Path | None) -> None:
-    if plot is not None:
-        import matplotlib.pyplot as plt
-
-        from .. import plots
-
-        fig = plots.response_curves(res, device=dev)
-        fig.savefig(plot, dpi=120)
-        plt.close(fig)
     if as_json:
         emit_json(res.to_dict())
     else:
         _print(res)
-        if plot is not None:
-            console.print(f"wrote {plot}")
+    if plot is not None:
+        from .. import plots
+
+        save_figure(plots.response_curves(res, device=dev), plot, quiet=as_json)
     if not res.success:
         raise typer.Exit(code=1)
 
@@ -145,10 +142,7 @@ def frequency_response_cmd(
         lo, hi = default_sigma_range(rom, vac)
         window = (lo if sigma_min is None else sigma_min, hi if sigma_max is None else sigma_max)
     status, cb = _progress(as_json, "frequency-response")
-    if status is not None:
-        with status:
-            res = fn(rom, vac=vac, sigma_hz=window, progress=cb)
-    else:
+    with status:
         res = fn(rom, vac=vac, sigma_hz=window, progress=cb)
     _finish(res, dev, as_json, plot)
 
@@ -181,9 +175,6 @@ def force_response_cmd(
 
         kwargs["vac_max"] = default_vac_max(rom, sigma)
     status, cb = _progress(as_json, "force-response")
-    if status is not None:
-        with status:
-            res = fn(rom, sigma, progress=cb, **kwargs)
-    else:
+    with status:
         res = fn(rom, sigma, progress=cb, **kwargs)
     _finish(res, dev, as_json, plot)

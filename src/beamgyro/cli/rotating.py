@@ -20,6 +20,7 @@ from .common import (
     load_device,
     print_table,
     rom_with_options,
+    save_figure,
 )
 
 
@@ -54,8 +55,8 @@ def frequencies(
 
         top = rate_max if rate_max is not None else max(abs(rate), 36000.0)
         sw = frequency_sweep(rom, np.linspace(0.0, top, 60))
-        plots.modal_frequencies_vs_rate({"modal frequencies": {"ROM": sw}}).savefig(plot,
-                                                                                   dpi=110)
+        save_figure(plots.modal_frequencies_vs_rate({"modal frequencies": {"ROM": sw}}), plot,
+                    quiet=True)
     if as_json:
         emit_json(res.to_dict())
     else:

@@ -21,6 +21,7 @@ from .common import (
     device_with_options,
     emit_json,
     friendly_errors,
+    save_figure,
 )
 
 
@@ -83,7 +84,7 @@ def orbit_cmd(
 
         fig = plots.orbit_portraits({f"σ = {sigma:g} Hz, V_AC = {rom.drive_ac:g} V":
                                      res.orbits}, ncols=1)
-        fig.savefig(plot, dpi=110)
+        save_figure(fig, plot, quiet=True)
     if as_json:
         emit_json(res.to_dict())
     else:
