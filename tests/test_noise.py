@@ -303,11 +303,11 @@ def test_thermal_energy_matches_kbt_over_the_energy_scale():
 # nonlinear analysis (needs beamgyro.perturbation)
 # -----------------------------------------------------------------------------------------
 def _perturbation_or_skip():
+    """The slow-flow module the nonlinear analysis uses (it must be importable)."""
     from beamgyro.noise import _perturbation
 
     pert = _perturbation()
-    if pert is None:
-        pytest.skip("beamgyro.perturbation (slow flow) not available")
+    assert pert is not None, "beamgyro.perturbation (slow flow) failed to import"
     return pert
 
 

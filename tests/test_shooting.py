@@ -240,9 +240,7 @@ def test_small_vac_matches_linear_forced_response(rom):
 
 
 def test_small_vac_matches_perturbation_method(rom):
-    pert = pytest.importorskip("beamgyro.perturbation")
-    if not hasattr(pert, "frequency_response"):
-        pytest.skip("beamgyro.perturbation.frequency_response not available yet")
+    import beamgyro.perturbation as pert
     vac = 0.05  # max w_c ≈ 0.045 at the peak: the weakly nonlinear regime of both methods
     pr = pert.frequency_response(rom, vac=vac, sigma_hz=(-100.0, 100.0))
     assert pr.branches
