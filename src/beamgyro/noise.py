@@ -927,18 +927,10 @@ def _failed_sim(model: str, duration_s: float, seed: int | None, npp: int, fs: f
 # nonlinear analysis (eqs. 6.19-6.26) on the slow flow of beamgyro.perturbation
 # =============================================================================================
 def _perturbation() -> Any:
-    """The multiple-scales module, or None while it is not available."""
-    try:
-        import beamgyro.perturbation as pert
-    except ImportError:  # pragma: no cover - depends on the other engineer's progress
-        return None
-    if hasattr(pert, "slow_flow"):
-        return pert
-    try:
-        from beamgyro.perturbation import slow_flow as sfmod
-    except ImportError:  # pragma: no cover
-        return None
-    return sfmod if hasattr(sfmod, "slow_flow") else None
+    """The multiple-scales module (imported on first use: it compiles its slow flow)."""
+    from . import perturbation
+
+    return perturbation
 
 
 @dataclass(frozen=True)
@@ -1013,9 +1005,6 @@ def nonlinear_mtn(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0
     if rom.n_drive != 1 or rom.n_sense != 1:
         return _nan_nonlinear(vac, sigma_hz, lin, "the slow flow is single-mode (n_modes=1)")
     pert = _perturbation()
-    if pert is None:
-        return _nan_nonlinear(vac, sigma_hz, lin, "beamgyro.perturbation (slow flow) is not "
-                              "available: nonlinear MTN not computed")
     if vac == 0.0 or rom.drive_dc == 0.0:
         return _nan_nonlinear(vac, sigma_hz, lin, "no drive motion (V_AC = 0 or V_DC = 0)")
     sf0, sf1, rate1 = _flows if _flows is not None else _slow_flows(pert, rom, vac, form)
@@ -1094,18 +1083,9 @@ def single_valued_vac_max(rom: Any, **options: Any) -> tuple[float, str]:
     """Largest V_AC [V] with a single-valued frequency-response (onset of multi-valuedness).
 
     Delegates to ``beamgyro.perturbation.multivaluedness_onset`` (the cusp of the fold curve of
-    the slow flow, thesis §4.6 and Fig. 6.1); returns (NaN, reason) when it is not available.
+    the slow flow, thesis §4.6 and Fig. 6.1); returns (V_AC, "ok" or the reason it failed).
     """
-    try:
-        import beamgyro.perturbation as pert
-    except ImportError:  # pragma: no cover
-        pert = None
-    fn = getattr(pert, "multivaluedness_onset", None) if pert is not None else None
-    if fn is None:
-        fn = getattr(pert, "onset_of_multivaluedness", None) if pert is not None else None
-    if fn is None:
-        return math.nan, ("beamgyro.perturbation.multivaluedness_onset is not available: "
-                          "the V_AC bound was not computed")
+    fn = _perturbation().multivaluedness_onset
     res = fn(_rom_at_rate(rom, rom.device.operation.rotation_rate), **options)
     if hasattr(res, "vac_v"):
         ok = bool(getattr(res, "success", True))
@@ -1170,8 +1150,6 @@ def mtn_vs_vac(rom: Any, vac_v: Sequence[float] | np.ndarray | None = None, *,
     nl_phys = np.full(vac.size, np.nan)
     nl_th = np.full(vac.size, np.nan)
     pert = _perturbation() if nonlinear else None
-    if nonlinear and pert is None:
-        notes.append("beamgyro.perturbation is not available: no nonlinear curve")
     if pert is not None and rom.n_drive == 1 and rom.n_sense == 1:
         flows = _slow_flows(pert, rom, float(vac[-1]), "taylor")  # V_AC is passed per call
         for i, v in enumerate(vac):

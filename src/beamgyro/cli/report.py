@@ -28,7 +28,7 @@ def report(
                   f"{res.seconds:.1f} s)")
     if not res.success:
         console.print(res.message)
-        raise typer.Exit(code=130)
+        raise typer.Exit(code=130 if res.message.startswith("interrupted") else 1)
 
 
 @app.command()

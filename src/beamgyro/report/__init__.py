@@ -112,11 +112,21 @@ def build_report(
     body = [f"<h1>beamgyro design report: {html.escape(device.name)}</h1>"]
     figures: list[Path] = []
     message = "ok"
+    failed: list[str] = []
     try:
         for build in builders or SECTION_BUILDERS:
+            name = build.__name__.replace("_section", "")
             if progress:
-                progress(build.__name__.replace("_section", ""))
-            sec = build(device)
+                progress(name)
+            try:
+                sec = build(device)
+            except KeyboardInterrupt:
+                raise
+            except Exception as exc:  # noqa: BLE001 - one failing section must not lose the rest
+                failed.append(name)
+                sec = Section(f"{name} (failed)", [
+                    f"This section could not be built for this device: "
+                    f"{type(exc).__name__}: {exc}"])
             md += [f"## {sec.title}", ""]
             body.append(f"<h2>{html.escape(sec.title)}</h2>")
             for block in sec.blocks:
@@ -127,18 +137,20 @@ def build_report(
                     md += [_md_table(block), ""]
                     body.append(_html_table(block))
                 else:
-                    name, fig = block
+                    fname, fig = block
                     data = _png(fig)
                     plt.close(fig)
-                    path = out / f"{name}.png"
+                    path = out / f"{fname}.png"
                     path.write_bytes(data)
                     figures.append(path)
-                    md += [f"![{name}]({path.name})", ""]
+                    md += [f"![{fname}]({path.name})", ""]
                     b64 = base64.b64encode(data).decode()
-                    body.append(f'<img alt="{name}" src="data:image/png;base64,{b64}">')
+                    body.append(f'<img alt="{fname}" src="data:image/png;base64,{b64}">')
             md_path.write_text("\n".join(md))
     except KeyboardInterrupt:
         message = "interrupted: the finished sections were written"
+    if failed and message == "ok":
+        message = f"sections that could not be built: {', '.join(failed)}"
     md_path.write_text("\n".join(md))
     html_path.write_text(
         f"<!doctype html><html><head><meta charset='utf-8'><title>beamgyro report</title>"

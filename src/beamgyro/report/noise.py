@@ -119,15 +119,9 @@ def noise_section(device: Device) -> Section:
 
 
 def _fig61(device: Device) -> list:
-    try:
-        from ..perturbation import frequency_response as pert_fr
-        from ..perturbation import onset_of_multivaluedness
-    except ImportError:
-        return ["Fig. 6.1 skipped: beamgyro.perturbation is not available."]
-    try:
-        from ..shooting import frequency_response as shoot_fr
-    except ImportError:
-        shoot_fr = None
+    from ..perturbation import frequency_response as pert_fr
+    from ..perturbation import onset_of_multivaluedness
+    from ..shooting import frequency_response as shoot_fr
     panels = {}
     for q in (400, 600, 800):
         r = _rom(device, drive_dc=10.731, sense_dc=3.0, quality_factor_drive=q,
@@ -138,9 +132,9 @@ def _fig61(device: Device) -> list:
 
             lo, hi = default_sigma_range(r, vac)
             p = pert_fr(r, vac, sigma_hz=(lo, hi))
-            s = shoot_fr(r, vac, sigma_hz=(lo, hi)) if shoot_fr is not None else None
+            s = shoot_fr(r, vac, sigma_hz=(lo, hi))
             panels[f"Q = {q}, V_AC = {vac:g} V"] = (p, s)
-    note = "" if shoot_fr is not None else " (shooting unavailable: perturbation only)"
+    note = ""
     return [
         "Frequency-responses at V_w = 10.731 V, V_v = 3 V, Ω = 180 °/s (Fig. 6.1 kind): "
         "circles multiple scales, line shooting (dashed unstable)" + note + ". At the first "

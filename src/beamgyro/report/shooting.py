@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from .. import plots
-from ..device import Device
+from ..device import Device, DeviceError
 from ..response import ResponseBranch, ResponseResult
 from ..rom.model import ReducedOrderModel
 from ..shooting import force_response, frequency_response, linear_orbit, periodic_orbits
@@ -50,15 +50,11 @@ def _cached(name: tuple, fn: Any) -> Any:
     return _CACHE[name]
 
 
-def _perturbation() -> Any | None:
-    """beamgyro.perturbation's frequency/force-response functions, if available."""
-    try:
-        import beamgyro.perturbation as pert
-    except Exception:  # noqa: BLE001 - optional companion method
-        return None
-    if hasattr(pert, "frequency_response") and hasattr(pert, "force_response"):
-        return pert
-    return None
+def _perturbation() -> Any:
+    """The multiple-scales module (the reference method of Figs. 5.1-5.5)."""
+    from .. import perturbation
+
+    return perturbation
 
 
 def _linear_branch(rom: ReducedOrderModel, vac: float, lo: float, hi: float,
@@ -79,13 +75,11 @@ def _linear_branch(rom: ReducedOrderModel, vac: float, lo: float, hi: float,
 def _reference(rom: ReducedOrderModel, vac: float, lo: float, hi: float,
                key: tuple) -> tuple[ResponseResult | ResponseBranch | None, str]:
     pert = _perturbation()
-    if pert is not None:
-        try:
-            return _cached(("pert",) + key, lambda: pert.frequency_response(
-                rom, vac=vac, sigma_hz=(lo, hi))), "perturbation"
-        except Exception:  # noqa: BLE001 - fall back to the linear reference
-            pass
-    return _linear_branch(rom, vac, lo, hi), "linearised"
+    try:
+        return _cached(("pert",) + key, lambda: pert.frequency_response(
+            rom, vac=vac, sigma_hz=(lo, hi))), "perturbation"
+    except DeviceError:  # the slow flow is single-mode: use the linear reference instead
+        return _linear_branch(rom, vac, lo, hi), "linearised"
 
 
 def _saddle(rom: ReducedOrderModel) -> float:
@@ -221,18 +215,16 @@ def shooting_section(device: Device) -> Section:
     fres = _cached(("force", _key(device), -245.0),
                    lambda: force_response(rom, -245.0, vac_max=5.0))
     pert = _perturbation()
-    fref = None
-    if pert is not None:
-        try:
-            fref = {"σ = −245 Hz": _cached(("pforce", _key(device)), lambda: pert.force_response(
-                rom, -245.0, vac_max=5.0))}
-        except Exception:  # noqa: BLE001
-            fref = None
+    try:
+        fref = {"σ = −245 Hz": _cached(("pforce", _key(device)), lambda: pert.force_response(
+            rom, -245.0, vac_max=5.0))}
+    except DeviceError:  # single-mode slow flow only
+        fref = None
     folds = "; ".join(f"{f.parameter:.4g} V @ {f.drive_amplitude:.4f}" for f in fres.folds)
     blocks += [
         "**Fig. 5.5 kind** — force-response at σ = −245 Hz (V_AC swept 0 → 5 V through the "
         f"turning points): turning points {folds or '—'}."
-        + ("" if fref else " (No perturbation reference: the module is not available.)"),
+        + ("" if fref else " (No perturbation reference: the slow flow is single-mode.)"),
         ("fig5_5_force_response", plots.shooting_response(
             {"σ = −245 Hz": fres}, fref, reference_label="perturbation", hlines=hl)),
     ]
@@ -349,17 +341,6 @@ def shooting_rows() -> list[ReproductionRow]:
 
 def _perturbation_rows() -> list[ReproductionRow]:
     pert = _perturbation()
-    if pert is None:
-        return [
-            ReproductionRow("§5.4", "first turning point, multiple scales (σ = −245 Hz)",
-                            "4.096 V at 50.2 %", "n/a", "V",
-                            "needs beamgyro.perturbation.force_response (not available when "
-                            "this report was built)"),
-            ReproductionRow("§5.3.1", "perturbation ≈ shooting on the upper branch below "
-                            "(V_AC = 0.7 V)", "60 % of the gap", "n/a", "gap",
-                            "needs beamgyro.perturbation.frequency_response (not available "
-                            "when this report was built)"),
-        ]
     dev = Device.thesis()
     rom = _rom(dev)
     rows = []

@@ -1,0 +1,40 @@
+"""Report assembly: sections render to Markdown and self-contained HTML; a failing section is
+recorded in the report instead of losing the others."""
+
+import base64
+
+import matplotlib.pyplot as plt
+
+from beamgyro import Device
+from beamgyro.report import SECTION_BUILDERS, TOPICS, build_report
+from beamgyro.report.base import Section, Table
+
+
+def _good(device):
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1])
+    return Section("good section", ["a paragraph", Table(["a", "b"], [["1", "2"]]),
+                                    ("tiny_figure", fig)])
+
+
+def _bad(device):
+    raise RuntimeError("boom")
+
+
+def test_sections_render_and_failures_are_isolated(tmp_path):
+    res = build_report(Device.thesis(), tmp_path, builders=[_bad, _good])
+    md = res.markdown.read_text()
+    html = res.html.read_text()
+    assert "## _bad (failed)" in md and "RuntimeError: boom" in md
+    assert "## good section" in md and "| a | b |" in md and "![tiny_figure](tiny_figure.png)" in md
+    png = (tmp_path / "tiny_figure.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    assert base64.b64encode(png).decode() in html  # figures embedded, HTML self-contained
+    assert not res.success and "_bad" in res.message
+
+
+def test_every_capability_contributes_sections_and_rows():
+    names = {t.__name__.rsplit(".", 1)[-1] for t in TOPICS}
+    assert {"statics", "rotating", "perturbation", "shooting", "dynamics", "noise"} <= names
+    assert all(t.SECTIONS and t.ROWS for t in TOPICS)
+    assert SECTION_BUILDERS[-1].__name__ == "reproduction_section"
