@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sys
 from functools import lru_cache
 
 import pytest
@@ -84,16 +83,6 @@ def test_operating_point_options_and_plot(tmp_path):
     d = _json(["frequency-response", "--vac", "0.3", "--rate", "1800", "--json"])
     assert d["fixed"]["rate_deg_s"] == pytest.approx(1800.0)
     assert max(max(b["sense_amplitude"]) for b in d["branches"]) > 0.02
-
-
-def test_missing_shooting_module_exits_2(monkeypatch):
-    monkeypatch.setitem(sys.modules, "beamgyro.shooting", None)  # import raises ImportError
-    res = runner.invoke(app, ["frequency-response", "--method", "shooting", "--json"])
-    assert res.exit_code == 2
-    assert "error:" in res.output and "shooting" in res.output
-    assert len(res.output.strip().splitlines()) == 1
-    res = runner.invoke(app, ["force-response", "--sigma", "-100", "--method", "shooting"])
-    assert res.exit_code == 2
 
 
 def test_bad_input_is_one_line_and_exit_2():

@@ -18,7 +18,6 @@ from .common import (
     console,
     device_with_options,
     emit_json,
-    err_console,
     friendly_errors,
     print_table,
     save_figure,
@@ -49,19 +48,10 @@ def _rom(device: Path | None, rate: float | None, drive_dc: float | None,
 
 
 def _engine(method: ResponseMethod, name: str) -> Any:
-    """The response function of the method; shooting is imported lazily (exit 2 if absent)."""
-    if method is ResponseMethod.perturbation:
-        from .. import perturbation
+    """The response function of the method (modules imported on first use)."""
+    from .. import perturbation, shooting
 
-        return getattr(perturbation, name)
-    try:
-        import importlib
-
-        return getattr(importlib.import_module("beamgyro.shooting"), name)
-    except (ImportError, AttributeError):
-        err_console.print(f"error: method = 'shooting': beamgyro.shooting.{name} is not "
-                          "available", markup=False, highlight=False, soft_wrap=True)
-        raise typer.Exit(code=2) from None
+    return getattr(perturbation if method is ResponseMethod.perturbation else shooting, name)
 
 
 def _progress(as_json: bool, label: str) -> tuple[Any, Any]:

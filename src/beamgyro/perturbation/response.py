@@ -278,10 +278,8 @@ def default_sigma_range(rom_or_flow: Any, vac: float | None = None) -> tuple[flo
 
 
 def _delegate(name: str, *args: Any, **kwargs: Any) -> ResponseResult:
-    try:
-        from .. import shooting
-    except ImportError:
-        raise DeviceError("method = 'shooting': beamgyro.shooting is not available") from None
+    from .. import shooting
+
     return getattr(shooting, name)(*args, **kwargs)
 
 

@@ -1,8 +1,8 @@
 """Report sections and reproduction rows of the shooting capability (thesis chapter 5).
 
 Figures 5.1-5.7 kinds: shooting frequency-responses compared with the perturbation solution
-(or, while :func:`beamgyro.perturbation.frequency_response` is not available, with the linear
-forced response of the ROM's linearisation, said so in the text), the force-response at
+(or, for ROMs with more than one mode per axis, where the slow flow does not apply, with the
+linear forced response of the ROM's linearisation, said so in the text), the force-response at
 σ = −245 Hz, the steady-state orbits at σ = 0 and −190 Hz and their Floquet multipliers.
 Reproduction rows: the chapter-5 turning point, cyclic fold and jump numbers.
 """
