@@ -599,15 +599,16 @@ def _linear_response_seeds(st: _Setup, factors: Sequence[float]) -> list[np.ndar
 
 
 def _shooting_attractors(st: _Setup) -> list[PeriodicAttractor] | None:
-    """Orbits from :func:`beamgyro.shooting.periodic_orbits` at (σ, V_AC), if available."""
+    """Orbits from :func:`beamgyro.shooting.periodic_orbits` at (σ, V_AC).
+
+    None when shooting does not apply to this model (it raises DeviceError, e.g. options it
+    does not support); the caller then finds the attractors by long integration.
+    """
+    from . import shooting
+
     try:
-        from . import shooting
-        fn = shooting.periodic_orbits
-    except (ImportError, AttributeError):
-        return None
-    try:
-        res = fn(st.rom, st.sigma_hz, vac=st.vac, ac_squared=st.ac_squared)
-    except Exception:  # noqa: BLE001 - the shooting module is optional here: classify ourselves
+        res = shooting.periodic_orbits(st.rom, st.sigma_hz, vac=st.vac, ac_squared=st.ac_squared)
+    except DeviceError:
         return None
     out = []
     for orb in getattr(res, "orbits", []):

@@ -118,10 +118,11 @@ def _switch_cycle(sim: SimulationResult, atts: Sequence[PeriodicAttractor]) -> i
 def _lower_fold_245(device: Device) -> float | None:
     """Our first force-response turning point at σ = −245 Hz (shooting), if available."""
     def run() -> float | None:
+        from ..shooting import force_response
+
         try:
-            from ..shooting import force_response
             fr = force_response(_rom(device), -245.0, 3.0, 0.0)
-        except Exception:  # noqa: BLE001 - optional companion capability
+        except DeviceError:  # shooting does not apply to this device's model
             return None
         folds = sorted(fr.folds, key=lambda f: f.drive_amplitude)
         return float(folds[0].parameter) if folds else None
