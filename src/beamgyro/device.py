@@ -235,8 +235,9 @@ class Operation(_Section):
 
     @property
     def rotation_rate_deg_s(self) -> float:
-        """Base rotation rate Ω [deg/s]."""
-        return math.degrees(self.rotation_rate)
+        """Base rotation rate Ω [deg/s] (to 12 significant digits: the rad/s value is stored
+        rounded to 15, so 18 °/s reads back as 18.0 rather than 17.99999999999998)."""
+        return float(f"{math.degrees(self.rotation_rate):.12g}")
 
 
 def _format_validation_error(exc: ValidationError, prefix: str = "") -> str:
