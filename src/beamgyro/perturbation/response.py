@@ -285,6 +285,28 @@ def _delegate(name: str, *args: Any, **kwargs: Any) -> ResponseResult:
 
 # ---------------------------------------------------------------------------------------
 # public API
+def _scan_and_trace(sf: SlowFlow, kind: str, other: float, lo: float, hi: float,
+                    fixed: dict[str, float], opts: dict[str, Any], progress: Any,
+                    t0: float) -> ResponseResult:
+    """Every steady state on a parameter grid, then continuation of all branches through them.
+
+    ``kind`` is "sigma" (σ swept, ``other`` = V_AC) or "vac" (V_AC swept, ``other`` = σ).
+    """
+    def candidates(p: float) -> list[np.ndarray]:
+        return sf.steady_candidates(p, other) if kind == "sigma" else sf.steady_candidates(other, p)
+
+    try:
+        scan_p = np.linspace(lo, hi, int(opts["scan_points"]))
+        raw = [(float(p), candidates(float(p))) for p in scan_p]
+    except KeyboardInterrupt:
+        return _result(sf, kind, [], 1.0, fixed, "interrupted", t0, opts["samples"])
+    U = max((float(np.max(np.abs(u))) for _, us in raw for u in us), default=0.0) or 1e-12
+    scan = [(p, [u / U for u in us]) for p, us in raw]
+    problem = _Problem(sf, kind, other, U)
+    branches, status = _trace_all(problem, scan, lo, hi, opts, progress)
+    return _result(sf, kind, branches, U, fixed, status, t0, opts["samples"])
+
+
 # ---------------------------------------------------------------------------------------
 def frequency_response(
     rom: Any,
@@ -337,16 +359,7 @@ def frequency_response(
     if v == 0.0:  # no forcing: the static equilibrium is the only steady state
         br = _Branch(np.zeros((2, 4)), np.array([lo, hi]), np.ones(2, bool), [], "ok", True)
         return _result(sf, "sigma", [br], 1.0, fixed, "ok", t0, opts["samples"])
-    try:
-        scan_p = np.linspace(lo, hi, int(opts["scan_points"]))
-        raw = [(float(p), sf.steady_candidates(float(p), v)) for p in scan_p]
-    except KeyboardInterrupt:
-        return _result(sf, "sigma", [], 1.0, fixed, "interrupted", t0, opts["samples"])
-    U = max((float(np.max(np.abs(u))) for _, us in raw for u in us), default=0.0) or 1e-12
-    scan = [(p, [u / U for u in us]) for p, us in raw]
-    problem = _Problem(sf, "sigma", v, U)
-    branches, status = _trace_all(problem, scan, lo, hi, opts, progress)
-    return _result(sf, "sigma", branches, U, fixed, status, t0, opts["samples"])
+    return _scan_and_trace(sf, "sigma", v, lo, hi, fixed, opts, progress, t0)
 
 
 def force_response(
@@ -385,16 +398,7 @@ def force_response(
     if not vmax > vmin:
         raise DeviceError(f"vac_max = {vac_max!r}: must be greater than vac_min = {vmin:g}")
     fixed = {"sigma_hz": sigma} | _fixed(sf)
-    try:
-        scan_p = np.linspace(vmin, vmax, int(opts["scan_points"]))
-        raw = [(float(p), sf.steady_candidates(sigma, float(p))) for p in scan_p]
-    except KeyboardInterrupt:
-        return _result(sf, "vac", [], 1.0, fixed, "interrupted", t0, opts["samples"])
-    U = max((float(np.max(np.abs(u))) for _, us in raw for u in us), default=0.0) or 1e-12
-    scan = [(p, [u / U for u in us]) for p, us in raw]
-    problem = _Problem(sf, "vac", sigma, U)
-    branches, status = _trace_all(problem, scan, vmin, vmax, opts, progress)
-    return _result(sf, "vac", branches, U, fixed, status, t0, opts["samples"])
+    return _scan_and_trace(sf, "vac", sigma, vmin, vmax, fixed, opts, progress, t0)
 
 
 def _physical(sf: SlowFlow, sp_: dict[str, Any], r: float, cap: float) -> bool:
