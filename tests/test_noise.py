@@ -185,7 +185,7 @@ def test_ou_propagator_is_exact_for_the_scalar_ou_process():
 
 
 def test_compiled_electrostatic_force_matches_the_rom():
-    from beamgyro._noise_kernels import electrostatic_remainder
+    from beamgyro.noise.kernels import electrostatic_remainder
 
     rom = thesis_rom()
     s0 = rom.static_equilibrium_cached
@@ -205,13 +205,16 @@ def test_compiled_electrostatic_force_matches_the_rom():
 def test_deterministic_nonlinear_step_agrees_with_solve_ivp_on_rom_rhs():
     """Strang splitting (exact linear part + electrostatic kicks) vs DOP853 on rom.rhs."""
     from beamgyro import noise as nz
+    from beamgyro.noise import linear as nz_linear
+    from beamgyro.noise import propagator as nz_prop
+    from beamgyro.noise import stochastic as nz_stoch
 
     rom = thesis_rom().with_operation(rotation_rate="200 deg/s", drive_ac=0.43)
-    fe, om = nz._excitation(rom, -20.0)
+    fe, om = nz_linear._excitation(rom, -20.0)
     npp, periods = 32, 6
     h = 2 * math.pi / (om * npp)
-    st = nz._stepper(rom, om, h, 0.43, nz.thermal_energy(rom), None)
-    run = nz._Runner(rom, st, 0.43, npp, npp, True, 0.5 * h)
+    st = nz_prop._stepper(rom, om, h, 0.43, nz.thermal_energy(rom), None)
+    run = nz_stoch._Runner(rom, st, 0.43, npp, npp, True, 0.5 * h)
     x = np.array([0.05, 0.002, 0.03, -0.001])       # (y, ṡ): off the periodic orbit
     x0 = x.copy()
     run.run(x, periods, None)
@@ -304,7 +307,7 @@ def test_thermal_energy_matches_kbt_over_the_energy_scale():
 # -----------------------------------------------------------------------------------------
 def _perturbation_or_skip():
     """The slow-flow module the nonlinear analysis uses (it must be importable)."""
-    from beamgyro.noise import _perturbation
+    from beamgyro.noise.nonlinear import _perturbation
 
     pert = _perturbation()
     assert pert is not None, "beamgyro.perturbation (slow flow) failed to import"

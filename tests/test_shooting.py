@@ -20,9 +20,6 @@ from beamgyro.device import Device, DeviceError
 from beamgyro.rom.model import ReducedOrderModel
 from beamgyro.shooting import (
     ForcedSystem,
-    _options,
-    _RomData,
-    _RomFlow,
     continue_orbits,
     force_response,
     frequency_response,
@@ -30,6 +27,7 @@ from beamgyro.shooting import (
     periodic_orbits,
     shoot,
 )
+from beamgyro.shooting.flow import _options, _RomData, _RomFlow
 
 
 # -----------------------------------------------------------------------------------------
@@ -118,7 +116,7 @@ def test_duffing_folds_are_cyclic_folds_located_like_the_engine(duffing_branch):
     folds = br.folds
     assert len(folds) == 2  # hardening Duffing: jump-down and jump-up points
     sysm = duffing_system()
-    from beamgyro.shooting import _CachedProblem, _ScipyFlow
+    from beamgyro.shooting.generic import _CachedProblem, _ScipyFlow
 
     prob = _CachedProblem(_ScipyFlow(sysm, 2, 1e-11, 1e-13), 2)
     for f in folds:

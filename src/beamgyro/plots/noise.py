@@ -48,7 +48,7 @@ def allan_deviation(sims: object | Sequence[object]) -> Figure:
     dashed: the expected white level N/√τ (linear analysis at the simulated drive amplitude),
     dotted: the same seen through the sense resonator's envelope response.
     """
-    from ..noise import _envelope_shape
+    from ..noise.allan import _envelope_shape
 
     if not isinstance(sims, Sequence):
         sims = [sims]

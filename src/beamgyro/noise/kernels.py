@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .rom.compiled import body_centre, body_centre_about, drive_voltage_squared, plate_force
+from ..rom.compiled import body_centre, body_centre_about, drive_voltage_squared, plate_force
 
 __all__ = ["STATUS_CONTACT", "STATUS_NONFINITE", "STATUS_OK", "electrostatic_remainder",
            "run_blocks"]

@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from .rom.compiled import body_centre, drive_voltage_squared, plate_force
+from ..rom.compiled import body_centre, drive_voltage_squared, plate_force
 
 __all__ = ["STATUS_CONTACT", "STATUS_NONFINITE", "STATUS_OK", "integrate_period"]
 

@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit, prange
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from .rom.compiled import drive_voltage_squared, plate_force
+from ..rom.compiled import drive_voltage_squared, plate_force
 
 __all__ = ["advance_batch", "basin_batch", "simulate_one"]
 

@@ -1,0 +1,355 @@
+"""Periodic attractors: Poincaré points of long runs, Newton-refined fixed points, classification.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..device import DeviceError
+from ..rom.model import ReducedOrderModel
+from .model import (
+    _kernels,
+    _rest_state,
+    _scale,
+    body_center,
+    compiled_model,
+    forcing_frequency,
+    forcing_model,
+    state_from_body_center,
+)
+from .separatrix import (
+    separatrix,
+)
+
+
+# ---------------------------------------------------------------------------------------------
+# attractors
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class PeriodicAttractor:
+    """A periodic orbit (or, unforced, an equilibrium) of the forced model.
+
+    Attributes
+    ----------
+    state : modal state x at the Poincaré section t̂ = 0 (mod period·T).
+    poincare : the same in body-centre coordinates (w_c, ẇ_c, v_c, v̇_c).
+    period : number of forcing periods (1 for the primary response).
+    drive_amplitude, sense_amplitude : max of w_c, v_c over the orbit [gap fraction].
+    drive_dynamic_amplitude, sense_dynamic_amplitude : (max − min)/2 [gap fraction].
+    multipliers : Floquet multipliers (eigenvalues of the Poincaré map's Jacobian).
+    stable : all |multipliers| < 1.
+    orbit : (k, 4) body-centre samples over one orbit period.
+    source : "shooting" or "poincare" (found here).
+    """
+
+    state: np.ndarray
+    poincare: np.ndarray
+    period: int
+    drive_amplitude: float
+    sense_amplitude: float
+    drive_dynamic_amplitude: float
+    sense_dynamic_amplitude: float
+    multipliers: np.ndarray
+    stable: bool
+    orbit: np.ndarray
+    source: str = "poincare"
+
+    def to_dict(self) -> dict:
+        """JSON shape (no orbit samples)."""
+        return {
+            "poincare": self.poincare.tolist(), "period": self.period,
+            "drive_amplitude": self.drive_amplitude, "sense_amplitude": self.sense_amplitude,
+            "drive_dynamic_amplitude": self.drive_dynamic_amplitude,
+            "sense_dynamic_amplitude": self.sense_dynamic_amplitude,
+            "max_multiplier": float(np.max(np.abs(self.multipliers))),
+            "stable": self.stable, "source": self.source,
+        }
+
+
+@dataclass
+class _Setup:
+    rom: ReducedOrderModel
+    vac: float
+    sigma_hz: float
+    damped: bool
+    omega_e: float
+    period: float
+    model: np.ndarray
+    scale: np.ndarray
+    ac_squared: bool = True
+
+
+def _setup(rom: ReducedOrderModel, vac: float | None, sigma_hz: float, damped: bool,
+           ac_squared: bool = True) -> _Setup:
+    r = forcing_model(rom, vac, damped)
+    om = forcing_frequency(r, sigma_hz)
+    return _Setup(r, float(r.drive_ac), float(sigma_hz), bool(damped), om, 2 * math.pi / om,
+                  compiled_model(r, om, ac_squared), _scale(r, om), bool(ac_squared))
+
+
+def _map(st: _Setup, X: np.ndarray, periods: int, rtol: float, atol: float
+         ) -> tuple[np.ndarray, np.ndarray]:
+    k = _kernels()
+    X1, status, _ = k.advance_batch(np.ascontiguousarray(X, dtype=float), 0.0,
+                                    periods * st.period, st.model, rtol, atol, 10**7)
+    return X1, status
+
+
+def _refine(st: _Setup, x: np.ndarray, periods: int, max_iter: int = 20
+            ) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Newton iteration on P^m(x) − x (P: one-period Poincaré map); finite-difference Jacobian.
+
+    Returns (x, multipliers, converged). Used only to sharpen Poincaré points found by long
+    integration and from linear-response guesses (no continuation).
+    """
+    m = x.size
+    eps = 1e-6 / st.scale
+    x = x.copy()
+    jac = np.eye(m)
+    for _ in range(max_iter):
+        X = np.vstack([x, x + np.diag(eps)])
+        X1, status = _map(st, X, periods, 1e-12, 1e-15)
+        if np.any(status != 0):
+            return x, np.full(m, np.nan), False
+        r = X1[0] - x
+        jac = (X1[1:] - X1[0]).T / eps
+        try:
+            dx = np.linalg.solve(jac - np.eye(m), -r)
+        except np.linalg.LinAlgError:
+            return x, np.linalg.eigvals(jac), False
+        rn = float(np.max(np.abs(st.scale * r)))
+        step = float(np.max(np.abs(st.scale * dx)))
+        if step > 0.1:  # keep Newton local
+            dx *= 0.1 / step
+        # backtracking on the residual (the map is strongly nonlinear near cyclic folds)
+        lam = 1.0
+        for _ in range(10):
+            xt = x + lam * dx
+            X1t, stt = _map(st, xt[None, :], periods, 1e-12, 1e-15)
+            if stt[0] == 0 and float(np.max(np.abs(st.scale * (X1t[0] - xt)))) < rn:
+                break
+            lam *= 0.5
+        else:
+            if rn < 1e-10:
+                return x, np.linalg.eigvals(jac), True
+            return x, np.linalg.eigvals(jac), False
+        x = xt
+        if rn < 1e-11 or (lam == 1.0 and step < 1e-10):
+            return x, np.linalg.eigvals(jac), True
+    X1, status = _map(st, x[None, :], periods, 1e-12, 1e-15)
+    ok = bool(status[0] == 0 and np.max(np.abs(st.scale * (X1[0] - x))) < 1e-8)
+    return x, np.linalg.eigvals(jac), ok
+
+
+def _orbit_samples(st: _Setup, x: np.ndarray, periods: int, samples: int = 64) -> np.ndarray:
+    k = _kernels()
+    _, states, nf, status, _ = k.simulate_one(np.ascontiguousarray(x), 0.0, st.period,
+                                              periods, samples, st.model, 1e-11, 1e-14, 10**7)
+    return body_center(st.rom, states[:nf])
+
+
+def _make_attractor(st: _Setup, x: np.ndarray, periods: int, mult: np.ndarray,
+                    source: str = "poincare") -> PeriodicAttractor:
+    orb = _orbit_samples(st, x, periods)
+    w, v = orb[:, 0], orb[:, 2]
+    stable = bool(np.all(np.isfinite(mult)) and np.max(np.abs(mult)) < 1.0)
+    return PeriodicAttractor(
+        state=x.copy(), poincare=body_center(st.rom, x), period=periods,
+        drive_amplitude=float(w.max()), sense_amplitude=float(v.max()),
+        drive_dynamic_amplitude=float(0.5 * (w.max() - w.min())),
+        sense_dynamic_amplitude=float(0.5 * (v.max() - v.min())),
+        multipliers=np.asarray(mult), stable=stable, orbit=orb, source=source)
+
+
+def _linear_response_seeds(st: _Setup, factors: Sequence[float]) -> list[np.ndarray]:
+    """States at t̂ = 0 on scaled copies of the linearised drive response ellipse."""
+    rom = st.rom
+    x0 = _rest_state(rom)
+    if st.vac == 0:
+        return [x0]
+    m, _, k = rom.linear_matrices(rom.rate_hat)
+    n = rom.n_dof
+    s0 = x0[:n]
+    wc, _ = rom.center_deflections(s0)
+    cf = rom.coefficients
+    f1 = np.zeros(n)
+    f1[: rom.n_drive] = 2 * cf["beta_drive"] * rom.drive_dc * st.vac * rom.gamma / (1 - wc) ** 2
+    om = st.omega_e
+    h = np.linalg.solve(k - om**2 * m + 1j * om * (rom.damping + rom.rate_hat * rom.gyroscopic),
+                        f1.astype(complex))
+    seeds = []
+    for a in factors:
+        seeds.append(np.concatenate([s0 + a * h.real, a * (1j * om * h).real]))
+    return seeds
+
+
+def _shooting_attractors(st: _Setup) -> list[PeriodicAttractor] | None:
+    """Orbits from :func:`beamgyro.shooting.periodic_orbits` at (σ, V_AC).
+
+    None when shooting does not apply to this model (it raises DeviceError, e.g. options it
+    does not support); the caller then finds the attractors by long integration.
+    """
+    from .. import shooting
+
+    try:
+        res = shooting.periodic_orbits(st.rom, st.sigma_hz, vac=st.vac, ac_squared=st.ac_squared)
+    except DeviceError:
+        return None
+    out = []
+    for orb in getattr(res, "orbits", []):
+        x = np.asarray(getattr(orb, "state", None), dtype=float)
+        if x.shape != (2 * st.rom.n_dof,) or not np.all(np.isfinite(x)):
+            continue
+        mult = np.asarray(getattr(orb, "multipliers", np.full(x.size, np.nan)))
+        out.append(_make_attractor(st, x, 1, mult, "shooting"))
+    return out
+
+
+def _dedupe(st: _Setup, found: list[tuple[np.ndarray, int, np.ndarray]], tol: float
+            ) -> list[tuple[np.ndarray, int, np.ndarray]]:
+    """Merge Poincaré points closer than ``tol`` (scaled), including iterates of period-m orbits."""
+    out: list[tuple[np.ndarray, int, np.ndarray, np.ndarray]] = []
+    for x, per, mult in found:
+        dup = False
+        for _y, pq, _, iterates in out:
+            if pq == per and np.min(np.max(np.abs(st.scale * (iterates - x)), axis=1)) < tol:
+                dup = True
+                break
+        if not dup:
+            its = [x]
+            for _ in range(per - 1):
+                its.append(_map(st, its[-1][None, :], 1, 1e-12, 1e-15)[0][0])
+            out.append((x, per, mult, np.array(its)))
+    return [(x, p, m) for x, p, m, _ in out]
+
+
+def find_attractors(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.0,
+                    *, damped: bool = True, seeds: Sequence[Sequence[float]] | None = None,
+                    max_cycles: int = 3000, max_period: int = 4, include_unstable: bool = False,
+                    use_shooting: bool = True, ac_squared: bool = True
+                    ) -> list[PeriodicAttractor]:
+    """Periodic attractors of the forced model at (σ [Hz], V_AC [V]), smallest drive first.
+
+    (1) The primary orbits: from :func:`beamgyro.shooting.periodic_orbits` when that module
+    is available (``use_shooting``), otherwise Newton on the Poincaré map started from scaled
+    copies of the linear-response ellipse (finds the small, unstable and large primary
+    orbits when Newton converges from there); (2) in both cases also long compiled
+    runs (≤ ``max_cycles`` periods) from ``seeds`` (body-centre initial conditions; default:
+    rest plus a 5×5 grid — 3×3 when shooting gave the primary orbits — inside the unforced
+    separatrix) until their Poincaré points repeat with a period m ≤ ``max_period``; an end
+    point that is not next to a known orbit is Newton-refined. Points are
+    deduplicated (shooting orbits first) and classified by their Floquet multipliers; unstable
+    orbits are kept only with ``include_unstable``. Undamped models have no attractors
+    (returns []). Results are cached per model and (σ, V_AC) within the process.
+    """
+    st = _setup(rom, vac, sigma_hz, damped, ac_squared)
+    if not damped:
+        return []
+    key = _cache_key(st, seeds, max_cycles, max_period, use_shooting)
+    if key in _ATTRACTOR_CACHE:
+        atts = _ATTRACTOR_CACHE[key]
+    else:
+        atts = _find_attractors(st, seeds, max_cycles, max_period, use_shooting)
+        _ATTRACTOR_CACHE[key] = atts
+    atts = [a for a in atts if a.stable or include_unstable]
+    return sorted(atts, key=lambda a: (not a.stable, a.drive_amplitude))
+
+
+_ATTRACTOR_CACHE: dict[str, list[PeriodicAttractor]] = {}
+
+
+def _cache_key(st: _Setup, seeds: Any, max_cycles: int, max_period: int, use_shooting: bool
+               ) -> str:
+    r = st.rom
+    payload = json.dumps({
+        "device": r.device.model_dump_json(), "modes": [r.n_drive, r.n_sense],
+        "damping": r.damping.tolist(), "sigma": st.sigma_hz, "seeds": None if seeds is None
+        else np.asarray(seeds, dtype=float).tolist(), "cycles": max_cycles,
+        "period": max_period, "shooting": use_shooting, "ac2": st.ac_squared,
+        "vac": st.vac}, sort_keys=True)
+    return hashlib.sha256(payload.encode()).hexdigest()
+
+
+def _find_attractors(st: _Setup, seeds: Any, max_cycles: int, max_period: int,
+                     use_shooting: bool) -> list[PeriodicAttractor]:
+    k = _kernels()
+    from_shooting = _shooting_attractors(st) if use_shooting and st.vac > 0 else None
+    found: list[tuple[np.ndarray, int, np.ndarray]] = []
+    if from_shooting is None:
+        for x in _linear_response_seeds(st, (1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0)):
+            if body_center(st.rom, x)[0] >= 0.95:
+                continue
+            xr, mult, ok = _refine(st, x, 1)
+            if ok:
+                found.append((xr, 1, mult))
+    if seeds is None:
+        sep = separatrix(st.rom, "drive")
+        rest = body_center(st.rom, _rest_state(st.rom))
+        k_grid = 5 if from_shooting is None else 3  # fewer when shooting gave the primaries
+        ws = np.linspace(sep.left_turning_point, sep.saddle[0], k_grid + 2)[1:-1]
+        vs = np.linspace(-sep.max_velocity, sep.max_velocity, k_grid + 2)[1:-1]
+        X = [_rest_state(st.rom)] + [state_from_body_center(st.rom, (w, v, rest[2], 0.0))
+                                     for w in ws for v in vs]
+    else:
+        X = [state_from_body_center(st.rom, s) for s in seeds]
+    X = np.ascontiguousarray(np.array(X))
+    lab, cyc, _, final, per, _, _, status = k.basin_batch(
+        X, 0.0, st.period, int(max_cycles), st.model, 1e-10, 1e-13, 10**7,
+        np.zeros((0, X.shape[1])), st.scale, 0.0, 1, 1e-6, int(max_period))
+    known = [(a.state, a.period, a.multipliers) for a in (from_shooting or [])]
+    for i in range(len(X)):
+        if lab[i] in (-2, -3):
+            # ends next to an orbit already known: nothing new to refine
+            near = [y for y, _, _ in known + found
+                    if np.max(np.abs(st.scale * (y - final[i]))) < 2e-3]
+            if near:
+                continue
+            p = int(per[i]) if lab[i] == -3 else 1
+            xr, mult, ok = _refine(st, final[i], p)
+            if ok:
+                found.append((xr, p, mult))
+    uniq = _dedupe(st, known + found, 1e-6)
+    atts = list(from_shooting or [])
+    atts += [_make_attractor(st, x, p, m) for x, p, m in uniq
+             if not any(x is kx for kx, _, _ in known)]
+    return atts
+
+
+def _capture_radius(st: _Setup, atts: Sequence[PeriodicAttractor],
+                    others: Sequence[PeriodicAttractor] = ()) -> float:
+    """Default capture radius: ¼ of the smallest distance between orbits, at most 0.02."""
+    pts = [a.poincare for a in atts] + [a.poincare for a in others]
+    r = 0.02
+    for i in range(len(atts)):
+        for j in range(len(pts)):
+            if i != j:
+                d = np.hypot.reduce(np.array(pts[i] - pts[j]) * np.array(
+                    [1, 1 / st.omega_e, 1, 1 / st.omega_e]))
+                r = min(r, 0.25 * float(d))
+    return r
+
+
+def _attractor_sets(st: _Setup, attractors: Sequence[PeriodicAttractor] | None
+                    ) -> tuple[list[PeriodicAttractor], float]:
+    """Stable attractors (given, or found) and the default capture radius.
+
+    The radius also keeps clear of the unstable orbits found beside the attractors.
+    """
+    if attractors is not None:
+        atts = list(attractors)
+        return atts, _capture_radius(st, atts)
+    if not st.damped:
+        return [], 0.0
+    allo = find_attractors(st.rom, None, st.sigma_hz, damped=True, include_unstable=True,
+                           ac_squared=st.ac_squared)
+    atts = [a for a in allo if a.stable]
+    return atts, _capture_radius(st, atts, [a for a in allo if not a.stable])
+
+

@@ -1,0 +1,312 @@
+"""Basins of attraction on a grid of initial conditions (compiled, resumable).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..device import DeviceError, check_number
+from ..rom.model import ReducedOrderModel
+from .attractors import (
+    PeriodicAttractor,
+    _attractor_sets,
+    _make_attractor,
+    _Setup,
+    _setup,
+)
+from .model import (
+    NOT_COMPUTED,
+    _kernels,
+    _rest_state,
+    body_center,
+    state_from_body_center,
+)
+from .separatrix import (
+    separatrix,
+)
+from .simulate import (
+    _check_int,
+)
+
+
+# ---------------------------------------------------------------------------------------------
+# basins of attraction
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class BasinResult:
+    """Basin of attraction on a grid of drive initial conditions (Figs. 5.8-5.10).
+
+    Attributes
+    ----------
+    wc, wcdot : grid axes: w_c(0) [gap fraction] and ẇ_c(0) [nondimensional].
+    sense_initial : (v_c(0), v̇_c(0)) of every grid point.
+    labels : (len(wcdot), len(wc)) int: −1 pull-in, k ≥ 0 attractor k (undamped: 0 =
+        bounded for all cycles), −3 not computed (interrupted), −4 integrator failure.
+        A bounded point that did not enter an attractor's capture radius within ``cycles``
+        gets the nearest attractor at the end and ``converged`` False.
+    converged : captured by its attractor within the run.
+    pull_in_cycle : cycle of contact (NaN otherwise); ``cycles_done`` periods integrated.
+    attractors : the orbits (index = label).
+    safe_fraction : fraction of computed grid points that stay bounded.
+    safe_area : that area in the (w_c, ẇ_c) plane; ``safe_area_ratio`` relative to the area
+        inside the undamped-unforced homoclinic orbit.
+    integrity : local integrity measure per attractor: radius of the largest disk around its
+        Poincaré point (projected on the plane; velocity divided by Ω̂_e) free of pull-in
+        points, divided by the centre-saddle distance w_S − w_C. For undamped cases one entry,
+        around the centre C.
+    basin_integrity : the same with the attractor's own basin (points of other labels count
+        as outside).
+    rows_done : number of finished rows; complete when it equals len(wcdot).
+    """
+
+    vac_v: float
+    sigma_hz: float
+    damped: bool
+    cycles: int
+    wc: np.ndarray
+    wcdot: np.ndarray
+    sense_initial: tuple[float, float]
+    labels: np.ndarray
+    converged: np.ndarray
+    pull_in_cycle: np.ndarray
+    cycles_done: np.ndarray
+    attractors: list[PeriodicAttractor]
+    capture_radius: float
+    safe_fraction: float
+    safe_area: float
+    safe_area_ratio: float
+    integrity: list[float]
+    basin_integrity: list[float]
+    center: tuple[float, float]
+    saddle: tuple[float, float]
+    rows_done: int
+    success: bool
+    message: str
+    seconds: float = 0.0
+    ac_squared: bool = True
+
+    @property
+    def complete(self) -> bool:
+        """All rows computed."""
+        return self.rows_done == len(self.wcdot)
+
+    def to_dict(self) -> dict:
+        """The ``beamgyro basin --json`` shape."""
+        return {
+            "safe_fraction": self.safe_fraction, "safe_area": self.safe_area,
+            "safe_area_ratio": self.safe_area_ratio, "integrity": self.integrity,
+            "basin_integrity": self.basin_integrity,
+            "attractors": [a.to_dict() for a in self.attractors],
+            "labels": self.labels.tolist(), "converged": self.converged.tolist(),
+            "wc": self.wc.tolist(), "wcdot": self.wcdot.tolist(),
+            "sense_initial": list(self.sense_initial), "vac_v": self.vac_v,
+            "sigma_hz": self.sigma_hz, "damped": self.damped, "cycles": self.cycles,
+            "capture_radius": self.capture_radius, "center": list(self.center),
+            "saddle": list(self.saddle), "rows_done": self.rows_done,
+            "complete": self.complete, "success": self.success, "message": self.message,
+            "seconds": self.seconds, "ac_squared": self.ac_squared,
+        }
+
+
+def default_window(rom: ReducedOrderModel) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Default (w_c, ẇ_c) window: around the unforced homoclinic orbit with margins."""
+    sep = separatrix(rom, "drive")
+    wl, ws = sep.left_turning_point, sep.saddle[0]
+    span = ws - wl
+    vm = sep.max_velocity
+    return (wl - 0.15 * span, min(ws + 0.5 * (1 - ws), 0.999)), (-1.3 * vm, 1.3 * vm)
+
+
+def _integrity(wc: np.ndarray, wv: np.ndarray, inside: np.ndarray, centre: tuple[float, float],
+               omega_e: float, norm: float) -> float:
+    """Radius of the largest disk around ``centre`` whose grid points are all ``inside``."""
+    if not (wc[0] <= centre[0] <= wc[-1] and wv[0] <= centre[1] <= wv[-1]):
+        return float("nan")
+    ww, vv = np.meshgrid(wc, wv)
+    d = np.hypot(ww - centre[0], (vv - centre[1]) / omega_e)
+    out = ~inside
+    # the window's edge also limits the disk
+    edge = min(centre[0] - wc[0], wc[-1] - centre[0], (centre[1] - wv[0]) / omega_e,
+               (wv[-1] - centre[1]) / omega_e)
+    r = min(float(d[out].min()) if out.any() else math.inf, edge)
+    return r / norm
+
+
+def _meta_key(st: _Setup, wc: np.ndarray, wv: np.ndarray, sense: tuple[float, float],
+              cycles: int, rtol: float, atol: float) -> str:
+    dev = st.rom.device.model_dump_json()
+    payload = json.dumps({
+        "device": hashlib.sha256(dev.encode()).hexdigest(), "modes": [st.rom.n_drive,
+                                                                      st.rom.n_sense],
+        "vac": st.vac, "sigma": st.sigma_hz, "damped": st.damped, "wc": wc.tolist(),
+        "wcdot": wv.tolist(), "sense": list(sense), "cycles": cycles, "rtol": rtol,
+        "atol": atol, "ac2": st.ac_squared}, sort_keys=True)
+    return hashlib.sha256(payload.encode()).hexdigest()
+
+
+def _save_checkpoint(path: Path, key: str, arrays: dict[str, np.ndarray],
+                     atts: list[PeriodicAttractor], radius: float) -> None:
+    tmp = path.with_name(path.name + ".tmp.npz")
+    att = {
+        "att_state": np.array([a.state for a in atts]).reshape(len(atts), -1),
+        "att_period": np.array([a.period for a in atts], dtype=int),
+        "att_mult": np.array([a.multipliers for a in atts]).reshape(len(atts), -1),
+    }
+    np.savez(tmp, key=np.array(key), radius=np.array(radius), **arrays, **att)
+    os.replace(tmp, path)
+
+
+def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.0, *,
+          damped: bool = True, grid: int | tuple[int, int] = 200,
+          wc_range: tuple[float, float] | None = None,
+          wcdot_range: tuple[float, float] | None = None, cycles: int = 100,
+          sense_initial: tuple[float, float] | None = None,
+          attractors: Sequence[PeriodicAttractor] | None = None,
+          capture_radius: float | None = None, capture_cycles: int = 3,
+          rtol: float = 1e-7, atol: float = 1e-10, checkpoint: str | Path | None = None,
+          progress: Callable[[int, int], object] | None = None,
+          ac_squared: bool = True) -> BasinResult:
+    """Basin of attraction over a grid of (w_c(0), ẇ_c(0)) at (σ [Hz], V_AC [V]).
+
+    The compiled batched integrator advances one grid row (all ẇ_c(0) equal) at a time, all
+    points together (numba ``prange``), stopping each trajectory at contact (label −1) or when
+    its Poincaré point has stayed within ``capture_radius`` of attractor k for
+    ``capture_cycles`` periods (label k). ``cycles`` caps the periods per trajectory.
+
+    Parameters
+    ----------
+    grid : N (N × N) or (n_wc, n_wcdot).
+    wc_range, wcdot_range : window (default :func:`default_window`: around the unforced
+        homoclinic orbit).
+    sense_initial : (v_c(0), v̇_c(0)); default: static v_c at rest.
+    attractors : default :func:`find_attractors` (undamped: none; labels 0/−1).
+    capture_radius : scaled (velocity/Ω̂_e) distance; default ¼ of the smallest distance
+        between the attractors and the unstable orbits found beside them, at most 0.02.
+    checkpoint : npz file: finished rows are written after each row; an existing file with
+        the same settings is resumed (its rows are not recomputed).
+    progress : ``progress(rows_done, rows_total)`` after each row.
+
+    KeyboardInterrupt returns the partial result (``success=False``); the checkpoint keeps
+    every finished row.
+    """
+    t_start = time.perf_counter()
+    st = _setup(rom, vac, sigma_hz, damped, ac_squared)
+    nx, ny = (grid, grid) if isinstance(grid, int) else grid
+    nx, ny = _check_int("grid", nx, 2), _check_int("grid", ny, 2)
+    cycles = _check_int("cycles", cycles, 1)
+    capture_cycles = _check_int("capture_cycles", capture_cycles, 1)
+    dw, dv = default_window(st.rom) if (wc_range is None or wcdot_range is None) else (None,
+                                                                                      None)
+    wr = tuple(wc_range) if wc_range is not None else dw
+    vr = tuple(wcdot_range) if wcdot_range is not None else dv
+    wr = (check_number("wc_range[0]", wr[0]), check_number("wc_range[1]", wr[1]))
+    vr = (check_number("wcdot_range[0]", vr[0]), check_number("wcdot_range[1]", vr[1]))
+    if not wr[0] < wr[1] < 1.0:
+        raise DeviceError(f"wc_range = {wr}: must be increasing and below 1 (the gap)")
+    if not vr[0] < vr[1]:
+        raise DeviceError(f"wcdot_range = {vr}: must be increasing")
+    wc = np.linspace(wr[0], wr[1], nx)
+    wv = np.linspace(vr[0], vr[1], ny)
+    rest = body_center(st.rom, _rest_state(st.rom))
+    sense = (float(rest[2]), 0.0) if sense_initial is None else (
+        check_number("sense_initial[0]", sense_initial[0]), check_number("sense_initial[1]",
+                                                               sense_initial[1]))
+    key = _meta_key(st, wc, wv, sense, cycles, rtol, atol)
+    labels = np.full((ny, nx), NOT_COMPUTED, dtype=int)
+    conv = np.zeros((ny, nx), dtype=bool)
+    pic = np.full((ny, nx), np.nan)
+    done_c = np.zeros((ny, nx), dtype=int)
+    rows = np.zeros(ny, dtype=bool)
+    path = Path(checkpoint) if checkpoint is not None else None
+    atts: list[PeriodicAttractor] | None = list(attractors) if attractors is not None else None
+    radius = capture_radius
+    resumed = 0
+    if path is not None and path.exists():
+        try:
+            with np.load(path, allow_pickle=False) as ck:
+                same = str(ck["key"]) == key
+                if same:
+                    labels, conv, pic = ck["labels"], ck["converged"], ck["pull_in_cycle"]
+                    done_c, rows = ck["cycles_done"], ck["rows"]
+                    if atts is None:
+                        atts = [_make_attractor(st, s, int(p), m) for s, p, m in zip(
+                            ck["att_state"], ck["att_period"], ck["att_mult"], strict=True)]
+                    radius = float(ck["radius"]) if radius is None else radius
+                    resumed = int(rows.sum())
+        except (OSError, KeyError, ValueError) as exc:
+            raise DeviceError(f"checkpoint = {str(path)!r}: unreadable ({exc})") from None
+        if not same:
+            raise DeviceError(f"checkpoint = {str(path)!r}: was written for other settings "
+                              "(model, σ, V_AC, grid, cycles or tolerances); use another file")
+    if atts is None or radius is None:
+        found, r0 = _attractor_sets(st, atts)
+        atts = found if atts is None else atts
+        radius = r0 if radius is None else radius
+    att_states = (np.ascontiguousarray(np.array([a.state for a in atts]))
+                  if atts else np.zeros((0, 2 * st.rom.n_dof)))
+    k = _kernels()
+    interrupted = False
+    try:
+        for j in range(ny):
+            if rows[j]:
+                continue
+            X = np.ascontiguousarray(np.array([state_from_body_center(
+                st.rom, (w, wv[j], sense[0], sense[1])) for w in wc]))
+            lab, cyc, tst, final, per, near, near_d, status = k.basin_batch(
+                X, 0.0, st.period, cycles, st.model, rtol, atol, 10**7, att_states, st.scale,
+                float(radius), capture_cycles, 0.0, 1)
+            row = np.where(lab == -2, near if len(atts) else 0, lab)
+            row = np.where((lab == -2) & (near < 0), 0, row)
+            labels[j] = row
+            conv[j] = lab >= 0
+            pic[j] = np.where(lab == -1, np.floor(tst / st.period) + 1, np.nan)
+            done_c[j] = cyc
+            rows[j] = True
+            if path is not None:
+                _save_checkpoint(path, key, {"labels": labels, "converged": conv,
+                                             "pull_in_cycle": pic, "cycles_done": done_c,
+                                             "rows": rows}, atts, float(radius))
+            if progress is not None:
+                progress(int(rows.sum()), ny)
+    except KeyboardInterrupt:
+        interrupted = True
+    computed = labels != NOT_COMPUTED
+    safe = labels >= 0
+    n_comp = int(computed.sum())
+    safe_fraction = float(safe.sum() / n_comp) if n_comp else float("nan")
+    cell = (wc[1] - wc[0]) * (wv[1] - wv[0])
+    sep = separatrix(st.rom, "drive")
+    safe_area = float(safe.sum() * cell)
+    norm = sep.saddle[0] - sep.center[0]
+    centres = ([(float(a.poincare[0]), float(a.poincare[1])) for a in atts] if atts
+               else [sep.center])
+    integ = [_integrity(wc, wv, safe | ~computed, c, st.omega_e, norm) for c in centres]
+    b_integ = [_integrity(wc, wv, (labels == i) | ~computed, c, st.omega_e, norm)
+               for i, c in enumerate(centres)]
+    n_rows = int(rows.sum())
+    if interrupted:
+        msg = f"interrupted after {n_rows} of {ny} rows"
+        if path is not None:
+            msg += f" (finished rows kept in {path})"
+    else:
+        msg = "ok" if not resumed else f"ok (resumed {resumed} rows from {path})"
+    return BasinResult(
+        vac_v=st.vac, sigma_hz=st.sigma_hz, damped=damped, cycles=cycles, wc=wc, wcdot=wv,
+        sense_initial=sense, labels=labels, converged=conv, pull_in_cycle=pic,
+        cycles_done=done_c, attractors=atts, capture_radius=float(radius),
+        safe_fraction=safe_fraction, safe_area=safe_area,
+        safe_area_ratio=safe_area / sep.area if n_rows == ny else float("nan"),
+        integrity=integ, basin_integrity=b_integ, center=sep.center, saddle=sep.saddle,
+        rows_done=n_rows, success=not interrupted, message=msg,
+        seconds=time.perf_counter() - t_start, ac_squared=st.ac_squared)
+
+

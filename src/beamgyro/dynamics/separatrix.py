@@ -1,0 +1,163 @@
+"""Separatrices: the homoclinic orbit of the conservative axis and the damped stable manifolds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import quad, solve_ivp
+from scipy.optimize import brentq
+
+from ..device import DeviceError
+from ..model import check_axis
+from ..rom.model import ReducedOrderModel
+from .model import (
+    AxisOscillator,
+    axis_oscillator,
+)
+
+
+# ---------------------------------------------------------------------------------------------
+# separatrices
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class SeparatrixResult:
+    """Centre/focus, saddle and separatrix of one axis' unforced equation (Figs. 5.8-5.9).
+
+    Attributes
+    ----------
+    axis, damped : inputs.
+    center : (w_C, 0), stable static equilibrium (centre C undamped, focus F damped).
+    saddle : (w_S, 0), unstable static equilibrium.
+    left_turning_point : w_L < w_C where the homoclinic orbit crosses ẇ = 0 (undamped).
+    max_velocity : largest ẇ_c on the homoclinic orbit (at w_C; undamped), or on the
+        well-side stable-manifold branch before it returns past the saddle (damped).
+    energy_saddle : E(w_S, 0) (the homoclinic orbit's energy).
+    curve : (k, 2) closed homoclinic orbit [[w_c, ẇ_c], ...] (undamped), or the well-side
+        branch of the saddle's stable manifold (damped, backward-integrated, ending where it
+        leaves the window or reaches contact).
+    branches : other separatrix branches, (k, 2) each: the saddle's outer stable and
+        unstable manifolds (w_c > w_S towards contact; undamped), or the outer stable branch
+        (damped).
+    area : area enclosed by the homoclinic orbit in the (w_c, ẇ_c) plane (undamped).
+    eigenvalues : of the linearisation at the saddle (real, opposite signs) and the centre.
+    """
+
+    axis: str
+    damped: bool
+    center: tuple[float, float]
+    saddle: tuple[float, float]
+    left_turning_point: float
+    max_velocity: float
+    energy_saddle: float
+    curve: np.ndarray
+    branches: list[np.ndarray]
+    area: float
+    saddle_eigenvalues: np.ndarray
+    center_eigenvalues: np.ndarray
+    oscillator: AxisOscillator
+    success: bool = True
+    message: str = "ok"
+
+    def to_dict(self) -> dict:
+        """The ``beamgyro separatrix --json`` shape."""
+        return {
+            "axis": self.axis, "damped": self.damped,
+            "center": list(self.center), "saddle": list(self.saddle),
+            "left_turning_point": self.left_turning_point,
+            "max_velocity": self.max_velocity, "energy_saddle": self.energy_saddle,
+            "area": self.area, "curve": self.curve.tolist(),
+            "branches": [b.tolist() for b in self.branches],
+            "success": self.success, "message": self.message,
+        }
+
+
+def _lin_eigs(osc: AxisOscillator, w: float) -> np.ndarray:
+    a = np.array([[0.0, 1.0], [-osc.curvature(w) / osc.mass, -osc.damping / osc.mass]])
+    return np.linalg.eigvals(a)
+
+
+def separatrix(rom: ReducedOrderModel, axis: str = "drive", damped: bool = False,
+               points: int = 400, velocity_limit: float | None = None) -> SeparatrixResult:
+    """Saddle, centre and separatrix of the unforced ``axis`` equation (sense at rest).
+
+    Undamped (``damped=False``, Fig. 5.8): the homoclinic orbit through the saddle S is the
+    level set E(w_c, ẇ_c) = E(w_S, 0) of the exact energy, ẇ_c = ±sqrt(2 (E_S − U(w_c))/m) for
+    w_L ≤ w_c ≤ w_S, sampled with cosine clustering at both ends (``points`` per half).
+
+    Damped (Fig. 5.9): the basin boundary of the focus is the saddle's stable manifold, traced
+    by integrating backward in time from S ± ε·(stable eigenvector) until contact or
+    ``velocity_limit`` (default 3× the undamped separatrix velocity).
+
+    Raises DeviceError when the axis has no static equilibrium (beyond static pull-in).
+    """
+    axis = check_axis(axis)
+    if points < 8:
+        raise DeviceError(f"points = {points}: must be >= 8")
+    osc = axis_oscillator(rom, axis, damped=damped)
+    eq = osc.equilibria()
+    if len(eq) < 2:
+        raise DeviceError(f"{axis} DC voltage = {osc.voltage:g} V: no static equilibrium "
+                          "(at or beyond the single-mode static pull-in)")
+    wc_, ws = float(eq[0]), float(eq[1])
+    es = float(osc.potential(ws))
+    # left turning point of the homoclinic orbit
+    span = ws - wc_
+    lo = wc_ - span
+    while osc.potential(lo) < es:
+        lo -= span
+    wl = brentq(lambda w: osc.potential(w) - es, lo, wc_, xtol=1e-15)
+    vmax = math.sqrt(2 * (es - osc.potential(wc_)) / osc.mass)
+    area = 2 * quad(lambda w: math.sqrt(max(2 * (es - osc.potential(w)) / osc.mass, 0.0)),
+                    wl, ws, limit=200)[0]
+    vlim = 3 * vmax if velocity_limit is None else float(velocity_limit)
+    s_eigs, c_eigs = _lin_eigs(osc, ws), _lin_eigs(osc, wc_)
+
+    def level_velocity(w: np.ndarray) -> np.ndarray:
+        return np.sqrt(np.maximum(2 * (es - osc.potential(w)) / osc.mass, 0.0))
+
+    branches: list[np.ndarray] = []
+    if not damped:
+        s = 0.5 * (1 - np.cos(np.linspace(0, np.pi, points)))
+        w = wl + (ws - wl) * s
+        v = level_velocity(w)
+        v[0] = v[-1] = 0.0
+        curve = np.concatenate([np.column_stack([w, v]), np.column_stack([w[::-1], -v[::-1]])[1:]])
+        # outer manifolds: E = E_S for w_S < w < 1, cut at the velocity limit
+        wmax = 1 - (2 * osc.beta * osc.voltage**2 / (osc.mass * vlim**2))  # |ẇ| ≈ vlim there
+        wmax = min(max(wmax, ws + 1e-6), 1 - 1e-9)
+        w_out = ws + (wmax - ws) * (1 - np.cos(np.linspace(0, np.pi / 2, points)))
+        v_out = level_velocity(w_out)
+        branches = [np.column_stack([w_out, v_out]), np.column_stack([w_out, -v_out])]
+        message = "homoclinic orbit from the energy integral"
+    else:
+        lam_s = float(np.min(s_eigs.real))
+        vec = np.array([1.0, lam_s]) / math.hypot(1.0, lam_s)
+        eps = 1e-7
+
+        def stop(t: float, y: np.ndarray) -> float:
+            return min(1 - 1e-4 - y[0], vlim - abs(y[1]))
+
+        stop.terminal = True  # type: ignore[attr-defined]
+        period = 2 * math.pi / math.sqrt(max(osc.curvature(wc_), 1e-300) / osc.mass)
+        curves = []
+        for sign in (-1.0, 1.0):
+            y0 = np.array([ws, 0.0]) + sign * eps * vec
+            sol = solve_ivp(osc.rhs, (0.0, -50 * period * max(1.0, osc.mass / max(
+                osc.damping, 1e-300) / period / 50)), y0, method="DOP853", rtol=1e-10,
+                atol=1e-13, events=stop, max_step=period / 40)
+            curves.append(np.concatenate([[[ws, 0.0]], sol.y.T]))
+        curve, outer = curves  # sign −1: the well-side branch (w < w_S)
+        branches = [outer]
+        inside = curve[curve[:, 0] < ws]
+        vmax = float(np.max(np.abs(inside[:, 1]))) if len(inside) else float("nan")
+        message = "stable manifold of the saddle by backward integration"
+    return SeparatrixResult(
+        axis=axis, damped=damped, center=(wc_, 0.0), saddle=(ws, 0.0),
+        left_turning_point=float(wl), max_velocity=float(vmax), energy_saddle=es,
+        curve=curve, branches=branches, area=float(area), saddle_eigenvalues=s_eigs,
+        center_eigenvalues=c_eigs, oscillator=osc, success=True, message=message)
+
+

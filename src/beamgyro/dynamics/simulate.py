@@ -1,0 +1,236 @@
+"""Time histories of the reduced-order model with classification of the end state.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ..device import DeviceError
+from ..rom.model import ReducedOrderModel
+from .attractors import (
+    PeriodicAttractor,
+    _attractor_sets,
+    _map,
+    _Setup,
+    _setup,
+)
+from .model import (
+    _kernels,
+    _rest_state,
+    body_center,
+    reference_rhs,
+    state_from_body_center,
+)
+
+
+# ---------------------------------------------------------------------------------------------
+# time histories
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Long-time integration from one initial condition (thesis Figs. 5.11-5.16).
+
+    Attributes
+    ----------
+    vac_v, sigma_hz, damped, initial : inputs (initial in body-centre coordinates).
+    t : nondimensional time t̂ of the samples; ``cycles`` = t̂/T.
+    drive, drive_velocity, sense, sense_velocity : w_c, ẇ_c, v_c, v̇_c (gap fractions and
+        nondimensional velocities).
+    poincare : (k, 4) body-centre state at t̂ = kT.
+    outcome : "bounded" or "pull-in".
+    pull_in_cycle : forcing cycle (1-based) in which contact happened, else None;
+        ``pull_in_time`` t̂ at contact, ``pull_in_time_s`` seconds, ``contact_axis``.
+    final_drive_amplitude, final_sense_amplitude : max of w_c, v_c over the last full period.
+    attractor : index into ``attractors`` of the orbit it settled on (None: not settled or
+        none known); ``attractor_distance``: scaled distance of the last Poincaré point to it.
+    """
+
+    vac_v: float
+    sigma_hz: float
+    damped: bool
+    initial: np.ndarray
+    period: float
+    t: np.ndarray
+    drive: np.ndarray
+    drive_velocity: np.ndarray
+    sense: np.ndarray
+    sense_velocity: np.ndarray
+    poincare: np.ndarray
+    outcome: Literal["bounded", "pull-in"]
+    pull_in_cycle: int | None
+    pull_in_time: float | None
+    pull_in_time_s: float | None
+    contact_axis: str | None
+    final_drive_amplitude: float | None
+    final_sense_amplitude: float | None
+    final_drive_dynamic_amplitude: float | None
+    final_sense_dynamic_amplitude: float | None
+    attractor: int | None
+    attractor_distance: float | None
+    attractors: list[PeriodicAttractor]
+    classification: str
+    method: str
+    success: bool
+    message: str
+    seconds: float = 0.0
+    ac_squared: bool = True
+
+    @property
+    def cycles(self) -> np.ndarray:
+        """Time in forcing periods."""
+        return self.t / self.period
+
+    def to_dict(self, series: bool = True) -> dict:
+        """The ``beamgyro simulate --json`` shape."""
+        out: dict[str, Any] = {
+            "outcome": self.outcome, "pull_in_cycle": self.pull_in_cycle,
+            "pull_in_time": self.pull_in_time, "pull_in_time_s": self.pull_in_time_s,
+            "contact_axis": self.contact_axis,
+            "final_drive_amplitude": self.final_drive_amplitude,
+            "final_sense_amplitude": self.final_sense_amplitude,
+            "final_drive_dynamic_amplitude": self.final_drive_dynamic_amplitude,
+            "final_sense_dynamic_amplitude": self.final_sense_dynamic_amplitude,
+            "attractor": self.attractor, "attractor_distance": self.attractor_distance,
+            "attractors": [a.to_dict() for a in self.attractors],
+            "classification": self.classification,
+            "vac_v": self.vac_v, "sigma_hz": self.sigma_hz, "damped": self.damped,
+            "initial": self.initial.tolist(), "period": self.period, "method": self.method,
+            "success": self.success, "message": self.message, "seconds": self.seconds,
+            "ac_squared": self.ac_squared,
+        }
+        if series:
+            out |= {"t": self.t.tolist(), "drive": self.drive.tolist(),
+                    "sense": self.sense.tolist(), "drive_velocity": self.drive_velocity.tolist(),
+                    "sense_velocity": self.sense_velocity.tolist()}
+        return out
+
+
+def _check_int(name: str, value: Any, lo: int) -> int:
+    if isinstance(value, bool) or int(value) != value or int(value) < lo:
+        raise DeviceError(f"{name} = {value!r}: must be an integer >= {lo}")
+    return int(value)
+
+
+def _classify(st: _Setup, x_end: np.ndarray, atts: Sequence[PeriodicAttractor],
+              radius: float) -> tuple[int | None, float | None]:
+    if not atts:
+        return None, None
+    best, best_d = None, math.inf
+    for j, a in enumerate(atts):
+        its = [a.state]
+        for _ in range(a.period - 1):
+            its.append(_map(st, its[-1][None, :], 1, 1e-12, 1e-15)[0][0])
+        d = float(np.min(np.sqrt(np.sum((st.scale * (np.array(its) - x_end)) ** 2, axis=1))))
+        if d < best_d:
+            best, best_d = j, d
+    return (best if best_d < radius else None), best_d
+
+
+def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.0,
+             initial: Sequence[float] | None = None, cycles: int = 200, *,
+             damped: bool = True, samples_per_cycle: int = 32,
+             method: Literal["compiled", "DOP853"] = "compiled", rtol: float = 1e-10,
+             atol: float = 1e-13, attractors: Sequence[PeriodicAttractor] | None = None,
+             classify: bool = True, ac_squared: bool = True) -> SimulationResult:
+    """Integrate the ROM for ``cycles`` forcing periods from a body-centre initial condition.
+
+    Parameters
+    ----------
+    rom : the model (operating point, damping).
+    vac : AC drive amplitude [V] (None: the model's); ``vac=0`` unforced.
+    sigma_hz : detuning σ [Hz] from the effective drive frequency.
+    initial : (w_c, ẇ_c, v_c, v̇_c) at t̂ = 0 (gap fractions, nondimensional velocities);
+        default: the static equilibrium at rest.
+    cycles : forcing periods to integrate; stops early at contact (pull-in).
+    method : "compiled" (numba DOP853) or "DOP853" (scipy ``solve_ivp`` with ``rom.rhs`` and
+        ``rom.contact_events()``; reference path).
+    attractors : orbits to classify the final state against (default: :func:`find_attractors`
+        when ``classify`` and the motion is damped and bounded).
+    ac_squared : keep the V_AC² term of V_w² (exact model); False: the thesis' chapter-5
+        reading (:func:`reference_rhs`).
+
+    Returns
+    -------
+    SimulationResult (contact is the outcome "pull-in", with the cycle it happened in).
+    """
+    t_start = time.perf_counter()
+    st = _setup(rom, vac, sigma_hz, damped, ac_squared)
+    cycles = _check_int("cycles", cycles, 1)
+    spc = _check_int("samples_per_cycle", samples_per_cycle, 4)
+    x0 = _rest_state(st.rom) if initial is None else state_from_body_center(st.rom, initial)
+    init_bc = body_center(st.rom, x0)
+    contact_axis = None
+    if method == "compiled":
+        times, states, nf, status, t_stop = _kernels().simulate_one(
+            x0, 0.0, st.period, cycles, spc, st.model, rtol, atol, 10**9)
+        times, states = times[:nf], states[:nf]
+        if status in (1, 2):
+            contact_axis = "drive" if status == 1 else "sense"
+        ok = status in (0, 1, 2)
+        msg = "ok" if ok else f"integrator stopped (status {status}) at t̂ = {t_stop:.6g}"
+    elif method == "DOP853":
+        t_eval = np.arange(cycles * spc + 1) * (st.period / spc)
+        sol = solve_ivp(reference_rhs(st.rom, ac_squared), (0.0, t_eval[-1]), x0,
+                        method="DOP853", t_eval=t_eval, args=(st.omega_e,), rtol=rtol, atol=atol,
+                        events=st.rom.contact_events())
+        times, states = sol.t, sol.y.T
+        for axis, te, ye in zip(("drive", "sense"), sol.t_events, sol.y_events, strict=True):
+            if len(te):
+                contact_axis = axis
+                times = np.append(times, te[0])
+                states = np.vstack([states, ye[0]])
+        t_stop = float(times[-1])
+        ok = sol.status >= 0
+        msg = "ok" if ok else sol.message
+    else:
+        raise DeviceError(f"method = {method!r}: must be 'compiled' or 'DOP853'")
+    bc = body_center(st.rom, states)
+    pulled = contact_axis is not None
+    n_full = (len(times) - 1) // spc if not pulled else (len(times) - 2) // spc
+    poincare = bc[: n_full * spc + 1: spc]
+    fa = fs = fda = fsa = None
+    att_idx = att_d = None
+    atts: list[PeriodicAttractor] = list(attractors) if attractors is not None else []
+    classification = "pull-in" if pulled else "bounded"
+    if not pulled and n_full >= 1:
+        last = bc[(n_full - 1) * spc: n_full * spc + 1]
+        fa, fs = float(last[:, 0].max()), float(last[:, 2].max())
+        fda = float(0.5 * (last[:, 0].max() - last[:, 0].min()))
+        fsa = float(0.5 * (last[:, 2].max() - last[:, 2].min()))
+        if classify and damped:
+            atts, radius = _attractor_sets(st, attractors)
+            att_idx, att_d = _classify(st, states[n_full * spc], atts, radius)
+            if att_idx is not None:
+                a = atts[att_idx]
+                classification = (f"settled on attractor {att_idx} (period {a.period}, drive "
+                                  f"amplitude {a.drive_amplitude:.4g}, {a.source})")
+            elif att_d is not None:
+                classification = (f"bounded, not yet within {radius:.3g} of an attractor "
+                                  f"(nearest at {att_d:.3g})")
+        elif not damped:
+            classification = "bounded (undamped: no attractor)"
+    cyc = None
+    tpi = tpis = None
+    if pulled:
+        tpi = t_stop
+        cyc = int(math.floor(t_stop / st.period)) + 1
+        tpis = float(st.rom.groups.seconds_from_nondim(t_stop))
+    return SimulationResult(
+        vac_v=st.vac, sigma_hz=st.sigma_hz, damped=damped, initial=init_bc, period=st.period,
+        t=np.asarray(times), drive=bc[:, 0], drive_velocity=bc[:, 1], sense=bc[:, 2],
+        sense_velocity=bc[:, 3], poincare=poincare,
+        outcome="pull-in" if pulled else "bounded", pull_in_cycle=cyc, pull_in_time=tpi,
+        pull_in_time_s=tpis, contact_axis=contact_axis, final_drive_amplitude=fa,
+        final_sense_amplitude=fs, final_drive_dynamic_amplitude=fda,
+        final_sense_dynamic_amplitude=fsa, attractor=att_idx, attractor_distance=att_d,
+        attractors=atts, classification=classification, method=method, success=bool(ok),
+        message=msg, seconds=time.perf_counter() - t_start, ac_squared=st.ac_squared)
+
+

@@ -1,0 +1,221 @@
+"""Thresholds: jumps between orbits, dynamic pull-in from an initial condition and under a DC step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..device import DeviceError
+from ..model import check_axis
+from ..rom.model import ReducedOrderModel
+from .attractors import (
+    PeriodicAttractor,
+    _attractor_sets,
+    _Setup,
+    _setup,
+)
+from .model import (
+    _BODY,
+    _kernels,
+    axis_oscillator,
+    compiled_model,
+    forcing_model,
+    state_from_body_center,
+)
+from .simulate import (
+    _check_int,
+)
+
+
+# ---------------------------------------------------------------------------------------------
+# thresholds (jumps between orbits, dynamic pull-in from an initial condition)
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ThresholdResult:
+    """Initial-velocity threshold between two outcomes, found by bisection.
+
+    ``value`` separates ``outcome_below`` (at ``bracket[0]``) from ``outcome_above``
+    (at ``bracket[1]``) to ``tolerance``; outcomes are "pull-in" or "attractor k".
+    """
+
+    component: str
+    value: float
+    bracket: tuple[float, float]
+    outcome_below: str
+    outcome_above: str
+    tolerance: float
+    evaluations: int
+    success: bool
+    message: str
+
+    def to_dict(self) -> dict:
+        """JSON-ready form."""
+        return dataclasses.asdict(self)
+
+
+def _outcome(st: _Setup, x0: np.ndarray, cycles: int, atts: Sequence[PeriodicAttractor],
+             radius: float) -> str:
+    k = _kernels()
+    att_states = (np.ascontiguousarray(np.array([a.state for a in atts])) if atts
+                  else np.zeros((0, x0.size)))
+    lab, _, _, final, _, near, _, _ = k.basin_batch(
+        x0[None, :].copy(), 0.0, st.period, cycles, st.model, 1e-10, 1e-13, 10**8, att_states,
+        st.scale, radius, 3, 0.0, 1)
+    if lab[0] == -1:
+        return "pull-in"
+    if lab[0] >= 0:
+        return f"attractor {lab[0]}"
+    return "undecided"
+
+
+def threshold_velocity(rom: ReducedOrderModel, vac: float | None, sigma_hz: float,
+                       initial: Sequence[float], bracket: tuple[float, float], *,
+                       component: int = 1, cycles: int = 3000, tol: float = 1e-5,
+                       step: float | None = None, damped: bool = True,
+                       attractors: Sequence[PeriodicAttractor] | None = None,
+                       ac_squared: bool = True) -> ThresholdResult:
+    """First change of outcome of one initial body-centre component (default ẇ_c(0)).
+
+    The other components are ``initial``. The outcome of a run is pull-in or capture by an
+    attractor (compiled runs of up to ``cycles`` periods; "undecided" counts as an outcome).
+    With ``step`` the bracket is first scanned upward from ``bracket[0]`` in steps of
+    ``step`` to the first change (basin boundaries near pull-in are finely interleaved);
+    the change is then bisected to ``tol``.
+    """
+    st = _setup(rom, vac, sigma_hz, damped, ac_squared)
+    component = _check_int("component", component, 0)
+    if component > 3:
+        raise DeviceError(f"component = {component}: must be 0..3 (w_c, ẇ_c, v_c, v̇_c)")
+    atts, radius = _attractor_sets(st, attractors)
+    init = [float(v) for v in initial]
+
+    def run(val: float) -> str:
+        ic = list(init)
+        ic[component] = val
+        return _outcome(st, state_from_body_center(st.rom, ic), cycles, atts, radius)
+
+    a, b = float(bracket[0]), float(bracket[1])
+    if not a < b:
+        raise DeviceError(f"bracket = {bracket}: must be increasing")
+    oa = run(a)
+    n = 1
+    name = _BODY[component]
+    if step is not None:
+        if not step > 0:
+            raise DeviceError(f"step = {step!r}: must be > 0")
+        x = a
+        while True:
+            x_next = min(x + step, b)
+            o = run(x_next)
+            n += 1
+            if o != oa:
+                a, b, ob = x, x_next, o
+                break
+            x = x_next
+            if x >= b:
+                return ThresholdResult(name, float("nan"), (float(bracket[0]), b), oa, oa,
+                                       tol, n, False, f"outcome {oa!r} throughout the bracket")
+    else:
+        ob = run(b)
+        n += 1
+        if oa == ob:
+            return ThresholdResult(name, float("nan"), (a, b), oa, ob, tol, n, False,
+                                   f"no change of outcome in the bracket ({oa})")
+    while b - a > tol:
+        mid = 0.5 * (a + b)
+        om = run(mid)
+        n += 1
+        if om == oa:
+            a = mid
+        elif om == ob:
+            b = mid
+        else:
+            return ThresholdResult(name, mid, (a, b), oa, ob, tol, n, False,
+                                   f"third outcome {om!r} at {mid:.8g}")
+    return ThresholdResult(name, 0.5 * (a + b), (a, b), oa, ob, tol, n, True, "ok")
+
+
+# ---------------------------------------------------------------------------------------------
+# dynamic pull-in under a DC step
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class DynamicPullInResult:
+    """Smallest DC step voltage [V] on ``axis`` that reaches contact (from rest, undeflected).
+
+    ``static_pull_in_v`` is the single-mode static pull-in (:func:`beamgyro.statics.pull_in`
+    with ``method="single-mode"`` at the model's rotation rate) and ``ratio`` their quotient:
+    sqrt(27/32) ≈ 0.918559 for the undamped parallel-plate oscillator.
+    """
+
+    axis: str
+    damped: bool
+    voltage_v: float
+    static_pull_in_v: float
+    ratio: float
+    tolerance_v: float
+    contact_time: float
+    success: bool
+    message: str
+
+    def to_dict(self) -> dict:
+        """The ``beamgyro dynamic-pull-in --json`` shape."""
+        return dataclasses.asdict(self)
+
+
+def dynamic_pull_in(rom: ReducedOrderModel, axis: str = "drive", *, damped: bool = True,
+                    rel_tol: float = 1e-8, max_periods: float = 40.0) -> DynamicPullInResult:
+    """Dynamic pull-in under a DC step on ``axis`` (other axis at its static equilibrium).
+
+    The axis starts undeflected at rest (s = 0, ṡ = 0) and its DC voltage steps to V at
+    t̂ = 0 (no AC). Bisection on V for contact within ``max_periods`` natural periods, with the
+    full ROM integrated by the compiled DOP853 (damped unless ``damped=False``).
+    """
+    from ..statics import pull_in
+
+    axis = check_axis(axis)
+    rom = forcing_model(rom, 0.0, damped)
+    static = pull_in(rom.device, axis, rom.device.operation.rotation_rate_deg_s,
+                     method="single-mode").voltage_v
+    n, nd = rom.n_dof, rom.n_drive
+    other = "sense" if axis == "drive" else "drive"
+    x0 = np.zeros(2 * n)
+    osc_o = axis_oscillator(rom, other)
+    eq = osc_o.equilibria()
+    if len(eq) < 1:
+        raise DeviceError(f"{other} DC voltage = {osc_o.voltage:g} V: beyond static pull-in")
+    if other == "sense":
+        x0[nd] = eq[0] / rom.chi[0]
+    else:
+        x0[0] = eq[0] / rom.gamma[0]
+    osc = axis_oscillator(rom, axis)
+    t_end = max_periods * 2 * math.pi * math.sqrt(osc.mass / osc.stiffness)
+    k = _kernels()
+
+    def contact(volts: float) -> tuple[bool, float]:
+        r = forcing_model(rom.with_operation(check=False, **{f"{axis}_dc": volts}), None,
+                          damped)
+        model = compiled_model(r, 0.0)
+        _, status, t_stop = k.advance_batch(x0[None, :].copy(), 0.0, t_end, model, 1e-11,
+                                            1e-14, 10**8)
+        return bool(status[0] in (1, 2)), float(t_stop[0])
+
+    lo, hi = 0.5 * static, 1.001 * static
+    c_lo, _ = contact(lo)
+    c_hi, t_hi = contact(hi)
+    if c_lo or not c_hi:
+        return DynamicPullInResult(axis, damped, float("nan"), static, float("nan"), 0.0,
+                                   float("nan"), False, "could not bracket the dynamic pull-in")
+    while hi - lo > rel_tol * static:
+        mid = 0.5 * (lo + hi)
+        c, t_c = contact(mid)
+        if c:
+            hi, t_hi = mid, t_c
+        else:
+            lo = mid
+    v = 0.5 * (lo + hi)
+    return DynamicPullInResult(axis, damped, v, static, v / static, hi - lo, t_hi, True, "ok")

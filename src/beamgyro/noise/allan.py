@@ -1,0 +1,109 @@
+"""Allan deviation of a rate record and the angle random walk read from it (IEEE Std 952).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .linear import (
+    _jsonable,
+)
+
+
+@dataclass(frozen=True)
+class AllanResult:
+    """Overlapping Allan deviation of a rate record and the angle random walk read from it.
+
+    Attributes
+    ----------
+    tau_s, adev_deg_s, adev_err_deg_s : octave-spaced τ [s], σ(τ) [°/s], its 1-σ error.
+    arw_deg_per_sqrt_h : N·60 with N = σ(τ*)√τ* / √(shape(τ*)) (white rate noise,
+        σ(τ) = N/√τ); shape is the Allan variance of white noise seen through the sense
+        resonator's first-order envelope response with time constant τ_c,
+        1 − (τ_c/2τ)(3 − 4e^{−τ/τ_c} + e^{−2τ/τ_c}) (≥ 0.925 at τ* ≥ 20 τ_c).
+    ci : (lo, hi) confidence interval of the ARW at ``ci_level`` (χ² with the EDF of the
+        overlapping ADEV at τ*, Greenhall's algorithm, white FM noise).
+    tau_arw_s : τ* (smallest octave τ ≥ ``white_factor`` τ_c).
+    edf : equivalent degrees of freedom at τ*.
+    """
+
+    tau_s: np.ndarray
+    adev_deg_s: np.ndarray
+    adev_err_deg_s: np.ndarray
+    arw_deg_per_sqrt_h: float
+    ci: tuple[float, float]
+    ci_level: float
+    tau_arw_s: float
+    edf: float
+    success: bool
+    message: str
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        return _jsonable({"tau_s": self.tau_s, "adev_deg_s": self.adev_deg_s,
+                          "adev_err_deg_s": self.adev_err_deg_s,
+                          "arw_deg_per_sqrt_h": self.arw_deg_per_sqrt_h, "ci": list(self.ci),
+                          "ci_level": self.ci_level, "tau_arw_s": self.tau_arw_s,
+                          "edf": self.edf, "success": self.success, "message": self.message})
+
+
+def _envelope_shape(tau: float, tau_c: float) -> float:
+    if tau_c <= 0:
+        return 1.0
+    x = tau / tau_c
+    return 1.0 - (3.0 - 4.0 * math.exp(-x) + math.exp(-2.0 * x)) / (2.0 * x)
+
+
+def allan_analysis(rate_deg_s: np.ndarray, sample_rate_hz: float, tau_c_s: float = 0.0, *,
+                   white_factor: float = 20.0, ci_level: float = 0.95,
+                   min_averages: int = 8) -> AllanResult:
+    """Allan deviation (allantools ``oadev``, octave τ) and the angle random walk.
+
+    Parameters
+    ----------
+    rate_deg_s : rate samples [°/s] (block averages, spacing 1/sample_rate_hz).
+    sample_rate_hz : sampling rate [Hz].
+    tau_c_s : envelope time constant of the sense resonator 2 m_p/c_p [s] (0: none).
+    white_factor : τ* ≥ white_factor·τ_c (white-noise region).
+    ci_level : confidence level of the ARW interval.
+    min_averages : the record must span ``min_averages`` τ* (else ``success=False``).
+    """
+    import allantools
+    from scipy.stats import chi2
+
+    y = np.asarray(rate_deg_s, dtype=float)
+    n = y.size
+    if n < 16:
+        return AllanResult(np.empty(0), np.empty(0), np.empty(0), math.nan, (math.nan, math.nan),
+                           ci_level, math.nan, math.nan, False,
+                           f"only {n} rate samples: too short for an Allan deviation")
+    tau0 = 1.0 / sample_rate_hz
+    m_star = max(1, math.ceil(white_factor * tau_c_s / tau0))
+    m_star = 1 << max(0, math.ceil(math.log2(m_star)))  # on the octave grid
+    ok, msg = True, "ok"
+    if m_star * min_averages > n:
+        m_star = max(1, n // min_averages)
+        ok = False
+        msg = (f"record of {n * tau0:.3g} s too short: the white-noise region starts at "
+               f"{white_factor * tau_c_s:.3g} s and needs {min_averages} averages; ARW read at "
+               f"τ = {m_star * tau0:.3g} s (biased low)")
+    taus_oct = tau0 * 2.0 ** np.arange(0, int(math.log2(max(1, n // 4))) + 1)
+    taus = np.unique(np.concatenate([taus_oct, [m_star * tau0]]))
+    t, ad, ade, _ = allantools.oadev(y, rate=sample_rate_hz, data_type="freq", taus=taus)
+    i = int(np.argmin(np.abs(t - m_star * tau0)))
+    tau_star = float(t[i])
+    edf = float(allantools.edf_greenhall(alpha=0, d=2, m=int(round(tau_star / tau0)), N=n,
+                                         overlapping=True, modified=False))
+    shape = _envelope_shape(tau_star, tau_c_s)
+    n_arw = float(ad[i]) * math.sqrt(tau_star / shape)
+    lo_q, hi_q = (1 - ci_level) / 2, (1 + ci_level) / 2
+    lo = n_arw * math.sqrt(edf / chi2.ppf(hi_q, edf))
+    hi = n_arw * math.sqrt(edf / chi2.ppf(lo_q, edf))
+    keep = np.isin(np.round(t / tau0), np.round(taus_oct / tau0)) | (np.arange(t.size) == i)
+    return AllanResult(t[keep], ad[keep], ade[keep], 60.0 * n_arw, (60.0 * lo, 60.0 * hi),
+                       ci_level, tau_star, edf, ok, msg)
+
+

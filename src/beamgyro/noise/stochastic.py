@@ -1,0 +1,342 @@
+"""Stochastic simulation of the noisy gyroscope: demodulation, calibration, Allan analysis.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from ..device import DeviceError, check_number
+from .allan import (
+    AllanResult,
+    allan_analysis,
+)
+from .linear import (
+    _DEG,
+    BOLTZMANN,
+    DEFAULT_TEMPERATURE_K,
+    LinearNoiseResult,
+    SimModel,
+    _excitation,
+    _jsonable,
+    _rom_at_rate,
+    linear_mtn,
+    thermal_energy,
+)
+from .propagator import (
+    _Stepper,
+    _stepper,
+)
+
+
+@dataclass(frozen=True, eq=False)
+class NoiseSimulationResult:
+    """Stochastic simulation of the noisy sensor (see :func:`simulate_noise`).
+
+    Attributes
+    ----------
+    model : "linear" (exact propagator of the linearised ROM) or "nonlinear" (full ROM).
+    duration_s, seed, steps_per_period, sample_rate_hz : record length [s], RNG seed, time
+        steps per forcing period, rate output rate [Hz] (block averages over whole periods).
+    excitation_hz, vac_v, temperature_k : operating point.
+    time_s, rate_deg_s : rate output record (zero input rate, thermal noise only).
+    sense_power : mean v_c² per block [gap²] (equipartition checks).
+    scale_factor_gap_per_deg_s : |sense amplitude| per °/s from the noise-free calibration.
+    scale_factor_analytic_gap_per_deg_s : the same from the linear analysis.
+    demodulation_phase_rad : phase of the Coriolis response relative to cos Ω_e t.
+    drive_amplitude, drive_amplitude_analytic : simulated / linear |w_c| [gap].
+    allan : AllanResult (ARW with its confidence interval).
+    arw_analytic_deg_per_sqrt_h : linear analytic ARW (physical convention).
+    arw_expected_deg_per_sqrt_h : the analytic ARW rescaled to the simulated drive amplitude
+        (the noise-equivalent rate is ∝ 1/drive amplitude); equals the analytic one on the
+        linear path, the nonlinear prediction on the full ROM.
+    rate_noise_density_analytic : ρ [°/s/√Hz].
+    sense_time_constant_s : τ_c = 2 m_p/c_p.
+    outcome : "ok", "contact" (pull-in during the run), "nonfinite" or "interrupted".
+    wall_s, speed : wall-clock seconds and simulated seconds per wall-clock second.
+    """
+
+    model: str
+    duration_s: float
+    seed: int | None
+    steps_per_period: int
+    sample_rate_hz: float
+    excitation_hz: float
+    vac_v: float
+    temperature_k: float
+    time_s: np.ndarray
+    rate_deg_s: np.ndarray
+    sense_power: np.ndarray
+    scale_factor_gap_per_deg_s: float
+    scale_factor_analytic_gap_per_deg_s: float
+    demodulation_phase_rad: float
+    drive_amplitude: float
+    drive_amplitude_analytic: float
+    allan: AllanResult
+    arw_analytic_deg_per_sqrt_h: float
+    arw_expected_deg_per_sqrt_h: float
+    rate_noise_density_analytic: float
+    sense_time_constant_s: float
+    outcome: str
+    success: bool
+    message: str
+    wall_s: float
+    speed: float
+
+    @property
+    def arw_deg_per_sqrt_h(self) -> float:
+        """Simulated angle random walk [°/√h]."""
+        return self.allan.arw_deg_per_sqrt_h
+
+    def to_dict(self, series: bool = False) -> dict:
+        """JSON-ready dictionary (the rate record only with ``series=True``)."""
+        out = {k: v for k, v in self.__dict__.items()
+               if k not in ("time_s", "rate_deg_s", "sense_power", "allan")}
+        out |= {"simulated_arw_deg_per_sqrt_h": self.allan.arw_deg_per_sqrt_h,
+                "ci": list(self.allan.ci),
+                "allan": {"tau_s": self.allan.tau_s, "adev_deg_s": self.allan.adev_deg_s,
+                          "adev_err_deg_s": self.allan.adev_err_deg_s,
+                          "tau_arw_s": self.allan.tau_arw_s, "edf": self.allan.edf,
+                          "ci_level": self.allan.ci_level, "message": self.allan.message}}
+        if series:
+            out |= {"time_s": self.time_s, "rate_deg_s": self.rate_deg_s}
+        return _jsonable(out)
+
+
+def _check_kernel_force(st: _Stepper, rom: Any, vac: float) -> None:
+    """The compiled remainder must reproduce ``rom.electrostatic_force`` (the one place)."""
+    from .kernels import electrostatic_remainder
+
+    n = rom.n_dof
+    y = 1e-3 * np.linspace(0.5, 1.5, n)
+    out = np.zeros(n)
+    cs = 0.3
+    electrostatic_remainder(y, out, st.s0, st.ke, st.f0, st.fac, np.asarray(rom.gamma, float),
+                            np.asarray(rom.chi, float), rom.n_drive,
+                            float(rom.coefficients["beta_drive"]),
+                            float(rom.coefficients["beta_sense"]), rom.drive_dc, vac,
+                            rom.sense_dc, cs)
+    ref = (np.asarray(rom.electrostatic_force(st.s0 + y, rom.drive_dc + vac * cs, rom.sense_dc))
+           - st.f0 - st.ke @ y - st.fac * cs)
+    if not np.allclose(out, ref, rtol=1e-9, atol=1e-12 * float(np.max(np.abs(st.f0)) + 1e-30)):
+        raise RuntimeError("compiled electrostatic force disagrees with "
+                           "ReducedOrderModel.electrostatic_force")
+
+
+class _Runner:
+    """Chunked driver of the compiled kernel (progress, interruption, random numbers)."""
+
+    def __init__(self, rom: Any, st: _Stepper, vac: float, n_per_period: int,
+                 steps_per_block: int, nonlinear: bool, half_h: float) -> None:
+        self.rom, self.st, self.vac = rom, st, vac
+        self.n_per_period, self.spb = n_per_period, steps_per_block
+        self.nonlinear, self.half_h = nonlinear, half_h
+        k = np.arange(n_per_period)
+        self.cos_tab = np.cos(2 * math.pi * k / n_per_period)
+        self.sin_tab = np.sin(2 * math.pi * k / n_per_period)
+        self.gamma = np.ascontiguousarray(rom.gamma, dtype=float)
+        self.chi = np.ascontiguousarray(rom.chi, dtype=float)
+        self.k = 0
+
+    def run(self, x: np.ndarray, n_blocks: int, rng: np.random.Generator | None,
+            progress: Callable[[int, int], object] | None = None, done0: int = 0,
+            total: int = 0) -> tuple[np.ndarray, int, bool]:
+        from .kernels import STATUS_CONTACT, STATUS_NONFINITE, STATUS_OK, run_blocks
+
+        d = x.size
+        out = np.zeros((n_blocks, 5))
+        chunk = max(1, (1 << 18) // self.spb)
+        dummy = np.zeros((1, d))
+        r, st = self.rom, self.st
+        done, status = 0, STATUS_OK
+        interrupted = False
+        try:
+            while done < n_blocks:
+                nb = min(chunk, n_blocks - done)
+                noise = dummy if rng is None else rng.standard_normal((nb * self.spb, d))
+                status, got = run_blocks(
+                    x, self.k, nb, self.spb, self.n_per_period, st.phi, st.zre, st.zim,
+                    st.chol, noise, rng is not None, self.cos_tab, self.sin_tab, self.gamma,
+                    self.chi, r.n_drive, self.nonlinear, st.minv, st.s0, st.ke, st.f0, st.fac,
+                    float(r.coefficients["beta_drive"]), float(r.coefficients["beta_sense"]),
+                    float(r.drive_dc), float(self.vac), float(r.sense_dc), self.half_h,
+                    out[done:])
+                self.k += got * self.spb
+                done += got
+                if status != STATUS_OK:
+                    break
+                if progress is not None:
+                    progress(done0 + done, total)
+        except KeyboardInterrupt:
+            interrupted = True
+        self.status = {STATUS_OK: "ok", STATUS_CONTACT: "contact",
+                       STATUS_NONFINITE: "nonfinite"}[int(status)]
+        if interrupted:
+            self.status = "interrupted"
+        return out[:done], done, self.status == "ok"
+
+
+def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
+                   model: SimModel = "nonlinear", vac_v: float | None = None,
+                   sigma_hz: float = 0.0, temperature_k: float = DEFAULT_TEMPERATURE_K,
+                   boltzmann: float = BOLTZMANN, steps_per_period: int | None = None,
+                   output_rate_hz: float = 1000.0, calibration_rate_deg_s: float = 10.0,
+                   noise_axes: Literal["both", "sense"] = "both", white_factor: float = 20.0,
+                   ci_level: float = 0.95, initial: Literal["stationary", "rest"] = "stationary",
+                   progress: Callable[[int, int], object] | None = None
+                   ) -> NoiseSimulationResult:
+    """Simulate the noisy gyroscope at zero input rate and read the ARW off an Allan deviation.
+
+    1. Thermal force on every axis with ⟨f_i f_j⟩ = 2 θ_i C_ij δ(t̂ − t̂') (two-sided PSD
+       2 k_B T c, module doc), integrated by the exponential Strang splitting of
+       :mod:`beamgyro.noise.kernels` (linear part exact in distribution for any step, the
+       electrostatic remainder as half kicks). ``model="linear"`` drops the remainder (exact
+       propagator of the linearised ROM); ``"nonlinear"`` is the full ROM (thesis eqs. 5.3-5.6).
+    2. Drive V_w = V_DC + V_AC cos Ω_e t at f_q + σ; synchronous demodulation of v_c with
+       cos/sin Ω_e t, boxcar low-pass over whole forcing periods (rate samples at about
+       ``output_rate_hz``).
+    3. A noise-free run at ``calibration_rate_deg_s`` gives the scale factor and the phase of
+       the Coriolis response; the rate is the projection of (I, Q) on that direction.
+    4. Allan deviation and ARW (:func:`allan_analysis`).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel.
+    duration_s : simulated physical time of the rate record [s].
+    seed : seed of the ``numpy.random.Generator`` (reproducible); None for fresh entropy.
+    model : "linear" or "nonlinear".
+    vac_v, sigma_hz : AC amplitude [V] (default the ROM's) and detuning from f_q [Hz].
+    temperature_k, boltzmann : T [K], k_B [J/K].
+    steps_per_period : default 16 (linear; exact anyway) or 32 (nonlinear; Strang error ~3e-5 in
+        the drive amplitude at V_AC = 0.43 V against shooting).
+    noise_axes : thermal force on "both" axes (default) or only the "sense" axis.
+    initial : "stationary" (default): start on the periodic steady state of the linearisation
+        plus a sample of its stationary thermal distribution (no burn-in needed on the linear
+        path); "rest": start at the static equilibrium at rest (the record then contains the
+        transient; used by the equipartition test).
+    progress : ``progress(blocks_done, blocks_total)`` after every chunk; KeyboardInterrupt
+        returns the partial record (``outcome="interrupted"``).
+
+    Returns
+    -------
+    NoiseSimulationResult. Contact (pull-in) during the run is an outcome, not an exception.
+    """
+    t_wall = time.perf_counter()
+    if model not in ("linear", "nonlinear"):
+        raise DeviceError(f"model = {model!r}: must be 'linear' or 'nonlinear'")
+    if noise_axes not in ("both", "sense"):
+        raise DeviceError(f"noise_axes = {noise_axes!r}: must be 'both' or 'sense'")
+    if initial not in ("stationary", "rest"):
+        raise DeviceError(f"initial = {initial!r}: must be 'stationary' or 'rest'")
+    duration_s = check_number("duration_s", duration_s, positive=True)
+    sigma_hz = check_number("sigma_hz", sigma_hz)
+    vac = rom.drive_ac if vac_v is None else check_number("vac_v", vac_v, nonnegative=True)
+    temperature_k = check_number("temperature_k", temperature_k, positive=True)
+    cal_deg = check_number("calibration_rate_deg_s", calibration_rate_deg_s, positive=True)
+    output_rate_hz = check_number("output_rate_hz", output_rate_hz, positive=True)
+    nonlinear = model == "nonlinear"
+    npp = int(steps_per_period or (32 if nonlinear else 16))
+    if npp < 4:
+        raise DeviceError(f"steps_per_period = {steps_per_period!r}: must be >= 4")
+    r0 = _rom_at_rate(rom, 0.0)
+    rc = _rom_at_rate(rom, cal_deg * _DEG)
+    fe, om = _excitation(r0, sigma_hz)
+    kappa = r0.groups.kappa
+    h = 2.0 * math.pi / (om * npp)
+    periods_per_block = max(1, int(round(fe / output_rate_hz)))
+    spb = periods_per_block * npp
+    fs = fe / periods_per_block
+    n_blocks = max(1, int(math.ceil(duration_s * fs)))
+    theta = thermal_energy(r0, temperature_k, boltzmann)
+    rows = np.ones(r0.n_dof)
+    if noise_axes == "sense":
+        rows[: r0.n_drive] = 0.0
+    st_noise = _stepper(r0, om, h, vac, theta, rows)
+    st_cal = _stepper(rc, om, h, vac, theta, None)
+    if nonlinear:
+        _check_kernel_force(st_noise, r0, vac)
+    lin = linear_mtn(r0, vac_v=vac, sigma_hz=sigma_hz, temperature_k=temperature_k,
+                     boltzmann=boltzmann)
+    tau_c = lin.sense_time_constant_s
+    tau_slow = max(2.0 * r0.mass[i, i] / r0.damping[i, i] for i in range(r0.n_dof)) * kappa
+    burn = int(math.ceil(10.0 * tau_slow * fs)) if nonlinear else 0
+    rng = np.random.default_rng(seed)
+    messages: list[str] = []
+
+    # calibration (noise free): scale factor and phase of the Coriolis response
+    cal = _Runner(rc, st_cal, vac, npp, spb, nonlinear, 0.5 * h)
+    xc = st_cal.x_steady.copy()
+    n_cal = burn + max(4, int(math.ceil(2.0 * tau_c * fs)) if nonlinear else 4)
+    out_c, got_c, ok_c = cal.run(xc, n_cal, None)
+    if not ok_c or got_c <= burn:
+        return _failed_sim(model, duration_s, seed, npp, fs, fe, vac, temperature_k, lin,
+                           cal.status, f"calibration run ended: {cal.status}", t_wall)
+    iq = out_c[burn:, :2].mean(axis=0) / cal_deg
+    wq = out_c[burn:, 3:5].mean(axis=0)
+    sf = float(np.hypot(*iq))
+    phase = float(math.atan2(iq[1], iq[0]))
+
+    # noise run at zero rate
+    run = _Runner(r0, st_noise, vac, npp, spb, nonlinear, 0.5 * h)
+    if initial == "rest":
+        x = np.zeros(2 * r0.n_dof)
+    else:
+        x = st_noise.x_steady + st_noise.stationary_factor @ rng.standard_normal(2 * r0.n_dof)
+    total = burn + n_blocks
+    if burn:
+        _, got_b, ok_b = run.run(x, burn, rng, progress, 0, total)
+        if not ok_b:
+            return _failed_sim(model, duration_s, seed, npp, fs, fe, vac, temperature_k, lin,
+                               run.status, f"burn-in ended: {run.status}", t_wall)
+    out, got, _ = run.run(x, n_blocks, rng, progress, burn, total)
+    outcome = run.status
+    if outcome != "ok":
+        messages.append(f"noise run ended early ({outcome}) after {got} of {n_blocks} blocks")
+    t = (np.arange(got) + 1) / fs
+    if sf > 0 and math.isfinite(sf):
+        rate = (out[:, 0] * iq[0] + out[:, 1] * iq[1]) / (sf * sf)
+        allan = allan_analysis(rate, fs, tau_c, white_factor=white_factor, ci_level=ci_level)
+    else:
+        rate = np.full(got, np.nan)
+        empty = np.empty(0)
+        allan = AllanResult(empty, empty, empty, math.nan, (math.nan, math.nan), ci_level,
+                            math.nan, math.nan, False, "no Coriolis signal (V_AC = 0 or "
+                            "V_DC = 0): no scale factor, no rate record")
+    if not allan.success:
+        messages.append(allan.message)
+    sf_lin = abs(st_cal.signal) / (cal_deg * _DEG * kappa) * _DEG * kappa  # per °/s
+    wall = time.perf_counter() - t_wall
+    return NoiseSimulationResult(
+        model=model, duration_s=got / fs, seed=seed, steps_per_period=npp, sample_rate_hz=fs,
+        excitation_hz=fe, vac_v=vac, temperature_k=temperature_k, time_s=t, rate_deg_s=rate,
+        sense_power=out[:, 2].copy(), scale_factor_gap_per_deg_s=sf,
+        scale_factor_analytic_gap_per_deg_s=sf_lin, demodulation_phase_rad=phase,
+        drive_amplitude=float(np.hypot(*wq)), drive_amplitude_analytic=lin.drive_amplitude,
+        allan=allan, arw_analytic_deg_per_sqrt_h=lin.arw_deg_per_sqrt_h,
+        arw_expected_deg_per_sqrt_h=lin.arw_deg_per_sqrt_h * lin.drive_amplitude
+        / float(np.hypot(*wq)) if np.hypot(*wq) > 0 else math.inf,
+        rate_noise_density_analytic=lin.rate_noise_density_deg_s_per_sqrt_hz,
+        sense_time_constant_s=tau_c, outcome=outcome,
+        success=outcome == "ok" and allan.success,
+        message="; ".join(messages) or "ok", wall_s=wall, speed=(got / fs) / wall)
+
+
+def _failed_sim(model: str, duration_s: float, seed: int | None, npp: int, fs: float, fe: float,
+                vac: float, temperature_k: float, lin: LinearNoiseResult, outcome: str,
+                message: str, t_wall: float) -> NoiseSimulationResult:
+    empty = np.empty(0)
+    allan = AllanResult(empty, empty, empty, math.nan, (math.nan, math.nan), 0.95, math.nan,
+                        math.nan, False, message)
+    wall = time.perf_counter() - t_wall
+    return NoiseSimulationResult(model, 0.0, seed, npp, fs, fe, vac, temperature_k, empty, empty,
+                                 empty, math.nan, math.nan, math.nan, math.nan,
+                                 lin.drive_amplitude, allan, lin.arw_deg_per_sqrt_h, math.nan,
+                                 lin.rate_noise_density_deg_s_per_sqrt_hz,
+                                 lin.sense_time_constant_s, outcome, False, message, wall, 0.0)
+
+

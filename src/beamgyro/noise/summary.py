@@ -1,0 +1,139 @@
+"""MTN curves against V_AC and the summary the CLI prints (Figs. 6.2-6.3).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..device import check_number
+from .linear import (
+    DEFAULT_TEMPERATURE_K,
+    _jsonable,
+    linear_mtn,
+)
+from .nonlinear import (
+    _perturbation,
+    _slow_flows,
+    nonlinear_mtn,
+    single_valued_vac_max,
+)
+
+
+# =============================================================================================
+# curves and summaries (Figs. 6.2-6.3, CLI)
+# =============================================================================================
+@dataclass(frozen=True, eq=False)
+class MTNCurve:
+    """MTNΩ vs V_AC (Figs. 6.2-6.3): linear and nonlinear, physical and thesis conventions.
+
+    Attributes
+    ----------
+    vac_v : AC amplitudes [V].
+    linear_deg_s, nonlinear_deg_s : physical MTNΩ [°/s] (NaN where not computed).
+    linear_thesis_deg_s, nonlinear_thesis_deg_s : thesis convention [°/s].
+    vac_single_valued_max_v : onset of multi-valuedness [V] (NaN if unknown).
+    label : operating-point label; ``message`` notes.
+    """
+
+    vac_v: np.ndarray
+    linear_deg_s: np.ndarray
+    nonlinear_deg_s: np.ndarray
+    linear_thesis_deg_s: np.ndarray
+    nonlinear_thesis_deg_s: np.ndarray
+    vac_single_valued_max_v: float
+    label: str
+    message: str
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        return _jsonable(self.__dict__.copy())
+
+
+def mtn_vs_vac(rom: Any, vac_v: Sequence[float] | np.ndarray | None = None, *,
+               points: int = 12, vac_max_v: float | None = None, nonlinear: bool = True,
+               sigma_hz: float = 0.0, temperature_k: float = DEFAULT_TEMPERATURE_K,
+               bandwidth_hz: float | None = None, label: str = "") -> MTNCurve:
+    """MTNΩ vs V_AC up to the onset of multi-valuedness (Figs. 6.2-6.3 kind).
+
+    ``vac_v`` explicit, or ``points`` values in (0, V_max] with V_max = ``vac_max_v`` or the
+    onset of multi-valuedness (:func:`single_valued_vac_max`; 1 V when unknown).
+    """
+    notes: list[str] = []
+    vmax = math.nan
+    if vac_v is None:
+        if vac_max_v is None and nonlinear:
+            vmax, note = single_valued_vac_max(rom)
+            if not math.isfinite(vmax):
+                notes.append(note)
+        elif vac_max_v is not None:
+            vmax = check_number("vac_max_v", vac_max_v, positive=True)
+        top = vmax if math.isfinite(vmax) else (vac_max_v or 1.0)
+        vac = np.linspace(top / points, top, points)
+    else:
+        vac = np.asarray(vac_v, dtype=float)
+    lin = [linear_mtn(rom, vac_v=float(v), sigma_hz=sigma_hz, temperature_k=temperature_k,
+                      bandwidth_hz=bandwidth_hz) for v in vac]
+    nl_phys = np.full(vac.size, np.nan)
+    nl_th = np.full(vac.size, np.nan)
+    pert = _perturbation() if nonlinear else None
+    if pert is not None and rom.n_drive == 1 and rom.n_sense == 1:
+        flows = _slow_flows(pert, rom, float(vac[-1]), "taylor")  # V_AC is passed per call
+        for i, v in enumerate(vac):
+            res = nonlinear_mtn(rom, vac_v=float(v), sigma_hz=sigma_hz,
+                                temperature_k=temperature_k, bandwidth_hz=bandwidth_hz,
+                                _flows=flows)
+            nl_phys[i], nl_th[i] = res.mtn_deg_s, res.mtn_thesis_deg_s
+    return MTNCurve(vac, np.array([r.mtn_deg_s for r in lin]), nl_phys,
+                    np.array([r.mtn_thesis_deg_s for r in lin]), nl_th, vmax,
+                    label or rom.device.name, "; ".join(notes) or "ok")
+
+
+def noise_summary(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0,
+                  temperature_k: float = DEFAULT_TEMPERATURE_K,
+                  bandwidth_hz: float | None = None, nonlinear: bool = True) -> dict:
+    """The ``beamgyro noise --json`` dictionary (linear, nonlinear, ARW, V_AC bound)."""
+    lin = linear_mtn(rom, vac_v=vac_v, sigma_hz=sigma_hz, temperature_k=temperature_k,
+                     bandwidth_hz=bandwidth_hz)
+    messages = [] if lin.success else [lin.message]
+    nl_val = nl_th = vmax = None
+    if nonlinear:
+        nl = nonlinear_mtn(rom, vac_v=lin.vac_v, sigma_hz=sigma_hz,
+                           temperature_k=temperature_k, bandwidth_hz=bandwidth_hz)
+        if nl.success:
+            nl_val, nl_th = nl.mtn_deg_s, nl.mtn_thesis_deg_s
+        if nl.message != "ok":
+            messages.append(f"nonlinear: {nl.message}")
+        vm, note = single_valued_vac_max(rom)
+        vmax = vm if math.isfinite(vm) else None
+        if note != "ok":
+            messages.append(note)
+    else:
+        messages.append("nonlinear analysis skipped (--no-nonlinear)")
+    return _jsonable({
+        "mtn_linear_deg_s": lin.mtn_deg_s,
+        "mtn_nonlinear_deg_s": nl_val,
+        "rate_noise_density_deg_s_per_sqrt_hz": lin.rate_noise_density_deg_s_per_sqrt_hz,
+        "arw_deg_per_sqrt_h": lin.arw_deg_per_sqrt_h,
+        "vac_single_valued_max_v": vmax,
+        "convention": "physical (fluctuation-dissipation at the body centre)",
+        "mtn_linear_thesis_convention_deg_s": lin.mtn_thesis_deg_s,
+        "mtn_nonlinear_thesis_convention_deg_s": nl_th,
+        "thesis_factor": lin.thesis_factor,
+        "mtn_closed_form_deg_s": lin.mtn_closed_form_deg_s,
+        "vac_v": lin.vac_v,
+        "sigma_hz": lin.sigma_hz,
+        "excitation_hz": lin.excitation_hz,
+        "temperature_k": lin.temperature_k,
+        "bandwidth_hz": lin.bandwidth_hz,
+        "drive_amplitude": lin.drive_amplitude,
+        "drive_phase_rad": lin.drive_phase_rad,
+        "noise_force_rms_n": lin.noise_force_rms_n,
+        "coriolis_force_n_per_deg_s": lin.coriolis_force_n_per_deg_s,
+        "sense_time_constant_s": lin.sense_time_constant_s,
+        "message": "; ".join(messages) or "ok",
+    })

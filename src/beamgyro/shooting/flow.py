@@ -1,0 +1,285 @@
+"""The gyroscope ROM as a forced system: shooting options and the compiled / SciPy period maps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from ..device import DeviceError
+from .generic import (
+    _TWO_PI,
+    ForcedSystem,
+    Method,
+    _Contact,
+    _ScipyFlow,
+)
+
+
+# =============================================================================================
+# the gyroscope ROM: compiled and SciPy flows
+# =============================================================================================
+@dataclass(frozen=True)
+class ShootingOptions:
+    """Numerical options of the ROM shooting (all optional keyword arguments).
+
+    Attributes
+    ----------
+    method : "compiled" (numba, default) or "scipy" (reference path).
+    n_steps : Runge-Kutta steps per forcing period (compiled path); raised automatically for
+        orbits close to contact.
+    rtol, atol : solve_ivp tolerances (scipy path).
+    tol : Newton tolerance (relative step size).
+    max_iter : Newton iterations of a single orbit.
+    ds, ds_min, ds_max : continuation arclength steps (scaled by ``parameter_scale``).
+    parameter_scale : parameter unit in the arclength (default: the bandwidth f_q/Q_D in Hz for
+        σ, 0.5 V for V_AC).
+    max_steps : maximal continuation steps per branch.
+    two_sided : also continue from the other end of the range when the first branch does not
+        return to the orbit found there (other branches, or beyond a contact gap).
+    samples : points of each stored orbit trajectory (``periodic_orbit``).
+    ac_squared : keep the V_AC² cos²(Ω_e t) part of the electrostatic force (the exact model,
+        default). ``False`` drops it (V_w² → V_DC² + 2 V_DC V_AC cos Ω_e t): the reading that
+        reproduces the thesis' chapter-5 numbers (docs/errata_shooting.md).
+    contact_threshold : an orbit whose w_c or v_c reaches this gap fraction counts as contact
+        (dynamic pull-in): the force ∝ 1/(1 − w_c)² is singular at 1 and the orbit is touching
+        for any practical purpose. 1.0 = only the gap itself.
+    """
+
+    method: Method = "compiled"
+    n_steps: int = 64
+    rtol: float = 1e-11
+    atol: float = 1e-13
+    tol: float = 1e-10
+    max_iter: int = 30
+    ds: float | None = None
+    ds_min: float = 1e-6
+    ds_max: float | None = None
+    parameter_scale: float | None = None
+    max_steps: int = 3000
+    two_sided: bool = True
+    samples: int = 257
+    ac_squared: bool = True
+    contact_threshold: float = 0.99
+
+
+def _options(**kw: Any) -> ShootingOptions:
+    names = {f.name for f in fields(ShootingOptions)}
+    for k, v in kw.items():
+        if k not in names:
+            raise DeviceError(f"{k} = {v!r}: unknown shooting option (known: "
+                              f"{', '.join(sorted(names))})")
+    opts = ShootingOptions(**kw)
+    if opts.method not in ("compiled", "scipy"):
+        raise DeviceError(f"method = {opts.method!r}: must be 'compiled' or 'scipy'")
+    if opts.n_steps < 16:
+        raise DeviceError(f"n_steps = {opts.n_steps}: must be at least 16")
+    if not 0.0 < opts.contact_threshold <= 1.0:
+        raise DeviceError(f"contact_threshold = {opts.contact_threshold}: must be in (0, 1]")
+    return opts
+
+
+class _RomData:
+    """Numeric coefficients of the ROM handed to the compiled kernel."""
+
+    def __init__(self, rom: Any) -> None:
+        n, nd = rom.n_dof, rom.n_drive
+        self.rom = rom
+        self.n = n
+        self.nd = nd
+        minv = np.linalg.inv(rom.mass)
+        self.mk = np.ascontiguousarray(minv @ rom.rate_stiffness())
+        self.mc = np.ascontiguousarray(minv @ (rom.damping + rom.rate_hat * rom.gyroscopic))
+        self.mf = np.ascontiguousarray(minv @ rom.rate_force())
+        e = np.zeros(n)
+        e[:nd] = rom.gamma
+        self.mg = np.ascontiguousarray(minv @ e)
+        e = np.zeros(n)
+        e[nd:] = rom.chi
+        self.mh = np.ascontiguousarray(minv @ e)
+        self.gamma = np.ascontiguousarray(rom.gamma, dtype=float)
+        self.chi = np.ascontiguousarray(rom.chi, dtype=float)
+        self.bw = float(rom.coefficients["beta_drive"])
+        self.bv = float(rom.coefficients["beta_sense"])
+        self.f_q = float(rom.effective_frequencies_hz()[0])
+        self.domega_dsigma = float(rom.groups.nondim_from_hz(1.0))
+
+    def omega(self, sigma_hz: float) -> float:
+        """Ω̂_e for the detuning σ [Hz]."""
+        return float(self.rom.groups.nondim_from_hz(self.f_q + sigma_hz))
+
+    def center(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(w_c, v_c) of states x (..., 2n)."""
+        x = np.asarray(x)
+        return x[..., : self.nd] @ self.gamma, x[..., self.nd: self.n] @ self.chi
+
+
+class _RomFlow:
+    """Period map of the ROM for parameter ``pname`` ("sigma_hz" or "vac_v").
+
+    ``fixed`` is the other parameter (V_AC for σ, σ for V_AC).
+    """
+
+    def __init__(self, data: _RomData, pname: str, fixed: float, opts: ShootingOptions) -> None:
+        self.d = data
+        self.pname = pname
+        self.fixed = float(fixed)
+        self.opts = opts
+        self.n_steps = opts.n_steps
+        self._scipy: dict[float, Any] = {}
+
+    def point(self, p: float) -> tuple[float, float]:
+        """(σ [Hz], V_AC [V]) at parameter p."""
+        return (p, self.fixed) if self.pname == "sigma_hz" else (self.fixed, p)
+
+    def period(self, p: float) -> float:
+        return _TWO_PI / self.d.omega(self.point(p)[0])
+
+    # -- compiled path -----------------------------------------------------------------------
+    def _kernel(self, x: np.ndarray, p: float, variational: bool, store: bool,
+                n_steps: int | None = None):
+        from .kernels import STATUS_OK, integrate_period
+
+        d = self.d
+        sigma, vac = self.point(p)
+        par = np.array([d.bw, d.bv, d.rom.drive_dc, vac, d.rom.sense_dc, d.omega(sigma),
+                        1.0 if self.opts.ac_squared else 0.0, self.opts.contact_threshold])
+        pidx = 0 if self.pname == "sigma_hz" else 1
+        out = integrate_period(np.ascontiguousarray(x, dtype=float), d.mk, d.mc, d.mf, d.mg,
+                               d.mh, d.gamma, d.chi, par, pidx, n_steps or self.n_steps,
+                               variational, store)
+        if out[1] != STATUS_OK:
+            sigma_s = f"σ = {sigma:.6g} Hz, V_AC = {vac:.6g} V"
+            thr = self.opts.contact_threshold
+            raise _Contact((f"w_c or v_c reached {thr:g} of the gap during the period"
+                            if out[1] == 1 else "non-finite state") + f" at {sigma_s}")
+        return out
+
+    def __call__(self, x: np.ndarray, p: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(x(T), Φ(T), ∂P/∂p)."""
+        if self.opts.method == "scipy":
+            return self._scipy_flow(p)(x, p)
+        n2 = 2 * self.d.n
+        y, _, _, _, ext = self._kernel(x, p, True, False)
+        self._adapt(ext)
+        xt = y[:n2].copy()
+        phi = y[n2:n2 + n2 * n2].reshape(n2, n2).copy()
+        sens = y[n2 + n2 * n2:].copy()
+        if self.pname == "sigma_hz":
+            sens *= self.d.domega_dsigma
+        return xt, phi, sens
+
+    def _adapt(self, ext: np.ndarray) -> None:
+        """More steps for orbits close to the gap (the force varies like 1/(1 − w_c)²)."""
+        closest = 1.0 - max(ext[0], ext[2])
+        want = self.opts.n_steps
+        if closest < 0.4:
+            want = int(self.opts.n_steps * min(8.0, math.sqrt(0.4 / max(closest, 1e-3))) + 0.5)
+        if want > self.n_steps:
+            self.n_steps = want
+
+    def advance(self, x: np.ndarray, p: float, periods: int) -> np.ndarray:
+        """State after ``periods`` forcing periods from x (time integration; _Contact raised)."""
+        y = np.asarray(x, dtype=float)
+        if self.opts.method == "scipy":
+            flow = self._scipy_flow(p)
+            for _ in range(periods):
+                sol, _ = flow._solve(y, p, False, False)
+                y = sol.y[:, -1].copy()
+            return y
+        for _ in range(periods):
+            y = self._kernel(y, p, False, False)[0][: 2 * self.d.n].copy()
+        return y
+
+    # -- trajectories --------------------------------------------------------------------------
+    def trajectory(self, x: np.ndarray, p: float, samples: int = 257
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(t̂, X (samples, 2n), dX/dt̂) over one period from x at parameter p."""
+        omega = self.d.omega(self.point(p)[0])
+        if self.opts.method == "scipy":
+            return self._scipy_flow(p).trajectory(x, p, samples)
+        steps = max(samples - 1, self.n_steps)
+        _, _, traj, dtraj, _ = self._kernel(x, p, False, True, steps)
+        tau = np.linspace(0.0, _TWO_PI, steps + 1)
+        return tau / omega, traj, dtraj * omega
+
+    # -- scipy reference path --------------------------------------------------------------------
+    def _scipy_flow(self, p: float) -> _ScipyFlow:
+        return _ScipyFlow(self._scipy_system(), 2 * self.d.n, self.opts.rtol, self.opts.atol)
+
+    def _scipy_system(self) -> ForcedSystem:
+        if "system" in self._scipy:
+            return self._scipy["system"]
+        d = self.d
+        n = d.n
+        minv = np.linalg.inv(d.rom.mass)
+        roms: dict[float, Any] = {}
+
+        def rom_at(vac: float) -> Any:
+            if vac not in roms:
+                roms.clear()
+                roms[vac] = d.rom.with_operation(check=False, drive_ac=vac)
+            return roms[vac]
+
+        k2 = 1.0 if self.opts.ac_squared else 0.0
+        zeros = np.zeros(n)
+
+        def rhs(t: float, x: np.ndarray, p: float) -> np.ndarray:
+            sigma, vac = self.point(p)
+            om = d.omega(sigma)
+            out = rom_at(vac).rhs(t, x, om)
+            if not k2:  # drop the V_AC² cos² part of the force (f_el,q ∝ V_w²)
+                a = vac * math.cos(om * t)
+                out[n:] -= minv @ (a * a * d.rom.electrostatic_force(x[:n], 1.0, 0.0))
+            return out
+
+        def jac(t: float, x: np.ndarray, p: float) -> np.ndarray:
+            sigma, vac = self.point(p)
+            om = d.omega(sigma)
+            out = rom_at(vac).jacobian(t, x, om)
+            if not k2:
+                a = vac * math.cos(om * t)
+                out[n:, :n] -= minv @ d.rom.electrostatic_stiffness(x[:n], a, 0.0)
+            return out
+
+        def dfdp(t: float, x: np.ndarray, p: float) -> np.ndarray:
+            sigma, vac = self.point(p)
+            om = d.omega(sigma)
+            a = vac * math.cos(om * t)
+            # V_w² = V_DC² + 2 V_DC a + k₂ a², a = V_AC cos Ω̂t; f_el,q = β V_w² γ/(1 − w_c)²
+            df_da = (2.0 * d.rom.drive_dc + 2.0 * k2 * a) * d.rom.electrostatic_force(
+                x[:n], 1.0, 0.0)
+            if self.pname == "sigma_hz":
+                da = -vac * t * math.sin(om * t) * d.domega_dsigma
+            else:
+                da = math.cos(om * t)
+            return np.concatenate([zeros, minv @ (df_da * da)])
+
+        def period(p: float) -> float:
+            return self.period(p)
+
+        def dperiod(p: float) -> float:
+            if self.pname != "sigma_hz":
+                return 0.0
+            om = d.omega(p)
+            return -_TWO_PI / om**2 * d.domega_dsigma
+
+        thr = self.opts.contact_threshold
+
+        def drive_contact(t: float, x: np.ndarray, p: float) -> float:
+            return thr - float(d.gamma @ x[: d.nd])
+
+        def sense_contact(t: float, x: np.ndarray, p: float) -> float:
+            return thr - float(d.chi @ x[d.nd: n])
+
+        for ev in (drive_contact, sense_contact):
+            ev.terminal = True  # type: ignore[attr-defined]
+            ev.direction = -1  # type: ignore[attr-defined]
+        system = ForcedSystem(rhs, jac, period, dfdp, dperiod, (drive_contact, sense_contact))
+        self._scipy["system"] = system
+        return system
+
+

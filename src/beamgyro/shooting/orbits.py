@@ -1,0 +1,305 @@
+"""Periodic orbits of the gyroscope ROM at one (σ, V_AC): linear seed, Newton, every orbit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..device import DeviceError, check_number
+from .flow import (
+    ShootingOptions,
+    _options,
+    _RomData,
+    _RomFlow,
+)
+from .generic import (
+    _Contact,
+    _continue,
+    _hermite_extremes,
+    _multiplier_pairs,
+    _newton,
+    _settle,
+    floquet_multipliers,
+)
+
+
+# =============================================================================================
+# the gyroscope ROM: orbits
+# =============================================================================================
+@dataclass(frozen=True, eq=False)
+class Orbit:
+    """A periodic orbit of the gyroscope ROM at (σ, V_AC) with its Floquet multipliers.
+
+    Attributes
+    ----------
+    sigma_hz : detuning σ [Hz] from the effective drive frequency f_q.
+    vac_v : AC drive amplitude [V].
+    frequency_hz : forcing frequency f_q + σ [Hz].
+    period : forcing period T = 2π/Ω̂_e [nondimensional time].
+    state : x(0) = (q, p, q̇, ṗ) at forcing phase 0 (modal coordinates, nondimensional time).
+    center_state : (w_c, ẇ_c, v_c, v̇_c) at t̂ = 0 (gap fractions, nondimensional velocities).
+    multipliers : Floquet multipliers (eigenvalues of the monodromy matrix), by modulus.
+    monodromy : Φ(T).
+    stable : all |μ| < 1.
+    t : nondimensional time t̂ over one period (t = κ t̂).
+    drive, sense : w_c(t̂), v_c(t̂) [gap fraction].
+    drive_max, drive_min, sense_max, sense_min : extremes over the period [gap fraction].
+    outcome : "converged", "contact", "no-convergence" or "singular".
+    success, message, n_iterations, residual_norm : Newton diagnostics.
+    """
+
+    sigma_hz: float
+    vac_v: float
+    frequency_hz: float
+    period: float
+    state: np.ndarray
+    center_state: np.ndarray
+    multipliers: np.ndarray
+    monodromy: np.ndarray
+    stable: bool
+    t: np.ndarray
+    drive: np.ndarray
+    sense: np.ndarray
+    drive_max: float
+    drive_min: float
+    sense_max: float
+    sense_min: float
+    outcome: str
+    success: bool
+    message: str
+    n_iterations: int = 0
+    residual_norm: float = math.nan
+
+    @property
+    def drive_dynamic_amplitude(self) -> float:
+        """(max − min)/2 of w_c [gap fraction]."""
+        return 0.5 * (self.drive_max - self.drive_min)
+
+    @property
+    def sense_dynamic_amplitude(self) -> float:
+        """(max − min)/2 of v_c [gap fraction]."""
+        return 0.5 * (self.sense_max - self.sense_min)
+
+    @property
+    def multipliers_abs_max(self) -> float:
+        """Largest |μ|."""
+        return float(np.max(np.abs(self.multipliers))) if self.multipliers.size else math.nan
+
+    def to_dict(self) -> dict:
+        """JSON shape of one orbit of ``beamgyro orbit --json``."""
+        return {
+            "sigma_hz": self.sigma_hz, "vac_v": self.vac_v, "frequency_hz": self.frequency_hz,
+            "stable": bool(self.stable), "multipliers": _multiplier_pairs(self.multipliers),
+            "multipliers_abs_max": self.multipliers_abs_max,
+            "drive_max": self.drive_max, "drive_min": self.drive_min,
+            "sense_max": self.sense_max, "sense_min": self.sense_min,
+            "drive_dynamic_amplitude": self.drive_dynamic_amplitude,
+            "sense_dynamic_amplitude": self.sense_dynamic_amplitude,
+            "initial_center_state": self.center_state.tolist(),
+            "period": self.period, "t": self.t.tolist(), "drive": self.drive.tolist(),
+            "sense": self.sense.tolist(), "outcome": self.outcome, "success": self.success,
+            "message": self.message,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class OrbitsResult:
+    """Every periodic orbit found at one point (σ, V_AC) (``beamgyro orbit``)."""
+
+    sigma_hz: float
+    vac_v: float
+    orbits: list[Orbit]
+    success: bool
+    message: str
+    seconds: float = 0.0
+
+    def to_dict(self) -> dict:
+        """``{"orbits": [...], "sigma_hz": ..., "vac_v": ..., "success": ..., ...}``."""
+        return {"sigma_hz": self.sigma_hz, "vac_v": self.vac_v,
+                "orbits": [o.to_dict() for o in self.orbits], "success": self.success,
+                "message": self.message, "seconds": self.seconds}
+
+
+def _check_rom(rom: Any) -> None:
+    if not hasattr(rom, "rhs") or not hasattr(rom, "gamma"):
+        raise DeviceError(f"rom = {type(rom).__name__}: must be a ReducedOrderModel")
+
+
+def _check_vac(vac: float) -> float:
+    vac = check_number("vac", vac)
+    if vac < 0:
+        raise DeviceError(f"vac = {vac!r}: must be >= 0 V")
+    return vac
+
+
+def linear_orbit(rom: Any, sigma_hz: float, vac: float | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Forced response of the ROM linearised about its static equilibrium (small-V_AC limit).
+
+    The static equilibrium s_s at V_DC, the tangent stiffness K_t = K_eff − ∂f_el/∂s and the
+    first-harmonic forcing 2 V_DC V_AC ∂f_el/∂(V²) give s(t̂) = s_s + Re(X e^{iΩ̂_e t̂}) with
+    (K_t − Ω̂_e² M + iΩ̂_e C_eff) X = F (thesis eqs. 3.48-3.49 with damping and forcing; the V_AC²
+    terms are dropped).
+
+    Returns
+    -------
+    x0 : (2n,) state at forcing phase 0 (an initial guess for shooting).
+    static : (n,) s_s.
+    X : (n,) complex modal amplitudes; |γ·X_q| is the linear drive dynamic amplitude.
+    """
+    vac = rom.drive_ac if vac is None else vac
+    s0 = rom.static_equilibrium_cached
+    om = rom.groups.nondim_from_hz(rom.effective_frequencies_hz()[0] + sigma_hz)
+    kt = rom.rate_stiffness() - rom.electrostatic_stiffness(s0, rom.drive_dc, rom.sense_dc)
+    ceff = rom.damping + rom.rate_hat * rom.gyroscopic
+    f1 = 2.0 * rom.drive_dc * vac * rom.electrostatic_force(s0, 1.0, 0.0)
+    z = kt - om**2 * rom.mass + 1j * om * ceff
+    amp = np.linalg.solve(z, f1.astype(complex))
+    x0 = np.concatenate([s0 + amp.real, -om * amp.imag])
+    return x0, s0, amp
+
+
+def _build_orbit(flow: _RomFlow, x: np.ndarray, p: float, phi: np.ndarray | None, outcome: str,
+                 message: str, it: int, rn: float, samples: int) -> Orbit:
+    d = flow.d
+    sigma, vac = flow.point(p)
+    n = x.size
+    period = flow.period(p)
+    wc0, vc0 = d.center(x)
+    center = np.array([wc0, float(d.gamma @ x[d.n: d.n + d.nd]), vc0,
+                       float(d.chi @ x[d.n + d.nd:])], dtype=float)
+    ok = outcome == "converged"
+    if phi is None:
+        phi = np.full((n, n), np.nan)
+    mu = floquet_multipliers(phi) if np.all(np.isfinite(phi)) else np.full(n, np.nan, complex)
+    t = drive = sense = np.empty(0)
+    ext = (math.nan,) * 4
+    if ok:
+        try:
+            t, traj, dtraj = flow.trajectory(x, p, samples)
+            drive, sense = d.center(traj)
+            ddrive, dsense = d.center(dtraj)
+            ext = (*_hermite_extremes(t, drive, ddrive), *_hermite_extremes(t, sense, dsense))
+        except _Contact as exc:
+            ok, outcome, message = False, "contact", str(exc)
+    return Orbit(float(sigma), float(vac), d.f_q + float(sigma), period, x.copy(), center, mu,
+                 phi, bool(ok and np.all(np.abs(mu) < 1.0)), t, drive, sense, ext[0], ext[1],
+                 ext[2], ext[3], outcome, ok, message, it, rn)
+
+
+def _center_to_state(data: _RomData, center: np.ndarray, rom: Any) -> np.ndarray:
+    """(w_c, ẇ_c, v_c, v̇_c) → (q, p, q̇, ṗ) (single mode per axis; the rest at rest/static)."""
+    center = np.asarray(center, dtype=float).ravel()
+    if center.size != 4:
+        raise DeviceError(f"initial = {center.tolist()}: needs 4 values (w_c, ẇ_c, v_c, v̇_c)")
+    if not np.all(np.isfinite(center)):
+        raise DeviceError(f"initial = {center.tolist()}: values must be finite")
+    if center[0] >= 1 or center[2] >= 1:
+        raise DeviceError(f"initial = {center.tolist()}: w_c and v_c must be < 1 (the gap)")
+    n, nd = data.n, data.nd
+    x = np.zeros(2 * n)
+    x[:n] = rom.static_equilibrium_cached
+    # put the body-centre values on the first mode of each axis
+    g0, c0 = data.gamma[0], data.chi[0]
+    x[0] += (center[0] - float(data.gamma @ x[:nd])) / g0
+    x[nd] += (center[2] - float(data.chi @ x[nd:n])) / c0
+    x[n] = center[1] / g0
+    x[n + nd] = center[3] / c0
+    return x
+
+
+def periodic_orbit(
+    rom: Any,
+    sigma_hz: float,
+    vac: float | None = None,
+    *,
+    initial: np.ndarray | None = None,
+    initial_center: np.ndarray | None = None,
+    **options: Any,
+) -> Orbit:
+    """One periodic orbit of the ROM at (σ, V_AC) by shooting from an initial guess.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel.
+    sigma_hz : detuning σ [Hz] from f_q (forcing frequency f_q + σ).
+    vac : AC amplitude [V] (default: the ROM's).
+    initial : guess of x(0) = (q, p, q̇, ṗ) (modal, nondimensional time); default: the linear
+        forced response (:func:`linear_orbit`, with a V_AC ramp if Newton fails from it).
+        Newton starts from the guess; if it does not converge, the motion from the guess is
+        integrated forward (long-time integration, thesis §5.6.2) until Newton converges on
+        the orbit it settles on, or until contact (``outcome="contact"``).
+    initial_center : the same as body-centre values (w_c, ẇ_c, v_c, v̇_c) at forcing phase 0,
+        velocities in nondimensional time.
+    **options : :class:`ShootingOptions` fields.
+
+    Returns
+    -------
+    Orbit
+        With ``outcome="contact"`` when Newton is driven to the electrode (no crash).
+    """
+    _check_rom(rom)
+    opts = _options(**options)
+    sigma_hz = check_number("sigma_hz", sigma_hz)
+    vac = _check_vac(rom.drive_ac if vac is None else vac)
+    data = _RomData(rom)
+    if data.f_q + sigma_hz <= 0:
+        raise DeviceError(f"sigma_hz = {sigma_hz}: the forcing frequency f_q + σ must be > 0")
+    flow = _RomFlow(data, "sigma_hz", vac, opts)
+    if initial_center is not None:
+        x0 = _center_to_state(data, initial_center, rom)
+    elif initial is not None:
+        x0 = np.asarray(initial, dtype=float).ravel()
+        if x0.size != 2 * data.n:
+            raise DeviceError(f"initial = {x0.tolist()}: needs {2 * data.n} values")
+    else:
+        # linear forced response as the guess; if Newton fails, ramp V_AC up from 0 at this σ
+        start, msg0 = _start(flow, sigma_hz, opts)
+        if start is None:
+            x0 = linear_orbit(rom, sigma_hz, vac)[0]
+            return _build_orbit(flow, x0, sigma_hz, None, "no-convergence", msg0, 0, math.nan,
+                                opts.samples)
+        x0 = start
+    x, phi, rn, it, outcome, msg = _settle(flow, x0, sigma_hz, opts.tol, opts.max_iter)
+    return _build_orbit(flow, x, sigma_hz, phi, outcome, msg, it, rn, opts.samples)
+
+
+def _same_orbit(a: np.ndarray, b: np.ndarray) -> bool:
+    return float(np.max(np.abs(a - b))) <= 1e-6 * (1.0 + float(np.max(np.abs(a))))
+
+
+def _start(flow: _RomFlow, p: float, opts: ShootingOptions, avoid: np.ndarray | None = None
+           ) -> tuple[np.ndarray | None, str]:
+    """Periodic orbit at the branch start: linear guess + Newton, else a V_AC ramp from 0.
+
+    ``avoid``: an orbit already known at p (the end of another branch); a start converging to
+    it is rejected in favour of the ramp.
+    """
+    d = flow.d
+    sigma, vac = flow.point(p)
+    x0 = linear_orbit(d.rom, sigma, vac)[0]
+    x, phi, _, _, outcome, msg = _newton(flow, x0, p, opts.tol, opts.max_iter)
+    if outcome == "converged" and (avoid is None or not _same_orbit(x, avoid)):
+        return x, msg
+    if outcome == "converged":
+        msg = "the linear guess converges to the orbit already on the first branch"
+    if flow.pname == "vac_v":
+        return None, msg
+    # ramp V_AC from 0 at this σ (force-response) and take its end point
+    ramp = _RomFlow(d, "vac_v", sigma, opts)
+    ramp.n_steps = flow.n_steps
+    br = _continue(ramp, 2 * d.n, np.concatenate([d.rom.static_equilibrium_cached,
+                                                  np.zeros(d.n)]), 0.0,
+                   p_min=-1e-12, p_max=vac, direction=1, ds=0.05, ds_min=opts.ds_min,
+                   ds_max=0.2, max_steps=opts.max_steps, parameter_scale=0.5, tol=opts.tol,
+                   pname="vac_v")
+    if br.outcome == "bound" and abs(br.parameter[-1] - vac) < 1e-9:
+        x = br.state[-1].copy()
+        if avoid is None or not _same_orbit(x, avoid):
+            return x, "started from a V_AC ramp"
+        return None, f"{msg}; the V_AC ramp ends on the same orbit"
+    return None, f"{msg}; V_AC ramp: {br.message}"

@@ -1,0 +1,303 @@
+"""Frequency- and force-responses of the gyroscope ROM by shooting and continuation.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..device import DeviceError, check_number
+from ..response import ResponseBranch, ResponsePoint, ResponseResult
+from .flow import (
+    ShootingOptions,
+    _options,
+    _RomData,
+    _RomFlow,
+)
+from .generic import (
+    OrbitBranch,
+    _Contact,
+    _continue,
+    _hermite_extremes,
+    _newton,
+)
+from .orbits import (
+    Orbit,
+    OrbitsResult,
+    _build_orbit,
+    _check_rom,
+    _check_vac,
+    _same_orbit,
+    _start,
+    periodic_orbit,
+)
+
+
+# =============================================================================================
+# the gyroscope ROM: frequency- and force-response by continuation
+# =============================================================================================
+def _branch_arrays(flow: _RomFlow, br: OrbitBranch) -> dict[str, np.ndarray]:
+    """Amplitudes of every branch point (one stored integration per point)."""
+    d = flow.d
+    m = br.n_points
+    out = {k: np.full(m, np.nan) for k in ("dmax", "dmin", "smax", "smin")}
+    for i in range(m):
+        try:
+            t, traj, dtraj = flow.trajectory(br.state[i], float(br.parameter[i]),
+                                             flow.n_steps + 1)
+        except _Contact:
+            continue
+        except KeyboardInterrupt:  # keep the branch; the remaining amplitudes stay NaN
+            break
+        w, v = d.center(traj)
+        dw, dv = d.center(dtraj)
+        out["dmax"][i], out["dmin"][i] = _hermite_extremes(t, w, dw)
+        out["smax"][i], out["smin"][i] = _hermite_extremes(t, v, dv)
+    return out
+
+
+def _response_branch(flow: _RomFlow, br: OrbitBranch) -> ResponseBranch:
+    a = _branch_arrays(flow, br)
+    mu = br.multipliers
+    return ResponseBranch(
+        parameter_name=flow.pname,  # type: ignore[arg-type]
+        parameter=br.parameter.copy(),
+        drive_amplitude=a["dmax"], sense_amplitude=a["smax"],
+        drive_dynamic_amplitude=0.5 * (a["dmax"] - a["dmin"]),
+        sense_dynamic_amplitude=0.5 * (a["smax"] - a["smin"]),
+        stable=np.asarray(br.stable, dtype=bool),
+        multipliers_abs_max=(np.max(np.abs(mu), axis=1) if mu.size else np.empty(0)),
+        extra={"state": br.state.copy(), "multipliers_real": mu.real.copy(),
+               "multipliers_imag": mu.imag.copy(), "drive_min": a["dmin"],
+               "sense_min": a["smin"]},
+    )
+
+
+def _special_points(flow: _RomFlow, br: OrbitBranch) -> tuple[list[ResponsePoint],
+                                                                list[ResponsePoint]]:
+    folds, others = [], []
+    for sp in br.special_points:
+        p = float(sp["parameter"])
+        dmax = smax = math.nan
+        try:
+            t, traj, dtraj = flow.trajectory(sp["state"], p, flow.n_steps + 1)
+            w, v = flow.d.center(traj)
+            dw, dv = flow.d.center(dtraj)
+            dmax = _hermite_extremes(t, w, dw)[0]
+            smax = _hermite_extremes(t, v, dv)[0]
+        except _Contact:
+            pass
+        pt = ResponsePoint(flow.pname, p, dmax, smax, sp["kind"])  # type: ignore[arg-type]
+        (folds if sp["kind"] == "fold" else others).append(pt)
+    return folds, others
+
+
+def _collect(flow: _RomFlow, branches: list[OrbitBranch], kind: str, fixed: dict, t0: float,
+             extra_msg: str = "") -> ResponseResult:
+    rbs, folds, others = [], [], []
+    for br in branches:
+        if br.n_points == 0:
+            continue
+        rbs.append(_response_branch(flow, br))
+        f, o = _special_points(flow, br)
+        folds += f
+        others += o
+    success = bool(branches) and all(b.success for b in branches)
+    msg = "; ".join(f"branch {i}: {b.message}" for i, b in enumerate(branches))
+    if extra_msg:
+        msg = f"{extra_msg}; {msg}" if msg else extra_msg
+    return ResponseResult(kind, "shooting", rbs, folds, fixed, success, msg,  # type: ignore[arg-type]
+                          others, time.perf_counter() - t0)
+
+
+def _sweep(flow: _RomFlow, lo: float, hi: float, opts: ShootingOptions, scale: float,
+           ds_default: float, ds_max_default: float, progress: Callable | None,
+           start_high: bool) -> tuple[list[OrbitBranch], str]:
+    """Continue from one end of [lo, hi]; then from the other end if that is a new orbit."""
+    n2 = 2 * flow.d.n
+    ends = (hi, lo) if start_high else (lo, hi)
+    branches: list[OrbitBranch] = []
+    notes = []
+    for k, p_start in enumerate(ends):
+        if k == 1 and not opts.two_sided:
+            break
+        avoid = None
+        if k == 1 and branches:
+            last = branches[0]
+            if last.n_points and abs(last.parameter[-1] - p_start) < 1e-9 * max(1, abs(p_start)):
+                avoid = last.state[-1]  # the first branch already ends here on this orbit
+        x0, msg = _start(flow, p_start, opts, avoid)
+        if x0 is None:
+            if k == 0 or avoid is None:
+                notes.append(f"no periodic orbit found to start from at {flow.pname} = "
+                             f"{p_start:g} ({msg})")
+            continue
+        try:
+            br = _continue(flow, n2, x0, p_start, p_min=lo, p_max=hi,
+                           direction=-1 if p_start == hi else 1,
+                           ds=opts.ds or ds_default, ds_min=opts.ds_min,
+                           ds_max=opts.ds_max or ds_max_default, max_steps=opts.max_steps,
+                           parameter_scale=scale, tol=opts.tol, progress=progress,
+                           pname=flow.pname)
+        except KeyboardInterrupt:  # pragma: no cover - the engine already catches it
+            break
+        branches.append(br)
+        if br.outcome == "interrupted":
+            break
+    return branches, "; ".join(notes)
+
+
+def frequency_response(
+    rom: Any,
+    vac: float | None = None,
+    sigma_hz: tuple[float, float] = (-300.0, 200.0),
+    progress: Callable[[int, float, np.ndarray], object] | None = None,
+    **options: Any,
+) -> ResponseResult:
+    """Frequency-response of the full ROM by shooting + continuation in σ (thesis §5.3).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel (operating point: DC voltages, rate, Q; V_AC from ``vac``).
+    vac : AC drive amplitude [V] (default: the ROM's ``drive_ac``).
+    sigma_hz : (lo, hi) detuning range [Hz] from the effective drive frequency.
+    progress : ``progress(step, sigma_hz, x0)`` after every continued point; KeyboardInterrupt
+        (also raised from it) returns the partial result.
+    **options : :class:`ShootingOptions` fields.
+
+    Returns
+    -------
+    ResponseResult
+        ``method="shooting"``, ``kind="frequency-response"``, ``fixed={"vac_v": V_AC}``; each
+        branch carries ``multipliers_abs_max`` per point and, in ``extra``, the states and the
+        multipliers. Folds are cyclic folds (a multiplier through +1); ``special_points`` holds
+        period-doubling / Neimark-Sacker / branch points and ``kind="contact"`` where a branch
+        reached the electrode (dynamic pull-in; the branch stops there, success stays True).
+    """
+    _check_rom(rom)
+    opts = _options(**options)
+    vac = _check_vac(rom.drive_ac if vac is None else vac)
+    lo, hi = (check_number("sigma_hz", s) for s in sigma_hz)
+    if not lo < hi:
+        raise DeviceError(f"sigma_hz = {tuple(sigma_hz)}: needs lo < hi")
+    t0 = time.perf_counter()
+    data = _RomData(rom)
+    if data.f_q + lo <= 0:
+        raise DeviceError(f"sigma_hz = {tuple(sigma_hz)}: the forcing frequency f_q + σ must "
+                          "stay > 0")
+    flow = _RomFlow(data, "sigma_hz", vac, opts)
+    bw = data.f_q / rom.device.operation.quality_factor_drive
+    scale = opts.parameter_scale or bw
+    branches, note = _sweep(flow, lo, hi, opts, scale, 0.02, 0.08, progress, True)
+    return _collect(flow, branches, "frequency-response", {"vac_v": vac}, t0, note)
+
+
+def force_response(
+    rom: Any,
+    sigma_hz: float,
+    vac_max: float = 5.0,
+    vac_min: float = 0.0,
+    progress: Callable[[int, float, np.ndarray], object] | None = None,
+    **options: Any,
+) -> ResponseResult:
+    """Force-response (V_AC swept at fixed σ) of the full ROM by shooting (thesis §5.4).
+
+    Starts from the static equilibrium at ``vac_min`` (the periodic orbit at V_AC = 0) or from
+    the linear forced response, and continues through the turning points (cyclic folds) up to
+    ``vac_max`` or contact.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel.
+    sigma_hz : detuning σ [Hz] from the effective drive frequency.
+    vac_max, vac_min : V_AC range [V].
+    progress, **options : as :func:`frequency_response`.
+
+    Returns
+    -------
+    ResponseResult
+        ``kind="force-response"``, parameter ``vac_v``, ``fixed={"sigma_hz": σ}``.
+    """
+    _check_rom(rom)
+    opts = _options(**options)
+    sigma_hz = check_number("sigma_hz", sigma_hz)
+    lo, hi = _check_vac(vac_min), _check_vac(vac_max)
+    if not lo < hi:
+        raise DeviceError(f"vac_min, vac_max = {lo}, {hi}: needs vac_min < vac_max")
+    t0 = time.perf_counter()
+    data = _RomData(rom)
+    if data.f_q + sigma_hz <= 0:
+        raise DeviceError(f"sigma_hz = {sigma_hz}: the forcing frequency f_q + σ must be > 0")
+    flow = _RomFlow(data, "vac_v", sigma_hz, opts)
+    scale = opts.parameter_scale or 0.5
+    # low end first: at V_AC = 0 the orbit is the static equilibrium
+    branches, note = _sweep(flow, lo, hi, opts, scale, 0.02, 0.08, progress, False)
+    return _collect(flow, branches, "force-response", {"sigma_hz": sigma_hz}, t0, note)
+
+
+def _orbits_on_response(flow: _RomFlow, fr: ResponseResult, sigma_hz: float,
+                        opts: ShootingOptions) -> list[Orbit]:
+    """Refine every crossing of σ by the branches of ``fr`` with Newton at fixed σ."""
+    found: list[np.ndarray] = []
+    orbits: list[Orbit] = []
+    for b in fr.branches:
+        s = b.parameter
+        st = b.extra["state"]
+        for i in range(len(s) - 1):
+            if (s[i] - sigma_hz) * (s[i + 1] - sigma_hz) > 0 or s[i] == s[i + 1]:
+                continue
+            frac = (sigma_hz - s[i]) / (s[i + 1] - s[i])
+            guess = st[i] + frac * (st[i + 1] - st[i])
+            x, phi, rn, it, outcome, msg = _newton(flow, guess, sigma_hz, opts.tol, opts.max_iter)
+            if outcome != "converged" or any(_same_orbit(x, f) for f in found):
+                continue
+            found.append(x)
+            orbits.append(_build_orbit(flow, x, sigma_hz, phi, outcome, msg, it, rn,
+                                       opts.samples))
+    orbits.sort(key=lambda o: o.drive_max)
+    return orbits
+
+
+def periodic_orbits(
+    rom: Any,
+    sigma_hz: float,
+    vac: float | None = None,
+    *,
+    initial_center: np.ndarray | None = None,
+    sigma_range_hz: tuple[float, float] | None = None,
+    response: ResponseResult | None = None,
+    progress: Callable[[int, float, np.ndarray], object] | None = None,
+    **options: Any,
+) -> OrbitsResult:
+    """Every periodic orbit at (σ, V_AC) found on the frequency-response branch(es).
+
+    Without ``initial_center`` the frequency-response is continued over ``sigma_range_hz``
+    (default σ ± 400 Hz, at least [−400, 300] Hz) from both ends (or ``response``, a shooting
+    frequency-response of the same ROM and V_AC, is reused); every crossing of σ is refined by
+    Newton at fixed σ (stable and unstable orbits), sorted by ``drive_max``. With
+    ``initial_center`` = (w_c, ẇ_c, v_c, v̇_c) at forcing phase 0 (gap fractions, velocities in
+    nondimensional time) only the orbit Newton converges to from that guess is returned.
+    """
+    _check_rom(rom)
+    t0 = time.perf_counter()
+    sigma_hz = check_number("sigma_hz", sigma_hz)
+    vac = _check_vac(rom.drive_ac if vac is None else vac)
+    if initial_center is not None:
+        o = periodic_orbit(rom, sigma_hz, vac, initial_center=initial_center, **options)
+        return OrbitsResult(sigma_hz, vac, [o] if o.success else [], o.success, o.message,
+                            time.perf_counter() - t0)
+    opts = _options(**options)
+    if response is None:
+        lo, hi = sigma_range_hz or (min(sigma_hz - 400.0, -400.0),
+                                    max(sigma_hz + 400.0, 300.0))
+        if not lo < sigma_hz < hi:
+            raise DeviceError(f"sigma_range_hz = {(lo, hi)}: must contain sigma_hz = {sigma_hz}")
+        response = frequency_response(rom, vac, (lo, hi), progress, **options)
+    flow = _RomFlow(_RomData(rom), "sigma_hz", vac, opts)
+    orbits = _orbits_on_response(flow, response, sigma_hz, opts)
+    msg = f"{len(orbits)} periodic orbit(s) at σ = {sigma_hz:g} Hz ({response.message})"
+    return OrbitsResult(sigma_hz, vac, orbits, bool(orbits), msg, time.perf_counter() - t0)
