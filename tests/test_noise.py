@@ -186,6 +186,7 @@ def test_ou_propagator_is_exact_for_the_scalar_ou_process():
 
 def test_compiled_electrostatic_force_matches_the_rom():
     from beamgyro.noise.kernels import electrostatic_remainder
+    from beamgyro.numerics.packed import pack
 
     rom = thesis_rom()
     s0 = rom.static_equilibrium_cached
@@ -195,9 +196,7 @@ def test_compiled_electrostatic_force_matches_the_rom():
     y = np.array([0.05, -0.02])
     out = np.zeros(2)
     cs = -0.4
-    electrostatic_remainder(y, out, s0, ke, f0, fac, rom.gamma, rom.chi, 1,
-                            rom.coefficients["beta_drive"], rom.coefficients["beta_sense"],
-                            rom.drive_dc, 0.5, rom.sense_dc, cs)
+    electrostatic_remainder(y, out, s0, ke, f0, fac, pack(rom, 1.0, drive_ac=0.5), cs)
     full = rom.electrostatic_force(s0 + y, rom.drive_dc + 0.5 * cs, rom.sense_dc)
     assert out == pytest.approx(full - f0 - ke @ y - fac * cs, rel=1e-12, abs=1e-16)
 

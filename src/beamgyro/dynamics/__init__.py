@@ -31,6 +31,7 @@ deduplicated and classified by their Floquet multipliers. See :func:`find_attrac
 
 from __future__ import annotations
 
+from ..numerics.orbit import PeriodicOrbit
 from .attractors import PeriodicAttractor, find_attractors
 from .basin import BasinResult, basin
 from .model import (
@@ -60,6 +61,7 @@ __all__ = [
     "BasinResult",
     "DynamicPullInResult",
     "PeriodicAttractor",
+    "PeriodicOrbit",
     "SeparatrixResult",
     "SimulationResult",
     "ThresholdResult",

@@ -13,6 +13,14 @@ from typing import Any
 import numpy as np
 
 from ..device import DeviceError
+from ..numerics import status as istatus
+from ..numerics.newton import (
+    MapContact,
+    NewtonOptions,
+    finite_difference_map,
+    solve_period_map,
+)
+from ..numerics.orbit import PeriodicOrbit
 from ..rom.model import ReducedOrderModel
 from .model import (
     _kernels,
@@ -28,49 +36,12 @@ from .separatrix import (
     separatrix,
 )
 
-
 # ---------------------------------------------------------------------------------------------
 # attractors
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True, eq=False)
-class PeriodicAttractor:
-    """A periodic orbit (or, unforced, an equilibrium) of the forced model.
-
-    Attributes
-    ----------
-    state : modal state x at the Poincaré section t̂ = 0 (mod period·T).
-    poincare : the same in body-centre coordinates (w_c, ẇ_c, v_c, v̇_c).
-    period : number of forcing periods (1 for the primary response).
-    drive_amplitude, sense_amplitude : max of w_c, v_c over the orbit [gap fraction].
-    drive_dynamic_amplitude, sense_dynamic_amplitude : (max − min)/2 [gap fraction].
-    multipliers : Floquet multipliers (eigenvalues of the Poincaré map's Jacobian).
-    stable : all |multipliers| < 1.
-    orbit : (k, 4) body-centre samples over one orbit period.
-    source : "shooting" or "poincare" (found here).
-    """
-
-    state: np.ndarray
-    poincare: np.ndarray
-    period: int
-    drive_amplitude: float
-    sense_amplitude: float
-    drive_dynamic_amplitude: float
-    sense_dynamic_amplitude: float
-    multipliers: np.ndarray
-    stable: bool
-    orbit: np.ndarray
-    source: str = "poincare"
-
-    def to_dict(self) -> dict:
-        """JSON shape (no orbit samples)."""
-        return {
-            "poincare": self.poincare.tolist(), "period": self.period,
-            "drive_amplitude": self.drive_amplitude, "sense_amplitude": self.sense_amplitude,
-            "drive_dynamic_amplitude": self.drive_dynamic_amplitude,
-            "sense_dynamic_amplitude": self.sense_dynamic_amplitude,
-            "max_multiplier": float(np.max(np.abs(self.multipliers))),
-            "stable": self.stable, "source": self.source,
-        }
+PeriodicAttractor = PeriodicOrbit
+"""Former name of an attractor (now :class:`~beamgyro.numerics.orbit.PeriodicOrbit` with
+``source`` "shooting" or "poincare" and ``period_multiple`` the number of forcing periods)."""
 
 
 @dataclass
@@ -104,68 +75,53 @@ def _map(st: _Setup, X: np.ndarray, periods: int, rtol: float, atol: float
 
 def _refine(st: _Setup, x: np.ndarray, periods: int, max_iter: int = 20
             ) -> tuple[np.ndarray, np.ndarray, bool]:
-    """Newton iteration on P^m(x) − x (P: one-period Poincaré map); finite-difference Jacobian.
+    """Newton on P^m(x) − x (P: one-period Poincaré map) with a finite-difference Jacobian.
 
-    Returns (x, multipliers, converged). Used only to sharpen Poincaré points found by long
-    integration and from linear-response guesses (no continuation).
+    The one period-map Newton (:func:`beamgyro.numerics.newton.solve_period_map`) with residual
+    backtracking in body-centre gap fractions. Returns (x, multipliers, converged). Used only
+    to sharpen Poincaré points found by long integration and from linear-response guesses.
     """
-    m = x.size
-    eps = 1e-6 / st.scale
-    x = x.copy()
-    jac = np.eye(m)
-    for _ in range(max_iter):
-        X = np.vstack([x, x + np.diag(eps)])
+    def batch(X: np.ndarray) -> np.ndarray:
         X1, status = _map(st, X, periods, 1e-12, 1e-15)
-        if np.any(status != 0):
-            return x, np.full(m, np.nan), False
-        r = X1[0] - x
-        jac = (X1[1:] - X1[0]).T / eps
-        try:
-            dx = np.linalg.solve(jac - np.eye(m), -r)
-        except np.linalg.LinAlgError:
-            return x, np.linalg.eigvals(jac), False
-        rn = float(np.max(np.abs(st.scale * r)))
-        step = float(np.max(np.abs(st.scale * dx)))
-        if step > 0.1:  # keep Newton local
-            dx *= 0.1 / step
-        # backtracking on the residual (the map is strongly nonlinear near cyclic folds)
-        lam = 1.0
-        for _ in range(10):
-            xt = x + lam * dx
-            X1t, stt = _map(st, xt[None, :], periods, 1e-12, 1e-15)
-            if stt[0] == 0 and float(np.max(np.abs(st.scale * (X1t[0] - xt)))) < rn:
-                break
-            lam *= 0.5
-        else:
-            if rn < 1e-10:
-                return x, np.linalg.eigvals(jac), True
-            return x, np.linalg.eigvals(jac), False
-        x = xt
-        if rn < 1e-11 or (lam == 1.0 and step < 1e-10):
-            return x, np.linalg.eigvals(jac), True
-    X1, status = _map(st, x[None, :], periods, 1e-12, 1e-15)
-    ok = bool(status[0] == 0 and np.max(np.abs(st.scale * (X1[0] - x))) < 1e-8)
-    return x, np.linalg.eigvals(jac), ok
+        if np.any(status != istatus.OK):
+            raise MapContact(istatus.describe(int(status[status != istatus.OK][0])))
+        return X1
+
+    opts = NewtonOptions(tol=1e-10, max_iter=max_iter, max_step=0.1, backtrack="residual",
+                         residual_tol=1e-11, accept_tol=1e-8)
+    res = solve_period_map(finite_difference_map(batch, 1e-6 / st.scale), x, opts,
+                           scale=st.scale)
+    mult = (np.linalg.eigvals(res.jacobian) if res.jacobian is not None
+            else np.full(x.size, np.nan))
+    return res.x, mult, res.success
 
 
-def _orbit_samples(st: _Setup, x: np.ndarray, periods: int, samples: int = 64) -> np.ndarray:
+def _orbit_samples(st: _Setup, x: np.ndarray, periods: int, samples: int = 64
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """(t̂, body-centre samples) over ``periods`` forcing periods from x (adaptive DOP853)."""
     k = _kernels()
-    _, states, nf, status, _ = k.simulate_one(np.ascontiguousarray(x), 0.0, st.period,
-                                              periods, samples, st.model, 1e-11, 1e-14, 10**7)
-    return body_center(st.rom, states[:nf])
+    times, states, nf, status, _ = k.simulate_one(np.ascontiguousarray(x), 0.0, st.period,
+                                                  periods, samples, st.model, 1e-11, 1e-14,
+                                                  10**7)
+    return times[:nf], body_center(st.rom, states[:nf])
 
 
 def _make_attractor(st: _Setup, x: np.ndarray, periods: int, mult: np.ndarray,
-                    source: str = "poincare") -> PeriodicAttractor:
-    orb = _orbit_samples(st, x, periods)
+                    source: str = "poincare") -> PeriodicOrbit:
+    t, orb = _orbit_samples(st, x, periods)
     w, v = orb[:, 0], orb[:, 2]
+    mult = np.asarray(mult)
+    if np.all(np.isfinite(mult)):
+        mult = mult[np.argsort(-np.abs(mult), kind="stable")]
     stable = bool(np.all(np.isfinite(mult)) and np.max(np.abs(mult)) < 1.0)
-    return PeriodicAttractor(
-        state=x.copy(), poincare=body_center(st.rom, x), period=periods,
-        drive_amplitude=float(w.max()), sense_amplitude=float(v.max()),
-        drive_dynamic_amplitude=float(0.5 * (w.max() - w.min())),
-        sense_dynamic_amplitude=float(0.5 * (v.max() - v.min())),
-        multipliers=np.asarray(mult), stable=stable, orbit=orb, source=source)
+    f_q = float(st.rom.effective_frequencies_hz()[0])
+    return PeriodicOrbit(
+        state=x.copy(), center_state=body_center(st.rom, x), sigma_hz=st.sigma_hz,
+        vac_v=st.vac, frequency_hz=f_q + st.sigma_hz, period=periods * st.period,
+        multipliers=mult, monodromy=None, stable=stable, t=t, samples=orb,
+        drive_max=float(w.max()), drive_min=float(w.min()), sense_max=float(v.max()),
+        sense_min=float(v.min()), message=f"{source} attractor", period_multiple=int(periods),
+        source=source)
 
 
 def _linear_response_seeds(st: _Setup, factors: Sequence[float]) -> list[np.ndarray]:
@@ -303,7 +259,7 @@ def _find_attractors(st: _Setup, seeds: Any, max_cycles: int, max_period: int,
     lab, cyc, _, final, per, _, _, status = k.basin_batch(
         X, 0.0, st.period, int(max_cycles), st.model, 1e-10, 1e-13, 10**7,
         np.zeros((0, X.shape[1])), st.scale, 0.0, 1, 1e-6, int(max_period))
-    known = [(a.state, a.period, a.multipliers) for a in (from_shooting or [])]
+    known = [(a.state, a.period_multiple, a.multipliers) for a in (from_shooting or [])]
     for i in range(len(X)):
         if lab[i] in (-2, -3):
             # ends next to an orbit already known: nothing new to refine

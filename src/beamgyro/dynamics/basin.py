@@ -105,7 +105,7 @@ class BasinResult:
             "safe_fraction": self.safe_fraction, "safe_area": self.safe_area,
             "safe_area_ratio": self.safe_area_ratio, "integrity": self.integrity,
             "basin_integrity": self.basin_integrity,
-            "attractors": [a.to_dict() for a in self.attractors],
+            "attractors": [a.to_attractor_dict() for a in self.attractors],
             "labels": self.labels.tolist(), "converged": self.converged.tolist(),
             "wc": self.wc.tolist(), "wcdot": self.wcdot.tolist(),
             "sense_initial": list(self.sense_initial), "vac_v": self.vac_v,
@@ -158,7 +158,7 @@ def _save_checkpoint(path: Path, key: str, arrays: dict[str, np.ndarray],
     tmp = path.with_name(path.name + ".tmp.npz")
     att = {
         "att_state": np.array([a.state for a in atts]).reshape(len(atts), -1),
-        "att_period": np.array([a.period for a in atts], dtype=int),
+        "att_period": np.array([a.period_multiple for a in atts], dtype=int),
         "att_mult": np.array([a.multipliers for a in atts]).reshape(len(atts), -1),
     }
     np.savez(tmp, key=np.array(key), radius=np.array(radius), **arrays, **att)

@@ -62,18 +62,13 @@ def forcing_frequency(rom: ReducedOrderModel, sigma_hz: float) -> float:
 
 def compiled_model(rom: ReducedOrderModel, omega_e: float, ac_squared: bool = True
                    ) -> np.ndarray:
-    """The model packed for the compiled integrator (flat vector, see
-    :mod:`beamgyro.dynamics.kernels`).
+    """The model packed for the compiled integrator (:func:`beamgyro.numerics.packed.pack`).
 
     ``ac_squared=False`` drops the V_AC² cos²(Ω̂_e t̂) part of V_w² (see :func:`reference_rhs`).
     """
-    cf = rom.coefficients
-    head = [rom.n_dof, rom.n_drive, cf["beta_drive"], cf["beta_sense"], rom.drive_dc,
-            rom.drive_ac, rom.sense_dc, omega_e, 1.0 if ac_squared else 0.0]
-    parts = [np.asarray(head, dtype=float), np.linalg.inv(rom.mass).ravel(),
-             (rom.damping + rom.rate_hat * rom.gyroscopic).ravel(), rom.rate_stiffness().ravel(),
-             rom.rate_force(), rom.gamma, rom.chi]
-    return np.ascontiguousarray(np.concatenate([np.asarray(a, dtype=float) for a in parts]))
+    from ..numerics.packed import pack
+
+    return pack(rom, omega_e, ac_squared=ac_squared)
 
 
 def reference_rhs(rom: ReducedOrderModel, ac_squared: bool = True) -> Callable:

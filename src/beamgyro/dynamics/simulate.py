@@ -13,6 +13,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..device import DeviceError
+from ..numerics import status as istatus
 from ..rom.model import ReducedOrderModel
 from .attractors import (
     PeriodicAttractor,
@@ -98,7 +99,7 @@ class SimulationResult:
             "final_drive_dynamic_amplitude": self.final_drive_dynamic_amplitude,
             "final_sense_dynamic_amplitude": self.final_sense_dynamic_amplitude,
             "attractor": self.attractor, "attractor_distance": self.attractor_distance,
-            "attractors": [a.to_dict() for a in self.attractors],
+            "attractors": [a.to_attractor_dict() for a in self.attractors],
             "classification": self.classification,
             "vac_v": self.vac_v, "sigma_hz": self.sigma_hz, "damped": self.damped,
             "initial": self.initial.tolist(), "period": self.period, "method": self.method,
@@ -125,7 +126,7 @@ def _classify(st: _Setup, x_end: np.ndarray, atts: Sequence[PeriodicAttractor],
     best, best_d = None, math.inf
     for j, a in enumerate(atts):
         its = [a.state]
-        for _ in range(a.period - 1):
+        for _ in range(a.period_multiple - 1):
             its.append(_map(st, its[-1][None, :], 1, 1e-12, 1e-15)[0][0])
         d = float(np.min(np.sqrt(np.sum((st.scale * (np.array(its) - x_end)) ** 2, axis=1))))
         if d < best_d:
@@ -171,10 +172,10 @@ def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float =
         times, states, nf, status, t_stop = _kernels().simulate_one(
             x0, 0.0, st.period, cycles, spc, st.model, rtol, atol, 10**9)
         times, states = times[:nf], states[:nf]
-        if status in (1, 2):
-            contact_axis = "drive" if status == 1 else "sense"
-        ok = status in (0, 1, 2)
-        msg = "ok" if ok else f"integrator stopped (status {status}) at t̂ = {t_stop:.6g}"
+        if istatus.is_contact(status):
+            contact_axis = "drive" if status == istatus.DRIVE_CONTACT else "sense"
+        ok = status == istatus.OK or istatus.is_contact(status)
+        msg = "ok" if ok else f"{istatus.describe(status)} at t̂ = {t_stop:.6g}"
     elif method == "DOP853":
         t_eval = np.arange(cycles * spc + 1) * (st.period / spc)
         sol = solve_ivp(reference_rhs(st.rom, ac_squared), (0.0, t_eval[-1]), x0,
@@ -209,8 +210,9 @@ def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float =
             att_idx, att_d = _classify(st, states[n_full * spc], atts, radius)
             if att_idx is not None:
                 a = atts[att_idx]
-                classification = (f"settled on attractor {att_idx} (period {a.period}, drive "
-                                  f"amplitude {a.drive_amplitude:.4g}, {a.source})")
+                classification = (f"settled on attractor {att_idx} (period "
+                                  f"{a.period_multiple}, drive amplitude "
+                                  f"{a.drive_amplitude:.4g}, {a.source})")
             elif att_d is not None:
                 classification = (f"bounded, not yet within {radius:.3g} of an attractor "
                                   f"(nearest at {att_d:.3g})")

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..device import DeviceError
 from ..model import check_axis
+from ..numerics import status as istatus
 from ..rom.model import ReducedOrderModel
 from .attractors import (
     PeriodicAttractor,
@@ -202,7 +203,7 @@ def dynamic_pull_in(rom: ReducedOrderModel, axis: str = "drive", *, damped: bool
         model = compiled_model(r, 0.0)
         _, status, t_stop = k.advance_batch(x0[None, :].copy(), 0.0, t_end, model, 1e-11,
                                             1e-14, 10**8)
-        return bool(status[0] in (1, 2)), float(t_stop[0])
+        return istatus.is_contact(status[0]), float(t_stop[0])
 
     lo, hi = 0.5 * static, 1.001 * static
     c_lo, _ = contact(lo)

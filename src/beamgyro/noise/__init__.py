@@ -63,7 +63,7 @@ from .linear import (
     thermal_energy,
 )
 from .nonlinear import NonlinearNoiseResult, nonlinear_mtn, single_valued_vac_max
-from .propagator import ou_propagator
+from .propagator import linear_steady_orbit, ou_propagator
 from .stochastic import NoiseSimulationResult, simulate_noise
 from .summary import MTNCurve, mtn_vs_vac, noise_summary
 
@@ -78,6 +78,7 @@ __all__ = [
     "NonlinearNoiseResult",
     "allan_analysis",
     "linear_mtn",
+    "linear_steady_orbit",
     "mtn_closed_form",
     "mtn_vs_vac",
     "noise_summary",

@@ -32,47 +32,57 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..rom.compiled import body_centre, body_centre_about, drive_voltage_squared, plate_force
+from ..numerics.packed import (
+    P_BV,
+    P_BW,
+    P_HEAD,
+    P_K2,
+    P_N,
+    P_ND,
+    P_VAC,
+    P_VDC,
+    P_VV,
+    centre,
+    centre_about,
+    drive_voltage_squared,
+    o_gamma,
+    plate_force,
+)
+from ..numerics.status import DRIVE_CONTACT, NONFINITE, OK, SENSE_CONTACT
 
-__all__ = ["STATUS_CONTACT", "STATUS_NONFINITE", "STATUS_OK", "electrostatic_remainder",
-           "run_blocks"]
-
-STATUS_OK = 0
-STATUS_CONTACT = 1
-STATUS_NONFINITE = 2
+__all__ = ["electrostatic_remainder", "run_blocks"]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def electrostatic_remainder(y, out, s0, ke, f0, fac, gamma, chi, nd, beta_w, beta_v, vdc, vac,
-                            vv, cs):
+def electrostatic_remainder(y, out, s0, ke, f0, fac, p, cs):
     """r(s, t̂) (see module doc) into ``out``; y[:n] = s − s_s (n = out.size), cs = cos Ω̂_e t̂.
 
-    Returns False at contact (w_c or v_c ≥ 1).
+    ``p`` is the packed model (:mod:`beamgyro.numerics.packed`: β, voltages, γ, χ). Returns
+    OK, or the contact code when w_c or v_c ≥ 1.
     """
-    n = out.shape[0]
-    wc, vc = body_centre_about(y, s0, gamma, chi, nd)
-    dw = 1.0 - wc
-    dv = 1.0 - vc
-    if dw <= 0.0 or dv <= 0.0:
-        return False
-    aw = plate_force(beta_w, drive_voltage_squared(vdc, vac, cs, 1.0), wc)
-    av = plate_force(beta_v, vv * vv, vc)
-    for i in range(nd):
-        out[i] = aw * gamma[i]
-    for j in range(n - nd):
-        out[nd + j] = av * chi[j]
+    n = int(p[P_N])
+    nd = int(p[P_ND])
+    o_g = o_gamma(n)
+    wc, vc = centre_about(y, s0, p)
+    if 1.0 - wc <= 0.0:
+        return DRIVE_CONTACT
+    if 1.0 - vc <= 0.0:
+        return SENSE_CONTACT
+    aw = plate_force(p[P_BW], drive_voltage_squared(p[P_VDC], p[P_VAC], cs, p[P_K2]), wc)
+    av = plate_force(p[P_BV], p[P_VV] * p[P_VV], vc)
+    for i in range(n):
+        out[i] = (aw if i < nd else av) * p[o_g + i]
     for i in range(n):
         acc = out[i] - f0[i] - fac[i] * cs
         for k in range(n):
             acc -= ke[i, k] * y[k]
         out[i] = acc
-    return True
+    return OK
 
 
 @njit(cache=True, error_model="numpy")
 def run_blocks(x, k0, n_blocks, steps_per_block, n_per_period, phi, zre, zim, chol, noise,
-               use_noise, cos_tab, sin_tab, gamma, chi, nd, nonlinear, minv, s0, ke, f0, fac,
-               beta_w, beta_v, vdc, vac, vv, half_h, out):
+               use_noise, cos_tab, sin_tab, nonlinear, p, s0, ke, f0, fac, half_h, out):
     """Advance ``x`` (in place) by ``n_blocks`` blocks; fill ``out[:n_blocks]``.
 
     Parameters
@@ -82,10 +92,11 @@ def run_blocks(x, k0, n_blocks, steps_per_block, n_per_period, phi, zre, zim, ch
     phi, zre, zim, chol : exact linear step (Φ, Re z, Im z, L).
     noise : (n_blocks·steps_per_block, 2n) standard normals (ignored unless ``use_noise``).
     nonlinear : apply the electrostatic remainder kicks (Strang splitting).
+    p : packed model (M⁻¹ for the kicks, the force coefficients, γ, χ).
 
     Returns
     -------
-    (status, blocks_done) — status STATUS_OK, STATUS_CONTACT or STATUS_NONFINITE.
+    (status, blocks_done) — a :mod:`beamgyro.numerics.status` code.
     """
     d = x.shape[0]
     n = d // 2
@@ -94,14 +105,13 @@ def run_blocks(x, k0, n_blocks, steps_per_block, n_per_period, phi, zre, zim, ch
     acc_kick = np.zeros(n)  # (h/2) M⁻¹ r, shared by the two half kicks around a step
     k = k0
     if nonlinear:
-        ok = electrostatic_remainder(x, r, s0, ke, f0, fac, gamma, chi, nd, beta_w, beta_v,
-                                     vdc, vac, vv, cos_tab[k % n_per_period])
-        if not ok:
-            return STATUS_CONTACT, 0
+        flag = electrostatic_remainder(x, r, s0, ke, f0, fac, p, cos_tab[k % n_per_period])
+        if flag != OK:
+            return flag, 0
         for i in range(n):
             acc = 0.0
             for j in range(n):
-                acc += minv[i, j] * r[j]
+                acc += p[P_HEAD + i * n + j] * r[j]
             acc_kick[i] = half_h * acc
     idx = 0
     for b in range(n_blocks):
@@ -133,24 +143,23 @@ def run_blocks(x, k0, n_blocks, steps_per_block, n_per_period, phi, zre, zim, ch
             c = cos_tab[ph]
             s = sin_tab[ph]
             if nonlinear:
-                ok = electrostatic_remainder(x, r, s0, ke, f0, fac, gamma, chi, nd, beta_w,
-                                             beta_v, vdc, vac, vv, c)
-                if not ok:
-                    return STATUS_CONTACT, b
+                flag = electrostatic_remainder(x, r, s0, ke, f0, fac, p, c)
+                if flag != OK:
+                    return flag, b
                 for i in range(n):
                     acc = 0.0
                     for j in range(n):
-                        acc += minv[i, j] * r[j]
+                        acc += p[P_HEAD + i * n + j] * r[j]
                     acc_kick[i] = half_h * acc
                     x[n + i] += acc_kick[i]
-            w, v = body_centre(x, gamma, chi, nd)
+            w, v = centre(x, p)
             a_i += v * c
             a_q += v * s
             a_p += v * v
             w_i += w * c
             w_q += w * s
         if not np.isfinite(a_i + a_q + w_i + w_q):
-            return STATUS_NONFINITE, b
+            return NONFINITE, b
         inv = 1.0 / steps_per_block
         out[b, 0] = 2.0 * a_i * inv
         out[b, 1] = 2.0 * a_q * inv
@@ -159,7 +168,9 @@ def run_blocks(x, k0, n_blocks, steps_per_block, n_per_period, phi, zre, zim, ch
         out[b, 4] = 2.0 * w_q * inv
         # contact check on the linear path too (once per block, at the block end)
         if not nonlinear:
-            wc, vc = body_centre_about(x, s0, gamma, chi, nd)
-            if wc >= 1.0 or vc >= 1.0:
-                return STATUS_CONTACT, b + 1
-    return STATUS_OK, n_blocks
+            wc, vc = centre_about(x, s0, p)
+            if wc >= 1.0:
+                return DRIVE_CONTACT, b + 1
+            if vc >= 1.0:
+                return SENSE_CONTACT, b + 1
+    return OK, n_blocks

@@ -10,6 +10,9 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
+from ..device import check_number
+from ..numerics.orbit import PeriodicOrbit
+
 
 # =============================================================================================
 # stochastic simulation
@@ -73,6 +76,73 @@ class _Stepper:
     f0: np.ndarray
     fac: np.ndarray
     signal: complex            # linear sense read-out amplitude per unit Ω̂ (calibration check)
+    packed: np.ndarray         # the model for the compiled kernel (beamgyro.numerics.packed)
+
+
+def _linear_amplitude(rom: Any, omega: float, vac: float) -> np.ndarray:
+    """Complex modal amplitude X of the linearised ROM's periodic response s − s_s = Re(X e^{iθ})
+    to the first harmonic of the AC force, f_AC = 2 V_DC V_AC ∂f_el/∂(V²) (eqs. 6.10-6.13)."""
+    m, _, k = rom.linear_matrices(rom.rate_hat)
+    s0 = np.asarray(rom.static_equilibrium_cached, float)
+    ceff = rom.damping + rom.rate_hat * rom.gyroscopic
+    fac = 2.0 * rom.drive_dc * vac * np.asarray(rom.electrostatic_force(s0, 1.0, 0.0), float)
+    return np.linalg.solve(k - omega**2 * m + 1j * omega * ceff, fac.astype(complex))
+
+
+def linear_steady_orbit(rom: Any, sigma_hz: float = 0.0, vac_v: float | None = None,
+                        samples: int = 257) -> PeriodicOrbit:
+    """The periodic steady state of the linearised ROM (the orbit the noise simulation starts on).
+
+    The ROM linearised about its static equilibrium s_s, driven by the first harmonic of the AC
+    force at f_q + σ (thesis eqs. 6.10-6.13): s(t̂) = s_s + Re(X e^{iΩ̂_e t̂}). Its Floquet
+    multipliers are e^{λT} of the linearisation's eigenvalues λ. Agrees with the orbits of
+    shooting and attractor classification to O(V_AC²) (the tests compare the three).
+
+    Parameters
+    ----------
+    rom : the model at its operating point.
+    sigma_hz : detuning σ [Hz] from the effective drive frequency.
+    vac_v : V_AC [V] (default: the model's).
+    samples : points over one period.
+
+    Returns
+    -------
+    PeriodicOrbit
+        ``source="linear"``.
+    """
+    from .linear import _excitation
+
+    vac = float(rom.drive_ac if vac_v is None else check_number("vac_v", vac_v))
+    fe, omega = _excitation(rom, sigma_hz)
+    n, nd = rom.n_dof, rom.n_drive
+    xa = _linear_amplitude(rom, omega, vac)
+    s0 = np.asarray(rom.static_equilibrium_cached, float)
+    period = 2.0 * math.pi / omega
+    t = np.linspace(0.0, period, samples)
+    ph = np.exp(1j * omega * t)
+    s = s0[None, :] + (xa[None, :] * ph[:, None]).real
+    sd = (1j * omega * xa[None, :] * ph[:, None]).real
+    wc, vc = rom.center_deflections(s)
+    wd, vd = rom.center_deflections(sd)
+    body = np.column_stack([wc, wd, vc, vd])
+    m, _, k = rom.linear_matrices(rom.rate_hat)
+    a = np.zeros((2 * n, 2 * n))
+    a[:n, n:] = np.eye(n)
+    a[n:, :n] = -np.linalg.solve(m, k)
+    a[n:, n:] = -np.linalg.solve(m, rom.damping + rom.rate_hat * rom.gyroscopic)
+    mono = sla.expm(a * period)
+    mu = np.linalg.eigvals(mono)
+    mu = mu[np.argsort(-np.abs(mu), kind="stable")]
+    amp_w = abs(complex(rom.gamma @ xa[:nd]))
+    amp_v = abs(complex(rom.chi @ xa[nd:]))
+    ws, vs = rom.center_deflections(s0)
+    return PeriodicOrbit(
+        state=np.concatenate([s[0], sd[0]]), center_state=body[0].copy(),
+        sigma_hz=float(sigma_hz), vac_v=vac, frequency_hz=float(fe), period=period,
+        multipliers=mu, monodromy=mono, stable=bool(np.all(np.abs(mu) < 1.0)), t=t,
+        samples=body, drive_max=float(ws + amp_w), drive_min=float(ws - amp_w),
+        sense_max=float(vs + amp_v), sense_min=float(vs - amp_v),
+        message="periodic steady state of the linearisation", source="linear")
 
 
 def _stepper(rom: Any, omega: float, h: float, vac: float, theta: np.ndarray,
@@ -95,7 +165,7 @@ def _stepper(rom: Any, omega: float, h: float, vac: float, theta: np.ndarray,
     phi, chol = ou_propagator(a, qc, h)
     rot = complex(math.cos(omega * h), math.sin(omega * h))
     z = np.linalg.solve(1j * omega * np.eye(2 * n) - a, (rot * np.eye(2 * n) - phi) @ b)
-    xa = np.linalg.solve(k - omega**2 * m + 1j * omega * ceff, fac.astype(complex))
+    xa = _linear_amplitude(rom, omega, vac)
     x_steady = np.concatenate([xa.real, (1j * omega * xa).real])
     if noise_rows is not None:
         p = sla.solve_continuous_lyapunov(a, -qc)
@@ -105,6 +175,9 @@ def _stepper(rom: Any, omega: float, h: float, vac: float, theta: np.ndarray,
     ke = rom.electrostatic_stiffness(s0, rom.drive_dc, rom.sense_dc)
     f0 = np.asarray(rom.electrostatic_force(s0, rom.drive_dc, rom.sense_dc), float)
     c = np.ascontiguousarray
+    from ..numerics.packed import pack
+
     return _Stepper(c(phi), c(z.real), c(z.imag), c(chol), x_steady, stat, c(minv), c(s0),
-                    c(ke, dtype=float), c(f0), c(fac), complex(rom.chi @ xa[rom.n_drive:]))
+                    c(ke, dtype=float), c(f0), c(fac), complex(rom.chi @ xa[rom.n_drive:]),
+                    pack(rom, omega, drive_ac=vac))
 

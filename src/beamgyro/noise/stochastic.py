@@ -116,11 +116,7 @@ def _check_kernel_force(st: _Stepper, rom: Any, vac: float) -> None:
     y = 1e-3 * np.linspace(0.5, 1.5, n)
     out = np.zeros(n)
     cs = 0.3
-    electrostatic_remainder(y, out, st.s0, st.ke, st.f0, st.fac, np.asarray(rom.gamma, float),
-                            np.asarray(rom.chi, float), rom.n_drive,
-                            float(rom.coefficients["beta_drive"]),
-                            float(rom.coefficients["beta_sense"]), rom.drive_dc, vac,
-                            rom.sense_dc, cs)
+    electrostatic_remainder(y, out, st.s0, st.ke, st.f0, st.fac, st.packed, cs)
     ref = (np.asarray(rom.electrostatic_force(st.s0 + y, rom.drive_dc + vac * cs, rom.sense_dc))
            - st.f0 - st.ke @ y - st.fac * cs)
     if not np.allclose(out, ref, rtol=1e-9, atol=1e-12 * float(np.max(np.abs(st.f0)) + 1e-30)):
@@ -139,21 +135,20 @@ class _Runner:
         k = np.arange(n_per_period)
         self.cos_tab = np.cos(2 * math.pi * k / n_per_period)
         self.sin_tab = np.sin(2 * math.pi * k / n_per_period)
-        self.gamma = np.ascontiguousarray(rom.gamma, dtype=float)
-        self.chi = np.ascontiguousarray(rom.chi, dtype=float)
         self.k = 0
 
     def run(self, x: np.ndarray, n_blocks: int, rng: np.random.Generator | None,
             progress: Callable[[int, int], object] | None = None, done0: int = 0,
             total: int = 0) -> tuple[np.ndarray, int, bool]:
-        from .kernels import STATUS_CONTACT, STATUS_NONFINITE, STATUS_OK, run_blocks
+        from ..numerics import status as istatus
+        from .kernels import run_blocks
 
         d = x.size
         out = np.zeros((n_blocks, 5))
         chunk = max(1, (1 << 18) // self.spb)
         dummy = np.zeros((1, d))
-        r, st = self.rom, self.st
-        done, status = 0, STATUS_OK
+        st = self.st
+        done, status = 0, istatus.OK
         interrupted = False
         try:
             while done < n_blocks:
@@ -161,21 +156,18 @@ class _Runner:
                 noise = dummy if rng is None else rng.standard_normal((nb * self.spb, d))
                 status, got = run_blocks(
                     x, self.k, nb, self.spb, self.n_per_period, st.phi, st.zre, st.zim,
-                    st.chol, noise, rng is not None, self.cos_tab, self.sin_tab, self.gamma,
-                    self.chi, r.n_drive, self.nonlinear, st.minv, st.s0, st.ke, st.f0, st.fac,
-                    float(r.coefficients["beta_drive"]), float(r.coefficients["beta_sense"]),
-                    float(r.drive_dc), float(self.vac), float(r.sense_dc), self.half_h,
-                    out[done:])
+                    st.chol, noise, rng is not None, self.cos_tab, self.sin_tab, self.nonlinear,
+                    st.packed, st.s0, st.ke, st.f0, st.fac, self.half_h, out[done:])
                 self.k += got * self.spb
                 done += got
-                if status != STATUS_OK:
+                if status != istatus.OK:
                     break
                 if progress is not None:
                     progress(done0 + done, total)
         except KeyboardInterrupt:
             interrupted = True
-        self.status = {STATUS_OK: "ok", STATUS_CONTACT: "contact",
-                       STATUS_NONFINITE: "nonfinite"}[int(status)]
+        self.status = ("ok" if status == istatus.OK else
+                       "contact" if istatus.is_contact(status) else "nonfinite")
         if interrupted:
             self.status = "interrupted"
         return out[:done], done, self.status == "ok"

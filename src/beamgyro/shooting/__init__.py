@@ -17,9 +17,10 @@ through −1 a period-doubling, a complex pair leaving the unit circle a Neimark
 Two paths compute the period map and its derivatives:
 
 ``method="compiled"`` (default, fast)
-    :mod:`beamgyro.shooting.kernels`: the ROM's right-hand side, its variational equations and
-    the parameter sensitivity in the forcing phase τ = Ω̂_e t̂ ∈ [0, 2π], fixed-step 8th-order
-    Runge-Kutta, numba-compiled (first call compiles, then cached on disk).
+    the compiled core :mod:`beamgyro.numerics` (packed model, ``phase_variational``,
+    ``integrate_fixed``): the ROM's right-hand side, its variational equations and the
+    parameter sensitivity in the forcing phase τ = Ω̂_e t̂ ∈ [0, 2π], fixed-step DOP853,
+    numba-compiled (first call compiles, then cached on disk).
 ``method="scipy"`` (plain reference, used by the tests)
     :func:`scipy.integrate.solve_ivp` (DOP853) on ``rom.rhs`` / ``rom.jacobian`` plus the
     variational equations in physical (nondimensional) time t̂ ∈ [0, T]. The same machinery runs
@@ -39,6 +40,7 @@ with a message and a ``"contact"`` special point.
 
 from __future__ import annotations
 
+from ..numerics.orbit import PeriodicOrbit
 from .flow import ShootingOptions
 from .generic import (
     ForcedSystem,
@@ -56,6 +58,7 @@ __all__ = [
     "Orbit",
     "OrbitBranch",
     "OrbitsResult",
+    "PeriodicOrbit",
     "PeriodicSolution",
     "ShootingOptions",
     "continue_orbits",

@@ -83,29 +83,19 @@ def _options(**kw: Any) -> ShootingOptions:
 
 
 class _RomData:
-    """Numeric coefficients of the ROM handed to the compiled kernel."""
+    """The ROM packed for the compiled core, and its forcing-frequency conversion."""
 
     def __init__(self, rom: Any) -> None:
-        n, nd = rom.n_dof, rom.n_drive
+        from ..numerics.packed import pack
+
         self.rom = rom
-        self.n = n
-        self.nd = nd
-        minv = np.linalg.inv(rom.mass)
-        self.mk = np.ascontiguousarray(minv @ rom.rate_stiffness())
-        self.mc = np.ascontiguousarray(minv @ (rom.damping + rom.rate_hat * rom.gyroscopic))
-        self.mf = np.ascontiguousarray(minv @ rom.rate_force())
-        e = np.zeros(n)
-        e[:nd] = rom.gamma
-        self.mg = np.ascontiguousarray(minv @ e)
-        e = np.zeros(n)
-        e[nd:] = rom.chi
-        self.mh = np.ascontiguousarray(minv @ e)
+        self.n = rom.n_dof
+        self.nd = rom.n_drive
         self.gamma = np.ascontiguousarray(rom.gamma, dtype=float)
         self.chi = np.ascontiguousarray(rom.chi, dtype=float)
-        self.bw = float(rom.coefficients["beta_drive"])
-        self.bv = float(rom.coefficients["beta_sense"])
         self.f_q = float(rom.effective_frequencies_hz()[0])
         self.domega_dsigma = float(rom.groups.nondim_from_hz(1.0))
+        self.packed = pack(rom, self.omega(0.0))
 
     def omega(self, sigma_hz: float) -> float:
         """Ω̂_e for the detuning σ [Hz]."""
@@ -141,21 +131,24 @@ class _RomFlow:
     # -- compiled path -----------------------------------------------------------------------
     def _kernel(self, x: np.ndarray, p: float, variational: bool, store: bool,
                 n_steps: int | None = None):
-        from .kernels import STATUS_OK, integrate_period
+        from ..numerics import status
+        from ..numerics.integrate import integrate_fixed
+        from ..numerics.packed import with_forcing
 
         d = self.d
         sigma, vac = self.point(p)
-        par = np.array([d.bw, d.bv, d.rom.drive_dc, vac, d.rom.sense_dc, d.omega(sigma),
-                        1.0 if self.opts.ac_squared else 0.0, self.opts.contact_threshold])
-        pidx = 0 if self.pname == "sigma_hz" else 1
-        out = integrate_period(np.ascontiguousarray(x, dtype=float), d.mk, d.mc, d.mf, d.mg,
-                               d.mh, d.gamma, d.chi, par, pidx, n_steps or self.n_steps,
-                               variational, store)
-        if out[1] != STATUS_OK:
+        packed = with_forcing(d.packed, omega_e=d.omega(sigma), drive_ac=vac,
+                              ac_squared=self.opts.ac_squared,
+                              contact_threshold=self.opts.contact_threshold,
+                              sensitivity=0 if self.pname == "sigma_hz" else 1)
+        out = integrate_fixed(np.ascontiguousarray(x, dtype=float), packed, variational,
+                              n_steps or self.n_steps, store)
+        if out[1] != status.OK:
             sigma_s = f"σ = {sigma:.6g} Hz, V_AC = {vac:.6g} V"
             thr = self.opts.contact_threshold
             raise _Contact((f"w_c or v_c reached {thr:g} of the gap during the period"
-                            if out[1] == 1 else "non-finite state") + f" at {sigma_s}")
+                            if status.is_contact(out[1]) else status.describe(out[1]))
+                           + f" at {sigma_s}")
         return out
 
     def __call__(self, x: np.ndarray, p: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

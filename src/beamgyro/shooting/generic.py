@@ -13,6 +13,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..continuation import ContinuationResult, continue_branch
+from ..numerics.newton import MapContact, NewtonOptions, solve_period_map
+from ..numerics.orbit import PeriodicOrbit
 
 Method = Literal["compiled", "scipy"]
 _TWO_PI = 2.0 * math.pi
@@ -21,8 +23,11 @@ _TWO_PI = 2.0 * math.pi
 # =============================================================================================
 # errors and small helpers
 # =============================================================================================
-class _Contact(Exception):
-    """The trajectory reached w_c = 1 or v_c = 1 (or left the domain) during the period."""
+_Contact = MapContact
+"""The trajectory reached w_c = 1 or v_c = 1 (or left the domain) during the period."""
+
+PeriodicSolution = PeriodicOrbit
+"""Former name of the periodic-orbit result of :func:`shoot` (now :class:`PeriodicOrbit`)."""
 
 
 def floquet_multipliers(monodromy: np.ndarray) -> np.ndarray:
@@ -34,10 +39,6 @@ def floquet_multipliers(monodromy: np.ndarray) -> np.ndarray:
     """
     mu = np.linalg.eigvals(np.asarray(monodromy, dtype=float))
     return mu[np.argsort(-np.abs(mu), kind="stable")]
-
-
-def _multiplier_pairs(mu: np.ndarray) -> list[list[float]]:
-    return [[float(m.real), float(m.imag)] for m in np.asarray(mu, dtype=complex)]
 
 
 def _hermite_extremes(tau: np.ndarray, y: np.ndarray, dy: np.ndarray) -> tuple[float, float]:
@@ -175,92 +176,15 @@ class _ScipyFlow:
 # =============================================================================================
 # generic shooting (Newton on P) and continuation
 # =============================================================================================
-@dataclass(frozen=True, eq=False)
-class PeriodicSolution:
-    """A periodic orbit found by shooting (thesis eq. 1.6).
-
-    Attributes
-    ----------
-    state : (N,) x(0) on the orbit (start of the forcing period).
-    parameter : parameter value p.
-    period : T(p).
-    monodromy : (N, N) Φ(T).
-    multipliers : Floquet multipliers (eigenvalues of Φ(T)), sorted by modulus, descending.
-    stable : all |μ| < 1.
-    residual_norm : |Φ_T(x) − x| at the returned state.
-    n_iterations : Newton iterations.
-    outcome : "converged", "contact", "no-convergence" or "singular".
-    success, message : as usual.
-    t, trajectory : sampled orbit over one period (``None`` if not requested / not converged).
-    """
-
-    state: np.ndarray
-    parameter: float
-    period: float
-    monodromy: np.ndarray
-    multipliers: np.ndarray
-    stable: bool
-    residual_norm: float
-    n_iterations: int
-    outcome: str
-    success: bool
-    message: str
-    t: np.ndarray | None = None
-    trajectory: np.ndarray | None = None
-
-    def to_dict(self) -> dict:
-        """JSON-ready form."""
-        return {
-            "state": self.state.tolist(), "parameter": self.parameter, "period": self.period,
-            "multipliers": _multiplier_pairs(self.multipliers), "stable": self.stable,
-            "residual_norm": self.residual_norm, "n_iterations": self.n_iterations,
-            "outcome": self.outcome, "success": self.success, "message": self.message,
-        }
-
-
 def _newton(flow: Callable, x0: np.ndarray, p: float, tol: float, max_iter: int,
             max_step: float = 0.2) -> tuple[np.ndarray, np.ndarray | None, float, int, str, str]:
-    """Newton on P(x) = Φ_T(x) − x with a step limit and backtracking away from contact.
-
-    ``max_step`` bounds max|Δx| of one iteration (states are O(gap) for the ROM).
-    Returns (x, Φ(T) or None, |P|, iterations, outcome, message).
+    """Newton on P(x) = Φ_T(x) − x at parameter p (:func:`~beamgyro.numerics.newton.
+    solve_period_map` with the analytic monodromy, step limit ``max_step``, backtracking away
+    from contact). Returns (x, Φ(T) or None, |P|, iterations, outcome, message).
     """
-    x = np.array(x0, dtype=float)
-    n = x.size
-    eye = np.eye(n)
-    try:
-        xt, phi, _ = flow(x, p)
-    except _Contact as exc:
-        return x, None, math.inf, 0, "contact", f"the initial guess reaches contact ({exc})"
-    for it in range(1, max_iter + 1):
-        r = xt - x
-        rn = float(np.linalg.norm(r))
-        try:
-            dx = np.linalg.solve(phi - eye, -r)
-        except np.linalg.LinAlgError:
-            return x, phi, rn, it, "singular", "Φ(T) − I is singular (a multiplier is +1)"
-        big = float(np.max(np.abs(dx)))
-        lam = min(1.0, max_step / big) if big > 0 else 1.0
-        while True:
-            xn = x + lam * dx
-            try:
-                xt_n, phi_n, _ = flow(xn, p)
-                break
-            except _Contact as exc:
-                lam *= 0.5
-                if lam < 1e-4:
-                    return x, phi, rn, it, "contact", (
-                        f"Newton is driven to contact with the electrode ({exc}): no periodic "
-                        "orbit near the initial guess (dynamic pull-in)")
-        x, xt, phi = xn, xt_n, phi_n
-        step = float(np.max(np.abs(lam * dx)))
-        if step <= tol * (1.0 + float(np.max(np.abs(x)))):
-            rn = float(np.linalg.norm(xt - x))
-            return x, phi, rn, it, "converged", f"converged in {it} Newton iterations"
-        if not np.all(np.isfinite(x)):
-            return x, None, math.inf, it, "no-convergence", "Newton diverged"
-    rn = float(np.linalg.norm(xt - x))
-    return x, phi, rn, max_iter, "no-convergence", f"no convergence in {max_iter} iterations"
+    res = solve_period_map(lambda x, _jac: flow(x, p)[:2], x0,
+                           NewtonOptions(tol=tol, max_iter=max_iter, max_step=max_step))
+    return res.x, res.jacobian, res.residual_norm, res.n_iterations, res.outcome, res.message
 
 
 def _settle(flow: Any, x0: np.ndarray, p: float, tol: float, max_iter: int,
@@ -304,7 +228,7 @@ def shoot(
     atol: float = 1e-13,
     samples: int = 401,
     max_step: float = math.inf,
-) -> PeriodicSolution:
+) -> PeriodicOrbit:
     """Periodic orbit of a generic forced system by shooting (plain SciPy path, eq. 1.6).
 
     Parameters
@@ -320,7 +244,8 @@ def shoot(
 
     Returns
     -------
-    PeriodicSolution
+    PeriodicOrbit
+        (:meth:`PeriodicOrbit.generic`: ``parameter``, ``t`` and ``trajectory`` are set.)
     """
     x0 = np.asarray(x0, dtype=float).ravel()
     flow = _ScipyFlow(system, x0.size, rtol, atol)
@@ -335,8 +260,10 @@ def shoot(
     t = traj = None
     if ok and samples:
         t, traj, _ = flow.trajectory(x, p, samples)
-    return PeriodicSolution(x, float(p), period, phi, mu, bool(ok and np.all(np.abs(mu) < 1)),
-                            rn, it, outcome, ok, msg, t, traj)
+    return PeriodicOrbit.generic(x, float(p), period, phi, mu,
+                                 stable=bool(ok and np.all(np.abs(mu) < 1)), residual_norm=rn,
+                                 n_iterations=it, outcome=outcome, message=msg, t=t,
+                                 trajectory=traj)
 
 
 @dataclass(frozen=True, eq=False)

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..device import DeviceError, check_number
+from ..numerics.orbit import PeriodicOrbit
 from .flow import (
     ShootingOptions,
     _options,
@@ -20,90 +21,17 @@ from .generic import (
     _Contact,
     _continue,
     _hermite_extremes,
-    _multiplier_pairs,
     _newton,
     _settle,
     floquet_multipliers,
 )
 
-
 # =============================================================================================
 # the gyroscope ROM: orbits
 # =============================================================================================
-@dataclass(frozen=True, eq=False)
-class Orbit:
-    """A periodic orbit of the gyroscope ROM at (σ, V_AC) with its Floquet multipliers.
-
-    Attributes
-    ----------
-    sigma_hz : detuning σ [Hz] from the effective drive frequency f_q.
-    vac_v : AC drive amplitude [V].
-    frequency_hz : forcing frequency f_q + σ [Hz].
-    period : forcing period T = 2π/Ω̂_e [nondimensional time].
-    state : x(0) = (q, p, q̇, ṗ) at forcing phase 0 (modal coordinates, nondimensional time).
-    center_state : (w_c, ẇ_c, v_c, v̇_c) at t̂ = 0 (gap fractions, nondimensional velocities).
-    multipliers : Floquet multipliers (eigenvalues of the monodromy matrix), by modulus.
-    monodromy : Φ(T).
-    stable : all |μ| < 1.
-    t : nondimensional time t̂ over one period (t = κ t̂).
-    drive, sense : w_c(t̂), v_c(t̂) [gap fraction].
-    drive_max, drive_min, sense_max, sense_min : extremes over the period [gap fraction].
-    outcome : "converged", "contact", "no-convergence" or "singular".
-    success, message, n_iterations, residual_norm : Newton diagnostics.
-    """
-
-    sigma_hz: float
-    vac_v: float
-    frequency_hz: float
-    period: float
-    state: np.ndarray
-    center_state: np.ndarray
-    multipliers: np.ndarray
-    monodromy: np.ndarray
-    stable: bool
-    t: np.ndarray
-    drive: np.ndarray
-    sense: np.ndarray
-    drive_max: float
-    drive_min: float
-    sense_max: float
-    sense_min: float
-    outcome: str
-    success: bool
-    message: str
-    n_iterations: int = 0
-    residual_norm: float = math.nan
-
-    @property
-    def drive_dynamic_amplitude(self) -> float:
-        """(max − min)/2 of w_c [gap fraction]."""
-        return 0.5 * (self.drive_max - self.drive_min)
-
-    @property
-    def sense_dynamic_amplitude(self) -> float:
-        """(max − min)/2 of v_c [gap fraction]."""
-        return 0.5 * (self.sense_max - self.sense_min)
-
-    @property
-    def multipliers_abs_max(self) -> float:
-        """Largest |μ|."""
-        return float(np.max(np.abs(self.multipliers))) if self.multipliers.size else math.nan
-
-    def to_dict(self) -> dict:
-        """JSON shape of one orbit of ``beamgyro orbit --json``."""
-        return {
-            "sigma_hz": self.sigma_hz, "vac_v": self.vac_v, "frequency_hz": self.frequency_hz,
-            "stable": bool(self.stable), "multipliers": _multiplier_pairs(self.multipliers),
-            "multipliers_abs_max": self.multipliers_abs_max,
-            "drive_max": self.drive_max, "drive_min": self.drive_min,
-            "sense_max": self.sense_max, "sense_min": self.sense_min,
-            "drive_dynamic_amplitude": self.drive_dynamic_amplitude,
-            "sense_dynamic_amplitude": self.sense_dynamic_amplitude,
-            "initial_center_state": self.center_state.tolist(),
-            "period": self.period, "t": self.t.tolist(), "drive": self.drive.tolist(),
-            "sense": self.sense.tolist(), "outcome": self.outcome, "success": self.success,
-            "message": self.message,
-        }
+Orbit = PeriodicOrbit
+"""Former name of the ROM's periodic-orbit result (now :class:`~beamgyro.numerics.orbit.
+PeriodicOrbit`, shared with attractor classification and noise)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -176,19 +104,27 @@ def _build_orbit(flow: _RomFlow, x: np.ndarray, p: float, phi: np.ndarray | None
     if phi is None:
         phi = np.full((n, n), np.nan)
     mu = floquet_multipliers(phi) if np.all(np.isfinite(phi)) else np.full(n, np.nan, complex)
-    t = drive = sense = np.empty(0)
+    t = np.empty(0)
+    body = np.empty((0, 4))
+    traj = None
     ext = (math.nan,) * 4
     if ok:
         try:
             t, traj, dtraj = flow.trajectory(x, p, samples)
             drive, sense = d.center(traj)
+            drive_dot, sense_dot = d.center(traj[:, d.n:])
             ddrive, dsense = d.center(dtraj)
+            body = np.column_stack([drive, drive_dot, sense, sense_dot])
             ext = (*_hermite_extremes(t, drive, ddrive), *_hermite_extremes(t, sense, dsense))
         except _Contact as exc:
             ok, outcome, message = False, "contact", str(exc)
-    return Orbit(float(sigma), float(vac), d.f_q + float(sigma), period, x.copy(), center, mu,
-                 phi, bool(ok and np.all(np.abs(mu) < 1.0)), t, drive, sense, ext[0], ext[1],
-                 ext[2], ext[3], outcome, ok, message, it, rn)
+    return PeriodicOrbit(
+        state=x.copy(), center_state=center, sigma_hz=float(sigma), vac_v=float(vac),
+        frequency_hz=d.f_q + float(sigma), period=period, multipliers=mu, monodromy=phi,
+        stable=bool(ok and np.all(np.abs(mu) < 1.0)), t=t, samples=body, drive_max=ext[0],
+        drive_min=ext[1], sense_max=ext[2], sense_min=ext[3], outcome=outcome, success=ok,
+        message=message, n_iterations=it, residual_norm=rn, source="shooting",
+        trajectory=traj)
 
 
 def _center_to_state(data: _RomData, center: np.ndarray, rom: Any) -> np.ndarray:

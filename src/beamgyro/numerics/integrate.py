@@ -1,0 +1,247 @@
+"""The one compiled Runge-Kutta integrator: DOP853 steps, adaptive and fixed-step drivers.
+
+One step routine (:func:`rk_step`, the 12-stage 8th-order Dormand-Prince method with the
+first-same-as-last derivative, coefficients in :mod:`beamgyro.numerics.tableau`) serves two
+drivers:
+
+* :func:`advance` — adaptive step-size control with Hairer's 5th/3rd-order error estimate
+  (E. Hairer, S. P. Nørsett, G. Wanner, *Solving ODEs I*, §II.10), the controller of
+  ``dop853.f`` / SciPy's ``DOP853`` (safety 0.9, factor limits 0.2-10, exponent −1/8); steps
+  are shortened to land exactly on the requested end time (sampling / Poincaré times), so no
+  dense output is needed. Time variable t̂ (:func:`beamgyro.numerics.packed.rhs`).
+* :func:`integrate_fixed` — fixed steps over one forcing period in the phase τ
+  (:func:`beamgyro.numerics.packed.phase_rhs`), optionally with the variational equations: a
+  fixed step keeps the period map smooth in the state and the parameters, which Newton and the
+  continuation's fold location need.
+
+The derivative is selected by ``kind`` (:data:`TIME`, :data:`PHASE`, :data:`PHASE_VARIATIONAL`):
+:func:`~beamgyro.numerics.packed.rhs` (state, t̂), :func:`~beamgyro.numerics.packed.phase_rhs`
+(state, τ) or :func:`~beamgyro.numerics.packed.phase_variational` (state + monodromy +
+parameter sensitivity, τ).
+
+Contact is an outcome (status codes of :mod:`beamgyro.numerics.status`): an adaptive step whose
+stages reach the electrode is retried with a quarter of the step; the trajectory stops with
+the contact code once within :data:`CONTACT_EPS` of the gap or when the step underflows next to
+it. The fixed-step driver stops at a step point whose w_c or v_c reaches the packed contact
+threshold.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .packed import P_THR, centre, phase_rhs, phase_variational, rhs
+from .status import DRIVE_CONTACT, MAX_STEPS, NONFINITE, OK, SENSE_CONTACT, UNDERFLOW
+from .tableau import E3, E5, N_STAGES, A, B, C
+
+__all__ = ["CONTACT_EPS", "PHASE", "PHASE_VARIATIONAL", "TIME", "advance", "deriv", "error_norm",
+           "integrate_fixed", "rk_step"]
+
+_FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
+SAFETY = 0.9
+MIN_FACTOR = 0.2
+MAX_FACTOR = 10.0
+ERROR_EXPONENT = -1.0 / 8.0
+CONTACT_EPS = 1e-6
+H_MIN = 1e-11
+
+
+TIME, PHASE, PHASE_VARIATIONAL = 0, 1, 2
+"""Derivative selectors: packed.rhs (t̂), packed.phase_rhs (τ), packed.phase_variational (τ)."""
+
+
+@njit(cache=True, fastmath=_FM)
+def deriv(kind, t, y, K, row, p):
+    """The derivative selected by ``kind`` into K[row]; returns its status code."""
+    if kind == TIME:
+        return rhs(t, y, K, row, p)
+    if kind == PHASE:
+        return phase_rhs(t, y, K, row, p)
+    return phase_variational(t, y, K, row, p)
+
+
+@njit(cache=True, fastmath=_FM)
+def rk_step(kind, t, y, h, K, ynew, ytmp, p):
+    """One DOP853 step of size h of y' = deriv(t, y) from (t, y) with K[0] = f(t, y).
+
+    ``kind`` selects the derivative (:func:`deriv`). Fills K[1..12] with the stages, ``ynew``
+    with the 8th-order solution and K[12] with f(t + h, ynew) (first-same-as-last). Returns OK
+    or the status of a failed stage.
+    """
+    m = y.shape[0]
+    for s in range(1, N_STAGES):
+        for i in range(m):
+            acc = 0.0
+            for j in range(s):
+                acc += A[s, j] * K[j, i]
+            ytmp[i] = y[i] + h * acc
+        flag = deriv(kind, t + C[s] * h, ytmp, K, s, p)
+        if flag != OK:
+            return flag
+    for i in range(m):
+        acc = 0.0
+        for j in range(N_STAGES):
+            acc += B[j] * K[j, i]
+        ynew[i] = y[i] + h * acc
+    return deriv(kind, t + h, ynew, K, N_STAGES, p)
+
+
+@njit(cache=True, fastmath=_FM)
+def error_norm(K, h, y, ynew, rtol, atol):
+    """Hairer's combined 5th/3rd-order error estimate of the last step (≤ 1: accept)."""
+    m = y.shape[0]
+    e5 = 0.0
+    e3 = 0.0
+    for i in range(m):
+        sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
+        a5 = 0.0
+        a3 = 0.0
+        for j in range(N_STAGES + 1):
+            a5 += E5[j] * K[j, i]
+            a3 += E3[j] * K[j, i]
+        e5 += (a5 / sc) ** 2
+        e3 += (a3 / sc) ** 2
+    if e5 == 0.0 and e3 == 0.0:
+        return 0.0
+    return abs(h) * e5 / np.sqrt((e5 + 0.01 * e3) * m)
+
+
+@njit(cache=True, fastmath=_FM)
+def advance(y, f, t, t_end, h_abs, rtol, atol, max_steps, p, K, ynew, ytmp):
+    """Integrate y' = rhs(t̂, y) in place from t to t_end with step-size control.
+
+    ``f`` (1, m) holds f(t, y) on entry and on exit (first-same-as-last); ``K`` (13, m),
+    ``ynew``, ``ytmp`` (m,) are scratch. Returns (status, t, h_abs, n_steps).
+    """
+    m = y.shape[0]
+    steps = 0
+    while t < t_end:
+        if steps >= max_steps:
+            return MAX_STEPS, t, h_abs, steps
+        remaining = t_end - t
+        h = h_abs if h_abs < remaining else remaining
+        clamped = h < h_abs
+        for i in range(m):
+            K[0, i] = f[0, i]
+        flag = rk_step(TIME, t, y, h, K, ynew, ytmp, p)
+        steps += 1
+        if flag != OK:
+            # a stage reached the electrode: retry with a shorter step
+            h_abs = 0.25 * h
+            if h_abs < H_MIN * max(1.0, abs(t)):
+                return flag, t, h_abs, steps
+            continue
+        err = error_norm(K, h, y, ynew, rtol, atol)
+        if err < 1.0:
+            factor = MAX_FACTOR if err == 0.0 else min(MAX_FACTOR, SAFETY * err**ERROR_EXPONENT)
+            h_new = h * factor
+            if clamped:
+                h_abs = max(h_abs, h_new)
+            else:
+                h_abs = h_new
+            t = t + h
+            for i in range(m):
+                y[i] = ynew[i]
+                f[0, i] = K[N_STAGES, i]
+            wc, vc = centre(y, p)
+            if wc >= 1.0 - CONTACT_EPS:
+                return DRIVE_CONTACT, t, h_abs, steps
+            if vc >= 1.0 - CONTACT_EPS:
+                return SENSE_CONTACT, t, h_abs, steps
+        else:
+            h_abs = h * max(MIN_FACTOR, SAFETY * err**ERROR_EXPONENT)
+            if h_abs < H_MIN * max(1.0, abs(t)):
+                wc, vc = centre(y, p)
+                if wc > 0.99:
+                    return DRIVE_CONTACT, t, h_abs, steps
+                if vc > 0.99:
+                    return SENSE_CONTACT, t, h_abs, steps
+                return UNDERFLOW, t, h_abs, steps
+    return OK, t, h_abs, steps
+
+
+@njit(cache=True, fastmath=_FM)
+def _fixed(kind, size, x0, p, n_steps, store):
+    nn = x0.shape[0]
+    y = np.zeros(size)
+    for i in range(nn):
+        y[i] = x0[i]
+    if size > nn:  # Φ(0) = I, S(0) = 0
+        for i in range(nn):
+            y[nn + i * nn + i] = 1.0
+    h = 2.0 * math.pi / n_steps
+    K = np.empty((N_STAGES + 1, size))
+    ynew = np.empty(size)
+    ytmp = np.empty(size)
+    if store:
+        traj = np.empty((n_steps + 1, nn))
+        dtraj = np.empty((n_steps + 1, nn))
+    else:
+        traj = np.empty((0, nn))
+        dtraj = np.empty((0, nn))
+    ext = np.empty(4)
+    ext[0] = -np.inf
+    ext[1] = np.inf
+    ext[2] = -np.inf
+    ext[3] = np.inf
+    threshold = p[P_THR]
+    flag = deriv(kind, 0.0, y, K, 0, p)
+    if flag != OK:
+        return y, flag, traj, dtraj, ext
+    for step in range(n_steps + 1):
+        wc, vc = centre(y, p)
+        if not (math.isfinite(wc) and math.isfinite(vc)):
+            return y, NONFINITE, traj, dtraj, ext
+        if wc >= threshold:
+            return y, DRIVE_CONTACT, traj, dtraj, ext
+        if vc >= threshold:
+            return y, SENSE_CONTACT, traj, dtraj, ext
+        ext[0] = max(ext[0], wc)
+        ext[1] = min(ext[1], wc)
+        ext[2] = max(ext[2], vc)
+        ext[3] = min(ext[3], vc)
+        if store:
+            for i in range(nn):
+                traj[step, i] = y[i]
+                dtraj[step, i] = K[0, i]
+        if step == n_steps:
+            break
+        flag = rk_step(kind, step * h, y, h, K, ynew, ytmp, p)
+        if flag != OK:
+            return y, flag, traj, dtraj, ext
+        for m in range(size):
+            y[m] = ynew[m]
+            K[0, m] = K[N_STAGES, m]
+    for m in range(size):
+        if not math.isfinite(y[m]):
+            return y, NONFINITE, traj, dtraj, ext
+    return y, OK, traj, dtraj, ext
+
+
+@njit(cache=True, fastmath=_FM)
+def integrate_fixed(x0, p, variational, n_steps, store):
+    """Integrate one forcing period τ ∈ [0, 2π] in ``n_steps`` fixed DOP853 steps.
+
+    Parameters
+    ----------
+    x0 : (2n,) state (s, ṡ) at τ = 0 (ṡ = ds/dt̂).
+    p : packed model (:func:`beamgyro.numerics.packed.pack`); its contact threshold applies at
+        the step points.
+    variational : also integrate Φ(τ), Φ(0) = I, and the sensitivity S = ∂x/∂p, S(0) = 0, to
+        the packed ``sensitivity`` parameter (Ω̂_e or V_AC).
+    store : keep the state and dx/dτ at every step point.
+
+    Returns
+    -------
+    y : augmented state at τ = 2π (x, Φ row-major, S), or at the step of failure.
+    status : a :mod:`beamgyro.numerics.status` code.
+    traj, dtraj : (n_steps + 1, 2n) states and dx/dτ at τ_k = 2πk/n_steps (empty unless store).
+    extremes : (max w_c, min w_c, max v_c, min v_c) over the step points.
+    """
+    nn = x0.shape[0]
+    if variational:
+        return _fixed(PHASE_VARIATIONAL, nn + nn * nn + nn, x0, p, n_steps, store)
+    return _fixed(PHASE, nn, x0, p, n_steps, store)
