@@ -28,6 +28,7 @@ from beamgyro.noise import (
     mtn_closed_form,
     nonlinear_mtn,
     ou_propagator,
+    periodic_orbit_noise,
     simulate_noise,
     thermal_energy,
 )
@@ -359,3 +360,188 @@ def test_cli_noise_json():
         data["allan"]["adev_deg_s"])
     r = CliRunner().invoke(app, ["noise", "--temperature", "-3", "--no-nonlinear"])
     assert r.exit_code == 2 and "temperature_k" in r.output
+
+
+def test_cli_noise_json_carries_both_arws_and_the_simulation_says_which_to_compare():
+    from typer.testing import CliRunner
+
+    from beamgyro.cli import app
+
+    _perturbation_or_skip()
+    r = CliRunner().invoke(app, ["noise", "--json", "--vac", "0.43", "--simulate",
+                                 "--duration", "0.3", "--seed", "1"])
+    assert r.exit_code == 0, r.output
+    data = json.loads(r.output)
+    rom = thesis_rom()
+    orb = periodic_orbit_noise(rom, vac_v=0.43)
+    assert data["arw_deg_per_sqrt_h"] == pytest.approx(
+        linear_mtn(rom, vac_v=0.43).arw_deg_per_sqrt_h, rel=1e-12)
+    assert data["arw_nonlinear_deg_per_sqrt_h"] == pytest.approx(orb.arw_deg_per_sqrt_h,
+                                                                 rel=1e-9)
+    assert data["arw_nonlinear_slow_flow_deg_per_sqrt_h"] == pytest.approx(
+        nonlinear_mtn(rom, vac_v=0.43).arw_deg_per_sqrt_h, rel=1e-9)
+    sim = data["simulation"]
+    assert sim["model"] == "nonlinear" and sim["analytic_model"] == "periodic orbit"
+    assert sim["arw_analytic_deg_per_sqrt_h"] == data["arw_nonlinear_deg_per_sqrt_h"]
+    assert sim["arw_linear_deg_per_sqrt_h"] == data["arw_deg_per_sqrt_h"]
+    assert isinstance(sim["analytic_within_ci"], bool)
+
+
+# -----------------------------------------------------------------------------------------
+# which analytic ARW the simulation realises (issue 10, item 7; docs/errata_noise.md)
+# -----------------------------------------------------------------------------------------
+def _q100() -> ReducedOrderModel:
+    return thesis_rom().with_operation(quality_factor_drive=100, quality_factor_sense=100)
+
+
+def test_periodic_orbit_noise_equals_the_linear_analysis_as_vac_goes_to_zero():
+    rom = thesis_rom()
+    lin = linear_mtn(rom, vac_v=0.003)
+    orb = periodic_orbit_noise(rom, vac_v=0.003)
+    assert orb.success and orb.stable, orb.message
+    assert orb.arw_deg_per_sqrt_h == pytest.approx(lin.arw_deg_per_sqrt_h, rel=1e-4)
+    assert orb.mtn_deg_s == pytest.approx(lin.mtn_deg_s, rel=1e-4)
+    assert orb.drive_amplitude == pytest.approx(lin.drive_amplitude, rel=1e-4)
+    assert orb.scale_factor_gap_per_deg_s == pytest.approx(
+        orb.scale_factor_linear_gap_per_deg_s, rel=1e-4)
+    # and the slow flow's ARW too (linear = nonlinear analytic in the small-V_AC limit)
+    _perturbation_or_skip()
+    nl = nonlinear_mtn(rom, vac_v=0.003)
+    assert nl.arw_deg_per_sqrt_h == pytest.approx(lin.arw_deg_per_sqrt_h, rel=2e-3)
+    # at the tabulated V_AC they differ: orbit and slow flow both above the linear value
+    big = periodic_orbit_noise(rom, vac_v=0.43)
+    assert big.ratio > 1.25
+
+
+def test_periodic_orbit_scale_factor_is_the_simulated_calibration_of_the_full_rom():
+    """Shooting + DOP853 first harmonic vs the split-step calibration run at 10 °/s."""
+    rom = thesis_rom()
+    sim = simulate_noise(rom, duration_s=0.05, seed=0, model="nonlinear", vac_v=0.43)
+    orb = periodic_orbit_noise(rom, vac_v=0.43)
+    assert sim.analytic_model == "periodic orbit"
+    assert sim.scale_factor_analytic_gap_per_deg_s == orb.scale_factor_gap_per_deg_s
+    assert sim.scale_factor_gap_per_deg_s == pytest.approx(orb.scale_factor_gap_per_deg_s,
+                                                           rel=2e-4)
+    assert sim.drive_amplitude == pytest.approx(orb.drive_amplitude, rel=2e-4)
+    # teeth: neither the linear nor the slow-flow drive amplitude is the full ROM's
+    _perturbation_or_skip()
+    nl = nonlinear_mtn(rom, vac_v=0.43)
+    assert abs(nl.drive_amplitude / sim.drive_amplitude - 1) > 0.02
+    assert abs(sim.drive_amplitude_linear / sim.drive_amplitude - 1) > 0.2
+    # the scale factor is the first harmonic of the drive velocity (the sense is linear)
+    assert orb.scale_factor_gap_per_deg_s / orb.scale_factor_linear_gap_per_deg_s == \
+        pytest.approx(orb.drive_amplitude / orb.drive_amplitude_linear, rel=1e-6)
+
+
+def test_nonlinear_simulation_arw_agrees_with_the_periodic_orbit_analysis_within_its_ci():
+    """Full ROM at 1.27 × the linear ARW: the CI holds the orbit value, not the others."""
+    rom = _q100()
+    sim = simulate_noise(rom, duration_s=16.0, seed=7, model="nonlinear", vac_v=3.0,
+                         steps_per_period=16)
+    assert sim.success, sim.message
+    lo, hi = sim.allan.ci
+    assert hi / lo < 1.3
+    assert sim.analytic_within_ci
+    assert sim.arw_analytic_deg_per_sqrt_h == sim.arw_nonlinear_deg_per_sqrt_h
+    assert not lo <= sim.arw_linear_deg_per_sqrt_h <= hi
+    _perturbation_or_skip()
+    slow = nonlinear_mtn(rom, vac_v=3.0).arw_deg_per_sqrt_h
+    assert not lo <= slow <= hi
+
+
+def test_linear_and_nonlinear_simulations_agree_with_both_analytic_values_at_small_vac():
+    rom = _q100()
+    for model in ("linear", "nonlinear"):
+        sim = simulate_noise(rom, duration_s=8.0, seed=21, model=model, vac_v=0.3,
+                             steps_per_period=16)
+        assert sim.success, sim.message
+        lo, hi = sim.allan.ci
+        assert sim.analytic_model == ("linear" if model == "linear" else "periodic orbit")
+        assert lo <= sim.arw_linear_deg_per_sqrt_h <= hi
+        assert lo <= sim.arw_nonlinear_deg_per_sqrt_h <= hi
+        assert sim.arw_nonlinear_deg_per_sqrt_h == pytest.approx(
+            sim.arw_linear_deg_per_sqrt_h, rel=5e-3)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("vac", [0.43, 0.15])
+def test_thesis_point_simulations_agree_with_the_analytic_value_of_their_model(vac):
+    """Q = 400 (Table 6.1), 40 s records of both models."""
+    rom = thesis_rom()
+    for model in ("linear", "nonlinear"):
+        sim = simulate_noise(rom, duration_s=40.0, seed=1, model=model, vac_v=vac)
+        assert sim.success, sim.message
+        assert sim.analytic_within_ci, (model, sim.arw_deg_per_sqrt_h, sim.allan.ci,
+                                        sim.arw_analytic_deg_per_sqrt_h)
+        lo, hi = sim.allan.ci
+        if vac == 0.43:   # the other model's value is outside the interval
+            other = (sim.arw_nonlinear_deg_per_sqrt_h if model == "linear"
+                     else sim.arw_linear_deg_per_sqrt_h)
+            assert not lo <= other <= hi
+
+
+# -----------------------------------------------------------------------------------------
+# labelled results (xarray, netCDF round trip)
+# -----------------------------------------------------------------------------------------
+def _roundtrip(ds, tmp_path, name):
+    xr = pytest.importorskip("xarray")
+    pytest.importorskip("netCDF4")
+    path = tmp_path / f"{name}.nc"
+    ds.to_netcdf(path, engine="netcdf4")
+    with xr.open_dataset(path, engine="netcdf4") as back:
+        back.load()
+    for k, v in ds.data_vars.items():
+        assert "units" in v.attrs, k
+        assert back[k].attrs["units"] == v.attrs["units"]
+        np.testing.assert_allclose(back[k].values, v.values, rtol=0, atol=0)
+    for k, v in ds.attrs.items():
+        assert isinstance(v, str | int | float), (k, v)
+        assert back.attrs[k] == v
+    return back
+
+
+def test_noise_results_to_xarray_round_trip_through_netcdf(tmp_path):
+    from beamgyro.noise import mtn_vs_vac, noise_summary
+
+    rom = _q100()
+    lin = linear_mtn(rom, vac_v=0.3)
+    ds = _roundtrip(lin.to_xarray(), tmp_path, "linear")
+    assert float(ds["mtn_deg_s"]) == lin.mtn_deg_s
+    assert ds["mtn_deg_s"].attrs["units"] == "deg/s"
+    assert ds["arw_deg_per_sqrt_h"].attrs["units"] == "deg/sqrt(h)"
+    assert ds["bandwidth_hz"].attrs["units"] == "Hz"
+    assert ds.attrs["success"] == 1 and ds.attrs["message"] == "ok"
+    orb = periodic_orbit_noise(rom, vac_v=0.3)
+    ds = _roundtrip(orb.to_xarray(), tmp_path, "orbit")
+    assert float(ds["arw_deg_per_sqrt_h"]) == orb.arw_deg_per_sqrt_h
+    assert ds["scale_factor_gap_per_deg_s"].attrs["units"] == "1/(deg/s)"
+    _perturbation_or_skip()
+    nl = nonlinear_mtn(rom, vac_v=0.3)
+    ds = _roundtrip(nl.to_xarray(), tmp_path, "nonlinear")
+    assert float(ds["ratio"]) == nl.ratio and ds["ratio"].attrs["units"] == "1"
+    summ = noise_summary(rom, vac_v=0.3)
+    assert summ.to_dict() == dict(summ)
+    ds = _roundtrip(summ.to_xarray(), tmp_path, "summary")
+    assert float(ds["arw_nonlinear_deg_per_sqrt_h"]) == summ["arw_nonlinear_deg_per_sqrt_h"]
+    assert ds["vac_single_valued_max_v"].attrs["units"] == "V"
+    curve = mtn_vs_vac(rom, [0.2, 0.3, 0.4])
+    ds = _roundtrip(curve.to_xarray(), tmp_path, "curve")
+    np.testing.assert_array_equal(ds["vac"].values, [0.2, 0.3, 0.4])
+    assert ds["vac"].attrs["units"] == "V"
+    np.testing.assert_array_equal(ds["nonlinear_deg_s"].values, curve.nonlinear_deg_s)
+    sim = simulate_noise(rom, duration_s=0.3, seed=2, model="linear", vac_v=0.3)
+    ds = _roundtrip(sim.to_xarray(), tmp_path, "simulation")
+    np.testing.assert_array_equal(ds["rate_deg_s"].values, sim.rate_deg_s)
+    np.testing.assert_array_equal(ds["time"].values, sim.time_s)
+    assert ds["time"].attrs["units"] == "s" and ds["rate_deg_s"].attrs["units"] == "deg/s"
+    assert ds["allan_adev_deg_s"].dims == ("tau",)
+    assert float(ds["arw_analytic_deg_per_sqrt_h"]) == sim.arw_analytic_deg_per_sqrt_h
+    assert ds.attrs["analytic_model"] == "linear"
+    assert "seed" in ds and int(ds["seed"]) == 2
+    ds = _roundtrip(sim.allan.to_xarray(), tmp_path, "allan")
+    np.testing.assert_array_equal(ds["adev_deg_s"].values, sim.allan.adev_deg_s)
+    assert float(ds["ci_low_deg_per_sqrt_h"]) == sim.allan.ci[0]
+    # None is omitted, NaN survives as a float variable
+    none_sim = simulate_noise(rom, duration_s=0.05, seed=None, model="linear", vac_v=0.3)
+    ds = _roundtrip(none_sim.to_xarray(), tmp_path, "seedless")
+    assert "seed" not in ds and "seed" not in ds.attrs

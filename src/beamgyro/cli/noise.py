@@ -87,6 +87,10 @@ def noise_cmd(
                 "model", "duration_s", "seed", "steps_per_period", "sample_rate_hz",
                 "scale_factor_gap_per_deg_s", "scale_factor_analytic_gap_per_deg_s",
                 "drive_amplitude", "drive_amplitude_analytic", "arw_expected_deg_per_sqrt_h",
+                "arw_analytic_deg_per_sqrt_h", "analytic_model", "analytic_within_ci",
+                "arw_linear_deg_per_sqrt_h", "arw_nonlinear_deg_per_sqrt_h",
+                "scale_factor_linear_gap_per_deg_s", "scale_factor_nonlinear_gap_per_deg_s",
+                "drive_amplitude_linear", "drive_amplitude_nonlinear", "analytic_message",
                 "outcome", "success",
                 "message", "wall_s", "speed")} | {
                 "ci_level": sd["allan"]["ci_level"], "tau_arw_s": sd["allan"]["tau_arw_s"],

@@ -62,10 +62,16 @@ from .linear import (
     sense_bandwidth_hz,
     thermal_energy,
 )
-from .nonlinear import NonlinearNoiseResult, nonlinear_mtn, single_valued_vac_max
+from .nonlinear import (
+    NonlinearNoiseResult,
+    OrbitNoiseResult,
+    nonlinear_mtn,
+    periodic_orbit_noise,
+    single_valued_vac_max,
+)
 from .propagator import ou_propagator
 from .stochastic import NoiseSimulationResult, simulate_noise
-from .summary import MTNCurve, mtn_vs_vac, noise_summary
+from .summary import MTNCurve, NoiseSummary, mtn_vs_vac, noise_summary
 
 __all__ = [
     "BOLTZMANN",
@@ -75,7 +81,9 @@ __all__ = [
     "LinearNoiseResult",
     "MTNCurve",
     "NoiseSimulationResult",
+    "NoiseSummary",
     "NonlinearNoiseResult",
+    "OrbitNoiseResult",
     "allan_analysis",
     "linear_mtn",
     "mtn_closed_form",
@@ -83,6 +91,7 @@ __all__ = [
     "noise_summary",
     "nonlinear_mtn",
     "ou_propagator",
+    "periodic_orbit_noise",
     "sense_bandwidth_hz",
     "simulate_noise",
     "single_valued_vac_max",

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .labels import to_dataset
 from .linear import (
     _jsonable,
 )
@@ -48,6 +49,14 @@ class AllanResult:
                           "arw_deg_per_sqrt_h": self.arw_deg_per_sqrt_h, "ci": list(self.ci),
                           "ci_level": self.ci_level, "tau_arw_s": self.tau_arw_s,
                           "edf": self.edf, "success": self.success, "message": self.message})
+
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset: σ(τ) along ``tau`` [s], the ARW and its interval (ci_low/high)."""
+        fields = self.__dict__ | {"ci_low_deg_per_sqrt_h": float(self.ci[0]),
+                                  "ci_high_deg_per_sqrt_h": float(self.ci[1])}
+        return to_dataset(fields, dims={"adev_deg_s": "tau", "adev_err_deg_s": "tau"},
+                          coords={"tau": "tau_s"}, skip=("ci",),
+                          title="overlapping Allan deviation and angle random walk")
 
 
 def _envelope_shape(tau: float, tau_c: float) -> float:

@@ -10,6 +10,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..device import DeviceError, check_number
+from .labels import to_dataset
 
 BOLTZMANN = 1.38e-23
 """Boltzmann constant [J/K] as printed in eq. 1.1 (CODATA: 1.380649e-23)."""
@@ -251,6 +252,10 @@ class LinearNoiseResult:
     def to_dict(self) -> dict:
         """JSON-ready dictionary."""
         return _jsonable(self.__dict__.copy())
+
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset (units in each variable's ``attrs["units"]``, netCDF-safe)."""
+        return to_dataset(self.__dict__, title="linear MTN (thesis eqs. 6.10-6.18)")
 
 
 def _excitation(rom: Any, sigma_hz: float) -> tuple[float, float]:

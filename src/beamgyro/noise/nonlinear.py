@@ -10,11 +10,14 @@ from typing import Any
 import numpy as np
 
 from ..device import check_number
+from .labels import to_dataset
 from .linear import (
     _DEG,
     BOLTZMANN,
     DEFAULT_TEMPERATURE_K,
+    LinearGyroscope,
     LinearNoiseResult,
+    _excitation,
     _jsonable,
     _rom_at_rate,
     linear_mtn,
@@ -47,6 +50,11 @@ class NonlinearNoiseResult:
     drive_amplitude_linear : the linear drive amplitude [gap].
     stable : stability of the signal steady state (slow-flow Jacobian).
     n_drive_states : number of drive steady states at (σ, V_AC) (> 1: multi-valued).
+    arw_deg_per_sqrt_h : the angle random walk this MTNΩ implies, linear ARW × ``ratio``
+        (the sense is linear, so MTNΩ = ρ √(BW/2) holds here too). The slow flow is the
+        third-order multiple-scales approximation of the drive: at V_AC near the onset of
+        multi-valuedness its drive amplitude is a few % below the full ROM's, and this ARW a
+        few % above the full ROM's (:func:`periodic_orbit_noise`, docs/errata_noise.md).
     """
 
     vac_v: float
@@ -62,10 +70,15 @@ class NonlinearNoiseResult:
     n_drive_states: int
     success: bool
     message: str
+    arw_deg_per_sqrt_h: float = math.nan
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary."""
         return _jsonable(self.__dict__.copy())
+
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset (units in each variable's ``attrs["units"]``, netCDF-safe)."""
+        return to_dataset(self.__dict__, title="nonlinear MTN (slow flow, thesis §6.3-6.4)")
 
 
 def _nan_nonlinear(vac: float, sigma: float, lin: LinearNoiseResult | None, message: str
@@ -168,7 +181,8 @@ def nonlinear_mtn(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0
         linear_mtn_deg_s=lin.mtn_deg_s, ratio=mtn / lin.mtn_deg_s,
         noise_sense_amplitude=a_noise * chi1, drive_amplitude=abs(xq) * float(r0.gamma[0]),
         drive_amplitude_linear=lin.drive_amplitude, stable=bool(pick.stable),
-        n_drive_states=len(states), success=True, message=msg)
+        n_drive_states=len(states), success=True, message=msg,
+        arw_deg_per_sqrt_h=lin.arw_deg_per_sqrt_h * mtn / lin.mtn_deg_s)
 
 
 def _slow_flows(pert: Any, rom: Any, vac: float, form: str) -> tuple[Any, Any, float]:
@@ -192,3 +206,153 @@ def single_valued_vac_max(rom: Any, **options: Any) -> tuple[float, str]:
     return float(res), "ok"
 
 
+
+
+# =============================================================================================
+# small-noise analysis of the full nonlinear ROM: linearisation about its periodic orbit
+# =============================================================================================
+@dataclass(frozen=True)
+class OrbitNoiseResult:
+    """Noise-equivalent rate and ARW of the full ROM, linearised about its periodic orbit.
+
+    The analytic value of what ``simulate_noise(model="nonlinear")`` simulates (small noise):
+    the drive runs on the periodic orbit of the full ROM at zero rate (shooting), the sense
+    axis is linear (its electrostatic force depends on v_c only, and v_c stays ~1e-4 gap), so
+    the output noise is the linear one and the scale factor is the Coriolis response to the
+    *first harmonic* of the orbit's drive velocity (the higher harmonics fall outside the
+    demodulation band). Hence ARW = ARW_linear × |signal_linear| / |signal_orbit|.
+
+    Attributes
+    ----------
+    vac_v, sigma_hz, excitation_hz : AC amplitude [V], detuning from f_q [Hz], Ω_e/2π [Hz].
+    drive_amplitude : first harmonic |w_c| on the orbit [gap]; ``drive_amplitude_linear`` the
+        linear one (eq. 6.13).
+    drive_phase_rad : lag of the first harmonic of w_c behind the AC force [rad].
+    scale_factor_gap_per_deg_s : sense amplitude |v_c| per °/s (dΩ at Ω = 0);
+        ``scale_factor_linear_gap_per_deg_s`` the linear analysis'.
+    rate_noise_density_deg_s_per_sqrt_hz : ρ, one-sided, demodulated [°/s/√Hz].
+    arw_deg_per_sqrt_h : 60 ρ/√2; ``arw_linear_deg_per_sqrt_h`` the linear analysis'.
+    mtn_deg_s, mtn_thesis_deg_s : MTNΩ in BW (eq. 6.15 definition) [°/s], physical / thesis
+        convention.
+    ratio : arw / arw_linear.
+    stable : the orbit is stable (Floquet multipliers); ``outcome`` of the shooting.
+    """
+
+    vac_v: float
+    sigma_hz: float
+    excitation_hz: float
+    temperature_k: float
+    bandwidth_hz: float
+    drive_amplitude: float
+    drive_amplitude_linear: float
+    drive_phase_rad: float
+    scale_factor_gap_per_deg_s: float
+    scale_factor_linear_gap_per_deg_s: float
+    rate_noise_density_deg_s_per_sqrt_hz: float
+    arw_deg_per_sqrt_h: float
+    arw_linear_deg_per_sqrt_h: float
+    mtn_deg_s: float
+    mtn_thesis_deg_s: float
+    ratio: float
+    stable: bool
+    outcome: str
+    success: bool
+    message: str
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        return _jsonable(self.__dict__.copy())
+
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset (units in each variable's ``attrs["units"]``, netCDF-safe)."""
+        return to_dataset(self.__dict__, title="MTN of the full ROM about its periodic orbit")
+
+
+def _signal_scale(lg: LinearGyroscope) -> float:
+    """Sense amplitude per °/s of a unit complex signal per unit Ω̂ (gap per °/s)."""
+    return _DEG * lg.time_unit_s
+
+
+def periodic_orbit_noise(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0,
+                         temperature_k: float = DEFAULT_TEMPERATURE_K,
+                         bandwidth_hz: float | None = None, boltzmann: float = BOLTZMANN,
+                         samples: int = 256) -> OrbitNoiseResult:
+    """Small-noise MTNΩ / ARW of the full nonlinear ROM about its periodic orbit at Ω = 0.
+
+    1. Periodic orbit of the full ROM at (σ, V_AC), zero rate (:func:`beamgyro.shooting.
+       periodic_orbit`); one period re-integrated with DOP853 on ``rom.rhs`` and sampled at
+       ``samples`` uniform phases; first harmonic X_d of the drive coordinates,
+       s_d(t) ≈ Re(X_d e^{iΩ_e t}).
+    2. Scale factor dv_c/dΩ at Ω = 0: the Coriolis force −iΩ_e G_sd X_d through the (linear)
+       sense receptance, read out as χ·p (the same formula as :class:`LinearGyroscope` with
+       the linear drive response replaced by the orbit's first harmonic).
+    3. Output noise: the linear one (:meth:`LinearGyroscope.output_noise_psd`; the sense is
+       linear at thermal amplitudes and nothing couples the drive motion into the sense
+       stiffness at Ω = 0).
+
+    Works for any number of modes; NaN fields with a message when no orbit is found (V_AC = 0,
+    contact, no convergence).
+    """
+    from scipy.integrate import solve_ivp
+
+    from ..device import DeviceError
+
+    sigma_hz = check_number("sigma_hz", sigma_hz)
+    vac = rom.drive_ac if vac_v is None else check_number("vac_v", vac_v, nonnegative=True)
+    r0 = _rom_at_rate(rom, 0.0)
+    lin = linear_mtn(r0, vac_v=vac, sigma_hz=sigma_hz, temperature_k=temperature_k,
+                     bandwidth_hz=bandwidth_hz, boltzmann=boltzmann)
+    lg = LinearGyroscope.from_rom(r0, vac, lin.temperature_k, boltzmann)
+    fe, om = _excitation(r0, sigma_hz)
+    sig_lin = abs(lg.signal_per_rate(om))
+    nan = math.nan
+
+    def failed(outcome: str, message: str) -> OrbitNoiseResult:
+        return OrbitNoiseResult(vac, sigma_hz, fe, lin.temperature_k, lin.bandwidth_hz, nan,
+                                lin.drive_amplitude, nan, nan, sig_lin * _signal_scale(lg),
+                                nan, nan, lin.arw_deg_per_sqrt_h, nan, nan, nan, False,
+                                outcome, False, message)
+
+    if vac == 0.0 or r0.drive_dc == 0.0:
+        return failed("no-drive", "no drive motion (V_AC = 0 or V_DC = 0)")
+    try:
+        from ..shooting import periodic_orbit
+
+        orb = periodic_orbit(r0, sigma_hz, vac)
+    except DeviceError as exc:
+        return failed("error", f"periodic orbit: {exc}")
+    if not orb.success:
+        return failed(orb.outcome, f"periodic orbit: {orb.message}")
+    n, nd = r0.n_dof, r0.n_drive
+    period = 2.0 * math.pi / om
+    t = np.arange(samples) * period / samples
+    rv = r0 if r0.drive_ac == vac else r0.with_operation(check=False, drive_ac=vac)
+    sol = solve_ivp(lambda tt, z: rv.rhs(tt, z, om), (0.0, period),
+                    np.asarray(orb.state, float), method="DOP853", rtol=1e-11, atol=1e-14,
+                    t_eval=t)
+    if not sol.success:
+        return failed("error", f"re-integration of the orbit failed: {sol.message}")
+    xd = 2.0 * (sol.y[:nd] * np.exp(-1j * om * t)).mean(axis=1)
+    s = slice(nd, n)
+    force = -1j * om * (lg.gyroscopic[s, :nd] @ xd)
+    sig = abs(complex(lg.readout @ (lg.sense_transfer(om) @ force)))
+    if sig == 0.0:
+        return failed(orb.outcome, "no Coriolis signal on the orbit")
+    tu = lg.time_unit_s
+    s_v = lg.output_noise_psd(om)
+    rho = math.sqrt(2.0 * s_v) / sig / tu / _DEG
+    bw = lin.bandwidth_hz
+    mtn = math.sqrt(s_v * bw) / sig / tu / _DEG
+    mtn_th = math.sqrt(lg.output_noise_psd(om, "thesis") * bw) / sig / tu / _DEG
+    wc = complex(lg.drive_readout @ xd)
+    arw = 60.0 * rho / math.sqrt(2.0)
+    msg = "ok" if orb.stable else "the periodic orbit is unstable (Floquet multipliers)"
+    return OrbitNoiseResult(
+        vac_v=vac, sigma_hz=sigma_hz, excitation_hz=fe, temperature_k=lin.temperature_k,
+        bandwidth_hz=bw, drive_amplitude=abs(wc), drive_amplitude_linear=lin.drive_amplitude,
+        drive_phase_rad=float(-np.angle(wc)), scale_factor_gap_per_deg_s=sig * _signal_scale(lg),
+        scale_factor_linear_gap_per_deg_s=sig_lin * _signal_scale(lg),
+        rate_noise_density_deg_s_per_sqrt_hz=rho, arw_deg_per_sqrt_h=arw,
+        arw_linear_deg_per_sqrt_h=lin.arw_deg_per_sqrt_h, mtn_deg_s=mtn, mtn_thesis_deg_s=mtn_th,
+        ratio=arw / lin.arw_deg_per_sqrt_h, stable=bool(orb.stable), outcome=orb.outcome,
+        success=True, message=msg)

@@ -16,6 +16,7 @@ from .allan import (
     AllanResult,
     allan_analysis,
 )
+from .labels import to_dataset
 from .linear import (
     _DEG,
     BOLTZMANN,
@@ -28,6 +29,7 @@ from .linear import (
     linear_mtn,
     thermal_energy,
 )
+from .nonlinear import OrbitNoiseResult, periodic_orbit_noise
 from .propagator import (
     _Stepper,
     _stepper,
@@ -47,15 +49,25 @@ class NoiseSimulationResult:
     time_s, rate_deg_s : rate output record (zero input rate, thermal noise only).
     sense_power : mean v_c² per block [gap²] (equipartition checks).
     scale_factor_gap_per_deg_s : |sense amplitude| per °/s from the noise-free calibration.
-    scale_factor_analytic_gap_per_deg_s : the same from the linear analysis.
+    scale_factor_analytic_gap_per_deg_s : the same from the analysis of the model simulated
+        (``analytic_model``).
     demodulation_phase_rad : phase of the Coriolis response relative to cos Ω_e t.
-    drive_amplitude, drive_amplitude_analytic : simulated / linear |w_c| [gap].
+    drive_amplitude, drive_amplitude_analytic : simulated / analytic (model simulated) first
+        harmonic |w_c| [gap].
     allan : AllanResult (ARW with its confidence interval).
-    arw_analytic_deg_per_sqrt_h : linear analytic ARW (physical convention).
-    arw_expected_deg_per_sqrt_h : the analytic ARW rescaled to the simulated drive amplitude
-        (the noise-equivalent rate is ∝ 1/drive amplitude); equals the analytic one on the
-        linear path, the nonlinear prediction on the full ROM.
-    rate_noise_density_analytic : ρ [°/s/√Hz].
+    arw_analytic_deg_per_sqrt_h : analytic ARW of the model simulated (physical convention),
+        the value to compare the simulated ARW with: ``model="linear"``: the linear analysis
+        (linearisation about the static equilibrium); ``model="nonlinear"``: the full ROM
+        linearised about its periodic orbit (:func:`periodic_orbit_noise`).
+    arw_expected_deg_per_sqrt_h : the linear analytic ARW rescaled to the simulated drive
+        amplitude (the noise-equivalent rate is ∝ 1/drive amplitude), a cross-check.
+    rate_noise_density_analytic : ρ [°/s/√Hz] of the model simulated.
+    analytic_model : which analysis ``*_analytic*`` is ("linear" or "periodic orbit").
+    arw_linear_deg_per_sqrt_h, arw_nonlinear_deg_per_sqrt_h : both analytic ARWs (linear
+        analysis; full ROM about its periodic orbit, NaN where no orbit); likewise
+        ``scale_factor_{linear,nonlinear}_gap_per_deg_s`` and
+        ``drive_amplitude_{linear,nonlinear}``.
+    analytic_message : "ok" or why the periodic-orbit analysis has no value.
     sense_time_constant_s : τ_c = 2 m_p/c_p.
     outcome : "ok", "contact" (pull-in during the run), "nonfinite" or "interrupted".
     wall_s, speed : wall-clock seconds and simulated seconds per wall-clock second.
@@ -87,18 +99,49 @@ class NoiseSimulationResult:
     message: str
     wall_s: float
     speed: float
+    analytic_model: str = "linear"
+    arw_linear_deg_per_sqrt_h: float = math.nan
+    arw_nonlinear_deg_per_sqrt_h: float = math.nan
+    scale_factor_linear_gap_per_deg_s: float = math.nan
+    scale_factor_nonlinear_gap_per_deg_s: float = math.nan
+    drive_amplitude_linear: float = math.nan
+    drive_amplitude_nonlinear: float = math.nan
+    analytic_message: str = "ok"
 
     @property
     def arw_deg_per_sqrt_h(self) -> float:
         """Simulated angle random walk [°/√h]."""
         return self.allan.arw_deg_per_sqrt_h
 
+    @property
+    def analytic_within_ci(self) -> bool:
+        """The analytic ARW of the model simulated lies inside the simulated ARW's interval."""
+        lo, hi = self.allan.ci
+        return bool(lo <= self.arw_analytic_deg_per_sqrt_h <= hi)
+
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset: the rate record along ``time`` [s], the Allan deviation along
+        ``tau`` [s], the scalars with units (netCDF-safe attributes)."""
+        import xarray as xr
+
+        fields = {k: v for k, v in self.__dict__.items() if k != "allan"}
+        fields |= {"simulated_arw_deg_per_sqrt_h": self.allan.arw_deg_per_sqrt_h,
+                   "analytic_within_ci": self.analytic_within_ci}
+        ds = to_dataset(fields, dims={"rate_deg_s": "time", "sense_power": "time"},
+                        coords={"time": "time_s"},
+                        title=f"stochastic noise simulation ({self.model} model)")
+        al = self.allan.to_xarray()
+        al = al.rename({k: f"allan_{k}" for k in al.data_vars})
+        ds = xr.merge([ds, al], combine_attrs="override")
+        ds.attrs["allan_message"] = self.allan.message
+        return ds
+
     def to_dict(self, series: bool = False) -> dict:
         """JSON-ready dictionary (the rate record only with ``series=True``)."""
         out = {k: v for k, v in self.__dict__.items()
                if k not in ("time_s", "rate_deg_s", "sense_power", "allan")}
         out |= {"simulated_arw_deg_per_sqrt_h": self.allan.arw_deg_per_sqrt_h,
-                "ci": list(self.allan.ci),
+                "ci": list(self.allan.ci), "analytic_within_ci": self.analytic_within_ci,
                 "allan": {"tau_s": self.allan.tau_s, "adev_deg_s": self.allan.adev_deg_s,
                           "adev_err_deg_s": self.allan.adev_err_deg_s,
                           "tau_arw_s": self.allan.tau_arw_s, "edf": self.allan.edf,
@@ -262,6 +305,8 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
         _check_kernel_force(st_noise, r0, vac)
     lin = linear_mtn(r0, vac_v=vac, sigma_hz=sigma_hz, temperature_k=temperature_k,
                      boltzmann=boltzmann)
+    orb = periodic_orbit_noise(r0, vac_v=vac, sigma_hz=sigma_hz, temperature_k=temperature_k,
+                               boltzmann=boltzmann)
     tau_c = lin.sense_time_constant_s
     tau_slow = max(2.0 * r0.mass[i, i] / r0.damping[i, i] for i in range(r0.n_dof)) * kappa
     burn = int(math.ceil(10.0 * tau_slow * fs)) if nonlinear else 0
@@ -275,7 +320,7 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
     out_c, got_c, ok_c = cal.run(xc, n_cal, None)
     if not ok_c or got_c <= burn:
         return _failed_sim(model, duration_s, seed, npp, fs, fe, vac, temperature_k, lin,
-                           cal.status, f"calibration run ended: {cal.status}", t_wall)
+                           cal.status, f"calibration run ended: {cal.status}", t_wall, orb)
     iq = out_c[burn:, :2].mean(axis=0) / cal_deg
     wq = out_c[burn:, 3:5].mean(axis=0)
     sf = float(np.hypot(*iq))
@@ -292,7 +337,7 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
         _, got_b, ok_b = run.run(x, burn, rng, progress, 0, total)
         if not ok_b:
             return _failed_sim(model, duration_s, seed, npp, fs, fe, vac, temperature_k, lin,
-                               run.status, f"burn-in ended: {run.status}", t_wall)
+                               run.status, f"burn-in ended: {run.status}", t_wall, orb)
     out, got, _ = run.run(x, n_blocks, rng, progress, burn, total)
     outcome = run.status
     if outcome != "ok":
@@ -311,32 +356,55 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
         messages.append(allan.message)
     sf_lin = abs(st_cal.signal) / (cal_deg * _DEG * kappa) * _DEG * kappa  # per °/s
     wall = time.perf_counter() - t_wall
+    if nonlinear:
+        an = ("periodic orbit", orb.arw_deg_per_sqrt_h, orb.scale_factor_gap_per_deg_s,
+              orb.drive_amplitude, orb.rate_noise_density_deg_s_per_sqrt_hz)
+    else:
+        an = ("linear", lin.arw_deg_per_sqrt_h, sf_lin, lin.drive_amplitude,
+              lin.rate_noise_density_deg_s_per_sqrt_hz)
     return NoiseSimulationResult(
         model=model, duration_s=got / fs, seed=seed, steps_per_period=npp, sample_rate_hz=fs,
         excitation_hz=fe, vac_v=vac, temperature_k=temperature_k, time_s=t, rate_deg_s=rate,
         sense_power=out[:, 2].copy(), scale_factor_gap_per_deg_s=sf,
-        scale_factor_analytic_gap_per_deg_s=sf_lin, demodulation_phase_rad=phase,
-        drive_amplitude=float(np.hypot(*wq)), drive_amplitude_analytic=lin.drive_amplitude,
-        allan=allan, arw_analytic_deg_per_sqrt_h=lin.arw_deg_per_sqrt_h,
+        scale_factor_analytic_gap_per_deg_s=an[2], demodulation_phase_rad=phase,
+        drive_amplitude=float(np.hypot(*wq)), drive_amplitude_analytic=an[3],
+        allan=allan, arw_analytic_deg_per_sqrt_h=an[1],
         arw_expected_deg_per_sqrt_h=lin.arw_deg_per_sqrt_h * lin.drive_amplitude
         / float(np.hypot(*wq)) if np.hypot(*wq) > 0 else math.inf,
-        rate_noise_density_analytic=lin.rate_noise_density_deg_s_per_sqrt_hz,
+        rate_noise_density_analytic=an[4],
         sense_time_constant_s=tau_c, outcome=outcome,
         success=outcome == "ok" and allan.success,
-        message="; ".join(messages) or "ok", wall_s=wall, speed=(got / fs) / wall)
+        message="; ".join(messages) or "ok", wall_s=wall, speed=(got / fs) / wall,
+        **_analytic_fields(an[0], lin, sf_lin, orb))
+
+
+def _analytic_fields(model: str, lin: LinearNoiseResult, sf_lin: float,
+                     orb: OrbitNoiseResult) -> dict[str, Any]:
+    return {"analytic_model": model, "arw_linear_deg_per_sqrt_h": lin.arw_deg_per_sqrt_h,
+            "arw_nonlinear_deg_per_sqrt_h": orb.arw_deg_per_sqrt_h,
+            "scale_factor_linear_gap_per_deg_s": sf_lin,
+            "scale_factor_nonlinear_gap_per_deg_s": orb.scale_factor_gap_per_deg_s,
+            "drive_amplitude_linear": lin.drive_amplitude,
+            "drive_amplitude_nonlinear": orb.drive_amplitude,
+            "analytic_message": orb.message}
 
 
 def _failed_sim(model: str, duration_s: float, seed: int | None, npp: int, fs: float, fe: float,
                 vac: float, temperature_k: float, lin: LinearNoiseResult, outcome: str,
-                message: str, t_wall: float) -> NoiseSimulationResult:
+                message: str, t_wall: float, orb: OrbitNoiseResult) -> NoiseSimulationResult:
     empty = np.empty(0)
     allan = AllanResult(empty, empty, empty, math.nan, (math.nan, math.nan), 0.95, math.nan,
                         math.nan, False, message)
     wall = time.perf_counter() - t_wall
+    nl = model == "nonlinear"
     return NoiseSimulationResult(model, 0.0, seed, npp, fs, fe, vac, temperature_k, empty, empty,
                                  empty, math.nan, math.nan, math.nan, math.nan,
-                                 lin.drive_amplitude, allan, lin.arw_deg_per_sqrt_h, math.nan,
-                                 lin.rate_noise_density_deg_s_per_sqrt_hz,
-                                 lin.sense_time_constant_s, outcome, False, message, wall, 0.0)
-
-
+                                 orb.drive_amplitude if nl else lin.drive_amplitude, allan,
+                                 orb.arw_deg_per_sqrt_h if nl else lin.arw_deg_per_sqrt_h,
+                                 math.nan,
+                                 orb.rate_noise_density_deg_s_per_sqrt_hz if nl
+                                 else lin.rate_noise_density_deg_s_per_sqrt_hz,
+                                 lin.sense_time_constant_s, outcome, False, message, wall, 0.0,
+                                 **_analytic_fields("periodic orbit" if nl else "linear", lin,
+                                                    orb.scale_factor_linear_gap_per_deg_s,
+                                                    orb))

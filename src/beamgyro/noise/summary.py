@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..device import check_number
+from .labels import to_dataset
 from .linear import (
     DEFAULT_TEMPERATURE_K,
     _jsonable,
@@ -20,8 +21,22 @@ from .nonlinear import (
     _perturbation,
     _slow_flows,
     nonlinear_mtn,
+    periodic_orbit_noise,
     single_valued_vac_max,
 )
+
+
+class NoiseSummary(dict):
+    """What :func:`noise_summary` returns: the ``beamgyro noise --json`` dictionary (a dict,
+    JSON-ready) with :meth:`to_dict` and :meth:`to_xarray`."""
+
+    def to_dict(self) -> dict:
+        """The JSON dictionary (a plain copy)."""
+        return _jsonable(dict(self))
+
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset (units in each variable's ``attrs["units"]``, netCDF-safe)."""
+        return to_dataset(self, title="mechanical-thermal noise summary (beamgyro noise)")
 
 
 # =============================================================================================
@@ -52,6 +67,13 @@ class MTNCurve:
     def to_dict(self) -> dict:
         """JSON-ready dictionary."""
         return _jsonable(self.__dict__.copy())
+
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset: the four MTNΩ curves along ``vac`` [V]."""
+        arrays = ("linear_deg_s", "nonlinear_deg_s", "linear_thesis_deg_s",
+                  "nonlinear_thesis_deg_s")
+        return to_dataset(self.__dict__, dims=dict.fromkeys(arrays, "vac"),
+                          coords={"vac": "vac_v"}, title="MTN vs V_AC (Figs. 6.2-6.3)")
 
 
 def mtn_vs_vac(rom: Any, vac_v: Sequence[float] | np.ndarray | None = None, *,
@@ -95,30 +117,50 @@ def mtn_vs_vac(rom: Any, vac_v: Sequence[float] | np.ndarray | None = None, *,
 
 def noise_summary(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0,
                   temperature_k: float = DEFAULT_TEMPERATURE_K,
-                  bandwidth_hz: float | None = None, nonlinear: bool = True) -> dict:
-    """The ``beamgyro noise --json`` dictionary (linear, nonlinear, ARW, V_AC bound)."""
+                  bandwidth_hz: float | None = None, nonlinear: bool = True) -> NoiseSummary:
+    """The ``beamgyro noise --json`` dictionary (linear, nonlinear, ARW, V_AC bound).
+
+    ``arw_deg_per_sqrt_h`` is the linear analysis' ARW (linearisation about the static
+    equilibrium, first harmonic of the AC force); ``arw_nonlinear_deg_per_sqrt_h`` the ARW of
+    the full nonlinear ROM, linearised about its periodic orbit (:func:`periodic_orbit_noise`:
+    what ``simulate_noise(model="nonlinear")`` realises); ``arw_nonlinear_slow_flow_deg_per_
+    sqrt_h`` the one implied by the thesis' slow-flow MTNΩ (``mtn_nonlinear_deg_s``, §6.4),
+    a few % high near the onset of multi-valuedness (docs/errata_noise.md).
+    """
     lin = linear_mtn(rom, vac_v=vac_v, sigma_hz=sigma_hz, temperature_k=temperature_k,
                      bandwidth_hz=bandwidth_hz)
     messages = [] if lin.success else [lin.message]
-    nl_val = nl_th = vmax = None
+    nl_val = nl_th = vmax = arw_sf = None
+    arw_orb = mtn_orb = drive_orb = None
     if nonlinear:
         nl = nonlinear_mtn(rom, vac_v=lin.vac_v, sigma_hz=sigma_hz,
                            temperature_k=temperature_k, bandwidth_hz=bandwidth_hz)
         if nl.success:
-            nl_val, nl_th = nl.mtn_deg_s, nl.mtn_thesis_deg_s
+            nl_val, nl_th, arw_sf = nl.mtn_deg_s, nl.mtn_thesis_deg_s, nl.arw_deg_per_sqrt_h
         if nl.message != "ok":
             messages.append(f"nonlinear: {nl.message}")
+        orb = periodic_orbit_noise(rom, vac_v=lin.vac_v, sigma_hz=sigma_hz,
+                                   temperature_k=temperature_k, bandwidth_hz=bandwidth_hz)
+        if orb.success:
+            arw_orb, mtn_orb = orb.arw_deg_per_sqrt_h, orb.mtn_deg_s
+            drive_orb = orb.drive_amplitude
+        if orb.message != "ok":
+            messages.append(f"nonlinear (periodic orbit): {orb.message}")
         vm, note = single_valued_vac_max(rom)
         vmax = vm if math.isfinite(vm) else None
         if note != "ok":
             messages.append(note)
     else:
         messages.append("nonlinear analysis skipped (--no-nonlinear)")
-    return _jsonable({
+    return NoiseSummary(_jsonable({
         "mtn_linear_deg_s": lin.mtn_deg_s,
         "mtn_nonlinear_deg_s": nl_val,
         "rate_noise_density_deg_s_per_sqrt_hz": lin.rate_noise_density_deg_s_per_sqrt_hz,
         "arw_deg_per_sqrt_h": lin.arw_deg_per_sqrt_h,
+        "arw_nonlinear_deg_per_sqrt_h": arw_orb,
+        "arw_nonlinear_slow_flow_deg_per_sqrt_h": arw_sf,
+        "mtn_nonlinear_periodic_orbit_deg_s": mtn_orb,
+        "drive_amplitude_nonlinear": drive_orb,
         "vac_single_valued_max_v": vmax,
         "convention": "physical (fluctuation-dissipation at the body centre)",
         "mtn_linear_thesis_convention_deg_s": lin.mtn_thesis_deg_s,
@@ -136,4 +178,4 @@ def noise_summary(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0
         "coriolis_force_n_per_deg_s": lin.coriolis_force_n_per_deg_s,
         "sense_time_constant_s": lin.sense_time_constant_s,
         "message": "; ".join(messages) or "ok",
-    })
+    }))

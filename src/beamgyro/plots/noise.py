@@ -45,8 +45,9 @@ def allan_deviation(sims: object | Sequence[object]) -> Figure:
 
     ``sims``: one or several :class:`beamgyro.noise.NoiseSimulationResult`. Error bars are the
     1-σ errors of allantools; the square marks the ARW read-out with its confidence interval;
-    dashed: the expected white level N/√τ (linear analysis at the simulated drive amplitude),
-    dotted: the same seen through the sense resonator's envelope response.
+    dashed: the analytic white level N/√τ of the model simulated (linear analysis, or the full
+    ROM linearised about its periodic orbit), dotted: the same seen through the sense
+    resonator's envelope response.
     """
     from ..noise.allan import _envelope_shape
 
@@ -62,9 +63,10 @@ def allan_deviation(sims: object | Sequence[object]) -> Figure:
                     color=color, label=f"simulated ({s.model}, {s.duration_s:.3g} s, "
                     f"seed {s.seed})")
         tau = np.geomspace(a.tau_s[0], a.tau_s[-1], 100)
-        n_an = s.arw_expected_deg_per_sqrt_h / 60.0
+        n_an = s.arw_analytic_deg_per_sqrt_h / 60.0
         ax.loglog(tau, n_an / np.sqrt(tau), "--", color=color, lw=1,
-                  label=f"expected ARW {s.arw_expected_deg_per_sqrt_h:.3g} °/√h")
+                  label=f"analytic ARW {s.arw_analytic_deg_per_sqrt_h:.3g} °/√h "
+                  f"({s.analytic_model})")
         shape = np.array([_envelope_shape(t, s.sense_time_constant_s) for t in tau])
         ax.loglog(tau, n_an * np.sqrt(shape / tau), ":", color=color, lw=1)
         if math.isfinite(a.arw_deg_per_sqrt_h):

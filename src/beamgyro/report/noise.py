@@ -10,6 +10,7 @@ from ..noise import (
     linear_mtn,
     mtn_vs_vac,
     nonlinear_mtn,
+    periodic_orbit_noise,
     simulate_noise,
     single_valued_vac_max,
 )
@@ -48,6 +49,7 @@ def noise_section(device: Device) -> Section:
     op = device.operation
     lin = linear_mtn(rom)
     nl = nonlinear_mtn(rom)
+    orb = periodic_orbit_noise(rom)
     vmax, vnote = single_valued_vac_max(rom)
     blocks: list = [
         "Thermal force with one-sided PSD 4 k_B T c (eq. 1.1, fluctuation-dissipation) on the "
@@ -70,7 +72,12 @@ def noise_section(device: Device) -> Section:
              f"{fmt(nl.mtn_deg_s, 5)} / {fmt(nl.mtn_thesis_deg_s, 5)}" if nl.success
              else nl.message],
             ["rate-noise density ρ [°/s/√Hz]", fmt(lin.rate_noise_density_deg_s_per_sqrt_hz, 4)],
-            ["angle random walk [°/√h]", fmt(lin.arw_deg_per_sqrt_h, 4)],
+            ["angle random walk, linear analysis [°/√h]", fmt(lin.arw_deg_per_sqrt_h, 4)],
+            ["angle random walk, full ROM about its periodic orbit [°/√h] (drive amplitude "
+             "w_c)", f"{fmt(orb.arw_deg_per_sqrt_h, 4)} ({fmt(orb.drive_amplitude, 5)})"
+             if orb.success else orb.message],
+            ["angle random walk implied by the slow-flow MTNΩ [°/√h]",
+             fmt(nl.arw_deg_per_sqrt_h, 4) if nl.success else nl.message],
             ["largest single-valued V_AC [V]", fmt(vmax, 4) if math.isfinite(vmax) else vnote],
         ]),
     ]
@@ -99,20 +106,27 @@ def noise_section(device: Device) -> Section:
             simulate_noise(rom, duration_s=4.0, seed=2, model="nonlinear")]
     rows = []
     for s in sims:
+        lo, hi = s.allan.ci
         rows.append([s.model, fmt(s.duration_s, 3), fmt(s.arw_deg_per_sqrt_h, 4),
-                     f"[{fmt(s.allan.ci[0], 4)}, {fmt(s.allan.ci[1], 4)}]",
-                     fmt(s.arw_analytic_deg_per_sqrt_h, 4),
-                     fmt(s.arw_expected_deg_per_sqrt_h, 4), fmt(s.drive_amplitude, 5),
-                     fmt(s.speed, 3)])
+                     f"[{fmt(lo, 4)}, {fmt(hi, 4)}]",
+                     f"{fmt(s.arw_analytic_deg_per_sqrt_h, 4)} ({s.analytic_model})",
+                     "yes" if s.analytic_within_ci else "no",
+                     fmt(s.arw_linear_deg_per_sqrt_h, 4), fmt(s.arw_nonlinear_deg_per_sqrt_h, 4),
+                     fmt(s.drive_amplitude, 5), fmt(s.speed, 3)])
     blocks += [
         "Stochastic simulation (beyond the thesis): thermal force on both axes, drive at "
         "f_q, synchronous demodulation, rate from a noise-free calibration, overlapping Allan "
-        "deviation (allantools) and ARW read at τ* ≥ 20 τ_c with its 95 % interval. The "
-        "linear analytic ARW uses the linear drive amplitude; the full ROM's drive amplitude "
-        "is smaller where the softening matters, hence its larger ARW: 'expected' rescales "
-        "the analytic value to the simulated drive amplitude.",
-        Table(["model", "record [s]", "ARW [°/√h]", "95 % CI", "analytic (linear)",
-               "expected", "drive amplitude w_c", "simulated s / wall s"], rows),
+        "deviation (allantools) and ARW read at τ* ≥ 20 τ_c with its 95 % interval. Each "
+        "simulation is compared with the analytic ARW of the model it integrates: the linear "
+        "propagator with the linear analysis (linearisation about the static equilibrium), "
+        "the full ROM with its linearisation about the periodic orbit (shooting: the drive's "
+        "first harmonic sets the scale factor, the sense and its noise are linear). The "
+        "full ROM's drive amplitude is smaller where the softening matters, hence its larger "
+        "ARW; the thesis' slow-flow value is a few % higher still near the onset of "
+        "multi-valuedness (third-order multiple scales, docs/errata_noise.md).",
+        Table(["model", "record [s]", "ARW [°/√h]", "95 % CI", "analytic, same model",
+               "inside CI", "linear analysis", "full ROM (periodic orbit)",
+               "drive amplitude w_c", "simulated s / wall s"], rows),
         ("allan_deviation", plots.allan_deviation(sims)),
     ]
     return Section("Mechanical-thermal noise (thesis chapter 6)", blocks)
