@@ -15,7 +15,10 @@ Three analyses, one set of conventions:
 3. **Stochastic simulation** (beyond the thesis, :func:`simulate_noise`): the ROM with a thermal
    force on each axis, driven at resonance, synchronously demodulated, converted to rate with a
    simulated (noise-free) calibration, Allan deviation (allantools ``oadev``) and angle random
-   walk with a confidence interval.
+   walk with a confidence interval. It is compared with the analytic ARW of the model it
+   integrates: the linear analysis for ``model="linear"``, the full ROM linearised about its
+   periodic orbit (:func:`periodic_orbit_noise`) for ``model="nonlinear"``. The slow flow's
+   MTNΩ (2.) approximates the latter (3 % high at the Table 6.1 point, docs/errata_noise.md).
 
 Conventions (see docs/errata_noise.md for the evidence)
 -------------------------------------------------------
