@@ -59,7 +59,10 @@ def noise_cmd(
     """Noise-equivalent rate MTNΩ (thesis ch. 6), rate-noise density and angle random walk.
 
     Reports the physically consistent value (fluctuation-dissipation at the body centre) and,
-    for comparison, the thesis' convention (Tables 6.1/6.2), see docs/errata_noise.md.
+    for comparison, the thesis' convention (Tables 6.1/6.2), see docs/errata_noise.md. The
+    ARW is given for the linear analysis (``arw_deg_per_sqrt_h``) and for the full nonlinear
+    ROM about its periodic orbit (``arw_nonlinear_deg_per_sqrt_h``); ``--simulate`` compares
+    the simulated ARW with the analytic value of the model simulated.
     """
     from ..noise import mtn_vs_vac, noise_summary, simulate_noise
     from ..rom.model import ReducedOrderModel

@@ -70,7 +70,8 @@ class NoiseSimulationResult:
     analytic_message : "ok" or why the periodic-orbit analysis has no value.
     sense_time_constant_s : τ_c = 2 m_p/c_p.
     outcome : "ok", "contact" (pull-in during the run), "nonfinite" or "interrupted".
-    wall_s, speed : wall-clock seconds and simulated seconds per wall-clock second.
+    wall_s, speed : wall-clock seconds and simulated seconds per wall-clock second (the
+        periodic-orbit reference, ~0.1 s, is in ``wall_s`` but not in ``speed``).
     """
 
     model: str
@@ -305,8 +306,10 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
         _check_kernel_force(st_noise, r0, vac)
     lin = linear_mtn(r0, vac_v=vac, sigma_hz=sigma_hz, temperature_k=temperature_k,
                      boltzmann=boltzmann)
+    t_an = time.perf_counter()
     orb = periodic_orbit_noise(r0, vac_v=vac, sigma_hz=sigma_hz, temperature_k=temperature_k,
                                boltzmann=boltzmann)
+    t_an = time.perf_counter() - t_an   # analytic reference: not part of ``speed``
     tau_c = lin.sense_time_constant_s
     tau_slow = max(2.0 * r0.mass[i, i] / r0.damping[i, i] for i in range(r0.n_dof)) * kappa
     burn = int(math.ceil(10.0 * tau_slow * fs)) if nonlinear else 0
@@ -355,6 +358,11 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
     if not allan.success:
         messages.append(allan.message)
     sf_lin = abs(st_cal.signal) / (cal_deg * _DEG * kappa) * _DEG * kappa  # per °/s
+    a_sim = float(np.hypot(*wq))
+    if nonlinear and orb.success and abs(a_sim / orb.drive_amplitude - 1.0) > 1e-2:
+        messages.append(f"the simulated drive amplitude {a_sim:.5g} is not the analysed "
+                        f"periodic orbit's {orb.drive_amplitude:.5g} (another branch?): "
+                        "arw_analytic_deg_per_sqrt_h does not apply")
     wall = time.perf_counter() - t_wall
     if nonlinear:
         an = ("periodic orbit", orb.arw_deg_per_sqrt_h, orb.scale_factor_gap_per_deg_s,
@@ -374,7 +382,8 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
         rate_noise_density_analytic=an[4],
         sense_time_constant_s=tau_c, outcome=outcome,
         success=outcome == "ok" and allan.success,
-        message="; ".join(messages) or "ok", wall_s=wall, speed=(got / fs) / wall,
+        message="; ".join(messages) or "ok", wall_s=wall,
+        speed=(got / fs) / max(wall - t_an, 1e-9),
         **_analytic_fields(an[0], lin, sf_lin, orb))
 
 
