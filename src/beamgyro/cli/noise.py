@@ -59,7 +59,10 @@ def noise_cmd(
     """Noise-equivalent rate MTNΩ (thesis ch. 6), rate-noise density and angle random walk.
 
     Reports the physically consistent value (fluctuation-dissipation at the body centre) and,
-    for comparison, the thesis' convention (Tables 6.1/6.2), see docs/errata_noise.md.
+    for comparison, the thesis' convention (Tables 6.1/6.2), see docs/errata_noise.md. The
+    ARW is given for the linear analysis (``arw_deg_per_sqrt_h``) and for the full nonlinear
+    ROM about its periodic orbit (``arw_nonlinear_deg_per_sqrt_h``); ``--simulate`` compares
+    the simulated ARW with the analytic value of the model simulated.
     """
     from ..noise import mtn_vs_vac, noise_summary, simulate_noise
     from ..rom.model import ReducedOrderModel
@@ -87,6 +90,10 @@ def noise_cmd(
                 "model", "duration_s", "seed", "steps_per_period", "sample_rate_hz",
                 "scale_factor_gap_per_deg_s", "scale_factor_analytic_gap_per_deg_s",
                 "drive_amplitude", "drive_amplitude_analytic", "arw_expected_deg_per_sqrt_h",
+                "arw_analytic_deg_per_sqrt_h", "analytic_model", "analytic_within_ci",
+                "arw_linear_deg_per_sqrt_h", "arw_nonlinear_deg_per_sqrt_h",
+                "scale_factor_linear_gap_per_deg_s", "scale_factor_nonlinear_gap_per_deg_s",
+                "drive_amplitude_linear", "drive_amplitude_nonlinear", "analytic_message",
                 "outcome", "success",
                 "message", "wall_s", "speed")} | {
                 "ci_level": sd["allan"]["ci_level"], "tau_arw_s": sd["allan"]["tau_arw_s"],

@@ -15,7 +15,10 @@ Three analyses, one set of conventions:
 3. **Stochastic simulation** (beyond the thesis, :func:`simulate_noise`): the ROM with a thermal
    force on each axis, driven at resonance, synchronously demodulated, converted to rate with a
    simulated (noise-free) calibration, Allan deviation (allantools ``oadev``) and angle random
-   walk with a confidence interval.
+   walk with a confidence interval. It is compared with the analytic ARW of the model it
+   integrates: the linear analysis for ``model="linear"``, the full ROM linearised about its
+   periodic orbit (:func:`periodic_orbit_noise`) for ``model="nonlinear"``. The slow flow's
+   MTNΩ (2.) approximates the latter (3 % high at the Table 6.1 point, docs/errata_noise.md).
 
 Conventions (see docs/errata_noise.md for the evidence)
 -------------------------------------------------------
@@ -62,10 +65,16 @@ from .linear import (
     sense_bandwidth_hz,
     thermal_energy,
 )
-from .nonlinear import NonlinearNoiseResult, nonlinear_mtn, single_valued_vac_max
+from .nonlinear import (
+    NonlinearNoiseResult,
+    OrbitNoiseResult,
+    nonlinear_mtn,
+    periodic_orbit_noise,
+    single_valued_vac_max,
+)
 from .propagator import linear_steady_orbit, ou_propagator
 from .stochastic import NoiseSimulationResult, simulate_noise
-from .summary import MTNCurve, mtn_vs_vac, noise_summary
+from .summary import MTNCurve, NoiseSummary, mtn_vs_vac, noise_summary
 
 __all__ = [
     "BOLTZMANN",
@@ -75,7 +84,9 @@ __all__ = [
     "LinearNoiseResult",
     "MTNCurve",
     "NoiseSimulationResult",
+    "NoiseSummary",
     "NonlinearNoiseResult",
+    "OrbitNoiseResult",
     "allan_analysis",
     "linear_mtn",
     "linear_steady_orbit",
@@ -84,6 +95,7 @@ __all__ = [
     "noise_summary",
     "nonlinear_mtn",
     "ou_propagator",
+    "periodic_orbit_noise",
     "sense_bandwidth_hz",
     "simulate_noise",
     "single_valued_vac_max",
