@@ -217,6 +217,29 @@ class ModesResult:
             "message": self.message,
         }
 
+    def to_xarray(self, shape_points: int = 101):  # -> xarray.Dataset
+        """Labelled dataset: frequencies per ``mode`` (1, 2, ...) and the mode shapes ψ(x̂)
+        sampled at ``shape_points`` points of x̂ ∈ [0, 1]."""
+        from .results import dataset, var
+
+        n = len(self.frequencies_hz)
+        x = np.linspace(0.0, 1.0, shape_points)
+        shapes = np.array([m(x) for m in self.mode_shapes]).reshape(n, shape_points)
+        return dataset(
+            {"frequencies_hz": var("mode", self.frequencies_hz, "Hz", "natural frequency"),
+             "omega_hat": var("mode", self.omega_hat, "1",
+                              "nondimensional angular frequency kappa*omega"),
+             "mode_shape": var(("mode", "x_hat"), shapes, "1",
+                               "normalised mode shape psi(x_hat), integral of psi^2 = 1"),
+             "dc_voltage_v": var((), self.dc_voltage_v, "V", "DC voltage of the linearisation"),
+             "static_center_deflection": var((), self.static_center_deflection, "1",
+                                             "static body-centre deflection (gap fraction)"),
+             "electrostatic_stiffness": var((), self.electrostatic_stiffness, "1",
+                                            "nondimensional electrostatic stiffness k_e")},
+            coords={"mode": var("mode", np.arange(1, n + 1), "1", "mode number"),
+                    "x_hat": var("x_hat", x, "1", "position along the beam x/L")},
+            attrs={"axis": self.axis, "success": self.success, "message": self.message})
+
 
 def natural_frequencies(
     device: Device,
@@ -269,6 +292,17 @@ class FrequencyCurve:
     voltage_v: np.ndarray
     frequency_hz: np.ndarray
     pull_in_v: float
+
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset: first natural frequency along ``voltage_v``."""
+        from .results import dataset, var
+
+        return dataset(
+            {"frequency_hz": var("voltage_v", self.frequency_hz, "Hz",
+                                 "first natural frequency"),
+             "pull_in_v": var((), self.pull_in_v, "V", "static pull-in voltage")},
+            coords={"voltage_v": var("voltage_v", self.voltage_v, "V", "DC voltage")},
+            attrs={"axis": self.axis})
 
 
 def frequency_vs_dc(device: Device, axis: str = "drive", points: int = 60) -> FrequencyCurve:

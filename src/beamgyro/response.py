@@ -13,27 +13,19 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
+
+from .results import jsonable as _jsonable
 
 __all__ = ["ResponseBranch", "ResponsePoint", "ResponseResult"]
 
 ParameterName = Literal["sigma_hz", "vac_v"]
 
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, np.generic):
-        return _jsonable(x.item())
-    if isinstance(x, float) and not np.isfinite(x):
-        return None
-    return x
+#: units and long names of the response parameters (swept or fixed)
+_PARAMETERS = {"sigma_hz": ("Hz", "detuning sigma from the effective drive frequency"),
+               "vac_v": ("V", "AC drive amplitude V_AC")}
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,19 +132,57 @@ class ResponseResult:
         return path
 
     def to_xarray(self):  # -> xarray.Dataset
-        """Labelled dataset: one variable per quantity, dimension ``point`` with a branch index."""
-        import xarray as xr
+        """Labelled dataset of all branches.
 
-        data: dict[str, list] = {k: [] for k in (
-            "parameter", "drive_amplitude", "sense_amplitude", "drive_dynamic_amplitude",
-            "sense_dynamic_amplitude", "stable", "branch")}
-        for i, b in enumerate(self.branches):
-            for k in list(data)[:-1]:
-                data[k].extend(np.asarray(getattr(b, k)).tolist())
-            data["branch"].extend([i] * len(b.parameter))
-        pname = self.branches[0].parameter_name if self.branches else "parameter"
-        ds = xr.Dataset({k: ("point", np.asarray(v)) for k, v in data.items()})
-        ds = ds.rename({"parameter": pname})
-        ds.attrs.update({"kind": self.kind, "method": self.method, "message": self.message,
-                         **{f"fixed_{k}": v for k, v in self.fixed.items()}})
-        return ds
+        Dimension ``point`` runs over the points of every branch in turn, with coordinates
+        ``branch`` (index into :attr:`branches`) and the swept parameter (``sigma_hz`` or
+        ``vac_v``); ``fold`` and ``special_point`` hold the located points. The fixed
+        parameters are 0-d variables; kind, method, success, message and seconds are attrs.
+        """
+        from .results import dataset, label, var
+
+        pname = self.branches[0].parameter_name if self.branches else (
+            "sigma_hz" if self.kind == "frequency-response" else "vac_v")
+        br = self.branches
+
+        def cat(name: str) -> np.ndarray:
+            parts = [np.asarray(getattr(b, name), dtype=float) for b in br]
+            return np.concatenate(parts) if parts else np.zeros(0)
+
+        gap = "(gap fraction)"
+        names = {
+            "drive_amplitude": f"max over a period of w_c {gap}",
+            "sense_amplitude": f"max over a period of v_c {gap}",
+            "drive_dynamic_amplitude": f"(max - min)/2 of w_c {gap}",
+            "sense_dynamic_amplitude": f"(max - min)/2 of v_c {gap}",
+        }
+        data = {k: var("point", cat(k), "1", v) for k, v in names.items()}
+        stable = np.concatenate([np.asarray(b.stable, bool) for b in br]) if br else \
+            np.zeros(0, bool)
+        data["stable"] = var("point", stable, "1", "stability of the steady state")
+        if br and all(b.multipliers_abs_max is not None for b in br):
+            data["multipliers_abs_max"] = var("point", cat("multipliers_abs_max"), "1",
+                                              "largest Floquet multiplier modulus")
+        unit, long_name = _PARAMETERS[pname]
+        for pts, dim in ((self.folds, "fold"), (self.special_points, "special_point")):
+            data[f"{dim}_{pname}"] = var(dim, [p.parameter for p in pts], unit, long_name)
+            data[f"{dim}_drive_amplitude"] = var(dim, [p.drive_amplitude for p in pts], "1",
+                                                 names["drive_amplitude"])
+            data[f"{dim}_sense_amplitude"] = var(dim, [p.sense_amplitude for p in pts], "1",
+                                                 names["sense_amplitude"])
+        data["special_point_kind"] = label("special_point",
+                                           [p.kind for p in self.special_points],
+                                           "kind of special point")
+        for k, v in self.fixed.items():
+            u, n = _PARAMETERS.get(k, ("1", k))
+            data[k] = var((), v, u, f"{n} (fixed)")
+        coords = {
+            pname: var("point", cat("parameter"), unit, long_name),
+            "branch": var("point", np.concatenate(
+                [np.full(len(b.parameter), i) for i, b in enumerate(br)]).astype(int)
+                if br else np.zeros(0, int), "1", "branch index"),
+        }
+        return dataset(data, coords, attrs={
+            "kind": self.kind, "method": self.method, "success": self.success,
+            "message": self.message, "seconds": self.seconds, "n_branches": len(br),
+            "swept_parameter": pname})

@@ -130,6 +130,19 @@ class FrequencyResult:
             "stable": self.stable,
         }
 
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset: the two modal frequencies, split, and λ ± Ω along ``inertial``."""
+        from .results import dataset, var
+
+        return dataset(
+            {"lower_hz": var((), self.lower_hz, "Hz", "lower rotating-frame modal frequency"),
+             "upper_hz": var((), self.upper_hz, "Hz", "upper rotating-frame modal frequency"),
+             "split_hz": var((), self.split_hz, "Hz", "modal frequency split"),
+             "inertial_hz": var("inertial", self.inertial_hz, "Hz",
+                                "inertial-frame pseudo-modal frequencies lambda +- Omega"),
+             "rate_deg_s": var((), self.rate_deg_s, "deg/s", "rotation rate")},
+            attrs={"stable": self.stable})
+
 
 def _two_dof_omegas(mass: np.ndarray, gyro: np.ndarray, stiff: np.ndarray
                     ) -> tuple[float, float, bool] | None:
@@ -270,6 +283,19 @@ class ScaleFactor:
             "mismatch_hz": self.mismatch_hz,
         }
 
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset of the four numbers (0-d variables)."""
+        from .results import dataset, var
+
+        return dataset({
+            "scale_factor_hz_per_deg_s": var((), self.scale_factor_hz_per_deg_s, "Hz/(deg/s)",
+                                             "Coriolis slope of the modal split"),
+            "split_at_1_deg_s_hz": var((), self.split_at_1_deg_s_hz, "Hz",
+                                       "modal split at 1 deg/s"),
+            "split_change_at_1_deg_s_hz": var((), self.split_change_at_1_deg_s_hz, "Hz",
+                                              "split(1 deg/s) - split(0)"),
+            "mismatch_hz": var((), self.mismatch_hz, "Hz", "modal split at zero rate")})
+
 
 def scale_factor(rom) -> ScaleFactor:
     """Scale factor (Hz per deg/s) of the modal split; see :class:`ScaleFactor`."""
@@ -292,6 +318,17 @@ class InstabilityBand:
         """The ``beamgyro instability --json`` shape."""
         return {"lower_rate_deg_s": self.lower_rate_deg_s,
                 "upper_rate_deg_s": self.upper_rate_deg_s}
+
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset: band edges (NaN without a band; ``attrs["has_band"]`` 0/1)."""
+        from .results import dataset, var
+
+        return dataset(
+            {"lower_rate_deg_s": var((), self.lower_rate_deg_s, "deg/s",
+                                     "onset of the rotation-rate instability"),
+             "upper_rate_deg_s": var((), self.upper_rate_deg_s, "deg/s",
+                                     "end of the rotation-rate instability")},
+            attrs={"has_band": self.lower_rate_deg_s is not None})
 
 
 def instability_band(rom) -> InstabilityBand:
@@ -329,6 +366,15 @@ class TuningResult:
         """The ``beamgyro tune --json`` shape."""
         return {"drive_dc_v": self.drive_dc_v, "sense_dc_v": self.sense_dc_v,
                 "frequency_hz": self.frequency_hz}
+
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset of the matched voltages and frequency (0-d variables)."""
+        from .results import dataset, var
+
+        return dataset({
+            "drive_dc_v": var((), self.drive_dc_v, "V", "drive DC voltage"),
+            "sense_dc_v": var((), self.sense_dc_v, "V", "sense DC voltage"),
+            "frequency_hz": var((), self.frequency_hz, "Hz", "matched natural frequency")})
 
 
 def _tune(device: Device, fixed_axis: str, fixed_dc: float) -> TuningResult:
@@ -378,6 +424,19 @@ class FrequencySweep:
     upper_hz: np.ndarray
     split_hz: np.ndarray
     max_real: np.ndarray
+
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset along ``rate_deg_s``."""
+        from .results import dataset, var
+
+        r = "rate_deg_s"
+        return dataset(
+            {"lower_hz": var(r, self.lower_hz, "Hz", "lower rotating-frame modal frequency"),
+             "upper_hz": var(r, self.upper_hz, "Hz", "upper rotating-frame modal frequency"),
+             "split_hz": var(r, self.split_hz, "Hz", "modal frequency split"),
+             "max_real": var(r, self.max_real, "1",
+                             "largest eigenvalue real part (nondimensional; > 0 unstable)")},
+            coords={r: var(r, self.rate_deg_s, "deg/s", "rotation rate")})
 
 
 def frequency_sweep(rom, rates_deg_s: np.ndarray) -> FrequencySweep:

@@ -143,6 +143,25 @@ class StaticResult:
             "method": self.method,
         }
 
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset of the equilibrium (0-d variables; axis, method, ... in attrs)."""
+        from .results import dataset, var
+
+        gap = "(gap fraction)"
+        return dataset(
+            {"center_deflection": var((), self.center_deflection, "1",
+                                      f"body-centre deflection, stable branch {gap}"),
+             "unstable_center_deflection": var((), self.unstable_center_deflection, "1",
+                                               f"body-centre deflection, unstable branch {gap}"),
+             "tip_deflection": var((), self.tip_deflection, "1",
+                                   f"structure tip deflection w(1) + 2e w'(1) {gap}"),
+             "beam_end_deflection": var((), self.beam_end_deflection, "1",
+                                        f"beam end deflection w(1) {gap}"),
+             "dc_voltage_v": var((), self.dc_voltage_v, "V", "DC voltage"),
+             "rate_deg_s": var((), self.rate_deg_s, "deg/s", "rotation rate")},
+            attrs={"axis": self.axis, "method": self.method, "stable": self.stable,
+                   "success": self.success, "message": self.message})
+
 
 def static_deflection(
     device: Device,
@@ -207,6 +226,17 @@ class PullInResult:
             "method": self.method,
         }
 
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset: pull-in voltage and centre deflection (0-d variables)."""
+        from .results import dataset, var
+
+        return dataset(
+            {"voltage_v": var((), self.voltage_v, "V", "static pull-in voltage"),
+             "center_deflection": var((), self.center_deflection, "1",
+                                      "body-centre deflection at pull-in (gap fraction)"),
+             "rate_deg_s": var((), self.rate_deg_s, "deg/s", "rotation rate")},
+            attrs={"axis": self.axis, "method": self.method})
+
 
 def pull_in(
     device: Device, axis: str = "drive", rate_deg_s: float = 0.0, method: str = "exact"
@@ -242,6 +272,16 @@ class ContactLimit:
     center_deflection: float
     voltage_v: float
 
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset: centre deflection and voltage at contact (0-d variables)."""
+        from .results import dataset, var
+
+        return dataset(
+            {"center_deflection": var((), self.center_deflection, "1",
+                                      "body-centre deflection at contact (gap fraction)"),
+             "voltage_v": var((), self.voltage_v, "V", "static voltage at contact")},
+            attrs={"axis": self.axis})
+
 
 def contact_limit(device: Device, axis: str = "drive", rate_deg_s: float = 0.0) -> ContactLimit:
     """Centre deflection and static voltage at which the structure's tip touches the electrode."""
@@ -264,6 +304,23 @@ class StaticCurve:
     unstable: np.ndarray
     pull_in_v: float
     contact: ContactLimit
+
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset: centre deflection (``branch`` stable/unstable, ``voltage_v``)."""
+        from .results import dataset, label, var
+
+        return dataset(
+            {"center_deflection": var(("branch", "voltage_v"),
+                                      np.vstack([self.stable, self.unstable]), "1",
+                                      "static body-centre deflection (gap fraction)"),
+             "pull_in_v": var((), self.pull_in_v, "V", "static pull-in voltage"),
+             "contact_center_deflection": var((), self.contact.center_deflection, "1",
+                                              "body-centre deflection at contact"),
+             "contact_voltage_v": var((), self.contact.voltage_v, "V",
+                                      "static voltage at contact")},
+            coords={"voltage_v": var("voltage_v", self.voltage_v, "V", "DC voltage"),
+                    "branch": label("branch", ["stable", "unstable"], "equilibrium branch")},
+            attrs={"axis": self.axis})
 
 
 def static_curve(

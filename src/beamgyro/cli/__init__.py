@@ -1,8 +1,11 @@
 """Command-line interface (typer). Thin: parse, call the library, print, write files.
 
-Every command takes ``--device PATH`` (default: the built-in thesis device) and ``--json`` for
-scripting. Invalid input prints one line ``error: ...`` and exits with status 2. Commands live in
-one module per capability; importing them registers them on ``app``.
+Every command takes ``--device PATH`` (default: the built-in thesis device), ``--json`` for
+scripting and ``--save PATH.nc`` for a labelled netCDF copy of the result. Invalid input prints
+one line ``error: ...`` and exits with status 2. Commands live in one module per capability;
+importing them registers them on ``app``. The modules are imported in the order of
+:data:`~beamgyro.cli.common.PANELS` (the analysis), and each module's commands are put in its
+help panel (``HELP_PANEL`` in the module, else its entry in ``PANELS``, else "More").
 """
 
 from __future__ import annotations
@@ -10,11 +13,25 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
-from .common import app
+from .common import PANELS, app, panel_of_module
+
+
+def _import_order(name: str) -> tuple[int, int, str]:
+    for rank, mods in enumerate(PANELS.values()):
+        if name in mods:
+            return (rank, mods.index(name), name)
+    return (len(PANELS), 0, name)
+
 
 # every module of this package registers its commands on ``app`` when imported
-for _mod in sorted(m.name for m in pkgutil.iter_modules(__path__) if m.name != "common"):
-    importlib.import_module(f"{__name__}.{_mod}")
+for _mod in sorted((m.name for m in pkgutil.iter_modules(__path__) if m.name != "common"),
+                   key=_import_order):
+    _before = len(app.registered_commands)
+    _module = importlib.import_module(f"{__name__}.{_mod}")
+    _panel = getattr(_module, "HELP_PANEL", None) or panel_of_module(_mod)
+    for _info in app.registered_commands[_before:]:
+        if not _info.rich_help_panel:  # unset (None or typer's Default(None))
+            _info.rich_help_panel = _panel
 
 __all__ = ["app", "main"]
 

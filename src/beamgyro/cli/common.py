@@ -1,10 +1,16 @@
-"""Shared CLI pieces: the typer app, common options, JSON output and error handling."""
+"""Shared CLI pieces: the typer app, common options, JSON / netCDF output and error handling.
+
+Help panels: :data:`PANELS` lists the panels in the order of the analysis and, for each, the
+``cli`` modules whose commands it shows (a module may instead set ``HELP_PANEL``; a command's
+own ``rich_help_panel=`` wins). ``cli/__init__`` imports the modules in that order, so commands
+are listed panel by panel in the order of the analysis.
+"""
 
 from __future__ import annotations
 
 import functools
 import json
-import math
+import os
 import sys
 from collections.abc import Callable
 from enum import StrEnum
@@ -14,19 +20,110 @@ from typing import Annotated, Any
 import typer
 from rich.console import Console
 from rich.table import Table
+from typer.core import TyperGroup
 
 from ..device import Device, DeviceError
+from ..results import jsonable
+
+#: help panels in the order of the analysis -> the ``cli`` modules whose commands they list
+PANELS: dict[str, tuple[str, ...]] = {
+    "Device & statics": ("statics",),
+    "Rotating frame": ("rotating",),
+    "Forced response": ("response", "shooting"),
+    "Global dynamics": ("dynamics",),
+    "Noise": ("noise",),
+    "Reports": ("report",),
+}
+#: panel of commands whose module is in no panel
+OTHER_PANEL = "More"
+
+#: old option spellings still accepted (hidden from --help) -> the current spelling
+DEPRECATED_OPTIONS = {"--dc-drive": "--drive-dc", "--dc-sense": "--sense-dc"}
+
+
+def panel_of_module(name: str) -> str:
+    """The help panel of the commands of ``cli/<name>.py`` (:data:`PANELS`)."""
+    return next((p for p, mods in PANELS.items() if name in mods), OTHER_PANEL)
+
+
+def _rename_deprecated(args: list[str]) -> list[str]:
+    out = []
+    for i, a in enumerate(args):
+        if a == "--":  # everything after is positional
+            return out + args[i:]
+        name, eq, value = a.partition("=")
+        out.append(DEPRECATED_OPTIONS.get(name, name) + eq + value if name in
+                   DEPRECATED_OPTIONS else a)
+    return out
+
+
+class _Group(TyperGroup):
+    """The root group: commands listed panel by panel (:data:`PANELS` order; sub-command
+    groups such as ``device`` first in their panel, then registration order), and the old
+    option spellings of :data:`DEPRECATED_OPTIONS` mapped to the current ones."""
+
+    def list_commands(self, ctx: Any) -> list[str]:
+        rank = {p: i for i, p in enumerate(PANELS)}
+        names = super().list_commands(ctx)
+
+        def key(item: tuple[int, str]) -> tuple[int, int, int]:
+            i, name = item
+            cmd = self.commands[name]
+            panel = getattr(cmd, "rich_help_panel", None)
+            group = hasattr(cmd, "list_commands")  # a sub-command group (device files)
+            return (rank.get(panel, len(rank)), 0 if group else 1, i)
+
+        return [n for _, n in sorted(enumerate(names), key=key)]
+
+    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
+        return super().parse_args(ctx, _rename_deprecated(list(args)))
+
 
 app = typer.Typer(
+    cls=_Group,
     add_completion=False,
     no_args_is_help=True,
     help="beamgyro: design and nonlinear dynamics of beam - rigid body MEMS gyroscopes.",
 )
 device_app = typer.Typer(no_args_is_help=True, help="Device files.")
-app.add_typer(device_app, name="device")
+app.add_typer(device_app, name="device", rich_help_panel="Device & statics")
 
 console = Console()
 err_console = Console(stderr=True)
+
+
+def use_agg_backend() -> None:
+    """The CLI only writes files: select matplotlib's Agg backend before pyplot is loaded.
+
+    Without importing matplotlib (slow): the ``MPLBACKEND`` variable is read when it is first
+    imported. A process that already loaded pyplot (a notebook calling the app) keeps its
+    backend. The library itself (``beamgyro.plots``) never chooses a backend.
+    """
+    if "matplotlib.pyplot" in sys.modules:
+        return
+    if "matplotlib" in sys.modules:
+        import matplotlib
+
+        matplotlib.use("Agg")
+    else:
+        os.environ["MPLBACKEND"] = "Agg"
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from .. import __version__
+
+        typer.echo(f"beamgyro {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[bool, typer.Option(
+        "--version", callback=_print_version, is_eager=True,
+        help="Print the version and exit.")] = False,
+) -> None:
+    use_agg_backend()
 
 
 class AxisChoice(StrEnum):
@@ -45,6 +142,57 @@ DeviceOpt = Annotated[
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print machine-readable JSON.")]
 PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Write a PNG figure here.")]
+
+
+def fail(message: str) -> None:
+    """Print ``error: message`` (one line on stderr) and exit with status 2."""
+    err_console.print(f"error: {message}", markup=False, highlight=False, soft_wrap=True)
+    raise typer.Exit(code=2)
+
+
+def save_problem(path: Path) -> str | None:
+    """Why ``path`` cannot take a netCDF file (checked before computing), or None."""
+    from ..results import NETCDF_SUFFIXES
+
+    if path.suffix.lower() not in NETCDF_SUFFIXES:
+        return f"must end in {' or '.join(NETCDF_SUFFIXES)} (netCDF)"
+    if path.is_dir():
+        return "is a directory"
+    folder = path.parent
+    if not folder.is_dir():
+        return f"folder {str(folder)!r} does not exist"
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"folder {str(folder)!r} is not writable"
+    return None
+
+
+def _check_save(path: Path | None) -> Path | None:
+    if path is not None and (reason := save_problem(path)) is not None:
+        fail(f"save = {path}: {reason}")
+    return path
+
+
+SaveOpt = Annotated[Path | None, typer.Option(
+    "--save", metavar="PATH.nc", callback=_check_save,
+    help="Also write the result as a labelled netCDF file (xarray dataset with units).")]
+
+
+def save_dataset(result: Any, path: Path | None, quiet: bool = False) -> None:
+    """Write ``result`` (``to_xarray()``) or a dataset to ``path`` as netCDF-4; say so unless
+    ``quiet``. Nothing when ``path`` is None. A failure is ``error: save = PATH: reason``
+    (exit 2, via :func:`friendly_errors`) and leaves no file behind."""
+    if path is None:
+        return
+    from ..results import write_netcdf
+
+    try:
+        write_netcdf(result, path)
+    except OSError as exc:
+        raise DeviceError(f"save = {path}: {exc.strerror or exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise DeviceError(f"save = {path}: cannot encode the result ({exc})") from None
+    if not quiet:
+        console.print(f"wrote {path}", markup=False, highlight=False)
 
 
 def load_device(path: Path | None) -> Device:
@@ -88,22 +236,9 @@ def rom_with_options(path: Path | None, **options: float | None):
     return ReducedOrderModel.from_device(device_with_options(path, **options))
 
 
-def _clean(obj: Any) -> Any:
-    """Make ``obj`` strict-JSON: NaN/inf -> None, numpy scalars/arrays -> Python."""
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_clean(v) for v in obj]
-    if hasattr(obj, "tolist"):
-        return _clean(obj.tolist())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
 def emit_json(data: dict) -> None:
-    """Print ``data`` as strict JSON on stdout."""
-    sys.stdout.write(json.dumps(_clean(data), indent=2) + "\n")
+    """Print ``data`` as strict JSON on stdout (:func:`beamgyro.results.jsonable`)."""
+    sys.stdout.write(json.dumps(jsonable(data), indent=2) + "\n")
 
 
 def friendly_errors(func: Callable) -> Callable:
@@ -122,6 +257,7 @@ def friendly_errors(func: Callable) -> Callable:
 
 def save_figure(fig: Any, path: Path, quiet: bool = False) -> None:
     """Write a matplotlib figure as PNG, close it, and say so unless ``quiet``."""
+    use_agg_backend()
     import matplotlib.pyplot as plt
 
     fig.savefig(path, dpi=120)

@@ -18,12 +18,14 @@ from .common import (
     DeviceOpt,
     JsonOpt,
     PlotOpt,
+    SaveOpt,
     app,
     console,
     emit_json,
     friendly_errors,
     load_device,
     print_table,
+    save_dataset,
     save_figure,
 )
 
@@ -81,6 +83,7 @@ def simulate_cmd(
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     plot: PlotOpt = None,
+    save: SaveOpt = None,
 ) -> None:
     """Long-time integration from an initial condition; outcome bounded / pull-in (cycle).
 
@@ -94,6 +97,7 @@ def simulate_cmd(
     res = simulate(_rom(device), vac, sigma, ic, cycles, damped=not undamped,
                    samples_per_cycle=samples, method=method, classify=classify,  # type: ignore
                    ac_squared=ac_squared)
+    save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
     else:
@@ -136,6 +140,7 @@ def basin_cmd(
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     plot: PlotOpt = None,
+    save: SaveOpt = None,
 ) -> None:
     """Basin of attraction on an (w_c(0), dw_c/dt̂(0)) grid: pull-in (−1) or attractor k.
 
@@ -166,6 +171,7 @@ def basin_cmd(
             res = basin(rom, vac, sigma, damped=not undamped, grid=grid, cycles=cycles,
                         wc_range=wr, wcdot_range=vr, sense_initial=si, checkpoint=checkpoint,
                         progress=prog, ac_squared=ac_squared)  # type: ignore[arg-type]
+    save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
     else:
@@ -195,6 +201,7 @@ def separatrix_cmd(
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     plot: PlotOpt = None,
+    save: SaveOpt = None,
 ) -> None:
     """Centre, saddle and separatrix (homoclinic orbit through the saddle) of the unforced
     axis equation, sense (other axis) at rest, from the exact energy integral.
@@ -205,6 +212,7 @@ def separatrix_cmd(
     from ..dynamics import separatrix
 
     res = separatrix(_rom(device), axis.value, damped=damped, points=points)
+    save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
     else:
@@ -227,6 +235,7 @@ def dynamic_pull_in_cmd(
     undamped: UndampedOpt = False,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
+    save: SaveOpt = None,
 ) -> None:
     """Smallest DC step voltage reaching contact (from rest), vs the single-mode static pull-in.
 
@@ -235,6 +244,7 @@ def dynamic_pull_in_cmd(
     from ..dynamics import dynamic_pull_in
 
     res = dynamic_pull_in(_rom(device), axis.value, damped=not undamped)
+    save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
     else:

@@ -14,12 +14,14 @@ from .common import (
     DeviceOpt,
     JsonOpt,
     PlotOpt,
+    SaveOpt,
     app,
     console,
     device_with_options,
     emit_json,
     friendly_errors,
     print_table,
+    save_dataset,
     save_figure,
 )
 
@@ -92,7 +94,9 @@ def _print(res: Any) -> None:
         console.print(t)
 
 
-def _finish(res: Any, dev: Any, as_json: bool, plot: Path | None) -> None:
+def _finish(res: Any, dev: Any, as_json: bool, plot: Path | None,
+            save: Path | None = None) -> None:
+    save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
     else:
@@ -121,6 +125,7 @@ def frequency_response_cmd(
     device: DeviceOpt = None,
     plot: PlotOpt = None,
     as_json: JsonOpt = False,
+    save: SaveOpt = None,
 ) -> None:
     """Frequency-response (σ swept): all branches, stability and folds; amplitudes in gaps."""
     fn = _engine(method, "frequency_response")
@@ -134,7 +139,7 @@ def frequency_response_cmd(
     status, cb = _progress(as_json, "frequency-response")
     with status:
         res = fn(rom, vac=vac, sigma_hz=window, progress=cb)
-    _finish(res, dev, as_json, plot)
+    _finish(res, dev, as_json, plot, save)
 
 
 @app.command("force-response")
@@ -153,6 +158,7 @@ def force_response_cmd(
     device: DeviceOpt = None,
     plot: PlotOpt = None,
     as_json: JsonOpt = False,
+    save: SaveOpt = None,
 ) -> None:
     """Force-response (V_AC swept at fixed σ): all branches, stability and fold voltages."""
     fn = _engine(method, "force_response")
@@ -167,4 +173,4 @@ def force_response_cmd(
     status, cb = _progress(as_json, "force-response")
     with status:
         res = fn(rom, sigma, progress=cb, **kwargs)
-    _finish(res, dev, as_json, plot)
+    _finish(res, dev, as_json, plot, save)

@@ -13,6 +13,7 @@ from .common import (
     DeviceOpt,
     JsonOpt,
     PlotOpt,
+    SaveOpt,
     app,
     console,
     emit_json,
@@ -20,6 +21,7 @@ from .common import (
     load_device,
     print_table,
     rom_with_options,
+    save_dataset,
     save_figure,
 )
 
@@ -33,15 +35,16 @@ def _rom(device_path: Path | None, dc_drive: float | None = None,
 @friendly_errors
 def frequencies(
     rate: Annotated[float, typer.Option(help="Rotation rate [deg/s].")] = 0.0,
-    dc_drive: Annotated[float | None, typer.Option(help="Drive DC [V] (default: device).")] =
-    None,
-    dc_sense: Annotated[float | None, typer.Option(help="Sense DC [V] (default: device).")] =
-    None,
+    dc_drive: Annotated[float | None, typer.Option(
+        "--drive-dc", help="Drive DC [V] (default: device).")] = None,
+    dc_sense: Annotated[float | None, typer.Option(
+        "--sense-dc", help="Sense DC [V] (default: device).")] = None,
     rate_max: Annotated[float | None, typer.Option(
         help="With --plot: sweep the rate from 0 to this value [deg/s].")] = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     plot: PlotOpt = None,
+    save: SaveOpt = None,
 ) -> None:
     """Rotating-frame modal frequencies (eq. 3.54) and the inertial-frame ones (λ ± Ω)."""
     import numpy as np
@@ -50,6 +53,7 @@ def frequencies(
 
     rom = _rom(device, dc_drive, dc_sense)
     res = modal_frequencies(rom, rate)
+    save_dataset(res, save, quiet=as_json)
     if plot is not None:
         from .. import plots
 
@@ -69,32 +73,45 @@ def fm_rate(
     split_hz: Annotated[float, typer.Option("--split-hz", help="Measured modal split [Hz].")],
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
+    save: SaveOpt = None,
 ) -> None:
     """Rotation rate from a measured modal frequency split (FM calibration, eq. 3.66)."""
     from ..rotating import rate_from_split
 
     rate = rate_from_split(_rom(device), split_hz)
     out = {"rate_deg_s": rate, "split_hz": split_hz}
+    if save is not None:
+        from ..results import scalar_dataset
+
+        save_dataset(scalar_dataset(out, {"rate_deg_s": "deg/s", "split_hz": "Hz"}, {
+            "rate_deg_s": "rotation rate", "split_hz": "measured modal frequency split"}),
+            save, quiet=as_json)
     emit_json(out) if as_json else print_table("FM rate", out)
 
 
 @app.command("scale-factor")
 @friendly_errors
-def scale_factor_cmd(device: DeviceOpt = None, as_json: JsonOpt = False) -> None:
+def scale_factor_cmd(device: DeviceOpt = None, as_json: JsonOpt = False,
+                     save: SaveOpt = None) -> None:
     """Mechanical scale factor of the modal split (Hz per deg/s)."""
     from ..rotating import scale_factor
 
-    res = scale_factor(_rom(device)).to_dict()
+    sf = scale_factor(_rom(device))
+    save_dataset(sf, save, quiet=as_json)
+    res = sf.to_dict()
     emit_json(res) if as_json else print_table("scale factor", res)
 
 
 @app.command()
 @friendly_errors
-def instability(device: DeviceOpt = None, as_json: JsonOpt = False) -> None:
+def instability(device: DeviceOpt = None, as_json: JsonOpt = False,
+                save: SaveOpt = None) -> None:
     """Rotation-rate instability band (eqs. 3.60-3.61); null when there is none."""
     from ..rotating import instability_band
 
-    res = instability_band(_rom(device)).to_dict()
+    band = instability_band(_rom(device))
+    save_dataset(band, save, quiet=as_json)
+    res = band.to_dict()
     emit_json(res) if as_json else print_table("instability band [deg/s]", res)
 
 
@@ -108,6 +125,7 @@ def tune(
                                                    "sense DC instead.")] = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
+    save: SaveOpt = None,
 ) -> None:
     """DC tuning: the voltage that matches the effective drive and sense frequencies."""
     from ..rotating import tune_drive_dc, tune_sense_dc
@@ -116,6 +134,7 @@ def tune(
     if (sense_dc is None) == (drive_dc is None):
         raise DeviceError("tune: give exactly one of --sense-dc or --drive-dc")
     res = tune_drive_dc(dev, sense_dc) if sense_dc is not None else tune_sense_dc(dev, drive_dc)
+    save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
     else:

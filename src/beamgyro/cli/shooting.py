@@ -49,9 +49,9 @@ def orbit_cmd(
         "NONDIMENSIONAL time t̂ = t/κ (as in thesis §5.6.2). Without it every periodic orbit on "
         "the frequency-response branch at σ is returned.")] = None,
     dc_drive: Annotated[float | None, typer.Option(
-        help="Drive DC V_w [V] (default: device).")] = None,
+        "--drive-dc", help="Drive DC V_w [V] (default: device).")] = None,
     dc_sense: Annotated[float | None, typer.Option(
-        help="Sense DC V_v [V] (default: device).")] = None,
+        "--sense-dc", help="Sense DC V_v [V] (default: device).")] = None,
     rate: Annotated[float | None, typer.Option(
         help="Rotation rate in deg/s (default: device).")] = None,
     method: Annotated[str, typer.Option(

@@ -12,6 +12,7 @@ from .common import (
     AxisChoice,
     DeviceOpt,
     JsonOpt,
+    SaveOpt,
     StaticMethod,
     app,
     console,
@@ -20,6 +21,7 @@ from .common import (
     friendly_errors,
     load_device,
     print_table,
+    save_dataset,
 )
 
 
@@ -46,11 +48,13 @@ def modes(
     count: Annotated[int, typer.Option(help="Number of modes.")] = 3,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
+    save: SaveOpt = None,
 ) -> None:
     """Exact natural frequencies of one axis, linearised about the static equilibrium."""
     from ..modes import natural_frequencies
 
     res = natural_frequencies(load_device(device), axis.value, count, 0.0 if dc is None else dc)
+    save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
     else:
@@ -69,11 +73,13 @@ def static(
     StaticMethod.exact,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
+    save: SaveOpt = None,
 ) -> None:
     """Static deflection (gap fractions, stable branch) at a DC voltage."""
     from ..statics import static_deflection
 
     res = static_deflection(load_device(device), axis.value, dc, rate, method.value)
+    save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
     else:
@@ -89,11 +95,13 @@ def pull_in_cmd(
     StaticMethod.exact,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
+    save: SaveOpt = None,
 ) -> None:
     """Static pull-in voltage and centre deflection."""
     from ..statics import pull_in
 
     res = pull_in(load_device(device), axis.value, rate, method.value)
+    save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
     else:

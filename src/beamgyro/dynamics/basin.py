@@ -116,6 +116,57 @@ class BasinResult:
             "seconds": self.seconds, "ac_squared": self.ac_squared,
         }
 
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset on the grid (``wcdot``, ``wc``): labels, convergence, pull-in cycle;
+        the attractors along ``attractor``; integrity measures along ``attractor`` (one entry
+        per attractor) or ``integrity_point`` (undamped: one entry around the centre)."""
+        from ..results import PHASE, dataset, label, var
+        from .simulate import attractor_variables
+
+        grid = ("wcdot", "wc")
+        idim = "attractor" if len(self.integrity) == len(self.attractors) else \
+            "integrity_point"
+        data = {
+            "labels": var(grid, np.asarray(self.labels, dtype=int), "1",
+                          "outcome: -1 pull-in, k >= 0 attractor k, -3 not computed, "
+                          "-4 integrator failure"),
+            "converged": var(grid, np.asarray(self.converged, dtype=bool), "1",
+                             "captured by its attractor within the run"),
+            "pull_in_cycle": var(grid, np.asarray(self.pull_in_cycle, dtype=float), "1",
+                                 "forcing cycle of contact (NaN: none)"),
+            "cycles_done": var(grid, np.asarray(self.cycles_done), "1",
+                               "forcing periods integrated"),
+            "sense_initial": var("phase", self.sense_initial, "1",
+                                 "(v_c, dv_c/dt_hat) of every grid point"),
+            "center": var("phase", self.center, "1", "centre/focus (w_c, dw_c/dt_hat)"),
+            "saddle": var("phase", self.saddle, "1", "saddle (w_c, dw_c/dt_hat)"),
+            "integrity": var(idim, self.integrity, "1", "local integrity measure"),
+            "basin_integrity": var(idim, self.basin_integrity, "1",
+                                   "integrity measure of the attractor's own basin"),
+            "vac_v": var((), self.vac_v, "V", "AC drive amplitude V_AC"),
+            "sigma_hz": var((), self.sigma_hz, "Hz",
+                            "detuning sigma from the effective drive frequency"),
+            "capture_radius": var((), self.capture_radius, "1", "attractor capture radius"),
+            "safe_fraction": var((), self.safe_fraction, "1",
+                                 "fraction of computed grid points that stay bounded"),
+            "safe_area": var((), self.safe_area, "1", "safe area in the (w_c, dw_c/dt_hat) "
+                             "plane"),
+            "safe_area_ratio": var((), self.safe_area_ratio, "1",
+                                   "safe area / area inside the homoclinic orbit"),
+            **attractor_variables(self.attractors),
+        }
+        coords = {
+            "wc": var("wc", self.wc, "1", "initial body-centre drive displacement w_c(0) "
+                      "(gap fraction)"),
+            "wcdot": var("wcdot", self.wcdot, "1", "initial dw_c/dt_hat(0) (nondimensional)"),
+            "phase": label("phase", ("position", "velocity"), "phase-plane component"),
+            "component": label("component", PHASE, "body-centre state component"),
+        }
+        return dataset(data, coords, attrs={
+            "damped": self.damped, "cycles": self.cycles, "rows_done": self.rows_done,
+            "complete": self.complete, "success": self.success, "message": self.message,
+            "seconds": self.seconds, "ac_squared": self.ac_squared})
+
 
 def default_window(rom: ReducedOrderModel) -> tuple[tuple[float, float], tuple[float, float]]:
     """Default (w_c, ẇ_c) window: around the unforced homoclinic orbit with margins."""

@@ -73,6 +73,46 @@ class SeparatrixResult:
             "success": self.success, "message": self.message,
         }
 
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset: ``curve`` along ``curve_point`` × ``phase`` (w_c, dw_c/dt_hat);
+        the other branches concatenated along ``branch_point`` with a ``branch`` index; the
+        eigenvalues as real and imaginary parts along ``eigenvalue``."""
+        from ..results import dataset, label, var
+
+        pieces = [np.asarray(b, dtype=float).reshape(-1, 2) for b in self.branches]
+        pts = np.vstack(pieces) if pieces else np.zeros((0, 2))
+        idx = np.concatenate([np.full(len(b), i) for i, b in enumerate(pieces)]).astype(int) \
+            if pieces else np.zeros(0, int)
+        se = np.asarray(self.saddle_eigenvalues, dtype=complex)
+        ce = np.asarray(self.center_eigenvalues, dtype=complex)
+        ph = ("curve_point", "phase")
+        return dataset(
+            {"curve": var(ph, np.asarray(self.curve, dtype=float).reshape(-1, 2), "1",
+                          "separatrix (w_c gap fraction, dw_c/dt_hat nondimensional)"),
+             "branches": var(("branch_point", "phase"), pts, "1", "other separatrix branches"),
+             "center": var("phase", self.center, "1", "centre/focus (w_C, 0)"),
+             "saddle": var("phase", self.saddle, "1", "saddle (w_S, 0)"),
+             "left_turning_point": var((), self.left_turning_point, "1",
+                                       "left turning point w_L of the homoclinic orbit"),
+             "max_velocity": var((), self.max_velocity, "1",
+                                 "largest dw_c/dt_hat on the separatrix (nondimensional)"),
+             "energy_saddle": var((), self.energy_saddle, "1",
+                                  "nondimensional energy at the saddle"),
+             "area": var((), self.area, "1", "area enclosed by the homoclinic orbit"),
+             "saddle_eigenvalues_real": var("eigenvalue", se.real, "1",
+                                            "saddle linearisation eigenvalues, real part"),
+             "saddle_eigenvalues_imag": var("eigenvalue", se.imag, "1",
+                                            "saddle linearisation eigenvalues, imaginary part"),
+             "center_eigenvalues_real": var("eigenvalue", ce.real, "1",
+                                            "centre linearisation eigenvalues, real part"),
+             "center_eigenvalues_imag": var("eigenvalue", ce.imag, "1",
+                                            "centre linearisation eigenvalues, imaginary part"),
+             },
+            coords={"phase": label("phase", ("w_c", "dw_c/dt_hat"), "phase-plane component"),
+                    "branch": var("branch_point", idx, "1", "branch index")},
+            attrs={"axis": self.axis, "damped": self.damped, "success": self.success,
+                   "message": self.message})
+
 
 def _lin_eigs(osc: AxisOscillator, w: float) -> np.ndarray:
     a = np.array([[0.0, 1.0], [-osc.curvature(w) / osc.mass, -osc.damping / osc.mass]])

@@ -111,6 +111,92 @@ class SimulationResult:
                     "sense_velocity": self.sense_velocity.tolist()}
         return out
 
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset: the time series along ``t_hat`` (with coordinate ``cycle``), the
+        Poincaré points along ``poincare_cycle``, the attractors along ``attractor``.
+
+        Body-centre displacements are gap fractions, velocities and t̂ nondimensional (t̂ =
+        t/κ). Values that are None (no pull-in, not settled) are NaN or omitted from attrs.
+        """
+        from ..results import PHASE, dataset, label, var
+
+        t = "t_hat"
+        gap = "(gap fraction)"
+        vel = "(per unit nondimensional time)"
+        data = {
+            "drive": var(t, self.drive, "1", f"body-centre drive displacement w_c {gap}"),
+            "drive_velocity": var(t, self.drive_velocity, "1", f"dw_c/dt_hat {vel}"),
+            "sense": var(t, self.sense, "1", f"body-centre sense displacement v_c {gap}"),
+            "sense_velocity": var(t, self.sense_velocity, "1", f"dv_c/dt_hat {vel}"),
+            "poincare": var(("poincare_cycle", "component"), self.poincare.reshape(-1, 4), "1",
+                            "body-centre state at t_hat = k T"),
+            "initial": var("component", self.initial, "1", "initial body-centre state"),
+            "vac_v": var((), self.vac_v, "V", "AC drive amplitude V_AC"),
+            "sigma_hz": var((), self.sigma_hz, "Hz",
+                            "detuning sigma from the effective drive frequency"),
+            "period": var((), self.period, "1", "forcing period in nondimensional time"),
+            "final_drive_amplitude": var((), self.final_drive_amplitude, "1",
+                                         f"max of w_c over the last period {gap}"),
+            "final_sense_amplitude": var((), self.final_sense_amplitude, "1",
+                                         f"max of v_c over the last period {gap}"),
+            "final_drive_dynamic_amplitude": var((), self.final_drive_dynamic_amplitude, "1",
+                                                 f"(max - min)/2 of w_c, last period {gap}"),
+            "final_sense_dynamic_amplitude": var((), self.final_sense_dynamic_amplitude, "1",
+                                                 f"(max - min)/2 of v_c, last period {gap}"),
+            "pull_in_time": var((), self.pull_in_time, "1",
+                                "nondimensional time of contact (NaN: none)"),
+            "pull_in_time_s": var((), self.pull_in_time_s, "s", "time of contact (NaN: none)"),
+            "attractor_distance": var((), self.attractor_distance, "1",
+                                      "scaled distance of the last Poincare point to the "
+                                      "attractor (NaN: none)"),
+            **attractor_variables(self.attractors),
+        }
+        coords = {
+            t: var(t, self.t, "1", "nondimensional time t_hat = t/kappa"),
+            "cycle": var(t, self.cycles, "1", "time in forcing periods"),
+            "poincare_cycle": var("poincare_cycle", np.arange(len(self.poincare)), "1",
+                                  "forcing period k of the Poincare section"),
+            "component": label("component", PHASE, "body-centre state component"),
+        }
+        return dataset(data, coords, attrs={
+            "outcome": self.outcome, "pull_in_cycle": self.pull_in_cycle,
+            "contact_axis": self.contact_axis, "attractor": self.attractor,
+            "classification": self.classification, "method": self.method,
+            "damped": self.damped, "success": self.success, "message": self.message,
+            "seconds": self.seconds, "ac_squared": self.ac_squared})
+
+
+def attractor_variables(attractors: Sequence[PeriodicAttractor]) -> dict[str, tuple]:
+    """Dataset variables of a list of attractors along dimension ``attractor`` (``attractor_*``;
+    the Poincaré point also along ``component``)."""
+    from ..results import label, var
+
+    a = list(attractors)
+    gap = "(gap fraction)"
+    return {
+        "attractor_poincare": var(("attractor", "component"),
+                                  np.array([x.poincare for x in a]).reshape(len(a), 4), "1",
+                                  "body-centre state of the attractor at the Poincare section"),
+        "attractor_period": var("attractor", np.array([x.period for x in a], dtype=int), "1",
+                                "period in forcing periods"),
+        "attractor_drive_amplitude": var("attractor", [x.drive_amplitude for x in a], "1",
+                                         f"max of w_c over the orbit {gap}"),
+        "attractor_sense_amplitude": var("attractor", [x.sense_amplitude for x in a], "1",
+                                         f"max of v_c over the orbit {gap}"),
+        "attractor_drive_dynamic_amplitude": var(
+            "attractor", [x.drive_dynamic_amplitude for x in a], "1",
+            f"(max - min)/2 of w_c {gap}"),
+        "attractor_sense_dynamic_amplitude": var(
+            "attractor", [x.sense_dynamic_amplitude for x in a], "1",
+            f"(max - min)/2 of v_c {gap}"),
+        "attractor_max_multiplier": var(
+            "attractor", [float(np.max(np.abs(x.multipliers))) for x in a], "1",
+            "largest Floquet multiplier modulus"),
+        "attractor_stable": var("attractor", np.array([bool(x.stable) for x in a], dtype=bool),
+                                "1", "all Floquet multipliers inside the unit circle"),
+        "attractor_source": label("attractor", [x.source for x in a], "how it was found"),
+    }
+
 
 def _check_int(name: str, value: Any, lo: int) -> int:
     if isinstance(value, bool) or int(value) != value or int(value) < lo:

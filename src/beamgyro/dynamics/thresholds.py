@@ -57,6 +57,21 @@ class ThresholdResult:
         """JSON-ready form."""
         return dataclasses.asdict(self)
 
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset: threshold and bracket (``bound`` lower/upper); outcomes in attrs.
+
+        Components are body-centre values: gap fractions or nondimensional velocities."""
+        from ..results import dataset, label, var
+
+        return dataset(
+            {"value": var((), self.value, "1", f"threshold of {self.component}"),
+             "bracket": var("bound", self.bracket, "1", "final bisection bracket"),
+             "tolerance": var((), self.tolerance, "1", "bisection tolerance")},
+            coords={"bound": label("bound", ("lower", "upper"), "bracket end")},
+            attrs={"component": self.component, "outcome_below": self.outcome_below,
+                   "outcome_above": self.outcome_above, "evaluations": self.evaluations,
+                   "success": self.success, "message": self.message})
+
 
 def _outcome(st: _Setup, x0: np.ndarray, cycles: int, atts: Sequence[PeriodicAttractor],
              radius: float) -> str:
@@ -165,6 +180,21 @@ class DynamicPullInResult:
     def to_dict(self) -> dict:
         """The ``beamgyro dynamic-pull-in --json`` shape."""
         return dataclasses.asdict(self)
+
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset of the dynamic and static pull-in voltages (0-d variables)."""
+        from ..results import dataset, var
+
+        return dataset(
+            {"voltage_v": var((), self.voltage_v, "V", "dynamic pull-in DC step voltage"),
+             "static_pull_in_v": var((), self.static_pull_in_v, "V",
+                                     "single-mode static pull-in voltage"),
+             "ratio": var((), self.ratio, "1", "dynamic / static pull-in voltage"),
+             "tolerance_v": var((), self.tolerance_v, "V", "bisection tolerance"),
+             "contact_time": var((), self.contact_time, "1",
+                                 "nondimensional time of contact just above the threshold")},
+            attrs={"axis": self.axis, "damped": self.damped, "success": self.success,
+                   "message": self.message})
 
 
 def dynamic_pull_in(rom: ReducedOrderModel, axis: str = "drive", *, damped: bool = True,

@@ -39,17 +39,9 @@ def _rom_at_rate(rom: Any, rate_rad_s: float) -> Any:
 
 
 def _jsonable(x: Any) -> Any:
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.generic):
-        return _jsonable(x.item())
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
+    from ..results import jsonable  # the one JSON sanitiser
+
+    return jsonable(x)
 
 
 def thermal_energy(rom: Any, temperature_k: float = DEFAULT_TEMPERATURE_K,

@@ -466,6 +466,15 @@ class MultivaluednessOnset:
         """JSON-ready form."""
         return dict(self.__dict__)
 
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset (0-d variables; success and message in attrs)."""
+        from ..results import scalar_dataset
+
+        d = {k: v for k, v in self.to_dict().items() if k not in ("success", "message")}
+        return scalar_dataset(d, {"vac_v": "V", "sigma_hz": "Hz", "drive_amplitude": "1",
+                                  "sense_amplitude": "1", "drive_dynamic_amplitude": "1"},
+                              attrs={"success": self.success, "message": self.message})
+
 
 def multivaluedness_onset(rom: Any, sigma_hz: tuple[float, float] | None = None,
                           scan_points: int = 801, form: str = "taylor",

@@ -667,6 +667,18 @@ class NonlinearityCurve:
         return {k: (v.tolist() if isinstance(v, np.ndarray) else v)
                 for k, v in self.__dict__.items()}
 
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset along ``voltage_v``."""
+        from ..results import dataset, var
+
+        v = "voltage_v"
+        return dataset(
+            {"tau": var(v, self.tau, "1", "effective nonlinearity tau (eq. 4.52)"),
+             "kappa_gap": var(v, self.kappa_gap, "1", "normalisation-free tau"),
+             "frequency_hz": var(v, self.frequency_hz, "Hz", "effective drive frequency"),
+             "pull_in_v": var((), self.pull_in_v, "V", "single-mode static pull-in voltage")},
+            coords={v: var(v, self.voltage_v, "V", "drive DC voltage")})
+
 
 def effective_nonlinearity_curve(rom: Any, points: int = 60, v_max_fraction: float = 0.999
                                  ) -> NonlinearityCurve:

@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterable
 from ..device import Device
 from .base import ReproductionRow, Section, Table, rows_to_markdown
 
-__all__ = ["reproduction_rows", "reproduction_section", "rows_to_markdown"]
+__all__ = ["reproduction_rows", "reproduction_section", "rows_to_markdown", "rows_to_xarray"]
 
 
 def reproduction_rows(
@@ -25,6 +25,35 @@ def reproduction_rows(
     for build in builders:
         rows.extend(build())
     return rows
+
+
+def rows_to_xarray(rows: list[ReproductionRow]):  # -> xarray.Dataset
+    """The table as a dataset along ``row``: numeric ``thesis`` / ``ours`` (NaN for text rows,
+    whose text is in ``thesis_text`` / ``ours_text``), ``relative_difference``, and the text
+    columns as coordinates. Each row has its own unit: the ``unit`` coordinate."""
+    import math
+
+    from ..results import dataset, label, var
+
+    def num(v: float | str) -> float:
+        return float(v) if isinstance(v, int | float) else math.nan
+
+    mixed = "mixed: see coordinate 'unit'"
+    rd = [r.relative_difference for r in rows]
+    return dataset(
+        {"thesis": var("row", [num(r.thesis) for r in rows], mixed, "value printed in the thesis"),
+         "ours": var("row", [num(r.ours) for r in rows], mixed, "value computed here"),
+         "thesis_text": label("row", [str(r.thesis) for r in rows], "thesis value as text"),
+         "ours_text": label("row", [str(r.ours) for r in rows], "our value as text"),
+         "relative_difference": var("row", [math.nan if v is None else v for v in rd], "1",
+                                    "(ours - thesis)/|thesis|")},
+        coords={"row": var("row", list(range(len(rows))), "1", "row number"),
+                "where": label("row", [r.where for r in rows], "place in the thesis"),
+                "quantity": label("row", [r.quantity for r in rows], "quantity"),
+                "unit": label("row", [r.unit for r in rows], "unit of thesis and ours"),
+                "explanation": label("row", [r.explanation for r in rows],
+                                     "explanation of the difference")},
+        attrs={"title": "beamgyro thesis reproduction"})
 
 
 def reproduction_section(device: Device) -> Section:
