@@ -192,6 +192,18 @@ def test_save_unwritable_folder(tmp_path):
         folder.chmod(0o700)
 
 
+def test_save_unwritable_folder_message(tmp_path, monkeypatch):
+    # as root the permission check cannot be provoked for real: the check itself is tested
+    from beamgyro.cli import common
+
+    monkeypatch.setattr(common.os, "access", lambda path, mode: False)
+    res = runner.invoke(app, ["pull-in", "--save", str(tmp_path / "p.nc")])
+    assert res.exit_code == 2
+    assert res.output.strip() == (f"error: save = {tmp_path / 'p.nc'}: folder "
+                                  f"{str(tmp_path)!r} is not writable")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_failed_write_leaves_nothing(tmp_path, monkeypatch):
     def half_write(self, path, *args, **kwargs):
         Path(path).write_bytes(b"\x89HDF partial")

@@ -94,6 +94,8 @@ def test_write_netcdf_uses_netcdf4_and_is_atomic(tmp_path, dev):
     assert path.read_bytes()[:4] == b"\x89HDF"  # netCDF-4 (HDF5) container, not netCDF-3
     with netCDF4.Dataset(path) as nc:
         assert nc.data_model == "NETCDF4"
+        # written by the netCDF-C library (netCDF4), not h5netcdf or scipy
+        assert "netcdf=" in nc.getncattr("_NCProperties")
         assert nc["voltage_v"].units == "V"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.nc"]  # no temporary left
     with pytest.raises(FileNotFoundError):
