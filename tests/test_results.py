@@ -192,6 +192,11 @@ def test_rotating(tmp_path, rom, dev):
     scalars_match(back, tu.to_dict(), {"drive_dc_v": "V", "sense_dc_v": "V",
                                        "frequency_hz": "Hz"})
 
+    cp = rotating.characteristic_polynomial(rom)
+    _, back = roundtrip(cp, tmp_path, "cp.nc")
+    assert [float(back[k]) for k in ("h4", "h20", "h22", "c0", "c2", "c4")] == [
+        cp.h4, cp.h20, cp.h22, cp.c0, cp.c2, cp.c4]
+
     sw = rotating.frequency_sweep(rom, np.array([0.0, 100.0, 200.0]))
     _, back = roundtrip(sw, tmp_path, "sweep.nc")
     np.testing.assert_allclose(back["split_hz"], back["upper_hz"] - back["lower_hz"])

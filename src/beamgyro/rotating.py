@@ -86,6 +86,16 @@ class CharacteristicPolynomial:
         r = disc**0.5
         return ((h2 - r) / (2 * self.h4), (h2 + r) / (2 * self.h4))
 
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset of the six nondimensional coefficients (0-d variables)."""
+        from .results import dataset, var
+
+        names = {"h4": "coefficient of omega^4", "h20": "h2 at zero rate",
+                 "h22": "coefficient of Omega^2 in h2", "c0": "c at zero rate",
+                 "c2": "coefficient of Omega^2 in c", "c4": "coefficient of Omega^4 in c"}
+        return dataset({k: var((), getattr(self, k), "1", f"{v} (nondimensional)")
+                        for k, v in names.items()})
+
 
 def characteristic_polynomial(rom) -> CharacteristicPolynomial:
     """Coefficients of the single-mode quartic from the ROM's linearisation."""
