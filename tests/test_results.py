@@ -330,3 +330,23 @@ def test_dynamics(tmp_path, rom):
     scalars_match(back, dp.to_dict(), {"voltage_v": "V", "static_pull_in_v": "V",
                                        "ratio": "1", "tolerance_v": "V"})
     assert back.attrs["damped"] == 0
+
+
+def test_every_result_type_has_to_xarray():
+    import dataclasses
+    import importlib
+
+    # parts of a result (saved with it), the lead's periodic-orbit types, table rows
+    exempt = {"ResponseBranch", "ResponsePoint", "Orbit", "OrbitsResult", "PeriodicSolution",
+              "PeriodicAttractor", "ReproductionRow"}
+    missing = []
+    for name in ("modes", "statics", "rotating", "response", "dynamics", "perturbation",
+                 "shooting"):
+        mod = importlib.import_module(f"beamgyro.{name}")
+        for attr in mod.__all__:
+            cls = getattr(mod, attr)
+            if isinstance(cls, type) and dataclasses.is_dataclass(cls) \
+                    and hasattr(cls, "to_dict") and attr not in exempt \
+                    and not hasattr(cls, "to_xarray"):
+                missing.append(f"{name}.{attr}")
+    assert missing == []
