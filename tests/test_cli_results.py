@@ -157,7 +157,7 @@ def test_save_says_wrote_and_every_command_has_it(tmp_path):
     res = _run("pull-in", "--save", str(path))
     assert f"wrote {path}" in res.stdout and path.exists()
     group = typer.main.get_group(app)
-    others = {"orbit", "noise", "report", "device"}  # wired elsewhere / write their own files
+    others = {"report", "device"}  # these write their own files
     for name, cmd in group.commands.items():
         opts = {o for p in cmd.params for o in p.opts}
         assert ("--save" in opts) == (name not in others), name
@@ -303,3 +303,29 @@ def test_cli_picks_agg(tmp_path):
             f"app(['frequencies', '--plot', {str(png)!r}], standalone_mode=False)")
     assert _backend_after(code, "svg") == "agg"
     assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_orbit_save_holds_every_orbit_of_the_json(tmp_path):
+    out, ds = _json_and_file(tmp_path, "orbit", "--sigma", "-140", "--vac", "1.2")
+    orbits = out["orbits"]
+    assert ds.sizes["orbit"] == len(orbits) >= 2
+    for i, o in enumerate(orbits):
+        assert float(ds["drive_max"][i]) == o["drive_max"]
+        assert float(ds["sense_dynamic_amplitude"][i]) == o["sense_dynamic_amplitude"]
+        assert int(ds["stable"][i]) == int(o["stable"])
+        k = len(o["t"])
+        np.testing.assert_array_equal(ds["t_hat"][i, :k], o["t"])
+        np.testing.assert_array_equal(ds["w_c"][i, :k], o["drive"])
+        np.testing.assert_array_equal(ds["multiplier_real"][i, :4],
+                                      [m[0] for m in o["multipliers"]])
+    assert ds["w_c"].attrs["units"] == "1"
+
+
+def test_noise_save_holds_the_summary_and_the_simulation(tmp_path):
+    out, ds = _json_and_file(tmp_path, "noise", "--vac", "0.3", "--simulate", "--duration",
+                             "0.5", "--seed", "2")
+    for key in ("arw_deg_per_sqrt_h", "arw_nonlinear_deg_per_sqrt_h",
+                "simulated_arw_deg_per_sqrt_h"):
+        assert float(ds[key]) == pytest.approx(out[key], rel=1e-12), key
+    assert ds["arw_nonlinear_deg_per_sqrt_h"].attrs["units"] == "deg/sqrt(h)"
+    assert "simulation_rate_deg_s" in ds and ds["simulation_rate_deg_s"].dims == ("time",)

@@ -230,7 +230,7 @@ def test_periodic_orbit_netcdf_round_trip(tmp_path):
     path = tmp_path / "orbit.nc"
     orb.to_xarray().to_netcdf(path, engine="netcdf4")
     with xr.open_dataset(path, engine="netcdf4") as ds:
-        assert ds["w_c"].attrs["units"] == "gap"
+        assert ds["w_c"].attrs["units"] == "1" and "gap" in ds["w_c"].attrs["long_name"]
         back = PeriodicOrbit.from_xarray(ds.load())
     np.testing.assert_array_equal(back.samples, orb.samples)
     np.testing.assert_array_equal(back.multipliers, orb.multipliers)

@@ -337,11 +337,10 @@ def test_every_result_type_has_to_xarray():
     import importlib
 
     # parts of a result (saved with it), the lead's periodic-orbit types, table rows
-    exempt = {"ResponseBranch", "ResponsePoint", "Orbit", "OrbitsResult", "PeriodicSolution",
-              "PeriodicAttractor", "ReproductionRow"}
+    exempt = {"ResponseBranch", "ResponsePoint", "ReproductionRow"}
     missing = []
     for name in ("modes", "statics", "rotating", "response", "dynamics", "perturbation",
-                 "shooting"):
+                 "shooting", "noise", "numerics.orbit"):
         mod = importlib.import_module(f"beamgyro.{name}")
         for attr in mod.__all__:
             cls = getattr(mod, attr)

@@ -11,12 +11,14 @@ import typer
 from .common import (
     DeviceOpt,
     JsonOpt,
+    SaveOpt,
     app,
     console,
     device_with_options,
     emit_json,
     friendly_errors,
     print_table,
+    save_dataset,
     save_figure,
 )
 
@@ -55,6 +57,7 @@ def noise_cmd(
                                               "--simulate, else MTN vs V_AC.")] = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
+    save: SaveOpt = None,
 ) -> None:
     """Noise-equivalent rate MTNΩ (thesis ch. 6), rate-noise density and angle random walk.
 
@@ -109,6 +112,13 @@ def noise_cmd(
                                bandwidth_hz=bandwidth)
             fig = plots.mtn_vs_vac({dev.name: curve})
         save_figure(fig, plot, quiet=True)
+    if save is not None:
+        ds = data.to_xarray()
+        if sim is not None:  # the simulation's record and Allan curve, prefixed
+            sds = sim.to_xarray()
+            sds = sds.rename({k: f"simulation_{k}" for k in sds.data_vars})
+            ds = ds.merge(sds, combine_attrs="drop_conflicts")
+        save_dataset(ds, save, quiet=as_json)
     if as_json:
         emit_json(data)
     else:

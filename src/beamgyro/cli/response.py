@@ -131,7 +131,9 @@ def frequency_response_cmd(
     fn = _engine(method, "frequency_response")
     dev, rom = _rom(device, rate, drive_dc, sense_dc, quality_factor)
     window = None
-    if sigma_min is not None or sigma_max is not None or method is ResponseMethod.shooting:
+    if sigma_min is not None and sigma_max is not None:
+        window = (sigma_min, sigma_max)  # no default window needed (nothing to derive)
+    elif sigma_min is not None or sigma_max is not None or method is ResponseMethod.shooting:
         from ..perturbation import default_sigma_range
 
         lo, hi = default_sigma_range(rom, vac)

@@ -16,11 +16,13 @@ from .common import (
     DeviceOpt,
     JsonOpt,
     PlotOpt,
+    SaveOpt,
     app,
     console,
     device_with_options,
     emit_json,
     friendly_errors,
+    save_dataset,
     save_figure,
 )
 
@@ -63,6 +65,7 @@ def orbit_cmd(
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     plot: PlotOpt = None,
+    save: SaveOpt = None,
 ) -> None:
     """Periodic orbits of the full ROM at (σ, V_AC) by shooting, with Floquet multipliers.
 
@@ -85,6 +88,7 @@ def orbit_cmd(
         fig = plots.orbit_portraits({f"σ = {sigma:g} Hz, V_AC = {rom.drive_ac:g} V":
                                      res.orbits}, ncols=1)
         save_figure(fig, plot, quiet=True)
+    save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
     else:

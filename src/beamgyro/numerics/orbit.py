@@ -186,37 +186,33 @@ class PeriodicOrbit:
 
     def to_xarray(self) -> Any:
         """The orbit as an :class:`xarray.Dataset` (dimension ``t_hat``; units in ``attrs``)."""
-        import xarray as xr
+        from ..results import PHASE, dataset, var
 
         mu = np.asarray(self.multipliers, dtype=complex)
         names = ("w_c", "w_c_dot", "v_c", "v_c_dot")
-        units = ("gap", "gap per unit t_hat", "gap", "gap per unit t_hat")
         data = {
-            name: ("t_hat", np.asarray(self.samples[:, i], float),
-                   {"units": u, "long_name": f"body-centre {name} over the orbit"})
-            for i, (name, u) in enumerate(zip(names, units, strict=True))
+            name: var("t_hat", self.samples[:, i], "1", f"body-centre {label} over the orbit "
+                      "(gap fraction; velocities per unit t_hat)")
+            for i, (name, label) in enumerate(zip(names, PHASE, strict=True))
         }
-        data["state"] = ("state_index", np.asarray(self.state, float),
-                         {"units": "1", "long_name": "modal state (q, p, q_dot, p_dot) at phase 0"})
-        data["multiplier_real"] = ("multiplier", mu.real, {"units": "1"})
-        data["multiplier_imag"] = ("multiplier", mu.imag, {"units": "1"})
+        data["state"] = var("state_index", self.state, "1",
+                            "modal state (q, p, q_dot, p_dot) at forcing phase 0")
+        data["multiplier_real"] = var("multiplier", mu.real, "1", "Floquet multiplier (real)")
+        data["multiplier_imag"] = var("multiplier", mu.imag, "1", "Floquet multiplier (imag)")
         attrs = {
             "kind": "periodic orbit", "sigma_hz": self.sigma_hz, "vac_v": self.vac_v,
             "frequency_hz": self.frequency_hz, "period_t_hat": self.period,
-            "period_multiple": int(self.period_multiple), "stable": int(bool(self.stable)),
+            "period_multiple": int(self.period_multiple), "stable": bool(self.stable),
             "drive_max": self.drive_max, "drive_min": self.drive_min,
             "sense_max": self.sense_max, "sense_min": self.sense_min,
             "drive_dynamic_amplitude": self.drive_dynamic_amplitude,
             "sense_dynamic_amplitude": self.sense_dynamic_amplitude,
-            "amplitude_units": "gap", "outcome": self.outcome,
-            "success": int(bool(self.success)), "message": self.message, "source": self.source,
-            "n_iterations": int(self.n_iterations),
+            "amplitude_units": "gap fraction", "outcome": self.outcome,
+            "success": bool(self.success), "message": self.message, "source": self.source,
+            "n_iterations": int(self.n_iterations), "residual_norm": self.residual_norm,
         }
-        if math.isfinite(self.residual_norm):
-            attrs["residual_norm"] = float(self.residual_norm)
-        coords = {"t_hat": ("t_hat", np.asarray(self.t, float), {"units": "1",
-                  "long_name": "nondimensional time t/kappa"})}
-        return xr.Dataset(data, coords=coords, attrs=attrs)
+        coords = {"t_hat": var("t_hat", self.t, "1", "nondimensional time t/kappa")}
+        return dataset(data, coords, attrs)
 
     @classmethod
     def from_xarray(cls, ds: Any) -> PeriodicOrbit:

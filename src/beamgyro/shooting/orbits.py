@@ -51,6 +51,47 @@ class OrbitsResult:
                 "orbits": [o.to_dict() for o in self.orbits], "success": self.success,
                 "message": self.message, "seconds": self.seconds}
 
+    def to_xarray(self) -> Any:
+        """Every orbit along an ``orbit`` dimension (samples along ``sample``, NaN-padded to
+        the longest orbit; ``t_hat`` is a per-orbit variable). Units in ``attrs``."""
+        from ..results import PHASE, dataset, var
+
+        k = max((o.t.size for o in self.orbits), default=0)
+        m = max((np.asarray(o.multipliers).size for o in self.orbits), default=0)
+
+        def padded(rows: list[np.ndarray], width: int, dtype: Any = float) -> np.ndarray:
+            out = np.full((len(rows), width), np.nan, dtype=dtype)
+            for i, r in enumerate(rows):
+                out[i, : r.size] = r
+            return out
+
+        names = ("w_c", "w_c_dot", "v_c", "v_c_dot")
+        data = {name: var(("orbit", "sample"), padded([o.samples[:, i] for o in self.orbits], k),
+                          "1", f"body-centre {lab} over the orbit")
+                for i, (name, lab) in enumerate(zip(names, PHASE, strict=True))}
+        data["t_hat"] = var(("orbit", "sample"), padded([o.t for o in self.orbits], k), "1",
+                            "nondimensional time t/kappa along each orbit")
+        mu = padded([np.asarray(o.multipliers, complex) for o in self.orbits], m, complex)
+        data["multiplier_real"] = var(("orbit", "multiplier"), mu.real, "1",
+                                      "Floquet multiplier (real)")
+        data["multiplier_imag"] = var(("orbit", "multiplier"), mu.imag, "1",
+                                      "Floquet multiplier (imag)")
+        for key in ("drive_max", "drive_min", "sense_max", "sense_min",
+                    "drive_dynamic_amplitude", "sense_dynamic_amplitude"):
+            data[key] = var("orbit", [getattr(o, key) for o in self.orbits], "1",
+                            key.replace("_", " ") + " (gap fraction)")
+        data["stable"] = var("orbit", [int(o.stable) for o in self.orbits], "1",
+                             "1 = all Floquet multipliers inside the unit circle")
+        data["initial_center_state"] = var(
+            ("orbit", "component"), np.array([o.center_state for o in self.orbits]).reshape(
+                len(self.orbits), 4), "1", "body-centre state at forcing phase 0")
+        coords = {"component": ("component", list(PHASE), {"units": "",
+                                                            "long_name": "body-centre state"})}
+        attrs = {"kind": "periodic orbits", "sigma_hz": self.sigma_hz, "vac_v": self.vac_v,
+                 "success": bool(self.success), "message": self.message,
+                 "outcomes": ", ".join(o.outcome for o in self.orbits)}
+        return dataset(data, coords, attrs)
+
 
 def _check_rom(rom: Any) -> None:
     if not hasattr(rom, "rhs") or not hasattr(rom, "gamma"):
