@@ -501,3 +501,42 @@ def test_bare_beam_has_no_body():
     assert dev.body_mass == 0.0
     assert dev.eccentricity == 0.0
     assert dev.body_inertias == (0.0, 0.0, 0.0)
+
+
+# ----------------------------------------------------------------------------------------
+# fast unit path (no pint for the common units) == pint, bit for bit
+# ----------------------------------------------------------------------------------------
+def test_fast_unit_factors_are_pints_factors():
+    from beamgyro import device as dv
+
+    for (text, unit), factor in dv._FAST_FACTORS.items():
+        assert dv._pint_to_float(1.0, text, unit) == factor, (text, unit)
+
+
+@settings(max_examples=200, deadline=None)
+@given(key=st.sampled_from(sorted(__import__("beamgyro.device").device._FAST_FACTORS)),
+       mag=st.floats(-1e6, 1e6, allow_nan=False), digits=st.integers(1, 17),
+       scale=st.integers(-8, 8))
+def test_fast_unit_path_equals_pint(key, mag, digits, scale):
+    """Every value parsed by the fast path is the float pint gives (including the rounding)."""
+    from beamgyro import device as dv
+
+    text, unit = key
+    num = repr(float(f"{mag:.{digits}g}") * 10.0**scale)
+    quantity = f"{num} {text}" if text else num
+    fast = dv._to_float(quantity, unit)
+    slow = float(f"{dv._pint_to_float(float(num), text, unit):.{dv._SIGNIFICANT_DIGITS}g}")
+    assert math.copysign(1.0, fast) == math.copysign(1.0, slow)
+    assert fast == slow, (quantity, unit)
+
+
+def test_thesis_device_and_cli_import_need_neither_pint_nor_sympy():
+    """Start-up: the common units skip pint; sympy, numba, matplotlib load on first use."""
+    code = ("import sys, beamgyro.cli\nfrom beamgyro import Device\n"
+            "d = Device.thesis().with_operation(rotation_rate='36.5 deg/s')\n"
+            "print(sorted(m for m in ('pint', 'sympy', 'numba', 'matplotlib', 'dask')"
+            " if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"

@@ -621,12 +621,12 @@ def test_generated_code_cache_matches_derivation_and_recovers(tmp_path, monkeypa
     for attempt in ("generate", "load", "corrupt"):
         d.numeric_evaluator.cache_clear()
         if attempt == "corrupt":
-            for f in tmp_path.glob("rom_coefficients_*.py"):
+            for f in tmp_path.glob("rom_coefficients_*.json"):
                 f.write_text("this is not python")
         evaluate, names = d.numeric_evaluator(1, 1)
         assert names == arg_names
         got = evaluate(values)
         for key, val in direct.items():
             np.testing.assert_allclose(got[key], val, rtol=1e-14, atol=1e-300)
-        assert list(tmp_path.glob("rom_coefficients_1x1_*.py")), attempt
+        assert list(tmp_path.glob("rom_coefficients_1x1_*.json")), attempt
     d.numeric_evaluator.cache_clear()

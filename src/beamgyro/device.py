@@ -24,6 +24,7 @@ electrode area is ``electrodes.length * electrodes.width`` and is independent of
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import re
@@ -31,7 +32,6 @@ import tomllib
 from pathlib import Path
 from typing import Any, ClassVar, Literal
 
-import pint
 from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
 __all__ = [
@@ -45,7 +45,15 @@ __all__ = [
     "Operation",
 ]
 
-_UREG = pint.UnitRegistry()
+
+
+@functools.lru_cache(maxsize=1)
+def _unit_registry() -> Any:
+    """The pint unit registry, built on first use (importing pint and building it costs about
+    0.4 s, so a device that uses only the common units of :data:`_FAST_FACTORS` never does)."""
+    import pint
+
+    return pint.UnitRegistry()
 
 
 class DeviceError(ValueError):
@@ -86,6 +94,39 @@ _QUANTITY_RE = re.compile(rf"^\s*(?P<num>{_NUMBER})\s*(?P<unit>{_UNIT})?\s*$")
 _SIGNIFICANT_DIGITS = 15  # parsed values are rounded so that TOML round trips are exact
 
 
+#: (unit text, target unit) -> conversion factor, for the common units of device files. pint
+#: converts a multiplicative unit as ``magnitude * factor``; these are its factors (checked
+#: bit for bit against pint in tests/test_device.py), so the fast path gives pint's floats.
+#: Any other unit text, and every error, goes through pint.
+_FAST_FACTORS: dict[tuple[str, str], float] = {
+    ("m", "m"): 1.0, ("mm", "m"): 0.001, ("um", "m"): 1e-06, ("µm", "m"): 1e-06,
+    ("μm", "m"): 1e-06, ("nm", "m"): 1e-09,
+    ("kg", "kg"): 1.0, ("g", "kg"): 0.001, ("mg", "kg"): 1e-06, ("ug", "kg"): 1e-09,
+    ("ng", "kg"): 1.0000000000000002e-12,
+    ("Pa", "Pa"): 1.0, ("MPa", "Pa"): 1000000.0, ("GPa", "Pa"): 1000000000.0,
+    ("kg/m^3", "kg/m^3"): 1.0, ("F/m", "F/m"): 1.0, ("pF/m", "F/m"): 1e-12,
+    ("V", "V"): 1.0, ("mV", "V"): 0.001,
+    ("rad/s", "rad/s"): 1.0, ("deg/s", "rad/s"): 0.017453292519943295,
+    ("rpm", "rad/s"): 0.10471975511965977, ("", "dimensionless"): 1.0,
+}
+
+
+def _pint_to_float(number: float, unit_text: str | None, unit: str) -> float:
+    """``number unit_text`` in ``unit`` by pint (ValueError with the rule when impossible)."""
+    import pint
+
+    try:
+        q = _unit_registry().Quantity(number, unit_text or "")
+    except Exception as exc:  # pint raises many exception kinds
+        raise ValueError(f"cannot parse as a quantity ({exc.__class__.__name__})") from None
+    if not unit_text and unit != "dimensionless":
+        raise ValueError(f"missing unit; expected a quantity in {unit}")
+    try:
+        return float(q.to(unit).magnitude)
+    except (pint.DimensionalityError, OverflowError):
+        raise ValueError(f"wrong unit; expected a quantity convertible to {unit}") from None
+
+
 def _to_float(value: Any, unit: str) -> float:
     if isinstance(value, bool):
         raise ValueError(f"expected a quantity in {unit}, got {value!r}")
@@ -104,16 +145,11 @@ def _to_float(value: Any, unit: str) -> float:
         unit_text = match.group("unit")
         if unit_text and unit == "rad/s" and re.search(r"\bk?Hz\b", unit_text):
             raise ValueError("ambiguous unit Hz for a rotation rate; use deg/s, rad/s or rpm")
-        try:
-            q = _UREG.Quantity(float(match.group("num")), unit_text or "")
-        except Exception as exc:  # pint raises many exception kinds
-            raise ValueError(f"cannot parse as a quantity ({exc.__class__.__name__})") from None
-        if not unit_text and unit != "dimensionless":
-            raise ValueError(f"missing unit; expected a quantity in {unit}")
-        try:
-            out = float(q.to(unit).magnitude)
-        except (pint.DimensionalityError, OverflowError):
-            raise ValueError(f"wrong unit; expected a quantity convertible to {unit}") from None
+        factor = _FAST_FACTORS.get((unit_text or "", unit))
+        if factor is not None:  # exactly what pint computes: magnitude * factor
+            out = float(match.group("num")) * factor
+        else:
+            out = _pint_to_float(float(match.group("num")), unit_text, unit)
     else:
         raise ValueError(f"expected a quantity in {unit}, got {value!r}")
     if not math.isfinite(out):

@@ -33,7 +33,7 @@ from .equilibrium import (
 )
 from .model import Axis, check_axis, nondimensionalize
 from .modes import natural_frequencies
-from .rom.derive import modal_quantities
+from .rom.numeric import modal_quantities
 
 __all__ = [
     "ContactLimit",

@@ -30,7 +30,7 @@ from ..device import Device, DeviceError
 from ..equilibrium import check_operating_point
 from ..model import NondimensionalModel, nondimensionalize
 from ..modes import ModeShape, natural_frequencies
-from . import derive
+from . import numeric as derive
 
 __all__ = ["ReducedOrderModel"]
 

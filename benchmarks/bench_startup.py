@@ -1,0 +1,95 @@
+"""Start-up benchmark of the command-line interface (fresh processes, warm disk caches).
+
+Run: ``python benchmarks/bench_startup.py [--repeats N] [--skip-shooting]``. Each case is run
+``N`` times (default 7) as a fresh subprocess, interleaved with the others so that a load
+change on a shared machine hits every case alike; the median and the minimum wall time are
+printed, with their ratio to the baseline ``python -c "import scipy.optimize,
+scipy.integrate"`` measured in the same run. The package is taken from this checkout's
+``src`` (put first on ``PYTHONPATH``); the ``beamgyro`` console script next to the
+interpreter is used (not a pyenv shim), else the same entry point through ``python -c``.
+
+One untimed warm-up run per case fills the disk caches (generated ROM and slow-flow code,
+numba kernels, byte code) so the numbers are those of an installed tool's every call.
+Speed is measured here, never asserted in the tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+BASELINE = ("baseline: import scipy.optimize, scipy.integrate",
+            [sys.executable, "-c", "import scipy.optimize, scipy.integrate"])
+
+
+def _beamgyro() -> list[str]:
+    script = Path(sys.executable).with_name("beamgyro")
+    if script.is_file():
+        return [sys.executable, str(script)]
+    return [sys.executable, "-c", "import sys; from beamgyro.cli import app; sys.exit(app())"]
+
+
+def cases(skip_shooting: bool = False) -> list[tuple[str, list[str]]]:
+    bg = _beamgyro()
+    out = [
+        ("beamgyro --help", [*bg, "--help"]),
+        ("beamgyro modes --json", [*bg, "modes", "--json"]),
+        ("frequency-response --method perturbation --vac 1.2 --json",
+         [*bg, "frequency-response", "--method", "perturbation", "--vac", "1.2", "--json"]),
+    ]
+    if not skip_shooting:
+        out.append(("frequency-response --method shooting --vac 1.2 "
+                     "--sigma-min -600 --sigma-max 300 --json",
+                     [*bg, "frequency-response", "--method", "shooting", "--vac", "1.2",
+                      "--sigma-min", "-600", "--sigma-max", "300", "--json"]))
+    return out
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(SRC), env.get("PYTHONPATH")) if p)
+    return env
+
+
+def _run(cmd: list[str], env: dict[str, str]) -> float:
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    dt = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n"
+                           + proc.stderr.decode(errors="replace")[-2000:])
+    return dt
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--skip-shooting", action="store_true")
+    args = ap.parse_args()
+    env = _env()
+    todo = [BASELINE, *cases(args.skip_shooting)]
+    for _, cmd in todo:  # warm-up: byte code and disk caches
+        _run(cmd, env)
+    times: dict[str, list[float]] = {label: [] for label, _ in todo}
+    for _ in range(args.repeats):
+        for label, cmd in todo:
+            times[label].append(_run(cmd, env))
+    base_med = statistics.median(times[BASELINE[0]])
+    base_min = min(times[BASELINE[0]])
+    print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs, {args.repeats} repeats, "
+          f"package from {SRC}")
+    print(f"{'case':<88} {'median s':>9} {'min s':>7} {'x base':>7} {'(min)':>6}")
+    for label, _ in todo:
+        med, lo = statistics.median(times[label]), min(times[label])
+        print(f"{label:<88} {med:9.3f} {lo:7.3f} {med / base_med:7.2f} {lo / base_min:6.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,221 @@
+"""Disk cache of the numeric code generated from the symbolic derivations.
+
+The sympy derivations (ROM coefficients, :mod:`beamgyro.rom.derive`; multiple-scales slow
+flow, :mod:`beamgyro.perturbation.slow_flow`) take from half a second to a few seconds and end
+in :func:`sympy.lambdify`. A new process (every CLI call) skips them by loading the generated
+Python source of those functions from one file per derivation, so sympy is not even imported.
+
+One entry = one JSON file ``{name}_{key}.json`` in :func:`cache_directory` holding
+
+* ``functions``: ``{name: {"modules": "numpy" | "math", "source": ...}}`` -- the lambdified
+  source, executed in the namespace sympy's lambdify gives that module choice;
+* ``data``: JSON values the caller needs besides the functions (argument names, ...);
+* ``probes``: per function a SHA-256 of its output at fixed arguments, recorded when the entry
+  was built from the freshly lambdified function;
+* ``checksum``: SHA-256 of everything else.
+
+Trust rules: the ``key`` (:func:`derivation_key`: a hash of the derivation's source files, the
+sympy version, :data:`FORMAT` and the caller's extras) names the file, so editing the derivation
+selects a new file. A file is used only if it parses, its key and checksum match, every function
+compiles and reproduces its probe; anything else (truncated, edited, foreign) is rebuilt and
+overwritten. The entry is written only if the generated source reproduces the lambdified
+function's probe, so a loaded function computes bit-for-bit what the fresh derivation does at
+the probe point. Writes are atomic (temporary file + rename); a read-only cache directory just
+means no caching. ``BEAMGYRO_NO_CACHE=1`` disables reading and writing, ``BEAMGYRO_CACHE_DIR``
+moves the directory (default ``$XDG_CACHE_HOME/beamgyro`` or ``~/.cache/beamgyro``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import json
+import os
+from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "FORMAT",
+    "CacheEntry",
+    "cache_directory",
+    "cached",
+    "derivation_key",
+    "enabled",
+    "entry_path",
+    "function_source",
+    "load",
+    "store",
+]
+
+FORMAT = 2
+"""Version of the file layout (part of every key)."""
+
+#: namespace of a generated function, as :func:`sympy.lambdify` builds it for these modules
+_NAMESPACES = {
+    "numpy": "import numpy\nfrom numpy import *\nfrom numpy.linalg import *\n",
+    "math": "import math\nfrom math import *\n",
+}
+
+#: a generated function as stored: (modules, source)
+GeneratedSource = tuple[str, str]
+#: what a build returns: generated sources by name, and JSON data
+CacheEntry = tuple[dict[str, Callable[..., Any]], dict[str, Any]]
+
+
+def cache_directory() -> Path:
+    """Directory of generated code: ``$BEAMGYRO_CACHE_DIR`` or ``~/.cache/beamgyro``."""
+    env = os.environ.get("BEAMGYRO_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "beamgyro"
+
+
+def enabled() -> bool:
+    """False when ``BEAMGYRO_NO_CACHE`` is set (to anything but "" or "0")."""
+    return os.environ.get("BEAMGYRO_NO_CACHE", "") in ("", "0")
+
+
+def _sympy_version() -> str:
+    """The installed sympy's version, without importing sympy."""
+    try:
+        from importlib.metadata import version
+
+        return version("sympy")
+    except Exception:  # noqa: BLE001 - unknown version: the key still changes with sources
+        return "unknown"
+
+
+def derivation_key(sources: Iterable[str | Path], *extra: Any) -> str:
+    """Cache key: hash of the derivation's source files, sympy version, format and extras."""
+    h = hashlib.sha256()
+    for src in sources:
+        h.update(Path(src).read_bytes())
+        h.update(b"\0")
+    h.update(f"|sympy={_sympy_version()}|format={FORMAT}|".encode())
+    h.update(repr(extra).encode())
+    return h.hexdigest()[:20]
+
+
+def entry_path(name: str, key: str) -> Path:
+    """File of the entry ``name`` with ``key``."""
+    return cache_directory() / f"{name}_{key}.json"
+
+
+def function_source(func: Callable[..., Any]) -> str:
+    """Source text of a lambdified function (sympy registers it with :mod:`linecache`)."""
+    return inspect.getsource(func)
+
+
+def _compile(name: str, modules: str, source: str) -> Callable[..., Any]:
+    namespace: dict[str, Any] = {}
+    exec(_NAMESPACES[modules], namespace)  # noqa: S102 - fixed import lines
+    code = compile(source, f"<beamgyro generated {name}>", "exec")
+    before = set(namespace)
+    exec(code, namespace)  # noqa: S102 - our own generated code, checksummed
+    new = [namespace[k] for k in set(namespace) - before if callable(namespace[k])]
+    if len(new) != 1:
+        raise ValueError(f"generated source of {name!r} defines {len(new)} functions")
+    return new[0]
+
+
+def _leaves(obj: Any) -> Iterable[np.ndarray]:
+    if isinstance(obj, list | tuple):
+        for item in obj:
+            yield from _leaves(item)
+    else:
+        yield np.asarray(obj, dtype=complex)
+
+
+def _probe(func: Callable[..., Any]) -> str:
+    """SHA-256 of ``func``'s output at fixed, generic arguments (or of the exception raised)."""
+    n = func.__code__.co_argcount
+    args = [0.3 + 0.7 * (((k + 1) * 0.6180339887498949) % 1.0) for k in range(n)]
+    h = hashlib.sha256()
+    try:
+        out = func(*args)
+    except Exception as exc:  # noqa: BLE001 - a domain error is a reproducible outcome too
+        h.update(f"raises {type(exc).__name__}".encode())
+        return h.hexdigest()
+    for leaf in _leaves(out):
+        h.update(repr(leaf.shape).encode())
+        h.update(np.ascontiguousarray(leaf).tobytes())
+    return h.hexdigest()
+
+
+def _checksum(doc: Mapping[str, Any]) -> str:
+    body = {k: v for k, v in doc.items() if k != "checksum"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
+def load(name: str, key: str) -> CacheEntry | None:
+    """The verified entry ``(functions, data)``, or None (missing, disabled, not trusted)."""
+    if not enabled():
+        return None
+    path = entry_path(name, key)
+    try:
+        doc = json.loads(path.read_text())
+        if (doc.get("format") != FORMAT or doc.get("name") != name or doc.get("key") != key
+                or doc.get("checksum") != _checksum(doc)):
+            return None
+        funcs = {}
+        for fname, spec in doc["functions"].items():
+            func = _compile(fname, spec["modules"], spec["source"])
+            if _probe(func) != doc["probes"][fname]:
+                return None
+            funcs[fname] = func
+        return funcs, doc["data"]
+    except Exception:  # noqa: BLE001 - unreadable, truncated or edited: rebuild
+        return None
+
+
+def store(name: str, key: str, functions: Mapping[str, Callable[..., Any]],
+          modules: Mapping[str, str], data: Mapping[str, Any]) -> bool:
+    """Write the entry for freshly lambdified ``functions`` (``modules[name]`` each).
+
+    Returns False (nothing written) when caching is disabled, the directory is not writable,
+    or a generated source does not reproduce its function's probe.
+    """
+    if not enabled():
+        return False
+    specs, probes = {}, {}
+    try:
+        for fname, func in functions.items():
+            source = function_source(func)
+            probe = _probe(func)
+            if _probe(_compile(fname, modules[fname], source)) != probe:
+                return False
+            specs[fname] = {"modules": modules[fname], "source": source}
+            probes[fname] = probe
+    except Exception:  # noqa: BLE001 - source not retrievable: no cache, still correct
+        return False
+    doc: dict[str, Any] = {"format": FORMAT, "name": name, "key": key, "functions": specs,
+                           "probes": probes, "data": dict(data)}
+    doc["checksum"] = _checksum(doc)
+    path = entry_path(name, key)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(doc))
+        os.replace(tmp, path)
+    except OSError:
+        return False  # read-only home: no cache, still correct
+    return True
+
+
+def cached(name: str, key: str,
+           build: Callable[[], tuple[Mapping[str, Callable[..., Any]], Mapping[str, str],
+                                     Mapping[str, Any]]]) -> CacheEntry:
+    """The entry from disk when trusted, else ``build()`` (functions, modules, data), stored.
+
+    A fresh build returns the lambdified functions themselves (not their reloaded source).
+    """
+    hit = load(name, key)
+    if hit is not None:
+        return hit
+    functions, modules, data = build()
+    store(name, key, functions, modules, data)
+    return dict(functions), dict(data)
