@@ -421,3 +421,40 @@ def test_bad_input_raises_device_error():
     fake = SimpleNamespace(n_drive=2, n_sense=1, drive_ac=0.3)
     with pytest.raises(DeviceError, match="n_modes"):
         slow_flow(fake)
+
+
+def _strip_seconds(d):
+    if isinstance(d, dict):
+        return {k: _strip_seconds(v) for k, v in d.items() if k != "seconds"}
+    if isinstance(d, list):
+        return [_strip_seconds(v) for v in d]
+    return d
+
+
+def test_options_object_and_keywords_give_the_same_response():
+    """PerturbationOptions is the options convention; keywords still work and override it."""
+    import dataclasses
+
+    from beamgyro.perturbation import PerturbationOptions
+
+    rom = thesis_rom()
+    opts = PerturbationOptions(scan_points=31, samples=32)
+    assert opts.form == "taylor" and PerturbationOptions().scan_points == 61
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        opts.tol = 1e-3  # type: ignore[misc]
+    by_object = frequency_response(rom, vac=0.6, options=opts).to_dict()
+    by_keywords = frequency_response(rom, vac=0.6, scan_points=31, samples=32).to_dict()
+    overridden = frequency_response(rom, vac=0.6, options=PerturbationOptions(scan_points=7),
+                                    scan_points=31, samples=32).to_dict()
+    assert _strip_seconds(by_object) == _strip_seconds(by_keywords) == _strip_seconds(overridden)
+    default = frequency_response(rom, vac=0.6, options=PerturbationOptions()).to_dict()
+    assert _strip_seconds(default) == _strip_seconds(frequency_response(rom, vac=0.6).to_dict())
+    f1 = force_response(rom, -100.0, vac_max=1.0, options=PerturbationOptions(scan_points=21))
+    f2 = force_response(rom, -100.0, vac_max=1.0, scan_points=21)
+    assert _strip_seconds(f1.to_dict()) == _strip_seconds(f2.to_dict())
+    with pytest.raises(DeviceError, match="bogus"):
+        frequency_response(rom, options=opts, bogus=1)
+    with pytest.raises(DeviceError, match="PerturbationOptions"):
+        frequency_response(rom, options={"scan_points": 31})
+    with pytest.raises(DeviceError, match="PerturbationOptions"):
+        frequency_response(rom, method="shooting", options=opts)

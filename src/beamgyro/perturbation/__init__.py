@@ -29,9 +29,9 @@ an independent cross-check in ``tests/test_perturbation.py`` (skipped when not i
 
 from __future__ import annotations
 
-from .mms import MultipleScalesProblem, MultipleScalesResult, derive_multiple_scales
 from .response import (
     MultivaluednessOnset,
+    PerturbationOptions,
     default_sigma_range,
     default_vac_max,
     force_response,
@@ -56,6 +56,7 @@ __all__ = [
     "MultipleScalesResult",
     "MultivaluednessOnset",
     "NonlinearityCurve",
+    "PerturbationOptions",
     "RomSlowFlowDerivation",
     "SlowFlow",
     "SteadyState",
@@ -72,3 +73,14 @@ __all__ = [
     "printed_effective_nonlinearity",
     "slow_flow",
 ]
+
+_MMS_NAMES = ("MultipleScalesProblem", "MultipleScalesResult", "derive_multiple_scales")
+
+
+def __getattr__(name: str):
+    """The sympy engine (:mod:`.mms`) is imported on first use, not with the package."""
+    if name in _MMS_NAMES:
+        from . import mms
+
+        return getattr(mms, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

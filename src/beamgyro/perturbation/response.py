@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -30,6 +30,7 @@ from .slow_flow import SlowFlow
 
 __all__ = [
     "MultivaluednessOnset",
+    "PerturbationOptions",
     "default_sigma_range",
     "default_vac_max",
     "force_response",
@@ -40,27 +41,52 @@ __all__ = [
 
 Progress = Callable[[int, float, np.ndarray], object] | None
 
-_DEFAULTS = {
-    "scan_points": 61,
-    "ds": 0.01,
-    "ds_min": 1e-9,
-    "ds_max": 0.04,
-    "max_steps": 4000,
-    "tol": 1e-11,
-    "max_branches": 8,
-    "form": "taylor",
-    "samples": 48,
-}
+@dataclass(frozen=True)
+class PerturbationOptions:
+    """Numerical options of the multiple-scales responses (like ``ShootingOptions``).
+
+    Pass one as ``options=`` to :func:`frequency_response` / :func:`force_response`; keyword
+    arguments of the same names override its fields (``frequency_response(rom, options=o,
+    tol=1e-12)``), and keywords alone work as before.
+
+    Attributes
+    ----------
+    scan_points : parameter samples of the steady-state audit (all steady states there).
+    ds, ds_min, ds_max : continuation arclength steps (scaled by the parameter range).
+    max_steps : maximal continuation steps per branch.
+    tol : Newton tolerance of the continuation.
+    max_branches : most branches traced.
+    form : slow-flow derivation, "taylor" or "multiplied" (:mod:`.slow_flow`).
+    samples : phases per forcing period for the amplitudes.
+    """
+
+    scan_points: int = 61
+    ds: float = 0.01
+    ds_min: float = 1e-9
+    ds_max: float = 0.04
+    max_steps: int = 4000
+    tol: float = 1e-11
+    max_branches: int = 8
+    form: str = "taylor"
+    samples: int = 48
 
 
-def _options(options: dict[str, Any]) -> dict[str, Any]:
-    unknown = set(options) - set(_DEFAULTS)
+_OPTION_NAMES = tuple(f.name for f in fields(PerturbationOptions))
+
+
+def _options(options: PerturbationOptions | None, overrides: dict[str, Any]
+             ) -> PerturbationOptions:
+    """``options`` (default: the defaults) with the keyword ``overrides`` applied."""
+    unknown = set(overrides) - set(_OPTION_NAMES)
     if unknown:
         name = sorted(unknown)[0]
-        raise DeviceError(f"{name} = {options[name]!r}: unknown option (known: "
-                          f"{', '.join(sorted(_DEFAULTS))})")
-    return _DEFAULTS | options
-
+        raise DeviceError(f"{name} = {overrides[name]!r}: unknown option (known: "
+                          f"{', '.join(sorted(_OPTION_NAMES))})")
+    if options is None:
+        options = PerturbationOptions()
+    elif not isinstance(options, PerturbationOptions):
+        raise DeviceError(f"options = {options!r}: must be a PerturbationOptions")
+    return replace(options, **overrides) if overrides else options
 
 
 # ---------------------------------------------------------------------------------------
@@ -107,7 +133,7 @@ class _Branch:
 
 
 def _run(problem: _Problem, uh0: np.ndarray, p0: float, lo: float, hi: float,
-         direction: int, opts: dict[str, Any], progress: Progress, offset: int
+         direction: int, opts: PerturbationOptions, progress: Progress, offset: int
          ) -> Any:
     def prog(step: int, p: float, uh: np.ndarray) -> None:
         if progress is not None:
@@ -115,8 +141,8 @@ def _run(problem: _Problem, uh0: np.ndarray, p0: float, lo: float, hi: float,
 
     return continue_branch(
         problem.residual, uh0, p0, jacobian=problem.jacobian, stability=problem.stability,
-        ds=opts["ds"], ds_min=opts["ds_min"], ds_max=opts["ds_max"], direction=direction,
-        p_min=lo, p_max=hi, max_steps=opts["max_steps"], tol=opts["tol"],
+        ds=opts.ds, ds_min=opts.ds_min, ds_max=opts.ds_max, direction=direction,
+        p_min=lo, p_max=hi, max_steps=opts.max_steps, tol=opts.tol,
         progress=prog, parameter_scale=hi - lo,
     )
 
@@ -155,7 +181,7 @@ def _covered(branches: list[_Branch], p: float, uh: np.ndarray, tol: float,
 
 
 def _trace_all(problem: _Problem, scan: list[tuple[float, list[np.ndarray]]], lo: float,
-               hi: float, opts: dict[str, Any], progress: Progress
+               hi: float, opts: PerturbationOptions, progress: Progress
                ) -> tuple[list[_Branch], str]:
     """Continue from the first scan state, then from every steady state not yet covered."""
     branches: list[_Branch] = []
@@ -164,7 +190,7 @@ def _trace_all(problem: _Problem, scan: list[tuple[float, list[np.ndarray]]], lo
     seeds = [(p, u) for p, us in scan for u in us]
     interrupted = False
     for p0, uh0 in seeds:
-        if len(branches) >= opts["max_branches"]:
+        if len(branches) >= opts.max_branches:
             break
         if _covered(branches, p0, uh0, 1e-2, hi - lo):
             continue
@@ -286,7 +312,7 @@ def _delegate(name: str, *args: Any, **kwargs: Any) -> ResponseResult:
 # ---------------------------------------------------------------------------------------
 # public API
 def _scan_and_trace(sf: SlowFlow, kind: str, other: float, lo: float, hi: float,
-                    fixed: dict[str, float], opts: dict[str, Any], progress: Any,
+                    fixed: dict[str, float], opts: PerturbationOptions, progress: Any,
                     t0: float) -> ResponseResult:
     """Every steady state on a parameter grid, then continuation of all branches through them.
 
@@ -296,15 +322,15 @@ def _scan_and_trace(sf: SlowFlow, kind: str, other: float, lo: float, hi: float,
         return sf.steady_candidates(p, other) if kind == "sigma" else sf.steady_candidates(other, p)
 
     try:
-        scan_p = np.linspace(lo, hi, int(opts["scan_points"]))
+        scan_p = np.linspace(lo, hi, int(opts.scan_points))
         raw = [(float(p), candidates(float(p))) for p in scan_p]
     except KeyboardInterrupt:
-        return _result(sf, kind, [], 1.0, fixed, "interrupted", t0, opts["samples"])
+        return _result(sf, kind, [], 1.0, fixed, "interrupted", t0, opts.samples)
     U = max((float(np.max(np.abs(u))) for _, us in raw for u in us), default=0.0) or 1e-12
     scan = [(p, [u / U for u in us]) for p, us in raw]
     problem = _Problem(sf, kind, other, U)
     branches, status = _trace_all(problem, scan, lo, hi, opts, progress)
-    return _result(sf, kind, branches, U, fixed, status, t0, opts["samples"])
+    return _result(sf, kind, branches, U, fixed, status, t0, opts.samples)
 
 
 # ---------------------------------------------------------------------------------------
@@ -314,7 +340,8 @@ def frequency_response(
     sigma_hz: tuple[float, float] | None = None,
     method: str = "perturbation",
     progress: Progress = None,
-    **options: Any,
+    options: PerturbationOptions | None = None,
+    **overrides: Any,
 ) -> ResponseResult:
     """Frequency-response near primary resonance by multiple scales (thesis §4.4, Figs. 4.2-4.5).
 
@@ -328,9 +355,12 @@ def frequency_response(
         :func:`beamgyro.shooting.frequency_response`).
     progress : ``progress(point_index, sigma_hz, u)`` after every continued point; it may raise
         KeyboardInterrupt, which returns the partial result.
-    **options : ``scan_points`` (61; σ samples of the steady-state audit), ``ds``, ``ds_min``,
-        ``ds_max``, ``max_steps``, ``tol`` (continuation), ``max_branches`` (8), ``form``
-        ("taylor" | "multiplied"), ``samples`` (48; phases per period for the amplitudes).
+    options : :class:`PerturbationOptions` (None: the defaults).
+    **overrides : :class:`PerturbationOptions` fields, overriding ``options``: ``scan_points``
+        (61; σ samples of the steady-state audit), ``ds``, ``ds_min``, ``ds_max``,
+        ``max_steps``, ``tol`` (continuation), ``max_branches`` (8), ``form`` ("taylor" |
+        "multiplied"), ``samples`` (48; phases per period for the amplitudes). With
+        ``method="shooting"`` they are the shooting options instead.
 
     Returns
     -------
@@ -340,13 +370,16 @@ def frequency_response(
         loses stability to a modulated response; "stability": a branch point).
     """
     if method == "shooting":
+        if options is not None:
+            raise DeviceError(f"options = {options!r}: PerturbationOptions apply to method "
+                              "'perturbation'; pass shooting options as keywords")
         return _delegate("frequency_response", rom, vac=vac, sigma_hz=sigma_hz,
-                         progress=progress, **options)
+                         progress=progress, **overrides)
     if method != "perturbation":
         raise DeviceError(f"method = {method!r}: must be 'perturbation' or 'shooting'")
     t0 = time.perf_counter()
-    opts = _options(options)
-    sf = SlowFlow(rom, vac, opts["form"])
+    opts = _options(options, overrides)
+    sf = SlowFlow(rom, vac, opts.form)
     v = sf.vac
     if sigma_hz is None:
         lo, hi = default_sigma_range(sf, v)
@@ -358,7 +391,7 @@ def frequency_response(
     fixed = {"vac_v": v} | _fixed(sf)
     if v == 0.0:  # no forcing: the static equilibrium is the only steady state
         br = _Branch(np.zeros((2, 4)), np.array([lo, hi]), np.ones(2, bool), [], "ok", True)
-        return _result(sf, "sigma", [br], 1.0, fixed, "ok", t0, opts["samples"])
+        return _result(sf, "sigma", [br], 1.0, fixed, "ok", t0, opts.samples)
     return _scan_and_trace(sf, "sigma", v, lo, hi, fixed, opts, progress, t0)
 
 
@@ -368,7 +401,8 @@ def force_response(
     vac_max: float | None = None,
     vac_min: float = 0.0,
     progress: Progress = None,
-    **options: Any,
+    options: PerturbationOptions | None = None,
+    **overrides: Any,
 ) -> ResponseResult:
     """Force-response: V_AC swept at fixed detuning σ [Hz] (thesis §4.5, Fig. 4.6).
 
@@ -378,16 +412,17 @@ def force_response(
     sigma_hz : detuning from the effective drive frequency [Hz].
     vac_max, vac_min : V_AC range [V]. ``vac_max=None``: 1.25 × the largest fold voltage at
         this σ (from the normal form), or 3 × ``rom.drive_ac`` (at least 1 V) without folds.
-    progress, **options : as in :func:`frequency_response` (``scan_points`` samples V_AC).
+    progress, options, **overrides : as in :func:`frequency_response` (``scan_points``
+        samples V_AC).
 
     Returns
     -------
     ResponseResult with ``parameter_name = "vac_v"`` and the fold (jump) voltages in ``folds``.
     """
     t0 = time.perf_counter()
-    opts = _options(options)
+    opts = _options(options, overrides)
     sigma = check_number("sigma_hz", sigma_hz)
-    sf = SlowFlow(rom, None, opts["form"])
+    sf = SlowFlow(rom, None, opts.form)
     vmin = check_number("vac_min", vac_min)
     if vmin < 0:
         raise DeviceError(f"vac_min = {vac_min!r}: must be >= 0")

@@ -55,16 +55,22 @@ centre w_c in gap fractions.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Any, Literal
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-import sympy as sp
 
+from .. import codecache
 from ..device import DeviceError
-from .mms import MultipleScalesProblem, MultipleScalesResult, derive_multiple_scales
+
+if TYPE_CHECKING:  # pragma: no cover
+    import sympy as sp
+
+    from .mms import MultipleScalesProblem, MultipleScalesResult
 
 __all__ = [
     "NonlinearityCurve",
@@ -87,6 +93,8 @@ _GLOBAL_PARAMS = ("Om", "omega")
 
 
 def _sym(name: str) -> sp.Symbol:
+    import sympy as sp
+
     return sp.Symbol(name, real=True)
 
 
@@ -135,6 +143,10 @@ def _rom_problem(form: Form) -> tuple[MultipleScalesProblem, dict[str, sp.Symbol
     symbols ``K_i_n`` (fast to expand); the third return value maps them to expressions of the
     ROM parameters.
     """
+    import sympy as sp
+
+    from .mms import MultipleScalesProblem
+
     eps, C = _sym("epsilon"), _sym("C")
     sig, vac = _sym("sigma"), _sym("V_ac")
     sy = {n: _sym(n) for n in _GLOBAL_PARAMS}
@@ -190,6 +202,8 @@ def _rom_problem(form: Form) -> tuple[MultipleScalesProblem, dict[str, sp.Symbol
 
 def _normal_form(res: MultipleScalesResult) -> tuple[dict[str, sp.Expr], ...]:
     """λ_i, ν_i, κ_ij, F_i of f_i = λ A_i + ν A_i² Ā_i + κ A_j + F S (checked)."""
+    import sympy as sp
+
     out = []
     n = len(res.A)
     zero = {s: 0 for s in (*res.A, *res.Abar)}
@@ -212,6 +226,10 @@ def _normal_form(res: MultipleScalesResult) -> tuple[dict[str, sp.Expr], ...]:
 @lru_cache(maxsize=4)
 def derive_rom_slow_flow(form: Form = "taylor") -> RomSlowFlowDerivation:
     """Symbolic multiple-scales slow flow of the ROM (cached per process; about a second)."""
+    import sympy as sp
+
+    from .mms import derive_multiple_scales
+
     prob, sy, coef = _rom_problem(form)
     res = derive_multiple_scales(prob)
     params = tuple(sy[f"{n}_{ax}"] for n in _AXIS_PARAMS for ax in _AXES) + tuple(
@@ -234,6 +252,9 @@ def derive_rom_slow_flow(form: Form = "taylor") -> RomSlowFlowDerivation:
     )
 
 
+_FUNCTIONS = ("coef", "flow", "jac", "d_sigma", "d_vac", "normal", "tau", "recon")
+
+
 @dataclass(frozen=True)
 class _Compiled:
     coef: Any
@@ -244,34 +265,59 @@ class _Compiled:
     normal: Any
     tau: Any
     recon: Any
+    params: tuple[str, ...]  # names of ``RomSlowFlowDerivation.params`` (arguments of coef)
 
 
-@lru_cache(maxsize=4)
-def _compiled(form: Form) -> _Compiled:
-    """Lambdified numeric functions of :func:`derive_rom_slow_flow` (cached).
+def _lambdified(form: Form) -> tuple[dict[str, Any], dict[str, str], dict[str, Any]]:
+    """Derive and lambdify: (functions, their lambdify modules, data) for the code cache."""
+    import sympy as sp
 
-    Two stages: ``coef(params) -> flow parameters`` (the expansion coefficients of the ROM
-    about its static equilibrium, then ω, δ_q, δ_p) and the flows in those.
-    """
     d = derive_rom_slow_flow(form)
-    coef = sp.lambdify(d.params, [*d.coefficients.values(), *d.params[-1:]], "math")
+    fn: dict[str, Any] = {}
+    fn["coef"] = sp.lambdify(d.params, [*d.coefficients.values(), *d.params[-1:]], "math")
     fp = d.flow_params
     args = (*d.state, d.sigma, d.vac, *fp)
-    flow = sp.lambdify(args, list(d.mms.cartesian), "math", cse=True)
-    jac = sp.lambdify(args, d.jacobian.tolist(), "math", cse=True)
-    dsig = sp.lambdify(args, list(d.d_sigma), "math", cse=True)
-    dvac = sp.lambdify(args, list(d.d_vac), "math", cse=True)
+    fn["flow"] = sp.lambdify(args, list(d.mms.cartesian), "math", cse=True)
+    fn["jac"] = sp.lambdify(args, d.jacobian.tolist(), "math", cse=True)
+    fn["d_sigma"] = sp.lambdify(args, list(d.d_sigma), "math", cse=True)
+    fn["d_vac"] = sp.lambdify(args, list(d.d_vac), "math", cse=True)
     normal_exprs = [nf[k] for nf in d.normal_form for k in ("lambda", "nu", "kappa", "force")]
-    normal = sp.lambdify((d.vac, *fp), normal_exprs, "numpy")
-    tau = sp.lambdify(fp, d.tau, "numpy")
+    fn["normal"] = sp.lambdify((d.vac, *fp), normal_exprs, "numpy")
+    fn["tau"] = sp.lambdify(fp, d.tau, "numpy")
     # u_i(φ) = x cos φ + y sin φ + u_i2 and its φ-derivatives (amplitude reconstruction)
     recon_exprs = []
     for i in range(2):
         x, y = d.mms.x[i], d.mms.y[i]
         ui = x * sp.cos(d.phi) + y * sp.sin(d.phi) + d.second_order[i]
         recon_exprs += [ui, sp.diff(ui, d.phi), sp.diff(ui, d.phi, 2)]
-    recon = sp.lambdify((d.phi, *d.state, *fp), recon_exprs, "numpy", cse=True)
-    return _Compiled(coef, flow, jac, dsig, dvac, normal, tau, recon)
+    fn["recon"] = sp.lambdify((d.phi, *d.state, *fp), recon_exprs, "numpy", cse=True)
+    modules = {k: ("numpy" if k in ("normal", "tau", "recon") else "math") for k in fn}
+    return fn, modules, {"params": [str(p) for p in d.params]}
+
+
+#: the source files of the derivation: any change to them selects a new cache entry
+_DERIVATION_SOURCES = (Path(__file__), Path(__file__).with_name("mms.py"))
+
+
+def _cache_key(form: Form) -> str:
+    """Key of the generated-code cache entry of the slow flow of ``form``."""
+    return codecache.derivation_key(_DERIVATION_SOURCES, "slow_flow", form)
+
+
+@lru_cache(maxsize=4)
+def _compiled(form: Form) -> _Compiled:
+    """Numeric functions of :func:`derive_rom_slow_flow` (cached per process and on disk).
+
+    Two stages: ``coef(params) -> flow parameters`` (the expansion coefficients of the ROM
+    about its static equilibrium, then ω, δ_q, δ_p) and the flows in those. The lambdified
+    code is stored by :mod:`beamgyro.codecache` (keyed by the hash of this module and
+    :mod:`.mms`), so a new process neither derives nor imports sympy.
+    """
+    if form not in ("taylor", "multiplied"):
+        raise DeviceError(f"form = {form!r}: must be 'taylor' or 'multiplied'")
+    funcs, data = codecache.cached(f"slow_flow_{form}", _cache_key(form),
+                                   lambda: _lambdified(form))
+    return _Compiled(*(funcs[k] for k in _FUNCTIONS), params=tuple(data["params"]))
 
 
 # -------------------------------------------------------------------------------------------
@@ -345,9 +391,8 @@ class SlowFlow:
         if not math.isfinite(self.vac) or self.vac < 0:
             raise DeviceError(f"vac = {vac!r}: must be a finite number >= 0 (volts)")
         self._fn = _compiled(form)
-        self.derivation = derive_rom_slow_flow(form)
         self.values, info = _rom_parameters(rom)
-        pv = tuple(self.values[str(s)] for s in self.derivation.params)
+        pv = tuple(self.values[name] for name in self._fn.params)
         self._pvec = (*self._fn.coef(*pv)[:-1], self.values["omega"], self.values["delta_q"],
                       self.values["delta_p"])
         self.omega_ref = info["omega_ref"]
@@ -359,6 +404,11 @@ class SlowFlow:
         self.static = (self.values["s_q"], self.values["s_p"])
         self._nf1 = self.normal_form(1.0)
         self.gamma = (self.values["gam_q"], self.values["gam_p"])
+
+    @functools.cached_property
+    def derivation(self) -> RomSlowFlowDerivation:
+        """The symbolic derivation (derived on first access: numeric work does not need it)."""
+        return derive_rom_slow_flow(self.form)
 
     # -- conversions ------------------------------------------------------------------------
     def sigma_nondim(self, sigma_hz: float) -> float:

@@ -1,0 +1,252 @@
+"""Tests of the generated-code disk cache (beamgyro.codecache) and its two users.
+
+The ROM coefficient cache is also tested in tests/test_rom_derive.py. Here: the slow-flow
+(multiple-scales) cache gives the fresh derivation's numbers, a corrupt or altered file is
+detected and rebuilt, the key follows the derivation's source, and a warm process needs no
+sympy. Speed is measured in benchmarks/bench_startup.py, never asserted here.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from beamgyro import codecache
+from beamgyro.device import Device
+from beamgyro.rom.model import ReducedOrderModel
+
+# the module (the package re-exports a function of the same name)
+sfm = importlib.import_module("beamgyro.perturbation.slow_flow")
+
+
+@pytest.fixture
+def cache_dir(tmp_path, monkeypatch):
+    monkeypatch.setenv("BEAMGYRO_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv("BEAMGYRO_NO_CACHE", raising=False)
+    return tmp_path
+
+
+# -----------------------------------------------------------------------------------------
+# the mechanism, on a small lambdified function
+# -----------------------------------------------------------------------------------------
+def _small_build(calls: list):
+    x, y = sp.symbols("x y", real=True)
+
+    def build():
+        calls.append(1)
+        f = sp.lambdify((x, y), [sp.sin(x) * y**2 + sp.sqrt(x * y), x / (1 + y)], "math")
+        g = sp.lambdify((x, y), sp.Matrix([[x, sp.I * y], [sp.exp(x), 2]]), "numpy")
+        return {"f": f, "g": g}, {"f": "math", "g": "numpy"}, {"names": ["a", "b"]}
+
+    return build
+
+
+def _check(funcs):
+    np.testing.assert_array_equal(funcs["f"](0.7, 1.3),
+                                  [np.sin(0.7) * 1.3**2 + np.sqrt(0.7 * 1.3), 0.7 / 2.3])
+    np.testing.assert_array_equal(funcs["g"](0.7, 1.3),
+                                  np.array([[0.7, 1.3j], [np.exp(0.7), 2]]))
+
+
+def test_cache_round_trip_loads_without_building(cache_dir):
+    calls: list = []
+    key = codecache.derivation_key([codecache.__file__], "test")
+    funcs, data = codecache.cached("small", key, _small_build(calls))
+    assert calls == [1] and data == {"names": ["a", "b"]}
+    _check(funcs)
+    assert codecache.entry_path("small", key).exists()
+    funcs2, data2 = codecache.cached("small", key, _small_build(calls))
+    assert calls == [1], "a trusted entry must be loaded, not rebuilt"
+    assert data2 == data
+    _check(funcs2)
+
+
+def _edit_source(doc):
+    doc["functions"]["f"]["source"] = doc["functions"]["f"]["source"].replace("x/", "2*x/")
+
+
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "source", "source+checksum",
+                                    "data", "key"])
+def test_corrupt_or_altered_entry_is_rebuilt(cache_dir, damage):
+    calls: list = []
+    key = codecache.derivation_key([codecache.__file__], "test")
+    codecache.cached("small", key, _small_build(calls))
+    path = codecache.entry_path("small", key)
+    text = path.read_text()
+    doc = json.loads(text)
+    if damage == "garbage":
+        path.write_text("this is not a cache entry")
+    elif damage == "truncated":
+        path.write_text(text[: len(text) // 2])
+    else:
+        if damage.startswith("source"):
+            _edit_source(doc)
+            assert "2*x/" in doc["functions"]["f"]["source"]
+        elif damage == "data":
+            doc["data"]["names"] = ["b", "a"]
+        elif damage == "key":
+            doc["key"] = "0" * 20
+        if damage == "source+checksum":  # consistent checksum: the probe still catches it
+            doc["checksum"] = codecache._checksum(doc)
+        path.write_text(json.dumps(doc))
+    assert codecache.load("small", key) is None
+    funcs, data = codecache.cached("small", key, _small_build(calls))
+    assert calls == [1, 1], "the damaged entry must be rebuilt"
+    _check(funcs)
+    assert data == {"names": ["a", "b"]}
+    assert codecache.load("small", key) is not None, "the rebuilt entry is written back"
+
+
+def test_disabled_cache_neither_reads_nor_writes(cache_dir, monkeypatch):
+    monkeypatch.setenv("BEAMGYRO_NO_CACHE", "1")
+    calls: list = []
+    key = codecache.derivation_key([codecache.__file__], "test")
+    codecache.cached("small", key, _small_build(calls))
+    codecache.cached("small", key, _small_build(calls))
+    assert calls == [1, 1]
+    assert not list(cache_dir.iterdir())
+
+
+def test_key_follows_the_sources_and_the_extras(tmp_path):
+    src = tmp_path / "derivation.py"
+    src.write_text("x = 1\n")
+    k1 = codecache.derivation_key([src], "a")
+    assert codecache.derivation_key([src], "a") == k1
+    assert codecache.derivation_key([src], "b") != k1
+    src.write_text("x = 2\n")
+    assert codecache.derivation_key([src], "a") != k1
+
+
+# -----------------------------------------------------------------------------------------
+# the slow-flow (multiple-scales) cache
+# -----------------------------------------------------------------------------------------
+def _random_args(func, rng):
+    return [float(v) for v in rng.uniform(0.2, 1.5, func.__code__.co_argcount)]
+
+
+def _values(fn, rng):
+    out = {}
+    for name in sfm._FUNCTIONS:
+        func = getattr(fn, name)
+        args = _random_args(func, rng)
+        try:
+            out[name] = [np.asarray(v, dtype=complex) for v in func(*args)]
+        except ValueError:  # math domain error at random arguments: compare that too
+            out[name] = "ValueError"
+        except TypeError:  # scalar result (tau)
+            out[name] = [np.asarray(func(*args), dtype=complex)]
+    return out
+
+
+def test_slow_flow_cache_equals_fresh_derivation(cache_dir, monkeypatch):
+    rom = ReducedOrderModel.from_device(Device.thesis())
+    built: list = []
+    real = sfm._lambdified
+
+    def counting(form):
+        built.append(form)
+        return real(form)
+
+    monkeypatch.setattr(sfm, "_lambdified", counting)
+    sfm._compiled.cache_clear()
+    try:
+        fresh = sfm._compiled("taylor")
+        assert built == ["taylor"]
+        assert fresh.params == tuple(str(p) for p in sfm.derive_rom_slow_flow("taylor").params)
+        sf_fresh = sfm.SlowFlow(rom, 1.2)
+        sfm._compiled.cache_clear()
+        cached = sfm._compiled("taylor")
+        assert built == ["taylor"], "the second process-level load must come from disk"
+        assert cached.params == fresh.params
+        sf_cached = sfm.SlowFlow(rom, 1.2)
+    finally:
+        sfm._compiled.cache_clear()
+    a, b = _values(fresh, np.random.default_rng(7)), _values(cached, np.random.default_rng(7))
+    for name in sfm._FUNCTIONS:
+        if isinstance(a[name], str):
+            assert b[name] == a[name]
+            continue
+        for x, y in zip(a[name], b[name], strict=True):
+            np.testing.assert_allclose(y, x, rtol=1e-12, atol=0)
+    # the numeric slow flow of the thesis ROM: coefficients, normal form, tau
+    np.testing.assert_allclose(sf_cached._pvec, sf_fresh._pvec, rtol=1e-12, atol=0)
+    for key, val in sf_fresh.normal_form().items():
+        np.testing.assert_allclose(sf_cached.normal_form()[key], val, rtol=1e-12, atol=0)
+    assert sf_cached.tau() == pytest.approx(sf_fresh.tau(), rel=1e-12)
+    u = np.array([0.01, -0.02, 0.003, 0.001])
+    np.testing.assert_allclose(sf_cached.jacobian(u, -50.0), sf_fresh.jacobian(u, -50.0),
+                               rtol=1e-12, atol=0)
+
+
+def test_altered_slow_flow_cache_is_rebuilt(cache_dir, monkeypatch):
+    built: list = []
+    real = sfm._lambdified
+
+    def counting(form):
+        built.append(form)
+        return real(form)
+
+    monkeypatch.setattr(sfm, "_lambdified", counting)
+    sfm._compiled.cache_clear()
+    try:
+        fresh = sfm._compiled("taylor")
+        path = codecache.entry_path("slow_flow_taylor", sfm._cache_key("taylor"))
+        doc = json.loads(path.read_text())
+        src = doc["functions"]["flow"]["source"]
+        doc["functions"]["flow"]["source"] = src.replace("return", "return 0*", 1)
+        doc["checksum"] = codecache._checksum(doc)  # even with a matching checksum
+        path.write_text(json.dumps(doc))
+        sfm._compiled.cache_clear()
+        again = sfm._compiled("taylor")
+        assert built == ["taylor", "taylor"]
+        args = _random_args(fresh.flow, np.random.default_rng(3))
+        assert again.flow(*args) == fresh.flow(*args)
+        assert json.loads(path.read_text())["functions"]["flow"]["source"] == src
+    finally:
+        sfm._compiled.cache_clear()
+
+
+def test_slow_flow_key_changes_with_the_derivation_source(tmp_path, monkeypatch):
+    copies = []
+    for src in sfm._DERIVATION_SOURCES:
+        dst = tmp_path / src.name
+        dst.write_bytes(src.read_bytes())
+        copies.append(dst)
+    monkeypatch.setattr(sfm, "_DERIVATION_SOURCES", tuple(copies))
+    key = sfm._cache_key("taylor")
+    assert sfm._cache_key("multiplied") != key
+    for dst in copies:  # a change in either file (slow_flow.py, mms.py) selects a new entry
+        original = dst.read_bytes()
+        dst.write_bytes(original + b"\n# changed\n")
+        assert sfm._cache_key("taylor") != key
+        dst.write_bytes(original)
+        assert sfm._cache_key("taylor") == key
+    assert {p.name for p in sfm._DERIVATION_SOURCES} == {"slow_flow.py", "mms.py"}
+
+
+def test_warm_process_needs_no_sympy(cache_dir):
+    """With a warm cache a new process computes the perturbation response without sympy."""
+    code = ("import sys\nfrom beamgyro import Device\n"
+            "from beamgyro.rom.model import ReducedOrderModel\n"
+            "from beamgyro.perturbation import frequency_response\n"
+            "r = frequency_response(ReducedOrderModel.from_device(Device.thesis()), vac=1.2)\n"
+            "print(len(r.folds), 'sympy' in sys.modules)")
+    env = {k: v for k, v in __import__("os").environ.items() if k != "BEAMGYRO_NO_CACHE"}
+    env["BEAMGYRO_CACHE_DIR"] = str(cache_dir)
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env["PYTHONPATH"] = src + (":" + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    outs = []
+    for _ in range(2):
+        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           env=env, timeout=600)
+        assert p.returncode == 0, p.stderr
+        outs.append(p.stdout.split())
+    assert outs[0] == ["2", "True"]  # cold: derived once, written
+    assert outs[1] == ["2", "False"]  # warm: loaded, sympy never imported
