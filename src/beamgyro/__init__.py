@@ -5,30 +5,35 @@ The public API re-exported here is the stable surface; submodules hold the detai
 
 from .device import Device, DeviceError
 from .model import NondimensionalModel, nondimensionalize
-from .modes import ModeShape, ModesResult, frequency_vs_dc, natural_frequencies
-from .statics import (
-    PullInResult,
-    StaticResult,
-    contact_limit,
-    pull_in,
-    static_curve,
-    static_deflection,
-)
 
 __version__ = "0.1.0"
 
+#: public names re-exported from submodules that import SciPy, loaded on first use (so that
+#: ``beamgyro --help`` and the device commands start without scipy.optimize)
+_LAZY_NAMES = {
+    "ModeShape": "modes", "ModesResult": "modes", "frequency_vs_dc": "modes",
+    "natural_frequencies": "modes",
+    "PullInResult": "statics", "StaticResult": "statics", "contact_limit": "statics",
+    "pull_in": "statics", "static_curve": "statics", "static_deflection": "statics",
+}
+
 _LAZY_SUBMODULES = {
-    "continuation", "dynamics", "noise", "perturbation", "plots", "report", "response", "rom",
-    "rotating", "shooting",
+    "codecache", "continuation", "dynamics", "equilibrium", "modes", "noise", "perturbation",
+    "plots", "report", "response", "rom", "rotating", "shooting", "statics",
 }
 
 
 def __getattr__(name: str):
-    """Import heavy submodules on first use: ``beamgyro.plots``, ``beamgyro.shooting``, ..."""
-    if name in _LAZY_SUBMODULES:
-        import importlib
+    """Import heavy submodules on first use: ``beamgyro.plots``, ``beamgyro.shooting``, ...,
+    and the re-exported functions of ``modes`` and ``statics``."""
+    import importlib
 
+    if name in _LAZY_SUBMODULES:
         return importlib.import_module(f"{__name__}.{name}")
+    if name in _LAZY_NAMES:
+        value = getattr(importlib.import_module(f"{__name__}.{_LAZY_NAMES[name]}"), name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = [
