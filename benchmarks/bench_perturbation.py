@@ -1,12 +1,14 @@
 """Benchmark of the multiple-scales frequency-response on the thesis device.
 
-Run: ``python benchmarks/bench_perturbation.py``. Prints the cold time (symbolic derivation +
-compilation, once per process), the warm time of a full frequency-response with both folds
-(V_AC = 1.2 V: all branches, stability, folds located, amplitudes of the second-order solution)
-and, measured in the same run, a plain SciPy baseline: ``scipy.optimize.fsolve`` on the same
-slow flow over a σ grid with the same number of points, each solve started from the previous
-solution (natural-parameter continuation). The baseline cannot pass the folds: it jumps and
-misses the unstable branch, so it does strictly less work per point.
+Run: ``python benchmarks/bench_perturbation.py``. Prints the first-call time (once per process:
+the slow-flow code loaded from the generated-code disk cache, or derived with sympy and
+lambdified when the cache is cold; ``BEAMGYRO_NO_CACHE=1`` forces the derivation), the warm time
+of a full frequency-response with both folds (V_AC = 1.2 V: all branches, stability, folds
+located, amplitudes of the second-order solution) and, measured in the same run, a plain SciPy
+baseline: ``scipy.optimize.fsolve`` on the same slow flow over a σ grid with the same number of
+points, each solve started from the previous solution (natural-parameter continuation). The
+baseline cannot pass the folds: it jumps and misses the unstable branch, so it does strictly
+less work per point.
 """
 
 from __future__ import annotations
@@ -58,7 +60,7 @@ def main() -> None:
     t_base = statistics.median(base)
 
     print(f"ROM build (not part of the response):           {t_rom:8.3f} s")
-    print(f"cold frequency-response (derive + compile + run): {t_cold:8.3f} s")
+    print(f"first frequency-response (code cache + run):      {t_cold:8.3f} s")
     print(f"warm frequency-response, V_AC = 1.2 V:          {t_warm:8.3f} s "
           f"({res.n_points} points, {len(res.branches)} branch(es), {len(res.folds)} folds at "
           + ", ".join(f"{f.parameter:.3f} Hz" for f in res.folds) + ")")

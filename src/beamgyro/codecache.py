@@ -59,9 +59,7 @@ _NAMESPACES = {
     "math": "import math\nfrom math import *\n",
 }
 
-#: a generated function as stored: (modules, source)
-GeneratedSource = tuple[str, str]
-#: what a build returns: generated sources by name, and JSON data
+#: a loaded entry: functions by name, and the JSON data
 CacheEntry = tuple[dict[str, Callable[..., Any]], dict[str, Any]]
 
 
