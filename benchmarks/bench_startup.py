@@ -8,6 +8,9 @@ scipy.integrate"`` measured in the same run. The package is taken from this chec
 ``src`` (put first on ``PYTHONPATH``); the ``beamgyro`` console script next to the
 interpreter is used (not a pyenv shim), else the same entry point through ``python -c``.
 
+``--compare OTHER_SRC`` times the same cases with another checkout's ``src`` too (e.g. the
+commit before a change), interleaved in the same run, so both see the same machine load.
+
 One untimed warm-up run per case fills the disk caches (generated ROM and slow-flow code,
 numba kernels, byte code) so the numbers are those of an installed tool's every call.
 Speed is measured here, never asserted in the tests.
@@ -52,9 +55,9 @@ def cases(skip_shooting: bool = False) -> list[tuple[str, list[str]]]:
     return out
 
 
-def _env() -> dict[str, str]:
+def _env(src: Path = SRC) -> dict[str, str]:
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(SRC), env.get("PYTHONPATH")) if p)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(src), env.get("PYTHONPATH")) if p)
     return env
 
 
@@ -72,23 +75,30 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--skip-shooting", action="store_true")
+    ap.add_argument("--compare", type=Path, default=None, metavar="OTHER_SRC",
+                    help="another checkout's src directory, timed in the same run")
     args = ap.parse_args()
     env = _env()
-    todo = [BASELINE, *cases(args.skip_shooting)]
-    for _, cmd in todo:  # warm-up: byte code and disk caches
-        _run(cmd, env)
-    times: dict[str, list[float]] = {label: [] for label, _ in todo}
+    todo = [(BASELINE[0], BASELINE[1], env)]
+    todo += [(label, cmd, env) for label, cmd in cases(args.skip_shooting)]
+    if args.compare is not None:
+        other = _env(args.compare.resolve())
+        todo += [(f"[other] {label}", cmd, other) for label, cmd in cases(args.skip_shooting)]
+    for _, cmd, e in todo:  # warm-up: byte code and disk caches
+        _run(cmd, e)
+    times: dict[str, list[float]] = {label: [] for label, _, _ in todo}
     for _ in range(args.repeats):
-        for label, cmd in todo:
-            times[label].append(_run(cmd, env))
+        for label, cmd, e in todo:
+            times[label].append(_run(cmd, e))
     base_med = statistics.median(times[BASELINE[0]])
     base_min = min(times[BASELINE[0]])
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs, {args.repeats} repeats, "
-          f"package from {SRC}")
-    print(f"{'case':<88} {'median s':>9} {'min s':>7} {'x base':>7} {'(min)':>6}")
-    for label, _ in todo:
+          f"package from {SRC}"
+          + (f"; [other] = {args.compare.resolve()}" if args.compare is not None else ""))
+    print(f"{'case':<96} {'median s':>9} {'min s':>7} {'x base':>7} {'(min)':>6}")
+    for label, _, _ in todo:
         med, lo = statistics.median(times[label]), min(times[label])
-        print(f"{label:<88} {med:9.3f} {lo:7.3f} {med / base_med:7.2f} {lo / base_min:6.2f}")
+        print(f"{label:<96} {med:9.3f} {lo:7.3f} {med / base_med:7.2f} {lo / base_min:6.2f}")
 
 
 if __name__ == "__main__":
