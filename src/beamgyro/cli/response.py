@@ -50,10 +50,11 @@ def _rom(device: Path | None, rate: float | None, drive_dc: float | None,
 
 
 def _engine(method: ResponseMethod, name: str) -> Any:
-    """The response function of the method (modules imported on first use)."""
-    from .. import perturbation, shooting
+    """The response function of the method (only that method's package is imported)."""
+    import importlib
 
-    return getattr(perturbation if method is ResponseMethod.perturbation else shooting, name)
+    pkg = "perturbation" if method is ResponseMethod.perturbation else "shooting"
+    return getattr(importlib.import_module(f"beamgyro.{pkg}"), name)
 
 
 def _progress(as_json: bool, label: str) -> tuple[Any, Any]:
