@@ -23,7 +23,8 @@ from beamgyro.device import Device
 from beamgyro.rom.model import ReducedOrderModel
 
 # the module (the package re-exports a function of the same name)
-sfm = importlib.import_module("beamgyro.perturbation.slow_flow")
+sfm = importlib.import_module("beamgyro.perturbation.derivation")
+sfw = importlib.import_module("beamgyro.perturbation.slow_flow")
 
 
 @pytest.fixture
@@ -160,12 +161,12 @@ def test_slow_flow_cache_equals_fresh_derivation(cache_dir, monkeypatch):
         fresh = sfm._compiled("taylor")
         assert built == ["taylor"]
         assert fresh.params == tuple(str(p) for p in sfm.derive_rom_slow_flow("taylor").params)
-        sf_fresh = sfm.SlowFlow(rom, 1.2)
+        sf_fresh = sfw.SlowFlow(rom, 1.2)
         sfm._compiled.cache_clear()
         cached = sfm._compiled("taylor")
         assert built == ["taylor"], "the second process-level load must come from disk"
         assert cached.params == fresh.params
-        sf_cached = sfm.SlowFlow(rom, 1.2)
+        sf_cached = sfw.SlowFlow(rom, 1.2)
     finally:
         sfm._compiled.cache_clear()
     a, b = _values(fresh, np.random.default_rng(7)), _values(cached, np.random.default_rng(7))
@@ -222,13 +223,13 @@ def test_slow_flow_key_changes_with_the_derivation_source(tmp_path, monkeypatch)
     monkeypatch.setattr(sfm, "_DERIVATION_SOURCES", tuple(copies))
     key = sfm._cache_key("taylor")
     assert sfm._cache_key("multiplied") != key
-    for dst in copies:  # a change in either file (slow_flow.py, mms.py) selects a new entry
+    for dst in copies:  # a change in either file (derivation.py, mms.py) selects a new entry
         original = dst.read_bytes()
         dst.write_bytes(original + b"\n# changed\n")
         assert sfm._cache_key("taylor") != key
         dst.write_bytes(original)
         assert sfm._cache_key("taylor") == key
-    assert {p.name for p in sfm._DERIVATION_SOURCES} == {"slow_flow.py", "mms.py"}
+    assert {p.name for p in sfm._DERIVATION_SOURCES} == {"derivation.py", "mms.py"}
 
 
 def test_warm_process_needs_no_sympy(cache_dir):

@@ -29,6 +29,13 @@ an independent cross-check in ``tests/test_perturbation.py`` (skipped when not i
 
 from __future__ import annotations
 
+from .derivation import RomSlowFlowDerivation, derive_rom_slow_flow
+from .nonlinearity import (
+    NonlinearityCurve,
+    effective_nonlinearity,
+    effective_nonlinearity_curve,
+    printed_effective_nonlinearity,
+)
 from .response import (
     MultivaluednessOnset,
     PerturbationOptions,
@@ -39,17 +46,7 @@ from .response import (
     multivaluedness_onset,
     onset_of_multivaluedness,
 )
-from .slow_flow import (
-    NonlinearityCurve,
-    RomSlowFlowDerivation,
-    SlowFlow,
-    SteadyState,
-    derive_rom_slow_flow,
-    effective_nonlinearity,
-    effective_nonlinearity_curve,
-    printed_effective_nonlinearity,
-    slow_flow,
-)
+from .slow_flow import SlowFlow, SteadyState, slow_flow
 
 __all__ = [
     "MultipleScalesProblem",
