@@ -9,13 +9,17 @@ import sys
 from collections.abc import Callable
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
 from ..device import Device, DeviceError
+from ..operating import OperatingPoint, rom_at
+
+if TYPE_CHECKING:
+    from ..rom.model import ReducedOrderModel
 
 app = typer.Typer(
     add_completion=False,
@@ -52,40 +56,28 @@ def load_device(path: Path | None) -> Device:
     return Device.thesis() if path is None else Device.from_toml(path)
 
 
-def device_with_options(
-    path: Path | None,
-    *,
-    drive_dc: float | None = None,
-    sense_dc: float | None = None,
-    drive_ac: float | None = None,
-    rate_deg_s: float | None = None,
-    quality_factor: float | None = None,
-) -> Device:
-    """The device of ``--device`` with the operating-point options a command was given.
-
-    ``quality_factor`` sets both axes; ``None`` keeps the device's value.
-    """
-    dev = load_device(path)
-    changes: dict[str, Any] = {}
-    if drive_dc is not None:
-        changes["drive_dc"] = drive_dc
-    if sense_dc is not None:
-        changes["sense_dc"] = sense_dc
-    if drive_ac is not None:
-        changes["drive_ac"] = drive_ac
-    if rate_deg_s is not None:
-        changes["rotation_rate"] = f"{rate_deg_s} deg/s"
-    if quality_factor is not None:
-        changes["quality_factor_drive"] = quality_factor
-        changes["quality_factor_sense"] = quality_factor
-    return dev.with_operation(**changes) if changes else dev
+DriveDcOpt = Annotated[float | None, typer.Option(
+    "--drive-dc", help="Drive DC voltage V_w [V] (default: the device's).")]
+SenseDcOpt = Annotated[float | None, typer.Option(
+    "--sense-dc", help="Sense DC voltage V_v [V] (default: the device's).")]
+RateOpt = Annotated[float | None, typer.Option(
+    "--rate", help="Base rotation rate of the operating point [deg/s] (default: the device's).")]
+QOpt = Annotated[float | None, typer.Option(
+    "--quality-factor", help="Quality factor of both axes (default: the device's).")]
 
 
-def rom_with_options(path: Path | None, **options: float | None):
-    """:class:`~beamgyro.rom.model.ReducedOrderModel` of :func:`device_with_options`."""
-    from ..rom.model import ReducedOrderModel
+def operating_point(*, drive_dc: float | None = None, sense_dc: float | None = None,
+                    drive_ac: float | None = None, rate_deg_s: float | None = None,
+                    quality_factor: float | None = None) -> OperatingPoint:
+    """The operating-point options a command was given (None keeps the device's value)."""
+    return OperatingPoint(drive_dc=drive_dc, sense_dc=sense_dc, drive_ac=drive_ac,
+                          rate_deg_s=rate_deg_s, quality_factor=quality_factor)
 
-    return ReducedOrderModel.from_device(device_with_options(path, **options))
+
+def load_rom(path: Path | None, point: OperatingPoint | None = None) -> ReducedOrderModel:
+    """The ROM of ``--device`` at the command's operating point, from the one owner
+    (:func:`beamgyro.operating.rom_at`); ``rom.device`` is the device at that point."""
+    return rom_at(load_device(path), point)
 
 
 def _clean(obj: Any) -> Any:

@@ -16,13 +16,18 @@ from ..device import DeviceError
 from .common import (
     AxisChoice,
     DeviceOpt,
+    DriveDcOpt,
     JsonOpt,
     PlotOpt,
+    QOpt,
+    RateOpt,
+    SenseDcOpt,
     app,
     console,
     emit_json,
     friendly_errors,
-    load_device,
+    load_rom,
+    operating_point,
     print_table,
     save_figure,
 )
@@ -52,10 +57,11 @@ def _numbers(name: str, text: str, count: int) -> list[float]:
     return vals
 
 
-def _rom(device: Path | None):
-    from ..rom.model import ReducedOrderModel
-
-    return ReducedOrderModel.from_device(load_device(device))
+def _rom(device: Path | None, drive_dc: float | None = None, sense_dc: float | None = None,
+         rate: float | None = None, quality_factor: float | None = None):
+    """The ROM at the operating point of the shared options (V_AC comes from ``--vac``)."""
+    return load_rom(device, operating_point(drive_dc=drive_dc, sense_dc=sense_dc,
+                                            rate_deg_s=rate, quality_factor=quality_factor))
 
 
 @app.command("simulate")
@@ -78,6 +84,10 @@ def simulate_cmd(
         "--classify/--no-classify",
         help="Match the final state against the periodic attractors at (σ, V_AC).")] = True,
     ac_squared: AcSquaredOpt = True,
+    drive_dc: DriveDcOpt = None,
+    sense_dc: SenseDcOpt = None,
+    rate: RateOpt = None,
+    quality_factor: QOpt = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     plot: PlotOpt = None,
@@ -91,7 +101,8 @@ def simulate_cmd(
     from ..dynamics import simulate
 
     ic = None if initial is None else _numbers("initial", initial, 4)
-    res = simulate(_rom(device), vac, sigma, ic, cycles, damped=not undamped,
+    rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
+    res = simulate(rom, vac, sigma, ic, cycles, damped=not undamped,
                    samples_per_cycle=samples, method=method, classify=classify,  # type: ignore
                    ac_squared=ac_squared)
     if as_json:
@@ -133,6 +144,10 @@ def basin_cmd(
         "--checkpoint", help="npz file keeping finished rows; an interrupted run with the "
         "same settings resumes from it.")] = None,
     ac_squared: AcSquaredOpt = True,
+    drive_dc: DriveDcOpt = None,
+    sense_dc: SenseDcOpt = None,
+    rate: RateOpt = None,
+    quality_factor: QOpt = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     plot: PlotOpt = None,
@@ -144,7 +159,7 @@ def basin_cmd(
     """
     from ..dynamics import basin
 
-    rom = _rom(device)
+    rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
     wr = None if wc_range is None else tuple(_numbers("wc_range", wc_range, 2))
     vr = None if wcdot_range is None else tuple(_numbers("wcdot_range", wcdot_range, 2))
     si = None if sense is None else tuple(_numbers("sense", sense, 2))
@@ -192,6 +207,10 @@ def separatrix_cmd(
         "--damped", help="Damped case: the saddle's stable manifold (Fig. 5.9) instead of the "
         "homoclinic orbit (Fig. 5.8).")] = False,
     points: Annotated[int, typer.Option(help="Samples per half of the orbit.")] = 400,
+    drive_dc: DriveDcOpt = None,
+    sense_dc: SenseDcOpt = None,
+    rate: RateOpt = None,
+    quality_factor: QOpt = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     plot: PlotOpt = None,
@@ -204,7 +223,8 @@ def separatrix_cmd(
     """
     from ..dynamics import separatrix
 
-    res = separatrix(_rom(device), axis.value, damped=damped, points=points)
+    rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
+    res = separatrix(rom, axis.value, damped=damped, points=points)
     if as_json:
         emit_json(res.to_dict())
     else:
@@ -225,6 +245,10 @@ def separatrix_cmd(
 def dynamic_pull_in_cmd(
     axis: Annotated[AxisChoice, typer.Option(help="drive or sense.")] = AxisChoice.drive,
     undamped: UndampedOpt = False,
+    drive_dc: DriveDcOpt = None,
+    sense_dc: SenseDcOpt = None,
+    rate: RateOpt = None,
+    quality_factor: QOpt = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
@@ -234,7 +258,8 @@ def dynamic_pull_in_cmd(
     """
     from ..dynamics import dynamic_pull_in
 
-    res = dynamic_pull_in(_rom(device), axis.value, damped=not undamped)
+    rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
+    res = dynamic_pull_in(rom, axis.value, damped=not undamped)
     if as_json:
         emit_json(res.to_dict())
     else:

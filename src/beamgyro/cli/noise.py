@@ -10,12 +10,15 @@ import typer
 
 from .common import (
     DeviceOpt,
+    DriveDcOpt,
     JsonOpt,
+    SenseDcOpt,
     app,
     console,
-    device_with_options,
     emit_json,
     friendly_errors,
+    load_rom,
+    operating_point,
     print_table,
     save_figure,
 )
@@ -38,6 +41,8 @@ def noise_cmd(
                                          "frequency [Hz].")] = 0.0,
     quality_factor: Annotated[float | None, typer.Option(
         "--quality-factor", "-q", help="Set Q_D = Q_S (default: the device's).")] = None,
+    drive_dc: DriveDcOpt = None,
+    sense_dc: SenseDcOpt = None,
     simulate: Annotated[bool, typer.Option(
         "--simulate", help="Also simulate the noisy sensor and read the ARW off an Allan "
         "deviation.")] = False,
@@ -62,10 +67,10 @@ def noise_cmd(
     for comparison, the thesis' convention (Tables 6.1/6.2), see docs/errata_noise.md.
     """
     from ..noise import mtn_vs_vac, noise_summary, simulate_noise
-    from ..rom.model import ReducedOrderModel
 
-    dev = device_with_options(device, quality_factor=quality_factor)
-    rom = ReducedOrderModel.from_device(dev)
+    rom = load_rom(device, operating_point(quality_factor=quality_factor, drive_dc=drive_dc,
+                                           sense_dc=sense_dc))
+    dev = rom.device
     data = noise_summary(rom, vac_v=vac, sigma_hz=sigma, temperature_k=temperature,
                          bandwidth_hz=bandwidth, nonlinear=nonlinear_analysis)
     sim = None

@@ -12,13 +12,18 @@ from rich.table import Table
 
 from .common import (
     DeviceOpt,
+    DriveDcOpt,
     JsonOpt,
     PlotOpt,
+    QOpt,
+    RateOpt,
+    SenseDcOpt,
     app,
     console,
-    device_with_options,
     emit_json,
     friendly_errors,
+    load_rom,
+    operating_point,
     print_table,
     save_figure,
 )
@@ -31,20 +36,13 @@ class ResponseMethod(StrEnum):
 
 MethodOpt = Annotated[ResponseMethod, typer.Option(
     "--method", help="perturbation (multiple scales, ch. 4) or shooting (full ROM, ch. 5).")]
-RateOpt = Annotated[float | None, typer.Option("--rate", help="Rotation rate [deg/s].")]
-DriveDcOpt = Annotated[float | None, typer.Option("--drive-dc", help="Drive DC voltage [V].")]
-SenseDcOpt = Annotated[float | None, typer.Option("--sense-dc", help="Sense DC voltage [V].")]
-QOpt = Annotated[float | None, typer.Option(
-    "--quality-factor", help="Quality factor of both axes.")]
 
 
 def _rom(device: Path | None, rate: float | None, drive_dc: float | None,
          sense_dc: float | None, q: float | None) -> tuple[Any, Any]:
-    from ..rom.model import ReducedOrderModel
-
-    dev = device_with_options(device, rate_deg_s=rate, drive_dc=drive_dc, sense_dc=sense_dc,
-                              quality_factor=q)
-    return dev, ReducedOrderModel.from_device(dev)
+    rom = load_rom(device, operating_point(rate_deg_s=rate, drive_dc=drive_dc,
+                                           sense_dc=sense_dc, quality_factor=q))
+    return rom.device, rom
 
 
 def _engine(method: ResponseMethod, name: str) -> Any:

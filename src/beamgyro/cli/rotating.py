@@ -18,25 +18,26 @@ from .common import (
     emit_json,
     friendly_errors,
     load_device,
+    load_rom,
+    operating_point,
     print_table,
-    rom_with_options,
     save_figure,
 )
 
 
 def _rom(device_path: Path | None, dc_drive: float | None = None,
          dc_sense: float | None = None):
-    return rom_with_options(device_path, drive_dc=dc_drive, sense_dc=dc_sense)
+    return load_rom(device_path, operating_point(drive_dc=dc_drive, sense_dc=dc_sense))
 
 
 @app.command()
 @friendly_errors
 def frequencies(
     rate: Annotated[float, typer.Option(help="Rotation rate [deg/s].")] = 0.0,
-    dc_drive: Annotated[float | None, typer.Option(help="Drive DC [V] (default: device).")] =
-    None,
-    dc_sense: Annotated[float | None, typer.Option(help="Sense DC [V] (default: device).")] =
-    None,
+    dc_drive: Annotated[float | None, typer.Option(
+        "--drive-dc", "--dc-drive", help="Drive DC [V] (default: device).")] = None,
+    dc_sense: Annotated[float | None, typer.Option(
+        "--sense-dc", "--dc-sense", help="Sense DC [V] (default: device).")] = None,
     rate_max: Annotated[float | None, typer.Option(
         help="With --plot: sweep the rate from 0 to this value [deg/s].")] = None,
     device: DeviceOpt = None,

@@ -16,11 +16,13 @@ from .common import (
     DeviceOpt,
     JsonOpt,
     PlotOpt,
+    QOpt,
     app,
     console,
-    device_with_options,
     emit_json,
     friendly_errors,
+    load_rom,
+    operating_point,
     save_figure,
 )
 
@@ -49,11 +51,12 @@ def orbit_cmd(
         "NONDIMENSIONAL time t̂ = t/κ (as in thesis §5.6.2). Without it every periodic orbit on "
         "the frequency-response branch at σ is returned.")] = None,
     dc_drive: Annotated[float | None, typer.Option(
-        help="Drive DC V_w [V] (default: device).")] = None,
+        "--drive-dc", "--dc-drive", help="Drive DC V_w [V] (default: device).")] = None,
     dc_sense: Annotated[float | None, typer.Option(
-        help="Sense DC V_v [V] (default: device).")] = None,
+        "--sense-dc", "--dc-sense", help="Sense DC V_v [V] (default: device).")] = None,
     rate: Annotated[float | None, typer.Option(
         help="Rotation rate in deg/s (default: device).")] = None,
+    quality_factor: QOpt = None,
     method: Annotated[str, typer.Option(
         help="'compiled' (numba, fast) or 'scipy' (plain reference path, slow).")] = "compiled",
     ac_squared: Annotated[bool, typer.Option(
@@ -69,13 +72,13 @@ def orbit_cmd(
     JSON: an "orbits" list; each orbit has "stable", "multipliers" (pairs re, im),
     "drive_max", "sense_max", "t" (nondimensional time), "drive" (w_c), "sense" (v_c), ...
     """
-    from ..rom.model import ReducedOrderModel
     from ..shooting import periodic_orbits
 
     if method not in ("compiled", "scipy"):
         raise DeviceError(f"method = {method!r}: must be 'compiled' or 'scipy'")
-    rom = ReducedOrderModel.from_device(device_with_options(
-        device, drive_dc=dc_drive, sense_dc=dc_sense, rate_deg_s=rate, drive_ac=vac))
+    rom = load_rom(device, operating_point(drive_dc=dc_drive, sense_dc=dc_sense,
+                                           rate_deg_s=rate, drive_ac=vac,
+                                           quality_factor=quality_factor))
     init = _parse_initial(initial) if initial is not None else None
     res = periodic_orbits(rom, sigma, rom.drive_ac, initial_center=init, method=method,
                           ac_squared=ac_squared)

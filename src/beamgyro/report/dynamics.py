@@ -27,6 +27,7 @@ from ..dynamics import (
     simulate,
     threshold_velocity,
 )
+from ..operating import memo, rom_at
 from ..rom.model import ReducedOrderModel
 from .base import ReproductionRow, Section, Table, fmt
 
@@ -34,42 +35,39 @@ __all__ = ["ORDER", "ROWS", "SECTIONS", "dynamics_rows", "jumps_section", "safe_
 
 ORDER = 60
 
-_CACHE: dict[tuple, Any] = {}
 _GRID, _CYCLES = 40, 30          # report basins (CLI default 100 × 100 over 100 cycles)
 _RUN = 1500                      # cycles of the time histories
 _FOLD_THESIS_245 = 2.479         # §5.4: first force-response turning point at σ = −245 Hz [V]
 
 
-def _cached(name: tuple, fn: Any) -> Any:
-    if name not in _CACHE:
-        _CACHE[name] = fn()
-    return _CACHE[name]
-
-
 def _rom(device: Device) -> ReducedOrderModel:
-    return _cached(("rom", device.model_dump_json()),
-                   lambda: ReducedOrderModel.from_device(device))
+    return rom_at(device)
 
 
 def _atts(device: Device, vac: float, sigma: float) -> list[PeriodicAttractor]:
-    return _cached(("att", device.model_dump_json(), vac, sigma),
-                   lambda: find_attractors(_rom(device), vac, sigma))
+    return memo(find_attractors, rom_at(device), vac, sigma)
+
+
+def _run_sim(device: Device, vac: float, sigma: float, ic: tuple[float, ...],
+             cycles: int) -> SimulationResult:
+    return simulate(rom_at(device), vac, sigma, ic, cycles, samples_per_cycle=24,
+                    attractors=_atts(device, vac, sigma))
 
 
 def _sim(device: Device, vac: float, sigma: float, ic: Sequence[float],
          cycles: int = _RUN) -> SimulationResult:
-    key = ("sim", device.model_dump_json(), vac, sigma, tuple(round(v, 10) for v in ic), cycles)
-    return _cached(key, lambda: simulate(_rom(device), vac, sigma, ic, cycles,
-                                         samples_per_cycle=24,
-                                         attractors=_atts(device, vac, sigma)))
+    return memo(_run_sim, device, vac, sigma, tuple(float(v) for v in ic), cycles)
+
+
+def _run_threshold(device: Device, vac: float, sigma: float, ic: tuple[float, ...],
+                   lo: float, hi: float, step: float) -> Any:
+    return threshold_velocity(rom_at(device), vac, sigma, ic, (lo, hi), step=step, tol=2e-5,
+                              attractors=_atts(device, vac, sigma))
 
 
 def _threshold(device: Device, vac: float, sigma: float, ic: Sequence[float],
                lo: float, hi: float, step: float) -> Any:
-    key = ("th", device.model_dump_json(), vac, sigma, tuple(ic), lo, hi, step)
-    return _cached(key, lambda: threshold_velocity(
-        _rom(device), vac, sigma, ic, (lo, hi), step=step, tol=2e-5,
-        attractors=_atts(device, vac, sigma)))
+    return memo(_run_threshold, device, vac, sigma, tuple(float(v) for v in ic), lo, hi, step)
 
 
 def _orbit_name(atts: Sequence[PeriodicAttractor], k: int) -> str:
@@ -117,21 +115,19 @@ def _switch_cycle(sim: SimulationResult, atts: Sequence[PeriodicAttractor]) -> i
 # ---------------------------------------------------------------------------------------------
 def _lower_fold_245(device: Device) -> float | None:
     """Our first force-response turning point at σ = −245 Hz (shooting), if available."""
-    def run() -> float | None:
-        from ..shooting import force_response
+    from ..shooting import force_response
 
-        try:
-            fr = force_response(_rom(device), -245.0, 3.0, 0.0)
-        except DeviceError:  # shooting does not apply to this device's model
-            return None
-        folds = sorted(fr.folds, key=lambda f: f.drive_amplitude)
-        return float(folds[0].parameter) if folds else None
-    return _cached(("fold245", device.model_dump_json()), run)
+    try:
+        fr = memo(force_response, rom_at(device), -245.0, 3.0, 0.0)
+    except DeviceError:  # shooting does not apply to this device's model
+        return None
+    folds = sorted(fr.folds, key=lambda f: f.drive_amplitude)
+    return float(folds[0].parameter) if folds else None
 
 
 def _case_a(device: Device) -> dict:
     """V_AC = 1.2 V, σ = −132 Hz (Figs. 5.12-5.13); our small orbit exists from σ ≈ −134.7."""
-    def run() -> dict:
+    def run(device: Device) -> dict:
         out: dict[str, Any] = {}
         a135 = _atts(device, 1.2, -135.0)
         out["atts135"] = a135
@@ -149,12 +145,12 @@ def _case_a(device: Device) -> dict:
         if th.success:
             out["jump"] = _sim(device, 1.2, -135.0, (base[0], th.value + 0.0024, base[2], 0.0))
         return out
-    return _cached(("caseA", device.model_dump_json()), run)
+    return memo(run, device)
 
 
 def _case_b(device: Device) -> dict:
     """V_AC = 0.52 V, σ = −132 Hz (Figs. 5.14-5.15)."""
-    def run() -> dict:
+    def run(device: Device) -> dict:
         out: dict[str, Any] = {"atts": _atts(device, 0.52, -132.0)}
         ic = (0.0286, 0.0, 0.0009, 0.0)
         out["sims"] = {v: _sim(device, 0.52, -132.0, (0.0286, v, 0.0009, 0.0))
@@ -165,12 +161,12 @@ def _case_b(device: Device) -> dict:
             out["drop"] = _sim(device, 0.52, -132.0,
                                (0.0286, out["upper"].value + 0.0024, 0.0009, 0.0))
         return out
-    return _cached(("caseB", device.model_dump_json()), run)
+    return memo(run, device)
 
 
 def _case_c(device: Device) -> dict:
     """V_AC = 2.4 V (Fig. 5.16): σ = −245 Hz (text: Fig. 5.5a) and −132 Hz (caption)."""
-    def run() -> dict:
+    def run(device: Device) -> dict:
         out: dict[str, Any] = {}
         vs = (0.0744, 0.0756, 0.0768)
         for sig in (-245.0, -132.0):
@@ -202,14 +198,14 @@ def _case_c(device: Device) -> dict:
         out["fig"] = [_sim(device, veq, -245.0, (0.2786, float(v), 0.0008, 0.0))
                       for v in picks]
         return out
-    return _cached(("caseC", device.model_dump_json()), run)
+    return memo(run, device)
 
 
 # ---------------------------------------------------------------------------------------------
 # safe basins (§5.6.1)
 # ---------------------------------------------------------------------------------------------
 def _basins(device: Device) -> dict:
-    def run() -> dict:
+    def run(device: Device) -> dict:
         rom = _rom(device)
         sep = separatrix(rom)
         sepd = separatrix(rom, damped=True)
@@ -230,7 +226,7 @@ def _basins(device: Device) -> dict:
                 component=0, step=0.02, tol=1e-5, damped=damped)
         dpi = {d: dynamic_pull_in(rom, damped=d) for d in (False, True)}
         return {"sep": sep, "sepd": sepd, "basins": cases, "right": right, "dpi": dpi}
-    return _cached(("basins", device.model_dump_json()), run)
+    return memo(run, device)
 
 
 def safe_basin_section(device: Device) -> Section:

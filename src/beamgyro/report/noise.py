@@ -13,7 +13,7 @@ from ..noise import (
     simulate_noise,
     single_valued_vac_max,
 )
-from ..rom.model import ReducedOrderModel
+from ..operating import OperatingPoint, memo, rom_at
 from .base import ReproductionRow, Section, Table, fmt
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "noise_rows", "noise_section"]
@@ -38,13 +38,21 @@ _CONV = ("thesis convention: modal damping c = m_p ω_S/Q_S applied as a point f
          "docs/errata_noise.md)")
 
 
-def _rom(device: Device, **op) -> ReducedOrderModel:
-    return ReducedOrderModel.from_device(device.with_operation(**op) if op else device)
+def _table_point(q: float, vw: float, vv: float, rate_deg_s: float = 0.0) -> OperatingPoint:
+    """The operating point of a Table 6.1 / 6.2 entry (both Q equal)."""
+    return OperatingPoint(drive_dc=vw, sense_dc=vv, quality_factor=q, rate_deg_s=rate_deg_s)
+
+
+def _curve(rom, points: int = 8):
+    """MTNΩ vs V_AC up to the onset (computed once per operating point, shared with rows)."""
+    vmax, _ = memo(single_valued_vac_max, rom)
+    return memo(mtn_vs_vac, rom, points=points,
+                vac_max_v=vmax if math.isfinite(vmax) else None)
 
 
 def noise_section(device: Device) -> Section:
     """Linear/nonlinear MTNΩ of the device, Figs. 6.1-6.3 kinds, an Allan deviation plot."""
-    rom = _rom(device)
+    rom = rom_at(device)
     op = device.operation
     lin = linear_mtn(rom)
     nl = nonlinear_mtn(rom)
@@ -79,13 +87,11 @@ def noise_section(device: Device) -> Section:
     # Figs. 6.2 / 6.3: MTNΩ vs V_AC up to the onset of multi-valuedness
     c62, c63 = {}, {}
     for q in (400, 600, 800):
-        r = _rom(device, drive_dc=10.731, sense_dc=3.0, quality_factor_drive=q,
-                 quality_factor_sense=q, rotation_rate=0.0)
-        c62[f"Q_D = Q_S = {q}, V_w = 10.731 V, V_v = 3 V"] = mtn_vs_vac(r, points=8)
+        r = rom_at(device, _table_point(q, 10.731, 3.0))
+        c62[f"Q_D = Q_S = {q}, V_w = 10.731 V, V_v = 3 V"] = _curve(r)
     for vw, vv in ((10.731, 3.0), (11.4, 5.0), (12.335, 7.0)):
-        r = _rom(device, drive_dc=vw, sense_dc=vv, quality_factor_drive=800,
-                 quality_factor_sense=800, rotation_rate=0.0)
-        c63[f"V_w = {vw:g} V, V_v = {vv:g} V, Q = 800"] = mtn_vs_vac(r, points=8)
+        r = rom_at(device, _table_point(800, vw, vv))
+        c63[f"V_w = {vw:g} V, V_v = {vv:g} V, Q = 800"] = _curve(r)
     blocks += [
         "MTNΩ vs V_AC (Figs. 6.2-6.3 kind), physically consistent values; the dotted line is "
         "the onset of multi-valuedness (slow flow), which bounds V_AC. Nonlinear ≥ linear: "
@@ -124,8 +130,7 @@ def _fig61(device: Device) -> list:
     from ..shooting import frequency_response as shoot_fr
     panels = {}
     for q in (400, 600, 800):
-        r = _rom(device, drive_dc=10.731, sense_dc=3.0, quality_factor_drive=q,
-                 quality_factor_sense=q, rotation_rate="180 deg/s")
+        r = rom_at(device, _table_point(q, 10.731, 3.0, rate_deg_s=180.0))
         onset = onset_of_multivaluedness(r)
         for vac in (round(onset, 2), round(1.6 * onset, 2)):
             from ..perturbation import default_sigma_range
@@ -148,15 +153,13 @@ def _fig61(device: Device) -> list:
 def noise_rows() -> list[ReproductionRow]:
     """Tables 6.1 and 6.2: MTNΩ (nonlinear and linear) and the V_AC bounds."""
     dev = Device.thesis()
-    base = ReducedOrderModel.from_device(dev)
     rows: list[ReproductionRow] = []
     for where, q, vw, vv, vac, nl_printed, lin_printed in THESIS_MTN:
-        rom = base.with_operation(quality_factor_drive=q, quality_factor_sense=q, drive_dc=vw,
-                                  sense_dc=vv, rotation_rate=0.0)
+        rom = rom_at(dev, _table_point(q, vw, vv))
         v = UNREADABLE_VAC if vac is None else vac
         lin = linear_mtn(rom, vac_v=v)
         nl = nonlinear_mtn(rom, vac_v=v)
-        onset, _ = single_valued_vac_max(rom)
+        onset, _ = memo(single_valued_vac_max, rom)
         label = f"Q = {q}, V_w = {vw:g} V, V_v = {vv:g} V, V_AC = {v:g} V"
         vac_note = (" (V_AC unreadable in the table; 0.13 V reproduces the printed linear "
                     "value)" if vac is None else "")

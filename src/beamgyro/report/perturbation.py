@@ -3,28 +3,17 @@
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
 
 from ..device import Device
+from ..operating import OperatingPoint, device_at, memo, rom_at
 from .base import ReproductionRow, Section, Table, fmt
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "perturbation_rows"]
 
 ORDER = 40
-
-
-@lru_cache(maxsize=4)
-def _rom_cached(key: str) -> Any:
-    from ..rom.model import ReducedOrderModel
-
-    return ReducedOrderModel.from_device(Device.model_validate_json(key))
-
-
-def _rom(device: Device) -> Any:
-    return _rom_cached(device.model_dump_json())
 
 
 def _peaks(res: Any) -> tuple[float, float]:
@@ -52,7 +41,7 @@ def slow_flow_section(device: Device) -> Section:
         slow_flow,
     )
 
-    rom = _rom(device)
+    rom = rom_at(device)
     sf = slow_flow(rom)
     nf = sf.normal_form(1.0)
     hz = rom.groups.hz_from_nondim(1.0)
@@ -60,7 +49,7 @@ def slow_flow_section(device: Device) -> Section:
     tau_printed = printed_effective_nonlinearity(rom)
     w2 = (sf.omega_ref + sf.values["delta_q"]) ** 2
     kappa = tau / (sf.gamma[0] ** 2 * w2)
-    onset = multivaluedness_onset(rom)
+    onset = memo(multivaluedness_onset, rom)
     rows = [
         ["effective drive frequency ω_q", fmt(sf.frequency_hz, 8), "Hz"],
         ["sense detuning δ = ω_p − ω_q", fmt(sf.detuning_hz[1], 6), "Hz"],
@@ -107,35 +96,35 @@ def frequency_response_section(device: Device) -> Section:
     from .. import plots
     from ..perturbation import frequency_response
 
-    rom = _rom(device)
     op = device.operation
     blocks: list[Any] = []
     table = []
 
-    def family(r: Any, values: list[float], key: str, unit: str, fig_name: str,
-               title: str, dev: Device) -> None:
+    def family(point: OperatingPoint, values: list[float], key: str, unit: str,
+               fig_name: str, title: str) -> None:
         res = {}
         for val in values:
             if key == "vac":
-                out = frequency_response(r, vac=val)
+                r = rom_at(device, point)
+                out = memo(frequency_response, r, vac=val)
             else:
-                out = frequency_response(r.with_operation(rotation_rate=f"{val} deg/s"))
+                r = rom_at(device, OperatingPoint(rate_deg_s=val))
+                out = memo(frequency_response, r, vac=r.drive_ac)
             res[f"{key} = {val:g} {unit}"] = out
             d, s = _peaks(out)
             table.append([fig_name.split("_")[0], f"{key} = {val:g} {unit}", fmt(100 * d, 4),
                           fmt(100 * s, 4), _fold_text(out, "Hz")])
-        blocks.append((fig_name, plots.frequency_response(res, device=dev, title=title)))
+        blocks.append((fig_name, plots.frequency_response(res, device=device_at(device, point),
+                                                          title=title)))
 
     vacs = [0.3, 0.7, 1.2]
-    family(rom, vacs, "vac", "V", "fig4_2_frequency_response_vac",
-           f"V_w = {op.drive_dc:g} V, V_v = {op.sense_dc:g} V, Ω = {op.rotation_rate_deg_s:g} °/s",
-           device)
-    family(rom, [180.0, 1800.0, 18000.0], "Ω", "°/s", "fig4_3_frequency_response_rate",
-           f"V_AC = {op.drive_ac:g} V, increasing Ω", device)
+    family(OperatingPoint(), vacs, "vac", "V", "fig4_2_frequency_response_vac",
+           f"V_w = {op.drive_dc:g} V, V_v = {op.sense_dc:g} V, Ω = {op.rotation_rate_deg_s:g} °/s")
+    family(OperatingPoint(), [180.0, 1800.0, 18000.0], "Ω", "°/s",
+           "fig4_3_frequency_response_rate", f"V_AC = {op.drive_ac:g} V, increasing Ω")
     for vdc, name in ((3.0, "fig4_4_matched_dc_3V"), (op.drive_dc, "fig4_5_matched_dc")):
-        dev = device.with_operation(drive_dc=vdc, sense_dc=vdc)
-        family(rom.with_operation(drive_dc=vdc, sense_dc=vdc), vacs, "vac", "V", name,
-               f"matched DC V_w = V_v = {vdc:g} V, Ω = {op.rotation_rate_deg_s:g} °/s", dev)
+        family(OperatingPoint(drive_dc=vdc, sense_dc=vdc), vacs, "vac", "V", name,
+               f"matched DC V_w = V_v = {vdc:g} V, Ω = {op.rotation_rate_deg_s:g} °/s")
     head = "Frequency-response curves (solid: stable, dashed: unstable, ×: folds), " \
         "amplitudes = maximum over a period of the body-centre deflection (static included). " \
         "Red: physical limit (the structure's tip touches); dash-dotted: static saddle."
@@ -151,14 +140,13 @@ def force_response_section(device: Device) -> Section:
     from .. import plots
     from ..perturbation import force_response
 
-    rom = _rom(device)
     op = device.operation
     rows, blocks = [], []
     for sigma in (-147.0, -245.0):
         res = {}
-        for label, r in (("matched frequencies", rom),
-                         ("matched DC", rom.with_operation(sense_dc=op.drive_dc))):
-            out = force_response(r, sigma)
+        for label, r in (("matched frequencies", rom_at(device)),
+                         ("matched DC", rom_at(device, OperatingPoint(sense_dc=op.drive_dc)))):
+            out = memo(force_response, r, sigma)
             res[label] = out
             rows.append([f"{sigma:g}", label, _fold_text(out, "V")])
         blocks.append((f"fig4_6_force_response_sigma{int(-sigma)}",
@@ -178,21 +166,21 @@ def vac_quality_section(device: Device) -> Section:
     from .. import plots
     from ..perturbation import frequency_response, multivaluedness_onset
 
-    rom = _rom(device)
+    rom = rom_at(device)
     op = device.operation
-    res = {f"V_AC = {v:g} V": frequency_response(rom, vac=v) for v in (0.13, 0.43, 0.73, 1.03)}
+    res = {f"V_AC = {v:g} V": memo(frequency_response, rom, vac=v)
+           for v in (0.13, 0.43, 0.73, 1.03)}
     fig47 = plots.frequency_response(res, device=device, title="effect of V_AC (Fig. 4.7)")
-    md = rom.with_operation(sense_dc=op.drive_dc)
-    mdev = device.with_operation(sense_dc=op.drive_dc)
+    mdev = device_at(device, OperatingPoint(sense_dc=op.drive_dc))
     resq = {}
     for q in (200, 400, 600, 800, 1000):
-        r = md.with_operation(quality_factor_drive=q, quality_factor_sense=q)
-        resq[f"Q = {q}"] = frequency_response(r, vac=0.43)
+        r = rom_at(device, OperatingPoint(sense_dc=op.drive_dc, quality_factor=q))
+        resq[f"Q = {q}"] = memo(frequency_response, r, vac=0.43)
     fig48 = plots.frequency_response(resq, device=mdev,
                                      title="effect of Q at V_AC = 0.43 V, matched DC (Fig. 4.8)")
     rows = [[k, fmt(100 * _peaks(v)[0], 4), _fold_text(v, "Hz")] for k, v in
             (res | resq).items()]
-    onset = multivaluedness_onset(rom)
+    onset = memo(multivaluedness_onset, rom)
     return Section(
         "Effect of the AC voltage and the quality factor (thesis 4.6, Figs. 4.7–4.8)",
         [f"The frequency-response becomes multi-valued above V_AC = {onset.vac_v:.4g} V "
@@ -213,12 +201,13 @@ def perturbation_rows() -> list[ReproductionRow]:
     )
 
     dev = Device.thesis()
-    rom = _rom(dev)
+    rom = rom_at(dev)
     rows = []
     static_v = slow_flow(rom).gamma[1] * slow_flow(rom).static[1]
     sense = {}
     for rate, value in ((180, 0.442), (1800, 3.617)):
-        out = frequency_response(rom.with_operation(rotation_rate=f"{rate} deg/s"), vac=0.3)
+        out = memo(frequency_response, rom_at(dev, OperatingPoint(rate_deg_s=float(rate))),
+                   vac=0.3)
         tot = _peaks(out)[1]
         dyn = max(float(np.max(b.sense_dynamic_amplitude)) for b in out.branches)
         sense[rate] = (tot, dyn)
@@ -239,7 +228,7 @@ def perturbation_rows() -> list[ReproductionRow]:
                "see the 1800 °/s row"),
         ))
     for sigma in (-147.0, -245.0):
-        out = force_response(rom, sigma)
+        out = memo(force_response, rom, sigma)
         fv = [f.parameter for f in out.folds]
         if sigma == -147.0:
             first = max(fv) if fv else math.nan
@@ -261,15 +250,15 @@ def perturbation_rows() -> list[ReproductionRow]:
                 "the text's σ = −0.245 kHz is not the σ of the printed folds; with −245 Hz the "
                 "first fold is the chapter-5 multiple-scales value (thesis §5.4: 4.096 V at "
                 "50.2 %)"))
-    onset = multivaluedness_onset(rom)
+    onset = memo(multivaluedness_onset, rom)
     rows.append(ReproductionRow(
         "§4.6", "onset of multi-valuedness (V_w = 10.731 V, V_v = 3 V)", 0.43,
         round(onset.vac_v, 4), "V",
         "the thesis tried 0.13, 0.43, 0.73, 1.03 V and calls 0.43 V the onset; our cusp of the "
         f"fold curve is located exactly ({100 * (onset.vac_v / 0.43 - 1):+.2f} %)"))
-    md = rom.with_operation(sense_dc=10.731)
-    on_md = multivaluedness_onset(md)
-    fr = frequency_response(md, vac=on_md.vac_v)
+    md = rom_at(dev, OperatingPoint(sense_dc=10.731))
+    on_md = memo(multivaluedness_onset, md)
+    fr = memo(frequency_response, md, vac=on_md.vac_v)
     peak = _peaks(fr)[0]
     rows.append(ReproductionRow(
         "§4.4.2", "matched DC 10.731 V: response multi-valued above (peak drive amplitude at "

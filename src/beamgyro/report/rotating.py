@@ -6,7 +6,7 @@ import numpy as np
 
 from .. import plots
 from ..device import Device
-from ..rom.model import ReducedOrderModel
+from ..operating import OperatingPoint, memo, rom_at
 from ..rotating import (
     frequency_sweep,
     instability_band,
@@ -33,19 +33,17 @@ def _variant(device: Device, width_ratio: float | None = None,
     return device.model_copy(update={"body": body})
 
 
-def _rom(device: Device, **op) -> ReducedOrderModel:
-    return ReducedOrderModel.from_device(device.with_operation(**op) if op else device)
+_UNLOADED = OperatingPoint(drive_dc=0.0, sense_dc=0.0)
 
 
 def rotating_section(device: Device) -> Section:
     """Figs. 3.4-3.8: modal frequencies, instability band, split, DC loading; FM numbers."""
     rates = np.linspace(0.0, 36000.0, 41)
-    unloaded = {"drive_dc": 0.0, "sense_dc": 0.0}
     ratio = device.body.width / device.beam.width if device.body else 1.0
     ecc = device.eccentricity / device.beam.length
-    widths = {f"a_M/a = {r:g}": _rom(_variant(device, width_ratio=r), **unloaded)
+    widths = {f"a_M/a = {r:g}": rom_at(_variant(device, width_ratio=r), _UNLOADED)
               for r in sorted({5.0, 10.0, round(ratio, 6)})} if device.body else {}
-    eccs = {f"ê = {e:g}": _rom(_variant(device, eccentricity=e), **unloaded)
+    eccs = {f"ê = {e:g}": rom_at(_variant(device, eccentricity=e), _UNLOADED)
             for e in sorted({0.05, round(ecc, 6), 0.15})} if device.body else {}
     fam = {}
     if widths:
@@ -62,8 +60,8 @@ def rotating_section(device: Device) -> Section:
             ("fig3_4_modal_frequencies", plots.modal_frequencies_vs_rate(fam)),
             ("fig3_6_split", plots.split_vs_rate(fam)),
         ]
-    rom0 = _rom(device, **unloaded)
-    band = instability_band(rom0)
+    rom0 = rom_at(device, _UNLOADED)
+    band = memo(instability_band, rom0)
     if band.lower_rate_deg_s is not None:
         hi = 1.45 * band.upper_rate_deg_s
         sw = frequency_sweep(rom0, np.linspace(0.0, hi, 200))
@@ -75,14 +73,15 @@ def rotating_section(device: Device) -> Section:
                 sw, (band.lower_rate_deg_s, band.upper_rate_deg_s))),
         ]
     op = device.operation
-    tuned = tune_drive_dc(device, op.sense_dc)
+    tuned = memo(tune_drive_dc, device, op.sense_dc)
     dcs = {
         "V_w = V_v = 0 V": (0.0, 0.0),
         f"V_w = V_v = {op.sense_dc:g} V": (op.sense_dc, op.sense_dc),
         f"V_w = {tuned.drive_dc_v:.5g} V, V_v = {op.sense_dc:g} V (matched)":
             (tuned.drive_dc_v, op.sense_dc),
     }
-    dc_roms = {k: _rom(device, drive_dc=a, sense_dc=b) for k, (a, b) in dcs.items()}
+    dc_roms = {k: rom_at(device, OperatingPoint(drive_dc=a, sense_dc=b))
+               for k, (a, b) in dcs.items()}
     dc_sweeps = {"DC loading": {k: frequency_sweep(r, rates) for k, r in dc_roms.items()}}
     rows = []
     for k, r in dc_roms.items():
@@ -102,7 +101,7 @@ def rotating_section(device: Device) -> Section:
         "1 °/s changes (last column) is tiny — matching the frequencies is what makes the FM "
         "output linear and sensitive.",
     ]
-    fr = modal_frequencies(_rom(device), op.rotation_rate_deg_s)
+    fr = modal_frequencies(rom_at(device), op.rotation_rate_deg_s)
     blocks.append(f"At the operating point ({op.rotation_rate_deg_s:g} °/s): lower "
                   f"{fr.lower_hz:.6f} Hz, upper {fr.upper_hz:.6f} Hz, split "
                   f"{fr.split_hz:.6g} Hz.")
@@ -114,17 +113,16 @@ def rotating_rows() -> list[ReproductionRow]:
     dev = Device.thesis()
     rows = []
     for sense_dc, printed in ((3.0, 10.731), (5.0, 11.400), (7.0, 12.335)):
-        t = tune_drive_dc(dev, sense_dc)
+        t = memo(tune_drive_dc, dev, sense_dc)
         rows.append(ReproductionRow(
             "§4.4.1, Table 6.2", f"drive DC matching the sense frequency at V_v = {sense_dc:g} V",
             printed, round(t.drive_dc_v, 4), "V",
             "exact DC-loaded frequencies matched to 1e-12 Hz",
         ))
-    t = tune_drive_dc(dev, 3.0)
+    t = memo(tune_drive_dc, dev, 3.0)
     rows.append(ReproductionRow("§4.4.1", "matched frequency (V_w = 10.731 V, V_v = 3 V)",
                                 20340.4, round(t.frequency_hz, 2), "Hz", ""))
-    band = instability_band(ReducedOrderModel.from_device(
-        dev.with_operation(drive_dc=0.0, sense_dc=0.0)))
+    band = memo(instability_band, rom_at(dev, _UNLOADED))
     rows.append(ReproductionRow(
         "§3.3.3 (Fig. 3.5)", "instability band lies below the plotted 10 800 000 °/s",
         "inside 0–1.08e7 °/s",

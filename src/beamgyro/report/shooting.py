@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import plots
 from ..device import Device, DeviceError
+from ..operating import OperatingPoint, memo, rom_at
 from ..response import ResponseBranch, ResponseResult
 from ..rom.model import ReducedOrderModel
 from ..shooting import force_response, frequency_response, linear_orbit, periodic_orbits
@@ -26,28 +27,9 @@ __all__ = ["ORDER", "ROWS", "SECTIONS", "shooting_rows", "shooting_section"]
 
 ORDER = 50
 
-_CACHE: dict[tuple, Any] = {}
 _VACS = (0.3, 0.7, 1.2)
 _RANGE = (-300.0, 200.0)
 _RANGE_DC = (-350.0, 150.0)
-
-
-def _key(device: Device) -> str:
-    return device.model_dump_json()
-
-
-def _rom(device: Device, **op: Any) -> ReducedOrderModel:
-    key = ("rom", _key(device))
-    if key not in _CACHE:
-        _CACHE[key] = ReducedOrderModel.from_device(device)
-    rom = _CACHE[key]
-    return rom.with_operation(**op) if op else rom
-
-
-def _cached(name: tuple, fn: Any) -> Any:
-    if name not in _CACHE:
-        _CACHE[name] = fn()
-    return _CACHE[name]
 
 
 def _perturbation() -> Any:
@@ -73,11 +55,10 @@ def _linear_branch(rom: ReducedOrderModel, vac: float, lo: float, hi: float,
 
 
 def _reference(rom: ReducedOrderModel, vac: float, lo: float, hi: float,
-               key: tuple) -> tuple[ResponseResult | ResponseBranch | None, str]:
+               ) -> tuple[ResponseResult | ResponseBranch | None, str]:
     pert = _perturbation()
     try:
-        return _cached(("pert",) + key, lambda: pert.frequency_response(
-            rom, vac=vac, sigma_hz=(lo, hi))), "perturbation"
+        return memo(pert.frequency_response, rom, vac=vac, sigma_hz=(lo, hi)), "perturbation"
     except DeviceError:  # the slow flow is single-mode: use the linear reference instead
         return _linear_branch(rom, vac, lo, hi), "linearised"
 
@@ -92,19 +73,19 @@ def _saddle(rom: ReducedOrderModel) -> float:
     return real[0] if real else math.nan
 
 
-def _fr(device: Device, label: str, vac: float, lo: float, hi: float, **op: Any
+def _fr(rom: ReducedOrderModel, vac: float, lo: float, hi: float, ac_squared: bool = True
         ) -> ResponseResult:
-    rom = _rom(device, **op)
-    return _cached(("fr", _key(device), label, vac, lo, hi),
-                   lambda: frequency_response(rom, vac, (lo, hi)))
+    """The shooting frequency-response, computed once (shared by sections and rows)."""
+    return memo(frequency_response, rom, vac, (lo, hi), ac_squared=ac_squared)
 
 
-def _family(device: Device, cases: dict[str, tuple[float, dict]], lo: float, hi: float
-            ) -> tuple[dict, dict, str]:
+def _family(device: Device, cases: dict[str, tuple[float, OperatingPoint]], lo: float,
+            hi: float) -> tuple[dict, dict, str]:
     results, refs, kind = {}, {}, "linearised"
-    for label, (vac, op) in cases.items():
-        results[label] = _fr(device, label, vac, lo, hi, **op)
-        ref, kind = _reference(_rom(device, **op), vac, lo, hi, (_key(device), label, lo, hi))
+    for label, (vac, point) in cases.items():
+        rom = rom_at(device, point)
+        results[label] = _fr(rom, vac, lo, hi)
+        ref, kind = _reference(rom, vac, lo, hi)
         refs[label] = ref
     return results, refs, kind
 
@@ -158,7 +139,7 @@ def shooting_section(device: Device) -> Section:
     """Figs. 5.1-5.7 kinds: shooting vs reference responses, force-response, orbits."""
     op = device.operation
     lim = contact_limit(device, "drive").center_deflection
-    rom = _rom(device)
+    rom = rom_at(device)
     hl = {"physical limit": lim, "static saddle": _saddle(rom)}
     blocks: list = [
         "Periodic orbits of the full single-mode ROM (exact electrostatic force with its V_AC² "
@@ -170,7 +151,7 @@ def shooting_section(device: Device) -> Section:
         "the period (static part included). σ is in Hz (the thesis prints \"kHz\").",
     ]
     # Fig 5.1: matched frequencies
-    cases = {f"V_AC = {v:g} V": (v, {}) for v in _VACS}
+    cases = {f"V_AC = {v:g} V": (v, OperatingPoint()) for v in _VACS}
     res51, ref51, kind = _family(device, cases, *_RANGE)
     blocks += [
         f"**Fig. 5.1 kind** — V_w = {op.drive_dc:g} V, V_v = {op.sense_dc:g} V, "
@@ -182,7 +163,7 @@ def shooting_section(device: Device) -> Section:
         _compare_table(res51, ref51, kind),
     ]
     # Fig 5.2: increasing rate
-    cases = {f"Ω = {r:g} °/s": (0.3, {"rotation_rate": f"{r} deg/s"}) for r in
+    cases = {f"Ω = {r:g} °/s": (0.3, OperatingPoint(rate_deg_s=r)) for r in
              (180.0, 1800.0, 18000.0)}
     res52, ref52, kind = _family(device, cases, *_RANGE)
     blocks += [
@@ -193,10 +174,10 @@ def shooting_section(device: Device) -> Section:
     ]
     # Figs 5.3/5.4: matched DC voltages
     for fig, dc in (("5_3", 3.0), ("5_4", 10.731)):
-        cases = {f"V_w = V_v = {dc:g} V, V_AC = {v:g} V": (v, {"drive_dc": dc, "sense_dc": dc})
-                 for v in _VACS}
+        matched = OperatingPoint(drive_dc=dc, sense_dc=dc)
+        cases = {f"V_w = V_v = {dc:g} V, V_AC = {v:g} V": (v, matched) for v in _VACS}
         res, ref, kind = _family(device, cases, *_RANGE_DC)
-        rom_dc = _rom(device, drive_dc=dc, sense_dc=dc)
+        rom_dc = rom_at(device, matched)
         blocks += [
             f"**Fig. {fig.replace('_', '.')} kind** — matched DC voltages V_w = V_v = {dc:g} V "
             f"(the sense resonance lies at σ ≈ "
@@ -212,12 +193,10 @@ def shooting_section(device: Device) -> Section:
         if dc == 10.731:
             res54 = res
     # Fig 5.5: force response
-    fres = _cached(("force", _key(device), -245.0),
-                   lambda: force_response(rom, -245.0, vac_max=5.0))
+    fres = memo(force_response, rom, -245.0, vac_max=5.0, ac_squared=True)
     pert = _perturbation()
     try:
-        fref = {"σ = −245 Hz": _cached(("pforce", _key(device)), lambda: pert.force_response(
-            rom, -245.0, vac_max=5.0))}
+        fref = {"σ = −245 Hz": memo(pert.force_response, rom, -245.0, vac_max=5.0)}
     except DeviceError:  # single-mode slow flow only
         fref = None
     folds = "; ".join(f"{f.parameter:.4g} V @ {f.drive_amplitude:.4f}" for f in fres.folds)
@@ -233,7 +212,7 @@ def shooting_section(device: Device) -> Section:
         panels = {}
         for label, res in family.items():
             vac = res.fixed["vac_v"]
-            r_ = _rom(device, drive_dc=dc, sense_dc=dc) if dc else rom
+            r_ = rom_at(device, OperatingPoint(drive_dc=dc, sense_dc=dc)) if dc else rom
             for sg in (0.0, -190.0):
                 panels[f"{label}, σ = {sg:g} Hz"] = periodic_orbits(r_, sg, vac,
                                                                     response=res).orbits
@@ -261,16 +240,14 @@ def shooting_section(device: Device) -> Section:
 # ------------------------------------------------------------------------------------------
 def _thesis_numbers(ac_squared: bool) -> dict[str, float]:
     dev = Device.thesis()
-    rom = _rom(dev)
+    rom = rom_at(dev)
     out: dict[str, float] = {}
-    fres = _cached(("force-rows", ac_squared), lambda: force_response(
-        rom, -245.0, vac_max=5.0, ac_squared=ac_squared))
+    fres = memo(force_response, rom, -245.0, vac_max=5.0, ac_squared=ac_squared)
     # the first turning point from V_AC = 0 is the fold of the lower branch (smallest w_c)
     first = min(fres.folds, key=lambda f: f.drive_amplitude) if fres.folds else None
     out["vac_turn"] = first.parameter if first else math.nan
     out["amp_turn"] = first.drive_amplitude if first else math.nan
-    fr = _cached(("fr-rows", ac_squared), lambda: frequency_response(
-        rom, 1.2, _RANGE, ac_squared=ac_squared))
+    fr = _fr(rom, 1.2, *_RANGE, ac_squared=ac_squared)
     fold = fr.folds[0] if fr.folds else None
     out["sigma_fold"] = fold.parameter if fold else math.nan
     out["drive_fold"] = fold.drive_amplitude if fold else math.nan
@@ -291,9 +268,10 @@ def shooting_rows() -> list[ReproductionRow]:
     """§5.4 first turning point, §5.6.2 cyclic fold and jump, §5.3.1 agreement."""
     full = _thesis_numbers(True)
     nv = _thesis_numbers(False)
-    rom = _rom(Device.thesis())
+    dev = Device.thesis()
+    rom = rom_at(dev)
     fq = rom.effective_frequencies_hz()[0]
-    shift = {v: rom.with_operation(drive_dc=math.sqrt(rom.drive_dc**2 + v * v / 2))
+    shift = {v: rom_at(dev, OperatingPoint(drive_dc=math.sqrt(rom.drive_dc**2 + v * v / 2)))
              .effective_frequencies_hz()[0] - fq for v in (1.2, 2.4)}
     vc_static = float(rom.center_deflections(rom.static_equilibrium_cached)[1])
     v2 = ("ours: exact model, whose V_AC² cos² term of the electrostatic force adds a static "
@@ -342,10 +320,10 @@ def shooting_rows() -> list[ReproductionRow]:
 def _perturbation_rows() -> list[ReproductionRow]:
     pert = _perturbation()
     dev = Device.thesis()
-    rom = _rom(dev)
+    rom = rom_at(dev)
     rows = []
     try:
-        pf = _cached(("pforce-rows",), lambda: pert.force_response(rom, -245.0, vac_max=6.0))
+        pf = memo(pert.force_response, rom, -245.0, vac_max=6.0)
         f0 = min(pf.folds, key=lambda f: f.drive_amplitude) if pf.folds else None
         rows.append(ReproductionRow(
             "§5.4", "first turning point V_AC, multiple scales (σ = −245 Hz)", 4.096,
@@ -356,8 +334,8 @@ def _perturbation_rows() -> list[ReproductionRow]:
         rows.append(ReproductionRow("§5.4", "first turning point, multiple scales", 4.096,
                                     "n/a", "V", f"perturbation force_response failed: {exc}"))
     try:
-        sh = frequency_response(rom, 0.7, _RANGE)
-        pr = pert.frequency_response(rom, vac=0.7, sigma_hz=_RANGE)
+        sh = _fr(rom, 0.7, *_RANGE)
+        pr = memo(pert.frequency_response, rom, vac=0.7, sigma_hz=_RANGE)
         amp = _agreement_limit(sh, pr)
         amp5 = _agreement_limit(sh, pr, 0.05)
         rows.append(ReproductionRow(

@@ -19,6 +19,7 @@ w_c = γ·q, v_c = χ·p (gap fractions); contact is w_c ≥ 1 or v_c ≥ 1.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
@@ -131,13 +132,27 @@ class ReducedOrderModel:
 
     def with_operation(self, check: bool = True, **changes: Any) -> ReducedOrderModel:
         """Same device geometry at another operating point (``Operation`` field names)."""
-        dev = self.device.with_operation(**changes)
+        return self.at_device(self.device.with_operation(**changes), check=check)
+
+    def at_device(self, device: Device, check: bool = True) -> ReducedOrderModel:
+        """The ROM of ``device``, which must have this ROM's geometry (any operating point).
+
+        The modal coefficients are reused (the assumed modes are the unloaded, non-rotating
+        ones, so they do not depend on the operating point): the result equals
+        :meth:`from_device` of ``device``. Damping is rebuilt from ``device``'s Q.
+        """
+        if not isinstance(device, Device):
+            raise TypeError(f"device must be a Device, not {type(device).__name__}")
+        if device is not self.device and (device.model_dump(exclude={"operation"})
+                                          != self.device.model_dump(exclude={"operation"})):
+            raise ValueError("at_device: the device's geometry differs from this ROM's; "
+                             "build a new one with ReducedOrderModel.from_device")
         if check:
-            check_operating_point(dev)
-        return self._assemble(dev, self.groups if dev.operation.rotation_rate ==
-                              self.device.operation.rotation_rate else nondimensionalize(dev),
-                              self.n_drive, self.n_sense, self.coefficients, self.drive_shapes,
-                              self.sense_shapes, self.natural_omega)
+            check_operating_point(device)
+        # the groups do not depend on the operating point; only their device does
+        groups = dataclasses.replace(self.groups, device=device)
+        return self._assemble(device, groups, self.n_drive, self.n_sense, self.coefficients,
+                              self.drive_shapes, self.sense_shapes, self.natural_omega)
 
     # -- sizes and conversions ---------------------------------------------------------------
     @property
