@@ -131,7 +131,7 @@ def test_pull_in_outcome_and_cycle(rom):
     a = dy.simulate(rom, 0.3, 500.0, ic, 5, classify=False)
     b = dy.simulate(rom, 0.3, 500.0, ic, 5, method="DOP853", rtol=1e-11, atol=1e-13,
                     classify=False)
-    assert a.outcome == b.outcome == "pull-in"
+    assert a.outcome == b.outcome == "contact"
     assert a.pull_in_cycle == b.pull_in_cycle == 1
     assert a.contact_axis == "drive"
     assert a.pull_in_time == pytest.approx(b.pull_in_time, rel=1e-5)
@@ -213,7 +213,7 @@ def test_threshold_bisection_brackets_outcomes(rom):
     ic = (0.95, 0.0, 0.0008, 0.0)
     th = dy.threshold_velocity(rom, 0.3, 500.0, ic, (-0.3, 0.3), cycles=1200, tol=1e-4)
     assert th.success
-    assert {th.outcome_below, th.outcome_above} == {"attractor 0", "pull-in"}
+    assert {th.outcome_below, th.outcome_above} == {"attractor 0", "contact"}
     st = dy.forcing_model(rom, 0.3)
     om = dy.forcing_frequency(st, 500.0)
     for v, expect in ((th.bracket[0] - 2e-3, th.outcome_below),
@@ -221,7 +221,7 @@ def test_threshold_bisection_brackets_outcomes(rom):
         x0 = dy.state_from_body_center(st, (ic[0], v, ic[2], ic[3]))
         sol = solve_ivp(st.rhs, (0, 30 * 2 * math.pi / om), x0, args=(om,), method="DOP853",
                         rtol=1e-11, atol=1e-13, events=st.contact_events())
-        got = "pull-in" if any(len(t) for t in sol.t_events) else "attractor 0"
+        got = "contact" if any(len(t) for t in sol.t_events) else "attractor 0"
         assert got == expect
 
 
@@ -298,7 +298,7 @@ def _cli(*args: str) -> dict:
 def test_cli_json_shapes():
     d = _cli("simulate", "--vac", "0.3", "--sigma", "500", "--initial", "0.95,0.3,0.0008,0",
              "--cycles", "3", "--json")
-    assert d["outcome"] == "pull-in" and d["pull_in_cycle"] == 1
+    assert d["outcome"] == "contact" and d["pull_in_cycle"] == 1
     assert len(d["t"]) == len(d["drive"]) == len(d["sense"])
     s = _cli("separatrix", "--json", "--points", "50")
     assert s["saddle"][1] == 0 and s["center"][0] < s["saddle"][0] and s["max_velocity"] > 0

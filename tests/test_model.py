@@ -149,13 +149,15 @@ def test_point_mass_models_groups():
     assert g.mass_ratio == 0.0 and g.eccentricity == 0.0 and g.j_eta == 0.0
 
 
-def test_bad_axis_raises_device_error():
+def test_bad_axis_is_a_programming_error():
+    """The CLI offers only drive/sense, so a bad axis comes from code: ValueError, not
+    DeviceError (which is for user input)."""
     g = nondimensionalize(Device.thesis())
     for bad in ("x", "Drive", "", "z"):
-        with pytest.raises(DeviceError, match="axis"):
-            g.axis(bad)
-        with pytest.raises(DeviceError, match="axis"):
-            check_axis(bad)
+        for call in (lambda: g.axis(bad), lambda: check_axis(bad)):
+            with pytest.raises(ValueError, match="axis") as exc:
+                call()
+            assert not isinstance(exc.value, DeviceError)
 
 
 @settings(max_examples=30, deadline=None)

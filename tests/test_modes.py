@@ -431,8 +431,9 @@ def test_operating_dc_voltage_default():
 
 def test_bad_arguments_raise_device_error():
     dev = Device.thesis()
-    with pytest.raises(DeviceError, match="axis"):
+    with pytest.raises(ValueError, match="axis") as exc:  # an enum in the CLI: code error
         natural_frequencies(dev, "lateral")
+    assert not isinstance(exc.value, DeviceError)
     with pytest.raises(DeviceError, match="dc_voltage"):
         natural_frequencies(dev, "drive", dc_voltage=-1.0)
     with pytest.raises(DeviceError, match="dc_voltage"):

@@ -170,8 +170,9 @@ def test_bad_input_raises_device_error():
         linear_mtn(rom, bandwidth_hz=0)
     with pytest.raises(DeviceError, match="duration_s"):
         simulate_noise(rom, duration_s=0)
-    with pytest.raises(DeviceError, match="model"):
+    with pytest.raises(ValueError, match="model") as exc:  # an enum in the CLI: code error
         simulate_noise(rom, model="euler")
+    assert not isinstance(exc.value, DeviceError)
 
 
 # -----------------------------------------------------------------------------------------

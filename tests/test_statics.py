@@ -448,19 +448,25 @@ def test_operating_point_default_and_check():
         check_operating_point(dev.with_operation(sense_dc=41.0))
 
 
-def test_bad_method_and_axis_raise_device_error():
+def test_bad_method_and_axis_are_programming_errors():
+    """method/axis are enums in the CLI: a bad one comes from code (ValueError, not
+    DeviceError); bad numbers are user input (DeviceError)."""
     dev = Device.thesis()
-    with pytest.raises(DeviceError, match="method"):
+    with pytest.raises(ValueError, match="method"):
         static_deflection(dev, "drive", 1.0, method="fem")
-    with pytest.raises(DeviceError, match="method"):
+    with pytest.raises(ValueError, match="method"):
         pull_in(dev, "drive", method="Exact")
-    with pytest.raises(DeviceError, match="method"):
+    with pytest.raises(ValueError, match="method"):
         structure_compliance(dev, "drive", method="")
-    with pytest.raises(DeviceError, match="method"):
+    with pytest.raises(ValueError, match="method"):
         static_curve(dev, "drive", method="single_mode")
     for fn in (static_deflection, pull_in, structure_compliance, static_curve, contact_limit):
-        with pytest.raises(DeviceError, match="axis"):
+        with pytest.raises(ValueError, match="axis") as exc:
             fn(dev, "lateral")
+        assert type(exc.value) is ValueError
+    with pytest.raises(ValueError, match="method") as exc:
+        pull_in(dev, "drive", method="fem")
+    assert type(exc.value) is ValueError
     with pytest.raises(DeviceError, match="dc_voltage"):
         static_deflection(dev, "drive", -1.0)
     with pytest.raises(DeviceError, match="rate_deg_s"):

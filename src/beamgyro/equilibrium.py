@@ -28,7 +28,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from .device import Device, DeviceError
-from .model import AxisParameters, NondimensionalModel, nondimensionalize
+from .model import AxisParameters, NondimensionalModel, groups_of
 
 __all__ = [
     "StaticStructure",
@@ -145,12 +145,13 @@ def equilibrium_deflections(compliance_beta: float, voltage: float) -> tuple[flo
     return out[0], out[1]
 
 
-def check_operating_point(device: Device) -> None:
+def check_operating_point(device: Device, groups: NondimensionalModel | None = None) -> None:
     """Raise :class:`DeviceError` if an operating DC voltage is at or beyond static pull-in.
 
-    Uses the exact static pull-in at the device's rotation rate (statics.pull_in, exact).
+    Uses the exact static pull-in at the device's rotation rate (statics.pull_in, exact);
+    ``groups``: the device's nondimensional groups when the caller has them.
     """
-    groups = nondimensionalize(device)
+    groups = groups_of(device, groups)
     op = device.operation
     rate_hat = groups.kappa * op.rotation_rate
     for axis, volts in (("drive", op.drive_dc), ("sense", op.sense_dc)):

@@ -22,7 +22,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from .device import Device, DeviceError
+from .device import Device
 
 __all__ = [
     "AXES",
@@ -30,6 +30,7 @@ __all__ = [
     "AxisParameters",
     "NondimensionalModel",
     "deg_s_from_rad_s",
+    "groups_of",
     "nondimensionalize",
     "rad_s_from_deg_s",
 ]
@@ -51,7 +52,7 @@ def deg_s_from_rad_s(rate_rad_s: float) -> float:
 def check_axis(axis: str) -> Axis:
     """Validate an axis name (``"drive"`` or ``"sense"``)."""
     if axis not in AXES:
-        raise DeviceError(f"axis = {axis!r}: must be 'drive' or 'sense'")
+        raise ValueError(f"axis = {axis!r}: must be 'drive' or 'sense'")
     return axis  # type: ignore[return-value]
 
 
@@ -171,6 +172,19 @@ class NondimensionalModel:
     def seconds_from_nondim(self, t_hat: float) -> float:
         """Physical time [s] from nondimensional time."""
         return t_hat * self.kappa
+
+
+def groups_of(device: Device, groups: NondimensionalModel | None = None
+              ) -> NondimensionalModel:
+    """``groups`` when given (already computed for ``device``), else
+    :func:`nondimensionalize` of ``device``: lets a caller that has the groups pass them down."""
+    if groups is None:
+        return nondimensionalize(device)
+    if not isinstance(groups, NondimensionalModel):
+        raise TypeError(f"groups must be a NondimensionalModel, not {type(groups).__name__}")
+    if groups.device is not device and groups.device != device:
+        raise ValueError("groups were computed for another device")
+    return groups
 
 
 def nondimensionalize(device: Device) -> NondimensionalModel:

@@ -27,7 +27,7 @@ from scipy.optimize import brentq
 
 from .device import Device, DeviceError
 from .equilibrium import equilibrium_deflections, pull_in_voltage, static_structure
-from .model import Axis, AxisParameters, NondimensionalModel, check_axis, nondimensionalize
+from .model import Axis, AxisParameters, NondimensionalModel, check_axis, groups_of
 
 __all__ = [
     "ModeShape",
@@ -223,6 +223,8 @@ def natural_frequencies(
     axis: str = "drive",
     count: int = 3,
     dc_voltage: float | None = 0.0,
+    *,
+    groups: NondimensionalModel | None = None,
 ) -> ModesResult:
     """Exact natural frequencies of ``axis`` linearised about the static equilibrium at DC.
 
@@ -233,6 +235,8 @@ def natural_frequencies(
     count : number of modes.
     dc_voltage : DC voltage [V]; ``None`` takes the device's operating DC of that axis;
         0 gives the unloaded modes used as assumed modes (thesis section 3.2.2).
+    groups : the nondimensional groups of ``device`` when the caller has them (default:
+        computed).
 
     Returns
     -------
@@ -240,7 +244,7 @@ def natural_frequencies(
         ``success`` is False (and no frequencies) at or beyond static pull-in.
     """
     axis = check_axis(axis)
-    groups = nondimensionalize(device)
+    groups = groups_of(device, groups)
     ax = groups.axis(axis)
     volts = ax.dc_voltage if dc_voltage is None else float(dc_voltage)
     if not math.isfinite(volts) or volts < 0:
@@ -271,10 +275,11 @@ class FrequencyCurve:
     pull_in_v: float
 
 
-def frequency_vs_dc(device: Device, axis: str = "drive", points: int = 60) -> FrequencyCurve:
+def frequency_vs_dc(device: Device, axis: str = "drive", points: int = 60, *,
+                    groups: NondimensionalModel | None = None) -> FrequencyCurve:
     """First exact natural frequency [Hz] of ``axis`` for DC voltages in [0, V_P)."""
     axis = check_axis(axis)
-    groups = nondimensionalize(device)
+    groups = groups_of(device, groups)
     ax = groups.axis(axis)
     st = static_structure(groups, ax, 0.0)
     v_pi = pull_in_voltage(st.compliance, ax.beta)

@@ -149,7 +149,7 @@ def rom_at(device: Device, point: OperatingPoint | None = None, *,
     gkey = (_geometry_key(target), nd, ns)
     base = _BASES.get_lru(gkey)
     if base is _MISSING:
-        rom = ReducedOrderModel.from_device(target, (nd, ns))
+        rom = ReducedOrderModel.from_device(target, n_modes)
         _BASES.put(gkey, rom)
     else:
         rom = base.at_device(target)

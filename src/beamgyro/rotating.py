@@ -90,7 +90,7 @@ class CharacteristicPolynomial:
 def characteristic_polynomial(rom) -> CharacteristicPolynomial:
     """Coefficients of the single-mode quartic from the ROM's linearisation."""
     if rom.n_dof != 2:
-        raise DeviceError(f"n_modes = {rom.n_dof}: the closed-form quartic needs one mode per axis")
+        raise ValueError(f"n_modes = {rom.n_dof}: the closed-form quartic needs one mode per axis")
     m0, g1, k0 = _linear(rom, 0.0)
     _, _, k1 = _linear(rom, 1.0)
     n = k0 - k1  # K(Ω̂) = K0 − Ω̂² N
@@ -302,7 +302,7 @@ def instability_band(rom) -> InstabilityBand:
     or when an axis never softens (N ≤ 0).
     """
     if rom.n_dof != 2:
-        raise DeviceError(f"n_modes = {rom.n_dof}: the band formula needs one mode per axis")
+        raise ValueError(f"n_modes = {rom.n_dof}: the band formula needs one mode per axis")
     _, _, k0 = _linear(rom, 0.0)
     _, _, k1 = _linear(rom, 1.0)
     n = np.diag(k0 - k1)

@@ -31,7 +31,7 @@ from .equilibrium import (
     pull_in_voltage,
     static_structure,
 )
-from .model import Axis, check_axis, nondimensionalize
+from .model import Axis, NondimensionalModel, check_axis, groups_of
 from .modes import natural_frequencies
 from .rom.derive import modal_quantities
 
@@ -53,7 +53,7 @@ Method = Literal["exact", "single-mode"]
 
 def _check_method(method: str) -> Method:
     if method not in ("exact", "single-mode"):
-        raise DeviceError(f"method = {method!r}: must be 'exact' or 'single-mode'")
+        raise ValueError(f"method = {method!r}: must be 'exact' or 'single-mode'")
     return method  # type: ignore[return-value]
 
 
@@ -63,14 +63,16 @@ def _check_rate(rate_deg_s: float) -> float:
     return float(rate_deg_s)
 
 
-def single_mode_compliance(device: Device, axis: Axis, rate_deg_s: float = 0.0) -> float:
+def single_mode_compliance(device: Device, axis: Axis, rate_deg_s: float = 0.0, *,
+                           groups: NondimensionalModel | None = None) -> float:
     """Single-mode centre compliance γ² / (K − Ω̂² N) with the unloaded mode (eqs. 3.45-3.46).
 
     K = s Γ'' and N = Γ − j_B Γ' + M̂ γ² − (Ĵ_ξξ − Ĵ_other) ψ'(1)² (coefficient of Ω̂² q).
     """
-    groups = nondimensionalize(device)
+    groups = groups_of(device, groups)
     ax = groups.axis(axis)
-    shape = natural_frequencies(device, axis, count=1, dc_voltage=0.0).mode_shapes[0]
+    shape = natural_frequencies(device, axis, count=1, dc_voltage=0.0,
+                                groups=groups).mode_shapes[0]
     mq = modal_quantities(shape, shape, groups.eccentricity)  # ψ used as both families
     gamma = mq["gamma_1"]
     stiff = ax.stiffness * mq["Gammapp_1_1"]
@@ -85,21 +87,27 @@ def single_mode_compliance(device: Device, axis: Axis, rate_deg_s: float = 0.0) 
 
 
 def structure_compliance(
-    device: Device, axis: str = "drive", rate_deg_s: float = 0.0, method: str = "exact"
+    device: Device, axis: str = "drive", rate_deg_s: float = 0.0, method: str = "exact", *,
+    groups: NondimensionalModel | None = None,
 ) -> float:
-    """Centre-of-mass compliance C (nondimensional) of ``axis`` by ``method``."""
+    """Centre-of-mass compliance C (nondimensional) of ``axis`` by ``method``.
+
+    ``groups``: the device's nondimensional groups when the caller has them (the same
+    keyword on the other statics functions).
+    """
     axis = check_axis(axis)
     method = _check_method(method)
     rate_deg_s = _check_rate(rate_deg_s)
     if method == "single-mode":
-        return single_mode_compliance(device, axis, rate_deg_s)
-    groups = nondimensionalize(device)
+        return single_mode_compliance(device, axis, rate_deg_s, groups=groups)
+    groups = groups_of(device, groups)
     st = static_structure(groups, groups.axis(axis), groups.rate_hat_from_deg_s(rate_deg_s))
     return st.compliance
 
 
-def _structure(device: Device, axis: Axis, rate_deg_s: float) -> StaticStructure:
-    groups = nondimensionalize(device)
+def _structure(device: Device, axis: Axis, rate_deg_s: float,
+               groups: NondimensionalModel | None = None) -> StaticStructure:
+    groups = groups_of(device, groups)
     return static_structure(groups, groups.axis(axis), groups.rate_hat_from_deg_s(rate_deg_s))
 
 
@@ -150,6 +158,8 @@ def static_deflection(
     dc_voltage: float | None = None,
     rate_deg_s: float = 0.0,
     method: str = "exact",
+    *,
+    groups: NondimensionalModel | None = None,
 ) -> StaticResult:
     """Static equilibrium (stable and unstable branch) of ``axis`` at ``dc_voltage`` [V].
 
@@ -159,13 +169,13 @@ def static_deflection(
     axis = check_axis(axis)
     method = _check_method(method)
     rate_deg_s = _check_rate(rate_deg_s)
-    groups = nondimensionalize(device)
+    groups = groups_of(device, groups)
     ax = groups.axis(axis)
     volts = ax.dc_voltage if dc_voltage is None else float(dc_voltage)
     if not math.isfinite(volts) or volts < 0:
         raise DeviceError(f"dc_voltage = {dc_voltage!r}: must be a finite number >= 0")
-    comp = structure_compliance(device, axis, rate_deg_s, method)
-    st = _structure(device, axis, rate_deg_s)
+    comp = structure_compliance(device, axis, rate_deg_s, method, groups=groups)
+    st = _structure(device, axis, rate_deg_s, groups)
     stable, unstable = equilibrium_deflections(comp * ax.beta, volts)
     ok = math.isfinite(stable)
     msg = "ok" if ok else (
@@ -209,7 +219,8 @@ class PullInResult:
 
 
 def pull_in(
-    device: Device, axis: str = "drive", rate_deg_s: float = 0.0, method: str = "exact"
+    device: Device, axis: str = "drive", rate_deg_s: float = 0.0, method: str = "exact", *,
+    groups: NondimensionalModel | None = None,
 ) -> PullInResult:
     """Static pull-in voltage V_P = sqrt(4 / (27 C β)) at w_c = 1/3 (Table 3.2).
 
@@ -218,8 +229,8 @@ def pull_in(
     """
     axis = check_axis(axis)
     method = _check_method(method)
-    groups = nondimensionalize(device)
-    comp = structure_compliance(device, axis, rate_deg_s, method)
+    groups = groups_of(device, groups)
+    comp = structure_compliance(device, axis, rate_deg_s, method, groups=groups)
     if not comp > 0:
         raise DeviceError(
             f"rate_deg_s = {rate_deg_s:g}: the structure is statically unstable under rotation "
@@ -243,11 +254,12 @@ class ContactLimit:
     voltage_v: float
 
 
-def contact_limit(device: Device, axis: str = "drive", rate_deg_s: float = 0.0) -> ContactLimit:
+def contact_limit(device: Device, axis: str = "drive", rate_deg_s: float = 0.0, *,
+                  groups: NondimensionalModel | None = None) -> ContactLimit:
     """Centre deflection and static voltage at which the structure's tip touches the electrode."""
     axis = check_axis(axis)
-    groups = nondimensionalize(device)
-    st = _structure(device, axis, rate_deg_s)
+    groups = groups_of(device, groups)
+    st = _structure(device, axis, rate_deg_s, groups)
     u = min(1.0, 1.0 / st.tip_ratio)
     beta = groups.axis(axis).beta
     volts = math.sqrt(max(u * (1 - u) ** 2, 0.0) / (st.compliance * beta))

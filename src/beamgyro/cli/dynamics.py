@@ -92,7 +92,8 @@ def simulate_cmd(
     as_json: JsonOpt = False,
     plot: PlotOpt = None,
 ) -> None:
-    """Long-time integration from an initial condition; outcome bounded / pull-in (cycle).
+    """Long-time integration from an initial condition; outcome "bounded" or "contact"
+    (pull-in, with its cycle).
 
     JSON: {"outcome", "pull_in_cycle", "final_drive_amplitude", "final_sense_amplitude",
     "t", "drive", "sense", ...}: t in nondimensional time t̂, drive/sense = w_c, v_c (gap

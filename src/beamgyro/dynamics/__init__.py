@@ -48,6 +48,7 @@ from .model import (
     state_from_body_center,
     total_energy,
 )
+from .options import BasinOptions, DynamicPullInOptions, SimulationOptions, ThresholdOptions
 from .separatrix import SeparatrixResult, separatrix
 from .simulate import SimulationResult, simulate
 from .thresholds import DynamicPullInResult, ThresholdResult, dynamic_pull_in, threshold_velocity
@@ -57,11 +58,15 @@ __all__ = [
     "NOT_COMPUTED",
     "PULL_IN",
     "AxisOscillator",
+    "BasinOptions",
     "BasinResult",
+    "DynamicPullInOptions",
     "DynamicPullInResult",
     "PeriodicAttractor",
     "SeparatrixResult",
+    "SimulationOptions",
     "SimulationResult",
+    "ThresholdOptions",
     "ThresholdResult",
     "axis_oscillator",
     "basin",

@@ -30,6 +30,7 @@ from .model import (
     body_center,
     state_from_body_center,
 )
+from .options import BasinOptions, resolve
 from .separatrix import (
     separatrix,
 )
@@ -166,15 +167,16 @@ def _save_checkpoint(path: Path, key: str, arrays: dict[str, np.ndarray],
 
 
 def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.0, *,
-          damped: bool = True, grid: int | tuple[int, int] = 200,
-          wc_range: tuple[float, float] | None = None,
-          wcdot_range: tuple[float, float] | None = None, cycles: int = 100,
+          damped: bool = True, wc_range: tuple[float, float] | None = None,
+          wcdot_range: tuple[float, float] | None = None,
           sense_initial: tuple[float, float] | None = None,
           attractors: Sequence[PeriodicAttractor] | None = None,
-          capture_radius: float | None = None, capture_cycles: int = 3,
-          rtol: float = 1e-7, atol: float = 1e-10, checkpoint: str | Path | None = None,
           progress: Callable[[int, int], object] | None = None,
-          ac_squared: bool = True) -> BasinResult:
+          ac_squared: bool = True, options: BasinOptions | None = None,
+          grid: int | tuple[int, int] | None = None, cycles: int | None = None,
+          capture_radius: float | None = None, capture_cycles: int | None = None,
+          rtol: float | None = None, atol: float | None = None,
+          checkpoint: str | Path | None = None) -> BasinResult:
     """Basin of attraction over a grid of (w_c(0), ẇ_c(0)) at (σ [Hz], V_AC [V]).
 
     The compiled batched integrator advances one grid row (all ẇ_c(0) equal) at a time, all
@@ -194,11 +196,19 @@ def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.
     checkpoint : npz file: finished rows are written after each row; an existing file with
         the same settings is resumed (its rows are not recomputed).
     progress : ``progress(rows_done, rows_total)`` after each row.
+    options : :class:`BasinOptions` (grid, cycles, capture, tolerances, checkpoint); the
+        keywords of the same names override its fields.
 
     KeyboardInterrupt returns the partial result (``success=False``); the checkpoint keeps
     every finished row.
     """
     t_start = time.perf_counter()
+    opts = resolve(BasinOptions, options, grid=grid, cycles=cycles,
+                   capture_radius=capture_radius, capture_cycles=capture_cycles, rtol=rtol,
+                   atol=atol, checkpoint=checkpoint)
+    grid, cycles, capture_radius = opts.grid, opts.cycles, opts.capture_radius
+    capture_cycles, rtol, atol, checkpoint = (opts.capture_cycles, opts.rtol, opts.atol,
+                                              opts.checkpoint)
     st = _setup(rom, vac, sigma_hz, damped, ac_squared)
     nx, ny = (grid, grid) if isinstance(grid, int) else grid
     nx, ny = _check_int("grid", nx, 2), _check_int("grid", ny, 2)

@@ -28,6 +28,7 @@ from .model import (
     reference_rhs,
     state_from_body_center,
 )
+from .options import SimulationOptions, resolve
 
 
 # ---------------------------------------------------------------------------------------------
@@ -44,7 +45,7 @@ class SimulationResult:
     drive, drive_velocity, sense, sense_velocity : w_c, ẇ_c, v_c, v̇_c (gap fractions and
         nondimensional velocities).
     poincare : (k, 4) body-centre state at t̂ = kT.
-    outcome : "bounded" or "pull-in".
+    outcome : "bounded" or "contact" (the electrode was reached: pull-in).
     pull_in_cycle : forcing cycle (1-based) in which contact happened, else None;
         ``pull_in_time`` t̂ at contact, ``pull_in_time_s`` seconds, ``contact_axis``.
     final_drive_amplitude, final_sense_amplitude : max of w_c, v_c over the last full period.
@@ -63,7 +64,7 @@ class SimulationResult:
     sense: np.ndarray
     sense_velocity: np.ndarray
     poincare: np.ndarray
-    outcome: Literal["bounded", "pull-in"]
+    outcome: Literal["bounded", "contact"]
     pull_in_cycle: int | None
     pull_in_time: float | None
     pull_in_time_s: float | None
@@ -135,10 +136,11 @@ def _classify(st: _Setup, x_end: np.ndarray, atts: Sequence[PeriodicAttractor],
 
 def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.0,
              initial: Sequence[float] | None = None, cycles: int = 200, *,
-             damped: bool = True, samples_per_cycle: int = 32,
-             method: Literal["compiled", "DOP853"] = "compiled", rtol: float = 1e-10,
-             atol: float = 1e-13, attractors: Sequence[PeriodicAttractor] | None = None,
-             classify: bool = True, ac_squared: bool = True) -> SimulationResult:
+             damped: bool = True, attractors: Sequence[PeriodicAttractor] | None = None,
+             ac_squared: bool = True, options: SimulationOptions | None = None,
+             samples_per_cycle: int | None = None,
+             method: Literal["compiled", "DOP853"] | None = None, rtol: float | None = None,
+             atol: float | None = None, classify: bool | None = None) -> SimulationResult:
     """Integrate the ROM for ``cycles`` forcing periods from a body-centre initial condition.
 
     Parameters
@@ -155,12 +157,19 @@ def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float =
         when ``classify`` and the motion is damped and bounded).
     ac_squared : keep the V_AC² term of V_w² (exact model); False: the thesis' chapter-5
         reading (:func:`reference_rhs`).
+    options : :class:`SimulationOptions` (sampling, method, tolerances, classification);
+        the keywords ``samples_per_cycle``, ``method``, ``rtol``, ``atol``, ``classify``
+        override its fields.
 
     Returns
     -------
-    SimulationResult (contact is the outcome "pull-in", with the cycle it happened in).
+    SimulationResult (contact is the outcome "contact", with the cycle it happened in).
     """
     t_start = time.perf_counter()
+    opts = resolve(SimulationOptions, options, samples_per_cycle=samples_per_cycle,
+                   method=method, rtol=rtol, atol=atol, classify=classify)
+    method, rtol, atol, classify = opts.method, opts.rtol, opts.atol, opts.classify
+    samples_per_cycle = opts.samples_per_cycle
     st = _setup(rom, vac, sigma_hz, damped, ac_squared)
     cycles = _check_int("cycles", cycles, 1)
     spc = _check_int("samples_per_cycle", samples_per_cycle, 4)
@@ -198,7 +207,7 @@ def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float =
     fa = fs = fda = fsa = None
     att_idx = att_d = None
     atts: list[PeriodicAttractor] = list(attractors) if attractors is not None else []
-    classification = "pull-in" if pulled else "bounded"
+    classification = "contact" if pulled else "bounded"
     if not pulled and n_full >= 1:
         last = bc[(n_full - 1) * spc: n_full * spc + 1]
         fa, fs = float(last[:, 0].max()), float(last[:, 2].max())
@@ -226,7 +235,7 @@ def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float =
         vac_v=st.vac, sigma_hz=st.sigma_hz, damped=damped, initial=init_bc, period=st.period,
         t=np.asarray(times), drive=bc[:, 0], drive_velocity=bc[:, 1], sense=bc[:, 2],
         sense_velocity=bc[:, 3], poincare=poincare,
-        outcome="pull-in" if pulled else "bounded", pull_in_cycle=cyc, pull_in_time=tpi,
+        outcome="contact" if pulled else "bounded", pull_in_cycle=cyc, pull_in_time=tpi,
         pull_in_time_s=tpis, contact_axis=contact_axis, final_drive_amplitude=fa,
         final_sense_amplitude=fs, final_drive_dynamic_amplitude=fda,
         final_sense_dynamic_amplitude=fsa, attractor=att_idx, attractor_distance=att_d,

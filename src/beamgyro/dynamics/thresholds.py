@@ -27,6 +27,7 @@ from .model import (
     forcing_model,
     state_from_body_center,
 )
+from .options import DynamicPullInOptions, ThresholdOptions, resolve
 from .simulate import (
     _check_int,
 )
@@ -40,7 +41,7 @@ class ThresholdResult:
     """Initial-velocity threshold between two outcomes, found by bisection.
 
     ``value`` separates ``outcome_below`` (at ``bracket[0]``) from ``outcome_above``
-    (at ``bracket[1]``) to ``tolerance``; outcomes are "pull-in" or "attractor k".
+    (at ``bracket[1]``) to ``tolerance``; outcomes are "contact" (pull-in) or "attractor k".
     """
 
     component: str
@@ -67,7 +68,7 @@ def _outcome(st: _Setup, x0: np.ndarray, cycles: int, atts: Sequence[PeriodicAtt
         x0[None, :].copy(), 0.0, st.period, cycles, st.model, 1e-10, 1e-13, 10**8, att_states,
         st.scale, radius, 3, 0.0, 1)
     if lab[0] == -1:
-        return "pull-in"
+        return "contact"
     if lab[0] >= 0:
         return f"attractor {lab[0]}"
     return "undecided"
@@ -75,22 +76,26 @@ def _outcome(st: _Setup, x0: np.ndarray, cycles: int, atts: Sequence[PeriodicAtt
 
 def threshold_velocity(rom: ReducedOrderModel, vac: float | None, sigma_hz: float,
                        initial: Sequence[float], bracket: tuple[float, float], *,
-                       component: int = 1, cycles: int = 3000, tol: float = 1e-5,
-                       step: float | None = None, damped: bool = True,
+                       component: int = 1, damped: bool = True,
                        attractors: Sequence[PeriodicAttractor] | None = None,
-                       ac_squared: bool = True) -> ThresholdResult:
+                       ac_squared: bool = True, options: ThresholdOptions | None = None,
+                       cycles: int | None = None, tol: float | None = None,
+                       step: float | None = None) -> ThresholdResult:
     """First change of outcome of one initial body-centre component (default ẇ_c(0)).
 
-    The other components are ``initial``. The outcome of a run is pull-in or capture by an
+    The other components are ``initial``. The outcome of a run is contact (pull-in) or capture by an
     attractor (compiled runs of up to ``cycles`` periods; "undecided" counts as an outcome).
     With ``step`` the bracket is first scanned upward from ``bracket[0]`` in steps of
     ``step`` to the first change (basin boundaries near pull-in are finely interleaved);
-    the change is then bisected to ``tol``.
+    the change is then bisected to ``tol``. ``options`` (:class:`ThresholdOptions`) holds
+    ``cycles``, ``tol`` and ``step``; the keywords override it.
     """
+    opts = resolve(ThresholdOptions, options, cycles=cycles, tol=tol, step=step)
+    cycles, tol, step = opts.cycles, opts.tol, opts.step
     st = _setup(rom, vac, sigma_hz, damped, ac_squared)
     component = _check_int("component", component, 0)
     if component > 3:
-        raise DeviceError(f"component = {component}: must be 0..3 (w_c, ẇ_c, v_c, v̇_c)")
+        raise ValueError(f"component = {component}: must be 0..3 (w_c, ẇ_c, v_c, v̇_c)")
     atts, radius = _attractor_sets(st, attractors)
     init = [float(v) for v in initial]
 
@@ -101,13 +106,13 @@ def threshold_velocity(rom: ReducedOrderModel, vac: float | None, sigma_hz: floa
 
     a, b = float(bracket[0]), float(bracket[1])
     if not a < b:
-        raise DeviceError(f"bracket = {bracket}: must be increasing")
+        raise ValueError(f"bracket = {bracket}: must be increasing")
     oa = run(a)
     n = 1
     name = _BODY[component]
     if step is not None:
         if not step > 0:
-            raise DeviceError(f"step = {step!r}: must be > 0")
+            raise ValueError(f"step = {step!r}: must be > 0")
         x = a
         while True:
             x_next = min(x + step, b)
@@ -168,19 +173,25 @@ class DynamicPullInResult:
 
 
 def dynamic_pull_in(rom: ReducedOrderModel, axis: str = "drive", *, damped: bool = True,
-                    rel_tol: float = 1e-8, max_periods: float = 40.0) -> DynamicPullInResult:
+                    options: DynamicPullInOptions | None = None, rel_tol: float | None = None,
+                    max_periods: float | None = None) -> DynamicPullInResult:
     """Dynamic pull-in under a DC step on ``axis`` (other axis at its static equilibrium).
 
     The axis starts undeflected at rest (s = 0, ṡ = 0) and its DC voltage steps to V at
     t̂ = 0 (no AC). Bisection on V for contact within ``max_periods`` natural periods, with the
     full ROM integrated by the compiled DOP853 (damped unless ``damped=False``).
+    ``options`` (:class:`DynamicPullInOptions`) holds ``rel_tol`` and ``max_periods``; the
+    keywords override it.
     """
     from ..statics import pull_in
+
+    opts = resolve(DynamicPullInOptions, options, rel_tol=rel_tol, max_periods=max_periods)
+    rel_tol, max_periods = opts.rel_tol, opts.max_periods
 
     axis = check_axis(axis)
     rom = forcing_model(rom, 0.0, damped)
     static = pull_in(rom.device, axis, rom.device.operation.rotation_rate_deg_s,
-                     method="single-mode").voltage_v
+                     method="single-mode", groups=rom.groups).voltage_v
     n, nd = rom.n_dof, rom.n_drive
     other = "sense" if axis == "drive" else "drive"
     x0 = np.zeros(2 * n)

@@ -27,7 +27,7 @@ _DEG = math.pi / 180.0
 
 def _convention(convention: str) -> Convention:
     if convention not in ("physical", "thesis"):
-        raise DeviceError(f"convention = {convention!r}: must be 'physical' or 'thesis'")
+        raise ValueError(f"convention = {convention!r}: must be 'physical' or 'thesis'")
     return convention  # type: ignore[return-value]
 
 

@@ -228,11 +228,11 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
     """
     t_wall = time.perf_counter()
     if model not in ("linear", "nonlinear"):
-        raise DeviceError(f"model = {model!r}: must be 'linear' or 'nonlinear'")
+        raise ValueError(f"model = {model!r}: must be 'linear' or 'nonlinear'")
     if noise_axes not in ("both", "sense"):
-        raise DeviceError(f"noise_axes = {noise_axes!r}: must be 'both' or 'sense'")
+        raise ValueError(f"noise_axes = {noise_axes!r}: must be 'both' or 'sense'")
     if initial not in ("stationary", "rest"):
-        raise DeviceError(f"initial = {initial!r}: must be 'stationary' or 'rest'")
+        raise ValueError(f"initial = {initial!r}: must be 'stationary' or 'rest'")
     duration_s = check_number("duration_s", duration_s, positive=True)
     sigma_hz = check_number("sigma_hz", sigma_hz)
     vac = rom.drive_ac if vac_v is None else check_number("vac_v", vac_v, nonnegative=True)

@@ -133,7 +133,7 @@ def _history_row(axs: Sequence[plt.Axes], sim: SimulationResult, last_cycles: in
     for a in axs[1:]:
         a.set_xlabel("forcing cycles")
         a.grid(alpha=0.2)
-    if sim.outcome == "pull-in":
+    if sim.outcome == "contact":
         axs[1].axhline(1.0, color="r", lw=0.8)
         axs[1].annotate(f"pull-in, cycle {sim.pull_in_cycle}", (cyc[-1], 1.0),
                         xytext=(-110, -14), textcoords="offset points", color="r", fontsize=8)

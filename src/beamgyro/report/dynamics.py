@@ -81,7 +81,7 @@ def _orbit_name(atts: Sequence[PeriodicAttractor], k: int) -> str:
 
 
 def _outcome(sim: SimulationResult) -> str:
-    if sim.outcome == "pull-in":
+    if sim.outcome == "contact":
         return f"pull-in at cycle {sim.pull_in_cycle}"
     if sim.attractor is None:
         return f"bounded, not settled ({sim.classification})"
@@ -89,7 +89,9 @@ def _outcome(sim: SimulationResult) -> str:
 
 
 def _th_text(atts: Sequence[PeriodicAttractor], th: Any) -> str:
-    def name(o: str) -> str:
+    def name(o: str) -> str:  # the outcome "contact" is the phenomenon pull-in in the prose
+        if o == "contact":
+            return "pull-in"
         return _orbit_name(atts, int(o.split()[1])).split(" (")[0] if o.startswith(
             "attractor") else o
     if not th.success:
@@ -192,8 +194,8 @@ def _case_c(device: Device) -> dict:
                          samples_per_cycle=4, classify=False) for v in window]
         out["window"] = (window, runs)
         picks = [th1.value - 0.0012]
-        pulled = [v for v, r in zip(window, runs, strict=True) if r.outcome == "pull-in"]
-        bounded = [v for v, r in zip(window, runs, strict=True) if r.outcome != "pull-in"]
+        pulled = [v for v, r in zip(window, runs, strict=True) if r.outcome == "contact"]
+        bounded = [v for v, r in zip(window, runs, strict=True) if r.outcome != "contact"]
         picks += bounded[:1] + pulled[:1]
         out["fig"] = [_sim(device, veq, -245.0, (0.2786, float(v), 0.0008, 0.0))
                       for v in picks]
@@ -417,8 +419,8 @@ def _jump_rows(device: Device) -> list[ReproductionRow]:
                 _th_text(atts, c["th1"]), "", "scan (step 5e-4) and bisection on our model."))
         if "window" in c:
             window, runs = c["window"]
-            pc = sorted(r.pull_in_cycle for r in runs if r.outcome == "pull-in")
-            n_large = sum(1 for r in runs if r.outcome != "pull-in")
+            pc = sorted(r.pull_in_cycle for r in runs if r.outcome == "contact")
+            n_large = sum(1 for r in runs if r.outcome != "contact")
             rows.append(ReproductionRow(
                 "§5.6.2 Fig. 5.16", f"above that threshold (25 starts in a 0.0024 window, "
                 f"V_AC = {c['veq']} V)", "large orbit at 0.0756, pull-in after ≈ 170 cycles "

@@ -39,7 +39,7 @@ __all__ = ["ReducedOrderModel"]
 def _modes_pair(n_modes: int | tuple[int, int]) -> tuple[int, int]:
     nd, ns = (n_modes, n_modes) if isinstance(n_modes, int) else n_modes
     if nd < 1 or ns < 1:
-        raise DeviceError(f"n_modes = {n_modes!r}: at least one mode per axis")
+        raise ValueError(f"n_modes = {n_modes!r}: at least one mode per axis")
     return int(nd), int(ns)
 
 
@@ -92,11 +92,11 @@ class ReducedOrderModel:
         (``check=False`` skips that check).
         """
         nd, ns = _modes_pair(n_modes)
-        if check:
-            check_operating_point(device)
         g = nondimensionalize(device)
-        md = natural_frequencies(device, "drive", nd, 0.0)
-        ms = natural_frequencies(device, "sense", ns, 0.0)
+        if check:
+            check_operating_point(device, g)
+        md = natural_frequencies(device, "drive", nd, 0.0, groups=g)
+        ms = natural_frequencies(device, "sense", ns, 0.0, groups=g)
         quantities = derive.modal_quantities(md.mode_shapes, ms.mode_shapes, g.eccentricity)
         params = {
             "alpha": g.alpha, "delta": g.delta, "M_hat": g.mass_ratio, "e_hat": g.eccentricity,
@@ -147,10 +147,10 @@ class ReducedOrderModel:
                                           != self.device.model_dump(exclude={"operation"})):
             raise ValueError("at_device: the device's geometry differs from this ROM's; "
                              "build a new one with ReducedOrderModel.from_device")
-        if check:
-            check_operating_point(device)
         # the groups do not depend on the operating point; only their device does
         groups = dataclasses.replace(self.groups, device=device)
+        if check:
+            check_operating_point(device, groups)
         return self._assemble(device, groups, self.n_drive, self.n_sense, self.coefficients,
                               self.drive_shapes, self.sense_shapes, self.natural_omega)
 
@@ -239,7 +239,7 @@ class ReducedOrderModel:
         :func:`beamgyro.statics.contact_limit` to stop when the body's far end touches instead.
         """
         if not 0.0 < threshold <= 1.0:
-            raise DeviceError(f"threshold = {threshold!r}: must be in (0, 1]")
+            raise ValueError(f"threshold = {threshold!r}: must be in (0, 1]")
         n, nd = self.n_dof, self.n_drive
 
         def drive_contact(t: float, x: np.ndarray, *args: Any) -> float:

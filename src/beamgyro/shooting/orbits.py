@@ -126,7 +126,7 @@ class OrbitsResult:
 
 def _check_rom(rom: Any) -> None:
     if not hasattr(rom, "rhs") or not hasattr(rom, "gamma"):
-        raise DeviceError(f"rom = {type(rom).__name__}: must be a ReducedOrderModel")
+        raise TypeError(f"rom = {type(rom).__name__}: must be a ReducedOrderModel")
 
 
 def _check_vac(vac: float) -> float:
