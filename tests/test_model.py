@@ -154,9 +154,9 @@ def test_bad_axis_is_a_programming_error():
     DeviceError (which is for user input)."""
     g = nondimensionalize(Device.thesis())
     for bad in ("x", "Drive", "", "z"):
-        for call in (lambda: g.axis(bad), lambda: check_axis(bad)):
+        for call in (g.axis, check_axis):
             with pytest.raises(ValueError, match="axis") as exc:
-                call()
+                call(bad)
             assert not isinstance(exc.value, DeviceError)
 
 
