@@ -38,3 +38,34 @@ def test_every_capability_contributes_sections_and_rows():
     assert {"statics", "rotating", "perturbation", "shooting", "dynamics", "noise"} <= names
     assert all(t.SECTIONS and t.ROWS for t in TOPICS)
     assert SECTION_BUILDERS[-1].__name__ == "reproduction_section"
+
+
+def _figure(title):
+    fig, ax = plt.subplots()
+    ax.plot([0, 1, 2], [0, 1, 4], "o-")
+    ax.set_title(title)
+    return fig
+
+
+def test_figures_rendered_by_the_helper_equal_rendering_here(tmp_path):
+    """Figures are drawn in a helper process (overlapping the next sections); the bytes are
+    those of drawing them here, and a figure that cannot be pickled is drawn here."""
+    from matplotlib.ticker import FuncFormatter
+
+    from beamgyro.report import _png
+
+    fig = _figure("helper")
+    ref = _png(_figure("helper"))
+    odd = _figure("not picklable")
+    odd.axes[0].xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"<{x:g}>"))
+    ref_odd = _png(odd)
+
+    def section(device):
+        return Section("figures", [("helper", fig), ("odd", odd)])
+
+    res = build_report(Device.thesis(), tmp_path, builders=[section])
+    assert res.success
+    assert (tmp_path / "helper.png").read_bytes() == ref
+    assert (tmp_path / "odd.png").read_bytes() == ref_odd
+    html = res.html.read_text()
+    assert base64.b64encode(ref).decode() in html and base64.b64encode(ref_odd).decode() in html

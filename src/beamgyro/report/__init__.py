@@ -13,9 +13,11 @@ import base64
 import html
 import importlib
 import io
+import pickle
 import pkgutil
 import time
 from collections.abc import Callable
+from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -70,6 +72,86 @@ def _png(fig: Figure) -> bytes:
     return buf.getvalue()
 
 
+def _png_pickled(data: bytes) -> bytes:
+    """PNG of a pickled figure (runs in the renderer process)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    return _png(pickle.loads(data))
+
+
+def _init_renderer(rc: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    matplotlib.rcParams.update(rc)
+
+
+class _Renderer:
+    """Renders figures to PNG in one helper process, so that drawing (a quarter of a report's
+    time) overlaps with computing the next sections; the same bytes as rendering here. A
+    figure that cannot be pickled, or any failure of the helper, falls back to rendering in
+    this process."""
+
+    def __init__(self) -> None:
+        self._pool: ProcessPoolExecutor | None = None
+        self._failed = False
+
+    def _get_pool(self) -> ProcessPoolExecutor | None:
+        if self._pool is None and not self._failed:
+            import multiprocessing
+
+            import matplotlib
+
+            try:
+                rc = {k: v for k, v in matplotlib.rcParams.items() if k != "backend"}
+                # fork: the helper must not re-run the caller's __main__ (spawn would), and
+                # it starts at the first figure, before any compiled kernel starts threads
+                self._pool = ProcessPoolExecutor(
+                    max_workers=1, mp_context=multiprocessing.get_context("fork"),
+                    initializer=_init_renderer, initargs=(rc,))
+            except (OSError, ValueError, RuntimeError):
+                self._failed = True
+        return self._pool
+
+    def submit(self, fig: Figure) -> tuple[Future | None, bytes]:
+        """(future PNG or None, pickled figure or the PNG itself when rendered here)."""
+        import matplotlib.pyplot as plt
+
+        pool = self._get_pool()
+        if pool is not None:
+            try:
+                data = pickle.dumps(fig)
+                fut = pool.submit(_png_pickled, data)
+                plt.close(fig)
+                return fut, data
+            except Exception:  # noqa: BLE001 - not picklable or no helper: render here
+                pass
+        data = _png(fig)
+        plt.close(fig)
+        return None, data
+
+    @staticmethod
+    def result(job: tuple[Future | None, bytes]) -> bytes:
+        fut, data = job
+        if fut is None:
+            return data
+        try:
+            return fut.result()
+        except Exception:  # noqa: BLE001 - the helper failed: render the figure here
+            import matplotlib.pyplot as plt
+
+            fig = pickle.loads(data)
+            png = _png(fig)
+            plt.close(fig)
+            return png
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=False)
+            self._pool = None
+
+
 def _md_table(t: Table) -> str:
     lines = ["| " + " | ".join(t.header) + " |", "|" + "---|" * len(t.header)]
     lines += ["| " + " | ".join(r) + " |" for r in t.rows]
@@ -102,17 +184,24 @@ def build_report(
     Each section is written as soon as it is built, so an interrupted run keeps the finished
     sections in ``report.md``.
     """
-    import matplotlib.pyplot as plt
-
     t0 = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     md_path, html_path = out / "report.md", out / "report.html"
     md = [f"# beamgyro design report: {device.name}", ""]
-    body = [f"<h1>beamgyro design report: {html.escape(device.name)}</h1>"]
+    body: list = [f"<h1>beamgyro design report: {html.escape(device.name)}</h1>"]
     figures: list[Path] = []
+    pending: dict[Path, tuple] = {}  # figure file -> render job (written when done)
+    renderer = _Renderer()
     message = "ok"
     failed: list[str] = []
+
+    def flush(wait: bool) -> None:
+        for path, job in list(pending.items()):
+            if wait or job[0] is None or job[0].done():
+                path.write_bytes(renderer.result(job))
+                del pending[path]
+
     try:
         for build in builders or SECTION_BUILDERS:
             name = build.__name__.replace("_section", "")
@@ -138,23 +227,32 @@ def build_report(
                     body.append(_html_table(block))
                 else:
                     fname, fig = block
-                    data = _png(fig)
-                    plt.close(fig)
                     path = out / f"{fname}.png"
-                    path.write_bytes(data)
+                    pending[path] = renderer.submit(fig)
                     figures.append(path)
                     md += [f"![{fname}]({path.name})", ""]
-                    b64 = base64.b64encode(data).decode()
-                    body.append(f'<img alt="{fname}" src="data:image/png;base64,{b64}">')
+                    body.append((fname, path))  # embedded once rendered
+            flush(wait=False)
             md_path.write_text("\n".join(md))
     except KeyboardInterrupt:
         message = "interrupted: the finished sections were written"
+    try:
+        flush(wait=True)
+    finally:
+        renderer.close()
     if failed and message == "ok":
         message = f"sections that could not be built: {', '.join(failed)}"
     md_path.write_text("\n".join(md))
+    parts = []
+    for item in body:
+        if isinstance(item, tuple):
+            fname, path = item
+            b64 = base64.b64encode(path.read_bytes()).decode()
+            item = f'<img alt="{fname}" src="data:image/png;base64,{b64}">'
+        parts.append(item)
     html_path.write_text(
         f"<!doctype html><html><head><meta charset='utf-8'><title>beamgyro report</title>"
-        f"<style>{_CSS}</style></head><body>{''.join(body)}</body></html>"
+        f"<style>{_CSS}</style></head><body>{''.join(parts)}</body></html>"
     )
     return ReportResult(md_path, html_path, figures, time.perf_counter() - t0,
                         message == "ok", message)
