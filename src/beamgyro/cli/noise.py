@@ -10,13 +10,16 @@ import typer
 
 from .common import (
     DeviceOpt,
+    DriveDcOpt,
     JsonOpt,
     SaveOpt,
+    SenseDcOpt,
     app,
     console,
-    device_with_options,
     emit_json,
     friendly_errors,
+    load_rom,
+    operating_point,
     print_table,
     save_dataset,
     save_figure,
@@ -40,6 +43,8 @@ def noise_cmd(
                                          "frequency [Hz].")] = 0.0,
     quality_factor: Annotated[float | None, typer.Option(
         "--quality-factor", "-q", help="Set Q_D = Q_S (default: the device's).")] = None,
+    drive_dc: DriveDcOpt = None,
+    sense_dc: SenseDcOpt = None,
     simulate: Annotated[bool, typer.Option(
         "--simulate", help="Also simulate the noisy sensor and read the ARW off an Allan "
         "deviation.")] = False,
@@ -68,10 +73,10 @@ def noise_cmd(
     the simulated ARW with the analytic value of the model simulated.
     """
     from ..noise import mtn_vs_vac, noise_summary, simulate_noise
-    from ..rom.model import ReducedOrderModel
 
-    dev = device_with_options(device, quality_factor=quality_factor)
-    rom = ReducedOrderModel.from_device(dev)
+    rom = load_rom(device, operating_point(quality_factor=quality_factor, drive_dc=drive_dc,
+                                           sense_dc=sense_dc))
+    dev = rom.device
     data = noise_summary(rom, vac_v=vac, sigma_hz=sigma, temperature_k=temperature,
                          bandwidth_hz=bandwidth, nonlinear=nonlinear_analysis)
     sim = None

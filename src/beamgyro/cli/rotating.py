@@ -19,8 +19,9 @@ from .common import (
     emit_json,
     friendly_errors,
     load_device,
+    load_rom,
+    operating_point,
     print_table,
-    rom_with_options,
     save_dataset,
     save_figure,
 )
@@ -28,7 +29,7 @@ from .common import (
 
 def _rom(device_path: Path | None, dc_drive: float | None = None,
          dc_sense: float | None = None):
-    return rom_with_options(device_path, drive_dc=dc_drive, sense_dc=dc_sense)
+    return load_rom(device_path, operating_point(drive_dc=dc_drive, sense_dc=dc_sense))
 
 
 @app.command()
