@@ -33,12 +33,12 @@ import math
 import numpy as np
 from numba import njit
 
-from .packed import P_THR, centre, phase_rhs, phase_variational, rhs
+from .packed import P_THR, centre, phase_derivative, rhs
 from .status import DRIVE_CONTACT, MAX_STEPS, NONFINITE, OK, SENSE_CONTACT, UNDERFLOW
 from .tableau import E3, E5, N_STAGES, A, B, C
 
 __all__ = ["CONTACT_EPS", "PHASE", "PHASE_VARIATIONAL", "TIME", "advance", "deriv", "error_norm",
-           "integrate_fixed", "rk_step"]
+           "integrate_fixed", "rk_step", "rk_step_time"]
 
 _FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
 SAFETY = 0.9
@@ -55,22 +55,55 @@ TIME, PHASE, PHASE_VARIATIONAL = 0, 1, 2
 
 @njit(cache=True, fastmath=_FM)
 def deriv(kind, t, y, K, row, p):
-    """The derivative selected by ``kind`` into K[row]; returns its status code."""
-    if kind == TIME:
-        return rhs(t, y, K, row, p)
-    if kind == PHASE:
-        return phase_rhs(t, y, K, row, p)
-    return phase_variational(t, y, K, row, p)
+    """The phase-form derivative selected by ``kind`` (PHASE or PHASE_VARIATIONAL) into K[row].
+
+    The time form (TIME) has its own step, :func:`rk_step_time`: keeping it out of this
+    dispatch lets numba optimise each step for its one right-hand side.
+    """
+    return phase_derivative(t, y, K, row, p, kind == PHASE_VARIATIONAL)
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _stage_state(s, y, h, K, ytmp):
+    """ytmp = y + h Σ_j A[s, j] K[j] (the state at which stage s is evaluated)."""
+    for i in range(y.shape[0]):
+        acc = 0.0
+        for j in range(s):
+            acc += A[s, j] * K[j, i]
+        ytmp[i] = y[i] + h * acc
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _solution(y, h, K, ynew):
+    """ynew = y + h Σ_j B[j] K[j] (the 8th-order solution)."""
+    for i in range(y.shape[0]):
+        acc = 0.0
+        for j in range(N_STAGES):
+            acc += B[j] * K[j, i]
+        ynew[i] = y[i] + h * acc
 
 
 @njit(cache=True, fastmath=_FM)
 def rk_step(kind, t, y, h, K, ynew, ytmp, p):
-    """One DOP853 step of size h of y' = deriv(t, y) from (t, y) with K[0] = f(t, y).
+    """One DOP853 step of size h of y' = f(t, y) from (t, y) with K[0] = f(t, y).
 
-    ``kind`` selects the derivative (:func:`deriv`). Fills K[1..12] with the stages, ``ynew``
-    with the 8th-order solution and K[12] with f(t + h, ynew) (first-same-as-last). Returns OK
-    or the status of a failed stage.
+    ``kind`` selects the phase-form derivative (:func:`deriv`; the time form has
+    :func:`rk_step_time`). Fills K[1..12] with the stages,
+    ``ynew`` with the 8th-order solution and K[12] with f(t + h, ynew) (first-same-as-last).
+    Returns OK or the status of a failed stage.
     """
+    for s in range(1, N_STAGES):
+        _stage_state(s, y, h, K, ytmp)
+        flag = deriv(kind, t + C[s] * h, ytmp, K, s, p)
+        if flag != OK:
+            return flag
+    _solution(y, h, K, ynew)
+    return deriv(kind, t + h, ynew, K, N_STAGES, p)
+
+
+@njit(cache=True, fastmath=_FM)
+def rk_step_time(t, y, h, K, ynew, ytmp, p):
+    """:func:`rk_step` for the time form y' = rhs(t̂, y) (the same stages and solution)."""
     m = y.shape[0]
     for s in range(1, N_STAGES):
         for i in range(m):
@@ -78,15 +111,11 @@ def rk_step(kind, t, y, h, K, ynew, ytmp, p):
             for j in range(s):
                 acc += A[s, j] * K[j, i]
             ytmp[i] = y[i] + h * acc
-        flag = deriv(kind, t + C[s] * h, ytmp, K, s, p)
+        flag = rhs(t + C[s] * h, ytmp, K, s, p)
         if flag != OK:
             return flag
-    for i in range(m):
-        acc = 0.0
-        for j in range(N_STAGES):
-            acc += B[j] * K[j, i]
-        ynew[i] = y[i] + h * acc
-    return deriv(kind, t + h, ynew, K, N_STAGES, p)
+    _solution(y, h, K, ynew)
+    return rhs(t + h, ynew, K, N_STAGES, p)
 
 
 @njit(cache=True, fastmath=_FM)
@@ -126,7 +155,7 @@ def advance(y, f, t, t_end, h_abs, rtol, atol, max_steps, p, K, ynew, ytmp):
         clamped = h < h_abs
         for i in range(m):
             K[0, i] = f[0, i]
-        flag = rk_step(TIME, t, y, h, K, ynew, ytmp, p)
+        flag = rk_step_time(t, y, h, K, ynew, ytmp, p)
         steps += 1
         if flag != OK:
             # a stage reached the electrode: retry with a shorter step
@@ -187,7 +216,7 @@ def _fixed(kind, size, x0, p, n_steps, store):
     ext[1] = np.inf
     ext[2] = -np.inf
     ext[3] = np.inf
-    threshold = p[P_THR]
+    threshold = p[p.shape[0] + P_THR]
     flag = deriv(kind, 0.0, y, K, 0, p)
     if flag != OK:
         return y, flag, traj, dtraj, ext

@@ -40,10 +40,12 @@ __all__ = [
     "ARRAYS",
     "P_HEAD",
     "SCALARS",
+    "TRAILER",
     "centre",
     "centre_about",
     "drive_voltage_squared",
     "pack",
+    "phase_derivative",
     "phase_rhs",
     "phase_variational",
     "plate_force",
@@ -54,9 +56,8 @@ __all__ = [
 
 # -- the specification ------------------------------------------------------------------------
 SCALARS = ("n", "n_drive", "beta_drive", "beta_sense", "drive_dc", "drive_ac", "sense_dc",
-           "omega_e", "ac_squared", "contact_threshold", "sensitivity")
-"""Header entries, in order (counts and flags stored as floats; ``sensitivity``: the parameter
-of the variational sensitivity, 0 = Ω̂_e, 1 = V_AC)."""
+           "omega_e", "ac_squared")
+"""Header entries, in order (counts and flags stored as floats)."""
 ARRAYS = (("minv", "n*n"), ("damping", "n*n"), ("stiffness", "n*n"), ("rate_force", "n"),
           ("gamma", "n_drive"), ("chi", "n-n_drive"), ("minv_stiffness", "n*n"),
           ("minv_damping", "n*n"), ("minv_rate_force", "n"), ("minv_gamma", "n"),
@@ -65,9 +66,14 @@ ARRAYS = (("minv", "n*n"), ("damping", "n*n"), ("stiffness", "n*n"), ("rate_forc
 f_rate, γ, χ (γ and χ contiguous: the body-centre factors of all n coordinates), then the
 same premultiplied by M⁻¹ for the first-order form: M⁻¹K_eff, M⁻¹C_eff, M⁻¹f_rate,
 M⁻¹[γ; 0], M⁻¹[0; χ]."""
+TRAILER = ("contact_threshold", "sensitivity")
+"""Entries after the blocks (index −2, −1): the gap fraction at which the fixed-step driver
+reports contact, and the parameter of the variational sensitivity (0 = Ω̂_e, 1 = V_AC). They
+trail so that the time form's blocks keep the offsets its compiled code was tuned with."""
 
-P_N, P_ND, P_BW, P_BV, P_VDC, P_VAC, P_VV, P_OM, P_K2, P_THR, P_SENS = range(11)
+P_N, P_ND, P_BW, P_BV, P_VDC, P_VAC, P_VV, P_OM, P_K2 = range(9)
 P_HEAD = len(SCALARS)
+P_THR, P_SENS = -2, -1
 
 
 def _sizes(n: int, nd: int) -> dict[str, int]:
@@ -121,7 +127,7 @@ def pack(rom: Any, omega_e: float, *, drive_ac: float | None = None, ac_squared:
     sensitivity : parameter of the variational sensitivity (0: Ω̂_e, 1: V_AC).
     """
     cf = rom.coefficients
-    head = {
+    values = {
         "n": rom.n_dof, "n_drive": rom.n_drive, "beta_drive": cf["beta_drive"],
         "beta_sense": cf["beta_sense"], "drive_dc": rom.drive_dc,
         "drive_ac": rom.drive_ac if drive_ac is None else drive_ac, "sense_dc": rom.sense_dc,
@@ -144,12 +150,13 @@ def pack(rom: Any, omega_e: float, *, drive_ac: float | None = None, ac_squared:
         "minv_gamma": minv @ e_gamma, "minv_chi": minv @ e_chi,
     }
     sizes = _sizes(rom.n_dof, rom.n_drive)
-    parts = [np.array([float(head[k]) for k in SCALARS])]
+    parts = [np.array([float(values[k]) for k in SCALARS])]
     for name, _ in ARRAYS:
         block = np.asarray(blocks[name], dtype=float).ravel()
         if block.size != sizes[name]:
             raise ValueError(f"packed block {name}: {block.size} values, expected {sizes[name]}")
         parts.append(block)
+    parts.append(np.array([float(values[k]) for k in TRAILER]))
     return np.ascontiguousarray(np.concatenate(parts))
 
 
@@ -163,6 +170,9 @@ def unpack(p: np.ndarray) -> dict[str, Any]:
         block = p[off:off + size].copy()
         out[name] = block.reshape(n, n) if dict(ARRAYS)[name] == "n*n" else block
         off += size
+    for k in TRAILER:
+        out[k] = float(p[off])
+        off += 1
     if off != p.size:
         raise ValueError(f"packed model has {p.size} values, the layout {off}")
     return out
@@ -235,7 +245,7 @@ def centre_about(y, s0, p):
     return wc, vc
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True, fastmath=_FM, inline="always")
 def rhs(t, y, out, row, p):
     """dy/dt̂ of y = (s, ṡ) into ``out[row]``; returns OK, or the contact code at the gap."""
     n = int(p[P_N])
@@ -294,7 +304,7 @@ def rhs(t, y, out, row, p):
 
 
 @njit(cache=True, fastmath=_FM, inline="always")
-def _phase(tau, y, out, row, p, variational):
+def phase_derivative(tau, y, out, row, p, variational):
     """dy/dτ (τ = Ω̂_e t̂) of the augmented state y = (x, Φ row-major, S) into ``out[row]``.
 
     x = (s, ṡ) with ṡ = ds/dt̂; dx/dτ = g = f(x, τ)/Ω̂_e. With ``variational`` also
@@ -363,7 +373,7 @@ def _phase(tau, y, out, row, p, variational):
         for k in range(n):
             acc -= p[o_mk + i * n + k] * y[soff + k] + p[o_mc + i * n + k] * y[soff + n + k]
         out[row, soff + n + i] = acc * inv
-    if p[P_SENS] == 0.0:  # p = Ω̂_e: ∂g/∂Ω̂_e = −g/Ω̂_e
+    if p[p.shape[0] + P_SENS] == 0.0:  # p = Ω̂_e: ∂g/∂Ω̂_e = −g/Ω̂_e
         for i in range(nn):
             out[row, soff + i] -= out[row, i] * inv
     else:  # p = V_AC: ∂g/∂V_AC = (0, M⁻¹γ̃ ∂(aw)/∂V_AC)/Ω̂_e
@@ -376,11 +386,11 @@ def _phase(tau, y, out, row, p, variational):
 @njit(cache=True, fastmath=_FM)
 def phase_rhs(tau, y, out, row, p):
     """dx/dτ of the state x = (s, ṡ) alone into ``out[row]`` (see :func:`phase_variational`)."""
-    return _phase(tau, y, out, row, p, False)
+    return phase_derivative(tau, y, out, row, p, False)
 
 
 @njit(cache=True, fastmath=_FM)
 def phase_variational(tau, y, out, row, p):
     """dy/dτ of y = (x, Φ, S) into ``out[row]``: the state, the variational equations and
-    the parameter sensitivity (see the module doc and :func:`_phase`)."""
-    return _phase(tau, y, out, row, p, True)
+    the parameter sensitivity (see the module doc and :func:`phase_derivative`)."""
+    return phase_derivative(tau, y, out, row, p, True)
