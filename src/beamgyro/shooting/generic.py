@@ -10,7 +10,6 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ..continuation import ContinuationResult, continue_branch
 from ..numerics.newton import MapContact, NewtonOptions, solve_period_map
@@ -139,6 +138,8 @@ class _ScipyFlow:
         for ev in events:
             if ev(0.0, y0) <= 0.0:
                 raise _Contact("the initial state is beyond a terminal event (contact)")
+        from scipy.integrate import solve_ivp  # the reference path only (slow to import)
+
         sol = solve_ivp(fun, (0.0, period), y0, method="DOP853", rtol=self.rtol,
                         atol=self.atol, dense_output=dense, events=events or None)
         if sol.status == 1 or not sol.success or not np.all(np.isfinite(sol.y[:, -1])):
