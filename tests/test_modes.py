@@ -448,3 +448,27 @@ def test_result_to_dict():
     assert d["axis"] == "drive" and d["success"] is True
     assert d["frequencies_hz"] == [float(f) for f in res.frequencies_hz]
     assert json.loads(json.dumps(d)) == d
+
+
+def test_frequency_vs_dc_tracking_equals_the_full_scan():
+    """Fig. 3.2 tracks the first root from the previous voltage; the full determinant scan of
+    ``axis_eigenproblem`` at each voltage must give the same frequencies."""
+    from beamgyro.equilibrium import equilibrium_deflections, static_structure
+    from beamgyro.model import nondimensionalize
+    from beamgyro.modes import axis_eigenproblem, electrostatic_stiffness, frequency_vs_dc
+
+    dev = Device.thesis()
+    for axis in ("drive", "sense"):
+        curve = frequency_vs_dc(dev, axis, points=25)
+        g = nondimensionalize(dev)
+        ax = g.axis(axis)
+        st = static_structure(g, ax, 0.0)
+        ref = []
+        for v in curve.voltage_v:
+            wc, _ = equilibrium_deflections(st.compliance * ax.beta, float(v))
+            om, _ = axis_eigenproblem(g, ax, electrostatic_stiffness(ax.beta, float(v), wc), 1)
+            ref.append(g.hz_from_nondim(om[0]))
+        # the last point sits 1e-9 below pull-in, where the root is ill-conditioned
+        np.testing.assert_allclose(curve.frequency_hz[:-1], ref[:-1], rtol=1e-12)
+        np.testing.assert_allclose(curve.frequency_hz[-1], ref[-1], rtol=1e-8)
+        assert np.all(np.diff(curve.frequency_hz) < 0)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -119,6 +120,46 @@ class ModeShape:
         return float(self(1.0) + self.eccentricity * self(1.0, 1))
 
 
+_MU_LO, _MU_STEP, _MU_MAX = 1e-4, 0.02, 200.0
+
+
+def _scan_roots(det: Callable[[float], float], count: int) -> list[float]:
+    """The first ``count`` roots ω̂ of det(ω̂), scanning μ = sqrt(ω̂) upward from 0 (roots are
+    nearly evenly spaced in μ, ≈ π apart in λ₊ ≈ μ) and refining each bracket by Brent."""
+    roots: list[float] = []
+    mu_prev, d_prev = _MU_LO, det(_MU_LO**2)
+    mu = _MU_LO
+    while len(roots) < count:
+        mu += _MU_STEP
+        d = det(mu**2)
+        if d == 0.0:
+            roots.append(mu**2)
+        elif np.sign(d) != np.sign(d_prev):
+            roots.append(brentq(lambda m: det(m * m), mu_prev, mu, xtol=1e-15, rtol=1e-15) ** 2)
+        mu_prev, d_prev = mu, d
+        if mu > _MU_MAX:
+            break
+    return roots
+
+
+def _first_root_below(det: Callable[[float], float], mu_hi: float) -> float | None:
+    """The largest root ω̂ of det below μ = ``mu_hi`` (scanning μ downward), or None.
+
+    With ``mu_hi`` the first root at a lower DC voltage this is the first root now: the DC
+    voltage only softens, so the first root moves down and no other root lies below it.
+    """
+    mu, d_hi = mu_hi, det(mu_hi**2)
+    while mu > _MU_LO:
+        lo = max(mu - _MU_STEP, _MU_LO)
+        d_lo = det(lo**2)
+        if d_lo == 0.0:
+            return lo**2
+        if np.sign(d_lo) != np.sign(d_hi):
+            return brentq(lambda m: det(m * m), lo, mu, xtol=1e-15, rtol=1e-15) ** 2
+        mu, d_hi = lo, d_lo
+    return None
+
+
 def axis_eigenproblem(
     groups: NondimensionalModel,
     ax: AxisParameters,
@@ -140,21 +181,7 @@ def axis_eigenproblem(
     def det(omega: float) -> float:
         return float(np.linalg.det(_boundary_matrix(omega, ax, groups, electrostatic_stiffness)))
 
-    roots: list[float] = []
-    # scan in μ = sqrt(ω̂), where roots are nearly evenly spaced (≈ π apart in λ₊ ≈ μ)
-    mu_lo, step = 1e-4, 0.02
-    mu_prev, d_prev = mu_lo, det(mu_lo**2)
-    mu = mu_lo
-    while len(roots) < count:
-        mu += step
-        d = det(mu**2)
-        if d == 0.0:
-            roots.append(mu**2)
-        elif np.sign(d) != np.sign(d_prev):
-            roots.append(brentq(lambda m: det(m * m), mu_prev, mu, xtol=1e-15, rtol=1e-15) ** 2)
-        mu_prev, d_prev = mu, d
-        if mu > 200.0:
-            break
+    roots = _scan_roots(det, count)
     x, w = gauss_legendre(240)
     shapes = []
     for omega in roots:
@@ -320,8 +347,19 @@ def frequency_vs_dc(device: Device, axis: str = "drive", points: int = 60, *,
     s = np.linspace(0.0, 1.0, points)
     volts = v_pi * (1.0 - (1.0 - s) ** 2) * (1.0 - 1e-9)
     freqs = []
+    mu_prev: float | None = None
     for v in volts:
         stable, _ = equilibrium_deflections(st.compliance * ax.beta, float(v))
-        om, _ = axis_eigenproblem(groups, ax, electrostatic_stiffness(ax.beta, float(v), stable), 1)
-        freqs.append(groups.hz_from_nondim(om[0]) if om.size else 0.0)
+        k_e = electrostatic_stiffness(ax.beta, float(v), stable)
+
+        def det(omega: float, k_e: float = k_e) -> float:
+            return float(np.linalg.det(_boundary_matrix(omega, ax, groups, k_e)))
+
+        # frequencies only: start below the previous voltage's root (no full scan, no shapes)
+        root = _first_root_below(det, mu_prev * (1.0 + 1e-9)) if mu_prev else None
+        if root is None:
+            roots = _scan_roots(det, 1)
+            root = roots[0] if roots else None
+        freqs.append(groups.hz_from_nondim(root) if root is not None else 0.0)
+        mu_prev = math.sqrt(root) if root else None
     return FrequencyCurve(axis, volts, np.array(freqs), v_pi)

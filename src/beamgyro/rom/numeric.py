@@ -154,11 +154,12 @@ def _make_evaluator(func: Callable[..., Any], names: list[str], arg_names: list[
 # not import sympy. Delete the cache directory (or set BEAMGYRO_NO_CACHE=1) to regenerate; an
 # unreadable, stale or altered file is regenerated.
 # --------------------------------------------------------------------------------------------
-_DERIVATION_SOURCE = Path(__file__).with_name("derive.py")
+_DERIVATION_SOURCES = (Path(__file__).with_name("derive.py"),
+                       Path(__file__).with_name("kinematics.py"))
 
 
 def _cache_key(n_drive: int, n_sense: int) -> str:
-    return codecache.derivation_key([_DERIVATION_SOURCE], "rom", n_drive, n_sense)
+    return codecache.derivation_key(list(_DERIVATION_SOURCES), "rom", n_drive, n_sense)
 
 
 def _cache_name(n_drive: int, n_sense: int) -> str:
