@@ -26,6 +26,12 @@ __all__ = ["advance_batch", "basin_batch", "simulate_one"]
 _FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
+@njit(cache=True, inline="always")
+def _workspace(m):
+    """Scratch of the adaptive driver for an m-dimensional state: f (1, m), K (13, m), two (m,)."""
+    return (np.empty((1, m)), np.empty((N_STAGES + 1, m)), np.empty(m), np.empty(m))
+
+
 @njit(cache=True, fastmath=_FM)
 def _initial_step(y, f, t, period, model):
     """A safe first step: a small fraction of the period (the controller adapts it)."""
@@ -44,10 +50,7 @@ def simulate_one(x0, t0, period, n_cycles, samples_per_cycle, model, rtol, atol,
     times = np.empty(n_samples + 1)
     states = np.empty((n_samples + 1, m))
     y = x0.copy()
-    f = np.empty((1, m))
-    K = np.empty((N_STAGES + 1, m))
-    ynew = np.empty(m)
-    ytmp = np.empty(m)
+    f, K, ynew, ytmp = _workspace(m)
     flag = _packed_rhs(t0, y, f, 0, model)
     times[0] = t0
     states[0] = y
@@ -81,10 +84,7 @@ def advance_batch(X0, t0, t1, model, rtol, atol, max_steps):
     t_stop = np.full(n_traj, t1)
     for i in prange(n_traj):
         y = X1[i]
-        f = np.empty((1, m))
-        K = np.empty((N_STAGES + 1, m))
-        ynew = np.empty(m)
-        ytmp = np.empty(m)
+        f, K, ynew, ytmp = _workspace(m)
         flag = _packed_rhs(t0, y, f, 0, model)
         if flag != OK:
             status[i] = flag
@@ -130,10 +130,7 @@ def basin_batch(X0, t0, period, n_cycles, model, rtol, atol, max_steps_per_cycle
     status = np.zeros(n_traj, dtype=np.int64)
     for i in prange(n_traj):
         y = final[i]
-        f = np.empty((1, m))
-        K = np.empty((N_STAGES + 1, m))
-        ynew = np.empty(m)
-        ytmp = np.empty(m)
+        f, K, ynew, ytmp = _workspace(m)
         hist = np.empty((max_period + 1, m))
         t = t0
         flag = _packed_rhs(t, y, f, 0, model)
