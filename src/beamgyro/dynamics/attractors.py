@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -210,15 +211,20 @@ def find_attractors(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: 
         return []
     key = _cache_key(st, seeds, max_cycles, max_period, use_shooting)
     if key in _ATTRACTOR_CACHE:
+        _ATTRACTOR_CACHE.move_to_end(key)
         atts = _ATTRACTOR_CACHE[key]
     else:
         atts = _find_attractors(st, seeds, max_cycles, max_period, use_shooting)
         _ATTRACTOR_CACHE[key] = atts
+        while len(_ATTRACTOR_CACHE) > _ATTRACTOR_CACHE_SIZE:
+            _ATTRACTOR_CACHE.popitem(last=False)
     atts = [a for a in atts if a.stable or include_unstable]
     return sorted(atts, key=lambda a: (not a.stable, a.drive_amplitude))
 
 
-_ATTRACTOR_CACHE: dict[str, list[PeriodicAttractor]] = {}
+_ATTRACTOR_CACHE_SIZE = 64
+_ATTRACTOR_CACHE: OrderedDict[str, list[PeriodicAttractor]] = OrderedDict()
+"""Attractor sets by (model, forcing, search options); bounded, least recently used first."""
 
 
 def _cache_key(st: _Setup, seeds: Any, max_cycles: int, max_period: int, use_shooting: bool
