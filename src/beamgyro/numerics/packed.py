@@ -2,10 +2,10 @@
 
 Every compiled kernel (shooting, time simulation and basins, noise; the closed-loop gyroscope
 to come) receives the reduced-order model as ONE flat ``float64`` vector ``p`` laid out by
-:data:`SCALARS` and :data:`ARRAYS` below (a flat vector, not a tuple of arrays: numba passes it
-about ten times faster). :func:`pack` is the only place that builds it, :func:`unpack` reads it
-back; the compiled accessors use the ``P_*`` indices and the ``o_*`` offsets generated from the
-same two tables (the tests check the correspondence).
+:data:`SCALARS`, :data:`ARRAYS` and :data:`TRAILER` below (a flat vector, not a tuple of
+arrays: numba passes it about ten times faster). :func:`pack` is the only place that builds it,
+:func:`unpack` reads it back; the compiled accessors use the ``P_*`` indices and the ``o_*``
+offsets that follow from the same tables (the tests check the correspondence).
 
 The equations (thesis eqs. 5.3-5.6, re-derived in :mod:`beamgyro.rom.derive`; Python reference
 :meth:`beamgyro.rom.model.ReducedOrderModel.rhs`) are
@@ -22,8 +22,9 @@ k₂ = 1 the exact model, 0 the thesis' chapter-5 reading without the V_AC² ter
 v_c = χ·p are the body-centre deflections (gap fractions); w_c or v_c ≥ 1 is contact.
 
 Two time variables are offered: :func:`rhs` in nondimensional time t̂ (simulation, basins) and
-:func:`phase_rhs` in the forcing phase τ = Ω̂_e t̂ ∈ [0, 2π] (shooting: fixed period), the latter
-optionally with the variational equations Φ' = (∂g/∂x) Φ and one parameter sensitivity.
+:func:`phase_derivative` in the forcing phase τ = Ω̂_e t̂ ∈ [0, 2π] (shooting: fixed period),
+optionally with the variational equations Φ' = (∂g/∂x) Φ and one parameter sensitivity
+(:func:`phase_rhs` / :func:`phase_variational` are its two forms as plain functions).
 """
 
 from __future__ import annotations
@@ -69,7 +70,8 @@ M⁻¹[γ; 0], M⁻¹[0; χ]."""
 TRAILER = ("contact_threshold", "sensitivity")
 """Entries after the blocks (index −2, −1): the gap fraction at which the fixed-step driver
 reports contact, and the parameter of the variational sensitivity (0 = Ω̂_e, 1 = V_AC). They
-trail so that the time form's blocks keep the offsets its compiled code was tuned with."""
+are read only by the phase form; trailing, they leave the header and the time form's blocks
+where they were before they existed."""
 
 P_N, P_ND, P_BW, P_BV, P_VDC, P_VAC, P_VV, P_OM, P_K2 = range(9)
 P_HEAD = len(SCALARS)
