@@ -146,17 +146,23 @@ def _values(fn, rng):
     return out
 
 
-def test_slow_flow_cache_equals_fresh_derivation(cache_dir, monkeypatch):
-    rom = ReducedOrderModel.from_device(Device.thesis())
-    built: list = []
+@pytest.fixture
+def built(monkeypatch):
+    """Record every slow-flow derivation (``_lambdified`` call) of the test; empty caches."""
+    calls: list = []
     real = sfm._lambdified
 
     def counting(form):
-        built.append(form)
+        calls.append(form)
         return real(form)
 
     monkeypatch.setattr(sfm, "_lambdified", counting)
     sfm._compiled.cache_clear()
+    return calls
+
+
+def test_slow_flow_cache_equals_fresh_derivation(cache_dir, built):
+    rom = ReducedOrderModel.from_device(Device.thesis())
     try:
         fresh = sfm._compiled("taylor")
         assert built == ["taylor"]
@@ -186,16 +192,7 @@ def test_slow_flow_cache_equals_fresh_derivation(cache_dir, monkeypatch):
                                rtol=1e-12, atol=0)
 
 
-def test_altered_slow_flow_cache_is_rebuilt(cache_dir, monkeypatch):
-    built: list = []
-    real = sfm._lambdified
-
-    def counting(form):
-        built.append(form)
-        return real(form)
-
-    monkeypatch.setattr(sfm, "_lambdified", counting)
-    sfm._compiled.cache_clear()
+def test_altered_slow_flow_cache_is_rebuilt(cache_dir, built):
     try:
         fresh = sfm._compiled("taylor")
         path = codecache.entry_path("slow_flow_taylor", sfm._cache_key("taylor"))

@@ -14,10 +14,11 @@ drivers:
   fixed step keeps the period map smooth in the state and the parameters, which Newton and the
   continuation's fold location need.
 
-The derivative is selected by ``kind`` (:data:`TIME`, :data:`PHASE`, :data:`PHASE_VARIATIONAL`):
-:func:`~beamgyro.numerics.packed.rhs` (state, t̂), :func:`~beamgyro.numerics.packed.phase_rhs`
-(state, τ) or :func:`~beamgyro.numerics.packed.phase_variational` (state + monodromy +
-parameter sensitivity, τ).
+Two step functions share the stage and solution helpers: :func:`rk_step_time` with
+:func:`~beamgyro.numerics.packed.rhs` (state, t̂) and :func:`rk_step_phase` with
+:func:`~beamgyro.numerics.packed.phase_derivative` (state, or state + monodromy + parameter
+sensitivity, τ). Each step has its one right-hand side, so numba optimises it for that one (a
+run-time dispatch over all three made the phase step four times slower).
 
 Contact is an outcome (status codes of :mod:`beamgyro.numerics.status`): an adaptive step whose
 stages reach the electrode is retried with a quarter of the step; the trajectory stops with
@@ -37,8 +38,8 @@ from .packed import P_THR, centre, phase_derivative, rhs
 from .status import DRIVE_CONTACT, MAX_STEPS, NONFINITE, OK, SENSE_CONTACT, UNDERFLOW
 from .tableau import E3, E5, N_STAGES, A, B, C
 
-__all__ = ["CONTACT_EPS", "PHASE", "PHASE_VARIATIONAL", "TIME", "advance", "deriv", "error_norm",
-           "integrate_fixed", "rk_step", "rk_step_time"]
+__all__ = ["CONTACT_EPS", "advance", "error_norm", "integrate_fixed", "rk_step_phase",
+           "rk_step_time"]
 
 _FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
 SAFETY = 0.9
@@ -47,20 +48,6 @@ MAX_FACTOR = 10.0
 ERROR_EXPONENT = -1.0 / 8.0
 CONTACT_EPS = 1e-6
 H_MIN = 1e-11
-
-
-TIME, PHASE, PHASE_VARIATIONAL = 0, 1, 2
-"""Derivative selectors: packed.rhs (t̂), packed.phase_rhs (τ), packed.phase_variational (τ)."""
-
-
-@njit(cache=True, fastmath=_FM)
-def deriv(kind, t, y, K, row, p):
-    """The phase-form derivative selected by ``kind`` (PHASE or PHASE_VARIATIONAL) into K[row].
-
-    The time form (TIME) has its own step, :func:`rk_step_time`: keeping it out of this
-    dispatch lets numba optimise each step for its one right-hand side.
-    """
-    return phase_derivative(t, y, K, row, p, kind == PHASE_VARIATIONAL)
 
 
 @njit(cache=True, fastmath=_FM, inline="always")
@@ -84,33 +71,28 @@ def _solution(y, h, K, ynew):
 
 
 @njit(cache=True, fastmath=_FM)
-def rk_step(kind, t, y, h, K, ynew, ytmp, p):
-    """One DOP853 step of size h of y' = f(t, y) from (t, y) with K[0] = f(t, y).
+def rk_step_phase(variational, t, y, h, K, ynew, ytmp, p):
+    """One DOP853 step of size h of the phase form y' = g(τ, y) from (t, y), K[0] = g(t, y).
 
-    ``kind`` selects the phase-form derivative (:func:`deriv`; the time form has
-    :func:`rk_step_time`). Fills K[1..12] with the stages,
-    ``ynew`` with the 8th-order solution and K[12] with f(t + h, ynew) (first-same-as-last).
+    ``variational``: y is the augmented state (x, Φ, S) of
+    :func:`~beamgyro.numerics.packed.phase_derivative`. Fills K[1..12] with the stages,
+    ``ynew`` with the 8th-order solution and K[12] with g(t + h, ynew) (first-same-as-last).
     Returns OK or the status of a failed stage.
     """
     for s in range(1, N_STAGES):
         _stage_state(s, y, h, K, ytmp)
-        flag = deriv(kind, t + C[s] * h, ytmp, K, s, p)
+        flag = phase_derivative(t + C[s] * h, ytmp, K, s, p, variational)
         if flag != OK:
             return flag
     _solution(y, h, K, ynew)
-    return deriv(kind, t + h, ynew, K, N_STAGES, p)
+    return phase_derivative(t + h, ynew, K, N_STAGES, p, variational)
 
 
 @njit(cache=True, fastmath=_FM)
 def rk_step_time(t, y, h, K, ynew, ytmp, p):
-    """:func:`rk_step` for the time form y' = rhs(t̂, y) (the same stages and solution)."""
-    m = y.shape[0]
+    """:func:`rk_step_phase` for the time form y' = rhs(t̂, y) (the same stages and solution)."""
     for s in range(1, N_STAGES):
-        for i in range(m):
-            acc = 0.0
-            for j in range(s):
-                acc += A[s, j] * K[j, i]
-            ytmp[i] = y[i] + h * acc
+        _stage_state(s, y, h, K, ytmp)
         flag = rhs(t + C[s] * h, ytmp, K, s, p)
         if flag != OK:
             return flag
@@ -193,12 +175,12 @@ def advance(y, f, t, t_end, h_abs, rtol, atol, max_steps, p, K, ynew, ytmp):
 
 
 @njit(cache=True, fastmath=_FM)
-def _fixed(kind, size, x0, p, n_steps, store):
+def _fixed(variational, size, x0, p, n_steps, store):
     nn = x0.shape[0]
     y = np.zeros(size)
     for i in range(nn):
         y[i] = x0[i]
-    if size > nn:  # Φ(0) = I, S(0) = 0
+    if variational:  # Φ(0) = I, S(0) = 0
         for i in range(nn):
             y[nn + i * nn + i] = 1.0
     h = 2.0 * math.pi / n_steps
@@ -217,7 +199,7 @@ def _fixed(kind, size, x0, p, n_steps, store):
     ext[2] = -np.inf
     ext[3] = np.inf
     threshold = p[p.shape[0] + P_THR]
-    flag = deriv(kind, 0.0, y, K, 0, p)
+    flag = phase_derivative(0.0, y, K, 0, p, variational)
     if flag != OK:
         return y, flag, traj, dtraj, ext
     for step in range(n_steps + 1):
@@ -238,7 +220,7 @@ def _fixed(kind, size, x0, p, n_steps, store):
                 dtraj[step, i] = K[0, i]
         if step == n_steps:
             break
-        flag = rk_step(kind, step * h, y, h, K, ynew, ytmp, p)
+        flag = rk_step_phase(variational, step * h, y, h, K, ynew, ytmp, p)
         if flag != OK:
             return y, flag, traj, dtraj, ext
         for m in range(size):
@@ -272,5 +254,5 @@ def integrate_fixed(x0, p, variational, n_steps, store):
     """
     nn = x0.shape[0]
     if variational:
-        return _fixed(PHASE_VARIATIONAL, nn + nn * nn + nn, x0, p, n_steps, store)
-    return _fixed(PHASE, nn, x0, p, n_steps, store)
+        return _fixed(True, nn + nn * nn + nn, x0, p, n_steps, store)
+    return _fixed(False, nn, x0, p, n_steps, store)
