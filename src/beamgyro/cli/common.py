@@ -11,7 +11,9 @@ from __future__ import annotations
 import functools
 import json
 import os
+import re
 import sys
+import warnings
 from collections.abc import Callable
 from enum import StrEnum
 from pathlib import Path
@@ -21,6 +23,13 @@ import typer
 from rich.console import Console
 from rich.table import Table
 from typer.core import TyperGroup
+
+try:  # typer >= 0.24 vendors click; its exceptions are these
+    from typer import _click as click
+    from typer._click import exceptions as click_exceptions
+except ImportError:  # pragma: no cover - older typer on the real click
+    import click
+    from click import exceptions as click_exceptions
 
 from ..device import Device, DeviceError
 from ..operating import OperatingPoint, rom_at
@@ -82,6 +91,37 @@ class _Group(TyperGroup):
     def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
         return super().parse_args(ctx, _rename_deprecated(list(args)))
 
+    def main(self, args: Any = None, prog_name: str | None = None,
+             complete_var: str | None = None, standalone_mode: bool = True,
+             **extra: Any) -> Any:
+        """Run the app; in standalone mode every way out is one of :data:`EXIT_CODES`.
+
+        Usage errors (unknown option, missing or malformed value) print the one line
+        ``error: <option> = <value>: <rule>`` instead of click's boxed block; an exception no
+        handler expected prints ``internal error: ...`` (exit 70) instead of a traceback
+        (``BEAMGYRO_DEBUG=1`` shows it).
+        """
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        argv = list(sys.argv[1:] if args is None else args)
+        try:
+            code = super().main(argv, prog_name, complete_var, standalone_mode=False, **extra)
+        except click_exceptions.NoArgsIsHelpError as exc:  # the help was printed already
+            code = exc.exit_code
+        except click.ClickException as exc:
+            _print_line(f"error: {usage_error_line(exc, argv)}")
+            code = exc.exit_code
+        except typer.Abort:  # end of input at a prompt
+            _print_line("interrupted")
+            code = EXIT_INTERRUPTED
+        except Exception as exc:  # noqa: BLE001 - the last resort: no traceback for users
+            if os.environ.get("BEAMGYRO_DEBUG", "") not in ("", "0"):
+                raise
+            _print_line(f"internal error: {type(exc).__name__}: {exc} (this is a bug in "
+                        "beamgyro; please report it; BEAMGYRO_DEBUG=1 shows the traceback)")
+            code = EXIT_INTERNAL
+        sys.exit(code if isinstance(code, int) else 0)
+
 
 app = typer.Typer(
     cls=_Group,
@@ -94,6 +134,78 @@ app.add_typer(device_app, name="device", rich_help_panel="Device & statics")
 
 console = Console()
 err_console = Console(stderr=True)
+
+#: exit statuses of every command (docs/robustness.md)
+EXIT_OK = 0  #: a valid result
+EXIT_NO_RESULT = 1  #: the analysis ran; its result says why it is not valid (``success`` false)
+EXIT_BAD_INPUT = 2  #: rejected input: one line ``error: <field> = <value>: <rule>``
+EXIT_INTERNAL = 70  #: a bug (EX_SOFTWARE): one line ``internal error: ...``
+EXIT_INTERRUPTED = 130  #: SIGINT: finished work kept, one line ``interrupted: ...``
+EXIT_CODES = (EXIT_OK, EXIT_NO_RESULT, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED)
+
+#: longest message printed (a value is never echoed in full)
+MAX_MESSAGE = 400
+
+
+def one_line(message: str, limit: int = MAX_MESSAGE) -> str:
+    """``message`` on one line (whitespace runs collapsed), cut to ``limit`` characters."""
+    text = " ".join(str(message).split())
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def _print_line(message: str) -> None:
+    err_console.print(one_line(message), markup=False, highlight=False, soft_wrap=True)
+
+
+def _option_value(argv: list[str], names: list[str]) -> str | None:
+    """The value given on the command line to the option spelled one of ``names``."""
+    for i, a in enumerate(argv):
+        name, eq, value = a.partition("=")
+        if name in names:
+            if eq:
+                return value
+            return argv[i + 1] if i + 1 < len(argv) else None
+    return None
+
+
+_RULES = (  # click / typer phrasing -> ours
+    (re.compile(r"^'.*' is not one of (.*?)\.?$"), r"must be one of \1"),
+    (re.compile(r"^Input should be a valid integer.*$"), "must be an integer"),
+    (re.compile(r"^Input should be a valid (number|float).*$"), "must be a number"),
+    (re.compile(r"^'.*' is not a valid (integer|float|number).*$"), r"must be a \1"),
+)
+
+
+def _plain_rule(rule: str) -> str:
+    for pattern, repl in _RULES:
+        if pattern.match(rule):
+            return pattern.sub(repl, rule)
+    return rule
+
+
+def usage_error_line(exc: click.ClickException, argv: list[str]) -> str:
+    """A click usage error as ``<option> = <value>: <rule>`` (or ``<option>: <rule>``)."""
+    msg = one_line(exc.format_message()).removeprefix("Value error, ")
+    param = getattr(exc, "param", None)
+    if isinstance(exc, click_exceptions.NoSuchOption):
+        opt = exc.option_name
+        extra = (f" (possible options: {', '.join(exc.possibilities)})"
+                 if exc.possibilities else "")
+        where = f"'{exc.ctx.command_path}'" if exc.ctx is not None else "this command"
+        return f"{opt}: no such option for {where}{extra}"
+    if isinstance(exc, click_exceptions.MissingParameter) and param is not None:
+        name = (param.opts or [param.name])[0] if hasattr(param, "opts") else param.name
+        return f"{name}: a value is required"
+    if isinstance(exc, click_exceptions.BadParameter) and param is not None:
+        names = list(getattr(param, "opts", []) or [param.name])
+        value = _option_value(argv, names)
+        rule = msg
+        prefix = f"Invalid value for {exc.param_hint or ''}".rstrip()
+        for hint in (f"Invalid value for '{names[0]}': ", f"{prefix}: "):
+            rule = rule.removeprefix(hint)
+        rule = _plain_rule(rule.removeprefix("Value error, "))
+        return f"{names[0]} = {value!r}: {rule}" if value is not None else f"{names[0]}: {rule}"
+    return msg
 
 
 def use_agg_backend() -> None:
@@ -128,6 +240,9 @@ def _root(
         help="Print the version and exit.")] = False,
 ) -> None:
     use_agg_backend()
+    # floating-point warnings of intermediate steps are not for users: a result that is not
+    # valid says so in its ``success`` / ``message`` and in the exit status
+    warnings.filterwarnings("ignore", category=RuntimeWarning)
 
 
 class AxisChoice(StrEnum):
@@ -150,8 +265,8 @@ PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Write a PNG figure
 
 def fail(message: str) -> None:
     """Print ``error: message`` (one line on stderr) and exit with status 2."""
-    err_console.print(f"error: {message}", markup=False, highlight=False, soft_wrap=True)
-    raise typer.Exit(code=2)
+    _print_line(f"error: {message}")
+    raise typer.Exit(code=EXIT_BAD_INPUT)
 
 
 def save_problem(path: Path) -> str | None:
@@ -234,15 +349,26 @@ def emit_json(data: dict) -> None:
 
 
 def friendly_errors(func: Callable) -> Callable:
-    """Turn DeviceError (bad input) into one line on stderr and exit status 2."""
+    """A command's ways out, each one line on stderr: DeviceError (bad input) -> ``error: ...``
+    and exit 2; KeyboardInterrupt (SIGINT) -> ``interrupted: <note>`` and exit 130, where the
+    note is the exception's ``note`` attribute (what was kept, how to resume); MemoryError ->
+    exit 2 asking for smaller sizes."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return func(*args, **kwargs)
         except DeviceError as exc:
-            err_console.print(f"error: {exc}", markup=False, highlight=False, soft_wrap=True)
-            raise typer.Exit(code=2) from None
+            _print_line(f"error: {exc}")
+            raise typer.Exit(code=EXIT_BAD_INPUT) from None
+        except KeyboardInterrupt as exc:
+            note = getattr(exc, "note", "") or "stopped before the result was complete"
+            _print_line(f"interrupted: {note}")
+            raise typer.Exit(code=EXIT_INTERRUPTED) from None
+        except MemoryError:
+            _print_line("error: not enough memory for this run; reduce its sizes (grid, "
+                        "cycles, points, duration)")
+            raise typer.Exit(code=EXIT_BAD_INPUT) from None
 
     return wrapper
 
