@@ -191,7 +191,7 @@ def usage_error_line(exc: click.ClickException, argv: list[str]) -> str:
         opt = exc.option_name
         extra = (f" (possible options: {', '.join(exc.possibilities)})"
                  if exc.possibilities else "")
-        where = f"'{exc.ctx.command_path}'" if exc.ctx is not None else "this command"
+        where = f"'{exc.ctx.info_name}'" if exc.ctx is not None else "this command"
         return f"{opt}: no such option for {where}{extra}"
     if isinstance(exc, click_exceptions.MissingParameter) and param is not None:
         name = (param.opts or [param.name])[0] if hasattr(param, "opts") else param.name
