@@ -20,7 +20,8 @@ selects a new file. A file is used only if it parses, its key and checksum match
 compiles and reproduces its probe; anything else (truncated, edited, foreign) is rebuilt and
 overwritten. The entry is written only if the generated source reproduces the lambdified
 function's probe, so a loaded function computes bit-for-bit what the fresh derivation does at
-the probe point. Writes are atomic (temporary file + rename); a read-only cache directory just
+the probe point. Writes are atomic (:func:`beamgyro.fileio.atomic_write`: a unique temporary
+file + rename, so concurrent writers of one entry never mix); a read-only cache directory just
 means no caching. ``BEAMGYRO_NO_CACHE=1`` disables reading and writing, ``BEAMGYRO_CACHE_DIR``
 moves the directory (default ``$XDG_CACHE_HOME/beamgyro`` or ``~/.cache/beamgyro``).
 """
@@ -36,6 +37,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from .fileio import atomic_write
 
 __all__ = [
     "FORMAT",
@@ -196,9 +199,7 @@ def store(name: str, key: str, functions: Mapping[str, Callable[..., Any]],
     path = entry_path(name, key)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(doc))
-        os.replace(tmp, path)
+        atomic_write(path, json.dumps(doc))
     except OSError:
         return False  # read-only home: no cache, still correct
     return True

@@ -452,10 +452,11 @@ class Device(BaseModel):
         return "\n".join(lines)
 
     def save_toml(self, path: str | Path) -> Path:
-        """Write :meth:`to_toml` to ``path``; returns the path."""
-        path = Path(path)
-        path.write_text(self.to_toml())
-        return path
+        """Write :meth:`to_toml` to ``path`` atomically (:func:`beamgyro.fileio.atomic_write`:
+        a reader sees the old or the new file, never part of one); returns the path."""
+        from .fileio import atomic_write
+
+        return atomic_write(path, self.to_toml())
 
     # -- reference devices -------------------------------------------------------------------
     @classmethod

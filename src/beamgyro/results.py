@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 import os
-import uuid
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -151,8 +150,9 @@ def as_dataset(obj: Any):  # -> xarray.Dataset
 def write_netcdf(obj: Any, path: str | os.PathLike) -> Path:
     """Write a result (``to_xarray()``) or dataset to ``path`` as netCDF-4 (netCDF4 library).
 
-    The file is written next to its destination under a temporary name and renamed at the end,
-    so an existing file is replaced atomically and a failed write leaves nothing behind.
+    The file is written next to its destination under a unique temporary name and renamed at
+    the end (:func:`beamgyro.fileio.atomic_path`), so an existing file is replaced atomically
+    and a failed write leaves nothing behind.
     Raises OSError (missing folder, no permission, ...) or ValueError (unencodable content).
     """
     ds = as_dataset(obj)
@@ -162,11 +162,8 @@ def write_netcdf(obj: Any, path: str | os.PathLike) -> Path:
         raise FileNotFoundError(f"folder {str(folder)!r} does not exist")
     if path.is_dir():
         raise IsADirectoryError("is a directory")
-    tmp = folder / f".{path.name}.{uuid.uuid4().hex[:12]}.tmp"
-    try:
+    from .fileio import atomic_path
+
+    with atomic_path(path, suffix=".tmp") as tmp:
         ds.to_netcdf(tmp, mode="w", format="NETCDF4", engine="netcdf4")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return path

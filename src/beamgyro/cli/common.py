@@ -17,7 +17,7 @@ import warnings
 from collections.abc import Callable
 from enum import StrEnum
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import typer
 from rich.console import Console
@@ -32,8 +32,9 @@ except ImportError:  # pragma: no cover - older typer on the real click
     from click import exceptions as click_exceptions
 
 from ..device import Device, DeviceError
+from ..fileio import IMAGE_SUFFIXES, atomic_path, output_errors, writable_problem
 from ..operating import OperatingPoint, rom_at
-from ..results import jsonable
+from ..results import NETCDF_SUFFIXES, jsonable
 
 if TYPE_CHECKING:
     from ..rom.model import ReducedOrderModel
@@ -260,7 +261,6 @@ DeviceOpt = Annotated[
     typer.Option("--device", "-d", help="Device TOML file (default: the thesis device)."),
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print machine-readable JSON.")]
-PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Write a PNG figure here.")]
 
 
 def fail(message: str) -> None:
@@ -271,29 +271,40 @@ def fail(message: str) -> None:
 
 def save_problem(path: Path) -> str | None:
     """Why ``path`` cannot take a netCDF file (checked before computing), or None."""
-    from ..results import NETCDF_SUFFIXES
-
-    if path.suffix.lower() not in NETCDF_SUFFIXES:
-        return f"must end in {' or '.join(NETCDF_SUFFIXES)} (netCDF)"
-    if path.is_dir():
-        return "is a directory"
-    folder = path.parent
-    if not folder.is_dir():
-        return f"folder {str(folder)!r} does not exist"
-    if not os.access(folder, os.W_OK | os.X_OK):
-        return f"folder {str(folder)!r} is not writable"
-    return None
+    return writable_problem(path, "file", NETCDF_SUFFIXES)
 
 
-def _check_save(path: Path | None) -> Path | None:
-    if path is not None and (reason := save_problem(path)) is not None:
-        fail(f"save = {path}: {reason}")
-    return path
+def path_callback(field: str, kind: Literal["file", "dir"] = "file",
+                  suffixes: tuple[str, ...] = ()) -> Callable[[Path | None], Path | None]:
+    """A typer option callback checking an output path while the command line is read
+    (:func:`beamgyro.fileio.writable_problem`): a bad path is the one line
+    ``error: <field> = <path>: <reason>`` (exit 2) before anything is computed or printed."""
 
+    def check(path: Path | None) -> Path | None:
+        if path is not None and (reason := writable_problem(path, kind, suffixes)) is not None:
+            fail(f"{field} = {path}: {reason}")
+        return path
+
+    return check
+
+
+def check_output(field: str, path: Path | None, kind: Literal["file", "dir"] = "file",
+                 suffixes: tuple[str, ...] = ()) -> Path | None:
+    """:func:`path_callback` for a path that is not an option (an argument, a default)."""
+    return path_callback(field, kind, suffixes)(path)
+
+
+_check_save = path_callback("save", suffixes=NETCDF_SUFFIXES)
 
 SaveOpt = Annotated[Path | None, typer.Option(
     "--save", metavar="PATH.nc", callback=_check_save,
     help="Also write the result as a labelled netCDF file (xarray dataset with units).")]
+PlotOpt = Annotated[Path | None, typer.Option(
+    "--plot", metavar="PATH.png", callback=path_callback("plot", suffixes=IMAGE_SUFFIXES),
+    help="Write a PNG figure here (or .pdf, .svg, ... by the file name).")]
+OutDirOpt = Annotated[Path, typer.Option(
+    "--out", callback=path_callback("out", kind="dir"),
+    help="Output directory (created when missing).")]
 
 
 def save_dataset(result: Any, path: Path | None, quiet: bool = False) -> None:
@@ -378,8 +389,11 @@ def save_figure(fig: Any, path: Path, quiet: bool = False) -> None:
     use_agg_backend()
     import matplotlib.pyplot as plt
 
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    try:
+        with output_errors("plot", path), atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=120, format=path.suffix.lstrip(".").lower() or "png")
+    finally:
+        plt.close(fig)
     if not quiet:
         console.print(f"wrote {path}")
 

@@ -29,6 +29,7 @@ from .common import (
     friendly_errors,
     load_rom,
     operating_point,
+    path_callback,
     print_table,
     save_dataset,
     save_figure,
@@ -110,6 +111,10 @@ def simulate_cmd(
                    samples_per_cycle=samples, method=method, classify=classify,  # type: ignore
                    ac_squared=ac_squared)
     save_dataset(res, save, quiet=as_json)
+    if plot is not None:
+        from ..plots.dynamics import time_history
+
+        save_figure(time_history(res), plot, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
     else:
@@ -119,10 +124,6 @@ def simulate_cmd(
                               "final_drive_amplitude", "final_sense_amplitude",
                               "classification", "vac_v", "sigma_hz", "initial", "method",
                               "message")} | {"seconds": round(res.seconds, 3)})
-    if plot is not None:
-        from ..plots.dynamics import time_history
-
-        save_figure(time_history(res), plot, quiet=as_json)
     if not res.success:
         raise typer.Exit(code=1)
 
@@ -146,8 +147,10 @@ def basin_cmd(
         "--sense", help="'vc,vcdot' of every grid point (default: static v_c at rest).")] =
     None,
     checkpoint: Annotated[Path | None, typer.Option(
-        "--checkpoint", help="npz file keeping finished rows; an interrupted run with the "
-        "same settings resumes from it.")] = None,
+        "--checkpoint", callback=path_callback("checkpoint"),
+        help="npz file keeping finished rows; an interrupted run with the same settings "
+        "resumes from it (written atomically: runs sharing one file each give their own "
+        "correct result; the file keeps the last run's rows).")] = None,
     ac_squared: AcSquaredOpt = True,
     drive_dc: DriveDcOpt = None,
     sense_dc: SenseDcOpt = None,
@@ -188,6 +191,10 @@ def basin_cmd(
                         wc_range=wr, wcdot_range=vr, sense_initial=si, checkpoint=checkpoint,
                         progress=prog, ac_squared=ac_squared)  # type: ignore[arg-type]
     save_dataset(res, save, quiet=as_json)
+    if plot is not None:
+        from ..plots.dynamics import basin_of_attraction
+
+        save_figure(basin_of_attraction(res), plot, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
     else:
@@ -198,10 +205,6 @@ def basin_cmd(
             "attractors (drive amplitude)": [a.drive_amplitude for a in res.attractors],
             "capture radius": res.capture_radius, "rows done": f"{res.rows_done}/{grid}",
             "message": res.message, "seconds": round(res.seconds, 2)})
-    if plot is not None:
-        from ..plots.dynamics import basin_of_attraction
-
-        save_figure(basin_of_attraction(res), plot, quiet=as_json)
     if not res.success:
         raise typer.Exit(code=130)
 
@@ -234,6 +237,10 @@ def separatrix_cmd(
     rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
     res = separatrix(rom, axis.value, damped=damped, points=points)
     save_dataset(res, save, quiet=as_json)
+    if plot is not None:
+        from ..plots.dynamics import phase_portrait
+
+        save_figure(phase_portrait(res), plot, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
     else:
@@ -243,10 +250,6 @@ def separatrix_cmd(
             "max velocity (nondimensional)": res.max_velocity,
             "energy at saddle": res.energy_saddle, "enclosed area": res.area,
             "message": res.message})
-    if plot is not None:
-        from ..plots.dynamics import phase_portrait
-
-        save_figure(phase_portrait(res), plot, quiet=as_json)
 
 
 @app.command("dynamic-pull-in")

@@ -96,14 +96,14 @@ def _print(res: Any) -> None:
 def _finish(res: Any, dev: Any, as_json: bool, plot: Path | None,
             save: Path | None = None) -> None:
     save_dataset(res, save, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
-        _print(res)
     if plot is not None:
         from .. import plots
 
         save_figure(plots.response_curves(res, device=dev), plot, quiet=as_json)
+    if as_json:
+        emit_json(res.to_dict())
+    else:
+        _print(res)
     if not res.success:
         raise typer.Exit(code=1)
 

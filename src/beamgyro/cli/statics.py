@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from ..device import Device, DeviceError
+from ..fileio import output_errors
 from .common import (
     AxisChoice,
     DeviceOpt,
@@ -15,6 +16,7 @@ from .common import (
     SaveOpt,
     StaticMethod,
     app,
+    check_output,
     console,
     device_app,
     emit_json,
@@ -28,14 +30,23 @@ from .common import (
 @device_app.command("init")
 @friendly_errors
 def device_init(
-    path: Annotated[Path, typer.Argument(help="Where to write the file.")] = Path("device.toml"),
+    path: Annotated[Path, typer.Argument(
+        metavar="PATH.toml", help="Where to write the file.")] = Path("device.toml"),
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
+    as_json: JsonOpt = False,
 ) -> None:
-    """Write the reference (thesis) device file for editing."""
+    """Write the reference (thesis) device file for editing (no --device: it is the start of
+    one). JSON: {"path", "name", "written"}."""
+    check_output("path", path, suffixes=(".toml",))
     if path.exists() and not force:
         raise DeviceError(f"path = {str(path)!r}: file exists (use --force to overwrite)")
-    Device.thesis().model_copy(update={"name": path.stem}).save_toml(path)
-    console.print(f"wrote {path}")
+    dev = Device.thesis().model_copy(update={"name": path.stem})
+    with output_errors("path", path):
+        dev.save_toml(path)
+    if as_json:
+        emit_json({"path": str(path), "name": dev.name, "written": True})
+    else:
+        console.print(f"wrote {path}", markup=False, highlight=False)
 
 
 @app.command()

@@ -6,8 +6,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import time
+import zipfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -205,16 +205,67 @@ def _meta_key(st: _Setup, wc: np.ndarray, wv: np.ndarray, sense: tuple[float, fl
     return hashlib.sha256(payload.encode()).hexdigest()
 
 
+#: arrays of a checkpoint besides the attractors (``key``, ``radius``, ``att_*``)
+_CHECKPOINT_ARRAYS = ("labels", "converged", "pull_in_cycle", "cycles_done", "rows")
+_CHECKPOINT_KEYS = ("key", "radius", "att_state", "att_period", "att_mult") + _CHECKPOINT_ARRAYS
+
+
 def _save_checkpoint(path: Path, key: str, arrays: dict[str, np.ndarray],
                      atts: list[PeriodicAttractor], radius: float) -> None:
-    tmp = path.with_name(path.name + ".tmp.npz")
+    """Write the checkpoint atomically under a unique temporary name
+    (:func:`beamgyro.fileio.atomic_path`): the file is always a complete checkpoint, also when
+    two runs share it (the last writer wins; each run keeps its own rows in memory, so both
+    results are correct). A failed write is ``DeviceError("checkpoint = ...: reason")``."""
+    from ..fileio import atomic_path, output_errors
+
     att = {
         "att_state": np.array([a.state for a in atts]).reshape(len(atts), -1),
         "att_period": np.array([a.period_multiple for a in atts], dtype=int),
         "att_mult": np.array([a.multipliers for a in atts]).reshape(len(atts), -1),
     }
-    np.savez(tmp, key=np.array(key), radius=np.array(radius), **arrays, **att)
-    os.replace(tmp, path)
+    with output_errors("checkpoint", path), atomic_path(path, suffix=".npz") as tmp:
+        np.savez(tmp, key=np.array(key), radius=np.array(radius), **arrays, **att)
+
+
+def _damaged(path: Path, reason: str) -> DeviceError:
+    return DeviceError(f"checkpoint = {str(path)!r}: damaged or not a beamgyro checkpoint "
+                       f"({reason}); delete it or choose another path")
+
+
+def _load_checkpoint(path: Path, key: str, shape: tuple[int, int]) -> dict[str, np.ndarray]:
+    """The arrays of the checkpoint at ``path`` written for settings ``key``.
+
+    Raises DeviceError when the file is not a complete beamgyro checkpoint (truncated, empty,
+    another npz, any other file, a directory; it is never overwritten) or was written for
+    other settings.
+    """
+    if path.is_dir():
+        raise _damaged(path, "a directory")
+    try:
+        ck = np.load(path, allow_pickle=False)
+        if not isinstance(ck, np.lib.npyio.NpzFile):  # a single .npy array
+            raise _damaged(path, "not an npz archive")
+        with ck:
+            missing = [k for k in _CHECKPOINT_KEYS if k not in ck.files]
+            if missing:
+                raise _damaged(path, f"no {', '.join(missing[:3])}")
+            data = {k: ck[k] for k in _CHECKPOINT_KEYS}
+    except DeviceError:
+        raise
+    except EOFError:
+        raise _damaged(path, "empty file") from None
+    except (zipfile.BadZipFile, ValueError):
+        raise _damaged(path, "truncated or not an npz archive") from None
+    except (OSError, KeyError, TypeError, AttributeError) as exc:
+        raise _damaged(path, f"{type(exc).__name__}: {exc}") from None
+    if str(data["key"]) != key:
+        raise DeviceError(f"checkpoint = {str(path)!r}: was written for other settings "
+                          "(model, σ, V_AC, grid, cycles or tolerances); use another file")
+    ny, nx = shape
+    if (any(data[k].shape != (ny, nx) for k in _CHECKPOINT_ARRAYS[:-1])
+            or data["rows"].shape != (ny,)):
+        raise _damaged(path, "arrays of the wrong shape")
+    return data
 
 
 def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.0, *,
@@ -292,22 +343,14 @@ def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.
     radius = capture_radius
     resumed = 0
     if path is not None and path.exists():
-        try:
-            with np.load(path, allow_pickle=False) as ck:
-                same = str(ck["key"]) == key
-                if same:
-                    labels, conv, pic = ck["labels"], ck["converged"], ck["pull_in_cycle"]
-                    done_c, rows = ck["cycles_done"], ck["rows"]
-                    if atts is None:
-                        atts = [_make_attractor(st, s, int(p), m) for s, p, m in zip(
-                            ck["att_state"], ck["att_period"], ck["att_mult"], strict=True)]
-                    radius = float(ck["radius"]) if radius is None else radius
-                    resumed = int(rows.sum())
-        except (OSError, KeyError, ValueError) as exc:
-            raise DeviceError(f"checkpoint = {str(path)!r}: unreadable ({exc})") from None
-        if not same:
-            raise DeviceError(f"checkpoint = {str(path)!r}: was written for other settings "
-                              "(model, σ, V_AC, grid, cycles or tolerances); use another file")
+        ck = _load_checkpoint(path, key, (ny, nx))
+        labels, conv, pic = ck["labels"], ck["converged"], ck["pull_in_cycle"]
+        done_c, rows = ck["cycles_done"], ck["rows"]
+        if atts is None:
+            atts = [_make_attractor(st, s, int(p), m) for s, p, m in zip(
+                ck["att_state"], ck["att_period"], ck["att_mult"], strict=True)]
+        radius = float(ck["radius"]) if radius is None else radius
+        resumed = int(rows.sum())
     if atts is None or radius is None:
         found, r0 = _attractor_sets(st, atts)
         atts = found if atts is None else atts

@@ -18,12 +18,13 @@ import pkgutil
 import time
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from matplotlib.figure import Figure
 
 from ..device import Device
+from ..fileio import atomic_write, output_errors
 from .base import ReproductionRow, Section, Table
 from .reproduction import reproduction_rows, reproduction_section
 
@@ -31,6 +32,7 @@ __all__ = [
     "ROW_BUILDERS",
     "SECTION_BUILDERS",
     "ReportResult",
+    "SectionStatus",
     "ReproductionRow",
     "Section",
     "Table",
@@ -55,8 +57,17 @@ ROW_BUILDERS: list[Callable[[], list[ReproductionRow]]] = [
 
 
 @dataclass(frozen=True)
+class SectionStatus:
+    """One section of a report: its title, whether it was built, and why not."""
+
+    title: str
+    ok: bool = True
+    message: str = "ok"
+
+
+@dataclass(frozen=True)
 class ReportResult:
-    """Paths written by :func:`build_report` and the time it took."""
+    """Paths written by :func:`build_report`, the sections built and the time it took."""
 
     markdown: Path
     html: Path
@@ -64,6 +75,21 @@ class ReportResult:
     seconds: float
     success: bool = True
     message: str = "ok"
+    sections: list[SectionStatus] = field(default_factory=list)
+
+    @property
+    def failed_sections(self) -> list[str]:
+        """Titles of the sections that could not be built."""
+        return [s.title for s in self.sections if not s.ok]
+
+    def to_dict(self) -> dict:
+        """JSON summary: paths, figures, per-section status, time, success and message."""
+        return {"markdown": str(self.markdown), "html": str(self.html),
+                "figures": [str(f) for f in self.figures],
+                "sections": [{"title": s.title, "ok": s.ok, "message": s.message}
+                             for s in self.sections],
+                "failed_sections": self.failed_sections, "seconds": self.seconds,
+                "success": self.success, "message": self.message}
 
 
 def _png(fig: Figure) -> bytes:
@@ -182,10 +208,18 @@ def build_report(
     """Write ``report.md`` (+ PNG figures) and a self-contained ``report.html`` to ``out_dir``.
 
     Each section is written as soon as it is built, so an interrupted run keeps the finished
-    sections in ``report.md``.
+    sections in ``report.md``. Every file is written atomically
+    (:func:`beamgyro.fileio.atomic_write`); a failure to write is
+    ``DeviceError("out = <dir>: <reason>")``.
     """
+    with output_errors("out", out_dir):
+        return _build_report(device, Path(out_dir), builders, progress)
+
+
+def _build_report(device: Device, out: Path,
+                  builders: list[Callable[[Device], Section]] | None,
+                  progress: Callable[[str], None] | None) -> ReportResult:
     t0 = time.perf_counter()
-    out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     md_path, html_path = out / "report.md", out / "report.html"
     md = [f"# beamgyro design report: {device.name}", ""]
@@ -195,11 +229,12 @@ def build_report(
     renderer = _Renderer()
     message = "ok"
     failed: list[str] = []
+    statuses: list[SectionStatus] = []
 
     def flush(wait: bool) -> None:
         for path, job in list(pending.items()):
             if wait or job[0] is None or job[0].done():
-                path.write_bytes(renderer.result(job))
+                atomic_write(path, renderer.result(job))
                 del pending[path]
 
     try:
@@ -209,13 +244,15 @@ def build_report(
                 progress(name)
             try:
                 sec = build(device)
+                statuses.append(SectionStatus(sec.title))
             except KeyboardInterrupt:
                 raise
             except Exception as exc:  # noqa: BLE001 - one failing section must not lose the rest
                 failed.append(name)
+                why = f"{type(exc).__name__}: {exc}"
+                statuses.append(SectionStatus(name, False, why))
                 sec = Section(f"{name} (failed)", [
-                    f"This section could not be built for this device: "
-                    f"{type(exc).__name__}: {exc}"])
+                    f"This section could not be built for this device: {why}"])
             md += [f"## {sec.title}", ""]
             body.append(f"<h2>{html.escape(sec.title)}</h2>")
             for block in sec.blocks:
@@ -233,7 +270,7 @@ def build_report(
                     md += [f"![{fname}]({path.name})", ""]
                     body.append((fname, path))  # embedded once rendered
             flush(wait=False)
-            md_path.write_text("\n".join(md))
+            atomic_write(md_path, "\n".join(md))
     except KeyboardInterrupt:
         message = "interrupted: the finished sections were written"
     try:
@@ -242,7 +279,7 @@ def build_report(
         renderer.close()
     if failed and message == "ok":
         message = f"sections that could not be built: {', '.join(failed)}"
-    md_path.write_text("\n".join(md))
+    atomic_write(md_path, "\n".join(md))
     parts = []
     for item in body:
         if isinstance(item, tuple):
@@ -250,9 +287,10 @@ def build_report(
             b64 = base64.b64encode(path.read_bytes()).decode()
             item = f'<img alt="{fname}" src="data:image/png;base64,{b64}">'
         parts.append(item)
-    html_path.write_text(
+    atomic_write(
+        html_path,
         f"<!doctype html><html><head><meta charset='utf-8'><title>beamgyro report</title>"
         f"<style>{_CSS}</style></head><body>{''.join(parts)}</body></html>"
     )
     return ReportResult(md_path, html_path, figures, time.perf_counter() - t0,
-                        message == "ok", message)
+                        message == "ok", message, statuses)
