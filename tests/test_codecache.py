@@ -73,8 +73,8 @@ def _edit_source(doc):
     doc["functions"]["f"]["source"] = doc["functions"]["f"]["source"].replace("x/", "2*x/")
 
 
-@pytest.mark.parametrize("damage", ["garbage", "truncated", "source", "source+checksum",
-                                    "data", "key"])
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "zero-byte", "source",
+                                    "source+checksum", "data", "key"])
 def test_corrupt_or_altered_entry_is_rebuilt(cache_dir, damage):
     calls: list = []
     key = codecache.derivation_key([codecache.__file__], "test")
@@ -86,6 +86,8 @@ def test_corrupt_or_altered_entry_is_rebuilt(cache_dir, damage):
         path.write_text("this is not a cache entry")
     elif damage == "truncated":
         path.write_text(text[: len(text) // 2])
+    elif damage == "zero-byte":
+        path.write_bytes(b"")
     else:
         if damage.startswith("source"):
             _edit_source(doc)
@@ -103,6 +105,82 @@ def test_corrupt_or_altered_entry_is_rebuilt(cache_dir, damage):
     _check(funcs)
     assert data == {"names": ["a", "b"]}
     assert codecache.load("small", key) is not None, "the rebuilt entry is written back"
+
+
+def _store_many(key: str, n: int) -> None:
+    calls: list = []
+    funcs, modules, data = _small_build(calls)()
+    for _ in range(n):
+        assert codecache.store("small", key, funcs, modules, data)
+
+
+def test_concurrent_writers_of_one_entry_leave_a_valid_file(cache_dir):
+    import multiprocessing
+    import threading
+
+    key = codecache.derivation_key([codecache.__file__], "test")
+    ctx = multiprocessing.get_context("fork")
+    procs = [ctx.Process(target=_store_many, args=(key, 15)) for _ in range(3)]
+    for p in procs:
+        p.start()
+    threads = [threading.Thread(target=_store_many, args=(key, 15)) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for p in procs:
+        p.join(timeout=120)
+        assert p.exitcode == 0
+    hit = codecache.load("small", key)
+    assert hit is not None, "the entry written by concurrent writers must be trusted"
+    _check(hit[0])
+    assert [p.name for p in cache_dir.iterdir()] == [codecache.entry_path("small", key).name]
+
+
+def _rom_frequencies() -> tuple[float, float]:
+    from beamgyro.rom import numeric
+
+    numeric.numeric_evaluator.cache_clear()
+    try:
+        return ReducedOrderModel.from_device(Device.thesis()).effective_frequencies_hz()
+    finally:
+        numeric.numeric_evaluator.cache_clear()
+
+
+def test_altered_rom_cache_with_consistent_checksum_never_changes_frequencies(
+        cache_dir, monkeypatch):
+    """An edited coefficient function whose checksum was recomputed (an accident or a tool
+    that keeps the file consistent) is caught by its probe: the ROM frequencies are those of
+    the fresh derivation (an older main once gave 19309.8 Hz instead of 20340.4 Hz)."""
+    from beamgyro.rom import numeric
+
+    monkeypatch.setenv("BEAMGYRO_NO_CACHE", "1")
+    fresh = _rom_frequencies()
+    monkeypatch.delenv("BEAMGYRO_NO_CACHE")
+    assert _rom_frequencies() == fresh  # cold: derived and written
+    name, key = numeric._cache_name(1, 1), numeric._cache_key(1, 1)
+    path = codecache.entry_path(name, key)
+    doc = json.loads(path.read_text())
+    src = doc["functions"]["coefficients"]["source"]
+    assert src.count("Gamma_1_1 + Gammap_1_1*alpha") >= 1
+    doc["functions"]["coefficients"]["source"] = src.replace(
+        "Gamma_1_1 + Gammap_1_1*alpha", "1.1*Gamma_1_1 + Gammap_1_1*alpha", 1)
+    doc["checksum"] = codecache._checksum(doc)
+    altered = json.dumps(doc)
+    path.write_text(altered)
+    assert codecache.load(name, key) is None, "the probe must reject the edited function"
+    with monkeypatch.context() as m:  # the edit matters: trusted, it changes the numbers
+        m.setattr(codecache, "_probe", lambda func: "same")
+        m.setattr(codecache, "store", lambda *a, **k: False)
+        doc["probes"] = {"coefficients": "same"}
+        doc["checksum"] = codecache._checksum(doc)
+        path.write_text(json.dumps(doc))
+        assert _rom_frequencies()[0] != pytest.approx(fresh[0], rel=1e-6)
+    # with the real probe: rejected, rebuilt, the fresh derivation's frequencies
+    path.write_text(altered)
+    assert _rom_frequencies() == pytest.approx(fresh, rel=1e-12)
+    assert json.loads(path.read_text())["functions"]["coefficients"]["source"] == src
+    assert codecache.load(name, key) is not None
 
 
 def test_disabled_cache_neither_reads_nor_writes(cache_dir, monkeypatch):

@@ -83,9 +83,17 @@ def writable_problem(path: str | os.PathLike, kind: Literal["file", "dir"] = "fi
     suffixes : allowed endings of a file name (case-insensitive); empty: any.
     """
     path = Path(path)
-    if not str(path) or path.name in ("", ".", ".."):
-        if kind == "file":
-            return "is not a file name"
+    if kind == "file" and path.name in ("", ".", ".."):
+        return "is not a file name"
+    if any(len(part.encode()) > _NAME_MAX for part in path.parts):
+        return "name too long"
+    try:
+        return _problem(path, kind, suffixes)
+    except OSError as exc:  # a path the file system refuses to look at
+        return exc.strerror or str(exc)
+
+
+def _problem(path: Path, kind: str, suffixes: Sequence[str]) -> str | None:
     if kind == "dir":
         if path.exists() and not path.is_dir():
             return "is a file, not a folder"
@@ -96,9 +104,6 @@ def writable_problem(path: str | os.PathLike, kind: Literal["file", "dir"] = "fi
             existing = existing.parent
         if not existing.is_dir():
             return f"{str(existing)!r} is a file, not a folder"
-        for part in path.parts:
-            if len(part.encode()) > _name_max(existing):
-                return "name too long"
         return _folder_problem(existing)
     if suffixes and path.suffix.lower() not in suffixes:
         return f"must end in {' or '.join(suffixes[:3])}"

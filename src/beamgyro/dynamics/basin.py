@@ -253,7 +253,7 @@ def _load_checkpoint(path: Path, key: str, shape: tuple[int, int]) -> dict[str, 
     except DeviceError:
         raise
     except EOFError:
-        raise _damaged(path, "empty file") from None
+        raise _damaged(path, "empty or truncated file") from None
     except (zipfile.BadZipFile, ValueError):
         raise _damaged(path, "truncated or not an npz archive") from None
     except (OSError, KeyError, TypeError, AttributeError) as exc:
