@@ -20,19 +20,58 @@ how it enters the equations:
 An optional ``mass`` overrides density x volume (useful for point masses). Omitting ``[body]``
 gives a bare cantilever. The electrode force always acts at the body's centre of mass; the
 electrode area is ``electrodes.length * electrodes.width`` and is independent of the body model.
+
+Validity ranges (SI, inclusive; ``_Section.RANGES``)
+----------------------------------------------------
+Every quantity must lie in the range the model is meant for; outside it a :class:`DeviceError`
+reads ``beam.length = 1e+300 m: must be <= 1 m (the model's validity range)``.
+
+==========================================  ===================  =================
+field                                       lowest               highest
+==========================================  ===================  =================
+lengths, widths, thicknesses, gaps          1 nm                 1 m
+body.mass                                   1e-18 kg (1 ag)      1 kg
+material.youngs_modulus                     1 kPa                10 TPa
+material.density                            1 kg/m^3             1e5 kg/m^3
+electrodes.permittivity                     1e-13 F/m            1e-8 F/m
+drive_dc, sense_dc, drive_ac                0 V                  10 kV
+operation.rotation_rate                     -1e7 rad/s           1e7 rad/s
+quality_factor_drive, quality_factor_sense  1e-3                 1e15 (undamped)
+==========================================  ===================  =================
+
+Within these ranges every nondimensional group is a finite float (checked again by
+:func:`beamgyro.model.nondimensionalize`).
+
+Input rules
+-----------
+A device file is a regular file of at most 1 MiB of UTF-8 TOML; the name is at most 200
+characters without control characters. Quantity strings are at most 100 characters and are
+parsed in linear time (:mod:`beamgyro.units`). Every error is one :class:`DeviceError` line
+that names the field and echoes at most 60 characters of the value.
 """
 
 from __future__ import annotations
 
-import functools
 import json
 import math
-import re
+import os
+import stat
 import tomllib
 from pathlib import Path
 from typing import Any, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from .units import (  # noqa: F401 - the parser's internals stay importable from here
+    _FAST_FACTORS,
+    _SIGNIFICANT_DIGITS,
+    _pint_to_float,
+    _to_float,
+    _unit_registry,
+    parse_quantity,
+    short_repr,
+    short_text,
+)
 
 __all__ = [
     "Beam",
@@ -46,14 +85,19 @@ __all__ = [
 ]
 
 
-
-@functools.lru_cache(maxsize=1)
-def _unit_registry() -> Any:
-    """The pint unit registry, built on first use (importing pint and building it costs about
-    0.4 s, so a device that uses only the common units of :data:`_FAST_FACTORS` never does)."""
-    import pint
-
-    return pint.UnitRegistry()
+#: validity ranges in SI, (lowest, highest) inclusive, of the quantity fields (see module doc)
+LENGTH_RANGE = (1e-9, 1.0)  # m
+MASS_RANGE = (1e-18, 1.0)  # kg
+MODULUS_RANGE = (1e3, 1e13)  # Pa
+DENSITY_RANGE = (1.0, 1e5)  # kg/m^3
+PERMITTIVITY_RANGE = (1e-13, 1e-8)  # F/m
+VOLTAGE_RANGE = (0.0, 1e4)  # V
+RATE_RANGE = (-1e7, 1e7)  # rad/s
+QUALITY_RANGE = (1e-3, 1e15)  # 1e15 stands for "undamped"
+#: longest device name [characters]
+MAX_NAME_CHARS = 200
+#: largest device file [bytes]
+MAX_FILE_BYTES = 1 << 20
 
 
 class DeviceError(ValueError):
@@ -69,99 +113,25 @@ def check_number(name: str, value: Any, *, positive: bool = False,
     try:
         v = float(value)
     except (TypeError, ValueError, OverflowError):
-        raise DeviceError(f"{name} = {value!r}: must be a number") from None
+        raise DeviceError(f"{name} = {short_repr(value)}: must be a number") from None
     if not math.isfinite(v):
-        raise DeviceError(f"{name} = {value!r}: must be finite")
+        raise DeviceError(f"{name} = {short_repr(value)}: must be finite")
     if positive and not v > 0:
-        raise DeviceError(f"{name} = {value!r}: must be > 0")
+        raise DeviceError(f"{name} = {short_repr(value)}: must be > 0")
     if nonnegative and not v >= 0:
-        raise DeviceError(f"{name} = {value!r}: must be >= 0")
+        raise DeviceError(f"{name} = {short_repr(value)}: must be >= 0")
     return v
 
 
-def _parse_quantity(value: Any, unit: str, field: str) -> float:
-    """Convert ``value`` (unit string or bare SI number) to a float in ``unit``."""
-    try:
-        return _to_float(value, unit)
-    except ValueError as exc:
-        raise ValueError(f"{field} = {value!r}: {exc}") from None
-
-
-_NUMBER = r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:inf|nan)"
-_UNIT_TOKEN = r"[A-Za-zµμ°Ω_]+(?:\^[+-]?\d+)?"
-_UNIT = rf"(?:1\s*/\s*)?{_UNIT_TOKEN}(?:\s*[*/·]?\s*{_UNIT_TOKEN})*"
-_QUANTITY_RE = re.compile(rf"^\s*(?P<num>{_NUMBER})\s*(?P<unit>{_UNIT})?\s*$")
-_SIGNIFICANT_DIGITS = 15  # parsed values are rounded so that TOML round trips are exact
-
-
-#: (unit text, target unit) -> conversion factor, for the common units of device files. pint
-#: converts a multiplicative unit as ``magnitude * factor``; these are its factors (checked
-#: bit for bit against pint in tests/test_device.py), so the fast path gives pint's floats.
-#: Any other unit text, and every error, goes through pint.
-_FAST_FACTORS: dict[tuple[str, str], float] = {
-    ("m", "m"): 1.0, ("mm", "m"): 0.001, ("um", "m"): 1e-06, ("µm", "m"): 1e-06,
-    ("μm", "m"): 1e-06, ("nm", "m"): 1e-09,
-    ("kg", "kg"): 1.0, ("g", "kg"): 0.001, ("mg", "kg"): 1e-06, ("ug", "kg"): 1e-09,
-    ("ng", "kg"): 1.0000000000000002e-12,
-    ("Pa", "Pa"): 1.0, ("MPa", "Pa"): 1000000.0, ("GPa", "Pa"): 1000000000.0,
-    ("kg/m^3", "kg/m^3"): 1.0, ("F/m", "F/m"): 1.0, ("pF/m", "F/m"): 1e-12,
-    ("V", "V"): 1.0, ("mV", "V"): 0.001,
-    ("rad/s", "rad/s"): 1.0, ("deg/s", "rad/s"): 0.017453292519943295,
-    ("rpm", "rad/s"): 0.10471975511965977, ("", "dimensionless"): 1.0,
-}
-
-
-def _pint_to_float(number: float, unit_text: str | None, unit: str) -> float:
-    """``number unit_text`` in ``unit`` by pint (ValueError with the rule when impossible)."""
-    import pint
-
-    try:
-        q = _unit_registry().Quantity(number, unit_text or "")
-    except Exception as exc:  # pint raises many exception kinds
-        raise ValueError(f"cannot parse as a quantity ({exc.__class__.__name__})") from None
-    if not unit_text and unit != "dimensionless":
-        raise ValueError(f"missing unit; expected a quantity in {unit}")
-    try:
-        return float(q.to(unit).magnitude)
-    except (pint.DimensionalityError, OverflowError):
-        raise ValueError(f"wrong unit; expected a quantity convertible to {unit}") from None
-
-
-def _to_float(value: Any, unit: str) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"expected a quantity in {unit}, got {value!r}")
-    if isinstance(value, int | float):
-        try:
-            out = float(value)
-        except OverflowError:
-            raise ValueError("number too large") from None
-    elif isinstance(value, str):
-        match = _QUANTITY_RE.match(value)
-        if match is None:
-            raise ValueError(
-                f"cannot parse as a quantity; write a number and a unit such as '10 um' "
-                f"(expected a quantity in {unit})"
-            )
-        unit_text = match.group("unit")
-        if unit_text and unit == "rad/s" and re.search(r"\bk?Hz\b", unit_text):
-            raise ValueError("ambiguous unit Hz for a rotation rate; use deg/s, rad/s or rpm")
-        factor = _FAST_FACTORS.get((unit_text or "", unit))
-        if factor is not None:  # exactly what pint computes: magnitude * factor
-            out = float(match.group("num")) * factor
-        else:
-            out = _pint_to_float(float(match.group("num")), unit_text, unit)
-    else:
-        raise ValueError(f"expected a quantity in {unit}, got {value!r}")
-    if not math.isfinite(out):
-        raise ValueError("must be a finite number")
-    return float(f"{out:.{_SIGNIFICANT_DIGITS}g}")
-
-
 class _Section(BaseModel):
+    """A table of the device file: unit conversion (:data:`UNITS`), signs and the validity
+    ranges (:data:`RANGES`, SI, inclusive) of its quantity fields."""
+
     model_config = ConfigDict(extra="forbid", frozen=True, validate_assignment=True)
     UNITS: ClassVar[dict[str, str]] = {}
     POSITIVE: ClassVar[tuple[str, ...]] = ()
     NONNEGATIVE: ClassVar[tuple[str, ...]] = ()
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {}
 
     def __init__(self, **data: Any) -> None:
         try:
@@ -179,11 +149,11 @@ class _Section(BaseModel):
         out = dict(data)
         for key, unit in cls.UNITS.items():
             if key in out and out[key] is not None:
-                out[key] = _parse_quantity(out[key], unit, key)
+                out[key] = parse_quantity(out[key], unit, key)
         return out
 
     @model_validator(mode="after")
-    def _check_signs(self) -> _Section:
+    def _check_ranges(self) -> _Section:
         for key in self.POSITIVE:
             val = getattr(self, key)
             if val is not None and not val > 0:
@@ -192,6 +162,14 @@ class _Section(BaseModel):
             val = getattr(self, key)
             if val is not None and not val >= 0:
                 raise ValueError(f"{key} = {val!r}: must be >= 0")
+        for key, (lo, hi) in self.RANGES.items():
+            val = getattr(self, key)
+            if val is None or lo <= val <= hi:
+                continue
+            unit = self.UNITS[key]
+            unit = "" if unit == "dimensionless" else f" {unit}"
+            rule = f"must be >= {lo:g}{unit}" if val < lo else f"must be <= {hi:g}{unit}"
+            raise ValueError(f"{key} = {val:.6g}{unit}: {rule} (the model's validity range)")
         return self
 
 
@@ -203,6 +181,7 @@ class Beam(_Section):
     thickness: float
     UNITS = {"length": "m", "width": "m", "thickness": "m"}
     POSITIVE = ("length", "width", "thickness")
+    RANGES = dict.fromkeys(UNITS, LENGTH_RANGE)
 
 
 class Body(_Section):
@@ -215,6 +194,7 @@ class Body(_Section):
     mass: float | None = None
     UNITS = {"length": "m", "width": "m", "thickness": "m", "mass": "kg"}
     POSITIVE = ("length", "width", "thickness", "mass")
+    RANGES = dict.fromkeys(("length", "width", "thickness"), LENGTH_RANGE) | {"mass": MASS_RANGE}
 
 
 class Material(_Section):
@@ -224,6 +204,7 @@ class Material(_Section):
     density: float
     UNITS = {"youngs_modulus": "Pa", "density": "kg/m^3"}
     POSITIVE = ("youngs_modulus", "density")
+    RANGES = {"youngs_modulus": MODULUS_RANGE, "density": DENSITY_RANGE}
 
 
 class Electrodes(_Section):
@@ -242,6 +223,8 @@ class Electrodes(_Section):
         "permittivity": "F/m",
     }
     POSITIVE = ("width", "length", "drive_gap", "sense_gap", "permittivity")
+    RANGES = dict.fromkeys(("width", "length", "drive_gap", "sense_gap"), LENGTH_RANGE) | {
+        "permittivity": PERMITTIVITY_RANGE}
 
     @property
     def area(self) -> float:
@@ -268,6 +251,11 @@ class Operation(_Section):
     }
     POSITIVE = ("quality_factor_drive", "quality_factor_sense")
     NONNEGATIVE = ("drive_dc", "sense_dc", "drive_ac")
+    RANGES = dict.fromkeys(("drive_dc", "sense_dc", "drive_ac"), VOLTAGE_RANGE) | {
+        "rotation_rate": RATE_RANGE,
+        "quality_factor_drive": QUALITY_RANGE,
+        "quality_factor_sense": QUALITY_RANGE,
+    }
 
     @property
     def rotation_rate_deg_s(self) -> float:
@@ -277,27 +265,70 @@ class Operation(_Section):
 
 
 def _format_validation_error(exc: ValidationError, prefix: str = "") -> str:
-    """One line per problem: ``section.field = value: rule``."""
+    """The problems as one line, ``section.field = value: rule; ...``: keys and values are
+    echoed by :func:`short_repr`, each problem is cut to 200 characters and problems beyond
+    about 300 characters are counted, not listed."""
     parts = []
     for err in exc.errors():
         inner = (err.get("ctx") or {}).get("error")
         if isinstance(inner, DeviceError):
-            parts.append(str(inner))
+            parts.append(short_text(str(inner), 200))
             continue
-        loc = prefix + ".".join(str(p) for p in err["loc"])
+        loc = prefix + ".".join(short_text(str(p)) for p in err["loc"])
         loc = loc.rstrip(".")
-        msg = err["msg"].removeprefix("Value error, ")
+        msg = short_text(err["msg"].removeprefix("Value error, "), 160)
+        value = short_repr(err.get("input"))
         if err["type"] == "extra_forbidden":
-            parts.append(f"{loc} = {err.get('input')!r}: unknown key")
+            part = f"{loc} = {value}: unknown key"
         elif err["type"] == "missing":
-            parts.append(f"{loc}: required value is missing")
+            part = f"{loc}: required value is missing"
         elif err["type"] == "value_error":
             # our validators phrase messages as "field = value: rule"
             head = loc.rsplit(".", 1)[0] + "." if "." in loc or prefix else ""
-            parts.append(f"{prefix}{msg}" if prefix and not err["loc"] else f"{head}{msg}")
+            part = f"{prefix}{msg}" if prefix and not err["loc"] else f"{head}{msg}"
         else:
-            parts.append(f"{loc} = {err.get('input')!r}: {msg}")
-    return "; ".join(parts)
+            part = f"{loc} = {value}: {msg}"
+        parts.append(short_text(part.replace("\n", " "), 200))
+    shown = parts[:1]
+    for part in parts[1:]:
+        if len("; ".join([*shown, part])) > 300:
+            break
+        shown.append(part)
+    more = len(parts) - len(shown)
+    return "; ".join(shown) + (f" (and {more} more problem{'s' * (more > 1)})" if more else "")
+
+
+def _read_device_text(path: Path) -> str:
+    """The text of a device file: a regular file of at most :data:`MAX_FILE_BYTES` bytes of
+    UTF-8 (a leading byte-order mark is dropped); :class:`DeviceError` otherwise. The file's
+    type is checked before it is opened, so a FIFO or a device never blocks the reader."""
+    where = f"device file {short_repr(str(path))}"
+    try:
+        info = path.stat()
+        if stat.S_ISDIR(info.st_mode):
+            raise DeviceError(f"{where}: is a directory, not a file")
+        if not stat.S_ISREG(info.st_mode):
+            raise DeviceError(f"{where}: not a regular file")
+        if info.st_size > MAX_FILE_BYTES:
+            raise DeviceError(f"{where}: too large ({info.st_size} bytes; at most "
+                              f"{MAX_FILE_BYTES})")
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as fh:
+            raw = fh.read(MAX_FILE_BYTES + 1)
+    except DeviceError:
+        raise
+    except OSError as exc:
+        raise DeviceError(f"{where}: cannot read ({exc.strerror or type(exc).__name__})") from None
+    except ValueError:  # e.g. an embedded NUL byte in the path
+        raise DeviceError(f"{where}: not a valid path") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise DeviceError(f"{where}: too large (more than {MAX_FILE_BYTES} bytes)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise DeviceError(f"{where}: not UTF-8 text (invalid byte 0x{raw[exc.start]:02x} at "
+                          f"offset {exc.start})") from None
+    return text.removeprefix("\ufeff")
 
 
 class Device(BaseModel):
@@ -310,7 +341,7 @@ class Device(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    name: str = "device"
+    name: str = Field("device", max_length=MAX_NAME_CHARS)
     beam: Beam
     body: Body | None = None
     material: Material
@@ -322,6 +353,14 @@ class Device(BaseModel):
             super().__init__(**data)
         except ValidationError as exc:
             raise DeviceError(_format_validation_error(exc)) from None
+
+    @field_validator("name")
+    @classmethod
+    def _check_name(cls, name: str) -> str:
+        if any(ord(c) < 32 or ord(c) == 127 for c in name):
+            raise ValueError(f"name = {short_repr(name)}: must not contain control characters "
+                             "(newline, tab, ...)")
+        return name
 
     def model_copy(self, *, update: dict[str, Any] | None = None, deep: bool = False) -> Device:
         """Copy with ``update`` applied and *re-validated* (unlike pydantic's default)."""
@@ -375,6 +414,8 @@ class Device(BaseModel):
     @classmethod
     def from_dict(cls, data: dict[str, Any], name: str | None = None) -> Device:
         """Build from a nested dict as read from TOML (unit strings allowed)."""
+        if not isinstance(data, dict):
+            raise DeviceError(f"device = {short_repr(data)}: must be a table of sections")
         data = dict(data)
         if name is not None and "name" not in data:
             data["name"] = name
@@ -385,13 +426,13 @@ class Device(BaseModel):
         """Load a device file (format: see ``beamgyro device init``)."""
         path = Path(path)
         try:
-            text = path.read_text()
-        except OSError as exc:
-            raise DeviceError(f"cannot read device file {str(path)!r}: {exc.strerror}") from None
-        try:
-            data = tomllib.loads(text)
+            data = tomllib.loads(_read_device_text(path))
         except tomllib.TOMLDecodeError as exc:
-            raise DeviceError(f"{path}: not valid TOML ({exc})") from None
+            raise DeviceError(f"device file {short_repr(str(path))}: not valid TOML "
+                              f"({short_text(str(exc), 120)})") from None
+        except RecursionError:
+            raise DeviceError(f"device file {short_repr(str(path))}: not valid TOML (nested "
+                              "too deeply)") from None
         return cls.from_dict(data, name=path.stem)
 
     def to_toml(self) -> str:

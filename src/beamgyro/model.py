@@ -22,7 +22,8 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from .device import Device
+from .device import Device, DeviceError
+from .units import short_repr
 
 __all__ = [
     "AXES",
@@ -187,8 +188,48 @@ def groups_of(device: Device, groups: NondimensionalModel | None = None
     return groups
 
 
+#: the inputs each group is computed from (named when a group is not finite)
+_GROUP_SOURCES: dict[str, str] = {
+    "kappa": "beam, material", "alpha": "beam.thickness, beam.length",
+    "delta": "beam.width, beam.thickness", "mass_ratio": "body, material.density, beam",
+    "eccentricity": "body.length, beam.length", "j_xi": "body, material.density, beam",
+    "j_eta": "body, material.density, beam", "j_zeta": "body, material.density, beam",
+    "gap_ratio": "electrodes.sense_gap, electrodes.drive_gap",
+    "beta_drive": "electrodes, beam, material.youngs_modulus",
+    "beta_sense": "electrodes, beam, material.youngs_modulus",
+    "beam_mass": "material.density, beam", "drive_stiffness_scale": "material.youngs_modulus, beam",
+}
+
+
 def nondimensionalize(device: Device) -> NondimensionalModel:
-    """Compute the nondimensional groups of ``device`` (thesis eqs. 2.65-2.66)."""
+    """Compute the nondimensional groups of ``device`` (thesis eqs. 2.65-2.66).
+
+    Raises
+    ------
+    DeviceError
+        when a group is not a finite number (values at the edges of the validity ranges of
+        :mod:`beamgyro.device` that combine badly); the message names the group and its inputs.
+    """
+    try:
+        groups = _groups(device)
+    except (OverflowError, ZeroDivisionError) as exc:
+        raise DeviceError(f"device {short_repr(device.name)}: the nondimensional groups cannot "
+                          f"be computed ({type(exc).__name__}); its values combine outside the "
+                          "model's range") from None
+    for key, source in _GROUP_SOURCES.items():
+        val = getattr(groups, key)
+        if not (math.isfinite(val) and (val > 0 or key in _MAY_BE_ZERO and val == 0)):
+            raise DeviceError(f"device {short_repr(device.name)}: {key} = {val!r} from {source}: "
+                              "must be a finite positive number; the values combine outside the "
+                              "model's range")
+    return groups
+
+
+#: groups that are 0 for a bare beam or a point mass
+_MAY_BE_ZERO = frozenset({"mass_ratio", "eccentricity", "j_xi", "j_eta", "j_zeta"})
+
+
+def _groups(device: Device) -> NondimensionalModel:
     beam, mat, el = device.beam, device.material, device.electrodes
     L, a, b = beam.length, beam.width, beam.thickness
     m = mat.density * a * b
