@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..device import DeviceError, check_number
+from ..interrupt import check, deferred, next_chunk
 from ..rom.model import ReducedOrderModel
 from .attractors import (
     PeriodicAttractor,
@@ -250,8 +251,11 @@ def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.
     options : :class:`BasinOptions` (grid, cycles, capture, tolerances, checkpoint); the
         keywords of the same names override its fields.
 
-    KeyboardInterrupt returns the partial result (``success=False``); the checkpoint keeps
-    every finished row.
+    SIGINT (:mod:`beamgyro.interrupt`; answered between blocks of cells of about 0.15 s) or
+    KeyboardInterrupt returns the partial result (``success=False``, message starting with
+    "interrupted"); the checkpoint keeps every finished row, and a rerun resumes from it to
+    the result of an uninterrupted run (the trajectories are independent, so the blocks do
+    not change any label).
     """
     t_start = time.perf_counter()
     opts = resolve(BasinOptions, options, grid=grid, cycles=cycles,
@@ -314,30 +318,46 @@ def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.
         radius = r0 if radius is None else radius
     att_states = (np.ascontiguousarray(np.array([a.state for a in atts]))
                   if atts else np.zeros((0, 2 * st.rom.n_dof)))
+    import numba
+
     k = _kernels()
     interrupted = False
+    block = min(nx, 4 * numba.get_num_threads())  # cells per compiled call (next_chunk)
     try:
-        for j in range(ny):
-            if rows[j]:
-                continue
-            X = np.ascontiguousarray(np.array([state_from_body_center(
-                st.rom, (w, wv[j], sense[0], sense[1])) for w in wc]))
-            lab, cyc, tst, final, per, near, near_d, status = k.basin_batch(
-                X, 0.0, st.period, cycles, st.model, rtol, atol, 10**7, att_states, st.scale,
-                float(radius), capture_cycles, 0.0, 1)
-            row = np.where(lab == -2, near if len(atts) else 0, lab)
-            row = np.where((lab == -2) & (near < 0), 0, row)
-            labels[j] = row
-            conv[j] = lab >= 0
-            pic[j] = np.where(lab == -1, np.floor(tst / st.period) + 1, np.nan)
-            done_c[j] = cyc
-            rows[j] = True
-            if path is not None:
-                _save_checkpoint(path, key, {"labels": labels, "converged": conv,
-                                             "pull_in_cycle": pic, "cycles_done": done_c,
-                                             "rows": rows}, atts, float(radius))
-            if progress is not None:
-                progress(int(rows.sum()), ny)
+        with deferred():  # SIGINT is answered between blocks of cells (beamgyro.interrupt)
+            for j in range(ny):
+                if rows[j]:
+                    continue
+                X = np.ascontiguousarray(np.array([state_from_body_center(
+                    st.rom, (w, wv[j], sense[0], sense[1])) for w in wc]))
+                parts = []
+                i0 = 0
+                while i0 < nx:  # the trajectories are independent: blocks = one call
+                    check()
+                    i1 = min(nx, i0 + block)
+                    t_call = time.perf_counter()
+                    parts.append(k.basin_batch(
+                        np.ascontiguousarray(X[i0:i1]), 0.0, st.period, cycles, st.model,
+                        rtol, atol, 10**7, att_states, st.scale, float(radius),
+                        capture_cycles, 0.0, 1))
+                    block = next_chunk(i1 - i0, time.perf_counter() - t_call, lo=1, hi=nx)
+                    i0 = i1
+                lab, cyc, tst, _, _, near, _, _ = (np.concatenate(a) for a in zip(*parts,
+                                                                                 strict=True))
+                row = np.where(lab == -2, near if len(atts) else 0, lab)
+                row = np.where((lab == -2) & (near < 0), 0, row)
+                labels[j] = row
+                conv[j] = lab >= 0
+                pic[j] = np.where(lab == -1, np.floor(tst / st.period) + 1, np.nan)
+                done_c[j] = cyc
+                rows[j] = True
+                if path is not None:
+                    _save_checkpoint(path, key, {"labels": labels, "converged": conv,
+                                                 "pull_in_cycle": pic, "cycles_done": done_c,
+                                                 "rows": rows}, atts, float(radius))
+                if progress is not None:
+                    progress(int(rows.sum()), ny)
+            check()
     except KeyboardInterrupt:
         interrupted = True
     computed = labels != NOT_COMPUTED

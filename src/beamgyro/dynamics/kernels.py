@@ -21,7 +21,7 @@ from ..numerics.packed import rhs as _packed_rhs
 from ..numerics.status import DRIVE_CONTACT, OK, SENSE_CONTACT
 from ..numerics.tableau import N_STAGES
 
-__all__ = ["advance_batch", "basin_batch", "simulate_one"]
+__all__ = ["advance_batch", "basin_batch", "simulate_one", "simulate_span", "simulate_start"]
 
 _FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
@@ -39,28 +39,24 @@ def _initial_step(y, f, t, period, model):
 
 
 @njit(cache=True, fastmath=_FM)
-def simulate_one(x0, t0, period, n_cycles, samples_per_cycle, model, rtol, atol, max_steps):
-    """One trajectory sampled ``samples_per_cycle`` times per period for ``n_cycles`` periods.
+def simulate_span(y, f, t, h_abs, steps_left, k0, k1, t0, dt, times, states, model, rtol,
+                  atol):
+    """Samples k0 <= k < k1 (time t0 + k·dt) of one trajectory, continuing a run in place.
 
-    Returns (times, states, n_filled, status, t_stop). ``states[:n_filled]`` are valid; on
-    contact the last valid row is the state at contact (time ``t_stop``).
+    ``y`` (m,), ``f`` (1, m) = f(t, y) (first-same-as-last), ``t``, ``h_abs`` and
+    ``steps_left`` are the run's state after sample k0 − 1; ``y`` and ``f`` are advanced in
+    place and samples are written to ``times[k]``, ``states[k]``. Consecutive spans compute
+    bit for bit what one span over the whole range does (the chunks of an interruptible run).
+
+    Returns (n_filled, status, t, h_abs, steps_left): ``n_filled`` rows of ``times`` /
+    ``states`` are valid; on a status other than OK the last one is the state where it
+    stopped (contact: time of contact).
     """
-    m = x0.shape[0]
-    n_samples = n_cycles * samples_per_cycle + 1
-    times = np.empty(n_samples + 1)
-    states = np.empty((n_samples + 1, m))
-    y = x0.copy()
-    f, K, ynew, ytmp = _workspace(m)
-    flag = _packed_rhs(t0, y, f, 0, model)
-    times[0] = t0
-    states[0] = y
-    if flag != OK:
-        return times, states, 1, flag, t0
-    t = t0
-    h_abs = _initial_step(y, f, t, period, model)
-    dt = period / samples_per_cycle
-    steps_left = max_steps
-    for k in range(1, n_samples):
+    m = y.shape[0]
+    K = np.empty((N_STAGES + 1, m))
+    ynew = np.empty(m)
+    ytmp = np.empty(m)
+    for k in range(k0, k1):
         t_end = t0 + k * dt
         status, t, h_abs, steps = _advance(y, f, t, t_end, h_abs, rtol, atol, steps_left,
                                            model, K, ynew, ytmp)
@@ -68,11 +64,49 @@ def simulate_one(x0, t0, period, n_cycles, samples_per_cycle, model, rtol, atol,
         if status != OK:
             times[k] = t
             states[k] = y
-            return times, states, k + 1, status, t
+            return k + 1, status, t, h_abs, steps_left
         t = t_end
         times[k] = t
         states[k] = y
-    return times, states, n_samples, OK, t
+    return k1, OK, t, h_abs, steps_left
+
+
+@njit(cache=True, fastmath=_FM)
+def simulate_start(x0, t0, period, n_cycles, samples_per_cycle, model):
+    """Buffers and state of a sampled run (:func:`simulate_span`) from ``x0`` at ``t0``.
+
+    Returns (times, states, y, f, flag, h_abs): sample 0 is written; ``flag`` is the status
+    of f(t0, x0) (not OK: the run stops at its first sample).
+    """
+    m = x0.shape[0]
+    n_samples = n_cycles * samples_per_cycle + 1
+    times = np.empty(n_samples + 1)
+    states = np.empty((n_samples + 1, m))
+    y = x0.copy()
+    f = np.empty((1, m))
+    flag = _packed_rhs(t0, y, f, 0, model)
+    times[0] = t0
+    states[0] = y
+    return times, states, y, f, flag, _initial_step(y, f, t0, period, model)
+
+
+@njit(cache=True, fastmath=_FM)
+def simulate_one(x0, t0, period, n_cycles, samples_per_cycle, model, rtol, atol, max_steps):
+    """One trajectory sampled ``samples_per_cycle`` times per period for ``n_cycles`` periods.
+
+    Returns (times, states, n_filled, status, t_stop). ``states[:n_filled]`` are valid; on
+    contact the last valid row is the state at contact (time ``t_stop``). One
+    :func:`simulate_span` over all samples.
+    """
+    times, states, y, f, flag, h_abs = simulate_start(x0, t0, period, n_cycles,
+                                                      samples_per_cycle, model)
+    if flag != OK:
+        return times, states, 1, flag, t0
+    n_samples = n_cycles * samples_per_cycle + 1
+    dt = period / samples_per_cycle
+    nf, status, t, h_abs, _ = simulate_span(y, f, t0, h_abs, max_steps, 1, n_samples, t0, dt,
+                                            times, states, model, rtol, atol)
+    return times, states, nf, status, t
 
 
 @njit(cache=True, parallel=True, fastmath=_FM)

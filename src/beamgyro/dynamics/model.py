@@ -25,9 +25,12 @@ _BODY = ("w_c", "w_c_dot", "v_c", "v_c_dot")
 
 
 def _kernels():
+    """The compiled kernels (:mod:`.kernels`), every call SIGINT-safe
+    (:class:`beamgyro.interrupt.Guarded`)."""
+    from ..interrupt import Guarded
     from . import kernels as _dynamics_kernels
 
-    return _dynamics_kernels
+    return Guarded(_dynamics_kernels)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -13,6 +13,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..device import DeviceError
+from ..interrupt import check, deferred, next_chunk
 from ..numerics import status as istatus
 from ..rom.model import ReducedOrderModel
 from .attractors import (
@@ -221,6 +222,37 @@ def _classify(st: _Setup, x_end: np.ndarray, atts: Sequence[PeriodicAttractor],
     return (best if best_d < radius else None), best_d
 
 
+def _simulate_compiled(st: _Setup, x0: np.ndarray, cycles: int, spc: int, rtol: float,
+                       atol: float) -> tuple[np.ndarray, np.ndarray, int, int, float, bool]:
+    """The compiled run in chunks of samples (:func:`beamgyro.interrupt.next_chunk`), bit for
+    bit ``simulate_one``. Returns (times, states, n_filled, status, t_stop, interrupted);
+    a SIGINT stops it between chunks with the samples so far."""
+    k = _kernels()
+    times, states, y, f, status, h_abs = k.simulate_start(x0, 0.0, st.period, cycles, spc,
+                                                          st.model)
+    if status != istatus.OK:
+        return times, states, 1, status, 0.0, False
+    n_samples = cycles * spc + 1
+    dt = st.period / spc
+    t, steps_left, nf, chunk = 0.0, 10**9, 1, spc
+    try:
+        with deferred():
+            while nf < n_samples:
+                check()
+                k1 = min(n_samples, nf + chunk)
+                t_call = time.perf_counter()
+                nf, status, t, h_abs, steps_left = k.simulate_span(
+                    y, f, t, h_abs, steps_left, nf, k1, 0.0, dt, times, states, st.model,
+                    rtol, atol)
+                chunk = next_chunk(chunk, time.perf_counter() - t_call, lo=spc)
+                if status != istatus.OK:
+                    break
+            check()
+    except KeyboardInterrupt:
+        return times, states, nf, status, float(times[nf - 1]), True
+    return times, states, nf, status, t, False
+
+
 def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.0,
              initial: Sequence[float] | None = None, cycles: int = 200, *,
              damped: bool = True, attractors: Sequence[PeriodicAttractor] | None = None,
@@ -250,7 +282,10 @@ def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float =
 
     Returns
     -------
-    SimulationResult (contact is the outcome "contact", with the cycle it happened in).
+    SimulationResult (contact is the outcome "contact", with the cycle it happened in). A
+    SIGINT (:mod:`beamgyro.interrupt`) stops the compiled run between chunks of about 0.15 s:
+    the result keeps the samples so far, ``success`` False and a message starting with
+    "interrupted".
     """
     t_start = time.perf_counter()
     opts = resolve(SimulationOptions, options, samples_per_cycle=samples_per_cycle,
@@ -264,13 +299,17 @@ def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float =
     init_bc = body_center(st.rom, x0)
     contact_axis = None
     if method == "compiled":
-        times, states, nf, status, t_stop = _kernels().simulate_one(
-            x0, 0.0, st.period, cycles, spc, st.model, rtol, atol, 10**9)
+        times, states, nf, status, t_stop, stopped = _simulate_compiled(
+            st, x0, cycles, spc, rtol, atol)
         times, states = times[:nf], states[:nf]
         if istatus.is_contact(status):
             contact_axis = "drive" if status == istatus.DRIVE_CONTACT else "sense"
         ok = status == istatus.OK or istatus.is_contact(status)
         msg = "ok" if ok else f"{istatus.describe(status)} at t̂ = {t_stop:.6g}"
+        if stopped:
+            ok = False
+            msg = (f"interrupted at t̂ = {t_stop:.6g} (cycle {t_stop / st.period:.4g} of "
+                   f"{cycles}); the samples so far are kept")
     elif method == "DOP853":
         t_eval = np.arange(cycles * spc + 1) * (st.period / spc)
         sol = solve_ivp(reference_rhs(st.rom, ac_squared), (0.0, t_eval[-1]), x0,

@@ -12,6 +12,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..device import DeviceError, check_number
+from ..interrupt import check, compiled, deferred
 from .allan import (
     AllanResult,
     allan_analysis,
@@ -160,7 +161,7 @@ def _check_kernel_force(st: _Stepper, rom: Any, vac: float) -> None:
     y = 1e-3 * np.linspace(0.5, 1.5, n)
     out = np.zeros(n)
     cs = 0.3
-    electrostatic_remainder(y, out, st.s0, st.ke, st.f0, st.fac, st.packed, cs)
+    compiled(electrostatic_remainder, y, out, st.s0, st.ke, st.f0, st.fac, st.packed, cs)
     ref = (np.asarray(rom.electrostatic_force(st.s0 + y, rom.drive_dc + vac * cs, rom.sense_dc))
            - st.f0 - st.ke @ y - st.fac * cs)
     if not np.allclose(out, ref, rtol=1e-9, atol=1e-12 * float(np.max(np.abs(st.f0)) + 1e-30)):
@@ -195,19 +196,25 @@ class _Runner:
         done, status = 0, istatus.OK
         interrupted = False
         try:
-            while done < n_blocks:
-                nb = min(chunk, n_blocks - done)
-                noise = dummy if rng is None else rng.standard_normal((nb * self.spb, d))
-                status, got = run_blocks(
-                    x, self.k, nb, self.spb, self.n_per_period, st.phi, st.zre, st.zim,
-                    st.chol, noise, rng is not None, self.cos_tab, self.sin_tab, self.nonlinear,
-                    st.packed, st.s0, st.ke, st.f0, st.fac, self.half_h, out[done:])
-                self.k += got * self.spb
-                done += got
-                if status != istatus.OK:
-                    break
-                if progress is not None:
-                    progress(done0 + done, total)
+            # SIGINT only recorded: run_blocks (in place) is called inside the deferred
+            # context and the request is answered between chunks (beamgyro.interrupt)
+            with deferred():
+                while done < n_blocks:
+                    check()
+                    nb = min(chunk, n_blocks - done)
+                    noise = dummy if rng is None else rng.standard_normal((nb * self.spb, d))
+                    status, got = run_blocks(
+                        x, self.k, nb, self.spb, self.n_per_period, st.phi, st.zre, st.zim,
+                        st.chol, noise, rng is not None, self.cos_tab, self.sin_tab,
+                        self.nonlinear, st.packed, st.s0, st.ke, st.f0, st.fac, self.half_h,
+                        out[done:])
+                    self.k += got * self.spb
+                    done += got
+                    if status != istatus.OK:
+                        break
+                    if progress is not None:
+                        progress(done0 + done, total)
+                check()
         except KeyboardInterrupt:
             interrupted = True
         self.status = ("ok" if status == istatus.OK else
@@ -255,8 +262,9 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
         plus a sample of its stationary thermal distribution (no burn-in needed on the linear
         path); "rest": start at the static equilibrium at rest (the record then contains the
         transient; used by the equipartition test).
-    progress : ``progress(blocks_done, blocks_total)`` after every chunk; KeyboardInterrupt
-        returns the partial record (``outcome="interrupted"``).
+    progress : ``progress(blocks_done, blocks_total)`` after every chunk. A SIGINT
+        (:mod:`beamgyro.interrupt`, answered between chunks) or KeyboardInterrupt returns the
+        partial record (``outcome="interrupted"``, message starting with "interrupted").
 
     Returns
     -------
@@ -315,7 +323,7 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
     out_c, got_c, ok_c = cal.run(xc, n_cal, None)
     if not ok_c or got_c <= burn:
         return _failed_sim(model, duration_s, seed, npp, fs, fe, vac, temperature_k, lin,
-                           cal.status, f"calibration run ended: {cal.status}", t_wall, orb)
+                           cal.status, _ended("calibration run", cal.status), t_wall, orb)
     iq = out_c[burn:, :2].mean(axis=0) / cal_deg
     wq = out_c[burn:, 3:5].mean(axis=0)
     sf = float(np.hypot(*iq))
@@ -332,10 +340,13 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
         _, got_b, ok_b = run.run(x, burn, rng, progress, 0, total)
         if not ok_b:
             return _failed_sim(model, duration_s, seed, npp, fs, fe, vac, temperature_k, lin,
-                               run.status, f"burn-in ended: {run.status}", t_wall, orb)
+                               run.status, _ended("burn-in", run.status), t_wall, orb)
     out, got, _ = run.run(x, n_blocks, rng, progress, burn, total)
     outcome = run.status
-    if outcome != "ok":
+    if outcome == "interrupted":  # the record so far is analysed and kept
+        messages.append(f"interrupted after {got} of {n_blocks} blocks "
+                        f"({got / fs:.4g} of {duration_s:.4g} s simulated)")
+    elif outcome != "ok":
         messages.append(f"noise run ended early ({outcome}) after {got} of {n_blocks} blocks")
     t = (np.arange(got) + 1) / fs
     if sf > 0 and math.isfinite(sf):
@@ -377,6 +388,14 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
         message="; ".join(messages) or "ok", wall_s=wall,
         speed=(got / fs) / max(wall - t_an, 1e-9),
         **_analytic_fields(an[0], lin, sf_lin, orb))
+
+
+def _ended(stage: str, status: str) -> str:
+    """Message of a run that stopped before the rate record (starts with "interrupted" when
+    a SIGINT stopped it)."""
+    if status == "interrupted":
+        return f"interrupted during the {stage}: no rate record yet"
+    return f"{stage} ended: {status}"
 
 
 def _analytic_fields(model: str, lin: LinearNoiseResult, sf_lin: float,

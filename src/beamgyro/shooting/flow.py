@@ -131,6 +131,7 @@ class _RomFlow:
     # -- compiled path -----------------------------------------------------------------------
     def _kernel(self, x: np.ndarray, p: float, variational: bool, store: bool,
                 n_steps: int | None = None):
+        from ..interrupt import compiled
         from ..numerics import status
         from ..numerics.integrate import integrate_fixed
         from ..numerics.packed import with_forcing
@@ -141,8 +142,8 @@ class _RomFlow:
                               ac_squared=self.opts.ac_squared,
                               contact_threshold=self.opts.contact_threshold,
                               sensitivity=0 if self.pname == "sigma_hz" else 1)
-        out = integrate_fixed(np.ascontiguousarray(x, dtype=float), packed, variational,
-                              n_steps or self.n_steps, store)
+        out = compiled(integrate_fixed, np.ascontiguousarray(x, dtype=float), packed,
+                       variational, n_steps or self.n_steps, store)  # SIGINT-safe call
         if out[1] != status.OK:
             sigma_s = f"σ = {sigma:.6g} Hz, V_AC = {vac:.6g} V"
             thr = self.opts.contact_threshold
