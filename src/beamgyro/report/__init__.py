@@ -24,6 +24,7 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from ..device import Device
+from ..interrupt import check, deferred
 from .base import ReproductionRow, Section, Table
 from .reproduction import reproduction_rows, reproduction_section
 
@@ -81,7 +82,13 @@ def _png_pickled(data: bytes) -> bytes:
 
 
 def _init_renderer(rc: dict) -> None:
+    import signal
+
     import matplotlib
+
+    # Ctrl-C reaches the whole process group: the helper ignores it, the parent (which
+    # decides what is kept) cancels the helper's queue and shuts it down
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     matplotlib.use("Agg")
     matplotlib.rcParams.update(rc)
@@ -146,9 +153,10 @@ class _Renderer:
             plt.close(fig)
             return png
 
-    def close(self) -> None:
+    def close(self, cancel: bool = False) -> None:
+        """Shut the helper down (``cancel``: drop the figures it has not started)."""
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=False)
+            self._pool.shutdown(wait=True, cancel_futures=cancel)
             self._pool = None
 
 
@@ -173,6 +181,42 @@ _CSS = (
 )
 
 
+def _add_section(build: Callable[[Device], Section], device: Device, out: Path, md: list,
+                 body: list, figures: list[Path], pending: dict, renderer: _Renderer,
+                 failed: list[str], progress: Callable[[str], None] | None) -> int:
+    """Build one section and append it to ``md`` / ``body`` (figures queued for rendering);
+    a failing builder gives a "(failed)" section. A SIGINT while it is built drops it (the
+    caller's :func:`~beamgyro.interrupt.check`). Returns 1."""
+    name = build.__name__.replace("_section", "")
+    if progress:
+        progress(name)
+    try:
+        sec = build(device)
+    except Exception as exc:  # noqa: BLE001 - one failing section must not lose the rest
+        failed.append(name)
+        sec = Section(f"{name} (failed)", [
+            f"This section could not be built for this device: "
+            f"{type(exc).__name__}: {exc}"])
+    check()  # interrupted while built: the section may hold partial results
+    md += [f"## {sec.title}", ""]
+    body.append(f"<h2>{html.escape(sec.title)}</h2>")
+    for block in sec.blocks:
+        if isinstance(block, str):
+            md += [block, ""]
+            body.append(f"<p>{html.escape(block).replace('**', '')}</p>")
+        elif isinstance(block, Table):
+            md += [_md_table(block), ""]
+            body.append(_html_table(block))
+        else:
+            fname, fig = block
+            path = out / f"{fname}.png"
+            pending[path] = renderer.submit(fig)
+            figures.append(path)
+            md += [f"![{fname}]({path.name})", ""]
+            body.append((fname, path))  # embedded once rendered
+    return 1
+
+
 def build_report(
     device: Device,
     out_dir: str | Path = "beamgyro-report",
@@ -181,8 +225,11 @@ def build_report(
 ) -> ReportResult:
     """Write ``report.md`` (+ PNG figures) and a self-contained ``report.html`` to ``out_dir``.
 
-    Each section is written as soon as it is built, so an interrupted run keeps the finished
-    sections in ``report.md``.
+    Each section is written as soon as it is built. A SIGINT (:mod:`beamgyro.interrupt`)
+    stops the run at the next compiled chunk or between sections: the section being built is
+    dropped, the finished ones are written (``report.md`` and ``report.html``) with a closing
+    section saying the report was interrupted, and the result has ``success`` False and a
+    message starting with "interrupted".
     """
     t0 = time.perf_counter()
     out = Path(out_dir)
@@ -202,44 +249,29 @@ def build_report(
                 path.write_bytes(renderer.result(job))
                 del pending[path]
 
+    todo = builders or SECTION_BUILDERS
+    n_done = 0
     try:
-        for build in builders or SECTION_BUILDERS:
-            name = build.__name__.replace("_section", "")
-            if progress:
-                progress(name)
-            try:
-                sec = build(device)
-            except KeyboardInterrupt:
-                raise
-            except Exception as exc:  # noqa: BLE001 - one failing section must not lose the rest
-                failed.append(name)
-                sec = Section(f"{name} (failed)", [
-                    f"This section could not be built for this device: "
-                    f"{type(exc).__name__}: {exc}"])
-            md += [f"## {sec.title}", ""]
-            body.append(f"<h2>{html.escape(sec.title)}</h2>")
-            for block in sec.blocks:
-                if isinstance(block, str):
-                    md += [block, ""]
-                    body.append(f"<p>{html.escape(block).replace('**', '')}</p>")
-                elif isinstance(block, Table):
-                    md += [_md_table(block), ""]
-                    body.append(_html_table(block))
-                else:
-                    fname, fig = block
-                    path = out / f"{fname}.png"
-                    pending[path] = renderer.submit(fig)
-                    figures.append(path)
-                    md += [f"![{fname}]({path.name})", ""]
-                    body.append((fname, path))  # embedded once rendered
-            flush(wait=False)
-            md_path.write_text("\n".join(md))
+        with deferred():  # SIGINT answered at the next compiled chunk or between sections
+            for build in todo:
+                check()
+                n_done += _add_section(build, device, out, md, body, figures, pending,
+                                       renderer, failed, progress)
+                flush(wait=False)
+                md_path.write_text("\n".join(md))
+            check()
     except KeyboardInterrupt:
-        message = "interrupted: the finished sections were written"
+        message = (f"interrupted after {n_done} of {len(todo)} sections; the finished "
+                   f"sections were written to {md_path} and {html_path.name}")
+        note = (f"**Interrupted** (SIGINT) after {n_done} of {len(todo)} sections; the "
+                "sections that follow were not built. Rerun `beamgyro report` for the full "
+                "report.")
+        md += ["## Interrupted", "", note, ""]
+        body += ["<h2>Interrupted</h2>", f"<p>{html.escape(note).replace('**', '')}</p>"]
     try:
         flush(wait=True)
     finally:
-        renderer.close()
+        renderer.close(cancel=message != "ok")
     if failed and message == "ok":
         message = f"sections that could not be built: {', '.join(failed)}"
     md_path.write_text("\n".join(md))
