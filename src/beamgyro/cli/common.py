@@ -356,6 +356,9 @@ def friendly_errors(func: Callable) -> Callable:
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        from ..interrupt import reset
+
+        reset()  # SIGINTs of an earlier command in this process are not this one's
         try:
             return func(*args, **kwargs)
         except DeviceError as exc:

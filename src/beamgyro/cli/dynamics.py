@@ -13,6 +13,7 @@ from typing import Annotated
 import typer
 
 from ..device import DeviceError
+from ..interrupt import raise_if_interrupted
 from .common import (
     AxisChoice,
     DeviceOpt,
@@ -123,6 +124,8 @@ def simulate_cmd(
         from ..plots.dynamics import time_history
 
         save_figure(time_history(res), plot, quiet=as_json)
+    raise_if_interrupted(res, f"{res.t[-1] / res.period:.4g} of {cycles} cycles simulated "
+                         "(the samples so far were printed / saved)")
     if not res.success:
         raise typer.Exit(code=1)
 
@@ -202,8 +205,12 @@ def basin_cmd(
         from ..plots.dynamics import basin_of_attraction
 
         save_figure(basin_of_attraction(res), plot, quiet=as_json)
+    kept = f"{res.rows_done}/{len(res.wcdot)} rows"
+    raise_if_interrupted(res, f"{kept} kept in {checkpoint}; rerun the same command to resume"
+                         if checkpoint is not None else f"{kept} computed (not kept: "
+                         "--checkpoint FILE keeps finished rows for a resumed run)")
     if not res.success:
-        raise typer.Exit(code=130)
+        raise typer.Exit(code=1)
 
 
 @app.command("separatrix")
@@ -276,5 +283,6 @@ def dynamic_pull_in_cmd(
     else:
         print_table(f"{axis.value} dynamic pull-in ({'undamped' if undamped else 'damped'})",
                      res.to_dict())
+    raise_if_interrupted(res)
     if not res.success:
         raise typer.Exit(code=1)

@@ -8,6 +8,7 @@ from typing import Annotated
 
 import typer
 
+from ..interrupt import raise_if_interrupted
 from .common import (
     DeviceOpt,
     DriveDcOpt,
@@ -133,5 +134,6 @@ def noise_cmd(
             print_table("stochastic simulation", data["simulation"])
         if plot is not None:
             console.print(f"wrote {plot}")
+    raise_if_interrupted(sim, "the rate record so far was analysed and printed / saved")
     if sim is not None and sim.outcome != "ok":
         raise typer.Exit(code=1)

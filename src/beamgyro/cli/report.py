@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
+from ..interrupt import raise_if_interrupted
 from .common import (
     DeviceOpt,
     JsonOpt,
@@ -37,8 +38,10 @@ def report(
     console.print(f"wrote {res.markdown} and {res.html} ({len(res.figures)} figures, "
                   f"{res.seconds:.1f} s)")
     if not res.success:
-        console.print(res.message)
-        raise typer.Exit(code=130 if res.message.startswith("interrupted") else 1)
+        console.print(res.message, markup=False, highlight=False)
+        raise_if_interrupted(res, f"finished sections written to {res.markdown} and "
+                             f"{res.html.name} (marked interrupted)")
+        raise typer.Exit(code=1)
 
 
 @app.command()

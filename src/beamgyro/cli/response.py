@@ -10,6 +10,7 @@ from typing import Annotated, Any
 import typer
 from rich.table import Table
 
+from ..interrupt import raise_if_interrupted
 from .common import (
     DeviceOpt,
     DriveDcOpt,
@@ -104,6 +105,7 @@ def _finish(res: Any, dev: Any, as_json: bool, plot: Path | None,
         from .. import plots
 
         save_figure(plots.response_curves(res, device=dev), plot, quiet=as_json)
+    raise_if_interrupted(res, "the branch points finished so far were printed / saved")
     if not res.success:
         raise typer.Exit(code=1)
 

@@ -12,6 +12,7 @@ from typing import Annotated
 import typer
 
 from ..device import DeviceError
+from ..interrupt import raise_if_interrupted
 from .common import (
     DeviceOpt,
     JsonOpt,
@@ -108,5 +109,6 @@ def orbit_cmd(
                       f"{o.multipliers_abs_max:.6f}", mus)
         console.print(t)
         console.print(res.message, markup=False, highlight=False)
+    raise_if_interrupted(res, "the orbits found so far were printed")
     if not res.success:
         raise typer.Exit(code=1)
