@@ -196,6 +196,8 @@ class _Stop(Exception):
 
 def _capture(monkeypatch, module, name: str) -> dict:
     got: dict = {}
+    # the sentinel must reach the test, not become the CLI's one-line "internal error"
+    monkeypatch.setenv("BEAMGYRO_DEBUG", "1")
 
     def fake(rom, *args, **kwargs):
         got["rom"] = rom

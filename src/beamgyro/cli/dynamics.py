@@ -13,6 +13,7 @@ from typing import Annotated
 import typer
 
 from ..device import DeviceError
+from ..interrupt import raise_if_interrupted
 from .common import (
     AxisChoice,
     DeviceOpt,
@@ -124,6 +125,8 @@ def simulate_cmd(
                               "final_drive_amplitude", "final_sense_amplitude",
                               "classification", "vac_v", "sigma_hz", "initial", "method",
                               "message")} | {"seconds": round(res.seconds, 3)})
+    raise_if_interrupted(res, f"{res.t[-1] / res.period:.4g} of {cycles} cycles simulated "
+                         "(the samples so far were printed / saved)")
     if not res.success:
         raise typer.Exit(code=1)
 
@@ -205,8 +208,12 @@ def basin_cmd(
             "attractors (drive amplitude)": [a.drive_amplitude for a in res.attractors],
             "capture radius": res.capture_radius, "rows done": f"{res.rows_done}/{grid}",
             "message": res.message, "seconds": round(res.seconds, 2)})
+    kept = f"{res.rows_done}/{len(res.wcdot)} rows"
+    raise_if_interrupted(res, f"{kept} kept in {checkpoint}; rerun the same command to resume"
+                         if checkpoint is not None else f"{kept} computed (not kept: "
+                         "--checkpoint FILE keeps finished rows for a resumed run)")
     if not res.success:
-        raise typer.Exit(code=130)
+        raise typer.Exit(code=1)
 
 
 @app.command("separatrix")
@@ -279,5 +286,6 @@ def dynamic_pull_in_cmd(
     else:
         print_table(f"{axis.value} dynamic pull-in ({'undamped' if undamped else 'damped'})",
                      res.to_dict())
+    raise_if_interrupted(res)
     if not res.success:
         raise typer.Exit(code=1)

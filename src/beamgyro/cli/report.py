@@ -9,6 +9,7 @@ import typer
 from rich.table import Table
 
 from ..fileio import atomic_write, output_errors
+from ..interrupt import raise_if_interrupted
 from .common import (
     DeviceOpt,
     JsonOpt,
@@ -51,9 +52,11 @@ def report(
         console.print(f"wrote {res.markdown} and {res.html} ({len(res.figures)} figures, "
                       f"{res.seconds:.1f} s)")
         if not res.success:
-            console.print(res.message)
+            console.print(res.message, markup=False, highlight=False)
     if not res.success:
-        raise typer.Exit(code=130 if res.message.startswith("interrupted") else 1)
+        raise_if_interrupted(res, f"finished sections written to {res.markdown} and "
+                             f"{res.html.name} (marked interrupted)")
+        raise typer.Exit(code=1)
 
 
 @app.command()

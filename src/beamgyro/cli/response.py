@@ -10,6 +10,7 @@ from typing import Annotated, Any
 import typer
 from rich.table import Table
 
+from ..interrupt import raise_if_interrupted
 from .common import (
     DeviceOpt,
     DriveDcOpt,
@@ -104,6 +105,7 @@ def _finish(res: Any, dev: Any, as_json: bool, plot: Path | None,
         emit_json(res.to_dict())
     else:
         _print(res)
+    raise_if_interrupted(res, "the branch points finished so far were printed / saved")
     if not res.success:
         raise typer.Exit(code=1)
 
