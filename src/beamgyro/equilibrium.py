@@ -27,8 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from .device import Device, DeviceError
-from .model import AxisParameters, NondimensionalModel, groups_of
+from .device import Device
+from .model import AxisParameters, NondimensionalModel
 
 __all__ = [
     "StaticStructure",
@@ -40,8 +40,13 @@ __all__ = [
 
 
 def pull_in_voltage(compliance: float, beta: float) -> float:
-    """Static pull-in voltage [V] of w_c (1 − w_c)² = C β V²: V_P = sqrt(4/(27 C β))."""
-    return math.sqrt(4.0 / (27.0 * compliance * beta))
+    """Static pull-in voltage [V] of w_c (1 − w_c)² = C β V²: V_P = sqrt(4/(27 C β)).
+
+    NaN when C β <= 0 (no static stiffness, e.g. beyond the rotation-rate stability limit:
+    :func:`beamgyro.validity.rotation_limit`).
+    """
+    load = compliance * beta
+    return math.sqrt(4.0 / (27.0 * load)) if load > 0 else float("nan")
 
 
 def _field_matrix(stiffness: float, a: float, c: float) -> np.ndarray:
@@ -146,19 +151,12 @@ def equilibrium_deflections(compliance_beta: float, voltage: float) -> tuple[flo
 
 
 def check_operating_point(device: Device, groups: NondimensionalModel | None = None) -> None:
-    """Raise :class:`DeviceError` if an operating DC voltage is at or beyond static pull-in.
+    """Raise :class:`DeviceError` unless the device's operating point is inside the model's
+    validity: :func:`beamgyro.validity.check_operating_point` (finite values, rotation rate
+    below the structure's stability limit, DC voltages below static pull-in at that rate).
 
-    Uses the exact static pull-in at the device's rotation rate (statics.pull_in, exact);
     ``groups``: the device's nondimensional groups when the caller has them.
     """
-    groups = groups_of(device, groups)
-    op = device.operation
-    rate_hat = groups.kappa * op.rotation_rate
-    for axis, volts in (("drive", op.drive_dc), ("sense", op.sense_dc)):
-        ax = groups.axis(axis)
-        vp = pull_in_voltage(static_structure(groups, ax, rate_hat).compliance, ax.beta)
-        if volts >= vp:
-            raise DeviceError(
-                f"operation.{axis}_dc = {volts:g} V: must be below the static pull-in voltage "
-                f"{vp:.6g} V"
-            )
+    from .validity import check_operating_point as check
+
+    check(device, groups=groups)

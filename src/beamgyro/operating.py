@@ -133,13 +133,18 @@ def rom_at(device: Device, point: OperatingPoint | None = None, *,
            n_modes: int | tuple[int, int] = 1) -> ReducedOrderModel:
     """The ROM of ``device`` at ``point`` (None: the device's own operating point), cached.
 
-    Raises :class:`~beamgyro.device.DeviceError` for an invalid override or an operating DC
-    voltage at or beyond static pull-in (as :meth:`ReducedOrderModel.from_device`).
+    Raises :class:`~beamgyro.device.DeviceError` for an operating point outside the model's
+    validity (:func:`beamgyro.validity.check_operating_point`: a non-finite or negative
+    override, a rotation rate beyond the structure's stability limit, a DC voltage at or
+    beyond static pull-in), naming the CLI option of an overridden value (``--drive-dc``).
     """
     from .rom.model import ReducedOrderModel
+    from .validity import check_operating_point
 
     if point is not None and not isinstance(point, OperatingPoint):
         raise TypeError(f"point must be an OperatingPoint or None, not {type(point).__name__}")
+    if point is not None:  # the overrides' own rules first, named by their CLI options
+        check_operating_point(device, point)
     target = device_at(device, point)
     nd, ns = _modes(n_modes)
     key = (target.model_dump_json(), nd, ns)

@@ -34,6 +34,7 @@ from .equilibrium import (
 from .model import Axis, NondimensionalModel, check_axis, groups_of
 from .modes import natural_frequencies
 from .rom.numeric import modal_quantities
+from .validity import check_rate
 
 __all__ = [
     "ContactLimit",
@@ -123,6 +124,7 @@ class StaticResult:
     tip_deflection : structure tip w(1) + 2ê w'(1) on the stable branch (gap fraction).
     beam_end_deflection : beam end w(1) on the stable branch (gap fraction).
     stable : True when a stable equilibrium exists.
+    success : the same (False beyond static pull-in); ``message`` says why.
     """
 
     axis: Axis
@@ -149,6 +151,8 @@ class StaticResult:
             "beam_end_deflection": self.beam_end_deflection,
             "rate_deg_s": self.rate_deg_s,
             "method": self.method,
+            "success": self.success,
+            "message": self.message,
         }
 
     def to_xarray(self):  # -> xarray.Dataset
@@ -183,12 +187,14 @@ def static_deflection(
     """Static equilibrium (stable and unstable branch) of ``axis`` at ``dc_voltage`` [V].
 
     ``dc_voltage=None`` takes the device's operating DC of that axis. Beyond pull-in the result
-    has ``stable=False``, NaN deflections and a message (no exception).
+    has ``stable=False``, ``success=False``, NaN deflections and a message naming V_PI (no
+    exception). A rotation rate beyond the structure's stability limit raises DeviceError
+    (:func:`beamgyro.validity.check_rate`).
     """
     axis = check_axis(axis)
     method = _check_method(method)
-    rate_deg_s = _check_rate(rate_deg_s)
     groups = groups_of(device, groups)
+    rate_deg_s = check_rate(device, rate_deg_s, groups=groups)
     ax = groups.axis(axis)
     volts = ax.dc_voltage if dc_voltage is None else float(dc_voltage)
     if not math.isfinite(volts) or volts < 0:
@@ -199,7 +205,7 @@ def static_deflection(
     ok = math.isfinite(stable)
     msg = "ok" if ok else (
         f"dc_voltage = {volts:g} V is beyond static pull-in "
-        f"({pull_in_voltage(comp, ax.beta):.6g} V): no equilibrium"
+        f"(V_PI = {pull_in_voltage(comp, ax.beta):.6g} V): no equilibrium"
     )
     return StaticResult(
         axis=axis,
@@ -211,7 +217,7 @@ def static_deflection(
         tip_deflection=stable * st.tip_ratio,
         beam_end_deflection=stable * st.beam_end_ratio,
         stable=ok,
-        success=True,
+        success=ok,
         message=msg,
     )
 
@@ -260,6 +266,7 @@ def pull_in(
     axis = check_axis(axis)
     method = _check_method(method)
     groups = groups_of(device, groups)
+    rate_deg_s = check_rate(device, rate_deg_s, groups=groups)
     comp = structure_compliance(device, axis, rate_deg_s, method, groups=groups)
     if not comp > 0:
         raise DeviceError(

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 import os
 import re
 import sys
@@ -398,3 +399,77 @@ def print_table(title: str, rows: dict[str, Any]) -> None:
     console.print(t)
 
 
+
+
+# -- shared option validation (checked before any computing; DeviceError -> exit 2) --------
+#: (low, high) of every count / size option, by its CLI spelling (docs/robustness_validity.md)
+LIMITS: dict[str, tuple[int, int]] = {
+    "modes --count": (1, 50),
+    "simulate --cycles": (1, 100_000),
+    "simulate --samples-per-cycle": (4, 1024),
+    "basin --grid": (2, 2000),
+    "basin --cycles": (1, 10_000),
+    "separatrix --points": (8, 100_000),
+    "noise --steps-per-period": (4, 1024),
+}
+#: longest simulated noise record [s] (about 1.4 x real time and 8 kB per simulated second)
+NOISE_DURATION_MAX_S = 3600.0
+#: most output samples of one ``simulate`` run (cycles x samples per cycle; ~40 B each)
+SIMULATE_SAMPLES_MAX = 10_000_000
+#: largest seed accepted (numpy takes any integer >= 0; netCDF stores it as a 64-bit int)
+SEED_MAX = 2**63 - 1
+
+
+def check_limit(command: str, option: str, value: int | None) -> int | None:
+    """:func:`check_count` with the bounds of :data:`LIMITS` for ``command`` ``option``."""
+    low, high = LIMITS[f"{command} {option}"]
+    return check_count(option, value, low, high)
+
+
+def check_count(field: str, value: int | None, low: int, high: int) -> int | None:
+    """``value`` if ``low <= value <= high`` (None passes: the command's default).
+
+    Raises DeviceError ``<field> = <value>: must be an integer in [low, high]`` otherwise; an
+    explicit value is never replaced by a default.
+    """
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise DeviceError(f"{field} = {value!r}: must be an integer in [{low}, {high}]")
+    return value
+
+
+def check_seed(field: str, value: int) -> int:
+    """A random seed: an integer in [0, :data:`SEED_MAX`]."""
+    return check_count(field, value, 0, SEED_MAX)  # type: ignore[return-value]
+
+
+def check_range(field: str, value: float | None, low: float, high: float, *,
+                unit: str = "", low_open: bool = False) -> float | None:
+    """``value`` if finite and in [low, high] (``(low, high]`` with ``low_open``); None passes."""
+    if value is None:
+        return None
+    v = float(value)
+    below = v <= low if low_open else v < low
+    if not math.isfinite(v) or below or v > high:
+        lb = "(" if low_open else "["
+        raise DeviceError(f"{field} = {v!r}{unit}: must be a finite number in "
+                          f"{lb}{low:g}, {high:g}]")
+    return v
+
+
+def parse_number_list(field: str, text: str, count: int) -> list[float]:
+    """``text`` as exactly ``count`` comma-separated finite numbers.
+
+    Empty items (``0.1,,0``), a trailing comma, NaN / inf and a wrong count are all rejected
+    with one line ``<field> = '<text>': must be <count> comma-separated finite numbers``.
+    """
+    rule = f"must be {count} comma-separated finite numbers"
+    items = text.replace(" ", "").split(",")
+    try:
+        vals = [float(v) for v in items]
+    except ValueError:
+        raise DeviceError(f"{field} = {text!r}: {rule}") from None
+    if len(vals) != count or not all(math.isfinite(v) for v in vals):
+        raise DeviceError(f"{field} = {text!r}: {rule}")
+    return vals

@@ -14,6 +14,7 @@ import typer
 
 from ..device import DeviceError
 from .common import (
+    SIMULATE_SAMPLES_MAX,
     AxisChoice,
     DeviceOpt,
     DriveDcOpt,
@@ -24,11 +25,13 @@ from .common import (
     SaveOpt,
     SenseDcOpt,
     app,
+    check_limit,
     console,
     emit_json,
     friendly_errors,
     load_rom,
     operating_point,
+    parse_number_list,
     print_table,
     save_dataset,
     save_figure,
@@ -47,16 +50,6 @@ AcSquaredOpt = Annotated[bool, typer.Option(
     "--no-ac-squared is the reading that reproduces the thesis' chapter-5 numbers.")]
 _VEL_HELP = ("velocities in NONDIMENSIONAL time t̂ = t/κ (gap fractions per unit t̂, the "
              "thesis' units)")
-
-
-def _numbers(name: str, text: str, count: int) -> list[float]:
-    try:
-        vals = [float(v) for v in text.replace(" ", "").split(",") if v != ""]
-    except ValueError:
-        raise DeviceError(f"{name} = {text!r}: must be {count} comma-separated numbers") from None
-    if len(vals) != count:
-        raise DeviceError(f"{name} = {text!r}: must be {count} comma-separated numbers")
-    return vals
 
 
 def _rom(device: Path | None, drive_dc: float | None = None, sense_dc: float | None = None,
@@ -103,9 +96,16 @@ def simulate_cmd(
     fractions), drive_velocity/sense_velocity nondimensional (thesis units).
     """
     from ..dynamics import simulate
+    from ..validity import check_forcing_frequency
 
-    ic = None if initial is None else _numbers("initial", initial, 4)
+    check_limit("simulate", "--cycles", cycles)
+    check_limit("simulate", "--samples-per-cycle", samples)
+    if cycles * samples > SIMULATE_SAMPLES_MAX:
+        raise DeviceError(f"--cycles = {cycles}: --cycles x --samples-per-cycle = "
+                          f"{cycles * samples} must be <= {SIMULATE_SAMPLES_MAX} output samples")
+    ic = None if initial is None else parse_number_list("--initial", initial, 4)
     rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
+    check_forcing_frequency(rom, sigma, "--sigma")
     res = simulate(rom, vac, sigma, ic, cycles, damped=not undamped,
                    samples_per_cycle=samples, method=method, classify=classify,  # type: ignore
                    ac_squared=ac_squared)
@@ -164,11 +164,16 @@ def basin_cmd(
     one (Fig. 5.9). JSON: {"safe_fraction", "attractors", "labels", "wc", "wcdot", ...}.
     """
     from ..dynamics import basin
+    from ..validity import check_forcing_frequency
 
+    check_limit("basin", "--grid", grid)
+    check_limit("basin", "--cycles", cycles)
+    wr = None if wc_range is None else tuple(parse_number_list("--wc-range", wc_range, 2))
+    vr = None if wcdot_range is None else tuple(parse_number_list("--wcdot-range",
+                                                                  wcdot_range, 2))
+    si = None if sense is None else tuple(parse_number_list("--sense", sense, 2))
     rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
-    wr = None if wc_range is None else tuple(_numbers("wc_range", wc_range, 2))
-    vr = None if wcdot_range is None else tuple(_numbers("wcdot_range", wcdot_range, 2))
-    si = None if sense is None else tuple(_numbers("sense", sense, 2))
+    check_forcing_frequency(rom, sigma, "--sigma")
     if as_json:
         res = basin(rom, vac, sigma, damped=not undamped, grid=grid, cycles=cycles,
                     wc_range=wr, wcdot_range=vr, sense_initial=si, checkpoint=checkpoint,
@@ -231,6 +236,7 @@ def separatrix_cmd(
     """
     from ..dynamics import separatrix
 
+    check_limit("separatrix", "--points", points)
     rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
     res = separatrix(rom, axis.value, damped=damped, points=points)
     save_dataset(res, save, quiet=as_json)

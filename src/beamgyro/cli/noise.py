@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
@@ -9,12 +10,16 @@ from typing import Annotated
 import typer
 
 from .common import (
+    NOISE_DURATION_MAX_S,
     DeviceOpt,
     DriveDcOpt,
     JsonOpt,
     SaveOpt,
     SenseDcOpt,
     app,
+    check_limit,
+    check_range,
+    check_seed,
     console,
     emit_json,
     friendly_errors,
@@ -48,13 +53,16 @@ def noise_cmd(
     simulate: Annotated[bool, typer.Option(
         "--simulate", help="Also simulate the noisy sensor and read the ARW off an Allan "
         "deviation.")] = False,
-    duration: Annotated[float, typer.Option(help="Simulated physical time [s].")] = 10.0,
-    seed: Annotated[int, typer.Option(help="Random seed (numpy Generator).")] = 0,
+    duration: Annotated[float, typer.Option(
+        help="Simulated physical time [s], in (0, 3600].")] = 10.0,
+    seed: Annotated[int, typer.Option(
+        help="Random seed (numpy Generator), an integer in [0, 2**63 - 1].")] = 0,
     model: Annotated[SimModelChoice, typer.Option(
         help="Simulated model: full nonlinear ROM or its exact linear propagator.")] =
     SimModelChoice.nonlinear,
     steps_per_period: Annotated[int | None, typer.Option(
-        help="Time steps per forcing period (default 32 nonlinear, 16 linear).")] = None,
+        help="Time steps per forcing period, 4 to 1024 (default 32 nonlinear, 16 linear).")] =
+    None,
     nonlinear_analysis: Annotated[bool, typer.Option(
         "--nonlinear/--no-nonlinear", help="Slow-flow (multiple scales) MTN and onset of "
         "multi-valuedness.")] = True,
@@ -73,9 +81,17 @@ def noise_cmd(
     the simulated ARW with the analytic value of the model simulated.
     """
     from ..noise import mtn_vs_vac, noise_summary, simulate_noise
+    from ..validity import check_forcing_frequency
 
+    check_range("--vac", vac, 0.0, math.inf, unit=" V")
+    if simulate:
+        check_range("--duration", duration, 0.0, NOISE_DURATION_MAX_S, unit=" s",
+                    low_open=True)
+        check_seed("--seed", seed)
+        check_limit("noise", "--steps-per-period", steps_per_period)
     rom = load_rom(device, operating_point(quality_factor=quality_factor, drive_dc=drive_dc,
                                            sense_dc=sense_dc))
+    check_forcing_frequency(rom, sigma, "--sigma")
     dev = rom.device
     data = noise_summary(rom, vac_v=vac, sigma_hz=sigma, temperature_k=temperature,
                          bandwidth_hz=bandwidth, nonlinear=nonlinear_analysis)
@@ -133,5 +149,5 @@ def noise_cmd(
             print_table("stochastic simulation", data["simulation"])
         if plot is not None:
             console.print(f"wrote {plot}")
-    if sim is not None and sim.outcome != "ok":
+    if (sim is not None and sim.outcome != "ok") or not data.get("success", True):
         raise typer.Exit(code=1)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import math
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any
@@ -20,6 +21,7 @@ from .common import (
     SaveOpt,
     SenseDcOpt,
     app,
+    check_range,
     console,
     emit_json,
     friendly_errors,
@@ -45,6 +47,19 @@ def _rom(device: Path | None, rate: float | None, drive_dc: float | None,
     rom = load_rom(device, operating_point(rate_deg_s=rate, drive_dc=drive_dc,
                                            sense_dc=sense_dc, quality_factor=q))
     return rom.device, rom
+
+
+def _check_window(rom: Any, sigma_min: float | None, sigma_max: float | None) -> None:
+    """The σ window: finite, forcing frequency f_q + σ > 0, increasing (DeviceError)."""
+    from ..device import DeviceError
+    from ..validity import check_forcing_frequency
+
+    for name, val in (("--sigma-min", sigma_min), ("--sigma-max", sigma_max)):
+        if val is not None:
+            check_forcing_frequency(rom, val, name)
+    if sigma_min is not None and sigma_max is not None and not sigma_min < sigma_max:
+        raise DeviceError(f"--sigma-max = {sigma_max:g} Hz: must be above --sigma-min = "
+                          f"{sigma_min:g} Hz")
 
 
 def _engine(method: ResponseMethod, name: str) -> Any:
@@ -127,8 +142,10 @@ def frequency_response_cmd(
     save: SaveOpt = None,
 ) -> None:
     """Frequency-response (σ swept): all branches, stability and folds; amplitudes in gaps."""
-    fn = _engine(method, "frequency_response")
+    check_range("--vac", vac, 0.0, math.inf, unit=" V")
     dev, rom = _rom(device, rate, drive_dc, sense_dc, quality_factor)
+    _check_window(rom, sigma_min, sigma_max)
+    fn = _engine(method, "frequency_response")
     window = None
     if sigma_min is not None and sigma_max is not None:
         window = (sigma_min, sigma_max)  # no default window needed (nothing to derive)
@@ -162,8 +179,16 @@ def force_response_cmd(
     save: SaveOpt = None,
 ) -> None:
     """Force-response (V_AC swept at fixed σ): all branches, stability and fold voltages."""
-    fn = _engine(method, "force_response")
+    from ..device import DeviceError
+    from ..validity import check_forcing_frequency
+
+    check_range("--vac-min", vac_min, 0.0, math.inf, unit=" V")
+    check_range("--vac-max", vac_max, 0.0, math.inf, unit=" V", low_open=True)
+    if vac_max is not None and not vac_min < vac_max:
+        raise DeviceError(f"--vac-max = {vac_max:g} V: must be above --vac-min = {vac_min:g} V")
     dev, rom = _rom(device, rate, drive_dc, sense_dc, quality_factor)
+    check_forcing_frequency(rom, sigma, "--sigma")
+    fn = _engine(method, "force_response")
     kwargs: dict[str, Any] = {"vac_min": vac_min}
     if vac_max is not None:
         kwargs["vac_max"] = vac_max

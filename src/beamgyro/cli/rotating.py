@@ -15,6 +15,7 @@ from .common import (
     PlotOpt,
     SaveOpt,
     app,
+    check_range,
     console,
     emit_json,
     friendly_errors,
@@ -41,7 +42,8 @@ def frequencies(
     dc_sense: Annotated[float | None, typer.Option(
         "--sense-dc", help="Sense DC [V] (default: device).")] = None,
     rate_max: Annotated[float | None, typer.Option(
-        help="With --plot: sweep the rate from 0 to this value [deg/s].")] = None,
+        help="With --plot: sweep the rate from 0 to this value [deg/s] (may cross the "
+        "instability band: the plot shows it).")] = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     plot: PlotOpt = None,
@@ -50,9 +52,14 @@ def frequencies(
     """Rotating-frame modal frequencies (eq. 3.54) and the inertial-frame ones (λ ± Ω)."""
     import numpy as np
 
+    from ..operating import OperatingPoint
     from ..rotating import frequency_sweep, modal_frequencies
+    from ..validity import check_operating_point
 
+    check_range("--rate-max", rate_max, 0.0, 1e12, unit=" deg/s", low_open=True)
     rom = _rom(device, dc_drive, dc_sense)
+    # the rate analysed must itself be a valid operating point (stability limit, pull-in)
+    check_operating_point(rom.device, OperatingPoint(rate_deg_s=rate))
     res = modal_frequencies(rom, rate)
     save_dataset(res, save, quiet=as_json)
     if plot is not None:

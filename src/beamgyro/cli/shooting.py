@@ -24,19 +24,10 @@ from .common import (
     friendly_errors,
     load_rom,
     operating_point,
+    parse_number_list,
     save_dataset,
     save_figure,
 )
-
-
-def _parse_initial(text: str) -> list[float]:
-    try:
-        vals = [float(v) for v in text.replace(" ", "").split(",") if v != ""]
-    except ValueError:
-        raise DeviceError(f"initial = {text!r}: must be four numbers x1,x2,x3,x4") from None
-    if len(vals) != 4:
-        raise DeviceError(f"initial = {text!r}: must be four numbers x1,x2,x3,x4")
-    return vals
 
 
 @app.command("orbit")
@@ -79,10 +70,13 @@ def orbit_cmd(
 
     if method not in ("compiled", "scipy"):
         raise DeviceError(f"method = {method!r}: must be 'compiled' or 'scipy'")
+    from ..validity import check_forcing_frequency
+
+    init = parse_number_list("--initial", initial, 4) if initial is not None else None
     rom = load_rom(device, operating_point(drive_dc=dc_drive, sense_dc=dc_sense,
                                            rate_deg_s=rate, drive_ac=vac,
                                            quality_factor=quality_factor))
-    init = _parse_initial(initial) if initial is not None else None
+    check_forcing_frequency(rom, sigma, "--sigma")
     res = periodic_orbits(rom, sigma, rom.drive_ac, initial_center=init, method=method,
                           ac_squared=ac_squared)
     if plot is not None:

@@ -9,12 +9,14 @@ import typer
 
 from ..device import Device, DeviceError
 from .common import (
+    EXIT_NO_RESULT,
     AxisChoice,
     DeviceOpt,
     JsonOpt,
     SaveOpt,
     StaticMethod,
     app,
+    check_limit,
     console,
     device_app,
     emit_json,
@@ -45,15 +47,19 @@ def modes(
     AxisChoice.drive,
     dc: Annotated[float | None, typer.Option(help="DC voltage [V] (default: 0 V, unloaded).")] =
     None,
-    count: Annotated[int, typer.Option(help="Number of modes.")] = 3,
+    count: Annotated[int, typer.Option(help="Number of modes (1 to 50).")] = 3,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
 ) -> None:
     """Exact natural frequencies of one axis, linearised about the static equilibrium."""
     from ..modes import natural_frequencies
+    from ..validity import check_dc
 
-    res = natural_frequencies(load_device(device), axis.value, count, 0.0 if dc is None else dc)
+    check_limit("modes", "--count", count)
+    dev = load_device(device)
+    volts = 0.0 if dc is None else check_dc(dev, axis.value, dc, 0.0, "--dc")
+    res = natural_frequencies(dev, axis.value, count, volts)
     save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
@@ -75,15 +81,24 @@ def static(
     as_json: JsonOpt = False,
     save: SaveOpt = None,
 ) -> None:
-    """Static deflection (gap fractions, stable branch) at a DC voltage."""
-    from ..statics import static_deflection
+    """Static deflection (gap fractions, stable branch) at a DC voltage.
 
-    res = static_deflection(load_device(device), axis.value, dc, rate, method.value)
+    Beyond static pull-in there is no equilibrium: ``success`` false, a message naming V_PI,
+    exit status 1.
+    """
+    from ..statics import static_deflection
+    from ..validity import check_rate
+
+    dev = load_device(device)
+    check_rate(dev, rate, "--rate")
+    res = static_deflection(dev, axis.value, dc, rate, method.value)
     save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
     else:
-        print_table(f"{axis.value} static equilibrium", res.to_dict() | {"message": res.message})
+        print_table(f"{axis.value} static equilibrium", res.to_dict())
+    if not res.success:
+        raise typer.Exit(code=EXIT_NO_RESULT)
 
 
 @app.command("pull-in")
@@ -99,8 +114,11 @@ def pull_in_cmd(
 ) -> None:
     """Static pull-in voltage and centre deflection."""
     from ..statics import pull_in
+    from ..validity import check_rate
 
-    res = pull_in(load_device(device), axis.value, rate, method.value)
+    dev = load_device(device)
+    check_rate(dev, rate, "--rate")
+    res = pull_in(dev, axis.value, rate, method.value)
     save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())

@@ -276,7 +276,10 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
     cal_deg = check_number("calibration_rate_deg_s", calibration_rate_deg_s, positive=True)
     output_rate_hz = check_number("output_rate_hz", output_rate_hz, positive=True)
     nonlinear = model == "nonlinear"
-    npp = int(steps_per_period or (32 if nonlinear else 16))
+    npp = (32 if nonlinear else 16) if steps_per_period is None else int(steps_per_period)
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)
+                             or seed < 0):
+        raise DeviceError(f"seed = {seed!r}: must be None or an integer >= 0")
     if npp < 4:
         raise DeviceError(f"steps_per_period = {steps_per_period!r}: must be >= 4")
     r0 = _rom_at_rate(rom, 0.0)

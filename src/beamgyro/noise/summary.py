@@ -115,6 +115,27 @@ def mtn_vs_vac(rom: Any, vac_v: Sequence[float] | np.ndarray | None = None, *,
                     label or rom.device.name, "; ".join(notes) or "ok")
 
 
+def contact_problem(rom: Any, drive_amplitude: float | None, what: str) -> str | None:
+    """Why a drive motion of ``drive_amplitude`` (gap fraction, about the static equilibrium)
+    is outside the model's validity, or None: the static centre deflection plus the amplitude
+    reaches the physical contact limit (:func:`beamgyro.statics.contact_limit`; the tip
+    strikes the electrode, thesis 3.2.1)."""
+    from ..statics import contact_limit, static_deflection
+
+    if drive_amplitude is None or not math.isfinite(drive_amplitude):
+        return None
+    dev = rom.device
+    rate = dev.operation.rotation_rate_deg_s
+    lim = contact_limit(dev, "drive", rate).center_deflection
+    static = static_deflection(dev, "drive", rate_deg_s=rate).center_deflection
+    if static + abs(drive_amplitude) < lim:
+        return None
+    return (f"{what} drive amplitude {abs(drive_amplitude):.4g} gap (about the static "
+            f"deflection {static:.4g}) reaches the contact limit w_c = {lim:.4g}: the "
+            "structure would strike the electrode; these noise figures are outside the "
+            "model's validity")
+
+
 def noise_summary(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0,
                   temperature_k: float = DEFAULT_TEMPERATURE_K,
                   bandwidth_hz: float | None = None, nonlinear: bool = True) -> NoiseSummary:
@@ -126,10 +147,15 @@ def noise_summary(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0
     what ``simulate_noise(model="nonlinear")`` realises); ``arw_nonlinear_slow_flow_deg_per_
     sqrt_h`` the one implied by the thesis' slow-flow MTNΩ (``mtn_nonlinear_deg_s``, §6.4),
     a few % high near the onset of multi-valuedness (docs/errata_noise.md).
+
+    ``success`` is False (and ``message`` says why) when the drive motion of the linear
+    analysis, or the periodic orbit of the nonlinear one, reaches the electrode
+    (:func:`contact_problem`): the figures are then outside the model's validity.
     """
     lin = linear_mtn(rom, vac_v=vac_v, sigma_hz=sigma_hz, temperature_k=temperature_k,
                      bandwidth_hz=bandwidth_hz)
     messages = [] if lin.success else [lin.message]
+    problems = [p for p in [contact_problem(rom, lin.drive_amplitude, "linear")] if p]
     nl_val = nl_th = vmax = arw_sf = None
     arw_orb = mtn_orb = drive_orb = None
     if nonlinear:
@@ -146,6 +172,8 @@ def noise_summary(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0
             drive_orb = orb.drive_amplitude
         if orb.message != "ok":
             messages.append(f"nonlinear (periodic orbit): {orb.message}")
+        if orb.outcome == "contact" or "contact" in orb.message:
+            problems.append("the periodic orbit reaches the electrode (contact)")
         vm, note = single_valued_vac_max(rom)
         vmax = vm if math.isfinite(vm) else None
         if note != "ok":
@@ -177,5 +205,6 @@ def noise_summary(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0
         "noise_force_rms_n": lin.noise_force_rms_n,
         "coriolis_force_n_per_deg_s": lin.coriolis_force_n_per_deg_s,
         "sense_time_constant_s": lin.sense_time_constant_s,
-        "message": "; ".join(messages) or "ok",
+        "success": not problems and lin.success,
+        "message": "; ".join(problems + messages) or "ok",
     }))

@@ -263,7 +263,8 @@ def _result(sf: SlowFlow, kind: str, branches: list[_Branch], U: float, fixed: d
         bad = [b.message for b in branches if not b.success]
         if bad:
             msg += "; continuation stopped early: " + bad[0]
-    if beyond:
+    if beyond:  # outside the model's validity: the curve is computed, but not a valid result
+        ok = False
         msg += (f"; part of the response exceeds the physical contact limit "
                 f"w_c = {contact:.4g} (the structure would strike the electrode)")
     return ResponseResult(

@@ -1,0 +1,227 @@
+"""Validity of an operating point: the one check every analysis runs before it starts.
+
+An operating point (a device plus the :class:`~beamgyro.operating.OperatingPoint` overrides
+a command was given) is inside the model's validity when
+
+1. every override is a finite number (voltages also ``>= 0``);
+2. the rotation rate is below the **rotation-rate stability limit** Ω_c of the unloaded
+   structure: the lowest |Ω| at which the exact static compliance of either axis diverges
+   (the structure turns statically unstable under rotation alone). Ω_c lies just below the
+   onset of the instability band of :func:`beamgyro.rotating.instability_band` for the
+   unloaded one-mode ROM (a Rayleigh-Ritz upper bound of Ω_c);
+3. each DC voltage is below the exact static pull-in voltage of its axis *at that rate*
+   (:func:`beamgyro.statics.pull_in`, method ``exact``).
+
+The AC amplitude gets no up-front bound beyond (1): whether the driven motion reaches the
+electrode is what the response analyses compute, and they say so in their result.
+
+Errors are :class:`~beamgyro.device.DeviceError` with one line
+``<field> = <value>: <rule>``. ``<field>`` is the CLI option spelling (``--rate``,
+``--drive-dc``, ``--sense-dc``, ``--vac``) for a value given as an override, and the device
+file field (``operation.drive_dc``) for a value taken from the device.
+
+:func:`rotation_limit` is memoised per geometry (a bounded cache); the rest is a few 4 × 4
+matrix exponentials, so the check is cheap enough to run on every call.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from scipy.optimize import brentq
+
+from .device import Device, DeviceError
+from .equilibrium import pull_in_voltage, static_structure
+from .model import NondimensionalModel, groups_of
+
+if TYPE_CHECKING:
+    from .operating import OperatingPoint
+
+__all__ = [
+    "OPTION_NAMES",
+    "RotationLimit",
+    "check_dc",
+    "check_forcing_frequency",
+    "check_operating_point",
+    "check_rate",
+    "rotation_limit",
+]
+
+#: CLI spelling of each :class:`~beamgyro.operating.OperatingPoint` field
+OPTION_NAMES = {"drive_dc": "--drive-dc", "sense_dc": "--sense-dc", "drive_ac": "--vac",
+                "rate_deg_s": "--rate", "quality_factor": "--quality-factor",
+                "quality_factor_drive": "--quality-factor",
+                "quality_factor_sense": "--quality-factor"}
+#: device-file field of each operating-point field (values not overridden)
+DEVICE_FIELDS = {"drive_dc": "operation.drive_dc", "sense_dc": "operation.sense_dc",
+                 "drive_ac": "operation.drive_ac", "rate_deg_s": "operation.rotation_rate"}
+
+_LIMITS: OrderedDict[str, RotationLimit] = OrderedDict()
+_LIMITS_SIZE = 16
+_SCAN_RATIO = 1.1  # geometric step of the bracketing scan in Ω̂
+_SCAN_START, _SCAN_STOP = 1e-3, 1e4  # Ω̂ range scanned (beyond: no divergence, limit = inf)
+
+
+@dataclass(frozen=True)
+class RotationLimit:
+    """Rotation-rate stability limit of the unloaded structure.
+
+    Attributes
+    ----------
+    rate_deg_s : Ω_c [deg/s], the lowest rate at which an axis' exact static compliance
+        diverges (``inf`` when no axis softens enough).
+    axis : the axis that loses stability first ("drive" or "sense"; "" when none).
+    """
+
+    rate_deg_s: float
+    axis: str
+
+
+def _divergence_rate_hat(groups: NondimensionalModel, axis: str) -> float:
+    """Lowest Ω̂ where 1/C(Ω̂) of ``axis`` (exact statics) reaches zero; ``inf`` if none."""
+    ax = groups.axis(axis)
+
+    def inv(rate_hat: float) -> float:
+        return 1.0 / static_structure(groups, ax, rate_hat).compliance
+
+    lo, f_lo = 0.0, inv(0.0)
+    hi = _SCAN_START
+    while hi < _SCAN_STOP:
+        f_hi = inv(hi)
+        if not f_hi > 0:
+            return float(brentq(inv, lo, hi, xtol=1e-15, rtol=1e-13)) if f_lo > 0 else lo
+        lo, f_lo, hi = hi, f_hi, hi * _SCAN_RATIO
+    return math.inf
+
+
+def rotation_limit(device: Device, groups: NondimensionalModel | None = None) -> RotationLimit:
+    """The rotation-rate stability limit Ω_c of ``device``'s structure (memoised per geometry).
+
+    Independent of the operating point: the structure alone (no DC load) under rotation about
+    the beam axis.
+    """
+    key = device.model_dump_json(exclude={"operation"})
+    hit = _LIMITS.get(key)
+    if hit is not None:
+        _LIMITS.move_to_end(key)
+        return hit
+    groups = groups_of(device, groups)
+    rates = {axis: _divergence_rate_hat(groups, axis) for axis in ("drive", "sense")}
+    axis = min(rates, key=lambda a: rates[a])
+    rate_hat = rates[axis]
+    out = (RotationLimit(math.inf, "") if math.isinf(rate_hat) else
+           RotationLimit(groups.rate_deg_s_from_hat(rate_hat), axis))
+    _LIMITS[key] = out
+    while len(_LIMITS) > _LIMITS_SIZE:
+        _LIMITS.popitem(last=False)
+    return out
+
+
+def _finite(name: str, value: float, *, nonnegative: bool = False, unit: str = "") -> float:
+    try:
+        val = float(value)
+    except (TypeError, ValueError):
+        raise DeviceError(f"{name} = {value!r}: must be a number") from None
+    if not math.isfinite(val):
+        raise DeviceError(f"{name} = {val!r}: must be finite")
+    if nonnegative and val < 0:
+        raise DeviceError(f"{name} = {val:g}{unit}: must be >= 0")
+    return val
+
+
+def check_rate(device: Device, rate_deg_s: float, name: str = "rate_deg_s", *,
+               groups: NondimensionalModel | None = None) -> float:
+    """``rate_deg_s`` as a float if it is finite and below the stability limit |Ω| < Ω_c.
+
+    Raises
+    ------
+    DeviceError
+        ``<name> = <value>: ...`` naming the limit and the axis that loses stability.
+    """
+    rate = _finite(name, rate_deg_s)
+    lim = rotation_limit(device, groups)
+    if abs(rate) >= lim.rate_deg_s:
+        raise DeviceError(
+            f"{name} = {rate:g} deg/s: beyond the rotation-rate stability limit "
+            f"{lim.rate_deg_s:.6g} deg/s (there the {lim.axis} axis turns statically unstable "
+            "under rotation alone; see 'beamgyro instability')")
+    return rate
+
+
+def check_dc(device: Device, axis: str, volts: float, rate_deg_s: float | None = None,
+             name: str | None = None, *, groups: NondimensionalModel | None = None) -> float:
+    """``volts`` if it is a finite DC voltage >= 0 below the exact static pull-in of ``axis``.
+
+    ``rate_deg_s`` (default: the device's) must already be valid (:func:`check_rate`).
+
+    Raises
+    ------
+    DeviceError
+        ``<name> = <value> V: ...`` naming the axis and its pull-in voltage at that rate.
+    """
+    name = name or f"{axis}_dc"
+    v = _finite(name, volts, nonnegative=True, unit=" V")
+    groups = groups_of(device, groups)
+    rate = device.operation.rotation_rate_deg_s if rate_deg_s is None else rate_deg_s
+    ax = groups.axis(axis)
+    comp = static_structure(groups, ax, groups.rate_hat_from_deg_s(rate)).compliance
+    at = f" at {rate:g} deg/s" if rate else ""
+    if not comp > 0:  # between the exact limit and its bracket: no static stiffness
+        raise DeviceError(f"{name} = {v:g} V: the {axis} axis has no static stiffness{at} "
+                          "(statically unstable under rotation)")
+    vp = pull_in_voltage(comp, ax.beta)
+    if v >= vp:
+        raise DeviceError(
+            f"{name} = {v:g} V: at or beyond the static pull-in voltage of the {axis} axis, "
+            f"{vp:.6g} V{at}: no equilibrium to start from")
+    return v
+
+
+def check_operating_point(device: Device, point: OperatingPoint | None = None, *,
+                          groups: NondimensionalModel | None = None) -> None:
+    """Raise :class:`DeviceError` unless ``device`` at ``point`` is inside the model's validity.
+
+    Checks, in order: finite overrides (voltages >= 0), the rate below
+    :func:`rotation_limit`, each DC voltage below its axis' static pull-in at that rate (see
+    the module docstring). ``point`` None checks the device's own operating point. Fields
+    are named by their CLI option when ``point`` overrides them, else by the device field.
+    """
+    def label(field: str) -> str:
+        given = point is not None and getattr(point, field, None) is not None
+        return OPTION_NAMES[field] if given else DEVICE_FIELDS[field]
+
+    if point is not None:
+        for field in ("drive_dc", "sense_dc", "drive_ac"):
+            val = getattr(point, field)
+            if val is not None:
+                _finite(OPTION_NAMES[field], val, nonnegative=True, unit=" V")
+        if point.rate_deg_s is not None:
+            _finite(OPTION_NAMES["rate_deg_s"], point.rate_deg_s)
+        target = point.apply(device)
+        if target is not device:
+            groups = None
+    else:
+        target = device
+    groups = groups_of(target, groups)
+    op = target.operation
+    rate = check_rate(target, op.rotation_rate_deg_s, label("rate_deg_s"), groups=groups)
+    check_dc(target, "drive", op.drive_dc, rate, label("drive_dc"), groups=groups)
+    check_dc(target, "sense", op.sense_dc, rate, label("sense_dc"), groups=groups)
+
+
+def check_forcing_frequency(rom: object, sigma_hz: float, name: str = "sigma_hz") -> float:
+    """``sigma_hz`` if it is finite and the forcing frequency f_q + σ is > 0.
+
+    f_q is the drive natural frequency of the ROM's linearisation at zero rate
+    (``rom.effective_frequencies_hz()[0]``), the reference of every detuning σ.
+    """
+    sigma = _finite(name, sigma_hz)
+    fq = float(rom.effective_frequencies_hz()[0])  # type: ignore[attr-defined]
+    if not fq + sigma > 0:
+        raise DeviceError(f"{name} = {sigma:g} Hz: the forcing frequency f_q + σ = "
+                          f"{fq + sigma:.6g} Hz must be > 0 (f_q = {fq:.6g} Hz)")
+    return sigma
+
