@@ -89,9 +89,16 @@ def test_instability_json_band_is_unstable_inside():
     assert set(out) == {"lower_rate_deg_s", "upper_rate_deg_s"}
     lo, hi = out["lower_rate_deg_s"], out["upper_rate_deg_s"]
     assert 0 < lo < hi
-    assert _json("frequencies", "--rate", repr(0.5 * (lo + hi)))["stable"] is False
     assert _json("frequencies", "--rate", repr(0.9 * lo))["stable"] is True
-    assert _json("frequencies", "--rate", repr(1.1 * hi))["stable"] is True
+    # inside and beyond the band the operating point is outside the model's validity: the
+    # CLI rejects it up front (issue 15); the library still reports the lost stability
+    for rate in (0.5 * (lo + hi), 1.1 * hi):
+        res = runner.invoke(app, ["frequencies", "--rate", repr(rate), "--json"])
+        assert res.exit_code == 2 and res.stderr.startswith("error: "), res.output
+    from beamgyro.operating import rom_at
+    from beamgyro.rotating import modal_frequencies
+
+    assert modal_frequencies(rom_at(Device.thesis()), 0.5 * (lo + hi)).stable is False
 
 
 def test_tune_json_matches_exact_frequencies():
@@ -114,7 +121,7 @@ def test_bad_values_exit_2_with_one_line():
     _fails("tune", "--sense-dc", "3", "--drive-dc", "10", match="exactly one")
     _fails("tune", "--sense-dc", "50", "--json", match="sense_dc")
     _fails("tune", "--drive-dc", "0", match="drive_dc")  # sense cannot reach the drive freq.
-    _fails("frequencies", "--dc-drive", "45", match="drive_dc.*pull-in")  # V_P = 40.77 V
+    _fails("frequencies", "--dc-drive", "45", match="--drive-dc = 45 V.*pull-in")  # V_P = 40.77 V
     _fails("scale-factor", "--device", "/nonexistent/device.toml", match="device file")
 
 

@@ -131,7 +131,7 @@ def test_cache_is_bounded(monkeypatch, counted):
 
 def test_bad_operating_points():
     dev = Device.thesis()
-    with pytest.raises(DeviceError, match="drive_dc"):
+    with pytest.raises(DeviceError, match="--drive-dc"):
         rom_at(dev, OperatingPoint(drive_dc=45.0))  # beyond static pull-in: user input
     with pytest.raises(DeviceError, match="quality_factor"):
         rom_at(dev, OperatingPoint(quality_factor=-1.0))
@@ -202,6 +202,7 @@ def _capture(monkeypatch, module, name: str) -> dict:
         raise _Stop
 
     monkeypatch.setattr(module, name, fake)
+    monkeypatch.setenv("BEAMGYRO_DEBUG", "1")  # the CLI re-raises _Stop instead of exit 70
     return got
 
 
@@ -256,7 +257,7 @@ def test_noise_and_rotating_commands_take_the_dc_options(monkeypatch):
 def test_bad_operating_point_option_is_one_line_of_user_error():
     res = runner.invoke(app, ["separatrix", "--drive-dc", "60"])
     assert res.exit_code == 2
-    assert "drive_dc" in res.output and "Traceback" not in res.output
+    assert "--drive-dc" in res.output and "Traceback" not in res.output
 
 
 # -- the outcome word for electrode contact ----------------------------------------------------

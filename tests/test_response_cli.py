@@ -88,8 +88,8 @@ def test_operating_point_options_and_plot(tmp_path):
 def test_bad_input_is_one_line_and_exit_2():
     res = runner.invoke(app, ["frequency-response", "--sigma-min", "10", "--sigma-max", "5"])
     assert res.exit_code == 2
-    assert res.output.startswith("error: sigma_hz")
+    assert res.output.startswith("error: --sigma-max")
     res = runner.invoke(app, ["force-response", "--sigma", "-100", "--vac-max", "-1"])
-    assert res.exit_code == 2 and "vac_max" in res.output
+    assert res.exit_code == 2 and "--vac-max" in res.output
     res = runner.invoke(app, ["frequency-response", "--drive-dc", "100"])
     assert res.exit_code == 2 and "pull-in" in res.output

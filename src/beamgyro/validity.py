@@ -31,7 +31,7 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from scipy.optimize import brentq
+import numpy as np
 
 from .device import Device, DeviceError
 from .equilibrium import pull_in_voltage, static_structure
@@ -82,10 +82,15 @@ class RotationLimit:
 
 def _divergence_rate_hat(groups: NondimensionalModel, axis: str) -> float:
     """Lowest Ω̂ where 1/C(Ω̂) of ``axis`` (exact statics) reaches zero; ``inf`` if none."""
+    from scipy.optimize import brentq  # only on a cache miss (the import is slow)
+
     ax = groups.axis(axis)
 
     def inv(rate_hat: float) -> float:
-        return 1.0 / static_structure(groups, ax, rate_hat).compliance
+        try:
+            return 1.0 / static_structure(groups, ax, rate_hat).compliance
+        except np.linalg.LinAlgError:  # singular boundary matrix: the compliance diverges
+            return 0.0
 
     lo, f_lo = 0.0, inv(0.0)
     hi = _SCAN_START

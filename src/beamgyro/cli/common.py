@@ -452,9 +452,11 @@ def check_range(field: str, value: float | None, low: float, high: float, *,
     v = float(value)
     below = v <= low if low_open else v < low
     if not math.isfinite(v) or below or v > high:
-        lb = "(" if low_open else "["
-        raise DeviceError(f"{field} = {v!r}{unit}: must be a finite number in "
-                          f"{lb}{low:g}, {high:g}]")
+        if math.isinf(high):
+            rule = f"{'>' if low_open else '>='} {low:g}"
+        else:
+            rule = f"in {'(' if low_open else '['}{low:g}, {high:g}]"
+        raise DeviceError(f"{field} = {v!r}{unit}: must be a finite number {rule}")
     return v
 
 
