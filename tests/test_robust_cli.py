@@ -107,12 +107,12 @@ def test_every_command_is_fuzzed():
         assert any(s.startswith(command) for s in seen), command
 
 
-@settings(max_examples=60, deadline=None, derandomize=True, database=None,
+@settings(max_examples=150, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture,
                                  HealthCheck.too_slow])
 @given(rng=st.randoms(use_true_random=False))
 def test_fuzz_command_lines(fuzz_files, rng):
-    """Random hostile command lines for every command keep the contract (bounded: ~60 runs)."""
+    """Random hostile command lines for every command keep the contract (bounded: 150 runs)."""
     args = cli_fuzz.draw(rng, fuzz_files)
     t0 = time.perf_counter()
     res = runner.invoke(app, args)

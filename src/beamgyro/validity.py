@@ -217,8 +217,14 @@ def check_operating_point(device: Device, point: OperatingPoint | None = None, *
     check_dc(target, "sense", op.sense_dc, rate, label("sense_dc"), groups=groups)
 
 
+#: highest forcing frequency, in drive natural frequencies: the one-mode-per-axis ROM is a
+#: model of the motion near the first modes (a cantilever's second mode is at ~6.3 f_q)
+MAX_FORCING_RATIO = 10.0
+
+
 def check_forcing_frequency(rom: object, sigma_hz: float, name: str = "sigma_hz") -> float:
-    """``sigma_hz`` if it is finite and the forcing frequency f_q + σ is > 0.
+    """``sigma_hz`` if it is finite and the forcing frequency f_q + σ is in
+    (0, :data:`MAX_FORCING_RATIO` f_q].
 
     f_q is the drive natural frequency of the ROM's linearisation at zero rate
     (``rom.effective_frequencies_hz()[0]``), the reference of every detuning σ.
@@ -228,5 +234,9 @@ def check_forcing_frequency(rom: object, sigma_hz: float, name: str = "sigma_hz"
     if not fq + sigma > 0:
         raise DeviceError(f"{name} = {sigma:g} Hz: the forcing frequency f_q + σ = "
                           f"{fq + sigma:.6g} Hz must be > 0 (f_q = {fq:.6g} Hz)")
+    if not fq + sigma <= MAX_FORCING_RATIO * fq:
+        raise DeviceError(f"{name} = {sigma:g} Hz: the forcing frequency f_q + σ = "
+                          f"{fq + sigma:.6g} Hz must be <= {MAX_FORCING_RATIO:g} f_q = "
+                          f"{MAX_FORCING_RATIO * fq:.6g} Hz (the one-mode model's range)")
     return sigma
 

@@ -11,6 +11,7 @@ from typing import Annotated, Any
 import typer
 from rich.table import Table
 
+from ..device import VOLTAGE_RANGE
 from ..interrupt import raise_if_interrupted
 from .common import (
     DeviceOpt,
@@ -184,8 +185,8 @@ def force_response_cmd(
     from ..device import DeviceError
     from ..validity import check_forcing_frequency
 
-    check_range("--vac-min", vac_min, 0.0, math.inf, unit=" V")
-    check_range("--vac-max", vac_max, 0.0, math.inf, unit=" V", low_open=True)
+    check_range("--vac-min", vac_min, *VOLTAGE_RANGE, unit=" V")
+    check_range("--vac-max", vac_max, *VOLTAGE_RANGE, unit=" V", low_open=True)
     if vac_max is not None and not vac_min < vac_max:
         raise DeviceError(f"--vac-max = {vac_max:g} V: must be above --vac-min = {vac_min:g} V")
     dev, rom = _rom(device, rate, drive_dc, sense_dc, quality_factor)
