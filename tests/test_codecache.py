@@ -115,22 +115,10 @@ def _store_many(key: str, n: int) -> None:
 
 
 def test_concurrent_writers_of_one_entry_leave_a_valid_file(cache_dir):
-    import multiprocessing
-    import threading
+    from concurrency import run_writers  # tests/concurrency.py
 
     key = codecache.derivation_key([codecache.__file__], "test")
-    ctx = multiprocessing.get_context("fork")
-    procs = [ctx.Process(target=_store_many, args=(key, 15)) for _ in range(3)]
-    for p in procs:
-        p.start()
-    threads = [threading.Thread(target=_store_many, args=(key, 15)) for _ in range(2)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    for p in procs:
-        p.join(timeout=120)
-        assert p.exitcode == 0
+    run_writers(_store_many, [(key, 15)] * 3, [(key, 15)] * 2)
     hit = codecache.load("small", key)
     assert hit is not None, "the entry written by concurrent writers must be trusted"
     _check(hit[0])

@@ -5,12 +5,12 @@ unique temporary names; a damaged basin checkpoint is one line, never overwritte
 from __future__ import annotations
 
 import json
-import multiprocessing
 import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
+from concurrency import run_writers  # tests/concurrency.py
 from typer.testing import CliRunner
 
 from beamgyro import fileio
@@ -131,21 +131,13 @@ def test_concurrent_writers_always_leave_a_complete_file(tmp_path):
                 if not np.all(f["data"] == int(f["tag"])):
                     bad.append(int(f["tag"]))
 
-    ctx = multiprocessing.get_context("fork")
-    procs = [ctx.Process(target=_write_many, args=(str(path), k, 30)) for k in (1, 2, 3)]
-    for p in procs:  # forked before any thread of this test starts
-        p.start()
     th = threading.Thread(target=reader)
     th.start()
-    threads = [threading.Thread(target=_write_many, args=(str(path), k, 30)) for k in (4, 5)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    for p in procs:
-        p.join(timeout=120)
-        assert p.exitcode == 0
-    stop.set()
+    try:
+        run_writers(_write_many, [(str(path), k, 30) for k in (1, 2, 3)],
+                    [(str(path), k, 30) for k in (4, 5)])
+    finally:
+        stop.set()
     th.join()
     assert not bad
     with np.load(path) as f:

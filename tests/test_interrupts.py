@@ -210,7 +210,7 @@ def test_basin_sigint_keeps_rows_and_resumes_to_the_same_labels(warm, tmp_path, 
 
 
 def test_simulate_sigint_prints_the_partial_run(warm, tmp_path):
-    proc = _start(["simulate", "--cycles", "400000", "--samples-per-cycle", "4",
+    proc = _start(["simulate", "--cycles", "100000", "--samples-per-cycle", "4",
                    "--no-classify"], tmp_path)
     out, err, _ = _interrupt(proc, _after(warm["simulate"] + 1.5))
     assert "cycles simulated" in err
@@ -218,13 +218,13 @@ def test_simulate_sigint_prints_the_partial_run(warm, tmp_path):
 
 
 def test_noise_simulate_sigint_keeps_the_record(warm, tmp_path):
-    proc = _start(["noise", "--simulate", "--duration", "5000", "--json"], tmp_path)
+    proc = _start(["noise", "--simulate", "--duration", "3000", "--json"], tmp_path)
     out, err, _ = _interrupt(proc, _after(warm["noise"] + 1.5))
     import json
 
     sim = json.loads(out)["simulation"]
     assert sim["success"] is False and sim["message"].startswith("interrupted")
-    assert 0 < sim["duration_s"] < 5000
+    assert 0 < sim["duration_s"] < 3000
 
 
 def test_report_sigint_writes_the_finished_sections(warm, tmp_path):

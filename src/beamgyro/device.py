@@ -105,10 +105,12 @@ class DeviceError(ValueError):
 
 
 def check_number(name: str, value: Any, *, positive: bool = False,
-                 nonnegative: bool = False) -> float:
+                 nonnegative: bool = False, low: float | None = None,
+                 high: float | None = None) -> float:
     """``value`` as a finite float, or :class:`DeviceError` naming ``name``, the value and the rule.
 
-    The one validator for numeric analysis options (voltages, detunings, rates, ...).
+    The one validator for numeric analysis options (voltages, detunings, rates, ...);
+    ``low`` / ``high`` are inclusive bounds of the model's validity range.
     """
     try:
         v = float(value)
@@ -120,6 +122,10 @@ def check_number(name: str, value: Any, *, positive: bool = False,
         raise DeviceError(f"{name} = {short_repr(value)}: must be > 0")
     if nonnegative and not v >= 0:
         raise DeviceError(f"{name} = {short_repr(value)}: must be >= 0")
+    if low is not None and not v >= low:
+        raise DeviceError(f"{name} = {short_repr(value)}: must be >= {low:g}")
+    if high is not None and not v <= high:
+        raise DeviceError(f"{name} = {short_repr(value)}: must be <= {high:g}")
     return v
 
 

@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .device import Device, DeviceError
+from .device import VOLTAGE_RANGE, Device, DeviceError
 from .equilibrium import pull_in_voltage, static_structure
 from .model import NondimensionalModel, groups_of
 
@@ -202,9 +202,12 @@ def check_operating_point(device: Device, point: OperatingPoint | None = None, *
         for field in ("drive_dc", "sense_dc", "drive_ac"):
             val = getattr(point, field)
             if val is not None:
-                _finite(OPTION_NAMES[field], val, nonnegative=True, unit=" V")
-        if point.rate_deg_s is not None:
-            _finite(OPTION_NAMES["rate_deg_s"], point.rate_deg_s)
+                val = _finite(OPTION_NAMES[field], val, nonnegative=True, unit=" V")
+                if val > VOLTAGE_RANGE[1]:
+                    raise DeviceError(f"{OPTION_NAMES[field]} = {val:g} V: must be <= "
+                                      f"{VOLTAGE_RANGE[1]:g} V (the model's validity range)")
+        if point.rate_deg_s is not None:  # before applying it: the limit is the geometry's
+            check_rate(device, point.rate_deg_s, OPTION_NAMES["rate_deg_s"], groups=groups)
         target = point.apply(device)
         if target is not device:
             groups = None

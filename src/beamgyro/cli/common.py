@@ -113,7 +113,7 @@ class _Group(TyperGroup):
         except click.ClickException as exc:
             _print_line(f"error: {usage_error_line(exc, argv)}")
             code = exc.exit_code
-        except typer.Abort:  # end of input at a prompt
+        except (typer.Abort, KeyboardInterrupt):  # end of input; SIGINT outside a command
             _print_line("interrupted")
             code = EXIT_INTERRUPTED
         except Exception as exc:  # noqa: BLE001 - the last resort: no traceback for users
@@ -416,10 +416,8 @@ def print_table(title: str, rows: dict[str, Any]) -> None:
     console.print(t)
 
 
-
-
 # -- shared option validation (checked before any computing; DeviceError -> exit 2) --------
-#: (low, high) of every count / size option, by its CLI spelling (docs/robustness_validity.md)
+#: (low, high) of every count / size option, by its CLI spelling (docs/robustness.md)
 LIMITS: dict[str, tuple[int, int]] = {
     "modes --count": (1, 50),
     "simulate --cycles": (1, 100_000),

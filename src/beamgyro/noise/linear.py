@@ -15,6 +15,10 @@ from .labels import to_dataset
 BOLTZMANN = 1.38e-23
 """Boltzmann constant [J/K] as printed in eq. 1.1 (CODATA: 1.380649e-23)."""
 DEFAULT_TEMPERATURE_K = 298.15
+#: validity ranges (inclusive) of the temperature [K] and the noise bandwidth [Hz]: outside
+#: them the figures under- or overflow (a subnormal bandwidth divides by zero)
+TEMPERATURE_RANGE_K = (1e-3, 1e5)
+BANDWIDTH_RANGE_HZ = (1e-6, 1e9)
 """Default absolute temperature [K] (reproduces Tables 6.1/6.2; see module doc)."""
 
 Convention = Literal["physical", "thesis"]
@@ -53,7 +57,8 @@ def thermal_energy(rom: Any, temperature_k: float = DEFAULT_TEMPERATURE_K,
     ROM, i.e. E₀ = EI_w g_v²/L³. With it the Langevin force in nondimensional time has
     ⟨f_i(t̂) f_j(t̂')⟩ = 2 θ_i C_ij δ(t̂ − t̂') and equipartition reads ⟨½ K s²⟩ = ½ θ per mode.
     """
-    temperature_k = check_number("temperature_k", temperature_k, positive=True)
+    temperature_k = check_number("temperature_k", temperature_k, low=TEMPERATURE_RANGE_K[0],
+                                 high=TEMPERATURE_RANGE_K[1])
     e0 = rom.groups.drive_stiffness_scale * rom.device.electrodes.drive_gap ** 2
     scale = np.asarray(rom.coefficients["row_scale"], dtype=float)
     return boltzmann * temperature_k / e0 * scale
@@ -278,9 +283,10 @@ def linear_mtn(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0,
     """
     sigma_hz = check_number("sigma_hz", sigma_hz)
     vac = rom.drive_ac if vac_v is None else check_number("vac_v", vac_v, nonnegative=True)
-    temperature_k = check_number("temperature_k", temperature_k, positive=True)
+    temperature_k = check_number("temperature_k", temperature_k, low=TEMPERATURE_RANGE_K[0],
+                                 high=TEMPERATURE_RANGE_K[1])
     bw = sense_bandwidth_hz(rom) if bandwidth_hz is None else check_number(
-        "bandwidth_hz", bandwidth_hz, positive=True)
+        "bandwidth_hz", bandwidth_hz, low=BANDWIDTH_RANGE_HZ[0], high=BANDWIDTH_RANGE_HZ[1])
     lg = LinearGyroscope.from_rom(rom, vac, temperature_k, boltzmann)
     fe, om = _excitation(rom, sigma_hz)
     kappa = lg.time_unit_s

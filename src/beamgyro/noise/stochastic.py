@@ -22,6 +22,7 @@ from .linear import (
     _DEG,
     BOLTZMANN,
     DEFAULT_TEMPERATURE_K,
+    TEMPERATURE_RANGE_K,
     LinearNoiseResult,
     SimModel,
     _excitation,
@@ -280,7 +281,8 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
     duration_s = check_number("duration_s", duration_s, positive=True)
     sigma_hz = check_number("sigma_hz", sigma_hz)
     vac = rom.drive_ac if vac_v is None else check_number("vac_v", vac_v, nonnegative=True)
-    temperature_k = check_number("temperature_k", temperature_k, positive=True)
+    temperature_k = check_number("temperature_k", temperature_k, low=TEMPERATURE_RANGE_K[0],
+                                 high=TEMPERATURE_RANGE_K[1])
     cal_deg = check_number("calibration_rate_deg_s", calibration_rate_deg_s, positive=True)
     output_rate_hz = check_number("output_rate_hz", output_rate_hz, positive=True)
     nonlinear = model == "nonlinear"
