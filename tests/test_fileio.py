@@ -340,7 +340,8 @@ def test_every_command_takes_json_and_device_where_one_applies():
                 continue
             full = prefix + name
             seen.append(full)
-            opts = {o for p in cmd.params for o in getattr(p, "opts", [])}
+            opts = {o for p in cmd.params for o in getattr(p, "opts", [])
+                    if not getattr(p, "hidden", False)}  # reproduce's hidden --device explains
             assert "--json" in opts, full
             assert ("--device" in opts) == (full not in no_device), full
 

@@ -38,6 +38,7 @@ def _lines(text: str) -> list[str]:
     (["modes", "extra"], ["extra"]),
     (["nonsense"], ["nonsense"]),
     (["device", "nope"], ["nope"]),
+    (["reproduce", "--device", "x.toml"], ["--device", "thesis device", "report --device"]),
 ])
 def test_usage_errors_are_one_line(args, names):
     """click's boxed multi-line usage block is replaced by one line naming option and value."""

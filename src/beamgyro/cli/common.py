@@ -178,6 +178,10 @@ _RULES = (  # click / typer phrasing -> ours
 )
 
 
+#: click's prefix of a bad value's message, whatever the option's spellings
+_INVALID_VALUE = re.compile(r"^Invalid value for (?:'[^']*'(?: / '[^']*')*|[^:]*): ")
+
+
 def _plain_rule(rule: str) -> str:
     for pattern, repl in _RULES:
         if pattern.match(rule):
@@ -202,10 +206,7 @@ def usage_error_line(exc: click.ClickException, argv: list[str]) -> str:
         names = list(getattr(param, "opts", []) or [param.name])
         value = _option_value(argv, names)
         rule = msg
-        prefix = f"Invalid value for {exc.param_hint or ''}".rstrip()
-        for hint in (f"Invalid value for '{names[0]}': ", f"{prefix}: "):
-            rule = rule.removeprefix(hint)
-        rule = _plain_rule(rule.removeprefix("Value error, "))
+        rule = _plain_rule(_INVALID_VALUE.sub("", rule, count=1).removeprefix("Value error, "))
         return f"{names[0]} = {value!r}: {rule}" if value is not None else f"{names[0]}: {rule}"
     return msg
 

@@ -59,6 +59,13 @@ def report(
         raise typer.Exit(code=1)
 
 
+def _no_device(value: Path | None) -> None:
+    """``reproduce --device``: one line saying why there is no such option."""
+    if value is not None:
+        raise typer.BadParameter("reproduce compares with the thesis, so it always uses the "
+                                 "thesis device; use 'beamgyro report --device FILE' for yours")
+
+
 @app.command()
 @friendly_errors
 def reproduce(
@@ -67,6 +74,8 @@ def reproduce(
         "--out", metavar="PATH.md", callback=path_callback("out"),
         help="Also write Markdown here.")] = None,
     save: SaveOpt = None,
+    device: Annotated[Path | None, typer.Option(
+        "--device", "-d", hidden=True, callback=_no_device)] = None,
 ) -> None:
     """Thesis reproduction table (of the thesis device; no --device): thesis value, ours,
     relative difference, explanation.
