@@ -3,14 +3,15 @@
 The public API re-exported here is the stable surface; submodules hold the details.
 """
 
-from .device import Device, DeviceError
-from .model import NondimensionalModel, nondimensionalize
-
 __version__ = "0.1.0"
 
-#: public names re-exported from submodules that import SciPy, loaded on first use (so that
-#: ``beamgyro --help`` and the device commands start without scipy.optimize)
+#: public names re-exported from submodules, loaded on first use: ``import beamgyro`` imports
+#: neither numpy nor pydantic (so the CLI can set the process' BLAS threads first, see
+#: :mod:`beamgyro.cli`), and ``beamgyro --help`` and the device commands start without
+#: scipy.optimize
 _LAZY_NAMES = {
+    "Device": "device", "DeviceError": "device",
+    "NondimensionalModel": "model", "nondimensionalize": "model",
     "ModeShape": "modes", "ModesResult": "modes", "frequency_vs_dc": "modes",
     "natural_frequencies": "modes",
     "PullInResult": "statics", "StaticResult": "statics", "contact_limit": "statics",
@@ -18,8 +19,8 @@ _LAZY_NAMES = {
 }
 
 _LAZY_SUBMODULES = {
-    "codecache", "continuation", "dynamics", "equilibrium", "modes", "noise", "perturbation",
-    "plots", "report", "response", "rom", "rotating", "shooting", "statics",
+    "codecache", "continuation", "device", "dynamics", "equilibrium", "model", "modes", "noise",
+    "perturbation", "plots", "report", "response", "rom", "rotating", "shooting", "statics",
 }
 
 

@@ -6,12 +6,24 @@ one line ``error: ...`` and exits with status 2. Commands live in one module per
 importing them registers them on ``app``. The modules are imported in the order of
 :data:`~beamgyro.cli.common.PANELS` (the analysis), and each module's commands are put in its
 help panel (``HELP_PANEL`` in the module, else its entry in ``PANELS``, else "More").
+
+A process that starts here (the ``beamgyro`` script, numpy not yet imported) runs the BLAS
+single-threaded (``OPENBLAS_NUM_THREADS=1`` unless set): the CLI's linear algebra is on
+matrices of size 4 to 200, where the thread pools of numpy's and SciPy's two OpenBLAS copies
+only cost wake-ups and spinning (the ROM build of a command took 1.5 s instead of 0.06 s on
+two cores); the results are the same (each call below OpenBLAS's threading thresholds runs on
+one thread anyway). Parallel kernels (numba ``prange``) do not use these pools.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 import pkgutil
+import sys
+
+if "numpy" not in sys.modules:  # before numpy / scipy load their OpenBLAS
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from .common import PANELS, app, panel_of_module
 
