@@ -11,6 +11,12 @@ interpreter is used (not a pyenv shim), else the same entry point through ``pyth
 ``--compare OTHER_SRC`` times the same cases with another checkout's ``src`` too (e.g. the
 commit before a change), interleaved in the same run, so both see the same machine load.
 
+The shooting case is issue 10's cold target: the fresh-process
+``frequency-response --method shooting --vac 1.2 --sigma-min -600 --sigma-max 300`` within a
+third of AUTO-07p's 5.7 s for the same branch (start-up included), i.e. at most
+:data:`SHOOTING_TARGET_S`; its line at the end gives the best time, the target and the ratio
+to the baseline. ``--only-shooting`` times just that case and the baseline.
+
 One untimed warm-up run per case fills the disk caches (generated ROM and slow-flow code,
 numba kernels, byte code) so the numbers are those of an installed tool's every call.
 Speed is measured here, never asserted in the tests.
@@ -28,6 +34,11 @@ from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 
+#: issue 10: a third of AUTO-07p's 5.7 s (the same branch, start-up included, this machine)
+SHOOTING_TARGET_S = 5.7 / 3
+SHOOTING_LABEL = ("frequency-response --method shooting --vac 1.2 "
+                  "--sigma-min -600 --sigma-max 300 --json")
+
 BASELINE = ("baseline: import scipy.optimize, scipy.integrate",
             [sys.executable, "-c", "import scipy.optimize, scipy.integrate"])
 
@@ -39,8 +50,14 @@ def _beamgyro() -> list[str]:
     return [sys.executable, "-c", "import sys; from beamgyro.cli import app; sys.exit(app())"]
 
 
-def cases(skip_shooting: bool = False) -> list[tuple[str, list[str]]]:
+def cases(skip_shooting: bool = False, only_shooting: bool = False
+          ) -> list[tuple[str, list[str]]]:
     bg = _beamgyro()
+    shooting = (SHOOTING_LABEL,
+                [*bg, "frequency-response", "--method", "shooting", "--vac", "1.2",
+                 "--sigma-min", "-600", "--sigma-max", "300", "--json"])
+    if only_shooting:
+        return [shooting]
     out = [
         ("beamgyro --help", [*bg, "--help"]),
         ("beamgyro modes --json", [*bg, "modes", "--json"]),
@@ -48,10 +65,7 @@ def cases(skip_shooting: bool = False) -> list[tuple[str, list[str]]]:
          [*bg, "frequency-response", "--method", "perturbation", "--vac", "1.2", "--json"]),
     ]
     if not skip_shooting:
-        out.append(("frequency-response --method shooting --vac 1.2 "
-                     "--sigma-min -600 --sigma-max 300 --json",
-                     [*bg, "frequency-response", "--method", "shooting", "--vac", "1.2",
-                      "--sigma-min", "-600", "--sigma-max", "300", "--json"]))
+        out.append(shooting)
     return out
 
 
@@ -75,15 +89,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--skip-shooting", action="store_true")
+    ap.add_argument("--only-shooting", action="store_true",
+                    help="time only the shooting command (and the baseline)")
     ap.add_argument("--compare", type=Path, default=None, metavar="OTHER_SRC",
                     help="another checkout's src directory, timed in the same run")
     args = ap.parse_args()
     env = _env()
     todo = [(BASELINE[0], BASELINE[1], env)]
-    todo += [(label, cmd, env) for label, cmd in cases(args.skip_shooting)]
+    todo += [(label, cmd, env) for label, cmd in cases(args.skip_shooting, args.only_shooting)]
     if args.compare is not None:
         other = _env(args.compare.resolve())
-        todo += [(f"[other] {label}", cmd, other) for label, cmd in cases(args.skip_shooting)]
+        todo += [(f"[other] {label}", cmd, other) for label, cmd in cases(args.skip_shooting,
+                                                                  args.only_shooting)]
     for _, cmd, e in todo:  # warm-up: byte code and disk caches
         _run(cmd, e)
     times: dict[str, list[float]] = {label: [] for label, _, _ in todo}
@@ -99,6 +116,13 @@ def main() -> None:
     for label, _, _ in todo:
         med, lo = statistics.median(times[label]), min(times[label])
         print(f"{label:<96} {med:9.3f} {lo:7.3f} {med / base_med:7.2f} {lo / base_min:6.2f}")
+    for prefix in ("", "[other] "):
+        label = prefix + SHOOTING_LABEL
+        if label in times:
+            lo = min(times[label])
+            print(f"{prefix}issue-10 target: shooting command best {lo:.3f} s vs target "
+                  f"{SHOOTING_TARGET_S:.2f} s ({'met' if lo <= SHOOTING_TARGET_S else 'not met'}); "
+                  f"{lo / base_min:.2f} x the baseline's best {base_min:.3f} s")
 
 
 if __name__ == "__main__":

@@ -31,6 +31,7 @@ interrupt is never swallowed).
 
 from __future__ import annotations
 
+import _signal  # signal.signal's C function: no enum conversions (called twice per kernel call)
 import signal
 import threading
 from collections.abc import Callable, Iterator
@@ -74,6 +75,7 @@ class _State:
 
 
 _state = _State()
+_SIGINT = int(signal.SIGINT)
 
 
 def _record(signum: int, frame: Any) -> None:
@@ -102,7 +104,7 @@ def deferred() -> Iterator[None]:
             _state.depth -= 1
         return
     try:
-        previous = signal.signal(signal.SIGINT, _record)
+        previous = _signal.signal(_SIGINT, _record)
     except (ValueError, OSError):  # no signals here (embedded interpreter)
         yield
         return
@@ -114,7 +116,7 @@ def deferred() -> Iterator[None]:
     finally:
         _state.depth = 0
         _state.pending = _state.delivered = False
-        signal.signal(signal.SIGINT, previous)
+        _signal.signal(_SIGINT, previous)
     if raise_now:
         raise Interrupted()
 
