@@ -20,8 +20,11 @@ Errors are :class:`~beamgyro.device.DeviceError` with one line
 ``--drive-dc``, ``--sense-dc``, ``--vac``) for a value given as an override, and the device
 file field (``operation.drive_dc``) for a value taken from the device.
 
-:func:`rotation_limit` is memoised per geometry (a bounded cache); the rest is a few 4 × 4
-matrix exponentials, so the check is cheap enough to run on every call.
+:func:`rotation_limit` is memoised per geometry (a bounded cache). The check (2) does not
+need the limit itself: a rate below the first point of the limit's bracketing scan that shows
+no divergence is below the limit, which a few static solves show (the limit is located only
+when that does not settle it); the rest is a few 4 × 4 matrix exponentials, so the check is
+cheap enough to run on every call.
 """
 
 from __future__ import annotations
@@ -102,6 +105,42 @@ def _divergence_rate_hat(groups: NondimensionalModel, axis: str) -> float:
     return math.inf
 
 
+def _no_divergence_up_to(groups: NondimensionalModel, axis: str, rate_hat: float) -> bool:
+    """True when the scan of :func:`_divergence_rate_hat` stays positive up to its first grid
+    point >= ``rate_hat``: then the limit Ω̂_c (a root above the last positive grid point, or
+    ``inf``) exceeds ``rate_hat``. False means only "not shown": compute the limit itself."""
+    ax = groups.axis(axis)
+
+    def positive(r: float) -> bool:
+        try:
+            return static_structure(groups, ax, r).compliance > 0
+        except np.linalg.LinAlgError:
+            return False
+
+    if not positive(0.0):
+        return False
+    hi = _SCAN_START
+    while hi < _SCAN_STOP:
+        if not positive(hi):
+            return False
+        if hi >= rate_hat:
+            return True
+        hi *= _SCAN_RATIO
+    return True
+
+
+def _below_limit(device: Device, rate_deg_s: float, groups: NondimensionalModel | None) -> bool:
+    """Whether |rate| < Ω_c is shown without locating Ω_c (the same decision as comparing with
+    :func:`rotation_limit`, which a check at a small rate does not need: a few static solves
+    instead of a scan up to the limit). False: not shown, compare with the limit."""
+    key = device.model_dump_json(exclude={"operation"})
+    if key in _LIMITS:
+        return False
+    groups = groups_of(device, groups)
+    rate_hat = groups.rate_hat_from_deg_s(abs(rate_deg_s)) * (1.0 + 1e-9)  # strict margin
+    return all(_no_divergence_up_to(groups, axis, rate_hat) for axis in ("drive", "sense"))
+
+
 def rotation_limit(device: Device, groups: NondimensionalModel | None = None) -> RotationLimit:
     """The rotation-rate stability limit Ω_c of ``device``'s structure (memoised per geometry).
 
@@ -147,6 +186,8 @@ def check_rate(device: Device, rate_deg_s: float, name: str = "rate_deg_s", *,
         ``<name> = <value>: ...`` naming the limit and the axis that loses stability.
     """
     rate = _finite(name, rate_deg_s)
+    if _below_limit(device, rate, groups):
+        return rate
     lim = rotation_limit(device, groups)
     if abs(rate) >= lim.rate_deg_s:
         raise DeviceError(

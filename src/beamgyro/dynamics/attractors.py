@@ -147,16 +147,42 @@ def _linear_response_seeds(st: _Setup, factors: Sequence[float]) -> list[np.ndar
     return seeds
 
 
+_WINDOW_GRID = 200.0  # Hz: response windows end on odd multiples of 100 Hz
+
+
+def _response_window(sigma_hz: float) -> tuple[float, float]:
+    """σ window of the shooting frequency-response the orbits at σ are read from.
+
+    :func:`beamgyro.shooting.periodic_orbits`' own default (σ ± 400 Hz, at least [−400, 300]
+    Hz) widened outward to the next odd multiples of 100 Hz, so that the attractor searches
+    of one model and V_AC at nearby σ continue one response instead of one each (e.g. every
+    σ in [−300, −100) Hz reads [−700, 300] Hz). Every crossing of σ is still refined by
+    Newton at fixed σ, so the orbits are those of the default window to the solver's
+    tolerance.
+    """
+    def snap(x: float, up: bool) -> float:
+        k = (x - _WINDOW_GRID / 2) / _WINDOW_GRID
+        return (math.ceil(k) if up else math.floor(k)) * _WINDOW_GRID + _WINDOW_GRID / 2
+
+    return min(snap(sigma_hz - 400.0, False), -400.0), max(snap(sigma_hz + 400.0, True), 300.0)
+
+
 def _shooting_attractors(st: _Setup) -> list[PeriodicAttractor] | None:
     """Orbits from :func:`beamgyro.shooting.periodic_orbits` at (σ, V_AC).
 
-    None when shooting does not apply to this model (it raises DeviceError, e.g. options it
-    does not support); the caller then finds the attractors by long integration.
+    The frequency-response they lie on is computed once per (model, V_AC, window of
+    :func:`_response_window`) and shared (:func:`beamgyro.operating.memo`). None when
+    shooting does not apply to this model (it raises DeviceError, e.g. options it does not
+    support); the caller then finds the attractors by long integration.
     """
     from .. import shooting
+    from ..operating import memo
 
     try:
-        res = shooting.periodic_orbits(st.rom, st.sigma_hz, vac=st.vac, ac_squared=st.ac_squared)
+        resp = memo(shooting.frequency_response, st.rom, st.vac, _response_window(st.sigma_hz),
+                    ac_squared=st.ac_squared)
+        res = shooting.periodic_orbits(st.rom, st.sigma_hz, vac=st.vac, response=resp,
+                                       ac_squared=st.ac_squared)
     except DeviceError:
         return None
     out = []
