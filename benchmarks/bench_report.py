@@ -5,9 +5,10 @@ this benchmark once first, so numba's and :mod:`beamgyro.codecache`'s files exis
 :func:`beamgyro.report.build_report` as the CLI does and times each section from its progress
 callbacks (the last one up to the return: it includes waiting for the figure renderer and
 writing the HTML). The plain baseline, run in the same process after
-:func:`beamgyro.operating.clear` (no shared results): the thesis reproduction rows alone
-(``beamgyro reproduce``'s computation, row builders timed one by one). Prints the section table,
-the total and the ratio report / reproduce; with ``--repeat`` the medians (the first run of a
+:func:`beamgyro.operating.clear` and with the attractor cache emptied (no shared results): the
+thesis reproduction rows alone (``beamgyro reproduce``'s computation, row builders timed one by
+one). Prints the section table, the total and the ratio report / reproduce; with ``--repeat``
+the medians (the first run of a
 process also pays the imports and the loading of compiled code).
 """
 
@@ -42,6 +43,14 @@ def _report(device: Device) -> tuple[dict[str, float], float]:
     return out, t1 - t0
 
 
+def _clear() -> None:
+    """Forget every shared result (compiled code and disk caches stay warm)."""
+    from beamgyro.dynamics import attractors
+
+    operating.clear()
+    attractors._ATTRACTOR_CACHE.clear()
+
+
 def _rows() -> dict[str, float]:
     out = {}
     for build in ROW_BUILDERS:
@@ -59,11 +68,11 @@ def main() -> None:
     secs: list[dict[str, float]] = []
     totals, rows = [], []
     for _ in range(args.repeat):
-        operating.clear()
+        _clear()
         sec, total = _report(device)
         secs.append(sec)
         totals.append(total)
-        operating.clear()
+        _clear()
         rows.append(_rows())
     med = {k: statistics.median(s[k] for s in secs) for k in secs[0]}
     print(f"{'section (report order, shared results)':52s} {'seconds':>8s}")

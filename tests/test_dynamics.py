@@ -337,3 +337,16 @@ def test_bistable_threshold_agrees_with_solve_ivp(rom):
         bc = dy.body_center(st, sol.y[:, -1])
         d = [np.linalg.norm(bc - a.poincare) for a in atts]
         assert f"attractor {int(np.argmin(d))}" == expect
+
+
+@pytest.mark.parametrize("sigma", [-645.0, -301.0, -300.0, -245.0, -190.0, -135.0, -100.0, 0.0,
+                                   101.0, 500.0])
+def test_attractor_response_window_contains_the_default(sigma):
+    """The shared response window contains periodic_orbits' default window for σ."""
+    from beamgyro.dynamics.attractors import _response_window
+
+    lo, hi = _response_window(sigma)
+    assert lo <= min(sigma - 400.0, -400.0) and hi >= max(sigma + 400.0, 300.0)
+    assert (lo - 100.0) % 200.0 == 0 or lo == -400.0
+    assert (hi - 100.0) % 200.0 == 0 or hi == 300.0
+    assert _response_window(-132.0) == _response_window(-190.0) == (-700.0, 300.0)

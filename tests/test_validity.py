@@ -99,6 +99,26 @@ def test_rate_just_inside_passes_just_outside_is_rejected(dev):
             check_operating_point(dev, OperatingPoint(rate_deg_s=r))
 
 
+def test_rate_check_without_the_limit_decides_as_the_limit(dev):
+    """The fast path (no limit located) never passes a rate the limit rejects."""
+    from beamgyro import validity
+
+    lim = rotation_limit(dev).rate_deg_s
+    for frac in (0.0, 1e-3, 0.5, 0.999, 1.0001, 2.0):
+        validity._LIMITS.clear()
+        shown = validity._below_limit(dev, frac * lim, None)
+        assert not shown or frac < 1
+        validity._LIMITS.clear()
+        if frac < 1:
+            assert validity.check_rate(dev, frac * lim) == frac * lim
+        else:
+            with pytest.raises(DeviceError, match="stability limit"):
+                validity.check_rate(dev, frac * lim)
+    validity._LIMITS.clear()
+    assert validity._below_limit(dev, 180.0, None)  # a small rate: shown without the limit
+    assert not validity._LIMITS  # ... and the limit was not located
+
+
 def test_rom_at_and_device_values_are_named(dev):
     with pytest.raises(DeviceError, match=r"^--sense-dc = 1000 V"):
         rom_at(dev, OperatingPoint(sense_dc=1e3))

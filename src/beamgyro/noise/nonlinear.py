@@ -197,9 +197,13 @@ def single_valued_vac_max(rom: Any, **options: Any) -> tuple[float, str]:
 
     Delegates to ``beamgyro.perturbation.multivaluedness_onset`` (the cusp of the fold curve of
     the slow flow, thesis §4.6 and Fig. 6.1); returns (V_AC, "ok" or the reason it failed).
+    The onset is computed once per model and options (:func:`beamgyro.operating.memo`, shared
+    with every other caller that memoises it).
     """
+    from ..operating import memo
+
     fn = _perturbation().multivaluedness_onset
-    res = fn(_rom_at_rate(rom, rom.device.operation.rotation_rate), **options)
+    res = memo(fn, _rom_at_rate(rom, rom.device.operation.rotation_rate), **options)
     if hasattr(res, "vac_v"):
         ok = bool(getattr(res, "success", True))
         return float(res.vac_v), "ok" if ok else str(getattr(res, "message", "failed"))
