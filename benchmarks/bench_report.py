@@ -8,8 +8,7 @@ writing the HTML). The plain baseline, run in the same process after
 :func:`beamgyro.operating.clear` and with the attractor cache emptied (no shared results): the
 thesis reproduction rows alone (``beamgyro reproduce``'s computation, row builders timed one by
 one). Prints the section table, the total and the ratio report / reproduce; with ``--repeat``
-the medians (the first run of a
-process also pays the imports and the loading of compiled code).
+the medians (the first run of a process also pays the imports and the loading of compiled code).
 """
 
 from __future__ import annotations
