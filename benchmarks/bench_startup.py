@@ -79,7 +79,9 @@ def _run(cmd: list[str], env: dict[str, str]) -> float:
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     dt = time.perf_counter() - t0
-    if proc.returncode != 0:
+    # exit 1 is a result too: the perturbation response at 1.2 V passes contact (its message
+    # says so, docs/robustness.md); anything else is a failure of the benchmark
+    if proc.returncode not in (0, 1):
         raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n"
                            + proc.stderr.decode(errors="replace")[-2000:])
     return dt
