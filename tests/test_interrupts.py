@@ -25,7 +25,7 @@ from beamgyro.operating import rom_at
 SRC = str(Path(beamgyro.__file__).resolve().parents[1])
 ENV = dict(os.environ, PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""),
            OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", COLUMNS="200")
-CLI = [sys.executable, "-c", "from beamgyro.cli import app; app()"]
+CLI = [sys.executable, "-m", "beamgyro"]  # the program, as the beamgyro script runs it
 PROMPT_S = 5.0  # a SIGINT must end the command within this time
 
 
@@ -210,7 +210,7 @@ def test_basin_sigint_keeps_rows_and_resumes_to_the_same_labels(warm, tmp_path, 
 
 
 def test_simulate_sigint_prints_the_partial_run(warm, tmp_path):
-    proc = _start(["simulate", "--cycles", "100000", "--samples-per-cycle", "4",
+    proc = _start(["simulate", "--cycles", "400000", "--samples-per-cycle", "4",
                    "--no-classify"], tmp_path)
     out, err, _ = _interrupt(proc, _after(warm["simulate"] + 1.5))
     assert "cycles simulated" in err

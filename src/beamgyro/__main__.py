@@ -1,6 +1,46 @@
-"""``python -m beamgyro ARGS``: the command-line interface (as the ``beamgyro`` script)."""
+"""``python -m beamgyro ARGS`` and the ``beamgyro`` script: the command-line interface.
 
-from .cli import app
+:func:`main` is the console entry point. Around the app it closes the two windows in which a
+Ctrl-C would otherwise end the process with a Python traceback or by signal: while the CLI is
+still being imported (status 130 and one line ``interrupted: ...``), and after the command has
+finished and written its output (the process ends at once with the command's own status).
+Inside a command, SIGINT is handled by the command itself (``cli.common.friendly_errors``,
+``beamgyro.interrupt``). In-process use of :data:`beamgyro.cli.app` (tests, notebooks) does
+not go through :func:`main` and keeps the caller's SIGINT handling.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+
+
+def _exit_now(code: int, line: str = "") -> None:
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    if line:
+        os.write(2, line.encode())
+    os._exit(code)
+
+
+def main() -> None:
+    """Run the CLI as a program (see the module docstring)."""
+    signal.signal(signal.SIGINT,
+                  lambda *_: _exit_now(130, "interrupted: before the command started\n"))
+    from .cli import app
+
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        app(prog_name="beamgyro")
+    except SystemExit as done:
+        code = done.code if isinstance(done.code, int) else (0 if done.code is None else 1)
+        signal.signal(signal.SIGINT, lambda *_: _exit_now(code))
+        raise
+
 
 if __name__ == "__main__":  # pragma: no cover
-    app(prog_name="beamgyro")
+    main()

@@ -421,7 +421,7 @@ def print_table(title: str, rows: dict[str, Any]) -> None:
 #: (low, high) of every count / size option, by its CLI spelling (docs/robustness.md)
 LIMITS: dict[str, tuple[int, int]] = {
     "modes --count": (1, 50),
-    "simulate --cycles": (1, 100_000),
+    "simulate --cycles": (1, 1_000_000),  # memory: SIMULATE_SAMPLES_MAX
     "simulate --samples-per-cycle": (4, 1024),
     "basin --grid": (2, 2000),
     "basin --cycles": (1, 10_000),
