@@ -34,7 +34,7 @@ import json
 import os
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
 
@@ -42,7 +42,6 @@ from .fileio import atomic_write
 
 __all__ = [
     "FORMAT",
-    "CacheEntry",
     "cache_directory",
     "cached",
     "derivation_key",
@@ -63,7 +62,7 @@ _NAMESPACES = {
 }
 
 #: a loaded entry: functions by name, and the JSON data
-CacheEntry = tuple[dict[str, Callable[..., Any]], dict[str, Any]]
+CacheEntry: TypeAlias = tuple[dict[str, Callable[..., Any]], dict[str, Any]]
 
 
 def cache_directory() -> Path:

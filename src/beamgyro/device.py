@@ -5,7 +5,7 @@ and saved to TOML files whose values are unit strings parsed by pint (``"400 um"
 ``"18 deg/s"``). Bare numbers are taken as SI base units (m, Pa, kg/m^3, F/m, V, rad/s).
 
 End-body models (thesis sections 2.5-2.6)
-----------------------------------------
+-----------------------------------------
 The ``[body]`` table describes the rigid end body by its box dimensions; its ``model`` key selects
 how it enters the equations:
 

@@ -5,7 +5,7 @@ a command was given) is inside the model's validity when
 
 1. every override is a finite number (voltages also ``>= 0``);
 2. the rotation rate is below the **rotation-rate stability limit** Ω_c of the unloaded
-   structure: the lowest |Ω| at which the exact static compliance of either axis diverges
+   structure: the lowest ``|Ω|`` at which the exact static compliance of either axis diverges
    (the structure turns statically unstable under rotation alone). Ω_c lies just below the
    onset of the instability band of :func:`beamgyro.rotating.instability_band` for the
    unloaded one-mode ROM (a Rayleigh-Ritz upper bound of Ω_c);
@@ -178,7 +178,7 @@ def _finite(name: str, value: float, *, nonnegative: bool = False, unit: str = "
 
 def check_rate(device: Device, rate_deg_s: float, name: str = "rate_deg_s", *,
                groups: NondimensionalModel | None = None) -> float:
-    """``rate_deg_s`` as a float if it is finite and below the stability limit |Ω| < Ω_c.
+    """``rate_deg_s`` as a float if it is finite and below the stability limit ``|Ω| < Ω_c``.
 
     Raises
     ------

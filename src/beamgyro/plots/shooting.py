@@ -139,11 +139,11 @@ def floquet_diagram(
     orbits: Mapping[str, Sequence[Orbit]] | Sequence[Orbit],
     branch: ResponseResult | None = None,
 ) -> Figure:
-    """Floquet multipliers in the complex plane with the unit circle (+ |μ|max along a branch).
+    """Floquet multipliers in the complex plane with the unit circle (+ ``max |μ|`` along a branch).
 
     Left: the multipliers of each orbit (stable orbits filled markers, unstable open) with the
     whole unit circle; middle: the same zoomed on the multipliers (lightly damped orbits sit
-    just inside the circle). Right (if ``branch`` is given): max |μ| along the branch vs its
+    just inside the circle). Right (if ``branch`` is given): ``max |μ|`` along the branch vs its
     parameter; it crosses 1 at the cyclic folds (dotted).
     """
     groups = orbits if isinstance(orbits, Mapping) else {"orbits": list(orbits)}

@@ -7,12 +7,13 @@ forcing period T = 2π/Ω̂_e is a fixed point of the period map, i.e. a zero of
 
 solved by Newton with the Jacobian ∂P/∂x₀ = Φ(T) − I, where the state-transition matrix Φ solves
 the variational equations Φ̇ = ∂f/∂x Φ, Φ(0) = I. Φ(T) is the monodromy matrix; its eigenvalues
-are the Floquet multipliers μ (the orbit is asymptotically stable iff all |μ| < 1). The system is
-non-autonomous, so there is no trivial multiplier +1. Branches of orbits are continued in the
-forcing frequency (frequency-response, parameter σ [Hz]) or in V_AC (force-response) with the one
-continuation engine, :func:`beamgyro.continuation.continue_branch` (``stability_kind =
+are the Floquet multipliers μ (the orbit is asymptotically stable iff all ``|μ| < 1``). The
+system is non-autonomous, so there is no trivial multiplier +1. Branches of orbits are continued
+in the forcing frequency (frequency-response, parameter σ [Hz]) or in V_AC (force-response) with
+the one continuation engine, :func:`beamgyro.continuation.continue_branch` (``stability_kind =
 "discrete"``): a multiplier through +1 at a fold of the branch is a cyclic fold (jump point),
-through −1 a period-doubling, a complex pair leaving the unit circle a Neimark-Sacker bifurcation.
+through −1 a period-doubling, a complex pair leaving the unit circle a Neimark-Sacker
+bifurcation.
 
 Two paths compute the period map and its derivatives:
 

@@ -30,7 +30,7 @@ PeriodicSolution = PeriodicOrbit
 
 
 def floquet_multipliers(monodromy: np.ndarray) -> np.ndarray:
-    """Floquet multipliers μ: eigenvalues of the monodromy matrix Φ(T), sorted by |μ| (desc).
+    """Floquet multipliers μ: eigenvalues of the monodromy matrix Φ(T), sorted by ``|μ|`` (desc).
 
     Parameters
     ----------

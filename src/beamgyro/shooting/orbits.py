@@ -30,8 +30,10 @@ from .generic import (
 # the gyroscope ROM: orbits
 # =============================================================================================
 Orbit = PeriodicOrbit
-"""Former name of the ROM's periodic-orbit result (now :class:`~beamgyro.numerics.orbit.
-PeriodicOrbit`, shared with attractor classification and noise)."""
+"""Former name of the ROM's periodic-orbit result.
+
+Now :class:`~beamgyro.numerics.orbit.PeriodicOrbit`, shared with attractor classification and
+noise."""
 
 
 @dataclass(frozen=True, eq=False)

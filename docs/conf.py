@@ -1,0 +1,43 @@
+"""Sphinx configuration of the beamgyro documentation (issue 16: the site skeleton).
+
+Build: ``python -m pip install -e ".[docs]" && sphinx-build -W -b html docs docs/_build/html``.
+The Markdown notes of this folder are pages (myst-parser); the API reference is generated
+from the docstrings (autodoc + numpydoc); the CLI reference from the typer app
+(``_ext/cli_reference.py``).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent / "_ext"))
+
+import beamgyro  # noqa: E402
+
+project = "beamgyro"
+author = "the beamgyro developers"
+release = beamgyro.__version__
+version = release
+
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.mathjax",
+    "numpydoc",
+    "myst_parser",
+    "cli_reference",
+]
+source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+exclude_patterns = ["_build", "**/__pycache__", "*.json"]
+autosummary_generate = True
+autosummary_ignore_module_all = False  # the API reference is what each module exports
+autodoc_typehints = "none"  # numpydoc shows the types from the docstrings
+numpydoc_show_class_members = False
+numpydoc_validation_checks: set[str] = set()  # validation runs in the tests (issue 16 item 4)
+myst_heading_anchors = 3
+suppress_warnings = ["myst.xref_missing"]  # links to source files outside the site
+
+html_theme = "pydata_sphinx_theme"
+html_title = f"beamgyro {release}"
+html_theme_options = {"navigation_depth": 2, "show_toc_level": 2}
