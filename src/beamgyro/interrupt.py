@@ -45,7 +45,6 @@ __all__ = [
     "check",
     "compiled",
     "deferred",
-    "is_interrupted",
     "next_chunk",
     "raise_if_interrupted",
     "received",
@@ -182,11 +181,6 @@ def next_chunk(size: int, seconds: float, lo: int = 1, hi: int | None = None,
     grow = 4.0 if seconds <= 0.0 else min(4.0, target / seconds)
     new = max(lo, int(size * grow))
     return new if hi is None else min(hi, new)
-
-
-def is_interrupted(message: str) -> bool:
-    """A result ``message`` that says an interrupt ended the run."""
-    return str(message).startswith(PREFIX)
 
 
 def reset() -> None:

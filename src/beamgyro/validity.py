@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .device import VOLTAGE_RANGE, Device, DeviceError
+from .device import VOLTAGE_RANGE, Device, DeviceError, check_number
 from .equilibrium import pull_in_voltage, static_structure
 from .model import NondimensionalModel, groups_of
 
@@ -165,12 +165,8 @@ def rotation_limit(device: Device, groups: NondimensionalModel | None = None) ->
 
 
 def _finite(name: str, value: float, *, nonnegative: bool = False, unit: str = "") -> float:
-    try:
-        val = float(value)
-    except (TypeError, ValueError):
-        raise DeviceError(f"{name} = {value!r}: must be a number") from None
-    if not math.isfinite(val):
-        raise DeviceError(f"{name} = {val!r}: must be finite")
+    """:func:`~beamgyro.device.check_number` (a finite number), then the sign with ``unit``."""
+    val = check_number(name, value)
     if nonnegative and val < 0:
         raise DeviceError(f"{name} = {val:g}{unit}: must be >= 0")
     return val

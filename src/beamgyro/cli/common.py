@@ -271,11 +271,6 @@ def fail(message: str) -> None:
     raise typer.Exit(code=EXIT_BAD_INPUT)
 
 
-def save_problem(path: Path) -> str | None:
-    """Why ``path`` cannot take a netCDF file (checked before computing), or None."""
-    return writable_problem(path, "file", NETCDF_SUFFIXES)
-
-
 def path_callback(field: str, kind: Literal["file", "dir"] = "file",
                   suffixes: tuple[str, ...] = ()) -> Callable[[Path | None], Path | None]:
     """A typer option callback checking an output path while the command line is read
