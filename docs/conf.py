@@ -8,6 +8,7 @@ from the docstrings (autodoc + numpydoc); the CLI reference from the typer app
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -27,6 +28,8 @@ extensions = [
     "numpydoc",
     "myst_parser",
     "cli_reference",
+    "sphinx_gallery.gen_gallery",
+    "matplotlib.sphinxext.plot_directive",
 ]
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 exclude_patterns = ["_build", "**/__pycache__", "*.json"]
@@ -41,3 +44,19 @@ suppress_warnings = ["myst.xref_missing"]  # links to source files outside the s
 html_theme = "pydata_sphinx_theme"
 html_title = f"beamgyro {release}"
 html_theme_options = {"navigation_depth": 2, "show_toc_level": 2}
+
+# The example gallery (``examples/``): executed at a normal build; the tests build the site with
+# ``-D plot_gallery=0`` (rendered, not run) and run every script once in its fast mode
+# (tests/test_gallery.py, ``BEAMGYRO_GALLERY_FAST=1``).
+os.environ.setdefault("MPLBACKEND", "Agg")
+sphinx_gallery_conf = {
+    "examples_dirs": "../examples",
+    "gallery_dirs": "auto_examples",
+    "filename_pattern": r"/plot_",
+    "ignore_pattern": r"(__init__|_fast)\.py",
+    "download_all_examples": False,
+    "remove_config_comments": True,
+    "within_subsection_order": "FileNameSortKey",
+}
+plot_html_show_source_link = False
+plot_formats = [("png", 110)]

@@ -20,8 +20,9 @@ def test_site_builds_without_warnings_and_lists_every_command(tmp_path):
     pytest.importorskip("sphinx", reason="install the [test] extras (sphinx is one)")
     out = tmp_path / "html"
     proc = subprocess.run(
-        [sys.executable, "-m", "sphinx", "-W", "-q", "-b", "html", "-d", str(tmp_path / "dt"),
-         str(DOCS), str(out)], capture_output=True, text=True, timeout=600)
+        [sys.executable, "-m", "sphinx", "-W", "-q", "-b", "html", "-D", "plot_gallery=0",
+         "-d", str(tmp_path / "dt"), str(DOCS), str(out)],
+        capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     cli = (out / "cli.html").read_text()
     root = typer.main.get_command(app)

@@ -2,8 +2,10 @@
 recorded in the report instead of losing the others."""
 
 import base64
+import json
 
 import matplotlib.pyplot as plt
+import pytest
 
 from beamgyro import Device
 from beamgyro.report import SECTION_BUILDERS, TOPICS, build_report
@@ -69,3 +71,32 @@ def test_figures_rendered_by_the_helper_equal_rendering_here(tmp_path):
     assert (tmp_path / "odd.png").read_bytes() == ref_odd
     html = res.html.read_text()
     assert base64.b64encode(ref).decode() in html and base64.b64encode(ref_odd).decode() in html
+
+
+def test_sections_option_builds_only_the_named_topics(tmp_path):
+    from typer.testing import CliRunner
+
+    from beamgyro.cli import app
+    from beamgyro.report import row_builders, section_builders, topic_names
+    from beamgyro.report import statics as statics_topic
+
+    assert topic_names()[-1] == "reproduction" and "statics" in topic_names()
+    assert section_builders(["statics"]) == list(statics_topic.SECTIONS)
+    assert row_builders(["statics"]) == list(statics_topic.ROWS)
+    runner = CliRunner()
+    bad = runner.invoke(app, ["report", "--sections", "statics,nope", "--out", str(tmp_path)])
+    assert bad.exit_code == 2 and "sections = 'nope': must be one of" in bad.output
+    res = runner.invoke(app, ["report", "--sections", "statics", "--out", str(tmp_path / "r"),
+                              "--json"])
+    assert res.exit_code == 0, res.output
+    titles = [s["title"] for s in json.loads(res.output)["sections"]]
+    assert titles and len(titles) == len(statics_topic.SECTIONS)
+
+
+def test_structure_figure_draws_both_views():
+    from beamgyro.plots import structure
+
+    fig = structure(Device.thesis())
+    assert len(fig.axes) == 2
+    with pytest.raises(TypeError, match="must be a Device"):
+        structure(object())

@@ -32,22 +32,28 @@ def report(
     device: DeviceOpt = None,
     out: OutDirOpt = Path("beamgyro-report"),
     as_json: JsonOpt = False,
+    sections: Annotated[str | None, typer.Option(
+        "--sections", metavar="TOPIC,...",
+        help="Only these topics, e.g. 'statics,rotating' (default: all; the names are the "
+             "report/ modules, 'reproduction' last).")] = None,
 ) -> None:
     """Write the design report (Markdown + HTML with figures) for the device.
 
     JSON: {"markdown", "html", "figures", "sections": [{"title", "ok", "message"}],
     "failed_sections", "seconds", "success", "message"}.
     """
-    from ..report import build_report
+    from ..report import build_report, section_builders
 
+    names = None if sections is None else [n.strip() for n in sections.split(",") if n.strip()]
+    builders = section_builders(names)
     check_output("out", out, kind="dir")  # also the default, which the callback may not see
     dev = load_device(device)
     if as_json:
-        res = build_report(dev, out)
+        res = build_report(dev, out, builders)
         emit_json(res.to_dict())
     else:
         with console.status("building report") as status:
-            res = build_report(dev, out,
+            res = build_report(dev, out, builders,
                                progress=lambda name: status.update(f"section: {name}"))
         console.print(f"wrote {res.markdown} and {res.html} ({len(res.figures)} figures, "
                       f"{res.seconds:.1f} s)")
@@ -76,6 +82,9 @@ def reproduce(
     save: SaveOpt = None,
     device: Annotated[Path | None, typer.Option(
         "--device", "-d", hidden=True, callback=_no_device)] = None,
+    sections: Annotated[str | None, typer.Option(
+        "--sections", metavar="TOPIC,...",
+        help="Only the rows of these topics, e.g. 'statics,rotating' (default: all).")] = None,
 ) -> None:
     """Thesis reproduction table (of the thesis device; no --device): thesis value, ours,
     relative difference, explanation.
@@ -83,9 +92,11 @@ def reproduce(
     The rows compare this code with the thesis, so they are computed for the thesis device
     (:meth:`beamgyro.Device.thesis`) only; ``report --device FILE`` reports another device.
     """
+    from ..report import row_builders
     from ..report.reproduction import reproduction_rows, rows_to_markdown
 
-    rows = reproduction_rows()
+    names = None if sections is None else [n.strip() for n in sections.split(",") if n.strip()]
+    rows = reproduction_rows(row_builders(names))
     if save is not None:
         from ..report.reproduction import rows_to_xarray
 

@@ -11,9 +11,11 @@ import typer
 from ..device import DeviceError
 from .common import (
     DeviceOpt,
+    DriveDcOpt,
     JsonOpt,
     PlotOpt,
     SaveOpt,
+    SenseDcOpt,
     app,
     check_range,
     console,
@@ -79,6 +81,8 @@ def frequencies(
 @friendly_errors
 def fm_rate(
     split_hz: Annotated[float, typer.Option("--split-hz", help="Measured modal split [Hz].")],
+    dc_drive: DriveDcOpt = None,
+    dc_sense: SenseDcOpt = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
@@ -86,7 +90,7 @@ def fm_rate(
     """Rotation rate from a measured modal frequency split (FM calibration, eq. 3.66)."""
     from ..rotating import rate_from_split
 
-    rate = rate_from_split(_rom(device), split_hz)
+    rate = rate_from_split(_rom(device, dc_drive, dc_sense), split_hz)
     out = {"rate_deg_s": rate, "split_hz": split_hz}
     if save is not None:
         from ..results import scalar_dataset
@@ -100,11 +104,12 @@ def fm_rate(
 @app.command("scale-factor")
 @friendly_errors
 def scale_factor_cmd(device: DeviceOpt = None, as_json: JsonOpt = False,
-                     save: SaveOpt = None) -> None:
+                     save: SaveOpt = None, dc_drive: DriveDcOpt = None,
+                     dc_sense: SenseDcOpt = None) -> None:
     """Mechanical scale factor of the modal split (Hz per deg/s)."""
     from ..rotating import scale_factor
 
-    sf = scale_factor(_rom(device))
+    sf = scale_factor(_rom(device, dc_drive, dc_sense))
     save_dataset(sf, save, quiet=as_json)
     res = sf.to_dict()
     emit_json(res) if as_json else print_table("scale factor", res)
@@ -113,11 +118,12 @@ def scale_factor_cmd(device: DeviceOpt = None, as_json: JsonOpt = False,
 @app.command()
 @friendly_errors
 def instability(device: DeviceOpt = None, as_json: JsonOpt = False,
-                save: SaveOpt = None) -> None:
+                save: SaveOpt = None, dc_drive: DriveDcOpt = None,
+                dc_sense: SenseDcOpt = None) -> None:
     """Rotation-rate instability band (eqs. 3.60-3.61); null when there is none."""
     from ..rotating import instability_band
 
-    band = instability_band(_rom(device))
+    band = instability_band(_rom(device, dc_drive, dc_sense))
     save_dataset(band, save, quiet=as_json)
     res = band.to_dict()
     emit_json(res) if as_json else print_table("instability band [deg/s]", res)

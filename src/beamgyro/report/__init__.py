@@ -23,9 +23,10 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from ..device import Device
+from ..device import Device, DeviceError
 from ..fileio import atomic_write, output_errors
 from ..interrupt import check, deferred
+from ..units import short_repr
 from .base import ReproductionRow, Section, Table
 from .reproduction import reproduction_rows, reproduction_section
 
@@ -39,6 +40,9 @@ __all__ = [
     "Table",
     "build_report",
     "reproduction_rows",
+    "row_builders",
+    "section_builders",
+    "topic_names",
 ]
 
 _NOT_TOPICS = {"base", "reproduction"}
@@ -55,6 +59,39 @@ SECTION_BUILDERS: list[Callable[[Device], Section]] = [
 ROW_BUILDERS: list[Callable[[], list[ReproductionRow]]] = [
     b for topic in TOPICS for b in topic.ROWS
 ]
+
+
+def topic_names() -> list[str]:
+    """Names of the report's topics in report order (``reproduction`` last), e.g. "statics"."""
+    return [t.__name__.rsplit(".", 1)[1] for t in TOPICS] + ["reproduction"]
+
+
+def _check_topics(topics: list[str]) -> None:
+    names = topic_names()
+    for name in topics:
+        if name not in names:
+            raise DeviceError(f"sections = {short_repr(name)}: must be one of "
+                              + ", ".join(names))
+
+
+def section_builders(topics: list[str] | None = None) -> list[Callable[[Device], Section]]:
+    """The section builders of the named topics (all when ``None``), in report order.
+
+    An unknown name raises ``DeviceError("sections = <name>: must be one of ...")``.
+    """
+    if topics is None:
+        return list(SECTION_BUILDERS)
+    _check_topics(topics)
+    out = [b for t in TOPICS if t.__name__.rsplit(".", 1)[1] in topics for b in t.SECTIONS]
+    return out + ([reproduction_section] if "reproduction" in topics else [])
+
+
+def row_builders(topics: list[str] | None = None) -> list[Callable[[], list[ReproductionRow]]]:
+    """The reproduction-row builders of the named topics (all when ``None``), in table order."""
+    if topics is None:
+        return list(ROW_BUILDERS)
+    _check_topics(topics)
+    return [b for t in TOPICS if t.__name__.rsplit(".", 1)[1] in topics for b in t.ROWS]
 
 
 @dataclass(frozen=True)
