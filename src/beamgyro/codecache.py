@@ -66,7 +66,13 @@ CacheEntry: TypeAlias = tuple[dict[str, Callable[..., Any]], dict[str, Any]]
 
 
 def cache_directory() -> Path:
-    """Directory of generated code: ``$BEAMGYRO_CACHE_DIR`` or ``~/.cache/beamgyro``."""
+    """Directory of generated code: ``$BEAMGYRO_CACHE_DIR`` or ``~/.cache/beamgyro``.
+
+    Returns
+    -------
+    pathlib.Path
+        The directory (``$XDG_CACHE_HOME/beamgyro`` when that variable is set); it may not exist.
+    """
     env = os.environ.get("BEAMGYRO_CACHE_DIR")
     if env:
         return Path(env)
@@ -75,7 +81,13 @@ def cache_directory() -> Path:
 
 
 def enabled() -> bool:
-    """False when ``BEAMGYRO_NO_CACHE`` is set (to anything but "" or "0")."""
+    """Whether the cache is used: False when ``BEAMGYRO_NO_CACHE`` is set (not "" or "0").
+
+    Returns
+    -------
+    bool
+        True when entries are read and written.
+    """
     return os.environ.get("BEAMGYRO_NO_CACHE", "") in ("", "0")
 
 
@@ -90,7 +102,20 @@ def _sympy_version() -> str:
 
 
 def derivation_key(sources: Iterable[str | Path], *extra: Any) -> str:
-    """Cache key: hash of the derivation's source files, sympy version, format and extras."""
+    """Cache key: hash of the derivation's source files, the sympy version, the format and extras.
+
+    Parameters
+    ----------
+    sources : iterable of str or pathlib.Path
+        Source files whose bytes the derivation depends on.
+    *extra : object
+        Further inputs of the derivation (their ``repr`` is hashed), e.g. the number of modes.
+
+    Returns
+    -------
+    str
+        20 hexadecimal digits; any change of a source file, sympy or an extra changes it.
+    """
     h = hashlib.sha256()
     for src in sources:
         h.update(Path(src).read_bytes())
@@ -101,12 +126,36 @@ def derivation_key(sources: Iterable[str | Path], *extra: Any) -> str:
 
 
 def entry_path(name: str, key: str) -> Path:
-    """File of the entry ``name`` with ``key``."""
+    """File of the entry ``name`` with ``key``.
+
+    Parameters
+    ----------
+    name : str
+        Name of the derivation, e.g. ``"rom_coefficients"``.
+    key : str
+        Its :func:`derivation_key`.
+
+    Returns
+    -------
+    pathlib.Path
+        ``<cache_directory>/<name>_<key>.json``.
+    """
     return cache_directory() / f"{name}_{key}.json"
 
 
 def function_source(func: Callable[..., Any]) -> str:
-    """Source text of a lambdified function (sympy registers it with :mod:`linecache`)."""
+    """Source text of a lambdified function (sympy registers it with :mod:`linecache`).
+
+    Parameters
+    ----------
+    func : callable
+        A function made by ``sympy.lambdify``.
+
+    Returns
+    -------
+    str
+        Its Python source.
+    """
     return inspect.getsource(func)
 
 
@@ -152,7 +201,23 @@ def _checksum(doc: Mapping[str, Any]) -> str:
 
 
 def load(name: str, key: str) -> CacheEntry | None:
-    """The verified entry ``(functions, data)``, or None (missing, disabled, not trusted)."""
+    """The verified cache entry, or None when it is missing, disabled or not trusted.
+
+    An entry is trusted when its format, name, key and checksum match and every function, compiled
+    from its stored source, reproduces its stored probe output.
+
+    Parameters
+    ----------
+    name : str
+        Name of the derivation.
+    key : str
+        Its :func:`derivation_key`.
+
+    Returns
+    -------
+    tuple of (dict, dict) or None
+        ``(functions, data)``: the functions by name and the JSON data, or None.
+    """
     if not enabled():
         return None
     path = entry_path(name, key)
@@ -174,10 +239,26 @@ def load(name: str, key: str) -> CacheEntry | None:
 
 def store(name: str, key: str, functions: Mapping[str, Callable[..., Any]],
           modules: Mapping[str, str], data: Mapping[str, Any]) -> bool:
-    """Write the entry for freshly lambdified ``functions`` (``modules[name]`` each).
+    """Write the cache entry of freshly lambdified functions.
 
-    Returns False (nothing written) when caching is disabled, the directory is not writable,
-    or a generated source does not reproduce its function's probe.
+    Parameters
+    ----------
+    name : str
+        Name of the derivation.
+    key : str
+        Its :func:`derivation_key`.
+    functions : mapping of str to callable
+        The lambdified functions by name.
+    modules : mapping of str to str
+        For each function, the namespace it was lambdified for (``"numpy"`` or ``"math"``).
+    data : mapping
+        JSON-serialisable data stored with the functions.
+
+    Returns
+    -------
+    bool
+        True when written; False (nothing written) when caching is disabled, the directory is
+        not writable, or a generated source does not reproduce its function's probe.
     """
     if not enabled():
         return False
@@ -207,9 +288,22 @@ def store(name: str, key: str, functions: Mapping[str, Callable[..., Any]],
 def cached(name: str, key: str,
            build: Callable[[], tuple[Mapping[str, Callable[..., Any]], Mapping[str, str],
                                      Mapping[str, Any]]]) -> CacheEntry:
-    """The entry from disk when trusted, else ``build()`` (functions, modules, data), stored.
+    """The entry from disk when trusted, else ``build()``, stored for the next call.
 
-    A fresh build returns the lambdified functions themselves (not their reloaded source).
+    Parameters
+    ----------
+    name : str
+        Name of the derivation.
+    key : str
+        Its :func:`derivation_key`.
+    build : callable
+        ``build() -> (functions, modules, data)`` as for :func:`store`; called on a miss.
+
+    Returns
+    -------
+    tuple of (dict, dict)
+        ``(functions, data)``. A fresh build returns the lambdified functions themselves (not
+        their reloaded source).
     """
     hit = load(name, key)
     if hit is not None:

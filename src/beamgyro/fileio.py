@@ -77,10 +77,18 @@ def writable_problem(path: str | os.PathLike, kind: Literal["file", "dir"] = "fi
 
     Parameters
     ----------
-    path : the file (``kind="file"``) or folder (``kind="dir"``) to be written.
-    kind : ``"file"``: an existing file is replaced, its folder must exist and be writable;
+    path : str or os.PathLike
+        The file (``kind="file"``) or folder (``kind="dir"``) to be written.
+    kind : {"file", "dir"}, optional
+        ``"file"``: an existing file is replaced, its folder must exist and be writable;
         ``"dir"``: a folder created when missing (with its parents), files are written in it.
-    suffixes : allowed endings of a file name (case-insensitive); empty: any.
+    suffixes : sequence of str, optional
+        Allowed endings of a file name (case-insensitive); empty: any.
+
+    Returns
+    -------
+    str or None
+        The reason (e.g. ``"no such folder"``), or None.
     """
     path = Path(path)
     if kind == "file" and path.name in ("", ".", ".."):
@@ -124,8 +132,28 @@ def check_writable(field: str, path: str | os.PathLike,
                    suffixes: Sequence[str] = ()) -> Path:
     """``path`` as a :class:`~pathlib.Path` when it can take the output, else DeviceError.
 
-    The error reads ``"<field> = <path>: <reason>"`` (:func:`writable_problem`). Call it before
-    computing, so that a bad path costs nothing and nothing is printed first.
+    Call it before computing, so that a bad path costs nothing and nothing is printed first.
+
+    Parameters
+    ----------
+    field : str
+        Name of the option or field the path came from (used in the message).
+    path : str or os.PathLike
+        The file or folder to be written.
+    kind : {"file", "dir"}, optional
+        As for :func:`writable_problem`.
+    suffixes : sequence of str, optional
+        Allowed endings of a file name (case-insensitive); empty: any.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    DeviceError
+        ``"<field> = <path>: <reason>"`` (:func:`writable_problem`).
     """
     reason = writable_problem(path, kind, suffixes)
     if reason is not None:
@@ -135,7 +163,20 @@ def check_writable(field: str, path: str | os.PathLike,
 
 @contextmanager
 def output_errors(field: str, path: str | os.PathLike) -> Iterator[None]:
-    """Turn an OSError inside the block into ``DeviceError("<field> = <path>: <reason>")``."""
+    """Turn an OSError inside the block into ``DeviceError("<field> = <path>: <reason>")``.
+
+    Parameters
+    ----------
+    field : str
+        Name of the option or field the path came from.
+    path : str or os.PathLike
+        The path being written.
+
+    Yields
+    ------
+    None
+        Control returns to the block.
+    """
     try:
         yield
     except OSError as exc:
@@ -175,10 +216,21 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     Write the file to the yielded path (any writer that takes a path: ``np.savez``,
     ``Figure.savefig``, ``Dataset.to_netcdf``). When the block ends normally the temporary is
     flushed to disk and renamed over ``path`` (atomic on POSIX); on any exception it is
-    removed and ``path`` is untouched. The name is ``.<name>.<random><suffix>`` (default
-    suffix: ``path``'s own, so that writers which go by the suffix write the right format).
-    The file gets the permissions a new file would (``0o666`` less the umask), or the
-    replaced file's.
+    removed and ``path`` is untouched. The name is ``.<name>.<random><suffix>``. The file gets
+    the permissions a new file would (``0o666`` less the umask), or the replaced file's.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to be written.
+    suffix : str, optional
+        Suffix of the temporary name (default: ``path``'s own, so that writers which go by the
+        suffix write the right format).
+
+    Yields
+    ------
+    pathlib.Path
+        The temporary path to write.
     """
     path = Path(path)
     folder = path.parent
@@ -208,7 +260,20 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
 
 
 def atomic_write(path: str | os.PathLike, data: bytes | str) -> Path:
-    """Write ``data`` (text as UTF-8) to ``path`` atomically (:func:`atomic_path`)."""
+    """Write ``data`` (text as UTF-8) to ``path`` atomically (:func:`atomic_path`).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to be written (replaced when it exists).
+    data : bytes or str
+        The content; text is encoded as UTF-8.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     raw = data.encode() if isinstance(data, str) else bytes(data)
     path = Path(path)
     with atomic_path(path) as tmp, open(tmp, "wb") as f:

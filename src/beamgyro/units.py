@@ -42,7 +42,20 @@ _REPR.maxstring = _REPR.maxother = _REPR.maxlong = REPR_CHARS
 
 
 def short_text(text: str, limit: int = REPR_CHARS) -> str:
-    """``text`` cut to ``limit`` characters (the last one ``…`` when cut)."""
+    """``text`` cut to ``limit`` characters (the last one ``…`` when cut).
+
+    Parameters
+    ----------
+    text : str
+        Any text.
+    limit : int, optional
+        Largest length of the result.
+
+    Returns
+    -------
+    str
+        ``text`` or its cut form.
+    """
     return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
@@ -51,6 +64,23 @@ def short_repr(value: Any, limit: int = REPR_CHARS) -> str:
 
     Strings are cut before ``repr`` (a megabyte string costs nothing), containers show their
     first few items and levels, integers too long to print show their number of digits.
+
+    Parameters
+    ----------
+    value : object
+        Any value.
+    limit : int, optional
+        Largest length of the result.
+
+    Returns
+    -------
+    str
+        The bounded representation.
+
+    Examples
+    --------
+    >>> short_repr("x" * 1000, limit=12)
+    "'xxxxxxxxxx…"
     """
     if isinstance(value, str):
         text = repr(value[: limit + 1])
@@ -155,8 +185,38 @@ def _to_float(value: Any, unit: str) -> float:
 
 
 def parse_quantity(value: Any, unit: str, field: str) -> float:
-    """``value`` (unit string or bare SI number) as a float in ``unit``, or ValueError
-    ``field = <short value>: <rule>``."""
+    """``value`` (a unit string or a bare SI number) as a float in ``unit``.
+
+    Parameters
+    ----------
+    value : str or float
+        E.g. ``"400 um"``, ``"18 deg/s"`` or ``4e-4``; at most 100 characters.
+    unit : str
+        The SI unit of the result, e.g. ``"m"``.
+    field : str
+        Name of the field (used in the message).
+
+    Returns
+    -------
+    float
+        The value in ``unit``.
+
+    Raises
+    ------
+    ValueError
+        ``field = <short value>: <rule>``.
+
+    Examples
+    --------
+    >>> parse_quantity("400 um", "m", "beam.length")
+    0.0004
+    >>> parse_quantity("18 deg/s", "rad/s", "operation.rotation_rate")  # 15 digits
+    0.314159265358979
+    >>> parse_quantity("ten um", "m", "beam.length")
+    Traceback (most recent call last):
+    ...
+    ValueError: beam.length = 'ten um': cannot parse as a quantity; ...
+    """
     try:
         return _to_float(value, unit)
     except ValueError as exc:

@@ -146,6 +146,18 @@ def rotation_limit(device: Device, groups: NondimensionalModel | None = None) ->
 
     Independent of the operating point: the structure alone (no DC load) under rotation about
     the beam axis.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
+
+    Returns
+    -------
+    RotationLimit
+        Ω_c [deg/s] and the axis that loses stability first.
     """
     key = device.model_dump_json(exclude={"operation"})
     hit = _LIMITS.get(key)
@@ -176,6 +188,22 @@ def check_rate(device: Device, rate_deg_s: float, name: str = "rate_deg_s", *,
                groups: NondimensionalModel | None = None) -> float:
     """``rate_deg_s`` as a float if it is finite and below the stability limit ``|Ω| < Ω_c``.
 
+    Parameters
+    ----------
+    device : Device
+        The device.
+    rate_deg_s : float
+        Rotation rate [deg/s].
+    name : str, optional
+        Name of the field in the message.
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
+
+    Returns
+    -------
+    float
+        ``rate_deg_s``.
+
     Raises
     ------
     DeviceError
@@ -197,7 +225,25 @@ def check_dc(device: Device, axis: str, volts: float, rate_deg_s: float | None =
              name: str | None = None, *, groups: NondimensionalModel | None = None) -> float:
     """``volts`` if it is a finite DC voltage >= 0 below the exact static pull-in of ``axis``.
 
-    ``rate_deg_s`` (default: the device's) must already be valid (:func:`check_rate`).
+    Parameters
+    ----------
+    device : Device
+        The device.
+    axis : {"drive", "sense"}
+        The axis the voltage is applied to.
+    volts : float
+        DC voltage [V].
+    rate_deg_s : float, optional
+        Rotation rate [deg/s] (default: the device's); must already be valid (:func:`check_rate`).
+    name : str, optional
+        Name of the field in the message (default: the device field of the axis).
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
+
+    Returns
+    -------
+    float
+        ``volts``.
 
     Raises
     ------
@@ -228,8 +274,17 @@ def check_operating_point(device: Device, point: OperatingPoint | None = None, *
 
     Checks, in order: finite overrides (voltages >= 0), the rate below
     :func:`rotation_limit`, each DC voltage below its axis' static pull-in at that rate (see
-    the module docstring). ``point`` None checks the device's own operating point. Fields
-    are named by their CLI option when ``point`` overrides them, else by the device field.
+    the module docstring). Fields are named by their CLI option when ``point`` overrides them,
+    else by the device field.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    point : OperatingPoint, optional
+        Overrides of the operating point; None checks the device's own.
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
     """
     def label(field: str) -> str:
         given = point is not None and getattr(point, field, None) is not None
@@ -263,11 +318,25 @@ MAX_FORCING_RATIO = 10.0
 
 
 def check_forcing_frequency(rom: object, sigma_hz: float, name: str = "sigma_hz") -> float:
-    """``sigma_hz`` if it is finite and the forcing frequency f_q + σ is in
-    (0, :data:`MAX_FORCING_RATIO` f_q].
+    """``sigma_hz`` if it is finite and the forcing frequency f_q + σ is in (0, 10 f_q].
 
     f_q is the drive natural frequency of the ROM's linearisation at zero rate
-    (``rom.effective_frequencies_hz()[0]``), the reference of every detuning σ.
+    (``rom.effective_frequencies_hz()[0]``), the reference of every detuning σ; the upper
+    bound is :data:`MAX_FORCING_RATIO` f_q.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The model whose drive frequency is the reference.
+    sigma_hz : float
+        Detuning σ [Hz].
+    name : str, optional
+        Name of the field in the message.
+
+    Returns
+    -------
+    float
+        ``sigma_hz``.
     """
     sigma = _finite(name, sigma_hz)
     fq = float(rom.effective_frequencies_hz()[0])  # type: ignore[attr-defined]

@@ -1,0 +1,129 @@
+"""Docstrings of the public API pass numpydoc validation (issue 16 item 4), and the examples
+in docstrings run (doctests).
+
+Checked for every name in a module's ``__all__`` defined in that module: a summary line that
+fits one line and ends with a period, every parameter documented (name, type and a capitalised
+description, in signature order, none unknown), a Returns (or Yields) section for functions
+that return something. A frozen dataclass (a result or options type) documents its fields in
+an ``Attributes`` or a ``Parameters`` section. Not checked: "See Also" and "Examples" sections
+on every name (SA01, EX01), extended summaries (ES01) and the verb form of summaries (SS05).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import doctest
+import importlib
+import inspect
+import pkgutil
+
+import pytest
+
+import beamgyro
+
+numpydoc = pytest.importorskip("numpydoc.validate", reason="install the [test] extras")
+from numpydoc.docscrape import ClassDoc  # noqa: E402
+
+CHECKS = {"GL02", "GL03", "GL08", "SS01", "SS02", "SS03", "SS06", "PR01", "PR02", "PR03",
+          "PR05", "PR06", "PR07", "PR08", "PR09", "PR10", "RT01", "RT02", "RT03", "YD01"}
+
+#: modules whose public API is validated (every module as its docstrings are brought up to
+#: the standard; the list only grows)
+VALIDATED = (
+    "beamgyro.codecache",
+    "beamgyro.fileio",
+    "beamgyro.units",
+    "beamgyro.validity",
+)
+
+
+def public_modules() -> list[str]:
+    """Every importable module of the package except the CLI and private ones."""
+    out = []
+    for m in pkgutil.walk_packages(beamgyro.__path__, "beamgyro."):
+        leaf = m.name.rsplit(".", 1)[1]
+        if ".cli" in m.name or leaf.startswith("_"):
+            continue
+        out.append(m.name)
+    return out
+
+
+def public_names(module: str) -> list[str]:
+    """Names of ``module.__all__`` defined in ``module`` itself (re-exports are checked where
+    they are defined)."""
+    mod = importlib.import_module(module)
+    out = []
+    for name in getattr(mod, "__all__", []):
+        obj = getattr(mod, name, None)
+        if obj is None or inspect.ismodule(obj) or not callable(obj):
+            continue
+        if getattr(obj, "__module__", None) == module:
+            out.append(name)
+    return out
+
+
+def problems(module: str, name: str) -> list[str]:
+    """numpydoc validation errors of ``module.name`` among :data:`CHECKS`."""
+    obj = getattr(importlib.import_module(module), name)
+    errors = [(c, m) for c, m in numpydoc.validate(f"{module}.{name}")["errors"]
+              if c in CHECKS]
+    if inspect.isclass(obj) and dataclasses.is_dataclass(obj):
+        doc = ClassDoc(obj, config={"show_class_members": False})
+        documented = {p.name for p in doc["Attributes"]} | {p.name for p in doc["Parameters"]}
+        missing = [f.name for f in dataclasses.fields(obj) if f.init and
+                   f.name not in documented]
+        errors = [(c, m) for c, m in errors if c != "PR01"]
+        if missing:
+            errors.append(("PR01", f"fields {missing} not documented (Attributes)"))
+    return [f"{module}.{name}: {c} {m}" for c, m in errors]
+
+
+def test_validated_modules_exist():
+    known = set(public_modules())
+    assert set(VALIDATED) <= known, set(VALIDATED) - known
+
+
+@pytest.mark.parametrize("module", VALIDATED)
+def test_public_docstrings_pass_numpydoc_validation(module):
+    bad = [p for name in public_names(module) for p in problems(module, name)]
+    assert not bad, "\n".join(bad)
+
+
+def test_the_checker_catches_an_undocumented_parameter():
+    mod = type(inspect)("beamgyro._doc_probe")
+
+    def f(x, y):  # pragma: no cover - inspected, not called
+        """Sum.
+
+        Parameters
+        ----------
+        x : float
+            First.
+
+        Returns
+        -------
+        float
+            The sum.
+        """
+
+    f.__module__ = mod.__name__
+    mod.f, mod.__all__ = f, ["f"]
+    import sys
+
+    sys.modules[mod.__name__] = mod
+    try:
+        assert any("PR01" in p and "y" in p for p in problems(mod.__name__, "f"))
+    finally:
+        del sys.modules[mod.__name__]
+
+
+#: modules whose docstring examples run as doctests
+DOCTESTED = ("beamgyro.units",)
+
+
+@pytest.mark.parametrize("module", DOCTESTED)
+def test_docstring_examples_run(module):
+    mod = importlib.import_module(module)
+    res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert res.attempted > 0, f"{module} has no examples"
+    assert res.failed == 0
