@@ -32,6 +32,9 @@ CHECKS = {"GL02", "GL03", "GL08", "SS01", "SS02", "SS03", "SS06", "PR01", "PR02"
 VALIDATED = (
     "beamgyro.codecache",
     "beamgyro.fileio",
+    "beamgyro.interrupt",
+    "beamgyro.model",
+    "beamgyro.results",
     "beamgyro.units",
     "beamgyro.validity",
 )
@@ -69,7 +72,8 @@ def problems(module: str, name: str) -> list[str]:
               if c in CHECKS]
     if inspect.isclass(obj) and dataclasses.is_dataclass(obj):
         doc = ClassDoc(obj, config={"show_class_members": False})
-        documented = {p.name for p in doc["Attributes"]} | {p.name for p in doc["Parameters"]}
+        documented = {n.strip() for p in [*doc["Attributes"], *doc["Parameters"]]
+                      for n in p.name.split(",")}  # "a, b : ..." documents both
         missing = [f.name for f in dataclasses.fields(obj) if f.init and
                    f.name not in documented]
         errors = [(c, m) for c, m in errors if c != "PR01"]
@@ -118,7 +122,7 @@ def test_the_checker_catches_an_undocumented_parameter():
 
 
 #: modules whose docstring examples run as doctests
-DOCTESTED = ("beamgyro.units",)
+DOCTESTED = ("beamgyro.model", "beamgyro.results", "beamgyro.units")
 
 
 @pytest.mark.parametrize("module", DOCTESTED)

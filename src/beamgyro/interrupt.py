@@ -59,7 +59,13 @@ PREFIX = "interrupted"
 
 
 class Interrupted(KeyboardInterrupt):
-    """SIGINT delivered at a safe point; ``note`` says what was kept (one line)."""
+    """SIGINT delivered at a safe point; ``note`` says what was kept (one line).
+
+    Parameters
+    ----------
+    note : str, optional
+        What the interrupted run kept, e.g. ``"rows 1-40 saved to basin.npz"``.
+    """
 
     def __init__(self, note: str = "") -> None:
         super().__init__(note)
@@ -91,6 +97,11 @@ def deferred() -> Iterator[None]:
 
     The previous handler is restored on exit. If a request is pending on exit of the
     outermost context and no :func:`check` raised for it, :class:`Interrupted` is raised.
+
+    Yields
+    ------
+    None
+        Control returns to the block.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -121,12 +132,24 @@ def deferred() -> Iterator[None]:
 
 
 def requested() -> bool:
-    """A SIGINT arrived inside the current :func:`deferred` context."""
+    """Whether a SIGINT arrived inside the current :func:`deferred` context.
+
+    Returns
+    -------
+    bool
+        True when a request is pending.
+    """
     return _state.pending
 
 
 def check(note: str = "") -> None:
-    """Raise :class:`Interrupted` (with ``note``) if a SIGINT is pending; call between chunks."""
+    """Raise :class:`Interrupted` (with ``note``) if a SIGINT is pending; call between chunks.
+
+    Parameters
+    ----------
+    note : str, optional
+        What the run keeps when it stops here.
+    """
     if _state.pending:
         _state.delivered = True
         raise Interrupted(note)
@@ -137,6 +160,18 @@ def compiled(func: Callable[..., T], *args: Any, **kwargs: Any) -> T:
 
     A SIGINT during the call raises :class:`Interrupted` once the kernel has returned (its
     result is dropped; the caller keeps what earlier chunks finished).
+
+    Parameters
+    ----------
+    func : callable
+        The compiled kernel.
+    *args, **kwargs
+        Its arguments.
+
+    Returns
+    -------
+    object
+        What ``func`` returns.
     """
     with deferred():
         out = func(*args, **kwargs)
@@ -149,6 +184,11 @@ class Guarded:
 
     ``Guarded(kernels).basin_batch(...)`` is ``compiled(kernels.basin_batch, ...)``; other
     attributes are the module's own.
+
+    Parameters
+    ----------
+    module : module
+        The module of compiled (numba) kernels.
     """
 
     def __init__(self, module: Any) -> None:
@@ -177,6 +217,22 @@ def next_chunk(size: int, seconds: float, lo: int = 1, hi: int | None = None,
 
     Aims at ``target`` seconds per chunk, at most 4 times the previous size, within
     [``lo``, ``hi``]. Only the chunking depends on it, never a result.
+
+    Parameters
+    ----------
+    size : int
+        Units (trajectories, rows, steps) of the chunk just run.
+    seconds : float
+        Its wall time [s].
+    lo, hi : int, optional
+        Bounds of the next size (``hi`` None: unbounded).
+    target : float, optional
+        Wall time [s] a chunk should take (the latency of a Ctrl-C).
+
+    Returns
+    -------
+    int
+        The next chunk size.
     """
     grow = 4.0 if seconds <= 0.0 else min(4.0, target / seconds)
     new = max(lo, int(size * grow))
@@ -189,8 +245,13 @@ def reset() -> None:
 
 
 def received() -> int:
-    """Number of SIGINTs :func:`deferred` recorded in this process (each one stopped a run,
-    possibly into a partial result)."""
+    """Number of SIGINTs :func:`deferred` recorded in this process.
+
+    Returns
+    -------
+    int
+        Each one stopped a run, possibly into a partial result.
+    """
     return _state.received
 
 
@@ -200,7 +261,14 @@ def raise_if_interrupted(result: Any = None, note: str = "") -> None:
     For a command that has printed / saved a partial result: true when :func:`deferred`
     recorded a SIGINT in this process, or when ``result`` is unsuccessful and its
     ``message`` (or ``outcome``) says "interrupted" (a KeyboardInterrupt the library caught
-    in plain Python code). Without ``note`` the note is the result's message.
+    in plain Python code).
+
+    Parameters
+    ----------
+    result : object, optional
+        The result that was printed or saved.
+    note : str, optional
+        What was kept; without it, the result's message.
     """
     message = str(getattr(result, "message", ""))
     said = result is not None and not getattr(result, "success", True) and (

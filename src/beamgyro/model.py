@@ -41,12 +41,39 @@ AXES: tuple[Axis, Axis] = ("drive", "sense")
 
 
 def rad_s_from_deg_s(rate_deg_s: float) -> float:
-    """Convert a rotation rate from deg/s to rad/s."""
+    """Convert a rotation rate from deg/s to rad/s.
+
+    Parameters
+    ----------
+    rate_deg_s : float
+        Rate [deg/s].
+
+    Returns
+    -------
+    float
+        Rate [rad/s].
+
+    Examples
+    --------
+    >>> rad_s_from_deg_s(180.0)
+    3.141592653589793
+    """
     return math.radians(rate_deg_s)
 
 
 def deg_s_from_rad_s(rate_rad_s: float) -> float:
-    """Convert a rotation rate from rad/s to deg/s."""
+    """Convert a rotation rate from rad/s to deg/s.
+
+    Parameters
+    ----------
+    rate_rad_s : float
+        Rate [rad/s].
+
+    Returns
+    -------
+    float
+        Rate [deg/s].
+    """
     return math.degrees(rate_rad_s)
 
 
@@ -97,8 +124,11 @@ class NondimensionalModel:
 
     Attributes
     ----------
+    device : the device the groups belong to.
     kappa : time scale κ [s]; t = κ t̂.
-    alpha, delta, mass_ratio (M̂), eccentricity (ê), j_xi, j_eta, j_zeta (Ĵ's) : groups.
+    alpha, delta : beam slenderness α and aspect ratio Δ = a/b.
+    mass_ratio, eccentricity : body mass ratio M̂ and eccentricity ê.
+    j_xi, j_eta, j_zeta : the body's nondimensional central moments Ĵ.
     gap_ratio : g_v / g_w.
     beta_drive, beta_sense : electrostatic coefficients β_w, β_v.
     beam_mass : m L [kg] (mass of the beam).
@@ -177,8 +207,20 @@ class NondimensionalModel:
 
 def groups_of(device: Device, groups: NondimensionalModel | None = None
               ) -> NondimensionalModel:
-    """``groups`` when given (already computed for ``device``), else
-    :func:`nondimensionalize` of ``device``: lets a caller that has the groups pass them down."""
+    """The nondimensional groups of ``device``, computed unless the caller has them.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    groups : NondimensionalModel, optional
+        Groups already computed for ``device`` (returned as they are).
+
+    Returns
+    -------
+    NondimensionalModel
+        ``groups``, or :func:`nondimensionalize` of ``device``.
+    """
     if groups is None:
         return nondimensionalize(device)
     if not isinstance(groups, NondimensionalModel):
@@ -204,10 +246,20 @@ _GROUP_SOURCES: dict[str, str] = {
 def nondimensionalize(device: Device) -> NondimensionalModel:
     """Compute the nondimensional groups of ``device`` (thesis eqs. 2.65-2.66).
 
+    Parameters
+    ----------
+    device : Device
+        The device (SI values).
+
+    Returns
+    -------
+    NondimensionalModel
+        κ, α, Δ, M̂, ê, the Ĵ's, the β's and the unit conversions.
+
     Raises
     ------
     DeviceError
-        when a group is not a finite number (values at the edges of the validity ranges of
+        When a group is not a finite number (values at the edges of the validity ranges of
         :mod:`beamgyro.device` that combine badly); the message names the group and its inputs.
     """
     try:

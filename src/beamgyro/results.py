@@ -48,6 +48,22 @@ def jsonable(obj: Any) -> Any:
 
     Dicts, lists and tuples are walked, array-likes (``tolist()``) converted; anything else is
     returned unchanged.
+
+    Parameters
+    ----------
+    obj : object
+        A result's ``to_dict()`` or any nesting of dicts, lists, arrays and numbers.
+
+    Returns
+    -------
+    object
+        The same structure with JSON types only.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> jsonable({"x": np.array([1.0, np.nan]), "n": np.int64(3)})
+    {'x': [1.0, None], 'n': 3}
     """
     if isinstance(obj, dict):
         return {k: jsonable(v) for k, v in obj.items()}
@@ -68,7 +84,23 @@ def var(dims: str | Sequence[str], values: Any, units: str, long_name: str,
         **attrs: Any) -> tuple[tuple[str, ...], np.ndarray, dict]:
     """A data variable or coordinate ``(dims, values, attrs)`` with units and a long name.
 
-    ``dims=()`` makes a scalar (0-d) variable; ``None`` values become NaN.
+    Parameters
+    ----------
+    dims : str or sequence of str
+        Its dimensions; ``()`` makes a scalar (0-d) variable.
+    values : array_like
+        Its values; ``None`` values become NaN.
+    units : str
+        Its unit (``""`` for dimensionless).
+    long_name : str
+        What it is.
+    **attrs
+        Further attributes.
+
+    Returns
+    -------
+    tuple
+        ``(dims, values, attrs)`` for :func:`dataset`.
     """
     dims = (dims,) if isinstance(dims, str) else tuple(dims)
     if values is None:
@@ -83,7 +115,22 @@ def var(dims: str | Sequence[str], values: Any, units: str, long_name: str,
 
 
 def label(dim: str, values: Sequence[str], long_name: str) -> tuple:
-    """A coordinate of text labels along ``dim`` (``units`` empty: labels have none)."""
+    """A coordinate of text labels along ``dim`` (``units`` empty: labels have none).
+
+    Parameters
+    ----------
+    dim : str
+        The dimension.
+    values : sequence of str
+        The labels.
+    long_name : str
+        What the labels name.
+
+    Returns
+    -------
+    tuple
+        ``(dims, values, attrs)`` for :func:`dataset`.
+    """
     return var(dim, np.asarray(list(values), dtype=str), "", long_name)
 
 
@@ -92,6 +139,16 @@ def netcdf_attrs(attrs: Mapping[str, Any]) -> dict[str, Any]:
 
     Booleans become 0/1, numpy scalars Python numbers, lists/tuples of numbers arrays; None and
     anything else (nested dicts, objects) are omitted.
+
+    Parameters
+    ----------
+    attrs : mapping
+        Attributes of a dataset or variable.
+
+    Returns
+    -------
+    dict
+        The netCDF-safe attributes.
     """
     out: dict[str, Any] = {}
     for key, value in attrs.items():
@@ -115,7 +172,22 @@ def netcdf_attrs(attrs: Mapping[str, Any]) -> dict[str, Any]:
 
 def dataset(data_vars: Mapping[str, tuple], coords: Mapping[str, tuple] | None = None,
             attrs: Mapping[str, Any] | None = None):  # -> xarray.Dataset
-    """An :class:`xarray.Dataset` from :func:`var` tuples, with sanitised ``attrs``."""
+    """An :class:`xarray.Dataset` from :func:`var` tuples, with sanitised ``attrs``.
+
+    Parameters
+    ----------
+    data_vars : mapping of str to tuple
+        Variables as made by :func:`var`.
+    coords : mapping of str to tuple, optional
+        Coordinates as made by :func:`var` or :func:`label`.
+    attrs : mapping, optional
+        Dataset attributes (restricted by :func:`netcdf_attrs`).
+
+    Returns
+    -------
+    xarray.Dataset
+        The dataset; every variable has ``units`` and ``long_name`` attributes.
+    """
     import xarray as xr
 
     ds = xr.Dataset(dict(data_vars), coords=dict(coords or {}))
@@ -126,7 +198,24 @@ def dataset(data_vars: Mapping[str, tuple], coords: Mapping[str, tuple] | None =
 def scalar_dataset(values: Mapping[str, Any], units: Mapping[str, str],
                    long_names: Mapping[str, str] | None = None,
                    attrs: Mapping[str, Any] | None = None):  # -> xarray.Dataset
-    """A dataset of 0-d variables ``values[k]`` with ``units[k]`` (every key needs units)."""
+    """A dataset of 0-d variables ``values[k]`` with ``units[k]`` (every key needs units).
+
+    Parameters
+    ----------
+    values : mapping of str to number
+        The values.
+    units : mapping of str to str
+        Unit of each value (``""`` for dimensionless).
+    long_names : mapping of str to str, optional
+        Long name of each value (default: the key).
+    attrs : mapping, optional
+        Dataset attributes.
+
+    Returns
+    -------
+    xarray.Dataset
+        One scalar variable per key.
+    """
     long_names = long_names or {}
     missing = set(values) - set(units)
     if missing:
@@ -153,7 +242,25 @@ def write_netcdf(obj: Any, path: str | os.PathLike) -> Path:
     The file is written next to its destination under a unique temporary name and renamed at
     the end (:func:`beamgyro.fileio.atomic_path`), so an existing file is replaced atomically
     and a failed write leaves nothing behind.
-    Raises OSError (missing folder, no permission, ...) or ValueError (unencodable content).
+
+    Parameters
+    ----------
+    obj : object
+        A result with ``to_xarray()``, or an :class:`xarray.Dataset`.
+    path : str or os.PathLike
+        The file to write.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    OSError
+        Missing folder, no permission, ...
+    ValueError
+        Unencodable content.
     """
     ds = as_dataset(obj)
     path = Path(path)
