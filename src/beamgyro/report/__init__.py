@@ -62,7 +62,13 @@ ROW_BUILDERS: list[Callable[[], list[ReproductionRow]]] = [
 
 
 def topic_names() -> list[str]:
-    """Names of the report's topics in report order (``reproduction`` last), e.g. "statics"."""
+    """Names of the report's topics in report order (``reproduction`` last), e.g. "statics".
+
+    Returns
+    -------
+    list of str
+        The topic names.
+    """
     return [t.__name__.rsplit(".", 1)[1] for t in TOPICS] + ["reproduction"]
 
 
@@ -78,6 +84,16 @@ def section_builders(topics: list[str] | None = None) -> list[Callable[[Device],
     """The section builders of the named topics (all when ``None``), in report order.
 
     An unknown name raises ``DeviceError("sections = <name>: must be one of ...")``.
+
+    Parameters
+    ----------
+    topics : list of str, optional
+        Topic names (:func:`topic_names`); None: all.
+
+    Returns
+    -------
+    list of callable
+        Builders ``(device) -> Section``.
     """
     if topics is None:
         return list(SECTION_BUILDERS)
@@ -87,7 +103,18 @@ def section_builders(topics: list[str] | None = None) -> list[Callable[[Device],
 
 
 def row_builders(topics: list[str] | None = None) -> list[Callable[[], list[ReproductionRow]]]:
-    """The reproduction-row builders of the named topics (all when ``None``), in table order."""
+    """The reproduction-row builders of the named topics (all when ``None``), in table order.
+
+    Parameters
+    ----------
+    topics : list of str, optional
+        Topic names (:func:`topic_names`); None: all.
+
+    Returns
+    -------
+    list of callable
+        Builders ``() -> list[ReproductionRow]``.
+    """
     if topics is None:
         return list(ROW_BUILDERS)
     _check_topics(topics)
@@ -96,7 +123,17 @@ def row_builders(topics: list[str] | None = None) -> list[Callable[[], list[Repr
 
 @dataclass(frozen=True)
 class SectionStatus:
-    """One section of a report: its title, whether it was built, and why not."""
+    """One section of a report: its title, whether it was built, and why not.
+
+    Attributes
+    ----------
+    title : str
+        The section heading.
+    ok : bool
+        Whether it was built.
+    message : str
+        ``"ok"`` or why it failed.
+    """
 
     title: str
     ok: bool = True
@@ -105,7 +142,23 @@ class SectionStatus:
 
 @dataclass(frozen=True)
 class ReportResult:
-    """Paths written by :func:`build_report`, the sections built and the time it took."""
+    """Paths written by :func:`build_report`, the sections built and the time it took.
+
+    Attributes
+    ----------
+    markdown, html : pathlib.Path
+        ``report.md`` and the self-contained ``report.html``.
+    figures : list of pathlib.Path
+        The PNG figures written.
+    seconds : float
+        Wall time [s].
+    success : bool
+        Every section built and the run not interrupted.
+    message : str
+        ``"ok"`` or what failed.
+    sections : list of SectionStatus
+        Each section's status, in order.
+    """
 
     markdown: Path
     html: Path
@@ -299,6 +352,23 @@ def build_report(
     message starting with "interrupted". Every file is written atomically
     (:func:`beamgyro.fileio.atomic_write`); a failure to write is
     ``DeviceError("out = <dir>: <reason>")``.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    out_dir : str or pathlib.Path, optional
+        Output folder (created when missing).
+    builders : list of callable, optional
+        Section builders ``(device) -> Section`` to run (default: every topic's,
+        :func:`section_builders`).
+    progress : callable, optional
+        Called with the progress of a long run.
+
+    Returns
+    -------
+    ReportResult
+        The paths written, the figures, the sections built (with why one failed) and the time.
     """
     with output_errors("out", out_dir):
         return _build_report(device, Path(out_dir), builders, progress)

@@ -11,13 +11,34 @@ __all__ = ["ReproductionRow", "Section", "Table", "fmt", "rows_to_markdown"]
 
 
 def fmt(x: float, digits: int = 6) -> str:
-    """Compact number formatting for report tables."""
+    """Compact number formatting for report tables.
+
+    Parameters
+    ----------
+    x : float
+        The number.
+    digits : int, optional
+        Significant digits.
+
+    Returns
+    -------
+    str
+        ``x`` in the ``g`` format with ``digits`` significant digits.
+    """
     return f"{x:.{digits}g}"
 
 
 @dataclass
 class Table:
-    """A simple table: header and rows of strings."""
+    """A simple table: header and rows of strings.
+
+    Attributes
+    ----------
+    header : list of str
+        Column titles.
+    rows : list of list of str
+        The rows, each as long as ``header``.
+    """
 
     header: list[str]
     rows: list[list[str]]
@@ -25,7 +46,16 @@ class Table:
 
 @dataclass
 class Section:
-    """One report section: ordered blocks (str paragraph, Table, or (name, Figure))."""
+    """One report section: ordered blocks (str paragraph, Table, or (name, Figure)).
+
+    Attributes
+    ----------
+    title : str
+        The section heading.
+    blocks : list
+        Paragraphs (Markdown text), :class:`Table` objects and ``(file stem, Figure)`` pairs,
+        in order.
+    """
 
     title: str
     blocks: list[str | Table | tuple[str, Figure]] = field(default_factory=list)
@@ -33,7 +63,21 @@ class Section:
 
 @dataclass(frozen=True)
 class ReproductionRow:
-    """One thesis number and ours."""
+    """One thesis number and ours.
+
+    Attributes
+    ----------
+    where : str
+        Figure, table, equation or section of the thesis.
+    quantity : str
+        What is compared.
+    thesis, ours : float or str
+        The thesis' value and ours (text for qualitative rows).
+    unit : str
+        Unit of both values.
+    explanation : str
+        Why they differ (required beyond 0.5 %).
+    """
 
     where: str
     quantity: str
@@ -71,7 +115,18 @@ def _fmt(value: float | str) -> str:
 
 
 def rows_to_markdown(rows: list[ReproductionRow]) -> str:
-    """Markdown table of reproduction rows."""
+    """Markdown table of reproduction rows.
+
+    Parameters
+    ----------
+    rows : list of ReproductionRow
+        The rows.
+
+    Returns
+    -------
+    str
+        The Markdown table (thesis value, ours, difference, explanation).
+    """
     out = [
         "| where | quantity | thesis | ours | unit | rel. diff. | explanation |",
         "|---|---|---|---|---|---|---|",

@@ -232,7 +232,18 @@ def _basins(device: Device) -> dict:
 
 
 def safe_basin_section(device: Device) -> Section:
-    """Figs. 5.8-5.10: separatrices, basins, safe-basin numbers, DC-step dynamic pull-in."""
+    """Figs. 5.8-5.10: separatrices, basins, safe-basin numbers, DC-step dynamic pull-in.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+
+    Returns
+    -------
+    Section
+        The report section.
+    """
     d = _basins(device)
     sep, sepd, b = d["sep"], d["sepd"], d["basins"]
     names = list(b)
@@ -291,7 +302,18 @@ def safe_basin_section(device: Device) -> Section:
 
 
 def jumps_section(device: Device) -> Section:
-    """Figs. 5.11-5.16: time histories, jumps between the orbits and dynamic pull-in."""
+    """Figs. 5.11-5.16: time histories, jumps between the orbits and dynamic pull-in.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+
+    Returns
+    -------
+    Section
+        The report section.
+    """
     blocks: list = [
         "Long-time integration of the full ROM (compiled DOP853, rtol 1e-10) from body-centre "
         "initial conditions at forcing phase 0; the final state is matched to the periodic "
@@ -434,7 +456,13 @@ def _jump_rows(device: Device) -> list[ReproductionRow]:
 
 
 def dynamics_rows() -> list[ReproductionRow]:
-    """§5.6.1 safe basin and §5.6.2 jump / pull-in outcomes (thesis device)."""
+    """§5.6.1 safe basin and §5.6.2 jump / pull-in outcomes (thesis device).
+
+    Returns
+    -------
+    list of ReproductionRow
+        The rows of the thesis device.
+    """
     device = Device.thesis()
     d = _basins(device)
     sep = d["sep"]

@@ -52,7 +52,18 @@ def _curve(rom, points: int = 8):
 
 
 def noise_section(device: Device) -> Section:
-    """Linear/nonlinear MTNΩ of the device, Figs. 6.1-6.3 kinds, an Allan deviation plot."""
+    """Linear/nonlinear MTNΩ of the device, Figs. 6.1-6.3 kinds, an Allan deviation plot.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+
+    Returns
+    -------
+    Section
+        The report section.
+    """
     rom = rom_at(device)
     op = device.operation
     lin = linear_mtn(rom)
@@ -165,7 +176,13 @@ def _fig61(device: Device) -> list:
 
 
 def noise_rows() -> list[ReproductionRow]:
-    """Tables 6.1 and 6.2: MTNΩ (nonlinear and linear) and the V_AC bounds."""
+    """Tables 6.1 and 6.2: MTNΩ (nonlinear and linear) and the V_AC bounds.
+
+    Returns
+    -------
+    list of ReproductionRow
+        The rows of the thesis device.
+    """
     dev = Device.thesis()
     rows: list[ReproductionRow] = []
     for where, q, vw, vv, vac, nl_printed, lin_printed in THESIS_MTN:

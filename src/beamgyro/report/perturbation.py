@@ -191,7 +191,13 @@ def vac_quality_section(device: Device) -> Section:
 
 
 def perturbation_rows() -> list[ReproductionRow]:
-    """Chapter-4 numbers of the text: sense peaks, folds, onset, 35 %, bandwidth."""
+    """Chapter-4 numbers of the text: sense peaks, folds, onset, 35 %, bandwidth.
+
+    Returns
+    -------
+    list of ReproductionRow
+        The rows of the thesis device.
+    """
     from ..perturbation import (
         force_response,
         frequency_response,

@@ -18,7 +18,18 @@ __all__ = ["reproduction_rows", "reproduction_section", "rows_to_markdown", "row
 def reproduction_rows(
     builders: Iterable[Callable[[], list[ReproductionRow]]] | None = None,
 ) -> list[ReproductionRow]:
-    """All rows from every registered builder (default: every topic's ``ROWS``)."""
+    """All rows from every registered builder (default: every topic's ``ROWS``).
+
+    Parameters
+    ----------
+    builders : list of callable, optional
+        The builders to run (default: every registered one).
+
+    Returns
+    -------
+    list of ReproductionRow
+        The rows, in builder order.
+    """
     if builders is None:
         from . import ROW_BUILDERS as builders  # the registry lives in the package
     rows: list[ReproductionRow] = []
@@ -28,9 +39,22 @@ def reproduction_rows(
 
 
 def rows_to_xarray(rows: list[ReproductionRow]):  # -> xarray.Dataset
-    """The table as a dataset along ``row``: numeric ``thesis`` / ``ours`` (NaN for text rows,
-    whose text is in ``thesis_text`` / ``ours_text``), ``relative_difference``, and the text
-    columns as coordinates. Each row has its own unit: the ``unit`` coordinate."""
+    """The reproduction table as a labelled dataset along ``row``.
+
+    Numeric ``thesis`` / ``ours`` (NaN for text rows, whose text is in ``thesis_text`` /
+    ``ours_text``), ``relative_difference``, and the text columns as coordinates. Each row has
+    its own unit: the ``unit`` coordinate.
+
+    Parameters
+    ----------
+    rows : list of ReproductionRow
+        The rows.
+
+    Returns
+    -------
+    xarray.Dataset
+        The table along the dimension ``row``.
+    """
     import math
 
     from ..results import dataset, label, var
@@ -57,7 +81,18 @@ def rows_to_xarray(rows: list[ReproductionRow]):  # -> xarray.Dataset
 
 
 def reproduction_section(device: Device) -> Section:
-    """Thesis reproduction table (always computed with Device.thesis())."""
+    """Build the thesis reproduction table (always computed with Device.thesis()).
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+
+    Returns
+    -------
+    Section
+        The report section.
+    """
     rows = reproduction_rows()
     table = Table(
         ["where", "quantity", "thesis", "ours", "unit", "rel. diff.", "explanation"],

@@ -37,7 +37,18 @@ _UNLOADED = OperatingPoint(drive_dc=0.0, sense_dc=0.0)
 
 
 def rotating_section(device: Device) -> Section:
-    """Figs. 3.4-3.8: modal frequencies, instability band, split, DC loading; FM numbers."""
+    """Figs. 3.4-3.8: modal frequencies, instability band, split, DC loading; FM numbers.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+
+    Returns
+    -------
+    Section
+        The report section.
+    """
     rates = np.linspace(0.0, 36000.0, 41)
     ratio = device.body.width / device.beam.width if device.body else 1.0
     ecc = device.eccentricity / device.beam.length
@@ -109,7 +120,13 @@ def rotating_section(device: Device) -> Section:
 
 
 def rotating_rows() -> list[ReproductionRow]:
-    """Matched DC voltages (§4.4.1, Table 6.2) and the chapter-3.3 rate ranges."""
+    """Matched DC voltages (§4.4.1, Table 6.2) and the chapter-3.3 rate ranges.
+
+    Returns
+    -------
+    list of ReproductionRow
+        The rows of the thesis device.
+    """
     dev = Device.thesis()
     rows = []
     for sense_dc, printed in ((3.0, 10.731), (5.0, 11.400), (7.0, 12.335)):

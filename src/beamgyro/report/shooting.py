@@ -136,7 +136,18 @@ def _compare_table(results: dict[str, ResponseResult], refs: dict, kind: str) ->
 
 
 def shooting_section(device: Device) -> Section:
-    """Figs. 5.1-5.7 kinds: shooting vs reference responses, force-response, orbits."""
+    """Figs. 5.1-5.7 kinds: shooting vs reference responses, force-response, orbits.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+
+    Returns
+    -------
+    Section
+        The report section.
+    """
     op = device.operation
     lim = contact_limit(device, "drive").center_deflection
     rom = rom_at(device)
@@ -265,7 +276,13 @@ def _thesis_numbers(ac_squared: bool) -> dict[str, float]:
 
 
 def shooting_rows() -> list[ReproductionRow]:
-    """§5.4 first turning point, §5.6.2 cyclic fold and jump, §5.3.1 agreement."""
+    """§5.4 first turning point, §5.6.2 cyclic fold and jump, §5.3.1 agreement.
+
+    Returns
+    -------
+    list of ReproductionRow
+        The rows of the thesis device.
+    """
     full = _thesis_numbers(True)
     nv = _thesis_numbers(False)
     dev = Device.thesis()

@@ -20,7 +20,18 @@ def _with_delta(device: Device, delta: float) -> Device:
 
 
 def summary_section(device: Device) -> Section:
-    """Frequencies, mismatch, pull-in and contact limit of the device."""
+    """Frequencies, mismatch, pull-in and contact limit of the device.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+
+    Returns
+    -------
+    Section
+        The report section.
+    """
     op = device.operation
     rows = []
     freq = {}
@@ -60,7 +71,18 @@ def summary_section(device: Device) -> Section:
 
 
 def statics_section(device: Device) -> Section:
-    """Fig. 3.1 (with Δ = 0.9/1/1.1), Fig. 3.2 and Fig. 3.3 kinds."""
+    """Fig. 3.1 (with Δ = 0.9/1/1.1), Fig. 3.2 and Fig. 3.3 kinds.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+
+    Returns
+    -------
+    Section
+        The report section.
+    """
     deltas = (0.9, 1.0, 1.1)
     devs = {f"Δ = {d:g}": _with_delta(device, d) for d in deltas}
     curves = {ax: {lab: static_curve(dv, ax) for lab, dv in devs.items()}
@@ -93,7 +115,13 @@ def statics_section(device: Device) -> Section:
 
 
 def statics_modes_rows() -> list[ReproductionRow]:
-    """Table 3.2 (pull-in vs rate) and Table 4.1 (DC-loaded frequencies)."""
+    """Table 3.2 (pull-in vs rate) and Table 4.1 (DC-loaded frequencies).
+
+    Returns
+    -------
+    list of ReproductionRow
+        The rows of the thesis device.
+    """
     dev = Device.thesis()
     printed = Device.thesis_as_printed()
     rows = []
