@@ -43,6 +43,24 @@ def phase_portrait(sep: SeparatrixResult, basin: BasinResult | None = None,
 
     ``energy_levels`` > 0 draws that many level sets of the exact energy (undamped case);
     ``trajectories`` are (k, 2) arrays of (w_c, ẇ_c).
+
+    Parameters
+    ----------
+    sep : SeparatrixResult
+        The separatrix (:func:`beamgyro.dynamics.separatrix`).
+    basin : BasinResult, optional
+        Filled underneath when given.
+    trajectories : sequence of ndarray, optional
+        (k, 2) arrays of (w_c, ẇ_c) to draw.
+    energy_levels : int, optional
+        Number of level sets of the exact energy to draw (undamped case).
+    title : str, optional
+        Title of the figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     handles: list = []
@@ -91,7 +109,22 @@ def phase_portrait(sep: SeparatrixResult, basin: BasinResult | None = None,
 
 def basin_of_attraction(basin: BasinResult, separatrix: SeparatrixResult | None = None,
                         title: str | None = None) -> Figure:
-    """Basin labels on the (w_c(0), ẇ_c(0)) grid with the attractors' Poincaré points (★)."""
+    """Basin labels on the (w_c(0), ẇ_c(0)) grid with the attractors' Poincaré points (★).
+
+    Parameters
+    ----------
+    basin : BasinResult
+        The basin (:func:`beamgyro.dynamics.basin`).
+    separatrix : SeparatrixResult, optional
+        Drawn over the basin when given.
+    title : str, optional
+        Title of the figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
     if separatrix is not None:
         return phase_portrait(separatrix, basin, title=title)
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
@@ -152,13 +185,42 @@ def time_history(sim: SimulationResult, title: str | None = None,
 
     Thesis Figs. 5.11-5.16 kind: (a) drive phase plane, the last ``last_cycles`` periods solid,
     the initial condition ●; (b) w_c vs forcing cycles; (c) v_c vs forcing cycles.
+
+    Parameters
+    ----------
+    sim : SimulationResult
+        The simulation (:func:`beamgyro.dynamics.simulate`).
+    title : str, optional
+        Title of the figure.
+    last_cycles : int, optional
+        Forcing periods drawn solid at the end of the phase plane.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     return time_histories([sim], [title] if title else None, last_cycles)
 
 
 def time_histories(sims: Sequence[SimulationResult], titles: Sequence[str] | None = None,
                    last_cycles: int = 5) -> Figure:
-    """One row of :func:`time_history` panels per simulation (e.g. Figs. 5.12 + 5.13)."""
+    """One row of :func:`time_history` panels per simulation (e.g. Figs. 5.12 + 5.13).
+
+    Parameters
+    ----------
+    sims : sequence of SimulationResult
+        The simulations, one row each.
+    titles : sequence of str, optional
+        One title per simulation.
+    last_cycles : int, optional
+        Forcing periods drawn solid at the end of each phase plane.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
     fig, axs = plt.subplots(len(sims), 3, figsize=(13.0, 3.5 * len(sims)), squeeze=False)
     for k, sim in enumerate(sims):
         _history_row(axs[k], sim, last_cycles,

@@ -18,6 +18,18 @@ def mtn_vs_vac(curves: Mapping[str, object], convention: str = "physical") -> Fi
     ``curves`` maps a panel title to a :class:`beamgyro.noise.MTNCurve`. Solid line: nonlinear
     slow flow; circles: linear analysis (as in the thesis). ``convention`` "physical" or
     "thesis" selects which values are drawn.
+
+    Parameters
+    ----------
+    curves : mapping of str to MTNCurve
+        Panel title to curve (:func:`beamgyro.noise.mtn_vs_vac`).
+    convention : {"physical", "thesis"}, optional
+        Which values are drawn.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     k = len(curves)
     fig, axs = plt.subplots(1, k, figsize=(4.4 * k, 3.8), squeeze=False)
@@ -48,6 +60,16 @@ def allan_deviation(sims: object | Sequence[object]) -> Figure:
     dashed: the analytic white level N/√τ of the model simulated (linear analysis, or the full
     ROM linearised about its periodic orbit), dotted: the same seen through the sense
     resonator's envelope response.
+
+    Parameters
+    ----------
+    sims : NoiseSimulationResult or sequence of them
+        The simulated records (:func:`beamgyro.noise.simulate_noise`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     from ..noise.allan import _envelope_shape
 
@@ -91,6 +113,16 @@ def frequency_response_comparison(panels: Mapping[str, tuple[object, object]]) -
 
     ``panels`` maps a title to (perturbation ResponseResult, shooting ResponseResult); either
     may be None. Drive amplitude (max of w_c) vs σ; unstable points dashed / open.
+
+    Parameters
+    ----------
+    panels : mapping of str to tuple
+        Title to (perturbation result, shooting result); either may be None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     k = len(panels)
     cols = min(3, k)

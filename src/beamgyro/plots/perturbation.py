@@ -13,10 +13,22 @@ __all__ = ["effective_nonlinearity_vs_dc"]
 
 def effective_nonlinearity_vs_dc(curve: NonlinearityCurve, operating_dc: float | None = None
                                  ) -> Figure:
-    """τ (eq. 4.52, modal normalisation) and κ_gap = τ/(γ²ω_q²) vs drive DC voltage (Fig. 4.1).
+    """Effective nonlinearity τ (eq. 4.52) and κ_gap = τ/(γ²ω_q²) vs drive DC (Fig. 4.1).
 
     Both are negative (softening) and diverge at the static pull-in voltage, where ω_q → 0.
     ``operating_dc`` marks a voltage (e.g. the thesis' 10.731 V).
+
+    Parameters
+    ----------
+    curve : NonlinearityCurve
+        From :func:`beamgyro.perturbation.effective_nonlinearity_curve`.
+    operating_dc : float, optional
+        A DC voltage [V] to mark (e.g. the thesis' 10.731 V).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     fig, axs = plt.subplots(1, 2, figsize=(10.5, 4.0))
     axs[0].plot(curve.voltage_v, curve.tau, "-", color="C0")

@@ -79,12 +79,24 @@ def response_curves(
 
     Parameters
     ----------
-    results : one result, a sequence, or ``{label: result}`` (e.g. one per V_AC or Q).
-    device : the Device for the physical-limit and static-saddle lines (None: no lines).
-    dynamic : plot (max − min)/2 instead of the maximum deflection (static included).
-    markers : ``{label: "line" | "circles"}``; default: circles for perturbation results when
-        shooting results are also present, else lines.
-    ylim : y range of both panels (default: automatic, clipped at 1.05 gap).
+    results : ResponseResult, sequence or mapping of str to ResponseResult
+        One result, several, or ``{label: result}`` (e.g. one per V_AC or Q).
+    device : Device, optional
+        The device for the physical-limit and static-saddle lines (None: no lines).
+    dynamic : bool, optional
+        Plot (max − min)/2 instead of the maximum deflection (static part included).
+    title : str, optional
+        Title of the figure.
+    markers : mapping of str to {"line", "circles"}, optional
+        Style per label; default: circles for perturbation results when shooting results are
+        also present, else lines.
+    ylim : tuple of float, optional
+        The y range of both panels (default: automatic, clipped at 1.05 gap).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure: drive panel left, sense panel right.
     """
     res = _as_mapping(results)
     methods = {r.method for r in res.values()}
@@ -143,10 +155,40 @@ def response_curves(
 
 
 def frequency_response(results: Any, device: Any = None, **kwargs: Any) -> Figure:
-    """Frequency-response figure (σ on the x axis); see :func:`response_curves`."""
+    """Frequency-response figure (σ on the x axis); see :func:`response_curves`.
+
+    Parameters
+    ----------
+    results : ResponseResult, sequence or mapping
+        As for :func:`response_curves`.
+    device : Device, optional
+        As for :func:`response_curves`.
+    **kwargs
+        Further options of :func:`response_curves`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
     return response_curves(results, device, **kwargs)
 
 
 def force_response(results: Any, device: Any = None, **kwargs: Any) -> Figure:
-    """Force-response figure (V_AC on the x axis); see :func:`response_curves`."""
+    """Force-response figure (V_AC on the x axis); see :func:`response_curves`.
+
+    Parameters
+    ----------
+    results : ResponseResult, sequence or mapping
+        As for :func:`response_curves`.
+    device : Device, optional
+        As for :func:`response_curves`.
+    **kwargs
+        Further options of :func:`response_curves`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
     return response_curves(results, device, **kwargs)

@@ -31,7 +31,18 @@ def _rate_panels(panels: Mapping[str, Mapping[str, FrequencySweep]], ylabel: str
 
 
 def modal_frequencies_vs_rate(panels: Mapping[str, Mapping[str, FrequencySweep]]) -> Figure:
-    """Lower/upper modal frequencies vs rate; one panel per family (Fig. 3.4 / 3.7 kind)."""
+    """Lower/upper modal frequencies vs rate; one panel per family (Fig. 3.4 / 3.7 kind).
+
+    Parameters
+    ----------
+    panels : mapping
+        Panel title to ``{label: FrequencySweep}``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
 
     def draw(ax: Axes, sw: FrequencySweep, label: str, marker: str) -> None:
         line, = ax.plot(sw.rate_deg_s, sw.lower_hz / 1e3, "-", marker=marker, markevery=10,
@@ -43,7 +54,18 @@ def modal_frequencies_vs_rate(panels: Mapping[str, Mapping[str, FrequencySweep]]
 
 
 def split_vs_rate(panels: Mapping[str, Mapping[str, FrequencySweep]]) -> Figure:
-    """Modal frequency split vs rate (Fig. 3.6 / 3.8 kind)."""
+    """Modal frequency split vs rate (Fig. 3.6 / 3.8 kind).
+
+    Parameters
+    ----------
+    panels : mapping
+        Panel title to ``{label: FrequencySweep}``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
 
     def draw(ax: Axes, sw: FrequencySweep, label: str, marker: str) -> None:
         ax.plot(sw.rate_deg_s, sw.split_hz, "-", marker=marker, markevery=10, ms=4, label=label)
@@ -53,7 +75,21 @@ def split_vs_rate(panels: Mapping[str, Mapping[str, FrequencySweep]]) -> Figure:
 
 def instability_band_plot(sweep: FrequencySweep, band: tuple[float | None, float | None]
                           ) -> Figure:
-    """Eigenvalues through the rotation-rate instability band (Fig. 3.5 kind)."""
+    """Eigenvalues through the rotation-rate instability band (Fig. 3.5 kind).
+
+    Parameters
+    ----------
+    sweep : FrequencySweep
+        Frequencies over a rate range crossing the band
+        (:func:`beamgyro.rotating.frequency_sweep`).
+    band : tuple of float or None
+        Lower and upper rate of the band [deg/s] (None: no band).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10.4, 4.0))
     a1.plot(sweep.rate_deg_s / 1e6, sweep.lower_hz / 1e3, label="lower")
     a1.plot(sweep.rate_deg_s / 1e6, sweep.upper_hz / 1e3, label="upper")

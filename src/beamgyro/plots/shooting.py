@@ -54,6 +54,24 @@ def shooting_response(
     ``hlines`` (label → gap fraction) are horizontal lines on the drive panels (physical limit,
     static saddle). ``quantity``: "amplitude" (max over the period, static part included) or
     "dynamic" ((max − min)/2).
+
+    Parameters
+    ----------
+    results : mapping of str to ResponseResult
+        Label to shooting result, one row each.
+    references : mapping, optional
+        Label to a reference result or branch drawn as open circles.
+    reference_label : str, optional
+        Legend label of the references.
+    hlines : mapping of str to float, optional
+        Label to gap fraction of horizontal lines on the drive panels.
+    quantity : {"amplitude", "dynamic"}, optional
+        Max over the period (static part included) or (max − min)/2.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     labels = list(results)
     fig, axs = plt.subplots(len(labels), 2, figsize=(10.5, 3.1 * len(labels)), squeeze=False)
@@ -110,6 +128,18 @@ def orbit_portraits(panels: Mapping[str, Sequence[Orbit]], *, ncols: int = 2) ->
 
     ``panels[label]`` lists the orbits at one point (e.g. ``OrbitsResult.orbits``): stable
     solid, unstable dashed red; the start of the period (forcing phase 0) is a dot.
+
+    Parameters
+    ----------
+    panels : mapping of str to sequence of PeriodicOrbit
+        Label to the orbits at one point (e.g. ``OrbitsResult.orbits``).
+    ncols : int, optional
+        Panels per row.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     labels = list(panels)
     nrows = max(1, int(np.ceil(len(labels) / ncols)))
@@ -145,6 +175,18 @@ def floquet_diagram(
     whole unit circle; middle: the same zoomed on the multipliers (lightly damped orbits sit
     just inside the circle). Right (if ``branch`` is given): ``max |μ|`` along the branch vs its
     parameter; it crosses 1 at the cyclic folds (dotted).
+
+    Parameters
+    ----------
+    orbits : sequence of PeriodicOrbit or mapping
+        The orbits, or label to orbits.
+    branch : ResponseResult, optional
+        A response whose ``max |μ|`` is drawn against its parameter.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     groups = orbits if isinstance(orbits, Mapping) else {"orbits": list(orbits)}
     ncols = 3 if branch is not None else 2

@@ -19,6 +19,16 @@ def static_deflection(curves: Mapping[str, Mapping[str, StaticCurve]]) -> Figure
     """Static centre deflection vs DC voltage, stable (solid) and unstable (dashed) branches.
 
     ``curves[axis][label]`` (Fig. 3.1 kind); the contact limit is the dash-dotted line.
+
+    Parameters
+    ----------
+    curves : mapping
+        Axis to ``{label: StaticCurve}`` (:func:`beamgyro.statics.static_curve`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     axes_names = list(curves)
     fig, axs = plt.subplots(1, len(axes_names), figsize=(5.2 * len(axes_names), 4.0),
@@ -40,7 +50,18 @@ def static_deflection(curves: Mapping[str, Mapping[str, StaticCurve]]) -> Figure
 
 
 def frequency_vs_dc(curves: Mapping[str, Mapping[str, FrequencyCurve]]) -> Figure:
-    """First natural frequency vs DC voltage up to pull-in, per axis and label (Fig. 3.2 kind)."""
+    """First natural frequency vs DC voltage up to pull-in, per axis and label (Fig. 3.2 kind).
+
+    Parameters
+    ----------
+    curves : mapping
+        Axis to ``{label: FrequencyCurve}`` (:func:`beamgyro.modes.frequency_vs_dc`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
     axes_names = list(curves)
     fig, axs = plt.subplots(1, len(axes_names), figsize=(5.2 * len(axes_names), 4.0),
                             squeeze=False)
@@ -61,7 +82,22 @@ def stationary_comparison(
     exact: Mapping[float, StaticCurve], single_mode: Mapping[float, StaticCurve],
     axis: str = "drive",
 ) -> Figure:
-    """Exact (filled) vs single-mode (open) stationary deflection for several rates (Fig. 3.3)."""
+    """Exact (filled) vs single-mode (open) stationary deflection for several rates (Fig. 3.3).
+
+    Parameters
+    ----------
+    exact : mapping of float to StaticCurve
+        Rate [deg/s] to the exact curve.
+    single_mode : mapping of float to StaticCurve
+        Rate [deg/s] to the single-mode curve.
+    axis : {"drive", "sense"}, optional
+        The axis.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
     rates: Sequence[float] = list(exact)
     fig, axs = plt.subplots(1, len(rates), figsize=(3.6 * len(rates), 3.6), squeeze=False)
     for ax, rate in zip(axs[0], rates, strict=True):
