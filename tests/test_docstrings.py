@@ -31,9 +31,13 @@ CHECKS = {"GL02", "GL03", "GL08", "SS01", "SS02", "SS03", "SS06", "PR01", "PR02"
 #: the standard; the list only grows)
 VALIDATED = (
     "beamgyro.codecache",
+    "beamgyro.equilibrium",
     "beamgyro.fileio",
     "beamgyro.interrupt",
     "beamgyro.model",
+    "beamgyro.numerics.newton",
+    "beamgyro.numerics.orbit",
+    "beamgyro.numerics.status",
     "beamgyro.plots.dynamics",
     "beamgyro.plots.noise",
     "beamgyro.plots.perturbation",

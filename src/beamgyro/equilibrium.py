@@ -44,6 +44,19 @@ def pull_in_voltage(compliance: float, beta: float) -> float:
 
     NaN when C β <= 0 (no static stiffness, e.g. beyond the rotation-rate stability limit:
     :func:`beamgyro.validity.rotation_limit`).
+
+    Parameters
+    ----------
+    compliance : float
+        Static compliance C of the axis (w_c per unit nondimensional force).
+    beta : float
+        Electrostatic coefficient β of the axis.
+
+    Returns
+    -------
+    float
+        V_P [V]; NaN when C β <= 0 (no static stiffness, e.g. beyond the rotation-rate stability
+        limit: :func:`beamgyro.validity.rotation_limit`).
     """
     load = compliance * beta
     return math.sqrt(4.0 / (27.0 * load)) if load > 0 else float("nan")
@@ -86,7 +99,22 @@ class StaticStructure:
 def static_structure(
     groups: NondimensionalModel, axis: AxisParameters, rate_hat: float = 0.0
 ) -> StaticStructure:
-    """Solve the linear static problem of ``axis`` with rotation rate Ω̂ (eqs. 3.40-3.43)."""
+    """Solve the linear static problem of ``axis`` with rotation rate Ω̂ (eqs. 3.40-3.43).
+
+    Parameters
+    ----------
+    groups : NondimensionalModel
+        The device's nondimensional groups.
+    axis : AxisParameters
+        The axis (:meth:`NondimensionalModel.axis`).
+    rate_hat : float, optional
+        Nondimensional rotation rate Ω̂ = κ Ω.
+
+    Returns
+    -------
+    StaticStructure
+        The compliance, tip and beam-end ratios and the field matrix.
+    """
     s, jb = axis.stiffness, axis.beam_spin_inertia
     e, mass = groups.eccentricity, groups.mass_ratio
     dj = axis.spin_inertia_difference
@@ -124,6 +152,19 @@ def equilibrium_deflections(compliance_beta: float, voltage: float) -> tuple[flo
 
     Returns ``(stable, unstable)``; both NaN beyond pull-in (C β V² > 4/27). At V = 0 the
     unstable branch starts at w_c = 1 (contact).
+
+    Parameters
+    ----------
+    compliance_beta : float
+        The product C β of the axis.
+    voltage : float
+        DC voltage [V].
+
+    Returns
+    -------
+    tuple of float
+        ``(stable, unstable)`` centre deflections [gap]; both NaN beyond pull-in (C β V² >
+        4/27). At V = 0 the unstable branch starts at w_c = 1 (contact).
     """
     load = compliance_beta * voltage**2
     if load > 4.0 / 27.0 * (1.0 + 1e-14):
@@ -151,11 +192,17 @@ def equilibrium_deflections(compliance_beta: float, voltage: float) -> tuple[flo
 
 
 def check_operating_point(device: Device, groups: NondimensionalModel | None = None) -> None:
-    """Raise :class:`DeviceError` unless the device's operating point is inside the model's
-    validity: :func:`beamgyro.validity.check_operating_point` (finite values, rotation rate
+    """Raise :class:`DeviceError` unless the device's operating point is valid for the model.
+
+    The check is :func:`beamgyro.validity.check_operating_point` (finite values, rotation rate
     below the structure's stability limit, DC voltages below static pull-in at that rate).
 
-    ``groups``: the device's nondimensional groups when the caller has them.
+    Parameters
+    ----------
+    device : Device
+        The device.
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when the caller has them.
     """
     from .validity import check_operating_point as check
 

@@ -92,6 +92,19 @@ def finite_difference_map(batch_map: Callable[[np.ndarray], np.ndarray], eps: np
 
     ``batch_map(X)`` maps the rows of X (k, m) and raises :class:`MapContact` when any row
     reaches contact; ``eps`` (m,) are the difference steps.
+
+    Parameters
+    ----------
+    batch_map : callable
+        ``batch_map(X)`` maps the rows of X (k, m); raises :class:`MapContact` when any row
+        reaches contact.
+    eps : ndarray
+        (m,) forward-difference steps.
+
+    Returns
+    -------
+    callable
+        ``period_map(x, jacobian) -> (Φ_T(x), ∂Φ_T/∂x or None)`` for :func:`solve_period_map`.
     """
     eps = np.asarray(eps, dtype=float)
 
@@ -111,16 +124,21 @@ def solve_period_map(period_map: PeriodMap, x0: np.ndarray,
 
     Parameters
     ----------
-    period_map : ``period_map(x, jacobian) -> (Φ_T(x), ∂Φ_T/∂x or None)``; the Jacobian is
-        needed only when ``jacobian`` is True (a map with a free Jacobian may always give it).
-        Raises :class:`MapContact` when the orbit from x reaches the electrode.
-    x0 : initial guess.
-    options : :class:`NewtonOptions`.
-    scale : weights of the state components in the step and residual norms.
+    period_map : callable
+        ``period_map(x, jacobian) -> (Φ_T(x), ∂Φ_T/∂x or None)``; the Jacobian is needed only
+        when ``jacobian`` is True (a map with a free Jacobian may always give it). Raises
+        :class:`MapContact` when the orbit from x reaches the electrode.
+    x0 : ndarray
+        Initial guess.
+    options : NewtonOptions, optional
+        Tolerances, iteration limits and the backtracking rule.
+    scale : ndarray, optional
+        Weights of the state components in the step and residual norms.
 
     Returns
     -------
     NewtonResult
+        The last iterate, the Jacobian there, the residual and the outcome.
     """
     opt = options or NewtonOptions()
     x = np.array(x0, dtype=float)

@@ -23,7 +23,18 @@ __all__ = ["PeriodicOrbit", "multiplier_pairs"]
 
 
 def multiplier_pairs(mu: np.ndarray) -> list[list[float]]:
-    """Floquet multipliers as JSON-ready [re, im] pairs."""
+    """Floquet multipliers as JSON-ready [re, im] pairs.
+
+    Parameters
+    ----------
+    mu : ndarray
+        Complex Floquet multipliers.
+
+    Returns
+    -------
+    list of list of float
+        ``[[re, im], ...]`` in the order of ``mu``.
+    """
     return [[float(np.real(m)), float(np.imag(m))] for m in np.asarray(mu)]
 
 

@@ -59,12 +59,34 @@ _TEXT = {
 
 
 def is_contact(code: int) -> bool:
-    """True for the two contact codes."""
+    """True for the two contact codes.
+
+    Parameters
+    ----------
+    code : int
+        A status code of :mod:`beamgyro.numerics.status`.
+
+    Returns
+    -------
+    bool
+        True for the two contact codes.
+    """
     return int(code) in (DRIVE_CONTACT, SENSE_CONTACT)
 
 
 def describe(code: int) -> str:
-    """One readable sentence for a status code."""
+    """One readable sentence for a status code.
+
+    Parameters
+    ----------
+    code : int
+        A status code of :mod:`beamgyro.numerics.status`.
+
+    Returns
+    -------
+    str
+        One readable sentence.
+    """
     try:
         return _TEXT[int(code)]
     except KeyError:
