@@ -4,9 +4,10 @@ in docstrings run (doctests).
 Checked for every name in a module's ``__all__`` defined in that module: a summary line that
 fits one line and ends with a period, every parameter documented (name, type and a capitalised
 description, in signature order, none unknown), a Returns (or Yields) section for functions
-that return something. A frozen dataclass (a result or options type) documents its fields in
-an ``Attributes`` or a ``Parameters`` section. Not checked: "See Also" and "Examples" sections
-on every name (SA01, EX01), extended summaries (ES01) and the verb form of summaries (SS05).
+that return something. A dataclass (a result or options type) or a pydantic model (a device
+section) documents its fields in an ``Attributes`` or a ``Parameters`` section. Not checked:
+"See Also" and "Examples" sections on every name (SA01, EX01), extended summaries (ES01) and
+the verb form of summaries (SS05).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ CHECKS = {"GL02", "GL03", "GL08", "SS01", "SS02", "SS03", "SS06", "PR01", "PR02"
 #: the standard; the list only grows)
 VALIDATED = (
     "beamgyro.codecache",
+    "beamgyro.device",
     "beamgyro.equilibrium",
     "beamgyro.fileio",
     "beamgyro.interrupt",
@@ -38,6 +40,7 @@ VALIDATED = (
     "beamgyro.numerics.newton",
     "beamgyro.numerics.orbit",
     "beamgyro.numerics.status",
+    "beamgyro.operating",
     "beamgyro.plots.dynamics",
     "beamgyro.plots.noise",
     "beamgyro.plots.perturbation",
@@ -56,6 +59,9 @@ VALIDATED = (
     "beamgyro.report.shooting",
     "beamgyro.report.statics",
     "beamgyro.results",
+    "beamgyro.rom.derive",
+    "beamgyro.rom.model",
+    "beamgyro.rom.numeric",
     "beamgyro.units",
     "beamgyro.validity",
 )
@@ -86,17 +92,27 @@ def public_names(module: str) -> list[str]:
     return out
 
 
+def _fields(obj: object) -> list[str] | None:
+    """Public fields of a dataclass or pydantic model (None for anything else)."""
+    if inspect.isclass(obj) and dataclasses.is_dataclass(obj):
+        return [f.name for f in dataclasses.fields(obj) if f.init and not f.name.startswith("_")]
+    model_fields = getattr(obj, "model_fields", None) if inspect.isclass(obj) else None
+    if isinstance(model_fields, dict):
+        return list(model_fields)
+    return None
+
+
 def problems(module: str, name: str) -> list[str]:
     """numpydoc validation errors of ``module.name`` among :data:`CHECKS`."""
     obj = getattr(importlib.import_module(module), name)
     errors = [(c, m) for c, m in numpydoc.validate(f"{module}.{name}")["errors"]
               if c in CHECKS]
-    if inspect.isclass(obj) and dataclasses.is_dataclass(obj):
+    fields = _fields(obj)
+    if fields is not None:
         doc = ClassDoc(obj, config={"show_class_members": False})
         documented = {n.strip() for p in [*doc["Attributes"], *doc["Parameters"]]
                       for n in p.name.split(",")}  # "a, b : ..." documents both
-        missing = [f.name for f in dataclasses.fields(obj) if f.init and
-                   f.name not in documented]
+        missing = [f for f in fields if f not in documented]
         errors = [(c, m) for c, m in errors if c != "PR01"]
         if missing:
             errors.append(("PR01", f"fields {missing} not documented (Attributes)"))
@@ -143,7 +159,8 @@ def test_the_checker_catches_an_undocumented_parameter():
 
 
 #: modules whose docstring examples run as doctests
-DOCTESTED = ("beamgyro.model", "beamgyro.results", "beamgyro.units")
+DOCTESTED = ("beamgyro.device", "beamgyro.model", "beamgyro.operating", "beamgyro.results",
+             "beamgyro.units")
 
 
 @pytest.mark.parametrize("module", DOCTESTED)

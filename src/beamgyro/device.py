@@ -109,8 +109,37 @@ def check_number(name: str, value: Any, *, positive: bool = False,
                  high: float | None = None) -> float:
     """``value`` as a finite float, or :class:`DeviceError` naming ``name``, the value and the rule.
 
-    The one validator for numeric analysis options (voltages, detunings, rates, ...);
-    ``low`` / ``high`` are inclusive bounds of the model's validity range.
+    The one validator for numeric analysis options (voltages, detunings, rates, ...).
+
+    Parameters
+    ----------
+    name : str
+        Name of the option or field in the message.
+    value : object
+        The value to check (a number, or anything that ``float`` accepts).
+    positive, nonnegative : bool, optional
+        Require > 0 or >= 0.
+    low, high : float, optional
+        Inclusive bounds of the model's validity range.
+
+    Returns
+    -------
+    float
+        ``value`` as a float.
+
+    Raises
+    ------
+    DeviceError
+        ``"<name> = <value>: <rule>"``.
+
+    Examples
+    --------
+    >>> check_number("sigma_hz", "12.5")
+    12.5
+    >>> check_number("vac", -1, nonnegative=True)
+    Traceback (most recent call last):
+    ...
+    beamgyro.device.DeviceError: vac = -1: must be >= 0
     """
     try:
         v = float(value)
@@ -180,7 +209,17 @@ class _Section(BaseModel):
 
 
 class Beam(_Section):
-    """Cantilever beam [m]: ``width`` a along y (sense), ``thickness`` b along z (drive)."""
+    """Cantilever beam [m]: ``width`` a along y (sense), ``thickness`` b along z (drive).
+
+    Attributes
+    ----------
+    length : float
+        L [m], from the clamp to the body.
+    width : float
+        a [m], along y (the sense bending direction).
+    thickness : float
+        b [m], along z (the drive bending direction).
+    """
 
     length: float
     width: float
@@ -191,7 +230,17 @@ class Beam(_Section):
 
 
 class Body(_Section):
-    """Rigid end body [m]; its centroid lies ``length/2`` beyond the beam tip (see module doc)."""
+    """Rigid end body [m]; its centroid lies ``length/2`` beyond the beam tip (see module doc).
+
+    Attributes
+    ----------
+    length, width, thickness : float
+        Box dimensions [m] along x, y and z.
+    model : {"rigid-body", "eccentric-point-mass", "tip-point-mass"}
+        How the body enters the equations (module doc).
+    mass : float or None
+        Overrides density x volume [kg] when given.
+    """
 
     length: float
     width: float
@@ -204,7 +253,15 @@ class Body(_Section):
 
 
 class Material(_Section):
-    """Linear elastic material: Young's modulus [Pa] and density [kg/m^3]."""
+    """Linear elastic material: Young's modulus [Pa] and density [kg/m^3].
+
+    Attributes
+    ----------
+    youngs_modulus : float
+        E [Pa].
+    density : float
+        ρ [kg/m^3].
+    """
 
     youngs_modulus: float
     density: float
@@ -214,7 +271,17 @@ class Material(_Section):
 
 
 class Electrodes(_Section):
-    """Parallel-plate electrodes acting at the body's centre of mass (area = length x width)."""
+    """Parallel-plate electrodes acting at the body's centre of mass (area = length x width).
+
+    Attributes
+    ----------
+    width, length : float
+        Electrode dimensions [m] (``length`` along x).
+    drive_gap, sense_gap : float
+        Gaps g_w and g_v [m] at rest.
+    permittivity : float
+        ε of the gap [F/m].
+    """
 
     width: float
     length: float
@@ -239,7 +306,19 @@ class Electrodes(_Section):
 
 
 class Operation(_Section):
-    """Operating point: DC/AC voltages [V], base rotation rate [rad/s], quality factors [-]."""
+    """Operating point: DC/AC voltages [V], base rotation rate [rad/s], quality factors [-].
+
+    Attributes
+    ----------
+    drive_dc, sense_dc : float
+        DC voltages V_w, V_v [V].
+    drive_ac : float
+        AC drive amplitude V_AC [V].
+    rotation_rate : float
+        Base rotation rate Ω about the beam axis [rad/s] (TOML: any rate unit).
+    quality_factor_drive, quality_factor_sense : float
+        Q of each axis.
+    """
 
     drive_dc: float = 0.0
     sense_dc: float = 0.0
@@ -343,6 +422,29 @@ class Device(BaseModel):
     Construct from keyword sections, :meth:`from_toml`, :meth:`thesis` (reference device that
     reproduces the thesis tables) or :meth:`thesis_as_printed` (Table 3.1 exactly as printed).
     Invalid values raise :class:`DeviceError`.
+
+    Attributes
+    ----------
+    name : str
+        A name for reports (at most 200 characters).
+    beam : Beam
+        The cantilever.
+    body : Body or None
+        The end body (None: a bare cantilever).
+    material : Material
+        The material of beam and body.
+    electrodes : Electrodes
+        The drive and sense electrodes.
+    operation : Operation
+        The operating point.
+
+    Examples
+    --------
+    >>> dev = Device.thesis()
+    >>> dev.beam.length, dev.electrodes.drive_gap
+    (0.0004, 2e-06)
+    >>> dev.model_copy(update={"name": "mine"}).name
+    'mine'
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -47,6 +47,21 @@ class OperatingPoint:
     Voltages in V, ``rate_deg_s`` in deg/s (about the beam axis), quality factors
     dimensionless. ``quality_factor`` sets both axes; ``quality_factor_drive`` /
     ``quality_factor_sense`` override it per axis.
+
+    Attributes
+    ----------
+    drive_dc, sense_dc, drive_ac : float or None
+        DC voltages of both axes and the AC drive amplitude [V].
+    rate_deg_s : float or None
+        Base rotation rate about the beam axis [deg/s].
+    quality_factor, quality_factor_drive, quality_factor_sense : float or None
+        Q of both axes, or per axis.
+
+    Examples
+    --------
+    >>> from beamgyro.device import Device
+    >>> OperatingPoint(drive_dc=8.0).apply(Device.thesis()).operation.drive_dc
+    8.0
     """
 
     drive_dc: float | None = None
@@ -84,7 +99,20 @@ class OperatingPoint:
 
 
 def device_at(device: Device, point: OperatingPoint | None = None) -> Device:
-    """``device`` with the overrides of ``point`` (validated; bad values raise DeviceError)."""
+    """``device`` with the overrides of ``point`` (validated; bad values raise DeviceError).
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    point : OperatingPoint, optional
+        The overrides (None: none).
+
+    Returns
+    -------
+    Device
+        ``device`` itself when nothing is overridden, else a validated copy.
+    """
     return device if point is None else point.apply(device)
 
 
@@ -137,6 +165,20 @@ def rom_at(device: Device, point: OperatingPoint | None = None, *,
     validity (:func:`beamgyro.validity.check_operating_point`: a non-finite or negative
     override, a rotation rate beyond the structure's stability limit, a DC voltage at or
     beyond static pull-in), naming the CLI option of an overridden value (``--drive-dc``).
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    point : OperatingPoint, optional
+        The overrides (None: the device's own operating point).
+    n_modes : int or tuple of int, optional
+        Assumed modes per axis, or (drive, sense).
+
+    Returns
+    -------
+    ReducedOrderModel
+        The model (the same object for the same device, point and modes).
     """
     from .rom.model import ReducedOrderModel
     from .validity import check_operating_point
@@ -167,6 +209,16 @@ def rom_key(rom: ReducedOrderModel) -> tuple:
 
     Two ROMs with the same key are numerically the same model (the damping matrix follows
     from Q unless it was zeroed, as :func:`beamgyro.dynamics.model.forcing_model` does).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point (:func:`beamgyro.operating.rom_at`).
+
+    Returns
+    -------
+    tuple
+        Device serialisation, modes and whether it is damped.
     """
     undamped = not bool(rom.damping.any())
     return (rom.device.model_dump_json(), rom.n_drive, rom.n_sense, undamped)
@@ -197,6 +249,20 @@ def memo(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
     A ROM argument is keyed by :func:`rom_key`, a Device by its serialisation; other
     arguments must be numbers, strings, None, sequences of them or dataclasses. A call that
     raises is not cached; the result is shared, so it must not be mutated.
+
+    Parameters
+    ----------
+    fn : callable
+        A deterministic analysis.
+    *args
+        Its positional arguments.
+    **kwargs
+        Its keyword arguments.
+
+    Returns
+    -------
+    object
+        The (shared, not to be mutated) result.
     """
     try:
         sig: inspect.Signature | None = inspect.signature(fn)

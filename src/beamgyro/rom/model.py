@@ -59,6 +59,8 @@ class ReducedOrderModel:
     rate_vector : (Ω̂x, Ω̂y, Ω̂z).
     gamma, chi : body-centre factors (γ_i = ψ_i(1) + ê ψ_i'(1), χ_j likewise).
     natural_omega : zero-DC ω̂ of each coordinate.
+    coefficients : the numeric coefficients generated from the derivation (by name).
+    drive_shapes, sense_shapes : the assumed (unloaded exact) mode shapes per axis.
     drive_dc, sense_dc, drive_ac : volts.
     """
 

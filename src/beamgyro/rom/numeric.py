@@ -172,7 +172,17 @@ def numeric_evaluator(n_drive: int = 1, n_sense: int = 1
     """The numeric coefficient function of ``derive_equations(n_drive, n_sense)``.
 
     Loaded from the generated-code cache when present and trusted, else derived, lambdified
-    and cached. Returns ``(evaluate, arg_names)`` as used by :func:`numeric_coefficients`.
+    and cached.
+
+    Parameters
+    ----------
+    n_drive, n_sense : int, optional
+        Modes per axis.
+
+    Returns
+    -------
+    tuple
+        ``(evaluate, arg_names)`` as used by :func:`numeric_coefficients`.
     """
     def build() -> tuple[dict[str, Any], dict[str, str], dict[str, Any]]:
         from .derive import _numeric_function, derive_equations
@@ -272,7 +282,20 @@ def _pair_products(omega: Sequence[float]) -> dict[str, float]:
 
 
 def stiffness_matrix(coeffs: Mapping[str, Any], omega: Sequence[float]) -> np.ndarray:
-    """K + K_Ω(Ω̂) for a rate vector ``omega = (Ω̂x, Ω̂y, Ω̂z)``."""
+    """K + K_Ω(Ω̂) for a rate vector ``omega = (Ω̂x, Ω̂y, Ω̂z)``.
+
+    Parameters
+    ----------
+    coeffs : mapping
+        The ROM's numeric coefficients.
+    omega : sequence of float
+        Nondimensional rate vector (Ω̂x, Ω̂y, Ω̂z).
+
+    Returns
+    -------
+    ndarray
+        The (n, n) stiffness.
+    """
     prod = _pair_products(omega)
     k = np.array(coeffs["stiffness"], dtype=float)
     for pr, val in prod.items():
@@ -281,7 +304,20 @@ def stiffness_matrix(coeffs: Mapping[str, Any], omega: Sequence[float]) -> np.nd
 
 
 def gyroscopic_matrix(coeffs: Mapping[str, Any], omega: Sequence[float]) -> np.ndarray:
-    """Σ_k Ω̂_k G_k."""
+    """Σ_k Ω̂_k G_k.
+
+    Parameters
+    ----------
+    coeffs : mapping
+        The ROM's numeric coefficients.
+    omega : sequence of float
+        Nondimensional rate vector (Ω̂x, Ω̂y, Ω̂z).
+
+    Returns
+    -------
+    ndarray
+        The (n, n) matrix multiplying ṡ.
+    """
     return sum(
         (float(o) * coeffs["gyroscopic"][k] for k, o in zip(AXES, omega, strict=True)),
         np.zeros_like(coeffs["mass"]),
@@ -289,7 +325,20 @@ def gyroscopic_matrix(coeffs: Mapping[str, Any], omega: Sequence[float]) -> np.n
 
 
 def rate_accel_matrix(coeffs: Mapping[str, Any], omega_dot: Sequence[float]) -> np.ndarray:
-    """Σ_k Ω̂̇_k R_k."""
+    """Σ_k Ω̂̇_k R_k.
+
+    Parameters
+    ----------
+    coeffs : mapping
+        The ROM's numeric coefficients.
+    omega_dot : sequence of float
+        Nondimensional angular acceleration dΩ̂/dt̂.
+
+    Returns
+    -------
+    ndarray
+        The (n, n) matrix multiplying s.
+    """
     return sum(
         (float(o) * coeffs["rate_accel"][k] for k, o in zip(AXES, omega_dot, strict=True)),
         np.zeros_like(coeffs["mass"]),
@@ -299,7 +348,22 @@ def rate_accel_matrix(coeffs: Mapping[str, Any], omega_dot: Sequence[float]) -> 
 def rate_force_vector(
     coeffs: Mapping[str, Any], omega: Sequence[float], omega_dot: Sequence[float]
 ) -> np.ndarray:
-    """Coordinate-independent generalized force f_rate(Ω̂, Ω̂̇) (needs ``rate_force_terms``)."""
+    """Coordinate-independent generalized force f_rate(Ω̂, Ω̂̇) (needs ``rate_force_terms``).
+
+    Parameters
+    ----------
+    coeffs : mapping
+        The ROM's numeric coefficients (with ``rate_force_terms``).
+    omega : sequence of float
+        Nondimensional rate vector.
+    omega_dot : sequence of float
+        Its derivative dΩ̂/dt̂.
+
+    Returns
+    -------
+    ndarray
+        The (n,) force.
+    """
     terms = coeffs["rate_force_terms"]
     prod = _pair_products(omega)
     f = sum((val * terms[pr] for pr, val in prod.items()), np.zeros(coeffs["mass"].shape[0]))
@@ -311,7 +375,24 @@ def rate_force_vector(
 def electrostatic_force_vector(
     coeffs: Mapping[str, Any], s: np.ndarray, v_w: float, v_v: float
 ) -> np.ndarray:
-    """Exact electrostatic generalized force for the coordinate vector ``s = (q, p)``."""
+    """Exact electrostatic generalized force for the coordinate vector ``s = (q, p)``.
+
+    Parameters
+    ----------
+    coeffs : mapping
+        The ROM's numeric coefficients.
+    s : ndarray
+        Coordinates (q, p) [gap].
+    v_w : float
+        Drive voltage (nondimensional, as in the coefficients).
+    v_v : float
+        Sense voltage.
+
+    Returns
+    -------
+    ndarray
+        The (n,) generalized force.
+    """
     nd = int(coeffs["n_drive"])
     s = np.asarray(s, dtype=float)
     g, c = coeffs["gamma_drive"], coeffs["gamma_sense"]
