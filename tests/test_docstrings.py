@@ -37,6 +37,7 @@ VALIDATED = (
     "beamgyro.fileio",
     "beamgyro.interrupt",
     "beamgyro.model",
+    "beamgyro.modes",
     "beamgyro.numerics.newton",
     "beamgyro.numerics.orbit",
     "beamgyro.numerics.status",
@@ -62,6 +63,8 @@ VALIDATED = (
     "beamgyro.rom.derive",
     "beamgyro.rom.model",
     "beamgyro.rom.numeric",
+    "beamgyro.rotating",
+    "beamgyro.statics",
     "beamgyro.units",
     "beamgyro.validity",
 )
@@ -79,11 +82,14 @@ def public_modules() -> list[str]:
 
 
 def public_names(module: str) -> list[str]:
-    """Names of ``module.__all__`` defined in ``module`` itself (re-exports are checked where
-    they are defined)."""
+    """Names of ``module.__all__`` (or, without one, its public names) defined in ``module``
+    itself (re-exports are checked where they are defined)."""
     mod = importlib.import_module(module)
     out = []
-    for name in getattr(mod, "__all__", []):
+    names = getattr(mod, "__all__", None)
+    if names is None:  # no __all__: every public name defined here
+        names = [n for n in vars(mod) if not n.startswith("_")]
+    for name in names:
         obj = getattr(mod, name, None)
         if obj is None or inspect.ismodule(obj) or not callable(obj):
             continue
@@ -159,8 +165,8 @@ def test_the_checker_catches_an_undocumented_parameter():
 
 
 #: modules whose docstring examples run as doctests
-DOCTESTED = ("beamgyro.device", "beamgyro.model", "beamgyro.operating", "beamgyro.results",
-             "beamgyro.units")
+DOCTESTED = ("beamgyro.device", "beamgyro.model", "beamgyro.modes", "beamgyro.operating",
+             "beamgyro.results", "beamgyro.units")
 
 
 @pytest.mark.parametrize("module", DOCTESTED)

@@ -51,7 +51,18 @@ def _gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def gauss_legendre(n: int = 200) -> tuple[np.ndarray, np.ndarray]:
-    """Gauss-Legendre nodes and weights on [0, 1] (cached, read-only arrays)."""
+    """Gauss-Legendre nodes and weights on [0, 1] (cached, read-only arrays).
+
+    Parameters
+    ----------
+    n : int, optional
+        Number of nodes.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(nodes, weights)``, read-only.
+    """
     return _gauss_legendre(int(n))
 
 
@@ -100,6 +111,18 @@ class ModeShape:
     """A normalised mode shape ψ(x̂) (∫₀¹ ψ² dx̂ = 1) with analytic derivatives.
 
     Call as ``shape(x, derivative=0)`` for x̂ in [0, 1] (derivative 0-4).
+
+    Attributes
+    ----------
+    omega_hat : float
+        Nondimensional angular frequency ω̂.
+    lambda_plus, lambda_minus : float
+        Wavenumbers λ₊ (trigonometric part) and λ₋ (hyperbolic part).
+    coefficients : ndarray
+        Weights of the two clamped basis functions f₁ = sin λ₊x − (λ₊/λ₋) sinh λ₋x and
+        f₂ = cos λ₊x − cosh λ₋x (scaled by 1/cosh λ₋).
+    eccentricity : float
+        ê of the body (for the body-centre factor).
     """
 
     omega_hat: float
@@ -170,10 +193,19 @@ def axis_eigenproblem(
 
     Parameters
     ----------
-    groups : nondimensional model.
-    ax : axis parameters (drive or sense).
-    electrostatic_stiffness : k̂ = dF̂/dŵ_c at the static equilibrium (≥ 0 softens).
-    count : number of modes.
+    groups : NondimensionalModel
+        The device's nondimensional groups.
+    ax : AxisParameters
+        The axis (drive or sense).
+    electrostatic_stiffness : float, optional
+        The stiffness k̂ = dF̂/dŵ_c at the static equilibrium (≥ 0 softens).
+    count : int, optional
+        Number of modes.
+
+    Returns
+    -------
+    tuple
+        ``(omega_hat, shapes)``: the (count,) frequencies ω̂ and the :class:`ModeShape` list.
     """
     if count < 1:
         raise DeviceError(f"count = {count}: must be >= 1")
@@ -203,7 +235,22 @@ def axis_eigenproblem(
 
 
 def electrostatic_stiffness(beta: float, voltage: float, center_deflection: float) -> float:
-    """k̂ = dF̂/dŵ_c = 2 β V² / (1 − ŵ_c)³ (the linearised force of eqs. 3.27-3.28)."""
+    """Electrostatic stiffness k̂ = dF̂/dŵ_c = 2 β V² / (1 − ŵ_c)³ (eqs. 3.27-3.28 linearised).
+
+    Parameters
+    ----------
+    beta : float
+        Electrostatic coefficient β of the axis.
+    voltage : float
+        DC voltage [V].
+    center_deflection : float
+        Static centre deflection ŵ_c (gap fraction).
+
+    Returns
+    -------
+    float
+        The stiffness k̂ (nondimensional).
+    """
     return 2.0 * beta * voltage**2 / (1.0 - center_deflection) ** 3
 
 
@@ -280,18 +327,29 @@ def natural_frequencies(
 
     Parameters
     ----------
-    device : the device.
-    axis : "drive" (w, z) or "sense" (v, y).
-    count : number of modes.
-    dc_voltage : DC voltage [V]; ``None`` takes the device's operating DC of that axis;
-        0 gives the unloaded modes used as assumed modes (thesis section 3.2.2).
-    groups : the nondimensional groups of ``device`` when the caller has them (default:
-        computed).
+    device : Device
+        The device.
+    axis : {"drive", "sense"}, optional
+        "drive" (w, z) or "sense" (v, y).
+    count : int, optional
+        Number of modes.
+    dc_voltage : float or None, optional
+        DC voltage [V]; ``None`` takes the device's operating DC of that axis; 0 gives the
+        unloaded modes used as assumed modes (thesis section 3.2.2).
+    groups : NondimensionalModel, optional
+        The nondimensional groups of ``device`` when the caller has them (default: computed).
 
     Returns
     -------
     ModesResult
         ``success`` is False (and no frequencies) at or beyond static pull-in.
+
+    Examples
+    --------
+    >>> from beamgyro.device import Device
+    >>> res = natural_frequencies(Device.thesis(), "drive", count=1)
+    >>> round(float(res.frequencies_hz[0]), 1)
+    20559.4
     """
     axis = check_axis(axis)
     groups = groups_of(device, groups)
@@ -317,7 +375,19 @@ def natural_frequencies(
 
 @dataclass(frozen=True)
 class FrequencyCurve:
-    """First natural frequency of one axis vs DC voltage up to static pull-in (Fig. 3.2 kind)."""
+    """First natural frequency of one axis vs DC voltage up to static pull-in (Fig. 3.2 kind).
+
+    Attributes
+    ----------
+    axis : {"drive", "sense"}
+        The axis.
+    voltage_v : ndarray
+        DC voltages [V].
+    frequency_hz : ndarray
+        First natural frequency [Hz] at each voltage.
+    pull_in_v : float
+        Static pull-in voltage [V].
+    """
 
     axis: Axis
     voltage_v: np.ndarray
@@ -338,7 +408,24 @@ class FrequencyCurve:
 
 def frequency_vs_dc(device: Device, axis: str = "drive", points: int = 60, *,
                     groups: NondimensionalModel | None = None) -> FrequencyCurve:
-    """First exact natural frequency [Hz] of ``axis`` for DC voltages in [0, V_P)."""
+    """First exact natural frequency [Hz] of ``axis`` for DC voltages in [0, V_P).
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    axis : {"drive", "sense"}, optional
+        The axis.
+    points : int, optional
+        Number of voltage samples.
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
+
+    Returns
+    -------
+    FrequencyCurve
+        The voltages [V], the frequencies [Hz] and the pull-in voltage.
+    """
     axis = check_axis(axis)
     groups = groups_of(device, groups)
     ax = groups.axis(axis)

@@ -69,6 +69,13 @@ class CharacteristicPolynomial:
     """Single-mode characteristic quartic h₄ ω⁴ − h₂ ω² + c = 0 at one rate (nondimensional).
 
     h₂ = h20 + h22 Ω̂², c = c0 + c2 Ω̂² + c4 Ω̂⁴ (eqs. 3.54-3.59, 3.80-3.82 re-derived).
+
+    Attributes
+    ----------
+    h4, h20, h22 : float
+        Coefficients of ω⁴ and of the ω² term.
+    c0, c2, c4 : float
+        Coefficients of the constant term.
     """
 
     h4: float
@@ -98,7 +105,18 @@ class CharacteristicPolynomial:
 
 
 def characteristic_polynomial(rom) -> CharacteristicPolynomial:
-    """Coefficients of the single-mode quartic from the ROM's linearisation."""
+    """Coefficients of the single-mode quartic from the ROM's linearisation.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        A single-mode model (one mode per axis).
+
+    Returns
+    -------
+    CharacteristicPolynomial
+        The coefficients h₄, h₂₀, h₂₂, c₀, c₂, c₄ (nondimensional).
+    """
     if rom.n_dof != 2:
         raise ValueError(f"n_modes = {rom.n_dof}: the closed-form quartic needs one mode per axis")
     m0, g1, k0 = _linear(rom, 0.0)
@@ -120,7 +138,21 @@ def characteristic_polynomial(rom) -> CharacteristicPolynomial:
 
 @dataclass(frozen=True)
 class FrequencyResult:
-    """Rotating-frame modal frequencies [Hz] at one rate, and the inertial-frame ones (λ ± Ω)."""
+    """Rotating-frame modal frequencies [Hz] at one rate, and the inertial-frame ones (λ ± Ω).
+
+    Attributes
+    ----------
+    rate_deg_s : float
+        Rotation rate [deg/s].
+    lower_hz, upper_hz : float
+        The two fundamental frequencies in the rotating frame [Hz].
+    split_hz : float
+        upper − lower [Hz], the FM read-out.
+    inertial_hz : list of float
+        λ ± Ω of both modes [Hz].
+    stable : bool
+        False inside the instability band (the lost frequency is reported as 0).
+    """
 
     rate_deg_s: float
     lower_hz: float
@@ -191,6 +223,19 @@ def modal_frequencies(rom, rate_deg_s: float) -> FrequencyResult:
     instability band a real positive eigenvalue appears: ``stable`` is False and the lost
     frequency is reported as 0. One mode per axis uses the cancellation-free closed form of
     the quartic; more modes the quadratic eigenvalue problem.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point (:func:`beamgyro.operating.rom_at`).
+    rate_deg_s : float
+        Rotation rate Ω [deg/s].
+
+    Returns
+    -------
+    FrequencyResult
+        The two fundamental frequencies [Hz], their split, the inertial-frame frequencies and
+        the stability.
     """
     groups = rom.groups
     rate_hat = groups.rate_hat_from_deg_s(rate_deg_s)
@@ -220,7 +265,20 @@ def modal_frequencies(rom, rate_deg_s: float) -> FrequencyResult:
 
 
 def split_from_rate(rom, rate_deg_s: float) -> float:
-    """Modal frequency split λ₂ − λ₁ [Hz] at ``rate_deg_s`` (forward FM calibration)."""
+    """Modal frequency split λ₂ − λ₁ [Hz] at ``rate_deg_s`` (forward FM calibration).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point (:func:`beamgyro.operating.rom_at`).
+    rate_deg_s : float
+        Rotation rate Ω [deg/s].
+
+    Returns
+    -------
+    float
+        The split [Hz].
+    """
     return modal_frequencies(rom, rate_deg_s).split_hz
 
 
@@ -233,6 +291,18 @@ def rate_from_split(rom, split_hz: float) -> float:
     closed form, split² = h₂/h₄ − 2 √(c/h₄), but loses digits to cancellation for small
     splits). Raises ``DeviceError`` when the split is below the zero-rate mismatch or beyond the
     largest split reachable below the band.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point (:func:`beamgyro.operating.rom_at`).
+    split_hz : float
+        Measured modal split [Hz].
+
+    Returns
+    -------
+    float
+        Rotation rate [deg/s] (non-negative).
     """
     if not math.isfinite(split_hz) or split_hz < 0:
         raise DeviceError(f"split_hz = {split_hz!r}: must be a finite number >= 0")
@@ -308,7 +378,18 @@ class ScaleFactor:
 
 
 def scale_factor(rom) -> ScaleFactor:
-    """Scale factor (Hz per deg/s) of the modal split; see :class:`ScaleFactor`."""
+    """Scale factor (Hz per deg/s) of the modal split; see :class:`ScaleFactor`.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point (:func:`beamgyro.operating.rom_at`).
+
+    Returns
+    -------
+    ScaleFactor
+        The Coriolis slope k, the split at 1 deg/s and the zero-rate mismatch.
+    """
     cp = characteristic_polynomial(rom)
     k2 = cp.h22 / cp.h4 - cp.c2 / math.sqrt(cp.c0 * cp.h4)
     k = math.sqrt(max(k2, 0.0)) / 360.0  # nondim split per Ω̂ -> Hz per deg/s
@@ -319,7 +400,13 @@ def scale_factor(rom) -> ScaleFactor:
 
 @dataclass(frozen=True)
 class InstabilityBand:
-    """Rotation-rate band [deg/s] where c(Ω) < 0 (eqs. 3.60-3.61); None when there is none."""
+    """Rotation-rate band [deg/s] where c(Ω) < 0 (eqs. 3.60-3.61); None when there is none.
+
+    Attributes
+    ----------
+    lower_rate_deg_s, upper_rate_deg_s : float or None
+        Edges of the band [deg/s].
+    """
 
     lower_rate_deg_s: float | None
     upper_rate_deg_s: float | None
@@ -347,6 +434,16 @@ def instability_band(rom) -> InstabilityBand:
     For one mode per axis c(Ω̂) = k_q(Ω̂) k_p(Ω̂) with k(Ω̂) = k − Ω̂² N, so the band is bounded
     by Ω̂² = k_q/N_q and k_p/N_p; it is empty (None) when the two coincide (symmetric device)
     or when an axis never softens (N ≤ 0).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        A single-mode model (one mode per axis).
+
+    Returns
+    -------
+    InstabilityBand
+        The lower and upper rate [deg/s], or None for both.
     """
     if rom.n_dof != 2:
         raise ValueError(f"n_modes = {rom.n_dof}: the band formula needs one mode per axis")
@@ -366,7 +463,15 @@ def instability_band(rom) -> InstabilityBand:
 
 @dataclass(frozen=True)
 class TuningResult:
-    """DC voltages that match the effective drive and sense frequencies."""
+    """DC voltages that match the effective drive and sense frequencies.
+
+    Attributes
+    ----------
+    drive_dc_v, sense_dc_v : float
+        The DC voltages [V].
+    frequency_hz : float
+        The matched natural frequency [Hz].
+    """
 
     drive_dc_v: float
     sense_dc_v: float
@@ -411,13 +516,46 @@ def _tune(device: Device, fixed_axis: str, fixed_dc: float) -> TuningResult:
 
 
 def tune_drive_dc(device: Device, sense_dc: float) -> TuningResult:
-    """Drive DC voltage whose exact DC-loaded drive frequency equals the sense frequency at
-    ``sense_dc`` (the thesis' matched operating points, e.g. 10.731 V for 3 V)."""
+    """Drive DC voltage whose exact DC-loaded drive frequency equals the sense frequency.
+
+    The thesis' matched operating points, e.g. 10.731 V for a sense DC of 3 V.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    sense_dc : float
+        Sense DC voltage [V].
+
+    Returns
+    -------
+    TuningResult
+        Both DC voltages [V] and the matched frequency [Hz].
+
+    Raises
+    ------
+    DeviceError
+        When ``sense_dc`` is outside [0, V_P) or the drive axis is already softer than the
+        sense axis at 0 V (DC tuning can only lower a frequency).
+    """
     return _tune(device, "sense", float(sense_dc))
 
 
 def tune_sense_dc(device: Device, drive_dc: float) -> TuningResult:
-    """Sense DC voltage matching the sense frequency to the drive frequency at ``drive_dc``."""
+    """Sense DC voltage matching the sense frequency to the drive frequency at ``drive_dc``.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    drive_dc : float
+        Drive DC voltage [V].
+
+    Returns
+    -------
+    TuningResult
+        Both DC voltages [V] and the matched frequency [Hz].
+    """
     return _tune(device, "drive", float(drive_dc))
 
 
@@ -425,8 +563,15 @@ def tune_sense_dc(device: Device, drive_dc: float) -> TuningResult:
 class FrequencySweep:
     """Rotating-frame modal frequencies [Hz] over a range of rates [deg/s] (Figs. 3.4-3.8).
 
-    ``max_real`` is the largest real part of the eigenvalues (nondimensional; > 0 inside the
-    instability band, Fig. 3.5(d)).
+    Attributes
+    ----------
+    rate_deg_s : ndarray
+        Rotation rates [deg/s].
+    lower_hz, upper_hz, split_hz : ndarray
+        The two fundamental frequencies and their split [Hz].
+    max_real : ndarray
+        Largest real part of the eigenvalues (nondimensional; > 0 inside the instability
+        band, Fig. 3.5(d)).
     """
 
     rate_deg_s: np.ndarray
@@ -450,7 +595,20 @@ class FrequencySweep:
 
 
 def frequency_sweep(rom, rates_deg_s: np.ndarray) -> FrequencySweep:
-    """Modal frequencies and the largest eigenvalue real part for each rate."""
+    """Modal frequencies and the largest eigenvalue real part for each rate.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point (:func:`beamgyro.operating.rom_at`).
+    rates_deg_s : ndarray
+        Rotation rates [deg/s].
+
+    Returns
+    -------
+    FrequencySweep
+        The frequencies [Hz], split and largest eigenvalue real part per rate.
+    """
     rates = np.asarray(rates_deg_s, dtype=float)
     lo, hi, re = [], [], []
     for r in rates:

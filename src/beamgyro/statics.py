@@ -95,6 +95,25 @@ def structure_compliance(
 
     ``groups``: the device's nondimensional groups when the caller has them (the same
     keyword on the other statics functions).
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    axis : {"drive", "sense"}, optional
+        The axis.
+    rate_deg_s : float, optional
+        Rotation rate Ω [deg/s].
+    method : {"exact", "single-mode"}, optional
+        Static model: the exact beam - rigid body structure or its single-mode Galerkin
+        approximation.
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
+
+    Returns
+    -------
+    float
+        The compliance C (w_c per unit nondimensional force).
     """
     axis = check_axis(axis)
     method = _check_method(method)
@@ -124,7 +143,8 @@ class StaticResult:
     tip_deflection : structure tip w(1) + 2ê w'(1) on the stable branch (gap fraction).
     beam_end_deflection : beam end w(1) on the stable branch (gap fraction).
     stable : True when a stable equilibrium exists.
-    success : the same (False beyond static pull-in); ``message`` says why.
+    success : the same (False beyond static pull-in).
+    message : "ok" or why there is no stable equilibrium.
     """
 
     axis: Axis
@@ -190,6 +210,28 @@ def static_deflection(
     has ``stable=False``, ``success=False``, NaN deflections and a message naming V_PI (no
     exception). A rotation rate beyond the structure's stability limit raises DeviceError
     (:func:`beamgyro.validity.check_rate`).
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    axis : {"drive", "sense"}, optional
+        The axis.
+    dc_voltage : float, optional
+        DC voltage [V] (default: the device's operating DC of that axis).
+    rate_deg_s : float, optional
+        Rotation rate Ω [deg/s].
+    method : {"exact", "single-mode"}, optional
+        Static model: the exact beam - rigid body structure or its single-mode Galerkin
+        approximation.
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
+
+    Returns
+    -------
+    StaticResult
+        Both branches' centre deflection, the tip and beam-end deflection, and whether a stable
+        equilibrium exists.
     """
     axis = check_axis(axis)
     method = _check_method(method)
@@ -224,7 +266,21 @@ def static_deflection(
 
 @dataclass(frozen=True)
 class PullInResult:
-    """Static pull-in of one axis: voltage [V] and centre deflection (gap fraction)."""
+    """Static pull-in of one axis: voltage [V] and centre deflection (gap fraction).
+
+    Attributes
+    ----------
+    axis : {"drive", "sense"}
+        The axis.
+    voltage_v : float
+        Pull-in voltage V_P [V].
+    center_deflection : float
+        Body-centre deflection at pull-in (gap fraction; 1/3 for this linear structure).
+    rate_deg_s : float
+        Rotation rate [deg/s].
+    method : str
+        The static model.
+    """
 
     axis: Axis
     voltage_v: float
@@ -262,6 +318,25 @@ def pull_in(
 
     The structure is linear and loaded at one point, so both the exact and the single-mode
     models pull in at one third of the gap at the body's centre; they differ through C.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    axis : {"drive", "sense"}, optional
+        The axis.
+    rate_deg_s : float, optional
+        Rotation rate Ω [deg/s].
+    method : {"exact", "single-mode"}, optional
+        Static model: the exact beam - rigid body structure or its single-mode Galerkin
+        approximation.
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
+
+    Returns
+    -------
+    PullInResult
+        The pull-in voltage [V] and centre deflection [gap].
     """
     axis = check_axis(axis)
     method = _check_method(method)
@@ -281,9 +356,15 @@ def pull_in(
 class ContactLimit:
     """Physical contact: the structure's tip w(1) + 2ê w'(1) reaches the gap (thesis 3.2.1).
 
-    ``center_deflection`` is the body-centre deflection at contact (gap fraction) and
-    ``voltage_v`` the static voltage at which the equilibrium (unstable branch, when the
-    contact point lies beyond 1/3) reaches it.
+    Attributes
+    ----------
+    axis : {"drive", "sense"}
+        The axis.
+    center_deflection : float
+        Body-centre deflection at contact (gap fraction).
+    voltage_v : float
+        Static voltage [V] at which the equilibrium (the unstable branch, when the contact
+        point lies beyond 1/3) reaches it.
     """
 
     axis: Axis
@@ -303,7 +384,24 @@ class ContactLimit:
 
 def contact_limit(device: Device, axis: str = "drive", rate_deg_s: float = 0.0, *,
                   groups: NondimensionalModel | None = None) -> ContactLimit:
-    """Centre deflection and static voltage at which the structure's tip touches the electrode."""
+    """Centre deflection and static voltage at which the structure's tip touches the electrode.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    axis : {"drive", "sense"}, optional
+        The axis.
+    rate_deg_s : float, optional
+        Rotation rate Ω [deg/s].
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
+
+    Returns
+    -------
+    ContactLimit
+        The centre deflection [gap] and the static voltage [V] at contact.
+    """
     axis = check_axis(axis)
     groups = groups_of(device, groups)
     st = _structure(device, axis, rate_deg_s, groups)
@@ -315,7 +413,21 @@ def contact_limit(device: Device, axis: str = "drive", rate_deg_s: float = 0.0, 
 
 @dataclass(frozen=True)
 class StaticCurve:
-    """Static deflection vs DC voltage: both branches up to pull-in (Fig. 3.1 kind)."""
+    """Static deflection vs DC voltage: both branches up to pull-in (Fig. 3.1 kind).
+
+    Attributes
+    ----------
+    axis : {"drive", "sense"}
+        The axis.
+    voltage_v : ndarray
+        DC voltages [V] from 0 to V_P.
+    stable, unstable : ndarray
+        Centre deflection of each branch (gap fraction).
+    pull_in_v : float
+        V_P [V].
+    contact : ContactLimit
+        Where the structure's tip touches the electrode.
+    """
 
     axis: Axis
     voltage_v: np.ndarray
@@ -349,7 +461,27 @@ def static_curve(
     rate_deg_s: float = 0.0,
     method: str = "exact",
 ) -> StaticCurve:
-    """Stable and unstable centre deflection for V in [0, V_P] (``points`` samples)."""
+    """Stable and unstable centre deflection for V in [0, V_P] (``points`` samples).
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    axis : {"drive", "sense"}, optional
+        The axis.
+    points : int, optional
+        Number of voltage samples.
+    rate_deg_s : float, optional
+        Rotation rate Ω [deg/s].
+    method : {"exact", "single-mode"}, optional
+        Static model: the exact beam - rigid body structure or its single-mode Galerkin
+        approximation.
+
+    Returns
+    -------
+    StaticCurve
+        Both branches against the voltage, the pull-in voltage and the contact limit.
+    """
     axis = check_axis(axis)
     pi = pull_in(device, axis, rate_deg_s, method)
     comp_beta = 4.0 / (27.0 * pi.voltage_v**2)
