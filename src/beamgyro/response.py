@@ -40,6 +40,7 @@ class ResponseBranch:
     drive_dynamic_amplitude, sense_dynamic_amplitude : (max − min)/2 [gap fraction].
     stable : stability of each point.
     multipliers_abs_max : largest Floquet multiplier modulus (shooting only).
+    extra : further per-point arrays of a method, by name.
     """
 
     parameter_name: ParameterName
@@ -69,7 +70,19 @@ class ResponseBranch:
 
 @dataclass(frozen=True)
 class ResponsePoint:
-    """A special point (fold / jump, period-doubling, ...) of a response curve."""
+    """A special point (fold / jump, period-doubling, ...) of a response curve.
+
+    Attributes
+    ----------
+    parameter_name : {"sigma_hz", "vac_v"}
+        The swept parameter.
+    parameter : float
+        Its value at the point (σ [Hz] or V_AC [V]).
+    drive_amplitude, sense_amplitude : float
+        Max over a period of w_c, v_c there [gap fraction].
+    kind : str
+        "fold", "period-doubling", "neimark-sacker", "branch-point", "hopf", "contact", ...
+    """
 
     parameter_name: ParameterName
     parameter: float
@@ -91,8 +104,24 @@ class ResponsePoint:
 class ResponseResult:
     """A frequency-response (σ swept) or force-response (V_AC swept) with all branches.
 
-    ``fixed`` holds the fixed parameters (e.g. ``{"vac_v": 1.2}`` or ``{"sigma_hz": -245}``),
-    ``folds`` the fold (jump) points, ``special_points`` every other located bifurcation.
+    Attributes
+    ----------
+    kind : {"frequency-response", "force-response"}
+        Which parameter is swept.
+    method : str
+        "perturbation" or "shooting" (or another response method).
+    branches : list of ResponseBranch
+        Every continued branch, stable and unstable.
+    folds : list of ResponsePoint
+        The fold (jump) points.
+    fixed : dict
+        The fixed parameters (e.g. ``{"vac_v": 1.2}`` or ``{"sigma_hz": -245}``).
+    success, message : bool, str
+        Outcome; ``message`` counts branches, points and folds.
+    special_points : list of ResponsePoint
+        Every other located bifurcation.
+    seconds : float
+        Wall time [s].
     """
 
     kind: Literal["frequency-response", "force-response"]

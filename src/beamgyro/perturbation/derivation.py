@@ -53,10 +53,13 @@ class RomSlowFlowDerivation:
     flow_params : symbols of the flows: (*coefficients, ω, δ_q, δ_p).
     sigma, vac : σ and V_AC symbols.
     state : (x_q, y_q, x_p, y_p).
-    jacobian : ∂f/∂state (4 × 4, eq. 4.51); ``d_sigma``, ``d_vac`` : ∂f/∂σ, ∂f/∂V_AC.
+    jacobian : ∂f/∂state (4 × 4, eq. 4.51).
+    d_sigma, d_vac : ∂f/∂σ and ∂f/∂V_AC.
     normal_form : per oscillator {"lambda", "nu", "kappa", "force"} (complex expressions).
     tau : effective nonlinearity τ (eq. 4.52) as an expression of ``params``.
     phi : the phase symbol φ = Ω_e t of ``second_order`` (real u_i2 at a steady state).
+    second_order : the second-order solutions u_i2 (in φ).
+    equations : the residuals N_i of the two-oscillator problem the expansion starts from.
     """
 
     form: str
@@ -167,7 +170,18 @@ def _normal_form(res: MultipleScalesResult) -> tuple[dict[str, sp.Expr], ...]:
 
 @lru_cache(maxsize=4)
 def derive_rom_slow_flow(form: Form = "taylor") -> RomSlowFlowDerivation:
-    """Symbolic multiple-scales slow flow of the ROM (cached per process; about a second)."""
+    """Symbolic multiple-scales slow flow of the ROM (cached per process; about a second).
+
+    Parameters
+    ----------
+    form : {"taylor", "multiplied"}, optional
+        The exact force expanded to cubic order, or thesis eqs. 4.1-4.7.
+
+    Returns
+    -------
+    RomSlowFlowDerivation
+        The symbolic slow flow, its Jacobian and normal form.
+    """
     import sympy as sp
 
     from .mms import derive_multiple_scales

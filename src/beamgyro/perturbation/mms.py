@@ -58,7 +58,20 @@ __all__ = ["MultipleScalesProblem", "MultipleScalesResult", "derive_multiple_sca
 
 
 def harmonics(expr: sp.Expr, z: sp.Symbol) -> dict[int, sp.Expr]:
-    """Split a Laurent polynomial in ``z`` into ``{k: coefficient of z**k}`` (expanded)."""
+    """Split a Laurent polynomial in ``z`` into ``{k: coefficient of z**k}`` (expanded).
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        A Laurent polynomial in ``z``.
+    z : sympy.Symbol
+        The variable.
+
+    Returns
+    -------
+    dict
+        ``{k: coefficient of z**k}``.
+    """
     out: dict[int, sp.Expr] = {}
     for term in sp.Add.make_args(sp.expand(expr)):
         k = 0
@@ -108,9 +121,10 @@ class MultipleScalesResult:
     z, S : ``exp(i ω T0)`` and ``exp(i σ T2)``.
     complex_flow : ``A_i' = f_i(A, Ā, S)``.
     second_order : ``u_i2`` as a Laurent polynomial in ``z`` (coefficients in A, Ā, S).
-    x, y : Cartesian symbols; ``cartesian`` the right-hand sides ``(x_0', y_0', x_1', ...)``.
-    amp, phase : polar symbols a_i, γ_i; ``polar`` the right-hand sides
-        ``(a_0', a_0 γ_0', a_1', a_1 γ_1', ...)``.
+    x, y : Cartesian symbols.
+    cartesian : the Cartesian right-hand sides ``(x_0', y_0', x_1', ...)``.
+    amp, phase : polar symbols a_i, γ_i.
+    polar : the polar right-hand sides ``(a_0', a_0 γ_0', a_1', a_1 γ_1', ...)``.
     order2_secular : the z¹ coefficients of the second-order problem (all zero; kept for tests).
     """
 
@@ -158,7 +172,18 @@ def _d0(expr: sp.Expr, z: sp.Symbol, omega: sp.Symbol) -> sp.Expr:
 
 
 def derive_multiple_scales(problem: MultipleScalesProblem) -> MultipleScalesResult:
-    """Second-order multiple-scales expansion of ``problem`` (module docstring, steps 1–4)."""
+    """Second-order multiple-scales expansion of ``problem`` (module docstring, steps 1–4).
+
+    Parameters
+    ----------
+    problem : MultipleScalesProblem
+        The oscillators, their detunings and the forcing.
+
+    Returns
+    -------
+    MultipleScalesResult
+        The complex, Cartesian and polar slow flows and the second-order solution.
+    """
     n = len(problem.u)
     eps, w, sig = problem.eps, problem.omega, problem.sigma
     z = sp.Symbol("z")

@@ -30,6 +30,20 @@ def effective_nonlinearity(rom: Any, normalization: str = "modal", form: Form = 
     modal coordinate q in nondimensional time (the thesis' quantity; depends on the mode
     normalisation). ``"gap"``: κ_gap = τ/(γ² ω_q²), ω_NL/ω_q = 1 + κ_gap a_w², a_w the amplitude
     of the body centre [gap fraction] (normalisation-free). Negative = softening.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        A model with one mode per axis.
+    normalization : {"modal", "gap"}, optional
+        Which form (see above).
+    form : {"taylor", "multiplied"}, optional
+        Slow-flow derivation form.
+
+    Returns
+    -------
+    float
+        τ (or κ_gap).
     """
     sf = SlowFlow(rom, 0.0, form)
     tau = sf.tau()
@@ -42,11 +56,21 @@ def effective_nonlinearity(rom: Any, normalization: str = "modal", form: Form = 
 
 
 def printed_effective_nonlinearity(rom: Any) -> float:
-    """τ from the printed thesis eqs. 4.6, 4.24, 4.25 and 4.52 evaluated with our ROM numbers.
+    """Effective nonlinearity τ by the printed thesis eqs. 4.6, 4.24, 4.25, 4.52 (our ROM numbers).
 
     The thesis' coefficients are mapped as Γ''/γ₁₁ → k/m (the static stiffness that balances
     the electrostatic force, k = f_el(q_s)/q_s), γ₁,₅ → γ, q_s → q̄. Used to check 4.52
     against our derivation (docs/errata_perturbation.md).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        A model with one mode per axis.
+
+    Returns
+    -------
+    float
+        τ by the printed formulas.
     """
     vals, _ = _rom_parameters(rom)
     g, qs, m = vals["gam_q"], vals["s_q"], vals["m_q"]
@@ -63,12 +87,13 @@ def printed_effective_nonlinearity(rom: Any) -> float:
 
 @dataclass(frozen=True)
 class NonlinearityCurve:
-    """τ vs drive DC voltage (Fig. 4.1 kind).
+    """Effective nonlinearity τ vs drive DC voltage (Fig. 4.1 kind).
 
     Attributes
     ----------
     voltage_v : drive DC voltages [V].
-    tau : τ (eq. 4.52, modal normalisation); ``kappa_gap`` the normalisation-free form.
+    tau : τ (eq. 4.52, modal normalisation).
+    kappa_gap : the normalisation-free form κ_gap = τ/(γ² ω_q²).
     frequency_hz : effective drive frequency at each voltage [Hz].
     pull_in_v : single-mode static pull-in voltage [V].
     """
@@ -99,10 +124,24 @@ class NonlinearityCurve:
 
 def effective_nonlinearity_curve(rom: Any, points: int = 60, v_max_fraction: float = 0.999
                                  ) -> NonlinearityCurve:
-    """τ (eq. 4.52) of the drive vs DC voltage from 0 to ``v_max_fraction`` of pull-in (Fig. 4.1).
+    """Effective nonlinearity τ (eq. 4.52) of the drive vs DC voltage up to pull-in (Fig. 4.1).
 
     The single-mode static pull-in (the ROM's own) bounds the range; samples cluster near it
     where τ diverges (ω_q → 0).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        A model with one mode per axis (its geometry; the DC voltage is varied).
+    points : int, optional
+        Number of voltage samples.
+    v_max_fraction : float, optional
+        Largest voltage as a fraction of the single-mode pull-in.
+
+    Returns
+    -------
+    NonlinearityCurve
+        τ, κ_gap and the drive frequency per voltage.
     """
     from ..statics import pull_in
 

@@ -287,6 +287,18 @@ def default_sigma_range(rom_or_flow: Any, vac: float | None = None) -> tuple[flo
 
     Uses the normal form: the drive peak lies at σ ≈ δ_q + K ρ_max (ρ_max = 4|F|²/h², K the
     backbone slope), the sense resonance at δ_p, the Coriolis split at ±|κ_qp κ_pq|^{1/2}.
+
+    Parameters
+    ----------
+    rom_or_flow : ReducedOrderModel or SlowFlow
+        The model (a single-mode ROM) or its slow flow.
+    vac : float, optional
+        AC drive voltage V_AC [V] (default: the device's).
+
+    Returns
+    -------
+    tuple of float
+        ``(lo, hi)`` [Hz].
     """
     sf = rom_or_flow if isinstance(rom_or_flow, SlowFlow) else SlowFlow(rom_or_flow, vac)
     v = sf.vac if vac is None else float(vac)
@@ -348,16 +360,22 @@ def frequency_response(
 
     Parameters
     ----------
-    rom : ReducedOrderModel with one mode per axis (operating point: DC voltages, rate, Q).
-    vac : AC drive amplitude V_AC [V] (None -> ``rom.drive_ac``).
-    sigma_hz : (lo, hi) detuning window [Hz] from the effective drive frequency
+    rom : ReducedOrderModel
+        A model with one mode per axis (operating point: DC voltages, rate, Q).
+    vac : float, optional
+        AC drive amplitude V_AC [V] (None -> ``rom.drive_ac``).
+    sigma_hz : tuple of float, optional
+        The (lo, hi) detuning window [Hz] from the effective drive frequency
         (None -> :func:`default_sigma_range`).
-    method : "perturbation" (this module) or "shooting" (delegates to
-        :func:`beamgyro.shooting.frequency_response`).
-    progress : ``progress(point_index, sigma_hz, u)`` after every continued point; it may raise
+    method : {"perturbation", "shooting"}, optional
+        This module, or :func:`beamgyro.shooting.frequency_response`.
+    progress : callable, optional
+        ``progress(point_index, sigma_hz, u)`` after every continued point; it may raise
         KeyboardInterrupt, which returns the partial result.
-    options : :class:`PerturbationOptions` (None: the defaults).
-    **overrides : :class:`PerturbationOptions` fields, overriding ``options``: ``scan_points``
+    options : PerturbationOptions, optional
+        Numerical options (None: the defaults).
+    **overrides
+        :class:`PerturbationOptions` fields, overriding ``options``: ``scan_points``
         (61; σ samples of the steady-state audit), ``ds``, ``ds_min``, ``ds_max``,
         ``max_steps``, ``tol`` (continuation), ``max_branches`` (8), ``form`` ("taylor" |
         "multiplied"), ``samples`` (48; phases per period for the amplitudes). With
@@ -409,16 +427,24 @@ def force_response(
 
     Parameters
     ----------
-    rom : ReducedOrderModel with one mode per axis.
-    sigma_hz : detuning from the effective drive frequency [Hz].
-    vac_max, vac_min : V_AC range [V]. ``vac_max=None``: 1.25 × the largest fold voltage at
-        this σ (from the normal form), or 3 × ``rom.drive_ac`` (at least 1 V) without folds.
-    progress, options, **overrides : as in :func:`frequency_response` (``scan_points``
-        samples V_AC).
+    rom : ReducedOrderModel
+        A model with one mode per axis.
+    sigma_hz : float
+        Detuning from the effective drive frequency [Hz].
+    vac_max, vac_min : float, optional
+        The V_AC range [V]. ``vac_max=None``: 1.25 × the largest fold voltage at this σ
+        (from the normal form), or 3 × ``rom.drive_ac`` (at least 1 V) without folds.
+    progress : callable, optional
+        As in :func:`frequency_response`.
+    options : PerturbationOptions, optional
+        As in :func:`frequency_response` (``scan_points`` samples V_AC).
+    **overrides
+        As in :func:`frequency_response`.
 
     Returns
     -------
-    ResponseResult with ``parameter_name = "vac_v"`` and the fold (jump) voltages in ``folds``.
+    ResponseResult
+        With ``parameter_name = "vac_v"`` and the fold (jump) voltages in ``folds``.
     """
     t0 = time.perf_counter()
     opts = _options(options, overrides)
@@ -462,6 +488,18 @@ def default_vac_max(rom_or_flow: Any, sigma_hz: float) -> float:
     """Default upper V_AC [V] of a force-response at σ: 1.25 × its largest fold voltage.
 
     Without folds at this σ: 3 × ``rom.drive_ac`` (at least 1 V).
+
+    Parameters
+    ----------
+    rom_or_flow : ReducedOrderModel or SlowFlow
+        The model (a single-mode ROM) or its slow flow.
+    sigma_hz : float
+        Detuning σ [Hz] from the drive frequency.
+
+    Returns
+    -------
+    float
+        The upper V_AC [V].
     """
     sf = rom_or_flow if isinstance(rom_or_flow, SlowFlow) else SlowFlow(rom_or_flow)
     folds = _fold_voltages(sf, float(sigma_hz))
@@ -523,6 +561,24 @@ def multivaluedness_onset(rom: Any, sigma_hz: tuple[float, float] | None = None,
     critical points merge (the cusp), located by bisection in σ; V_AC = sqrt(Q(r*)/c) there.
     The window (default: :func:`default_sigma_range` at a large V_AC) must contain the cusp;
     critical points with a drive amplitude above ``max_drive_amplitude`` gaps are ignored.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        A model with one mode per axis.
+    sigma_hz : tuple of float, optional
+        The σ window [Hz] searched.
+    scan_points : int, optional
+        Number of σ samples of the scan.
+    form : {"taylor", "multiplied"}, optional
+        Slow-flow derivation form.
+    max_drive_amplitude : float, optional
+        Critical points above this drive amplitude [gap] are ignored.
+
+    Returns
+    -------
+    MultivaluednessOnset
+        V_AC and σ of the cusp, and the amplitudes there.
     """
     sf = SlowFlow(rom, None, form)
     if sigma_hz is None:
@@ -590,5 +646,17 @@ def onset_of_multivaluedness(rom: Any, **options: Any) -> float:
     """Largest V_AC [V] with a single-valued frequency-response (thesis §4.6: 0.43 V).
 
     See :func:`multivaluedness_onset` (options: ``sigma_hz``, ``scan_points``, ``form``).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        A model with one mode per axis.
+    **options
+        Options of :func:`multivaluedness_onset`.
+
+    Returns
+    -------
+    float
+        V_AC [V] of the cusp.
     """
     return multivaluedness_onset(rom, **options).vac_v

@@ -78,7 +78,17 @@ from .derivation import _AXES, Form, RomSlowFlowDerivation, _compiled, derive_ro
 # -------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class SteadyState:
-    """One steady state of the slow flow: Cartesian state u = (x_q, y_q, x_p, y_p)."""
+    """One steady state of the slow flow: Cartesian state u = (x_q, y_q, x_p, y_p).
+
+    Attributes
+    ----------
+    u : ndarray
+        The (4,) state.
+    stable : bool
+        All eigenvalues of the slow-flow Jacobian in the left half-plane.
+    eigenvalues : ndarray
+        Those eigenvalues.
+    """
 
     u: np.ndarray
     stable: bool
@@ -135,6 +145,15 @@ class SlowFlow:
     values : numeric parameter values (name -> float).
     omega_ref : ω_q (nondim); ``frequency_hz`` the same in Hz.
     detuning_hz : (δ_q, δ_p) [Hz] of the oscillators from ω_q.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        A model with one mode per axis.
+    vac : float, optional
+        Default V_AC [V] (None -> ``rom.drive_ac``).
+    form : {"taylor", "multiplied"}, optional
+        Derivation form.
     """
 
     def __init__(self, rom: Any, vac: float | None = None, form: Form = "taylor") -> None:
@@ -401,9 +420,17 @@ def slow_flow(rom: Any, vac: float | None = None, form: Form = "taylor") -> Slow
 
     Parameters
     ----------
-    rom : ReducedOrderModel with one mode per axis (operating point: DC voltages, rate, Q).
-    vac : default AC amplitude V_AC [V] (None -> ``rom.drive_ac``).
-    form : "taylor" (exact force expanded to cubic order) or "multiplied" (thesis eqs. 4.1-4.7).
+    rom : ReducedOrderModel
+        A model with one mode per axis (operating point: DC voltages, rate, Q).
+    vac : float, optional
+        Default AC amplitude V_AC [V] (None -> ``rom.drive_ac``).
+    form : {"taylor", "multiplied"}, optional
+        The exact force expanded to cubic order, or thesis eqs. 4.1-4.7.
+
+    Returns
+    -------
+    SlowFlow
+        The slow flow (its methods give the steady states, the Jacobian and the amplitudes).
     """
     return SlowFlow(rom, vac, form)
 
