@@ -70,6 +70,10 @@ VALIDATED = (
     "beamgyro.rom.model",
     "beamgyro.rom.numeric",
     "beamgyro.rotating",
+    "beamgyro.shooting.flow",
+    "beamgyro.shooting.generic",
+    "beamgyro.shooting.orbits",
+    "beamgyro.shooting.response",
     "beamgyro.statics",
     "beamgyro.units",
     "beamgyro.validity",
@@ -172,7 +176,7 @@ def test_the_checker_catches_an_undocumented_parameter():
 
 #: modules whose docstring examples run as doctests
 DOCTESTED = ("beamgyro.device", "beamgyro.model", "beamgyro.modes", "beamgyro.operating",
-             "beamgyro.results", "beamgyro.units")
+             "beamgyro.results", "beamgyro.shooting.response", "beamgyro.units")
 
 
 @pytest.mark.parametrize("module", DOCTESTED)

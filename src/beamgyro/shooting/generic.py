@@ -34,7 +34,13 @@ def floquet_multipliers(monodromy: np.ndarray) -> np.ndarray:
 
     Parameters
     ----------
-    monodromy : (N, N) state-transition matrix over one forcing period (thesis §1.5.2).
+    monodromy : ndarray
+        The (N, N) state-transition matrix over one forcing period (thesis §1.5.2).
+
+    Returns
+    -------
+    ndarray
+        The (N,) complex multipliers, largest modulus first.
     """
     mu = np.linalg.eigvals(np.asarray(monodromy, dtype=float))
     return mu[np.argsort(-np.abs(mu), kind="stable")]
@@ -234,14 +240,22 @@ def shoot(
 
     Parameters
     ----------
-    system : the forced system (period T(p), right-hand side, Jacobian).
-    x0 : initial guess of x(0).
-    p : parameter value.
-    tol : Newton tolerance on max|Δx| relative to 1 + max|x|.
-    max_iter : Newton iterations.
-    rtol, atol : solve_ivp (DOP853) tolerances of the variational integration.
-    samples : points of the returned trajectory (0: none).
-    max_step : bound on max|Δx| of one Newton iteration (damped Newton far from the orbit).
+    system : ForcedSystem
+        The forced system (period T(p), right-hand side, Jacobian).
+    x0 : ndarray
+        Initial guess of x(0).
+    p : float
+        Parameter value.
+    tol : float, optional
+        Newton tolerance on max|Δx| relative to 1 + max|x|.
+    max_iter : int, optional
+        Newton iterations.
+    rtol, atol : float, optional
+        Tolerances of the variational integration (solve_ivp, DOP853).
+    samples : int, optional
+        Points of the returned trajectory (0: none).
+    max_step : float, optional
+        Bound on max|Δx| of one Newton iteration (damped Newton far from the orbit).
 
     Returns
     -------
@@ -445,8 +459,36 @@ def continue_orbits(
     ∂P/∂p = S(T) + f(T, x(T)) dT/dp comes from the sensitivity equations (plain SciPy path).
     Folds (cyclic folds), period-doubling and Neimark-Sacker points are located.
 
-    ``progress(step, p, x0)`` is called after every point; KeyboardInterrupt returns the partial
-    branch (``outcome="interrupted"``).
+    Parameters
+    ----------
+    system : ForcedSystem
+        The forced system.
+    x0 : ndarray
+        A periodic orbit's x(0) at ``p0`` (or a guess close to it).
+    p0 : float
+        Start parameter.
+    p_min, p_max : float, optional
+        Parameter bounds of the branch.
+    direction : {1, -1}, optional
+        Initial direction of the parameter.
+    ds, ds_min, ds_max : float, optional
+        Initial, smallest and largest arclength steps.
+    max_steps : int, optional
+        Most continuation steps.
+    parameter_scale : float, optional
+        Weight of the parameter in the arclength.
+    tol : float, optional
+        Newton tolerance of the corrector.
+    rtol, atol : float, optional
+        Tolerances of the variational integration.
+    progress : callable, optional
+        ``progress(step, p, x0)`` after every point; KeyboardInterrupt returns the partial
+        branch (``outcome="interrupted"``).
+
+    Returns
+    -------
+    OrbitBranch
+        The branch with its multipliers, stability and special points.
     """
     x0 = np.asarray(x0, dtype=float).ravel()
     flow = _ScipyFlow(system, x0.size, rtol, atol)

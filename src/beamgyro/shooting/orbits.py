@@ -38,7 +38,21 @@ noise."""
 
 @dataclass(frozen=True, eq=False)
 class OrbitsResult:
-    """Every periodic orbit found at one point (σ, V_AC) (``beamgyro orbit``)."""
+    """Every periodic orbit found at one point (σ, V_AC) (``beamgyro orbit``).
+
+    Attributes
+    ----------
+    sigma_hz : float
+        Detuning σ [Hz].
+    vac_v : float
+        AC drive amplitude [V].
+    orbits : list of PeriodicOrbit
+        The orbits, sorted by ``drive_max``.
+    success, message : bool, str
+        Outcome.
+    seconds : float
+        Wall time [s].
+    """
 
     sigma_hz: float
     vac_v: float
@@ -116,11 +130,23 @@ def linear_orbit(rom: Any, sigma_hz: float, vac: float | None = None
     (K_t − Ω̂_e² M + iΩ̂_e C_eff) X = F (thesis eqs. 3.48-3.49 with damping and forcing; the V_AC²
     terms are dropped).
 
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The model.
+    sigma_hz : float
+        Detuning σ [Hz] from the effective drive frequency.
+    vac : float, optional
+        AC amplitude [V] (default: the ROM's).
+
     Returns
     -------
-    x0 : (2n,) state at forcing phase 0 (an initial guess for shooting).
-    static : (n,) s_s.
-    X : (n,) complex modal amplitudes; |γ·X_q| is the linear drive dynamic amplitude.
+    x0 : ndarray
+        The (2n,) state at forcing phase 0 (an initial guess for shooting).
+    static : ndarray
+        The (n,) static equilibrium s_s.
+    X : ndarray
+        The (n,) complex modal amplitudes; |γ·X_q| is the linear drive dynamic amplitude.
     """
     vac = rom.drive_ac if vac is None else vac
     s0 = rom.static_equilibrium_cached
@@ -204,21 +230,27 @@ def periodic_orbit(
 
     Parameters
     ----------
-    rom : ReducedOrderModel.
-    sigma_hz : detuning σ [Hz] from f_q (forcing frequency f_q + σ).
-    vac : AC amplitude [V] (default: the ROM's).
-    initial : guess of x(0) = (q, p, q̇, ṗ) (modal, nondimensional time); default: the linear
-        forced response (:func:`linear_orbit`, with a V_AC ramp if Newton fails from it).
-        Newton starts from the guess; if it does not converge, the motion from the guess is
+    rom : ReducedOrderModel
+        The model.
+    sigma_hz : float
+        Detuning σ [Hz] from f_q (forcing frequency f_q + σ).
+    vac : float, optional
+        AC amplitude [V] (default: the ROM's).
+    initial : ndarray, optional
+        Guess of x(0) = (q, p, q̇, ṗ) (modal, nondimensional time); default: the linear forced
+        response (:func:`linear_orbit`, with a V_AC ramp if Newton fails from it). Newton
+        starts from the guess; if it does not converge, the motion from the guess is
         integrated forward (long-time integration, thesis §5.6.2) until Newton converges on
         the orbit it settles on, or until contact (``outcome="contact"``).
-    initial_center : the same as body-centre values (w_c, ẇ_c, v_c, v̇_c) at forcing phase 0,
-        velocities in nondimensional time.
-    **options : :class:`ShootingOptions` fields.
+    initial_center : ndarray, optional
+        The same as body-centre values (w_c, ẇ_c, v_c, v̇_c) at forcing phase 0, velocities
+        in nondimensional time.
+    **options
+        :class:`ShootingOptions` fields.
 
     Returns
     -------
-    Orbit
+    PeriodicOrbit
         With ``outcome="contact"`` when Newton is driven to the electrode (no crash).
     """
     _check_rom(rom)

@@ -162,12 +162,17 @@ def frequency_response(
 
     Parameters
     ----------
-    rom : ReducedOrderModel (operating point: DC voltages, rate, Q; V_AC from ``vac``).
-    vac : AC drive amplitude [V] (default: the ROM's ``drive_ac``).
-    sigma_hz : (lo, hi) detuning range [Hz] from the effective drive frequency.
-    progress : ``progress(step, sigma_hz, x0)`` after every continued point; KeyboardInterrupt
-        (also raised from it) returns the partial result.
-    **options : :class:`ShootingOptions` fields.
+    rom : ReducedOrderModel
+        The model (operating point: DC voltages, rate, Q; V_AC from ``vac``).
+    vac : float, optional
+        AC drive amplitude [V] (default: the ROM's ``drive_ac``).
+    sigma_hz : tuple of float, optional
+        The (lo, hi) detuning range [Hz] from the effective drive frequency.
+    progress : callable, optional
+        ``progress(step, sigma_hz, x0)`` after every continued point; KeyboardInterrupt (also
+        raised from it) returns the partial result.
+    **options
+        :class:`ShootingOptions` fields.
 
     Returns
     -------
@@ -177,6 +182,14 @@ def frequency_response(
         multipliers. Folds are cyclic folds (a multiplier through +1); ``special_points`` holds
         period-doubling / Neimark-Sacker / branch points and ``kind="contact"`` where a branch
         reached the electrode (dynamic pull-in; the branch stops there, success stays True).
+
+    Examples
+    --------
+    >>> from beamgyro.device import Device
+    >>> from beamgyro.operating import rom_at
+    >>> res = frequency_response(rom_at(Device.thesis()), vac=0.3, sigma_hz=(-60.0, 40.0))
+    >>> res.success, res.kind, len(res.folds)
+    (True, 'frequency-response', 0)
     """
     _check_rom(rom)
     opts = _options(**options)
@@ -212,10 +225,16 @@ def force_response(
 
     Parameters
     ----------
-    rom : ReducedOrderModel.
-    sigma_hz : detuning σ [Hz] from the effective drive frequency.
-    vac_max, vac_min : V_AC range [V].
-    progress, **options : as :func:`frequency_response`.
+    rom : ReducedOrderModel
+        The model.
+    sigma_hz : float
+        Detuning σ [Hz] from the effective drive frequency.
+    vac_max, vac_min : float, optional
+        The V_AC range [V].
+    progress : callable, optional
+        As for :func:`frequency_response`.
+    **options
+        :class:`ShootingOptions` fields.
 
     Returns
     -------
@@ -281,6 +300,30 @@ def periodic_orbits(
     Newton at fixed σ (stable and unstable orbits), sorted by ``drive_max``. With
     ``initial_center`` = (w_c, ẇ_c, v_c, v̇_c) at forcing phase 0 (gap fractions, velocities in
     nondimensional time) only the orbit Newton converges to from that guess is returned.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point (:func:`beamgyro.operating.rom_at`).
+    sigma_hz : float
+        Detuning σ [Hz] from the drive frequency.
+    vac : float, optional
+        AC amplitude [V] (default: the ROM's).
+    initial_center : ndarray, optional
+        (w_c, ẇ_c, v_c, v̇_c) at forcing phase 0 to start Newton from.
+    sigma_range_hz : tuple of float, optional
+        The σ range [Hz] of the frequency-response that finds the orbits.
+    response : ResponseResult, optional
+        A shooting frequency-response of the same ROM and V_AC to reuse.
+    progress : callable, optional
+        As for :func:`frequency_response`.
+    **options
+        :class:`ShootingOptions` fields.
+
+    Returns
+    -------
+    OrbitsResult
+        The orbits at (σ, V_AC), stable and unstable.
     """
     _check_rom(rom)
     t0 = time.perf_counter()
