@@ -73,12 +73,18 @@ def allan_analysis(rate_deg_s: np.ndarray, sample_rate_hz: float, tau_c_s: float
 
     Parameters
     ----------
-    rate_deg_s : rate samples [°/s] (block averages, spacing 1/sample_rate_hz).
-    sample_rate_hz : sampling rate [Hz].
-    tau_c_s : envelope time constant of the sense resonator 2 m_p/c_p [s] (0: none).
-    white_factor : τ* ≥ white_factor·τ_c (white-noise region).
-    ci_level : confidence level of the ARW interval.
-    min_averages : the record must span ``min_averages`` τ* (else ``success=False``).
+    rate_deg_s : ndarray
+        Rate samples [°/s] (block averages, spacing 1/sample_rate_hz).
+    sample_rate_hz : float
+        Sampling rate [Hz].
+    tau_c_s : float, optional
+        Envelope time constant of the sense resonator 2 m_p/c_p [s] (0: none).
+    white_factor : float, optional
+        The ARW is read at τ* ≥ white_factor·τ_c (white-noise region).
+    ci_level : float, optional
+        Confidence level of the ARW interval.
+    min_averages : int, optional
+        The record must span ``min_averages`` τ* (else ``success=False``).
     """
     import allantools
     from scipy.stats import chi2

@@ -87,12 +87,18 @@ def run_blocks(x, k0, n_blocks, steps_per_block, n_per_period, phi, zre, zim, ch
 
     Parameters
     ----------
-    x : (2n,) state (y, ṡ), y = s − s_s.
-    k0 : global step index of the first step (forcing phase θ_k = 2π (k mod N)/N).
-    phi, zre, zim, chol : exact linear step (Φ, Re z, Im z, L).
-    noise : (n_blocks·steps_per_block, 2n) standard normals (ignored unless ``use_noise``).
-    nonlinear : apply the electrostatic remainder kicks (Strang splitting).
-    p : packed model (M⁻¹ for the kicks, the force coefficients, γ, χ).
+    x : object
+        (2n,) state (y, ṡ), y = s − s_s.
+    k0 : object
+        Global step index of the first step (forcing phase θ_k = 2π (k mod N)/N).
+    phi, zre, zim, chol : object
+        Exact linear step (Φ, Re z, Im z, L).
+    noise : object
+        (n_blocks·steps_per_block, 2n) standard normals (ignored unless ``use_noise``).
+    nonlinear : object
+        Apply the electrostatic remainder kicks (Strang splitting).
+    p : object
+        Packed model (M⁻¹ for the kicks, the force coefficients, γ, χ).
 
     Returns
     -------

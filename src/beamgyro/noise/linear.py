@@ -270,12 +270,18 @@ def linear_mtn(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0,
 
     Parameters
     ----------
-    rom : ReducedOrderModel (DC voltages and quality factors of the operating point).
-    vac_v : AC amplitude [V] (default: the ROM's).
-    sigma_hz : excitation detuning from the effective drive frequency f_q [Hz].
-    temperature_k : T [K] (default 298.15 K).
-    bandwidth_hz : noise bandwidth around the carrier [Hz] (default f_S0/Q_S, eq. 4.53).
-    boltzmann : k_B [J/K] (default 1.38e-23, eq. 1.1).
+    rom : ReducedOrderModel
+        ReducedOrderModel (DC voltages and quality factors of the operating point).
+    vac_v : float, optional
+        AC amplitude [V] (default: the ROM's).
+    sigma_hz : float, optional
+        Excitation detuning from the effective drive frequency f_q [Hz].
+    temperature_k : float, optional
+        T [K] (default 298.15 K).
+    bandwidth_hz : float, optional
+        Noise bandwidth around the carrier [Hz] (default f_S0/Q_S, eq. 4.53).
+    boltzmann : float, optional
+        Boltzmann constant k_B [J/K] (default 1.38e-23, eq. 1.1).
 
     Returns
     -------

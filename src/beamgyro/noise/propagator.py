@@ -23,9 +23,12 @@ def ou_propagator(a: np.ndarray, noise_cov: np.ndarray, h: float
 
     Parameters
     ----------
-    a : (d, d) drift matrix A.
-    noise_cov : (d, d) B Bᵀ (diffusion covariance per unit time).
-    h : step.
+    a : ndarray
+        (d, d) drift matrix A.
+    noise_cov : ndarray
+        (d, d) B Bᵀ (diffusion covariance per unit time).
+    h : float
+        Time step.
 
     Returns
     -------
@@ -100,10 +103,14 @@ def linear_steady_orbit(rom: Any, sigma_hz: float = 0.0, vac_v: float | None = N
 
     Parameters
     ----------
-    rom : the model at its operating point.
-    sigma_hz : detuning σ [Hz] from the effective drive frequency.
-    vac_v : V_AC [V] (default: the model's).
-    samples : points over one period.
+    rom : ReducedOrderModel
+        The model at its operating point.
+    sigma_hz : float, optional
+        Detuning σ [Hz] from the effective drive frequency.
+    vac_v : float, optional
+        V_AC [V] (default: the model's).
+    samples : int, optional
+        Points over one period.
 
     Returns
     -------

@@ -250,22 +250,32 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
 
     Parameters
     ----------
-    rom : ReducedOrderModel.
-    duration_s : simulated physical time of the rate record [s].
-    seed : seed of the ``numpy.random.Generator`` (reproducible); None for fresh entropy.
-    model : "linear" or "nonlinear".
-    vac_v, sigma_hz : AC amplitude [V] (default the ROM's) and detuning from f_q [Hz].
-    temperature_k, boltzmann : T [K], k_B [J/K].
-    steps_per_period : default 16 (linear; exact anyway) or 32 (nonlinear; Strang error ~3e-5 in
-        the drive amplitude at V_AC = 0.43 V against shooting).
-    noise_axes : thermal force on "both" axes (default) or only the "sense" axis.
-    initial : "stationary" (default): start on the periodic steady state of the linearisation
-        plus a sample of its stationary thermal distribution (no burn-in needed on the linear
+    rom : ReducedOrderModel
+        ReducedOrderModel.
+    duration_s : float, optional
+        Simulated physical time of the rate record [s].
+    seed : int, optional
+        Seed of the ``numpy.random.Generator`` (reproducible); None for fresh entropy.
+    model : SimModel, optional
+        "linear" or "nonlinear".
+    vac_v, sigma_hz : float, optional
+        AC amplitude [V] (default the ROM's) and detuning from f_q [Hz].
+    temperature_k, boltzmann : float, optional
+        T [K], k_B [J/K].
+    steps_per_period : int, optional
+        Default 16 (linear; exact anyway) or 32 (nonlinear; Strang error ~3e-5 in the drive
+        amplitude at V_AC = 0.43 V against shooting).
+    noise_axes : {"both", "sense"}, optional
+        Thermal force on "both" axes (default) or only the "sense" axis.
+    initial : {"stationary", "rest"}, optional
+        "stationary" (default): start on the periodic steady state of the linearisation plus
+        a sample of its stationary thermal distribution (no burn-in needed on the linear
         path); "rest": start at the static equilibrium at rest (the record then contains the
         transient; used by the equipartition test).
-    progress : ``progress(blocks_done, blocks_total)`` after every chunk. A SIGINT
-        (:mod:`beamgyro.interrupt`, answered between chunks) or KeyboardInterrupt returns the
-        partial record (``outcome="interrupted"``, message starting with "interrupted").
+    progress : callable, optional
+        ``progress(blocks_done, blocks_total)`` after every chunk. A SIGINT
+        (:mod:`beamgyro.interrupt`, answered between chunks) or KeyboardInterrupt returns
+        the partial record (``outcome="interrupted"``, message starting with "interrupted").
 
     Returns
     -------
