@@ -11,6 +11,7 @@ The detuning σ is in Hz relative to the effective drive frequency ω_q of the R
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -40,6 +41,9 @@ class ResponseBranch:
     drive_dynamic_amplitude, sense_dynamic_amplitude : (max − min)/2 [gap fraction].
     stable : stability of each point.
     multipliers_abs_max : largest Floquet multiplier modulus (shooting only).
+    period_multiple : period of the branch's orbits in forcing periods (1: T-periodic, the
+        ordinary response; 2: the period-2T branch born at a period-doubling, ...). The
+        amplitudes are max/min over the whole period_multiple·T orbit.
     """
 
     parameter_name: ParameterName
@@ -51,6 +55,7 @@ class ResponseBranch:
     stable: np.ndarray
     multipliers_abs_max: np.ndarray | None = None
     extra: dict[str, np.ndarray] = field(default_factory=dict)
+    period_multiple: int = 1
 
     def to_dict(self) -> dict:
         """JSON shape of one branch (``beamgyro frequency-response --json``)."""
@@ -64,27 +69,41 @@ class ResponseBranch:
         }
         if self.multipliers_abs_max is not None:
             out["multipliers_abs_max"] = self.multipliers_abs_max
+        out["period_multiple"] = int(self.period_multiple)
         return _jsonable(out)
 
 
 @dataclass(frozen=True)
 class ResponsePoint:
-    """A special point (fold / jump, period-doubling, ...) of a response curve."""
+    """A special point (fold / jump, period-doubling, ...) of a response curve.
+
+    ``period_multiple`` is that of the branch the point lies on (a period-doubling of a
+    period-2 branch spawns period 4); ``frequency_ratio`` (Neimark-Sacker points only) is
+    θ/2π of the critical multiplier pair e^{±iθ} of the period_multiple·T map.
+    """
 
     parameter_name: ParameterName
     parameter: float
     drive_amplitude: float
     sense_amplitude: float
     kind: str = "fold"
+    period_multiple: int = 1
+    frequency_ratio: float | None = None
 
     def to_dict(self) -> dict:
-        """JSON shape: ``{"sigma_hz": ..., "drive_amplitude": ..., "sense_amplitude": ...}``."""
-        return _jsonable({
+        """JSON shape: ``{"sigma_hz": ..., "drive_amplitude": ..., "sense_amplitude": ...,
+        "kind": ..., "period_multiple": ...}`` (+ ``"frequency_ratio"`` at Neimark-Sacker
+        points)."""
+        out = {
             self.parameter_name: self.parameter,
             "drive_amplitude": self.drive_amplitude,
             "sense_amplitude": self.sense_amplitude,
             "kind": self.kind,
-        })
+            "period_multiple": int(self.period_multiple),
+        }
+        if self.frequency_ratio is not None:
+            out["frequency_ratio"] = self.frequency_ratio
+        return _jsonable(out)
 
 
 @dataclass(frozen=True, eq=False)
@@ -160,6 +179,9 @@ class ResponseResult:
         stable = np.concatenate([np.asarray(b.stable, bool) for b in br]) if br else \
             np.zeros(0, bool)
         data["stable"] = var("point", stable, "1", "stability of the steady state")
+        data["period_multiple"] = var("point", np.concatenate(
+            [np.full(len(b.parameter), int(b.period_multiple)) for b in br]).astype(int)
+            if br else np.zeros(0, int), "1", "period of the orbit in forcing periods")
         if br and all(b.multipliers_abs_max is not None for b in br):
             data["multipliers_abs_max"] = var("point", cat("multipliers_abs_max"), "1",
                                               "largest Floquet multiplier modulus")
@@ -170,6 +192,14 @@ class ResponseResult:
                                                  names["drive_amplitude"])
             data[f"{dim}_sense_amplitude"] = var(dim, [p.sense_amplitude for p in pts], "1",
                                                  names["sense_amplitude"])
+        for pts, dim in ((self.folds, "fold"), (self.special_points, "special_point")):
+            data[f"{dim}_period_multiple"] = var(
+                dim, np.array([int(p.period_multiple) for p in pts], dtype=int), "1",
+                "period of the branch's orbits in forcing periods")
+        data["special_point_frequency_ratio"] = var(
+            "special_point", [math.nan if p.frequency_ratio is None else p.frequency_ratio
+                              for p in self.special_points], "1",
+            "Neimark-Sacker frequency ratio theta/2pi (NaN for other kinds)")
         data["special_point_kind"] = label("special_point",
                                            [p.kind for p in self.special_points],
                                            "kind of special point")

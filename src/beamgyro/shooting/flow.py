@@ -47,6 +47,14 @@ class ShootingOptions:
     contact_threshold : an orbit whose w_c or v_c reaches this gap fraction counts as contact
         (dynamic pull-in): the force ∝ 1/(1 − w_c)² is singular at 1 and the orbit is touching
         for any practical purpose. 1.0 = only the gap itself.
+    switch : branch switching (:mod:`beamgyro.shooting.switching`): continue the period-2T
+        branch born at every period-doubling point and the other branch at every simple
+        branch point found, and add them to the response (``period_multiple`` 2, 4, ...).
+    switch_epsilon : start distance ε of a period-doubled branch along the eigenvector of
+        the multiplier −1, relative to 1 + max|x| of the orbit.
+    max_period_multiple : switch at period-doublings only while the new period multiple is
+        at most this (2: the period-2T branches; their own period-doublings — the cascade —
+        are reported as special points with ``period_multiple`` 2).
     """
 
     method: Method = "compiled"
@@ -64,6 +72,9 @@ class ShootingOptions:
     samples: int = 257
     ac_squared: bool = True
     contact_threshold: float = 0.99
+    switch: bool = False
+    switch_epsilon: float = 1e-5
+    max_period_multiple: int = 2
 
 
 def _options(**kw: Any) -> ShootingOptions:
@@ -77,6 +88,11 @@ def _options(**kw: Any) -> ShootingOptions:
         raise DeviceError(f"method = {opts.method!r}: must be 'compiled' or 'scipy'")
     if opts.n_steps < 16:
         raise DeviceError(f"n_steps = {opts.n_steps}: must be at least 16")
+    if not (isinstance(opts.max_period_multiple, int) and 1 <= opts.max_period_multiple <= 64):
+        raise DeviceError(f"max_period_multiple = {opts.max_period_multiple!r}: must be an "
+                          "integer in [1, 64]")
+    if not 0.0 < opts.switch_epsilon <= 0.1:
+        raise DeviceError(f"switch_epsilon = {opts.switch_epsilon!r}: must be in (0, 0.1]")
     if not 0.0 < opts.contact_threshold <= 1.0:
         raise DeviceError(f"contact_threshold = {opts.contact_threshold}: must be in (0, 1]")
     return opts

@@ -40,6 +40,22 @@ def floquet_multipliers(monodromy: np.ndarray) -> np.ndarray:
     return mu[np.argsort(-np.abs(mu), kind="stable")]
 
 
+def neimark_sacker_ratio(multipliers: np.ndarray) -> float:
+    """Frequency ratio θ/2π ∈ (0, 1/2) of a Neimark-Sacker point.
+
+    θ = |arg μ| of the complex multiplier pair closest to the unit circle (the pair that
+    crosses it): the torus born there turns by θ per period of the map, so its second
+    frequency is θ/2π times the map's frequency (strong resonances at 1/2, 1/3, 1/4).
+    NaN when no complex multiplier is present.
+    """
+    mu = np.asarray(multipliers, dtype=complex).ravel()
+    cand = mu[np.abs(mu.imag) > 1e-12 * np.maximum(1.0, np.abs(mu))]
+    if cand.size == 0:
+        return math.nan
+    m = cand[int(np.argmin(np.abs(np.abs(cand) - 1.0)))]
+    return float(abs(np.angle(m)) / _TWO_PI)
+
+
 def _hermite_extremes(tau: np.ndarray, y: np.ndarray, dy: np.ndarray) -> tuple[float, float]:
     """Max and min of a sampled smooth signal y(τ) (with dy/dτ) by cubic Hermite refinement.
 
@@ -284,6 +300,9 @@ class OrbitBranch:
         branch with ``success=True`` and ``outcome="contact"``.
     outcome : "bound", "contact", "interrupted", "failed", "max-steps", "closed-loop".
     continuation : the engine's raw result.
+    period_multiple : the orbits' period in forcing periods (1: T-periodic; 2: the branch
+        born at a period-doubling, continued on the 2T map; see :mod:`.switching`). The
+        state, multipliers and stability are those of the ``period_multiple``·T map.
     """
 
     state: np.ndarray
@@ -295,6 +314,7 @@ class OrbitBranch:
     message: str
     outcome: str
     continuation: ContinuationResult = field(repr=False)
+    period_multiple: int = 1
 
     @property
     def folds(self) -> list[dict]:
@@ -370,6 +390,7 @@ def _continue(
     progress: Callable | None = None,
     u_bounds: Callable | None = None,
     pname: str = "p",
+    period_multiple: int = 1,
 ) -> OrbitBranch:
     prob = _CachedProblem(flow, dim)
 
@@ -395,8 +416,12 @@ def _continue(
                 ev = floquet_multipliers(flow(sp.u, sp.parameter)[1])
             except _Contact:
                 ev = np.full(dim, np.nan, dtype=complex)
-        specials.append({"kind": _KIND_NAMES.get(sp.kind, sp.kind), "parameter": sp.parameter,
-                         "state": sp.u, "multipliers": np.asarray(ev), "index": sp.index})
+        entry = {"kind": _KIND_NAMES.get(sp.kind, sp.kind), "parameter": sp.parameter,
+                 "state": sp.u, "multipliers": np.asarray(ev), "index": sp.index,
+                 "period_multiple": int(period_multiple)}
+        if entry["kind"] == "neimark-sacker":
+            entry["frequency_ratio"] = neimark_sacker_ratio(np.asarray(ev))
+        specials.append(entry)
     msg = res.message
     if res.message == "interrupted":
         outcome, success = "interrupted", False
@@ -407,7 +432,8 @@ def _continue(
                f"(dynamic pull-in); branch stopped [{prob.last_contact}]")
         if res.n_points:
             specials.append({"kind": "contact", "parameter": p_last, "state": res.u[-1],
-                             "multipliers": mus[-1], "index": res.n_points - 1})
+                             "multipliers": mus[-1], "index": res.n_points - 1,
+                             "period_multiple": int(period_multiple)})
     elif res.success and res.message.startswith("reached parameter bound"):
         outcome, success = "bound", True
     elif res.success and res.message == "max_steps reached":
@@ -417,7 +443,8 @@ def _continue(
     else:
         outcome, success = "failed", False
     stable = res.stable if res.stable is not None else np.zeros(res.n_points, dtype=bool)
-    return OrbitBranch(res.u, res.parameter, mus, stable, specials, success, msg, outcome, res)
+    return OrbitBranch(res.u, res.parameter, mus, stable, specials, success, msg, outcome, res,
+                       int(period_multiple))
 
 
 def continue_orbits(

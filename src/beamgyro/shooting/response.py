@@ -60,6 +60,15 @@ def _branch_arrays(flow: _RomFlow, br: OrbitBranch) -> dict[str, np.ndarray]:
     return out
 
 
+def _flow_of(flow: _RomFlow, br: OrbitBranch) -> Any:
+    """The branch's period map: the one-period flow, or its period_multiple-fold composition."""
+    if br.period_multiple == 1:
+        return flow
+    from .switching import MultipleFlow
+
+    return MultipleFlow(flow, br.period_multiple)
+
+
 def _response_branch(flow: _RomFlow, br: OrbitBranch) -> ResponseBranch:
     a = _branch_arrays(flow, br)
     mu = br.multipliers
@@ -74,6 +83,7 @@ def _response_branch(flow: _RomFlow, br: OrbitBranch) -> ResponseBranch:
         extra={"state": br.state.copy(), "multipliers_real": mu.real.copy(),
                "multipliers_imag": mu.imag.copy(), "drive_min": a["dmin"],
                "sense_min": a["smin"]},
+        period_multiple=int(br.period_multiple),
     )
 
 
@@ -91,7 +101,10 @@ def _special_points(flow: _RomFlow, br: OrbitBranch) -> tuple[list[ResponsePoint
             smax = _hermite_extremes(t, v, dv)[0]
         except _Contact:
             pass
-        pt = ResponsePoint(flow.pname, p, dmax, smax, sp["kind"])  # type: ignore[arg-type]
+        ratio = sp.get("frequency_ratio")
+        pt = ResponsePoint(flow.pname, p, dmax, smax, sp["kind"],  # type: ignore[arg-type]
+                           int(sp.get("period_multiple", br.period_multiple)),
+                           None if ratio is None else float(ratio))
         (folds if sp["kind"] == "fold" else others).append(pt)
     return folds, others
 
@@ -102,8 +115,9 @@ def _collect(flow: _RomFlow, branches: list[OrbitBranch], kind: str, fixed: dict
     for br in branches:
         if br.n_points == 0:
             continue
-        rbs.append(_response_branch(flow, br))
-        f, o = _special_points(flow, br)
+        fl = _flow_of(flow, br)
+        rbs.append(_response_branch(fl, br))
+        f, o = _special_points(fl, br)
         folds += f
         others += o
     success = bool(branches) and all(b.success for b in branches)
@@ -148,6 +162,16 @@ def _sweep(flow: _RomFlow, lo: float, hi: float, opts: ShootingOptions, scale: f
         branches.append(br)
         if br.outcome == "interrupted":
             break
+    if opts.switch and not any(b.outcome == "interrupted" for b in branches):
+        from .switching import SwitchOptions, switch_all
+
+        sw = SwitchOptions(p_min=lo, p_max=hi, ds=opts.ds or ds_default, ds_min=opts.ds_min,
+                           ds_max=opts.ds_max or ds_max_default, max_steps=opts.max_steps,
+                           parameter_scale=scale, tol=opts.tol, epsilon=opts.switch_epsilon,
+                           pname=flow.pname)
+        new, failed = switch_all(flow, branches, sw, opts.max_period_multiple, progress)
+        branches += new
+        notes += failed
     return branches, "; ".join(notes)
 
 
