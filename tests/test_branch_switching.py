@@ -245,3 +245,13 @@ def test_thesis_force_response_period_doubling_switch() -> None:
     x2 = flow(x1, v)[0]
     assert np.max(abs(x1 - x)) > 1e-4
     assert np.max(abs(x2 - x)) < 1e-3 * np.max(abs(x1 - x))
+
+
+def test_cli_switch_needs_shooting() -> None:
+    from typer.testing import CliRunner
+
+    from beamgyro.cli import app
+
+    res = CliRunner().invoke(app, ["force-response", "--sigma", "-245", "--switch", "--json"])
+    assert res.exit_code == 2 and res.stdout == ""
+    assert "--switch = true: needs --method shooting" in res.stderr

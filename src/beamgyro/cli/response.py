@@ -42,6 +42,21 @@ class ResponseMethod(StrEnum):
 
 MethodOpt = Annotated[ResponseMethod, typer.Option(
     "--method", help="perturbation (multiple scales, ch. 4) or shooting (full ROM, ch. 5).")]
+SwitchOpt = Annotated[bool, typer.Option(
+    "--switch", help="Branch switching (--method shooting): continue the period-2T branch "
+    "born at every period-doubling and the other branch at every simple branch point; the "
+    "switched branches are added with their \"period_multiple\" (docs/branch_switching.md).")]
+
+
+def _switch_kwargs(method: ResponseMethod, switch: bool) -> dict[str, Any]:
+    """``{"switch": True}`` for the shooting engine; --switch needs --method shooting."""
+    if not switch:
+        return {}
+    if method is not ResponseMethod.shooting:
+        from ..device import DeviceError
+
+        raise DeviceError(f"--switch = true: needs --method shooting (not {method.value})")
+    return {"switch": True}
 
 
 def _rom(device: Path | None, rate: float | None, drive_dc: float | None,
@@ -108,6 +123,15 @@ def _print(res: Any) -> None:
             t.add_row(f"{f.parameter:.6g}", f"{f.drive_amplitude:.6g}",
                       f"{f.sense_amplitude:.6g}")
         console.print(t)
+    if res.special_points or any(b.period_multiple != 1 for b in res.branches):
+        t = Table(title="special points (period multiple of the branch)")
+        for h in ("kind", pname, "drive amplitude [gap]", "period multiple", "θ/2π"):
+            t.add_column(h)
+        for p in res.special_points:
+            ratio = "" if p.frequency_ratio is None else f"{p.frequency_ratio:.5f}"
+            t.add_row(p.kind, f"{p.parameter:.6g}", f"{p.drive_amplitude:.6g}",
+                      str(p.period_multiple), ratio)
+        console.print(t)
 
 
 def _finish(res: Any, dev: Any, as_json: bool, plot: Path | None,
@@ -143,9 +167,11 @@ def frequency_response_cmd(
     plot: PlotOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
+    switch: SwitchOpt = False,
 ) -> None:
     """Frequency-response (σ swept): all branches, stability and folds; amplitudes in gaps."""
     check_range("--vac", vac, 0.0, math.inf, unit=" V")
+    extra = _switch_kwargs(method, switch)
     dev, rom = _rom(device, rate, drive_dc, sense_dc, quality_factor)
     _check_window(rom, sigma_min, sigma_max)
     fn = _engine(method, "frequency_response")
@@ -159,7 +185,7 @@ def frequency_response_cmd(
         window = (lo if sigma_min is None else sigma_min, hi if sigma_max is None else sigma_max)
     status, cb = _progress(as_json, "frequency-response")
     with status:
-        res = fn(rom, vac=vac, sigma_hz=window, progress=cb)
+        res = fn(rom, vac=vac, sigma_hz=window, progress=cb, **extra)
     _finish(res, dev, as_json, plot, save)
 
 
@@ -180,11 +206,13 @@ def force_response_cmd(
     plot: PlotOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
+    switch: SwitchOpt = False,
 ) -> None:
     """Force-response (V_AC swept at fixed σ): all branches, stability and fold voltages."""
     from ..device import DeviceError
     from ..validity import check_forcing_frequency
 
+    extra = _switch_kwargs(method, switch)
     check_range("--vac-min", vac_min, *VOLTAGE_RANGE, unit=" V")
     check_range("--vac-max", vac_max, *VOLTAGE_RANGE, unit=" V", low_open=True)
     if vac_max is not None and not vac_min < vac_max:
@@ -192,7 +220,7 @@ def force_response_cmd(
     dev, rom = _rom(device, rate, drive_dc, sense_dc, quality_factor)
     check_forcing_frequency(rom, sigma, "--sigma")
     fn = _engine(method, "force_response")
-    kwargs: dict[str, Any] = {"vac_min": vac_min}
+    kwargs: dict[str, Any] = {"vac_min": vac_min, **extra}
     if vac_max is not None:
         kwargs["vac_max"] = vac_max
     elif method is ResponseMethod.shooting:

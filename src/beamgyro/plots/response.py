@@ -24,6 +24,8 @@ __all__ = ["force_response", "frequency_response", "response_curves"]
 
 _COLORS = plt.rcParams["axes.prop_cycle"].by_key().get(
     "color", ["C0", "C1", "C2", "C3", "C4", "C5"])
+#: switched branches (branch switching): one colour per period multiple
+_PERIOD_COLORS = {2: "tab:orange", 4: "tab:green", 8: "tab:purple"}
 
 
 def _as_mapping(results: Any) -> dict[str, ResponseResult]:
@@ -96,6 +98,7 @@ def response_curves(
         if style is None:
             style = "circles" if (r.method == "perturbation" and len(methods) > 1) else "line"
         labeled = False
+        switched: set[int] = set()
         for b in r.branches:
             pname = b.parameter_name
             for ax, name in zip(axs, ("drive", "sense"), strict=True):
@@ -110,12 +113,24 @@ def response_curves(
                         ax.plot(b.parameter[seg][::every], y[seg][::every], "o", ms=4,
                                 mfc=color if stable else "none", mec=color, ls="none",
                                 label=lab)
+                    elif b.period_multiple != 1:  # switched branch: its own colour, thinner
+                        plab = None
+                        if name == "drive" and b.period_multiple not in switched:
+                            switched.add(b.period_multiple)
+                            plab = f"{label}: period {b.period_multiple}T" if label else \
+                                f"period {b.period_multiple}T"
+                        ax.plot(b.parameter[seg], y[seg], "-" if stable else ":",
+                                color=_PERIOD_COLORS.get(b.period_multiple, "tab:purple"),
+                                lw=1.1, label=plab)
                     else:
                         ax.plot(b.parameter[seg], y[seg], "-" if stable else "--", color=color,
                                 lw=1.4, label=lab)
         for f in r.folds:
             axs[0].plot(f.parameter, f.drive_amplitude, "x", color=color, ms=6)
             axs[1].plot(f.parameter, f.sense_amplitude, "x", color=color, ms=6)
+        for sp in r.special_points:  # period-doublings / branch points where branches meet
+            if sp.kind in ("period-doubling", "branch-point") and switched:
+                axs[0].plot(sp.parameter, sp.drive_amplitude, "D", color="k", ms=4, mfc="none")
     xlabel = "detuning σ [Hz]" if pname != "vac_v" else "AC voltage V_AC [V]"
     for ax, name in zip(axs, ("drive", "sense"), strict=True):
         if device is not None and not dynamic:

@@ -51,7 +51,7 @@ class ShootingOptions:
         branch born at every period-doubling point and the other branch at every simple
         branch point found, and add them to the response (``period_multiple`` 2, 4, ...).
     switch_epsilon : start distance ε of a period-doubled branch along the eigenvector of
-        the multiplier −1, relative to 1 + max|x| of the orbit.
+        the multiplier −1, relative to ``1 + max|x|`` of the orbit.
     max_period_multiple : switch at period-doublings only while the new period multiple is
         at most this (2: the period-2T branches; their own period-doublings — the cascade —
         are reported as special points with ``period_multiple`` 2).

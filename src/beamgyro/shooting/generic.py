@@ -43,7 +43,7 @@ def floquet_multipliers(monodromy: np.ndarray) -> np.ndarray:
 def neimark_sacker_ratio(multipliers: np.ndarray) -> float:
     """Frequency ratio θ/2π ∈ (0, 1/2) of a Neimark-Sacker point.
 
-    θ = |arg μ| of the complex multiplier pair closest to the unit circle (the pair that
+    θ = ``|arg μ|`` of the complex multiplier pair closest to the unit circle (the pair that
     crosses it): the torus born there turns by θ per period of the map, so its second
     frequency is θ/2π times the map's frequency (strong resonances at 1/2, 1/3, 1/4).
     NaN when no complex multiplier is present.

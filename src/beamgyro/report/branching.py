@@ -1,0 +1,69 @@
+"""Report section of branch switching (issue 13): the period-doubling near contact.
+
+The thesis device's shooting force-response at σ = −245 Hz (the thesis' Fig. 5.5 case) has a
+period-doubling near contact; the section switches to the period-2T branch there, continues
+it, and reports its own period-doubling (the start of a cascade) and where it reaches contact.
+No reproduction row: the thesis reports no period-doubling (its chapter 5 locates cyclic folds
+only), so there is no thesis number to compare with.
+"""
+
+from __future__ import annotations
+
+import time
+
+from .. import plots
+from ..device import Device
+from ..operating import memo, rom_at
+from ..shooting import force_response
+from .base import Section, Table, fmt
+
+__all__ = ["ORDER", "ROWS", "SECTIONS", "branching_section"]
+
+ORDER = 57
+SIGMA_HZ = -245.0
+VAC_MAX = 10.5
+
+
+def _switched(device: Device):  # -> ResponseResult
+    # coarse steps on the period-1 branch (the report's time budget); the PD location is the
+    # same to 1e-6 V as with the default steps
+    return memo(force_response, rom_at(device), SIGMA_HZ, VAC_MAX, switch=True, ds=0.1,
+                ds_max=0.5)
+
+
+def branching_section(device: Device) -> Section:
+    """Period-doubling of the force-response, the switched period-2T branch and its PD."""
+    t0 = time.perf_counter()
+    res = _switched(device)
+    rows = []
+    for p in res.special_points:
+        if p.kind in ("period-doubling", "branch-point", "neimark-sacker", "contact"):
+            ratio = "—" if p.frequency_ratio is None else fmt(p.frequency_ratio, 5)
+            rows.append([p.kind, f"{p.period_multiple}T", fmt(p.parameter, 6),
+                         fmt(p.drive_amplitude, 5), ratio])
+    branches = Table(["branch", "period", "V_AC range [V]", "points", "stable points"],
+                     [[str(i), f"{b.period_multiple}T",
+                       f"{b.parameter.min():.4f} – {b.parameter.max():.4f}",
+                       str(b.parameter.size), str(int(b.stable.sum()))]
+                      for i, b in enumerate(res.branches)])
+    blocks: list = [
+        f"Shooting force-response at σ = {SIGMA_HZ:g} Hz with branch switching "
+        "(`beamgyro force-response --method shooting --switch`, docs/branch_switching.md): "
+        "at a period-doubling (a Floquet multiplier through −1) the period-2T orbits are "
+        "started along the eigenvector of −1 on the 2T map and continued with the same "
+        "engine; their own period-doublings are reported (the cascade). The thesis reports "
+        "no period-doubling (chapter 5 locates cyclic folds), so there is no reproduction "
+        "row. The period-doubling lies beyond the physical limit of the drive electrode "
+        "(max w_c above it), close to dynamic pull-in.",
+        branches,
+        Table(["special point", "on branch", "V_AC [V]", "max w_c", "θ/2π"], rows),
+        ("switched_branches", plots.switched_branches(
+            res, title=f"σ = {SIGMA_HZ:g} Hz: period-doubling and the period-2T branch")),
+        f"{res.message.split('; branch 0')[0] if not res.success else ''}"
+        f"Computed in {res.seconds:.2f} s (section {time.perf_counter() - t0:.2f} s).",
+    ]
+    return Section("Branch switching: period doubling near contact", blocks)
+
+
+SECTIONS = [branching_section]
+ROWS: list = []
