@@ -17,7 +17,7 @@ from ..operating import memo, rom_at
 from ..shooting import force_response
 from .base import Section, Table, fmt
 
-__all__ = ["ORDER", "ROWS", "SECTIONS", "branching_section"]
+__all__ = ["ORDER", "ROWS", "SECTIONS", "branching_rows", "branching_section"]
 
 ORDER = 57
 SIGMA_HZ = -245.0
@@ -65,5 +65,10 @@ def branching_section(device: Device) -> Section:
     return Section("Branch switching: period doubling near contact", blocks)
 
 
+def branching_rows() -> list:
+    """No reproduction rows: the thesis gives no period-doubling voltage (see the module doc)."""
+    return []
+
+
 SECTIONS = [branching_section]
-ROWS: list = []
+ROWS = [branching_rows]
