@@ -17,12 +17,13 @@ from scipy.integrate import solve_ivp
 from beamgyro.continuation import continue_branch
 from beamgyro.continuation.switching import branch_point_tangents, correct_on_hyperplane
 from beamgyro.response import ResponseBranch, ResponsePoint, ResponseResult
-from beamgyro.shooting import ForcedSystem, shoot
+from beamgyro.shooting import ForcedSystem, continue_orbits, shoot
 from beamgyro.shooting.switching import (
     MultipleFlow,
     SwitchOptions,
     continue_period_map,
     forced_system_flow,
+    switch_all,
     switch_branch,
     switch_period_doubling,
 )
@@ -58,6 +59,29 @@ def test_logistic_period_doubling_and_cascade() -> None:
     # the 2-map multiplier closed form 4 + 2p - p^2 (x- and x+ multipliers' product)
     mu = b2.multipliers[:, 0].real
     assert np.max(abs(mu - (4 + 2 * p - p * p))[far]) < 1e-8
+
+
+def test_period_doubling_bubble_switched_once() -> None:
+    """x -> -a x + x^3, a = 1.25 - p^2: PDs at p = -+0.5 joined by the 2-cycle
+    x = +-sqrt(a - 1) = +-sqrt(0.25 - p^2) (closed form); the second PD is not switched again."""
+
+    def f(x: np.ndarray, p: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        a, x0 = 1.25 - p * p, float(x[0])
+        return np.array([-a * x0 + x0**3]), np.array([[-a + 3 * x0 * x0]]), np.array([2 * p * x0])
+
+    opt = SwitchOptions(p_min=-1, p_max=1, ds=0.05, ds_max=0.1, tol=1e-12)
+    br = continue_period_map(f, np.zeros(1), -1.0, opt)
+    assert [round(s["parameter"], 9) for s in br.special_points
+            if s["kind"] == "period-doubling"] == [-0.5, 0.5]
+    new, notes = switch_all(f, [br], opt)
+    assert len(new) == 1 and not notes
+    b = new[0]
+    assert b.outcome == "returned" and b.period_multiple == 2
+    assert b.parameter[0] < -0.49 and b.parameter[-1] > 0.4  # across the bubble
+    assert np.max(abs(abs(b.state[:, 0]) - np.sqrt(0.25 - b.parameter**2))) < 1e-10
+    # 2-map multiplier (2a - 3)^2: stable inside 1 < a < 2
+    a = 1.25 - b.parameter**2
+    assert np.max(abs(b.multipliers[:, 0].real - (2 * a - 3) ** 2)) < 1e-8
 
 
 # ----------------------------------------------------------------------------------------
@@ -103,8 +127,8 @@ def test_period_doubling_of_forced_oscillator_against_direct_2T_shooting() -> No
     # direct shooting of period 2T from a long-time integration at delta = 0.35
     d0 = 0.35
     assert b2.parameter.min() < d0 < b2.parameter.max()
-    sol = solve_ivp(lambda t, x: system.rhs(t, x, d0), (0, 200 * 2 * math.pi), [0.1, 0.0],
-                    t_eval=[200 * 2 * math.pi], rtol=1e-9, atol=1e-11)
+    sol = solve_ivp(lambda t, x: system.rhs(t, x, d0), (0, 100 * 2 * math.pi), [0.1, 0.0],
+                    t_eval=[100 * 2 * math.pi], rtol=1e-9, atol=1e-11)
     direct = shoot(_mathieu_duffing(c, h, 4 * math.pi), sol.y[:, -1], d0, samples=0,
                    rtol=1e-10, atol=1e-12)
     assert direct.success and direct.stable
@@ -216,6 +240,28 @@ def test_neimark_sacker_point_and_frequency_ratio() -> None:
     assert float(ds["special_point_frequency_ratio"][0]) == pytest.approx(1 / 6)
 
 
+def test_neimark_sacker_of_a_forced_linear_oscillator() -> None:
+    """x'' + p x' + w0^2 x = cos t (T = 2 pi): multipliers exp(T(-p/2 +- i sqrt(w0^2 - p^2/4)))
+    leave the unit circle at p = 0 with theta = 2 pi w0 (mod 2 pi): ratio frac(w0) = 0.3."""
+    w0 = 1.3
+
+    def rhs(t: float, x: np.ndarray, p: float) -> np.ndarray:
+        return np.array([x[1], -p * x[1] - w0 * w0 * x[0] + math.cos(t)])
+
+    def jac(t: float, x: np.ndarray, p: float) -> np.ndarray:
+        return np.array([[0.0, 1.0], [-w0 * w0, -p]])
+
+    system = ForcedSystem(rhs, jac, lambda p: 2 * math.pi, lambda t, x, p: np.array([0, -x[1]]),
+                          lambda p: 0.0)
+    x0 = np.array([1 / (w0 * w0 - 1), 0.0])  # the undamped forced response
+    br = continue_orbits(system, x0, 0.05, p_min=-0.05, p_max=0.05, direction=-1, ds=0.05,
+                         ds_max=0.05, rtol=1e-10, atol=1e-12)
+    ns = [s for s in br.special_points if s["kind"] == "neimark-sacker"]
+    assert len(ns) == 1 and abs(ns[0]["parameter"]) < 1e-7
+    assert abs(ns[0]["frequency_ratio"] - 0.3) < 1e-6
+    assert ns[0]["period_multiple"] == 1
+
+
 # ----------------------------------------------------------------------------------------
 # the thesis device: PD near contact of the force-response at sigma = -245 Hz
 # ----------------------------------------------------------------------------------------
@@ -226,7 +272,7 @@ def test_thesis_force_response_period_doubling_switch() -> None:
     from beamgyro.shooting.flow import _options, _RomData, _RomFlow
 
     rom = rom_at(Device.thesis())
-    res = force_response(rom, -245.0, vac_max=10.5, switch=True)
+    res = force_response(rom, -245.0, vac_max=10.5, switch=True, ds=0.1, ds_max=0.5)
     pm = [b.period_multiple for b in res.branches]
     assert 1 in pm and 2 in pm
     pd = [p for p in res.special_points if p.kind == "period-doubling"]

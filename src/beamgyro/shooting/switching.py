@@ -28,7 +28,8 @@ Simple branch point (BP)
     the other branch continued from z_BP ± ds τ_new.
 
 A switched period-2kT branch stops when it comes back to the period-k branch (its orbit's kT
-map residual falls below ε/2: another PD of the same period-k branch, a closed "bubble").
+map residual r = Φ_kT(x) − x falls below ε/2 or reverses between two points: another PD of
+the same period-k branch, a closed "bubble", which is then not switched again).
 """
 
 from __future__ import annotations
@@ -249,13 +250,21 @@ def switch_period_doubling(
         last["p"] = p
         return flow2(x, p)
 
+    r_prev: dict[str, np.ndarray | None] = {"r": None}
+
     def back_on_old_branch(u: np.ndarray) -> bool:
+        """False once the branch reaches the period-k branch again: the kT residual
+        r = Φ_kT(u) − u falls below ε/2 or turns against the previous point's (crossing)."""
         p = last["p"]  # of the last evaluation: the accepted point's, to Newton's tolerance
         try:
             xt = base.advance(u, p, k) if hasattr(base, "advance") else flow(u, p)[0]
         except _Contact:
             return True
-        return bool(np.linalg.norm(xt - u) >= 0.5 * eps)
+        r = xt - u
+        prev, r_prev["r"] = r_prev["r"], r
+        if float(np.linalg.norm(r)) < 0.5 * eps:
+            return False
+        return prev is None or float(r @ prev) > 0.0
 
     br = _continue(flow2_recorded, dim, x0, p0, p_min=opt.p_min, p_max=opt.p_max,
                    direction=direction, ds=opt.ds, ds_min=opt.ds_min, ds_max=opt.ds_max,
@@ -343,6 +352,15 @@ def _same_point(a: dict, b: dict, x_tol: float, p_tol: float) -> bool:
             and float(np.max(np.abs(np.asarray(a["state"]) - np.asarray(b["state"])))) <= x_tol)
 
 
+def _distance(branch: OrbitBranch, x: np.ndarray, p: float, opt: SwitchOptions) -> float:
+    """Scaled-arclength distance from the branch's last point to (x, p), the nearer of the
+    last state and its image one base period on (a 2kT orbit seen from its other phase is
+    not known here, so the state alone is compared, and the parameter)."""
+    dx = float(np.linalg.norm(branch.state[-1] - x))
+    dp = (float(branch.parameter[-1]) - p) / opt.parameter_scale
+    return math.hypot(dx, dp)
+
+
 def switch_all(
     flow: Callable,
     branches: list[OrbitBranch],
@@ -398,11 +416,9 @@ def switch_all(
                 continue
             if kind == "period-doubling" and any(
                     b.period_multiple == 2 * m and b.outcome == "returned"
-                    and float(np.max(np.abs(b.state[-1] - x))) <= 20 * opt.epsilon * x_scale * 16
-                    and abs(float(b.parameter[-1]) - float(sp["parameter"]))
-                    <= 0.05 * opt.parameter_scale
+                    and _distance(b, x, float(sp["parameter"]), opt) <= 2.0 * opt.ds_max
                     for b in new):
-                continue
+                continue  # a period-2kT bubble already closed here
             if len(done) >= max_switches:
                 break
             done.append(sp)
