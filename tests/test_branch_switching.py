@@ -301,3 +301,25 @@ def test_cli_switch_needs_shooting() -> None:
     res = CliRunner().invoke(app, ["force-response", "--sigma", "-245", "--switch", "--json"])
     assert res.exit_code == 2 and res.stdout == ""
     assert "--switch = true: needs --method shooting" in res.stderr
+
+
+def test_switch_all_at_a_branch_point_of_a_map() -> None:
+    """x -> x + p x - x^3: the fixed point 0 has the multiplier 1 + p (through +1 at p = 0, not
+    a fold): the pitchfork's other branch x = +-sqrt(p) from both halves."""
+
+    def f(x: np.ndarray, p: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        x0 = float(x[0])
+        return (np.array([x0 + p * x0 - x0**3]), np.array([[1 + p - 3 * x0 * x0]]),
+                np.array([x0]))
+
+    opt = SwitchOptions(p_min=-0.5, p_max=0.5, ds=0.05, ds_max=0.1, tol=1e-12)
+    br = continue_period_map(f, np.zeros(1), -0.5, opt)
+    assert [s["kind"] for s in br.special_points] == ["branch-point"]
+    new, notes = switch_all(f, [br], opt)
+    assert len(new) == 2 and not notes
+    signs = sorted(float(np.sign(b.state[-1, 0])) for b in new)
+    assert signs == [-1.0, 1.0]
+    for b in new:
+        assert b.period_multiple == 1 and b.outcome == "bound"
+        assert np.max(abs(b.state[:, 0] ** 2 - b.parameter)) < 1e-10
+        assert np.all(b.stable)  # the supercritical pitchfork's branches are stable
