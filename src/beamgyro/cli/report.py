@@ -96,7 +96,7 @@ def reproduce(
     from ..report.reproduction import reproduction_rows, rows_to_markdown
 
     names = None if sections is None else [n.strip() for n in sections.split(",") if n.strip()]
-    rows = reproduction_rows(row_builders(names))
+    rows = reproduction_rows() if names is None else reproduction_rows(row_builders(names))
     if save is not None:
         from ..report.reproduction import rows_to_xarray
 
