@@ -1,0 +1,346 @@
+"""Fabrication-tolerance Monte Carlo: distributions of the design metrics, yield, sensitivity.
+
+One run (:func:`monte_carlo`):
+
+1. ``samples`` random designs of the nominal device under the tolerances
+   (:func:`beamgyro.design.process.sample_tolerances`: the process model, one over-etch per
+   design acting on every width and gap);
+2. their metrics through the one design engine (:func:`beamgyro.design.engine.run_designs`:
+   dask.distributed, a local cluster by default or ``scheduler=ADDRESS``; a design whose
+   metric fails is NaN with the reason);
+3. per metric: mean, standard deviation, 5 / 50 / 95 % percentiles over the designs where it
+   was computed, and how many failed;
+4. the yield against a spec (:func:`beamgyro.design.spec.yield_of`; without a spec, the
+   fraction of designs whose every metric was computed);
+5. optionally (``sobol=True``) the Sobol' indices of each metric to each tolerance
+   (:mod:`beamgyro.design.sensitivity`, a separate Saltelli design of
+   ``sobol_samples (k + 2)`` designs through the same engine).
+
+Default tolerances (:data:`DEFAULT_TOLERANCES`, used when none are given), a typical
+silicon-on-insulator DRIE process for the thesis device (1σ values, normal):
+
+=========================  ======  ====================================================
+tolerance                  σ       effect
+=========================  ======  ====================================================
+process.over_etch          0.05 µm per sidewall: widths −0.1 µm, gaps +0.1 µm, ...
+process.thickness          2 %     device-layer thickness: beam and body thickness
+material.youngs_modulus    1 %     Young's modulus (doping, crystal orientation)
+=========================  ======  ====================================================
+
+:data:`DEFAULT_SPEC` (the report's): tuning voltage <= 15 V, pull-in margin >= 2.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..device import Device, DeviceError
+from .process import (
+    SAMPLING_METHODS,
+    Tolerance,
+    ToleranceSample,
+    parse_tolerances,
+    sample_tolerances,
+)
+from .sensitivity import SensitivityResult, device_sensitivity, sobol_indices
+from .spec import Spec, YieldResult, yield_of
+
+__all__ = [
+    "DEFAULT_METRICS",
+    "DEFAULT_SPEC",
+    "DEFAULT_TOLERANCES",
+    "MetricStatistics",
+    "MonteCarloOptions",
+    "MonteCarloResult",
+    "default_spec",
+    "monte_carlo",
+    "statistics",
+]
+
+#: tolerances of a run that names none (module doc)
+DEFAULT_TOLERANCES: tuple[str, ...] = (
+    "process.over_etch=0.05um",
+    "process.thickness=2%",
+    "material.youngs_modulus=1%",
+)
+#: metrics of a run that names none
+DEFAULT_METRICS: tuple[str, ...] = ("mismatch", "tuning_voltage", "pull_in",
+                                    "pull_in_margin", "scale_factor", "arw")
+#: the report's spec (spec-file keys and values)
+DEFAULT_SPEC: dict[str, Any] = {"max_tuning_voltage": "15 V", "min_pull_in_margin": 2}
+#: most Monte-Carlo samples of one run
+MAX_SAMPLES = 1_000_000
+
+Evaluator = Callable[[np.ndarray], Mapping[str, np.ndarray]]
+
+
+def default_spec() -> Spec:
+    """:data:`DEFAULT_SPEC` as a :class:`~beamgyro.design.spec.Spec`."""
+    from .spec import parse_spec
+
+    return parse_spec({"spec": DEFAULT_SPEC}, source="default")
+
+
+@dataclass(frozen=True)
+class MonteCarloOptions:
+    """Settings of a Monte-Carlo run.
+
+    ``samples`` designs drawn by ``method`` ('random', 'sobol', 'lhs') from ``seed``;
+    ``metrics`` (None: :data:`DEFAULT_METRICS`; spec metrics are added); ``sobol``: also
+    the Sobol' indices from a Saltelli design of base size ``sobol_samples`` (a power of 2).
+    """
+
+    samples: int = 1000
+    seed: int = 0
+    method: str = "random"
+    metrics: tuple[str, ...] | None = None
+    sobol: bool = False
+    sobol_samples: int = 64
+    conf_level: float = 0.95
+
+    def __post_init__(self) -> None:
+        n = self.samples
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_SAMPLES:
+            raise DeviceError(f"samples = {n!r}: must be an integer in [1, {MAX_SAMPLES}]")
+        if self.method not in SAMPLING_METHODS:
+            raise DeviceError(f"method = {self.method!r}: must be one of "
+                              f"{', '.join(SAMPLING_METHODS)}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise DeviceError(f"seed = {self.seed!r}: must be an integer >= 0")
+
+
+@dataclass(frozen=True)
+class MetricStatistics:
+    """Distribution of one metric over the designs where it was computed (its unit)."""
+
+    name: str
+    units: str
+    mean: float
+    std: float
+    p05: float
+    p50: float
+    p95: float
+    min: float
+    max: float
+    valid: int
+    failed: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form (``mean``, ``std``, ``p05``, ``p50``, ``p95``, ...)."""
+        return {"units": self.units, "mean": self.mean, "std": self.std, "p05": self.p05,
+                "p50": self.p50, "p95": self.p95, "min": self.min, "max": self.max,
+                "valid": self.valid, "failed": self.failed}
+
+
+def statistics(name: str, values: Any, units: str = "1") -> MetricStatistics:
+    """:class:`MetricStatistics` of ``values`` (NaN values are the failed designs)."""
+    v = np.asarray(values, dtype=float).ravel()
+    ok = v[np.isfinite(v)]
+    if ok.size == 0:
+        nan = math.nan
+        return MetricStatistics(name, units, nan, nan, nan, nan, nan, nan, nan, 0, v.size)
+    p05, p50, p95 = np.percentile(ok, [5.0, 50.0, 95.0])
+    std = float(np.std(ok, ddof=1)) if ok.size > 1 else math.nan
+    return MetricStatistics(name, units, float(np.mean(ok)), std, float(p05), float(p50),
+                            float(p95), float(ok.min()), float(ok.max()), int(ok.size),
+                            int(v.size - ok.size))
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """Result of :func:`monte_carlo`.
+
+    ``dataset``: one element per design along ``sample`` (every metric, its ``_reason``, the
+    tolerance deviations ``deviation`` (sample, tolerance), ``passed``); ``stats``: metric ->
+    :class:`MetricStatistics`; ``yield_result``: :class:`~beamgyro.design.spec.YieldResult`;
+    ``sensitivity``: Sobol' indices or None.
+    """
+
+    tolerances: tuple[Tolerance, ...]
+    sample: ToleranceSample
+    dataset: Any = field(repr=False)
+    stats: dict[str, MetricStatistics]
+    yield_result: YieldResult
+    sensitivity: SensitivityResult | None
+    options: MonteCarloOptions
+    success: bool
+    message: str
+
+    @property
+    def yield_fraction(self) -> float:
+        """Fraction of the designs meeting the spec."""
+        return self.yield_result.yield_fraction
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form: ``yield``, ``samples``, ``metrics`` {name: {mean, std, p05, p95, ...}},
+        ``constraints`` (pass rates), ``failure_reasons``, ``tolerances``, ``sensitivity``."""
+        y = self.yield_result.to_dict()
+        return {
+            "yield": self.yield_fraction,
+            "samples": self.options.samples,
+            "passed_count": y["passed_count"],
+            "metrics": {k: s.to_dict() for k, s in self.stats.items()},
+            "spec": y["spec"],
+            "constraints": y["constraints"],
+            "failure_reasons": y["failure_reasons"],
+            "tolerances": [t.to_dict() for t in self.tolerances],
+            "seed": self.options.seed,
+            "method": self.options.method,
+            "sensitivity": None if self.sensitivity is None else self.sensitivity.to_dict(),
+            "success": self.success,
+            "message": self.message,
+        }
+
+    def to_xarray(self):  # -> xarray.Dataset
+        """The per-design dataset with the statistics in each metric's attrs (``mean``,
+        ``std``, ``p05``, ``p95``), the yield in the dataset attrs and, with Sobol', ``S1`` /
+        ``ST`` over (sobol_metric, tolerance)."""
+        ds = self.dataset.copy()
+        for name, s in self.stats.items():
+            if name in ds:
+                ds[name].attrs.update({k: v for k, v in s.to_dict().items()
+                                       if isinstance(v, int | float) and math.isfinite(v)})
+        ds.attrs.update({"yield": self.yield_fraction, "samples": self.options.samples,
+                         "seed": self.options.seed, "method": self.options.method,
+                         "tolerances": "; ".join(t.text or t.name for t in self.tolerances),
+                         "spec": "; ".join(c.label for c in (
+                             self.yield_result.spec.constraints if self.yield_result.spec
+                             else ())),
+                         "success": int(self.success), "message": self.message})
+        if self.sensitivity is not None:
+            sx = self.sensitivity.to_xarray().rename({"metric": "sobol_metric",
+                                                      "factor": "tolerance"})
+            for k in ("S1", "ST", "S1_conf", "ST_conf"):
+                ds[k] = sx[k]
+        return ds
+
+
+def _metric_names(options: MonteCarloOptions, spec: Spec | None) -> tuple[str, ...]:
+    from .metrics import resolve_metrics
+
+    names = list(resolve_metrics(options.metrics if options.metrics is not None
+                                 else DEFAULT_METRICS))
+    for c in (spec.constraints if spec is not None else ()):
+        if c.metric not in names:
+            names.append(c.metric)
+    return tuple(names)
+
+
+def _units(name: str) -> str:
+    try:
+        from .metrics import METRICS
+
+        return METRICS[name].unit
+    except (ImportError, KeyError):
+        return "1"
+
+
+def _callable_dataset(outputs: Mapping[str, np.ndarray], n: int):  # -> xarray.Dataset
+    from ..results import dataset, var
+
+    data = {}
+    for name, y in outputs.items():
+        y = np.asarray(y, dtype=float).ravel()
+        if y.size != n:
+            raise ValueError(f"{name}: {y.size} values for {n} samples")
+        data[name] = var("sample", y, _units(name), name)
+    return dataset(data)
+
+
+def _with_samples(ds: Any, sample: ToleranceSample):  # -> xarray.Dataset
+    """``ds`` (one design per element, any dims) along a ``sample`` dimension, with the
+    deviations of each design."""
+    import xarray as xr
+
+    from ..results import label, var
+
+    if "sample" not in ds.dims:
+        dims = [d for d in ds.dims]
+        if len(dims) == 1:
+            ds = ds.rename({dims[0]: "sample"})
+        elif dims:
+            ds = ds.stack(sample=dims).reset_index("sample", drop=True)
+    ds = ds.drop_vars([c for c in ds.coords if "sample" in ds[c].dims], errors="ignore")
+    n = sample.x.shape[0]
+    units = [t.factor.units for t in sample.tolerances]
+    extra = xr.Dataset(
+        {"deviation": var(("sample", "tolerance"), sample.x, "mixed",
+                          "tolerance deviation from nominal (units per tolerance: "
+                          "tolerance_units)")},
+        coords={"sample": var("sample", np.arange(n), "1", "design number"),
+                "tolerance": label("tolerance", sample.names, "tolerance"),
+                "tolerance_units": label("tolerance", units, "units of the deviation")})
+    return xr.merge([ds.assign_coords(sample=np.arange(n)), extra], compat="override",
+                    combine_attrs="override")
+
+
+def monte_carlo(base: Device, tolerances: Sequence[Tolerance | str] | None = None,
+                options: MonteCarloOptions | None = None, spec: Spec | None = None, *,
+                evaluate: Evaluator | None = None,
+                over_etch: Mapping[str, float] | None = None,
+                **engine: Any) -> MonteCarloResult:
+    """Fabrication-tolerance Monte Carlo of ``base`` (module doc).
+
+    Parameters
+    ----------
+    base : Device
+        The nominal design (at its operating point).
+    tolerances : sequence of Tolerance or str, optional
+        Default :data:`DEFAULT_TOLERANCES`.
+    options : MonteCarloOptions
+        Samples, seed, method, metrics, Sobol' settings.
+    spec : Spec, optional
+        Constraints for the yield; its metrics are evaluated too.
+    evaluate : callable, optional
+        A plain model ``evaluate(X) -> {metric: y}`` of the deviation matrix X (n × k)
+        instead of the device engine (tests, analytic functions).
+    **engine
+        Keyword arguments of :func:`beamgyro.design.engine.run_designs` (``scheduler``,
+        ``workers``, ``store``, ``progress``).
+
+    Returns
+    -------
+    MonteCarloResult
+    """
+    options = MonteCarloOptions() if options is None else options
+    texts = DEFAULT_TOLERANCES if tolerances is None else tolerances
+    tols = parse_tolerances(list(texts), base, over_etch=over_etch)
+    sample = sample_tolerances(base, tols, options.samples, options.seed, options.method,
+                               over_etch=over_etch, full=True)
+    assert isinstance(sample, ToleranceSample)
+    message = "ok"
+    success = True
+    if evaluate is not None:
+        outputs = evaluate(sample.x)
+        names = tuple(outputs)
+        ds = _callable_dataset(outputs, options.samples)
+    else:
+        from .engine import run_designs
+
+        names = _metric_names(options, spec)
+        ds = run_designs(base, sample.changes, list(names), **engine)
+        success = bool(ds.attrs.get("success", 1))
+        message = str(ds.attrs.get("message", "ok")) if not success else "ok"
+    ds = _with_samples(ds, sample)
+    stats = {m: statistics(m, ds[m].values, ds[m].attrs.get("units", _units(m)))
+             for m in names}
+    yres = yield_of(ds, spec, metrics=names)
+    ds["passed"] = ("sample", yres.passed.astype(np.int8),
+                    {"units": "1", "long_name": "design meets the spec (1) or not (0)"})
+    sens = None
+    if options.sobol:
+        factors = [t.factor for t in tols]
+        if evaluate is not None:
+            sens = sobol_indices(factors, evaluate, options.sobol_samples, options.seed,
+                                 options.conf_level)
+        else:
+            sens = device_sensitivity(base, tols, list(names), options.sobol_samples,
+                                      options.seed, conf_level=options.conf_level,
+                                      over_etch=over_etch, **engine)
+    return MonteCarloResult(tuple(tols), sample, ds, stats, yres, sens, options, success,
+                            message)

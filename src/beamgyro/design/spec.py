@@ -1,0 +1,346 @@
+"""Design specifications: constraints on metrics, spec files, and the yield of a run.
+
+Spec file (TOML; one ``[spec]`` table)::
+
+    [spec]
+    max_tuning_voltage = "15 V"        # tuning_voltage <= 15 V
+    min_pull_in_margin = 2             # pull_in_margin >= 2 (a bare number: the metric's unit)
+    max_arw = "5 deg/sqrt(h)"          # converted to the metric's unit
+
+A key is ``min_<metric>`` or ``max_<metric>`` for a metric of
+:data:`beamgyro.design.metrics.METRICS`; the value is a number in the metric's unit or a
+quantity string in any unit convertible to it (``sqrt(x)`` is read as ``x**0.5``). Limits are
+inclusive. The same constraint on the command line is ``name>=value[unit]`` or
+``name<=value[unit]`` (:func:`parse_constraint`).
+
+Yield (:func:`yield_of`): the fraction of the designs of a dataset that meet every
+constraint. A design whose metric is NaN (the metric failed for it, reason recorded) fails
+every constraint on that metric; the reasons are counted. Without a spec the yield is the
+fraction of designs whose every metric was computed.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from collections import Counter
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from ..device import DeviceError, _read_device_text, check_number
+from ..units import MAX_QUANTITY_CHARS, short_repr, short_text
+
+__all__ = [
+    "Constraint",
+    "ConstraintYield",
+    "Spec",
+    "YieldResult",
+    "convert_value",
+    "load_spec",
+    "metric_units",
+    "parse_constraint",
+    "parse_spec",
+    "yield_of",
+]
+
+#: most constraints of one spec
+MAX_CONSTRAINTS = 64
+
+
+def metric_units() -> dict[str, str]:
+    """Metric name -> unit (UDUNITS spelling) of :data:`beamgyro.design.metrics.METRICS`."""
+    from .metrics import METRICS
+
+    out = {}
+    for name, m in METRICS.items():
+        out[name] = getattr(m, "units", None) or getattr(m, "unit", None) or "1"
+    return out
+
+
+_SQRT = re.compile(r"sqrt\(\s*([^()]*?)\s*\)")
+_NUMBER = re.compile(r"^\s*([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*?)\s*$")
+
+
+def _pint_unit(text: str) -> str:
+    text = _SQRT.sub(r"(\1)**0.5", text.strip())
+    text = text.replace("^", "**").replace("√", "")
+    return "" if text in ("", "1") else text
+
+
+def convert_value(value: Any, unit: str, where: str) -> float:
+    """A spec value (number in ``unit`` or a quantity string) as a float in ``unit``."""
+    if isinstance(value, bool):
+        raise DeviceError(f"{where} = {value!r}: must be a number or a quantity string")
+    if isinstance(value, int | float):
+        return check_number(where, value)
+    if not isinstance(value, str):
+        raise DeviceError(f"{where} = {short_repr(value)}: must be a number or a quantity "
+                          "string such as '15 V'")
+    if len(value) > MAX_QUANTITY_CHARS:
+        raise DeviceError(f"{where} = {short_repr(value)}: too long for a quantity "
+                          f"({len(value)} characters; at most {MAX_QUANTITY_CHARS})")
+    m = _NUMBER.match(value)
+    if m is None:
+        raise DeviceError(f"{where} = {short_repr(value)}: must read 'number [unit]', e.g. "
+                          "'15 V'")
+    number = check_number(where, m.group(1))
+    src, dst = _pint_unit(m.group(2)), _pint_unit(unit)
+    if src == dst:
+        return number
+    if not src and dst:
+        raise DeviceError(f"{where} = {short_repr(value)}: missing unit; expected a quantity "
+                          f"in {unit}")
+    from ..units import _unit_registry
+
+    reg = _unit_registry()
+    try:
+        q = reg.Quantity(number, src)
+        out = float(q.to(dst or "dimensionless").magnitude)
+    except Exception as exc:  # noqa: BLE001 - pint raises many kinds
+        kind = "wrong unit" if type(exc).__name__ == "DimensionalityError" else "cannot parse"
+        raise DeviceError(f"{where} = {short_repr(value)}: {kind}; expected a quantity "
+                          f"convertible to {unit}") from None
+    return check_number(where, out)
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """``metric >= limit`` (``kind='min'``) or ``metric <= limit`` (``'max'``), ``limit`` in
+    the metric's ``units``."""
+
+    metric: str
+    kind: Literal["min", "max"]
+    limit: float
+    units: str = "1"
+    text: str = ""
+
+    @property
+    def key(self) -> str:
+        """Spec-file key ``min_<metric>`` / ``max_<metric>``."""
+        return f"{self.kind}_{self.metric}"
+
+    @property
+    def label(self) -> str:
+        """``metric >= limit unit`` for tables and messages."""
+        unit = "" if self.units in ("1", "") else f" {self.units}"
+        return f"{self.metric} {'>=' if self.kind == 'min' else '<='} {self.limit:g}{unit}"
+
+    def passes(self, values: Any) -> np.ndarray:
+        """Boolean mask of the values meeting the constraint (NaN fails)."""
+        v = np.asarray(values, dtype=float)
+        with np.errstate(invalid="ignore"):
+            ok = v >= self.limit if self.kind == "min" else v <= self.limit
+        return ok & np.isfinite(v)
+
+    def violation(self, values: Any) -> np.ndarray:
+        """Amount by which the constraint is violated (<= 0 when met; +inf for NaN), in
+        ``units`` (the ``g(x) <= 0`` form of an optimiser)."""
+        v = np.asarray(values, dtype=float)
+        g = v - self.limit if self.kind == "max" else self.limit - v
+        return np.where(np.isfinite(g), g, np.inf)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form."""
+        return {"metric": self.metric, "kind": self.kind, "limit": self.limit,
+                "units": self.units, "label": self.label}
+
+
+def _check_metric(name: str, where: str, value: Any, units: Mapping[str, str]) -> str:
+    if name not in units:
+        raise DeviceError(f"{where} = {short_repr(value)}: unknown metric {short_repr(name)}; "
+                          f"must be one of {', '.join(sorted(units))}")
+    return units[name]
+
+
+_CONSTRAINT_RE = re.compile(r"^\s*([A-Za-z_]\w*)\s*(>=|<=|=>|=<)\s*(.+?)\s*$")
+
+
+def parse_constraint(text: str, units: Mapping[str, str] | None = None) -> Constraint:
+    """``'name>=value[unit]'`` / ``'name<=value[unit]'`` as a :class:`Constraint`."""
+    units = metric_units() if units is None else units
+    if not isinstance(text, str) or len(text) > 200:
+        raise DeviceError(f"constraint = {short_repr(text)}: must be a string "
+                          "'name>=value' or 'name<=value'")
+    m = _CONSTRAINT_RE.match(text)
+    if m is None:
+        raise DeviceError(f"constraint = {short_repr(text)}: must read 'name>=value[unit]' or "
+                          "'name<=value[unit]', e.g. 'pull_in_margin>=2', "
+                          "'tuning_voltage<=15V'")
+    name, op, value = m.groups()
+    unit = _check_metric(name, "constraint", text, units)
+    limit = convert_value(value, unit, f"constraint {name}")
+    return Constraint(name, "min" if op in (">=", "=>") else "max", limit, unit, text)
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A set of constraints (``source``: the file it came from)."""
+
+    constraints: tuple[Constraint, ...]
+    source: str = ""
+
+    @property
+    def metrics(self) -> list[str]:
+        """The constrained metrics, in order of first appearance."""
+        return list(dict.fromkeys(c.metric for c in self.constraints))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form."""
+        return {"source": self.source, "constraints": [c.to_dict() for c in self.constraints]}
+
+
+def parse_spec(data: Mapping[str, Any], units: Mapping[str, str] | None = None,
+               source: str = "") -> Spec:
+    """A spec from its TOML table ``{'spec': {'max_tuning_voltage': '15 V', ...}}``."""
+    units = metric_units() if units is None else units
+    if not isinstance(data, Mapping):
+        raise DeviceError(f"spec = {short_repr(data)}: must be a table")
+    extra = [k for k in data if k != "spec"]
+    if extra:
+        raise DeviceError(f"{short_text(str(extra[0]))} = {short_repr(data[extra[0]])}: "
+                          "unknown table; a spec file has one [spec] table")
+    table = data.get("spec")
+    if not isinstance(table, Mapping) or not table:
+        raise DeviceError(f"spec = {short_repr(table)}: a [spec] table with at least one "
+                          "min_<metric> / max_<metric> key is required")
+    if len(table) > MAX_CONSTRAINTS:
+        raise DeviceError(f"spec = {len(table)} keys: at most {MAX_CONSTRAINTS} constraints")
+    out = []
+    for key, value in table.items():
+        where = f"spec.{short_text(str(key))}"
+        kind, _, name = str(key).partition("_")
+        if kind not in ("min", "max") or not name:
+            raise DeviceError(f"{where} = {short_repr(value)}: unknown key; write "
+                              "min_<metric> or max_<metric>")
+        unit = _check_metric(name, where, value, units)
+        out.append(Constraint(name, kind, convert_value(value, unit, where), unit,  # type: ignore[arg-type]
+                              f"{key} = {value!r}"))
+    return Spec(tuple(out), source)
+
+
+def load_spec(path: str | Path, units: Mapping[str, str] | None = None) -> Spec:
+    """Read a spec file (format: module doc)."""
+    path = Path(path)
+    text = _read_spec_text(path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise DeviceError(f"spec file {short_repr(str(path))}: not valid TOML "
+                          f"({short_text(str(exc), 120)})") from None
+    except RecursionError:
+        raise DeviceError(f"spec file {short_repr(str(path))}: not valid TOML (nested too "
+                          "deeply)") from None
+    return parse_spec(data, units, source=str(path))
+
+
+def _read_spec_text(path: Path) -> str:
+    try:
+        return _read_device_text(path)
+    except DeviceError as exc:
+        raise DeviceError(str(exc).replace("device file", "spec file", 1)) from None
+
+
+@dataclass(frozen=True)
+class ConstraintYield:
+    """Pass rate of one constraint: ``passed`` of ``samples``; ``undefined``: designs whose
+    metric is NaN (counted as failures)."""
+
+    constraint: Constraint
+    pass_rate: float
+    passed: int
+    samples: int
+    undefined: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form."""
+        return {**self.constraint.to_dict(), "pass_rate": self.pass_rate,
+                "passed": self.passed, "samples": self.samples, "undefined": self.undefined}
+
+
+@dataclass(frozen=True)
+class YieldResult:
+    """Yield of a set of designs against a spec.
+
+    ``yield_fraction``: fraction of designs meeting every constraint; ``passed``: mask per
+    design; ``constraints``: per-constraint pass rates; ``failure_reasons``: reason ->
+    count of the designs whose constrained metric could not be computed.
+    """
+
+    yield_fraction: float
+    samples: int
+    passed: np.ndarray
+    constraints: tuple[ConstraintYield, ...]
+    failure_reasons: dict[str, int] = field(default_factory=dict)
+    spec: Spec | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form (``yield``, ``samples``, ``passed_count``, ``constraints``, ...)."""
+        return {"yield": self.yield_fraction, "samples": self.samples,
+                "passed_count": int(np.count_nonzero(self.passed)),
+                "constraints": [c.to_dict() for c in self.constraints],
+                "failure_reasons": dict(self.failure_reasons),
+                "spec": None if self.spec is None else self.spec.to_dict()}
+
+
+def _values(ds: Any, name: str) -> np.ndarray:
+    if name not in ds:
+        raise DeviceError(f"spec metric {name}: not in the dataset (variables: "
+                          f"{short_text(', '.join(map(str, ds.data_vars)), 200)})")
+    return np.asarray(ds[name].values, dtype=float).ravel()
+
+
+def _reasons(ds: Any, name: str, mask: np.ndarray) -> Iterable[str]:
+    for key in (f"{name}_reason", f"{name}_message", "reason", "message"):
+        if key in ds and np.asarray(ds[key].values).size == mask.size:
+            vals = np.asarray(ds[key].values).ravel()
+            return [short_text(str(v), 120) or f"{name} is NaN" for v in vals[mask]]
+    return [f"{name} is NaN"] * int(np.count_nonzero(mask))
+
+
+def yield_of(ds: Any, spec: Spec | Sequence[Constraint] | None = None,
+             metrics: Sequence[str] | None = None) -> YieldResult:
+    """Yield of the designs of ``ds`` (an :class:`xarray.Dataset` with one variable per
+    metric; every design one element) against ``spec``.
+
+    Without ``spec``: the fraction of designs whose every metric in ``metrics`` (default:
+    the dataset's float variables) is finite.
+    """
+    if spec is not None and not isinstance(spec, Spec):
+        spec = Spec(tuple(spec))
+    if spec is None:
+        names = list(metrics) if metrics is not None else [
+            str(k) for k, v in ds.data_vars.items() if np.issubdtype(v.dtype, np.floating)]
+        cons: list[Constraint] = []
+    else:
+        names = spec.metrics
+        cons = list(spec.constraints)
+    n = None
+    ok_all = None
+    reasons: Counter[str] = Counter()
+    per = []
+    for name in names:
+        v = _values(ds, name)
+        n = v.size if n is None else n
+        if v.size != n:
+            raise ValueError(f"{name}: {v.size} values, expected {n}")
+        finite = np.isfinite(v)
+        ok_all = finite if ok_all is None else ok_all & finite
+        reasons.update(_reasons(ds, name, ~finite))
+    for c in cons:
+        v = _values(ds, c.metric)
+        ok = c.passes(v)
+        ok_all = ok if ok_all is None else ok_all & ok
+        undefined = int(np.count_nonzero(~np.isfinite(v)))
+        passed = int(np.count_nonzero(ok))
+        per.append(ConstraintYield(c, passed / v.size if v.size else math.nan, passed,
+                                   v.size, undefined))
+    if ok_all is None:
+        ok_all = np.zeros(0, dtype=bool)
+    n = ok_all.size
+    frac = float(np.count_nonzero(ok_all)) / n if n else math.nan
+    return YieldResult(frac, n, ok_all, tuple(per), dict(reasons.most_common()), spec)
