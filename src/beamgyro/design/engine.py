@@ -1,0 +1,413 @@
+"""Evaluate many designs through dask.distributed, streamed to a resumable journal on disk.
+
+:func:`run_designs` takes a base device and one dict of field changes per design
+(:mod:`beamgyro.design.fields`), evaluates the requested metrics
+(:func:`beamgyro.design.metrics.evaluate`) of every design in chunks and returns an
+:class:`xarray.Dataset` along the dimension ``design``.
+
+Where the designs run (``scheduler``)
+-------------------------------------
+``None``
+    a :class:`distributed.LocalCluster` on 127.0.0.1 sized to the machine (one worker process
+    per available core, one thread each, no dashboard), closed at the end;
+``"tcp://HOST:PORT"``
+    an existing cluster (``dask scheduler`` + ``dask worker tcp://HOST:PORT``; dask-jobqueue,
+    Kubernetes, ...); its workers must be able to import beamgyro;
+a :class:`distributed.Client`
+    an open client (kept open), e.g. one cluster shared by several runs;
+``"synchronous"``
+    in this process, one chunk after the other (tests, debugging, no dask at all).
+
+The journal (``store``)
+-----------------------
+With a ``store`` folder every finished chunk is written there as it completes (one small
+JSON file per chunk, written atomically, floats round-tripped exactly), beside a
+``manifest.json`` that fingerprints the run (base device, designs, metrics, operating point,
+chunk size). Running the same call again with the same store loads the finished chunks and
+computes only the missing ones, so an interrupted run resumes without recomputing and gives
+the identical dataset; a store of another run is refused (DeviceError). A design whose
+metrics fail is a result (NaN + reason) and is journalled; a chunk that raised (a bug, a
+worker lost more often than dask's ``allowed-failures``) is reported for its designs and not
+journalled, so a resumed run tries it again. Tasks are submitted with dask ``retries``.
+
+Dataset layout
+--------------
+* dimension ``design`` (coordinate 0..N-1);
+* one coordinate along ``design`` per changed field, named by the field (``"beam.width"``),
+  SI value, ``units`` / ``long_name`` attrs (a design that does not change a field carries
+  the base device's value);
+* one float variable per metric (units / long_name from :data:`~beamgyro.design.metrics.
+  METRICS`), NaN where it failed or was not computed, and a text variable
+  ``<metric>_reason`` ("" where the value is valid);
+* ``computed`` (1 where the design was evaluated; 0 after an interrupt);
+* attrs: ``base_device`` (TOML), ``metrics``, ``fields``, ``n_designs``, ``n_computed``,
+  ``n_failed`` (designs with at least one NaN metric), ``success`` (every design evaluated),
+  ``message``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from ..device import Device, DeviceError
+from ..operating import OperatingPoint
+from .fields import check_field, field_long_name, field_unit
+from .metrics import METRICS, evaluate, resolve_metrics
+
+__all__ = ["Journal", "default_chunk", "default_workers", "evaluate_chunk", "run_designs"]
+
+Progress = Callable[[int, int], None]
+
+#: dask retries of a chunk that raised (a lost worker is rescheduled by dask itself)
+RETRIES = 2
+#: most designs of one run
+MAX_DESIGNS = 10_000_000
+_NOT_COMPUTED = "not computed (the run was interrupted)"
+
+
+def default_workers() -> int:
+    """Worker processes of the default LocalCluster: the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def default_chunk(n_designs: int, workers: int) -> int:
+    """Designs per task: about 8 tasks per worker, between 1 and 64 designs."""
+    return max(1, min(64, math.ceil(n_designs / (8 * max(1, workers)))))
+
+
+def evaluate_chunk(base: Device, changes: Sequence[Mapping[str, float]],
+                   metrics: Sequence[str], op: OperatingPoint | None = None
+                   ) -> dict[str, dict[str, list]]:
+    """Metrics of a list of designs (the task a worker runs).
+
+    Returns ``{"values": {metric: [float, ...]}, "reasons": {metric: [str, ...]}}``; a
+    design whose field changes are invalid has every metric NaN with that reason.
+    """
+    from .fields import apply_changes
+
+    values: dict[str, list] = {m: [] for m in metrics}
+    reasons: dict[str, list] = {m: [] for m in metrics}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for ch in changes:
+            try:
+                dev = apply_changes(base, ch)
+            except DeviceError as exc:
+                for m in metrics:
+                    values[m].append(math.nan)
+                    reasons[m].append(f"design: {exc}")
+                continue
+            rec = evaluate(dev, metrics, op)
+            for m in metrics:
+                values[m].append(rec.values[m])
+                reasons[m].append(rec.reasons.get(m, ""))
+    return {"values": values, "reasons": reasons}
+
+
+class Journal:
+    """The append-only store of one run: ``manifest.json`` and ``chunk-<k>.json`` files.
+
+    ``fingerprint`` identifies the run; opening a folder whose manifest has another one
+    raises DeviceError (the folder belongs to another run).
+    """
+
+    def __init__(self, folder: Path, fingerprint: str, n_designs: int, chunk: int,
+                 metrics: Sequence[str]) -> None:
+        self.folder = Path(folder)
+        manifest = {"format": "beamgyro-design-journal-1", "fingerprint": fingerprint,
+                    "n_designs": n_designs, "chunk": chunk, "metrics": list(metrics)}
+        path = self.folder / "manifest.json"
+        if self.folder.exists() and not self.folder.is_dir():
+            raise DeviceError(f"store = {self.folder}: not a folder")
+        if path.is_file():
+            try:
+                old = json.loads(path.read_text())
+            except (OSError, ValueError):
+                raise DeviceError(f"store = {self.folder}: unreadable manifest.json (delete "
+                                  "the folder to start afresh)") from None
+            if old.get("fingerprint") != fingerprint:
+                raise DeviceError(f"store = {self.folder}: holds the results of another run "
+                                  "(other device, designs or metrics); use another folder or "
+                                  "delete it")
+            self.chunk = int(old["chunk"])
+        else:
+            from ..fileio import atomic_write
+
+            try:
+                self.folder.mkdir(parents=False, exist_ok=True)
+                atomic_write(path, json.dumps(manifest))
+            except OSError as exc:
+                raise DeviceError(f"store = {self.folder}: {exc.strerror or exc}") from None
+            self.chunk = chunk
+
+    def _path(self, k: int) -> Path:
+        return self.folder / f"chunk-{k:08d}.json"
+
+    def load(self, k: int, size: int, metrics: Sequence[str]) -> dict | None:
+        """The stored result of chunk ``k`` (``size`` designs), or None (missing, damaged)."""
+        path = self._path(k)
+        if not path.is_file():
+            return None
+        try:
+            data = json.loads(path.read_text())
+            vals, reas = data["values"], data["reasons"]
+            if data.get("chunk") != k or any(len(vals[m]) != size or len(reas[m]) != size
+                                             for m in metrics):
+                return None
+            vals = {m: [math.nan if v is None else float(v) for v in vals[m]] for m in metrics}
+            return {"values": vals, "reasons": {m: [str(r) for r in reas[m]] for m in metrics}}
+        except (OSError, ValueError, KeyError, TypeError):
+            return None
+
+    def save(self, k: int, result: dict) -> None:
+        """Write chunk ``k`` atomically (floats as their shortest exact repr)."""
+        from ..fileio import atomic_write
+
+        vals = {m: [None if math.isnan(v) else v for v in vs]
+                for m, vs in result["values"].items()}
+        atomic_write(self._path(k), json.dumps({"chunk": k, "values": vals,
+                                                "reasons": result["reasons"]}))
+
+
+def _fingerprint(base: Device, changes: Sequence[Mapping[str, float]],
+                 metrics: Sequence[str], op: OperatingPoint | None, chunk: int) -> str:
+    h = hashlib.sha256()
+    h.update(base.model_dump_json().encode())
+    h.update(json.dumps(list(metrics)).encode())
+    h.update(json.dumps(asdict(op) if op is not None else None, sort_keys=True).encode())
+    h.update(str(chunk).encode())
+    for ch in changes:
+        h.update(json.dumps({k: float(v) for k, v in ch.items()}, sort_keys=True).encode())
+    return h.hexdigest()
+
+
+def _check_changes(changes: Sequence[Mapping[str, Any]]) -> list[dict[str, float]]:
+    if isinstance(changes, Mapping) or isinstance(changes, str):
+        raise TypeError("changes must be a sequence of dicts (one per design)")
+    out = []
+    for ch in changes:
+        if not isinstance(ch, Mapping):
+            raise TypeError(f"a design's changes must be a dict, not {type(ch).__name__}")
+        d = {}
+        for k, v in ch.items():
+            check_field(k)
+            try:
+                d[k] = float(v)
+            except (TypeError, ValueError):
+                raise DeviceError(f"{k} = {v!r}: must be a number (SI)") from None
+        out.append(d)
+    if len(out) > MAX_DESIGNS:
+        raise DeviceError(f"designs = {len(out)}: at most {MAX_DESIGNS}")
+    return out
+
+
+def run_designs(base: Device, changes: Sequence[Mapping[str, float]],
+                metrics: Sequence[str] | str | None = None, *,
+                scheduler: Any = None, workers: int | None = None,
+                store: str | os.PathLike | None = None, progress: Progress | None = None,
+                chunk: int | None = None, op: OperatingPoint | None = None):
+    """Metrics of every design ``apply_changes(base, changes[i])``, as an xarray Dataset.
+
+    Parameters
+    ----------
+    base : the device the designs start from.
+    changes : one ``{field: SI value}`` dict per design (``{"beam.width": 1e-5}``).
+    metrics : metric names (:data:`~beamgyro.design.metrics.METRICS`; None: the cheap ones).
+    scheduler : None (a LocalCluster), ``"synchronous"`` (this process), an address
+        ``"tcp://HOST:PORT"`` of an existing scheduler, or a ``distributed.Client``.
+    workers : worker processes of the LocalCluster (default: the available cores).
+    store : journal folder (created; resumed when it holds this run; see module doc).
+    progress : ``progress(designs_done, designs_total)`` after each finished chunk (also
+        once at the start with what the journal held). A KeyboardInterrupt raised here or
+        by Ctrl-C stops the run: the finished designs are returned (``success`` 0).
+    chunk : designs per task (default :func:`default_chunk`; a resumed store keeps its own).
+    op : operating-point override applied to every design (after its changes).
+
+    Returns
+    -------
+    xarray.Dataset with dimension ``design`` (layout: module doc).
+    """
+    if not isinstance(base, Device):
+        raise TypeError(f"base must be a Device, not {type(base).__name__}")
+    names = resolve_metrics(metrics)
+    designs = _check_changes(changes)
+    n = len(designs)
+    serial = isinstance(scheduler, str) and scheduler == "synchronous"
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or not 1 <= workers <= 1024):
+        raise DeviceError(f"workers = {workers!r}: must be an integer in [1, 1024]")
+    n_workers = workers or default_workers()
+    if chunk is None:
+        chunk = default_chunk(n, 1 if serial else n_workers)
+    elif isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise DeviceError(f"chunk = {chunk!r}: must be an integer >= 1")
+    journal = None
+    if store is not None:
+        fp = _fingerprint(base, designs, names, op, chunk)
+        journal = Journal(Path(store), fp, n, chunk, names)
+        chunk = journal.chunk
+    bounds = [(s, min(s + chunk, n)) for s in range(0, n, chunk)]
+    results: dict[int, dict] = {}
+    errors: dict[int, str] = {}
+    if journal is not None:
+        for k, (a, b) in enumerate(bounds):
+            got = journal.load(k, b - a, names)
+            if got is not None:
+                results[k] = got
+    todo = [k for k in range(len(bounds)) if k not in results]
+    done = sum(bounds[k][1] - bounds[k][0] for k in results)
+
+    def finished(k: int, res: dict) -> None:
+        nonlocal done
+        results[k] = res
+        if journal is not None:
+            journal.save(k, res)
+        done += bounds[k][1] - bounds[k][0]
+        if progress is not None:
+            progress(done, n)
+
+    interrupted = False
+    try:
+        if progress is not None:
+            progress(done, n)
+        if todo and serial:
+            for k in todo:
+                a, b = bounds[k]
+                finished(k, evaluate_chunk(base, designs[a:b], names, op))
+        elif todo:
+            _run_dask(scheduler, n_workers, base, designs, names, op, bounds, todo, finished,
+                      errors)
+    except KeyboardInterrupt:
+        interrupted = True
+    return _dataset(base, designs, names, bounds, results, errors, interrupted, journal)
+
+
+def _client(scheduler: Any, n_workers: int) -> tuple[Any, list]:
+    """(client, things to close) for ``scheduler``."""
+    import distributed
+
+    if isinstance(scheduler, distributed.Client):
+        return scheduler, []
+    if scheduler is None:
+        import dask
+
+        with dask.config.set({"distributed.worker.daemon": False}):
+            cluster = distributed.LocalCluster(
+                n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                dashboard_address=None, silence_logs=50)
+        client = distributed.Client(cluster)
+        return client, [client, cluster]
+    if not isinstance(scheduler, str):
+        raise TypeError(f"scheduler must be None, 'synchronous', an address or a Client, "
+                        f"not {type(scheduler).__name__}")
+    try:
+        client = distributed.Client(scheduler, timeout=30)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise DeviceError(f"scheduler = {scheduler!r}: cannot connect ({exc})") from None
+    return client, [client]
+
+
+def _run_dask(scheduler: Any, n_workers: int, base: Device, designs: list, names: tuple,
+              op: OperatingPoint | None, bounds: list, todo: list, finished: Callable,
+              errors: dict) -> None:
+    import distributed
+
+    client, closers = _client(scheduler, n_workers)
+    futures: dict[Any, int] = {}
+    try:
+        base_f = client.scatter(base, broadcast=True) if todo else None
+        for k in todo:
+            a, b = bounds[k]
+            fut = client.submit(evaluate_chunk, base_f, designs[a:b], names, op,
+                                key=f"beamgyro-design-{k}-{os.getpid()}-{id(futures)}",
+                                retries=RETRIES, pure=False)
+            futures[fut] = k
+        for fut in distributed.as_completed(list(futures)):
+            k = futures[fut]
+            if fut.status == "finished":
+                finished(k, fut.result())
+            else:
+                try:
+                    exc = fut.exception()
+                except Exception as err:  # noqa: BLE001 - cancelled / lost: say so
+                    exc = err
+                errors[k] = " ".join(f"chunk failed: {type(exc).__name__}: {exc}".split())[:300]
+            fut.release()
+    finally:
+        for fut in futures:
+            if not fut.done():
+                fut.cancel()
+        for c in closers:
+            try:
+                c.close()
+            except Exception:  # noqa: BLE001 - closing after an interrupt may race
+                pass
+
+
+def _dataset(base: Device, designs: list[dict], names: tuple, bounds: list,
+             results: dict[int, dict], errors: dict[int, str], interrupted: bool,
+             journal: Journal | None):  # -> xarray.Dataset
+    import numpy as np
+
+    from ..results import dataset, var
+
+    n = len(designs)
+    vals = {m: np.full(n, np.nan) for m in names}
+    reas = {m: np.full(n, _NOT_COMPUTED, dtype=object) for m in names}
+    computed = np.zeros(n, dtype=np.int8)
+    for k, (a, b) in enumerate(bounds):
+        if k in results:
+            for m in names:
+                vals[m][a:b] = results[k]["values"][m]
+                reas[m][a:b] = results[k]["reasons"][m]
+            computed[a:b] = 1
+        elif k in errors:
+            for m in names:
+                reas[m][a:b] = errors[k]
+    fields: list[str] = []
+    for ch in designs:
+        fields += [f for f in ch if f not in fields]
+    data = {}
+    for m in names:
+        data[m] = var("design", vals[m], METRICS[m].unit, METRICS[m].long_name)
+        data[f"{m}_reason"] = var("design", np.asarray(reas[m], dtype=str), "",
+                                  f"why {m} is NaN (empty: valid)")
+    data["computed"] = var("design", computed, "1", "1 where the design was evaluated")
+    coords = {"design": var("design", np.arange(n), "1", "design index")}
+    for f in fields:
+        section, key = f.split(".")
+        sec = getattr(base, section)
+        default = getattr(sec, key) if sec is not None else math.nan
+        default = math.nan if default is None else default
+        coords[f] = var("design", np.array([ch.get(f, default) for ch in designs], dtype=float),
+                        field_unit(f), field_long_name(f))
+    n_done = int(computed.sum())
+    failed = np.zeros(n, dtype=bool)
+    for m in names:
+        failed |= np.isnan(vals[m]) & computed.astype(bool)
+    success = n_done == n
+    if success:
+        message = "ok"
+    else:
+        message = (f"{'interrupted: ' if interrupted else ''}{n_done} of {n} designs "
+                   "evaluated")
+        if errors:
+            message += f"; {len(errors)} chunks failed"
+        if journal is not None:
+            message += f" (journal {journal.folder}: run again to resume)"
+    return dataset(data, coords=coords, attrs={
+        "title": "beamgyro design sweep", "base_device": base.to_toml(),
+        "metrics": ",".join(names), "fields": ",".join(fields), "n_designs": n,
+        "n_computed": n_done, "n_failed": int(failed.sum()), "success": success,
+        "interrupted": interrupted, "message": message})
