@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -155,9 +156,10 @@ def statistics(name: str, values: Any, units: str = "1") -> MetricStatistics:
 class MonteCarloResult:
     """Result of :func:`monte_carlo`.
 
-    ``dataset``: one element per design along ``sample`` (every metric, its ``_reason``, the
-    tolerance deviations ``deviation`` (sample, tolerance), ``passed``); ``stats``: metric ->
-    :class:`MetricStatistics`; ``yield_result``: :class:`~beamgyro.design.spec.YieldResult`;
+    ``dataset``: one element per design along ``design`` (the engine's layout: every
+    metric, its ``_reason``, the tolerance deviations ``deviation`` (design, tolerance),
+    ``passed``); ``stats``: metric -> :class:`MetricStatistics`; ``yield_result``:
+    :class:`~beamgyro.design.spec.YieldResult`;
     ``sensitivity``: Sobol' indices or None.
     """
 
@@ -248,35 +250,21 @@ def _callable_dataset(outputs: Mapping[str, np.ndarray], n: int):  # -> xarray.D
         y = np.asarray(y, dtype=float).ravel()
         if y.size != n:
             raise ValueError(f"{name}: {y.size} values for {n} samples")
-        data[name] = var("sample", y, _units(name), name)
-    return dataset(data)
+        data[name] = var("design", y, _units(name), name)
+    return dataset(data, coords={"design": var("design", np.arange(n), "1", "design index")})
 
 
-def _with_samples(ds: Any, sample: ToleranceSample):  # -> xarray.Dataset
-    """``ds`` (one design per element, any dims) along a ``sample`` dimension, with the
-    deviations of each design."""
-    import xarray as xr
-
+def _with_deviations(ds: Any, sample: ToleranceSample):  # -> xarray.Dataset
+    """``ds`` (one design per element along ``design``) with each design's deviations."""
     from ..results import label, var
 
-    if "sample" not in ds.dims:
-        dims = [d for d in ds.dims]
-        if len(dims) == 1:
-            ds = ds.rename({dims[0]: "sample"})
-        elif dims:
-            ds = ds.stack(sample=dims).reset_index("sample", drop=True)
-    ds = ds.drop_vars([c for c in ds.coords if "sample" in ds[c].dims], errors="ignore")
-    n = sample.x.shape[0]
     units = [t.factor.units for t in sample.tolerances]
-    extra = xr.Dataset(
-        {"deviation": var(("sample", "tolerance"), sample.x, "mixed",
-                          "tolerance deviation from nominal (units per tolerance: "
-                          "tolerance_units)")},
-        coords={"sample": var("sample", np.arange(n), "1", "design number"),
-                "tolerance": label("tolerance", sample.names, "tolerance"),
-                "tolerance_units": label("tolerance", units, "units of the deviation")})
-    return xr.merge([ds.assign_coords(sample=np.arange(n)), extra], compat="override",
-                    combine_attrs="override")
+    ds = ds.assign_coords(tolerance=label("tolerance", sample.names, "tolerance"),
+                          tolerance_units=label("tolerance", units, "units of the deviation"))
+    ds["deviation"] = var(("design", "tolerance"), sample.x, "mixed",
+                          "deviation from nominal of each tolerance (units: tolerance_units; "
+                          "1 = a fraction of the nominal value)")
+    return ds
 
 
 def monte_carlo(base: Device, tolerances: Sequence[Tolerance | str] | None = None,
@@ -301,13 +289,16 @@ def monte_carlo(base: Device, tolerances: Sequence[Tolerance | str] | None = Non
         instead of the device engine (tests, analytic functions).
     **engine
         Keyword arguments of :func:`beamgyro.design.engine.run_designs` (``scheduler``,
-        ``workers``, ``store``, ``progress``).
+        ``workers``, ``progress``); ``store`` is a folder holding the journals of the
+        samples (``store/samples``) and of the Sobol' design (``store/sobol``): the same
+        call again resumes both.
 
     Returns
     -------
     MonteCarloResult
     """
     options = MonteCarloOptions() if options is None else options
+    store = engine.pop("store", None)
     texts = DEFAULT_TOLERANCES if tolerances is None else tolerances
     tols = parse_tolerances(list(texts), base, over_etch=over_etch)
     sample = sample_tolerances(base, tols, options.samples, options.seed, options.method,
@@ -323,14 +314,15 @@ def monte_carlo(base: Device, tolerances: Sequence[Tolerance | str] | None = Non
         from .engine import run_designs
 
         names = _metric_names(options, spec)
-        ds = run_designs(base, sample.changes, list(names), **engine)
+        ds = run_designs(base, sample.changes, list(names),
+                         store=None if store is None else Path(store) / "samples", **engine)
         success = bool(ds.attrs.get("success", 1))
         message = str(ds.attrs.get("message", "ok")) if not success else "ok"
-    ds = _with_samples(ds, sample)
+    ds = _with_deviations(ds, sample)
     stats = {m: statistics(m, ds[m].values, ds[m].attrs.get("units", _units(m)))
              for m in names}
     yres = yield_of(ds, spec, metrics=names)
-    ds["passed"] = ("sample", yres.passed.astype(np.int8),
+    ds["passed"] = ("design", yres.passed.astype(np.int8),
                     {"units": "1", "long_name": "design meets the spec (1) or not (0)"})
     sens = None
     if options.sobol:
@@ -339,8 +331,9 @@ def monte_carlo(base: Device, tolerances: Sequence[Tolerance | str] | None = Non
             sens = sobol_indices(factors, evaluate, options.sobol_samples, options.seed,
                                  options.conf_level)
         else:
-            sens = device_sensitivity(base, tols, list(names), options.sobol_samples,
-                                      options.seed, conf_level=options.conf_level,
-                                      over_etch=over_etch, **engine)
+            sens = device_sensitivity(
+                base, tols, list(names), options.sobol_samples, options.seed,
+                conf_level=options.conf_level, over_etch=over_etch,
+                store=None if store is None else Path(store) / "sobol", **engine)
     return MonteCarloResult(tuple(tols), sample, ds, stats, yres, sens, options, success,
                             message)

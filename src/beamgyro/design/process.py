@@ -176,20 +176,14 @@ class Tolerance:
                 self.units, "std": self.factor.std, "text": self.text}
 
 
-_SECTIONS = ("beam", "body", "material", "electrodes", "operation")
 _PROCESS = ("process.over_etch", "process.thickness")
 
 
 def _field_unit(name: str) -> str | None:
-    """Unit of a quantity field ``section.field`` of a device, None when there is none."""
-    from .. import device as dev
+    """Unit of the design field ``name`` (:data:`beamgyro.design.fields.FIELDS`), or None."""
+    from .fields import FIELDS
 
-    section, _, key = name.partition(".")
-    cls = {"beam": dev.Beam, "body": dev.Body, "material": dev.Material,
-           "electrodes": dev.Electrodes, "operation": dev.Operation}.get(section)
-    if cls is None:
-        return None
-    return cls.UNITS.get(key)
+    return FIELDS.get(name)
 
 
 def _nominal(device: Device, name: str) -> float | None:

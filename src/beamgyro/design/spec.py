@@ -54,12 +54,16 @@ MAX_CONSTRAINTS = 64
 
 def metric_units() -> dict[str, str]:
     """Metric name -> unit (UDUNITS spelling) of :data:`beamgyro.design.metrics.METRICS`."""
-    from .metrics import METRICS
+    from .metrics import ALIASES, METRICS
 
-    out = {}
-    for name, m in METRICS.items():
-        out[name] = getattr(m, "units", None) or getattr(m, "unit", None) or "1"
-    return out
+    out = {name: m.unit for name, m in METRICS.items()}
+    return out | {alias: out[name] for alias, name in ALIASES.items() if name in out}
+
+
+def _canonical(name: str) -> str:
+    from .metrics import ALIASES
+
+    return ALIASES.get(name, name)
 
 
 _SQRT = re.compile(r"sqrt\(\s*([^()]*?)\s*\)")
@@ -152,8 +156,11 @@ class Constraint:
 
 def _check_metric(name: str, where: str, value: Any, units: Mapping[str, str]) -> str:
     if name not in units:
+        from .metrics import METRICS
+
+        known = [m for m in METRICS if m in units] or sorted(units)
         raise DeviceError(f"{where} = {short_repr(value)}: unknown metric {short_repr(name)}; "
-                          f"must be one of {', '.join(sorted(units))}")
+                          f"must be one of {', '.join(known)}")
     return units[name]
 
 
@@ -174,7 +181,7 @@ def parse_constraint(text: str, units: Mapping[str, str] | None = None) -> Const
     name, op, value = m.groups()
     unit = _check_metric(name, "constraint", text, units)
     limit = convert_value(value, unit, f"constraint {name}")
-    return Constraint(name, "min" if op in (">=", "=>") else "max", limit, unit, text)
+    return Constraint(_canonical(name), "min" if op in (">=", "=>") else "max", limit, unit, text)
 
 
 @dataclass(frozen=True)
@@ -218,7 +225,7 @@ def parse_spec(data: Mapping[str, Any], units: Mapping[str, str] | None = None,
             raise DeviceError(f"{where} = {short_repr(value)}: unknown key; write "
                               "min_<metric> or max_<metric>")
         unit = _check_metric(name, where, value, units)
-        out.append(Constraint(name, kind, convert_value(value, unit, where), unit,  # type: ignore[arg-type]
+        out.append(Constraint(_canonical(name), kind, convert_value(value, unit, where), unit,  # type: ignore[arg-type]
                               f"{key} = {value!r}"))
     return Spec(tuple(out), source)
 
@@ -294,12 +301,18 @@ def _values(ds: Any, name: str) -> np.ndarray:
     return np.asarray(ds[name].values, dtype=float).ravel()
 
 
+_DIGITS = re.compile(r"[-+]?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?")
+
+
 def _reasons(ds: Any, name: str, mask: np.ndarray) -> Iterable[str]:
-    for key in (f"{name}_reason", f"{name}_message", "reason", "message"):
+    """``metric: reason`` of the masked designs, numbers replaced by ``#`` so that the
+    designs failing for the same reason count together."""
+    for key in (f"{name}_reason", "reason"):
         if key in ds and np.asarray(ds[key].values).size == mask.size:
             vals = np.asarray(ds[key].values).ravel()
-            return [short_text(str(v), 120) or f"{name} is NaN" for v in vals[mask]]
-    return [f"{name} is NaN"] * int(np.count_nonzero(mask))
+            return [f"{name}: " + short_text(_DIGITS.sub("#", str(v)) or "NaN", 120)
+                    for v in vals[mask]]
+    return [f"{name}: NaN"] * int(np.count_nonzero(mask))
 
 
 def yield_of(ds: Any, spec: Spec | Sequence[Constraint] | None = None,

@@ -1,0 +1,188 @@
+"""CLI commands of the fabrication-tolerance and optimisation capability: ``montecarlo``,
+``optimize`` (issue 12, :mod:`beamgyro.design.montecarlo`, :mod:`beamgyro.design.optimize`)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from ..device import DeviceError
+from ..interrupt import raise_if_interrupted
+from .common import (
+    DeviceOpt,
+    JsonOpt,
+    PlotOpt,
+    SaveOpt,
+    check_limit,
+    check_seed,
+    console,
+    emit_json,
+    err_console,
+    friendly_errors,
+    load_device,
+    path_callback,
+    save_dataset,
+    save_figure,
+)
+from .common import app as app
+
+HELP_PANEL = "Design space"
+
+SchedulerOpt = Annotated[str | None, typer.Option(
+    "--scheduler", metavar="ADDRESS",
+    help="dask scheduler address tcp://HOST:PORT of an existing cluster (dask scheduler + "
+    "dask worker, dask-jobqueue, Kubernetes), or 'synchronous' (this process, no dask). "
+    "Default: a LocalCluster sized to the machine.")]
+WorkersOpt = Annotated[int | None, typer.Option(
+    "--workers", help="Worker processes of the default LocalCluster (default: the cores).")]
+StoreOpt = Annotated[Path | None, typer.Option(
+    "--store", metavar="DIR", callback=path_callback("store", kind="dir"),
+    help="Journal folder: finished designs are written there as they complete; the same "
+    "command again resumes an interrupted run without recomputing them.")]
+MetricsOpt = Annotated[str | None, typer.Option(
+    "--metrics", help="Comma-separated metric names (see 'beamgyro metrics'); default: "
+    "mismatch, tuning_voltage, pull_in, pull_in_margin, scale_factor, arw.")]
+
+
+@contextmanager
+def progress_bar(label: str, quiet: bool = False) -> Iterator[Callable[[int, int], None] | None]:
+    """A rich progress bar on stderr; yields the ``progress(done, total)`` callback."""
+    if quiet and not err_console.is_terminal:
+        yield None
+        return
+    from rich.progress import BarColumn, Progress, TimeRemainingColumn
+
+    with Progress("[progress.description]{task.description}", BarColumn(),
+                  "{task.completed}/{task.total} designs", TimeRemainingColumn(),
+                  console=err_console, transient=quiet) as bar:
+        task = bar.add_task(label, total=None)
+
+        def update(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        yield update
+
+
+def _engine(scheduler: str | None, workers: int | None, command: str) -> dict[str, Any]:
+    if workers is not None:
+        check_limit(command, "--workers", workers)
+    if scheduler is not None and scheduler != "synchronous" and "://" not in scheduler \
+            and ":" not in scheduler:
+        raise DeviceError(f"--scheduler = {scheduler!r}: must be an address tcp://HOST:PORT "
+                          "or 'synchronous'")
+    return {"scheduler": scheduler, "workers": workers}
+
+
+@app.command("montecarlo")
+@friendly_errors
+def montecarlo_cmd(
+    samples: Annotated[int, typer.Option(
+        "--samples", help="Number of random designs.")] = 1000,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
+    tolerance: Annotated[list[str] | None, typer.Option(
+        "--tolerance", metavar="FIELD=SIGMA",
+        help="A tolerance (repeatable): process.over_etch=0.05um (σ of the over-etch per "
+        "sidewall: every width narrows and every gap widens by 2δ), process.thickness=2% "
+        "(device layer), or any device field, relative (beam.thickness=2%) or absolute "
+        "(electrodes.drive_gap=0.05um); normal by default, ':uniform' for ±value. Default: "
+        "process.over_etch=0.05um, process.thickness=2%, material.youngs_modulus=1%.")] = None,
+    spec: Annotated[Path | None, typer.Option(
+        "--spec", metavar="SPEC.toml",
+        help="Spec file ([spec] max_tuning_voltage = \"15 V\", min_pull_in_margin = 2, ...) "
+        "for the yield; without it the yield is the fraction of designs whose every metric "
+        "was computed.")] = None,
+    sobol: Annotated[bool, typer.Option(
+        "--sobol", help="Also the Sobol' indices of each metric to each tolerance (SALib; "
+        "a Saltelli design of N (k + 2) more designs).")] = False,
+    sobol_samples: Annotated[int, typer.Option(
+        "--sobol-samples", help="Base sample size N of the Saltelli design (a power of 2).")]
+    = 64,
+    method: Annotated[str, typer.Option(
+        "--method", help="Sampling: random, sobol (scrambled Sobol' points) or lhs.")]
+    = "random",
+    metrics: MetricsOpt = None,
+    scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = None,
+    store: StoreOpt = None,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+    plot: PlotOpt = None,
+    save: SaveOpt = None,
+) -> None:
+    """Fabrication-tolerance Monte Carlo: metric distributions, yield, Sobol' sensitivity.
+
+    JSON: "yield", "samples", "metrics" {name: {"mean", "std", "p05", "p50", "p95", "min",
+    "max", "valid", "failed"}}, "constraints" (pass rates), "failure_reasons", "tolerances",
+    "sensitivity" (with --sobol), "success", "message".
+    """
+    from ..design.montecarlo import DEFAULT_TOLERANCES, MonteCarloOptions, monte_carlo
+    from ..design.process import parse_tolerances
+    from ..design.sensitivity import _check_base
+    from ..design.spec import load_spec
+
+    check_limit("montecarlo", "--samples", samples)
+    check_seed("--seed", seed)
+    if sobol:
+        try:
+            _check_base(sobol_samples)
+        except DeviceError:
+            raise DeviceError(f"--sobol-samples = {sobol_samples!r}: must be a power of 2 in "
+                              "[2, 65536]") from None
+    engine = _engine(scheduler, workers, "montecarlo")
+    base = load_device(device)
+    tols = parse_tolerances(list(tolerance or DEFAULT_TOLERANCES), base)
+    the_spec = load_spec(spec) if spec is not None else None
+    from ..design.metrics import resolve_metrics
+
+    names = None if metrics is None else resolve_metrics(metrics, "--metrics")
+    options = MonteCarloOptions(samples=samples, seed=seed, method=method, metrics=names,
+                                sobol=sobol, sobol_samples=sobol_samples)
+    with progress_bar("montecarlo", quiet=as_json) as prog:
+        res = monte_carlo(base, tols, options, the_spec, store=store, progress=prog,
+                          **engine)
+    if plot is not None:
+        from ..plots.design_mc import montecarlo_histograms
+
+        save_figure(montecarlo_histograms(res), plot, quiet=as_json)
+    save_dataset(res, save, quiet=as_json)
+    if as_json:
+        emit_json(res.to_dict())
+    else:
+        _print_montecarlo(res)
+    raise_if_interrupted(res, (f"the finished designs are in {store}; rerun the same command "
+                               "to resume") if store is not None else
+                         "finished designs were summarised (--store DIR keeps them)")
+    if not res.success:
+        raise typer.Exit(code=1)
+
+
+def _print_montecarlo(res: Any) -> None:
+    from rich.table import Table
+
+    t = Table(title=f"Monte Carlo: {res.options.samples} designs, seed {res.options.seed}")
+    for col in ("metric", "unit", "mean", "std", "p05", "p50", "p95", "failed"):
+        t.add_column(col)
+    for name, s in res.stats.items():
+        t.add_row(name, s.units, *(f"{v:.6g}" for v in (s.mean, s.std, s.p05, s.p50, s.p95)),
+                  str(s.failed))
+    console.print(t)
+    for c in res.yield_result.constraints:
+        console.print(f"{c.constraint.label}: pass rate {c.pass_rate:.4g} ({c.undefined} "
+                      "undefined)", markup=False, highlight=False)
+    console.print(f"yield: {res.yield_fraction:.4g}", markup=False, highlight=False)
+    if res.sensitivity is not None:
+        sens = res.sensitivity
+        t = Table(title="Sobol' indices (total ST / first-order S1)")
+        t.add_column("metric")
+        for f in sens.factors:
+            t.add_column(f)
+        t.add_column("most sensitive")
+        for i, m in enumerate(sens.metrics):
+            t.add_row(m, *(f"{sens.total[i, j]:.3f} / {sens.first_order[i, j]:.3f}"
+                           for j in range(len(sens.factors))), str(sens.most_sensitive(m)))
+        console.print(t)
+    console.print(res.message, markup=False, highlight=False)

@@ -1,0 +1,102 @@
+"""Figures of the fabrication-tolerance and optimisation capability (issue 12): Monte-Carlo
+histograms with the spec limits, Sobol' index bars, the Pareto front."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+
+__all__ = ["montecarlo_histograms", "pareto_front", "sobol_bars"]
+
+
+def montecarlo_histograms(result: Any, metrics: Sequence[str] | None = None,
+                          bins: int = 30) -> Figure:
+    """Histogram of each metric of a :class:`~beamgyro.design.montecarlo.MonteCarloResult`
+    with its spec limits (red dashed) and the 5 / 95 % percentiles (grey dotted); the Sobol'
+    total indices as a last panel when the result has them."""
+    names = list(metrics or result.stats)
+    extra = 1 if result.sensitivity is not None else 0
+    n = len(names) + extra
+    ncols = min(3, n)
+    nrows = math.ceil(n / ncols)
+    fig, axs = plt.subplots(nrows, ncols, figsize=(4.2 * ncols, 3.2 * nrows), squeeze=False)
+    flat = list(axs.ravel())
+    spec = result.yield_result.spec
+    for ax, name in zip(flat, names, strict=False):
+        s = result.stats[name]
+        v = np.asarray(result.dataset[name].values, dtype=float)
+        v = v[np.isfinite(v)]
+        if v.size:
+            ax.hist(v, bins=bins, color="C0", alpha=0.8)
+        for p in (s.p05, s.p95):
+            if math.isfinite(p):
+                ax.axvline(p, color="0.4", ls=":", lw=1)
+        for c in (spec.constraints if spec is not None else ()):
+            if c.metric == name:
+                ax.axvline(c.limit, color="C3", ls="--", lw=1.5, label=c.label)
+                ax.legend(fontsize=7)
+        unit = "" if s.units in ("1", "") else f" [{s.units}]"
+        ax.set_xlabel(f"{name}{unit}")
+        ax.set_ylabel("designs")
+        ax.set_title(f"{name}: {s.failed} failed of {s.valid + s.failed}", fontsize=8)
+        ax.grid(alpha=0.3)
+    if extra:
+        _sobol_axes(flat[len(names)], result.sensitivity, total=True)
+    for ax in flat[n:]:
+        ax.set_visible(False)
+    fig.suptitle(f"Monte Carlo, {result.options.samples} designs: yield "
+                 f"{result.yield_fraction:.3g}", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _sobol_axes(ax: Any, sens: Any, total: bool = True) -> None:
+    values = sens.total if total else sens.first_order
+    conf = sens.total_conf if total else sens.first_order_conf
+    k = len(sens.factors)
+    width = 0.8 / max(1, len(sens.metrics))
+    x = np.arange(k)
+    for i, m in enumerate(sens.metrics):
+        ax.bar(x + i * width, np.nan_to_num(values[i]), width, yerr=np.nan_to_num(conf[i]),
+               label=m, capsize=2)
+    ax.set_xticks(x + width * (len(sens.metrics) - 1) / 2, sens.factors, rotation=20,
+                  fontsize=7, ha="right")
+    ax.set_ylabel("total Sobol' index S_T" if total else "first-order Sobol' index S_1")
+    ax.set_ylim(0, 1.05)
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=6)
+
+
+def sobol_bars(sens: Any) -> Figure:
+    """First-order and total Sobol' indices of each metric to each factor (bars with the
+    bootstrap confidence half-widths), from a
+    :class:`~beamgyro.design.sensitivity.SensitivityResult`."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10.0, 3.8))
+    _sobol_axes(a1, sens, total=False)
+    _sobol_axes(a2, sens, total=True)
+    fig.tight_layout()
+    return fig
+
+
+def pareto_front(result: Any) -> Figure:
+    """The Pareto front of a two-objective :class:`~beamgyro.design.optimize.OptimizeResult`
+    (the nondominated designs; the chosen one marked)."""
+    fig, ax = plt.subplots(figsize=(5.0, 4.0))
+    f = np.asarray(result.pareto_objectives, dtype=float)
+    names = list(result.objectives)
+    if f.ndim == 2 and f.shape[1] >= 2:
+        order = np.argsort(f[:, 0])
+        ax.plot(f[order, 0], f[order, 1], "o-", ms=4, label="Pareto front")
+        best = np.asarray([result.metrics[n] for n in names[:2]], dtype=float)
+        ax.plot(*best, "r*", ms=12, label="written design")
+        ax.set_xlabel(names[0])
+        ax.set_ylabel(names[1])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
