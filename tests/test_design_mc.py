@@ -243,3 +243,42 @@ def test_montecarlo_cli_json(tmp_path):
     assert margin[0] == pytest.approx(evaluate(dev, ["pull_in_margin"]).values
                                       ["pull_in_margin"], rel=1e-12)
     ds.close()
+
+
+# -- optimisation ---------------------------------------------------------------------------
+def test_optimum_meets_its_constraints_by_the_single_device_functions(tmp_path):
+    from beamgyro.noise import linear_mtn
+    from beamgyro.operating import rom_at
+    from beamgyro.statics import pull_in
+
+    out = tmp_path / "best.toml"
+    res = runner.invoke(app, ["optimize", "--vary", "beam.width=9.5um:10.5um", "--objective",
+                              "arw", "--constraint", "pull_in_margin>=3.8", "--population",
+                              "6", "--generations", "2", "--scheduler", "synchronous",
+                              "--out", str(out), "--json"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.stdout)
+    best = Device.from_toml(out)
+    assert best.beam.width == pytest.approx(data["best"]["beam.width"], rel=1e-14)
+    assert 9.5e-6 <= best.beam.width <= 10.5e-6
+    margin = pull_in(best, "drive").voltage_v / best.operation.drive_dc
+    assert margin >= 3.8
+    assert data["constraints"][0]["met"] is True
+    assert data["metrics"]["arw"] == pytest.approx(linear_mtn(rom_at(best))
+                                                   .arw_deg_per_sqrt_h, rel=1e-12)
+    assert data["objective"]["min:arw"] == data["metrics"]["arw"]
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--vary", "beam.width=8um", "--objective", "arw"], r"--vary"),
+    (["--vary", "beam.width=8um:12um", "--objective", "nope"], r"--objective = 'nope'"),
+    (["--vary", "beam.width=8um:12um", "--objective", "arw", "--constraint", "arw<5"],
+     r"constraint"),
+    (["--vary", "beam.width=8um:12um", "--objective", "yield"], r"needs --robust"),
+    (["--vary", "beam.width=8um:12um", "--objective", "arw", "--out", "x.txt"], r"out"),
+])
+def test_optimize_bad_input_exit_2(args, match):
+    res = runner.invoke(app, ["optimize", *args, "--json"])
+    assert res.exit_code == 2, res.output
+    assert res.stdout == ""
+    assert re.search(match, res.output.strip()), res.output

@@ -50,8 +50,9 @@ MetricsOpt = Annotated[str | None, typer.Option(
 
 @contextmanager
 def progress_bar(label: str, quiet: bool = False) -> Iterator[Callable[[int, int], None] | None]:
-    """A rich progress bar on stderr; yields the ``progress(done, total)`` callback."""
-    if quiet and not err_console.is_terminal:
+    """A rich progress bar on stderr (a terminal; none otherwise); yields the
+    ``progress(done, total)`` callback."""
+    if not err_console.is_terminal:
         yield None
         return
     from rich.progress import BarColumn, Progress, TimeRemainingColumn
@@ -186,3 +187,96 @@ def _print_montecarlo(res: Any) -> None:
                            for j in range(len(sens.factors))), str(sens.most_sensitive(m)))
         console.print(t)
     console.print(res.message, markup=False, highlight=False)
+
+
+@app.command("optimize")
+@friendly_errors
+def optimize_cmd(
+    vary: Annotated[list[str], typer.Option(
+        "--vary", metavar="FIELD=LO:HI",
+        help="A design variable and its range (repeatable), e.g. beam.width=8um:12um.")],
+    objective: Annotated[list[str], typer.Option(
+        "--objective", metavar="NAME",
+        help="Metric to minimise (max:NAME maximises; repeat for a Pareto front, e.g. "
+        "--objective arw --objective max:contact_limit); 'yield' with --robust.")],
+    constraint: Annotated[list[str] | None, typer.Option(
+        "--constraint", metavar="NAME>=VALUE",
+        help="Constraint name>=value[unit] or name<=value[unit] (repeatable), e.g. "
+        "pull_in_margin>=2, tuning_voltage<=15V.")] = None,
+    out: Annotated[Path | None, typer.Option(
+        "--out", metavar="BEST.toml", callback=path_callback("out", suffixes=(".toml",)),
+        help="Write the best design as a device TOML file.")] = None,
+    robust: Annotated[int, typer.Option(
+        "--robust", metavar="N",
+        help="Optimise over N tolerance samples per candidate: the 95th percentile of the "
+        "objective, subject to the yield of the constraints >= --min-yield (0: nominal).")]
+    = 0,
+    min_yield: Annotated[float, typer.Option(
+        "--min-yield", help="Smallest yield of the constraints in a --robust run.")] = 0.9,
+    tolerance: Annotated[list[str] | None, typer.Option(
+        "--tolerance", metavar="FIELD=SIGMA",
+        help="Tolerances of --robust (as in montecarlo; default: its default set).")] = None,
+    population: Annotated[int, typer.Option(
+        "--population", help="Candidates per generation (pymoo GA / NSGA-II).")] = 16,
+    generations: Annotated[int, typer.Option("--generations", help="Generations.")] = 10,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
+    metrics: MetricsOpt = None,
+    scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = None,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+    plot: PlotOpt = None,
+    save: SaveOpt = None,
+) -> None:
+    """Optimise varied fields for objectives under constraints (pymoo GA / NSGA-II).
+
+    JSON: "best" (field -> SI value), "objective", "constraints" (value, met), "metrics" (of
+    the best design, nominal), "pareto" (several objectives), "evaluations", "success".
+    """
+    from ..design.fields import parse_vary
+    from ..design.metrics import resolve_metrics
+    from ..design.optimize import OptimizeOptions, optimize, parse_objective
+    from ..design.spec import parse_constraint
+
+    check_limit("optimize", "--population", population)
+    check_limit("optimize", "--generations", generations)
+    if robust:
+        check_limit("optimize", "--robust", robust)
+    check_seed("--seed", seed)
+    if not 0.0 < min_yield <= 1.0:
+        raise DeviceError(f"--min-yield = {min_yield!r}: must be in (0, 1]")
+    engine = _engine(scheduler, workers, "optimize")
+    base = load_device(device)
+    vs = [parse_vary(v) for v in vary]
+    objs = [parse_objective(o) for o in objective]
+    cons = [parse_constraint(c) for c in constraint or ()]
+    extra = None if metrics is None else resolve_metrics(metrics, "--metrics")
+    options = OptimizeOptions(population=population, generations=generations, seed=seed,
+                              robust=robust, min_yield=min_yield)
+    with progress_bar("optimize", quiet=as_json) as prog:
+        res = optimize(base, vs, objs, cons, options, tolerance, report_metrics=extra,
+                       progress=prog, **engine)
+    if out is not None and res.device is not None:
+        res.device.save_toml(out)
+    if plot is not None and len(objs) > 1 and res.pareto:
+        from ..plots.design_mc import pareto_front
+
+        save_figure(pareto_front(res), plot, quiet=as_json)
+    save_dataset(res, save, quiet=as_json)
+    if as_json:
+        emit_json(res.to_dict())
+    else:
+        from .common import print_table
+
+        rows: dict[str, Any] = {f: v for f, v in res.best.items()}
+        rows |= {f"objective {k}": v for k, v in res.objective.items()}
+        rows |= {c["label"]: f"{c['value']:.6g} ({'met' if c['met'] else 'VIOLATED'})"
+                 for c in res.constraints}
+        rows |= {f"metric {k}": v for k, v in res.metrics.items()}
+        rows |= {"evaluations": res.evaluations, "message": res.message}
+        if out is not None and res.device is not None:
+            rows["written"] = str(out)
+        print_table("optimum", rows)
+    raise_if_interrupted(res, "no optimum (the optimisation was stopped)")
+    if not res.success:
+        raise typer.Exit(code=1)

@@ -92,7 +92,7 @@ def pareto_front(result: Any) -> Figure:
     if f.ndim == 2 and f.shape[1] >= 2:
         order = np.argsort(f[:, 0])
         ax.plot(f[order, 0], f[order, 1], "o-", ms=4, label="Pareto front")
-        best = np.asarray([result.metrics[n] for n in names[:2]], dtype=float)
+        best = np.asarray([result.objective[n] for n in names[:2]], dtype=float)
         ax.plot(*best, "r*", ms=12, label="written design")
         ax.set_xlabel(names[0])
         ax.set_ylabel(names[1])
