@@ -1,0 +1,79 @@
+"""Report section of the fabrication-tolerance capability (issue 12): a Monte Carlo of the
+device under the default tolerances, its yield, distributions and most sensitive tolerance.
+
+Sized for the report budget: cheap metrics only (:data:`REPORT_METRICS`), a small scrambled
+Sobol' sample in this process (no cluster start-up) and a small Saltelli design; the same
+run at full size is ``beamgyro montecarlo --sobol``. The thesis has no fabrication-tolerance
+numbers, so there are no reproduction rows.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .. import plots
+from ..design.montecarlo import DEFAULT_TOLERANCES, MonteCarloOptions, monte_carlo
+from ..design.spec import parse_spec
+from ..device import Device
+from ..operating import memo
+from .base import Section, Table, fmt
+
+__all__ = ["ORDER", "REPORT_METRICS", "ROWS", "SECTIONS", "montecarlo_section"]
+
+ORDER = 80
+#: metrics of the report's Monte Carlo (cheap ones: closed forms and 1D root finds)
+REPORT_METRICS = ("mismatch", "pull_in_margin")
+#: the report's spec: pull-in margin >= 2 and the DC-loaded mismatch within ±50 Hz
+REPORT_SPEC = {"min_pull_in_margin": 2, "min_mismatch": "-50 Hz", "max_mismatch": "50 Hz"}
+#: designs of the report's Monte Carlo (scrambled Sobol' points) and Saltelli base size
+REPORT_SAMPLES = 24
+REPORT_SOBOL_BASE = 8
+
+
+def _run(device: Device):  # -> MonteCarloResult (memoised per device)
+    spec = parse_spec({"spec": REPORT_SPEC}, source="report")
+    options = MonteCarloOptions(samples=REPORT_SAMPLES, seed=0, method="sobol",
+                                metrics=REPORT_METRICS, sobol=True,
+                                sobol_samples=REPORT_SOBOL_BASE)
+    return monte_carlo(device, DEFAULT_TOLERANCES, options, spec, scheduler="synchronous")
+
+
+def montecarlo_section(device: Device) -> Section:
+    """Monte Carlo under :data:`~beamgyro.design.montecarlo.DEFAULT_TOLERANCES`."""
+    res = memo(_run, device)
+    tol_rows = [[t.name, (f"{100 * t.sigma:g} %" if t.relative else
+                          f"{t.sigma * 1e6:g} µm" if t.units == "m" else f"{t.sigma:g}"),
+                 t.distribution] for t in res.tolerances]
+    stat_rows = [[m, s.units, fmt(s.mean, 5), fmt(s.std, 4), fmt(s.p05, 5), fmt(s.p95, 5),
+                  str(s.failed)] for m, s in res.stats.items()]
+    con_rows = [[c.constraint.label, fmt(c.pass_rate, 3), str(c.undefined)]
+                for c in res.yield_result.constraints]
+    blocks: list = [
+        f"Fabrication-tolerance Monte Carlo of this device: {res.options.samples} designs "
+        "(scrambled Sobol' points) of the process model (one over-etch per design narrows "
+        "every width and widens every gap by 2δ; one device-layer thickness for beam and "
+        "body), metrics through the design engine. The full-size run is `beamgyro montecarlo "
+        "--samples 1000 --sobol`.",
+        Table(["tolerance", "σ", "distribution"], tol_rows),
+        Table(["metric", "unit", "mean", "std", "p05", "p95", "failed"], stat_rows),
+        Table(["constraint", "pass rate", "undefined"], con_rows),
+        f"Yield against the report spec: {fmt(res.yield_fraction, 3)}.",
+    ]
+    sens = res.sensitivity
+    if sens is not None:
+        most = {m: sens.most_sensitive(m) for m in sens.metrics}
+        text = "; ".join(f"{m}: {f}" for m, f in most.items() if f is not None)
+        blocks.append(f"Most sensitive tolerance (largest total Sobol' index, Saltelli base "
+                      f"N = {sens.base_samples}, {sens.evaluations} designs — indicative "
+                      f"only at this size): {text or 'none'}.")
+        rows = [[m, *(f"{sens.total[i, j]:.2f}" if math.isfinite(sens.total[i, j]) else "—"
+                      for j in range(len(sens.factors)))]
+                for i, m in enumerate(sens.metrics)]
+        blocks.append(Table(["metric (S_T)", *sens.factors], rows))
+    blocks.append(("design_montecarlo", plots.montecarlo_histograms(res)))
+    return Section("Fabrication tolerances: Monte Carlo, yield, sensitivity (issue 12)",
+                   blocks)
+
+
+SECTIONS = [montecarlo_section]
+ROWS: list = []
