@@ -26,7 +26,7 @@ REPORT_METRICS = ("mismatch", "pull_in_margin")
 #: the report's spec: pull-in margin >= 2 and the DC-loaded mismatch within ±50 Hz
 REPORT_SPEC = {"min_pull_in_margin": 2, "min_mismatch": "-50 Hz", "max_mismatch": "50 Hz"}
 #: designs of the report's Monte Carlo (scrambled Sobol' points) and Saltelli base size
-REPORT_SAMPLES = 24
+REPORT_SAMPLES = 16
 REPORT_SOBOL_BASE = 8
 
 
