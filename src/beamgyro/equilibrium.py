@@ -21,6 +21,7 @@ w_c (1 − w_c)² = C β V², so the exact static pull-in is at w_c = 1/3 with V
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -86,10 +87,19 @@ class StaticStructure:
 def static_structure(
     groups: NondimensionalModel, axis: AxisParameters, rate_hat: float = 0.0
 ) -> StaticStructure:
-    """Solve the linear static problem of ``axis`` with rotation rate Ω̂ (eqs. 3.40-3.43)."""
-    s, jb = axis.stiffness, axis.beam_spin_inertia
-    e, mass = groups.eccentricity, groups.mass_ratio
-    dj = axis.spin_inertia_difference
+    """Solve the linear static problem of ``axis`` with rotation rate Ω̂ (eqs. 3.40-3.43).
+
+    Memoised on the five numbers it depends on (a pure function: the same floats give the
+    same result object; its arrays are read-only).
+    """
+    return _static_structure(float(axis.stiffness), float(axis.beam_spin_inertia),
+                             float(groups.eccentricity), float(groups.mass_ratio),
+                             float(axis.spin_inertia_difference), float(rate_hat))
+
+
+@functools.lru_cache(maxsize=1024)
+def _static_structure(s: float, jb: float, e: float, mass: float, dj: float,
+                      rate_hat: float) -> StaticStructure:
     w2 = rate_hat**2
     A = _field_matrix(s, w2, jb * w2)
     phi = expm(A)
@@ -108,6 +118,8 @@ def static_structure(
     coef = np.linalg.solve(m, rhs)
     y0 = np.array([0.0, 0.0, coef[0], coef[1]])
     y1 = phi @ y0
+    y0.flags.writeable = False
+    A.flags.writeable = False
     compliance = y1[0] + e * y1[1]
     tip = y1[0] + 2.0 * e * y1[1]
     return StaticStructure(
