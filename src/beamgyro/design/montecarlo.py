@@ -19,13 +19,13 @@ One run (:func:`monte_carlo`):
 Default tolerances (:data:`DEFAULT_TOLERANCES`, used when none are given), a typical
 silicon-on-insulator DRIE process for the thesis device (1σ values, normal):
 
-=========================  ======  ====================================================
-tolerance                  σ       effect
-=========================  ======  ====================================================
-process.over_etch          0.05 µm per sidewall: widths −0.1 µm, gaps +0.1 µm, ...
-process.thickness          2 %     device-layer thickness: beam and body thickness
-material.youngs_modulus    1 %     Young's modulus (doping, crystal orientation)
-=========================  ======  ====================================================
+=========================  =======  ===================================================
+tolerance                  σ        effect
+=========================  =======  ===================================================
+process.over_etch          0.05 µm  per sidewall: widths −0.1 µm, gaps +0.1 µm, ...
+process.thickness          2 %      device-layer thickness: beam and body thickness
+material.youngs_modulus    1 %      Young's modulus (doping, crystal orientation)
+=========================  =======  ===================================================
 
 :data:`DEFAULT_SPEC` (the report's): tuning voltage <= 15 V, pull-in margin >= 2.
 """
@@ -93,7 +93,8 @@ class MonteCarloOptions:
 
     ``samples`` designs drawn by ``method`` ('random', 'sobol', 'lhs') from ``seed``;
     ``metrics`` (None: :data:`DEFAULT_METRICS`; spec metrics are added); ``sobol``: also
-    the Sobol' indices from a Saltelli design of base size ``sobol_samples`` (a power of 2).
+    the Sobol' indices from a Saltelli design of base size ``sobol_samples`` (a power of 2),
+    of ``sobol_metrics`` (None: every metric of the run).
     """
 
     samples: int = 1000
@@ -103,6 +104,7 @@ class MonteCarloOptions:
     sobol: bool = False
     sobol_samples: int = 64
     conf_level: float = 0.95
+    sobol_metrics: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         n = self.samples
@@ -332,8 +334,8 @@ def monte_carlo(base: Device, tolerances: Sequence[Tolerance | str] | None = Non
                                  options.conf_level)
         else:
             sens = device_sensitivity(
-                base, tols, list(names), options.sobol_samples, options.seed,
-                conf_level=options.conf_level, over_etch=over_etch,
+                base, tols, list(options.sobol_metrics or names), options.sobol_samples,
+                options.seed, conf_level=options.conf_level, over_etch=over_etch,
                 store=None if store is None else Path(store) / "sobol", **engine)
     return MonteCarloResult(tuple(tols), sample, ds, stats, yres, sens, options, success,
                             message)

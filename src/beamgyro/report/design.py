@@ -12,8 +12,13 @@ from __future__ import annotations
 import math
 
 from .. import plots
-from ..design.montecarlo import DEFAULT_TOLERANCES, MonteCarloOptions, monte_carlo
-from ..design.spec import parse_spec
+from ..design.montecarlo import (
+    DEFAULT_SPEC,
+    DEFAULT_TOLERANCES,
+    MonteCarloOptions,
+    default_spec,
+    monte_carlo,
+)
 from ..device import Device
 from ..operating import memo
 from .base import Section, Table, fmt
@@ -22,19 +27,21 @@ __all__ = ["ORDER", "REPORT_METRICS", "ROWS", "SECTIONS", "montecarlo_section"]
 
 ORDER = 80
 #: metrics of the report's Monte Carlo (cheap ones: closed forms and 1D root finds)
-REPORT_METRICS = ("mismatch", "pull_in_margin")
-#: the report's spec: pull-in margin >= 2 and the DC-loaded mismatch within ±50 Hz
-REPORT_SPEC = {"min_pull_in_margin": 2, "min_mismatch": "-50 Hz", "max_mismatch": "50 Hz"}
+REPORT_METRICS = ("mismatch", "tuning_voltage", "pull_in_margin")
+#: metrics of the report's Sobol' indices (defined for every design; the tuning voltage is NaN
+#: where a design is not tunable)
+REPORT_SOBOL_METRICS = ("mismatch", "pull_in_margin")
 #: designs of the report's Monte Carlo (scrambled Sobol' points) and Saltelli base size
-REPORT_SAMPLES = 16
+REPORT_SAMPLES = 64
 REPORT_SOBOL_BASE = 8
 
 
 def _run(device: Device):  # -> MonteCarloResult (memoised per device)
-    spec = parse_spec({"spec": REPORT_SPEC}, source="report")
+    spec = default_spec()
     options = MonteCarloOptions(samples=REPORT_SAMPLES, seed=0, method="sobol",
                                 metrics=REPORT_METRICS, sobol=True,
-                                sobol_samples=REPORT_SOBOL_BASE)
+                                sobol_samples=REPORT_SOBOL_BASE,
+                                sobol_metrics=REPORT_SOBOL_METRICS)
     return monte_carlo(device, DEFAULT_TOLERANCES, options, spec, scheduler="synchronous")
 
 
@@ -48,6 +55,7 @@ def montecarlo_section(device: Device) -> Section:
                   str(s.failed)] for m, s in res.stats.items()]
     con_rows = [[c.constraint.label, fmt(c.pass_rate, 3), str(c.undefined)]
                 for c in res.yield_result.constraints]
+    spec_text = ", ".join(f"{k} = {v}" for k, v in DEFAULT_SPEC.items())
     blocks: list = [
         f"Fabrication-tolerance Monte Carlo of this device: {res.options.samples} designs "
         "(scrambled Sobol' points) of the process model (one over-etch per design narrows "
@@ -57,7 +65,10 @@ def montecarlo_section(device: Device) -> Section:
         Table(["tolerance", "σ", "distribution"], tol_rows),
         Table(["metric", "unit", "mean", "std", "p05", "p95", "failed"], stat_rows),
         Table(["constraint", "pass rate", "undefined"], con_rows),
-        f"Yield against the report spec: {fmt(res.yield_fraction, 3)}.",
+        f"Yield against the default spec ({spec_text}): "
+        f"{fmt(res.yield_fraction, 3)}. A design fails the tuning-voltage limit when DC "
+        "tuning cannot match it at all (its drive axis is already softer than the sense "
+        "axis: the drive DC only softens) or needs more than the limit.",
     ]
     sens = res.sensitivity
     if sens is not None:
