@@ -282,3 +282,25 @@ def test_optimize_bad_input_exit_2(args, match):
     assert res.exit_code == 2, res.output
     assert res.stdout == ""
     assert re.search(match, res.output.strip()), res.output
+
+
+def test_montecarlo_resumes_from_its_journal(tmp_path):
+    opts = MonteCarloOptions(samples=6, seed=2, metrics=("pull_in_margin",), sobol=True,
+                             sobol_samples=2)
+    tols = ["process.over_etch=0.05um", "process.thickness=2%"]
+    first = monte_carlo(THESIS, tols, opts, store=tmp_path / "j", scheduler="synchronous")
+    assert (tmp_path / "j" / "samples").is_dir() and (tmp_path / "j" / "sobol").is_dir()
+    again = monte_carlo(THESIS, tols, opts, store=tmp_path / "j", scheduler="synchronous")
+    xr.testing.assert_identical(first.to_xarray(), again.to_xarray())
+    assert first.to_dict() == again.to_dict()
+
+
+def test_robust_optimisation_reports_a_yield():
+    from beamgyro.design.optimize import OptimizeOptions, optimize
+
+    res = optimize(THESIS, ["beam.width=9.8um:10.2um"], ["yield"], ["pull_in_margin>=3.8"],
+                   OptimizeOptions(population=4, generations=1, robust=4, min_yield=0.25),
+                   scheduler="synchronous")
+    y = res.objective["max:yield"]
+    assert 0.0 <= y <= 1.0 and y * 4 == round(y * 4)  # a fraction of the 4 samples
+    assert res.evaluations == 4 * 4

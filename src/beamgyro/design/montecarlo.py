@@ -33,7 +33,8 @@ material.youngs_modulus    1 %      Young's modulus (doping, crystal orientation
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -269,6 +270,26 @@ def _with_deviations(ds: Any, sample: ToleranceSample):  # -> xarray.Dataset
     return ds
 
 
+@contextmanager
+def _shared_cluster(engine: dict[str, Any], shared: bool) -> Iterator[dict[str, Any]]:
+    """``engine`` with one LocalCluster client for both stages of a run (samples, Sobol')
+    when it would otherwise start one per stage."""
+    if not shared or engine.get("scheduler") is not None:
+        yield engine
+        return
+    from .engine import _client, default_workers
+
+    client, closers = _client(None, engine.get("workers") or default_workers())
+    try:
+        yield engine | {"scheduler": client}
+    finally:
+        for c in closers:
+            try:
+                c.close()
+            except Exception:  # noqa: BLE001 - closing after an interrupt may race
+                pass
+
+
 def monte_carlo(base: Device, tolerances: Sequence[Tolerance | str] | None = None,
                 options: MonteCarloOptions | None = None, spec: Spec | None = None, *,
                 evaluate: Evaluator | None = None,
@@ -301,41 +322,54 @@ def monte_carlo(base: Device, tolerances: Sequence[Tolerance | str] | None = Non
     """
     options = MonteCarloOptions() if options is None else options
     store = engine.pop("store", None)
+    if store is not None:
+        try:
+            Path(store).mkdir(exist_ok=True)
+        except OSError as exc:
+            raise DeviceError(f"store = {store}: {exc.strerror or exc}") from None
     texts = DEFAULT_TOLERANCES if tolerances is None else tolerances
     tols = parse_tolerances(list(texts), base, over_etch=over_etch)
     sample = sample_tolerances(base, tols, options.samples, options.seed, options.method,
                                over_etch=over_etch, full=True)
     assert isinstance(sample, ToleranceSample)
-    message = "ok"
-    success = True
-    if evaluate is not None:
-        outputs = evaluate(sample.x)
-        names = tuple(outputs)
-        ds = _callable_dataset(outputs, options.samples)
-    else:
-        from .engine import run_designs
-
-        names = _metric_names(options, spec)
-        ds = run_designs(base, sample.changes, list(names),
-                         store=None if store is None else Path(store) / "samples", **engine)
-        success = bool(ds.attrs.get("success", 1))
-        message = str(ds.attrs.get("message", "ok")) if not success else "ok"
-    ds = _with_deviations(ds, sample)
-    stats = {m: statistics(m, ds[m].values, ds[m].attrs.get("units", _units(m)))
-             for m in names}
-    yres = yield_of(ds, spec, metrics=names)
-    ds["passed"] = ("design", yres.passed.astype(np.int8),
-                    {"units": "1", "long_name": "design meets the spec (1) or not (0)"})
-    sens = None
-    if options.sobol:
-        factors = [t.factor for t in tols]
+    with _shared_cluster(engine, evaluate is None and options.sobol) as engine:
+        message = "ok"
+        success = True
         if evaluate is not None:
-            sens = sobol_indices(factors, evaluate, options.sobol_samples, options.seed,
-                                 options.conf_level)
+            outputs = evaluate(sample.x)
+            names = tuple(outputs)
+            ds = _callable_dataset(outputs, options.samples)
         else:
-            sens = device_sensitivity(
-                base, tols, list(options.sobol_metrics or names), options.sobol_samples,
-                options.seed, conf_level=options.conf_level, over_etch=over_etch,
-                store=None if store is None else Path(store) / "sobol", **engine)
+            from .engine import run_designs
+
+            names = _metric_names(options, spec)
+            ds = run_designs(base, sample.changes, list(names),
+                             store=None if store is None else Path(store) / "samples",
+                             **engine)
+            success = bool(ds.attrs.get("success", 1))
+            message = str(ds.attrs.get("message", "ok")) if not success else "ok"
+        ds = _with_deviations(ds, sample)
+        stats = {m: statistics(m, ds[m].values, ds[m].attrs.get("units", _units(m)))
+                 for m in names}
+        yres = yield_of(ds, spec, metrics=names)
+        ds["passed"] = ("design", yres.passed.astype(np.int8),
+                        {"units": "1", "long_name": "design meets the spec (1) or not (0)"})
+        sens = None
+        if options.sobol and success:
+            factors = [t.factor for t in tols]
+            try:
+                if evaluate is not None:
+                    sens = sobol_indices(factors, evaluate, options.sobol_samples,
+                                         options.seed, options.conf_level)
+                else:
+                    sens = device_sensitivity(
+                        base, tols, list(options.sobol_metrics or names),
+                        options.sobol_samples, options.seed, conf_level=options.conf_level,
+                        over_etch=over_etch,
+                        store=None if store is None else Path(store) / "sobol", **engine)
+            except KeyboardInterrupt:
+                success = False
+                message = ("interrupted: the Monte Carlo finished, the Sobol' design did not"
+                           + (f" (journal {store}: run again to resume)" if store else ""))
     return MonteCarloResult(tuple(tols), sample, ds, stats, yres, sens, options, success,
                             message)

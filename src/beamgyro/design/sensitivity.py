@@ -215,6 +215,8 @@ def device_evaluator(base: Device, tolerances: Sequence[Tolerance],
     def evaluate(x: np.ndarray) -> dict[str, np.ndarray]:
         changes = changes_from_factors(base, tolerances, x, over_etch=over_etch)
         ds = run_designs(base, changes, metrics, **engine)
+        if ds.attrs.get("interrupted", 0):
+            raise KeyboardInterrupt
         names = [str(k) for k, v in ds.data_vars.items()
                  if np.issubdtype(v.dtype, np.floating) and not str(k).endswith("_reason")]
         if metrics is not None:
