@@ -186,6 +186,8 @@ def _print_montecarlo(res: Any) -> None:
             t.add_row(m, *(f"{sens.total[i, j]:.3f} / {sens.first_order[i, j]:.3f}"
                            for j in range(len(sens.factors))), str(sens.most_sensitive(m)))
         console.print(t)
+        if not sens.success:
+            console.print(f"Sobol': {sens.message}", markup=False, highlight=False)
     console.print(res.message, markup=False, highlight=False)
 
 

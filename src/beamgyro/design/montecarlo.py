@@ -49,7 +49,7 @@ from .process import (
     parse_tolerances,
     sample_tolerances,
 )
-from .sensitivity import SensitivityResult, device_sensitivity, sobol_indices
+from .sensitivity import SensitivityResult, device_evaluator, sobol_indices
 from .spec import Spec, YieldResult, yield_of
 
 __all__ = [
@@ -270,6 +270,31 @@ def _with_deviations(ds: Any, sample: ToleranceSample):  # -> xarray.Dataset
     return ds
 
 
+def _sobol_stage(base: Device, tols: Sequence[Tolerance], options: MonteCarloOptions,
+                 names: Sequence[str], spec: Spec | None, over_etch: Any, store: Any,
+                 engine: dict[str, Any]) -> SensitivityResult:
+    """Sobol' indices of the metrics and, with a spec, of ``passed`` (the indicator of a
+    design meeting the spec: which tolerance drives the yield)."""
+    metrics = list(options.sobol_metrics or names)
+    if spec is not None:
+        metrics += [m for m in spec.metrics if m not in metrics]
+    evaluate = device_evaluator(base, tols, metrics, over_etch=over_etch, store=store,
+                                **engine)
+
+    def with_pass(x: np.ndarray) -> dict[str, np.ndarray]:
+        out = dict(evaluate(x))
+        if spec is not None:
+            ok = np.ones(x.shape[0], dtype=bool)
+            for c in spec.constraints:
+                ok &= c.passes(out[c.metric])
+            out["passed"] = ok.astype(float)
+        return {k: v for k, v in out.items() if k in (options.sobol_metrics or names)
+                or k == "passed"}
+
+    return sobol_indices([t.factor for t in tols], with_pass, options.sobol_samples,
+                         options.seed, options.conf_level)
+
+
 @contextmanager
 def _shared_cluster(engine: dict[str, Any], shared: bool) -> Iterator[dict[str, Any]]:
     """``engine`` with one LocalCluster client for both stages of a run (samples, Sobol')
@@ -362,11 +387,9 @@ def monte_carlo(base: Device, tolerances: Sequence[Tolerance | str] | None = Non
                     sens = sobol_indices(factors, evaluate, options.sobol_samples,
                                          options.seed, options.conf_level)
                 else:
-                    sens = device_sensitivity(
-                        base, tols, list(options.sobol_metrics or names),
-                        options.sobol_samples, options.seed, conf_level=options.conf_level,
-                        over_etch=over_etch,
-                        store=None if store is None else Path(store) / "sobol", **engine)
+                    sens = _sobol_stage(base, tols, options, names, spec, over_etch,
+                                        None if store is None else Path(store) / "sobol",
+                                        engine)
             except KeyboardInterrupt:
                 success = False
                 message = ("interrupted: the Monte Carlo finished, the Sobol' design did not"
