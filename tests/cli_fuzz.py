@@ -36,6 +36,10 @@ BASE: dict[str, list[str]] = {
     "simulate": ["--cycles", "5"],
     "basin": ["--grid", "4", "--cycles", "3"],
     "noise": [],
+    "montecarlo": ["--samples", "4", "--scheduler", "synchronous", "--metrics",
+                   "pull_in_margin"],
+    "optimize": ["--vary", "beam.width=9um:11um", "--objective", "pull_in_margin",
+                 "--population", "4", "--generations", "1", "--scheduler", "synchronous"],
 }
 #: commands that are too long to run in full: only hostile values, each rejected up front
 HOSTILE_ONLY = {"report", "reproduce"}

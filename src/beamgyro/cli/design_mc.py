@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -12,6 +13,7 @@ import typer
 
 from ..device import DeviceError
 from ..interrupt import raise_if_interrupted
+from ..units import short_repr
 from .common import (
     DeviceOpt,
     JsonOpt,
@@ -68,13 +70,18 @@ def progress_bar(label: str, quiet: bool = False) -> Iterator[Callable[[int, int
         yield update
 
 
+_ADDRESS = re.compile(r"^(?:(?:tcp|tls|inproc|ucx|ws|wss)://)?[A-Za-z0-9_.\-\[\]:]*?"
+                      r"[A-Za-z0-9_\-\]]:(?:6553[0-5]|655[0-2]\d|65[0-4]\d\d|6[0-4]\d{3}|"
+                      r"[1-5]\d{4}|[1-9]\d{0,3})$")
+
+
 def _engine(scheduler: str | None, workers: int | None, command: str) -> dict[str, Any]:
     if workers is not None:
         check_limit(command, "--workers", workers)
-    if scheduler is not None and scheduler != "synchronous" and "://" not in scheduler \
-            and ":" not in scheduler:
-        raise DeviceError(f"--scheduler = {scheduler!r}: must be an address tcp://HOST:PORT "
-                          "or 'synchronous'")
+    if scheduler is not None and scheduler != "synchronous" and (
+            len(scheduler) > 300 or not _ADDRESS.match(scheduler)):
+        raise DeviceError(f"--scheduler = {short_repr(scheduler)}: must be an address "
+                          "tcp://HOST:PORT or 'synchronous'")
     return {"scheduler": scheduler, "workers": workers}
 
 

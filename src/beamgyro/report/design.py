@@ -23,7 +23,7 @@ from ..device import Device
 from ..operating import memo
 from .base import Section, Table, fmt
 
-__all__ = ["ORDER", "REPORT_METRICS", "ROWS", "SECTIONS", "montecarlo_section"]
+__all__ = ["ORDER", "REPORT_METRICS", "ROWS", "SECTIONS", "design_rows", "montecarlo_section"]
 
 ORDER = 80
 #: metrics of the report's Monte Carlo (cheap ones: closed forms and 1D root finds)
@@ -86,5 +86,10 @@ def montecarlo_section(device: Device) -> Section:
                    blocks)
 
 
+def design_rows() -> list:
+    """No reproduction rows: the thesis has no fabrication-tolerance numbers."""
+    return []
+
+
 SECTIONS = [montecarlo_section]
-ROWS: list = []
+ROWS = [design_rows]
