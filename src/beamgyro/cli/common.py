@@ -422,6 +422,9 @@ LIMITS: dict[str, tuple[int, int]] = {
     "basin --cycles": (1, 10_000),
     "separatrix --points": (8, 100_000),
     "noise --steps-per-period": (4, 1024),
+    "sweep --samples": (1, 1_000_000),
+    "sweep --workers": (1, 1024),
+    "sweep --chunk": (1, 100_000),
 }
 #: longest simulated noise record [s] (about 1.4 x real time and 8 kB per simulated second)
 NOISE_DURATION_MAX_S = 3600.0

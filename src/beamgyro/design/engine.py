@@ -70,6 +70,8 @@ Progress = Callable[[int, int], None]
 RETRIES = 2
 #: most designs of one run
 MAX_DESIGNS = 10_000_000
+#: seconds to wait for an external scheduler to answer
+CONNECT_TIMEOUT_S = 30.0
 _NOT_COMPUTED = "not computed (the run was interrupted)"
 
 
@@ -305,14 +307,16 @@ def _client(scheduler: Any, n_workers: int) -> tuple[Any, list]:
         with dask.config.set({"distributed.worker.daemon": False}):
             cluster = distributed.LocalCluster(
                 n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                dashboard_address=None, silence_logs=50)
+                dashboard_address=None, silence_logs=50,
+                # no dashboard; the scheduler's small HTTP server on a free port
+                scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
         client = distributed.Client(cluster)
         return client, [client, cluster]
     if not isinstance(scheduler, str):
         raise TypeError(f"scheduler must be None, 'synchronous', an address or a Client, "
                         f"not {type(scheduler).__name__}")
     try:
-        client = distributed.Client(scheduler, timeout=30)
+        client = distributed.Client(scheduler, timeout=CONNECT_TIMEOUT_S)
     except (OSError, TimeoutError, ValueError) as exc:
         raise DeviceError(f"scheduler = {scheduler!r}: cannot connect ({exc})") from None
     return client, [client]
