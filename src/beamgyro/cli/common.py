@@ -428,6 +428,9 @@ LIMITS: dict[str, tuple[int, int]] = {
     "optimize --robust": (1, 10_000),
     "optimize --generations": (1, 10_000),
     "optimize --population": (4, 10_000),
+    "sweep --samples": (1, 1_000_000),
+    "sweep --workers": (1, 1024),
+    "sweep --chunk": (1, 100_000),
 }
 #: longest simulated noise record [s] (about 1.4 x real time and 8 kB per simulated second)
 NOISE_DURATION_MAX_S = 3600.0
