@@ -304,3 +304,16 @@ def test_robust_optimisation_reports_a_yield():
     y = res.objective["max:yield"]
     assert 0.0 <= y <= 1.0 and y * 4 == round(y * 4)  # a fraction of the 4 samples
     assert res.evaluations == 4 * 4
+
+
+def test_two_objectives_give_a_nondominated_front():
+    from beamgyro.design.optimize import OptimizeOptions, optimize
+
+    res = optimize(THESIS, ["beam.width=9um:11um"], ["arw", "max:pull_in_margin"], (),
+                   OptimizeOptions(population=6, generations=2), scheduler="synchronous")
+    f = res.pareto_objectives * np.array([1.0, -1.0])  # both minimised
+    assert len(res.pareto) >= 1 and f.shape == (len(res.pareto), 2)
+    for i in range(len(f)):  # no point of the front dominates another
+        others = np.delete(f, i, axis=0)
+        assert not np.any(np.all(others <= f[i], axis=1) & np.any(others < f[i], axis=1))
+    assert res.best in [p["fields"] for p in res.pareto]

@@ -6,7 +6,13 @@
   :func:`evaluate` (device -> :class:`DesignRecord`, NaN + reason on failure);
 * :mod:`.engine` — :func:`run_designs`: many designs in chunks on a dask cluster (local,
   external or in-process), streamed to a resumable journal, as an xarray Dataset;
-* :mod:`.sweep` — grid / Latin-hypercube / Sobol' designs and :func:`sweep`.
+* :mod:`.sweep` — grid / Latin-hypercube / Sobol' designs and :func:`sweep`;
+* :mod:`.process` — fabrication tolerances (over-etch acting on every width and gap together)
+  and their samples as design changes;
+* :mod:`.spec` — spec files, constraints and the yield of a dataset;
+* :mod:`.sensitivity` — Sobol' indices (SALib) through sampler -> engine -> analysis;
+* :mod:`.montecarlo` — the tolerance Monte Carlo (distributions, yield, sensitivity);
+* :mod:`.optimize` — nominal and robust optimisation (pymoo GA / NSGA-II).
 """
 
 from __future__ import annotations
