@@ -249,6 +249,9 @@ def parse_tolerance(text: str, device: Device | None = None, *,
 def _check_against(tol: Tolerance, device: Device,
                    over_etch: Mapping[str, float] | None = None) -> None:
     """The tolerance's deviation, at :data:`SIGMA_MARGIN` σ, keeps every changed field > 0."""
+    if tol.name not in _PROCESS and _nominal(device, tol.name) is None:
+        raise DeviceError(f"tolerance {tol.name} = {short_repr(tol.text or tol.sigma)}: the "
+                          f"device has no {tol.name}")
     if tol.relative:
         return
     reach = SIGMA_MARGIN * tol.factor.std * math.sqrt(3.0) ** (tol.distribution == "uniform")
