@@ -317,3 +317,23 @@ def test_two_objectives_give_a_nondominated_front():
         others = np.delete(f, i, axis=0)
         assert not np.any(np.all(others <= f[i], axis=1) & np.any(others < f[i], axis=1))
     assert res.best in [p["fields"] for p in res.pareto]
+
+
+def test_figures_show_the_spec_limits_and_the_indices():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from beamgyro import plots
+
+    spec = parse_spec({"spec": {"max_mismatch": "5 Hz"}})
+    mc = monte_carlo(THESIS, ["beam.width=1%"],
+                     MonteCarloOptions(samples=64, sobol=True, sobol_samples=8), spec,
+                     evaluate=lambda x: {"mismatch": 1000.0 * x[:, 0]})
+    fig = plots.montecarlo_histograms(mc)
+    limits = [ln.get_xdata()[0] for ax in fig.axes for ln in ax.get_lines()
+              if ln.get_linestyle() == "--"]
+    assert limits == [5.0]  # the spec limit is drawn on the mismatch histogram
+    fig2 = plots.sobol_bars(mc.sensitivity)
+    heights = [p.get_height() for p in fig2.axes[1].patches]
+    assert heights == pytest.approx([mc.sensitivity.total[0, 0]])
+    assert mc.yield_fraction == pytest.approx(np.mean(1000.0 * mc.sample.x[:, 0] <= 5.0))
