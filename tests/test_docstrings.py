@@ -32,6 +32,11 @@ CHECKS = {"GL02", "GL03", "GL08", "SS01", "SS02", "SS03", "SS06", "PR01", "PR02"
 #: the standard; the list only grows)
 VALIDATED = (
     "beamgyro.codecache",
+    "beamgyro.continuation.corrector",
+    "beamgyro.continuation.engine",
+    "beamgyro.continuation.events",
+    "beamgyro.continuation.results",
+    "beamgyro.continuation.stability",
     "beamgyro.device",
     "beamgyro.equilibrium",
     "beamgyro.fileio",
@@ -67,6 +72,7 @@ VALIDATED = (
     "beamgyro.response",
     "beamgyro.results",
     "beamgyro.rom.derive",
+    "beamgyro.rom.kinematics",
     "beamgyro.rom.model",
     "beamgyro.rom.numeric",
     "beamgyro.rotating",

@@ -134,15 +134,17 @@ def locate_fold(
 
     Parameters
     ----------
-    residual, jacobian, stability : callable
+    residual : callable
         As in :func:`continue_branch`.
     u : array_like, shape (n,)
         State near the fold.
     p : float
         Parameter near the fold.
-    tol : float
+    jacobian, stability : callable, optional
+        As in :func:`continue_branch`.
+    tol : float, optional
         Newton tolerance on ``max|dz| <= tol * (1 + max|z|)``.
-    max_iter : int
+    max_iter : int, optional
         Maximal Newton iterations.
 
     Returns
