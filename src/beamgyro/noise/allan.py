@@ -27,8 +27,12 @@ class AllanResult:
         1 − (τ_c/2τ)(3 − 4e^{−τ/τ_c} + e^{−2τ/τ_c}) (≥ 0.925 at τ* ≥ 20 τ_c).
     ci : (lo, hi) confidence interval of the ARW at ``ci_level`` (χ² with the EDF of the
         overlapping ADEV at τ*, Greenhall's algorithm, white FM noise).
+    ci_level : confidence level of ``ci`` (e.g. 0.95).
     tau_arw_s : τ* (smallest octave τ ≥ ``white_factor`` τ_c).
     edf : equivalent degrees of freedom at τ*.
+    success, message : False with the reason when the record is too short (fewer than 16
+        samples, or shorter than ``min_averages`` τ*: the ARW is then read at a shorter τ and
+        biased low); True and "ok" otherwise.
     """
 
     tau_s: np.ndarray
@@ -85,6 +89,11 @@ def allan_analysis(rate_deg_s: np.ndarray, sample_rate_hz: float, tau_c_s: float
         Confidence level of the ARW interval.
     min_averages : int, optional
         The record must span ``min_averages`` τ* (else ``success=False``).
+
+    Returns
+    -------
+    AllanResult
+        σ(τ) on the octave τ grid, the ARW [°/√h] read at τ* and its confidence interval.
     """
     import allantools
     from scipy.stats import chi2

@@ -55,10 +55,34 @@ __all__ = ["electrostatic_remainder", "run_blocks"]
 
 @njit(cache=True, error_model="numpy", inline="always")
 def electrostatic_remainder(y, out, s0, ke, f0, fac, p, cs):
-    """r(s, t̂) (see module doc) into ``out``; y[:n] = s − s_s (n = out.size), cs = cos Ω̂_e t̂.
+    """Electrostatic remainder r(s, t̂) (see the module doc) into ``out``.
 
-    ``p`` is the packed model (:mod:`beamgyro.numerics.packed`: β, voltages, γ, χ). Returns
-    OK, or the contact code when w_c or v_c ≥ 1.
+    ``p`` is the packed model (:mod:`beamgyro.numerics.packed`: β, voltages, γ, χ).
+
+    Parameters
+    ----------
+    y : ndarray, shape (m,), m >= n
+        State measured from the static equilibrium; ``y[:n] = s − s_s`` (n = ``out.size``).
+    out : ndarray, shape (n,)
+        Receives r(s, t̂), the modal force remainder (overwritten).
+    s0 : ndarray, shape (n,)
+        Static equilibrium s_s.
+    ke : ndarray, shape (n, n)
+        Electrostatic stiffness K_e = ∂f_el/∂s at s_s (V_DC, V_v).
+    f0 : ndarray, shape (n,)
+        Static electrostatic force f_el(s_s, V_DC, V_v).
+    fac : ndarray, shape (n,)
+        First-harmonic AC force amplitude f_AC = 2 V_DC V_AC ∂f_el/∂(V_w²) at s_s.
+    p : ndarray
+        Packed model (:func:`beamgyro.numerics.packed.pack`).
+    cs : float
+        The cosine cos Ω̂_e t̂ of the forcing phase.
+
+    Returns
+    -------
+    int
+        :data:`beamgyro.numerics.status.OK`, or the contact code (``DRIVE_CONTACT``,
+        ``SENSE_CONTACT``) when w_c or v_c ≥ 1 (``out`` then not written).
     """
     n = int(p[P_N])
     nd = int(p[P_ND])
@@ -87,22 +111,43 @@ def run_blocks(x, k0, n_blocks, steps_per_block, n_per_period, phi, zre, zim, ch
 
     Parameters
     ----------
-    x : object
-        (2n,) state (y, ṡ), y = s − s_s.
-    k0 : object
+    x : ndarray, shape (2n,)
+        State (y, ṡ), y = s − s_s; advanced in place.
+    k0 : int
         Global step index of the first step (forcing phase θ_k = 2π (k mod N)/N).
-    phi, zre, zim, chol : object
-        Exact linear step (Φ, Re z, Im z, L).
-    noise : object
-        (n_blocks·steps_per_block, 2n) standard normals (ignored unless ``use_noise``).
-    nonlinear : object
+    n_blocks : int
+        Number of read-out blocks to run.
+    steps_per_block : int
+        Steps per block (an integer number of forcing periods).
+    n_per_period : int
+        Steps per forcing period N (the length of ``cos_tab`` and ``sin_tab``).
+    phi, zre, zim, chol : ndarray
+        Exact linear step: Φ (2n, 2n), Re z and Im z (2n,), the lower-triangular noise factor
+        L (2n, 2n).
+    noise : ndarray, shape (n_blocks·steps_per_block, 2n)
+        Standard normals (ignored unless ``use_noise``).
+    use_noise : bool
+        Add the thermal noise increments L η_k.
+    cos_tab, sin_tab : ndarray, shape (n_per_period,)
+        The values cos θ and sin θ at the N forcing phases θ = 2π k/N.
+    nonlinear : bool
         Apply the electrostatic remainder kicks (Strang splitting).
-    p : object
+    p : ndarray
         Packed model (M⁻¹ for the kicks, the force coefficients, γ, χ).
+    s0, ke, f0, fac : ndarray
+        Static equilibrium, electrostatic stiffness, static force and first-harmonic AC force
+        (as in :func:`electrostatic_remainder`).
+    half_h : float
+        Half the step, h/2 (nondimensional time).
+    out : ndarray, shape (≥ n_blocks, 5)
+        Receives per block (⟨2 v cos θ⟩, ⟨2 v sin θ⟩, ⟨v²⟩, ⟨2 w cos θ⟩, ⟨2 w sin θ⟩).
 
     Returns
     -------
-    (status, blocks_done) — a :mod:`beamgyro.numerics.status` code.
+    status : int
+        A :mod:`beamgyro.numerics.status` code (``OK``, a contact code or ``NONFINITE``).
+    blocks_done : int
+        Number of blocks completed (rows of ``out`` written).
     """
     d = x.shape[0]
     n = d // 2

@@ -55,7 +55,18 @@ _SUFFIX: tuple[tuple[str, str], ...] = (
 
 
 def units_of(name: str) -> str:
-    """Units of a noise-result field from its name ("1" when dimensionless or unknown)."""
+    """Units of a noise-result field from its name ("1" when dimensionless or unknown).
+
+    Parameters
+    ----------
+    name : str
+        Field name (the explicit :data:`UNITS` table first, then the suffix rules).
+
+    Returns
+    -------
+    str
+        The units string (e.g. ``"deg/s"``, ``"Hz"``; ``"1"`` when dimensionless or unknown).
+    """
     if name in UNITS:
         return UNITS[name]
     for suf, unit in _SUFFIX:
@@ -75,10 +86,28 @@ def _attr(value: Any) -> Any:
 def to_dataset(fields: Mapping[str, Any], *, dims: Mapping[str, str] | None = None,
                coords: Mapping[str, str] | None = None, title: str = "",
                skip: tuple[str, ...] = ()):  # -> xarray.Dataset
-    """xarray.Dataset of a result's fields (see the module doc for the rules).
+    """Build the xarray.Dataset of a result's fields (see the module doc for the rules).
 
-    ``dims`` maps an array field to its dimension name; ``coords`` maps a dimension to the
-    field used as its coordinate. Nested mappings and lists are skipped (give them flat).
+    Nested mappings and lists are skipped (give them flat).
+
+    Parameters
+    ----------
+    fields : mapping
+        Field name to value (numbers, 1-d arrays, strings, booleans, None).
+    dims : mapping, optional
+        Maps an array field to its dimension name (1-d arrays not named here are skipped).
+    coords : mapping, optional
+        Maps a dimension to the field used as its coordinate.
+    title : str, optional
+        The dataset's ``title`` attribute (none when empty).
+    skip : tuple of str, optional
+        Field names left out.
+
+    Returns
+    -------
+    xarray.Dataset
+        Numbers as 0-d variables and arrays along their dimensions, each with ``attrs["units"]``;
+        strings and booleans (as 0/1) as dataset attributes.
     """
     import xarray as xr
 

@@ -56,6 +56,21 @@ def thermal_energy(rom: Any, temperature_k: float = DEFAULT_TEMPERATURE_K,
     E₀ = EI_w g_w²/L³ for the drive rows; the sense rows are scaled by 1/r² (r = g_v/g_w) in the
     ROM, i.e. E₀ = EI_w g_v²/L³. With it the Langevin force in nondimensional time has
     ⟨f_i(t̂) f_j(t̂')⟩ = 2 θ_i C_ij δ(t̂ − t̂') and equipartition reads ⟨½ K s²⟩ = ½ θ per mode.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model (its device's drive gap and stiffness scale).
+    temperature_k : float, optional
+        Absolute temperature T [K] (default 298.15 K; checked against
+        :data:`TEMPERATURE_RANGE_K`).
+    boltzmann : float, optional
+        Boltzmann constant k_B [J/K] (default 1.38e-23, eq. 1.1).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        θ_i, one per ROM row (dimensionless).
     """
     temperature_k = check_number("temperature_k", temperature_k, low=TEMPERATURE_RANGE_K[0],
                                  high=TEMPERATURE_RANGE_K[1])
@@ -68,6 +83,16 @@ def sense_bandwidth_hz(rom: Any) -> float:
     """Full half-power width of the (first) sense resonance D_p/2π = f_S0/Q_S [Hz] (eq. 4.53).
 
     f_S0 is the zero-DC sense frequency that the ROM's damping c = m̂ ω̂₀/Q uses (thesis §5.2).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model.
+
+    Returns
+    -------
+    float
+        D_p/2π = c_pp/(2π m_pp κ) [Hz] of the first sense row.
     """
     nd = rom.n_drive
     c, m = rom.damping[nd, nd], rom.mass[nd, nd]
@@ -224,6 +249,8 @@ class LinearNoiseResult:
     arw_deg_per_sqrt_h : angle random walk 60 ρ/√2.
     mtn_closed_form_deg_s : eq. 6.18 (corrected, physical) at resonance; NaN for several modes.
     sense_time_constant_s : 2 m_p/c_p, amplitude time constant of the sense mode [s].
+    success, message : False when there is no drive motion (V_AC = 0 or V_DC = 0: MTNΩ is
+        infinite); True and "ok" otherwise.
     """
 
     vac_v: float
@@ -285,7 +312,8 @@ def linear_mtn(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0,
 
     Returns
     -------
-    LinearNoiseResult (physical value and the thesis-convention value).
+    LinearNoiseResult
+        The physical value and the thesis-convention value, with the intermediate quantities.
     """
     sigma_hz = check_number("sigma_hz", sigma_hz)
     vac = rom.drive_ac if vac_v is None else check_number("vac_v", vac_v, nonnegative=True)
@@ -340,6 +368,26 @@ def mtn_closed_form(rom: Any, *, vac_v: float | None = None,
     convention multiplies by χ (modal damping applied at the body centre) and by m̂_p (6.16, 𝒜
     of 6.18); the printed 6.18 also carries Γ (= 1 for normalised modes). Returns NaN for more
     than one mode per axis.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model (evaluated at zero base rate).
+    vac_v : float, optional
+        AC amplitude [V] (default: the ROM's).
+    temperature_k : float, optional
+        T [K] (default 298.15 K).
+    bandwidth_hz : float, optional
+        Noise bandwidth [Hz] (default f_S0/Q_S, :func:`sense_bandwidth_hz`).
+    boltzmann : float, optional
+        Boltzmann constant k_B [J/K] (default 1.38e-23, eq. 1.1).
+    convention : {"physical", "thesis"}, optional
+        Physically consistent value, or the thesis' conventions (× χ m̂_p).
+
+    Returns
+    -------
+    float
+        MTNΩ [°/s]; NaN for more than one mode per axis, inf without first-harmonic forcing.
     """
     if rom.n_drive != 1 or rom.n_sense != 1:
         return math.nan

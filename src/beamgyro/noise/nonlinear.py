@@ -42,7 +42,8 @@ class NonlinearNoiseResult:
     Attributes
     ----------
     vac_v, sigma_hz : AC amplitude [V] and detuning from f_q [Hz].
-    mtn_deg_s : nonlinear MTNΩ [°/s] (physical convention); ``mtn_thesis_deg_s`` thesis'.
+    mtn_deg_s : nonlinear MTNΩ [°/s] (physical convention).
+    mtn_thesis_deg_s : the same with the thesis' convention (× χ m̂_p) [°/s].
     linear_mtn_deg_s : the linear value at the same point (physical).
     ratio : mtn_deg_s / linear_mtn_deg_s.
     noise_sense_amplitude : |v_c| of the noise-only steady state (Ω = V_AC = 0) [gap].
@@ -50,6 +51,9 @@ class NonlinearNoiseResult:
     drive_amplitude_linear : the linear drive amplitude [gap].
     stable : stability of the signal steady state (slow-flow Jacobian).
     n_drive_states : number of drive steady states at (σ, V_AC) (> 1: multi-valued).
+    success, message : False with NaN values and the reason when the slow flow is unavailable
+        (single mode, no drive motion, no steady state); the message notes a multi-valued
+        response (the stable state with the largest drive amplitude is then used).
     arw_deg_per_sqrt_h : the angle random walk this MTNΩ implies, linear ARW × ``ratio``
         (the sense is linear, so MTNΩ = ρ √(BW/2) holds here too). The slow flow is the
         third-order multiple-scales approximation of the drive: at V_AC near the onset of
@@ -109,6 +113,31 @@ def nonlinear_mtn(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0
 
     T_n = √(4 θ_p C_pp κ BW) (physical; the thesis convention multiplies by χ m̂_p). Requires one
     mode per axis. When the slow flow is unavailable the result has NaN and says why.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point (one mode per axis).
+    vac_v : float, optional
+        AC amplitude [V] (default: the ROM's).
+    sigma_hz : float, optional
+        Excitation detuning from the effective drive frequency f_q [Hz].
+    temperature_k : float, optional
+        T [K] (default 298.15 K).
+    bandwidth_hz : float, optional
+        Noise bandwidth around the carrier [Hz] (default f_S0/Q_S, eq. 4.53).
+    boltzmann : float, optional
+        Boltzmann constant k_B [J/K] (default 1.38e-23, eq. 1.1).
+    form : {"taylor", "multiplied"}, optional
+        Slow-flow derivation form (:func:`beamgyro.perturbation.slow_flow`).
+    _flows : tuple, optional
+        Internal: precomputed slow flows (zero rate, 1 °/s) and the rate Ω̂ of the second, to
+        reuse across calls.
+
+    Returns
+    -------
+    NonlinearNoiseResult
+        The nonlinear MTNΩ, its ratio to the linear value and the steady states used.
     """
     sigma_hz = check_number("sigma_hz", sigma_hz)
     vac = rom.drive_ac if vac_v is None else check_number("vac_v", vac_v, nonnegative=True)
@@ -199,6 +228,21 @@ def single_valued_vac_max(rom: Any, **options: Any) -> tuple[float, str]:
     the slow flow, thesis §4.6 and Fig. 6.1); returns (V_AC, "ok" or the reason it failed).
     The onset is computed once per model and options (:func:`beamgyro.operating.memo`, shared
     with every other caller that memoises it).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model (one mode per axis).
+    **options
+        Passed to ``beamgyro.perturbation.multivaluedness_onset`` (``sigma_hz``,
+        ``scan_points``, ``form``, ``max_drive_amplitude``).
+
+    Returns
+    -------
+    vac_v : float
+        The onset V_AC [V].
+    message : str
+        "ok", or the reason the onset search failed.
     """
     from ..operating import memo
 
@@ -229,17 +273,22 @@ class OrbitNoiseResult:
     Attributes
     ----------
     vac_v, sigma_hz, excitation_hz : AC amplitude [V], detuning from f_q [Hz], Ω_e/2π [Hz].
-    drive_amplitude : first harmonic |w_c| on the orbit [gap]; ``drive_amplitude_linear`` the
-        linear one (eq. 6.13).
+    temperature_k, bandwidth_hz : T [K] and BW [Hz] (as in :func:`linear_mtn`).
+    drive_amplitude : first harmonic |w_c| on the orbit [gap].
+    drive_amplitude_linear : the linear drive amplitude (eq. 6.13) [gap].
     drive_phase_rad : lag of the first harmonic of w_c behind the AC force [rad].
-    scale_factor_gap_per_deg_s : sense amplitude |v_c| per °/s (dΩ at Ω = 0);
-        ``scale_factor_linear_gap_per_deg_s`` the linear analysis'.
+    scale_factor_gap_per_deg_s : sense amplitude |v_c| per °/s (dΩ at Ω = 0).
+    scale_factor_linear_gap_per_deg_s : the linear analysis' scale factor [gap per °/s].
     rate_noise_density_deg_s_per_sqrt_hz : ρ, one-sided, demodulated [°/s/√Hz].
-    arw_deg_per_sqrt_h : 60 ρ/√2; ``arw_linear_deg_per_sqrt_h`` the linear analysis'.
+    arw_deg_per_sqrt_h : 60 ρ/√2 [°/√h].
+    arw_linear_deg_per_sqrt_h : the linear analysis' ARW [°/√h].
     mtn_deg_s, mtn_thesis_deg_s : MTNΩ in BW (eq. 6.15 definition) [°/s], physical / thesis
         convention.
     ratio : arw / arw_linear.
-    stable : the orbit is stable (Floquet multipliers); ``outcome`` of the shooting.
+    stable : the orbit is stable (Floquet multipliers).
+    outcome : outcome of the shooting (``"no-drive"`` or ``"error"`` when it did not run).
+    success, message : False with NaN values and the reason when no orbit is found (V_AC = 0,
+        contact, no convergence); the message notes an unstable orbit.
     """
 
     vac_v: float
@@ -296,6 +345,28 @@ def periodic_orbit_noise(rom: Any, *, vac_v: float | None = None, sigma_hz: floa
 
     Works for any number of modes; NaN fields with a message when no orbit is found (V_AC = 0,
     contact, no convergence).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model (evaluated at zero base rate).
+    vac_v : float, optional
+        AC amplitude [V] (default: the ROM's).
+    sigma_hz : float, optional
+        Excitation detuning from the effective drive frequency f_q [Hz].
+    temperature_k : float, optional
+        T [K] (default 298.15 K).
+    bandwidth_hz : float, optional
+        Noise bandwidth around the carrier [Hz] (default f_S0/Q_S, eq. 4.53).
+    boltzmann : float, optional
+        Boltzmann constant k_B [J/K] (default 1.38e-23, eq. 1.1).
+    samples : int, optional
+        Uniform phase samples of the re-integrated period (first-harmonic extraction).
+
+    Returns
+    -------
+    OrbitNoiseResult
+        Scale factor, ρ, ARW and MTNΩ on the orbit beside the linear analysis' values.
     """
     from scipy.integrate import solve_ivp
 

@@ -32,9 +32,12 @@ def ou_propagator(a: np.ndarray, noise_cov: np.ndarray, h: float
 
     Returns
     -------
-    phi : e^{Ah}.
-    factor : L with L Lᵀ = Σ_h = ∫₀ʰ e^{As} B Bᵀ e^{Aᵀs} ds (eigen-decomposition square root,
-        valid for a positive semi-definite Σ_h).
+    phi : ndarray, shape (d, d)
+        The transition matrix e^{Ah}.
+    factor : ndarray, shape (d, d)
+        Lower-triangular L with L Lᵀ = Σ_h = ∫₀ʰ e^{As} B Bᵀ e^{Aᵀs} ds (Cholesky, or an
+        eigen-decomposition square root made triangular by QR when Σ_h is only positive
+        semi-definite).
     """
     d = a.shape[0]
     big = np.zeros((2 * d, 2 * d))

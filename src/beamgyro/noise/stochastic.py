@@ -66,12 +66,16 @@ class NoiseSimulationResult:
     rate_noise_density_analytic : ρ [°/s/√Hz] of the model simulated.
     analytic_model : which analysis ``*_analytic*`` is ("linear" or "periodic orbit").
     arw_linear_deg_per_sqrt_h, arw_nonlinear_deg_per_sqrt_h : both analytic ARWs (linear
-        analysis; full ROM about its periodic orbit, NaN where no orbit); likewise
-        ``scale_factor_{linear,nonlinear}_gap_per_deg_s`` and
-        ``drive_amplitude_{linear,nonlinear}``.
+        analysis; full ROM about its periodic orbit, NaN where no orbit).
+    scale_factor_linear_gap_per_deg_s, scale_factor_nonlinear_gap_per_deg_s : both analytic
+        scale factors [gap per °/s] (same two analyses).
+    drive_amplitude_linear, drive_amplitude_nonlinear : both analytic drive amplitudes |w_c|
+        [gap] (same two analyses).
     analytic_message : "ok" or why the periodic-orbit analysis has no value.
     sense_time_constant_s : τ_c = 2 m_p/c_p.
     outcome : "ok", "contact" (pull-in during the run), "nonfinite" or "interrupted".
+    success, message : True when the run completed (``outcome="ok"``) and the Allan analysis
+        succeeded; the message joins the notes of the run ("ok" when there are none).
     wall_s, speed : wall-clock seconds and simulated seconds per wall-clock second (the
         periodic-orbit reference, ~0.1 s, is in ``wall_s`` but not in ``speed``).
     """
@@ -251,13 +255,13 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
     Parameters
     ----------
     rom : ReducedOrderModel
-        ReducedOrderModel.
+        The reduced-order model at its operating point.
     duration_s : float, optional
         Simulated physical time of the rate record [s].
     seed : int, optional
         Seed of the ``numpy.random.Generator`` (reproducible); None for fresh entropy.
-    model : SimModel, optional
-        "linear" or "nonlinear".
+    model : {"linear", "nonlinear"}, optional
+        "linear" (exact propagator of the linearised ROM) or "nonlinear" (full ROM).
     vac_v, sigma_hz : float, optional
         AC amplitude [V] (default the ROM's) and detuning from f_q [Hz].
     temperature_k, boltzmann : float, optional
@@ -265,8 +269,17 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
     steps_per_period : int, optional
         Default 16 (linear; exact anyway) or 32 (nonlinear; Strang error ~3e-5 in the drive
         amplitude at V_AC = 0.43 V against shooting).
+    output_rate_hz : float, optional
+        Target rate of the output samples [Hz]; each sample averages a whole number of forcing
+        periods (about f_e/``output_rate_hz``).
+    calibration_rate_deg_s : float, optional
+        Input rate [°/s] of the noise-free calibration run (scale factor and phase).
     noise_axes : {"both", "sense"}, optional
         Thermal force on "both" axes (default) or only the "sense" axis.
+    white_factor : float, optional
+        The ARW is read at τ* ≥ white_factor·τ_c (:func:`allan_analysis`).
+    ci_level : float, optional
+        Confidence level of the ARW interval (:func:`allan_analysis`).
     initial : {"stationary", "rest"}, optional
         "stationary" (default): start on the periodic steady state of the linearisation plus
         a sample of its stationary thermal distribution (no burn-in needed on the linear
@@ -279,7 +292,9 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
 
     Returns
     -------
-    NoiseSimulationResult. Contact (pull-in) during the run is an outcome, not an exception.
+    NoiseSimulationResult
+        The rate record, its Allan analysis and the analytic values to compare with. Contact
+        (pull-in) during the run is an outcome, not an exception.
     """
     t_wall = time.perf_counter()
     if model not in ("linear", "nonlinear"):

@@ -27,8 +27,10 @@ from .nonlinear import (
 
 
 class NoiseSummary(dict):
-    """What :func:`noise_summary` returns: the ``beamgyro noise --json`` dictionary (a dict,
-    JSON-ready) with :meth:`to_dict` and :meth:`to_xarray`."""
+    """The result of :func:`noise_summary`: the ``beamgyro noise --json`` dictionary.
+
+    A dict, JSON-ready, with :meth:`to_dict` and :meth:`to_xarray`.
+    """
 
     def to_dict(self) -> dict:
         """The JSON dictionary (a plain copy)."""
@@ -52,7 +54,8 @@ class MTNCurve:
     linear_deg_s, nonlinear_deg_s : physical MTNΩ [°/s] (NaN where not computed).
     linear_thesis_deg_s, nonlinear_thesis_deg_s : thesis convention [°/s].
     vac_single_valued_max_v : onset of multi-valuedness [V] (NaN if unknown).
-    label : operating-point label; ``message`` notes.
+    label : operating-point label.
+    message : notes ("ok" when there are none).
     """
 
     vac_v: np.ndarray
@@ -84,6 +87,32 @@ def mtn_vs_vac(rom: Any, vac_v: Sequence[float] | np.ndarray | None = None, *,
 
     ``vac_v`` explicit, or ``points`` values in (0, V_max] with V_max = ``vac_max_v`` or the
     onset of multi-valuedness (:func:`single_valued_vac_max`; 1 V when unknown).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point.
+    vac_v : sequence of float or ndarray, optional
+        AC amplitudes [V] (default: ``points`` values up to V_max).
+    points : int, optional
+        Number of V_AC values when ``vac_v`` is not given.
+    vac_max_v : float, optional
+        Largest V_AC [V] (default: the onset of multi-valuedness).
+    nonlinear : bool, optional
+        Also compute the nonlinear (slow-flow) MTNΩ (one mode per axis only; NaN otherwise).
+    sigma_hz : float, optional
+        Excitation detuning from the effective drive frequency f_q [Hz].
+    temperature_k : float, optional
+        T [K] (default 298.15 K).
+    bandwidth_hz : float, optional
+        Noise bandwidth around the carrier [Hz] (default f_S0/Q_S, eq. 4.53).
+    label : str, optional
+        Curve label (default: the device name).
+
+    Returns
+    -------
+    MTNCurve
+        Linear and nonlinear MTNΩ [°/s] at each V_AC, physical and thesis conventions.
     """
     notes: list[str] = []
     vmax = math.nan
@@ -116,10 +145,27 @@ def mtn_vs_vac(rom: Any, vac_v: Sequence[float] | np.ndarray | None = None, *,
 
 
 def contact_problem(rom: Any, drive_amplitude: float | None, what: str) -> str | None:
-    """Why a drive motion of ``drive_amplitude`` (gap fraction, about the static equilibrium)
-    is outside the model's validity, or None: the static centre deflection plus the amplitude
-    reaches the physical contact limit (:func:`beamgyro.statics.contact_limit`; the tip
-    strikes the electrode, thesis 3.2.1)."""
+    """Why a drive motion of ``drive_amplitude`` is outside the model's validity, or None.
+
+    It is outside when the static centre deflection plus the amplitude reaches the physical
+    contact limit (:func:`beamgyro.statics.contact_limit`; the tip strikes the electrode,
+    thesis 3.2.1).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model (its device and rotation rate).
+    drive_amplitude : float or None
+        Drive amplitude |w_c| [gap fraction] about the static equilibrium (None or NaN: no
+        check).
+    what : str
+        Name of the analysis, the start of the message (e.g. ``"linear"``).
+
+    Returns
+    -------
+    str or None
+        The reason, or None when the motion stays below the contact limit.
+    """
     from ..statics import contact_limit, static_deflection
 
     if drive_amplitude is None or not math.isfinite(drive_amplitude):
@@ -151,6 +197,27 @@ def noise_summary(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0
     ``success`` is False (and ``message`` says why) when the drive motion of the linear
     analysis, or the periodic orbit of the nonlinear one, reaches the electrode
     (:func:`contact_problem`): the figures are then outside the model's validity.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point.
+    vac_v : float, optional
+        AC amplitude [V] (default: the ROM's).
+    sigma_hz : float, optional
+        Excitation detuning from the effective drive frequency f_q [Hz].
+    temperature_k : float, optional
+        T [K] (default 298.15 K).
+    bandwidth_hz : float, optional
+        Noise bandwidth around the carrier [Hz] (default f_S0/Q_S, eq. 4.53).
+    nonlinear : bool, optional
+        Also run the nonlinear analyses (slow flow, periodic orbit, onset of
+        multi-valuedness); False leaves their keys None.
+
+    Returns
+    -------
+    NoiseSummary
+        The JSON-ready dictionary.
     """
     lin = linear_mtn(rom, vac_v=vac_v, sigma_hz=sigma_hz, temperature_k=temperature_k,
                      bandwidth_hz=bandwidth_hz)
