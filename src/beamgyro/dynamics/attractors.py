@@ -231,6 +231,35 @@ def find_attractors(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: 
     deduplicated (shooting orbits first) and classified by their Floquet multipliers; unstable
     orbits are kept only with ``include_unstable``. Undamped models have no attractors
     (returns []). Results are cached per model and (σ, V_AC) within the process.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point.
+    vac : float, optional
+        AC drive amplitude V_AC [V] (None: the model's).
+    sigma_hz : float, optional
+        Detuning σ [Hz] from the drive frequency.
+    damped : bool, optional
+        False: the undamped model (no attractors).
+    seeds : sequence of sequence of float, optional
+        Body-centre initial conditions (w_c, ẇ_c, v_c, v̇_c) of the long runs (default: rest
+        plus a grid inside the unforced separatrix).
+    max_cycles : int, optional
+        Cap on the forcing periods of each long run.
+    max_period : int, optional
+        Largest period m (in forcing periods) of a detected Poincaré cycle.
+    include_unstable : bool, optional
+        Also return the unstable orbits found.
+    use_shooting : bool, optional
+        Take the primary orbits from :func:`beamgyro.shooting.periodic_orbits`.
+    ac_squared : bool, optional
+        Keep the V_AC² cos² term of V_w² (the exact model).
+
+    Returns
+    -------
+    list of PeriodicOrbit
+        The attractors, stable ones first, each group by increasing drive amplitude.
     """
     st = _setup(rom, vac, sigma_hz, damped, ac_squared)
     if not damped:

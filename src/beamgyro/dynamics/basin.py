@@ -49,6 +49,8 @@ class BasinResult:
 
     Attributes
     ----------
+    vac_v, sigma_hz, damped : inputs (V_AC [V], detuning σ [Hz], damping).
+    cycles : cap on the forcing periods per trajectory.
     wc, wcdot : grid axes: w_c(0) [gap fraction] and ẇ_c(0) [nondimensional].
     sense_initial : (v_c(0), v̇_c(0)) of every grid point.
     labels : (len(wcdot), len(wc)) int: −1 pull-in, k ≥ 0 attractor k (undamped: 0 =
@@ -56,18 +58,26 @@ class BasinResult:
         A bounded point that did not enter an attractor's capture radius within ``cycles``
         gets the nearest attractor at the end and ``converged`` False.
     converged : captured by its attractor within the run.
-    pull_in_cycle : cycle of contact (NaN otherwise); ``cycles_done`` periods integrated.
+    pull_in_cycle : cycle of contact (NaN otherwise).
+    cycles_done : forcing periods integrated per grid point.
     attractors : the orbits (index = label).
+    capture_radius : the scaled capture distance used.
     safe_fraction : fraction of computed grid points that stay bounded.
-    safe_area : that area in the (w_c, ẇ_c) plane; ``safe_area_ratio`` relative to the area
-        inside the undamped-unforced homoclinic orbit.
+    safe_area : that area in the (w_c, ẇ_c) plane.
+    safe_area_ratio : ``safe_area`` relative to the area inside the undamped-unforced
+        homoclinic orbit (NaN until every row is done).
     integrity : local integrity measure per attractor: radius of the largest disk around its
         Poincaré point (projected on the plane; velocity divided by Ω̂_e) free of pull-in
         points, divided by the centre-saddle distance w_S − w_C. For undamped cases one entry,
         around the centre C.
     basin_integrity : the same with the attractor's own basin (points of other labels count
         as outside).
+    center, saddle : (w_C, 0) and (w_S, 0) of the unforced drive equation (:func:`separatrix`).
     rows_done : number of finished rows; complete when it equals len(wcdot).
+    success, message : False when interrupted (the message says after how many rows); the
+        message notes rows resumed from a checkpoint.
+    seconds : wall-clock time of the call [s].
+    ac_squared : whether the V_AC² term of V_w² was kept.
     """
 
     vac_v: float
@@ -171,7 +181,20 @@ class BasinResult:
 
 
 def default_window(rom: ReducedOrderModel) -> tuple[tuple[float, float], tuple[float, float]]:
-    """Default (w_c, ẇ_c) window: around the unforced homoclinic orbit with margins."""
+    """Default (w_c, ẇ_c) window: around the unforced homoclinic orbit with margins.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model (its drive axis' unforced separatrix).
+
+    Returns
+    -------
+    wc_range : tuple of float
+        (w_L − 0.15 (w_S − w_L), min(w_S + (1 − w_S)/2, 0.999)) [gap fraction].
+    wcdot_range : tuple of float
+        ±1.3 × the largest velocity on the homoclinic orbit (nondimensional).
+    """
     sep = separatrix(rom, "drive")
     wl, ws = sep.left_turning_point, sep.saddle[0]
     span = ws - wl
@@ -287,26 +310,55 @@ def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.
     its Poincaré point has stayed within ``capture_radius`` of attractor k for
     ``capture_cycles`` periods (label k). ``cycles`` caps the periods per trajectory.
 
-    Parameters
-    ----------
-    grid : N (N × N) or (n_wc, n_wcdot).
-    wc_range, wcdot_range : window (default :func:`default_window`: around the unforced
-        homoclinic orbit).
-    sense_initial : (v_c(0), v̇_c(0)); default: static v_c at rest.
-    attractors : default :func:`find_attractors` (undamped: none; labels 0/−1).
-    capture_radius : scaled (velocity/Ω̂_e) distance; default ¼ of the smallest distance
-        between the attractors and the unstable orbits found beside them, at most 0.02.
-    checkpoint : npz file: finished rows are written after each row; an existing file with
-        the same settings is resumed (its rows are not recomputed).
-    progress : ``progress(rows_done, rows_total)`` after each row.
-    options : :class:`BasinOptions` (grid, cycles, capture, tolerances, checkpoint); the
-        keywords of the same names override its fields.
-
     SIGINT (:mod:`beamgyro.interrupt`; answered between blocks of cells of about 0.15 s) or
     KeyboardInterrupt returns the partial result (``success=False``, message starting with
     "interrupted"); the checkpoint keeps every finished row, and a rerun resumes from it to
     the result of an uninterrupted run (the trajectories are independent, so the blocks do
     not change any label).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point.
+    vac : float, optional
+        AC drive amplitude V_AC [V] (None: the model's).
+    sigma_hz : float, optional
+        Detuning σ [Hz] from the effective drive frequency.
+    damped : bool, optional
+        False: the undamped model (no attractors; labels 0/−1).
+    wc_range, wcdot_range : tuple of float, optional
+        The window (default :func:`default_window`: around the unforced homoclinic orbit);
+        w_c below 1, both increasing.
+    sense_initial : tuple of float, optional
+        The values (v_c(0), v̇_c(0)) of every grid point; default: static v_c at rest.
+    attractors : sequence of PeriodicOrbit, optional
+        Default :func:`find_attractors` (undamped: none; labels 0/−1).
+    progress : callable, optional
+        Called as ``progress(rows_done, rows_total)`` after each row.
+    ac_squared : bool, optional
+        Keep the V_AC² cos² term of V_w² (the exact model).
+    options : BasinOptions, optional
+        Grid, cycles, capture, tolerances, checkpoint (defaults when None); the keywords
+        below override its fields.
+    grid : int or tuple of int, optional
+        N (N × N) or (n_wc, n_wcdot) grid points.
+    cycles : int, optional
+        Cap on the forcing periods per trajectory.
+    capture_radius : float, optional
+        Scaled (velocity/Ω̂_e) capture distance; default ¼ of the smallest distance
+        between the attractors and the unstable orbits found beside them, at most 0.02.
+    capture_cycles : int, optional
+        Periods a Poincaré point must stay inside the capture radius.
+    rtol, atol : float, optional
+        Integrator tolerances.
+    checkpoint : str or Path, optional
+        An npz file: finished rows are written after each row; an existing file with the
+        same settings is resumed (its rows are not recomputed).
+
+    Returns
+    -------
+    BasinResult
+        The label grid, the attractors and the safe-basin measures.
     """
     t_start = time.perf_counter()
     opts = resolve(BasinOptions, options, grid=grid, cycles=cycles,

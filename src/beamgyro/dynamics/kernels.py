@@ -43,14 +43,47 @@ def simulate_span(y, f, t, h_abs, steps_left, k0, k1, t0, dt, times, states, mod
                   atol):
     """Samples k0 <= k < k1 (time t0 + k·dt) of one trajectory, continuing a run in place.
 
-    ``y`` (m,), ``f`` (1, m) = f(t, y) (first-same-as-last), ``t``, ``h_abs`` and
-    ``steps_left`` are the run's state after sample k0 − 1; ``y`` and ``f`` are advanced in
-    place and samples are written to ``times[k]``, ``states[k]``. Consecutive spans compute
-    bit for bit what one span over the whole range does (the chunks of an interruptible run).
+    Consecutive spans compute bit for bit what one span over the whole range does (the chunks
+    of an interruptible run).
 
-    Returns (n_filled, status, t, h_abs, steps_left): ``n_filled`` rows of ``times`` /
-    ``states`` are valid; on a status other than OK the last one is the state where it
-    stopped (contact: time of contact).
+    Parameters
+    ----------
+    y : ndarray, shape (m,)
+        State (s, ṡ), m = 2n, after sample k0 − 1; advanced in place.
+    f : ndarray, shape (1, m)
+        The derivative f(t, y) (first-same-as-last); advanced in place.
+    t : float
+        Current nondimensional time t̂ of ``y``.
+    h_abs : float
+        Current step size of the controller.
+    steps_left : int
+        Remaining step budget of the run.
+    k0, k1 : int
+        First and one-past-last sample index to compute.
+    t0 : float
+        Time of sample 0.
+    dt : float
+        Time between samples.
+    times : ndarray, shape (≥ k1,)
+        Receives the sample times ``times[k]``.
+    states : ndarray, shape (≥ k1, m)
+        Receives the sampled states ``states[k]``.
+    model : ndarray
+        Packed model (:func:`beamgyro.numerics.packed.pack`).
+    rtol, atol : float
+        Relative and absolute tolerances of the adaptive DOP853 driver.
+
+    Returns
+    -------
+    n_filled : int
+        Number of valid rows of ``times`` / ``states``; on a status other than OK the last one
+        is the state where it stopped (contact: time of contact).
+    status : int
+        A :mod:`beamgyro.numerics.status` code.
+    t, h_abs : float
+        Time and step size at the end of the span (to continue the run).
+    steps_left : int
+        Remaining step budget.
     """
     m = y.shape[0]
     K = np.empty((N_STAGES + 1, m))
@@ -75,8 +108,35 @@ def simulate_span(y, f, t, h_abs, steps_left, k0, k1, t0, dt, times, states, mod
 def simulate_start(x0, t0, period, n_cycles, samples_per_cycle, model):
     """Buffers and state of a sampled run (:func:`simulate_span`) from ``x0`` at ``t0``.
 
-    Returns (times, states, y, f, flag, h_abs): sample 0 is written; ``flag`` is the status
-    of f(t0, x0) (not OK: the run stops at its first sample).
+    Parameters
+    ----------
+    x0 : ndarray, shape (m,)
+        Initial state (s, ṡ), m = 2n.
+    t0 : float
+        Initial nondimensional time t̂.
+    period : float
+        Forcing period (sets the first step, 10⁻³ of it).
+    n_cycles : int
+        Number of forcing periods of the run.
+    samples_per_cycle : int
+        Samples per period.
+    model : ndarray
+        Packed model (:func:`beamgyro.numerics.packed.pack`).
+
+    Returns
+    -------
+    times : ndarray, shape (n_cycles·samples_per_cycle + 2,)
+        Sample-time buffer; sample 0 is written.
+    states : ndarray, shape (n_cycles·samples_per_cycle + 2, m)
+        State buffer; sample 0 is written.
+    y : ndarray, shape (m,)
+        A copy of ``x0``, the running state.
+    f : ndarray, shape (1, m)
+        The derivative f(t0, x0).
+    flag : int
+        The status of f(t0, x0) (not OK: the run stops at its first sample).
+    h_abs : float
+        The first step size.
     """
     m = x0.shape[0]
     n_samples = n_cycles * samples_per_cycle + 1
@@ -94,9 +154,39 @@ def simulate_start(x0, t0, period, n_cycles, samples_per_cycle, model):
 def simulate_one(x0, t0, period, n_cycles, samples_per_cycle, model, rtol, atol, max_steps):
     """One trajectory sampled ``samples_per_cycle`` times per period for ``n_cycles`` periods.
 
-    Returns (times, states, n_filled, status, t_stop). ``states[:n_filled]`` are valid; on
-    contact the last valid row is the state at contact (time ``t_stop``). One
-    :func:`simulate_span` over all samples.
+    One :func:`simulate_span` over all samples.
+
+    Parameters
+    ----------
+    x0 : ndarray, shape (m,)
+        Initial state (s, ṡ), m = 2n.
+    t0 : float
+        Initial nondimensional time t̂.
+    period : float
+        Forcing period in t̂.
+    n_cycles : int
+        Number of forcing periods.
+    samples_per_cycle : int
+        Samples per period.
+    model : ndarray
+        Packed model (:func:`beamgyro.numerics.packed.pack`).
+    rtol, atol : float
+        Tolerances of the adaptive DOP853 driver.
+    max_steps : int
+        Step budget of the whole run.
+
+    Returns
+    -------
+    times : ndarray
+        Sample times (buffer; the first ``n_filled`` are valid).
+    states : ndarray, shape (len(times), m)
+        Sampled states; on contact the last valid row is the state at contact.
+    n_filled : int
+        Number of valid rows.
+    status : int
+        A :mod:`beamgyro.numerics.status` code.
+    t_stop : float
+        Time where the run ended (time of contact on contact).
     """
     times, states, y, f, flag, h_abs = simulate_start(x0, t0, period, n_cycles,
                                                       samples_per_cycle, model)
@@ -111,7 +201,30 @@ def simulate_one(x0, t0, period, n_cycles, samples_per_cycle, model, rtol, atol,
 
 @njit(cache=True, parallel=True, fastmath=_FM)
 def advance_batch(X0, t0, t1, model, rtol, atol, max_steps):
-    """Advance every row of X0 from t0 to t1. Returns (X1, status, t_stop)."""
+    """Advance every row of X0 from t0 to t1 (in parallel, numba ``prange``).
+
+    Parameters
+    ----------
+    X0 : ndarray, shape (n_traj, m)
+        Initial states (s, ṡ), one per row, m = 2n (not modified).
+    t0, t1 : float
+        Start and end time t̂.
+    model : ndarray
+        Packed model (:func:`beamgyro.numerics.packed.pack`).
+    rtol, atol : float
+        Tolerances of the adaptive DOP853 driver.
+    max_steps : int
+        Step budget per trajectory.
+
+    Returns
+    -------
+    X1 : ndarray, shape (n_traj, m)
+        States at t1, or where each trajectory stopped.
+    status : ndarray of int, shape (n_traj,)
+        A :mod:`beamgyro.numerics.status` code per trajectory.
+    t_stop : ndarray, shape (n_traj,)
+        Time where each trajectory ended (t1 when OK).
+    """
     n_traj, m = X0.shape
     X1 = X0.copy()
     status = np.zeros(n_traj, dtype=np.int64)
@@ -148,9 +261,56 @@ def basin_batch(X0, t0, period, n_cycles, model, rtol, atol, max_steps_per_cycle
     within ``capture_radius`` (scaled distance) of row j of ``attractors`` for
     ``capture_cycles`` consecutive periods (label j), or, with ``repeat_tol > 0``, when its
     Poincaré points repeat with some period m ≤ ``max_period`` to ``repeat_tol`` (label −3,
-    ``period`` = m). Otherwise the label is −2 (bounded, undecided) at the end.
+    ``period`` = m). Otherwise the label is −2 (bounded, undecided) at the end; an integrator
+    failure other than contact is label −4.
 
-    Returns (labels, cycles_done, t_stop, final, period, nearest, nearest_distance, status).
+    Parameters
+    ----------
+    X0 : ndarray, shape (n_traj, m)
+        Initial states (s, ṡ), one per row, m = 2n (not modified).
+    t0 : float
+        Initial time t̂ (the Poincaré section is t0 + kT).
+    period : float
+        Forcing period T in t̂.
+    n_cycles : int
+        Cap on the periods per trajectory.
+    model : ndarray
+        Packed model (:func:`beamgyro.numerics.packed.pack`).
+    rtol, atol : float
+        Tolerances of the adaptive DOP853 driver.
+    max_steps_per_cycle : int
+        Step budget per period.
+    attractors : ndarray, shape (n_att, m)
+        Poincaré points of the known attractors (may have no rows).
+    scale : ndarray, shape (m,)
+        Weights of the scaled distance (body-centre gap fractions, velocities divided by Ω̂_e).
+    capture_radius : float
+        Scaled capture distance.
+    capture_cycles : int
+        Consecutive periods inside the capture radius that decide a label.
+    repeat_tol : float
+        Scaled tolerance of the repeat detection (0: off).
+    max_period : int
+        Largest repeat period m checked.
+
+    Returns
+    -------
+    labels : ndarray of int, shape (n_traj,)
+        Label per trajectory (−1, j ≥ 0, −2, −3 or −4, as above).
+    cycles_done : ndarray of int, shape (n_traj,)
+        Periods completed.
+    t_stop : ndarray, shape (n_traj,)
+        Time where each trajectory ended.
+    final : ndarray, shape (n_traj, m)
+        Final states.
+    period : ndarray of int, shape (n_traj,)
+        Repeat period m (label −3), else 0.
+    nearest : ndarray of int, shape (n_traj,)
+        Index of the nearest attractor at the last Poincaré point (−1: none).
+    nearest_distance : ndarray, shape (n_traj,)
+        Its scaled distance (inf: none).
+    status : ndarray of int, shape (n_traj,)
+        A :mod:`beamgyro.numerics.status` code per trajectory.
     """
     n_traj, m = X0.shape
     n_att = attractors.shape[0]

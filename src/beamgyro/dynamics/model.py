@@ -42,6 +42,20 @@ def forcing_model(rom: ReducedOrderModel, vac: float | None = None,
     """The model at AC amplitude ``vac`` [V] (None: the model's own), undamped if asked.
 
     ``damped=False`` returns a copy with the damping matrix zeroed (thesis Fig. 5.8 case).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point.
+    vac : float, optional
+        AC drive amplitude V_AC [V] (≥ 0; None: the model's own).
+    damped : bool, optional
+        False: zero the damping matrix.
+
+    Returns
+    -------
+    ReducedOrderModel
+        ``rom`` itself when nothing changes, otherwise a modified copy.
     """
     if vac is not None:
         vac = check_number("vac", vac)
@@ -55,7 +69,20 @@ def forcing_model(rom: ReducedOrderModel, vac: float | None = None,
 
 
 def forcing_frequency(rom: ReducedOrderModel, sigma_hz: float) -> float:
-    """Nondimensional forcing frequency Ω̂_e for the detuning σ [Hz] from the drive frequency."""
+    """Nondimensional forcing frequency Ω̂_e for the detuning σ [Hz] from the drive frequency.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model (its effective drive frequency f_q).
+    sigma_hz : float
+        Detuning σ [Hz] from f_q (f_q + σ must be > 0).
+
+    Returns
+    -------
+    float
+        Ω̂_e, the forcing frequency f_q + σ in the model's nondimensional time.
+    """
     sigma_hz = check_number("sigma_hz", sigma_hz)
     f_q = rom.effective_frequencies_hz()[0]
     if f_q + sigma_hz <= 0:
@@ -68,6 +95,20 @@ def compiled_model(rom: ReducedOrderModel, omega_e: float, ac_squared: bool = Tr
     """The model packed for the compiled integrator (:func:`beamgyro.numerics.packed.pack`).
 
     ``ac_squared=False`` drops the V_AC² cos²(Ω̂_e t̂) part of V_w² (see :func:`reference_rhs`).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model (voltages, damping and rate as it holds them).
+    omega_e : float
+        Nondimensional forcing frequency Ω̂_e (:func:`forcing_frequency`).
+    ac_squared : bool, optional
+        Keep the V_AC² cos² term of V_w² (the exact model).
+
+    Returns
+    -------
+    ndarray
+        The packed model vector ``p`` (layout in :mod:`beamgyro.numerics.packed`).
     """
     from ..numerics.packed import pack
 
@@ -80,6 +121,19 @@ def reference_rhs(rom: ReducedOrderModel, ac_squared: bool = True) -> Callable:
     ``ac_squared=False`` is the reading V_w² → V_DC² + 2 V_DC V_AC cos(Ω̂_e t̂) under which the
     thesis' chapter-5 numbers come out (docs/errata_shooting.md); the force still comes from
     ``rom.electrostatic_force`` (it is proportional to V²).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model.
+    ac_squared : bool, optional
+        Keep the V_AC² cos² term (returns ``rom.rhs``).
+
+    Returns
+    -------
+    callable
+        ``f(t, x, omega_e) -> ndarray`` of shape (2n,), the first-order right-hand side in
+        nondimensional time.
     """
     if ac_squared:
         return rom.rhs
@@ -101,6 +155,19 @@ def state_from_body_center(rom: ReducedOrderModel, initial: Sequence[float]) -> 
 
     The values go on the first mode of each axis (q₁ = w_c/γ₁, p₁ = v_c/χ₁); velocities are
     nondimensional (thesis units).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model (γ, χ).
+    initial : sequence of float
+        The four values (w_c, ẇ_c, v_c, v̇_c) [gap fractions; nondimensional velocities];
+        w_c and v_c must be < 1.
+
+    Returns
+    -------
+    ndarray, shape (2n,)
+        The modal state; the higher modes are zero.
     """
     vals = [check_number(f"initial[{i}] ({_BODY[i]})", v) for i, v in enumerate(initial)]
     if len(vals) != 4:
@@ -116,7 +183,20 @@ def state_from_body_center(rom: ReducedOrderModel, initial: Sequence[float]) -> 
 
 
 def body_center(rom: ReducedOrderModel, x: np.ndarray) -> np.ndarray:
-    """Body-centre coordinates (..., 4) = (w_c, ẇ_c, v_c, v̇_c) of modal states x (..., 2n)."""
+    """Body-centre coordinates (..., 4) = (w_c, ẇ_c, v_c, v̇_c) of modal states x (..., 2n).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model (γ, χ).
+    x : ndarray, shape (..., 2n)
+        Modal states (s, ṡ).
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        (w_c, ẇ_c, v_c, v̇_c) [gap fractions; nondimensional velocities].
+    """
     x = np.asarray(x, dtype=float)
     n = rom.n_dof
     w, v = rom.center_deflections(x[..., :n])
@@ -144,8 +224,21 @@ def total_energy(rom: ReducedOrderModel, x: np.ndarray, drive_voltage: float | N
     """Total energy H(x) of the undamped, unforced model (conserved; nondimensional).
 
     H = ½ ṡᵀMṡ + ½ sᵀ(K + K_Ω)s − f_rateᵀs − β_w V_w²/(1 − w_c) − β_v V_v²/(1 − v_c),
-    the exact electrostatic co-energy (eq. 2.52). The gyroscopic term does no work. ``x`` may be
-    (..., 2n); ``drive_voltage`` defaults to the DC drive voltage.
+    the exact electrostatic co-energy (eq. 2.52). The gyroscopic term does no work.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model.
+    x : ndarray, shape (..., 2n)
+        Modal states (s, ṡ).
+    drive_voltage : float, optional
+        Drive voltage V_w [V] (default: the DC drive voltage).
+
+    Returns
+    -------
+    ndarray, shape (...)
+        H at each state (nondimensional energy).
     """
     x = np.asarray(x, dtype=float)
     n = rom.n_dof
@@ -167,6 +260,14 @@ class AxisOscillator:
     m ẅ + c ẇ + k w = f₀ + β V² / (1 − w)², w = w_c (or v_c), obtained from the modal equation
     of the axis' first mode by w = γ q (m = M₁₁/γ², c = C₁₁/γ², k = (K + K_Ω)₁₁/γ²,
     f₀ = f_rate/γ). Potential U(w) = ½ k w² − f₀ w − β V²/(1 − w) (exact electrostatics).
+
+    Attributes
+    ----------
+    axis : "drive" or "sense".
+    mass, damping, stiffness : m, c, k of the equation (nondimensional; c = 0 undamped).
+    force0 : f₀, the rate force on the axis' first mode per γ (or χ).
+    beta : the electrostatic coefficient β_w (or β_v).
+    voltage : the voltage V [V] of the axis (its DC voltage unless another was given).
     """
 
     axis: str
@@ -211,6 +312,22 @@ def axis_oscillator(rom: ReducedOrderModel, axis: str = "drive", damped: bool = 
 
     This is the drive (or sense) equation alone with the other axis at rest: the coupling is
     the gyroscopic term Ω̂ G ṡ, which vanishes when the other axis does not move.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point.
+    axis : {"drive", "sense"}, optional
+        The axis.
+    damped : bool, optional
+        False: zero damping.
+    voltage : float, optional
+        DC voltage of the axis [V] (default: the model's).
+
+    Returns
+    -------
+    AxisOscillator
+        The axis' first-mode equation in body-centre coordinates.
     """
     axis = check_axis(axis)
     i = 0 if axis == "drive" else rom.n_drive
@@ -228,7 +345,24 @@ def axis_oscillator(rom: ReducedOrderModel, axis: str = "drive", damped: bool = 
 
 def drive_plane_energy(rom: ReducedOrderModel, wc: np.ndarray | float,
                        wcdot: np.ndarray | float, axis: str = "drive") -> np.ndarray | float:
-    """E(w_c, ẇ_c) of the single-mode axis equation with the exact electrostatic potential."""
+    """E(w_c, ẇ_c) of the single-mode axis equation with the exact electrostatic potential.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point.
+    wc : ndarray or float
+        Body-centre deflection w_c (or v_c) [gap fraction].
+    wcdot : ndarray or float
+        Its nondimensional velocity.
+    axis : {"drive", "sense"}, optional
+        The axis (:func:`axis_oscillator`, damped, at its DC voltage).
+
+    Returns
+    -------
+    ndarray or float
+        E = ½ m ẇ² + U(w) (nondimensional energy).
+    """
     return axis_oscillator(rom, axis).energy(wc, wcdot)
 
 

@@ -22,10 +22,16 @@ O = TypeVar("O")
 class SimulationOptions:
     """How :func:`~beamgyro.dynamics.simulate` integrates.
 
-    samples_per_cycle : output samples per forcing period (≥ 4).
-    method : "compiled" (numba DOP853) or "DOP853" (scipy ``solve_ivp``, reference path).
-    rtol, atol : integrator tolerances.
-    classify : match the final state against the periodic attractors.
+    Attributes
+    ----------
+    samples_per_cycle : int
+        Output samples per forcing period (≥ 4).
+    method : {"compiled", "DOP853"}
+        "compiled" (numba DOP853) or "DOP853" (scipy ``solve_ivp``, reference path).
+    rtol, atol : float
+        Integrator tolerances.
+    classify : bool
+        Match the final state against the periodic attractors.
     """
 
     samples_per_cycle: int = 32
@@ -39,12 +45,20 @@ class SimulationOptions:
 class BasinOptions:
     """How :func:`~beamgyro.dynamics.basin` samples and integrates.
 
-    grid : N (N × N) or (n_wc, n_wcdot) initial conditions.
-    cycles : cap on the forcing periods per trajectory.
-    capture_radius : scaled distance for capture by an attractor (None: automatic).
-    capture_cycles : periods a Poincaré point must stay inside the capture radius.
-    rtol, atol : integrator tolerances.
-    checkpoint : npz file keeping finished rows (resumable), or None.
+    Attributes
+    ----------
+    grid : int or tuple of int
+        N (N × N) or (n_wc, n_wcdot) initial conditions.
+    cycles : int
+        Cap on the forcing periods per trajectory.
+    capture_radius : float or None
+        Scaled distance for capture by an attractor (None: automatic).
+    capture_cycles : int
+        Periods a Poincaré point must stay inside the capture radius.
+    rtol, atol : float
+        Integrator tolerances.
+    checkpoint : str or Path or None
+        An npz file keeping finished rows (resumable), or None.
     """
 
     grid: int | tuple[int, int] = 200
@@ -60,8 +74,14 @@ class BasinOptions:
 class ThresholdOptions:
     """How :func:`~beamgyro.dynamics.threshold_velocity` searches.
 
-    cycles : periods per run; tol : bisection tolerance; step : upward scan step before the
-    bisection (None: bisect the bracket directly).
+    Attributes
+    ----------
+    cycles : int
+        Forcing periods per run.
+    tol : float
+        Bisection tolerance (absolute, in the units of the bisected body-centre component).
+    step : float or None
+        Upward scan step before the bisection (None: bisect the bracket directly).
     """
 
     cycles: int = 3000
@@ -73,8 +93,12 @@ class ThresholdOptions:
 class DynamicPullInOptions:
     """How :func:`~beamgyro.dynamics.dynamic_pull_in` bisects.
 
-    rel_tol : bisection tolerance relative to the static pull-in voltage; max_periods :
-    natural periods integrated per trial voltage.
+    Attributes
+    ----------
+    rel_tol : float
+        Bisection tolerance relative to the static pull-in voltage.
+    max_periods : float
+        Natural periods integrated per trial voltage.
     """
 
     rel_tol: float = 1e-8

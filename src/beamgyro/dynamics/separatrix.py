@@ -42,7 +42,11 @@ class SeparatrixResult:
         unstable manifolds (w_c > w_S towards contact; undamped), or the outer stable branch
         (damped).
     area : area enclosed by the homoclinic orbit in the (w_c, ẇ_c) plane (undamped).
-    eigenvalues : of the linearisation at the saddle (real, opposite signs) and the centre.
+    saddle_eigenvalues, center_eigenvalues : (2,) eigenvalues of the linearisation at the
+        saddle (real, opposite signs) and at the centre/focus.
+    oscillator : the axis equation used (:class:`AxisOscillator`).
+    success, message : True, with the method used ("homoclinic orbit from the energy
+        integral" or "stable manifold of the saddle by backward integration").
     """
 
     axis: str
@@ -131,7 +135,30 @@ def separatrix(rom: ReducedOrderModel, axis: str = "drive", damped: bool = False
     by integrating backward in time from S ± ε·(stable eigenvector) until contact or
     ``velocity_limit`` (default 3× the undamped separatrix velocity).
 
-    Raises DeviceError when the axis has no static equilibrium (beyond static pull-in).
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point.
+    axis : {"drive", "sense"}, optional
+        The axis.
+    damped : bool, optional
+        True: the damped equation (stable manifold of the saddle); False: the undamped one
+        (homoclinic orbit).
+    points : int, optional
+        Samples per half of the homoclinic orbit and per outer branch (≥ 8).
+    velocity_limit : float, optional
+        Largest |ẇ_c| (nondimensional) of the traced branches (default 3× the undamped
+        separatrix velocity).
+
+    Returns
+    -------
+    SeparatrixResult
+        Equilibria, separatrix curve and branches in the (w_c, ẇ_c) plane.
+
+    Raises
+    ------
+    DeviceError
+        When the axis has no static equilibrium (beyond static pull-in), or ``points < 8``.
     """
     axis = check_axis(axis)
     if points < 8:

@@ -43,16 +43,29 @@ class SimulationResult:
     Attributes
     ----------
     vac_v, sigma_hz, damped, initial : inputs (initial in body-centre coordinates).
+    period : forcing period T in nondimensional time.
     t : nondimensional time t̂ of the samples; ``cycles`` = t̂/T.
     drive, drive_velocity, sense, sense_velocity : w_c, ẇ_c, v_c, v̇_c (gap fractions and
         nondimensional velocities).
     poincare : (k, 4) body-centre state at t̂ = kT.
     outcome : "bounded" or "contact" (the electrode was reached: pull-in).
-    pull_in_cycle : forcing cycle (1-based) in which contact happened, else None;
-        ``pull_in_time`` t̂ at contact, ``pull_in_time_s`` seconds, ``contact_axis``.
+    pull_in_cycle : forcing cycle (1-based) in which contact happened, else None.
+    pull_in_time, pull_in_time_s : time of contact, t̂ and seconds (None without contact).
+    contact_axis : "drive" or "sense", the axis that reached the electrode, else None.
     final_drive_amplitude, final_sense_amplitude : max of w_c, v_c over the last full period.
+    final_drive_dynamic_amplitude, final_sense_dynamic_amplitude : (max − min)/2 of w_c, v_c
+        over the last full period (None at contact or before a full period).
     attractor : index into ``attractors`` of the orbit it settled on (None: not settled or
-        none known); ``attractor_distance``: scaled distance of the last Poincaré point to it.
+        none known).
+    attractor_distance : scaled distance of the last Poincaré point to the nearest
+        attractor (None when not classified).
+    attractors : the orbits classified against.
+    classification : the outcome in words (settled on attractor k, bounded, contact).
+    method : "compiled" or "DOP853".
+    success, message : False with the reason when the integrator failed or the run was
+        interrupted; contact is an outcome (``success`` True).
+    seconds : wall-clock time of the call [s].
+    ac_squared : whether the V_AC² term of V_w² was kept.
     """
 
     vac_v: float
@@ -170,8 +183,21 @@ class SimulationResult:
 
 
 def attractor_variables(attractors: Sequence[PeriodicAttractor]) -> dict[str, tuple]:
-    """Dataset variables of a list of attractors along dimension ``attractor`` (``attractor_*``;
-    the Poincaré point also along ``component``)."""
+    """Dataset variables of a list of attractors along dimension ``attractor`` (``attractor_*``).
+
+    The Poincaré point is also along ``component``.
+
+    Parameters
+    ----------
+    attractors : sequence of PeriodicOrbit
+        The attractors (index = position along ``attractor``).
+
+    Returns
+    -------
+    dict
+        Variable name (``attractor_poincare``, ``attractor_period``, ...) to its
+        :func:`beamgyro.results.var` tuple (``attractor_source`` a label).
+    """
     from ..results import label, var
 
     a = list(attractors)
@@ -264,28 +290,46 @@ def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float =
 
     Parameters
     ----------
-    rom : the model (operating point, damping).
-    vac : AC drive amplitude [V] (None: the model's); ``vac=0`` unforced.
-    sigma_hz : detuning σ [Hz] from the effective drive frequency.
-    initial : (w_c, ẇ_c, v_c, v̇_c) at t̂ = 0 (gap fractions, nondimensional velocities);
+    rom : ReducedOrderModel
+        The model (operating point, damping).
+    vac : float, optional
+        AC drive amplitude [V] (None: the model's); ``vac=0`` unforced.
+    sigma_hz : float, optional
+        Detuning σ [Hz] from the effective drive frequency.
+    initial : sequence of float, optional
+        The values (w_c, ẇ_c, v_c, v̇_c) at t̂ = 0 (gap fractions, nondimensional velocities);
         default: the static equilibrium at rest.
-    cycles : forcing periods to integrate; stops early at contact (pull-in).
-    method : "compiled" (numba DOP853) or "DOP853" (scipy ``solve_ivp`` with ``rom.rhs`` and
-        ``rom.contact_events()``; reference path).
-    attractors : orbits to classify the final state against (default: :func:`find_attractors`
+    cycles : int, optional
+        Forcing periods to integrate; stops early at contact (pull-in).
+    damped : bool, optional
+        False: the undamped model (no classification against attractors).
+    attractors : sequence of PeriodicOrbit, optional
+        Orbits to classify the final state against (default: :func:`find_attractors`
         when ``classify`` and the motion is damped and bounded).
-    ac_squared : keep the V_AC² term of V_w² (exact model); False: the thesis' chapter-5
+    ac_squared : bool, optional
+        Keep the V_AC² term of V_w² (exact model); False: the thesis' chapter-5
         reading (:func:`reference_rhs`).
-    options : :class:`SimulationOptions` (sampling, method, tolerances, classification);
-        the keywords ``samples_per_cycle``, ``method``, ``rtol``, ``atol``, ``classify``
+    options : SimulationOptions, optional
+        Sampling, method, tolerances, classification (defaults when None); the keywords below
         override its fields.
+    samples_per_cycle : int, optional
+        Overrides ``options.samples_per_cycle`` (output samples per forcing period, ≥ 4).
+    method : {"compiled", "DOP853"}, optional
+        Overrides ``options.method``: "compiled" (numba DOP853) or "DOP853" (scipy
+        ``solve_ivp`` with ``rom.rhs`` and ``rom.contact_events()``; reference path).
+    rtol, atol : float, optional
+        Override the integrator tolerances of ``options``.
+    classify : bool, optional
+        Overrides ``options.classify`` (match the final state against the attractors).
 
     Returns
     -------
-    SimulationResult (contact is the outcome "contact", with the cycle it happened in). A
-    SIGINT (:mod:`beamgyro.interrupt`) stops the compiled run between chunks of about 0.15 s:
-    the result keeps the samples so far, ``success`` False and a message starting with
-    "interrupted".
+    SimulationResult
+        The time series and Poincaré points in body-centre coordinates. Contact is the outcome
+        "contact", with the cycle it happened in (``success`` stays True; it is False only when
+        the integrator fails or the run is interrupted). A SIGINT (:mod:`beamgyro.interrupt`)
+        stops the compiled run between chunks of about 0.15 s: the result keeps the samples so
+        far, ``success`` False and a message starting with "interrupted".
     """
     t_start = time.perf_counter()
     opts = resolve(SimulationOptions, options, samples_per_cycle=samples_per_cycle,

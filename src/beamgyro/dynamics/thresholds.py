@@ -43,6 +43,19 @@ class ThresholdResult:
 
     ``value`` separates ``outcome_below`` (at ``bracket[0]``) from ``outcome_above``
     (at ``bracket[1]``) to ``tolerance``; outcomes are "contact" (pull-in) or "attractor k".
+
+    Attributes
+    ----------
+    component : name of the bisected body-centre component ("w_c", "w_c_dot", "v_c" or
+        "v_c_dot").
+    value : the threshold (NaN when none was found) [gap fraction or nondimensional velocity].
+    bracket : final (lower, upper) bracket.
+    outcome_below, outcome_above : outcomes at the lower and upper ends ("contact",
+        "attractor k" or "undecided").
+    tolerance : bisection tolerance.
+    evaluations : number of runs.
+    success, message : False with the reason when the outcome does not change in the bracket or
+        a third outcome appears; True and "ok" otherwise.
     """
 
     component: str
@@ -105,6 +118,40 @@ def threshold_velocity(rom: ReducedOrderModel, vac: float | None, sigma_hz: floa
     ``step`` to the first change (basin boundaries near pull-in are finely interleaved);
     the change is then bisected to ``tol``. ``options`` (:class:`ThresholdOptions`) holds
     ``cycles``, ``tol`` and ``step``; the keywords override it.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point.
+    vac : float or None
+        AC drive amplitude V_AC [V] (None: the model's).
+    sigma_hz : float
+        Detuning σ [Hz] from the drive frequency.
+    initial : sequence of float
+        Body-centre initial condition (w_c, ẇ_c, v_c, v̇_c); the ``component`` entry is varied.
+    bracket : tuple of float
+        Increasing (lower, upper) values of the component.
+    component : int, optional
+        Index 0..3 of the varied component (default 1: ẇ_c).
+    damped : bool, optional
+        False: the undamped model.
+    attractors : sequence of PeriodicAttractor, optional
+        Attractors that capture runs (default: :func:`find_attractors`).
+    ac_squared : bool, optional
+        Keep the V_AC² cos² term of V_w² (the exact model).
+    options : ThresholdOptions, optional
+        Method options (defaults when None).
+    cycles : int, optional
+        Overrides ``options.cycles``.
+    tol : float, optional
+        Overrides ``options.tol``.
+    step : float, optional
+        Overrides ``options.step``.
+
+    Returns
+    -------
+    ThresholdResult
+        The threshold, its final bracket and the outcomes on either side.
     """
     opts = resolve(ThresholdOptions, options, cycles=cycles, tol=tol, step=step)
     cycles, tol, step = opts.cycles, opts.tol, opts.step
@@ -171,6 +218,17 @@ class DynamicPullInResult:
     ``static_pull_in_v`` is the single-mode static pull-in (:func:`beamgyro.statics.pull_in`
     with ``method="single-mode"`` at the model's rotation rate) and ``ratio`` their quotient:
     sqrt(27/32) ≈ 0.918559 for the undamped parallel-plate oscillator.
+
+    Attributes
+    ----------
+    axis, damped : the inputs.
+    voltage_v : dynamic pull-in voltage [V] (NaN when not bracketed).
+    static_pull_in_v : single-mode static pull-in voltage [V].
+    ratio : voltage_v / static_pull_in_v.
+    tolerance_v : final bisection bracket width [V].
+    contact_time : nondimensional time of contact at the upper end of the final bracket.
+    success, message : False when the pull-in could not be bracketed in
+        [0.5, 1.001] × static_pull_in_v; True and "ok" otherwise.
     """
 
     axis: str
@@ -213,6 +271,26 @@ def dynamic_pull_in(rom: ReducedOrderModel, axis: str = "drive", *, damped: bool
     full ROM integrated by the compiled DOP853 (damped unless ``damped=False``).
     ``options`` (:class:`DynamicPullInOptions`) holds ``rel_tol`` and ``max_periods``; the
     keywords override it.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The reduced-order model at its operating point.
+    axis : {"drive", "sense"}, optional
+        The stepped axis.
+    damped : bool, optional
+        False: the undamped model.
+    options : DynamicPullInOptions, optional
+        Method options (defaults when None).
+    rel_tol : float, optional
+        Overrides ``options.rel_tol``.
+    max_periods : float, optional
+        Overrides ``options.max_periods``.
+
+    Returns
+    -------
+    DynamicPullInResult
+        The dynamic pull-in voltage beside the static one.
     """
     from ..statics import pull_in
 
