@@ -74,10 +74,33 @@ def _solution(y, h, K, ynew):
 def rk_step_phase(variational, t, y, h, K, ynew, ytmp, p):
     """One DOP853 step of size h of the phase form y' = g(τ, y) from (t, y), K[0] = g(t, y).
 
-    ``variational``: y is the augmented state (x, Φ, S) of
-    :func:`~beamgyro.numerics.packed.phase_derivative`. Fills K[1..12] with the stages,
-    ``ynew`` with the 8th-order solution and K[12] with g(t + h, ynew) (first-same-as-last).
-    Returns OK or the status of a failed stage.
+    Fills K[1..12] with the stages, ``ynew`` with the 8th-order solution and K[12] with
+    g(t + h, ynew) (first-same-as-last).
+
+    Parameters
+    ----------
+    variational : bool
+        Whether y is the augmented state (x, Φ, S) of
+        :func:`~beamgyro.numerics.packed.phase_derivative`.
+    t : float
+        Phase τ at the start of the step.
+    y : ndarray, shape (m,)
+        State at ``t``.
+    h : float
+        Step size.
+    K : ndarray, shape (13, m)
+        Stage derivatives; row 0 holds g(t, y) on entry.
+    ynew : ndarray, shape (m,)
+        Receives the 8th-order solution at t + h.
+    ytmp : ndarray, shape (m,)
+        Scratch (stage states).
+    p : ndarray
+        Packed model.
+
+    Returns
+    -------
+    int
+        OK or the status of a failed stage.
     """
     for s in range(1, N_STAGES):
         _stage_state(s, y, h, K, ytmp)
@@ -90,7 +113,30 @@ def rk_step_phase(variational, t, y, h, K, ynew, ytmp, p):
 
 @njit(cache=True, fastmath=_FM)
 def rk_step_time(t, y, h, K, ynew, ytmp, p):
-    """:func:`rk_step_phase` for the time form y' = rhs(t̂, y) (the same stages and solution)."""
+    """:func:`rk_step_phase` for the time form y' = rhs(t̂, y) (the same stages and solution).
+
+    Parameters
+    ----------
+    t : float
+        Nondimensional time t̂ at the start of the step.
+    y : ndarray, shape (2n,)
+        State (s, ṡ) at ``t``.
+    h : float
+        Step size.
+    K : ndarray, shape (13, 2n)
+        Stage derivatives; row 0 holds rhs(t, y) on entry, row 12 receives rhs(t + h, ynew).
+    ynew : ndarray, shape (2n,)
+        Receives the 8th-order solution at t + h.
+    ytmp : ndarray, shape (2n,)
+        Scratch (stage states).
+    p : ndarray
+        Packed model.
+
+    Returns
+    -------
+    int
+        OK or the status of a failed stage.
+    """
     for s in range(1, N_STAGES):
         _stage_state(s, y, h, K, ytmp)
         flag = rhs(t + C[s] * h, ytmp, K, s, p)
@@ -102,7 +148,24 @@ def rk_step_time(t, y, h, K, ynew, ytmp, p):
 
 @njit(cache=True, fastmath=_FM)
 def error_norm(K, h, y, ynew, rtol, atol):
-    """Hairer's combined 5th/3rd-order error estimate of the last step (≤ 1: accept)."""
+    """Hairer's combined 5th/3rd-order error estimate of the last step (≤ 1: accept).
+
+    Parameters
+    ----------
+    K : ndarray, shape (13, m)
+        Stage derivatives of the step (row 12 the derivative at the new point).
+    h : float
+        Step size.
+    y, ynew : ndarray, shape (m,)
+        States before and after the step.
+    rtol, atol : float
+        Relative and absolute tolerances (scale atol + rtol·max(|y|, |ynew|)).
+
+    Returns
+    -------
+    float
+        The scaled error norm.
+    """
     m = y.shape[0]
     e5 = 0.0
     e3 = 0.0
@@ -124,8 +187,37 @@ def error_norm(K, h, y, ynew, rtol, atol):
 def advance(y, f, t, t_end, h_abs, rtol, atol, max_steps, p, K, ynew, ytmp):
     """Integrate y' = rhs(t̂, y) in place from t to t_end with step-size control.
 
-    ``f`` (1, m) holds f(t, y) on entry and on exit (first-same-as-last); ``K`` (13, m),
-    ``ynew``, ``ytmp`` (m,) are scratch. Returns (status, t, h_abs, n_steps).
+    Parameters
+    ----------
+    y : ndarray, shape (m,)
+        State (s, ṡ), m = 2n; advanced in place.
+    f : ndarray, shape (1, m)
+        The derivative f(t, y) on entry and on exit (first-same-as-last).
+    t, t_end : float
+        Start and end time t̂.
+    h_abs : float
+        Initial step size (the controller adapts it).
+    rtol, atol : float
+        Relative and absolute tolerances.
+    max_steps : int
+        Step budget (``MAX_STEPS`` when exceeded).
+    p : ndarray
+        Packed model.
+    K : ndarray, shape (13, m)
+        Scratch (stage derivatives).
+    ynew, ytmp : ndarray, shape (m,)
+        Scratch.
+
+    Returns
+    -------
+    status : int
+        A :mod:`beamgyro.numerics.status` code (OK, contact, ``MAX_STEPS``, ``UNDERFLOW``).
+    t : float
+        Time reached (t_end when OK).
+    h_abs : float
+        Step size to continue with.
+    n_steps : int
+        Steps attempted (rejected ones included).
     """
     m = y.shape[0]
     steps = 0
@@ -238,19 +330,29 @@ def integrate_fixed(x0, p, variational, n_steps, store):
 
     Parameters
     ----------
-    x0 : (2n,) state (s, ṡ) at τ = 0 (ṡ = ds/dt̂).
-    p : packed model (:func:`beamgyro.numerics.packed.pack`); its contact threshold applies at
+    x0 : ndarray, shape (2n,)
+        State (s, ṡ) at τ = 0 (ṡ = ds/dt̂).
+    p : ndarray
+        Packed model (:func:`beamgyro.numerics.packed.pack`); its contact threshold applies at
         the step points.
-    variational : also integrate Φ(τ), Φ(0) = I, and the sensitivity S = ∂x/∂p, S(0) = 0, to
+    variational : bool
+        Also integrate Φ(τ), Φ(0) = I, and the sensitivity S = ∂x/∂p, S(0) = 0, to
         the packed ``sensitivity`` parameter (Ω̂_e or V_AC).
-    store : keep the state and dx/dτ at every step point.
+    n_steps : int
+        Number of fixed steps over the period (step 2π/n_steps).
+    store : bool
+        Keep the state and dx/dτ at every step point.
 
     Returns
     -------
-    y : augmented state at τ = 2π (x, Φ row-major, S), or at the step of failure.
-    status : a :mod:`beamgyro.numerics.status` code.
-    traj, dtraj : (n_steps + 1, 2n) states and dx/dτ at τ_k = 2πk/n_steps (empty unless store).
-    extremes : (max w_c, min w_c, max v_c, min v_c) over the step points.
+    y : ndarray
+        Augmented state at τ = 2π (x, Φ row-major, S), or at the step of failure.
+    status : int
+        A :mod:`beamgyro.numerics.status` code.
+    traj, dtraj : ndarray, shape (n_steps + 1, 2n)
+        States and dx/dτ at τ_k = 2πk/n_steps (empty unless store).
+    extremes : ndarray, shape (4,)
+        The values (max w_c, min w_c, max v_c, min v_c) over the step points.
     """
     nn = x0.shape[0]
     if variational:

@@ -121,12 +121,24 @@ def pack(rom: Any, omega_e: float, *, drive_ac: float | None = None, ac_squared:
 
     Parameters
     ----------
-    rom : the model at its operating point (DC voltages, rate, damping).
-    omega_e : nondimensional forcing frequency Ω̂_e.
-    drive_ac : V_AC [V] (default: the model's).
-    ac_squared : keep the V_AC² cos² θ part of V_w² (exact model).
-    contact_threshold : gap fraction at which the fixed-step integrator reports contact.
-    sensitivity : parameter of the variational sensitivity (0: Ω̂_e, 1: V_AC).
+    rom : ReducedOrderModel
+        The model at its operating point (DC voltages, rate, damping).
+    omega_e : float
+        Nondimensional forcing frequency Ω̂_e.
+    drive_ac : float, optional
+        AC drive amplitude V_AC [V] (default: the model's).
+    ac_squared : bool, optional
+        Keep the V_AC² cos² θ part of V_w² (exact model).
+    contact_threshold : float, optional
+        Gap fraction at which the fixed-step integrator reports contact.
+    sensitivity : int, optional
+        Parameter of the variational sensitivity (0: Ω̂_e, 1: V_AC).
+
+    Returns
+    -------
+    ndarray
+        The contiguous float64 vector: the :data:`SCALARS` header, the :data:`ARRAYS` blocks
+        (row-major) and the :data:`TRAILER`.
     """
     cf = rom.coefficients
     values = {
@@ -163,7 +175,24 @@ def pack(rom: Any, omega_e: float, *, drive_ac: float | None = None, ac_squared:
 
 
 def unpack(p: np.ndarray) -> dict[str, Any]:
-    """The packed vector as a dict of header scalars and (reshaped) blocks."""
+    """The packed vector as a dict of header scalars and (reshaped) blocks.
+
+    Parameters
+    ----------
+    p : ndarray
+        A packed model (:func:`pack`).
+
+    Returns
+    -------
+    dict
+        The :data:`SCALARS` and :data:`TRAILER` entries as floats and the :data:`ARRAYS` blocks
+        as arrays ((n, n) for the matrices).
+
+    Raises
+    ------
+    ValueError
+        When the length of ``p`` does not match its layout.
+    """
     p = np.asarray(p, dtype=float)
     n, nd = int(p[P_N]), int(p[P_ND])
     out: dict[str, Any] = {k: float(p[i]) for i, k in enumerate(SCALARS)}
@@ -184,7 +213,28 @@ def with_forcing(p: np.ndarray, *, omega_e: float | None = None, drive_ac: float
                  ac_squared: bool | None = None,
                  contact_threshold: float | None = None,
                  sensitivity: int | None = None) -> np.ndarray:
-    """A copy of ``p`` with other forcing (cheap: the matrices are reused)."""
+    """A copy of ``p`` with other forcing (cheap: the matrices are reused).
+
+    Parameters
+    ----------
+    p : ndarray
+        A packed model (:func:`pack`).
+    omega_e : float, optional
+        New nondimensional forcing frequency Ω̂_e (None: unchanged, as for every keyword).
+    drive_ac : float, optional
+        New AC drive amplitude V_AC [V].
+    ac_squared : bool, optional
+        Keep (True) or drop the V_AC² cos² θ term.
+    contact_threshold : float, optional
+        New contact threshold of the fixed-step integrator [gap fraction].
+    sensitivity : int, optional
+        New sensitivity parameter (0: Ω̂_e, 1: V_AC).
+
+    Returns
+    -------
+    ndarray
+        The modified copy.
+    """
     q = p.copy()
     if omega_e is not None:
         q[P_OM] = omega_e
@@ -205,21 +255,66 @@ _FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 @njit(cache=True, inline="always")
 def plate_force(beta: float, voltage_squared: float, deflection: float) -> float:
-    """Parallel-plate force factor β V² / (1 − x)² at centre deflection x (gap fraction)."""
+    """Parallel-plate force factor β V² / (1 − x)² at centre deflection x (gap fraction).
+
+    Parameters
+    ----------
+    beta : float
+        Electrostatic coefficient β_w or β_v (nondimensional).
+    voltage_squared : float
+        The squared voltage V² [V²].
+    deflection : float
+        Centre deflection x = w_c or v_c [gap fraction].
+
+    Returns
+    -------
+    float
+        β V² / (1 − x)² (multiplied by γ or χ it is the modal force).
+    """
     gap = 1.0 - deflection
     return beta * voltage_squared / (gap * gap)
 
 
 @njit(cache=True, inline="always")
 def drive_voltage_squared(vdc: float, vac: float, cos_phase: float, ac_squared: float) -> float:
-    """V_w² for V_w = V_DC + V_AC cos θ; ``ac_squared`` = 1 keeps the V_AC² cos² θ term."""
+    """V_w² for V_w = V_DC + V_AC cos θ; ``ac_squared`` = 1 keeps the V_AC² cos² θ term.
+
+    Parameters
+    ----------
+    vdc : float
+        DC drive voltage V_DC [V].
+    vac : float
+        AC drive amplitude V_AC [V].
+    cos_phase : float
+        The value cos θ of the forcing phase.
+    ac_squared : float
+        Factor k₂ of the V_AC² cos² θ term (1: exact, 0: dropped).
+
+    Returns
+    -------
+    float
+        V_DC² + 2 V_DC V_AC cos θ + k₂ V_AC² cos² θ [V²].
+    """
     vac_cs = vac * cos_phase
     return vdc * vdc + 2.0 * vdc * vac_cs + ac_squared * vac_cs * vac_cs
 
 
 @njit(cache=True, inline="always")
 def centre(y, p):
-    """(w_c, v_c) of a state whose first n entries are s = (q, p)."""
+    """(w_c, v_c) of a state whose first n entries are s = (q, p).
+
+    Parameters
+    ----------
+    y : ndarray, shape (≥ n,)
+        A state whose first n entries are the modal coordinates s.
+    p : ndarray
+        Packed model (γ, χ).
+
+    Returns
+    -------
+    wc, vc : float
+        Body-centre deflections w_c = γ·q and v_c = χ·p [gap fractions].
+    """
     n = int(p[P_N])
     nd = int(p[P_ND])
     o_g = o_gamma(n)
@@ -234,7 +329,22 @@ def centre(y, p):
 
 @njit(cache=True, inline="always")
 def centre_about(y, s0, p):
-    """(w_c, v_c) of s = s0 + y (a state measured from the static equilibrium s0)."""
+    """(w_c, v_c) of s = s0 + y (a state measured from the static equilibrium s0).
+
+    Parameters
+    ----------
+    y : ndarray, shape (≥ n,)
+        Deviation from ``s0`` (first n entries used).
+    s0 : ndarray, shape (n,)
+        Static equilibrium s_s.
+    p : ndarray
+        Packed model (γ, χ).
+
+    Returns
+    -------
+    wc, vc : float
+        Body-centre deflections of s0 + y [gap fractions].
+    """
     n = int(p[P_N])
     nd = int(p[P_ND])
     o_g = o_gamma(n)
@@ -249,7 +359,27 @@ def centre_about(y, s0, p):
 
 @njit(cache=True, fastmath=_FM, inline="always")
 def rhs(t, y, out, row, p):
-    """dy/dt̂ of y = (s, ṡ) into ``out[row]``; returns OK, or the contact code at the gap."""
+    """Time derivative dy/dt̂ of y = (s, ṡ) into ``out[row]``.
+
+    Parameters
+    ----------
+    t : float
+        Nondimensional time t̂ (forcing phase θ = Ω̂_e t̂).
+    y : ndarray, shape (2n,)
+        State (s, ṡ).
+    out : ndarray, shape (rows, 2n)
+        Receives the derivative in row ``row`` (e.g. a stage row of the Runge-Kutta scratch).
+    row : int
+        Row of ``out`` written.
+    p : ndarray
+        Packed model.
+
+    Returns
+    -------
+    int
+        OK, or the contact code (``DRIVE_CONTACT``, ``SENSE_CONTACT``) at the gap (``out`` not
+        written then).
+    """
     n = int(p[P_N])
     nd = int(p[P_ND])
     nn = n * n
@@ -307,13 +437,33 @@ def rhs(t, y, out, row, p):
 
 @njit(cache=True, fastmath=_FM, inline="always")
 def phase_derivative(tau, y, out, row, p, variational):
-    """dy/dτ (τ = Ω̂_e t̂) of the augmented state y = (x, Φ row-major, S) into ``out[row]``.
+    """Phase derivative dy/dτ (τ = Ω̂_e t̂) of the augmented state y = (x, Φ row-major, S).
 
     x = (s, ṡ) with ṡ = ds/dt̂; dx/dτ = g = f(x, τ)/Ω̂_e. With ``variational`` also
     Φ' = (1/Ω̂_e) A Φ, A = [[0, I], [−M⁻¹K_eff + k_w M⁻¹γ̃ γ̃ᵀ + k_v M⁻¹χ̃ χ̃ᵀ, −M⁻¹C_eff]]
     (k_w = ∂(β_w V_w²/(1 − w_c)²)/∂w_c, γ̃ = [γ; 0], χ̃ = [0; χ]), and S' = (1/Ω̂_e) A S + ∂g/∂p
     for the packed ``sensitivity`` parameter: Ω̂_e (0: ∂g/∂Ω̂_e = −g/Ω̂_e) or V_AC (1). Uses
-    the premultiplied (first-order) blocks. Returns OK or the contact code.
+    the premultiplied (first-order) blocks.
+
+    Parameters
+    ----------
+    tau : float
+        Forcing phase τ.
+    y : ndarray
+        Augmented state: (2n,) x alone, or (2n + 4n² + 2n,) (x, Φ, S) with ``variational``.
+    out : ndarray
+        Receives dy/dτ in row ``row``.
+    row : int
+        Row of ``out`` written.
+    p : ndarray
+        Packed model (its ``sensitivity`` trailer entry selects the parameter of S).
+    variational : bool
+        Also the variational equations and the parameter sensitivity.
+
+    Returns
+    -------
+    int
+        OK or the contact code.
     """
     n = int(p[P_N])
     nd = int(p[P_ND])
@@ -387,12 +537,54 @@ def phase_derivative(tau, y, out, row, p, variational):
 
 @njit(cache=True, fastmath=_FM)
 def phase_rhs(tau, y, out, row, p):
-    """dx/dτ of the state x = (s, ṡ) alone into ``out[row]`` (see :func:`phase_variational`)."""
+    """Phase derivative dx/dτ of the state x = (s, ṡ) alone into ``out[row]``.
+
+    See :func:`phase_variational` and :func:`phase_derivative`.
+
+    Parameters
+    ----------
+    tau : float
+        Forcing phase τ.
+    y : ndarray, shape (2n,)
+        State x = (s, ṡ).
+    out : ndarray
+        Receives dx/dτ in row ``row``.
+    row : int
+        Row of ``out`` written.
+    p : ndarray
+        Packed model.
+
+    Returns
+    -------
+    int
+        OK or the contact code.
+    """
     return phase_derivative(tau, y, out, row, p, False)
 
 
 @njit(cache=True, fastmath=_FM)
 def phase_variational(tau, y, out, row, p):
-    """dy/dτ of y = (x, Φ, S) into ``out[row]``: the state, the variational equations and
-    the parameter sensitivity (see the module doc and :func:`phase_derivative`)."""
+    """Phase derivative dy/dτ of y = (x, Φ, S) into ``out[row]``.
+
+    The state, the variational equations and the parameter sensitivity (see the module doc and
+    :func:`phase_derivative`).
+
+    Parameters
+    ----------
+    tau : float
+        Forcing phase τ.
+    y : ndarray, shape (2n + 4n² + 2n,)
+        Augmented state (x, Φ row-major, S).
+    out : ndarray
+        Receives dy/dτ in row ``row``.
+    row : int
+        Row of ``out`` written.
+    p : ndarray
+        Packed model.
+
+    Returns
+    -------
+    int
+        OK or the contact code.
+    """
     return phase_derivative(tau, y, out, row, p, True)
