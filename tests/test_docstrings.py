@@ -70,11 +70,13 @@ VALIDATED = (
     "beamgyro.numerics.status",
     "beamgyro.numerics.tableau",
     "beamgyro.operating",
+    "beamgyro.perturbation",
     "beamgyro.perturbation.derivation",
     "beamgyro.perturbation.mms",
     "beamgyro.perturbation.nonlinearity",
     "beamgyro.perturbation.response",
     "beamgyro.perturbation.slow_flow",
+    "beamgyro.plots",
     "beamgyro.plots.dynamics",
     "beamgyro.plots.noise",
     "beamgyro.plots.perturbation",
@@ -100,6 +102,7 @@ VALIDATED = (
     "beamgyro.rom.model",
     "beamgyro.rom.numeric",
     "beamgyro.rotating",
+    "beamgyro.shooting",
     "beamgyro.shooting.flow",
     "beamgyro.shooting.generic",
     "beamgyro.shooting.orbits",
@@ -205,7 +208,8 @@ def test_the_checker_catches_an_undocumented_parameter():
 
 
 #: modules whose docstring examples run as doctests
-DOCTESTED = ("beamgyro.device", "beamgyro.model", "beamgyro.modes", "beamgyro.operating",
+DOCTESTED = ("beamgyro.device", "beamgyro.dynamics.model", "beamgyro.dynamics.separatrix",
+             "beamgyro.model", "beamgyro.modes", "beamgyro.noise.linear", "beamgyro.operating",
              "beamgyro.results", "beamgyro.shooting.response", "beamgyro.units")
 
 

@@ -268,6 +268,20 @@ class AxisOscillator:
     force0 : f₀, the rate force on the axis' first mode per γ (or χ).
     beta : the electrostatic coefficient β_w (or β_v).
     voltage : the voltage V [V] of the axis (its DC voltage unless another was given).
+
+    Examples
+    --------
+    The parallel-plate oscillator k w = β V²/(1 − w)² has a stable and an unstable
+    equilibrium below static pull-in (β V²/k = 4/27) and none beyond it:
+
+    >>> osc = AxisOscillator("drive", mass=1.0, damping=0.0, stiffness=1.0, force0=0.0,
+    ...                      beta=1.0, voltage=0.3)
+    >>> osc.equilibria().round(4)
+    array([0.1149, 0.6186])
+    >>> bool(osc.curvature(0.1149) > 0), bool(osc.curvature(0.6186) < 0)
+    (True, True)
+    >>> len(AxisOscillator("drive", 1.0, 0.0, 1.0, 0.0, 1.0, 0.4).equilibria())
+    0
     """
 
     axis: str

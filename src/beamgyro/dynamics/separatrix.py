@@ -159,6 +159,20 @@ def separatrix(rom: ReducedOrderModel, axis: str = "drive", damped: bool = False
     ------
     DeviceError
         When the axis has no static equilibrium (beyond static pull-in), or ``points < 8``.
+
+    Examples
+    --------
+    The undamped drive separatrix of the thesis device (Fig. 5.8) is a level set of the
+    energy:
+
+    >>> from beamgyro.device import Device
+    >>> from beamgyro.operating import rom_at
+    >>> res = separatrix(rom_at(Device.thesis()))
+    >>> round(res.center[0], 4), round(res.saddle[0], 4)
+    (0.0105, 0.8928)
+    >>> e = res.oscillator.energy(res.curve[:, 0], res.curve[:, 1])
+    >>> bool(abs(e - res.energy_saddle).max() < 1e-12)
+    True
     """
     axis = check_axis(axis)
     if points < 8:

@@ -314,6 +314,16 @@ def linear_mtn(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0,
     -------
     LinearNoiseResult
         The physical value and the thesis-convention value, with the intermediate quantities.
+
+    Examples
+    --------
+    The thesis device at its operating point (V_AC = 0.3 V, excitation at f_q):
+
+    >>> from beamgyro.device import Device
+    >>> from beamgyro.operating import rom_at
+    >>> res = linear_mtn(rom_at(Device.thesis()))
+    >>> res.success, round(res.mtn_deg_s, 3), round(res.arw_deg_per_sqrt_h, 2)
+    (True, 0.453, 3.81)
     """
     sigma_hz = check_number("sigma_hz", sigma_hz)
     vac = rom.drive_ac if vac_v is None else check_number("vac_v", vac_v, nonnegative=True)
@@ -388,6 +398,16 @@ def mtn_closed_form(rom: Any, *, vac_v: float | None = None,
     -------
     float
         MTNΩ [°/s]; NaN for more than one mode per axis, inf without first-harmonic forcing.
+
+    Examples
+    --------
+    At resonance the closed form agrees with the matrix analysis of :func:`linear_mtn`:
+
+    >>> from beamgyro.device import Device
+    >>> from beamgyro.operating import rom_at
+    >>> rom = rom_at(Device.thesis())
+    >>> bool(abs(mtn_closed_form(rom) / linear_mtn(rom).mtn_deg_s - 1.0) < 1e-9)
+    True
     """
     if rom.n_drive != 1 or rom.n_sense != 1:
         return math.nan
