@@ -32,7 +32,8 @@ class AllanResult:
     edf : equivalent degrees of freedom at τ*.
     success, message : False with the reason when the record is too short (fewer than 16
         samples, or shorter than ``min_averages`` τ*: the ARW is then read at a shorter τ and
-        biased low); True and "ok" otherwise.
+        biased low) or, in :func:`beamgyro.noise.simulate_noise`, when there is no rate
+        record; True and "ok" otherwise.
     """
 
     tau_s: np.ndarray

@@ -52,8 +52,9 @@ class NonlinearNoiseResult:
     stable : stability of the signal steady state (slow-flow Jacobian).
     n_drive_states : number of drive steady states at (σ, V_AC) (> 1: multi-valued).
     success, message : False with NaN values and the reason when the slow flow is unavailable
-        (single mode, no drive motion, no steady state); the message notes a multi-valued
-        response (the stable state with the largest drive amplitude is then used).
+        (several modes per axis, no drive motion, no steady state); the message notes a
+        multi-valued response (the stable state with the largest drive amplitude is then
+        used).
     arw_deg_per_sqrt_h : the angle random walk this MTNΩ implies, linear ARW × ``ratio``
         (the sense is linear, so MTNΩ = ρ √(BW/2) holds here too). The slow flow is the
         third-order multiple-scales approximation of the drive: at V_AC near the onset of

@@ -99,7 +99,9 @@ def mtn_vs_vac(rom: Any, vac_v: Sequence[float] | np.ndarray | None = None, *,
     vac_max_v : float, optional
         Largest V_AC [V] (default: the onset of multi-valuedness).
     nonlinear : bool, optional
-        Also compute the nonlinear (slow-flow) MTNΩ (one mode per axis only; NaN otherwise).
+        Also compute the nonlinear (slow-flow) MTNΩ (one mode per axis only; NaN otherwise);
+        without ``vac_v`` and ``vac_max_v`` it also sets V_max to the onset of
+        multi-valuedness.
     sigma_hz : float, optional
         Excitation detuning from the effective drive frequency f_q [Hz].
     temperature_k : float, optional
