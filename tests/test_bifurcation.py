@@ -185,3 +185,49 @@ def test_fold_locus_cli_json_shape():
     assert set(d["cusps"][0]) >= {"sigma_hz", "vac_v"}
     bad = CliRunner().invoke(app, ["fold-locus", "--parameters", "x,y", "--json"])
     assert bad.exit_code == 2 and bad.stdout == ""
+
+
+# -----------------------------------------------------------------------------------------
+# continuation in an operating-point field
+# -----------------------------------------------------------------------------------------
+def _at(branch, value: float) -> float:
+    p, a = branch.parameter, branch.drive_amplitude
+    order = np.argsort(p)
+    return float(np.interp(value, p[order], a[order]))
+
+
+def test_parameter_response_in_drive_dc_matches_single_orbits():
+    from beamgyro.bifurcation import parameter_response
+    from beamgyro.shooting import periodic_orbit
+
+    res = parameter_response(thesis_rom(), "drive_dc", 9.0, 11.5, sigma_hz=-60.0, vac=0.3)
+    assert res.success, res.message
+    assert res.kind == "parameter-response" and res.branches[0].parameter_name == "drive_dc_v"
+    for v in (9.5, 10.5):
+        orbit = periodic_orbit(rom_at(Device.thesis(), OperatingPoint(drive_dc=v)), -60.0, 0.3)
+        assert _at(res.branches[0], v) == pytest.approx(orbit.drive_max, rel=2e-3)
+    ds = res.to_xarray()
+    assert ds["drive_dc_v"].attrs["units"] == "V"
+
+
+def test_parameter_response_in_q_matches_slow_flow_steady_states():
+    from beamgyro.bifurcation import parameter_response
+    from beamgyro.perturbation import SlowFlow
+
+    res = parameter_response(thesis_rom(), "q", 200.0, 1000.0, sigma_hz=-60.0, vac=0.3,
+                             method="perturbation")
+    assert res.success, res.message
+    for q in (300.0, 800.0):
+        sf = SlowFlow(rom_at(Device.thesis(), OperatingPoint(quality_factor=q)), 0.3)
+        st = sf.steady_states(-60.0, 0.3)  # the branch from Q = 200 is the lowest state
+        ref = float(sf.amplitudes(st[0].u[None, :])["drive_amplitude"][0])
+        assert _at(res.branches[0], q) == pytest.approx(ref, rel=2e-3)
+
+
+def test_parameter_response_rejects_a_range_beyond_pull_in():
+    from beamgyro.bifurcation import parameter_response
+
+    with pytest.raises(DeviceError, match="--to"):
+        parameter_response(thesis_rom(), "drive_dc", 10.0, 60.0)
+    with pytest.raises(DeviceError, match="parameter"):
+        parameter_response(thesis_rom(), "sigma", 0.0, 1.0)

@@ -25,7 +25,12 @@ ParameterName = Literal["sigma_hz", "vac_v"]
 
 #: units and long names of the response parameters (swept or fixed)
 _PARAMETERS = {"sigma_hz": ("Hz", "detuning sigma from the effective drive frequency"),
-               "vac_v": ("V", "AC drive amplitude V_AC")}
+               "vac_v": ("V", "AC drive amplitude V_AC"),
+               # operating-point fields of beamgyro.bifurcation.parameter_response
+               "rate_deg_s": ("deg/s", "base rotation rate"),
+               "drive_dc_v": ("V", "drive DC voltage V_w"),
+               "sense_dc_v": ("V", "sense DC voltage V_v"),
+               "quality_factor": ("1", "quality factor of both axes")}
 
 
 @dataclass(frozen=True, eq=False)

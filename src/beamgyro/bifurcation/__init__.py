@@ -13,8 +13,10 @@ from __future__ import annotations
 
 from .family import PARAMETERS, canonical_parameter, family
 from .folds import Cusp, FoldBranch, FoldLocusResult, fold_locus, parse_parameters
+from .parameter import OPERATING_PARAMETERS, parameter_response
 
 __all__ = [
+    "OPERATING_PARAMETERS",
     "PARAMETERS",
     "Cusp",
     "FoldBranch",
@@ -22,5 +24,6 @@ __all__ = [
     "canonical_parameter",
     "family",
     "fold_locus",
+    "parameter_response",
     "parse_parameters",
 ]

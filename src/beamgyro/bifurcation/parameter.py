@@ -1,0 +1,211 @@
+"""A forced response continued in an operating-point field: rate, DC voltages or Q.
+
+At fixed forcing (σ [Hz] from the effective drive frequency at each parameter value, V_AC
+[V]) the steady response — slow-flow steady states (perturbation) or periodic orbits of the
+full ROM (shooting) — is continued by the one engine in the rotation rate [deg/s], the drive
+or sense DC voltage [V] or the quality factor of both axes, with its stability and folds
+(e.g. the drive amplitude against Ω up to the rotation instability, or the jump in V_DC).
+The ROM at each value is the base ROM at that operating point (:mod:`.family`); both ends of
+the range are checked first by :func:`beamgyro.operating.rom_at` (the one validity check).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..continuation import continue_branch
+from ..device import DeviceError, check_number
+from ..operating import OperatingPoint, rom_at
+from ..response import ResponseBranch, ResponsePoint, ResponseResult
+from .family import PARAMETERS, Family, canonical_parameter, family
+
+__all__ = ["OPERATING_PARAMETERS", "parameter_response"]
+
+#: the parameters a response can be continued in
+OPERATING_PARAMETERS = ("rate", "drive_dc", "sense_dc", "q")
+
+
+def _rom_at_value(rom: Any, name: str, value: float, label: str) -> Any:
+    field = PARAMETERS[name].field
+    try:
+        return rom_at(rom.device, OperatingPoint(**{field: value}),  # type: ignore[arg-type]
+                      n_modes=(rom.n_drive, rom.n_sense))
+    except DeviceError as exc:
+        raise DeviceError(f"{label} = {value:g} ({PARAMETERS[name].key}): {exc}") from None
+
+
+def _seeds(fam: Family, p0: float, sigma: float, vac: float) -> list[np.ndarray]:
+    if fam.method == "perturbation":
+        return fam.states(np.array([p0]))  # type: ignore[attr-defined]
+    from ..shooting.orbits import _start
+
+    flow = fam.model(fam.values(np.array([p0])))
+    flow.fixed = vac
+    x0, _ = _start(flow, sigma, fam.opts)  # type: ignore[attr-defined]
+    return [] if x0 is None else [x0]
+
+
+def _covered(branches: list[Any], u: np.ndarray, p: float, scale: float) -> bool:
+    z = np.append(u, p / scale)
+    for res in branches:
+        Z = np.column_stack([res.u, res.parameter / scale])
+        if np.min(np.linalg.norm(Z - z, axis=1)) < 1e-3:
+            return True
+    return False
+
+
+def parameter_response(
+    rom: Any,
+    parameter: str,
+    start: float,
+    stop: float,
+    *,
+    sigma_hz: float = 0.0,
+    vac: float | None = None,
+    method: str = "shooting",
+    max_steps: int = 2000,
+    progress: Callable[[int, float, np.ndarray], object] | None = None,
+    **options: Any,
+) -> ResponseResult:
+    """The response at fixed (σ, V_AC) continued in ``parameter`` from ``start`` to ``stop``.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel (its device's operating point gives the other fields).
+    parameter : "rate" [deg/s], "drive_dc" / "sense_dc" [V] or "q" (both axes).
+    start, stop : the parameter range (either order).
+    sigma_hz : detuning [Hz] from the effective drive frequency (at every parameter value).
+    vac : AC drive amplitude [V] (default: the ROM's).
+    method : "shooting" (full ROM) or "perturbation" (slow flow).
+    max_steps : continuation steps per branch.
+    progress : ``progress(step, value, u)`` after every point; KeyboardInterrupt returns the
+        partial result.
+    **options : :class:`~beamgyro.shooting.ShootingOptions` fields (shooting).
+
+    Returns
+    -------
+    ResponseResult
+        ``kind="parameter-response"``, branches with ``parameter_name`` the parameter's key
+        (``rate_deg_s``, ``drive_dc_v``, ``sense_dc_v``, ``quality_factor``), amplitudes
+        [gap], stability, folds (jumps in the parameter), ``fixed`` the forcing. Shooting
+        branches that reach the electrode end with a ``"contact"`` special point.
+    """
+    t0 = time.perf_counter()
+    name = canonical_parameter(parameter, "parameter")
+    if name not in OPERATING_PARAMETERS:
+        raise DeviceError(f"parameter = {parameter!r}: must be one of "
+                          f"{', '.join(OPERATING_PARAMETERS)} (σ and V_AC have their own "
+                          "responses)")
+    a = check_number("start", start)
+    b = check_number("stop", stop)
+    if a == b:
+        raise DeviceError(f"stop = {stop!r}: must differ from start = {start!r}")
+    sigma = check_number("sigma_hz", sigma_hz)
+    rom_a = _rom_at_value(rom, name, a, "--from")
+    _rom_at_value(rom, name, b, "--to")
+    v = check_number("vac", rom.drive_ac if vac is None else vac)
+    if v < 0:
+        raise DeviceError(f"vac = {v!r}: must be >= 0 V")
+    from ..validity import check_forcing_frequency
+
+    check_forcing_frequency(rom_a, sigma, "--sigma")
+    fam = family(rom_a, method, (name,), vac=v, sigma_hz=sigma, **options)
+    key = PARAMETERS[name].key
+    lo, hi = min(a, b), max(a, b)
+    scale = (hi - lo) / 4.0
+    residual, jacobian = fam.one_parameter()
+    results = []
+    notes = []
+    interrupted = False
+    try:
+        seeds = _seeds(fam, a, sigma, v)
+    except KeyboardInterrupt:
+        seeds, interrupted = [], True
+    offset = 0
+    for u0 in seeds:
+        if interrupted or _covered(results, u0, a, scale):
+            continue
+
+        def prog(step: int, p: float, u: np.ndarray, off: int = offset) -> None:
+            if progress is not None:
+                progress(off + step, p, u)
+
+        fam.contacts = 0
+        res = continue_branch(residual, u0, a, jacobian=jacobian, stability=fam.stability,
+                              stability_kind=fam.stability_kind, ds=0.02, ds_min=1e-7,
+                              ds_max=0.08, direction=1 if b > a else -1, p_min=lo, p_max=hi,
+                              max_steps=max_steps, tol=1e-10, progress=prog,
+                              parameter_scale=scale, detect_loops=False)
+        offset += res.n_points
+        if res.message == "interrupted":
+            interrupted = True
+        if res.n_points:
+            results.append(res)
+            notes.append(_note(res, fam))
+    return _assemble(fam, results, notes, key, sigma, v, interrupted, t0, bool(seeds))
+
+
+def _note(res: Any, fam: Family) -> tuple[str, bool, bool]:
+    """(message, success, contact) of one engine run."""
+    if res.message == "interrupted":
+        return "interrupted", False, False
+    if not res.success and fam.contacts > 0:
+        p = float(res.parameter[-1])
+        return (f"contact / no equilibrium beyond {p:.8g} ({fam.last_contact})", True, True)
+    return res.message, bool(res.success), False
+
+
+def _assemble(fam: Family, results: list[Any], notes: list[tuple[str, bool, bool]], key: str,
+              sigma: float, vac: float, interrupted: bool, t0: float, seeded: bool
+              ) -> ResponseResult:
+    from ..statics import contact_limit
+
+    branches, folds, others = [], [], []
+    contact = contact_limit(fam.rom.device, "drive").center_deflection
+    beyond = False
+    for res, (_, _, hit) in zip(results, notes, strict=True):
+        P = res.parameter[:, None]
+        amp = fam.amplitude_arrays(res.u, P)
+        mu = None
+        if fam.stability_kind == "discrete" and res.eigenvalues:
+            mu = np.array([float(np.max(np.abs(e))) for e in res.eigenvalues])
+        if fam.method == "perturbation":
+            beyond |= bool(np.any(amp["drive_max"] >= contact))
+        branches.append(ResponseBranch(
+            parameter_name=key, parameter=res.parameter.copy(),  # type: ignore[arg-type]
+            drive_amplitude=amp["drive_max"], sense_amplitude=amp["sense_max"],
+            drive_dynamic_amplitude=0.5 * (amp["drive_max"] - amp["drive_min"]),
+            sense_dynamic_amplitude=0.5 * (amp["sense_max"] - amp["sense_min"]),
+            stable=np.asarray(res.stable, bool), multipliers_abs_max=mu,
+            extra={"state": res.u.copy()}))
+        for sp in res.special_points:
+            a = fam.amplitudes(sp.u, np.array([sp.parameter]))
+            kind = "branch-point" if sp.kind == "stability" else sp.kind
+            pt = ResponsePoint(key, float(sp.parameter), a["drive_max"], a["sense_max"],  # type: ignore[arg-type]
+                               kind)
+            (folds if sp.kind == "fold" else others).append(pt)
+        if hit:
+            others.append(ResponsePoint(key, float(res.parameter[-1]),  # type: ignore[arg-type]
+                                        float(amp["drive_max"][-1]),
+                                        float(amp["sense_max"][-1]), "contact"))
+    ok = bool(branches) and all(n[1] for n in notes) and not interrupted
+    if interrupted:
+        msg = "interrupted"
+    elif not seeded:
+        msg = "no steady response found at the start value to continue from"
+    else:
+        msg = "; ".join(f"branch {i}: {n[0]}" for i, n in enumerate(notes))
+    if beyond:
+        ok = False
+        msg += (f"; part of the response exceeds the physical contact limit w_c = "
+                f"{contact:.4g} (the structure would strike the electrode)")
+    fixed = {"sigma_hz": sigma, "vac_v": vac}
+    fixed |= {PARAMETERS[k].key: val for k, val in fam.base.items()
+              if k not in ("sigma", "vac") and k not in fam.free}
+    return ResponseResult("parameter-response", fam.method, branches, folds,  # type: ignore[arg-type]
+                          fixed, ok, msg, others, time.perf_counter() - t0)
+
