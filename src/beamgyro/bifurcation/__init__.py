@@ -13,10 +13,13 @@ from __future__ import annotations
 
 from .family import PARAMETERS, canonical_parameter, family
 from .folds import Cusp, FoldBranch, FoldLocusResult, fold_locus, parse_parameters
+from .opmap import REGIONS, OperatingMapResult, operating_map
 from .parameter import OPERATING_PARAMETERS, parameter_response
 
 __all__ = [
     "OPERATING_PARAMETERS",
+    "REGIONS",
+    "OperatingMapResult",
     "PARAMETERS",
     "Cusp",
     "FoldBranch",
@@ -24,6 +27,7 @@ __all__ = [
     "canonical_parameter",
     "family",
     "fold_locus",
+    "operating_map",
     "parameter_response",
     "parse_parameters",
 ]

@@ -244,9 +244,10 @@ def _shooting_seeds(fam: Family, p1: str, lo: float, hi: float, p2_value: float,
 def _defaults(rom: Any, pair: tuple[str, str], vac_max: float | None, sigma_hz: float | None,
               vac: float | None, p2_range: tuple[float, float] | None
               ) -> dict[str, Any]:
+    from ..operating import memo
     from ..perturbation import default_sigma_range, multivaluedness_onset
 
-    on = multivaluedness_onset(rom, scan_points=161)
+    on = memo(multivaluedness_onset, rom)  # shared with the report's perturbation section
     v_on = on.vac_v if on.success and math.isfinite(on.vac_v) else 0.5
     vmax = check_number("vac_max", vac_max) if vac_max is not None else 4.0 * v_on
     if not vmax > 0:
@@ -292,12 +293,14 @@ def fold_locus(
     sigma_hz: float | None = None,
     vac: float | None = None,
     p2_range: tuple[float, float] | None = None,
+    p1_range: tuple[float, float] | None = None,
     seed: float | None = None,
     max_steps: int = 600,
     amplitude_cap: float = 1.0,
     progress: Callable[[int, float], object] | None = None,
     central: bool | None = None,
     reuse: float | None = None,
+    ds_max: float = 0.08,
     **options: Any,
 ) -> FoldLocusResult:
     """Fold locus (both folds and the cusp) of the forced response in a parameter pair.
@@ -314,6 +317,8 @@ def fold_locus(
     vac : fixed V_AC [V] of the ("sigma", "q") locus (default: twice the onset).
     p2_range : bounds of the locus parameter p2 (defaults: V_AC in [0, vac_max]; V_DC in
         [0.3, 1.5] × the device's, below 0.98 of static pull-in; Q in [0.05, 5] × the device's).
+    p1_range : bounds of p1 (default: the perturbation σ window at ``vac_max``; V_AC in
+        [0, vac_max]).
     seed : value of p2 of the seed branch (default: twice the onset V_AC; the device's V_DC;
         the device's Q).
     max_steps : continuation steps per direction.
@@ -324,8 +329,9 @@ def fold_locus(
     central : central differences for the second derivatives (default: perturbation yes,
         shooting no).
     reuse : scaled radius of Jacobian-border reuse in the corrector (default: 0 for the
-        perturbation, 0.01 for shooting; :func:`~beamgyro.continuation.folds.
+        perturbation, 0.001 for shooting; :func:`~beamgyro.continuation.folds.
         continue_fold_curve`).
+    ds_max : largest continuation step (scaled arclength; larger: fewer, coarser points).
     **options : :class:`~beamgyro.shooting.ShootingOptions` fields (shooting).
 
     Returns
@@ -336,7 +342,10 @@ def fold_locus(
     t0 = time.perf_counter()
     pair = parse_parameters(parameters)
     d = _defaults(rom, pair, vac_max, sigma_hz, vac, p2_range)
-    lo1, hi1 = d["p1_range"]
+    lo1, hi1 = d["p1_range"] if p1_range is None else (
+        check_number("p1_range[0]", p1_range[0]), check_number("p1_range[1]", p1_range[1]))
+    if not lo1 < hi1:
+        raise DeviceError(f"p1_range = {p1_range!r}: must be increasing")
     lo2, hi2 = (check_number("p2_range[0]", d["p2_range"][0]),
                 check_number("p2_range[1]", d["p2_range"][1]))
     if not lo2 < hi2:
@@ -348,7 +357,7 @@ def fold_locus(
     if central is None:
         central = method == "perturbation"
     if reuse is None:
-        reuse = 0.0 if method == "perturbation" else 0.01
+        reuse = 0.0 if method == "perturbation" else 1e-3
     fam = family(rom, method, pair, vac=d["vac"] if d["vac"] is not None else p2_seed
                  if pair[1] == "vac" else None, sigma_hz=d["sigma"], **options)
     fixed = {PARAMETERS[k].key: v for k, v in fam.base.items() if k not in pair}
@@ -388,7 +397,7 @@ def fold_locus(
             fam.evaluate, u0, (p1_0, p2_seed), scales=(s1, s2), p1_bounds=(lo1, hi1),
             p2_bounds=(lo2, hi2),
             u_bounds=lambda u, p: fam.bounded(u, p, cap),
-            ds=0.02, ds_min=1e-6, ds_max=0.08, max_steps=max_steps, tol=1e-10,
+            ds=0.02, ds_min=1e-6, ds_max=ds_max, max_steps=max_steps, tol=1e-10,
             central=central, reuse=reuse, progress=prog)
         if any(r.message == "interrupted" for r in fc.runs):
             interrupted = True

@@ -202,7 +202,7 @@ def operating_map_cmd(
     grid: Annotated[int, typer.Option("--grid", help="Grid points per axis.")] = 41,
     basin_grid: Annotated[int, typer.Option(
         "--basin-grid", help="Map points per axis of the basin-integrity contours (coarse; "
-        "0 skips them).")] = 4,
+        "0 skips them; each point is one small basin, about a second).")] = 3,
     shooting: Annotated[bool, typer.Option(
         "--shooting/--no-shooting", help="Also draw the shooting fold locus.")] = False,
     rate: RateOpt = None,

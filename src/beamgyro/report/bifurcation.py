@@ -1,0 +1,64 @@
+"""Report section of the bifurcation capability: fold loci with cusps, the operating map.
+
+Both fold loci of the thesis device in the (σ, V_AC) plane — perturbation (slow flow) and
+shooting (full ROM) — with their cusps, and the operating map built from the slow-flow steady
+states and the loci (coarse grid; the basin-integrity contours are left to
+``beamgyro operating-map --basin-grid``, seconds per point). Results are shared through
+:func:`beamgyro.operating.memo`.
+"""
+
+from __future__ import annotations
+
+from ..device import Device
+from ..operating import memo, rom_at
+from .base import Section, Table, fmt
+
+__all__ = ["ORDER", "ROWS", "SECTIONS", "bifurcation_section"]
+
+ORDER = 58
+
+#: σ window [Hz] of the report's shooting locus (its upper fold runs on towards the static
+#: saddle at large negative σ, which the figure does not need)
+_WINDOW = (-450.0, 50.0)
+
+
+def bifurcation_section(device: Device) -> Section:
+    """Fold loci (both methods), cusps, timings and the operating map."""
+    from .. import plots
+    from ..bifurcation import fold_locus, operating_map
+
+    rom = rom_at(device)
+    loci = {"perturbation": memo(fold_locus, rom, "perturbation", ds_max=0.15),
+            "shooting": memo(fold_locus, rom, "shooting", ds_max=0.2, p1_range=_WINDOW)}
+    rows = []
+    for m, r in loci.items():
+        if r.cusps:
+            for c in r.cusps:
+                rows.append([m, fmt(c.p1, 6), fmt(c.p2, 6), fmt(c.drive_max, 4),
+                             str(r.n_points), f"{r.seconds:.2f}"])
+        else:
+            rows.append([m, "—", "—", "—", str(r.n_points), f"{r.seconds:.2f}"])
+    omap = operating_map(rom, grid=25, loci=dict(loci), shooting=True)
+    frac = omap.region_fractions()
+    sec = Section("Fold loci, cusps and the operating map")
+    sec.blocks.append(
+        "The folds (jump points) of the frequency-response, continued in two parameters with "
+        "the minimally augmented system on the one continuation engine "
+        "(`beamgyro fold-locus`, docs/bifurcation.md). Below the cusp the response is "
+        "single-valued; the perturbation cusp is the onset of multi-valuedness (thesis §4.6, "
+        "0.43 V). Shooting curves end where the orbit reaches the electrode.")
+    sec.blocks.append(Table(["method", "cusp σ [Hz]", "cusp V_AC [V]", "max w_c at the cusp",
+                             "points", "time [s]"], rows))
+    sec.blocks.append(("fold_loci", plots.fold_locus(loci)))
+    sec.blocks.append(
+        "Operating map (`beamgyro operating-map`): regions of the (σ, V_AC) plane from all "
+        "slow-flow steady states and the drive contact limit "
+        f"w_c = {omap.contact_limit:.4g}: "
+        + ", ".join(f"{k} {100 * v:.0f} %" for k, v in frac.items())
+        + " of the window shown. 'escape': a safe response coexists with one beyond contact.")
+    sec.blocks.append(("operating_map", plots.operating_map(omap)))
+    return sec
+
+
+SECTIONS = [bifurcation_section]
+ROWS: list = []  # the thesis' number here (the 0.43 V onset) is a row of the perturbation topic
