@@ -231,3 +231,43 @@ def test_parameter_response_rejects_a_range_beyond_pull_in():
         parameter_response(thesis_rom(), "drive_dc", 10.0, 60.0)
     with pytest.raises(DeviceError, match="parameter"):
         parameter_response(thesis_rom(), "sigma", 0.0, 1.0)
+
+
+# -----------------------------------------------------------------------------------------
+# the operating map and the commands
+# -----------------------------------------------------------------------------------------
+def test_operating_map_regions_agree_with_the_fold_locus(tmp_path):
+    from beamgyro import plots
+    from beamgyro.bifurcation import REGIONS, operating_map
+
+    res = operating_map(thesis_rom(), grid=(13, 9), loci={"perturbation": locus("perturbation")})
+    assert res.labels.shape == (9, 13)
+    bist = REGIONS.index("bistable")
+    single = REGIONS.index("single-valued")
+    # below the cusp voltage the response is single-valued everywhere
+    cusp = res.loci["perturbation"].cusps[0]
+    assert np.all(res.labels[res.vac_v < cusp.p2] == single)
+    # a bistable point lies between the two folds of the locus at its V_AC
+    j, i = np.argwhere(res.labels == bist)[0]
+    folds = sorted(_sigma_on_locus(res.loci["perturbation"], float(res.vac_v[j])))
+    assert folds[0] < res.sigma_hz[i] < folds[-1]
+    d = res.to_dict()
+    assert set(d["labels"][0]) <= set(REGIONS) and d["cusps"][0]["method"] == "perturbation"
+    plots.operating_map(res).savefig(tmp_path / "map.png")
+    assert res.to_xarray()["label"].shape == (9, 13)
+
+
+def test_commands_reject_bad_input_with_one_line():
+    from typer.testing import CliRunner
+
+    from beamgyro.cli import app
+
+    r = CliRunner()
+    for args in (["operating-map", "--grid", "1", "--json"],
+                 ["operating-map", "--vac-range", "1,0", "--json"],
+                 ["parameter-response", "--parameter", "drive_dc", "--from", "10", "--to", "60",
+                  "--json"],
+                 ["parameter-response", "--parameter", "sigma", "--from", "0", "--to", "1"]):
+        out = r.invoke(app, args)
+        assert out.exit_code == 2, (args, out.output)
+        assert out.stdout == "" and out.stderr.count("\n") == 1

@@ -357,7 +357,9 @@ def fold_locus(
     if central is None:
         central = method == "perturbation"
     if reuse is None:
-        reuse = 0.0 if method == "perturbation" else 1e-3
+        # reuse the border derivatives where an evaluation is expensive: shooting, or a new
+        # slow flow per value of an operating-point parameter
+        reuse = 0.0 if method == "perturbation" and pair[1] == "vac" else 1e-3
     fam = family(rom, method, pair, vac=d["vac"] if d["vac"] is not None else p2_seed
                  if pair[1] == "vac" else None, sigma_hz=d["sigma"], **options)
     fixed = {PARAMETERS[k].key: v for k, v in fam.base.items() if k not in pair}

@@ -10,7 +10,7 @@ Equilibria*, SIAM 2000, §4.3; Kuznetsov, *Elements of Applied Bifurcation Theor
 
     R(u, p1, p2) = 0,      g(u, p1, p2) = 0,
 
-where ``g`` is the last component of the solution of the bordered system
+where ``g`` is the last component of the solution of the bordered system::
 
     [ J   b ] [ v ]   [ 0 ]            [ J^T  c ] [ w ]   [ 0 ]
     [ c^T 0 ] [ g ] = [ 1 ],           [ b^T  0 ] [ g ] = [ 1 ]
@@ -28,7 +28,7 @@ Cusp
 ----
 Along a fold curve the quadratic coefficient of the fold normal form is
 ``a = w^T B(v, v) / 2`` with ``B = R_uu`` (Kuznetsov, eq. 8.13); a cusp is a simple zero of
-``a``. The test function
+``a``. The test function::
 
     cusp_test = w^T B(v, v) / (w^T R_q1 |v|^2) = -g_u . v / (w^T R_q1 |v|^2),   q1 = p1/scale_1,
 

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from ..device import Device
 from ..operating import memo, rom_at
-from .base import Section, Table, fmt
+from .base import ReproductionRow, Section, Table, fmt
 
-__all__ = ["ORDER", "ROWS", "SECTIONS", "bifurcation_section"]
+__all__ = ["ORDER", "ROWS", "SECTIONS", "bifurcation_rows", "bifurcation_section"]
 
 ORDER = 58
 
@@ -22,14 +22,21 @@ ORDER = 58
 _WINDOW = (-450.0, 50.0)
 
 
+def _loci(rom: object) -> dict:
+    """Both fold loci of the report (memoised: shared by the section and the rows)."""
+    from ..bifurcation import fold_locus
+
+    return {"perturbation": memo(fold_locus, rom, "perturbation", ds_max=0.15),
+            "shooting": memo(fold_locus, rom, "shooting", ds_max=0.2, p1_range=_WINDOW)}
+
+
 def bifurcation_section(device: Device) -> Section:
     """Fold loci (both methods), cusps, timings and the operating map."""
     from .. import plots
-    from ..bifurcation import fold_locus, operating_map
+    from ..bifurcation import operating_map
 
     rom = rom_at(device)
-    loci = {"perturbation": memo(fold_locus, rom, "perturbation", ds_max=0.15),
-            "shooting": memo(fold_locus, rom, "shooting", ds_max=0.2, p1_range=_WINDOW)}
+    loci = _loci(rom)
     rows = []
     for m, r in loci.items():
         if r.cusps:
@@ -60,5 +67,25 @@ def bifurcation_section(device: Device) -> Section:
     return sec
 
 
+def bifurcation_rows() -> list[ReproductionRow]:
+    """§4.6: the onset of multi-valuedness as the cusp of each method's fold locus."""
+    loci = _loci(rom_at(Device.thesis()))
+    rows = []
+    for m, r in loci.items():
+        v = round(r.cusps[0].p2, 4) if r.cusps else float("nan")
+        if m == "perturbation":
+            why = ("the thesis tried 0.13, 0.43, 0.73, 1.03 V and calls 0.43 V the onset; the "
+                   "cusp located on the two-parameter fold locus equals the slow flow's "
+                   f"onset (row above) ({100 * (v / 0.43 - 1):+.2f} %)")
+        else:
+            why = ("the thesis' onset is a multiple-scales number; the full ROM (exact force) "
+                   "softens more at 0.3 gap than the second-order slow flow, so its cusp is "
+                   f"lower ({100 * (v / 0.43 - 1):+.1f} %; docs/bifurcation.md)")
+        rows.append(ReproductionRow(
+            "§4.6", f"onset of multi-valuedness: cusp of the {m} fold locus "
+            "(V_w = 10.731 V, V_v = 3 V)", 0.43, v, "V", why))
+    return rows
+
+
 SECTIONS = [bifurcation_section]
-ROWS: list = []  # the thesis' number here (the 0.43 V onset) is a row of the perturbation topic
+ROWS = [bifurcation_rows]
