@@ -228,6 +228,7 @@ EXPECTED_PANELS = [
     ("Global dynamics", ["simulate", "basin", "separatrix", "dynamic-pull-in"]),
     ("Noise", ["noise"]),
     ("Reports", ["report", "reproduce"]),
+    ("Bifurcations", ["fold-locus", "parameter-response", "operating-map"]),  # HELP_PANEL
 ]
 
 
