@@ -271,3 +271,14 @@ def test_commands_reject_bad_input_with_one_line():
         out = r.invoke(app, args)
         assert out.exit_code == 2, (args, out.output)
         assert out.stdout == "" and out.stderr.count("\n") == 1
+
+
+def test_locus_seeded_by_a_computed_response_has_the_same_cusp():
+    from beamgyro.perturbation import frequency_response
+
+    fr = frequency_response(thesis_rom(), vac=1.2)
+    seeded = locus("perturbation", seed=1.2, seed_response=fr)
+    assert len(seeded.cusps) == 1
+    ref = locus("perturbation").cusps[0]
+    assert seeded.cusps[0].p2 == pytest.approx(ref.p2, rel=1e-8)
+    assert seeded.cusps[0].p1 == pytest.approx(ref.p1, abs=1e-6)

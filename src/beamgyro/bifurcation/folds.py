@@ -238,6 +238,35 @@ def _shooting_seeds(fam: Family, p1: str, lo: float, hi: float, p2_value: float,
     return seeds
 
 
+def _response_seeds(fam: Family, res: Any, pair: tuple[str, str], p2: float
+                    ) -> list[tuple[np.ndarray, float]]:
+    """Seeds from the folds of a computed response (the nearest stored branch point)."""
+    key = PARAMETERS[pair[0]].key
+    if res.method != fam.method:
+        raise DeviceError(f"seed_response: a {res.method} response; the locus method is "
+                          f"{fam.method}")
+    out = []
+    for f in res.folds:
+        best = None
+        for b in res.branches:
+            if b.parameter_name != key or not b.parameter.size:
+                continue
+            if fam.method == "shooting":
+                states = np.asarray(b.extra["state"], dtype=float)
+            else:
+                states = np.column_stack([b.extra[k] for k in ("x_q", "y_q", "x_p", "y_p")]
+                                         ) / fam.U  # type: ignore[attr-defined]
+            d = (np.abs(b.parameter - f.parameter) / max(abs(f.parameter), 1.0)
+                 + np.abs(b.drive_amplitude - f.drive_amplitude))
+            i = int(np.nanargmin(d))
+            if best is None or d[i] < best[0]:
+                best = (float(d[i]), states[i], float(b.parameter[i]))
+        if best is not None:
+            out.append((best[1], best[2]))
+    del p2
+    return out
+
+
 # -------------------------------------------------------------------------------------------
 # defaults
 # -------------------------------------------------------------------------------------------
@@ -295,6 +324,7 @@ def fold_locus(
     p2_range: tuple[float, float] | None = None,
     p1_range: tuple[float, float] | None = None,
     seed: float | None = None,
+    seed_response: Any = None,
     max_steps: int = 600,
     amplitude_cap: float = 1.0,
     progress: Callable[[int, float], object] | None = None,
@@ -321,6 +351,10 @@ def fold_locus(
         [0, vac_max]).
     seed : value of p2 of the seed branch (default: twice the onset V_AC; the device's V_DC;
         the device's Q).
+    seed_response : a one-parameter response of the same method and ROM already computed
+        (a ``ResponseResult`` in p1 at p2 = ``seed``, e.g. memoised by a report): its folds
+        seed the curves instead of a new seed branch (the branch point next to each fold is
+        the start; the first correction puts it on the fold).
     max_steps : continuation steps per direction.
     amplitude_cap : perturbation curves stop where the drive amplitude reaches this many gaps
         (the slow flow knows no electrode).
@@ -371,7 +405,9 @@ def fold_locus(
         slo, shi = default_sigma_range(rom, p2_seed)
         slo, shi = max(slo, lo1), min(shi, hi1)
     try:
-        if method == "perturbation":
+        if seed_response is not None:
+            seeds = _response_seeds(fam, seed_response, pair, p2_seed)
+        elif method == "perturbation":
             seeds = _perturbation_seeds(fam, slo, shi, p2_seed, s1)
         else:
             seeds = _shooting_seeds(fam, pair[0], slo, shi, p2_seed, s1, None)

@@ -22,12 +22,22 @@ ORDER = 58
 _WINDOW = (-450.0, 50.0)
 
 
+def _shooting_locus(rom: object) -> object:
+    """The shooting locus seeded by the shooting section's memoised response at 1.2 V."""
+    from ..bifurcation import fold_locus
+    from ..shooting import frequency_response
+
+    fr = memo(frequency_response, rom, 1.2, (-300.0, 200.0), ac_squared=True)
+    return fold_locus(rom, "shooting", vac_max=1.3, seed=1.2, seed_response=fr, ds_max=0.2,
+                      p1_range=_WINDOW)
+
+
 def _loci(rom: object) -> dict:
     """Both fold loci of the report (memoised: shared by the section and the rows)."""
     from ..bifurcation import fold_locus
 
     return {"perturbation": memo(fold_locus, rom, "perturbation", ds_max=0.15),
-            "shooting": memo(fold_locus, rom, "shooting", ds_max=0.2, p1_range=_WINDOW)}
+            "shooting": memo(_shooting_locus, rom)}
 
 
 def bifurcation_section(device: Device) -> Section:
