@@ -165,24 +165,30 @@ def _labels(sf: Any, sigma: np.ndarray, vac: np.ndarray, contact: float
 
 
 def _integrity(rom: Any, sigma: np.ndarray, vac: np.ndarray, labels_at: Callable,
-               grid: int, cycles: int) -> np.ndarray:
+               grid: int, cycles: int) -> tuple[np.ndarray, bool]:
+    """Integrity of the safe attractor per coarse point, and whether it was interrupted."""
     from ..dynamics import basin
 
     out = np.full((vac.size, sigma.size), np.nan)
-    for j, v in enumerate(vac):
-        for i, s in enumerate(sigma):
-            if labels_at(float(s), float(v)) == 3:
-                out[j, i] = 0.0
-                continue
-            if v == 0.0:
-                continue
-            b = basin(rom, float(v), float(s), grid=grid, cycles=cycles)
-            if not b.attractors:
-                out[j, i] = 0.0
-                continue
-            k = int(np.argmin([float(a.drive_max) for a in b.attractors]))
-            out[j, i] = float(b.integrity[k]) if k < len(b.integrity) else math.nan
-    return out
+    try:
+        for j, v in enumerate(vac):
+            for i, s in enumerate(sigma):
+                if labels_at(float(s), float(v)) == 3:
+                    out[j, i] = 0.0
+                    continue
+                if v == 0.0:
+                    continue
+                b = basin(rom, float(v), float(s), grid=grid, cycles=cycles)
+                if not b.success:  # interrupted (SIGINT answered inside the basin)
+                    return out, True
+                if not b.attractors:
+                    out[j, i] = 0.0
+                    continue
+                k = int(np.argmin([float(a.drive_max) for a in b.attractors]))
+                out[j, i] = float(b.integrity[k]) if k < len(b.integrity) else math.nan
+    except KeyboardInterrupt:
+        return out, True
+    return out, False
 
 
 def _default_window(sf: Any, rom: Any, v_hi: float, loci: dict[str, FoldLocusResult]
@@ -225,6 +231,9 @@ def operating_map(
     basin_cells, basin_cycles : grid and periods of each basin (keep them small).
     shooting : also compute the shooting fold locus.
     loci : precomputed fold loci by method (reused instead of computed).
+
+    A KeyboardInterrupt (or SIGINT) during the basins returns the map with the integrity
+    computed so far (``success`` False, message starting with "interrupted").
 
     Returns
     -------
@@ -274,10 +283,15 @@ def operating_map(
         def label_at(s: float, v: float) -> int:
             return int(_labels(sf, np.array([s]), np.array([v]), contact)[0][0, 0])
 
-        integ = _integrity(rom, bs, bv, label_at, int(basin_cells), int(basin_cycles))
+        integ, stopped = _integrity(rom, bs, bv, label_at, int(basin_cells), int(basin_cycles))
+        if stopped:
+            notes.insert(0, "interrupted: the basin integrity is partial")
     frac = {n: float(np.mean(labels == k)) for k, n in enumerate(REGIONS)}
     msg = "; ".join(f"{n} {100 * f:.0f} %" for n, f in frac.items())
     if notes:
         msg += "; " + "; ".join(notes)
+    ok = not (notes and notes[0].startswith("interrupted"))
+    if not ok:
+        msg = notes[0] + "; " + msg
     return OperatingMapResult(sigma, vac, labels, n_st, safe_amp, contact, loci, bs, bv, integ,
-                              True, msg, time.perf_counter() - t0)
+                              ok, msg, time.perf_counter() - t0)
