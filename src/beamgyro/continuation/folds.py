@@ -381,44 +381,75 @@ def continue_fold_curve(
         return bool(u_bounds(y[:n].copy(), np.array([p1, fs.last_p2])))
 
     runs: list[ContinuationResult] = []
-    all_tests: list[list[float]] = []
     state = {"step": 0}
-    for d in directions:
-        fs.init_borders(u0, p_start)
-        run_tests: list[float] = []
-        all_tests.append(run_tests)
 
-        def prog(step: int, p2: float, y: np.ndarray, run_tests: list = run_tests) -> None:
-            run_tests.append(fs.accept(y, p2))
+    def run(y_start: np.ndarray, p2_start: float, d: int) -> tuple[ContinuationResult,
+                                                                    np.ndarray]:
+        u_s, p_s = fs.split(y_start, p2_start)
+        fs.init_borders(u_s, p_s)
+        tests: list[float] = []
+
+        def prog(step: int, p2: float, y: np.ndarray) -> None:
+            tests.append(fs.accept(y, p2))
             state["step"] += 1
             if progress is not None:
                 u, p = fs.split(y, p2)
                 progress(state["step"], u, p)
 
         res = continue_branch(
-            fs.residual, y0, p_start[1], jacobian=fs.jacobian, ds=ds, ds_min=ds_min,
+            fs.residual, y_start, p2_start, jacobian=fs.jacobian, ds=ds, ds_min=ds_min,
             ds_max=ds_max, direction=d, p_min=p2_bounds[0], p_max=p2_bounds[1],
             u_bounds=inside, max_steps=max_steps, tol=tol, max_newton=max_newton,
             locate_special_points=False, progress=prog, parameter_scale=s2,
             detect_loops=False)
+        t = np.array(tests, dtype=float)
+        if t.size != res.n_points:  # a point stored without a progress call
+            t = np.array([fs.cusp_test(res.u[i], float(res.parameter[i]))
+                          for i in range(res.n_points)])
+        return res, t
+
+    # one direction = one run, continued without Jacobian reuse when the corrector failed
+    sides: list[tuple[np.ndarray, np.ndarray, np.ndarray, list[CuspPoint]]] = []
+    finals: list[ContinuationResult] = []  # the run that ended each direction
+    for d in directions:
+        fs.reuse = float(reuse)
+        res, tests = run(y0, float(p_start[1]), d)
+        segs = [(res, tests)]
         runs.append(res)
-        if res.message == "interrupted":
+        if (not res.success and res.message != "interrupted" and reuse > 0
+                and res.n_points >= 2):
+            fs.reuse = 0.0
+            t_last = res.tangent[-1]
+            d2 = 1 if t_last[-1] > 0 else -1 if t_last[-1] < 0 else d
+            res2, tests2 = run(res.u[-1].copy(), float(res.parameter[-1]), d2)
+            if res2.n_points > 1:
+                segs.append((res2, tests2))
+            runs.append(res2)
+            finals.append(res2)
+        else:
+            finals.append(res)
+        ys, ps, ts, cs = [], [], [], []
+        off = 0
+        for j, (r, t) in enumerate(segs):
+            if r.n_points == 0:
+                continue
+            skip = 1 if j > 0 else 0
+            ys.append(r.u[skip:, :n])
+            ps.append(np.column_stack([r.u[skip:, n] * s1, r.parameter[skip:]]))
+            ts.append(t[skip:])
+            cs += [CuspPoint(off - skip + c.index, c.u, c.parameters, c.cusp_test)
+                   for c in _locate_cusps(fs, r, t, s2, tol, max_newton)]
+            off += r.n_points - skip
+        if ys:
+            sides.append((np.concatenate(ys), np.concatenate(ps), np.concatenate(ts), cs))
+        if runs[-1].message == "interrupted":
             break
     parts_u, parts_p, parts_t, cusps = [], [], [], []
     offset = 0
-    for k, res in enumerate(runs):
-        if res.n_points == 0:
-            continue
-        tests = np.array(all_tests[k], dtype=float)
-        if tests.size != res.n_points:  # a point stored without a progress call
-            tests = np.array([fs.cusp_test(res.u[i], float(res.parameter[i]))
-                              for i in range(res.n_points)])
-        found = _locate_cusps(fs, res, tests, s2, tol, max_newton)
-        y = res.u
-        P = np.column_stack([y[:, n] * s1, res.parameter])
-        if k == 0 and len(runs) > 1:  # reversed: the first run ends where the curve starts
-            m = res.n_points
-            parts_u.append(y[::-1, :n])
+    for k, (y, P, tests, found) in enumerate(sides):
+        if k == 0 and len(sides) > 1:  # reversed: the first side ends where the curve starts
+            m = y.shape[0]
+            parts_u.append(y[::-1])
             parts_p.append(P[::-1])
             parts_t.append(tests[::-1])
             cusps += [CuspPoint(m - 2 - c.index, c.u, c.parameters, c.cusp_test)
@@ -426,15 +457,16 @@ def continue_fold_curve(
             offset = m
         else:
             skip = 1 if offset else 0  # the shared start point
-            parts_u.append(y[skip:, :n])
+            parts_u.append(y[skip:])
             parts_p.append(P[skip:])
             parts_t.append(tests[skip:])
             cusps += [CuspPoint(offset - skip + c.index, c.u, c.parameters, c.cusp_test)
                       for c in found]
-            offset += res.n_points - skip
+            offset += y.shape[0] - skip
     U = np.concatenate(parts_u) if parts_u else np.empty((0, n))
     P = np.concatenate(parts_p) if parts_p else np.empty((0, 2))
     T = np.concatenate(parts_t) if parts_t else np.empty(0)
-    ok = bool(runs) and all(r.success for r in runs)
+    # success: every direction ended well (a failed run followed by a good restart is fine)
+    ok = bool(finals) and all(r.success for r in finals)
     msg = "; ".join(r.message for r in runs)
     return FoldCurve(U, P, T, cusps, ok, msg, fs.n_evaluations, tuple(runs))
