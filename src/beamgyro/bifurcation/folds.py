@@ -67,6 +67,31 @@ class FoldBranch:
     states: np.ndarray
     message: str
 
+    def turning_points(self, exclude: list[Cusp] | None = None) -> list[tuple[float, float]]:
+        """Extrema of p2 along the curve that are not cusps: (p1, p2) by a parabola through
+        the three points around each discrete extremum (the locus turns in p2 there: beyond
+        it, in p2, this fold no longer exists)."""
+        out = []
+        d = np.diff(self.p2)
+        for i in range(d.size - 1):
+            if d[i] * d[i + 1] >= 0:
+                continue
+            j = i + 1
+            if exclude and any(abs(self.p1[j] - c.p1) <= 3 * abs(self.p1[j + 1] - self.p1[j - 1])
+                               + 1e-12 and abs(self.p2[j] - c.p2) <= 3 * (abs(d[i]) + abs(d[j]))
+                               + 1e-12 for c in exclude):
+                continue
+            # parabola in the point index through (j-1, j, j+1)
+            y0, y1, y2 = self.p2[j - 1], self.p2[j], self.p2[j + 1]
+            den = y0 - 2 * y1 + y2
+            t = 0.5 * (y0 - y2) / den if den != 0 else 0.0
+            t = max(-1.0, min(1.0, t))
+            p2 = y1 + 0.25 * (y2 - y0) * t + 0.5 * den * t * t
+            x0, x1, x2 = self.p1[j - 1], self.p1[j], self.p1[j + 1]
+            p1 = x1 + 0.5 * (x2 - x0) * t + 0.5 * (x0 - 2 * x1 + x2) * t * t
+            out.append((float(p1), float(p2)))
+        return out
+
     def to_dict(self) -> dict:
         """``{key1: [...], key2: [...], "drive_max": [...], "sense_max": [...]}``."""
         k1, k2 = (PARAMETERS[n].key for n in self.parameters)
@@ -111,11 +136,19 @@ class FoldLocusResult:
         """Points over all curves."""
         return int(sum(b.p1.size for b in self.branches))
 
+    @property
+    def turning_points(self) -> list[tuple[float, float]]:
+        """(p1, p2) where a curve turns in p2 without a cusp (e.g. where the shooting upper
+        fold stops existing: above it the resonant branch reaches contact instead)."""
+        return [tp for b in self.branches for tp in b.turning_points(self.cusps)]
+
     def to_dict(self) -> dict:
         """``{"branches": [...], "cusps": [...], "method", "parameters", "fixed", ...}``."""
         return jsonable({
             "branches": [b.to_dict() for b in self.branches],
             "cusps": [c.to_dict() for c in self.cusps],
+            "turning_points": [dict(zip((PARAMETERS[n].key for n in self.parameters), tp,
+                                        strict=True)) for tp in self.turning_points],
             "method": self.method,
             "parameters": [PARAMETERS[n].key for n in self.parameters],
             "fixed": self.fixed, "seed": self.seed, "success": self.success,

@@ -27,6 +27,8 @@ def _draw_locus(ax: Any, res: Any, label: str | None = None) -> None:
     style = _STYLE.get(res.method, {})
     for k, b in enumerate(res.branches):
         ax.plot(b.p1, b.p2, lw=1.6, label=(label or res.method) if k == 0 else None, **style)
+    for tp in res.turning_points:
+        ax.plot(*tp, "v", ms=5, color=style.get("color", "k"))
     for c in res.cusps:
         ax.plot(c.p1, c.p2, "o", ms=6, mfc="white", mec=style.get("color", "k"))
         ax.annotate(f"cusp ({c.p1:.4g}, {c.p2:.4g})", (c.p1, c.p2), fontsize=7,
