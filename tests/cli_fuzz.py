@@ -36,6 +36,10 @@ BASE: dict[str, list[str]] = {
     "simulate": ["--cycles", "5"],
     "basin": ["--grid", "4", "--cycles", "3"],
     "noise": [],
+    "fold-locus": ["--method", "perturbation", "--vac-max", "1"],
+    "parameter-response": ["--parameter", "q", "--from", "300", "--to", "500", "--method",
+                           "perturbation"],
+    "operating-map": ["--grid", "5", "--basin-grid", "0"],
 }
 #: commands that are too long to run in full: only hostile values, each rejected up front
 HOSTILE_ONLY = {"report", "reproduce"}

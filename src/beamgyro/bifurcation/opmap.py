@@ -36,8 +36,9 @@ from .folds import FoldLocusResult, fold_locus
 
 __all__ = ["REGIONS", "OperatingMapResult", "operating_map"]
 
-#: region labels of the map, by code
-REGIONS = ("single-valued", "bistable", "escape", "pull-in")
+#: region labels of the map, by code ("undetermined": the steady-state polynomial gave no
+#: root there, which happens only far outside the slow flow's validity, e.g. Q of order 1)
+REGIONS = ("single-valued", "bistable", "escape", "pull-in", "undetermined")
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,14 +141,20 @@ class OperatingMapResult:
 def _labels(sf: Any, sigma: np.ndarray, vac: np.ndarray, contact: float
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     states, where, stable = [], [], []
+    shape = (vac.size, sigma.size)
+    found = np.zeros(shape, bool)
+    unforced = not abs(sf.normal_form(1.0)["force"][0]) > 0  # V_DC = 0: no primary forcing
     for j, v in enumerate(vac):
         for i, s in enumerate(sigma):
-            for u in sf.steady_candidates(float(s), float(v)):
+            cands = sf.steady_candidates(float(s), float(v))
+            if not cands and unforced:
+                cands = [np.zeros(4)]  # the static equilibrium is the steady state
+            found[j, i] = bool(cands)
+            for u in cands:
                 ev = np.linalg.eigvals(sf.jacobian(u, float(s), float(v)))
                 states.append(u)
                 where.append((j, i))
                 stable.append(bool(np.all(ev.real < 0)))
-    shape = (vac.size, sigma.size)
     n_st = np.zeros(shape, int)
     n_safe = np.zeros(shape, int)
     safe_amp = np.full(shape, np.nan)
@@ -161,6 +168,7 @@ def _labels(sf: Any, sigma: np.ndarray, vac: np.ndarray, contact: float
                 n_safe[j, i] += 1
                 safe_amp[j, i] = a if math.isnan(safe_amp[j, i]) else max(a, safe_amp[j, i])
     labels = np.where(n_safe == 0, 3, np.where(n_safe >= 2, 1, np.where(n_st > n_safe, 2, 0)))
+    labels = np.where(found, labels, 4)
     return labels, n_st, safe_amp
 
 

@@ -67,7 +67,7 @@ def parameter_response(
     sigma_hz: float = 0.0,
     vac: float | None = None,
     method: str = "shooting",
-    max_steps: int = 2000,
+    max_steps: int = 600,
     progress: Callable[[int, float, np.ndarray], object] | None = None,
     **options: Any,
 ) -> ResponseResult:
@@ -106,7 +106,7 @@ def parameter_response(
         raise DeviceError(f"stop = {stop!r}: must differ from start = {start!r}")
     sigma = check_number("sigma_hz", sigma_hz)
     rom_a = _rom_at_value(rom, name, a, "--from")
-    _rom_at_value(rom, name, b, "--to")
+    rom_b = _rom_at_value(rom, name, b, "--to")
     v = check_number("vac", rom.drive_ac if vac is None else vac)
     if v < 0:
         raise DeviceError(f"vac = {v!r}: must be >= 0 V")
@@ -114,12 +114,16 @@ def parameter_response(
 
     check_forcing_frequency(rom_a, sigma, "--sigma")
     fam = family(rom_a, method, (name,), vac=v, sigma_hz=sigma, **options)
+    if fam.method == "perturbation":  # state unit: the larger linear peak of the two ends
+        other = family(rom_b, method, (name,), vac=v, sigma_hz=sigma)
+        fam.U = max(fam.U, other.U)  # type: ignore[attr-defined]
     key = PARAMETERS[name].key
     lo, hi = min(a, b), max(a, b)
     scale = (hi - lo) / 4.0
     residual, jacobian = fam.one_parameter()
     results = []
     notes = []
+    failures: list[str] = []
     interrupted = False
     try:
         seeds = _seeds(fam, a, sigma, v)
@@ -146,7 +150,10 @@ def parameter_response(
         if res.n_points:
             results.append(res)
             notes.append(_note(res, fam))
-    return _assemble(fam, results, notes, key, sigma, v, interrupted, t0, bool(seeds))
+        else:
+            failures.append(res.message)
+    return _assemble(fam, results, notes, key, sigma, v, interrupted, t0, bool(seeds),
+                     failures)
 
 
 def _note(res: Any, fam: Family) -> tuple[str, bool, bool]:
@@ -160,8 +167,8 @@ def _note(res: Any, fam: Family) -> tuple[str, bool, bool]:
 
 
 def _assemble(fam: Family, results: list[Any], notes: list[tuple[str, bool, bool]], key: str,
-              sigma: float, vac: float, interrupted: bool, t0: float, seeded: bool
-              ) -> ResponseResult:
+              sigma: float, vac: float, interrupted: bool, t0: float, seeded: bool,
+              failures: list[str]) -> ResponseResult:
     from ..statics import contact_limit
 
     branches, folds, others = [], [], []
@@ -197,6 +204,8 @@ def _assemble(fam: Family, results: list[Any], notes: list[tuple[str, bool, bool
         msg = "interrupted"
     elif not seeded:
         msg = "no steady response found at the start value to continue from"
+    elif not results:
+        msg = "the continuation did not start: " + "; ".join(failures)
     else:
         msg = "; ".join(f"branch {i}: {n[0]}" for i, n in enumerate(notes))
     if beyond:

@@ -202,7 +202,7 @@ def operating_map_cmd(
     grid: Annotated[int, typer.Option("--grid", help="Grid points per axis.")] = 41,
     basin_grid: Annotated[int, typer.Option(
         "--basin-grid", help="Map points per axis of the basin-integrity contours (coarse; "
-        "0 skips them; each point is one small basin, about a second).")] = 3,
+        "0 skips them; each point is one small basin, seconds each).")] = 2,
     shooting: Annotated[bool, typer.Option(
         "--shooting/--no-shooting", help="Also draw the shooting fold locus.")] = False,
     rate: RateOpt = None,
@@ -239,7 +239,8 @@ def operating_map_cmd(
         for v in srange:
             check_forcing_frequency(rom, v, "--sigma-range")
     res = operating_map(rom, sigma_range=srange, vac_range=vrange, grid=grid,
-                        basin_grid=basin_grid, shooting=shooting)
+                        basin_grid=basin_grid, basin_cells=8, basin_cycles=20,
+                        shooting=shooting)
 
     def figure(r: Any) -> Any:
         from .. import plots

@@ -423,7 +423,7 @@ LIMITS: dict[str, tuple[int, int]] = {
     "separatrix --points": (8, 100_000),
     "noise --steps-per-period": (4, 1024),
     "operating-map --grid": (2, 201),  # slow-flow steady states per point (~1 ms each)
-    "operating-map --basin-grid": (1, 12),  # one coarse basin per point (~0.2-1 s each)
+    "operating-map --basin-grid": (1, 3),  # one small basin per point (seconds each)
 }
 #: longest simulated noise record [s] (about 1.4 x real time and 8 kB per simulated second)
 NOISE_DURATION_MAX_S = 3600.0

@@ -18,7 +18,7 @@ _LABELS = {"sigma_hz": "detuning σ [Hz]", "vac_v": "V_AC [V]", "drive_dc_v": "d
            "quality_factor": "quality factor Q"}
 _STYLE = {"perturbation": dict(color="tab:blue", ls="-"),
           "shooting": dict(color="tab:red", ls="--")}
-_REGION_COLORS = ("#d9f0d3", "#fee391", "#fdae6b", "#de2d26")
+_REGION_COLORS = ("#d9f0d3", "#fee391", "#fdae6b", "#de2d26", "#bdbdbd")
 
 
 def _draw_locus(ax: Any, res: Any, label: str | None = None) -> None:
