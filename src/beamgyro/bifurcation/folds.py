@@ -444,6 +444,19 @@ def fold_locus(
             seeds = _perturbation_seeds(fam, slo, shi, p2_seed, s1)
         else:
             seeds = _shooting_seeds(fam, pair[0], slo, shi, p2_seed, s1, None)
+        if (not seeds and seed is None and seed_response is None and pair[1] == "vac"
+                and p2_seed < hi2):
+            # no fold at the default seed voltage (this method's cusp lies higher): try
+            # the top of the range, with the σ window at that voltage
+            from ..perturbation import default_sigma_range
+
+            p2_seed = hi2
+            fam.base["vac"] = p2_seed
+            slo, shi = default_sigma_range(rom, p2_seed)
+            slo, shi = max(slo, lo1), min(shi, hi1)
+            seeds = (_perturbation_seeds(fam, slo, shi, p2_seed, s1) if method ==
+                     "perturbation" else _shooting_seeds(fam, pair[0], slo, shi, p2_seed, s1,
+                                                         None))
     except KeyboardInterrupt:
         seeds, interrupted = [], True
     cap = float(amplitude_cap)
