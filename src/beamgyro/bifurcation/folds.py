@@ -271,7 +271,7 @@ def _shooting_seeds(fam: Family, p1: str, lo: float, hi: float, p2_value: float,
     return seeds
 
 
-def _response_seeds(fam: Family, res: Any, pair: tuple[str, str], p2: float
+def _response_seeds(fam: Family, res: Any, pair: tuple[str, str]
                     ) -> list[tuple[np.ndarray, float]]:
     """Seeds from the folds of a computed response (the nearest stored branch point)."""
     key = PARAMETERS[pair[0]].key
@@ -296,7 +296,6 @@ def _response_seeds(fam: Family, res: Any, pair: tuple[str, str], p2: float
                 best = (float(d[i]), states[i], float(b.parameter[i]))
         if best is not None:
             out.append((best[1], best[2]))
-    del p2
     return out
 
 
@@ -439,7 +438,7 @@ def fold_locus(
         slo, shi = max(slo, lo1), min(shi, hi1)
     try:
         if seed_response is not None:
-            seeds = _response_seeds(fam, seed_response, pair, p2_seed)
+            seeds = _response_seeds(fam, seed_response, pair)
         elif method == "perturbation":
             seeds = _perturbation_seeds(fam, slo, shi, p2_seed, s1)
         else:

@@ -37,6 +37,9 @@ sign-changing test functions (Kuznetsov, *Elements of Applied Bifurcation Theory
 combined with the change of the number of unstable eigenvalues to reject neutral saddles;
 they are located with the same Illinois iteration.
 
+Two-parameter continuation of folds (:func:`continue_fold_curve`, :mod:`.folds`) runs the
+same engine on the minimally augmented system and locates cusps on the fold curves.
+
 Callback contract
 -----------------
 ``jacobian(u, p)`` is always called immediately after ``residual(u, p)`` with identical
@@ -49,13 +52,17 @@ from __future__ import annotations
 
 from .engine import continue_branch
 from .events import locate_fold
+from .folds import CuspPoint, FoldCurve, continue_fold_curve
 from .results import SPECIAL_POINT_KINDS, ContinuationResult, SpecialPoint
 
 __all__ = [
     "SPECIAL_POINT_KINDS",
     "ContinuationResult",
+    "CuspPoint",
+    "FoldCurve",
     "SpecialPoint",
     "continue_branch",
+    "continue_fold_curve",
     "locate_fold",
 ]
 
