@@ -40,6 +40,10 @@ BASE: dict[str, list[str]] = {
                    "pull_in_margin"],
     "optimize": ["--vary", "beam.width=9um:11um", "--objective", "pull_in_margin",
                  "--population", "4", "--generations", "1", "--scheduler", "synchronous"],
+    "fold-locus": ["--method", "perturbation", "--vac-max", "1"],
+    "parameter-response": ["--parameter", "q", "--from", "300", "--to", "500", "--method",
+                           "perturbation"],
+    "operating-map": ["--grid", "5", "--basin-grid", "0"],
 }
 #: commands that are too long to run in full: only hostile values, each rejected up front
 HOSTILE_ONLY = {"report", "reproduce"}

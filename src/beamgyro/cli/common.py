@@ -431,6 +431,8 @@ LIMITS: dict[str, tuple[int, int]] = {
     "sweep --samples": (1, 1_000_000),
     "sweep --workers": (1, 1024),
     "sweep --chunk": (1, 100_000),
+    "operating-map --grid": (2, 201),  # slow-flow steady states per point (~1 ms each)
+    "operating-map --basin-grid": (1, 3),  # one small basin per point (seconds each)
 }
 #: longest simulated noise record [s] (about 1.4 x real time and 8 kB per simulated second)
 NOISE_DURATION_MAX_S = 3600.0

@@ -1,0 +1,101 @@
+"""Report section of the bifurcation capability: fold loci with cusps, the operating map.
+
+Both fold loci of the thesis device in the (σ, V_AC) plane — perturbation (slow flow) and
+shooting (full ROM) — with their cusps, and the operating map built from the slow-flow steady
+states and the loci (coarse grid; the basin-integrity contours are left to
+``beamgyro operating-map --basin-grid``, seconds per point). Results are shared through
+:func:`beamgyro.operating.memo`.
+"""
+
+from __future__ import annotations
+
+from ..device import Device
+from ..operating import memo, rom_at
+from .base import ReproductionRow, Section, Table, fmt
+
+__all__ = ["ORDER", "ROWS", "SECTIONS", "bifurcation_rows", "bifurcation_section"]
+
+ORDER = 58
+
+#: σ window [Hz] of the report's shooting locus (its upper fold runs on towards the static
+#: saddle at large negative σ, which the figure does not need)
+_WINDOW = (-450.0, 50.0)
+
+
+def _shooting_locus(rom: object) -> object:
+    """The shooting locus seeded by the shooting section's memoised response at 1.2 V."""
+    from ..bifurcation import fold_locus
+    from ..shooting import frequency_response
+
+    fr = memo(frequency_response, rom, 1.2, (-300.0, 200.0), ac_squared=True)
+    return fold_locus(rom, "shooting", vac_max=1.3, seed=1.2, seed_response=fr, ds_max=0.2,
+                      p1_range=_WINDOW)
+
+
+def _loci(rom: object) -> dict:
+    """Both fold loci of the report (memoised: shared by the section and the rows)."""
+    from ..bifurcation import fold_locus
+
+    return {"perturbation": memo(fold_locus, rom, "perturbation", ds_max=0.15),
+            "shooting": memo(_shooting_locus, rom)}
+
+
+def bifurcation_section(device: Device) -> Section:
+    """Fold loci (both methods), cusps, timings and the operating map."""
+    from .. import plots
+    from ..bifurcation import operating_map
+
+    rom = rom_at(device)
+    loci = _loci(rom)
+    rows = []
+    for m, r in loci.items():
+        if r.cusps:
+            for c in r.cusps:
+                rows.append([m, fmt(c.p1, 6), fmt(c.p2, 6), fmt(c.drive_max, 4),
+                             str(r.n_points), f"{r.seconds:.2f}"])
+        else:
+            rows.append([m, "—", "—", "—", str(r.n_points), f"{r.seconds:.2f}"])
+    omap = operating_map(rom, grid=25, loci=dict(loci), shooting=True)
+    frac = omap.region_fractions()
+    sec = Section("Fold loci, cusps and the operating map")
+    sec.blocks.append(
+        "The folds (jump points) of the frequency-response, continued in two parameters with "
+        "the minimally augmented system on the one continuation engine "
+        "(`beamgyro fold-locus`, docs/bifurcation.md). Below the cusp the response is "
+        "single-valued; the perturbation cusp is the onset of multi-valuedness (thesis §4.6, "
+        "0.43 V). Shooting curves end where the orbit reaches the electrode.")
+    sec.blocks.append(Table(["method", "cusp σ [Hz]", "cusp V_AC [V]", "max w_c at the cusp",
+                             "points", "time [s]"], rows))
+    sec.blocks.append(("fold_loci", plots.fold_locus(loci)))
+    sec.blocks.append(
+        "Operating map (`beamgyro operating-map`): regions of the (σ, V_AC) plane from all "
+        "slow-flow steady states and the drive contact limit "
+        f"w_c = {omap.contact_limit:.4g}: "
+        + ", ".join(f"{k} {100 * v:.0f} %" for k, v in frac.items())
+        + " of the window shown. 'escape': a safe response coexists with one beyond contact.")
+    sec.blocks.append(("operating_map", plots.operating_map(omap)))
+    return sec
+
+
+def bifurcation_rows() -> list[ReproductionRow]:
+    """§4.6: the onset of multi-valuedness as the cusp of each method's fold locus."""
+    loci = _loci(rom_at(Device.thesis()))
+    rows = []
+    for m, r in loci.items():
+        v = round(r.cusps[0].p2, 4) if r.cusps else float("nan")
+        if m == "perturbation":
+            why = ("the thesis tried 0.13, 0.43, 0.73, 1.03 V and calls 0.43 V the onset; the "
+                   "cusp located on the two-parameter fold locus equals the slow flow's "
+                   f"onset (row above) ({100 * (v / 0.43 - 1):+.2f} %)")
+        else:
+            why = ("the thesis' onset is a multiple-scales number; the full ROM (exact force) "
+                   "softens more at 0.3 gap than the second-order slow flow, so its cusp is "
+                   f"lower ({100 * (v / 0.43 - 1):+.1f} %; docs/bifurcation.md)")
+        rows.append(ReproductionRow(
+            "§4.6", f"onset of multi-valuedness: cusp of the {m} fold locus "
+            "(V_w = 10.731 V, V_v = 3 V)", 0.43, v, "V", why))
+    return rows
+
+
+SECTIONS = [bifurcation_section]
+ROWS = [bifurcation_rows]
