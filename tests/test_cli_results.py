@@ -225,10 +225,11 @@ EXPECTED_PANELS = [
     ("Device & statics", ["device", "modes", "static", "pull-in"]),
     ("Rotating frame", ["frequencies", "fm-rate", "scale-factor", "instability", "tune"]),
     ("Forced response", ["frequency-response", "force-response", "orbit"]),
+    ("Bifurcations", ["fold-locus", "parameter-response", "operating-map"]),
     ("Global dynamics", ["simulate", "basin", "separatrix", "dynamic-pull-in"]),
     ("Noise", ["noise"]),
+    ("Design space", ["metrics", "sweep", "montecarlo", "optimize"]),
     ("Reports", ["report", "reproduce"]),
-    ("Bifurcations", ["fold-locus", "parameter-response", "operating-map"]),  # HELP_PANEL
 ]
 
 

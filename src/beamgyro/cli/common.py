@@ -44,9 +44,13 @@ if TYPE_CHECKING:
 PANELS: dict[str, tuple[str, ...]] = {
     "Device & statics": ("statics",),
     "Rotating frame": ("rotating",),
-    "Forced response": ("response", "shooting"),
+    "Forced response": ("response", "shooting", "harmonic"),
+    "Bifurcations": ("bifurcation",),
     "Global dynamics": ("dynamics",),
     "Noise": ("noise",),
+    "Gyroscope in operation": ("gyro",),
+    "Model fidelity": ("fem", "multimode"),
+    "Design space": ("design", "design_mc"),
     "Reports": ("report",),
 }
 #: panel of commands whose module is in no panel
