@@ -1,4 +1,5 @@
-"""Result types shared by every frequency- and force-response method (perturbation, shooting).
+"""Result types shared by every frequency- and force-response method (perturbation, shooting,
+harmonic balance).
 
 Amplitude convention (the thesis plots the body centre): ``drive_amplitude`` is the largest
 value of w_c over one forcing period (static + dynamic, fraction of the gap), ``sense_amplitude``
@@ -96,7 +97,7 @@ class ResponseResult:
     """
 
     kind: Literal["frequency-response", "force-response"]
-    method: Literal["perturbation", "shooting"]
+    method: Literal["perturbation", "shooting", "harmonic-balance"]
     branches: list[ResponseBranch]
     folds: list[ResponsePoint]
     fixed: dict[str, float]

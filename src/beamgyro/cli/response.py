@@ -38,10 +38,29 @@ from .common import (
 class ResponseMethod(StrEnum):
     perturbation = "perturbation"
     shooting = "shooting"
+    harmonic_balance = "harmonic-balance"
 
 
 MethodOpt = Annotated[ResponseMethod, typer.Option(
-    "--method", help="perturbation (multiple scales, ch. 4) or shooting (full ROM, ch. 5).")]
+    "--method", help="perturbation (multiple scales, ch. 4), shooting (full ROM, ch. 5) or "
+    "harmonic-balance (full ROM, H harmonics, AFT).")]
+HarmonicsOpt = Annotated[int | None, typer.Option(
+    "--harmonics", help="Harmonics H of the harmonic-balance method (default 6, from its "
+    "convergence check against shooting).")]
+
+
+def _harmonic_options(method: ResponseMethod, harmonics: int | None, command: str
+                      ) -> dict[str, Any]:
+    """``{"harmonics": H}`` for the harmonic-balance method (DeviceError for other methods)."""
+    from ..device import DeviceError
+    from .common import check_limit
+
+    check_limit(command, "--harmonics", harmonics)
+    if harmonics is None:
+        return {}
+    if method is not ResponseMethod.harmonic_balance:
+        raise DeviceError(f"--harmonics = {harmonics}: only with --method harmonic-balance")
+    return {"harmonics": harmonics}
 
 
 def _rom(device: Path | None, rate: float | None, drive_dc: float | None,
@@ -68,7 +87,8 @@ def _engine(method: ResponseMethod, name: str) -> Any:
     """The response function of the method (only that method's package is imported)."""
     import importlib
 
-    pkg = "perturbation" if method is ResponseMethod.perturbation else "shooting"
+    pkg = {ResponseMethod.perturbation: "perturbation", ResponseMethod.shooting: "shooting",
+           ResponseMethod.harmonic_balance: "harmonic"}[method]
     return getattr(importlib.import_module(f"beamgyro.{pkg}"), name)
 
 
@@ -143,23 +163,26 @@ def frequency_response_cmd(
     plot: PlotOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
+    harmonics: HarmonicsOpt = None,
 ) -> None:
     """Frequency-response (σ swept): all branches, stability and folds; amplitudes in gaps."""
     check_range("--vac", vac, 0.0, math.inf, unit=" V")
+    hb = _harmonic_options(method, harmonics, "frequency-response")
     dev, rom = _rom(device, rate, drive_dc, sense_dc, quality_factor)
     _check_window(rom, sigma_min, sigma_max)
     fn = _engine(method, "frequency_response")
     window = None
     if sigma_min is not None and sigma_max is not None:
         window = (sigma_min, sigma_max)  # no default window needed (nothing to derive)
-    elif sigma_min is not None or sigma_max is not None or method is ResponseMethod.shooting:
+    elif sigma_min is not None or sigma_max is not None or method is not \
+            ResponseMethod.perturbation:
         from ..perturbation import default_sigma_range
 
         lo, hi = default_sigma_range(rom, vac)
         window = (lo if sigma_min is None else sigma_min, hi if sigma_max is None else sigma_max)
     status, cb = _progress(as_json, "frequency-response")
     with status:
-        res = fn(rom, vac=vac, sigma_hz=window, progress=cb)
+        res = fn(rom, vac=vac, sigma_hz=window, progress=cb, **hb)
     _finish(res, dev, as_json, plot, save)
 
 
@@ -180,11 +203,13 @@ def force_response_cmd(
     plot: PlotOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
+    harmonics: HarmonicsOpt = None,
 ) -> None:
     """Force-response (V_AC swept at fixed σ): all branches, stability and fold voltages."""
     from ..device import DeviceError
     from ..validity import check_forcing_frequency
 
+    hb = _harmonic_options(method, harmonics, "force-response")
     check_range("--vac-min", vac_min, *VOLTAGE_RANGE, unit=" V")
     check_range("--vac-max", vac_max, *VOLTAGE_RANGE, unit=" V", low_open=True)
     if vac_max is not None and not vac_min < vac_max:
@@ -192,10 +217,10 @@ def force_response_cmd(
     dev, rom = _rom(device, rate, drive_dc, sense_dc, quality_factor)
     check_forcing_frequency(rom, sigma, "--sigma")
     fn = _engine(method, "force_response")
-    kwargs: dict[str, Any] = {"vac_min": vac_min}
+    kwargs: dict[str, Any] = {"vac_min": vac_min, **hb}
     if vac_max is not None:
         kwargs["vac_max"] = vac_max
-    elif method is ResponseMethod.shooting:
+    elif method is not ResponseMethod.perturbation:
         from ..perturbation import default_vac_max
 
         kwargs["vac_max"] = default_vac_max(rom, sigma)

@@ -185,6 +185,26 @@ class ReducedOrderModel:
         return derive.electrostatic_force_vector(self.coefficients, s, drive_voltage,
                                                  sense_voltage)
 
+    def electrostatic_force_samples(self, s: np.ndarray, drive_voltage_squared: Any,
+                                    sense_voltage_squared: Any
+                                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The exact electrostatic force (eq. 2.52) vectorised over many states.
+
+        ``s`` (..., n) coordinates; the squared voltages broadcast against ``s.shape[:-1]``.
+        Returns (f_el (..., n), k_w (...), k_v (...)) with ∂f_el/∂s = k_w γγᵀ ⊕ k_v χχᵀ
+        (the same force as :meth:`electrostatic_force`, for harmonic balance and batches).
+        """
+        nd = self.n_drive
+        s = np.asarray(s, dtype=float)
+        bw, bv = self.coefficients["beta_drive"], self.coefficients["beta_sense"]
+        dw = 1.0 - s[..., :nd] @ self.gamma
+        dv = 1.0 - s[..., nd:] @ self.chi
+        a = bw * np.asarray(drive_voltage_squared, dtype=float) / dw**2
+        b = bv * np.asarray(sense_voltage_squared, dtype=float) / dv**2
+        a, b = np.broadcast_to(a, dw.shape), np.broadcast_to(b, dv.shape)
+        f = np.concatenate([a[..., None] * self.gamma, b[..., None] * self.chi], axis=-1)
+        return f, 2.0 * a / dw, 2.0 * b / dv
+
     def electrostatic_stiffness(self, s: np.ndarray, drive_voltage: float,
                                 sense_voltage: float) -> np.ndarray:
         """∂f_el/∂s (n, n)."""
