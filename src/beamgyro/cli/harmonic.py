@@ -1,0 +1,99 @@
+"""CLI command of the harmonic-balance capability: ``backbone`` (the response methods are
+``frequency-response`` / ``force-response --method harmonic-balance``)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from ..interrupt import raise_if_interrupted
+from .common import (
+    AxisChoice,
+    DeviceOpt,
+    DriveDcOpt,
+    JsonOpt,
+    PlotOpt,
+    RateOpt,
+    SaveOpt,
+    SenseDcOpt,
+    app,
+    check_limit,
+    console,
+    emit_json,
+    friendly_errors,
+    load_rom,
+    operating_point,
+    print_table,
+    save_dataset,
+    save_figure,
+)
+
+HELP_PANEL = "Forced response"
+
+
+@app.command("backbone")
+@friendly_errors
+def backbone_cmd(
+    axis: Annotated[AxisChoice, typer.Option(help="drive or sense.")] = AxisChoice.drive,
+    points: Annotated[int, typer.Option(help="Points of the curve (uniform in amplitude).")] = 60,
+    harmonics: Annotated[int, typer.Option(
+        help="Harmonics H of the harmonic balance of the conservative orbits.")] = 24,
+    energy_fraction: Annotated[float, typer.Option(
+        "--energy-fraction", help="Stop at this fraction of the energy from the centre to "
+        "the homoclinic orbit (the separatrix), < 1.")] = 0.98,
+    drive_dc: DriveDcOpt = None,
+    sense_dc: SenseDcOpt = None,
+    rate: RateOpt = None,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+    plot: PlotOpt = None,
+    save: SaveOpt = None,
+) -> None:
+    """Backbone curve: frequency vs amplitude of the undamped, unforced nonlinear normal mode
+    of one axis (conservative periodic orbits by harmonic balance, continued from the linear
+    mode at the DC equilibrium towards the homoclinic limit).
+
+    JSON: {"drive_dynamic_amplitude": [...], "frequency_hz": [...], ...} (sense:
+    "sense_dynamic_amplitude"); amplitude = (max − min)/2 of w_c (v_c) in gaps.
+    """
+    from ..device import DeviceError
+    from ..harmonic.backbone import backbone
+
+    check_limit("backbone", "--points", points)
+    check_limit("backbone", "--harmonics", harmonics)
+    if not 0.0 < energy_fraction < 1.0:
+        raise DeviceError(f"--energy-fraction = {energy_fraction!r}: must be in (0, 1)")
+    rom = load_rom(device, operating_point(rate_deg_s=rate, drive_dc=drive_dc,
+                                           sense_dc=sense_dc))
+    status = None if as_json else console.status(f"{axis.value} backbone ...")
+    if status is not None:
+        status.start()
+    try:
+        res = backbone(rom, axis.value, points=points, harmonics=harmonics,
+                       energy_fraction=energy_fraction)
+    finally:
+        if status is not None:
+            status.stop()
+    save_dataset(res, save, quiet=as_json)
+    if plot is not None:
+        from ..harmonic import frequency_response
+        from ..perturbation import default_sigma_range
+        from ..plots.harmonic import backbone_overlay
+
+        fr = frequency_response(rom, None, default_sigma_range(rom, None))
+        save_figure(backbone_overlay(res, fr, rom.device), plot, quiet=as_json)
+    if as_json:
+        emit_json(res.to_dict())
+    else:
+        amp = res.dynamic_amplitude
+        print_table(f"{axis.value} backbone (harmonic balance, H = {res.harmonics})", {
+            "linear frequency [Hz]": res.linear_frequency_hz,
+            "points": int(amp.size),
+            "largest amplitude [gap]": float(amp[-1]) if amp.size else float("nan"),
+            "frequency there [Hz]": float(res.frequency_hz[-1]) if amp.size else float("nan"),
+            "success": res.success, "message": res.message, "seconds": res.seconds})
+    raise_if_interrupted(res, "the backbone points finished so far were printed / saved")
+    if not res.success:
+        raise typer.Exit(code=1)
+
