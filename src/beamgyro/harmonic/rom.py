@@ -254,7 +254,10 @@ def _sweep(sysm: RomSystem, lo: float, hi: float, opts: HarmonicOptions, scale: 
     thr = opts.contact_threshold
 
     def inside(c: np.ndarray) -> bool:
-        return ext.coarse_max(c) < thr
+        if ext.coarse_max(c) < 0.9 * thr:
+            return True
+        dmax, _, smax, _ = ext(c)  # refined (Hermite) near the threshold
+        return max(dmax, smax) < thr
 
     ends = (hi, lo) if start_high else (lo, hi)
     branches: list[HarmonicBranch] = []
