@@ -213,7 +213,8 @@ def conservative_backbone(
     amplitude_max : stop when A₁ exceeds it.
     energy_range : (E_centre, E_saddle) for the energy fraction; None: no energy stop.
     energy_fraction : stop at this fraction of the way to the homoclinic (saddle) energy.
-    truncation_tol : stop when the highest harmonic of w exceeds this fraction of its first.
+    truncation_tol : stop when the highest harmonic of w exceeds this fraction of its first
+        (H ≥ 3 only).
     ds_max : largest continuation step (in A₁ and coefficients).
     points : points of the resampled curve.
 
@@ -259,7 +260,7 @@ def conservative_backbone(
         w = c @ bb.g
         a1 = math.hypot(w[1], w[2])
         tail = math.hypot(w[-2], w[-1])
-        if tail > truncation_tol * a1:
+        if harmonics >= 3 and tail > truncation_tol * a1:
             why["stop"] = (f"truncation: harmonic {harmonics} reached {tail / a1:.2g} of the "
                            f"first (tolerance {truncation_tol:g}); more harmonics go further")
             return False

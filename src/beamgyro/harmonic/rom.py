@@ -155,10 +155,11 @@ class _Extremes:
     """Max and min of w_c, v_c of reconstructed orbits (fine grid + Hermite refinement)."""
 
     def __init__(self, sysm: RomSystem, basis: Basis, points: int | None = None) -> None:
-        npt = points or max(64, 8 * basis.harmonics)
+        npt = points or max(128, 8 * basis.harmonics)
         self.tau = np.linspace(0.0, 2.0 * math.pi, npt + 1)
         self.e = basis.evaluation(self.tau)
         self.de = self.e @ basis.D
+        self.dde = self.de @ basis.D
         self.sysm = sysm
 
     def centre(self, coeffs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -167,12 +168,35 @@ class _Extremes:
         return s[:, :nd] @ g, ds[:, :nd] @ g, s[:, nd:] @ c, ds[:, nd:] @ c
 
     def __call__(self, coeffs: np.ndarray) -> tuple[float, float, float, float]:
-        from ..shooting.generic import _hermite_extremes
+        out = self.batch(np.asarray(coeffs)[None])[0]
+        return float(out[0]), float(out[1]), float(out[2]), float(out[3])
 
-        w, dw, v, dv = self.centre(coeffs)
-        dmax, dmin = _hermite_extremes(self.tau, w, dw)
-        smax, smin = _hermite_extremes(self.tau, v, dv)
-        return dmax, dmin, smax, smin
+    def batch(self, coeffs: np.ndarray) -> np.ndarray:
+        """(k, 4) max w_c, min w_c, max v_c, min v_c of k orbits (coefficients (k, 2H+1, n)).
+
+        The extreme sample of each signal on the grid is refined by one Newton step on
+        y'(τ) = 0 with the analytic y', y'' of the series (error far below the grid's).
+        """
+        c = np.asarray(coeffs, dtype=float)
+        nd = self.sysm.nd
+        obs = np.stack([np.concatenate([self.sysm.gamma, np.zeros(c.shape[2] - nd)]),
+                        np.concatenate([np.zeros(nd), self.sysm.chi])], axis=1)  # (n, 2)
+        yc = c @ obs                                     # (k, m, 2) series of w_c, v_c
+        y = np.einsum("tm,kmj->kjt", self.e, yc)         # (k, 2, t)
+        d1 = np.einsum("tm,kmj->kjt", self.de, yc)
+        d2 = np.einsum("tm,kmj->kjt", self.dde, yc)
+        out = np.empty((c.shape[0], 4))
+        for col, pick in ((0, np.argmax), (1, np.argmin)):
+            i = pick(y, axis=2)[..., None]
+            y0 = np.take_along_axis(y, i, 2)[..., 0]
+            g1 = np.take_along_axis(d1, i, 2)[..., 0]
+            g2 = np.take_along_axis(d2, i, 2)[..., 0]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                corr = np.where(g2 * (1 if col else -1) > 0, -0.5 * g1 * g1 / g2, 0.0)
+            val = y0 + corr
+            out[:, col] = val[:, 0]
+            out[:, 2 + col] = val[:, 1]
+        return out
 
     def coarse_max(self, coeffs: np.ndarray) -> float:
         w, _, v, _ = self.centre(coeffs)
@@ -181,7 +205,7 @@ class _Extremes:
 
 def _response_branch(sysm: RomSystem, ext: _Extremes, br: HarmonicBranch) -> ResponseBranch:
     m = br.n_points
-    a = np.array([ext(br.coefficients[i]) for i in range(m)]).reshape(m, 4)
+    a = ext.batch(br.coefficients) if m else np.zeros((0, 4))
     mu = br.multipliers
     return ResponseBranch(
         parameter_name=sysm.pname,  # type: ignore[arg-type]
