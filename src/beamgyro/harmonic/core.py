@@ -70,7 +70,7 @@ class Basis:
         return out
 
     def harmonic_amplitudes(self, coeffs: np.ndarray) -> np.ndarray:
-        """(H+1, n) amplitude of each harmonic, |c₀| and sqrt(a_k² + b_k²)."""
+        """(H+1, n) amplitude of each harmonic, abs(c₀) and sqrt(a_k² + b_k²)."""
         c = np.asarray(coeffs)
         out = np.empty((self.harmonics + 1, c.shape[1]))
         out[0] = np.abs(c[0])
@@ -232,14 +232,14 @@ class HarmonicProblem:
 
 def hill_multipliers(prob: HarmonicProblem, ju: np.ndarray, omega: float,
                      harmonics: int | None = None) -> np.ndarray:
-    """Floquet multipliers μ = exp(λ T) of the HB orbit from the Hill matrix, sorted by |μ|.
+    """Floquet multipliers μ = exp(λ T) of the HB orbit from the Hill matrix, sorted by modulus.
 
     A perturbation y = e^{λ t̂} p(τ) with p 2π-periodic (coefficients p in the HB basis) of
     the orbit satisfies the quadratic eigenproblem
     [λ² (I ⊗ M) + λ (2ω D ⊗ M + I ⊗ C) + ∂R/∂u] p = 0 (Hill's method), solved in first-order
     form (2n(2H+1) eigenvalues). Each Floquet exponent appears once per harmonic shift λ + ikω;
     the 2n physical ones are chosen by the eigenvector criterion: the eigenvectors whose
-    spectrum in the complex exponentials e^{ikτ} is centred on k = 0 (smallest |centroid|;
+    spectrum in the complex exponentials e^{ikτ} is centred on k = 0 (smallest absolute centroid;
     Lazarus & Thomas 2010). The multipliers are exp(λ 2π/ω).
 
     ``harmonics`` H_s ≤ H truncates the Hill matrix to the harmonics 0..H_s (its leading

@@ -1,8 +1,9 @@
 """Report section of the harmonic-balance capability: convergence in H against shooting, the
 HB branch against the shooting branch, and the drive backbone over the thesis responses.
 
-No reproduction rows: the thesis has no harmonic-balance or backbone numbers (its effective
-nonlinearity, eq. 4.52, is checked against the backbone slope in the tests).
+One reproduction row: the thesis' cyclic fold at V_AC = 1.2 V (§5.6.2, found there by
+shooting) located by harmonic balance; the thesis has no harmonic-balance or backbone numbers
+(its effective nonlinearity, eq. 4.52, is checked against the backbone slope in the tests).
 """
 
 from __future__ import annotations
@@ -21,9 +22,9 @@ from ..harmonic.rom import RomSystem, _Extremes, _options
 from ..operating import memo, rom_at
 from ..shooting import frequency_response as shooting_frequency_response
 from ..shooting import periodic_orbits
-from .base import Section, Table
+from .base import ReproductionRow, Section, Table
 
-__all__ = ["ORDER", "ROWS", "SECTIONS", "harmonic_section"]
+__all__ = ["ORDER", "ROWS", "SECTIONS", "harmonic_rows", "harmonic_section"]
 
 ORDER = 55
 
@@ -115,5 +116,18 @@ def harmonic_section(device: Device) -> Section:
     return Section("Harmonic balance and backbone curves", blocks)
 
 
+def harmonic_rows() -> list[ReproductionRow]:
+    """§5.6.2 cyclic fold σ at V_AC = 1.2 V by harmonic balance (the thesis: shooting)."""
+    rom = rom_at(Device.thesis())
+    hb = memo(hb_frequency_response, rom, 1.2, _RANGE)
+    sigma = hb.folds[0].parameter if hb.folds else math.nan
+    return [ReproductionRow(
+        "§5.6.2", f"cyclic fold σ, V_AC = 1.2 V (harmonic balance, H = {DEFAULT_HARMONICS})",
+        -132.81, round(sigma, 3), "Hz",
+        "the same fold as the shooting row above (agreement with shooting < 1e-6 Hz): the "
+        "difference to the thesis is that row's (the V_AC² term of the exact force, and the "
+        "thesis' value being a last computed point before the fold).")]
+
+
 SECTIONS = [harmonic_section]
-ROWS: list = []
+ROWS = [harmonic_rows]
