@@ -304,3 +304,14 @@ def test_cli_harmonic_balance_and_backbone():
     assert r.exit_code == 0, r.output
     d = json.loads(r.stdout)
     assert len(d["sense_dynamic_amplitude"]) == len(d["frequency_hz"]) == 5
+
+
+def test_interrupt_returns_the_partial_branch(rom, tmp_path):
+    def progress(step, p, u):
+        if step == 5:
+            raise KeyboardInterrupt
+
+    fr = frequency_response(rom, 0.3, (-100.0, 100.0), progress=progress, harmonics=3)
+    assert not fr.success and "interrupted" in fr.message and fr.n_points == 6
+    ds = fr.to_xarray()
+    assert ds.attrs["method"] == "harmonic-balance" and ds["drive_amplitude"].size == 6

@@ -15,7 +15,7 @@ import numpy as np
 from ..device import DeviceError, check_number
 from ..response import ResponseBranch, ResponsePoint, ResponseResult
 from .core import Basis, HarmonicProblem, SecondOrderSystem
-from .generic import HarmonicBranch, continue_harmonic, resize
+from .generic import HarmonicBranch, continue_harmonic
 
 __all__ = ["DEFAULT_HARMONICS", "HarmonicOptions", "force_response", "frequency_response"]
 
@@ -397,10 +397,3 @@ def force_response(
     ext = _Extremes(sysm, Basis(opts.harmonics, opts.samples))
     return _collect(sysm, ext, branches, "force-response", {"sigma_hz": sigma_hz}, t0, note)
 
-
-def reconstruct(result_branch: ResponseBranch, index: int, harmonics: int, n: int,
-                tau: np.ndarray) -> np.ndarray:
-    """s(τ) (len(τ), n) of point ``index`` of a harmonic-balance response branch."""
-    basis = Basis(harmonics)
-    c = resize(np.asarray(result_branch.extra["coefficients"][index]).reshape(-1, n), harmonics)
-    return basis.evaluation(tau) @ c

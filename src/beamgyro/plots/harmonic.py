@@ -61,7 +61,8 @@ def backbone_overlay(backbones: Any, response: Any = None, device: Any = None,
 def harmonic_convergence(errors: Mapping[str, Mapping[int, float]]) -> Figure:
     """Error of harmonic balance against shooting vs H, one line per case (log scale).
 
-    ``errors`` = ``{case label: {H: error}}`` (errors > 0, e.g. the largest drive-amplitude difference).
+    ``errors`` = ``{case label: {H: error}}`` (errors > 0, e.g. the largest difference of
+    the drive amplitude).
     """
     fig, ax = plt.subplots(figsize=(5.5, 4.0))
     for label, tab in errors.items():
