@@ -138,6 +138,8 @@ class HarmonicProblem:
         self._minv_big = np.kron(eye_m, np.linalg.inv(mm))
         self._h1 = np.kron(d, mm)
         self._h0 = np.kron(eye_m, cc)
+        self._lin_omega = math.nan
+        self._lin = self.A0
         self._key: tuple | None = None
         self._val: tuple | None = None
         self.contacts = 0
@@ -174,8 +176,11 @@ class HarmonicProblem:
         return val
 
     def linear_operator(self, omega: float) -> np.ndarray:
-        """ω² (D² ⊗ M) + ω (D ⊗ C) + I ⊗ K."""
-        return omega * omega * self.A2 + omega * self.A1 + self.A0
+        """ω² (D² ⊗ M) + ω (D ⊗ C) + I ⊗ K (the last one is cached)."""
+        if omega != self._lin_omega:
+            self._lin = omega * omega * self.A2 + omega * self.A1 + self.A0
+            self._lin_omega = omega
+        return self._lin
 
     def residual(self, u: np.ndarray, p: float) -> np.ndarray:
         """R(u, p) (n(2H+1),); NaN where the samples leave the force's domain."""
@@ -219,7 +224,8 @@ class HarmonicProblem:
         f, dfds, dfdp = val
         om = self.sys.omega(p)
         ju = self.linear_operator(om) - self.force_jacobian(dfds)
-        jp = self.sys.domega(p) * ((2.0 * om * self.A2 + self.A1) @ u)
+        dom = self.sys.domega(p)
+        jp = dom * (2.0 * om * (self.A2 @ u) + self.A1 @ u) if dom else np.zeros(self.size)
         if dfdp is not None:
             jp = jp - (self.b.P @ dfdp).ravel()
         return ju, jp

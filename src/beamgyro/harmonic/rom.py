@@ -99,6 +99,7 @@ class RomSystem:
         self.gamma = np.asarray(rom.gamma, dtype=float)
         self.chi = np.asarray(rom.chi, dtype=float)
         self.k2 = 1.0 if opts.ac_squared else 0.0
+        self._cos: tuple[np.ndarray, np.ndarray] | None = None
         self.g_drive = np.concatenate([self.gamma, np.zeros(self.n - self.nd)])
         self.g_sense = np.concatenate([np.zeros(self.nd), self.chi])
         self.system = SecondOrderSystem(np.asarray(rom.mass, float), np.asarray(cg, float),
@@ -126,7 +127,9 @@ class RomSystem:
         rom, nd = self.rom, self.nd
         vdc = rom.drive_dc
         _, vac = self.point(p)
-        c = np.cos(tau)
+        if self._cos is None or self._cos[0] is not tau:
+            self._cos = (tau, np.cos(tau))
+        c = self._cos[1]
         a = vac * c
         v2 = vdc * vdc + 2.0 * vdc * a + self.k2 * a * a
         f, kw, kv = rom.electrostatic_force_samples(s, v2, rom.sense_dc**2)
