@@ -29,7 +29,7 @@ from beamgyro.harmonic import (
 )
 from beamgyro.harmonic.backbone import ConservativeSystem, backbone, conservative_backbone
 from beamgyro.operating import rom_at
-from beamgyro.shooting import ForcedSystem, periodic_orbit, periodic_orbits, shoot
+from beamgyro.shooting import ForcedSystem, periodic_orbits, shoot
 from beamgyro.shooting import frequency_response as shooting_fr
 from beamgyro.shooting.generic import _ScipyFlow
 
@@ -134,15 +134,25 @@ def responses(rom):
     return out
 
 
-def _on_branches(res, sigma):
-    """Drive amplitudes of every branch crossing of σ (linear interpolation), sorted."""
+def _hb_orbits_at(rom, res, sigma):
+    """max w_c of every HB orbit at σ: branch crossings refined by Newton at σ, sorted."""
+    from beamgyro.harmonic.core import Basis
+    from beamgyro.harmonic.rom import RomSystem, _Extremes, _options
+
+    h = 6
+    sysm = RomSystem(rom, "sigma_hz", res.fixed["vac_v"], _options(harmonics=h))
+    ext = _Extremes(sysm, Basis(h))
     out = []
     for b in res.branches:
-        s, a = b.parameter, b.drive_amplitude
+        s, c = b.parameter, b.extra["coefficients"]
         for i in range(len(s) - 1):
             if (s[i] - sigma) * (s[i + 1] - sigma) <= 0 and s[i] != s[i + 1]:
-                out.append(a[i] + (sigma - s[i]) / (s[i + 1] - s[i]) * (a[i + 1] - a[i]))
-    return np.unique(np.round(out, 6))
+                guess = c[i] + (sigma - s[i]) / (s[i + 1] - s[i]) * (c[i + 1] - c[i])
+                co, _, ok, _ = harmonic_orbit(sysm.system, guess.reshape(2 * h + 1, -1), sigma,
+                                              harmonics=h)
+                assert ok
+                out.append(ext(co)[0])
+    return np.unique(np.round(out, 9))
 
 
 @pytest.mark.parametrize("vac", [0.3, 1.2])
@@ -153,12 +163,12 @@ def test_thesis_frequency_response_matches_shooting(rom, responses, vac):
     for fh, fs in zip(sorted(f.parameter for f in hb.folds),
                       sorted(f.parameter for f in sh.folds), strict=True):
         assert abs(fh - fs) < 0.5  # Hz
-    # orbits at the same σ: Newton-refined on both sides (HB at the default H)
+    # every orbit at the same σ, Newton-refined on both sides (HB at the default H = 6)
     for sigma in (-250.0, -140.0, -60.0, 0.0, 150.0):
-        o = periodic_orbit(rom, sigma, vac)
-        hb_amp = _on_branches(hb, sigma)
-        if o.success:
-            assert np.min(np.abs(hb_amp - o.drive_max)) < 2e-3
+        sh_amp = [o.drive_max for o in periodic_orbits(rom, sigma, vac, response=sh).orbits]
+        hb_amp = _hb_orbits_at(rom, hb, sigma)
+        assert len(hb_amp) == len(sh_amp) >= 1
+        np.testing.assert_allclose(hb_amp, sorted(sh_amp), atol=3e-5)
     # same number of stable points within one point per fold
     n_sh = sum(int(b.stable.sum()) for b in sh.branches)
     n_hb = sum(int(b.stable.sum()) for b in hb.branches)
