@@ -54,7 +54,6 @@ def backbone_overlay(backbones: Any, response: Any = None, device: Any = None,
         ax.set_title(f"{bb.axis or 'drive'} backbone (H = {bb.harmonics})")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.tight_layout()
     return fig
 
 
@@ -65,6 +64,7 @@ def harmonic_convergence(errors: Mapping[str, Mapping[int, float]]) -> Figure:
     the drive amplitude).
     """
     fig, ax = plt.subplots(figsize=(5.5, 4.0))
+    fig.subplots_adjust(left=0.16, right=0.97, bottom=0.13, top=0.92)  # (no tight_layout: slow)
     for label, tab in errors.items():
         hs = sorted(tab)
         ax.semilogy(hs, [max(tab[h], 1e-16) for h in hs], "o-", label=label)
@@ -73,5 +73,4 @@ def harmonic_convergence(errors: Mapping[str, Mapping[int, float]]) -> Figure:
     ax.set_title("harmonic balance: convergence in H")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
-    fig.tight_layout()
     return fig

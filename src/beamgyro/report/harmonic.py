@@ -30,7 +30,7 @@ ORDER = 55
 
 _RANGE = (-300.0, 200.0)
 _VACS = (0.3, 0.7, 1.2)
-_SIGMAS = (-250.0, -160.0, -60.0, 0.0, 100.0)
+_SIGMAS = (-250.0, -160.0, 0.0, 100.0)
 
 
 def _coefficients(rom, orbit, h: int) -> np.ndarray:
@@ -85,7 +85,7 @@ def harmonic_section(device: Device) -> Section:
                    default=math.nan)
         fold_rows.append([name, folds or "—", f"{peak:.5f}", str(res.n_points),
                           f"{res.seconds:.2f}"])
-    bb = memo(backbone, rom, "drive", points=40, harmonics=16, energy_fraction=0.95)
+    bb = memo(backbone, rom, "drive", points=40, harmonics=12, energy_fraction=0.95)
     blocks: list = [
         "Harmonic balance (`--method harmonic-balance`): the forced periodic orbit of the full "
         "ROM as H harmonics of the forcing frequency per coordinate; the exact electrostatic "
@@ -105,7 +105,7 @@ def harmonic_section(device: Device) -> Section:
               fold_rows),
         ("harmonic_convergence", plots.harmonic_convergence({f"V_AC = {vac:g} V": errs})),
         "**Backbone** — the drive axis' undamped, unforced nonlinear normal mode (conservative "
-        "orbits by harmonic balance, H = 16, continued from the linear mode at the DC "
+        "orbits by harmonic balance, H = 12, continued from the linear mode at the DC "
         f"equilibrium, f → {bb.linear_frequency_hz:.2f} Hz as A → 0, to "
         f"{100 * float(np.nanmax(bb.energy_fraction)) if bb.energy_fraction.size else 0:.0f} % "
         "of the homoclinic energy), dotted, over the shooting frequency-responses "
