@@ -315,8 +315,10 @@ def _dense_jac(jac: Any, n: int) -> np.ndarray:
     return np.asarray(jac)
 
 
-def _axis_system(rom: Any, axis: str) -> tuple[ConservativeSystem, tuple[float, float]]:
-    """The conservative equations of one axis (its modes), the other at static equilibrium."""
+def _axis_system(rom: Any, axis: str
+                 ) -> tuple[ConservativeSystem, tuple[float, float] | None]:
+    """The conservative equations of one axis (its modes), the other at static equilibrium,
+    and the (centre, saddle) energies (None at zero DC voltage: a linear axis)."""
     nd, n = rom.n_drive, rom.n_dof
     idx = np.arange(nd) if axis == "drive" else np.arange(nd, n)
     s_static = np.asarray(rom.static_equilibrium_cached, float)
@@ -355,13 +357,16 @@ def _axis_system(rom: Any, axis: str) -> tuple[ConservativeSystem, tuple[float, 
     roots = np.roots([1.0, -(2.0 + a), 1.0 + 2.0 * a, -a - beta * v2 * b])
     real = np.sort(roots[np.abs(roots.imag) < 1e-9].real)
     real = real[real < 1.0]
-    if real.size < 2:
-        raise DeviceError(f"{axis} DC voltage = {volt:g} V: no static equilibrium (at or "
-                          "beyond the static pull-in)")
 
     def q_of(w: float) -> np.ndarray:
         return kinv @ (fr + beta * v2 / (1.0 - w) ** 2 * g)
 
+    if v2 == 0.0:  # no electrostatic force: a linear axis, no saddle (amplitude up to the gap)
+        qc = kinv @ fr
+        return ConservativeSystem(mm, kk, force, qc, g, energy, domain), None
+    if real.size < 2:
+        raise DeviceError(f"{axis} DC voltage = {volt:g} V: no static equilibrium (at or "
+                          "beyond the static pull-in)")
     qc = q_of(float(real[0]))
     e_c, e_s = energy(qc, np.zeros_like(qc)), energy(q_of(float(real[1])), np.zeros_like(qc))
     sysm = ConservativeSystem(mm, kk, force, qc, g, energy, domain)
@@ -407,9 +412,11 @@ def backbone(
     t0 = time.perf_counter()
     sysm, erange = _axis_system(rom, axis)
     try:
+        a_max = math.inf if erange is not None else 0.9 * (1.0 - float(sysm.observable
+                                                                      @ sysm.rest))
         curves, msg, ok = conservative_backbone(
             sysm, harmonics=harmonics, energy_range=erange, energy_fraction=energy_fraction,
-            points=points, progress=progress, amplitude_start=1e-3)
+            points=points, progress=progress, amplitude_start=1e-3, amplitude_max=a_max)
     except KeyboardInterrupt:  # pragma: no cover - the engine catches it
         curves, msg, ok = {}, "interrupted", False
     hz = rom.groups.hz_from_nondim
