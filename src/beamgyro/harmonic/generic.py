@@ -82,6 +82,7 @@ def continue_harmonic(
     u_bounds: Callable[[np.ndarray], bool] | None = None,
     progress: Callable[[int, float, np.ndarray], object] | None = None,
     problem: HarmonicProblem | None = None,
+    pname: str = "p",
 ) -> HarmonicBranch:
     """Continue the H-harmonic periodic orbits of ``system`` in its parameter p.
 
@@ -97,6 +98,8 @@ def continue_harmonic(
     u_bounds : ``u_bounds(coefficients (2H+1, n)) -> bool``; False stops the branch there
         (outcome "contact").
     progress : ``progress(step, p, u)`` after every point; KeyboardInterrupt stops the run.
+    problem : a prepared :class:`HarmonicProblem` of ``system`` (reused between branches).
+    pname : the parameter's name in messages.
 
     Returns
     -------
@@ -124,11 +127,11 @@ def continue_harmonic(
         ds=ds, ds_min=ds_min, ds_max=ds_max, direction=direction, p_min=p_min, p_max=p_max,
         u_bounds=ub, max_steps=max_steps, tol=tol, max_newton=max_newton, progress=prog,
         parameter_scale=parameter_scale, detect_loops=False)
-    return _branch(prob, res, bounded["hit"], p0)
+    return _branch(prob, res, bounded["hit"], p0, pname)
 
 
-def _branch(prob: HarmonicProblem, res: ContinuationResult, bounded: bool, p0: float
-            ) -> HarmonicBranch:
+def _branch(prob: HarmonicProblem, res: ContinuationResult, bounded: bool, p0: float,
+            pname: str = "p") -> HarmonicBranch:
     n2 = 2 * prob.n
     mus = (np.array([np.asarray(e) for e in res.eigenvalues]) if res.eigenvalues
            else np.full((res.n_points, n2), np.nan, dtype=complex))
@@ -147,7 +150,7 @@ def _branch(prob: HarmonicProblem, res: ContinuationResult, bounded: bool, p0: f
         outcome, success = "interrupted", False
     elif bounded or (not res.success and prob.contacts > 0):
         outcome, success = "contact", True
-        msg = (f"contact: beyond p = {p_last:.8g} the reconstructed orbit reaches the "
+        msg = (f"contact: beyond {pname} = {p_last:.8g} the reconstructed orbit reaches the "
                "electrode (dynamic pull-in); branch stopped")
         if res.n_points:
             specials.append({"kind": "contact", "parameter": p_last,

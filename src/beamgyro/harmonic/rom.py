@@ -308,7 +308,7 @@ def _sweep(sysm: RomSystem, lo: float, hi: float, opts: HarmonicOptions, scale: 
             direction=-1 if p_start == hi else 1, ds=opts.ds or 0.02, ds_min=opts.ds_min,
             ds_max=opts.ds_max or 0.08, max_steps=opts.max_steps, parameter_scale=scale,
             tol=opts.tol, stability=opts.stability, u_bounds=inside, progress=progress,
-            problem=prob)
+            problem=prob, pname=sysm.pname)
         branches.append(br)
         if br.outcome == "interrupted":
             break
