@@ -41,7 +41,7 @@ def backbone_cmd(
         help="Harmonics H of the harmonic balance of the conservative orbits.")] = 24,
     energy_fraction: Annotated[float, typer.Option(
         "--energy-fraction", help="Stop at this fraction of the energy from the centre to "
-        "the homoclinic orbit (the separatrix), < 1.")] = 0.98,
+        "the homoclinic orbit (the separatrix), < 1.")] = 0.999,
     drive_dc: DriveDcOpt = None,
     sense_dc: SenseDcOpt = None,
     rate: RateOpt = None,

@@ -196,7 +196,7 @@ def conservative_backbone(
     amplitude_start: float = 1e-3,
     amplitude_max: float = math.inf,
     energy_range: tuple[float, float] | None = None,
-    energy_fraction: float = 0.98,
+    energy_fraction: float = 0.999,
     truncation_tol: float = 1e-5,
     ds_max: float = 0.02,
     max_steps: int = 2000,
@@ -379,7 +379,7 @@ def backbone(
     *,
     points: int = 60,
     harmonics: int = 24,
-    energy_fraction: float = 0.98,
+    energy_fraction: float = 0.999,
     progress: Callable[[int, float, np.ndarray], object] | None = None,
 ) -> BackboneResult:
     """Backbone curve (undamped, unforced nonlinear normal mode) of the drive or sense axis.
