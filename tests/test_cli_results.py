@@ -224,7 +224,7 @@ def test_failed_write_leaves_nothing(tmp_path, monkeypatch):
 EXPECTED_PANELS = [
     ("Device & statics", ["device", "modes", "static", "pull-in"]),
     ("Rotating frame", ["frequencies", "fm-rate", "scale-factor", "instability", "tune"]),
-    ("Forced response", ["frequency-response", "force-response", "orbit"]),
+    ("Forced response", ["frequency-response", "force-response", "orbit", "backbone"]),
     ("Global dynamics", ["simulate", "basin", "separatrix", "dynamic-pull-in"]),
     ("Noise", ["noise"]),
     ("Reports", ["report", "reproduce"]),
