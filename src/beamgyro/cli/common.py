@@ -437,6 +437,10 @@ LIMITS: dict[str, tuple[int, int]] = {
     "sweep --chunk": (1, 100_000),
     "operating-map --grid": (2, 201),  # slow-flow steady states per point (~1 ms each)
     "operating-map --basin-grid": (1, 3),  # one small basin per point (seconds each)
+    "frequency-response --harmonics": (1, 64),
+    "force-response --harmonics": (1, 64),
+    "backbone --points": (4, 2000),
+    "backbone --harmonics": (1, 64),
 }
 #: longest simulated noise record [s] (about 1.4 x real time and 8 kB per simulated second)
 NOISE_DURATION_MAX_S = 3600.0
