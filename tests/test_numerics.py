@@ -69,7 +69,8 @@ def test_pack_unpack_round_trip_follows_the_specification(modes):
     n = 2 * modes
     assert pk.o_gamma(n) == pk.P_HEAD + 3 * n * n + n
     assert pk.o_first_order(n) == pk.o_gamma(n) + n
-    assert pk.SCALARS.index("omega_e") == pk.P_OM and pk.TRAILER.index("sensitivity") == 1
+    assert pk.SCALARS.index("omega_e") == pk.P_OM and pk.TRAILER[pk.P_SENS] == "sensitivity"
+    assert pk.TRAILER[pk.P_THR] == "contact_threshold"
     assert p[pk.P_SENS] == 1.0 and p[pk.P_THR] == 0.9 and pk.P_HEAD == len(pk.SCALARS)
     q = pk.with_forcing(p, omega_e=2.0, drive_ac=0.1)
     assert q[pk.P_OM] == 2.0 and q[pk.P_VAC] == 0.1 and p[pk.P_OM] == 1.1

@@ -37,7 +37,18 @@ electrodes.permittivity                     1e-13 F/m            1e-8 F/m
 drive_dc, sense_dc, drive_ac                0 V                  10 kV
 operation.rotation_rate                     -1e7 rad/s           1e7 rad/s
 quality_factor_drive, quality_factor_sense  1e-3                 1e15 (undamped)
+imperfections.damping_coupling              -1 (exclusive)       1 (exclusive)
+imperfections.stiffness_coupling            -1 (exclusive)       1 (exclusive)
+imperfections.sidewall_skew                 -10 deg              10 deg
+imperfections.drive_force_leak              -1                   1
 ==========================================  ===================  =================
+
+Imperfections (``[imperfections]``, optional, all zero by default; docs/imperfections.md)
+------------------------------------------------------------------------------------------
+``damping_coupling`` ζ_c and ``stiffness_coupling`` ζ_k couple the drive/sense modal pair
+(c_qp = ζ_c √(c_q c_p), k_qp = ζ_k √(k_q k_p)); ``sidewall_skew`` is the angle of a
+parallelogram beam section (a product of inertia I_yz and hence a bending stiffness coupling);
+``drive_force_leak`` is the fraction of the drive electrode force that acts on the sense axis.
 
 Within these ranges every nondimensional group is a finite float (checked again by
 :func:`beamgyro.model.nondimensionalize`).
@@ -80,6 +91,7 @@ __all__ = [
     "Device",
     "DeviceError",
     "Electrodes",
+    "Imperfections",
     "Material",
     "Operation",
 ]
@@ -94,6 +106,9 @@ PERMITTIVITY_RANGE = (1e-13, 1e-8)  # F/m
 VOLTAGE_RANGE = (0.0, 1e4)  # V
 RATE_RANGE = (-1e7, 1e7)  # rad/s
 QUALITY_RANGE = (1e-3, 1e15)  # 1e15 stands for "undamped"
+COUPLING_RANGE = (-1.0, 1.0)  # dimensionless; |ζ| = 1 is excluded (indefinite pair)
+SKEW_RANGE = (-math.radians(10.0), math.radians(10.0))  # rad
+LEAK_RANGE = (-1.0, 1.0)  # dimensionless
 #: longest device name [characters]
 MAX_NAME_CHARS = 200
 #: largest device file [bytes]
@@ -270,6 +285,50 @@ class Operation(_Section):
         return float(f"{math.degrees(self.rotation_rate):.12g}")
 
 
+class Imperfections(_Section):
+    """Fabrication imperfections of the drive/sense pair (all zero: the perfect device).
+
+    ``damping_coupling`` ζ_c, ``stiffness_coupling`` ζ_k (dimensionless, |ζ| < 1): symmetric
+    coupling of the first drive and sense modes, c_qp = ζ_c √(c_q c_p), k_qp = ζ_k √(k_q k_p)
+    (c: modal damping, k: DC-loaded modal stiffness at the operating point). ``sidewall_skew``
+    [rad] (a unit string such as ``"0.1 deg"``): sidewall angle of a parallelogram beam section,
+    I_yz = tan θ · a b³ / 12. ``drive_force_leak`` (dimensionless, |λ| ≤ 1): the sense axis
+    feels λ times the drive electrode force. See docs/imperfections.md.
+    """
+
+    damping_coupling: float = 0.0
+    stiffness_coupling: float = 0.0
+    sidewall_skew: float = 0.0
+    drive_force_leak: float = 0.0
+    UNITS = {
+        "damping_coupling": "dimensionless",
+        "stiffness_coupling": "dimensionless",
+        "sidewall_skew": "rad",
+        "drive_force_leak": "dimensionless",
+    }
+    RANGES = {"damping_coupling": COUPLING_RANGE, "stiffness_coupling": COUPLING_RANGE,
+              "sidewall_skew": SKEW_RANGE, "drive_force_leak": LEAK_RANGE}
+
+    @model_validator(mode="after")
+    def _check_strict(self) -> Imperfections:
+        for key in ("damping_coupling", "stiffness_coupling"):
+            val = getattr(self, key)
+            if abs(val) >= 1.0:
+                raise ValueError(f"{key} = {val:.6g}: must satisfy |{key}| < 1 (a coupling "
+                                 "of the drive/sense pair)")
+        return self
+
+    @property
+    def any(self) -> bool:
+        """True when some imperfection is non-zero."""
+        return any(getattr(self, k) != 0.0 for k in self.UNITS)
+
+    @property
+    def sidewall_skew_deg(self) -> float:
+        """Sidewall skew θ [deg] (to 12 significant digits, as ``rotation_rate_deg_s``)."""
+        return float(f"{math.degrees(self.sidewall_skew):.12g}")
+
+
 def _format_validation_error(exc: ValidationError, prefix: str = "") -> str:
     """The problems as one line, ``section.field = value: rule; ...``: keys and values are
     echoed by :func:`short_repr`, each problem is cut to 200 characters and problems beyond
@@ -353,6 +412,7 @@ class Device(BaseModel):
     material: Material
     electrodes: Electrodes
     operation: Operation = Operation()
+    imperfections: Imperfections = Imperfections()
 
     def __init__(self, **data: Any) -> None:
         try:
@@ -496,6 +556,16 @@ class Device(BaseModel):
             f"quality_factor_sense = {o.quality_factor_sense:.15g}",
             "",
         ]
+        imp = self.imperfections
+        if imp.any:  # the perfect device writes no table (files stay as they were)
+            lines += [
+                "[imperfections]   # docs/imperfections.md",
+                f"damping_coupling = {imp.damping_coupling:.15g}",
+                f"stiffness_coupling = {imp.stiffness_coupling:.15g}",
+                f"sidewall_skew = {q(imp.sidewall_skew_deg, 'deg')}",
+                f"drive_force_leak = {imp.drive_force_leak:.15g}",
+                "",
+            ]
         return "\n".join(lines)
 
     def save_toml(self, path: str | Path) -> Path:

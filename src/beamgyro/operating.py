@@ -126,7 +126,8 @@ def clear() -> None:
 
 
 def _geometry_key(device: Device) -> str:
-    return device.model_dump_json(exclude={"operation"})
+    # the modal coefficients depend on neither the operating point nor the imperfections
+    return device.model_dump_json(exclude={"operation", "imperfections"})
 
 
 def rom_at(device: Device, point: OperatingPoint | None = None, *,

@@ -98,6 +98,7 @@ _FAST_FACTORS: dict[tuple[str, str], float] = {
     ("V", "V"): 1.0, ("mV", "V"): 0.001,
     ("rad/s", "rad/s"): 1.0, ("deg/s", "rad/s"): 0.017453292519943295,
     ("rpm", "rad/s"): 0.10471975511965977, ("", "dimensionless"): 1.0,
+    ("rad", "rad"): 1.0, ("deg", "rad"): 0.017453292519943295,
 }
 
 

@@ -51,6 +51,28 @@ def device_init(
         console.print(f"wrote {path}", markup=False, highlight=False)
 
 
+@device_app.command("show")
+@friendly_errors
+def device_show(device: DeviceOpt = None, as_json: JsonOpt = False) -> None:
+    """The device as read and validated (SI units), imperfections included. JSON: the
+    sections {"name", "beam", "body", "material", "electrodes", "operation",
+    "imperfections"} with SI values (``imperfections.sidewall_skew`` in rad, plus
+    ``sidewall_skew_deg``)."""
+    dev = load_device(device)
+    data = dev.model_dump()
+    data["imperfections"]["sidewall_skew_deg"] = dev.imperfections.sidewall_skew_deg
+    if as_json:
+        emit_json(data)
+        return
+    rows: dict = {"name": dev.name}
+    for section, values in data.items():
+        if isinstance(values, dict):
+            rows |= {f"{section}.{k}": v for k, v in values.items()}
+        elif section != "name":
+            rows[section] = values
+    print_table(f"device {dev.name} (SI)", rows)
+
+
 @app.command()
 @friendly_errors
 def modes(

@@ -19,7 +19,8 @@ applied as two half kicks ṡ ← ṡ + (h/2) M⁻¹ r (before and after the exa
 last, one force evaluation per step). ``nonlinear=False`` drops the kicks: the exact linear
 propagator. The exact electrostatic force (the one place for it is
 ``ReducedOrderModel.electrostatic_force``; the kernel receives its coefficients and is checked
-against it by the tests): f_el,q = β_w V_w² γ/(1 − γ·q)², f_el,p = β_v V_v² χ/(1 − χ·p)².
+against it by the tests): f_el,q = β_w V_w² γ/(1 − γ·q)², f_el,p = β_v V_v² χ/(1 − χ·p)²
+(+ the drive-force leak λ̂ β_w V_w² χ/(1 − γ·q)² of :mod:`beamgyro.numerics.packed`).
 
 Read-out, per block of ``steps_per_block`` steps (an integer number of forcing periods, so that
 the boxcar average removes the 2Ω̂_e products exactly): with v = χ·(p − p_s), w = γ·(q − q_s)
@@ -37,6 +38,7 @@ from ..numerics.packed import (
     P_BW,
     P_HEAD,
     P_K2,
+    P_LEAK,
     P_N,
     P_ND,
     P_VAC,
@@ -70,6 +72,9 @@ def electrostatic_remainder(y, out, s0, ke, f0, fac, p, cs):
         return SENSE_CONTACT
     aw = plate_force(p[P_BW], drive_voltage_squared(p[P_VDC], p[P_VAC], cs, p[P_K2]), wc)
     av = plate_force(p[P_BV], p[P_VV] * p[P_VV], vc)
+    leak = p[p.shape[0] + P_LEAK]
+    if leak != 0.0:  # the drive-force leak onto the sense axis (numerics.packed)
+        av += leak * aw
     for i in range(n):
         out[i] = (aw if i < nd else av) * p[o_g + i]
     for i in range(n):

@@ -15,11 +15,15 @@ The equations (thesis eqs. 5.3-5.6, re-derived in :mod:`beamgyro.rom.derive`; Py
 with the exact parallel-plate force at the body centre (the one formula, compiled here once;
 the Python one is :meth:`ReducedOrderModel.electrostatic_force`)
 
-    f_el,q = β_w V_w² γ / (1 − w_c)²,   f_el,p = β_v V_v² χ / (1 − v_c)²,
+    f_el,q = β_w V_w² γ / (1 − w_c)²,
+    f_el,p = (β_v V_v² / (1 − v_c)² + λ̂ β_w V_w² / (1 − w_c)²) χ,
     V_w² = V_DC² + 2 V_DC V_AC cos θ + k₂ V_AC² cos² θ,   θ = Ω̂_e t̂,
 
 k₂ = 1 the exact model, 0 the thesis' chapter-5 reading without the V_AC² term. w_c = γ·q,
 v_c = χ·p are the body-centre deflections (gap fractions); w_c or v_c ≥ 1 is contact.
+Imperfections (:mod:`beamgyro.rom.imperfections`): the coupling damping and stiffness are
+inside the ``damping`` and ``stiffness`` blocks (full n × n matrices), the drive-force leak λ̂
+is the trailer entry ``drive_force_leak`` (0: the perfect device, the same arithmetic).
 
 Two time variables are offered: :func:`rhs` in nondimensional time t̂ (simulation, basins) and
 :func:`phase_derivative` in the forcing phase τ = Ω̂_e t̂ ∈ [0, 2π] (shooting: fixed period),
@@ -40,6 +44,7 @@ from .status import DRIVE_CONTACT, OK, SENSE_CONTACT
 __all__ = [
     "ARRAYS",
     "P_HEAD",
+    "P_LEAK",
     "SCALARS",
     "TRAILER",
     "centre",
@@ -66,16 +71,18 @@ ARRAYS = (("minv", "n*n"), ("damping", "n*n"), ("stiffness", "n*n"), ("rate_forc
 """Blocks after the header, in order: M⁻¹, C_eff = C + Ω̂G, K_eff = K + K_Ω (row-major),
 f_rate, γ, χ (γ and χ contiguous: the body-centre factors of all n coordinates), then the
 same premultiplied by M⁻¹ for the first-order form: M⁻¹K_eff, M⁻¹C_eff, M⁻¹f_rate,
-M⁻¹[γ; 0], M⁻¹[0; χ]."""
-TRAILER = ("contact_threshold", "sensitivity")
-"""Entries after the blocks (index −2, −1): the gap fraction at which the fixed-step driver
-reports contact, and the parameter of the variational sensitivity (0 = Ω̂_e, 1 = V_AC). They
-are read only by the phase form; trailing, they leave the header and the time form's blocks
-where they were before they existed."""
+M⁻¹[γ; λ̂χ] (the generalized direction of the drive electrode force, leak included),
+M⁻¹[0; χ]."""
+TRAILER = ("drive_force_leak", "contact_threshold", "sensitivity")
+"""Entries after the blocks (index −3, −2, −1): the drive-force leak λ̂ (the sense forces get
+λ̂ β_w V_w² χ/(1 − w_c)²; read by the time form and the noise kernel, the phase form has it in
+M⁻¹[γ; λ̂χ]), the gap fraction at which the fixed-step driver reports contact, and the parameter
+of the variational sensitivity (0 = Ω̂_e, 1 = V_AC). Trailing, they leave the header and the
+blocks where they were before they existed."""
 
 P_N, P_ND, P_BW, P_BV, P_VDC, P_VAC, P_VV, P_OM, P_K2 = range(9)
 P_HEAD = len(SCALARS)
-P_THR, P_SENS = -2, -1
+P_LEAK, P_THR, P_SENS = -3, -2, -1
 
 
 def _sizes(n: int, nd: int) -> dict[str, int]:
@@ -135,6 +142,7 @@ def pack(rom: Any, omega_e: float, *, drive_ac: float | None = None, ac_squared:
         "drive_ac": rom.drive_ac if drive_ac is None else drive_ac, "sense_dc": rom.sense_dc,
         "omega_e": omega_e, "ac_squared": 1.0 if ac_squared else 0.0,
         "contact_threshold": contact_threshold, "sensitivity": sensitivity,
+        "drive_force_leak": float(getattr(rom, "drive_force_leak", 0.0)),
     }
     minv = np.linalg.inv(rom.mass)
     n, nd = rom.n_dof, rom.n_drive
@@ -143,6 +151,8 @@ def pack(rom: Any, omega_e: float, *, drive_ac: float | None = None, ac_squared:
     rate_force = rom.rate_force()
     e_gamma = np.zeros(n)
     e_gamma[:nd] = rom.gamma
+    if values["drive_force_leak"]:
+        e_gamma[nd:] = values["drive_force_leak"] * rom.chi
     e_chi = np.zeros(n)
     e_chi[nd:] = rom.chi
     blocks = {
@@ -267,8 +277,13 @@ def rhs(t, y, out, row, p):
         cs = np.cos(p[P_OM] * t)
         vdc = p[P_VDC]
         vac = p[P_VAC]
-        fw = plate_force(p[P_BW], drive_voltage_squared(vdc, vac, cs, p[P_K2]), wc) * p[o_g]
-        fv = plate_force(p[P_BV], p[P_VV] * p[P_VV], vc) * p[o_g + 1]
+        aw = plate_force(p[P_BW], drive_voltage_squared(vdc, vac, cs, p[P_K2]), wc)
+        fw = aw * p[o_g]
+        leak = p[p.shape[0] + P_LEAK]
+        if leak == 0.0:
+            fv = plate_force(p[P_BV], p[P_VV] * p[P_VV], vc) * p[o_g + 1]
+        else:
+            fv = (plate_force(p[P_BV], p[P_VV] * p[P_VV], vc) + leak * aw) * p[o_g + 1]
         f0 = (p[o_f] + fw - p[o_dg] * y[2] - p[o_dg + 1] * y[3] - p[o_k] * y[0]
               - p[o_k + 1] * y[1])
         f1 = (p[o_f + 1] + fv - p[o_dg + 2] * y[2] - p[o_dg + 3] * y[3] - p[o_k + 2] * y[0]
@@ -293,6 +308,9 @@ def rhs(t, y, out, row, p):
     vac = p[P_VAC]
     fw = plate_force(p[P_BW], drive_voltage_squared(vdc, vac, cs, p[P_K2]), wc)
     fv = plate_force(p[P_BV], p[P_VV] * p[P_VV], vc)
+    leak = p[p.shape[0] + P_LEAK]
+    if leak != 0.0:
+        fv += leak * fw
     for i in range(n):
         out[row, i] = y[n + i]
         out[row, n + i] = 0.0

@@ -13,6 +13,12 @@ Damping follows the thesis: c = m ω̂ / Q per coordinate, with m the modal mass
 zero-DC natural frequency of that mode. The base rate is Ω̂ about the beam axis (x); the
 derivation keeps Ω̂_y, Ω̂_z (``rate_vector``) for cross-axis analyses.
 
+Imperfections (``device.imperfections``, :mod:`beamgyro.rom.imperfections`): the coupling
+damping C_c and stiffness K_c are part of ``damping`` and ``stiffness`` (and of
+:meth:`ReducedOrderModel.rate_stiffness`), the drive-force leak λ̂ adds λ̂ β_w V_w² χ/(1 − w_c)²
+to the sense forces of :meth:`ReducedOrderModel.electrostatic_force`. All zero for a perfect
+device, which leaves every coefficient exactly as it was.
+
 The state vector for integration is x = (s, ṡ). The body-centre displacement is
 w_c = γ·q, v_c = χ·p (gap fractions); contact is w_c ≥ 1 or v_c ≥ 1.
 """
@@ -60,6 +66,9 @@ class ReducedOrderModel:
     gamma, chi : body-centre factors (γ_i = ψ_i(1) + ê ψ_i'(1), χ_j likewise).
     natural_omega : zero-DC ω̂ of each coordinate.
     drive_dc, sense_dc, drive_ac : volts.
+    coupling_damping, coupling_stiffness : (n, n) imperfection couplings C_c, K_c (included in
+        ``damping`` and ``stiffness``; zero for a perfect device).
+    drive_force_leak : λ̂ = λ / r, the nondimensional drive-force leak onto the sense axis.
     """
 
     device: Device
@@ -80,6 +89,9 @@ class ReducedOrderModel:
     drive_dc: float
     sense_dc: float
     drive_ac: float
+    coupling_damping: np.ndarray | None = field(default=None, repr=False)
+    coupling_stiffness: np.ndarray | None = field(default=None, repr=False)
+    drive_force_leak: float = 0.0
 
     # -- construction -----------------------------------------------------------------------
     @classmethod
@@ -120,7 +132,7 @@ class ReducedOrderModel:
         q_factor = np.array([op.quality_factor_drive] * nd + [op.quality_factor_sense] * ns)
         damping = np.diag(np.diag(mass) * omega0 / q_factor)
         rate = (g.kappa * op.rotation_rate, 0.0, 0.0)
-        return cls(
+        rom = cls(
             device=device, groups=g, n_drive=nd, n_sense=ns, coefficients=coeffs,
             drive_shapes=dshapes, sense_shapes=sshapes, natural_omega=omega0,
             mass=mass, damping=damping, stiffness=np.asarray(coeffs["stiffness"], dtype=float),
@@ -129,6 +141,14 @@ class ReducedOrderModel:
             chi=np.asarray(coeffs["gamma_sense"], dtype=float),
             drive_dc=op.drive_dc, sense_dc=op.sense_dc, drive_ac=op.drive_ac,
         )
+        if not device.imperfections.any:
+            return rom
+        from .imperfections import coupling_terms
+
+        cc, kc, leak = coupling_terms(rom)
+        return dataclasses.replace(rom, damping=rom.damping + cc, stiffness=rom.stiffness + kc,
+                                   coupling_damping=cc, coupling_stiffness=kc,
+                                   drive_force_leak=leak)
 
     def with_operation(self, check: bool = True, **changes: Any) -> ReducedOrderModel:
         """Same device geometry at another operating point (``Operation`` field names)."""
@@ -143,8 +163,9 @@ class ReducedOrderModel:
         """
         if not isinstance(device, Device):
             raise TypeError(f"device must be a Device, not {type(device).__name__}")
-        if device is not self.device and (device.model_dump(exclude={"operation"})
-                                          != self.device.model_dump(exclude={"operation"})):
+        same = {"operation", "imperfections"}  # the modal coefficients do not depend on them
+        if device is not self.device and (device.model_dump(exclude=same)
+                                          != self.device.model_dump(exclude=same)):
             raise ValueError("at_device: the device's geometry differs from this ROM's; "
                              "build a new one with ReducedOrderModel.from_device")
         # the groups do not depend on the operating point; only their device does
@@ -171,9 +192,16 @@ class ReducedOrderModel:
         return s[..., : self.n_drive] @ self.gamma, s[..., self.n_drive:] @ self.chi
 
     # -- forces ------------------------------------------------------------------------------
+    @property
+    def imperfect(self) -> bool:
+        """True when the model carries imperfection terms (coupling or leak)."""
+        return self.coupling_stiffness is not None
+
     def rate_stiffness(self, rate: tuple[float, float, float] | None = None) -> np.ndarray:
-        """K + K_Ω(Ω̂) for the rate vector (default: the operating rate)."""
-        return derive.stiffness_matrix(self.coefficients, rate or self.rate_vector)
+        """K + K_Ω(Ω̂) (+ the imperfection coupling K_c) for the rate vector (default: the
+        operating rate)."""
+        k = derive.stiffness_matrix(self.coefficients, rate or self.rate_vector)
+        return k + self.coupling_stiffness if self.imperfect else k
 
     def rate_force(self, rate: tuple[float, float, float] | None = None) -> np.ndarray:
         """Constant generalized forces from Ω̂_y, Ω̂_z (zero for rotation about x alone)."""
@@ -181,9 +209,15 @@ class ReducedOrderModel:
 
     def electrostatic_force(self, s: np.ndarray, drive_voltage: float,
                             sense_voltage: float) -> np.ndarray:
-        """Exact electrostatic generalized force (one place for it; eq. 2.52)."""
-        return derive.electrostatic_force_vector(self.coefficients, s, drive_voltage,
-                                                 sense_voltage)
+        """Exact electrostatic generalized force (one place for it; eq. 2.52), with the
+        drive-force leak λ̂ β_w V_w² χ / (1 − w_c)² on the sense coordinates."""
+        f = derive.electrostatic_force_vector(self.coefficients, s, drive_voltage, sense_voltage)
+        if self.drive_force_leak:
+            nd = self.n_drive
+            wc = self.gamma @ np.asarray(s, dtype=float)[:nd]
+            aw = self.coefficients["beta_drive"] * drive_voltage**2 / (1.0 - wc) ** 2
+            f[nd:] += self.drive_force_leak * aw * self.chi
+        return f
 
     def electrostatic_stiffness(self, s: np.ndarray, drive_voltage: float,
                                 sense_voltage: float) -> np.ndarray:
@@ -196,6 +230,9 @@ class ReducedOrderModel:
         vc = self.chi @ s[nd:]
         out[:nd, :nd] = 2 * bw * drive_voltage**2 * np.outer(self.gamma, self.gamma) / (1 - wc) ** 3
         out[nd:, nd:] = 2 * bv * sense_voltage**2 * np.outer(self.chi, self.chi) / (1 - vc) ** 3
+        if self.drive_force_leak:
+            out[nd:, :nd] = (self.drive_force_leak * 2 * bw * drive_voltage**2
+                             * np.outer(self.chi, self.gamma) / (1 - wc) ** 3)
         return out
 
     # -- equations of motion -----------------------------------------------------------------
@@ -298,6 +335,8 @@ class ReducedOrderModel:
         """Static equilibrium at the operating point (computed once)."""
         cache = self.coefficients.setdefault("_static_cache", {})
         key = (self.drive_dc, self.sense_dc, self.rate_vector)
+        if self.imperfect:  # the coefficients (and this cache) are shared with the perfect ROM
+            key += (self.drive_force_leak, self.coupling_stiffness.tobytes())
         if key not in cache:
             cache[key] = self.static_equilibrium()
         return cache[key]
