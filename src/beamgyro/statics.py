@@ -1,6 +1,6 @@
 """Static deflection, stable/unstable branches, pull-in and the physical contact limit.
 
-Three methods, both axes (parameterised by ``axis``):
+Three methods, both axes (parameterised by ``axis``), and the N-mode Galerkin model:
 
 ``"exact"``
     the linear beam - rigid body under the force at its centre of mass, with rotation rate
@@ -10,6 +10,11 @@ Three methods, both axes (parameterised by ``axis``):
     the single-mode static equation (eqs. 3.45-3.46): with the unloaded mode ψ,
     (K − Ω̂² N) q = β V² γ / (1 − γ q)², γ = ψ(1) + ê ψ'(1), i.e. the same lumped relation with the
     single-mode compliance γ² / (K − Ω̂² N).
+
+``"galerkin"``
+    the same relation with the compliance of the N-mode ROM (``n_modes`` = 1 to 5 assumed modes
+    per axis, :mod:`beamgyro.galerkin`); N = 1 is the single-mode model, V_PI decreases
+    monotonically to the exact value as N grows (docs/multimode.md).
 
 All deflections are fractions of the gap at the body's centre of mass (w_c, v_c) unless named
 otherwise. Voltages in volts, rates in deg/s.
@@ -49,12 +54,19 @@ __all__ = [
     "structure_compliance",
 ]
 
-Method = Literal["exact", "single-mode"]
+Method = Literal["exact", "single-mode", "galerkin"]
 
 
-def _check_method(method: str) -> Method:
-    if method not in ("exact", "single-mode"):
-        raise ValueError(f"method = {method!r}: must be 'exact' or 'single-mode'")
+def _check_method(method: str, n_modes: int = 1) -> Method:
+    if method not in ("exact", "single-mode", "galerkin"):
+        raise ValueError(f"method = {method!r}: must be 'exact', 'single-mode' or 'galerkin'")
+    if method == "galerkin":
+        from .galerkin import check_modes
+
+        check_modes(n_modes)
+    elif n_modes != 1:
+        raise DeviceError(f"n_modes = {n_modes!r}: a number of modes needs method 'galerkin' "
+                          f"(method {method!r} has no assumed modes to choose)")
     return method  # type: ignore[return-value]
 
 
@@ -89,16 +101,21 @@ def single_mode_compliance(device: Device, axis: Axis, rate_deg_s: float = 0.0, 
 
 def structure_compliance(
     device: Device, axis: str = "drive", rate_deg_s: float = 0.0, method: str = "exact", *,
-    groups: NondimensionalModel | None = None,
+    groups: NondimensionalModel | None = None, n_modes: int = 1,
 ) -> float:
     """Centre-of-mass compliance C (nondimensional) of ``axis`` by ``method``.
 
     ``groups``: the device's nondimensional groups when the caller has them (the same
-    keyword on the other statics functions).
+    keyword on the other statics functions). ``n_modes``: assumed modes per axis of the
+    ``"galerkin"`` method (1 to 5).
     """
     axis = check_axis(axis)
-    method = _check_method(method)
+    method = _check_method(method, n_modes)
     rate_deg_s = _check_rate(rate_deg_s)
+    if method == "galerkin":
+        from .galerkin import galerkin_compliance
+
+        return galerkin_compliance(device, axis, rate_deg_s, n_modes)
     if method == "single-mode":
         return single_mode_compliance(device, axis, rate_deg_s, groups=groups)
     groups = groups_of(device, groups)
@@ -183,8 +200,12 @@ def static_deflection(
     method: str = "exact",
     *,
     groups: NondimensionalModel | None = None,
+    n_modes: int = 1,
 ) -> StaticResult:
     """Static equilibrium (stable and unstable branch) of ``axis`` at ``dc_voltage`` [V].
+
+    ``n_modes`` (1 to 5) is the number of assumed modes of ``method="galerkin"``; the tip
+    and beam-end ratios are the exact structure's for every method.
 
     ``dc_voltage=None`` takes the device's operating DC of that axis. Beyond pull-in the result
     has ``stable=False``, ``success=False``, NaN deflections and a message naming V_PI (no
@@ -192,14 +213,15 @@ def static_deflection(
     (:func:`beamgyro.validity.check_rate`).
     """
     axis = check_axis(axis)
-    method = _check_method(method)
+    method = _check_method(method, n_modes)
     groups = groups_of(device, groups)
     rate_deg_s = check_rate(device, rate_deg_s, groups=groups)
     ax = groups.axis(axis)
     volts = ax.dc_voltage if dc_voltage is None else float(dc_voltage)
     if not math.isfinite(volts) or volts < 0:
         raise DeviceError(f"dc_voltage = {dc_voltage!r}: must be a finite number >= 0")
-    comp = structure_compliance(device, axis, rate_deg_s, method, groups=groups)
+    comp = structure_compliance(device, axis, rate_deg_s, method, groups=groups,
+                                n_modes=n_modes)
     st = _structure(device, axis, rate_deg_s, groups)
     stable, unstable = equilibrium_deflections(comp * ax.beta, volts)
     ok = math.isfinite(stable)
@@ -256,18 +278,20 @@ class PullInResult:
 
 def pull_in(
     device: Device, axis: str = "drive", rate_deg_s: float = 0.0, method: str = "exact", *,
-    groups: NondimensionalModel | None = None,
+    groups: NondimensionalModel | None = None, n_modes: int = 1,
 ) -> PullInResult:
     """Static pull-in voltage V_P = sqrt(4 / (27 C β)) at w_c = 1/3 (Table 3.2).
 
-    The structure is linear and loaded at one point, so both the exact and the single-mode
-    models pull in at one third of the gap at the body's centre; they differ through C.
+    The structure is linear and loaded at one point, so the exact, the single-mode and the
+    N-mode Galerkin (``method="galerkin"``, ``n_modes`` 1 to 5) models all pull in at one
+    third of the gap at the body's centre; they differ through C.
     """
     axis = check_axis(axis)
-    method = _check_method(method)
+    method = _check_method(method, n_modes)
     groups = groups_of(device, groups)
     rate_deg_s = check_rate(device, rate_deg_s, groups=groups)
-    comp = structure_compliance(device, axis, rate_deg_s, method, groups=groups)
+    comp = structure_compliance(device, axis, rate_deg_s, method, groups=groups,
+                                n_modes=n_modes)
     if not comp > 0:
         raise DeviceError(
             f"rate_deg_s = {rate_deg_s:g}: the structure is statically unstable under rotation "

@@ -256,6 +256,7 @@ class AxisChoice(StrEnum):
 class StaticMethod(StrEnum):
     exact = "exact"
     single_mode = "single-mode"
+    galerkin = "galerkin"
 
 
 DeviceOpt = Annotated[
@@ -345,10 +346,18 @@ def operating_point(*, drive_dc: float | None = None, sense_dc: float | None = N
                           rate_deg_s=rate_deg_s, quality_factor=quality_factor)
 
 
-def load_rom(path: Path | None, point: OperatingPoint | None = None) -> ReducedOrderModel:
+def load_rom(path: Path | None, point: OperatingPoint | None = None,
+             n_modes: int | None = None) -> ReducedOrderModel:
     """The ROM of ``--device`` at the command's operating point, from the one owner
-    (:func:`beamgyro.operating.rom_at`); ``rom.device`` is the device at that point."""
-    return rom_at(load_device(path), point)
+    (:func:`beamgyro.operating.rom_at`); ``rom.device`` is the device at that point.
+    ``n_modes``: assumed modes per axis (``--modes``, checked by :func:`check_limit`;
+    None: one)."""
+    return rom_at(load_device(path), point, n_modes=1 if n_modes is None else n_modes)
+
+
+ModesOpt = Annotated[int | None, typer.Option(
+    "--modes", help="Assumed modes per axis of the Galerkin ROM, 1 to 5 (default 1: the "
+    "single-mode model; docs/multimode.md).")]
 
 
 def emit_json(data: dict) -> None:
@@ -422,6 +431,10 @@ LIMITS: dict[str, tuple[int, int]] = {
     "basin --cycles": (1, 10_000),
     "separatrix --points": (8, 100_000),
     "noise --steps-per-period": (4, 1024),
+    # --modes: assumed modes per axis (galerkin.MODES_MAX; docs/multimode.md)
+    **{f"{c} --modes": (1, 5) for c in ("static", "pull-in", "modes", "frequencies",
+                                        "frequency-response", "force-response",
+                                        "dynamic-pull-in", "noise")},
 }
 #: longest simulated noise record [s] (about 1.4 x real time and 8 kB per simulated second)
 NOISE_DURATION_MAX_S = 3600.0

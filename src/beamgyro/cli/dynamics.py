@@ -20,6 +20,7 @@ from .common import (
     DeviceOpt,
     DriveDcOpt,
     JsonOpt,
+    ModesOpt,
     PlotOpt,
     QOpt,
     RateOpt,
@@ -55,10 +56,12 @@ _VEL_HELP = ("velocities in NONDIMENSIONAL time t̂ = t/κ (gap fractions per un
 
 
 def _rom(device: Path | None, drive_dc: float | None = None, sense_dc: float | None = None,
-         rate: float | None = None, quality_factor: float | None = None):
+         rate: float | None = None, quality_factor: float | None = None,
+         n_modes: int | None = None):
     """The ROM at the operating point of the shared options (V_AC comes from ``--vac``)."""
     return load_rom(device, operating_point(drive_dc=drive_dc, sense_dc=sense_dc,
-                                            rate_deg_s=rate, quality_factor=quality_factor))
+                                            rate_deg_s=rate, quality_factor=quality_factor),
+                    n_modes)
 
 
 @app.command("simulate")
@@ -274,6 +277,7 @@ def dynamic_pull_in_cmd(
     sense_dc: SenseDcOpt = None,
     rate: RateOpt = None,
     quality_factor: QOpt = None,
+    n_modes: ModesOpt = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
@@ -281,10 +285,12 @@ def dynamic_pull_in_cmd(
     """Smallest DC step voltage reaching contact (from rest), vs the single-mode static pull-in.
 
     Undamped, the single-mode model is a parallel-plate oscillator: ratio sqrt(27/32) ≈ 0.9186.
+    ``--modes N``: the N-mode ROM, compared with its own (N-mode Galerkin) static pull-in.
     """
     from ..dynamics import dynamic_pull_in
 
-    rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
+    check_limit("dynamic-pull-in", "--modes", n_modes)
+    rom = _rom(device, drive_dc, sense_dc, rate, quality_factor, n_modes)
     res = dynamic_pull_in(rom, axis.value, damped=not undamped)
     save_dataset(res, save, quiet=as_json)
     if as_json:

@@ -15,6 +15,7 @@ from .common import (
     DeviceOpt,
     DriveDcOpt,
     JsonOpt,
+    ModesOpt,
     SaveOpt,
     SenseDcOpt,
     app,
@@ -69,6 +70,7 @@ def noise_cmd(
         "multi-valuedness.")] = True,
     plot: Annotated[Path | None, typer.Option(help="Write a PNG: Allan deviation with "
                                               "--simulate, else MTN vs V_AC.")] = None,
+    n_modes: ModesOpt = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
@@ -79,7 +81,9 @@ def noise_cmd(
     for comparison, the thesis' convention (Tables 6.1/6.2), see docs/errata_noise.md. The
     ARW is given for the linear analysis (``arw_deg_per_sqrt_h``) and for the full nonlinear
     ROM about its periodic orbit (``arw_nonlinear_deg_per_sqrt_h``); ``--simulate`` compares
-    the simulated ARW with the analytic value of the model simulated.
+    the simulated ARW with the analytic value of the model simulated. ``--modes N`` (N > 1)
+    takes the N-mode ROM for the linear analysis and ``--simulate``; the slow-flow analysis
+    is single-mode and needs ``--no-nonlinear`` there.
     """
     from ..noise import mtn_vs_vac, noise_summary, simulate_noise
     from ..validity import check_forcing_frequency
@@ -90,8 +94,15 @@ def noise_cmd(
                     low_open=True)
         check_seed("--seed", seed)
         check_limit("noise", "--steps-per-period", steps_per_period)
+    from ..device import DeviceError
+
+    check_limit("noise", "--modes", n_modes)
+    if n_modes is not None and n_modes > 1 and nonlinear_analysis:
+        raise DeviceError(f"--modes = {n_modes}: the nonlinear (slow-flow) noise analysis is "
+                          "single-mode; add --no-nonlinear (the linear analysis and --simulate "
+                          "take N modes)")
     rom = load_rom(device, operating_point(quality_factor=quality_factor, drive_dc=drive_dc,
-                                           sense_dc=sense_dc))
+                                           sense_dc=sense_dc), n_modes)
     check_forcing_frequency(rom, sigma, "--sigma")
     dev = rom.device
     data = noise_summary(rom, vac_v=vac, sigma_hz=sigma, temperature_k=temperature,

@@ -17,12 +17,14 @@ from .common import (
     DeviceOpt,
     DriveDcOpt,
     JsonOpt,
+    ModesOpt,
     PlotOpt,
     QOpt,
     RateOpt,
     SaveOpt,
     SenseDcOpt,
     app,
+    check_limit,
     check_range,
     console,
     emit_json,
@@ -45,10 +47,28 @@ MethodOpt = Annotated[ResponseMethod, typer.Option(
 
 
 def _rom(device: Path | None, rate: float | None, drive_dc: float | None,
-         sense_dc: float | None, q: float | None) -> tuple[Any, Any]:
+         sense_dc: float | None, q: float | None, n_modes: int | None = None,
+         command: str = "frequency-response",
+         method: ResponseMethod = ResponseMethod.shooting) -> tuple[Any, Any]:
+    from ..device import DeviceError
+
+    check_limit(command, "--modes", n_modes)
+    if n_modes is not None and n_modes > 1 and method is ResponseMethod.perturbation:
+        raise DeviceError(f"--modes = {n_modes}: the perturbation method (multiple scales) is "
+                          "single-mode; use --method shooting for N modes")
     rom = load_rom(device, operating_point(rate_deg_s=rate, drive_dc=drive_dc,
-                                           sense_dc=sense_dc, quality_factor=q))
+                                           sense_dc=sense_dc, quality_factor=q), n_modes)
     return rom.device, rom
+
+
+def _single_mode(rom: Any) -> Any:
+    """The single-mode ROM at ``rom``'s operating point: the perturbation estimates of the
+    default windows (σ range, V_AC range) are single-mode."""
+    if rom.n_dof == 2:
+        return rom
+    from ..operating import rom_at
+
+    return rom_at(rom.device)
 
 
 def _check_window(rom: Any, sigma_min: float | None, sigma_max: float | None) -> None:
@@ -139,14 +159,19 @@ def frequency_response_cmd(
     drive_dc: DriveDcOpt = None,
     sense_dc: SenseDcOpt = None,
     quality_factor: QOpt = None,
+    n_modes: ModesOpt = None,
     device: DeviceOpt = None,
     plot: PlotOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
 ) -> None:
-    """Frequency-response (σ swept): all branches, stability and folds; amplitudes in gaps."""
+    """Frequency-response (σ swept): all branches, stability and folds; amplitudes in gaps.
+
+    ``--modes N`` (shooting only): the N-mode ROM.
+    """
     check_range("--vac", vac, 0.0, math.inf, unit=" V")
-    dev, rom = _rom(device, rate, drive_dc, sense_dc, quality_factor)
+    dev, rom = _rom(device, rate, drive_dc, sense_dc, quality_factor, n_modes,
+                    "frequency-response", method)
     _check_window(rom, sigma_min, sigma_max)
     fn = _engine(method, "frequency_response")
     window = None
@@ -155,7 +180,7 @@ def frequency_response_cmd(
     elif sigma_min is not None or sigma_max is not None or method is ResponseMethod.shooting:
         from ..perturbation import default_sigma_range
 
-        lo, hi = default_sigma_range(rom, vac)
+        lo, hi = default_sigma_range(_single_mode(rom), vac)
         window = (lo if sigma_min is None else sigma_min, hi if sigma_max is None else sigma_max)
     status, cb = _progress(as_json, "frequency-response")
     with status:
@@ -176,12 +201,16 @@ def force_response_cmd(
     drive_dc: DriveDcOpt = None,
     sense_dc: SenseDcOpt = None,
     quality_factor: QOpt = None,
+    n_modes: ModesOpt = None,
     device: DeviceOpt = None,
     plot: PlotOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
 ) -> None:
-    """Force-response (V_AC swept at fixed σ): all branches, stability and fold voltages."""
+    """Force-response (V_AC swept at fixed σ): all branches, stability and fold voltages.
+
+    ``--modes N`` (shooting only): the N-mode ROM.
+    """
     from ..device import DeviceError
     from ..validity import check_forcing_frequency
 
@@ -189,7 +218,8 @@ def force_response_cmd(
     check_range("--vac-max", vac_max, *VOLTAGE_RANGE, unit=" V", low_open=True)
     if vac_max is not None and not vac_min < vac_max:
         raise DeviceError(f"--vac-max = {vac_max:g} V: must be above --vac-min = {vac_min:g} V")
-    dev, rom = _rom(device, rate, drive_dc, sense_dc, quality_factor)
+    dev, rom = _rom(device, rate, drive_dc, sense_dc, quality_factor, n_modes,
+                    "force-response", method)
     check_forcing_frequency(rom, sigma, "--sigma")
     fn = _engine(method, "force_response")
     kwargs: dict[str, Any] = {"vac_min": vac_min}
@@ -198,7 +228,7 @@ def force_response_cmd(
     elif method is ResponseMethod.shooting:
         from ..perturbation import default_vac_max
 
-        kwargs["vac_max"] = default_vac_max(rom, sigma)
+        kwargs["vac_max"] = default_vac_max(_single_mode(rom), sigma)
     status, cb = _progress(as_json, "force-response")
     with status:
         res = fn(rom, sigma, progress=cb, **kwargs)

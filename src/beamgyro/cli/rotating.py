@@ -12,9 +12,11 @@ from ..device import DeviceError
 from .common import (
     DeviceOpt,
     JsonOpt,
+    ModesOpt,
     PlotOpt,
     SaveOpt,
     app,
+    check_limit,
     check_range,
     console,
     emit_json,
@@ -29,8 +31,9 @@ from .common import (
 
 
 def _rom(device_path: Path | None, dc_drive: float | None = None,
-         dc_sense: float | None = None):
-    return load_rom(device_path, operating_point(drive_dc=dc_drive, sense_dc=dc_sense))
+         dc_sense: float | None = None, n_modes: int | None = None):
+    return load_rom(device_path, operating_point(drive_dc=dc_drive, sense_dc=dc_sense),
+                    n_modes)
 
 
 @app.command()
@@ -44,12 +47,16 @@ def frequencies(
     rate_max: Annotated[float | None, typer.Option(
         help="With --plot: sweep the rate from 0 to this value [deg/s] (may cross the "
         "instability band: the plot shows it).")] = None,
+    n_modes: ModesOpt = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     plot: PlotOpt = None,
     save: SaveOpt = None,
 ) -> None:
-    """Rotating-frame modal frequencies (eq. 3.54) and the inertial-frame ones (λ ± Ω)."""
+    """Rotating-frame modal frequencies (eq. 3.54) and the inertial-frame ones (λ ± Ω).
+
+    ``--modes N``: of the N-mode ROM (the two fundamental ones of its quadratic eigenproblem).
+    """
     import numpy as np
 
     from ..operating import OperatingPoint
@@ -57,7 +64,8 @@ def frequencies(
     from ..validity import check_operating_point
 
     check_range("--rate-max", rate_max, 0.0, 1e12, unit=" deg/s", low_open=True)
-    rom = _rom(device, dc_drive, dc_sense)
+    check_limit("frequencies", "--modes", n_modes)
+    rom = _rom(device, dc_drive, dc_sense, n_modes)
     # the rate analysed must itself be a valid operating point (stability limit, pull-in)
     check_operating_point(rom.device, OperatingPoint(rate_deg_s=rate))
     res = modal_frequencies(rom, rate)

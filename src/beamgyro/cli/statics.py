@@ -14,6 +14,7 @@ from .common import (
     AxisChoice,
     DeviceOpt,
     JsonOpt,
+    ModesOpt,
     SaveOpt,
     StaticMethod,
     app,
@@ -27,6 +28,15 @@ from .common import (
     print_table,
     save_dataset,
 )
+
+
+def _galerkin_modes(command: str, method: StaticMethod, n_modes: int | None) -> int:
+    """The ``--modes`` of a statics command: only with ``--method galerkin`` (default 1)."""
+    check_limit(command, "--modes", n_modes)
+    if n_modes is not None and method is not StaticMethod.galerkin:
+        raise DeviceError(f"--modes = {n_modes}: needs --method galerkin (the {method.value} "
+                          "method has no assumed modes to choose)")
+    return 1 if n_modes is None else n_modes
 
 
 @device_app.command("init")
@@ -81,18 +91,29 @@ def modes(
     dc: Annotated[float | None, typer.Option(help="DC voltage [V] (default: 0 V, unloaded).")] =
     None,
     count: Annotated[int, typer.Option(help="Number of modes (1 to 50).")] = 3,
+    n_modes: ModesOpt = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
 ) -> None:
-    """Exact natural frequencies of one axis, linearised about the static equilibrium."""
+    """Exact natural frequencies of one axis, linearised about the static equilibrium.
+
+    With ``--modes N``: the N-mode Galerkin ROM's frequencies instead (the first min(count,
+    N); Rayleigh-Ritz upper bounds of the exact ones), same JSON keys.
+    """
     from ..modes import natural_frequencies
     from ..validity import check_dc
 
     check_limit("modes", "--count", count)
+    check_limit("modes", "--modes", n_modes)
     dev = load_device(device)
     volts = 0.0 if dc is None else check_dc(dev, axis.value, dc, 0.0, "--dc")
-    res = natural_frequencies(dev, axis.value, count, volts)
+    if n_modes is not None:
+        from ..galerkin import galerkin_frequencies
+
+        res = galerkin_frequencies(dev, axis.value, n_modes, volts, count)
+    else:
+        res = natural_frequencies(dev, axis.value, count, volts)
     save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
@@ -108,8 +129,9 @@ def static(
     dc: Annotated[float, typer.Option(help="DC voltage [V].")],
     axis: Annotated[AxisChoice, typer.Option(help="drive or sense.")] = AxisChoice.drive,
     rate: Annotated[float, typer.Option(help="Rotation rate [deg/s].")] = 0.0,
-    method: Annotated[StaticMethod, typer.Option(help="exact or single-mode.")] =
-    StaticMethod.exact,
+    method: Annotated[StaticMethod, typer.Option(
+        help="exact, single-mode or galerkin (--modes N).")] = StaticMethod.exact,
+    n_modes: ModesOpt = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
@@ -122,9 +144,10 @@ def static(
     from ..statics import static_deflection
     from ..validity import check_rate
 
+    modes_n = _galerkin_modes("static", method, n_modes)
     dev = load_device(device)
     check_rate(dev, rate, "--rate")
-    res = static_deflection(dev, axis.value, dc, rate, method.value)
+    res = static_deflection(dev, axis.value, dc, rate, method.value, n_modes=modes_n)
     save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())
@@ -139,19 +162,22 @@ def static(
 def pull_in_cmd(
     axis: Annotated[AxisChoice, typer.Option(help="drive or sense.")] = AxisChoice.drive,
     rate: Annotated[float, typer.Option(help="Rotation rate [deg/s].")] = 0.0,
-    method: Annotated[StaticMethod, typer.Option(help="exact or single-mode.")] =
-    StaticMethod.exact,
+    method: Annotated[StaticMethod, typer.Option(
+        help="exact, single-mode or galerkin (--modes N).")] = StaticMethod.exact,
+    n_modes: ModesOpt = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
 ) -> None:
-    """Static pull-in voltage and centre deflection."""
+    """Static pull-in voltage and centre deflection (``--method galerkin --modes N``: the
+    N-mode ROM, an upper bound that decreases to the exact value)."""
     from ..statics import pull_in
     from ..validity import check_rate
 
+    modes_n = _galerkin_modes("pull-in", method, n_modes)
     dev = load_device(device)
     check_rate(dev, rate, "--rate")
-    res = pull_in(dev, axis.value, rate, method.value)
+    res = pull_in(dev, axis.value, rate, method.value, n_modes=modes_n)
     save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())

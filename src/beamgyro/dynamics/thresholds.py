@@ -168,9 +168,10 @@ def threshold_velocity(rom: ReducedOrderModel, vac: float | None, sigma_hz: floa
 class DynamicPullInResult:
     """Smallest DC step voltage [V] on ``axis`` that reaches contact (from rest, undeflected).
 
-    ``static_pull_in_v`` is the single-mode static pull-in (:func:`beamgyro.statics.pull_in`
-    with ``method="single-mode"`` at the model's rotation rate) and ``ratio`` their quotient:
-    sqrt(27/32) ≈ 0.918559 for the undamped parallel-plate oscillator.
+    ``static_pull_in_v`` is the static pull-in of the same model (:func:`beamgyro.statics.pull_in`
+    with ``method="single-mode"``, or ``"galerkin"`` with the model's N modes, at the model's
+    rotation rate) and ``ratio`` their quotient: sqrt(27/32) ≈ 0.918559 for the undamped
+    parallel-plate oscillator.
     """
 
     axis: str
@@ -194,7 +195,7 @@ class DynamicPullInResult:
         return dataset(
             {"voltage_v": var((), self.voltage_v, "V", "dynamic pull-in DC step voltage"),
              "static_pull_in_v": var((), self.static_pull_in_v, "V",
-                                     "single-mode static pull-in voltage"),
+                                     "static pull-in voltage of the same model"),
              "ratio": var((), self.ratio, "1", "dynamic / static pull-in voltage"),
              "tolerance_v": var((), self.tolerance_v, "V", "bisection tolerance"),
              "contact_time": var((), self.contact_time, "1",
@@ -221,19 +222,28 @@ def dynamic_pull_in(rom: ReducedOrderModel, axis: str = "drive", *, damped: bool
 
     axis = check_axis(axis)
     rom = forcing_model(rom, 0.0, damped)
-    static = pull_in(rom.device, axis, rom.device.operation.rotation_rate_deg_s,
-                     method="single-mode", groups=rom.groups).voltage_v
     n, nd = rom.n_dof, rom.n_drive
     other = "sense" if axis == "drive" else "drive"
     x0 = np.zeros(2 * n)
     osc_o = axis_oscillator(rom, other)
-    eq = osc_o.equilibria()
-    if len(eq) < 1:
-        raise DeviceError(f"{other} DC voltage = {osc_o.voltage:g} V: beyond static pull-in")
-    if other == "sense":
-        x0[nd] = eq[0] / rom.chi[0]
-    else:
-        x0[0] = eq[0] / rom.gamma[0]
+    if n == 2:  # one mode per axis: the single-mode statics
+        static = pull_in(rom.device, axis, rom.device.operation.rotation_rate_deg_s,
+                         method="single-mode", groups=rom.groups).voltage_v
+        eq = osc_o.equilibria()
+        if len(eq) < 1:
+            raise DeviceError(f"{other} DC voltage = {osc_o.voltage:g} V: beyond static pull-in")
+        if other == "sense":
+            x0[nd] = eq[0] / rom.chi[0]
+        else:
+            x0[0] = eq[0] / rom.gamma[0]
+    else:  # N modes: the N-mode (Galerkin) static pull-in and equilibrium of the other axis
+        modes = rom.n_drive if axis == "drive" else rom.n_sense
+        static = pull_in(rom.device, axis, rom.device.operation.rotation_rate_deg_s,
+                         method="galerkin", groups=rom.groups, n_modes=modes).voltage_v
+        unloaded = rom.with_operation(check=False, **{f"{axis}_dc": 0.0})
+        s_o = unloaded.static_equilibrium()  # DeviceError beyond the other axis' pull-in
+        block = slice(nd, n) if other == "sense" else slice(0, nd)
+        x0[block] = s_o[block]
     osc = axis_oscillator(rom, axis)
     t_end = max_periods * 2 * math.pi * math.sqrt(osc.mass / osc.stiffness)
     k = _kernels()
