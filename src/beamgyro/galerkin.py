@@ -35,9 +35,11 @@ from .modes import ModesResult, gauss_legendre
 
 __all__ = [
     "MODES_MAX",
+    "GalerkinConvergence",
     "GalerkinShape",
     "check_modes",
     "galerkin_compliance",
+    "galerkin_convergence",
     "galerkin_frequencies",
     "galerkin_rom",
 ]
@@ -54,25 +56,40 @@ def check_modes(n_modes: int, field: str = "n_modes") -> int:
     return int(n_modes)
 
 
-def galerkin_rom(device: Device, n_modes: int, *, drive_dc: float = 0.0,
-                 sense_dc: float = 0.0):
-    """The perfect N-mode ROM of ``device`` at the given DC voltages, no AC (from ``rom_at``)."""
-    from .operating import OperatingPoint, rom_at
+def galerkin_rom(device: Device, n_modes: int):
+    """The perfect N-mode ROM of ``device`` with no DC or AC voltage (from ``rom_at``; its
+    linear structure is all the Galerkin statics and frequencies need)."""
+    from .operating import rom_at
 
     n_modes = check_modes(n_modes)
+    update: dict = {"operation": device.operation.model_dump() | {
+        "drive_dc": 0.0, "sense_dc": 0.0, "drive_ac": 0.0}}
     if device.imperfections.any:
-        device = device.model_copy(update={"imperfections": {}})
-    return rom_at(device, OperatingPoint(drive_dc=drive_dc, sense_dc=sense_dc, drive_ac=0.0),
-                  n_modes=n_modes)
+        update["imperfections"] = {}
+    return rom_at(device.model_copy(update=update), n_modes=n_modes)
 
 
-def _axis_vector(rom, axis: Axis) -> np.ndarray:
-    e = np.zeros(rom.n_dof)
+def _leading(rom, axis: Axis, n: int, rate_hat: float) -> tuple[np.ndarray, np.ndarray,
+                                                                  np.ndarray, slice]:
+    """(K − Ω̂²N, M, e) of the first ``n`` modes per axis of ``rom`` and the block of ``axis``
+    in them. Galerkin bases are nested: the n-mode matrices are the leading blocks."""
+    nd = rom.n_drive
+    idx = np.r_[0:n, nd:nd + n]
+    k = rom.rate_stiffness((rate_hat, 0.0, 0.0))[np.ix_(idx, idx)]
+    m = rom.mass[np.ix_(idx, idx)]
+    e = np.zeros(2 * n)
     if axis == "drive":
-        e[: rom.n_drive] = rom.gamma
+        e[:n] = rom.gamma[:n]
+        block = slice(0, n)
     else:
-        e[rom.n_drive:] = rom.chi
-    return e
+        e[n:] = rom.chi[:n]
+        block = slice(n, 2 * n)
+    return k, m, e, block
+
+
+def _compliance(rom, axis: Axis, n: int, rate_hat: float) -> float:
+    k, _, e, _ = _leading(rom, axis, n, rate_hat)
+    return float(e @ np.linalg.solve(k, e))
 
 
 def galerkin_compliance(device: Device, axis: str, rate_deg_s: float, n_modes: int) -> float:
@@ -80,10 +97,7 @@ def galerkin_compliance(device: Device, axis: str, rate_deg_s: float, n_modes: i
     doc); ``rate_deg_s`` about the beam axis."""
     axis = check_axis(axis)
     rom = galerkin_rom(device, n_modes)
-    rate_hat = rom.groups.rate_hat_from_deg_s(rate_deg_s)
-    k = rom.rate_stiffness((rate_hat, 0.0, 0.0))
-    e = _axis_vector(rom, axis)
-    return float(e @ np.linalg.solve(k, e))
+    return _compliance(rom, axis, rom.n_drive, rom.groups.rate_hat_from_deg_s(rate_deg_s))
 
 
 @dataclass(frozen=True)
@@ -117,37 +131,38 @@ def galerkin_frequencies(device: Device, axis: str = "drive", n_modes: int = 1,
         The ``beamgyro modes --json`` shape; ``success`` False beyond the N-mode static
         pull-in (no equilibrium), ``mode_shapes`` the Ritz shapes (:class:`GalerkinShape`).
     """
-    from .equilibrium import equilibrium_deflections
-
     axis = check_axis(axis)
     n_modes = check_modes(n_modes)
-    count = n_modes if count is None else min(int(count), n_modes)
     ax_dc = getattr(device.operation, f"{axis}_dc")
     volts = ax_dc if dc_voltage is None else float(dc_voltage)
     if not math.isfinite(volts) or volts < 0:
         raise DeviceError(f"dc_voltage = {dc_voltage!r}: must be a finite number >= 0")
-    rom = galerkin_rom(device, n_modes)
-    nd = rom.n_drive
-    block = slice(0, nd) if axis == "drive" else slice(nd, rom.n_dof)
-    k = rom.rate_stiffness((0.0, 0.0, 0.0))
-    e = _axis_vector(rom, axis)
+    return _frequencies(galerkin_rom(device, n_modes), axis, n_modes, volts, count)
+
+
+def _frequencies(rom, axis: Axis, n: int, volts: float, count: int | None) -> ModesResult:
+    """:func:`galerkin_frequencies` from the first ``n`` modes per axis of ``rom``."""
+    from .equilibrium import equilibrium_deflections
+
+    count = n if count is None else min(int(count), n)
+    k, m, e, block = _leading(rom, axis, n, 0.0)
     comp = float(e @ np.linalg.solve(k, e))
     beta = rom.coefficients["beta_drive" if axis == "drive" else "beta_sense"]
     wc, _ = equilibrium_deflections(comp * beta, volts)
     empty = np.zeros(0)
     if not math.isfinite(wc):
-        msg = (f"dc_voltage = {volts:g} V is beyond the {n_modes}-mode static pull-in "
+        msg = (f"dc_voltage = {volts:g} V is beyond the {n}-mode static pull-in "
                f"({math.sqrt(4.0 / (27.0 * comp * beta)):.6g} V): no equilibrium")
         return ModesResult(axis, volts, empty, empty, [], float("nan"), float("nan"),
                            False, msg)
-    # the N-mode static solution: s = K⁻¹ e f, f = β V² / (1 − w_c)², w_c = eᵀ s
+    # the N-mode static solution s = K⁻¹ e f (f = β V²/(1 − w_c)², w_c = eᵀ s) softens the
+    # axis block by k_e e eᵀ, k_e = ∂f/∂w_c
     k_e = 2.0 * beta * volts**2 / (1.0 - wc) ** 3
     kb = k[block, block] - k_e * np.outer(e[block], e[block])
-    mb = rom.mass[block, block]
-    lam, vec = eigh(kb, mb)
+    lam, vec = eigh(kb, m[block, block])
     order = np.argsort(lam)[:count]
     omega = np.sqrt(lam[order])
-    shapes = rom.drive_shapes if axis == "drive" else rom.sense_shapes
+    shapes = (rom.drive_shapes if axis == "drive" else rom.sense_shapes)[:n]
     x, w = gauss_legendre(200)
     values = np.array([np.asarray(s(x), float) for s in shapes])
     gram = (values * w) @ values.T  # ∫ ψ_i ψ_j (the unloaded shapes are not orthogonal in it)
@@ -159,4 +174,120 @@ def galerkin_frequencies(device: Device, axis: str = "drive", n_modes: int = 1,
         mode_shapes.append(GalerkinShape(tuple(shapes), v))
     hz = np.array([rom.groups.hz_from_nondim(float(w)) for w in omega])
     return ModesResult(axis, volts, hz, omega, mode_shapes, float(wc), float(k_e), True,
-                       f"ok ({n_modes}-mode Galerkin)")
+                       f"ok ({n}-mode Galerkin)")
+
+
+@dataclass(frozen=True)
+class GalerkinConvergence:
+    """Static pull-in and DC-loaded fundamental frequencies of the N-mode model, N = 1..n_max,
+    against the exact solution (both axes).
+
+    Attributes
+    ----------
+    n_modes : (k,) assumed modes per axis.
+    pull_in_v : {"drive", "sense"} -> (k,) N-mode static pull-in [V] at ``rate_deg_s``.
+    exact_pull_in_v : {"drive", "sense"} -> exact static pull-in [V].
+    frequency_hz : {"drive", "sense"} -> (k,) N-mode f₁ [Hz] at that axis' ``dc_voltage_v``.
+    exact_frequency_hz : {"drive", "sense"} -> exact DC-loaded f₁ [Hz].
+    dc_voltage_v : {"drive", "sense"} -> DC voltage [V] of the frequencies.
+    monotone : True when every sequence decreases monotonically to (and stays above) the
+        exact value (within 1e-12 relative: rounding).
+    success, message.
+    """
+
+    n_modes: np.ndarray
+    rate_deg_s: float
+    pull_in_v: dict
+    exact_pull_in_v: dict
+    frequency_hz: dict
+    exact_frequency_hz: dict
+    dc_voltage_v: dict
+    monotone: bool
+    success: bool
+    message: str
+
+    def relative_error(self, quantity: str, axis: str) -> np.ndarray:
+        """(N-mode − exact)/exact of ``quantity`` ("pull_in_v" or "frequency_hz")."""
+        exact = getattr(self, f"exact_{quantity}")[axis]
+        return np.asarray(getattr(self, quantity)[axis]) / exact - 1.0
+
+    def to_dict(self) -> dict:
+        """JSON-ready form."""
+        out: dict = {"n_modes": [int(n) for n in self.n_modes], "rate_deg_s": self.rate_deg_s}
+        for ax in ("drive", "sense"):
+            out[ax] = {
+                "pull_in_v": [float(v) for v in self.pull_in_v[ax]],
+                "exact_pull_in_v": self.exact_pull_in_v[ax],
+                "dc_voltage_v": self.dc_voltage_v[ax],
+                "frequency_hz": [float(v) for v in self.frequency_hz[ax]],
+                "exact_frequency_hz": self.exact_frequency_hz[ax],
+            }
+        return out | {"monotone": self.monotone, "success": self.success,
+                      "message": self.message}
+
+    def to_xarray(self):  # -> xarray.Dataset
+        """Labelled dataset over ``n_modes`` and ``axis``."""
+        from .results import dataset, label, var
+
+        axes = ["drive", "sense"]
+        return dataset(
+            {"pull_in_v": var(("axis", "n_modes"), [self.pull_in_v[a] for a in axes], "V",
+                              "N-mode Galerkin static pull-in voltage"),
+             "exact_pull_in_v": var("axis", [self.exact_pull_in_v[a] for a in axes], "V",
+                                    "exact static pull-in voltage"),
+             "frequency_hz": var(("axis", "n_modes"), [self.frequency_hz[a] for a in axes],
+                                 "Hz", "N-mode DC-loaded fundamental frequency"),
+             "exact_frequency_hz": var("axis", [self.exact_frequency_hz[a] for a in axes],
+                                       "Hz", "exact DC-loaded fundamental frequency"),
+             "dc_voltage_v": var("axis", [self.dc_voltage_v[a] for a in axes], "V",
+                                 "DC voltage of the frequencies")},
+            coords={"n_modes": var("n_modes", self.n_modes, "1", "assumed modes per axis"),
+                    "axis": label("axis", axes, "axis")},
+            attrs={"rate_deg_s": self.rate_deg_s, "monotone": self.monotone,
+                   "success": self.success, "message": self.message})
+
+
+def _monotone_from_above(values: np.ndarray, exact: float, rel: float = 1e-12) -> bool:
+    v = np.asarray(values, float)
+    tol = rel * abs(exact)
+    return bool(np.all(v >= exact - tol) and np.all(np.diff(v) <= tol))
+
+
+def galerkin_convergence(device: Device, n_max: int = MODES_MAX, *, rate_deg_s: float = 0.0
+                         ) -> GalerkinConvergence:
+    """Convergence of the N-mode model (N = 1..``n_max``) to the exact statics and frequencies.
+
+    Pull-in at ``rate_deg_s``; frequencies at each axis' operating DC voltage of ``device``
+    (zero rate), the exact ones from :func:`beamgyro.modes.natural_frequencies`.
+    """
+    from .equilibrium import pull_in_voltage
+    from .modes import natural_frequencies
+    from .statics import pull_in
+    from .validity import check_rate
+
+    n_max = check_modes(n_max, "n_max")
+    check_rate(device, rate_deg_s)
+    ns = np.arange(1, n_max + 1)
+    rom = galerkin_rom(device, n_max)  # the N < n_max models are its leading blocks
+    rate_hat = rom.groups.rate_hat_from_deg_s(rate_deg_s)
+    pis, epis, fs, efs, dcs = {}, {}, {}, {}, {}
+    problems = []
+    for ax in ("drive", "sense"):
+        dc = float(getattr(device.operation, f"{ax}_dc"))
+        dcs[ax] = dc
+        epis[ax] = pull_in(device, ax, rate_deg_s, "exact").voltage_v
+        beta = rom.groups.axis(ax).beta
+        pis[ax] = np.array([pull_in_voltage(_compliance(rom, ax, int(n), rate_hat), beta)
+                            for n in ns])
+        ex = natural_frequencies(device, ax, 1, dc)
+        efs[ax] = float(ex.frequencies_hz[0]) if ex.success else float("nan")
+        fr = [_frequencies(rom, ax, int(n), dc, 1) for n in ns]
+        fs[ax] = np.array([r.frequencies_hz[0] if r.success else np.nan for r in fr])
+        if not ex.success or not all(r.success for r in fr):
+            problems.append(f"{ax}: no equilibrium at {dc:g} V")
+    mono = all(_monotone_from_above(pis[a], epis[a]) and _monotone_from_above(fs[a], efs[a])
+               for a in ("drive", "sense"))
+    msg = "; ".join(problems) if problems else (
+        "ok" if mono else "a sequence is not monotone from above (see docs/multimode.md)")
+    return GalerkinConvergence(ns, float(rate_deg_s), pis, epis, fs, efs, dcs, mono,
+                               not problems, msg)

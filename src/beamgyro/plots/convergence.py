@@ -1,0 +1,31 @@
+"""Figures of the multi-mode Galerkin capability (convergence with the number of modes)."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..galerkin import GalerkinConvergence
+
+__all__ = ["galerkin_convergence"]
+
+
+def galerkin_convergence(conv: GalerkinConvergence) -> Figure:
+    """Relative error of the N-mode static pull-in and DC-loaded f₁ vs N (log scale), both
+    axes (all errors are positive: the Galerkin values converge from above)."""
+    fig, axs = plt.subplots(1, 2, figsize=(10.0, 3.8))
+    for ax, (quantity, title) in zip(axs, (("pull_in_v", "static pull-in V_PI"),
+                                           ("frequency_hz", "DC-loaded f₁")), strict=True):
+        for axis, marker in (("drive", "o"), ("sense", "s")):
+            err = np.abs(conv.relative_error(quantity, axis))
+            err = np.where(err > 0, err, np.nan)
+            ax.semilogy(conv.n_modes, err, marker=marker, label=axis)
+        ax.set_xlabel("assumed modes per axis N")
+        ax.set_ylabel("(N-mode − exact) / exact")
+        ax.set_xticks(conv.n_modes)
+        ax.set_title(title)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
