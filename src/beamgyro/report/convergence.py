@@ -6,16 +6,17 @@ from .. import plots
 from ..device import Device
 from ..galerkin import galerkin_convergence
 from ..operating import memo
-from .base import Section, Table, fmt
+from .base import ReproductionRow, Section, Table, fmt
 
-__all__ = ["ORDER", "ROWS", "SECTIONS", "convergence_section"]
+__all__ = ["ORDER", "ROWS", "SECTIONS", "convergence_rows", "convergence_section"]
 
 ORDER = 85
 
 
 def convergence_section(device: Device) -> Section:
     """Static pull-in and DC-loaded f₁ of the N-mode ROM, N = 1..5, against the exact ones."""
-    conv = memo(galerkin_convergence, device)
+    conv = memo(galerkin_convergence, device,
+                rate_deg_s=device.operation.rotation_rate_deg_s)
     rows = []
     for i, n in enumerate(conv.n_modes):
         row = [str(int(n))]
@@ -52,5 +53,18 @@ def convergence_section(device: Device) -> Section:
     )
 
 
+def convergence_rows() -> list[ReproductionRow]:
+    """Table 3.2's exact pull-in against the 5-mode Galerkin ROM (the thesis' ROM has one)."""
+    dev = Device.thesis()
+    conv = memo(galerkin_convergence, dev, rate_deg_s=dev.operation.rotation_rate_deg_s)
+    v1, v5 = conv.pull_in_v["drive"][0], conv.pull_in_v["drive"][-1]
+    return [ReproductionRow(
+        "Table 3.2", f"static pull-in V_P, Ω = {conv.rate_deg_s:g} °/s (5-mode Galerkin ROM, "
+        "drive)", 40.7649, round(float(v5), 5), "V",
+        f"the thesis prints the exact value; the N-mode ROM converges to it from above "
+        f"(N = 1: {v1:.5f} V, N = 5: {v5:.7f} V, exact {conv.exact_pull_in_v['drive']:.7f} V; "
+        "docs/multimode.md)")]
+
+
 SECTIONS = [convergence_section]
-ROWS: list = []
+ROWS = [convergence_rows]

@@ -30,7 +30,8 @@ class ShootingOptions:
     ----------
     method : "compiled" (numba, default) or "scipy" (reference path).
     n_steps : Runge-Kutta steps per forcing period (compiled path); raised automatically for
-        orbits close to contact.
+        orbits close to contact and, with N > 1 modes per axis, to π ω̂_max / Ω̂_e (stability of
+        the explicit steps for the highest mode).
     rtol, atol : solve_ivp tolerances (scipy path).
     tol : Newton tolerance (relative step size).
     max_iter : Newton iterations of a single orbit.
@@ -96,6 +97,10 @@ class _RomData:
         self.f_q = float(rom.effective_frequencies_hz()[0])
         self.domega_dsigma = float(rom.groups.nondim_from_hz(1.0))
         self.packed = pack(rom, self.omega(0.0))
+        # fixed-step explicit integration of N > 1 modes: keep h·ω̂_max <= 2 for the highest
+        # (stiff, quasi-statically forced) mode; one mode per axis never needs more than 64
+        self.stable_steps = int(math.ceil(math.pi * float(np.max(rom.natural_omega))
+                                          / self.omega(0.0)))
 
     def omega(self, sigma_hz: float) -> float:
         """Ω̂_e for the detuning σ [Hz]."""
@@ -118,7 +123,7 @@ class _RomFlow:
         self.pname = pname
         self.fixed = float(fixed)
         self.opts = opts
-        self.n_steps = opts.n_steps
+        self.n_steps = max(opts.n_steps, data.stable_steps)
         self._scipy: dict[float, Any] = {}
 
     def point(self, p: float) -> tuple[float, float]:
