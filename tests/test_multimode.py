@@ -148,3 +148,16 @@ def test_dynamic_pull_in_of_the_two_mode_model():
     assert res.static_pull_in_v == pytest.approx(static.voltage_v, rel=1e-12)
     # the undamped parallel-plate oscillator: sqrt(27/32); the second mode barely matters
     assert res.ratio == pytest.approx(np.sqrt(27 / 32), abs=3e-4)
+
+
+def test_shooting_steps_follow_the_highest_mode():
+    from beamgyro.operating import rom_at
+    from beamgyro.shooting.flow import ShootingOptions, _RomData, _RomFlow
+
+    dev = Device.thesis()
+    one = _RomFlow(_RomData(rom_at(dev)), "sigma_hz", 0.3, ShootingOptions())
+    assert one.n_steps == ShootingOptions().n_steps  # the single-mode model is unchanged
+    data = _RomData(rom_at(dev, n_modes=4))
+    flow = _RomFlow(data, "sigma_hz", 0.3, ShootingOptions())
+    h = 2 * np.pi / data.omega(0.0) / flow.n_steps
+    assert h * np.max(data.rom.natural_omega) <= 2.0 + 1e-12 and flow.n_steps > 64

@@ -43,15 +43,7 @@ imperfections.sidewall_skew                 -10 deg              10 deg
 imperfections.drive_force_leak              -1                   1
 ==========================================  ===================  =================
 
-Imperfections (``[imperfections]``, optional, all zero by default; docs/imperfections.md)
-------------------------------------------------------------------------------------------
-``damping_coupling`` ζ_c and ``stiffness_coupling`` ζ_k couple the drive/sense modal pair
-(c_qp = ζ_c √(c_q c_p), k_qp = ζ_k √(k_q k_p)); ``sidewall_skew`` is the angle of a
-parallelogram beam section (a product of inertia I_yz and hence a bending stiffness coupling);
-``drive_force_leak`` is the fraction of the drive electrode force that acts on the sense axis.
-
-Within these ranges every nondimensional group is a finite float (checked again by
-:func:`beamgyro.model.nondimensionalize`).
+The optional ``[imperfections]`` table: :class:`Imperfections` and docs/imperfections.md.
 
 Input rules
 -----------

@@ -13,9 +13,9 @@ of :mod:`beamgyro.equilibrium` / :mod:`beamgyro.modes` from the subspace of its 
 * **DC-loaded frequencies** of one axis: the generalized eigenproblem (K − K_e) x = ω̂² M x of
   that axis' block, linearised about the N-mode static equilibrium (zero rate). Rayleigh-Ritz:
   each ω_k(N) is an upper bound of the exact ω_k and decreases monotonically with N (Cauchy
-  interlacing). With DC the equilibrium itself is approximate (C_N < C), so the loaded
-  frequencies are upper bounds too (a smaller deflection gives a stiffer electrostatic
-  softening k_e = 2βV²/(1 − w_c)³ that is smaller).
+  interlacing). With DC the equilibrium itself is approximate (C_N < C): the N-mode model
+  deflects less, so its electrostatic softening k_e = 2βV²/(1 − w_c)³ is smaller, which keeps
+  the loaded frequencies upper bounds, decreasing with N.
 
 Imperfections are not part of these structural figures (as for the exact method): the
 device's ``[imperfections]`` are ignored here.
