@@ -29,8 +29,10 @@ sfw = importlib.import_module("beamgyro.perturbation.slow_flow")
 
 @pytest.fixture
 def cache_dir(tmp_path, monkeypatch):
+    """An empty user cache, without the shipped entries (the tests here exercise cold runs)."""
     monkeypatch.setenv("BEAMGYRO_CACHE_DIR", str(tmp_path))
     monkeypatch.delenv("BEAMGYRO_NO_CACHE", raising=False)
+    monkeypatch.setattr(codecache, "SEED_DIRECTORY", tmp_path / "no-seeds")
     return tmp_path
 
 
@@ -297,7 +299,8 @@ def test_slow_flow_key_changes_with_the_derivation_source(tmp_path, monkeypatch)
 
 def test_warm_process_needs_no_sympy(cache_dir):
     """With a warm cache a new process computes the perturbation response without sympy."""
-    code = ("import sys\nfrom beamgyro import Device\n"
+    code = ("import sys, pathlib\nfrom beamgyro import Device, codecache\n"
+            "if sys.argv[1] == 'no-seeds': codecache.SEED_DIRECTORY = pathlib.Path('/no-seeds')\n"
             "from beamgyro.rom.model import ReducedOrderModel\n"
             "from beamgyro.perturbation import frequency_response\n"
             "r = frequency_response(ReducedOrderModel.from_device(Device.thesis()), vac=1.2)\n"
@@ -307,10 +310,80 @@ def test_warm_process_needs_no_sympy(cache_dir):
     src = str(Path(__file__).resolve().parents[1] / "src")
     env["PYTHONPATH"] = src + (":" + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     outs = []
-    for _ in range(2):
-        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           env=env, timeout=600)
+    for seeds in ("no-seeds", "no-seeds", "seeds"):
+        p = subprocess.run([sys.executable, "-c", code, seeds], capture_output=True,
+                           text=True, env=env, timeout=600)
         assert p.returncode == 0, p.stderr
         outs.append(p.stdout.split())
+        if len(outs) == 2:  # a fresh user cache again, now with the shipped entries
+            env["BEAMGYRO_CACHE_DIR"] = str(cache_dir / "fresh")
     assert outs[0] == ["2", "True"]  # cold: derived once, written
     assert outs[1] == ["2", "False"]  # warm: loaded, sympy never imported
+    assert outs[2] == ["2", "False"]  # cold user cache, shipped entries: no sympy either
+
+
+# -----------------------------------------------------------------------------------------
+# shipped entries (codecache.SEED_DIRECTORY)
+# -----------------------------------------------------------------------------------------
+def _shipped() -> list[tuple[str, codecache.DerivationKey]]:
+    from beamgyro.rom import numeric
+
+    out = [(numeric._cache_name(n, n), numeric._cache_key(n, n)) for n in range(1, 6)]
+    return out + [(f"slow_flow_{f}", sfm._cache_key(f)) for f in ("taylor", "multiplied")]
+
+
+def test_shipped_entries_are_current():
+    """Every derivation the package uses has a trusted shipped entry for the current sources
+    (else: run scripts/build_codecache_seeds.py after changing a derivation)."""
+    stale = []
+    for name, key in _shipped():
+        path = codecache.seed_path(name, key.portable)
+        if codecache._load_file(path, name, key.portable) is None:
+            stale.append(path.name)
+    assert not stale, f"stale or missing shipped entries {stale}: run " \
+        "python scripts/build_codecache_seeds.py"
+    assert len(list(codecache.SEED_DIRECTORY.glob("*.json"))) == len(_shipped())
+
+
+def test_portable_key_leaves_out_the_sympy_version(tmp_path, monkeypatch):
+    src = tmp_path / "d.py"
+    src.write_text("x = 1\n")
+    k1 = codecache.derivation_key([src], "a")
+    monkeypatch.setattr(codecache, "_sympy_version", lambda: "0.0-other")
+    k2 = codecache.derivation_key([src], "a")
+    assert k1 != k2 and k1.portable == k2.portable
+    src.write_text("x = 2\n")
+    assert codecache.derivation_key([src], "a").portable != k1.portable
+
+
+def test_a_cold_user_cache_uses_the_shipped_entry_and_matches_a_fresh_derivation(
+        tmp_path, monkeypatch):
+    from beamgyro.rom import derive, numeric
+
+    monkeypatch.setenv("BEAMGYRO_NO_CACHE", "1")
+    fresh = _rom_frequencies()  # derived now, no cache of any kind
+    monkeypatch.delenv("BEAMGYRO_NO_CACHE")
+    monkeypatch.setenv("BEAMGYRO_CACHE_DIR", str(tmp_path))  # empty user cache
+
+    def no_derivation(*args, **kwargs):
+        raise AssertionError("derived although a shipped entry exists")
+
+    monkeypatch.setattr(derive, "derive_equations", no_derivation)
+    assert _rom_frequencies() == pytest.approx(fresh, rel=1e-12)
+    numeric.numeric_evaluator.cache_clear()
+    try:  # a 3-mode model (minutes to derive) loads at once
+        assert len(numeric.numeric_evaluator(3, 3)[1]) > 0
+    finally:
+        numeric.numeric_evaluator.cache_clear()
+    # an edited shipped entry is not trusted (the probe), and then it is derived
+    seeds = tmp_path / "seeds"
+    seeds.mkdir()
+    name, key = numeric._cache_name(1, 1), numeric._cache_key(1, 1)
+    doc = json.loads(codecache.seed_path(name, key.portable).read_text())
+    src = doc["functions"]["coefficients"]["source"]
+    doc["functions"]["coefficients"]["source"] = src.replace(
+        "Gamma_1_1 + Gammap_1_1*alpha", "1.1*Gamma_1_1 + Gammap_1_1*alpha", 1)
+    doc["checksum"] = codecache._checksum(doc)
+    monkeypatch.setattr(codecache, "SEED_DIRECTORY", seeds)
+    codecache.seed_path(name, key.portable).write_text(json.dumps(doc))
+    assert codecache.load(name, key) is None

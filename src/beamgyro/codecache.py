@@ -24,6 +24,15 @@ the probe point. Writes are atomic (:func:`beamgyro.fileio.atomic_write`: a uniq
 file + rename, so concurrent writers of one entry never mix); a read-only cache directory just
 means no caching. ``BEAMGYRO_NO_CACHE=1`` disables reading and writing, ``BEAMGYRO_CACHE_DIR``
 moves the directory (default ``$XDG_CACHE_HOME/beamgyro`` or ``~/.cache/beamgyro``).
+
+Shipped entries: the multi-mode ROM derivations take minutes (3 to 5 modes per axis: 1.5 to
+3.5 min each), so the package carries the entries of the derivations it uses
+(:data:`SEED_DIRECTORY`, written by ``scripts/build_codecache_seeds.py``). A missing user entry
+is looked up there under the *portable* key (:attr:`DerivationKey.portable`: the same hash
+without the sympy version, since the generated code is a function of the derivation's sources,
+not of the sympy release that printed it) and trusted by the same rules (checksum, every
+function reproducing its probe). ``tests/test_codecache.py`` fails when a shipped entry is
+stale, i.e. when a derivation source changed without rebuilding the seeds.
 """
 
 from __future__ import annotations
@@ -42,6 +51,8 @@ from .fileio import atomic_write
 
 __all__ = [
     "FORMAT",
+    "DerivationKey",
+    "SEED_DIRECTORY",
     "cache_directory",
     "cached",
     "derivation_key",
@@ -49,6 +60,7 @@ __all__ = [
     "entry_path",
     "function_source",
     "load",
+    "seed_path",
     "store",
 ]
 
@@ -63,6 +75,29 @@ _NAMESPACES = {
 
 #: a loaded entry: functions by name, and the JSON data
 CacheEntry: TypeAlias = tuple[dict[str, Callable[..., Any]], dict[str, Any]]
+
+#: read-only entries shipped with the package, named ``{name}_{portable key}.json``
+SEED_DIRECTORY = Path(__file__).with_name("_codecache_seeds")
+
+
+class DerivationKey(str):
+    """A cache key (the string) that also carries its portable form.
+
+    Parameters
+    ----------
+    key : str
+        The key.
+    portable : str
+        The hash of the same inputs without the sympy version: the name of a shipped entry
+        (also the attribute ``portable``).
+    """
+
+    portable: str
+
+    def __new__(cls, key: str, portable: str) -> DerivationKey:
+        obj = super().__new__(cls, key)
+        obj.portable = portable
+        return obj
 
 
 def cache_directory() -> Path:
@@ -113,16 +148,21 @@ def derivation_key(sources: Iterable[str | Path], *extra: Any) -> str:
 
     Returns
     -------
-    str
+    DerivationKey
         20 hexadecimal digits; any change of a source file, sympy or an extra changes it.
+        Its ``portable`` form leaves out the sympy version.
     """
-    h = hashlib.sha256()
+    h, p = hashlib.sha256(), hashlib.sha256()
     for src in sources:
-        h.update(Path(src).read_bytes())
-        h.update(b"\0")
+        data = Path(src).read_bytes()
+        for x in (h, p):
+            x.update(data)
+            x.update(b"\0")
     h.update(f"|sympy={_sympy_version()}|format={FORMAT}|".encode())
-    h.update(repr(extra).encode())
-    return h.hexdigest()[:20]
+    p.update(f"|format={FORMAT}|".encode())
+    for x in (h, p):
+        x.update(repr(extra).encode())
+    return DerivationKey(h.hexdigest()[:20], p.hexdigest()[:20])
 
 
 def entry_path(name: str, key: str) -> Path:
@@ -204,7 +244,9 @@ def load(name: str, key: str) -> CacheEntry | None:
     """The verified cache entry, or None when it is missing, disabled or not trusted.
 
     An entry is trusted when its format, name, key and checksum match and every function, compiled
-    from its stored source, reproduces its stored probe output.
+    from its stored source, reproduces its stored probe output. A missing or untrusted user
+    entry is looked up among the shipped entries (:data:`SEED_DIRECTORY`) under the key's
+    portable form.
 
     Parameters
     ----------
@@ -220,7 +262,32 @@ def load(name: str, key: str) -> CacheEntry | None:
     """
     if not enabled():
         return None
-    path = entry_path(name, key)
+    hit = _load_file(entry_path(name, key), name, key)
+    portable = getattr(key, "portable", None)
+    if hit is None and portable:
+        hit = _load_file(seed_path(name, portable), name, portable)
+    return hit
+
+
+def seed_path(name: str, portable: str) -> Path:
+    """File of a shipped entry.
+
+    Parameters
+    ----------
+    name : str
+        Name of the derivation.
+    portable : str
+        The portable form of its key (:attr:`DerivationKey.portable`).
+
+    Returns
+    -------
+    pathlib.Path
+        ``<SEED_DIRECTORY>/<name>_<portable>.json``.
+    """
+    return SEED_DIRECTORY / f"{name}_{portable}.json"
+
+
+def _load_file(path: Path, name: str, key: str) -> CacheEntry | None:
     try:
         doc = json.loads(path.read_text())
         if (doc.get("format") != FORMAT or doc.get("name") != name or doc.get("key") != key
