@@ -422,6 +422,11 @@ LIMITS: dict[str, tuple[int, int]] = {
     "basin --cycles": (1, 10_000),
     "separatrix --points": (8, 100_000),
     "noise --steps-per-period": (4, 1024),
+    "fem modes --count": (2, 30),
+    "fem modes --refine": (0, 3),
+    "fem modes --elements": (1, 2000),
+    "fem static --refine": (0, 3),
+    "fem static --elements": (1, 2000),
 }
 #: longest simulated noise record [s] (about 1.4 x real time and 8 kB per simulated second)
 NOISE_DURATION_MAX_S = 3600.0
