@@ -10,9 +10,10 @@ on the joint face x = L: one solid of one material.
 The mesh is a tensor grid of hexahedra whose planes contain every edge of the solid and of the
 electrode patches (:func:`electrode_patch`), with the cells outside the solid removed. Each
 interval between two planes is divided into ``n₀ · 2^level`` cells with n₀ = ⌈length / h₀⌉,
-h₀ = ``aspect`` · min(a, b) (or L / ``beam_elements``), so each level halves every cell edge
-exactly (the nested meshes of the refinement study, :mod:`beamgyro.fem.refine`). Tetrahedral
-meshes split every hexahedron into tetrahedra (skfem ``MeshHex.to_meshtet``).
+h₀ = ``aspect`` · min(a, b) (or L / ``beam_elements``; along the beam at most L / 8), so each
+level halves every cell edge exactly (the nested meshes of the refinement study,
+:mod:`beamgyro.fem.refine`). Tetrahedral meshes split every hexahedron into tetrahedra
+(skfem ``MeshHex.to_meshtet``).
 """
 
 from __future__ import annotations
@@ -41,6 +42,8 @@ ElementType = Literal["hex2", "tet2"]
 ELEMENT_TYPES: tuple[str, ...] = ("hex2", "tet2")
 #: finest refinement level accepted (level 3 of the thesis device is ~0.3 M DOF)
 MAX_LEVEL = 4
+#: fewest cells along the beam at level 0 of the default size rule
+MIN_BEAM_CELLS = 8
 #: most cells of one mesh (memory of the assembly: ~60 kB per quadratic hexahedron)
 MAX_CELLS = 40_000
 
@@ -54,7 +57,8 @@ class MeshOptions:
     level : refinement level ≥ 0; each level halves every cell edge.
     element : "hex2" (27-node triquadratic hexahedra, skfem ``ElementHex2``) or "tet2"
         (10-node quadratic tetrahedra, ``ElementTetP2``).
-    aspect : largest cell edge at level 0 in units of the beam's smaller cross dimension.
+    aspect : largest cell edge at level 0 in units of the beam's smaller cross dimension
+        (and at most L / :data:`MIN_BEAM_CELLS`).
     beam_elements : when given, level-0 cell size L / beam_elements instead of the aspect rule.
     body : mesh the end body (False: the bare beam, e.g. for analytic beam checks).
     """
@@ -213,10 +217,13 @@ def _planes(values: list[float]) -> np.ndarray:
     return v[keep]
 
 
-def _grid(planes: np.ndarray, h0: float, level: int) -> tuple[np.ndarray, tuple[int, ...]]:
+def _grid(planes: np.ndarray, h0: float, level: int, beam: tuple[float, float] | None = None
+          ) -> tuple[np.ndarray, tuple[int, ...]]:
+    """Grid through ``planes``: cells of size <= h0 (<= beam[1] below x = beam[0])."""
     pts, counts = [planes[:1]], []
     for lo, hi in zip(planes[:-1], planes[1:], strict=True):
-        n = max(1, math.ceil((hi - lo) / h0 * (1 - 1e-9))) * 2**level
+        h = beam[1] if beam is not None and hi <= beam[0] * (1 + 1e-12) else h0
+        n = max(1, math.ceil((hi - lo) / h * (1 - 1e-9))) * 2**level
         counts.append(n)
         pts.append(np.linspace(lo, hi, n + 1)[1:])
     return np.concatenate(pts), tuple(counts)
@@ -247,9 +254,11 @@ def build_mesh(device: Device, options: MeshOptions | None = None) -> SolidMesh:
     if g.has_body:
         xs.append(float(g.body_centre[0]))
     h0 = L / options.beam_elements if options.beam_elements else options.aspect * min(a, b)
+    h_beam = h0 if options.beam_elements else min(h0, L / MIN_BEAM_CELLS)
     px, py, pz = _planes(xs), _planes(ys), _planes(zs)
     lv = options.level
-    (gx, nx), (gy, ny), (gz, nz) = (_grid(p, h0, lv) for p in (px, py, pz))
+    (gx, nx), (gy, ny), (gz, nz) = (_grid(p, h0, lv, (L, h_beam) if i == 0 else None)
+                                    for i, p in enumerate((px, py, pz)))
     total = (len(gx) - 1) * (len(gy) - 1) * (len(gz) - 1)
     if total > 50 * MAX_CELLS:
         raise DeviceError(f"level = {lv}: the mesh would have more than {MAX_CELLS} cells; "

@@ -1,0 +1,168 @@
+"""FE against the 1D exact model for a family of geometries, cached on disk.
+
+For a device and variants of its beam (the same body, electrodes and material), the first drive
+and sense frequencies of
+
+* the 1D exact model (:func:`beamgyro.modes.natural_frequencies`, unloaded),
+* the FE solid at level L with its two-level refinement estimate (levels L − 1, L),
+* the FE solid with the body's cells 1000 × stiffer (the 1D model's rigid body),
+
+and, for the device itself, the static pull-in voltages (FE local and lumped gap, 1D exact).
+FE at report accuracy costs seconds per geometry, so the numbers are cached as one JSON file
+per (device, geometries, options) in :func:`beamgyro.codecache.cache_directory` (key: the hash
+of the FE sources, the scikit-fem version, the device serialisation and the options;
+``BEAMGYRO_NO_CACHE=1`` disables it). A file that does not parse or whose key differs is
+recomputed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..device import Device
+from .elasticity import MaterialOptions
+from .mesh import MeshOptions
+from .modal import ModalOptions, fem_modes
+from .refine import estimate_from
+from .static import FemStaticOptions, fem_pull_in
+
+__all__ = ["GeometryComparison", "compare_geometries", "default_variants", "variant"]
+
+#: body stiffness factor of the "rigid body" FE runs
+RIGID_FACTOR = 1e3
+
+
+def variant(device: Device, name: str, length: float | None = None,
+            width: float | None = None, thickness: float | None = None,
+            body: bool = True) -> Device:
+    """``device`` with its beam changed (SI) and, when ``body`` is False, no end body."""
+    beam = device.beam.model_dump()
+    for key, val in (("length", length), ("width", width), ("thickness", thickness)):
+        if val is not None:
+            beam[key] = val
+    update = {"name": name, "beam": beam}
+    if not body:
+        update["body"] = None
+    return device.model_copy(update=update)
+
+
+def default_variants(device: Device) -> list[Device]:
+    """The device, a slender variant (2 L), a short thick beam (L = 100 µm, 10 × 10 µm) with
+    the device's body, that beam bare, and a stub (L = 40 µm, 10 × 10 µm, bare)."""
+    return [device, variant(device, "slender (2 L)", length=2 * device.beam.length),
+            variant(device, "short thick (100 µm, 10×10 µm)", 100e-6, 10e-6, 10e-6),
+            variant(device, "short thick, no body", 100e-6, 10e-6, 10e-6, body=False),
+            variant(device, "stub (40 µm, 10×10 µm), no body", 40e-6, 10e-6, 10e-6,
+                    body=False)]
+
+
+@dataclass(frozen=True)
+class GeometryComparison:
+    """FE vs 1D for one geometry (frequencies in Hz; ``fe_error_*``: discretisation error
+    estimate of the FE value; ``rigid_*``: FE with a 1000 × stiffer body)."""
+
+    name: str
+    slenderness: float
+    exact_drive_hz: float
+    exact_sense_hz: float
+    fe_drive_hz: float
+    fe_sense_hz: float
+    fe_error_drive_hz: float
+    fe_error_sense_hz: float
+    rigid_drive_hz: float
+    rigid_sense_hz: float
+    dofs: int
+
+    def relative(self, axis: str, which: str = "fe") -> float:
+        """(f_FE − f_1D)/f_1D of ``axis`` for the elastic (``"fe"``) or stiff (``"rigid"``)
+        body."""
+        ref = self.exact_drive_hz if axis == "drive" else self.exact_sense_hz
+        return getattr(self, f"{which}_{axis}_hz") / ref - 1.0
+
+
+def _key(devices: list[Device], level: int, poisson: float) -> str:
+    import skfem
+
+    h = hashlib.sha256()
+    for src in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(src.read_bytes())
+    h.update(f"|skfem={getattr(skfem, '__version__', '?')}|{level}|{poisson!r}|".encode())
+    for d in devices:
+        h.update(d.model_dump_json().encode())
+    return h.hexdigest()[:24]
+
+
+def _compute(dev: Device, level: int, poisson: float) -> GeometryComparison:
+    mat = MaterialOptions(poisson_ratio=poisson)
+    opts = ModalOptions(MeshOptions(level=level, body=dev.body is not None), mat, count=2)
+    coarse = fem_modes(dev, opts.at_level(level - 1))
+    fine = fem_modes(dev, opts)
+    est = estimate_from([coarse, fine])
+    if dev.body is not None:
+        stiff = fem_modes(dev, ModalOptions(opts.mesh, MaterialOptions(
+            poisson_ratio=poisson, body_stiffness_factor=RIGID_FACTOR), count=2))
+        rd, rs = stiff.drive_frequency_hz, stiff.sense_frequency_hz
+    else:
+        rd, rs = fine.drive_frequency_hz, fine.sense_frequency_hz
+    b = dev.beam
+    return GeometryComparison(
+        dev.name, b.length / max(b.width, b.thickness), fine.exact_1d_drive_hz,
+        fine.exact_1d_sense_hz, fine.drive_frequency_hz, fine.sense_frequency_hz,
+        est.drive_error_hz, est.sense_error_hz, rd, rs, fine.dofs)
+
+
+def compare_geometries(devices: list[Device], level: int = 1, poisson: float = 0.22,
+                       pull_in_level: int = 0) -> tuple[list[GeometryComparison], dict]:
+    """Comparison rows for ``devices`` and the pull-in voltages of the first one
+    (``{"fe_local_v", "fe_lumped_v", "exact_v"}`` per axis), from the disk cache when there.
+    """
+    from ..codecache import cache_directory, enabled
+    from ..fileio import atomic_write
+    from ..statics import pull_in
+
+    key = _key(devices, level, poisson) + f"_{pull_in_level}"
+    path = cache_directory() / f"fem_compare_{key}.json"
+    if enabled():
+        try:
+            doc = json.loads(path.read_text())
+            if doc.get("key") == key:
+                rows = [GeometryComparison(**r) for r in doc["rows"]]
+                return rows, doc["pull_in"]
+        except (OSError, ValueError, TypeError, KeyError):
+            pass
+    rows = [_compute(d, level, poisson) for d in devices]
+    dev = devices[0]
+    pins = {}
+    for axis in ("drive", "sense"):
+        base = FemStaticOptions(MeshOptions(level=pull_in_level), MaterialOptions(
+            poisson_ratio=poisson))
+        local = fem_pull_in(dev, axis, base)[0]
+        lumped = fem_pull_in(dev, axis, FemStaticOptions(
+            base.mesh, base.material, gap="lumped"))[0]
+        pins[axis] = {"fe_local_v": local, "fe_lumped_v": lumped,
+                      "exact_v": pull_in(dev, axis).voltage_v}
+    if enabled():
+        doc = {"key": key, "rows": [r.__dict__ for r in rows], "pull_in": pins}
+        try:
+            atomic_write(path, json.dumps(doc, allow_nan=True))
+        except OSError:  # a read-only cache directory just means no caching
+            pass
+    return rows, pins
+
+
+def trust_limit(rows: list[GeometryComparison], tolerance: float = 0.01) -> str:
+    """One sentence on where the 1D model is within ``tolerance`` of FE."""
+    bad = [r for r in rows if max(abs(r.relative("drive")), abs(r.relative("sense")))
+           > tolerance]
+    if not bad:
+        return (f"All geometries agree within {100 * tolerance:g} %: the 1D model is "
+                "trustworthy for them.")
+    worst = max(bad, key=lambda r: max(abs(r.relative("drive")), abs(r.relative("sense"))))
+    dev = max(abs(worst.relative("drive")), abs(worst.relative("sense")))
+    return (f"The 1D model is off by more than {100 * tolerance:g} % for "
+            f"{', '.join(r.name for r in bad)} (worst {100 * dev:.2g} %, L/max(a, b) = "
+            f"{worst.slenderness:.3g}).") if math.isfinite(dev) else "FE comparison failed."
