@@ -179,3 +179,18 @@ def test_cli_fem_modes_and_static():
     assert out["outcome"] == "contact" and out["success"] is False
     res = runner.invoke(app, ["fem", "modes", "--refine", "5"])
     assert res.exit_code == 2 and res.stdout == ""
+
+
+def test_silicon_110_beam_bends_like_isotropic_with_e110():
+    """Bending strains the beam along x, so cubic silicon with the beam along ⟨110⟩ has the
+    first bending frequencies of an isotropic beam with E = E⟨110⟩ (to the small effect of the
+    different shear moduli, < 0.1 % at L/b = 40)."""
+    dev = _bare()
+    si = fem_modes(dev, ModalOptions(MeshOptions(0, body=False), MaterialOptions(
+        "silicon-110"), count=2))
+    e110 = si.axial_youngs_modulus_pa
+    iso_dev = dev.model_copy(update={"material": {"youngs_modulus": e110,
+                                                  "density": dev.material.density}})
+    iso = fem_modes(iso_dev, ModalOptions(MeshOptions(0, body=False), count=2))
+    for axis in ("drive", "sense"):
+        assert si.frequency(axis) == pytest.approx(iso.frequency(axis), rel=1e-3)

@@ -10,7 +10,7 @@ The displacement of each mode at the quadratic element's nodes is grouped into c
 (nodes with the same x). Per section, the mean displacement (ū_x, ū_y, ū_z) and the best-fit
 rotation about x, θ = Σ (y u_z − z u_y) / Σ (y² + z²), describe the rigid motion of the section;
 the section rotations of bending (u_x = ū_x + y s_y + z s_z) complete it; the fractions of
-Σ |u|² in axial (ū_x), sense bending (ū_y and s_y), drive bending (ū_z and s_z), torsion (θ) and
+Σ u·u in axial (ū_x), sense bending (ū_y and s_y), drive bending (ū_z and s_z), torsion (θ) and
 in-section deformation (the rest) classify the mode:
 
 * ``bending-drive`` / ``bending-sense``: the first mode dominated by ū_z / ū_y (the 1D model's
