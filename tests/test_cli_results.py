@@ -159,6 +159,10 @@ def test_save_says_wrote_and_every_command_has_it(tmp_path):
     group = typer.main.get_group(app)
     others = {"report", "device"}  # these write their own files
     for name, cmd in group.commands.items():
+        if name not in others and hasattr(cmd, "commands"):  # a sub-app (fem): its commands
+            for sub, sub_cmd in cmd.commands.items():
+                assert "--save" in {o for p in sub_cmd.params for o in p.opts}, (name, sub)
+            continue
         opts = {o for p in cmd.params for o in p.opts}
         assert ("--save" in opts) == (name not in others), name
 
@@ -228,6 +232,7 @@ EXPECTED_PANELS = [
     ("Global dynamics", ["simulate", "basin", "separatrix", "dynamic-pull-in"]),
     ("Noise", ["noise"]),
     ("Reports", ["report", "reproduce"]),
+    ("Model fidelity", ["fem"]),  # HELP_PANEL of cli/fem.py (not in PANELS: listed last)
 ]
 
 
