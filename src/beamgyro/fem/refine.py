@@ -72,6 +72,7 @@ class RefinementEstimate:
     drive_error_hz, sense_error_hz : error estimates of the finest level [Hz].
     drive_order, sense_order : observed (3 levels) or assumed (2 levels) order.
     observed : True when the order was observed (three levels).
+    error_level : the level whose error the estimates give (the finest unless asked).
     """
 
     levels: tuple[int, ...]
@@ -85,6 +86,7 @@ class RefinementEstimate:
     drive_order: float
     sense_order: float
     observed: bool
+    error_level: int = -1
 
     def relative_error(self, axis: str) -> float:
         """Estimated relative discretisation error of the finest level of ``axis``."""
@@ -102,17 +104,24 @@ class RefinementEstimate:
                 "drive_relative_error": self.relative_error("drive"),
                 "sense_relative_error": self.relative_error("sense"),
                 "drive_order": self.drive_order, "sense_order": self.sense_order,
-                "order_observed": self.observed}
+                "order_observed": self.observed, "error_level": self.error_level}
 
 
-def estimate_from(results: Sequence[FemModesResult]) -> RefinementEstimate:
-    """The estimate from modal results on consecutive levels (coarse to fine)."""
+def estimate_from(results: Sequence[FemModesResult], level: int | None = None
+                  ) -> RefinementEstimate:
+    """The estimate from modal results on consecutive levels (coarse to fine); the errors are
+    those of ``level`` (default: the finest), |f_level − f_∞|."""
     d = [r.drive_frequency_hz for r in results]
     s = [r.sense_frequency_hz for r in results]
+    levels = tuple(r.level for r in results)
     de, derr, dp = richardson(d)
     se, serr, sp = richardson(s)
-    return RefinementEstimate(tuple(r.level for r in results), tuple(r.dofs for r in results),
-                              tuple(d), tuple(s), de, se, derr, serr, dp, sp, len(results) >= 3)
+    if level is not None and level != levels[-1]:
+        i = levels.index(level)
+        derr, serr = abs(d[i] - de), abs(s[i] - se)
+    return RefinementEstimate(levels, tuple(r.dofs for r in results), tuple(d), tuple(s),
+                              de, se, derr, serr, dp, sp, len(results) >= 3,
+                              levels[-1] if level is None else level)
 
 
 def refinement_study(device: Device, options: ModalOptions | None = None,
@@ -146,14 +155,17 @@ def modes_with_estimate(device: Device, options: ModalOptions | None = None,
     """The modal result at ``options.mesh.level`` with its refinement estimate attached.
 
     The estimate uses the levels (L − 1, L) with the assumed order, or (L − 2, L − 1, L) with
-    the observed order when ``study``; levels below 0 are replaced by the next finer ones (the
-    estimate then belongs to a finer level than the result).
+    the observed order when ``study``; levels below 0 are replaced by the next finer ones. The
+    error estimates are those of the result's level.
     """
     options = options or ModalOptions()
     lv = options.mesh.level
     n = 3 if study else 2
     lo = max(0, lv - n + 1)
     levels = list(range(lo, lo + n))
-    est, results = refinement_study(device, options, levels, progress)
-    main = next(r for r in results if r.level == lv)
+    _, results = refinement_study(device, options, levels, progress)
+    main = next((r for r in results if r.level == lv), None)
+    if main is None:  # interrupted before the result's level was done
+        raise KeyboardInterrupt
+    est = estimate_from(results, lv)
     return dataclasses.replace(main, refinement=est)
