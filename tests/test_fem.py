@@ -163,11 +163,19 @@ def test_bad_inputs_are_device_errors():
         build_mesh(Device(**d))
 
 
-def test_cli_fem_modes_and_static():
+def test_cli_fem_modes_and_static(tmp_path):
+    xr = pytest.importorskip("xarray")
     runner = CliRunner()
-    res = runner.invoke(app, ["fem", "modes", "--refine", "0", "--count", "4", "--json"])
+    nc, png = tmp_path / "m.nc", tmp_path / "m.png"
+    res = runner.invoke(app, ["fem", "modes", "--refine", "0", "--count", "4", "--json",
+                              "--save", str(nc), "--plot", str(png)])
     assert res.exit_code == 0, res.output
     out = json.loads(res.stdout)
+    ds = xr.open_dataset(nc)
+    assert float(ds["drive_frequency_hz"]) == out["drive_frequency_hz"]
+    assert ds["frequencies_hz"].attrs["units"] == "Hz"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert out["refinement"]["error_level"] == 0
     assert {"drive_frequency_hz", "sense_frequency_hz", "modes", "dofs", "element",
             "refinement"} <= set(out)
     assert all({"type", "frequency_hz"} <= set(m) for m in out["modes"])

@@ -10,7 +10,8 @@ and sense frequencies of
 and, for the device itself, the static pull-in voltages (FE local and lumped gap, 1D exact).
 FE at report accuracy costs seconds per geometry, so the numbers are cached as one JSON file
 per (device, geometries, options) in :func:`beamgyro.codecache.cache_directory` (key: the hash
-of the FE sources, the scikit-fem version, the device serialisation and the options;
+of the FE sources and of the 1D model's (modes, equilibrium, statics, model), the scikit-fem
+version, the device serialisation and the options;
 ``BEAMGYRO_NO_CACHE=1`` disables it). A file that does not parse or whose key differs is
 recomputed.
 """
@@ -88,7 +89,9 @@ def _key(devices: list[Device], level: int, poisson: float) -> str:
     import skfem
 
     h = hashlib.sha256()
-    for src in sorted(Path(__file__).parent.glob("*.py")):
+    pkg = Path(__file__).parents[1]
+    one_d = [pkg / f for f in ("modes.py", "equilibrium.py", "statics.py", "model.py")]
+    for src in [*sorted(Path(__file__).parent.glob("*.py")), *one_d]:
         h.update(src.read_bytes())
     h.update(f"|skfem={getattr(skfem, '__version__', '?')}|{level}|{poisson!r}|".encode())
     for d in devices:
