@@ -17,7 +17,7 @@ V² stepped from 0 (each step starts from the previous equilibrium). Pull-in: di
 control on the patch-mean displacement s (the unknowns u and λ = V², the bordered system
 [K − λ ∂F̂/∂u, −F̂; cᵀ, 0]), λ(s) rises to the static pull-in (the turning point of V(w), where
 K − λ ∂F̂/∂u becomes singular) and falls beyond it; the maximum is bracketed on a grid of s and
-located by a bounded scalar search.
+located by successive parabolic interpolation (λ is smooth and flat there).
 """
 
 from __future__ import annotations
@@ -273,8 +273,6 @@ class _Problem:
 
     def pull_in(self) -> tuple[float, float]:
         """(V_PI [V], patch-mean deflection at pull-in [m]) by displacement control."""
-        from scipy.optimize import minimize_scalar
-
         g = self.gap
         ur, lam = np.zeros(self.free.size), 0.0
         grid, lams, states = [0.0], [0.0], [(ur, lam)]
@@ -294,20 +292,25 @@ class _Problem:
         k = int(np.argmax(lams))
         if k == 0 or k == len(lams) - 1:
             return float("nan"), float("nan")
-        cache = {}
-
-        def neg(s: float) -> float:
-            j = int(np.argmin(np.abs(np.asarray(grid) - s)))
-            sol = self.solve_displacement(s, *states[j])
+        # the turning point: vertex of the parabola through the three best points, repeated
+        pts = {grid[i]: (lams[i], states[i]) for i in (k - 1, k, k + 1)}
+        for _ in range(4):
+            best = sorted(pts, key=lambda x: pts[x][0])[-3:]
+            xs = np.array(sorted(best))
+            ys = np.array([pts[x][0] for x in xs])
+            a2, a1, _ = np.polyfit(xs / g, ys, 2)
+            if not a2 < 0:
+                break
+            s_new = float(np.clip(-a1 / (2 * a2) * g, xs[0], xs[-1]))
+            near = min(pts, key=lambda x: abs(x - s_new))
+            if abs(near - s_new) < 1e-4 * g:
+                break
+            sol = self.solve_displacement(s_new, *pts[near][1])
             if sol is None:
-                return 0.0
-            cache[s] = sol[1]
-            return -sol[1]
-
-        opt = minimize_scalar(neg, bounds=(grid[k - 1], grid[k + 1]), method="bounded",
-                              options={"xatol": 2e-3 * g})
-        lam_max = cache.get(opt.x, -opt.fun)
-        return math.sqrt(max(lam_max, 0.0)), float(opt.x)
+                break
+            pts[s_new] = (sol[1], sol)
+        s_max = max(pts, key=lambda x: pts[x][0])
+        return math.sqrt(max(pts[s_max][0], 0.0)), float(s_max)
 
 
 def _point_value(system: ElasticSystem, u: np.ndarray, point: np.ndarray, comp: int) -> float:
