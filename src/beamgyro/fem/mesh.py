@@ -2,9 +2,9 @@
 
 Geometry (the conventions of :mod:`beamgyro.device`): the beam occupies
 x ∈ [0, L], y ∈ [−a/2, a/2] (width a along y, the sense axis), z ∈ [−b/2, b/2] (thickness b along
-z, the drive axis), clamped on the face x = 0. The end body is the box
-x ∈ [L, L + L_M], |y| ≤ a_M/2, |z| ≤ b_M/2, centred on the beam axis, so its centroid lies
-L_M/2 beyond the beam tip (the eccentricity e of the 1D model). Beam and body share their nodes
+z, the drive axis), clamped on the face x = 0. The end body is the box x ∈ [L, L + L_M],
+y ∈ [−a_M/2, a_M/2], z ∈ [−b_M/2, b_M/2], centred on the beam axis, so its centroid lies L_M/2
+beyond the beam tip (the eccentricity e of the 1D model). Beam and body share their nodes
 on the joint face x = L: one solid of one material.
 
 The mesh is a tensor grid of hexahedra whose planes contain every edge of the solid and of the

@@ -5,7 +5,7 @@ error C h^p, three levels give the observed order
 
     p = log₂((f₀ − f₁) / (f₁ − f₂)),
 
-the extrapolated value f_∞ = f₂ + (f₂ − f₁) / (2^p − 1) and the error estimate |f₂ − f_∞| of
+the extrapolated value f_∞ = f₂ + (f₂ − f₁) / (2^p − 1) and the error estimate abs(f₂ − f_∞) of
 the finest level. Two levels take an assumed order :data:`ASSUMED_ORDER`. Quadratic elements
 would give p = 4 for eigenvalues of a smooth problem; the clamped root (where the clamp
 prevents the Poisson contraction) and the re-entrant corners of the beam-body joint are stress
@@ -110,7 +110,7 @@ class RefinementEstimate:
 def estimate_from(results: Sequence[FemModesResult], level: int | None = None
                   ) -> RefinementEstimate:
     """The estimate from modal results on consecutive levels (coarse to fine); the errors are
-    those of ``level`` (default: the finest), |f_level − f_∞|."""
+    those of ``level`` (default: the finest), abs(f_level − f_∞)."""
     d = [r.drive_frequency_hz for r in results]
     s = [r.sense_frequency_hz for r in results]
     levels = tuple(r.level for r in results)
