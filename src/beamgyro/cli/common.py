@@ -454,6 +454,11 @@ LIMITS: dict[str, tuple[int, int]] = {
     **{f"{c} --modes": (1, 5) for c in ("static", "pull-in", "modes", "frequencies",
                                         "frequency-response", "force-response",
                                         "dynamic-pull-in", "noise")},
+    "fem modes --count": (2, 30),
+    "fem modes --refine": (0, 3),
+    "fem modes --elements": (1, 2000),
+    "fem static --refine": (0, 3),
+    "fem static --elements": (1, 2000),
 }
 #: longest simulated noise record [s] (about 1.4 x real time and 8 kB per simulated second)
 NOISE_DURATION_MAX_S = 3600.0
