@@ -31,6 +31,7 @@ CHECKS = {"GL02", "GL03", "GL08", "SS01", "SS02", "SS03", "SS06", "PR01", "PR02"
 #: modules whose public API is validated (every module as its docstrings are brought up to
 #: the standard; the list only grows)
 VALIDATED = (
+    "beamgyro.bifurcation",
     "beamgyro.codecache",
     "beamgyro.continuation",
     "beamgyro.continuation.corrector",
@@ -38,6 +39,7 @@ VALIDATED = (
     "beamgyro.continuation.events",
     "beamgyro.continuation.results",
     "beamgyro.continuation.stability",
+    "beamgyro.design",
     "beamgyro.device",
     "beamgyro.dynamics",
     "beamgyro.dynamics.attractors",
@@ -50,6 +52,7 @@ VALIDATED = (
     "beamgyro.dynamics.thresholds",
     "beamgyro.equilibrium",
     "beamgyro.fileio",
+    "beamgyro.harmonic",
     "beamgyro.interrupt",
     "beamgyro.model",
     "beamgyro.modes",
@@ -77,6 +80,7 @@ VALIDATED = (
     "beamgyro.perturbation.response",
     "beamgyro.perturbation.slow_flow",
     "beamgyro.plots",
+    "beamgyro.plots.branching",
     "beamgyro.plots.dynamics",
     "beamgyro.plots.noise",
     "beamgyro.plots.perturbation",
@@ -87,6 +91,7 @@ VALIDATED = (
     "beamgyro.plots.structure",
     "beamgyro.report",
     "beamgyro.report.base",
+    "beamgyro.report.branching",
     "beamgyro.report.dynamics",
     "beamgyro.report.noise",
     "beamgyro.report.perturbation",
