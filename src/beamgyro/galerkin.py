@@ -49,7 +49,25 @@ MODES_MAX = 5
 
 
 def check_modes(n_modes: int, field: str = "n_modes") -> int:
-    """``n_modes`` if an integer in [1, :data:`MODES_MAX`], else DeviceError (one line)."""
+    """Check a number of assumed modes per axis.
+
+    Parameters
+    ----------
+    n_modes : int
+        Assumed modes per axis; must be an integer in [1, :data:`MODES_MAX`].
+    field : str, optional
+        Name of the quantity in the error message.
+
+    Returns
+    -------
+    int
+        ``n_modes`` as an ``int``.
+
+    Raises
+    ------
+    DeviceError
+        One line ``field = value: rule`` when ``n_modes`` is not an integer in range.
+    """
     if isinstance(n_modes, bool) or not isinstance(n_modes, int | np.integer) or not (
             1 <= n_modes <= MODES_MAX):
         raise DeviceError(f"{field} = {n_modes!r}: must be an integer in [1, {MODES_MAX}]")
@@ -57,8 +75,23 @@ def check_modes(n_modes: int, field: str = "n_modes") -> int:
 
 
 def galerkin_rom(device: Device, n_modes: int):
-    """The perfect N-mode ROM of ``device`` with no DC or AC voltage (from ``rom_at``; its
-    linear structure is all the Galerkin statics and frequencies need)."""
+    """The perfect N-mode ROM of ``device`` with no DC or AC voltage.
+
+    From :func:`beamgyro.operating.rom_at`; its linear structure is all the Galerkin statics
+    and frequencies need (the device's imperfections are dropped).
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    n_modes : int
+        Assumed modes per axis, 1 to :data:`MODES_MAX`.
+
+    Returns
+    -------
+    ReducedOrderModel
+        The ROM with ``n_modes`` modes per axis at 0 V DC and AC.
+    """
     from .operating import rom_at
 
     n_modes = check_modes(n_modes)
@@ -93,8 +126,24 @@ def _compliance(rom, axis: Axis, n: int, rate_hat: float) -> float:
 
 
 def galerkin_compliance(device: Device, axis: str, rate_deg_s: float, n_modes: int) -> float:
-    """Centre compliance C_N = eᵀ (K − Ω̂²N)⁻¹ e of the N-mode model (nondimensional, module
-    doc); ``rate_deg_s`` about the beam axis."""
+    """Centre compliance C_N = eᵀ (K − Ω̂²N)⁻¹ e of the N-mode model (module doc).
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    axis : {"drive", "sense"}
+        The axis of the point force at the body centre.
+    rate_deg_s : float
+        Rotation rate Ω [deg/s] about the beam axis.
+    n_modes : int
+        Assumed modes per axis, 1 to :data:`MODES_MAX`.
+
+    Returns
+    -------
+    float
+        The nondimensional compliance C_N.
+    """
     axis = check_axis(axis)
     rom = galerkin_rom(device, n_modes)
     return _compliance(rom, axis, rom.n_drive, rom.groups.rate_hat_from_deg_s(rate_deg_s))
@@ -102,8 +151,17 @@ def galerkin_compliance(device: Device, axis: str, rate_deg_s: float, n_modes: i
 
 @dataclass(frozen=True)
 class GalerkinShape:
-    """A Galerkin mode shape Σ_k a_k ψ_k(x̂), normalised to ∫₀¹ ψ² = 1 with ψ_c > 0; called
-    like :class:`beamgyro.modes.ModeShape` (``shape(x, derivative=0)``)."""
+    """A Galerkin mode shape Σ_k a_k ψ_k(x̂), normalised to ∫₀¹ ψ² = 1 with ψ_c > 0.
+
+    Called like :class:`beamgyro.modes.ModeShape` (``shape(x, derivative=0)``).
+
+    Attributes
+    ----------
+    shapes : tuple of callable
+        The assumed (unloaded exact) mode shapes ψ_k of the axis.
+    weights : ndarray
+        (N,) Ritz weights a_k.
+    """
 
     shapes: tuple
     weights: np.ndarray
@@ -119,11 +177,16 @@ def galerkin_frequencies(device: Device, axis: str = "drive", n_modes: int = 1,
 
     Parameters
     ----------
-    device : the device.
-    axis : "drive" or "sense".
-    n_modes : assumed modes per axis, 1 to :data:`MODES_MAX`.
-    dc_voltage : DC voltage [V] of that axis (``None``: the device's); the other axis at 0 V.
-    count : frequencies reported (default and at most ``n_modes``).
+    device : Device
+        The device.
+    axis : {"drive", "sense"}, optional
+        The axis.
+    n_modes : int, optional
+        Assumed modes per axis, 1 to :data:`MODES_MAX`.
+    dc_voltage : float or None, optional
+        DC voltage [V] of that axis (``None``: the device's); the other axis at 0 V.
+    count : int, optional
+        Frequencies reported (default and at most ``n_modes``).
 
     Returns
     -------
@@ -179,12 +242,14 @@ def _frequencies(rom, axis: Axis, n: int, volts: float, count: int | None) -> Mo
 
 @dataclass(frozen=True)
 class GalerkinConvergence:
-    """Static pull-in and DC-loaded fundamental frequencies of the N-mode model, N = 1..n_max,
-    against the exact solution (both axes).
+    """Static pull-in and fundamental frequency of the N-mode model against the exact ones.
+
+    N = 1..n_max, both axes.
 
     Attributes
     ----------
     n_modes : (k,) assumed modes per axis.
+    rate_deg_s : rotation rate Ω [deg/s] of the pull-in voltages.
     pull_in_v : {"drive", "sense"} -> (k,) N-mode static pull-in [V] at ``rate_deg_s``.
     exact_pull_in_v : {"drive", "sense"} -> exact static pull-in [V].
     frequency_hz : {"drive", "sense"} -> (k,) N-mode f₁ [Hz] at that axis' ``dc_voltage_v``.
@@ -192,7 +257,8 @@ class GalerkinConvergence:
     dc_voltage_v : {"drive", "sense"} -> DC voltage [V] of the frequencies.
     monotone : True when every sequence decreases monotonically to (and stays above) the
         exact value (within 1e-12 relative: rounding).
-    success, message.
+    success, message : False (with the reason) when an axis has no equilibrium at its DC
+        voltage.
     """
 
     n_modes: np.ndarray
@@ -259,6 +325,20 @@ def galerkin_convergence(device: Device, n_max: int = MODES_MAX, *, rate_deg_s: 
 
     Pull-in at ``rate_deg_s``; frequencies at each axis' operating DC voltage of ``device``
     (zero rate), the exact ones from :func:`beamgyro.modes.natural_frequencies`.
+
+    Parameters
+    ----------
+    device : Device
+        The device (operating DC voltages of both axes).
+    n_max : int, optional
+        Largest number of assumed modes per axis, 1 to :data:`MODES_MAX`.
+    rate_deg_s : float, optional
+        Rotation rate Ω [deg/s] of the static pull-in voltages.
+
+    Returns
+    -------
+    GalerkinConvergence
+        Pull-in and f₁ per N and axis, the exact values and the monotonicity check.
     """
     from .equilibrium import pull_in_voltage
     from .modes import natural_frequencies

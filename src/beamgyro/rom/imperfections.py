@@ -47,16 +47,39 @@ def section_product_of_inertia(width: float, thickness: float, skew: float) -> f
 
     Parameters
     ----------
-    width : a [m], the horizontal edge length (along y).
-    thickness : b [m], the height (along z).
-    skew : sidewall angle θ [rad] from the z axis; positive when y grows with z.
+    width : float
+        Edge length a [m], horizontal (along y).
+    thickness : float
+        Height b [m] (along z).
+    skew : float
+        Sidewall angle θ [rad] from the z axis; positive when y grows with z.
+
+    Returns
+    -------
+    float
+        I_yz = tan θ · a b³ / 12 [m⁴].
     """
     return math.tan(skew) * width * thickness**3 / 12.0
 
 
 def curvature_overlap(drive_shapes: tuple[ModeShape, ...], sense_shapes: tuple[ModeShape, ...],
                       n_quad: int = 200) -> np.ndarray:
-    """Π''_ij = ∫₀¹ ψ_i'' φ_j'' dx̂ (n_drive × n_sense), Gauss-Legendre."""
+    """Π''_ij = ∫₀¹ ψ_i'' φ_j'' dx̂ (n_drive × n_sense), Gauss-Legendre.
+
+    Parameters
+    ----------
+    drive_shapes : tuple of ModeShape
+        Assumed drive mode shapes ψ_i (callables ``shape(x, derivative)``).
+    sense_shapes : tuple of ModeShape
+        Assumed sense mode shapes φ_j.
+    n_quad : int, optional
+        Gauss-Legendre points on [0, 1].
+
+    Returns
+    -------
+    ndarray
+        (n_drive, n_sense) curvature overlaps Π''_ij (nondimensional).
+    """
     x, w = gauss_legendre(n_quad)
     d = np.array([np.asarray(s(x, 2), float) for s in drive_shapes])
     s = np.array([np.asarray(f(x, 2), float) for f in sense_shapes])
@@ -64,7 +87,19 @@ def curvature_overlap(drive_shapes: tuple[ModeShape, ...], sense_shapes: tuple[M
 
 
 def skew_stiffness(rom: Any) -> np.ndarray:
-    """Coupling stiffness K_c (n × n) of the sidewall skew of ``rom``'s device (module doc)."""
+    """Coupling stiffness K_c (n × n) of the sidewall skew of ``rom``'s device (module doc).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The ROM (its device's ``imperfections.sidewall_skew``, assumed modes and gap ratio).
+
+    Returns
+    -------
+    ndarray
+        (n_dof, n_dof) nondimensional K_c, nonzero only in the off-diagonal drive/sense
+        blocks; zeros without skew.
+    """
     dev = rom.device
     n, nd = rom.n_dof, rom.n_drive
     out = np.zeros((n, n))
@@ -88,6 +123,17 @@ def coupling_terms(rom: Any) -> tuple[np.ndarray, np.ndarray, float]:
     the operating DC voltages at zero rate (so the coupling does not change with the rate); when
     that equilibrium does not exist (beyond pull-in, a ROM built without the operating-point
     check) the unloaded K is used.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The perfect ROM at the operating point.
+
+    Returns
+    -------
+    tuple of (ndarray, ndarray, float)
+        The coupling damping C_c and stiffness K_c, both (n_dof, n_dof) nondimensional, and
+        the drive-force leak λ̂ = λ / r.
     """
     imp = rom.device.imperfections
     n, nd = rom.n_dof, rom.n_drive
