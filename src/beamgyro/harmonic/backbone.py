@@ -78,7 +78,9 @@ class BackboneResult:
     reference_hz : the ROM's effective drive frequency f_q (σ = f − f_q as in the responses).
     branch_amplitude, branch_frequency, branch_energy_fraction : the continued points (the
         resampled curve above interpolates them monotonically in amplitude).
-    success, message, seconds.
+    success, message : False (with the reason) when fewer than two orbits were continued;
+        the message says why the continuation stopped.
+    seconds : wall time of the computation [s].
     """
 
     axis: str
@@ -207,21 +209,42 @@ def conservative_backbone(
 
     Parameters
     ----------
-    system : the conservative system.
-    harmonics, samples : H and the AFT samples.
-    amplitude_start : first-harmonic amplitude A₁ of the observable at the start.
-    amplitude_max : stop when A₁ exceeds it.
-    energy_range : (E_centre, E_saddle) for the energy fraction; None: no energy stop.
-    energy_fraction : stop at this fraction of the way to the homoclinic (saddle) energy.
-    truncation_tol : stop when the highest harmonic of w exceeds this fraction of its first
-        (H ≥ 3 only).
-    ds_max : largest continuation step (in A₁ and coefficients).
-    points : points of the resampled curve.
+    system : ConservativeSystem
+        The conservative system.
+    harmonics, samples : int, optional
+        H and the AFT samples (default :func:`~beamgyro.harmonic.core.default_samples`).
+    amplitude_start : float, optional
+        First-harmonic amplitude A₁ of the observable at the start (the continuation
+        parameter).
+    amplitude_max : float, optional
+        Stop when A₁ exceeds it.
+    energy_range : tuple of float, optional
+        (E_centre, E_saddle) for the energy fraction; None: no energy stop.
+    energy_fraction : float, optional
+        Stop at this fraction of the way to the homoclinic (saddle) energy.
+    truncation_tol : float, optional
+        Stop when the highest harmonic of w exceeds this fraction of its first (H ≥ 3 only).
+    ds_max : float, optional
+        Largest continuation step (in A₁ and coefficients).
+    max_steps : int, optional
+        Most continuation steps.
+    points : int, optional
+        Points of the resampled curve.
+    progress : callable, optional
+        ``progress(step, A₁, z)`` after every continued point.
 
     Returns
     -------
-    (curves, message, success) with ``curves`` keys amplitude, omega, energy_fraction (the
-    resampled curve) and branch_* (the continued points).
+    curves : dict of str to ndarray
+        ``amplitude`` (half peak-to-peak of the observable), ``omega`` and
+        ``energy_fraction`` of the resampled curve (uniform in amplitude), the same at the
+        continued points as ``branch_amplitude``, ``branch_omega``,
+        ``branch_energy_fraction``, and (when a point was continued) ``omega_linear``, the
+        linear frequency; ω in the time unit of the system.
+    message : str
+        Why the continuation stopped.
+    success : bool
+        True when the engine succeeded with at least two points.
     """
     basis = Basis(harmonics, samples)
     bb = _Backbone(system, basis)
@@ -386,13 +409,19 @@ def backbone(
 
     Parameters
     ----------
-    rom : ReducedOrderModel (its DC voltage on the axis, rate stiffness; damping and forcing
-        are ignored).
-    axis : "drive" or "sense".
-    points : points of the returned curve (uniform in amplitude).
-    harmonics : H of the harmonic balance (the orbits sharpen towards the homoclinic limit).
-    energy_fraction : stop at this fraction of the centre → saddle energy (< 1).
-    progress : ``progress(step, A₁, z)`` after every continued point.
+    rom : ReducedOrderModel
+        The ROM (its DC voltage on the axis, rate stiffness; damping and forcing are
+        ignored).
+    axis : {"drive", "sense"}, optional
+        The axis whose backbone is continued.
+    points : int, optional
+        Points of the returned curve (uniform in amplitude).
+    harmonics : int, optional
+        H of the harmonic balance (the orbits sharpen towards the homoclinic limit).
+    energy_fraction : float, optional
+        Stop at this fraction of the centre → saddle energy (< 1).
+    progress : callable, optional
+        ``progress(step, A₁, z)`` after every continued point.
 
     Returns
     -------

@@ -35,7 +35,15 @@ ForceFn = Callable[[np.ndarray, np.ndarray, float],
 
 
 class Basis:
-    """The truncated real Fourier basis of H harmonics on N phase samples (N ≥ 2H + 1)."""
+    """The truncated real Fourier basis of H harmonics on N phase samples (N ≥ 2H + 1).
+
+    Parameters
+    ----------
+    harmonics : int
+        Number of harmonics H (at least 1).
+    samples : int, optional
+        Number of AFT phase samples N, at least 2H + 1 (default :func:`default_samples`).
+    """
 
     def __init__(self, harmonics: int, samples: int | None = None) -> None:
         h = int(harmonics)
@@ -118,6 +126,15 @@ class HarmonicProblem:
 
     The callbacks follow the continuation engine's contract (``jacobian`` right after
     ``residual`` with the same arguments: the time-domain samples are cached).
+
+    Parameters
+    ----------
+    system : SecondOrderSystem
+        The forced second-order system.
+    basis : Basis
+        The Fourier basis (H harmonics, N samples).
+    hill_harmonics : int, optional
+        Harmonics H_s ≤ H of the Hill matrix in :meth:`stability` (default: H).
     """
 
     def __init__(self, system: SecondOrderSystem, basis: Basis,
@@ -251,6 +268,22 @@ def hill_multipliers(prob: HarmonicProblem, ju: np.ndarray, omega: float,
     ``harmonics`` H_s ≤ H truncates the Hill matrix to the harmonics 0..H_s (its leading
     block: the unknowns are ordered by harmonic); the central exponents converge much faster
     in H_s than the orbit does in H.
+
+    Parameters
+    ----------
+    prob : HarmonicProblem
+        The HB problem of the orbit (its system's M and C, the basis).
+    ju : ndarray
+        (n(2H+1), n(2H+1)) Jacobian ∂R/∂u of the HB residual at the orbit.
+    omega : float
+        Forcing frequency ω of the orbit (time unit of the system's M, C, K; period 2π/ω).
+    harmonics : int, optional
+        Harmonics H_s ≤ H kept in the Hill matrix (default: H).
+
+    Returns
+    -------
+    ndarray
+        (2n,) complex Floquet multipliers, by decreasing modulus.
     """
     n = prob.n
     hs = prob.b.harmonics if harmonics is None else min(int(harmonics), prob.b.harmonics)

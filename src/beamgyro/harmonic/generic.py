@@ -37,6 +37,8 @@ class HarmonicBranch:
         "branch-point", "contact"), parameter, coefficients, multipliers, index.
     success, message, outcome : as the shooting branches ("bound", "contact", "interrupted",
         "failed", "max-steps", "stopped").
+    harmonics : number of harmonics H.
+    continuation : the engine's :class:`~beamgyro.continuation.ContinuationResult`.
     """
 
     coefficients: np.ndarray
@@ -88,22 +90,47 @@ def continue_harmonic(
 
     Parameters
     ----------
-    system : the forced system (:class:`~beamgyro.harmonic.core.SecondOrderSystem`).
-    coefficients0 : (2H'+1, n) starting coefficients (any H'; padded or truncated to H).
-    p0 : starting parameter (the start is corrected by Newton at p0).
-    harmonics, samples : H and the AFT phase samples N (default :func:`default_samples`).
-    p_min, p_max, direction, ds, ds_min, ds_max, max_steps, parameter_scale, tol, max_newton :
-        the engine's settings (:func:`beamgyro.continuation.continue_branch`).
-    stability : compute Hill multipliers (and so locate PD / NS points).
-    u_bounds : ``u_bounds(coefficients (2H+1, n)) -> bool``; False stops the branch there
-        (outcome "contact").
-    progress : ``progress(step, p, u)`` after every point; KeyboardInterrupt stops the run.
-    problem : a prepared :class:`HarmonicProblem` of ``system`` (reused between branches).
-    pname : the parameter's name in messages.
+    system : SecondOrderSystem
+        The forced system (:class:`~beamgyro.harmonic.core.SecondOrderSystem`).
+    coefficients0 : ndarray
+        (2H'+1, n) starting coefficients (any H'; padded or truncated to H).
+    p0 : float
+        Starting parameter (the start is corrected by Newton at p0).
+    harmonics : int
+        Number of harmonics H.
+    samples : int, optional
+        AFT phase samples N (default :func:`default_samples`).
+    p_min, p_max : float, optional
+        Parameter window of the branch (the engine's settings,
+        :func:`beamgyro.continuation.continue_branch`, as are the next ones).
+    direction : int, optional
+        Sign (+1 or −1) of dp/ds at the start.
+    ds, ds_min, ds_max : float, optional
+        Initial, smallest and largest arclength step.
+    max_steps : int, optional
+        Most continuation steps.
+    parameter_scale, tol : float, optional
+        Scale of p in the arclength, ds² = |du|² + (dp / parameter_scale)², and the Newton
+        tolerance.
+    max_newton : int, optional
+        Most Newton iterations per point.
+    stability : bool, optional
+        Compute Hill multipliers (and so locate PD / NS points).
+    u_bounds : callable, optional
+        ``u_bounds(coefficients (2H+1, n)) -> bool``; False stops the branch there (outcome
+        "contact").
+    progress : callable, optional
+        ``progress(step, p, u)`` after every point; KeyboardInterrupt stops the run.
+    problem : HarmonicProblem, optional
+        A prepared :class:`HarmonicProblem` of ``system`` (reused between branches).
+    pname : str, optional
+        The parameter's name in messages.
 
     Returns
     -------
     HarmonicBranch
+        The branch: coefficients, parameter, multipliers, stability, special points and
+        outcome.
     """
     basis = problem.b if problem is not None else Basis(harmonics, samples)
     prob = problem or HarmonicProblem(system, basis)
@@ -185,7 +212,28 @@ def harmonic_orbit(system: SecondOrderSystem, coefficients0: np.ndarray, p: floa
                    max_newton: int = 30) -> tuple[np.ndarray, np.ndarray, bool, str]:
     """One H-harmonic orbit at parameter p by Newton from ``coefficients0``.
 
-    Returns (coefficients (2H+1, n), Hill multipliers (2n,), converged, message).
+    Parameters
+    ----------
+    system : SecondOrderSystem
+        The forced system.
+    coefficients0 : ndarray
+        (2H'+1, n) starting coefficients (any H'; padded or truncated to H).
+    p : float
+        The parameter (fixed).
+    harmonics : int
+        Number of harmonics H.
+    samples : int, optional
+        AFT phase samples N (default :func:`default_samples`).
+    tol : float, optional
+        Newton tolerance.
+    max_newton : int, optional
+        Most Newton iterations.
+
+    Returns
+    -------
+    tuple of (ndarray, ndarray, bool, str)
+        Coefficients (2H+1, n), Hill multipliers (2n,) (NaN when not converged), converged,
+        message.
     """
     prob = HarmonicProblem(system, Basis(harmonics, samples))
     res = continue_branch(prob.residual, resize(coefficients0, harmonics).ravel(), p,

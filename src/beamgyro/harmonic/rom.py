@@ -340,12 +340,17 @@ def frequency_response(
 
     Parameters
     ----------
-    rom : ReducedOrderModel (operating point: DC voltages, rate, Q; V_AC from ``vac``).
-    vac : AC drive amplitude [V] (default: the ROM's ``drive_ac``).
-    sigma_hz : (lo, hi) detuning window [Hz] from the effective drive frequency.
-    progress : ``progress(step, sigma_hz, u)`` after every point; KeyboardInterrupt returns
-        the partial result.
-    **options : :class:`HarmonicOptions` fields (``harmonics`` = H, ...).
+    rom : ReducedOrderModel
+        The ROM at its operating point (DC voltages, rate, Q; V_AC from ``vac``).
+    vac : float, optional
+        AC drive amplitude [V] (default: the ROM's ``drive_ac``).
+    sigma_hz : tuple of float, optional
+        (lo, hi) detuning window [Hz] from the effective drive frequency.
+    progress : callable, optional
+        ``progress(step, sigma_hz, u)`` after every point; KeyboardInterrupt returns the
+        partial result.
+    **options
+        :class:`HarmonicOptions` fields (``harmonics`` = H, ...).
 
     Returns
     -------
@@ -384,6 +389,27 @@ def force_response(
     Starts from the static equilibrium at ``vac_min`` (or Newton from it) and continues through
     the turning points up to ``vac_max`` or contact. Parameters and result as
     :func:`frequency_response` (parameter ``vac_v``, ``fixed={"sigma_hz": σ}``).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The ROM at its operating point (DC voltages, rate, Q).
+    sigma_hz : float
+        Detuning σ [Hz] from the effective drive frequency (f_q + σ > 0).
+    vac_max : float, optional
+        Largest AC drive amplitude V_AC [V] of the sweep.
+    vac_min : float, optional
+        Smallest AC drive amplitude [V], where the sweep starts (< ``vac_max``).
+    progress : callable, optional
+        ``progress(step, vac_v, u)`` after every point; KeyboardInterrupt returns the
+        partial result.
+    **options
+        :class:`HarmonicOptions` fields (``harmonics`` = H, ...).
+
+    Returns
+    -------
+    ResponseResult
+        ``method="harmonic-balance"``, parameter ``vac_v``; as :func:`frequency_response`.
     """
     _check_rom(rom)
     opts = _options(**options)

@@ -20,12 +20,23 @@ def backbone_overlay(backbones: Any, response: Any = None, device: Any = None,
 
     Parameters
     ----------
-    backbones : one BackboneResult or a sequence (drive and/or sense).
-    response : optional frequency-response (ResponseResult); the backbones are drawn on its
-        drive / sense panels of the dynamic amplitude (max − min)/2, at σ = f − f_q.
-    device : passed to :func:`beamgyro.plots.response_curves` (limit lines).
-    reference_hz : f_q, the effective drive frequency σ is measured from (needed with a
-        response; default: each backbone's ``reference_hz``).
+    backbones : BackboneResult or sequence of BackboneResult
+        One backbone or several (drive and/or sense).
+    response : ResponseResult, sequence or mapping of str to ResponseResult, optional
+        Frequency-response(s), as :func:`beamgyro.plots.response_curves` takes them; the
+        backbones are drawn on its drive / sense panels
+        of the dynamic amplitude (max − min)/2, at σ = f − f_q.
+    device : Device, optional
+        Passed to :func:`beamgyro.plots.response_curves` (limit lines).
+    reference_hz : float, optional
+        The effective drive frequency f_q [Hz] σ is measured from (with a response;
+        default: each backbone's ``reference_hz``).
+
+    Returns
+    -------
+    Figure
+        The response panels with the backbones dotted, or (without a response) one panel
+        per backbone: (max − min)/2 against the frequency [kHz].
     """
     bbs = [backbones] if not isinstance(backbones, Sequence) else list(backbones)
     if response is not None:
@@ -60,8 +71,16 @@ def backbone_overlay(backbones: Any, response: Any = None, device: Any = None,
 def harmonic_convergence(errors: Mapping[str, Mapping[int, float]]) -> Figure:
     """Error of harmonic balance against shooting vs H, one line per case (log scale).
 
-    ``errors`` = ``{case label: {H: error}}`` (errors > 0, e.g. the largest difference of
-    the drive amplitude).
+    Parameters
+    ----------
+    errors : mapping of str to mapping of int to float
+        ``{case label: {H: error}}`` (errors > 0, e.g. the largest difference of the drive
+        amplitude [gap fraction]).
+
+    Returns
+    -------
+    Figure
+        The errors against H on a logarithmic axis.
     """
     fig, ax = plt.subplots(figsize=(5.5, 4.0))
     fig.subplots_adjust(left=0.16, right=0.97, bottom=0.13, top=0.92)  # (no tight_layout: slow)

@@ -41,7 +41,18 @@ def _loci(rom: object) -> dict:
 
 
 def bifurcation_section(device: Device) -> Section:
-    """Fold loci (both methods), cusps, timings and the operating map."""
+    """Fold loci (both methods), cusps, timings and the operating map.
+
+    Parameters
+    ----------
+    device : Device
+        The device of the report.
+
+    Returns
+    -------
+    Section
+        The report section: fold-locus and cusp tables and the locus and operating-map figures.
+    """
     from .. import plots
     from ..bifurcation import operating_map
 
@@ -78,7 +89,13 @@ def bifurcation_section(device: Device) -> Section:
 
 
 def bifurcation_rows() -> list[ReproductionRow]:
-    """§4.6: the onset of multi-valuedness as the cusp of each method's fold locus."""
+    """§4.6: the onset of multi-valuedness as the cusp of each method's fold locus.
+
+    Returns
+    -------
+    list of ReproductionRow
+        One row per method (perturbation, shooting): the cusp voltage on the thesis device.
+    """
     loci = _loci(rom_at(Device.thesis()))
     rows = []
     for m, r in loci.items():

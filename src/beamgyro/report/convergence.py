@@ -14,7 +14,18 @@ ORDER = 85
 
 
 def convergence_section(device: Device) -> Section:
-    """Static pull-in and DC-loaded f₁ of the N-mode ROM, N = 1..5, against the exact ones."""
+    """Static pull-in and DC-loaded f₁ of the N-mode ROM, N = 1..5, against the exact ones.
+
+    Parameters
+    ----------
+    device : Device
+        The device of the report.
+
+    Returns
+    -------
+    Section
+        The report section: the N-mode convergence table and figure.
+    """
     conv = memo(galerkin_convergence, device,
                 rate_deg_s=device.operation.rotation_rate_deg_s)
     rows = []
@@ -54,7 +65,13 @@ def convergence_section(device: Device) -> Section:
 
 
 def convergence_rows() -> list[ReproductionRow]:
-    """Table 3.2's exact pull-in against the 5-mode Galerkin ROM (the thesis' ROM has one)."""
+    """Table 3.2's exact pull-in against the 5-mode Galerkin ROM (the thesis' ROM has one).
+
+    Returns
+    -------
+    list of ReproductionRow
+        One row: the Table 3.2 pull-in by the 5-mode Galerkin ROM of the thesis device.
+    """
     dev = Device.thesis()
     conv = memo(galerkin_convergence, dev, rate_deg_s=dev.operation.rotation_rate_deg_s)
     v1, v5 = conv.pull_in_v["drive"][0], conv.pull_in_v["drive"][-1]

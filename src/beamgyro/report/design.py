@@ -46,7 +46,19 @@ def _run(device: Device):  # -> MonteCarloResult (memoised per device)
 
 
 def montecarlo_section(device: Device) -> Section:
-    """Monte Carlo under :data:`~beamgyro.design.montecarlo.DEFAULT_TOLERANCES`."""
+    """Monte Carlo under :data:`~beamgyro.design.montecarlo.DEFAULT_TOLERANCES`.
+
+    Parameters
+    ----------
+    device : Device
+        The device of the report.
+
+    Returns
+    -------
+    Section
+        The report section: tolerance, metric-statistics, constraint and (with indices) Sobol'
+        tables, the yield and the histogram figure.
+    """
     res = memo(_run, device)
     tol_rows = [[t.name, (f"{100 * t.sigma:g} %" if t.relative else
                           f"{t.sigma * 1e6:g} µm" if t.units == "m" else f"{t.sigma:g}"),
@@ -87,7 +99,13 @@ def montecarlo_section(device: Device) -> Section:
 
 
 def design_rows() -> list:
-    """No reproduction rows: the thesis has no fabrication-tolerance numbers."""
+    """No reproduction rows: the thesis has no fabrication-tolerance numbers.
+
+    Returns
+    -------
+    list of ReproductionRow
+        Always empty.
+    """
     return []
 
 

@@ -70,7 +70,19 @@ def _convergence(rom, vac: float, sh) -> tuple[Table, dict[int, float]]:
 
 
 def harmonic_section(device: Device) -> Section:
-    """HB vs shooting (convergence in H, branch, timing) and the drive backbone overlay."""
+    """HB vs shooting (convergence in H, branch, timing) and the drive backbone overlay.
+
+    Parameters
+    ----------
+    device : Device
+        The device of the report.
+
+    Returns
+    -------
+    Section
+        The report section: the HB-vs-shooting tables (convergence in H, branch) and the
+        convergence and backbone figures.
+    """
     rom = rom_at(device)
     vac = _VACS[-1]
     shooting = {f"V_AC = {v:g} V": memo(shooting_frequency_response, rom, v, _RANGE,
@@ -117,7 +129,13 @@ def harmonic_section(device: Device) -> Section:
 
 
 def harmonic_rows() -> list[ReproductionRow]:
-    """§5.6.2 cyclic fold σ at V_AC = 1.2 V by harmonic balance (the thesis: shooting)."""
+    """§5.6.2 cyclic fold σ at V_AC = 1.2 V by harmonic balance (the thesis: shooting).
+
+    Returns
+    -------
+    list of ReproductionRow
+        One row: the §5.6.2 cyclic fold by harmonic balance on the thesis device.
+    """
     rom = rom_at(Device.thesis())
     hb = memo(hb_frequency_response, rom, 1.2, _RANGE)
     sigma = hb.folds[0].parameter if hb.folds else math.nan
