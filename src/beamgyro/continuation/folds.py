@@ -61,7 +61,16 @@ Evaluate = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 @dataclass(frozen=True, eq=False)
 class CuspPoint:
-    """A located cusp on a fold curve: state ``u``, parameters ``(p1, p2)``, index before it."""
+    """A located cusp on a fold curve: state ``u``, parameters ``(p1, p2)``, index before it.
+
+    Attributes
+    ----------
+    index : index of the curve point before the cusp (the test changes sign between it and
+        the next point).
+    u : (n,) state at the cusp.
+    parameters : (2,) values of (p1, p2) at the cusp.
+    cusp_test : value of the cusp test function there (≈ 0).
+    """
 
     index: int
     u: np.ndarray
@@ -104,15 +113,22 @@ class FoldSystem:
 
     Parameters
     ----------
-    evaluate : ``evaluate(u, p) -> (R, J_u)`` at ``p = (p1, p2)`` (numpy arrays).
-    n : dimension of u.
-    scale_1 : unit of p1 in the unknowns (``q1 = p1 / scale_1``).
-    steps : finite-difference steps ``(h_u, h_p1, h_p2)``; ``h_u`` is relative to
+    evaluate : callable
+        ``evaluate(u, p) -> (R, J_u)`` at ``p = (p1, p2)`` (numpy arrays).
+    n : int
+        Dimension of u.
+    scale_1 : float
+        Unit of p1 in the unknowns (``q1 = p1 / scale_1``).
+    steps : tuple of float
+        Finite-difference steps ``(h_u, h_p1, h_p2)``; ``h_u`` is relative to
         ``max(1, |u|_inf)`` along the unit null vector, ``h_pk`` absolute.
-    central : central differences (else forward, half the evaluations).
-    scale_2 : unit of p2 in the engine (its ``parameter_scale``).
-    reuse : radius (scaled units) within which the finite-difference parts of the
-        Jacobian are reused (0: never).
+    central : bool, optional
+        Central differences (else forward, half the evaluations).
+    scale_2 : float, optional
+        Unit of p2 in the engine (its ``parameter_scale``).
+    reuse : float, optional
+        Radius (scaled units) within which the finite-difference parts of the Jacobian are
+        reused (0: never).
     """
 
     def __init__(self, evaluate: Evaluate, n: int, scale_1: float,
@@ -341,22 +357,42 @@ def continue_fold_curve(
 
     Parameters
     ----------
-    evaluate : ``evaluate(u, p) -> (R (n,), J_u (n, n))`` at ``p = (p1, p2)``.
-    u0, p0 : a fold (or a point near one) found on a one-parameter branch in p1 at fixed p2;
-        it is first corrected at fixed p2 (Newton on the augmented system in (u, p1)).
-    scales : units of (p1, p2) in the arclength (typical parameter changes per unit of u).
-    p1_bounds, p2_bounds : the run stops where the curve leaves them.
-    u_bounds : ``u_bounds(u, p) -> bool``; False stops the run (e.g. contact). ``p[1]`` is
-        the p2 of the last evaluation (the corrector's last iterate, within its tolerance).
-    directions : signs of dp2/ds of the runs from the start; runs are joined into one curve
-        (the first reversed), e.g. ``(-1, +1)``.
-    ds, ds_min, ds_max, max_steps, tol, max_newton : engine settings (scaled arclength).
-    fd_steps : (h_u, h_p1, h_p2) of the second derivatives (default: 1e-6 relative, and
-        1e-6 × scales for the parameters).
-    central : central differences (default) or forward (half the evaluations).
-    reuse : reuse the finite-difference parts of the Jacobian within this scaled distance
-        of their last evaluation (0: never; e.g. 0.01 for expensive ``evaluate``).
-    progress : ``progress(step, u, p)`` after every point.
+    evaluate : callable
+        ``evaluate(u, p) -> (R (n,), J_u (n, n))`` at ``p = (p1, p2)``.
+    u0 : ndarray
+        (n,) state of a fold (or a point near one) found on a one-parameter branch in p1 at
+        fixed p2; it is first corrected at fixed p2 (Newton on the augmented system in
+        (u, p1)).
+    p0 : tuple of float
+        Its parameters (p1, p2).
+    scales : tuple of float, optional
+        Units of (p1, p2) in the arclength (typical parameter changes per unit of u).
+    p1_bounds, p2_bounds : tuple of float, optional
+        The run stops where the curve leaves them.
+    u_bounds : callable, optional
+        ``u_bounds(u, p) -> bool``; False stops the run (e.g. contact). ``p[1]`` is the p2
+        of the last evaluation (the corrector's last iterate, within its tolerance).
+    directions : tuple of int, optional
+        Signs of dp2/ds of the runs from the start; runs are joined into one curve (the
+        first reversed), e.g. ``(-1, +1)``.
+    ds, ds_min, ds_max : float, optional
+        Initial, smallest and largest step (engine settings, scaled arclength).
+    max_steps : int, optional
+        Most steps per direction.
+    tol : float, optional
+        Newton tolerance.
+    max_newton : int, optional
+        Most Newton iterations per point.
+    fd_steps : tuple of float, optional
+        (h_u, h_p1, h_p2) of the second derivatives (default: 1e-6 relative, and 1e-6 ×
+        scales for the parameters).
+    central : bool, optional
+        Central differences (default) or forward (half the evaluations).
+    reuse : float, optional
+        Reuse the finite-difference parts of the Jacobian within this scaled distance of
+        their last evaluation (0: never; e.g. 0.01 for expensive ``evaluate``).
+    progress : callable, optional
+        ``progress(step, u, p)`` after every point.
 
     Returns
     -------

@@ -98,17 +98,30 @@ def branch_point_tangents(
 
     Parameters
     ----------
-    residual, jacobian : callables of :func:`~beamgyro.continuation.continue_branch`.
-    u, p : the located branch point (e.g. a ``"stability"`` special point of the engine).
-    known_tangent : tangent ``(du/ds, dq/ds)`` of the branch the point was found on, in the
-        scaled variables (e.g. ``ContinuationResult.tangent[index]``).
-    parameter_scale : as in :func:`~beamgyro.continuation.continue_branch`.
-    step : difference step of the second derivatives along the unit null vectors (default
+    residual : callable
+        ``residual(u, p)`` as in :func:`~beamgyro.continuation.continue_branch`.
+    u : ndarray
+        (n,) state of the located branch point (e.g. a ``"stability"`` special point of the
+        engine).
+    p : float
+        Its parameter value (unscaled).
+    known_tangent : ndarray
+        Tangent ``(du/ds, dq/ds)`` of the branch the point was found on, in the scaled
+        variables (e.g. ``ContinuationResult.tangent[index]``).
+    jacobian : callable, optional
+        ``jacobian(u, p) -> (R_u, R_p)`` as in :func:`~beamgyro.continuation.continue_branch`
+        (default: finite differences).
+    parameter_scale : float, optional
+        As in :func:`~beamgyro.continuation.continue_branch`.
+    step : float, optional
+        Difference step of the second derivatives along the unit null vectors (default
         ``1e-4 (1 + |z|)``).
 
     Returns
     -------
     BranchPointTangents
+        Unit tangents of the known and the new branch, the branching-equation coefficients
+        and the transversality check.
     """
     u = np.array(u, dtype=float).ravel()
     n = u.size
@@ -182,20 +195,36 @@ def correct_on_hyperplane(
 
     Parameters
     ----------
-    residual, jacobian, parameter_scale, tol, max_newton : as in
-        :func:`~beamgyro.continuation.continue_branch`.
-    u_ref, p_ref : the reference (bifurcation) point.
-    direction : predictor direction (normalised here).
-    step : distance along ``direction`` (scaled arclength units).
-    max_deviation : largest allowed ``|z − predictor|`` during Newton (default ``|step|``): a
-        larger correction is rejected (the iteration heads for another branch).
-    guess : ``(u, p)`` predictor instead of ``z_ref + step d`` (e.g. extrapolated from a
-        start at a smaller step).
+    residual : callable
+        ``residual(u, p)`` as in :func:`~beamgyro.continuation.continue_branch`.
+    u_ref : ndarray
+        (n,) state of the reference (bifurcation) point.
+    p_ref : float
+        Its parameter value (unscaled).
+    direction : ndarray
+        (n + 1,) predictor direction in the scaled variables (normalised here).
+    step : float
+        Distance along ``direction`` (scaled arclength units).
+    jacobian : callable, optional
+        ``jacobian(u, p)`` as in :func:`~beamgyro.continuation.continue_branch` (default:
+        finite differences).
+    parameter_scale, tol : float, optional
+        As in :func:`~beamgyro.continuation.continue_branch`.
+    max_newton : int, optional
+        Most Newton iterations.
+    max_deviation : float, optional
+        Largest allowed ``|z − predictor|`` during Newton (default ``|step|``): a larger
+        correction is rejected (the iteration heads for another branch).
+    guess : tuple of (ndarray, float), optional
+        ``(u, p)`` predictor instead of ``z_ref + step d`` (e.g. extrapolated from a start
+        at a smaller step).
 
     Returns
     -------
-    (HyperplaneStart or None, reason)
-        ``None`` and the reason when Newton fails.
+    start : HyperplaneStart or None
+        The corrected point; ``None`` when Newton fails.
+    reason : str
+        Why it failed (empty on success).
     """
     u_ref = np.array(u_ref, dtype=float).ravel()
     n = u_ref.size

@@ -56,6 +56,14 @@ class MultipleFlow:
     discrete map written in that form); every other attribute is the base flow's (so
     ``d``, ``pname``, ``point``, ``n_steps`` work on the ROM's flow). ``trajectory`` joins
     k one-period trajectories; ``advance(x, p, m)`` advances m·k forcing periods.
+
+    Parameters
+    ----------
+    flow : callable
+        The one-period map ``flow(x, p) -> (x(T), Φ(T), ∂x(T)/∂p)`` (a :class:`MultipleFlow`
+        is unwrapped: the multiples multiply).
+    multiple : int
+        Number of periods k (at least 1).
     """
 
     def __init__(self, flow: Any, multiple: int) -> None:
@@ -160,12 +168,17 @@ def switch_period_doubling(
 
     Parameters
     ----------
-    flow : the one-period map of the branch the point lies on (a :class:`MultipleFlow` for a
+    flow : callable
+        The one-period map of the branch the point lies on (a :class:`MultipleFlow` for a
         branch of period kT), ``flow(x, p) -> (x(T), Φ(T), ∂x(T)/∂p)``.
-    point : a ``"period-doubling"`` special point of an :class:`~.generic.OrbitBranch`
+    point : dict
+        A ``"period-doubling"`` special point of an :class:`~.generic.OrbitBranch`
         (``state``, ``parameter``).
-    options : :class:`SwitchOptions`.
-    progress : as in :func:`~beamgyro.shooting.continue_orbits`.
+    options : SwitchOptions, optional
+        Switching and continuation settings (defaults when None).
+    progress : callable, optional
+        ``progress(step, p, x)`` after every point, as in
+        :func:`~beamgyro.shooting.continue_orbits`.
 
     Returns
     -------
@@ -293,10 +306,16 @@ def switch_branch(
 
     Parameters
     ----------
-    flow : the one-period map of ``branch`` (a :class:`MultipleFlow` for period kT).
-    branch : the branch the point was found on (its engine tangents orient the known one).
-    point : the ``"branch-point"`` special point.
-    options, progress : as :func:`switch_period_doubling`.
+    flow : callable
+        The one-period map of ``branch`` (a :class:`MultipleFlow` for period kT).
+    branch : OrbitBranch
+        The branch the point was found on (its engine tangents orient the known one).
+    point : dict
+        The ``"branch-point"`` special point.
+    options : SwitchOptions, optional
+        As :func:`switch_period_doubling`.
+    progress : callable, optional
+        As :func:`switch_period_doubling`.
 
     Returns
     -------
@@ -379,16 +398,25 @@ def switch_all(
 
     Parameters
     ----------
-    flow : the one-period map of the period-1 branches.
-    branches : the branches (each with its ``period_multiple``).
-    options, progress : as :func:`switch_period_doubling`.
-    max_period_multiple : largest period multiple to switch to.
-    max_switches : bound on the number of switches.
+    flow : callable
+        The one-period map of the period-1 branches.
+    branches : list of OrbitBranch
+        The branches (each with its ``period_multiple``).
+    options : SwitchOptions, optional
+        As :func:`switch_period_doubling`.
+    max_period_multiple : int, optional
+        Largest period multiple to switch to.
+    progress : callable, optional
+        As :func:`switch_period_doubling`.
+    max_switches : int, optional
+        Bound on the number of switches.
 
     Returns
     -------
-    (new branches, notes)
-        ``notes``: messages of the switches that found no branch.
+    new : list of OrbitBranch
+        The switched branches (those found from them included).
+    notes : list of str
+        Messages of the switches that found no branch.
     """
     opt = options or SwitchOptions()
     done: list[dict] = []
@@ -438,8 +466,26 @@ def switch_all(
 
 
 def forced_system_flow(system: Any, dim: int, rtol: float = 1e-11, atol: float = 1e-13) -> Any:
-    """The one-period map of a :class:`~.generic.ForcedSystem` (plain SciPy path) for
-    :func:`continue_period_map`, :func:`switch_period_doubling` and :func:`switch_branch`."""
+    """The one-period map of a :class:`~.generic.ForcedSystem` (plain SciPy path).
+
+    For :func:`continue_period_map`, :func:`switch_period_doubling` and
+    :func:`switch_branch`: the state and its variational equations integrated over one
+    forcing period by ``solve_ivp`` (DOP853).
+
+    Parameters
+    ----------
+    system : ForcedSystem
+        The forced system (``rhs``, ``jacobian``, ``dfdp``, ``period``).
+    dim : int
+        Dimension of its state.
+    rtol, atol : float, optional
+        Tolerances of the integration.
+
+    Returns
+    -------
+    callable
+        ``flow(x, p) -> (x(T), Φ(T), ∂x(T)/∂p)``, with ``trajectory(x, p, samples)``.
+    """
     from .generic import _ScipyFlow
 
     return _ScipyFlow(system, dim, rtol, atol)
@@ -461,6 +507,28 @@ def continue_period_map(
     :class:`MultipleFlow`; folds, period-doublings, Neimark-Sacker points (with their
     ``frequency_ratio``) and branch points are located. Settings from ``options``
     (:class:`SwitchOptions`: bounds, steps, tolerance).
+
+    Parameters
+    ----------
+    flow : callable
+        The period map ``flow(x, p) -> (x⁺, ∂x⁺/∂x, ∂x⁺/∂p)``.
+    x0 : ndarray
+        Starting state (near a fixed point at ``p0``; corrected by Newton).
+    p0 : float
+        Starting parameter.
+    options : SwitchOptions, optional
+        Bounds, steps, tolerance and parameter name (defaults when None).
+    direction : int, optional
+        Sign (+1 or −1) of dp/ds at the start.
+    period_multiple : int, optional
+        Period multiple k recorded on the branch (``flow`` is then the kT map).
+    progress : callable, optional
+        ``progress(step, p, x)`` after every point.
+
+    Returns
+    -------
+    OrbitBranch
+        The continued fixed points with multipliers, stability and special points.
     """
     opt = options or SwitchOptions()
     x0 = np.asarray(x0, dtype=float).ravel()
