@@ -32,6 +32,10 @@ CHECKS = {"GL02", "GL03", "GL08", "SS01", "SS02", "SS03", "SS06", "PR01", "PR02"
 #: the standard; the list only grows)
 VALIDATED = (
     "beamgyro.bifurcation",
+    "beamgyro.bifurcation.family",
+    "beamgyro.bifurcation.folds",
+    "beamgyro.bifurcation.opmap",
+    "beamgyro.bifurcation.parameter",
     "beamgyro.codecache",
     "beamgyro.continuation",
     "beamgyro.continuation.corrector",

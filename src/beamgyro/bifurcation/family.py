@@ -61,7 +61,20 @@ _ALIASES = {"vdc": "drive_dc", "v_dc": "drive_dc", "sigma_hz": "sigma", "vac_v":
 
 
 def canonical_parameter(name: str, field: str = "parameter") -> str:
-    """The canonical name of a parameter spelling (``vdc`` -> ``drive_dc``), or DeviceError."""
+    """The canonical name of a parameter spelling (``vdc`` -> ``drive_dc``), or DeviceError.
+
+    Parameters
+    ----------
+    name : str
+        A parameter name, a JSON key or an alias (case and ``-`` / ``_`` insensitive).
+    field : str, optional
+        Name of the user input in the error message.
+
+    Returns
+    -------
+    str
+        A key of :data:`PARAMETERS`.
+    """
     key = str(name).strip().lower().replace("-", "_")
     key = _ALIASES.get(key, key)
     if key not in PARAMETERS:
@@ -88,6 +101,15 @@ class Family:
     base : values of every parameter where it is not free.
     n : dimension of the state.
     stability_kind : "continuous" or "discrete".
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The base ROM (its operating point is the base of the operating-point parameters).
+    free : tuple of str
+        Names (or aliases) of the free parameters.
+    base : mapping of str to float
+        Value of every parameter of :data:`PARAMETERS` (used where it is not free).
     """
 
     method = ""
@@ -372,6 +394,29 @@ def family(rom: Any, method: str, free: tuple[str, ...], *, vac: float | None = 
 
     ``vac`` / ``sigma_hz`` are the forcing where not free (V_AC default: the ROM's).
     ``options``: :class:`~beamgyro.shooting.ShootingOptions` fields (shooting only).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The ROM at its operating point (one mode per axis for the perturbation method).
+    method : {"perturbation", "shooting"}
+        The response method.
+    free : tuple of str
+        Names of the free parameters (keys or aliases of :data:`PARAMETERS`).
+    vac : float, optional
+        AC drive amplitude V_AC [V] where not free (default: the ROM's ``drive_ac``).
+    sigma_hz : float, optional
+        Detuning σ [Hz] where not free (default: 0).
+    form : {"taylor", "multiplied"}, optional
+        Derivation form of the slow flow (perturbation only).
+    **options
+        :class:`~beamgyro.shooting.ShootingOptions` fields (shooting only; DeviceError
+        with the perturbation method).
+
+    Returns
+    -------
+    Family
+        A ``PerturbationFamily`` or a ``ShootingFamily``.
     """
     base = _base_values(rom, vac, sigma_hz)
     if method == "perturbation":

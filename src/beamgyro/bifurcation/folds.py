@@ -52,7 +52,7 @@ class FoldBranch:
     ----------
     parameters : names (p1, p2).
     p1, p2 : parameter values along the curve (units of :data:`~.family.PARAMETERS`).
-    drive_max : max over a period of w_c at each fold [gap]; ``sense_max`` likewise v_c.
+    drive_max, sense_max : max over a period of w_c (v_c) at each fold [gap fraction].
     cusp_test : normal-form test function (changes sign at a cusp).
     states : the fold states (method's variables).
     message : how the curve's runs ended.
@@ -101,7 +101,15 @@ class FoldBranch:
 
 @dataclass(frozen=True)
 class Cusp:
-    """A cusp of the fold locus: parameters, amplitude there, normal-form test value."""
+    """A cusp of the fold locus: parameters, amplitude there, normal-form test value.
+
+    Attributes
+    ----------
+    parameters : names (p1, p2).
+    p1, p2 : parameter values at the cusp (units of :data:`~.family.PARAMETERS`).
+    drive_max : max over a period of w_c at the cusp [gap fraction].
+    cusp_test : value of the normal-form test function there (≈ 0).
+    """
 
     parameters: tuple[str, str]
     p1: float
@@ -117,7 +125,25 @@ class Cusp:
 
 @dataclass(frozen=True, eq=False)
 class FoldLocusResult:
-    """Fold locus of one method in one parameter pair (``beamgyro fold-locus``)."""
+    """Fold locus of one method in one parameter pair (``beamgyro fold-locus``).
+
+    Attributes
+    ----------
+    method : "perturbation" or "shooting".
+    parameters : names (p1, p2).
+    branches : the continued curves of folds.
+    cusps : the cusps located on them.
+    fixed : values of the other family parameters (by JSON key: ``sigma_hz``, ``vac_v``,
+        ...).
+    seed : the seed branch: ``{"parameter", "value", "folds"}`` (p2's key, its value, the
+        number of folds found on it).
+    success, message : False when interrupted, when no curve was traced or when a curve
+        failed (not by contact); the message summarises the curves.
+    seconds : wall time [s].
+    n_evaluations : evaluations of the method's residual and Jacobian.
+    extra : further results (``"onset"``: the perturbation onset of multi-valuedness,
+        :func:`~beamgyro.perturbation.multivaluedness_onset`).
+    """
 
     method: str
     parameters: tuple[str, str]
@@ -210,7 +236,18 @@ def _known(name: str) -> bool:
 
 
 def parse_parameters(text: str | tuple[str, str]) -> tuple[str, str]:
-    """``"sigma,vac"`` -> ("sigma", "vac"); only the pairs of :data:`PAIRS` (DeviceError)."""
+    """``"sigma,vac"`` -> ("sigma", "vac"); only the pairs of :data:`PAIRS` (DeviceError).
+
+    Parameters
+    ----------
+    text : str or tuple of str
+        A comma list or a pair of parameter names or aliases (``"vac,vdc"``).
+
+    Returns
+    -------
+    tuple of str
+        The canonical pair, one of :data:`PAIRS`.
+    """
     items = text.split(",") if isinstance(text, str) else list(text)
     names = tuple(canonical_parameter(s, "parameters") for s in items)
     if names not in PAIRS:
@@ -369,36 +406,54 @@ def fold_locus(
 
     Parameters
     ----------
-    rom : ReducedOrderModel (one mode per axis for ``method="perturbation"``).
-    method : "perturbation" (slow flow) or "shooting" (full ROM periodic orbits).
-    parameters : ("sigma", "vac") (default), ("vac", "drive_dc") or ("sigma", "q"), or the
-        same as a comma list ("vac,vdc").
-    vac_max : largest V_AC [V] (default: 4 × the perturbation onset of multi-valuedness).
-    sigma_hz : fixed detuning [Hz] of the ("vac", "drive_dc") locus (default: twice the
+    rom : ReducedOrderModel
+        The ROM at its operating point (one mode per axis for ``method="perturbation"``).
+    method : {"perturbation", "shooting"}, optional
+        "perturbation" (slow flow) or "shooting" (full ROM periodic orbits).
+    parameters : str or tuple of str, optional
+        ("sigma", "vac") (default), ("vac", "drive_dc") or ("sigma", "q"), or the same as a
+        comma list ("vac,vdc").
+    vac_max : float, optional
+        Largest V_AC [V] (default: 4 × the perturbation onset of multi-valuedness).
+    sigma_hz : float, optional
+        Fixed detuning [Hz] of the ("vac", "drive_dc") locus (default: twice the
         perturbation cusp's σ).
-    vac : fixed V_AC [V] of the ("sigma", "q") locus (default: twice the onset).
-    p2_range : bounds of the locus parameter p2 (defaults: V_AC in [0, vac_max]; V_DC in
-        [0.3, 1.5] × the device's, below 0.98 of static pull-in; Q in [0.05, 5] × the device's).
-    p1_range : bounds of p1 (default: the perturbation σ window at ``vac_max``; V_AC in
-        [0, vac_max]).
-    seed : value of p2 of the seed branch (default: twice the onset V_AC; the device's V_DC;
+    vac : float, optional
+        Fixed V_AC [V] of the ("sigma", "q") locus (default: twice the onset).
+    p2_range : tuple of float, optional
+        Bounds of the locus parameter p2 (defaults: V_AC in [0, vac_max]; V_DC in [0.3, 1.5]
+        × the device's, below 0.98 of static pull-in; Q in [0.05, 5] × the device's).
+    p1_range : tuple of float, optional
+        Bounds of p1 (default: the perturbation σ window at ``vac_max``; V_AC in [0,
+        vac_max]).
+    seed : float, optional
+        Value of p2 of the seed branch (default: twice the onset V_AC; the device's V_DC;
         the device's Q).
-    seed_response : a one-parameter response of the same method and ROM already computed
-        (a ``ResponseResult`` in p1 at p2 = ``seed``, e.g. memoised by a report): its folds
+    seed_response : ResponseResult, optional
+        A one-parameter response of the same method and ROM already computed (a
+        ``ResponseResult`` in p1 at p2 = ``seed``, e.g. memoised by a report): its folds
         seed the curves instead of a new seed branch (the branch point next to each fold is
         the start; the first correction puts it on the fold).
-    max_steps : continuation steps per direction.
-    amplitude_cap : perturbation curves stop where the drive amplitude reaches this many gaps
-        (the slow flow knows no electrode).
-    progress : ``progress(step, p2)`` after every point of a curve; KeyboardInterrupt ends
-        the run with the curves so far (``success`` False, message "interrupted").
-    central : central differences for the second derivatives (default: perturbation yes,
-        shooting no).
-    reuse : scaled radius of Jacobian-border reuse in the corrector (default: 0 for the
-        perturbation, 0.001 for shooting; :func:`~beamgyro.continuation.folds.
-        continue_fold_curve`).
-    ds_max : largest continuation step (scaled arclength; larger: fewer, coarser points).
-    **options : :class:`~beamgyro.shooting.ShootingOptions` fields (shooting).
+    max_steps : int, optional
+        Continuation steps per direction.
+    amplitude_cap : float, optional
+        Perturbation curves stop where the drive amplitude reaches this many gaps (the slow
+        flow knows no electrode).
+    progress : callable, optional
+        ``progress(step, p2)`` after every point of a curve; KeyboardInterrupt ends the run
+        with the curves so far (``success`` False, message "interrupted").
+    central : bool, optional
+        Central differences for the second derivatives (default: perturbation yes, shooting
+        no).
+    reuse : float, optional
+        Scaled radius of Jacobian-border reuse in the corrector (default: 0 for the
+        perturbation locus in V_AC, 0.001 otherwise: shooting, or a new slow flow per value
+        of an operating-point parameter;
+        :func:`~beamgyro.continuation.folds.continue_fold_curve`).
+    ds_max : float, optional
+        Largest continuation step (scaled arclength; larger: fewer, coarser points).
+    **options
+        :class:`~beamgyro.shooting.ShootingOptions` fields (shooting).
 
     Returns
     -------

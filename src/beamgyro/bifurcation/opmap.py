@@ -56,6 +56,9 @@ class OperatingMapResult:
     loci : fold loci by method ("perturbation", optionally "shooting").
     basin_sigma_hz, basin_vac_v, basin_integrity : the coarse integrity grid (rows V_AC;
         NaN where not computed; 0 in the pull-in region), or empty arrays when skipped.
+    success, message : False only when interrupted (the basin integrity is then partial);
+        the message gives the fraction of the grid in each region and notes (failed loci).
+    seconds : wall time [s].
     """
 
     sigma_hz: np.ndarray
@@ -228,24 +231,34 @@ def operating_map(
 ) -> OperatingMapResult:
     """Regions of the (σ, V_AC) plane (single-valued, bistable, escape, pull-in).
 
-    Parameters
-    ----------
-    rom : ReducedOrderModel with one mode per axis.
-    sigma_range : σ window [Hz] (default: the perturbation window at the top V_AC, narrowed
-        to the fold loci ± a few bandwidths).
-    vac_range : V_AC window [V] (default: 0 to 4 × the onset of multi-valuedness).
-    grid : points per axis (N, or (n_sigma, n_vac)).
-    basin_grid : points per axis of the coarse basin-integrity grid (0: skipped).
-    basin_cells, basin_cycles : grid and periods of each basin (keep them small).
-    shooting : also compute the shooting fold locus.
-    loci : precomputed fold loci by method (reused instead of computed).
-
     A KeyboardInterrupt (or SIGINT) during the basins returns the map with the integrity
     computed so far (``success`` False, message starting with "interrupted").
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The ROM at its operating point, one mode per axis.
+    sigma_range : tuple of float, optional
+        The σ window [Hz] (default: the perturbation window at the top V_AC, narrowed to the
+        fold loci ± a few bandwidths).
+    vac_range : tuple of float, optional
+        V_AC window [V] (default: 0 to 4 × the onset of multi-valuedness).
+    grid : int or tuple of int, optional
+        Points per axis (N, or (n_sigma, n_vac)).
+    basin_grid : int, optional
+        Points per axis of the coarse basin-integrity grid (0: skipped).
+    basin_cells, basin_cycles : int, optional
+        Grid and periods of each basin (keep them small).
+    shooting : bool, optional
+        Also compute the shooting fold locus.
+    loci : dict of str to FoldLocusResult, optional
+        Precomputed fold loci by method (reused instead of computed).
 
     Returns
     -------
     OperatingMapResult
+        Region labels on the grid, stable-state counts, safe amplitudes, the fold loci and
+        cusps, and the basin integrity (when ``basin_grid``).
     """
     from ..perturbation import multivaluedness_onset
     from ..perturbation.slow_flow import SlowFlow

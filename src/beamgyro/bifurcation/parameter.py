@@ -75,16 +75,26 @@ def parameter_response(
 
     Parameters
     ----------
-    rom : ReducedOrderModel (its device's operating point gives the other fields).
-    parameter : "rate" [deg/s], "drive_dc" / "sense_dc" [V] or "q" (both axes).
-    start, stop : the parameter range (either order).
-    sigma_hz : detuning [Hz] from the effective drive frequency (at every parameter value).
-    vac : AC drive amplitude [V] (default: the ROM's).
-    method : "shooting" (full ROM) or "perturbation" (slow flow).
-    max_steps : continuation steps per branch.
-    progress : ``progress(step, value, u)`` after every point; KeyboardInterrupt returns the
+    rom : ReducedOrderModel
+        The ROM (its device's operating point gives the other fields).
+    parameter : str
+        "rate" [deg/s], "drive_dc" / "sense_dc" [V] or "q" (both axes), or an alias of
+        :func:`~beamgyro.bifurcation.family.canonical_parameter`.
+    start, stop : float
+        The parameter range (either order), in the parameter's unit.
+    sigma_hz : float, optional
+        Detuning [Hz] from the effective drive frequency (at every parameter value).
+    vac : float, optional
+        AC drive amplitude [V] (default: the ROM's).
+    method : {"shooting", "perturbation"}, optional
+        "shooting" (full ROM) or "perturbation" (slow flow).
+    max_steps : int, optional
+        Continuation steps per branch.
+    progress : callable, optional
+        ``progress(step, value, u)`` after every point; KeyboardInterrupt returns the
         partial result.
-    **options : :class:`~beamgyro.shooting.ShootingOptions` fields (shooting).
+    **options
+        :class:`~beamgyro.shooting.ShootingOptions` fields (shooting).
 
     Returns
     -------
