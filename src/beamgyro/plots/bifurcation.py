@@ -38,7 +38,19 @@ def _draw_locus(ax: Any, res: Any, label: str | None = None) -> None:
 
 
 def fold_locus(results: Any | Mapping[str, Any]) -> Figure:
-    """Fold loci (p1, p2) with cusps (one result or ``{label: result}``), and drive_max."""
+    """Fold loci (p1, p2) with cusps (one result or ``{label: result}``), and drive_max.
+
+    Parameters
+    ----------
+    results : FoldLocusResult or mapping of str to FoldLocusResult
+        One locus (labelled by its method) or several by label.
+
+    Returns
+    -------
+    Figure
+        Left: the curves of folds in (p1, p2) with cusps (circles) and turning points
+        (triangles); right: max w_c at the folds [gap fraction] against p1.
+    """
     res = dict(results) if isinstance(results, Mapping) else {results.method: results}
     fig, axs = plt.subplots(1, 2, figsize=(10.5, 4.0))
     for label, r in res.items():
@@ -58,7 +70,20 @@ def fold_locus(results: Any | Mapping[str, Any]) -> Figure:
 
 
 def parameter_response(result: Any, device: Any = None) -> Figure:
-    """Drive and sense response against an operating-point field (a ResponseResult)."""
+    """Drive and sense response against an operating-point field (a ResponseResult).
+
+    Parameters
+    ----------
+    result : ResponseResult
+        A :func:`~beamgyro.bifurcation.parameter_response` result.
+    device : Device, optional
+        Passed to :func:`beamgyro.plots.response_curves` (limit lines).
+
+    Returns
+    -------
+    Figure
+        The response panels with the parameter (name and unit) on the x axes.
+    """
     from .response import response_curves
 
     fig = response_curves(result, device=device)
@@ -69,7 +94,19 @@ def parameter_response(result: Any, device: Any = None) -> Figure:
 
 
 def operating_map(result: Any) -> Figure:
-    """Regions of the (σ, V_AC) plane, fold loci with cusps, basin-integrity contours."""
+    """Regions of the (σ, V_AC) plane, fold loci with cusps, basin-integrity contours.
+
+    Parameters
+    ----------
+    result : OperatingMapResult
+        An :func:`~beamgyro.bifurcation.operating_map` result.
+
+    Returns
+    -------
+    Figure
+        The region map with the loci and, when computed, the basin integrity (contours, or
+        values on a grid too small for contours).
+    """
     from ..bifurcation import REGIONS
 
     fig, ax = plt.subplots(figsize=(7.5, 5.2))

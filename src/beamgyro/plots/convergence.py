@@ -12,8 +12,20 @@ __all__ = ["galerkin_convergence"]
 
 
 def galerkin_convergence(conv: GalerkinConvergence) -> Figure:
-    """Relative error of the N-mode static pull-in and DC-loaded f₁ vs N (log scale), both
-    axes (all errors are positive: the Galerkin values converge from above)."""
+    """Relative error of the N-mode static pull-in and DC-loaded f₁ vs N (log scale).
+
+    Both axes (all errors are positive: the Galerkin values converge from above).
+
+    Parameters
+    ----------
+    conv : GalerkinConvergence
+        A :func:`~beamgyro.galerkin.galerkin_convergence` result.
+
+    Returns
+    -------
+    Figure
+        Two panels (pull-in, f₁), one line per axis; zero errors are not drawn.
+    """
     fig, axs = plt.subplots(1, 2, figsize=(10.0, 3.8))
     for ax, (quantity, title) in zip(axs, (("pull_in_v", "static pull-in V_PI"),
                                            ("frequency_hz", "DC-loaded f₁")), strict=True):

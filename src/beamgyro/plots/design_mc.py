@@ -16,9 +16,25 @@ __all__ = ["montecarlo_histograms", "pareto_front", "sobol_bars"]
 
 def montecarlo_histograms(result: Any, metrics: Sequence[str] | None = None,
                           bins: int = 30) -> Figure:
-    """Histogram of each metric of a :class:`~beamgyro.design.montecarlo.MonteCarloResult`
-    with its spec limits (red dashed) and the 5 / 95 % percentiles (grey dotted); the Sobol'
-    total indices as a last panel when the result has them."""
+    """Histogram of each metric of a :class:`~beamgyro.design.montecarlo.MonteCarloResult`.
+
+    With its spec limits (red dashed) and the 5 / 95 % percentiles (grey dotted); the Sobol'
+    total indices as a last panel when the result has them.
+
+    Parameters
+    ----------
+    result : MonteCarloResult
+        The Monte Carlo result.
+    metrics : sequence of str, optional
+        Metrics to draw (default: every metric of ``result.stats``).
+    bins : int, optional
+        Number of histogram bins.
+
+    Returns
+    -------
+    Figure
+        One panel per metric (up to three per row), titled with the yield.
+    """
     names = list(metrics or result.stats)
     extra = 1 if result.sensitivity is not None else 0
     n = len(names) + extra
@@ -73,9 +89,20 @@ def _sobol_axes(ax: Any, sens: Any, total: bool = True) -> None:
 
 
 def sobol_bars(sens: Any) -> Figure:
-    """First-order and total Sobol' indices of each metric to each factor (bars with the
-    bootstrap confidence half-widths), from a
-    :class:`~beamgyro.design.sensitivity.SensitivityResult`."""
+    """First-order and total Sobol' indices of each metric to each factor.
+
+    Bars with the bootstrap confidence half-widths.
+
+    Parameters
+    ----------
+    sens : SensitivityResult
+        A :class:`~beamgyro.design.sensitivity.SensitivityResult`.
+
+    Returns
+    -------
+    Figure
+        Two panels: first-order S_1 and total S_T, one bar group per factor.
+    """
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10.0, 3.8))
     _sobol_axes(a1, sens, total=False)
     _sobol_axes(a2, sens, total=True)
@@ -84,8 +111,21 @@ def sobol_bars(sens: Any) -> Figure:
 
 
 def pareto_front(result: Any) -> Figure:
-    """The Pareto front of a two-objective :class:`~beamgyro.design.optimize.OptimizeResult`
-    (the nondominated designs; the chosen one marked)."""
+    """The Pareto front of a two-objective :class:`~beamgyro.design.optimize.OptimizeResult`.
+
+    The nondominated designs; the chosen one marked.
+
+    Parameters
+    ----------
+    result : OptimizeResult
+        The optimisation result (its ``pareto_objectives`` and ``objective``).
+
+    Returns
+    -------
+    Figure
+        The front in the first two objectives with the written design starred (no curve
+        with fewer than two objectives).
+    """
     fig, ax = plt.subplots(figsize=(5.0, 4.0))
     f = np.asarray(result.pareto_objectives, dtype=float)
     names = list(result.objectives)
