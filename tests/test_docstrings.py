@@ -46,6 +46,8 @@ VALIDATED = (
     "beamgyro.continuation.stability",
     "beamgyro.continuation.switching",
     "beamgyro.design",
+    "beamgyro.design.process",
+    "beamgyro.design.spec",
     "beamgyro.device",
     "beamgyro.dynamics",
     "beamgyro.dynamics.attractors",

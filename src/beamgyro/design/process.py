@@ -113,6 +113,14 @@ class Factor:
     ``distribution`` ``"normal"``: mean ``loc``, standard deviation ``scale``; ``"uniform"``:
     on ``[loc - scale, loc + scale]``. Units are the factor's (a fraction for a relative
     tolerance, SI for an absolute one); ``units`` is the UDUNITS spelling.
+
+    Attributes
+    ----------
+    name : the factor's name (a tolerance name).
+    distribution : "normal" or "uniform".
+    scale : standard deviation (normal) or half-width (uniform).
+    loc : mean (normal) or centre (uniform).
+    units : UDUNITS spelling of the factor's units ("1": a fraction).
     """
 
     name: str
@@ -144,9 +152,18 @@ class Factor:
 
 @dataclass(frozen=True)
 class Tolerance:
-    """One fabrication tolerance (module doc): ``name`` (``process.over_etch``,
-    ``process.thickness`` or a device field), ``sigma`` (σ, or the half-width of a uniform
-    distribution; a fraction when ``relative``, else SI), and the distribution."""
+    """One fabrication tolerance (module doc).
+
+    Attributes
+    ----------
+    name : ``process.over_etch``, ``process.thickness`` or a device field.
+    sigma : σ, or the half-width of a uniform distribution; a fraction when ``relative``,
+        else SI.
+    relative : True for a fraction of the nominal value (``%``).
+    distribution : "normal" or "uniform".
+    units : UDUNITS spelling of the field's units (of ``sigma`` when absolute).
+    text : the text it was parsed from ("" when built directly).
+    """
 
     name: str
     sigma: float
@@ -197,9 +214,25 @@ _SPEC_RE = re.compile(r"^\s*([A-Za-z_][\w.]*)\s*=\s*(.*?)\s*$")
 
 def parse_tolerance(text: str, device: Device | None = None, *,
                     over_etch: Mapping[str, float] | None = None) -> Tolerance:
-    """``'field=value[%][:normal|:uniform]'`` as a :class:`Tolerance` (module doc), checked
-    against ``device`` (default: the thesis device); :class:`DeviceError` naming the
-    tolerance, the value and the rule otherwise."""
+    """``'field=value[%][:normal|:uniform]'`` as a :class:`Tolerance` (module doc).
+
+    Checked against ``device`` (default: the thesis device); :class:`DeviceError` naming the
+    tolerance, the value and the rule otherwise.
+
+    Parameters
+    ----------
+    text : str
+        The tolerance, e.g. ``'process.over_etch=0.05um'`` or ``'beam.thickness=2%:uniform'``.
+    device : Device, optional
+        The nominal design the limits are checked against (default: the thesis device).
+    over_etch : mapping of str to float, optional
+        Over-etch coefficients field -> multiple of δ (default :data:`OVER_ETCH`).
+
+    Returns
+    -------
+    Tolerance
+        The parsed tolerance (σ in SI units, or a fraction when relative).
+    """
     if not isinstance(text, str) or len(text) > 200:
         raise DeviceError(f"tolerance = {short_repr(text)}: must be a string "
                           "'field=value' of at most 200 characters")
@@ -274,8 +307,24 @@ def _check_against(tol: Tolerance, device: Device,
 
 def parse_tolerances(texts: Sequence[str | Tolerance], device: Device | None = None, *,
                      over_etch: Mapping[str, float] | None = None) -> list[Tolerance]:
-    """Several tolerances (text or already parsed); each name at most once, at most
-    :data:`MAX_TOLERANCES`."""
+    """Several tolerances (text or already parsed); each name at most once.
+
+    At least one and at most :data:`MAX_TOLERANCES` (DeviceError otherwise).
+
+    Parameters
+    ----------
+    texts : sequence of str or Tolerance
+        The tolerances, as text (:func:`parse_tolerance`) or parsed.
+    device : Device, optional
+        The nominal design the texts are checked against (default: the thesis device).
+    over_etch : mapping of str to float, optional
+        Over-etch coefficients field -> multiple of δ (default :data:`OVER_ETCH`).
+
+    Returns
+    -------
+    list of Tolerance
+        The tolerances in the given order.
+    """
     if len(texts) > MAX_TOLERANCES:
         raise DeviceError(f"--tolerance = {len(texts)} tolerances: at most {MAX_TOLERANCES}")
     if not texts:
@@ -292,7 +341,24 @@ def parse_tolerances(texts: Sequence[str | Tolerance], device: Device | None = N
 
 def factor_matrix(factors: Sequence[Factor], n: int, seed: int | None = 0,
                   method: Method = "random") -> np.ndarray:
-    """``n`` samples of the factors, shape (n, len(factors)) (module doc: methods)."""
+    """``n`` samples of the factors, shape (n, len(factors)) (module doc: methods).
+
+    Parameters
+    ----------
+    factors : sequence of Factor
+        The random inputs.
+    n : int
+        Number of samples.
+    seed : int or None, optional
+        Seed of numpy ``default_rng`` or of the scrambled QMC engine.
+    method : {"random", "sobol", "lhs"}, optional
+        Plain random, scrambled Sobol' or Latin-hypercube points.
+
+    Returns
+    -------
+    ndarray
+        (n, len(factors)) samples, each column in its factor's units.
+    """
     if method not in SAMPLING_METHODS:
         raise DeviceError(f"method = {short_repr(method)}: must be one of "
                           f"{', '.join(SAMPLING_METHODS)}")
@@ -324,6 +390,22 @@ def changes_from_factors(base: Device, tolerances: Sequence[Tolerance], x: np.nd
 
     ``value = nominal·(1 + Σ relative deviations) + Σ coeff·absolute deviations`` over the
     tolerances acting on the field (module doc). Fields the device lacks (no body) are skipped.
+
+    Parameters
+    ----------
+    base : Device
+        The nominal design.
+    tolerances : sequence of Tolerance
+        The tolerances, one per column of ``x``.
+    x : ndarray
+        (n, k) deviations (each column in its tolerance's units: a fraction or SI).
+    over_etch : mapping of str to float, optional
+        Over-etch coefficients field -> multiple of δ (default :data:`OVER_ETCH`).
+
+    Returns
+    -------
+    list of dict
+        ``{field: SI value}`` per row of ``x``.
     """
     x = np.atleast_2d(np.asarray(x, dtype=float))
     if x.shape[1] != len(tolerances):
@@ -346,8 +428,16 @@ def changes_from_factors(base: Device, tolerances: Sequence[Tolerance], x: np.nd
 
 @dataclass(frozen=True)
 class ToleranceSample:
-    """Samples of the tolerances: deviations ``x`` (n × k, each tolerance's units) and the
-    device changes of each sample."""
+    """Samples of the tolerances: deviations and the device changes of each sample.
+
+    Attributes
+    ----------
+    tolerances : the k tolerances (columns of ``x``).
+    x : (n, k) deviations, each tolerance's units.
+    changes : ``{field: SI value}`` per sample.
+    seed : seed of the sampling.
+    method : "random", "sobol" or "lhs".
+    """
 
     tolerances: tuple[Tolerance, ...]
     x: np.ndarray
@@ -379,13 +469,16 @@ def sample_tolerances(base: Device, tolerances: Sequence[Tolerance | str], n: in
         Seed of the generator (numpy ``default_rng`` or the scrambled QMC engine).
     method : {'random', 'sobol', 'lhs'}
         Plain random, scrambled Sobol' or Latin-hypercube points.
+    over_etch : mapping of str to float, optional
+        Over-etch coefficients field -> multiple of δ (default :data:`OVER_ETCH`).
     full : bool
         Return the :class:`ToleranceSample` (deviations and changes) instead of the changes.
 
     Returns
     -------
-    list of dict
-        ``{field: SI value}`` per sample (for ``design.fields.apply_changes``).
+    list of dict or ToleranceSample
+        ``{field: SI value}`` per sample (for ``design.fields.apply_changes``), or with
+        ``full`` the :class:`ToleranceSample`.
     """
     tols = parse_tolerances(tolerances, base, over_etch=over_etch)
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:

@@ -53,7 +53,13 @@ MAX_CONSTRAINTS = 64
 
 
 def metric_units() -> dict[str, str]:
-    """Metric name -> unit (UDUNITS spelling) of :data:`beamgyro.design.metrics.METRICS`."""
+    """Metric name -> unit (UDUNITS spelling) of :data:`beamgyro.design.metrics.METRICS`.
+
+    Returns
+    -------
+    dict of str to str
+        Every metric and every alias of one (:data:`beamgyro.design.metrics.ALIASES`).
+    """
     from .metrics import ALIASES, METRICS
 
     out = {name: m.unit for name, m in METRICS.items()}
@@ -77,7 +83,22 @@ def _pint_unit(text: str) -> str:
 
 
 def convert_value(value: Any, unit: str, where: str) -> float:
-    """A spec value (number in ``unit`` or a quantity string) as a float in ``unit``."""
+    """A spec value (number in ``unit`` or a quantity string) as a float in ``unit``.
+
+    Parameters
+    ----------
+    value : float or str
+        A number (already in ``unit``) or a quantity string (``'15 V'``, ``'5 deg/sqrt(h)'``).
+    unit : str
+        The target unit (UDUNITS / pint spelling; "" or "1": dimensionless).
+    where : str
+        Name of the value in the DeviceError message.
+
+    Returns
+    -------
+    float
+        The value in ``unit``.
+    """
     if isinstance(value, bool):
         raise DeviceError(f"{where} = {value!r}: must be a number or a quantity string")
     if isinstance(value, int | float):
@@ -114,8 +135,16 @@ def convert_value(value: Any, unit: str, where: str) -> float:
 
 @dataclass(frozen=True)
 class Constraint:
-    """``metric >= limit`` (``kind='min'``) or ``metric <= limit`` (``'max'``), ``limit`` in
-    the metric's ``units``."""
+    """``metric >= limit`` (``kind='min'``) or ``metric <= limit`` (``'max'``).
+
+    Attributes
+    ----------
+    metric : canonical metric name.
+    kind : "min" (``metric >= limit``) or "max" (``metric <= limit``).
+    limit : the limit, in ``units`` (inclusive).
+    units : the metric's unit (UDUNITS spelling).
+    text : the text it was parsed from.
+    """
 
     metric: str
     kind: Literal["min", "max"]
@@ -168,7 +197,20 @@ _CONSTRAINT_RE = re.compile(r"^\s*([A-Za-z_]\w*)\s*(>=|<=|=>|=<)\s*(.+?)\s*$")
 
 
 def parse_constraint(text: str, units: Mapping[str, str] | None = None) -> Constraint:
-    """``'name>=value[unit]'`` / ``'name<=value[unit]'`` as a :class:`Constraint`."""
+    """``'name>=value[unit]'`` / ``'name<=value[unit]'`` as a :class:`Constraint`.
+
+    Parameters
+    ----------
+    text : str
+        The constraint, e.g. ``'pull_in_margin>=2'`` or ``'tuning_voltage<=15V'``.
+    units : mapping of str to str, optional
+        Metric name -> unit (default :func:`metric_units`).
+
+    Returns
+    -------
+    Constraint
+        The constraint with its limit converted to the metric's unit.
+    """
     units = metric_units() if units is None else units
     if not isinstance(text, str) or len(text) > 200:
         raise DeviceError(f"constraint = {short_repr(text)}: must be a string "
@@ -186,7 +228,13 @@ def parse_constraint(text: str, units: Mapping[str, str] | None = None) -> Const
 
 @dataclass(frozen=True)
 class Spec:
-    """A set of constraints (``source``: the file it came from)."""
+    """A set of constraints (``source``: the file it came from).
+
+    Attributes
+    ----------
+    constraints : the constraints.
+    source : path of the spec file ("" when not read from one).
+    """
 
     constraints: tuple[Constraint, ...]
     source: str = ""
@@ -203,7 +251,23 @@ class Spec:
 
 def parse_spec(data: Mapping[str, Any], units: Mapping[str, str] | None = None,
                source: str = "") -> Spec:
-    """A spec from its TOML table ``{'spec': {'max_tuning_voltage': '15 V', ...}}``."""
+    """A spec from its TOML table ``{'spec': {'max_tuning_voltage': '15 V', ...}}``.
+
+    Parameters
+    ----------
+    data : mapping
+        The parsed TOML document: one ``spec`` table of ``min_<metric>`` /
+        ``max_<metric>`` keys.
+    units : mapping of str to str, optional
+        Metric name -> unit (default :func:`metric_units`).
+    source : str, optional
+        Where the data came from (recorded in :attr:`Spec.source`).
+
+    Returns
+    -------
+    Spec
+        The constraints in the table's order.
+    """
     units = metric_units() if units is None else units
     if not isinstance(data, Mapping):
         raise DeviceError(f"spec = {short_repr(data)}: must be a table")
@@ -231,7 +295,20 @@ def parse_spec(data: Mapping[str, Any], units: Mapping[str, str] | None = None,
 
 
 def load_spec(path: str | Path, units: Mapping[str, str] | None = None) -> Spec:
-    """Read a spec file (format: module doc)."""
+    """Read a spec file (format: module doc).
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML spec file.
+    units : mapping of str to str, optional
+        Metric name -> unit (default :func:`metric_units`).
+
+    Returns
+    -------
+    Spec
+        Its constraints, ``source`` the path.
+    """
     path = Path(path)
     text = _read_spec_text(path)
     try:
@@ -254,8 +331,16 @@ def _read_spec_text(path: Path) -> str:
 
 @dataclass(frozen=True)
 class ConstraintYield:
-    """Pass rate of one constraint: ``passed`` of ``samples``; ``undefined``: designs whose
-    metric is NaN (counted as failures)."""
+    """Pass rate of one constraint over a set of designs.
+
+    Attributes
+    ----------
+    constraint : the constraint.
+    pass_rate : ``passed / samples`` (NaN without samples).
+    passed : designs meeting it.
+    samples : designs.
+    undefined : designs whose metric is NaN (counted as failures).
+    """
 
     constraint: Constraint
     pass_rate: float
@@ -273,9 +358,15 @@ class ConstraintYield:
 class YieldResult:
     """Yield of a set of designs against a spec.
 
-    ``yield_fraction``: fraction of designs meeting every constraint; ``passed``: mask per
-    design; ``constraints``: per-constraint pass rates; ``failure_reasons``: reason ->
-    count of the designs whose constrained metric could not be computed.
+    Attributes
+    ----------
+    yield_fraction : fraction of designs meeting every constraint (NaN without designs).
+    samples : number of designs.
+    passed : (samples,) bool mask per design.
+    constraints : per-constraint pass rates.
+    failure_reasons : reason -> count of the designs whose constrained metric could not be
+        computed (numbers in the reasons replaced by ``#``).
+    spec : the spec (None: the yield is the fraction of designs with every metric finite).
     """
 
     yield_fraction: float
@@ -317,11 +408,25 @@ def _reasons(ds: Any, name: str, mask: np.ndarray) -> Iterable[str]:
 
 def yield_of(ds: Any, spec: Spec | Sequence[Constraint] | None = None,
              metrics: Sequence[str] | None = None) -> YieldResult:
-    """Yield of the designs of ``ds`` (an :class:`xarray.Dataset` with one variable per
-    metric; every design one element) against ``spec``.
+    """Yield of the designs of ``ds`` against ``spec``.
 
     Without ``spec``: the fraction of designs whose every metric in ``metrics`` (default:
     the dataset's float variables) is finite.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        One variable per metric, every design one element (optional ``<metric>_reason`` or
+        ``reason`` variables give the failure reasons).
+    spec : Spec or sequence of Constraint, optional
+        The constraints.
+    metrics : sequence of str, optional
+        Metrics that must be finite when there is no spec.
+
+    Returns
+    -------
+    YieldResult
+        Yield, per-design mask, per-constraint pass rates and failure reasons.
     """
     if spec is not None and not isinstance(spec, Spec):
         spec = Spec(tuple(spec))
