@@ -82,7 +82,13 @@ Evaluator = Callable[[np.ndarray], Mapping[str, np.ndarray]]
 
 
 def default_spec() -> Spec:
-    """:data:`DEFAULT_SPEC` as a :class:`~beamgyro.design.spec.Spec`."""
+    """:data:`DEFAULT_SPEC` as a :class:`~beamgyro.design.spec.Spec`.
+
+    Returns
+    -------
+    Spec
+        Tuning voltage <= 15 V and pull-in margin >= 2, ``source`` "default".
+    """
     from .spec import parse_spec
 
     return parse_spec({"spec": DEFAULT_SPEC}, source="default")
@@ -96,6 +102,17 @@ class MonteCarloOptions:
     ``metrics`` (None: :data:`DEFAULT_METRICS`; spec metrics are added); ``sobol``: also
     the Sobol' indices from a Saltelli design of base size ``sobol_samples`` (a power of 2),
     of ``sobol_metrics`` (None: every metric of the run).
+
+    Attributes
+    ----------
+    samples : number of designs, 1 to ``MAX_SAMPLES``.
+    seed : seed of the sampling (integer >= 0; also of the Sobol' design and bootstrap).
+    method : "random", "sobol" or "lhs".
+    metrics : metric names (None: :data:`DEFAULT_METRICS`); the spec's metrics are added.
+    sobol : also compute the Sobol' indices.
+    sobol_samples : base size N of the Saltelli design (a power of 2).
+    conf_level : confidence level of the Sobol' half-widths.
+    sobol_metrics : metrics of the Sobol' indices (None: every metric of the run).
     """
 
     samples: int = 1000
@@ -120,7 +137,16 @@ class MonteCarloOptions:
 
 @dataclass(frozen=True)
 class MetricStatistics:
-    """Distribution of one metric over the designs where it was computed (its unit)."""
+    """Distribution of one metric over the designs where it was computed (its unit).
+
+    Attributes
+    ----------
+    name, units : the metric and its unit (UDUNITS spelling).
+    mean, std : mean and sample standard deviation (NaN with fewer than two values).
+    p05, p50, p95 : 5, 50 and 95 % percentiles.
+    min, max : extreme values.
+    valid, failed : designs where it was computed and where it is NaN.
+    """
 
     name: str
     units: str
@@ -142,7 +168,23 @@ class MetricStatistics:
 
 
 def statistics(name: str, values: Any, units: str = "1") -> MetricStatistics:
-    """:class:`MetricStatistics` of ``values`` (NaN values are the failed designs)."""
+    """:class:`MetricStatistics` of ``values`` (NaN values are the failed designs).
+
+    Parameters
+    ----------
+    name : str
+        The metric's name.
+    values : array_like
+        Its value per design (NaN: failed).
+    units : str, optional
+        Its unit (UDUNITS spelling).
+
+    Returns
+    -------
+    MetricStatistics
+        Mean, standard deviation, percentiles and extremes of the finite values (NaN when
+        there are none) and the counts.
+    """
     v = np.asarray(values, dtype=float).ravel()
     ok = v[np.isfinite(v)]
     if ok.size == 0:
@@ -164,6 +206,18 @@ class MonteCarloResult:
     ``passed``); ``stats``: metric -> :class:`MetricStatistics`; ``yield_result``:
     :class:`~beamgyro.design.spec.YieldResult`;
     ``sensitivity``: Sobol' indices or None.
+
+    Attributes
+    ----------
+    tolerances : the parsed tolerances.
+    sample : the sampled deviations and device changes.
+    dataset : the per-design dataset (``xarray.Dataset``).
+    stats : metric -> :class:`MetricStatistics`.
+    yield_result : the yield against the spec.
+    sensitivity : the Sobol' indices (None without ``sobol``).
+    options : the run's options.
+    success, message : False when the engine run failed or was interrupted (the message
+        says why; with a ``store`` the same call resumes it).
     """
 
     tolerances: tuple[Tolerance, ...]
@@ -328,13 +382,16 @@ def monte_carlo(base: Device, tolerances: Sequence[Tolerance | str] | None = Non
         The nominal design (at its operating point).
     tolerances : sequence of Tolerance or str, optional
         Default :data:`DEFAULT_TOLERANCES`.
-    options : MonteCarloOptions
-        Samples, seed, method, metrics, Sobol' settings.
+    options : MonteCarloOptions, optional
+        Samples, seed, method, metrics, Sobol' settings (defaults when None).
     spec : Spec, optional
         Constraints for the yield; its metrics are evaluated too.
     evaluate : callable, optional
         A plain model ``evaluate(X) -> {metric: y}`` of the deviation matrix X (n × k)
         instead of the device engine (tests, analytic functions).
+    over_etch : mapping of str to float, optional
+        Over-etch coefficients field -> multiple of δ (default
+        :data:`~beamgyro.design.process.OVER_ETCH`).
     **engine
         Keyword arguments of :func:`beamgyro.design.engine.run_designs` (``scheduler``,
         ``workers``, ``progress``); ``store`` is a folder holding the journals of the
@@ -344,6 +401,7 @@ def monte_carlo(base: Device, tolerances: Sequence[Tolerance | str] | None = Non
     Returns
     -------
     MonteCarloResult
+        Per-design dataset, metric statistics, yield and (with ``sobol``) the indices.
     """
     options = MonteCarloOptions() if options is None else options
     store = engine.pop("store", None)

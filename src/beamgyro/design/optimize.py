@@ -47,7 +47,13 @@ YIELD = "yield"
 
 @dataclass(frozen=True)
 class Objective:
-    """A metric to minimise (``sense=1``) or maximise (``sense=-1``)."""
+    """A metric to minimise (``sense=1``) or maximise (``sense=-1``).
+
+    Attributes
+    ----------
+    metric : canonical metric name, or ``"yield"`` (the robust yield).
+    sense : +1 to minimise, −1 to maximise.
+    """
 
     metric: str
     sense: int = 1
@@ -59,7 +65,18 @@ class Objective:
 
 
 def parse_objective(text: str) -> Objective:
-    """``NAME``, ``min:NAME`` or ``max:NAME`` (``yield``: the robust yield, maximised)."""
+    """``NAME``, ``min:NAME`` or ``max:NAME`` (``yield``: the robust yield, maximised).
+
+    Parameters
+    ----------
+    text : str
+        The objective (a bare ``NAME`` is minimised).
+
+    Returns
+    -------
+    Objective
+        The canonical metric and its sense.
+    """
     from .metrics import resolve_metrics
 
     if not isinstance(text, str) or not text.strip():
@@ -78,8 +95,16 @@ def parse_objective(text: str) -> Objective:
 
 @dataclass(frozen=True)
 class OptimizeOptions:
-    """Settings: ``population`` per generation, ``generations``, ``seed``; ``robust`` N
-    tolerance samples per candidate (0: nominal), ``min_yield`` of a robust run."""
+    """Settings of :func:`optimize`.
+
+    Attributes
+    ----------
+    population : candidates per generation (>= 4).
+    generations : number of generations (>= 1).
+    seed : seed of the optimiser and of the robust tolerance samples.
+    robust : N tolerance samples per candidate (0: nominal optimisation).
+    min_yield : least yield of a robust run, in (0, 1].
+    """
 
     population: int = 16
     generations: int = 10
@@ -106,6 +131,25 @@ class OptimizeResult:
     ``constraints``: the constraints at the nominal design, each with ``value`` and ``met``;
     ``pareto``: the nondominated designs (fields and objective values) of a
     multi-objective run; ``evaluations``: designs evaluated.
+
+    Attributes
+    ----------
+    varies : the design variables.
+    objectives : objective labels (``min:NAME`` / ``max:NAME``).
+    best : field -> SI value of the chosen design (empty when none was found).
+    device : the chosen design (None when none was found).
+    metrics : its nominal metrics (the objectives', constraints' and report metrics).
+    objective : objective label -> the optimised value (a percentile or the yield when
+        robust).
+    constraints : the constraints at the nominal chosen design, each with ``value`` and
+        ``met``.
+    pareto : the nondominated designs (``fields``, ``objectives``) of a multi-objective run.
+    pareto_objectives : (n_front, n_objectives) objective values of ``pareto``.
+    evaluations : designs evaluated.
+    robust : tolerance samples per candidate (0: nominal).
+    success, message : False when interrupted, when no feasible design was found or when
+        the chosen design violates a constraint at its nominal value (nominal runs).
+    reasons : metric -> why it failed at the chosen design.
     """
 
     varies: tuple[Vary, ...]
@@ -247,15 +291,21 @@ def optimize(base: Device, varies: Sequence[Vary | str], objectives: Sequence[st
         ``NAME`` / ``min:NAME`` / ``max:NAME`` (``yield`` with ``robust``).
     constraints : sequence of str or Constraint
         ``name>=value[unit]`` / ``name<=value[unit]``.
-    options : OptimizeOptions
-        Population, generations, seed, robust samples, minimum yield.
-    tolerances : sequence, optional
+    options : OptimizeOptions, optional
+        Population, generations, seed, robust samples, minimum yield (defaults when None).
+    tolerances : sequence of str or Tolerance, optional
         Tolerances of a robust run (default
         :data:`beamgyro.design.montecarlo.DEFAULT_TOLERANCES`).
     report_metrics : sequence of str, optional
         Extra metrics reported at the chosen design.
     **engine
         ``scheduler``, ``workers``, ``progress`` of :func:`run_designs`.
+
+    Returns
+    -------
+    OptimizeResult
+        The chosen design, its metrics and constraints, and the Pareto front of a
+        multi-objective run.
     """
     from pymoo.core.problem import Problem
     from pymoo.optimize import minimize

@@ -51,7 +51,18 @@ Evaluator = Callable[[np.ndarray], Mapping[str, np.ndarray]]
 
 
 def salib_problem(factors: Sequence[Factor]) -> dict[str, Any]:
-    """The SALib problem of the factors (``norm`` with [mean, sd], ``unif`` with bounds)."""
+    """The SALib problem of the factors (``norm`` with [mean, sd], ``unif`` with bounds).
+
+    Parameters
+    ----------
+    factors : sequence of Factor
+        The random inputs.
+
+    Returns
+    -------
+    dict
+        SALib's ``num_vars``, ``names``, ``bounds`` and ``dists``.
+    """
     dists, bounds = zip(*(f.salib() for f in factors), strict=True) if factors else ((), ())
     return {"num_vars": len(factors), "names": [f.name for f in factors],
             "bounds": [list(b) for b in bounds], "dists": list(dists)}
@@ -66,8 +77,22 @@ def _check_base(n: int) -> int:
 
 
 def saltelli_points(factors: Sequence[Factor], n: int, seed: int | None = 0) -> np.ndarray:
-    """Saltelli's design for first-order and total indices: ``n (k + 2)`` rows, ``k``
-    columns (each factor's units)."""
+    """Saltelli's design for first-order and total indices.
+
+    Parameters
+    ----------
+    factors : sequence of Factor
+        The k random inputs (at least one).
+    n : int
+        Base sample size N, a power of 2 in [2, :data:`MAX_BASE_SAMPLES`].
+    seed : int or None, optional
+        Seed of the scrambled Sobol' sequence.
+
+    Returns
+    -------
+    ndarray
+        (n (k + 2), k) points, each column in its factor's units.
+    """
     from SALib.sample import sobol as sobol_sample
 
     if not factors:
@@ -83,6 +108,17 @@ class SensitivityResult:
     ``first_order`` S_i, ``total`` S_Ti and their confidence half-widths (``*_conf``) are
     (metrics × factors) arrays, dimensionless; ``base_samples`` N, ``evaluations``
     N (k + 2); ``messages``: metric -> why its indices are NaN.
+
+    Attributes
+    ----------
+    metrics, factors : names of the rows and of the columns.
+    first_order, total : S_i and S_Ti, (metrics, factors), NaN for a metric without indices.
+    first_order_conf, total_conf : their bootstrap confidence half-widths at ``conf_level``.
+    base_samples : base sample size N.
+    evaluations : N (k + 2) evaluated points.
+    seed : seed of the sampling and of the bootstrap.
+    conf_level : confidence level of the half-widths.
+    messages : metric -> why its indices are NaN.
     """
 
     metrics: tuple[str, ...]
@@ -153,7 +189,27 @@ class SensitivityResult:
 
 def analyze(factors: Sequence[Factor], n: int, outputs: Mapping[str, np.ndarray],
             seed: int | None = 0, conf_level: float = 0.95) -> SensitivityResult:
-    """Sobol' indices from the outputs of the Saltelli design :func:`saltelli_points`."""
+    """Sobol' indices from the outputs of the Saltelli design :func:`saltelli_points`.
+
+    Parameters
+    ----------
+    factors : sequence of Factor
+        The k factors of the design.
+    n : int
+        Its base sample size N.
+    outputs : mapping of str to ndarray
+        Metric -> (N (k + 2),) values at the design's points, in its order.
+    seed : int or None, optional
+        Seed of the bootstrap.
+    conf_level : float, optional
+        Confidence level of the half-widths.
+
+    Returns
+    -------
+    SensitivityResult
+        The indices; a metric with a NaN value or no variation has NaN indices and a
+        message.
+    """
     from SALib.analyze import sobol as sobol_analyze
 
     problem = salib_problem(factors)
@@ -197,6 +253,13 @@ def sobol_indices(factors: Sequence[Factor], evaluate: Evaluator, n: int = 256,
         Base sample size N (a power of 2); cost N (k + 2) evaluations.
     seed : int
         Seed of the scrambled Sobol' sequence and of the bootstrap.
+    conf_level : float, optional
+        Confidence level of the bootstrap half-widths.
+
+    Returns
+    -------
+    SensitivityResult
+        First-order and total indices of each metric to each factor.
     """
     x = saltelli_points(factors, n, seed)
     return analyze(factors, n, evaluate(x), seed, conf_level)
@@ -206,10 +269,35 @@ def device_evaluator(base: Device, tolerances: Sequence[Tolerance],
                      metrics: Sequence[str] | None = None, *,
                      over_etch: Mapping[str, float] | None = None,
                      **engine: Any) -> Evaluator:
-    """``evaluate(X)`` for :func:`sobol_indices`: the rows of X as tolerance deviations of
-    ``base`` (:func:`~beamgyro.design.process.changes_from_factors`), evaluated by
+    """``evaluate(X)`` for :func:`sobol_indices` on the device engine.
+
+    The rows of X as tolerance deviations of ``base``
+    (:func:`~beamgyro.design.process.changes_from_factors`), evaluated by
     :func:`beamgyro.design.engine.run_designs` (``engine``: its keyword arguments such as
-    ``scheduler``, ``workers``, ``progress``)."""
+    ``scheduler``, ``workers``, ``progress``).
+
+    Parameters
+    ----------
+    base : Device
+        The nominal design.
+    tolerances : sequence of Tolerance
+        The tolerances, one per column of X.
+    metrics : sequence of str, optional
+        Metric names (:data:`~beamgyro.design.metrics.METRICS`; None: the engine's default,
+        the cheap ones).
+    over_etch : mapping of str to float, optional
+        Over-etch coefficients field -> multiple of δ (default
+        :data:`~beamgyro.design.process.OVER_ETCH`).
+    **engine
+        Keyword arguments of :func:`beamgyro.design.engine.run_designs` (``scheduler``,
+        ``workers``, ``progress``).
+
+    Returns
+    -------
+    callable
+        ``evaluate(X) -> {metric: (n,) values}`` (NaN where a design failed); raises
+        KeyboardInterrupt when the engine run was interrupted.
+    """
     from .engine import run_designs
 
     def evaluate(x: np.ndarray) -> dict[str, np.ndarray]:
@@ -233,7 +321,36 @@ def device_sensitivity(base: Device, tolerances: Sequence[Tolerance],
                        seed: int | None = 0, *, conf_level: float = 0.95,
                        over_etch: Mapping[str, float] | None = None,
                        **engine: Any) -> SensitivityResult:
-    """Sobol' indices of the design ``metrics`` of ``base`` to its ``tolerances`` (the
-    pipeline of :func:`sobol_indices` with :func:`device_evaluator`)."""
+    """Sobol' indices of the design ``metrics`` of ``base`` to its ``tolerances``.
+
+    The pipeline of :func:`sobol_indices` with :func:`device_evaluator`.
+
+    Parameters
+    ----------
+    base : Device
+        The nominal design.
+    tolerances : sequence of Tolerance
+        The tolerances (the factors).
+    metrics : sequence of str, optional
+        Metric names (:data:`~beamgyro.design.metrics.METRICS`; None: the engine's default,
+        the cheap ones).
+    n : int, optional
+        Base sample size N (a power of 2); cost N (k + 2) designs.
+    seed : int or None, optional
+        Seed of the scrambled Sobol' sequence and of the bootstrap.
+    conf_level : float, optional
+        Confidence level of the bootstrap half-widths.
+    over_etch : mapping of str to float, optional
+        Over-etch coefficients field -> multiple of δ (default
+        :data:`~beamgyro.design.process.OVER_ETCH`).
+    **engine
+        Keyword arguments of :func:`beamgyro.design.engine.run_designs` (``scheduler``,
+        ``workers``, ``progress``).
+
+    Returns
+    -------
+    SensitivityResult
+        First-order and total indices of each metric to each tolerance.
+    """
     evaluate = device_evaluator(base, tolerances, metrics, over_etch=over_etch, **engine)
     return sobol_indices([t.factor for t in tolerances], evaluate, n, seed, conf_level)
