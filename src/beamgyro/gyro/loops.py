@@ -1,0 +1,158 @@
+"""Loop design of the gyroscope electronics: drive PLL, AGC, force-rebalance, output filter.
+
+Near resonance the averaged plant seen by each loop is first order with the envelope time
+constant τ = 2m/c of its mode (1/τ = the half-bandwidth ω/(2Q) in rad per unit time):
+
+* PLL (frequency → phase error): P_φ(s) = τ/(1 + sτ) [rad per rad/t̂];
+* AGC (V_AC → amplitude): P_A(s) = G_d/(1 + sτ_d), G_d = |w_c| per volt at resonance;
+* rebalance (ũ → z_s, normalised by its static gain P₀): 1/(1 + sτ_s) at matched modes.
+
+Each gets a PI controller K_p + K_i/s whose zero cancels the plant pole (K_i/K_p = 1/τ), so
+the loop gain is ω_c/s with the crossover ω_c = (bandwidth fraction) × (half-bandwidth):
+K_p = ω_c for the PLL, ω_c τ_d/G_d for the AGC, ω_c τ_s for the rebalance loop. The defaults
+(:class:`LoopOptions`) are fractions of the drive / sense half-bandwidths f/(2Q).
+:func:`design_loops` builds the loops as python-control transfer functions, discretises them
+with the electronics' sample time (one drive cycle: zero-order hold, one sample of
+computation delay) and reports the gain and phase margins.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from ..device import DeviceError, check_number
+
+__all__ = ["LoopDesign", "LoopOptions", "design_loops"]
+
+
+@dataclass(frozen=True)
+class LoopOptions:
+    """Loop-electronics settings (defaults derived from the device; all overridable).
+
+    Attributes
+    ----------
+    pll_bandwidth : PLL crossover / drive half-bandwidth f_q/(2Q).
+    agc_bandwidth : AGC crossover / drive half-bandwidth.
+    rebalance_bandwidth : force-rebalance crossover / sense half-bandwidth f_p/(2Q).
+    quadrature_nulling : the rebalance loop nulls the quadrature motion too.
+    lowpass : output low-pass cutoff / sense half-bandwidth (0: no filter).
+    vac_max_v : AGC output limit [V] (None: a fifth of the drive DC voltage).
+    sense_vac_max_v : limit of the sense-electrode AC voltage [V] (None: the sense DC).
+    gate : the PLL runs once the amplitude exceeds this fraction of the set-point.
+    lock_phase_rad, lock_amplitude : lock detector tolerances (phase error [rad], relative
+        amplitude error) that must hold to the end of the run.
+    fm_offset : FM: the forward / backward whirl NCOs start this many drive half-bandwidths
+        below / above the mean linear frequency.
+    """
+
+    pll_bandwidth: float = 0.5
+    agc_bandwidth: float = 0.25
+    rebalance_bandwidth: float = 2.0
+    quadrature_nulling: bool = True
+    lowpass: float = 4.0
+    vac_max_v: float | None = None
+    sense_vac_max_v: float | None = None
+    gate: float = 0.02
+    lock_phase_rad: float = 0.02
+    lock_amplitude: float = 0.01
+    fm_offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("pll_bandwidth", "agc_bandwidth", "rebalance_bandwidth"):
+            check_number(name, getattr(self, name), positive=True, high=50.0)
+        check_number("lowpass", self.lowpass, nonnegative=True, high=1e4)
+        for name in ("vac_max_v", "sense_vac_max_v"):
+            if getattr(self, name) is not None:
+                check_number(name, getattr(self, name), positive=True, high=1e4)
+        check_number("gate", self.gate, nonnegative=True, high=1.0)
+        check_number("lock_phase_rad", self.lock_phase_rad, positive=True, high=math.pi)
+        check_number("lock_amplitude", self.lock_amplitude, positive=True, high=1.0)
+        check_number("fm_offset", self.fm_offset, low=-1e3, high=1e3)
+        if not isinstance(self.quadrature_nulling, bool):
+            raise DeviceError(f"quadrature_nulling = {self.quadrature_nulling!r}: must be "
+                              "true or false")
+
+
+@dataclass(frozen=True)
+class LoopDesign:
+    """PI gains (nondimensional time) and the margins of the discretised loops.
+
+    Attributes
+    ----------
+    pll_kp, pll_ki, agc_kp, agc_ki, rebalance_kp, rebalance_ki : PI gains.
+    pll_bandwidth_hz, agc_bandwidth_hz, rebalance_bandwidth_hz, lowpass_hz : crossovers [Hz].
+    *_phase_margin_deg, *_gain_margin_db : margins of the sampled loops (python-control).
+    sample_time_s : electronics sample time of the carrier-resolved model (one drive cycle).
+    vac_max_v, sense_vac_max_v : output limits [V].
+    """
+
+    pll_kp: float
+    pll_ki: float
+    agc_kp: float
+    agc_ki: float
+    rebalance_kp: float
+    rebalance_ki: float
+    pll_bandwidth_hz: float
+    agc_bandwidth_hz: float
+    rebalance_bandwidth_hz: float
+    lowpass_hz: float
+    pll_phase_margin_deg: float
+    pll_gain_margin_db: float
+    agc_phase_margin_deg: float
+    agc_gain_margin_db: float
+    rebalance_phase_margin_deg: float
+    rebalance_gain_margin_db: float
+    sample_time_s: float
+    vac_max_v: float
+    sense_vac_max_v: float
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        from ..results import jsonable
+
+        return jsonable(asdict(self))
+
+
+def _margins(kp: float, ki: float, gain: float, tau: float, dt: float) -> tuple[float, float]:
+    """(phase margin [deg], gain margin [dB]) of PI·gain/(1 + sτ), sampled at dt with ZOH
+    and one sample of delay (python-control)."""
+    import control
+
+    plant = control.tf([gain], [tau, 1.0])
+    pd = control.c2d(plant, dt, method="zoh")
+    z = control.tf([1.0, 0.0], [1.0], dt)
+    pi = kp + ki * dt * control.tf([1.0], [1.0, -1.0], dt)
+    loop = pi * pd / z
+    gm, pm, _, _ = control.margin(loop)
+    gm_db = 20.0 * math.log10(gm) if gm is not None and math.isfinite(gm) and gm > 0 \
+        else math.inf
+    return float(pm), float(gm_db)
+
+
+def design_loops(plant: Any, options: LoopOptions, drive_amplitude: float) -> LoopDesign:
+    """PI gains and margins of the loops of ``plant`` (:class:`~beamgyro.gyro.plant.GyroPlant`)
+    for the drive set-point ``drive_amplitude`` [gaps] (module doc)."""
+    tau_d, tau_s = plant.tau_drive, plant.tau_sense
+    wh_d, wh_s = 1.0 / tau_d, 1.0 / tau_s
+    w_pll = options.pll_bandwidth * wh_d
+    w_agc = options.agc_bandwidth * wh_d
+    w_reb = options.rebalance_bandwidth * wh_s
+    omega = plant.backbone_omega(drive_amplitude)
+    g_d = plant.drive_gain(plant.omega_drive)
+    dt = 2.0 * math.pi / omega
+    pll_kp, pll_ki = w_pll, w_pll / tau_d
+    agc_kp, agc_ki = w_agc * tau_d / g_d, w_agc / g_d
+    reb_kp, reb_ki = w_reb * tau_s, w_reb
+    pm_p, gm_p = _margins(pll_kp, pll_ki, tau_d, tau_d, dt)
+    pm_a, gm_a = _margins(agc_kp, agc_ki, g_d, tau_d, dt)
+    pm_r, gm_r = _margins(reb_kp, reb_ki, 1.0, tau_s, dt)
+    hz = 1.0 / (2.0 * math.pi * plant.kappa)
+    rom = plant.rom
+    vmax = options.vac_max_v if options.vac_max_v is not None else 0.2 * rom.drive_dc
+    smax = options.sense_vac_max_v if options.sense_vac_max_v is not None else max(
+        rom.sense_dc, 1e-3)
+    return LoopDesign(pll_kp, pll_ki, agc_kp, agc_ki, reb_kp, reb_ki, w_pll * hz, w_agc * hz,
+                      w_reb * hz, options.lowpass * wh_s * hz, pm_p, gm_p, pm_a, gm_a, pm_r,
+                      gm_r, dt * plant.kappa, float(vmax), float(smax))

@@ -1,0 +1,179 @@
+"""The gyroscope plant seen by its electronics: the ROM at zero rate, packed, and linearised.
+
+:func:`gyro_plant` gathers, once per ROM, what both fidelities and the loop design need:
+
+* the packed model of the ROM at zero rate (:func:`beamgyro.numerics.packed.pack`) and the
+  loop vector (:func:`beamgyro.numerics.closed_loop.pack_loop`) that adds the rate and the
+  sense-electrode voltage;
+* the linearisation about the static equilibrium s₀ (M, C, K tangent, G, K₂ = the Ω̂²
+  coefficient of the rate stiffness), the first-harmonic generalized forces per volt of the
+  drive AC voltage b_d = 2 V_w ∂f_el/∂(V_w²)(s₀) (the force of noise.linear, eq. 6.6) and of a
+  sense-electrode AC voltage b_s = 2 V_v ∂f_el/∂(V_v²)(s₀), the read-outs γ, χ;
+* the drive and sense natural frequencies ω_q, ω_p and envelope time constants τ = 2m/c
+  (nondimensional time), the drive backbone κ (ω_NL = ω_q(1 + κA²), A the body-centre
+  amplitude in gaps, :func:`beamgyro.perturbation.nonlinearity.effective_nonlinearity`) and
+  the thermal energies θ of every row (:func:`beamgyro.noise.linear.thermal_energy`).
+
+The calibrations of the readouts are complex transfer ratios of this linear 2-DOF model
+(:meth:`GyroPlant.sense_ratio_per_deg_s`, :meth:`GyroPlant.sense_gain`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ["GyroPlant", "gyro_plant"]
+
+
+@dataclass(frozen=True, eq=False)
+class GyroPlant:
+    """Linear and packed data of a ROM for the closed-loop gyroscope (module doc).
+
+    Nondimensional time t̂ = t/κ (``kappa`` [s]); ``deg`` converts deg/s to Ω̂.
+    """
+
+    rom: Any = field(repr=False)
+    packed: np.ndarray = field(repr=False)
+    loop: np.ndarray = field(repr=False)
+    s0: np.ndarray
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+    gyroscopic: np.ndarray
+    rate_stiffness2: np.ndarray
+    drive_force: np.ndarray
+    sense_force: np.ndarray
+    gamma: np.ndarray
+    chi: np.ndarray
+    n_drive: int
+    omega_drive: float
+    omega_sense: float
+    tau_drive: float
+    tau_sense: float
+    backbone: float
+    thermal: np.ndarray
+    kappa: float
+    deg: float
+    w0: float
+    v0: float
+
+    # -- frequencies -----------------------------------------------------------------------
+    def hz(self, omega_hat: float | np.ndarray) -> Any:
+        """Hz of a nondimensional angular frequency."""
+        return np.asarray(omega_hat) / (2.0 * math.pi * self.kappa)
+
+    @property
+    def drive_frequency_hz(self) -> float:
+        """Linear drive frequency f_q [Hz]."""
+        return float(self.hz(self.omega_drive))
+
+    @property
+    def sense_frequency_hz(self) -> float:
+        """Linear sense frequency f_p [Hz]."""
+        return float(self.hz(self.omega_sense))
+
+    @property
+    def drive_half_bandwidth_hz(self) -> float:
+        """Drive half-bandwidth c/(4π m) = f_q/(2Q) [Hz] (1/τ_d in Hz·2π)."""
+        return 1.0 / (2.0 * math.pi * self.tau_drive * self.kappa)
+
+    @property
+    def sense_half_bandwidth_hz(self) -> float:
+        """Sense half-bandwidth f_p/(2Q) [Hz]."""
+        return 1.0 / (2.0 * math.pi * self.tau_sense * self.kappa)
+
+    def backbone_omega(self, amplitude: float) -> float:
+        """Backbone ω_q(1 + κA²) at body-centre amplitude A [gaps] (nondimensional)."""
+        return self.omega_drive * (1.0 + self.backbone * amplitude**2)
+
+    # -- linear transfer ratios -------------------------------------------------------------
+    def _blocks(self) -> tuple[slice, slice]:
+        return slice(0, self.n_drive), slice(self.n_drive, self.mass.shape[0])
+
+    def impedance(self, omega: float, rate_deg_s: float = 0.0) -> np.ndarray:
+        """Z(ω) = K_e − ω² M + iω C_e of the full linearisation at a rate."""
+        om = rate_deg_s * self.deg
+        return (self.stiffness + om**2 * self.rate_stiffness2 - omega**2 * self.mass
+                + 1j * omega * (self.damping + om * self.gyroscopic))
+
+    def drive_shape(self, omega: float) -> np.ndarray:
+        """Drive-block response X_q to b_d at ω (per volt), the drive rows alone."""
+        d, _ = self._blocks()
+        z = self.impedance(omega)[d, d]
+        return np.linalg.solve(z, self.drive_force[d].astype(complex))
+
+    def drive_gain(self, omega: float) -> float:
+        """|w_c| per volt of V_AC at ω [gaps/V] (drive rows alone)."""
+        return float(abs(self.gamma @ self.drive_shape(omega)))
+
+    def sense_receptance(self, omega: float) -> np.ndarray:
+        """Sense-block receptance (K_p − ω²M_p + iωC_p)⁻¹."""
+        _, s = self._blocks()
+        return np.linalg.inv(self.impedance(omega)[s, s])
+
+    def sense_ratio_per_deg_s(self, omega: float) -> complex:
+        """r̃ = z_s/z_d per deg/s: the Coriolis response of the sense body centre over the
+        drive's (complex; z = I − iQ), −iω Ω̂ G_pq X_q through the sense receptance."""
+        d, s = self._blocks()
+        xq = self.drive_shape(omega)
+        fc = -1j * omega * self.deg * (self.gyroscopic[s, d] @ xq)
+        zs = self.chi @ (self.sense_receptance(omega) @ fc)
+        return complex(zs / (self.gamma @ xq))
+
+    def sense_gain(self, omega: float) -> complex:
+        """P₀ = z_s per volt of sense-electrode AC voltage Re(ũ e^{iθ}) at ω (complex)."""
+        _, s = self._blocks()
+        return complex(self.chi @ (self.sense_receptance(omega) @ self.sense_force[s]))
+
+    def coriolis_force_per_deg_s(self, omega: float) -> float:
+        """|Coriolis generalized force| on the sense per unit drive w_c and per deg/s."""
+        d, s = self._blocks()
+        xq = self.drive_shape(omega)
+        return float(np.linalg.norm(omega * self.deg * (self.gyroscopic[s, d] @ xq))
+                     / abs(self.gamma @ xq))
+
+
+def _lowest(m: np.ndarray, k: np.ndarray) -> float:
+    lam = np.linalg.eigvals(np.linalg.solve(m, k)).real
+    return float(math.sqrt(np.min(lam)))
+
+
+def gyro_plant(rom: Any) -> GyroPlant:
+    """The :class:`GyroPlant` of ``rom`` (its rate is ignored: the input supplies it)."""
+    from ..noise.linear import thermal_energy
+    from ..numerics.closed_loop import pack_loop
+    from ..numerics.packed import pack
+    from ..perturbation.nonlinearity import effective_nonlinearity
+
+    r0 = rom if rom.rate_vector == (0.0, 0.0, 0.0) else rom.with_operation(
+        check=False, rotation_rate=0.0)
+    nd = r0.n_drive
+    s0 = np.asarray(r0.static_equilibrium_cached, dtype=float)
+    m, g, k = r0.linear_matrices(0.0)
+    k2 = r0.rate_stiffness((1.0, 0.0, 0.0)) - r0.rate_stiffness((0.0, 0.0, 0.0))
+    bd = 2.0 * r0.drive_dc * np.asarray(r0.electrostatic_force(s0, 1.0, 0.0), dtype=float)
+    bs = 2.0 * r0.sense_dc * np.asarray(r0.electrostatic_force(s0, 0.0, 1.0), dtype=float)
+    wq = _lowest(m[:nd, :nd], k[:nd, :nd])
+    wp = _lowest(m[nd:, nd:], k[nd:, nd:])
+    c = np.asarray(r0.damping, dtype=float)
+    tau_d = 2.0 * m[0, 0] / c[0, 0]
+    tau_s = 2.0 * m[nd, nd] / c[nd, nd]
+    try:
+        kap = float(effective_nonlinearity(r0, "gap")) if nd == 1 else 0.0
+    except Exception:  # noqa: BLE001 - a slow flow that cannot be built: linear backbone
+        kap = 0.0
+    wc0, vc0 = r0.center_deflections(s0)
+    kappa = float(r0.groups.kappa)
+    return GyroPlant(
+        rom=r0, packed=pack(r0, wq), loop=pack_loop(r0, s0), s0=s0,
+        mass=np.asarray(m, float), damping=c, stiffness=np.asarray(k, float),
+        gyroscopic=np.asarray(g, float), rate_stiffness2=np.asarray(k2, float),
+        drive_force=bd, sense_force=bs, gamma=np.asarray(r0.gamma, float),
+        chi=np.asarray(r0.chi, float), n_drive=nd, omega_drive=wq, omega_sense=wp,
+        tau_drive=float(tau_d), tau_sense=float(tau_s), backbone=kap,
+        thermal=np.asarray(thermal_energy(r0), float), kappa=kappa,
+        deg=kappa * math.pi / 180.0, w0=float(wc0), v0=float(vc0))
