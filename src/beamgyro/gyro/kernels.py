@@ -21,8 +21,9 @@ update per sample from the demodulated body-centre deflections z = I − iQ (w =
 Plants: :func:`run_full` — the carrier-resolved ROM, one NCO cycle per sample
 (:func:`beamgyro.numerics.closed_loop.loop_cycle`); :func:`run_envelope` — the complex
 envelope a (s = s₀ + Re(a e^{iθ})) of the linearised ROM with the backbone nonlinearity,
-first-order averaging (2iωM + C_e) ȧ = f − (K_e − ω²M + iωC_e) a − N(a), RK4 steps, thermal
-force increments and electronics noise added per step (docs/gyro.md).
+first-order averaging (2iωM + C_e) ȧ = f − (K_e − ω²M + iωC_e) a − N(a), RK4 steps with the
+thermal force held over each step (the increment ΔW/Δt) and electronics noise added to the
+sense demodulator per step (docs/gyro.md).
 
 Records: every ``rec_every`` samples one row of :data:`N_REC` channels (means over the block,
 time = block end, channel 15 = block maximum of w_c).
@@ -357,6 +358,9 @@ def run_envelope(a, mass, damp, stiff, gyro, k2, bd, bs, gam, chi, nd, kap, sig_
             u = complex(st[S_U], st[S_U + 1])
         for i in range(n):
             fs[i] = bs[i] * u
+        if thermal.shape[0] > 0:  # the thermal force held over the step (module doc)
+            for i in range(n):
+                fs[i] += sig_th[i] / dt * complex(thermal[k, 2 * i], thermal[k, 2 * i + 1])
         _slope(a, k1, binv, kz, kdd, bd, vac, fs, nd, kap, gam, tmp)
         for i in range(n):
             at[i] = a[i] + 0.5 * dt * k1[i]
@@ -369,11 +373,6 @@ def run_envelope(a, mass, damp, stiff, gyro, k2, bd, bs, gam, chi, nd, kap, sig_
         _slope(at, k4, binv, kz, kdd, bd, vac, fs, nd, kap, gam, tmp)
         for i in range(n):
             a[i] += dt / 6.0 * (k1[i] + 2.0 * k2s[i] + 2.0 * k3[i] + k4[i])
-        if thermal.shape[0] > 0:
-            for i in range(n):
-                dw = sig_th[i] * complex(thermal[k, 2 * i], thermal[k, 2 * i + 1])
-                for j in range(n):
-                    a[j] += binv[j, i] * dw
         t_hat += dt
         zd = 0.0j
         zs = 0.0j
