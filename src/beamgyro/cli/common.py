@@ -422,6 +422,8 @@ LIMITS: dict[str, tuple[int, int]] = {
     "basin --cycles": (1, 10_000),
     "separatrix --points": (8, 100_000),
     "noise --steps-per-period": (4, 1024),
+    "gyro --steps-per-cycle": (8, 512),
+    "datasheet --sf-points": (3, 41),
 }
 #: longest simulated noise record [s] (about 1.4 x real time and 8 kB per simulated second)
 NOISE_DURATION_MAX_S = 3600.0

@@ -19,6 +19,7 @@ computation delay) and reports the gain and phase margins.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -125,7 +126,9 @@ def _margins(kp: float, ki: float, gain: float, tau: float, dt: float) -> tuple[
     z = control.tf([1.0, 0.0], [1.0], dt)
     pi = kp + ki * dt * control.tf([1.0], [1.0, -1.0], dt)
     loop = pi * pd / z
-    gm, pm, _, _ = control.margin(loop)
+    with warnings.catch_warnings():  # python-control falls back to its frequency-response
+        warnings.simplefilter("ignore")  # method for this lightly damped sampled loop
+        gm, pm, _, _ = control.margin(loop)
     gm_db = 20.0 * math.log10(gm) if gm is not None and math.isfinite(gm) and gm > 0 \
         else math.inf
     return float(pm), float(gm_db)

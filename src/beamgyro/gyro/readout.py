@@ -152,7 +152,8 @@ def estimates(plant: Any, rec: np.ndarray, readout: str, drive_amplitude: float,
         quad = float(np.mean(w[:, 3]))
         sens = abs(zs) / amp / abs(rate_true) if readout == "am" and rate_true != 0 \
             else abs(ref)
-    phase = math.degrees(np.angle(zs)) if readout == "am" and zs != 0 else nan
+    # phase of the sense motion relative to the drive displacement (z_d = −iA at lock)
+    phase = math.degrees(np.angle(zs / -1j)) if readout == "am" and zs != 0 else nan
     return {"rate_estimate_deg_s": rate, "quadrature_deg_s": quad,
             "drive_dynamic_amplitude": amp, "drive_frequency_hz": float(plant.hz(omega)),
             "locked": bool(locked), "lock_time_s": t_lock, "sense_per_drive_per_deg_s": sens,

@@ -1,0 +1,278 @@
+"""CLI commands of the gyroscope in operation: ``gyro`` (closed-loop run) and ``datasheet``."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Iterator
+from enum import StrEnum
+from typing import Annotated, Any
+
+import typer
+
+from ..interrupt import raise_if_interrupted
+from .common import (
+    DeviceOpt,
+    DriveDcOpt,
+    JsonOpt,
+    PlotOpt,
+    QOpt,
+    SaveOpt,
+    SenseDcOpt,
+    app,
+    check_limit,
+    check_range,
+    check_seed,
+    console,
+    emit_json,
+    err_console,
+    friendly_errors,
+    load_rom,
+    operating_point,
+    print_table,
+    save_dataset,
+    save_figure,
+)
+
+HELP_PANEL = "Gyroscope in operation"
+
+
+class ReadoutChoice(StrEnum):
+    am = "am"
+    rebalance = "rebalance"
+    fm = "fm"
+
+
+class FidelityChoice(StrEnum):
+    full = "full"
+    envelope = "envelope"
+
+
+ReadoutOpt = Annotated[ReadoutChoice, typer.Option(
+    help="Sense readout: open-loop AM demodulation, force-to-rebalance, or FM (frequency "
+    "split of the two whirl modes).")]
+AmplitudeOpt = Annotated[float, typer.Option(
+    "--drive-amplitude", help="AGC set-point A of the drive's dynamic amplitude: half "
+    "peak-to-peak of the body-centre w_c [gap fraction], in (0, 0.9].")]
+TemperatureOpt = Annotated[float | None, typer.Option(
+    "--temperature", help="Thermal force at T [K] (envelope fidelity; default: none).")]
+NoiseOpt = Annotated[float, typer.Option(
+    "--readout-noise", help="Pick-off voltage noise density [V/√Hz] (envelope fidelity).")]
+CornerOpt = Annotated[float, typer.Option(
+    "--noise-corner", help="1/f corner of the electronics noise [Hz] (0: white only).")]
+PickoffOpt = Annotated[float | None, typer.Option(
+    "--pickoff-gain", help="Pick-off gain [V per gap fraction] (default: the sense DC "
+    "voltage, a charge amplifier with C_f = C_0).")]
+SeedOpt = Annotated[int, typer.Option(help="Random seed of the noise, in [0, 2**63 - 1].")]
+
+
+def _loops(pll: float | None, agc: float | None, reb: float | None, lowpass: float | None,
+           qnull: bool) -> Any:
+    from ..gyro.loops import LoopOptions
+
+    kw: dict[str, Any] = {"quadrature_nulling": qnull}
+    for name, val, flag in (("pll_bandwidth", pll, "--pll-bandwidth"),
+                            ("agc_bandwidth", agc, "--agc-bandwidth"),
+                            ("rebalance_bandwidth", reb, "--rebalance-bandwidth")):
+        if val is not None:
+            check_range(flag, val, 0.0, 50.0, low_open=True)
+            kw[name] = val
+    if lowpass is not None:
+        check_range("--lowpass", lowpass, 0.0, 1e4)
+        kw["lowpass"] = lowpass
+    return LoopOptions(**kw)
+
+
+@contextlib.contextmanager
+def _bar(label: str, total: float) -> Iterator[Any]:
+    """A rich progress bar on stderr; yields the progress(done, total) callback."""
+    from rich.progress import BarColumn, Progress, TimeRemainingColumn
+
+    with Progress("[progress.description]{task.description}", BarColumn(),
+                  "{task.completed:.3g}/{task.total:.3g} s", TimeRemainingColumn(),
+                  console=err_console, transient=True) as bar:
+        task = bar.add_task(label, total=total)
+
+        def cb(done: float, tot: float) -> None:
+            bar.update(task, completed=done, total=tot)
+
+        yield cb
+
+
+@app.command("gyro")
+@friendly_errors
+def gyro_cmd(
+    readout: ReadoutOpt = ReadoutChoice.am,
+    rate: Annotated[str, typer.Option(
+        help="Rate input [deg/s]: a number, step:FROM:TO:AT, sine:AMPLITUDE:FREQ[:OFFSET], "
+        "ramp:FROM:TO:DURATION or file:PATH (CSV t, rate).")] = "0",
+    duration: Annotated[float, typer.Option(
+        help="Simulated time [s] (full: up to 60, envelope: up to 1e5).")] = 0.3,
+    fidelity: Annotated[FidelityChoice, typer.Option(
+        help="full: carrier-resolved ROM with the exact electrostatic force; envelope: "
+        "complex amplitudes in slow time (much faster; noise).")] = FidelityChoice.full,
+    drive_amplitude: AmplitudeOpt = 0.1,
+    quality_factor: QOpt = None,
+    drive_dc: DriveDcOpt = None,
+    sense_dc: SenseDcOpt = None,
+    temperature: TemperatureOpt = None,
+    readout_noise: NoiseOpt = 0.0,
+    noise_corner: CornerOpt = 0.0,
+    pickoff_gain: PickoffOpt = None,
+    seed: SeedOpt = 0,
+    steps_per_cycle: Annotated[int | None, typer.Option(
+        help="DOP853 steps per drive cycle (full fidelity), 8 to 512 (default 24).")] = None,
+    pll_bandwidth: Annotated[float | None, typer.Option(
+        help="PLL crossover / drive half-bandwidth f_q/(2Q) (default 0.5).")] = None,
+    agc_bandwidth: Annotated[float | None, typer.Option(
+        help="AGC crossover / drive half-bandwidth (default 0.25).")] = None,
+    rebalance_bandwidth: Annotated[float | None, typer.Option(
+        help="Rebalance crossover / sense half-bandwidth (default 2).")] = None,
+    lowpass: Annotated[float | None, typer.Option(
+        help="Output low-pass cutoff / sense half-bandwidth (default 4; 0: none).")] = None,
+    quadrature_nulling: Annotated[bool, typer.Option(
+        "--quadrature-nulling/--no-quadrature-nulling",
+        help="Rebalance: also null the quadrature motion.")] = True,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+    save: SaveOpt = None,
+    plot: PlotOpt = None,
+) -> None:
+    """Run the gyroscope in closed loop: drive PLL + AGC from rest, a sense readout, a rate.
+
+    JSON: rate_estimate_deg_s, quadrature_deg_s, drive_dynamic_amplitude, drive_frequency_hz,
+    locked, lock_time_s, sense_per_drive_per_deg_s (AM: measured sense/drive body-centre
+    amplitude ratio per deg/s; otherwise its calibration), loop gains and margins; --save
+    writes the time series.
+    """
+    from ..gyro.inputs import parse_rate
+    from ..gyro.simulate import DURATION_MAX_S, GyroOptions, simulate_gyro
+
+    spec = parse_rate(rate)
+    check_range("--duration", duration, 0.0, DURATION_MAX_S[fidelity.value], unit=" s",
+                low_open=True)
+    check_range("--drive-amplitude", drive_amplitude, 0.0, 0.9, low_open=True)
+    check_limit("gyro", "--steps-per-cycle", steps_per_cycle)
+    check_seed("--seed", seed)
+    if temperature is not None:
+        check_range("--temperature", temperature, 1e-3, 1e5, unit=" K")
+    check_range("--readout-noise", readout_noise, 0.0, 1.0)
+    check_range("--noise-corner", noise_corner, 0.0, 1e6, unit=" Hz")
+    if pickoff_gain is not None:
+        check_range("--pickoff-gain", pickoff_gain, 0.0, math.inf, low_open=True)
+    if fidelity is FidelityChoice.full and (temperature is not None or readout_noise > 0):
+        from ..device import DeviceError
+
+        raise DeviceError("--temperature / --readout-noise: noise is simulated by "
+                          "--fidelity envelope only")
+    loops = _loops(pll_bandwidth, agc_bandwidth, rebalance_bandwidth, lowpass,
+                   quadrature_nulling)
+    rom = load_rom(device, operating_point(quality_factor=quality_factor, drive_dc=drive_dc,
+                                           sense_dc=sense_dc))
+    opts = GyroOptions(readout=readout.value, rate=spec, duration_s=duration,
+                       fidelity=fidelity.value, drive_amplitude=drive_amplitude, loops=loops,
+                       steps_per_cycle=steps_per_cycle or 24, temperature_k=temperature,
+                       readout_noise_v_per_sqrt_hz=readout_noise,
+                       readout_noise_corner_hz=noise_corner,
+                       pickoff_gain_v_per_gap=pickoff_gain, seed=seed)
+    with _bar(f"gyro ({fidelity.value})", duration) as cb:
+        run = simulate_gyro(rom, opts, progress=cb)
+    if plot is not None:
+        from ..plots.gyro import gyro_run
+
+        save_figure(gyro_run(run), plot, quiet=True)
+    save_dataset(run, save, quiet=as_json)
+    data = run.to_dict()
+    if as_json:
+        emit_json(data)
+    else:
+        print_table(f"gyroscope in operation ({readout.value}, {fidelity.value})",
+                    {k: v for k, v in data.items() if not isinstance(v, dict | list)})
+        if plot is not None:
+            console.print(f"wrote {plot}")
+    raise_if_interrupted(run, "the record so far was printed / saved")
+    if not run.success:
+        raise typer.Exit(code=1)
+
+
+@app.command("datasheet")
+@friendly_errors
+def datasheet_cmd(
+    readout: ReadoutOpt = ReadoutChoice.am,
+    drive_amplitude: AmplitudeOpt = 0.1,
+    quality_factor: QOpt = None,
+    drive_dc: DriveDcOpt = None,
+    sense_dc: SenseDcOpt = None,
+    noise_duration: Annotated[float, typer.Option(
+        help="Zero-rate noise record [s] (envelope model), in (0, 1e5].")] = 600.0,
+    temperature: Annotated[float, typer.Option(
+        "--temperature", help="Temperature of the thermal force [K].")] = 298.15,
+    readout_noise: NoiseOpt = 0.0,
+    noise_corner: CornerOpt = 0.0,
+    pickoff_gain: PickoffOpt = None,
+    seed: SeedOpt = 0,
+    sf_points: Annotated[int | None, typer.Option(
+        help="Rates of the scale-factor test, 3 to 41 (default 9).")] = None,
+    sf_fidelity: Annotated[FidelityChoice, typer.Option(
+        help="Fidelity of the scale-factor and bias runs.")] = FidelityChoice.full,
+    rate_cap: Annotated[float, typer.Option(
+        help="Largest rate of the test [deg/s] (the input range is at most this).")] = 1000.0,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+    save: SaveOpt = None,
+    plot: PlotOpt = None,
+) -> None:
+    """IEEE-1431-style datasheet measured on the simulated gyroscope (docs/gyro.md).
+
+    JSON: scale_factor, scale_factor_nonlinearity_ppm, input_range_deg_s (and what limits
+    it), bias_deg_s, quadrature_deg_s, bandwidth_hz, arw_deg_per_sqrt_h,
+    bias_instability_deg_per_h; "conditions" of each test and the analytic "predictions".
+    """
+    from ..gyro.datasheet import DatasheetOptions, datasheet
+
+    check_range("--drive-amplitude", drive_amplitude, 0.0, 0.9, low_open=True)
+    check_range("--noise-duration", noise_duration, 0.0, 1e5, unit=" s", low_open=True)
+    check_range("--temperature", temperature, 1e-3, 1e5, unit=" K")
+    check_range("--readout-noise", readout_noise, 0.0, 1.0)
+    check_range("--noise-corner", noise_corner, 0.0, 1e6, unit=" Hz")
+    check_range("--rate-cap", rate_cap, 0.0, 1e6, unit=" deg/s", low_open=True)
+    if pickoff_gain is not None:
+        check_range("--pickoff-gain", pickoff_gain, 0.0, math.inf, low_open=True)
+    check_limit("datasheet", "--sf-points", sf_points)
+    check_seed("--seed", seed)
+    rom = load_rom(device, operating_point(quality_factor=quality_factor, drive_dc=drive_dc,
+                                           sense_dc=sense_dc))
+    opts = DatasheetOptions(readout=readout.value, drive_amplitude=drive_amplitude,
+                            noise_duration_s=noise_duration, temperature_k=temperature,
+                            readout_noise_v_per_sqrt_hz=readout_noise,
+                            readout_noise_corner_hz=noise_corner,
+                            pickoff_gain_v_per_gap=pickoff_gain, seed=seed,
+                            sf_points=sf_points or 9, sf_fidelity=sf_fidelity.value,
+                            rate_cap_deg_s=rate_cap)
+    status = err_console.status("datasheet ...")
+    with status:
+        ds = datasheet(rom, opts, progress=lambda s: status.update(f"datasheet: {s}"))
+    if plot is not None:
+        from ..plots.gyro import datasheet_curves
+
+        save_figure(datasheet_curves(ds), plot, quiet=True)
+    save_dataset(ds, save, quiet=as_json)
+    if as_json:
+        emit_json(ds.to_dict())
+    else:
+        rows = {}
+        for k, v in ds.figures.items():
+            if isinstance(v, dict | list):
+                continue
+            pred = ds.predictions.get(k)
+            rows[k] = v if pred is None or isinstance(v, str) else (
+                f"{v:.6g}   (predicted {pred:.6g})" if isinstance(v, float) and isinstance(
+                    pred, float) else v)
+        print_table(f"datasheet ({readout.value})", rows)
+        if plot is not None:
+            console.print(f"wrote {plot}")
+    raise_if_interrupted(None, "the datasheet was stopped")
+    if not ds.success:
+        raise typer.Exit(code=1)
+
+
