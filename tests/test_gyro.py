@@ -1,0 +1,245 @@
+"""The gyroscope in operation: loops, readouts, fidelities, datasheet figures (issue 11).
+
+References are independent of the closed-loop code: the linear 2-DOF closed forms written
+out here from the ROM matrices, the perturbation slow flow's backbone, the linear noise theory
+(``noise.linear``), the FM calibration (``rotating``) and the carrier-resolved model itself
+for the envelope model.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from beamgyro.device import Device, DeviceError
+from beamgyro.gyro.inputs import parse_rate
+from beamgyro.gyro.loops import LoopOptions
+from beamgyro.gyro.simulate import GyroOptions, simulate_gyro
+from beamgyro.operating import OperatingPoint, rom_at
+
+DEG = math.pi / 180.0
+
+
+@pytest.fixture(scope="module")
+def rom():
+    return rom_at(Device.thesis())
+
+
+@pytest.fixture(scope="module")
+def am_small(rom):
+    """Full-fidelity AM run at a small drive amplitude (negligible backbone detuning)."""
+    return simulate_gyro(rom, GyroOptions(readout="am", rate="20", duration_s=0.25,
+                                          drive_amplitude=0.02))
+
+
+# -- rate inputs ------------------------------------------------------------------------------
+def test_rate_specs_and_their_errors(tmp_path):
+    assert parse_rate("10").evaluate([0.0, 5.0]).tolist() == [10.0, 10.0]
+    st = parse_rate("step:0:100:0.05")
+    assert st.evaluate([0.049, 0.05, 1.0]).tolist() == [0.0, 100.0, 100.0]
+    s = parse_rate("sine:100:10")
+    assert s.evaluate(0.025)[0] == pytest.approx(100.0)
+    r = parse_rate("ramp:0:100:0.5")
+    assert r.evaluate([0.25, 2.0]).tolist() == [50.0, 100.0]
+    f = tmp_path / "rates.csv"
+    f.write_text("t,rate\n0,0\n1,10\n2,0\n")
+    fr = parse_rate(f"file:{f}")
+    assert fr.evaluate([0.5, 1.5, 9.0]).tolist() == [5.0, 5.0, 0.0]
+    for bad in ("", "step:0:1", "sine:1:x", "sine:1:-2", "warp:1", "nan", "ramp:0:1:0",
+                f"file:{tmp_path / 'missing.csv'}", "1e9"):
+        with pytest.raises(DeviceError) as exc:
+            parse_rate(bad)
+        assert str(exc.value).startswith("rate = ") and "\n" not in str(exc.value)
+
+
+# -- drive loop -------------------------------------------------------------------------------
+def test_loop_margins_are_comfortable(am_small):
+    d = am_small.design
+    assert d.pll_phase_margin_deg > 60 and d.agc_phase_margin_deg > 60
+    assert d.rebalance_phase_margin_deg > 45
+    assert d.pll_bandwidth_hz == pytest.approx(
+        0.5 * am_small.plant_summary["drive_half_bandwidth_hz"])
+
+
+def test_drive_loop_locks_on_the_slow_flow_backbone_and_holds_the_setpoint(rom):
+    from beamgyro.perturbation.nonlinearity import effective_nonlinearity
+    from beamgyro.perturbation.slow_flow import SlowFlow
+
+    amp = 0.15
+    run = simulate_gyro(rom, GyroOptions(rate="0", duration_s=0.2, drive_amplitude=amp))
+    f = run.figures
+    assert f["locked"] and 0 < f["lock_time_s"] < 0.2
+    assert f["drive_dynamic_amplitude"] == pytest.approx(amp, rel=2e-3)
+    sf = SlowFlow(rom.with_operation(check=False, rotation_rate=0.0), 0.0)
+    f0 = (sf.omega_ref + sf.values["delta_q"]) * sf._hz
+    backbone = f0 * (1 + effective_nonlinearity(rom, "gap") * amp**2)
+    shift = backbone - f0
+    assert abs(shift) > 5.0  # a real backbone shift (softening)
+    assert f["drive_frequency_hz"] - f0 == pytest.approx(shift, rel=0.05)
+
+
+# -- AM scale factor, phase; rebalance --------------------------------------------------------
+def test_am_scale_factor_matched_modes_is_coriolis_force_over_sense_damping(rom, am_small):
+    # linear 2-DOF at resonance: p = Ω G_pq ω q / (iω c_p)  ->  |v_c/w_c| = χ |G_pq| Ω / (γ c_p)
+    r0 = rom.with_operation(check=False, rotation_rate=0.0)
+    g_pq = abs(r0.gyroscopic[1, 0])
+    expected = float(r0.chi[0] / r0.gamma[0] * g_pq * rom.groups.kappa * DEG
+                     / r0.damping[1, 1])
+    f = am_small.figures
+    assert f["locked"]
+    assert f["sense_per_drive_per_deg_s"] == pytest.approx(expected, rel=3e-3)
+    # sense lags the Coriolis force (in phase with the drive velocity) by 90°: in phase with
+    # the drive displacement
+    assert abs(f["sense_phase_deg"]) < 1.0
+    assert f["rate_estimate_deg_s"] == pytest.approx(20.0, rel=3e-3)
+
+
+def test_rebalance_and_am_give_the_same_rate(rom, am_small):
+    run = simulate_gyro(rom, GyroOptions(readout="rebalance", rate="20", duration_s=0.25,
+                                         drive_amplitude=0.02))
+    assert run.figures["locked"]
+    assert run.figures["rate_estimate_deg_s"] == pytest.approx(
+        am_small.figures["rate_estimate_deg_s"], rel=3e-3)
+    # the sense motion is nulled: far below the open-loop motion
+    zs = np.hypot(run.channel("sense_re"), run.channel("sense_im"))[-20:].mean()
+    assert zs < 1e-3 * am_small.figures["sense_per_drive_per_deg_s"] * 20 * 0.02
+    # without quadrature nulling (envelope) the rate is the same
+    env = simulate_gyro(rom, GyroOptions(readout="rebalance", rate="20", duration_s=0.3,
+                                         fidelity="envelope", drive_amplitude=0.02,
+                                         loops=LoopOptions(quadrature_nulling=False)))
+    assert env.figures["rate_estimate_deg_s"] == pytest.approx(20.0, rel=1e-3)
+
+
+# -- envelope vs carrier-resolved -------------------------------------------------------------
+def test_envelope_model_agrees_with_the_carrier_resolved_model(rom):
+    opts = GyroOptions(readout="am", rate="step:0:50:0.15", duration_s=0.25,
+                       drive_amplitude=0.1, record_rate_hz=5000.0)
+    full = simulate_gyro(rom, opts)
+    env = simulate_gyro(rom, GyroOptions(**{**opts.__dict__, "fidelity": "envelope"}))
+    ff, fe = full.figures, env.figures
+    assert ff["locked"] and fe["locked"]
+    assert fe["lock_time_s"] == pytest.approx(ff["lock_time_s"], rel=0.05)
+    assert fe["drive_frequency_hz"] == pytest.approx(ff["drive_frequency_hz"], abs=0.2)
+    assert fe["vac_v"] == pytest.approx(ff["vac_v"], rel=0.02)
+    assert fe["rate_estimate_deg_s"] == pytest.approx(ff["rate_estimate_deg_s"], rel=2e-3)
+    # the step responses along the record
+    t = full.time_s
+    ye = np.interp(t, env.time_s, env.channel("rate_deg_s"))
+    sel = t > 0.15
+    # (the two sample the electronics differently: one drive cycle / one envelope step)
+    assert np.max(np.abs(ye[sel] - full.channel("rate_deg_s")[sel])) < 0.04 * 50
+
+    def rise(r):
+        y, tt = r.channel("rate_deg_s"), r.time_s
+        i = tt > 0.15
+        return np.interp(45.0, y[i], tt[i]) - np.interp(5.0, y[i], tt[i])
+
+    assert rise(env) == pytest.approx(rise(full), rel=0.05)
+    assert env.wall_s < full.wall_s
+
+
+# -- rate bandwidth ---------------------------------------------------------------------------
+def _gain(rom, freq, amp=5.0, lowpass=0.0, settle=0.35):
+    from beamgyro.gyro.datasheet import _sine_gain
+
+    run = simulate_gyro(rom, GyroOptions(
+        rate=f"sine:{amp}:{freq}", fidelity="envelope", drive_amplitude=0.02,
+        duration_s=settle + 6 / freq, loops=LoopOptions(lowpass=lowpass),
+        record_rate_hz=max(400.0, 40 * freq)))
+    return _sine_gain(run, amp, freq, settle)[0]
+
+
+def test_rate_bandwidth_matched_is_the_sense_half_bandwidth(rom):
+    from beamgyro.gyro.plant import gyro_plant
+
+    fh = gyro_plant(rom).sense_half_bandwidth_hz
+    # f_p/(2Q) with the thesis' damping c = m ω₀/Q: ω₀ the zero-DC sense frequency
+    r0 = rom.with_operation(check=False, rotation_rate=0.0)
+    assert fh == pytest.approx(r0.natural_omega[1] / (2 * math.pi * r0.groups.kappa)
+                               / (2 * rom.device.operation.quality_factor_sense), rel=1e-12)
+    g0 = _gain(rom, 0.05 * fh)
+    assert g0 == pytest.approx(1.0, rel=5e-3)
+    assert _gain(rom, fh) / g0 == pytest.approx(1 / math.sqrt(2), rel=0.02)
+
+
+def test_rate_bandwidth_mismatched_follows_the_closed_form(rom):
+    from beamgyro.gyro.datasheet import DatasheetOptions, _bandwidth_closed_form
+    from beamgyro.gyro.plant import gyro_plant
+
+    mis = rom_at(Device.thesis(), OperatingPoint(sense_dc=8.0, quality_factor=2000.0))
+    pl = gyro_plant(mis)
+    df = abs(pl.drive_frequency_hz - pl.sense_frequency_hz)
+    assert df > 8 * pl.sense_half_bandwidth_hz
+    bw = _bandwidth_closed_form(pl, DatasheetOptions(drive_amplitude=0.02,
+                                                     loops=LoopOptions(lowpass=0.0)))
+    # Δ ≫ damping: the sidebands at ω ± ω_m see H ∝ 1/(Δ ∓ ω_m), the in-phase gain is
+    # Δ²/|Δ² − ω_m²| (a peak at the split), −3 dB beyond it at ω_m = Δ √(1 + √2)
+    assert bw == pytest.approx(df * math.sqrt(1 + math.sqrt(2)), rel=0.03)
+    g0 = _gain(mis, 0.02 * df, settle=1.0)
+    assert _gain(mis, bw, settle=1.0) / g0 == pytest.approx(1 / math.sqrt(2), rel=0.03)
+
+
+# -- noise ------------------------------------------------------------------------------------
+def test_arw_without_electronics_noise_equals_linear_noise_theory(rom):
+    from beamgyro.gyro.plant import gyro_plant
+    from beamgyro.noise.allan import allan_analysis
+    from beamgyro.noise.linear import linear_mtn
+
+    amp = 0.05
+    run = simulate_gyro(rom, GyroOptions(fidelity="envelope", duration_s=300.0,
+                                         drive_amplitude=amp, temperature_k=298.15, seed=0,
+                                         record_rate_hz=200.0))
+    pl = gyro_plant(rom)
+    t = run.time_s
+    al = allan_analysis(run.channel("rate_deg_s")[t > 0.5], 200.0,
+                        1.25 * pl.tau_sense * pl.kappa)
+    lin = linear_mtn(rom)  # `beamgyro noise` at the device's V_AC: ARW ∝ 1/drive amplitude
+    expected = lin.arw_deg_per_sqrt_h * lin.drive_amplitude / amp
+    lo, hi = al.ci
+    assert lo <= expected <= hi
+
+
+# -- FM ---------------------------------------------------------------------------------------
+def test_fm_readout_matches_the_fm_calibration(rom):
+    from beamgyro.rotating import split_from_rate
+
+    hq = rom_at(Device.thesis(), OperatingPoint(quality_factor=1e4))
+    for rate in (300.0, -300.0):
+        run = simulate_gyro(hq, GyroOptions(readout="fm", rate=repr(rate), duration_s=5.0,
+                                            fidelity="envelope", drive_amplitude=0.003,
+                                            record_rate_hz=100.0))
+        f = run.figures
+        assert f["locked"]
+        assert abs(f["split_hz"]) == pytest.approx(split_from_rate(hq, rate), rel=5e-3)
+        assert f["rate_estimate_deg_s"] == pytest.approx(rate, rel=5e-3)
+
+
+# -- CLI --------------------------------------------------------------------------------------
+def test_cli_gyro_json_and_errors(tmp_path):
+    from typer.testing import CliRunner
+
+    from beamgyro.cli import app
+
+    save = tmp_path / "run.nc"
+    r = CliRunner().invoke(app, ["gyro", "--readout", "rebalance", "--rate", "10",
+                                 "--duration", "0.3", "--fidelity", "envelope", "--json",
+                                 "--save", str(save)])
+    assert r.exit_code == 0, r.output
+    data = json.loads(r.stdout)
+    for key in ("rate_estimate_deg_s", "quadrature_deg_s", "drive_dynamic_amplitude",
+                "drive_frequency_hz", "locked", "lock_time_s", "sense_per_drive_per_deg_s"):
+        assert key in data
+    assert data["rate_estimate_deg_s"] == pytest.approx(10.0, rel=1e-3)
+    import xarray as xr
+
+    with xr.open_dataset(save) as ds:
+        assert ds["rate_deg_s"].attrs["units"] == "deg/s" and ds.sizes["time"] > 100
+    for args, word in ((["--rate", "sine:1"], "rate"), (["--duration", "-1"], "--duration"),
+                       (["--drive-amplitude", "2"], "--drive-amplitude"),
+                       (["--temperature", "300"], "--temperature")):
+        r = CliRunner().invoke(app, ["gyro", "--json", *args])
+        assert r.exit_code == 2 and word in r.output and r.stdout.strip() == "" or \
+            r.exit_code == 2 and word in r.output
