@@ -113,6 +113,36 @@ def test_rebalance_and_am_give_the_same_rate(rom, am_small):
     assert env.figures["rate_estimate_deg_s"] == pytest.approx(20.0, rel=1e-3)
 
 
+# -- imperfections: bias and quadrature -------------------------------------------------------
+@pytest.mark.parametrize("field, zeta, channel, other", [
+    ("damping_coupling", 1e-3, "rate_estimate_deg_s", "quadrature_deg_s"),
+    ("stiffness_coupling", 2e-5, "quadrature_deg_s", "rate_estimate_deg_s")])
+def test_bias_and_quadrature_from_couplings_are_linear_in_zeta_in_their_channels(
+        field, zeta, channel, other):
+    outs = []
+    for z in (zeta, 2 * zeta):
+        dev = Device.thesis().model_copy(update={"imperfections": {field: z}})
+        rom = rom_at(dev)
+        run = simulate_gyro(rom, GyroOptions(rate="0", duration_s=0.25, drive_amplitude=0.02))
+        assert run.figures["locked"]
+        # coupled linear 2-DOF: the sense row is forced by −(Ω̂ G_pq + C_pq) q̇ − K_pq q, so a
+        # damping coupling reads as the rate C_pq/G_pq (in phase with the Coriolis force), a
+        # stiffness coupling as the quadrature K_pq/(ω G_pq)
+        nd = rom.n_drive
+        g_pq = rom.gyroscopic[nd, 0]
+        deg = rom.groups.kappa * DEG
+        omega = 2 * math.pi * run.figures["drive_frequency_hz"] * rom.groups.kappa
+        if field == "damping_coupling":
+            closed = rom.coupling_damping[nd, 0] / g_pq / deg
+        else:
+            closed = rom.coupling_stiffness[nd, 0] / (omega * g_pq) / deg
+        f = run.figures
+        assert f[channel] == pytest.approx(closed, rel=1e-2)
+        assert abs(f[other]) < 2e-2 * abs(closed)
+        outs.append(f[channel])
+    assert outs[1] == pytest.approx(2 * outs[0], rel=2e-3)  # linear in ζ
+
+
 # -- envelope vs carrier-resolved -------------------------------------------------------------
 def test_envelope_model_agrees_with_the_carrier_resolved_model(rom):
     opts = GyroOptions(readout="am", rate="step:0:50:0.15", duration_s=0.25,

@@ -10,7 +10,8 @@ update per sample from the demodulated body-centre deflections z = I − iQ (w =
 * AGC: PI on the amplitude error A* − |z_d| commanding V_AC ∈ [0, V_max] (conditional
   integration: no wind-up);
 * readout: ``AM`` ratio estimate (z_s/z_d)/r̃ (r̃ the calibrated sense/drive ratio per °/s:
-  real part = rate, imaginary part = quadrature); ``rebalance`` a complex PI nulling z_s with
+  real part = rate, minus the imaginary part = quadrature, so that a stiffness coupling K_pq
+  reads K_pq/(ω G_pq) as in docs/imperfections.md); ``rebalance`` a complex PI nulling z_s with
   the sense-electrode voltage Re(ũ e^{iθ}), rate = Re(ũ/z_d · b) (b = −P₀/r̃; with quadrature
   nulling off only the Coriolis-phase component is nulled); ``FM`` the drive oscillator
   keeps the forward whirl (w + iv) and a second PLL + AGC the backward whirl (w − iv) at
@@ -141,13 +142,13 @@ def electronics(dt, zd, zs, st, cfg):
         if ok:
             est = u / zd * complex(cfg[C_FB], cfg[C_FB + 1])
     st[S_RAW] = est.real
-    st[S_RAWQ] = est.imag
+    st[S_RAWQ] = -est.imag  # quadrature = K_pq/(ω G_pq): 90° behind the Coriolis phase
     if not ok:
         return
     wlp = cfg[C_LP]
     alpha = 1.0 if wlp <= 0.0 else 1.0 - math.exp(-wlp * dt)
     st[S_RATE] += alpha * (est.real - st[S_RATE])
-    st[S_QUAD] += alpha * (est.imag - st[S_QUAD])
+    st[S_QUAD] += alpha * (-est.imag - st[S_QUAD])
 
 
 @njit(cache=True, inline="always")
