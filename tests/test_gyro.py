@@ -56,8 +56,24 @@ def test_rate_specs_and_their_errors(tmp_path):
 
 
 # -- drive loop -------------------------------------------------------------------------------
-def test_loop_margins_are_comfortable(am_small):
+def test_loop_margins_are_comfortable_and_python_control_agrees(am_small):
+    import warnings
+
+    import control
+
+    from beamgyro.gyro.loops import _margins, loop_transfer
+
     d = am_small.design
+    tau = 1.0 / (2 * math.pi * am_small.plant_summary["drive_half_bandwidth_hz"]
+                 * am_small.plant_summary["kappa_s"])
+    dt = d.sample_time_s / am_small.plant_summary["kappa_s"]
+    args = (d.pll_kp, d.pll_ki, tau, tau, dt)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gm, pm, _, _ = control.margin(loop_transfer(*args))
+    ours_pm, ours_gm = _margins(*args)
+    assert ours_pm == pytest.approx(pm, abs=0.05)
+    assert ours_gm == pytest.approx(20 * math.log10(gm), abs=0.1)
     assert d.pll_phase_margin_deg > 60 and d.agc_phase_margin_deg > 60
     assert d.rebalance_phase_margin_deg > 45
     assert d.pll_bandwidth_hz == pytest.approx(

@@ -146,10 +146,14 @@ def _raw_scale(plant: GyroPlant, readout: str, amplitude: float, rom: Any) -> tu
 def input_range(plant: GyroPlant, options: DatasheetOptions, rom: Any
                 ) -> tuple[float, str]:
     """(input range [deg/s], what limits it) (module doc, step 1)."""
-    from ..validity import rotation_limit
+    from ..validity import check_rate, rotation_limit
 
-    limits = {"rotation-rate instability": rotation_limit(rom.device).rate_deg_s,
-              "test rate cap": options.rate_cap_deg_s}
+    try:  # a few static solves show the cap below the limit (no scan for Ω_c)
+        check_rate(rom.device, options.rate_cap_deg_s)
+        limit = math.inf
+    except DeviceError:
+        limit = rotation_limit(rom.device).rate_deg_s
+    limits = {"rotation-rate instability": limit, "test rate cap": options.rate_cap_deg_s}
     w = plant.backbone_omega(options.drive_amplitude)
     ref = abs(plant.sense_ratio_per_deg_s(w))
     if options.readout == "am":
@@ -267,7 +271,9 @@ def datasheet(rom: Any, options: DatasheetOptions | None = None, *,
 
     options = options or DatasheetOptions()
     t_start = time.perf_counter()
-    plant = gyro_plant(rom)
+    from ..operating import memo
+
+    plant = memo(gyro_plant, rom)
     say = progress or (lambda s: None)
     a = options.drive_amplitude
     raw, unit = _raw_scale(plant, options.readout, a, plant.rom)

@@ -11,21 +11,25 @@ Each gets a PI controller K_p + K_i/s whose zero cancels the plant pole (K_i/K_p
 the loop gain is ω_c/s with the crossover ω_c = (bandwidth fraction) × (half-bandwidth):
 K_p = ω_c for the PLL, ω_c τ_d/G_d for the AGC, ω_c τ_s for the rebalance loop. The defaults
 (:class:`LoopOptions`) are fractions of the drive / sense half-bandwidths f/(2Q).
-:func:`design_loops` builds the loops as python-control transfer functions, discretises them
-with the electronics' sample time (one drive cycle: zero-order hold, one sample of
-computation delay) and reports the gain and phase margins.
+:func:`design_loops` discretises the loops with the electronics' sample time (one drive cycle:
+zero-order hold, one sample of computation delay) and reports their gain and phase margins;
+:func:`loop_transfer` is the same loop as a python-control transfer function (the tests check
+the margins with ``control.margin``; python-control is not imported on the run path, its
+import alone costs about a second).
 """
 
 from __future__ import annotations
 
+import functools
 import math
-import warnings
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import numpy as np
+
 from ..device import DeviceError, check_number
 
-__all__ = ["LoopDesign", "LoopOptions", "design_loops"]
+__all__ = ["LoopDesign", "LoopOptions", "design_loops", "loop_transfer"]
 
 
 @dataclass(frozen=True)
@@ -116,27 +120,47 @@ class LoopDesign:
         return jsonable(asdict(self))
 
 
-def _margins(kp: float, ki: float, gain: float, tau: float, dt: float) -> tuple[float, float]:
-    """(phase margin [deg], gain margin [dB]) of PI·gain/(1 + sτ), sampled at dt with ZOH
-    and one sample of delay (python-control)."""
+def loop_transfer(kp: float, ki: float, gain: float, tau: float, dt: float) -> Any:
+    """The sampled loop L(z) = (K_p + K_i Δt/(z − 1)) · P_zoh(z) · z⁻¹ of PI·gain/(1 + sτ) as a
+    python-control transfer function (ZOH plant, one sample of computation delay)."""
     import control
 
     plant = control.tf([gain], [tau, 1.0])
     pd = control.c2d(plant, dt, method="zoh")
     z = control.tf([1.0, 0.0], [1.0], dt)
     pi = kp + ki * dt * control.tf([1.0], [1.0, -1.0], dt)
-    loop = pi * pd / z
-    with warnings.catch_warnings():  # python-control falls back to its frequency-response
-        warnings.simplefilter("ignore")  # method for this lightly damped sampled loop
-        gm, pm, _, _ = control.margin(loop)
-    gm_db = 20.0 * math.log10(gm) if gm is not None and math.isfinite(gm) and gm > 0 \
-        else math.inf
+    return pi * pd / z
+
+
+def _margins(kp: float, ki: float, gain: float, tau: float, dt: float) -> tuple[float, float]:
+    """(phase margin [deg], gain margin [dB]) of :func:`loop_transfer`, evaluated in closed
+    form on a dense grid up to Nyquist (P_zoh(z) = g(1 − a)/(z − a), a = e^{−Δt/τ}; the
+    tests check it against python-control's ``margin``), crossings interpolated."""
+    w = np.geomspace(1e-4 / tau, math.pi / dt, 6000)
+    z = np.exp(1j * w * dt)
+    a = math.exp(-dt / tau)
+    loop = (kp + ki * dt / (z - 1.0)) * gain * (1.0 - a) / (z - a) / z
+    mag = np.abs(loop)
+    ph = np.unwrap(np.angle(loop))
+    pm = gm_db = math.inf
+    cross = np.flatnonzero((mag[:-1] >= 1.0) & (mag[1:] < 1.0))
+    if cross.size:
+        i = int(cross[0])
+        f = math.log(mag[i]) / (math.log(mag[i]) - math.log(mag[i + 1]))
+        pm = 180.0 + math.degrees(ph[i] + f * (ph[i + 1] - ph[i]))
+    turn = np.flatnonzero((ph[:-1] > -math.pi) & (ph[1:] <= -math.pi))
+    if turn.size:
+        i = int(turn[0])
+        f = (-math.pi - ph[i]) / (ph[i + 1] - ph[i])
+        gm_db = -20.0 * math.log10(mag[i] * (mag[i + 1] / mag[i]) ** f)
     return float(pm), float(gm_db)
 
 
+@functools.lru_cache(maxsize=64)
 def design_loops(plant: Any, options: LoopOptions, drive_amplitude: float) -> LoopDesign:
     """PI gains and margins of the loops of ``plant`` (:class:`~beamgyro.gyro.plant.GyroPlant`)
-    for the drive set-point ``drive_amplitude`` [gaps] (module doc)."""
+    for the drive set-point ``drive_amplitude`` [gaps] (module doc; cached per plant object,
+    options and set-point)."""
     tau_d, tau_s = plant.tau_drive, plant.tau_sense
     wh_d, wh_s = 1.0 / tau_d, 1.0 / tau_s
     w_pll = options.pll_bandwidth * wh_d

@@ -218,7 +218,10 @@ def simulate_gyro(rom: Any, options: GyroOptions | None = None, *,
     options = options or GyroOptions()
     rate = options.rate_input
     _check_rate(rom, rate)
-    plant = plant or gyro_plant(rom)
+    if plant is None:
+        from ..operating import memo
+
+        plant = memo(gyro_plant, rom)
     design = design_loops(plant, options.loops, options.drive_amplitude)
     cfg, st = electronics_setup(plant, design, options.loops, options.readout,
                                 options.drive_amplitude)

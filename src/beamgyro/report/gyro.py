@@ -1,0 +1,110 @@
+"""Report section of the gyroscope in operation: start-up, rate step, Allan deviation, datasheet.
+
+The start-up figure shows the rate step (0 → 100 °/s at 0.2 s) in its last panel.
+
+Everything runs on the envelope model (a few tenths of a second): the carrier-resolved model
+gives the same figures (tests/test_gyro.py) at a hundred times the cost. No thesis numbers
+exist for the closed loop; its one row is Table 4.1's drive frequency as the drive PLL locks
+on it.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .. import plots
+from ..device import Device
+from ..gyro.datasheet import DatasheetOptions, datasheet
+from ..gyro.simulate import GyroOptions, simulate_gyro
+from ..operating import memo, rom_at
+from .base import ReproductionRow, Section, Table, fmt
+
+__all__ = ["ORDER", "ROWS", "SECTIONS", "gyro_rows", "gyro_section"]
+
+ORDER = 75
+
+_QUICK = dict(sf_fidelity="envelope", sf_points=5, bw_points=7, noise_duration_s=60.0)
+
+
+def _run(rom, readout: str, rate: str, duration: float):
+    return simulate_gyro(rom, GyroOptions(readout=readout, rate=rate, duration_s=duration,
+                                          fidelity="envelope", record_rate_hz=2000.0))
+
+
+def _val(x: object, digits: int = 5) -> str:
+    if isinstance(x, float):
+        return fmt(x, digits) if math.isfinite(x) else "—"
+    return "—" if x is None else str(x)
+
+
+def gyro_section(device: Device) -> Section:
+    """Closed-loop operation of the device (AM and rebalance readouts) and its datasheet."""
+    rom = rom_at(device)
+    am = memo(_run, rom, "am", "step:0:100:0.2", 0.35)
+    reb = memo(_run, rom, "rebalance", "step:0:100:0.2", 0.35)
+    ds = memo(datasheet, rom, DatasheetOptions(**_QUICK))
+    f, d = am.figures, am.design
+    rows = []
+    for key, label in (("scale_factor", "scale factor"),
+                       ("scale_factor_nonlinearity_ppm", "scale-factor nonlinearity [ppm]"),
+                       ("input_range_deg_s", "input range [°/s]"),
+                       ("bias_deg_s", "bias [°/s]"), ("quadrature_deg_s", "quadrature [°/s]"),
+                       ("bandwidth_hz", "bandwidth (−3 dB) [Hz]"),
+                       ("arw_deg_per_sqrt_h", "angle random walk [°/√h]"),
+                       ("bias_instability_deg_per_h", "bias instability [°/h]")):
+        rows.append([label, _val(ds.figures.get(key)), _val(ds.predictions.get(key))])
+    rows[0][0] = f"scale factor [{ds.figures['scale_factor_units']}]"
+    rows[2][2] += f" ({ds.figures['input_range_limited_by']})"
+    if not ds.figures.get("bias_instability_resolved", False):
+        rows[-1][1] += " (upper bound: white noise over the record)"
+    blocks: list = [
+        "The drive is held at its nonlinear resonance by a PLL (90° between force and "
+        "displacement) and at a dynamic amplitude A of the body centre by an AGC on V_AC; the "
+        "sense motion is read open loop (AM, synchronous demodulation against the drive) or "
+        "nulled by force-to-rebalance. Loop bandwidths are fractions of the half-bandwidths "
+        "f/(2Q); gains and margins from python-control (docs/gyro.md). Envelope model, A = "
+        f"{am.options.drive_amplitude:g} gap, rate step 0 → 100 °/s at 0.2 s.",
+        Table(["quantity", "value"], [
+            ["locked drive frequency [Hz] (backbone prediction)",
+             f"{fmt(f['drive_frequency_hz'], 8)} ({fmt(ds.predictions['drive_frequency_hz'], 8)})"],
+            ["lock time [s]", _val(f["lock_time_s"], 4)],
+            ["V_AC held by the AGC [V]", _val(f["vac_v"], 5)],
+            ["PLL / AGC / rebalance bandwidth [Hz]",
+             f"{fmt(d.pll_bandwidth_hz, 4)} / {fmt(d.agc_bandwidth_hz, 4)} / "
+             f"{fmt(d.rebalance_bandwidth_hz, 4)}"],
+            ["PLL / AGC / rebalance phase margin [°]",
+             f"{fmt(d.pll_phase_margin_deg, 4)} / {fmt(d.agc_phase_margin_deg, 4)} / "
+             f"{fmt(d.rebalance_phase_margin_deg, 4)}"],
+            ["rate after the step, AM / rebalance [°/s]",
+             f"{fmt(f['rate_estimate_deg_s'], 7)} / "
+             f"{fmt(reb.figures['rate_estimate_deg_s'], 7)}"],
+        ]),
+        ("gyro_startup_am", plots.gyro_run(am)),
+        f"Datasheet (AM readout, IEEE 1431 procedure of docs/gyro.md; quick test set: "
+        f"envelope model, {_QUICK['sf_points']} scale-factor rates, {_QUICK['bw_points']} "
+        f"sine frequencies, a {_QUICK['noise_duration_s']:g} s zero-rate record at 298.15 K, "
+        "electronics noise off) beside the analytic predictions (linear 2-DOF closed forms, "
+        "linear noise theory scaled to A). `beamgyro datasheet` runs the full test set.",
+        Table(["figure", "measured", "predicted"], rows),
+        ("gyro_datasheet", plots.datasheet_curves(ds)),
+    ]
+    return Section("Gyroscope in operation (closed loop)", blocks)
+
+
+def gyro_rows() -> list[ReproductionRow]:
+    """Table 4.1's drive frequency at V_w = 10.731 V as the PLL of the closed loop finds it
+    (carrier-resolved model, small drive amplitude: the backbone shift κA² is negligible)."""
+    rom = rom_at(Device.thesis())
+    amp = 0.005
+    run = memo(simulate_gyro, rom, GyroOptions(rate="0", duration_s=0.2, drive_amplitude=amp))
+    kap = run.plant_summary["backbone_kappa"]
+    return [ReproductionRow(
+        "Table 4.1", "drive frequency at 10.731 V locked by the drive PLL (closed loop)",
+        20340.4, round(run.figures["drive_frequency_hz"], 2), "Hz",
+        f"carrier-resolved closed loop (PLL + AGC from rest) at A = {amp:g} gap: the PLL locks "
+        f"on the backbone f_q(1 + κA²), κA² = {kap * amp**2:.2g}; locked "
+        f"{'yes' if run.figures['locked'] else 'no'} at {run.figures['lock_time_s']:.3g} s")]
+
+
+SECTIONS = [gyro_section]
+ROWS = [gyro_rows]
