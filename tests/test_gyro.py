@@ -240,7 +240,8 @@ def test_arw_without_electronics_noise_equals_linear_noise_theory(rom):
                                          record_rate_hz=200.0))
     pl = gyro_plant(rom)
     t = run.time_s
-    al = allan_analysis(run.channel("rate_deg_s")[t > 0.5], 200.0,
+    fs = 1.0 / float(np.median(np.diff(t)))  # record rows are whole envelope steps
+    al = allan_analysis(run.channel("rate_deg_s")[t > 0.5], fs,
                         1.25 * pl.tau_sense * pl.kappa)
     lin = linear_mtn(rom)  # `beamgyro noise` at the device's V_AC: ARW ∝ 1/drive amplitude
     expected = lin.arw_deg_per_sqrt_h * lin.drive_amplitude / amp

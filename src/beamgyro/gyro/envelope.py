@@ -43,10 +43,11 @@ __all__ = ["envelope_step_s", "run_envelope_model"]
 
 
 def envelope_step_s(plant: Any, options: Any) -> float:
-    """Envelope step [s]: the option, else a twelfth of the shortest of the mode time
+    """Envelope step [s]: the option, else an eighth of the shortest of the mode time
     constants, the inverse mismatch and Coriolis split (at the input's peak rate). The loops
-    are sampled at this step too (their crossovers are below 1/τ, so ω_c Δt ≤ 1/6 for the
-    default bandwidths); the output filter is exact for a held input."""
+    are sampled at this step too (their crossovers are below 1/τ, so ω_c Δt ≤ 1/8 for the
+    default bandwidths, 1/4 for the rebalance loop); the output filter is exact for a
+    held input."""
     if options.envelope_dt_s is not None:
         return float(options.envelope_dt_s)
     taus = [plant.tau_drive, plant.tau_sense]
@@ -56,7 +57,7 @@ def envelope_step_s(plant: Any, options: Any) -> float:
     mism = abs(plant.omega_drive - plant.omega_sense) + split
     if mism > 0:
         taus.append(1.0 / mism)
-    return min(taus) / 12.0 * plant.kappa
+    return min(taus) / 8.0 * plant.kappa
 
 
 class _Flicker:

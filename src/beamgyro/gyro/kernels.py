@@ -330,6 +330,7 @@ def run_envelope(a, mass, damp, stiff, gyro, k2, bd, bs, gam, chi, nd, kap, sig_
     deg = cfg[C_DEG]
     mode = int(cfg[C_MODE])
     dphi = st[S_PHS]  # FM: sense NCO phase relative to the drive NCO
+    w_b, om_b = -1.0, 0.0
     for k in range(n_samples):
         w = st[S_OSC_D]
         rate = rate_value((t_hat + 0.5 * dt) * kappa, rcode, rprm, rtab_t, rtab_r)
@@ -337,17 +338,23 @@ def run_envelope(a, mass, damp, stiff, gyro, k2, bd, bs, gam, chi, nd, kap, sig_
         for i in range(n):
             for j in range(n):
                 ce = damp[i, j] + om * gyro[i, j]
-                bmat[i, j] = complex(ce, 2.0 * w * mass[i, j])
                 kz[i, j] = complex(stiff[i, j] + om * om * k2[i, j] - w * w * mass[i, j],
                                    w * ce)
-        if n == 2:
-            det = bmat[0, 0] * bmat[1, 1] - bmat[0, 1] * bmat[1, 0]
-            binv[0, 0] = bmat[1, 1] / det
-            binv[1, 1] = bmat[0, 0] / det
-            binv[0, 1] = -bmat[0, 1] / det
-            binv[1, 0] = -bmat[1, 0] / det
-        else:
-            _invert(bmat, binv)
+        # B = 2iωM + C_e maps forces to ȧ: refreshed when ω moved by 1e-7 or the rate changed
+        # (the detuning K_e − ω²M in Z is exact every step)
+        if abs(w - w_b) > 1e-7 * w or om != om_b:
+            w_b, om_b = w, om
+            for i in range(n):
+                for j in range(n):
+                    bmat[i, j] = complex(damp[i, j] + om * gyro[i, j], 2.0 * w * mass[i, j])
+            if n == 2:
+                det = bmat[0, 0] * bmat[1, 1] - bmat[0, 1] * bmat[1, 0]
+                binv[0, 0] = bmat[1, 1] / det
+                binv[1, 1] = bmat[0, 0] / det
+                binv[0, 1] = -bmat[0, 1] / det
+                binv[1, 0] = -bmat[1, 0] / det
+            else:
+                _invert(bmat, binv)
         vac = complex(st[S_OSC_D + 2], 0.0)
         if mode == FM:  # whirl-mode forces (module doc), the backward one at Δφ
             ph = dphi + 0.5 * (st[S_OSC_S] - w) * dt
