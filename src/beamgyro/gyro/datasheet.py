@@ -236,8 +236,17 @@ def _bandwidth_closed_form(plant: GyroPlant, options: DatasheetOptions) -> float
         wm = 2 * math.pi * f * plant.kappa  # nondimensional modulation frequency
         lp = 1.0 / abs(1 + 1j * f / flp) if flp > 0 else 1.0
         if options.readout == "rebalance":
+            # closed loop T = CP̃/(1 + CP̃) of the PI C = K_p + K_i/s on the sense envelope
+            # P̃ = p/(s + p), p = 1/τ_s − iΔ (Δ = ω_p − ω: the drive's backbone detuning);
+            # in-phase output of a real rate: (T(iω_m) + conj T(−iω_m))/2
             wr = options.loops.rebalance_bandwidth / plant.tau_sense
-            return lp / abs(1 + 1j * wm / wr)
+            pole = 1.0 / plant.tau_sense - 1j * (plant.omega_sense - w)
+
+            def t_of(sv: complex) -> complex:
+                cp = (wr * plant.tau_sense + wr / sv) * pole / (sv + pole)
+                return cp / (1 + cp)
+
+            return lp * abs(0.5 * (t_of(1j * wm) + np.conj(t_of(-1j * wm))))
         if options.readout == "fm":
             wr = options.loops.pll_bandwidth / plant.tau_drive
             return lp / abs(1 + 1j * wm / wr)
@@ -306,24 +315,28 @@ def datasheet(rom: Any, options: DatasheetOptions | None = None, *,
     fh = plant.sense_half_bandwidth_hz
     freqs = fh * np.logspace(-1.0, 1.3, options.bw_points)
     amp_r = options.bw_amplitude_fraction * rng
-    gains = []
-    for f in freqs:
+    def sine_gain(f: float) -> float:
         say(f"bandwidth: {f:.4g} Hz")
         settle = 0.2 + 8.0 * plant.tau_sense * plant.kappa
         dur = settle + max(6.0 / f, 8.0 * plant.tau_sense * plant.kappa)
         run = simulate_gyro(rom, replace(base, fidelity="envelope", duration_s=dur,
                                          rate=f"sine:{amp_r!r}:{float(f)!r}",
                                          record_rate_hz=max(200.0, 40.0 * f)), plant=plant)
-        gains.append(_sine_gain(run, amp_r, f, settle)[0])
+        return _sine_gain(run, amp_r, f, settle)[0]
+
+    gains = [sine_gain(f) for f in freqs]
     g = np.asarray(gains) / gains[0]
     bw = math.nan
     below = np.flatnonzero(g < 1 / math.sqrt(2))
-    if below.size:
-        i = int(below[0])
-        if i > 0:
-            x0, x1 = math.log(freqs[i - 1]), math.log(freqs[i])
-            y0, y1 = g[i - 1], g[i]
-            bw = math.exp(x0 + (1 / math.sqrt(2) - y0) * (x1 - x0) / (y1 - y0))
+    if below.size and below[0] > 0:  # refine the bracket: bisection in log f
+        lo, hi = float(freqs[below[0] - 1]), float(freqs[below[0]])
+        for _ in range(5):
+            mid = math.sqrt(lo * hi)
+            if sine_gain(mid) / gains[0] < 1 / math.sqrt(2):
+                hi = mid
+            else:
+                lo = mid
+        bw = math.sqrt(lo * hi)
     # 5. noise (envelope)
     say("noise record")
     nrun = simulate_gyro(rom, replace(

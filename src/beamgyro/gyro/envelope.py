@@ -46,7 +46,8 @@ def envelope_step_s(plant: Any, options: Any) -> float:
     """Envelope step [s]: the option, else an eighth of the shortest of the mode time
     constants, the inverse mismatch and Coriolis split (at the input's peak rate). The loops
     are sampled at this step too (their crossovers are below 1/τ, so ω_c Δt ≤ 1/8 for the
-    default bandwidths, 1/4 for the rebalance loop); the output filter is exact for a
+    default bandwidths; the rebalance loop, whose sampling delay would otherwise widen its
+    bandwidth by several per cent, gets ω_c Δt ≤ 1/24); the output filter is exact for a
     held input."""
     if options.envelope_dt_s is not None:
         return float(options.envelope_dt_s)
@@ -57,6 +58,8 @@ def envelope_step_s(plant: Any, options: Any) -> float:
     mism = abs(plant.omega_drive - plant.omega_sense) + split
     if mism > 0:
         taus.append(1.0 / mism)
+    if options.readout == "rebalance":  # the sampled rebalance loop: ω_c Δt ≤ 1/24
+        taus.append(plant.tau_sense / (3.0 * options.loops.rebalance_bandwidth))
     return min(taus) / 8.0 * plant.kappa
 
 
