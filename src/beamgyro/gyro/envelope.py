@@ -13,7 +13,7 @@ and averaging over one carrier cycle (dropping ä and ω̇) gives the first-orde
 C_e = C + Ω̂G, K_e = K + Ω̂²K₂, f = b_d V_AC + b_s ũ (drive AC voltage in phase with cos θ;
 sense-electrode voltage Re(ũ e^{iθ})). N(a) is the drive's averaged nonlinearity expressed by
 its backbone (multiple scales, :func:`beamgyro.perturbation.nonlinearity.effective_nonlinearity`):
-N_q = ((1 + κA²)² − 1) K_qq a_q with A = |γ a_q|, so that the free drive oscillates at
+N_q = ((1 + κA²)² − 1) K_qq a_q with A = abs(γ a_q), so that the free drive oscillates at
 ω_q(1 + κA²). The thermal force of one-sided PSD 4θC (fluctuation-dissipation, as in
 :mod:`beamgyro.noise`) enters as the complex envelope F_n = F_r + iF_i with independent white
 parts of intensity 4θC each (2f cos θ, −2f sin θ averaged). The drive and sense demodulators

@@ -33,7 +33,7 @@ from ..units import short_repr
 __all__ = ["KINDS", "RATE_MAX_DEG_S", "RateInput", "parse_rate", "rate_value"]
 
 RATE_MAX_DEG_S = 1e6
-"""Largest |rate| a spec may name [deg/s]."""
+"""Largest abs(rate) a spec may name [deg/s]."""
 KINDS = ("constant", "step", "sine", "ramp", "file")
 _MAX_ROWS = 1_000_000
 
@@ -75,7 +75,7 @@ class RateInput:
         return _values(t, self.code, self.param_array, self.table_t, self.table_rate)
 
     def peak_deg_s(self) -> float:
-        """Largest |Ω| the input reaches [deg/s]."""
+        """Largest abs(Ω) the input reaches [deg/s]."""
         if self.kind == "constant":
             return abs(self.params[0])
         if self.kind in ("step", "ramp"):

@@ -7,7 +7,7 @@ update per sample from the demodulated body-centre deflections z = I − iQ (w =
 * drive PLL: phase detector e_φ = atan2(I, Q) (zero when the displacement lags the force
   cos θ by 90°), PI loop filter, NCO frequency ω = ω_c + K_p e_φ + ∫K_i e_φ (held while the
   amplitude is below the gate fraction of the set-point);
-* AGC: PI on the amplitude error A* − |z_d| commanding V_AC ∈ [0, V_max] (conditional
+* AGC: PI on the amplitude error A* − abs(z_d) commanding V_AC ∈ [0, V_max] (conditional
   integration: no wind-up);
 * readout: ``AM`` ratio estimate (z_s/z_d)/r̃ (r̃ the calibrated sense/drive ratio per °/s:
   real part = rate, minus the imaginary part = quadrature, so that a stiffness coupling K_pq

@@ -4,7 +4,7 @@ Near resonance the averaged plant seen by each loop is first order with the enve
 constant τ = 2m/c of its mode (1/τ = the half-bandwidth ω/(2Q) in rad per unit time):
 
 * PLL (frequency → phase error): P_φ(s) = τ/(1 + sτ) [rad per rad/t̂];
-* AGC (V_AC → amplitude): P_A(s) = G_d/(1 + sτ_d), G_d = |w_c| per volt at resonance;
+* AGC (V_AC → amplitude): P_A(s) = G_d/(1 + sτ_d), G_d = abs(w_c) per volt at resonance;
 * rebalance (ũ → z_s, normalised by its static gain P₀): 1/(1 + sτ_s) at matched modes.
 
 Each gets a PI controller K_p + K_i/s whose zero cancels the plant pole (K_i/K_p = 1/τ), so

@@ -107,7 +107,7 @@ class GyroPlant:
         return np.linalg.solve(z, self.drive_force[d].astype(complex))
 
     def drive_gain(self, omega: float) -> float:
-        """|w_c| per volt of V_AC at ω [gaps/V] (drive rows alone)."""
+        """abs(w_c) per volt of V_AC at ω [gaps/V] (drive rows alone)."""
         return float(abs(self.gamma @ self.drive_shape(omega)))
 
     def sense_receptance(self, omega: float) -> np.ndarray:
@@ -130,7 +130,7 @@ class GyroPlant:
         return complex(self.chi @ (self.sense_receptance(omega) @ self.sense_force[s]))
 
     def coriolis_force_per_deg_s(self, omega: float) -> float:
-        """|Coriolis generalized force| on the sense per unit drive w_c and per deg/s."""
+        """Coriolis generalized force magnitude on the sense per unit drive w_c and deg/s."""
         d, s = self._blocks()
         xq = self.drive_shape(omega)
         return float(np.linalg.norm(omega * self.deg * (self.gyroscopic[s, d] @ xq))

@@ -91,7 +91,7 @@ def electronics_setup(plant: Any, design: LoopDesign, options: LoopOptions, read
 
 def fm_rate_table(rom: Any, rate_max_deg_s: float, points: int = 200
                   ) -> tuple[np.ndarray, np.ndarray]:
-    """(split [Hz], |rate| [deg/s]): the FM calibration split(Ω) on [0, rate_max] (the forward
+    """(split [Hz], abs(rate) [deg/s]): the FM calibration split(Ω) on [0, rate_max] (the forward
     map of :func:`beamgyro.rotating.rate_from_split`) for converting a split record."""
     from ..rotating import split_from_rate
 
