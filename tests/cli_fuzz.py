@@ -36,9 +36,10 @@ BASE: dict[str, list[str]] = {
     "simulate": ["--cycles", "5"],
     "basin": ["--grid", "4", "--cycles", "3"],
     "noise": [],
+    "gyro": ["--fidelity", "envelope", "--duration", "0.05"],
 }
 #: commands that are too long to run in full: only hostile values, each rejected up front
-HOSTILE_ONLY = {"report", "reproduce"}
+HOSTILE_ONLY = {"report", "reproduce", "datasheet"}
 
 #: in-range values of options whose full range would make a run long
 RANGES: dict[str, tuple[float, float]] = {

@@ -228,6 +228,7 @@ EXPECTED_PANELS = [
     ("Global dynamics", ["simulate", "basin", "separatrix", "dynamic-pull-in"]),
     ("Noise", ["noise"]),
     ("Reports", ["report", "reproduce"]),
+    ("Gyroscope in operation", ["gyro", "datasheet"]),
 ]
 
 
