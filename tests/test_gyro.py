@@ -249,6 +249,27 @@ def test_arw_without_electronics_noise_equals_linear_noise_theory(rom):
     assert lo <= expected <= hi
 
 
+def test_electronics_flicker_gives_the_allan_floor_of_its_psd(rom):
+    import allantools
+
+    from beamgyro.gyro.plant import gyro_plant
+
+    en, fc, amp = 2e-6, 50.0, 0.1
+    run = simulate_gyro(rom, GyroOptions(fidelity="envelope", duration_s=200.0,
+                                         drive_amplitude=amp, readout_noise_v_per_sqrt_hz=en,
+                                         readout_noise_corner_hz=fc, record_rate_hz=200.0))
+    pl = gyro_plant(rom)
+    ref = abs(pl.sense_ratio_per_deg_s(pl.backbone_omega(amp)))
+    # pick-off noise S_n = (e_n/g)², g = V_v; demodulated flicker PSD 2 S_n f_c/f per channel,
+    # in rate units over the scale factor: h/f, Allan floor √(2 ln 2 h) (flicker FM)
+    h = 2 * (en / rom.sense_dc) ** 2 * fc / (ref * amp) ** 2
+    t = run.time_s
+    fs = 1.0 / float(np.median(np.diff(t)))
+    _, ad, _, _ = allantools.oadev(run.channel("rate_deg_s")[t > 1], rate=fs,
+                                   data_type="freq", taus=[1.0, 4.0])
+    assert ad == pytest.approx(math.sqrt(2 * math.log(2) * h), rel=0.1)
+
+
 # -- FM ---------------------------------------------------------------------------------------
 def test_fm_readout_matches_the_fm_calibration(rom):
     from beamgyro.rotating import split_from_rate

@@ -19,8 +19,9 @@ Procedure (each figure keeps its conditions in :attr:`Datasheet.conditions`):
 5. **Noise** — a zero-rate record (envelope model) with the thermal force at T and the
    electronics noise (white density and 1/f corner at the pick-off); its overlapping Allan
    deviation (:func:`beamgyro.noise.allan.allan_analysis`) gives the angle random walk (with
-   its confidence interval) and the bias instability min σ(τ)/0.664 (IEEE 952; an upper
-   bound flagged ``bias_instability_resolved = false`` when σ(τ) still falls at the longest τ).
+   its confidence interval) and the bias instability min σ(τ)/0.664 over the τ with at least
+   ten averages (IEEE 952; an upper bound flagged ``bias_instability_resolved = false`` when
+   σ(τ) still falls at the longest of them).
 
 Each figure has its analytic prediction beside it (:func:`predictions`): the linear 2-DOF
 closed forms of :mod:`beamgyro.gyro.plant` and the linear noise theory of
@@ -206,7 +207,8 @@ def predictions(rom: Any, options: DatasheetOptions, plant: GyroPlant | None = N
         rho_e = math.sqrt(2.0 * s_n) / (abs(ref) * a)  # deg/s/√Hz
         arw_e = 60.0 * rho_e / math.sqrt(2.0)
         h = 2.0 * s_n * options.readout_noise_corner_hz / (abs(ref) * a) ** 2
-        bi = math.sqrt(2.0 * math.pi * h) * 3600.0 if h > 0 else 0.0
+        # one-sided rate PSD h/f: σ floor √(2 ln2 h) = 0.664 B (IEEE 952) -> B = √(π h)
+        bi = math.sqrt(math.pi * h) * 3600.0 if h > 0 else 0.0
     bw = _bandwidth_closed_form(plant, options)
     rng, lim = input_range(plant, options, rom)
     return {"scale_factor": raw, "scale_factor_units": unit,
@@ -359,9 +361,14 @@ def datasheet(rom: Any, options: DatasheetOptions | None = None, *,
             else 0.0)
     al = allan_analysis(y, fs, tau_c)
     ad = np.asarray(al.adev_deg_s)
-    i_min = int(np.argmin(ad)) if ad.size else 0
-    bi = float(ad[i_min] / 0.664 * 3600.0) if ad.size else math.nan
-    resolved = bool(ad.size and i_min < ad.size - 1)
+    # the minimum over τ with at least ten averages (longer τ scatter low)
+    usable = np.flatnonzero(np.asarray(al.tau_s) <= (t[-1] - settle) / 10.0)
+    if usable.size:
+        i_min = int(usable[np.argmin(ad[usable])])
+        bi = float(ad[i_min] / 0.664 * 3600.0)
+        resolved = bool(i_min < usable[-1])
+    else:
+        bi, resolved = math.nan, False
     figs = {
         "scale_factor": float(fit[0]) * raw, "scale_factor_units": unit,
         "scale_factor_calibrated": float(fit[0]),
