@@ -274,7 +274,7 @@ def _invert(a, out):
                     out[r, j] -= f * out[c, j]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _slope(a, out, binv, kz, kdd, bd, vac, fs, nd, kap, gam, tmp):
     """out = B⁻¹ (f − Z a − N(a)) (complex envelope derivative)."""
     n = a.shape[0]
