@@ -285,6 +285,21 @@ def test_fm_readout_matches_the_fm_calibration(rom):
         assert f["rate_estimate_deg_s"] == pytest.approx(rate, rel=5e-3)
 
 
+@pytest.mark.parametrize("fidelity", ["full", "envelope"])
+def test_an_interrupt_keeps_the_partial_record(rom, fidelity):
+    calls = []
+
+    def progress(done, total):
+        calls.append(done)
+        raise KeyboardInterrupt
+
+    run = simulate_gyro(rom, GyroOptions(fidelity=fidelity, duration_s=5.0, rate="10"),
+                        progress=progress)
+    assert run.outcome == "interrupted" and not run.success
+    assert run.message.startswith("interrupted")
+    assert calls and run.record.shape[0] > 0 and 0 < run.simulated_s < 5.0
+
+
 # -- CLI --------------------------------------------------------------------------------------
 def test_cli_gyro_json_and_errors(tmp_path):
     from typer.testing import CliRunner
