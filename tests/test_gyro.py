@@ -300,6 +300,20 @@ def test_an_interrupt_keeps_the_partial_record(rom, fidelity):
     assert calls and run.record.shape[0] > 0 and 0 < run.simulated_s < 5.0
 
 
+def test_fm_split_operation_on_the_axes_matches_the_fm_calibration():
+    from beamgyro.rotating import split_from_rate
+
+    # mismatch ≈ 102 Hz ≫ the Coriolis split: the split grows as (kΩ)²/(2Δ), |Ω| is read
+    mis = rom_at(Device.thesis(), OperatingPoint(sense_dc=8.0, quality_factor=2000.0))
+    run = simulate_gyro(mis, GyroOptions(readout="fm", rate="2000", duration_s=0.6,
+                                         drive_amplitude=0.003, record_rate_hz=200.0,
+                                         loops=LoopOptions(fm_modes="axes")))
+    f = run.figures
+    change = split_from_rate(mis, 2000.0) - split_from_rate(mis, 0.0)
+    assert abs(f["split_hz"]) == pytest.approx(split_from_rate(mis, 2000.0), abs=0.02 * change)
+    assert f["rate_estimate_deg_s"] == pytest.approx(2000.0, rel=0.02)
+
+
 # -- CLI --------------------------------------------------------------------------------------
 def test_cli_gyro_json_and_errors(tmp_path):
     from typer.testing import CliRunner

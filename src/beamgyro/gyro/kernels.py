@@ -15,7 +15,8 @@ update per sample from the demodulated body-centre deflections z = I − iQ (w =
   the sense-electrode voltage Re(ũ e^{iθ}), rate = Re(ũ/z_d · b) (b = −P₀/r̃; with quadrature
   nulling off only the Coriolis-phase component is nulled); ``FM`` the drive oscillator
   keeps the forward whirl (w + iv) and a second PLL + AGC the backward whirl (w − iv) at
-  resonance, each with its own NCO, through both electrodes (:mod:`beamgyro.gyro.readout`);
+  resonance, each with its own NCO, through both electrodes (:mod:`beamgyro.gyro.readout`;
+  ``fm_modes = "axes"``: the drive and sense axes instead, each through its own electrode);
   the split of the two NCO frequencies is the FM output; a first-order low-pass on the rate
   and quadrature.
 
@@ -61,8 +62,8 @@ C_MODE, C_GATE, C_QNULL, C_LP, C_DEG = 0, 1, 2, 3, 4
 # oscillator blocks (drive at C_OSC_D, FM sense at C_OSC_S): ω_c, Kp, Ki, Ka_p, Ka_i, A*, V_max
 C_OSC_D, C_OSC_S = 5, 12
 C_REF, C_P0I, C_FB = 19, 21, 23  # complex pairs: r̃ per deg/s, 1/P₀, b
-C_RKP, C_RKI, C_UMAX, C_KS, C_RHO = 25, 26, 27, 28, 29
-N_CFG = 30
+C_RKP, C_RKI, C_UMAX, C_KS, C_RHO, C_FMAX = 25, 26, 27, 28, 29, 30
+N_CFG = 31
 # -- state vector (st) ------------------------------------------------------------------------
 # oscillator blocks: ω, PLL integrator, V, AGC integrator, phase error, amplitude
 S_OSC_D, S_OSC_S = 0, 6
@@ -208,11 +209,12 @@ def run_full(y, p, x, st, cfg, t_hat, n_samples, n_steps, kappa, rcode, rprm, rt
         v1 = st[S_OSC_D + 2]
         if mode == FM:  # forward whirl at θ, backward whirl at φ (module doc)
             v2 = st[S_OSC_S + 2]
+            axes = cfg[C_FMAX] != 0.0  # or: drive axis at θ, sense axis at φ
             x[X_SC1] = 0.0
-            x[X_SS1] = cfg[C_KS] * v1
-            x[X_SC2] = 0.0
-            x[X_SS2] = -cfg[C_KS] * v2
-            x[X_DC2] = v2
+            x[X_SS1] = 0.0 if axes else cfg[C_KS] * v1
+            x[X_SC2] = v2 if axes else 0.0
+            x[X_SS2] = 0.0 if axes else -cfg[C_KS] * v2
+            x[X_DC2] = 0.0 if axes else v2
             x[X_PH] = st[S_PHS]
             x[X_WS] = st[S_OSC_S]
         else:
@@ -230,8 +232,12 @@ def run_full(y, p, x, st, cfg, t_hat, n_samples, n_steps, kappa, rcode, rprm, rt
             zv1 = complex(dem[2], -dem[3])
             zw2 = complex(dem[4], -dem[5])
             zv2 = complex(dem[6], -dem[7])
-            zd = 0.5 * (zw1 + 1j * cfg[C_RHO] * zv1)
-            zs = 0.5 * (zw2 - 1j * cfg[C_RHO] * zv2)
+            if cfg[C_FMAX] != 0.0:
+                zd = zw1
+                zs = zv2
+            else:
+                zd = 0.5 * (zw1 + 1j * cfg[C_RHO] * zv1)
+                zs = 0.5 * (zw2 - 1j * cfg[C_RHO] * zv2)
         else:
             zd = complex(dem[0], -dem[1])
             zs = complex(dem[2], -dem[3])
@@ -360,8 +366,11 @@ def run_envelope(a, mass, damp, stiff, gyro, k2, bd, bs, gam, chi, nd, kap, sig_
             ph = dphi + 0.5 * (st[S_OSC_S] - w) * dt
             e2 = complex(math.cos(ph), math.sin(ph))
             v2 = st[S_OSC_S + 2]
-            u = cfg[C_KS] * (-1j * vac + 1j * v2 * e2)
-            vac = vac + v2 * e2
+            if cfg[C_FMAX] != 0.0:
+                u = v2 * e2
+            else:
+                u = cfg[C_KS] * (-1j * vac + 1j * v2 * e2)
+                vac = vac + v2 * e2
         else:
             u = complex(st[S_U], st[S_U + 1])
         for i in range(n):
@@ -397,9 +406,12 @@ def run_envelope(a, mass, damp, stiff, gyro, k2, bd, bs, gam, chi, nd, kap, sig_
         if mode == FM:
             dphi = (dphi + (st[S_OSC_S] - w) * dt) % (2.0 * math.pi)
             e2 = complex(math.cos(dphi), -math.sin(dphi))
-            zw, zv = zd, zs
-            zd = 0.5 * (zw + 1j * cfg[C_RHO] * zv)
-            zs = 0.5 * (zw - 1j * cfg[C_RHO] * zv) * e2
+            if cfg[C_FMAX] != 0.0:
+                zs = zs * e2
+            else:
+                zw, zv = zd, zs
+                zd = 0.5 * (zw + 1j * cfg[C_RHO] * zv)
+                zs = 0.5 * (zw - 1j * cfg[C_RHO] * zv) * e2
         electronics(dt, zd, zs, st, cfg)
         _accumulate(acc, st, rate, zs, wmax)
         acc[N_REC] += 1.0

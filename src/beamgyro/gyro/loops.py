@@ -50,6 +50,9 @@ class LoopOptions:
         amplitude error) that must hold to the end of the run.
     fm_offset : FM: the forward / backward whirl NCOs start this many drive half-bandwidths
         below / above the mean linear frequency.
+    fm_modes : FM: ``"whirl"`` (the two whirl modes of a matched gyroscope) or ``"axes"``
+        (the drive and the sense axis each at its own resonance: split operation, modes
+        mismatched by much more than the Coriolis split).
     """
 
     pll_bandwidth: float = 0.5
@@ -63,6 +66,7 @@ class LoopOptions:
     lock_phase_rad: float = 0.02
     lock_amplitude: float = 0.01
     fm_offset: float = 0.0
+    fm_modes: str = "whirl"
 
     def __post_init__(self) -> None:
         for name in ("pll_bandwidth", "agc_bandwidth", "rebalance_bandwidth"):
@@ -75,6 +79,8 @@ class LoopOptions:
         check_number("lock_phase_rad", self.lock_phase_rad, positive=True, high=math.pi)
         check_number("lock_amplitude", self.lock_amplitude, positive=True, high=1.0)
         check_number("fm_offset", self.fm_offset, low=-1e3, high=1e3)
+        if self.fm_modes not in ("whirl", "axes"):
+            raise DeviceError(f"fm_modes = {self.fm_modes!r}: must be whirl or axes")
         if not isinstance(self.quadrature_nulling, bool):
             raise DeviceError(f"quadrature_nulling = {self.quadrature_nulling!r}: must be "
                               "true or false")

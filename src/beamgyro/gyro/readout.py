@@ -25,7 +25,9 @@ Three readouts share the drive loop (PLL + AGC, :mod:`beamgyro.gyro.loops`):
     other whirl appears at 2ω and is removed by the demodulation). The two NCO frequencies
     track the two modal frequencies and the rate follows from their split with the FM calibration of
     :mod:`beamgyro.rotating` (``rate_from_split``); its sign from which whirl is faster
-    (ω_b − ω_f = −Ω̂ G_qp/m).
+    (ω_b − ω_f = −Ω̂ G_qp/m). ``fm_modes="axes"`` (split operation, mismatch ≫ Coriolis
+    split): a PLL + AGC per axis, each through its own electrode; the split is even in Ω there
+    (|Ω| is read).
 
 :func:`electronics_setup` fills the compiled electronics' configuration and initial state
 (:mod:`beamgyro.gyro.kernels`); :func:`estimates` reduces a record to the run's figures.
@@ -79,8 +81,18 @@ def electronics_setup(plant: Any, design: LoopDesign, options: LoopOptions, read
     cfg[kn.C_RHO] = plant.gamma[0] * scale / plant.chi[0]
     cfg[kn.C_KS] = scale * plant.drive_force[0] / plant.sense_force[nd] if plant.sense_force[
         nd] != 0 else 0.0
-    if readout == "fm":  # the backward whirl: the drive's loop gains, its own NCO
-        os_ = kn.C_OSC_S
+    os_ = kn.C_OSC_S
+    if readout == "fm" and options.fm_modes == "axes":  # split operation: one loop per axis
+        cfg[kn.C_FMAX] = 1.0
+        ts = plant.tau_sense
+        gs = abs(plant.sense_gain(plant.omega_sense))
+        w_pll, w_agc = design.pll_kp, design.agc_ki * plant.drive_gain(plant.omega_drive)
+        cfg[os_:os_ + 7] = (plant.omega_sense + off, w_pll, w_pll / ts, w_agc * ts / gs,
+                            w_agc / gs, drive_amplitude, design.sense_vac_max_v)
+        cfg[od] = plant.omega_drive - off
+        st[kn.S_OSC_D] = cfg[od]
+        st[kn.S_OSC_S] = cfg[os_]
+    elif readout == "fm":  # the backward whirl: the drive's loop gains, its own NCO
         cfg[os_:os_ + 7] = cfg[od:od + 7]
         cfg[os_] = 0.5 * (plant.omega_drive + plant.omega_sense) + off
         cfg[od] = 0.5 * (plant.omega_drive + plant.omega_sense) - off
@@ -144,7 +156,8 @@ def estimates(plant: Any, rec: np.ndarray, readout: str, drive_amplitude: float,
                 rate = rate_from_split(rom, abs(split))
             except DeviceError:  # below the zero-rate mismatch
                 rate = 0.0
-            rate *= -math.copysign(1.0, split * plant.gyroscopic[0, plant.n_drive])
+            if options.fm_modes == "whirl":  # the sign from which whirl is faster
+                rate *= -math.copysign(1.0, split * plant.gyroscopic[0, plant.n_drive])
         quad = nan
         sens = abs(ref)
     else:
