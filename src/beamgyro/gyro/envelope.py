@@ -12,9 +12,13 @@ and averaging over one carrier cycle (dropping ä and ω̇) gives the first-orde
 
 C_e = C + Ω̂G, K_e = K + Ω̂²K₂, f = b_d V_AC + b_s ũ (drive AC voltage in phase with cos θ;
 sense-electrode voltage Re(ũ e^{iθ})). N(a) is the drive's averaged nonlinearity expressed by
-its backbone (multiple scales, :func:`beamgyro.perturbation.nonlinearity.effective_nonlinearity`):
+its backbone (multiple scales,
+:func:`beamgyro.perturbation.nonlinearity.effective_nonlinearity`):
 N_q = ((1 + κA²)² − 1) K_qq a_q with A = abs(γ a_q), so that the free drive oscillates at
-ω_q(1 + κA²). The thermal force of one-sided PSD 4θC (fluctuation-dissipation, as in
+ω_q(1 + κA²). The diagonal detuning k_ii − ω²m_ii is taken as 2ωm_ii(√(k_ii/m_ii) − ω):
+the same to first order in Δ = ω_i − ω, but exact for a mode far from the carrier, which
+first-order averaging alone misplaces by Δ²/(2ω) (0.26 Hz at Δ = 102 Hz). The thermal force of
+one-sided PSD 4θC (fluctuation-dissipation, as in
 :mod:`beamgyro.noise`) enters as the complex envelope F_n = F_r + iF_i with independent white
 parts of intensity 4θC each (2f cos θ, −2f sin θ averaged). The drive and sense demodulators
 read z_d = γ·a_q, z_s = χ·a_p directly; the electronics (:mod:`beamgyro.gyro.kernels`) are
