@@ -44,9 +44,10 @@ BASE: dict[str, list[str]] = {
     "parameter-response": ["--parameter", "q", "--from", "300", "--to", "500", "--method",
                            "perturbation"],
     "operating-map": ["--grid", "5", "--basin-grid", "0"],
+    "gyro": ["--fidelity", "envelope", "--duration", "0.05"],
 }
 #: commands that are too long to run in full: only hostile values, each rejected up front
-HOSTILE_ONLY = {"report", "reproduce"}
+HOSTILE_ONLY = {"report", "reproduce", "datasheet"}
 
 #: in-range values of options whose full range would make a run long
 RANGES: dict[str, tuple[float, float]] = {

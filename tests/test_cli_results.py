@@ -232,6 +232,7 @@ EXPECTED_PANELS = [
     ("Bifurcations", ["fold-locus", "parameter-response", "operating-map"]),
     ("Global dynamics", ["simulate", "basin", "separatrix", "dynamic-pull-in"]),
     ("Noise", ["noise"]),
+    ("Gyroscope in operation", ["gyro", "datasheet"]),
     ("Model fidelity", ["fem"]),
     ("Design space", ["metrics", "sweep", "montecarlo", "optimize"]),
     ("Reports", ["report", "reproduce"]),

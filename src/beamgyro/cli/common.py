@@ -459,6 +459,8 @@ LIMITS: dict[str, tuple[int, int]] = {
     "fem modes --elements": (1, 2000),
     "fem static --refine": (0, 3),
     "fem static --elements": (1, 2000),
+    "gyro --steps-per-cycle": (8, 512),
+    "datasheet --sf-points": (3, 41),
 }
 #: longest simulated noise record [s] (about 1.4 x real time and 8 kB per simulated second)
 NOISE_DURATION_MAX_S = 3600.0
