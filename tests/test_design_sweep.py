@@ -264,6 +264,8 @@ def test_local_cluster_and_external_scheduler_give_the_same_dataset(external_sch
     external = sweep(THESIS, [parse_vary(v) for v in varies], metrics,
                      scheduler=external_scheduler, chunk=2)
     assert external.identical(serial)
+    again = run_designs(THESIS, [{}], ["pull_in"], scheduler=external_scheduler)  # new keys
+    assert again["pull_in"].values[0] == evaluate(THESIS, ["pull_in"]).values["pull_in"]
     # the default engine (a LocalCluster of one worker process), from the CLI
     out = _json("sweep", "--vary", varies[0], "--vary", varies[1], "--metrics",
                 ",".join(metrics), "--workers", "1", "--save", str(tmp_path / "s.nc"))
@@ -317,6 +319,10 @@ def test_sweep_cli_bad_input_is_one_line():
            match="--samples = 0")
     _fails("sweep", "--vary", "beam.width=9um:11V:3", match="--vary")
     _fails("sweep", match="--vary")
-    listed = _json("metrics")["metrics"]
+    listed = _json("metrics", "--list")["metrics"]
     assert [m["name"] for m in listed] == list(METRICS)
     assert _json("sweep", "--metrics", "list") == {"metrics": listed}
+    one = _json("metrics", "--metrics", "pull_in,pull_in_margin")
+    assert one["success"] and one["units"] == {"pull_in": "V", "pull_in_margin": "1"}
+    assert one["values"]["pull_in_margin"] == pytest.approx(one["values"]["pull_in"] / 10.731,
+                                                            rel=1e-14)

@@ -60,10 +60,49 @@ def _print_metrics(as_json: bool) -> None:
 
 @app.command("metrics")
 @friendly_errors
-def metrics_cmd(as_json: JsonOpt = False) -> None:
-    """The design metrics a sweep can compute: name, unit, cost class, single-device source.
-    JSON: {"metrics": [{"name", "unit", "long_name", "cost", "source"}, ...]}."""
-    _print_metrics(as_json)
+def metrics_cmd(
+    metrics: Annotated[str | None, typer.Option(
+        "--metrics", help="Comma-separated metric names (default: the cheap ones); 'list' "
+        "prints the available metrics.")] = None,
+    list_only: Annotated[bool, typer.Option(
+        "--list", help="Only list the available metrics (name, unit, cost, source).")] =
+    False,
+    device: DeviceOpt = None,
+    as_json: JsonOpt = False,
+    save: SaveOpt = None,
+) -> None:
+    """Design metrics of one device: the numbers a sweep computes for each design (a metric
+    that cannot be computed is null with its reason; exit 1 then).
+
+    JSON: {"values": {name: value}, "units": {name: unit}, "reasons": {name: why},
+    "success", "message"}; with --list (or --metrics list): {"metrics": [{"name", "unit",
+    "long_name", "cost", "source"}, ...]}.
+    """
+    from ..design.metrics import METRICS, evaluate, resolve_metrics
+
+    if list_only or (metrics is not None and metrics.strip() == "list"):
+        _print_metrics(as_json)
+        return
+    names = resolve_metrics(metrics, "--metrics")
+    rec = evaluate(load_device(device), names)
+    save_dataset(rec, save, quiet=as_json)
+    out = {"values": rec.values, "units": {m: METRICS[m].unit for m in names},
+           "reasons": rec.reasons, "success": rec.success, "message": rec.message}
+    if as_json:
+        emit_json(out)
+    else:
+        from rich.table import Table
+
+        t = Table(title="design metrics")
+        for col in ("metric", "value", "unit", "quantity / why not"):
+            t.add_column(col)
+        for m in names:
+            v = rec.values[m]
+            t.add_row(m, "—" if not math.isfinite(v) else f"{v:.10g}", METRICS[m].unit,
+                      rec.reasons.get(m, METRICS[m].long_name))
+        console.print(t)
+    if not rec.success:
+        raise typer.Exit(code=1)
 
 
 def journal_of(save: Path) -> Path:

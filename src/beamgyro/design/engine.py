@@ -51,6 +51,7 @@ import hashlib
 import json
 import math
 import os
+import uuid
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict
@@ -329,13 +330,14 @@ def _run_dask(scheduler: Any, n_workers: int, base: Device, designs: list, names
 
     client, closers = _client(scheduler, n_workers)
     futures: dict[Any, int] = {}
+    run = uuid.uuid4().hex  # task keys unique to this run: a key of an earlier run that the
+    # scheduler is still forgetting must never be reused (its new future would never finish)
     try:
         base_f = client.scatter(base, broadcast=True) if todo else None
         for k in todo:
             a, b = bounds[k]
             fut = client.submit(evaluate_chunk, base_f, designs[a:b], names, op,
-                                key=f"beamgyro-design-{k}-{os.getpid()}-{id(futures)}",
-                                retries=RETRIES, pure=False)
+                                key=f"beamgyro-design-{run}-{k}", retries=RETRIES, pure=False)
             futures[fut] = k
         for fut in distributed.as_completed(list(futures)):
             k = futures[fut]

@@ -369,8 +369,7 @@ def evaluate(device: Device, metrics: Sequence[str] | str | None = None,
             val, reasons[name] = math.nan, _one_line(str(exc))
         except DeviceError as exc:
             val, reasons[name] = math.nan, _one_line(str(exc))
-        except (ArithmeticError, ValueError, RuntimeError, ZeroDivisionError,
-                FloatingPointError, MemoryError) as exc:
+        except Exception as exc:  # noqa: BLE001 - one metric's failure is a result
             val, reasons[name] = math.nan, _one_line(f"{type(exc).__name__}: {exc}")
         values[name] = val
     return DesignRecord(values, reasons)
