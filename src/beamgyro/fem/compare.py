@@ -40,7 +40,24 @@ RIGID_FACTOR = 1e3
 def variant(device: Device, name: str, length: float | None = None,
             width: float | None = None, thickness: float | None = None,
             body: bool = True) -> Device:
-    """``device`` with its beam changed (SI) and, when ``body`` is False, no end body."""
+    """``device`` with its beam changed (SI) and, when ``body`` is False, no end body.
+
+    Parameters
+    ----------
+    device : Device
+        The device to vary (body, electrodes and material are kept).
+    name : str
+        Name of the variant (the new ``device.name``).
+    length, width, thickness : float or None, optional
+        New beam length, width and thickness [m]; None keeps the device's value.
+    body : bool, optional
+        False removes the end body (``device.body = None``).
+
+    Returns
+    -------
+    Device
+        A copy of ``device`` with the changed beam (``device`` itself is not modified).
+    """
     beam = device.beam.model_dump()
     for key, val in (("length", length), ("width", width), ("thickness", thickness)):
         if val is not None:
@@ -52,8 +69,21 @@ def variant(device: Device, name: str, length: float | None = None,
 
 
 def default_variants(device: Device) -> list[Device]:
-    """The device, a slender variant (2 L), a short thick beam (L = 100 µm, 10 × 10 µm) with
-    the device's body, that beam bare, and a stub (L = 40 µm, 10 × 10 µm, bare)."""
+    """The device and four beam variants of it (see :func:`variant`).
+
+    The device, a slender variant (2 L), a short thick beam (L = 100 µm, 10 × 10 µm) with
+    the device's body, that beam bare, and a stub (L = 40 µm, 10 × 10 µm, bare).
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+
+    Returns
+    -------
+    list of Device
+        The five geometries, ``device`` first.
+    """
     return [device, variant(device, "slender (2 L)", length=2 * device.beam.length),
             variant(device, "short thick (100 µm, 10×10 µm)", 100e-6, 10e-6, 10e-6),
             variant(device, "short thick, no body", 100e-6, 10e-6, 10e-6, body=False),
@@ -63,8 +93,29 @@ def default_variants(device: Device) -> list[Device]:
 
 @dataclass(frozen=True)
 class GeometryComparison:
-    """FE vs 1D for one geometry (frequencies in Hz; ``fe_error_*``: discretisation error
-    estimate of the FE value; ``rigid_*``: FE with a 1000 × stiffer body)."""
+    """FE vs 1D for one geometry.
+
+    Frequencies in Hz; ``fe_error_*``: discretisation error estimate of the FE value;
+    ``rigid_*``: FE with a 1000 × stiffer body.
+
+    Attributes
+    ----------
+    name : str
+        Name of the geometry (the device's name).
+    slenderness : float
+        Beam slenderness L / max(width, thickness).
+    exact_drive_hz, exact_sense_hz : float
+        First drive and sense natural frequencies of the 1D exact model (unloaded) [Hz].
+    fe_drive_hz, fe_sense_hz : float
+        First drive and sense frequencies of the FE solid at the finest level [Hz].
+    fe_error_drive_hz, fe_error_sense_hz : float
+        Two-level Richardson estimate of the discretisation error of ``fe_*_hz`` [Hz].
+    rigid_drive_hz, rigid_sense_hz : float
+        FE frequencies with the body's cells 1000 × stiffer [Hz] (the elastic FE values
+        when the geometry has no body).
+    dofs : int
+        Degrees of freedom of the finest FE model.
+    """
 
     name: str
     slenderness: float
@@ -120,8 +171,31 @@ def _compute(dev: Device, level: int, poisson: float) -> GeometryComparison:
 
 def compare_geometries(devices: list[Device], level: int = 1, poisson: float = 0.22,
                        pull_in_level: int = 0) -> tuple[list[GeometryComparison], dict]:
-    """Comparison rows for ``devices`` and the pull-in voltages of the first one
-    (``{"fe_local_v", "fe_lumped_v", "exact_v"}`` per axis), from the disk cache when there.
+    """Comparison rows for ``devices`` and the pull-in voltages of the first one.
+
+    The pull-in voltages are ``{"fe_local_v", "fe_lumped_v", "exact_v"}`` per axis; all the
+    numbers come from the disk cache when there.
+
+    Parameters
+    ----------
+    devices : list of Device
+        The geometries to compare (e.g. :func:`default_variants`); the first one also gets
+        the pull-in comparison.
+    level : int, optional
+        FE refinement level of the frequencies (the error estimate uses levels
+        ``level - 1`` and ``level``).
+    poisson : float, optional
+        Poisson ratio of the isotropic FE material.
+    pull_in_level : int, optional
+        FE refinement level of the static pull-in computations.
+
+    Returns
+    -------
+    rows : list of GeometryComparison
+        One row per device, in the order of ``devices``.
+    pull_in : dict
+        ``{axis: {"fe_local_v", "fe_lumped_v", "exact_v"}}`` for ``"drive"`` and ``"sense"``:
+        the FE pull-in voltage with the local and the lumped gap and the 1D exact one [V].
     """
     from ..codecache import cache_directory, enabled
     from ..fileio import atomic_write

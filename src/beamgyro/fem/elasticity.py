@@ -117,7 +117,21 @@ def _rotated(c: np.ndarray, angle: float) -> np.ndarray:
 
 
 def stiffness_tensor(device: Device, options: MaterialOptions) -> np.ndarray:
-    """C_ijkl [Pa] in the device frame (x along the beam)."""
+    """C_ijkl [Pa] in the device frame (x along the beam).
+
+    Parameters
+    ----------
+    device : Device
+        Gives the Young's modulus E of the isotropic material (unused for silicon-110).
+    options : MaterialOptions
+        The material (isotropic with ``poisson_ratio``, or silicon-110).
+
+    Returns
+    -------
+    numpy.ndarray
+        The fourth-order stiffness tensor, shape (3, 3, 3, 3) [Pa] (without the body's
+        ``body_stiffness_factor``).
+    """
     if options.material == "isotropic":
         return _isotropic(device.material.youngs_modulus, options.poisson_ratio)
     c11, c12, c44 = (1e9 * v for v in SILICON_CUBIC_GPA)
@@ -130,8 +144,22 @@ def _voigt(c: np.ndarray) -> np.ndarray:
 
 
 def axial_youngs_modulus(c: np.ndarray, direction: int = 0) -> float:
-    """Young's modulus [Pa] along a frame axis: 1 / S_dddd of the compliance (Voigt form with
-    engineering shear strains)."""
+    """Young's modulus [Pa] along a frame axis: 1 / S_dddd of the compliance.
+
+    The compliance S is the inverse of C in Voigt form (engineering shear strains).
+
+    Parameters
+    ----------
+    c : numpy.ndarray
+        Stiffness tensor C_ijkl, shape (3, 3, 3, 3) [Pa] (:func:`stiffness_tensor`).
+    direction : int, optional
+        The frame axis d: 0 = x (along the beam), 1 = y, 2 = z.
+
+    Returns
+    -------
+    float
+        Young's modulus along axis ``direction`` [Pa].
+    """
     s = np.linalg.inv(_voigt(c))
     return float(1.0 / s[direction, direction])
 
@@ -148,6 +176,7 @@ class ElasticSystem:
         component c is 3 s + c (:func:`vector_dofs`, skfem's ``ElementVector`` numbering).
     mesh : the :class:`SolidMesh`.
     tensor : C_ijkl [Pa] of the beam's material.
+    element : the element type of the mesh, "hex2" or "tet2".
     """
 
     stiffness: object = field(repr=False)
@@ -194,8 +223,23 @@ def _sparse(values: np.ndarray, dofs: np.ndarray, n: int):
 
 
 def vector_dofs(scalar_dofs: np.ndarray, component: int | None = None) -> np.ndarray:
-    """Vector DOF numbers (skfem ``ElementVector`` numbering: 3 × scalar DOF + component) of
-    ``scalar_dofs``: one component, or all three (interleaved) when ``component`` is None."""
+    """Vector DOF numbers of ``scalar_dofs``: one component, or all three (interleaved).
+
+    The numbering is skfem's ``ElementVector`` one: 3 × scalar DOF + component.
+
+    Parameters
+    ----------
+    scalar_dofs : numpy.ndarray
+        Scalar DOF numbers (any shape).
+    component : int or None, optional
+        Displacement component (0 = x, 1 = y, 2 = z); None gives all three.
+
+    Returns
+    -------
+    numpy.ndarray
+        int64 vector DOF numbers: the shape of ``scalar_dofs`` for one component; for all
+        three, the last axis three times longer (x, y, z of each scalar DOF in turn).
+    """
     s = np.asarray(scalar_dofs, dtype=np.int64)
     if component is not None:
         return 3 * s + component
@@ -259,10 +303,19 @@ def assemble(device: Device, solid: SolidMesh, options: MaterialOptions | None =
 
     Parameters
     ----------
-    device : gives E (isotropic) and the density ρ [kg/m³].
-    solid : the mesh (:func:`beamgyro.fem.mesh.build_mesh`).
-    options : material.
-    assembly : "vectorized" (default) or "skfem" (reference; see the module doc).
+    device : Device
+        Gives E (isotropic) and the density ρ [kg/m³].
+    solid : SolidMesh
+        The mesh (:func:`beamgyro.fem.mesh.build_mesh`).
+    options : MaterialOptions or None, optional
+        Material (None: the default :class:`MaterialOptions`).
+    assembly : {"vectorized", "skfem"}, optional
+        "vectorized" (default) or "skfem" (reference, isotropic only; see the module doc).
+
+    Returns
+    -------
+    ElasticSystem
+        K [N/m] and M [kg] on all DOFs and the free DOFs (those not on the face x = 0).
     """
     from skfem import Basis, ElementVector
 

@@ -90,7 +90,18 @@ class MeshOptions:
 
 @dataclass(frozen=True)
 class SolidGeometry:
-    """Boxes of the solid [m]: beam (L, a, b) and, when present, body (L_M, a_M, b_M)."""
+    """Boxes of the solid [m]: beam (L, a, b) and, when present, body (L_M, a_M, b_M).
+
+    Attributes
+    ----------
+    length, width, thickness : float
+        Beam length L, width a (along y) and thickness b (along z) [m].
+    body_length, body_width, body_thickness : float
+        Body length L_M, width a_M and thickness b_M [m]; 0 when there is no body.
+    body_density_factor : float
+        Body density / material density, so the body box has the device's body mass (1 when
+        there is no body).
+    """
 
     length: float
     width: float
@@ -142,6 +153,21 @@ class ElectrodePatch:
     (electrode area) / (patch area) > 1 when the electrode is larger than the face it is
     clipped to (the pressure is scaled so the force at uniform gap is that of the full
     electrode).
+
+    Attributes
+    ----------
+    axis : {"drive", "sense"}
+        The electrode's axis.
+    component : int
+        Displacement component normal to the face: 1 (y, sense) or 2 (z, drive).
+    face : float
+        Coordinate of the face along that component (+ side, towards the electrode) [m].
+    x_range : tuple of float
+        (start, end) of the patch along x [m].
+    cross_range : tuple of float
+        (start, end) of the patch across, along the face's other direction [m].
+    area_scale : float
+        Electrode area / patch area (1 unless the patch is clipped to the face).
     """
 
     axis: Axis
@@ -167,6 +193,20 @@ def electrode_patch(geometry: SolidGeometry, device: Device, axis: str) -> Elect
     the +z face (drive) or the +y face (sense), electrodes.length along x and electrodes.width
     across. A patch larger than the face is clipped to it. Without a body the patch is the
     last electrodes.length of the beam face (the 1D force acts at the tip).
+
+    Parameters
+    ----------
+    geometry : SolidGeometry
+        The solid (:meth:`SolidGeometry.from_device`).
+    device : Device
+        Gives the electrode length and width [m].
+    axis : {"drive", "sense"}
+        The electrode's axis.
+
+    Returns
+    -------
+    ElectrodePatch
+        The patch on the +z (drive) or +y (sense) face.
     """
     axis = check_axis(axis)
     g, el = geometry, device.electrodes
@@ -231,6 +271,18 @@ def _grid(planes: np.ndarray, h0: float, level: int, beam: tuple[float, float] |
 
 def build_mesh(device: Device, options: MeshOptions | None = None) -> SolidMesh:
     """Mesh the beam (and body) of ``device`` as one solid (see the module doc).
+
+    Parameters
+    ----------
+    device : Device
+        The device (beam, body and electrode dimensions [m]).
+    options : MeshOptions or None, optional
+        The resolution (None: the default :class:`MeshOptions`).
+
+    Returns
+    -------
+    SolidMesh
+        The hexahedral (or, for ``element = "tet2"``, tetrahedral) mesh and its body cells.
 
     Raises
     ------

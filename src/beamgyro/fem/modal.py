@@ -79,9 +79,21 @@ class ModalOptions:
 def section_motion(system: ElasticSystem, shapes: np.ndarray) -> dict[str, np.ndarray]:
     """Rigid motion of each cross-section of ``shapes`` (full DOF vectors, columns).
 
-    Returns ``x`` (section positions [m], sorted) and per mode and section ``ux``, ``uy``,
-    ``uz`` (mean displacements) and ``theta`` (rotation about x [rad per unit shape]) and the
-    per-mode fractions (``fractions``: modes × :data:`FRACTION_LABELS`).
+    Parameters
+    ----------
+    system : ElasticSystem
+        The assembled system the shapes belong to (its nodes and geometry).
+    shapes : numpy.ndarray
+        Full DOF vectors (skfem vector numbering), shape (DOFs,) or (DOFs, modes).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``x`` (section positions [m], sorted) and per mode and section ``ux``, ``uy``,
+        ``uz`` (mean displacements) and ``theta`` (rotation about x [rad per unit shape]),
+        ``slope_y``, ``slope_z`` (the bending section rotations: least-squares slopes of u_x
+        in y and z), each of shape (modes, sections), and the per-mode fractions
+        (``fractions``: modes × :data:`FRACTION_LABELS`).
     """
     shapes = np.atleast_2d(np.asarray(shapes).T).T if np.ndim(shapes) == 1 else shapes
     loc = system.scalar_basis.doflocs  # (3, scalar dofs)
@@ -120,8 +132,24 @@ def section_motion(system: ElasticSystem, shapes: np.ndarray) -> dict[str, np.nd
 
 
 def classify_modes(fractions: np.ndarray) -> tuple[list[str], list[int]]:
-    """Type and order (1, 2, ... within the type's family) of each mode, lowest first, from
-    its displacement fractions (see the module doc)."""
+    """Type and order (1, 2, ... within the type's family) of each mode, lowest first.
+
+    The classification uses the mode's displacement fractions (see the module doc).
+
+    Parameters
+    ----------
+    fractions : numpy.ndarray
+        Displacement fractions, modes × :data:`FRACTION_LABELS` (one row per mode, lowest
+        first), e.g. ``section_motion(...)["fractions"]``.
+
+    Returns
+    -------
+    types : list of str
+        ``bending-drive``, ``bending-sense``, ``higher-bending-drive``,
+        ``higher-bending-sense``, ``torsion``, ``axial`` or ``other`` per mode.
+    orders : list of int
+        Order of each mode within its family (1 for the first, 2, 3, ...).
+    """
     kinds, orders = [], []
     seen: dict[str, int] = {}
     for fr in np.atleast_2d(fractions):
@@ -148,13 +176,19 @@ class FemModesResult:
     frequencies_hz : all modes computed, lowest first [Hz].
     types, orders : classification of each mode.
     fractions : modes × :data:`FRACTION_LABELS` displacement fractions.
-    dofs, cells : unknowns and cells of the mesh; element : "hex2" or "tet2"; level : mesh level.
-    material : material name; poisson_ratio : ν (isotropic); body_stiffness_factor : see
-        :class:`MaterialOptions`; axial_youngs_modulus_pa : E of the material along the beam.
+    dofs, cells : unknowns and cells of the mesh.
+    element : "hex2" or "tet2".
+    level : mesh level.
+    material : material name.
+    poisson_ratio : ν (isotropic).
+    body_stiffness_factor : see :class:`MaterialOptions`.
+    axial_youngs_modulus_pa : E of the material along the beam [Pa].
     exact_1d_drive_hz, exact_1d_sense_hz : the 1D exact model's first frequencies
         (:func:`beamgyro.modes.natural_frequencies`, unloaded) for comparison.
     refinement : :class:`~beamgyro.fem.refine.RefinementEstimate` or None.
     seconds : wall time of this analysis [s].
+    success : False when the first bending mode of an axis is not among the modes computed.
+    message : "ok" or what is missing.
     shapes : mass-normalised mode shapes (full DOF vectors, columns) [m/sqrt(kg)].
     system : the assembled :class:`ElasticSystem` (for plots).
     """
@@ -289,11 +323,15 @@ def fem_modes(device: Device, options: ModalOptions | None = None, *,
 
     Parameters
     ----------
-    device : geometry, E (isotropic material), density.
-    options : mesh, material, number of modes.
-    refinement : a refinement estimate to attach to the result (see
+    device : Device
+        Geometry, E (isotropic material), density.
+    options : ModalOptions or None, optional
+        Mesh, material, number of modes (None: the default :class:`ModalOptions`).
+    refinement : RefinementEstimate or None, optional
+        A refinement estimate to attach to the result (see
         :func:`beamgyro.fem.refine.modes_with_estimate`).
-    progress : called with a short status text.
+    progress : callable or None, optional
+        Called with a short status text.
 
     Returns
     -------

@@ -38,12 +38,34 @@ ASSUMED_ORDER = 1.5
 
 
 def richardson(values: Sequence[float], order: float | None = None) -> tuple[float, float, float]:
-    """(extrapolated value, error estimate of the last value, order) from values on meshes
-    refined by 2 each.
+    """Richardson extrapolation of values on meshes refined by 2 each.
 
-    Three or more values: the observed order of the last three (``order`` ignored); two
-    values: ``order`` (default :data:`ASSUMED_ORDER`). An order that cannot be observed (no
-    monotone convergence) gives the last value and the last difference as the estimate.
+    Gives (extrapolated value, error estimate of the last value, order). Three or more
+    values: the observed order of the last three (``order`` ignored); two values: ``order``
+    (default :data:`ASSUMED_ORDER`). An order that cannot be observed (no monotone
+    convergence) gives the last value and the last difference as the estimate.
+
+    Parameters
+    ----------
+    values : sequence of float
+        The quantity on consecutive levels, coarse to fine (at least two).
+    order : float or None, optional
+        Convergence order p of a two-value estimate (None: :data:`ASSUMED_ORDER`).
+
+    Returns
+    -------
+    extrapolated : float
+        f_∞ (the last value when the order cannot be observed).
+    error : float
+        Error estimate abs(f_last − f_∞) of the last value (abs of the last difference when
+        the order cannot be observed).
+    order : float
+        The order used: observed, assumed, or NaN when it cannot be observed.
+
+    Raises
+    ------
+    ValueError
+        With fewer than two values.
     """
     v = [float(x) for x in values]
     if len(v) < 2:
@@ -133,6 +155,30 @@ def refinement_study(device: Device, options: ModalOptions | None = None,
     On KeyboardInterrupt the analyses finished so far are kept: the exception carries them as
     ``partial`` (a list) when fewer than two levels were done, else the estimate from those
     done is returned.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    options : ModalOptions or None, optional
+        Modal settings; their mesh level is replaced by each of ``levels`` (None: the default
+        :class:`ModalOptions`).
+    levels : sequence of int, optional
+        Two or more consecutive mesh levels, coarse to fine.
+    progress : callable or None, optional
+        Called with a short status text.
+
+    Returns
+    -------
+    estimate : RefinementEstimate
+        Richardson estimate from the levels done (errors of the finest one).
+    results : list of FemModesResult
+        The modal result of each level done, coarse to fine.
+
+    Raises
+    ------
+    ValueError
+        When ``levels`` are not two or more consecutive integers.
     """
     options = options or ModalOptions()
     levels = [int(lv) for lv in levels]
@@ -157,6 +203,23 @@ def modes_with_estimate(device: Device, options: ModalOptions | None = None,
     The estimate uses the levels (L − 1, L) with the assumed order, or (L − 2, L − 1, L) with
     the observed order when ``study``; levels below 0 are replaced by the next finer ones. The
     error estimates are those of the result's level.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    options : ModalOptions or None, optional
+        Modal settings at the result's level (None: the default :class:`ModalOptions`).
+    study : bool, optional
+        True: three levels and the observed order; False: two levels and the assumed order.
+    progress : callable or None, optional
+        Called with a short status text.
+
+    Returns
+    -------
+    FemModesResult
+        The result at ``options.mesh.level`` with ``refinement`` set to the
+        :class:`RefinementEstimate`.
     """
     options = options or ModalOptions()
     lv = options.mesh.level

@@ -69,7 +69,21 @@ class FemStaticOptions:
 
 
 class Electrode:
-    """The electrode load on the patch facets (quadrature on the element faces)."""
+    """The electrode load on the patch facets (quadrature on the element faces).
+
+    Parameters
+    ----------
+    system : ElasticSystem
+        The assembled solid the load acts on.
+    patch : ElectrodePatch
+        Where the electrode acts (:func:`beamgyro.fem.mesh.electrode_patch`).
+    gap : float
+        Electrode gap g at zero displacement [m].
+    permittivity : float
+        Permittivity ε of the gap [F/m].
+    model : {"local", "lumped"}, optional
+        Gap model (module doc): local normal displacement or the patch mean.
+    """
 
     def __init__(self, system: ElasticSystem, patch: ElectrodePatch, gap: float,
                  permittivity: float, model: GapModel = "local") -> None:
@@ -161,6 +175,10 @@ class FemStaticResult:
     exact_1d_center_deflection, exact_1d_pull_in_v : the 1D exact model (beamgyro.statics).
     dofs, cells, element, level : the mesh.
     outcome : "ok", or "contact" when no equilibrium exists at this voltage (beyond pull-in).
+    seconds : wall time of this analysis [s].
+    success : False beyond static pull-in (outcome "contact").
+    message : "ok" or why there is no equilibrium.
+    displacement : full DOF vector of the equilibrium [m] (None for "contact").
     """
 
     axis: Axis
@@ -323,6 +341,20 @@ def fem_static(device: Device, axis: str = "drive", dc_voltage: float = 0.0,
                progress: Callable[[str], None] | None = None) -> FemStaticResult:
     """FE static equilibrium of ``axis`` at ``dc_voltage`` [V] and (optionally) pull-in.
 
+    Parameters
+    ----------
+    device : Device
+        Geometry, material, electrodes (gap, permittivity).
+    axis : {"drive", "sense"}, optional
+        The axis whose electrode is loaded.
+    dc_voltage : float, optional
+        DC voltage V on that electrode [V], ≥ 0.
+    options : FemStaticOptions or None, optional
+        Mesh, material, gap model, Newton settings, pull-in (None: the default
+        :class:`FemStaticOptions`).
+    progress : callable or None, optional
+        Called with a short status text.
+
     Returns
     -------
     FemStaticResult
@@ -372,8 +404,24 @@ def fem_static(device: Device, axis: str = "drive", dc_voltage: float = 0.0,
 
 def fem_pull_in(device: Device, axis: str = "drive", options: FemStaticOptions | None = None
                 ) -> tuple[float, float]:
-    """(static pull-in voltage [V], patch-mean deflection at pull-in [gap fraction]) of the
-    FE solid by displacement control."""
+    """Static pull-in of the FE solid by displacement control.
+
+    Parameters
+    ----------
+    device : Device
+        Geometry, material, electrodes (gap, permittivity).
+    axis : {"drive", "sense"}, optional
+        The axis whose electrode is loaded.
+    options : FemStaticOptions or None, optional
+        Mesh, material and gap model (None: the default :class:`FemStaticOptions`).
+
+    Returns
+    -------
+    voltage : float
+        Static pull-in voltage [V] (NaN when the maximum of V(w) is not bracketed).
+    deflection : float
+        Patch-mean deflection at pull-in [gap fraction] (NaN likewise).
+    """
     axis = check_axis(axis)
     prob = _Problem(device, axis, options or FemStaticOptions())
     v, s = prob.pull_in()

@@ -9,8 +9,24 @@ __all__ = ["fem_mode_shapes"]
 
 
 def fem_mode_shapes(result, modes: int = 4) -> Figure:  # result: FemModesResult
-    """Side views (x-z: drive, x-y: sense) of the lowest ``modes`` FE mode shapes: the nodes of
-    the undeformed solid (grey) and displaced by the scaled mode (colour)."""
+    """Side views (x-z: drive, x-y: sense) of the lowest ``modes`` FE mode shapes.
+
+    Each view shows the nodes of the undeformed solid (grey) and displaced by the scaled mode
+    (colour).
+
+    Parameters
+    ----------
+    result : FemModesResult
+        A modal result with its ``shapes`` and ``system``
+        (:func:`beamgyro.fem.modal.fem_modes`).
+    modes : int, optional
+        Number of modes shown (at most those computed).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One row per mode, the x-z and x-y views side by side (coordinates in µm).
+    """
     system, shapes = result.system, result.shapes
     loc = system.scalar_basis.doflocs
     n = min(modes, shapes.shape[1])

@@ -28,8 +28,21 @@ def _error(r) -> float:
 
 
 def fem_section(device: Device) -> Section:
-    """FE vs 1D relative differences of the first drive and sense frequencies per geometry,
-    the body-flexibility part, the discretisation error, and the FE pull-in."""
+    """FE vs 1D relative differences of the first drive and sense frequencies per geometry.
+
+    Also the body-flexibility part, the discretisation error, and the FE pull-in.
+
+    Parameters
+    ----------
+    device : Device
+        The device (its variants are :func:`beamgyro.fem.compare.default_variants`).
+
+    Returns
+    -------
+    Section
+        The report section (a "not available" note for a device whose body cannot be
+        meshed).
+    """
     try:
         rows, pins = compare_geometries(default_variants(device))
     except DeviceError as exc:  # e.g. a point-mass body model: no solid to mesh
@@ -72,8 +85,16 @@ def fem_section(device: Device) -> Section:
 
 
 def fem_rows() -> list[ReproductionRow]:
-    """Table 3.2's static pull-in against the 3D FE solid of the thesis device (lumped gap,
-    as the thesis' lumped force; shares the cached numbers of :func:`fem_section`)."""
+    """Table 3.2's static pull-in against the 3D FE solid of the thesis device.
+
+    Lumped gap, as the thesis' lumped force; shares the cached numbers of
+    :func:`fem_section`.
+
+    Returns
+    -------
+    list of ReproductionRow
+        One row: the drive-axis FE pull-in voltage (level 0, lumped gap) [V].
+    """
     dev = Device.thesis()
     _, pins = compare_geometries(default_variants(dev))
     p = pins["drive"]
