@@ -310,7 +310,7 @@ def test_report_json_summary(tmp_path, monkeypatch):
 
     real = rep.build_report
     monkeypatch.setattr(rep, "build_report",
-                        lambda dev, out, **kw: real(dev, out, builders=[fine, broken], **kw))
+                        lambda dev, out, builders=None, **kw: real(dev, out, [fine, broken], **kw))
     out = tmp_path / "r"
     res = runner.invoke(app, ["report", "--json", "--out", str(out)])
     assert res.exit_code == 1, res.output  # a section failed: not a full report

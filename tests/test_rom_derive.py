@@ -610,9 +610,12 @@ def test_generated_code_cache_matches_derivation_and_recovers(tmp_path, monkeypa
     file is regenerated instead of failing."""
     import numpy as np
 
+    from beamgyro import codecache
     from beamgyro.rom import derive as d
 
     monkeypatch.setenv("BEAMGYRO_CACHE_DIR", str(tmp_path))
+    # the shipped entries would answer first: this test is about the user cache
+    monkeypatch.setattr(codecache, "SEED_DIRECTORY", tmp_path / "no-seeds")
     rng = np.random.default_rng(4)
     derived = d.derive_equations(1, 1)
     _, arg_names = d._numeric_function(derived)
