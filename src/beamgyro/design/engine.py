@@ -77,7 +77,14 @@ _NOT_COMPUTED = "not computed (the run was interrupted)"
 
 
 def default_workers() -> int:
-    """Worker processes of the default LocalCluster: the cores this process may use."""
+    """Worker processes of the default LocalCluster: the cores this process may use.
+
+    Returns
+    -------
+    int
+        The number of cores in this process's CPU affinity set (``os.cpu_count()`` where
+        that is unavailable), at least 1.
+    """
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):
@@ -85,7 +92,20 @@ def default_workers() -> int:
 
 
 def default_chunk(n_designs: int, workers: int) -> int:
-    """Designs per task: about 8 tasks per worker, between 1 and 64 designs."""
+    """Designs per task: about 8 tasks per worker, between 1 and 64 designs.
+
+    Parameters
+    ----------
+    n_designs : int
+        Number of designs of the run.
+    workers : int
+        Number of workers the tasks are spread over (values below 1 count as 1).
+
+    Returns
+    -------
+    int
+        ``ceil(n_designs / (8 workers))`` clipped to [1, 64].
+    """
     return max(1, min(64, math.ceil(n_designs / (8 * max(1, workers)))))
 
 
@@ -94,8 +114,24 @@ def evaluate_chunk(base: Device, changes: Sequence[Mapping[str, float]],
                    ) -> dict[str, dict[str, list]]:
     """Metrics of a list of designs (the task a worker runs).
 
-    Returns ``{"values": {metric: [float, ...]}, "reasons": {metric: [str, ...]}}``; a
-    design whose field changes are invalid has every metric NaN with that reason.
+    Parameters
+    ----------
+    base : Device
+        The device the designs start from.
+    changes : sequence of dict of str to float
+        One ``{field: SI value}`` dict per design
+        (:func:`~beamgyro.design.fields.apply_changes`).
+    metrics : sequence of str
+        Metric names (:data:`~beamgyro.design.metrics.METRICS`), already resolved.
+    op : OperatingPoint, optional
+        Operating-point override applied to every design (after its changes).
+
+    Returns
+    -------
+    dict
+        ``{"values": {metric: [float, ...]}, "reasons": {metric: [str, ...]}}``, one entry
+        per design in the order of ``changes`` (reason "" where the value is valid); a
+        design whose field changes are invalid has every metric NaN with that reason.
     """
     from .fields import apply_changes
 
@@ -123,6 +159,26 @@ class Journal:
 
     ``fingerprint`` identifies the run; opening a folder whose manifest has another one
     raises DeviceError (the folder belongs to another run).
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        The journal folder (created, its parent must exist; an existing one is reopened).
+    fingerprint : str
+        Hash of the run (base device, designs, metrics, operating point, chunk size).
+    n_designs : int
+        Number of designs of the run (written to the manifest).
+    chunk : int
+        Designs per chunk; a reopened journal keeps the chunk size of its manifest.
+    metrics : sequence of str
+        Metric names of the run (written to the manifest).
+
+    Attributes
+    ----------
+    folder : pathlib.Path
+        The journal folder.
+    chunk : int
+        Designs per chunk file (the manifest's when the journal was reopened).
     """
 
     def __init__(self, folder: Path, fingerprint: str, n_designs: int, chunk: int,
@@ -224,22 +280,36 @@ def run_designs(base: Device, changes: Sequence[Mapping[str, float]],
 
     Parameters
     ----------
-    base : the device the designs start from.
-    changes : one ``{field: SI value}`` dict per design (``{"beam.width": 1e-5}``).
-    metrics : metric names (:data:`~beamgyro.design.metrics.METRICS`; None: the cheap ones).
-    scheduler : None (a LocalCluster), ``"synchronous"`` (this process), an address
+    base : Device
+        The device the designs start from.
+    changes : sequence of dict of str to float
+        One ``{field: SI value}`` dict per design (``{"beam.width": 1e-5}``).
+    metrics : sequence of str or str, optional
+        Metric names (:data:`~beamgyro.design.metrics.METRICS`; a comma-separated string
+        or a list; None: the cheap ones).
+    scheduler : None, str or distributed.Client, optional
+        None (a LocalCluster), ``"synchronous"`` (this process), an address
         ``"tcp://HOST:PORT"`` of an existing scheduler, or a ``distributed.Client``.
-    workers : worker processes of the LocalCluster (default: the available cores).
-    store : journal folder (created; resumed when it holds this run; see module doc).
-    progress : ``progress(designs_done, designs_total)`` after each finished chunk (also
-        once at the start with what the journal held). A KeyboardInterrupt raised here or
-        by Ctrl-C stops the run: the finished designs are returned (``success`` 0).
-    chunk : designs per task (default :func:`default_chunk`; a resumed store keeps its own).
-    op : operating-point override applied to every design (after its changes).
+    workers : int, optional
+        Worker processes of the LocalCluster, 1 to 1024 (default: the available cores,
+        :func:`default_workers`).
+    store : str or os.PathLike, optional
+        Journal folder (created; resumed when it holds this run; see module doc).
+    progress : callable, optional
+        ``progress(designs_done, designs_total)`` after each finished chunk (also once at
+        the start with what the journal held). A KeyboardInterrupt raised here or by Ctrl-C
+        stops the run: the finished designs are returned (``success`` False).
+    chunk : int, optional
+        Designs per task (default :func:`default_chunk`; a resumed store keeps its own).
+    op : OperatingPoint, optional
+        Operating-point override applied to every design (after its changes).
 
     Returns
     -------
-    xarray.Dataset with dimension ``design`` (layout: module doc).
+    xarray.Dataset
+        One element per design along the dimension ``design``: a variable per metric, its
+        ``<metric>_reason``, ``computed`` and a coordinate per changed field (layout:
+        module doc).
     """
     if not isinstance(base, Device):
         raise TypeError(f"base must be a Device, not {type(base).__name__}")

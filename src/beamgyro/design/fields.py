@@ -56,7 +56,23 @@ FIELDS: dict[str, str] = _fields()
 
 
 def check_field(name: str) -> str:
-    """``name`` if it is a design field, else DeviceError listing the known ones."""
+    """``name`` if it is a design field, else DeviceError listing the known ones.
+
+    Parameters
+    ----------
+    name : str
+        A dotted field name, ``<section>.<key>`` (``"beam.width"``).
+
+    Returns
+    -------
+    str
+        ``name`` itself, a key of :data:`FIELDS`.
+
+    Raises
+    ------
+    DeviceError
+        For a name that is not a design field (the message lists the known ones).
+    """
     if not isinstance(name, str) or name not in FIELDS:
         known = ", ".join(FIELDS)
         raise DeviceError(f"field = {short_repr(name)}: unknown design field (one of {known})")
@@ -64,13 +80,37 @@ def check_field(name: str) -> str:
 
 
 def field_unit(name: str) -> str:
-    """SI unit of field ``name`` in UDUNITS spelling (``"m"``, ``"Pa"``, ``"1"``, ...)."""
+    """SI unit of field ``name`` in UDUNITS spelling (``"m"``, ``"Pa"``, ``"1"``, ...).
+
+    Parameters
+    ----------
+    name : str
+        A design field (:data:`FIELDS`; DeviceError otherwise).
+
+    Returns
+    -------
+    str
+        The unit as netCDF ``units`` attrs spell it (``"1"`` for dimensionless, ``"kg/m3"``
+        for a density).
+    """
     unit = FIELDS[check_field(name)]
     return _UDUNITS.get(unit, unit)
 
 
 def field_long_name(name: str) -> str:
-    """Human name of field ``name`` (``"beam width"``)."""
+    """Human name of field ``name`` (``"beam width"``).
+
+    Parameters
+    ----------
+    name : str
+        A design field (:data:`FIELDS`; DeviceError otherwise).
+
+    Returns
+    -------
+    str
+        Section and key separated by spaces, underscores as spaces
+        (``"electrodes drive gap"``).
+    """
     section, key = check_field(name).split(".")
     return f"{section} {key.replace('_', ' ')}"
 
@@ -78,8 +118,23 @@ def field_long_name(name: str) -> str:
 def parse_value(name: str, value: Any) -> float:
     """``value`` (a unit string or an SI number) of field ``name`` as an SI float.
 
-    DeviceError ``<name> = <value>: <rule>`` for a value that is not a finite quantity in the
-    field's unit.
+    Parameters
+    ----------
+    name : str
+        A design field (:data:`FIELDS`; DeviceError otherwise).
+    value : str or float
+        A unit string (``"9um"``, ``"169 GPa"``) or a number, taken as SI.
+
+    Returns
+    -------
+    float
+        The value in the field's SI unit (:data:`FIELDS`).
+
+    Raises
+    ------
+    DeviceError
+        ``<name> = <value>: <rule>`` for a value that is not a finite quantity in the
+        field's unit.
     """
     unit = FIELDS[check_field(name)]
     try:
@@ -90,8 +145,18 @@ def parse_value(name: str, value: Any) -> float:
 
 @dataclass(frozen=True)
 class Vary:
-    """One varied field: ``field`` from ``low`` to ``high`` (SI), ``count`` grid points or
-    None (a range for quasi-random sampling / optimisation)."""
+    """One varied field: ``field`` from ``low`` to ``high`` (SI), a grid or a range.
+
+    Attributes
+    ----------
+    field : str
+        The design field (:data:`FIELDS`).
+    low, high : float
+        Ends of the range, in the field's SI unit.
+    count : int or None
+        Number of grid points from ``low`` to ``high`` (both included), or None: a range
+        for quasi-random sampling / optimisation.
+    """
 
     field: str
     low: float
@@ -123,6 +188,18 @@ def parse_vary(text: str, option: str = "--vary") -> Vary:
 
     LO < HI (a grid of N = 1 takes LO); N an integer in [1, :data:`MAX_GRID_POINTS`]. Errors
     are one DeviceError line naming the option and the text.
+
+    Parameters
+    ----------
+    text : str
+        ``FIELD=LO:HI[:N]``, LO and HI with units (:mod:`beamgyro.units`) or SI numbers.
+    option : str, optional
+        The option name errors are reported under.
+
+    Returns
+    -------
+    Vary
+        The field, its range in SI and the count N (None without one).
     """
     if not isinstance(text, str):
         raise DeviceError(f"{option} = {short_repr(text)}: must be FIELD=LO:HI[:N]")
@@ -167,6 +244,19 @@ def apply_changes(device: Device, changes: Mapping[str, Any]) -> Device:
     an unknown field or a bad value raises one DeviceError line naming the field. A change
     of a ``body.*`` field of a bare beam (no body) is refused. An empty ``changes`` returns
     ``device`` itself.
+
+    Parameters
+    ----------
+    device : Device
+        The device to change.
+    changes : dict of str to float or str
+        ``{field: value}``: SI numbers or unit strings (``"9um"``), fields of :data:`FIELDS`.
+
+    Returns
+    -------
+    Device
+        A new, validated device with those fields set (``device`` itself when ``changes``
+        is empty).
     """
     if not isinstance(device, Device):
         raise TypeError(f"device must be a Device, not {type(device).__name__}")

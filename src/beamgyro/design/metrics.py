@@ -63,7 +63,24 @@ Cost = Literal["cheap", "expensive"]
 
 @dataclass(frozen=True)
 class Metric:
-    """One design metric: ``function(design) -> float`` (SI / Hz / deg/s at the boundary)."""
+    """One design metric: ``function(design) -> float`` (SI / Hz / deg/s at the boundary).
+
+    Attributes
+    ----------
+    name : str
+        The metric's name, its key in :data:`METRICS`.
+    function : callable
+        ``function(design) -> float`` of the design being evaluated (its device and shared
+        intermediate results); raises MetricFailure where the design has no value.
+    unit : str
+        Unit of the value (UDUNITS spelling: ``"Hz"``, ``"V"``, ``"deg/s"``, ``"1"``).
+    long_name : str
+        Human description (netCDF ``long_name``).
+    cost : {"cheap", "expensive"}
+        Cost class: closed forms and 1D root finds, or slow-flow / shooting solves.
+    source : str
+        The single-device command or function giving the same number ("" when none).
+    """
 
     name: str
     function: Callable[[_Design], float] = field(repr=False)
@@ -274,8 +291,24 @@ ALIASES: dict[str, str] = {
 
 def resolve_metrics(metrics: str | Iterable[str] | None, field_name: str = "metrics"
                     ) -> tuple[str, ...]:
-    """Metric names from a list or a comma-separated string (aliases resolved, duplicates
-    dropped, order kept); None: :data:`CHEAP`. DeviceError for an unknown name."""
+    """Metric names from a list or a comma-separated string, aliases resolved.
+
+    Duplicates are dropped and the order kept. DeviceError for an unknown name or an empty
+    list.
+
+    Parameters
+    ----------
+    metrics : str or iterable of str or None
+        Names or aliases (:data:`ALIASES`), a list or one comma-separated string; None:
+        :data:`CHEAP`.
+    field_name : str, optional
+        The name errors are reported under.
+
+    Returns
+    -------
+    tuple of str
+        Metric names, keys of :data:`METRICS`.
+    """
     if metrics is None:
         return CHEAP
     items = metrics.split(",") if isinstance(metrics, str) else list(metrics)
@@ -350,6 +383,21 @@ def evaluate(device: Device, metrics: Sequence[str] | str | None = None,
     OperatingPoint`; an invalid override makes every metric NaN with the reason). A metric
     that fails for this design is NaN with a one-line reason; nothing here raises for a
     design, only for unknown metric names (DeviceError) or wrong types.
+
+    Parameters
+    ----------
+    device : Device
+        The design.
+    metrics : sequence of str or str, optional
+        Metric names (:func:`resolve_metrics`; None: :data:`CHEAP`).
+    op : OperatingPoint, optional
+        Operating-point override (None: the device's own operating point).
+
+    Returns
+    -------
+    DesignRecord
+        The value of each metric in its unit (:data:`METRICS`; NaN where it failed) and the
+        reasons of the failed ones.
     """
     names = resolve_metrics(metrics)
     values: dict[str, float] = {}
@@ -376,5 +424,12 @@ def evaluate(device: Device, metrics: Sequence[str] | str | None = None,
 
 
 def metric_table() -> list[dict]:
-    """Every metric's description (``beamgyro metrics``), registry order."""
+    """Every metric's description (``beamgyro metrics``), registry order.
+
+    Returns
+    -------
+    list of dict
+        :meth:`Metric.to_dict` of each metric of :data:`METRICS`: ``name``, ``unit``,
+        ``long_name``, ``cost`` and ``source``.
+    """
     return [m.to_dict() for m in METRICS.values()]

@@ -61,6 +61,24 @@ def design_changes(varies: Sequence[Vary], sampling: Sampling = "grid",
 
     ``grid`` needs a count on every field and no ``samples``; ``lhs`` / ``sobol`` need
     ``samples`` (they use the fields' ranges; a count there is ignored).
+
+    Parameters
+    ----------
+    varies : sequence of Vary
+        The varied fields (each at most once).
+    sampling : {"grid", "lhs", "sobol"}, optional
+        Cartesian grid of the fields' ``LO:HI:N`` values (the last field varies fastest),
+        Latin hypercube or scrambled Sobol' sequence over their ranges.
+    samples : int, optional
+        Number of designs of ``lhs`` / ``sobol``, 1 to :data:`MAX_DESIGNS` (None for a
+        grid).
+    seed : int, optional
+        Seed of the quasi-random sampling (the same seed gives the same designs).
+
+    Returns
+    -------
+    list of dict of str to float
+        One ``{field: SI value}`` dict per design.
     """
     varies = _check_varies(varies)
     if sampling not in SAMPLINGS:
@@ -97,7 +115,22 @@ def design_changes(varies: Sequence[Vary], sampling: Sampling = "grid",
 
 
 def to_grid(ds: Any, varies: Sequence[Vary]):  # -> xarray.Dataset
-    """A grid sweep's dataset (dimension ``design``, C order) with one dimension per field."""
+    """A grid sweep's dataset (dimension ``design``, C order) with one dimension per field.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The dataset of :func:`~beamgyro.design.engine.run_designs` over the designs of
+        ``design_changes(varies, "grid")``, in that order.
+    varies : sequence of Vary
+        The varied fields, each with a count.
+
+    Returns
+    -------
+    xarray.Dataset
+        Every variable reshaped onto one dimension per field (named by the field, its grid
+        values in SI as coordinate, attrs kept), the dataset attrs copied.
+    """
     import xarray as xr
 
     names = [v.field for v in varies]
@@ -124,6 +157,29 @@ def sweep(base: Device, varies: Sequence[Vary], metrics: Sequence[str] | str | N
     dimension per varied field (an interrupted grid too: designs not evaluated are NaN and
     ``computed`` 0); lhs / sobol along ``design``. attrs add ``sampling``, ``samples``,
     ``seed`` and ``vary`` (JSON of the fields and ranges, SI).
+
+    Parameters
+    ----------
+    base : Device
+        The device the designs start from.
+    varies : sequence of Vary
+        The varied fields (each at most once).
+    metrics : sequence of str or str, optional
+        Metric names (:data:`~beamgyro.design.metrics.METRICS`; None: the cheap ones).
+    sampling : {"grid", "lhs", "sobol"}, optional
+        How the designs are drawn (:func:`design_changes`).
+    samples : int, optional
+        Number of designs of ``lhs`` / ``sobol`` (None for a grid).
+    seed : int, optional
+        Seed of the quasi-random sampling.
+    **engine
+        Keywords of :func:`~beamgyro.design.engine.run_designs`.
+
+    Returns
+    -------
+    xarray.Dataset
+        The metrics of every design: on one dimension per varied field for a grid, along
+        ``design`` for lhs / sobol.
     """
     varies = _check_varies(varies)
     changes = design_changes(varies, sampling, samples, seed)
