@@ -55,7 +55,23 @@ X_HEAD = len(LOOP_SCALARS)
 
 
 def pack_loop(rom: Any, s0: np.ndarray) -> np.ndarray:
-    """The loop vector of ``rom`` (rate and sense voltage zero) about the static state ``s0``."""
+    """The loop vector of ``rom`` (rate and sense voltage zero) about the static state ``s0``.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The model (its mass, gyroscopic and rate-stiffness matrices and body-centre
+        read-outs).
+    s0 : ndarray, shape (n,)
+        The static equilibrium the body-centre deflections are demodulated about.
+
+    Returns
+    -------
+    ndarray
+        The contiguous float64 loop vector: the :data:`LOOP_SCALARS` header (zero but the
+        static centre deflections w_c0, v_c0 [gaps]), then M⁻¹G and M⁻¹K₂ row-major
+        (n × n each, K₂ = K_Ω(Ω̂ = 1) − K_Ω(0)).
+    """
     minv = np.linalg.inv(rom.mass)
     k0 = rom.rate_stiffness((0.0, 0.0, 0.0))
     k2 = rom.rate_stiffness((1.0, 0.0, 0.0)) - k0
@@ -68,7 +84,33 @@ def pack_loop(rom: Any, s0: np.ndarray) -> np.ndarray:
 
 @njit(cache=True, fastmath=_FM, inline="always")
 def loop_rhs(t, y, out, row, p, x):
-    """dy/dt̂ of y = (s, ṡ): :func:`~beamgyro.numerics.packed.rhs` plus the loop terms."""
+    """Time derivative dy/dt̂ of y = (s, ṡ): the packed right-hand side plus the loop terms.
+
+    :func:`~beamgyro.numerics.packed.rhs` with the rate terms −M⁻¹(Ω̂ G ṡ + Ω̂² K₂ s) and
+    the extra sense- and drive-electrode plate forces (module doc) added to the velocity
+    rows.
+
+    Parameters
+    ----------
+    t : float
+        Nondimensional time t̂ since the start of the NCO cycle (drive phase θ = Ω̂_e t̂).
+    y : ndarray, shape (2n,)
+        State (s, ṡ).
+    out : ndarray, shape (rows, 2n)
+        Receives the derivative in row ``row``.
+    row : int
+        Row of ``out`` written.
+    p : ndarray
+        Packed model at zero rate (:func:`~beamgyro.numerics.packed.pack`).
+    x : ndarray
+        Loop vector (:func:`pack_loop`, with the rate and sense voltages set).
+
+    Returns
+    -------
+    int
+        OK, or the contact code of :func:`~beamgyro.numerics.packed.rhs` (``out`` not
+        written then).
+    """
     flag = rhs(t, y, out, row, p)
     if flag != OK:
         return flag
@@ -126,7 +168,32 @@ def loop_cycle(y, p, x, n_steps, K, ynew, ytmp, dem):
     below n_steps/2) against θ = Ω̂_e t̂ (the drive NCO) and φ = φ₀ + ω₂ t̂ (the second NCO):
     ``dem`` = (2⟨w cos θ⟩, 2⟨w sin θ⟩, 2⟨v cos θ⟩, 2⟨v sin θ⟩, 2⟨w cos φ⟩, 2⟨w sin φ⟩,
     2⟨v cos φ⟩, 2⟨v sin φ⟩, max w_c, max v_c).
-    Returns a :mod:`beamgyro.numerics.status` code.
+
+    Parameters
+    ----------
+    y : ndarray, shape (2n,)
+        State (s, ṡ) at the start of the cycle; overwritten with the state at its end.
+    p : ndarray
+        Packed model at zero rate; its forcing frequency is the NCO frequency Ω̂_e and its
+        V_AC the drive amplitude of the cycle.
+    x : ndarray
+        Loop vector (:func:`pack_loop`).
+    n_steps : int
+        Fixed DOP853 steps per cycle.
+    K : ndarray, shape (13, 2n)
+        Scratch for the stage derivatives.
+    ynew : ndarray, shape (2n,)
+        Scratch (the solution of a step).
+    ytmp : ndarray, shape (2n,)
+        Scratch (stage states).
+    dem : ndarray, shape (N_DEMOD,)
+        Receives the demodulation of the cycle (above; gaps).
+
+    Returns
+    -------
+    int
+        A :mod:`beamgyro.numerics.status` code: OK, ``NONFINITE``, ``DRIVE_CONTACT`` or
+        ``SENSE_CONTACT``.
     """
     m = y.shape[0]
     h = 2.0 * math.pi / p[P_OM] / n_steps
