@@ -48,7 +48,31 @@ __all__ = ["Datasheet", "DatasheetOptions", "datasheet", "predictions"]
 
 @dataclass(frozen=True)
 class DatasheetOptions:
-    """Test conditions of :func:`datasheet` (module doc)."""
+    """Test conditions of :func:`datasheet` (module doc).
+
+    Attributes
+    ----------
+    readout : ``"am"``, ``"rebalance"`` or ``"fm"`` (:mod:`beamgyro.gyro.readout`).
+    drive_amplitude : AGC set-point of the drive's dynamic amplitude [gaps].
+    loops : loop settings (:class:`~beamgyro.gyro.loops.LoopOptions`).
+    sf_fidelity : ``"full"`` or ``"envelope"``: model of the scale-factor and bias runs.
+    sf_points : number of constant-rate runs of the scale-factor test (3 to 41), over
+        ± the input range (FM: 0 to the input range).
+    sf_duration_s : length of each scale-factor run [s] (its last quarter averaged).
+    rate_cap_deg_s : largest rate of the test [°/s] (an input-range limit).
+    sense_linear_limit : AM: sense motion [gap fraction] at which the pick-off stops being
+        linear (an input-range limit).
+    bw_amplitude_fraction : amplitude of the bandwidth test's sine rate, a fraction of the
+        input range.
+    bw_points : number of log-spaced frequencies of the bandwidth test (3 to 41), from a
+        tenth to about 20 sense half-bandwidths.
+    noise_duration_s : length of the zero-rate noise record [s] (envelope model).
+    temperature_k : temperature of the thermal force of the noise record [K].
+    readout_noise_v_per_sqrt_hz, readout_noise_corner_hz : electronics noise at the sense
+        pick-off: white density [V/√Hz] and 1/f corner [Hz].
+    pickoff_gain_v_per_gap : pick-off gain [V per gap fraction] (None: the sense DC voltage).
+    seed : random seed of the noise record.
+    """
 
     readout: str = "am"
     drive_amplitude: float = DEFAULT_DRIVE_AMPLITUDE
@@ -87,7 +111,31 @@ class DatasheetOptions:
 
 @dataclass(frozen=True, eq=False)
 class Datasheet:
-    """The datasheet figures (``figures``), their conditions and analytic predictions."""
+    """The datasheet figures (``figures``), their conditions and analytic predictions.
+
+    Attributes
+    ----------
+    figures : the measured figures: ``scale_factor`` (raw output per °/s, in
+        ``scale_factor_units``), ``scale_factor_calibrated`` (calibrated output per °/s),
+        ``scale_factor_nonlinearity_ppm``, ``input_range_deg_s`` and
+        ``input_range_limited_by``, ``bias_deg_s``, ``quadrature_deg_s``, ``bandwidth_hz``
+        (NaN when the gain does not fall below −3 dB over the test frequencies),
+        ``arw_deg_per_sqrt_h`` and its confidence interval ``arw_ci_deg_per_sqrt_h``,
+        ``bias_instability_deg_per_h`` and ``bias_instability_resolved``, ``readout``,
+        ``drive_amplitude``.
+    conditions : the conditions of each test (fidelity, rates, frequencies, durations, noise
+        settings, loop settings).
+    predictions : the analytic prediction of each figure (:func:`predictions`).
+    sf_rates_deg_s, sf_outputs : rates of the scale-factor runs [°/s] and the settled rate
+        estimate of each [°/s].
+    bw_frequencies_hz, bw_gain : frequencies of the bandwidth runs [Hz] and the output
+        amplitude of each normalised by the lowest frequency's.
+    allan_tau_s, allan_adev_deg_s : averaging times [s] and overlapping Allan deviation
+        [°/s] of the noise record.
+    success : False when a run did not succeed.
+    message : "ok" or the runs that failed and why.
+    wall_s : wall time of the measurement [s].
+    """
 
     figures: dict[str, Any]
     conditions: dict[str, Any]
@@ -187,7 +235,30 @@ def _sine_gain(run: Any, amp: float, freq: float, settle_s: float) -> tuple[floa
 
 def predictions(rom: Any, options: DatasheetOptions, plant: GyroPlant | None = None
                 ) -> dict[str, Any]:
-    """Analytic predictions of the datasheet figures (linear 2-DOF model, linear noise)."""
+    """Analytic predictions of the datasheet figures (linear 2-DOF model, linear noise).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The gyroscope's model at its operating point.
+    options : DatasheetOptions
+        The test conditions.
+    plant : GyroPlant, optional
+        The plant of ``rom`` (default: :func:`~beamgyro.gyro.plant.gyro_plant`).
+
+    Returns
+    -------
+    dict
+        ``scale_factor`` (raw output per °/s) and ``scale_factor_units``,
+        ``scale_factor_nonlinearity_ppm`` (0), ``input_range_deg_s`` and
+        ``input_range_limited_by``, ``bias_deg_s`` and ``quadrature_deg_s`` (0: an ideal
+        device), ``bandwidth_hz`` (−3 dB of the linear model with the readout's filters),
+        ``arw_deg_per_sqrt_h`` (thermal and electronics parts combined) with
+        ``arw_thermal_deg_per_sqrt_h`` (:func:`beamgyro.noise.linear.linear_mtn` scaled to the
+        drive amplitude) and ``arw_electronics_deg_per_sqrt_h`` (NaN for FM),
+        ``bias_instability_deg_per_h`` (of the 1/f electronics noise; NaN for FM),
+        ``drive_frequency_hz`` (backbone frequency at the set-point) and ``notes``.
+    """
     from ..noise.linear import linear_mtn
 
     plant = plant or gyro_plant(rom)
@@ -277,7 +348,23 @@ def _ratio_at(plant: GyroPlant, w: float, wm: float) -> complex:
 
 def datasheet(rom: Any, options: DatasheetOptions | None = None, *,
               progress: Callable[[str], object] | None = None) -> Datasheet:
-    """Measure the datasheet of the gyroscope ``rom`` (module doc)."""
+    """Measure the datasheet of the gyroscope ``rom`` (module doc).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The gyroscope's model at its operating point.
+    options : DatasheetOptions, optional
+        The test conditions (default :class:`DatasheetOptions`).
+    progress : callable, optional
+        ``progress(text)`` before each simulated run (which test, which rate or frequency).
+
+    Returns
+    -------
+    Datasheet
+        The measured figures, their conditions and analytic predictions, and the test
+        curves (scale factor, bandwidth, Allan deviation).
+    """
     from ..noise.allan import allan_analysis
 
     options = options or DatasheetOptions()

@@ -47,7 +47,7 @@ class RateInput:
     kind : one of :data:`KINDS`.
     params : the kind's numbers (constant: (rate,); step: (from, to, at); sine: (amplitude,
         frequency_hz, offset); ramp: (from, to, duration); file: ()).
-    table_t, table_rate : the CSV rows of a file input [s, deg/s] (empty otherwise).
+    table_t, table_rate : the CSV rows of a file input [s, deg/s] (a single 0 otherwise).
     spec : the spec string it came from.
     """
 
@@ -132,7 +132,26 @@ _ARITY = {"step": ((3,), "step:FROM:TO:AT"), "sine": ((2, 3), "sine:AMPLITUDE:FR
 
 
 def parse_rate(spec: str | float) -> RateInput:
-    """Parse a rate spec (module doc) into a :class:`RateInput`; DeviceError when malformed."""
+    """Parse a rate spec (module doc) into a :class:`RateInput`; DeviceError when malformed.
+
+    Parameters
+    ----------
+    spec : str or float
+        ``RATE``, ``step:FROM:TO:AT``, ``sine:AMPLITUDE:FREQ[:OFFSET]``,
+        ``ramp:FROM:TO:DURATION`` or ``file:PATH`` (rates [deg/s], times [s], frequencies
+        [Hz]); a number is a constant rate [deg/s].
+
+    Returns
+    -------
+    RateInput
+        The input, its ``spec`` the string given (a number as its repr).
+
+    Raises
+    ------
+    DeviceError
+        ``rate = <spec>: <rule>`` for a malformed spec, a rate beyond
+        ±:data:`RATE_MAX_DEG_S` or an unreadable or malformed CSV file.
+    """
     if isinstance(spec, int | float) and not isinstance(spec, bool):
         spec = repr(float(spec))
     if not isinstance(spec, str):
@@ -210,7 +229,27 @@ def _from_file(spec: str, path_text: str) -> RateInput:
 
 @njit(cache=True)
 def rate_value(t, code, prm, tab_t, tab_r):
-    """Ω(t) [deg/s] of the input with kind ``code`` (index in :data:`KINDS`) at t [s]."""
+    """Ω(t) [deg/s] of the input with kind ``code`` (index in :data:`KINDS`) at t [s].
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    code : int
+        Kind of the input, its index in :data:`KINDS` (:attr:`RateInput.code`).
+    prm : ndarray, shape (3,)
+        The kind's numbers padded to three (:attr:`RateInput.param_array`).
+    tab_t : ndarray
+        Times of a file input's rows [s], increasing (unused by the other kinds).
+    tab_r : ndarray
+        Rates of a file input's rows [deg/s] (unused by the other kinds).
+
+    Returns
+    -------
+    float
+        The rate [deg/s]: a file input interpolates linearly and holds its end values
+        outside the table.
+    """
     if code == 0:
         return prm[0]
     if code == 1:

@@ -94,8 +94,12 @@ class LoopDesign:
     ----------
     pll_kp, pll_ki, agc_kp, agc_ki, rebalance_kp, rebalance_ki : PI gains.
     pll_bandwidth_hz, agc_bandwidth_hz, rebalance_bandwidth_hz, lowpass_hz : crossovers [Hz].
-    *_phase_margin_deg, *_gain_margin_db : margins of the sampled loops (python-control).
-    sample_time_s : electronics sample time of the carrier-resolved model (one drive cycle).
+    pll_phase_margin_deg, pll_gain_margin_db : phase [deg] and gain [dB] margins of the
+        sampled PLL (inf where the loop gain does not cross 1 or the phase −180°).
+    agc_phase_margin_deg, agc_gain_margin_db : the same of the AGC loop.
+    rebalance_phase_margin_deg, rebalance_gain_margin_db : the same of the rebalance loop.
+    sample_time_s : electronics sample time of the carrier-resolved model (one drive cycle
+        at the set-point's backbone frequency) [s].
     vac_max_v, sense_vac_max_v : output limits [V].
     """
 
@@ -127,8 +131,29 @@ class LoopDesign:
 
 
 def loop_transfer(kp: float, ki: float, gain: float, tau: float, dt: float) -> Any:
-    """The sampled loop L(z) = (K_p + K_i Δt/(z − 1)) · P_zoh(z) · z⁻¹ of PI·gain/(1 + sτ) as a
-    python-control transfer function (ZOH plant, one sample of computation delay)."""
+    """The sampled PI loop as a python-control transfer function.
+
+    L(z) = (K_p + K_i Δt/(z − 1)) · P_zoh(z) · z⁻¹ of PI·gain/(1 + sτ): the plant
+    discretised with a zero-order hold, one sample of computation delay.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain K_p.
+    ki : float
+        Integral gain K_i (per unit nondimensional time).
+    gain : float
+        Static gain of the first-order plant.
+    tau : float
+        Plant time constant τ (nondimensional time).
+    dt : float
+        Sample time Δt (nondimensional time).
+
+    Returns
+    -------
+    control.TransferFunction
+        The discrete-time open-loop transfer function L(z), sample time ``dt``.
+    """
     import control
 
     plant = control.tf([gain], [tau, 1.0])
@@ -164,9 +189,28 @@ def _margins(kp: float, ki: float, gain: float, tau: float, dt: float) -> tuple[
 
 @functools.lru_cache(maxsize=64)
 def design_loops(plant: Any, options: LoopOptions, drive_amplitude: float) -> LoopDesign:
-    """PI gains and margins of the loops of ``plant`` (:class:`~beamgyro.gyro.plant.GyroPlant`)
-    for the drive set-point ``drive_amplitude`` [gaps] (module doc; cached per plant object,
-    options and set-point)."""
+    """PI gains and margins of the drive PLL, AGC and rebalance loops of ``plant``.
+
+    The gains follow the module doc (PI zero on the plant pole, crossover a fraction of the
+    half-bandwidth); the sample time is one drive cycle at the backbone frequency of the
+    set-point. Cached per plant object, options and set-point.
+
+    Parameters
+    ----------
+    plant : GyroPlant
+        The plant (:func:`~beamgyro.gyro.plant.gyro_plant`).
+    options : LoopOptions
+        Bandwidth fractions and output limits.
+    drive_amplitude : float
+        Drive set-point, the body-centre amplitude [gaps].
+
+    Returns
+    -------
+    LoopDesign
+        The PI gains, the crossovers [Hz], the margins of the sampled loops, the sample time
+        [s] and the output limits [V] (defaults: a fifth of the drive DC voltage, the sense
+        DC voltage).
+    """
     tau_d, tau_s = plant.tau_drive, plant.tau_sense
     wh_d, wh_s = 1.0 / tau_d, 1.0 / tau_s
     w_pll = options.pll_bandwidth * wh_d

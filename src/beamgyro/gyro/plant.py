@@ -34,6 +34,47 @@ class GyroPlant:
     """Linear and packed data of a ROM for the closed-loop gyroscope (module doc).
 
     Nondimensional time t̂ = t/κ (``kappa`` [s]); ``deg`` converts deg/s to Ω̂.
+
+    Attributes
+    ----------
+    rom : ReducedOrderModel
+        The ROM at zero rate.
+    packed : ndarray
+        Its packed model (:func:`beamgyro.numerics.packed.pack`), forcing at ω_q.
+    loop : ndarray
+        Loop vector about s₀ (:func:`beamgyro.numerics.closed_loop.pack_loop`).
+    s0 : ndarray, shape (n,)
+        Static equilibrium (modal coordinates).
+    mass, damping, stiffness, gyroscopic : ndarray, shape (n, n)
+        M, C, the tangent stiffness K at s₀ and G of the linearisation (nondimensional).
+    rate_stiffness2 : ndarray, shape (n, n)
+        K₂, the Ω̂² coefficient of the rate stiffness.
+    drive_force : ndarray, shape (n,)
+        b_d = 2 V_w ∂f_el/∂(V_w²)(s₀): first-harmonic generalized force per volt of drive
+        AC voltage (noise.linear, eq. 6.6).
+    sense_force : ndarray, shape (n,)
+        b_s = 2 V_v ∂f_el/∂(V_v²)(s₀): the same per volt of sense-electrode AC voltage.
+    gamma, chi : ndarray
+        Read-outs of the body-centre deflections from the drive and the sense modal
+        coordinates, w_c = γ·q, v_c = χ·p [gaps] (shapes (n_drive,), (n − n_drive,)).
+    n_drive : int
+        Number of drive modes (the first rows; the sense modes follow).
+    omega_drive, omega_sense : float
+        Linear natural frequencies ω_q, ω_p of the drive and sense blocks (nondimensional).
+    tau_drive, tau_sense : float
+        Envelope time constants τ = 2m/c of the first drive and sense modes
+        (nondimensional time).
+    backbone : float
+        Drive backbone coefficient κ, ω_NL = ω_q(1 + κA²) with A in gaps (0 where the slow
+        flow cannot be built or with several drive modes).
+    thermal : ndarray, shape (n,)
+        Thermal energies θ of every row (:func:`beamgyro.noise.linear.thermal_energy`).
+    kappa : float
+        Time scale κ [s] of t̂ = t/κ.
+    deg : float
+        Ω̂ of 1 deg/s (κπ/180).
+    w0, v0 : float
+        Static body-centre deflections w_c0, v_c0 [gaps].
     """
 
     rom: Any = field(repr=False)
@@ -143,7 +184,21 @@ def _lowest(m: np.ndarray, k: np.ndarray) -> float:
 
 
 def gyro_plant(rom: Any) -> GyroPlant:
-    """The :class:`GyroPlant` of ``rom`` (its rate is ignored: the input supplies it)."""
+    """The :class:`GyroPlant` of ``rom`` (its rate is ignored: the input supplies it).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The model at its operating point (DC voltages, damping); a non-zero rotation rate
+        is set to zero.
+
+    Returns
+    -------
+    GyroPlant
+        The packed model and loop vector, the linearisation about the static equilibrium,
+        the natural frequencies, envelope time constants, drive backbone and thermal
+        energies (module doc).
+    """
     from ..noise.linear import thermal_energy
     from ..numerics.closed_loop import pack_loop
     from ..numerics.packed import pack

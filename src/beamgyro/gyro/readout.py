@@ -52,8 +52,33 @@ _MODE = {"am": kn.AM, "rebalance": kn.REBALANCE, "fm": kn.FM}
 
 def electronics_setup(plant: Any, design: LoopDesign, options: LoopOptions, readout: str,
                       drive_amplitude: float) -> tuple[np.ndarray, np.ndarray]:
-    """(cfg, st): the electronics' configuration and initial state (NCO at the linear
-    frequency, or offset for FM; V_AC = 0; the plant at rest)."""
+    """The compiled electronics' configuration and initial state for one readout.
+
+    The drive NCO starts at the linear drive frequency (FM: the two NCOs offset by
+    ``options.fm_offset`` drive half-bandwidths about the mean linear frequency, or at the
+    drive and sense frequencies with ``fm_modes="axes"``), V_AC = 0, every integrator zero.
+
+    Parameters
+    ----------
+    plant : GyroPlant
+        The plant (:func:`~beamgyro.gyro.plant.gyro_plant`): frequencies, time constants and
+        the calibrations r̃ and P₀ at the set-point's backbone frequency.
+    design : LoopDesign
+        PI gains and output limits (:func:`~beamgyro.gyro.loops.design_loops`).
+    options : LoopOptions
+        Gate, quadrature nulling, low-pass, FM offset and FM modes.
+    readout : {"am", "rebalance", "fm"}
+        The sense readout (module doc).
+    drive_amplitude : float
+        AGC set-point of the drive amplitude [gaps].
+
+    Returns
+    -------
+    cfg : ndarray, shape (N_CFG,)
+        Configuration vector of :mod:`beamgyro.gyro.kernels`.
+    st : ndarray, shape (N_STATE,)
+        Initial electronics state.
+    """
     cfg = np.zeros(kn.N_CFG)
     st = np.zeros(kn.N_STATE)
     cfg[kn.C_MODE] = _MODE[readout]
@@ -103,8 +128,28 @@ def electronics_setup(plant: Any, design: LoopDesign, options: LoopOptions, read
 
 def fm_rate_table(rom: Any, rate_max_deg_s: float, points: int = 200
                   ) -> tuple[np.ndarray, np.ndarray]:
-    """(split [Hz], abs(rate) [deg/s]): the FM calibration split(Ω) on [0, rate_max] (the forward
-    map of :func:`beamgyro.rotating.rate_from_split`) for converting a split record."""
+    """The FM calibration split(Ω) on [0, rate_max] for converting a split record.
+
+    The forward map of :func:`beamgyro.rotating.rate_from_split`
+    (:func:`beamgyro.rotating.split_from_rate` at equally spaced rates); only the points where
+    the split increases are kept, so the table can be inverted by interpolation.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The model at its operating point.
+    rate_max_deg_s : float
+        Largest rate of the table [°/s].
+    points : int, optional
+        Number of equally spaced rates from 0 to ``rate_max_deg_s``.
+
+    Returns
+    -------
+    split : ndarray
+        Frequency split of the two modes [Hz], increasing.
+    rate : ndarray
+        Rate abs(Ω) of each split [°/s].
+    """
     from ..rotating import split_from_rate
 
     rates = np.linspace(0.0, rate_max_deg_s, points)
@@ -126,7 +171,38 @@ def _lock(rec: np.ndarray, aset: float, options: LoopOptions) -> tuple[bool, flo
 
 def estimates(plant: Any, rec: np.ndarray, readout: str, drive_amplitude: float,
               options: LoopOptions, window_s: float, rom: Any | None = None) -> dict[str, Any]:
-    """The run's figures from its record (the last ``window_s`` seconds averaged)."""
+    """The run's figures from its record (the last ``window_s`` seconds averaged).
+
+    Parameters
+    ----------
+    plant : GyroPlant
+        The plant the record was simulated with.
+    rec : ndarray, shape (rows, N_REC)
+        The record (:data:`~beamgyro.gyro.simulate.CHANNELS`, block means).
+    readout : {"am", "rebalance", "fm"}
+        The sense readout of the run.
+    drive_amplitude : float
+        AGC set-point of the drive amplitude [gaps] (the lock detector's reference).
+    options : LoopOptions
+        Lock tolerances and FM modes.
+    window_s : float
+        Length of the final window averaged [s] (at least the last row).
+    rom : ReducedOrderModel, optional
+        The model for the FM split-to-rate calibration (FM without it: the rate is NaN).
+
+    Returns
+    -------
+    dict
+        ``rate_estimate_deg_s`` (FM: from the split, signed by which whirl is faster),
+        ``quadrature_deg_s`` (NaN for FM), ``true_rate_deg_s`` (the mean input) [°/s];
+        ``drive_dynamic_amplitude`` [gaps], ``drive_frequency_hz`` (drive NCO) [Hz],
+        ``vac_v`` [V]; ``locked`` (the lock tolerances hold at the end of the run) and
+        ``lock_time_s`` (since when; NaN unlocked) [s]; ``sense_per_drive_per_deg_s`` (AM: measured
+        abs(z_s)/abs(z_d) per °/s; otherwise the calibration abs(r̃)); ``split_hz`` (FM: sense
+        minus drive NCO frequency) [Hz]; ``sense_phase_deg`` (AM: phase of the sense motion
+        relative to the drive displacement) [°]. Every value NaN (``locked`` False) for an
+        empty record.
+    """
     nan = math.nan
     if rec.shape[0] == 0:
         return {"rate_estimate_deg_s": nan, "quadrature_deg_s": nan,

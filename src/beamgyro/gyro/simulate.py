@@ -145,7 +145,12 @@ class GyroRun:
     design : the loop design (gains, margins).
     options : the run's settings.
     outcome : ``"ok"``, ``"contact"``, ``"non-finite"`` or ``"interrupted"``.
-    wall_s : wall time of the simulation [s]; ``simulated_s`` the time reached [s].
+    success : True when the outcome is ``"ok"``.
+    message : "ok", what stopped the run, or that the drive loop did not lock.
+    wall_s : wall time of the simulation [s].
+    simulated_s : simulated time reached [s].
+    plant_summary : linear drive / sense frequencies and half-bandwidths [Hz], the drive
+        backbone coefficient ``backbone_kappa`` and the time scale ``kappa_s`` [s].
     """
 
     record: np.ndarray
@@ -214,7 +219,27 @@ def _check_rate(rom: Any, rate: RateInput) -> None:
 def simulate_gyro(rom: Any, options: GyroOptions | None = None, *,
                   progress: Callable[[float, float], object] | None = None,
                   plant: GyroPlant | None = None) -> GyroRun:
-    """Run the gyroscope in closed loop (module doc) and read its figures."""
+    """Run the gyroscope in closed loop (module doc) and read its figures.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The model at its operating point (its rotation rate is ignored: the rate input
+        supplies it; the input's peak is checked against the device's validity range).
+    options : GyroOptions, optional
+        Readout, rate input, duration, fidelity and loop settings (default
+        :class:`GyroOptions`).
+    progress : callable, optional
+        ``progress(done_s, total_s)`` after every chunk of the simulation [s].
+    plant : GyroPlant, optional
+        The plant of ``rom`` (default: :func:`~beamgyro.gyro.plant.gyro_plant`, memoised).
+
+    Returns
+    -------
+    GyroRun
+        The record, the figures read from its final window
+        (:func:`~beamgyro.gyro.readout.estimates`), the loop design and the outcome.
+    """
     options = options or GyroOptions()
     rate = options.rate_input
     _check_rate(rom, rate)
