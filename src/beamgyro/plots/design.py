@@ -38,6 +38,22 @@ def sweep_map(ds: Any, metrics: str | Sequence[str], fields: Sequence[str] | Non
     quasi-random sweep (dimension ``design``) a scatter over its first two fields coloured
     by the metric (a line of points for one field). ``fields`` picks the axes (default: the
     dataset's ``fields`` attribute, in order).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A sweep dataset (a grid with one dimension per field, or along ``design``).
+    metrics : str or sequence of str
+        The metric variables plotted, one panel each.
+    fields : sequence of str, optional
+        The varied fields on the axes (at most the first two are used; default: the
+        dataset's ``fields`` attribute).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per metric, side by side; field axes in display units (µm, GPa, °/s, ng)
+        and the metric in its own unit.
     """
     names = [metrics] if isinstance(metrics, str) else list(metrics)
     if fields is None:

@@ -12,8 +12,21 @@ __all__ = ["datasheet_curves", "gyro_run", "rate_response"]
 
 
 def gyro_run(run: object) -> Figure:
-    """Start-up and operation of a closed-loop run (:class:`beamgyro.gyro.GyroRun`): drive
-    amplitude and V_AC (AGC), NCO frequency and phase error (PLL), rate in and out."""
+    """Start-up and operation of a closed-loop run: AGC, PLL, and the rate in and out.
+
+    Parameters
+    ----------
+    run : GyroRun
+        A closed-loop run (:func:`beamgyro.gyro.simulate_gyro`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three panels over time [s], the lock time marked: the drive amplitude [gaps] with
+        its set-point and V_AC [V] (AGC); the NCO frequency minus the linear drive frequency
+        [Hz] and the phase error [rad] (PLL); the input rate and (not for FM) the rate and
+        quadrature estimates [°/s].
+    """
     t = run.time_s
     kappa = run.plant_summary["kappa_s"]
     fig, axs = plt.subplots(3, 1, figsize=(6.4, 7.2), sharex=True)
@@ -51,7 +64,18 @@ def gyro_run(run: object) -> Figure:
 
 
 def rate_response(runs: dict) -> Figure:
-    """Rate-step (or any input) responses of several runs, after lock: ``{label: GyroRun}``."""
+    """Rate-step (or any input) responses of several runs, after lock: ``{label: GyroRun}``.
+
+    Parameters
+    ----------
+    runs : dict of str to GyroRun
+        The runs by legend label (the input rate is drawn from the first).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The input rate and each run's rate estimate [°/s] over time [s].
+    """
     fig, ax = plt.subplots(figsize=(6.0, 3.8))
     for i, (label, run) in enumerate(runs.items()):
         t = run.time_s
@@ -67,7 +91,20 @@ def rate_response(runs: dict) -> Figure:
 
 
 def datasheet_curves(ds: object) -> Figure:
-    """Scale-factor residuals, rate frequency response and Allan deviation of a datasheet."""
+    """Scale-factor residuals, rate frequency response and Allan deviation of a datasheet.
+
+    Parameters
+    ----------
+    ds : Datasheet
+        A measured datasheet (:func:`beamgyro.gyro.datasheet.datasheet`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three panels: the residuals of the scale-factor fit [ppm of full scale] over the
+        rate [°/s]; the normalised rate gain [dB] over the rate frequency [Hz] with the
+        −3 dB bandwidth; the zero-rate Allan deviation [°/h] over τ [s] with the ARW line.
+    """
     fig, axs = plt.subplots(1, 3, figsize=(12.0, 3.6))
     r, y = ds.sf_rates_deg_s, ds.sf_outputs
     fit = np.polyfit(r, y, 1)

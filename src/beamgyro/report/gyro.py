@@ -38,7 +38,23 @@ def _val(x: object, digits: int = 5) -> str:
 
 
 def gyro_section(device: Device) -> Section:
-    """Closed-loop operation of the device (AM and rebalance readouts) and its datasheet."""
+    """Closed-loop operation of the device (AM and rebalance readouts) and its datasheet.
+
+    Envelope model: a rate step 0 → 100 °/s at 0.2 s with each readout, and the quick
+    datasheet test set of the AM readout.
+
+    Parameters
+    ----------
+    device : Device
+        The device, at its operating point.
+
+    Returns
+    -------
+    Section
+        The report section: the loop figures (locked drive frequency, lock time, V_AC,
+        bandwidths, phase margins, rate after the step), the start-up figure, the datasheet
+        beside its analytic predictions and the datasheet curves.
+    """
     rom = rom_at(device)
     am = memo(_run, rom, "am", "step:0:100:0.2", 0.35)
     reb = memo(_run, rom, "rebalance", "step:0:100:0.2", 0.35)
@@ -92,8 +108,16 @@ def gyro_section(device: Device) -> Section:
 
 
 def gyro_rows() -> list[ReproductionRow]:
-    """Table 4.1's drive frequency at V_w = 10.731 V as the PLL of the closed loop finds it
-    (carrier-resolved model, small drive amplitude: the backbone shift κA² is negligible)."""
+    """Table 4.1's drive frequency at V_w = 10.731 V as the PLL of the closed loop finds it.
+
+    Carrier-resolved model at a small drive amplitude (0.005 gap): the backbone shift κA² is
+    negligible.
+
+    Returns
+    -------
+    list of ReproductionRow
+        One row: the drive frequency the PLL locks on [Hz] against Table 4.1's 20340.4 Hz.
+    """
     rom = rom_at(Device.thesis())
     amp = 0.005
     run = memo(simulate_gyro, rom, GyroOptions(rate="0", duration_s=0.2, drive_amplitude=amp))
