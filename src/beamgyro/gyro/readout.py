@@ -27,7 +27,7 @@ Three readouts share the drive loop (PLL + AGC, :mod:`beamgyro.gyro.loops`):
     :mod:`beamgyro.rotating` (``rate_from_split``); its sign from which whirl is faster
     (ω_b − ω_f = −Ω̂ G_qp/m). ``fm_modes="axes"`` (split operation, mismatch ≫ Coriolis
     split): a PLL + AGC per axis, each through its own electrode; the split is even in Ω there
-    (|Ω| is read).
+    (abs(Ω) is read).
 
 :func:`electronics_setup` fills the compiled electronics' configuration and initial state
 (:mod:`beamgyro.gyro.kernels`); :func:`estimates` reduces a record to the run's figures.
