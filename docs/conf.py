@@ -34,6 +34,7 @@ extensions = [
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 exclude_patterns = ["_build", "**/__pycache__", "*.json"]
 autosummary_generate = True
+templates_path = ["_templates"]  # autosummary/module.rst: a page per public name and module
 autosummary_ignore_module_all = False  # the API reference is what each module exports
 autodoc_typehints = "none"  # numpydoc shows the types from the docstrings
 numpydoc_show_class_members = False

@@ -359,11 +359,11 @@ class Operation(_Section):
 class Imperfections(_Section):
     """Fabrication imperfections of the drive/sense pair (all zero: the perfect device).
 
-    ``damping_coupling`` ζ_c, ``stiffness_coupling`` ζ_k (dimensionless, |ζ| < 1): symmetric
+    ``damping_coupling`` ζ_c, ``stiffness_coupling`` ζ_k (dimensionless, abs(ζ) < 1): symmetric
     coupling of the first drive and sense modes, c_qp = ζ_c √(c_q c_p), k_qp = ζ_k √(k_q k_p)
     (c: modal damping, k: DC-loaded modal stiffness at the operating point). ``sidewall_skew``
     [rad] (a unit string such as ``"0.1 deg"``): sidewall angle of a parallelogram beam section,
-    I_yz = tan θ · a b³ / 12. ``drive_force_leak`` (dimensionless, |λ| ≤ 1): the sense axis
+    I_yz = tan θ · a b³ / 12. ``drive_force_leak`` (dimensionless, abs(λ) ≤ 1): the sense axis
     feels λ times the drive electrode force. See docs/imperfections.md.
 
     Attributes

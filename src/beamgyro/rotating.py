@@ -285,7 +285,7 @@ def split_from_rate(rom, rate_deg_s: float) -> float:
 def rate_from_split(rom, split_hz: float) -> float:
     """Rotation rate [deg/s] from a measured modal split [Hz] (inverse FM calibration).
 
-    The split grows monotonically with |Ω| from the zero-rate mismatch up to the instability
+    The split grows monotonically with abs(Ω) from the zero-rate mismatch up to the instability
     band, so the rate is the root of split(Ω) = ``split_hz`` on that interval, found by Brent's
     method on the eigenvalue-based forward map (eq. 3.66 re-derived gives the same root in
     closed form, split² = h₂/h₄ − 2 √(c/h₄), but loses digits to cancellation for small

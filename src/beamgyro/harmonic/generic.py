@@ -110,7 +110,7 @@ def continue_harmonic(
     max_steps : int, optional
         Most continuation steps.
     parameter_scale, tol : float, optional
-        Scale of p in the arclength, ds² = |du|² + (dp / parameter_scale)², and the Newton
+        Scale of p in the arclength, ds² = ‖du‖² + (dp / parameter_scale)², and the Newton
         tolerance.
     max_newton : int, optional
         Most Newton iterations per point.

@@ -225,7 +225,7 @@ class LinearGyroscope:
             / self.time_unit_s
 
     def rate_noise_density(self, omega: float, convention: Convention = "physical") -> float:
-        """One-sided demodulated rate-noise density ρ [rad/s/√Hz] = √(2 S_v)/|signal per rate|."""
+        """One-sided demodulated rate-noise density ρ = √(2 S_v)/abs(signal per rate) [rad/s/√Hz]."""
         return self.noise_equivalent_rate(omega, 2.0, convention)
 
 
@@ -237,7 +237,7 @@ class LinearNoiseResult:
     ----------
     vac_v, sigma_hz, excitation_hz : AC amplitude [V], detuning from f_q [Hz], Ω_e/2π [Hz].
     temperature_k, bandwidth_hz : T [K] and BW [Hz] (module doc).
-    drive_amplitude : |w_c| dynamic drive amplitude at the body centre [gap fraction] (6.12).
+    drive_amplitude : abs(w_c) dynamic drive amplitude at the body centre [gap fraction] (6.12).
     drive_phase_rad : θ of q_d = a_q cos(Ω_e t − θ) (6.11), lag behind the AC force, in (0, π).
     coriolis_force_n_per_deg_s : Coriolis force amplitude at the body centre per °/s [N] (6.14).
     noise_force_psd_n2_per_hz : 4 k_B T c_phys at the body centre [N²/Hz] (physical).
@@ -373,7 +373,7 @@ def mtn_closed_form(rom: Any, *, vac_v: float | None = None,
     """Closed-form MTNΩ at resonance [°/s], eq. 6.18 re-derived (one mode per axis).
 
     Ω̂_n = (m̂_q ω̂_D/Q_D) F̂_n (1 − γ q_s)² / (2 β_w V_w V_AC γ ℬ), Ω_n = Ω̂_n/κ, with
-    ℬ = |G_pq| the gyroscopic coefficient (2 M̂ γχ + (Ĵ_ηη + Ĵ_ζζ − Ĵ_ξξ) ψ'φ' + 2Π), the
+    ℬ = abs(G_pq) the gyroscopic coefficient (2 M̂ γχ + (Ĵ_ηη + Ĵ_ζζ − Ĵ_ξξ) ψ'φ' + 2Π), the
     ROM's damping ω̂_D (zero DC, §5.2) and F̂_n = √(4 θ_p C_pp κ BW) (physical). The thesis
     convention multiplies by χ (modal damping applied at the body centre) and by m̂_p (6.16, 𝒜
     of 6.18); the printed 6.18 also carries Γ (= 1 for normalised modes). Returns NaN for more

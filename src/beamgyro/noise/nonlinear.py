@@ -46,8 +46,8 @@ class NonlinearNoiseResult:
     mtn_thesis_deg_s : the same with the thesis' convention (× χ m̂_p) [°/s].
     linear_mtn_deg_s : the linear value at the same point (physical).
     ratio : mtn_deg_s / linear_mtn_deg_s.
-    noise_sense_amplitude : |v_c| of the noise-only steady state (Ω = V_AC = 0) [gap].
-    drive_amplitude : first-order drive amplitude |w_c| of the signal solution [gap].
+    noise_sense_amplitude : abs(v_c) of the noise-only steady state (Ω = V_AC = 0) [gap].
+    drive_amplitude : first-order drive amplitude abs(w_c) of the signal solution [gap].
     drive_amplitude_linear : the linear drive amplitude [gap].
     stable : stability of the signal steady state (slow-flow Jacobian).
     n_drive_states : number of drive steady states at (σ, V_AC) (> 1: multi-valued).
@@ -101,12 +101,12 @@ def nonlinear_mtn(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0
     r"""Nonlinear MTNΩ from the multiple-scales slow flow with a noise force (eqs. 6.19-6.26).
 
     The slow flow of :mod:`beamgyro.perturbation` has the normal form
-    X_i' = (λ_i − iσ + ν_i |X_i|²/4) X_i + κ_ij X_j + 2 F_i (X = x − i y, eqs. 4.46-4.50). The
+    X_i' = (λ_i − iσ + ν_i abs(X_i)²/4) X_i + κ_ij X_j + 2 F_i (X = x − i y, eqs. 4.46-4.50). The
     thermal force T_n cos Ω_e t on the sense row enters at third order exactly like the AC
     force on the drive row (eq. 6.19-6.20): F_p,n = T_n / (4 i ω_q m_p) (the same rule gives
     the drive's F_q = f_q / (4 i ω_q m_q); checked by the tests). Then (§6.4):
 
-    1. noise only (Ω = V_AC = 0): ρ_p |λ_p − iσ + ν_p ρ_p/4|² = 4 |F_p,n|² gives the noise
+    1. noise only (Ω = V_AC = 0): ρ_p abs(λ_p − iσ + ν_p ρ_p/4)² = 4 abs(F_p,n)² gives the noise
        sense amplitude a_n = √ρ_p;
     2. signal only (no noise): the steady state with the AC drive at σ and the unknown rate Ω
        whose sense amplitude equals a_n; κ_pq = Ω κ'_pq (Coriolis), the Coriolis back-action
@@ -269,16 +269,16 @@ class OrbitNoiseResult:
     axis is linear (its electrostatic force depends on v_c only, and v_c stays ~1e-4 gap), so
     the output noise is the linear one and the scale factor is the Coriolis response to the
     *first harmonic* of the orbit's drive velocity (the higher harmonics fall outside the
-    demodulation band). Hence ARW = ARW_linear × |signal_linear| / |signal_orbit|.
+    demodulation band). Hence ARW = ARW_linear × abs(signal_linear) / abs(signal_orbit).
 
     Attributes
     ----------
     vac_v, sigma_hz, excitation_hz : AC amplitude [V], detuning from f_q [Hz], Ω_e/2π [Hz].
     temperature_k, bandwidth_hz : T [K] and BW [Hz] (as in :func:`linear_mtn`).
-    drive_amplitude : first harmonic |w_c| on the orbit [gap].
+    drive_amplitude : first harmonic abs(w_c) on the orbit [gap].
     drive_amplitude_linear : the linear drive amplitude (eq. 6.13) [gap].
     drive_phase_rad : lag of the first harmonic of w_c behind the AC force [rad].
-    scale_factor_gap_per_deg_s : sense amplitude |v_c| per °/s (dΩ at Ω = 0).
+    scale_factor_gap_per_deg_s : sense amplitude abs(v_c) per °/s (dΩ at Ω = 0).
     scale_factor_linear_gap_per_deg_s : the linear analysis' scale factor [gap per °/s].
     rate_noise_density_deg_s_per_sqrt_hz : ρ, one-sided, demodulated [°/s/√Hz].
     arw_deg_per_sqrt_h : 60 ρ/√2 [°/√h].

@@ -50,12 +50,12 @@ class NoiseSimulationResult:
     excitation_hz, vac_v, temperature_k : operating point.
     time_s, rate_deg_s : rate output record (zero input rate, thermal noise only).
     sense_power : mean v_c² per block [gap²] (equipartition checks).
-    scale_factor_gap_per_deg_s : |sense amplitude| per °/s from the noise-free calibration.
+    scale_factor_gap_per_deg_s : abs(sense amplitude) per °/s from the noise-free calibration.
     scale_factor_analytic_gap_per_deg_s : the same from the analysis of the model simulated
         (``analytic_model``).
     demodulation_phase_rad : phase of the Coriolis response relative to cos Ω_e t.
     drive_amplitude, drive_amplitude_analytic : simulated / analytic (model simulated) first
-        harmonic |w_c| [gap].
+        harmonic abs(w_c) [gap].
     allan : AllanResult (ARW with its confidence interval).
     arw_analytic_deg_per_sqrt_h : analytic ARW of the model simulated (physical convention),
         the value to compare the simulated ARW with: ``model="linear"``: the linear analysis
@@ -69,7 +69,7 @@ class NoiseSimulationResult:
         analysis; full ROM about its periodic orbit, NaN where no orbit).
     scale_factor_linear_gap_per_deg_s, scale_factor_nonlinear_gap_per_deg_s : both analytic
         scale factors [gap per °/s] (same two analyses).
-    drive_amplitude_linear, drive_amplitude_nonlinear : both analytic drive amplitudes |w_c|
+    drive_amplitude_linear, drive_amplitude_nonlinear : both analytic drive amplitudes abs(w_c)
         [gap] (same two analyses).
     analytic_message : "ok" or why the periodic-orbit analysis has no value.
     sense_time_constant_s : τ_c = 2 m_p/c_p.

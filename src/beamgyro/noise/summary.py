@@ -158,7 +158,7 @@ def contact_problem(rom: Any, drive_amplitude: float | None, what: str) -> str |
     rom : ReducedOrderModel
         The reduced-order model (its device and rotation rate).
     drive_amplitude : float or None
-        Drive amplitude |w_c| [gap fraction] about the static equilibrium (None or NaN: no
+        Drive amplitude abs(w_c) [gap fraction] about the static equilibrium (None or NaN: no
         check).
     what : str
         Name of the analysis, the start of the message (e.g. ``"linear"``).

@@ -159,7 +159,7 @@ def error_norm(K, h, y, ynew, rtol, atol):
     y, ynew : ndarray, shape (m,)
         States before and after the step.
     rtol, atol : float
-        Relative and absolute tolerances (scale atol + rtol·max(|y|, |ynew|)).
+        Relative and absolute tolerances (scale atol + rtol·max(abs(y), abs(ynew))).
 
     Returns
     -------

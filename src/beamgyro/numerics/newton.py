@@ -9,8 +9,8 @@ global dynamics (finite-difference Jacobian of an m-period Poincaré map) both c
 * ``backtrack="residual"`` — a trial step is halved until the scaled residual decreases
   (robust next to cyclic folds, where the map is strongly nonlinear).
 
-Convergence: the accepted step satisfies max|scale·Δx| ≤ ``tol``·(1 + max|x|), or the scaled
-residual max|scale·P(x)| is below ``residual_tol``. ``accept_tol`` (> 0) accepts a point whose
+Convergence: the accepted step satisfies max abs(scale·Δx) ≤ ``tol``·(1 + max abs(x)), or the scaled
+residual max abs(scale·P(x)) is below ``residual_tol``. ``accept_tol`` (> 0) accepts a point whose
 residual is that small when the iteration stalls (backtracking exhausted or ``max_iter``
 reached). ``scale`` weights the state components (default ones).
 """
@@ -40,7 +40,7 @@ class NewtonOptions:
     ----------
     tol : relative step tolerance.
     max_iter : Newton iterations.
-    max_step : bound of max|scale·Δx| for one iteration (states are O(gap) for the ROM).
+    max_step : bound of max abs(scale·Δx) for one iteration (states are O(gap) for the ROM).
     backtrack : "contact" or "residual".
     residual_tol : converged when the scaled residual is below it (0: off).
     accept_tol : accept a stalled iteration whose scaled residual is below it (0: off).
@@ -64,7 +64,7 @@ class NewtonResult:
     ----------
     x : the last iterate (the fixed point when ``success``).
     jacobian : ∂Φ_T/∂x at ``x`` (the monodromy matrix for a one-period map), or None.
-    residual_norm : |Φ_T(x) − x| (2-norm, unscaled) at ``x``.
+    residual_norm : abs(Φ_T(x) − x) (2-norm, unscaled) at ``x``.
     n_iterations : Newton iterations done.
     outcome : "converged", "contact", "singular" or "no-convergence".
     message : what happened, for people.

@@ -55,7 +55,7 @@ class PeriodicOrbit:
     period_multiple : number of forcing periods in one orbit period (1: the primary response).
     multipliers : Floquet multipliers (eigenvalues of the monodromy matrix), by modulus.
     monodromy : the monodromy matrix (None where it was not formed).
-    stable : all |μ| < 1.
+    stable : all abs(μ) < 1.
     t : (k,) nondimensional time over one orbit period.
     samples : (k, 4) body-centre samples (w_c, ẇ_c, v_c, v̇_c) at ``t``.
     drive_max, drive_min, sense_max, sense_min : extremes of w_c, v_c over the orbit [gap].
@@ -159,7 +159,7 @@ class PeriodicOrbit:
 
     @property
     def multipliers_abs_max(self) -> float:
-        """Largest |μ| (NaN without multipliers)."""
+        """Largest abs(μ) (NaN without multipliers)."""
         mu = np.asarray(self.multipliers)
         if not mu.size or not np.all(np.isfinite(mu)):
             return math.nan

@@ -49,8 +49,8 @@ class RomSlowFlowDerivation:
     form : "taylor" or "multiplied".
     mms : the multiple-scales result (complex, Cartesian, polar flows, second-order solution).
     params : ordered ROM parameter symbols (per axis, then Ω̂ and ω).
-    coefficients : expansion coefficient symbols K_* -> expressions of ``params``.
-    flow_params : symbols of the flows: (*coefficients, ω, δ_q, δ_p).
+    coefficients : expansion coefficient symbols ``K_*`` -> expressions of ``params``.
+    flow_params : symbols of the flows: ``(*coefficients, ω, δ_q, δ_p)``.
     sigma, vac : σ and V_AC symbols.
     state : (x_q, y_q, x_p, y_p).
     jacobian : ∂f/∂state (4 × 4, eq. 4.51).

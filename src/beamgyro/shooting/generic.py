@@ -325,7 +325,8 @@ class OrbitBranch:
     outcome : "bound", "contact", "interrupted", "failed", "max-steps", "closed-loop".
     continuation : the engine's raw result.
     period_multiple : the orbits' period in forcing periods (1: T-periodic; 2: the branch
-        born at a period-doubling, continued on the 2T map; see :mod:`.switching`). The
+        born at a period-doubling, continued on the 2T map; see
+        :mod:`beamgyro.shooting.switching`). The
         state, multipliers and stability are those of the ``period_multiple``·T map.
     """
 

@@ -146,7 +146,7 @@ def linear_orbit(rom: Any, sigma_hz: float, vac: float | None = None
     static : ndarray
         The (n,) static equilibrium s_s.
     X : ndarray
-        The (n,) complex modal amplitudes; |γ·X_q| is the linear drive dynamic amplitude.
+        The (n,) complex modal amplitudes; abs(γ·X_q) is the linear drive dynamic amplitude.
     """
     vac = rom.drive_ac if vac is None else vac
     s0 = rom.static_equilibrium_cached
