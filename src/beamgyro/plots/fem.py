@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
@@ -30,7 +31,7 @@ def fem_mode_shapes(result, modes: int = 4) -> Figure:  # result: FemModesResult
     system, shapes = result.system, result.shapes
     loc = system.scalar_basis.doflocs
     n = min(modes, shapes.shape[1])
-    fig = Figure(figsize=(9.0, 2.0 * n + 0.6), layout="constrained")
+    fig = plt.figure(figsize=(9.0, 2.0 * n + 0.6), layout="constrained")
     axes = fig.subplots(n, 2, squeeze=False)
     size = float(np.ptp(loc[0]))
     for j in range(n):
