@@ -30,7 +30,10 @@ def test_the_gallery_has_one_script_per_capability():
     names = {p.stem for p in SCRIPTS}
     for required in ("plot_modes_pull_in", "plot_rotating_fm", "plot_frequency_response",
                      "plot_force_response", "plot_orbits_floquet", "plot_basin",
-                     "plot_dynamic_pull_in", "plot_noise_allan"):
+                     "plot_dynamic_pull_in", "plot_noise_allan", "plot_harmonic_balance_backbone",
+                     "plot_branch_switching", "plot_fold_locus_operating_map",
+                     "plot_galerkin_convergence", "plot_montecarlo_yield",
+                     "plot_gyro_closed_loop", "plot_design_sweep", "plot_fem_crosscheck"):
         assert required in names
     for p in SCRIPTS:  # sphinx-gallery needs a title block
         text = p.read_text()
