@@ -71,6 +71,7 @@ VALIDATED = (
     "beamgyro.fem.static",
     "beamgyro.fileio",
     "beamgyro.galerkin",
+    "beamgyro.gyro.envelope",
     "beamgyro.harmonic",
     "beamgyro.harmonic.backbone",
     "beamgyro.harmonic.core",

@@ -187,6 +187,53 @@ def test_envelope_model_agrees_with_the_carrier_resolved_model(rom):
     assert env.wall_s < full.wall_s
 
 
+def test_rebalance_gains_keep_the_drive_cycle_closed_loop_pole(rom):
+    from beamgyro.gyro.envelope import rebalance_gains
+    from beamgyro.gyro.plant import gyro_plant
+
+    pl = gyro_plant(rom)
+    tau = pl.tau_sense
+    kp, ki = 2.0, 2.0 / tau  # ω_c = 2/τ_s: the default rebalance bandwidth
+    t_c = 2 * math.pi / pl.omega_drive
+    p_c = 1 - (kp + ki * t_c) * (1 - math.exp(-t_c / tau))
+    # at the design's own sample time: the same loop gain, the zero moved by O((t_c/τ)²)
+    kp1, ki1 = rebalance_gains(kp, ki, tau, t_c, t_c)
+    assert kp1 + ki1 * t_c == pytest.approx(kp + ki * t_c, rel=1e-12)
+    assert kp1 == pytest.approx(kp, rel=1e-4)
+    for dt in (tau / 48, tau / 8, 2 * tau):
+        kpd, kid = rebalance_gains(kp, ki, tau, t_c, dt)
+        a = math.exp(-dt / tau)
+        # the sampled loop's characteristic polynomial:
+        # (z − 1)(z − a) + ((K_p + K_iΔt)z − K_p)(1 − a)
+        g = (kpd + kid * dt) * (1 - a)
+        poles = np.sort(np.roots([1.0, -(1 + a) + g, a - kpd * (1 - a)]).real)
+        assert poles == pytest.approx(np.sort([a, p_c ** (dt / t_c)]), abs=1e-12)
+
+
+def test_rebalance_envelope_agrees_with_the_carrier_resolved_loop_at_any_step(rom):
+    from beamgyro.gyro.envelope import envelope_step_s
+    from beamgyro.gyro.plant import gyro_plant
+
+    opts = GyroOptions(readout="rebalance", rate="step:0:50:0.15", duration_s=0.25,
+                       drive_amplitude=0.1, record_rate_hz=5000.0)
+    full = simulate_gyro(rom, opts)
+    pl = gyro_plant(rom)
+    assert envelope_step_s(pl, opts) == pytest.approx(pl.tau_sense * pl.kappa / 8, rel=0.05)
+
+    def rise(r):
+        y, tt = r.channel("rate_deg_s"), r.time_s
+        i = tt > 0.15
+        return np.interp(45.0, y[i], tt[i]) - np.interp(5.0, y[i], tt[i])
+
+    for dt in (None, pl.tau_sense * pl.kappa / 48):
+        env = simulate_gyro(rom, GyroOptions(**{**opts.__dict__, "fidelity": "envelope",
+                                                "envelope_dt_s": dt}))
+        assert env.figures["locked"]
+        assert env.figures["rate_estimate_deg_s"] == pytest.approx(
+            full.figures["rate_estimate_deg_s"], rel=2e-3)
+        assert rise(env) == pytest.approx(rise(full), rel=0.02)
+
+
 # -- rate bandwidth ---------------------------------------------------------------------------
 def _gain(rom, freq, amp=5.0, lowpass=0.0, settle=0.35):
     from beamgyro.gyro.datasheet import _sine_gain

@@ -22,7 +22,9 @@ one-sided PSD 4θC (fluctuation-dissipation, as in
 :mod:`beamgyro.noise`) enters as the complex envelope F_n = F_r + iF_i with independent white
 parts of intensity 4θC each (2f cos θ, −2f sin θ averaged). The drive and sense demodulators
 read z_d = γ·a_q, z_s = χ·a_p directly; the electronics (:mod:`beamgyro.gyro.kernels`) are
-the same as in the carrier-resolved model, sampled every envelope step.
+the same as in the carrier-resolved model, sampled every envelope step, the rebalance PI with
+its gains re-discretised for that step (:func:`rebalance_gains`: the closed-loop pole of the
+drive-cycle-sampled loop at any step).
 
 Electronics noise: the pick-off's white voltage noise e_n [V/√Hz] over its gain g [V/gap]
 is an input-referred deflection noise S_n = (e_n/g)² [gap²/Hz]; demodulated, each of I and
@@ -43,16 +45,34 @@ import numpy as np
 from ..interrupt import check, deferred, next_chunk
 from . import kernels as kn
 
-__all__ = ["envelope_step_s", "run_envelope_model"]
+__all__ = ["envelope_step_s", "rebalance_gains", "run_envelope_model"]
 
 
 def envelope_step_s(plant: Any, options: Any) -> float:
-    """Envelope step [s]: the option, else an eighth of the shortest of the mode time
-    constants, the inverse mismatch and Coriolis split (at the input's peak rate). The loops
-    are sampled at this step too (their crossovers are below 1/τ, so ω_c Δt ≤ 1/8 for the
-    default bandwidths; the rebalance loop, whose sampling delay would otherwise widen its
-    bandwidth by several per cent, gets ω_c Δt ≤ 1/24); the output filter is exact for a
-    held input."""
+    """Envelope step of a run: the option, else an eighth of its shortest time constant.
+
+    The time constants are those of the drive and sense modes (τ = 2m/c), the inverse of the
+    mismatch plus the Coriolis split (at the input's peak rate) and, for the rebalance
+    readout, 2τ_s/b (b the rebalance bandwidth fraction, crossover ω_c = b/τ_s), i.e.
+    ω_c Δt ≤ 1/4: four steps per closed-loop time constant, the rate input's hold attenuating
+    a sine at the crossover by 0.3 %. The loops are sampled at this step (the PLL and AGC
+    crossovers are below 1/τ: ω_c Δt ≤ 1/16 for the defaults); the rebalance PI is
+    re-discretised for the step (:func:`rebalance_gains`), so that its sampled loop keeps the
+    closed-loop pole of the drive-cycle-sampled loop at any step. The output filter is exact
+    for a held input.
+
+    Parameters
+    ----------
+    plant : GyroPlant
+        The linearised plant (:func:`beamgyro.gyro.plant.gyro_plant`).
+    options : GyroOptions
+        The run's options (``envelope_dt_s``, ``rate_input``, ``readout``, ``loops``).
+
+    Returns
+    -------
+    float
+        The envelope step [s].
+    """
     if options.envelope_dt_s is not None:
         return float(options.envelope_dt_s)
     taus = [plant.tau_drive, plant.tau_sense]
@@ -62,9 +82,55 @@ def envelope_step_s(plant: Any, options: Any) -> float:
     mism = abs(plant.omega_drive - plant.omega_sense) + split
     if mism > 0:
         taus.append(1.0 / mism)
-    if options.readout == "rebalance":  # the sampled rebalance loop: ω_c Δt ≤ 1/24
-        taus.append(plant.tau_sense / (3.0 * options.loops.rebalance_bandwidth))
+    if options.readout == "rebalance":  # the sampled rebalance loop: ω_c Δt ≤ 1/4
+        taus.append(2.0 * plant.tau_sense / options.loops.rebalance_bandwidth)
     return min(taus) / 8.0 * plant.kappa
+
+
+def rebalance_gains(kp: float, ki: float, tau: float, t_c: float, dt: float
+                    ) -> tuple[float, float]:
+    """PI gains of the rebalance loop sampled every ``dt`` equivalent to its gains every ``t_c``.
+
+    The electronics update ũ_k = −P₀⁻¹(K_p e_k + Σ_{j≤k} K_i e_j Δt) once per sample and hold
+    it; the sense plant seen by the loop is P₀/(1 + sτ) (:mod:`beamgyro.gyro.loops`), over one
+    held sample e_{k+1} = a e_k + (1 − a)P₀ũ_k, a = e^{−Δt/τ}. The loop gain is then
+    ((K_p + K_iΔt)z − K_p)(1 − a)/((z − 1)(z − a)): with the zero on the plant pole
+    (K_p/(K_p + K_iΔt) = a) the closed loop has the single pole p = 1 − K_iΔt. The carrier-resolved
+    model samples once per drive cycle t_c (p_c = 1 − (K_p + K_i t_c)(1 − e^{−t_c/τ}) with the
+    designed gains, ω_c t_c ≈ 0.016 for the thesis device); sampled every envelope step Δt
+    with the same gains the pole would move by (ω_cΔt + Δt/τ)/2 relative to first order
+    (+23 % in the closed-loop bandwidth at ω_cΔt = 1/4, Δt = τ/8). The gains returned place
+    the zero on e^{−Δt/τ} and the pole on p_c^{Δt/t_c}: the closed loop at the envelope step
+    is the drive-cycle-sampled one seen every Δt, stable for any step (0 < p < 1); at
+    Δt = t_c the loop gain K_p + K_iΔt is the designed one and the zero moves from
+    τ/(τ + t_c) to e^{−t_c/τ}.
+
+    Parameters
+    ----------
+    kp : float
+        Designed proportional gain K_p = ω_c τ (nondimensional).
+    ki : float
+        Designed integral gain K_i = ω_c [per unit nondimensional time].
+    tau : float
+        Sense envelope time constant τ_s = 2m/c [nondimensional time].
+    t_c : float
+        Sample time of the designed loop, one drive cycle [nondimensional time].
+    dt : float
+        Sample time of the envelope model [nondimensional time].
+
+    Returns
+    -------
+    kp_dt : float
+        Proportional gain at the step ``dt`` (nondimensional).
+    ki_dt : float
+        Integral gain at the step ``dt`` [per unit nondimensional time].
+    """
+    p_c = 1.0 - (kp + ki * t_c) * -math.expm1(-t_c / tau)
+    if not 0.0 < p_c < 1.0:  # no equivalent first-order loop: keep the design
+        return kp, ki
+    one_p = -math.expm1(dt / t_c * math.log(p_c))  # 1 − p_c^{Δt/t_c}
+    a = math.exp(-dt / tau)
+    return a * one_p / -math.expm1(-dt / tau), one_p / dt
 
 
 class _Flicker:
@@ -102,7 +168,32 @@ def run_envelope_model(plant: Any, cfg: np.ndarray, st: np.ndarray, rate: Any, o
                        ) -> tuple[np.ndarray, float, str]:
     """Integrate the envelope closed loop for ``options.duration_s`` (module doc).
 
-    Returns (record, time reached [s], outcome)."""
+    Parameters
+    ----------
+    plant : GyroPlant
+        The linearised plant (:func:`beamgyro.gyro.plant.gyro_plant`).
+    cfg : numpy.ndarray
+        Electronics configuration (:data:`beamgyro.gyro.kernels.N_CFG`,
+        :func:`beamgyro.gyro.readout.electronics_setup`); not modified (the rebalance gains
+        are re-discretised for the envelope step on a copy, :func:`rebalance_gains`).
+    st : numpy.ndarray
+        Electronics state (:data:`beamgyro.gyro.kernels.N_STATE`), advanced in place.
+    rate : RateInput
+        The rate input [deg/s of s] (:func:`beamgyro.gyro.inputs.parse_rate`).
+    options : GyroOptions
+        The run's options (duration, step, record rate, noise, seed).
+    progress : callable or None
+        Called as ``progress(done_s, total_s)`` [s] after each compiled chunk.
+
+    Returns
+    -------
+    record : numpy.ndarray
+        (rows, :data:`beamgyro.gyro.kernels.N_REC`) block means, column 0 the time [s].
+    t_end_s : float
+        Simulated time reached [s].
+    outcome : str
+        ``"ok"``, ``"contact"``, ``"non-finite"`` or ``"interrupted"``.
+    """
     from ..numerics import status as istatus
     from .simulate import record_every
 
@@ -110,6 +201,11 @@ def run_envelope_model(plant: Any, cfg: np.ndarray, st: np.ndarray, rate: Any, o
     nd = plant.n_drive
     dt_s = envelope_step_s(plant, options)
     dt = dt_s / plant.kappa
+    if int(cfg[kn.C_MODE]) == kn.REBALANCE:  # the loop sampled every step (rebalance_gains)
+        cfg = cfg.copy()
+        cfg[kn.C_RKP], cfg[kn.C_RKI] = rebalance_gains(
+            cfg[kn.C_RKP], cfg[kn.C_RKI], plant.tau_sense, 2.0 * math.pi / cfg[kn.C_OSC_D],
+            dt)
     total = int(math.ceil(options.duration_s / dt_s))
     every = record_every(1.0 / dt_s, options.record_rate_hz)
     rng = np.random.default_rng(options.seed)
