@@ -77,6 +77,7 @@ VALIDATED = (
     "beamgyro.galerkin",
     "beamgyro.gyro",
     "beamgyro.gyro.datasheet",
+    "beamgyro.gyro.envelope",
     "beamgyro.gyro.inputs",
     "beamgyro.gyro.loops",
     "beamgyro.gyro.plant",

@@ -225,7 +225,10 @@ class LinearGyroscope:
             / self.time_unit_s
 
     def rate_noise_density(self, omega: float, convention: Convention = "physical") -> float:
-        """One-sided demodulated rate-noise density ρ = √(2 S_v)/abs(signal per rate) [rad/s/√Hz]."""
+        """One-sided demodulated rate-noise density ρ = √(2 S_v)/abs(signal per rate).
+
+        In rad/s/√Hz.
+        """
         return self.noise_equivalent_rate(omega, 2.0, convention)
 
 
