@@ -15,8 +15,7 @@ import matplotlib.pyplot as plt
 
 from beamgyro import plots
 from beamgyro.device import Device
-from beamgyro.gyro import GyroOptions, simulate_gyro
-from beamgyro.gyro.datasheet import DatasheetOptions, datasheet
+from beamgyro.gyro import DatasheetOptions, GyroOptions, datasheet, simulate_gyro
 from beamgyro.operating import rom_at
 
 try:

@@ -76,7 +76,7 @@ VALIDATED = (
     "beamgyro.fileio",
     "beamgyro.galerkin",
     "beamgyro.gyro",
-    "beamgyro.gyro.datasheet",
+    "beamgyro.gyro.characterize",
     "beamgyro.gyro.envelope",
     "beamgyro.gyro.inputs",
     "beamgyro.gyro.loops",

@@ -236,7 +236,7 @@ def test_rebalance_envelope_agrees_with_the_carrier_resolved_loop_at_any_step(ro
 
 # -- rate bandwidth ---------------------------------------------------------------------------
 def _gain(rom, freq, amp=5.0, lowpass=0.0, settle=0.35):
-    from beamgyro.gyro.datasheet import _sine_gain
+    from beamgyro.gyro.characterize import _sine_gain
 
     run = simulate_gyro(rom, GyroOptions(
         rate=f"sine:{amp}:{freq}", fidelity="envelope", drive_amplitude=0.02,
@@ -259,7 +259,7 @@ def test_rate_bandwidth_matched_is_the_sense_half_bandwidth(rom):
 
 
 def test_rate_bandwidth_mismatched_follows_the_closed_form(rom):
-    from beamgyro.gyro.datasheet import DatasheetOptions, _bandwidth_closed_form
+    from beamgyro.gyro.characterize import DatasheetOptions, _bandwidth_closed_form
     from beamgyro.gyro.plant import gyro_plant
 
     mis = rom_at(Device.thesis(), OperatingPoint(sense_dc=8.0, quality_factor=2000.0))

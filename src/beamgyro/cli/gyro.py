@@ -228,7 +228,7 @@ def datasheet_cmd(
     it), bias_deg_s, quadrature_deg_s, bandwidth_hz, arw_deg_per_sqrt_h,
     bias_instability_deg_per_h; "conditions" of each test and the analytic "predictions".
     """
-    from ..gyro.datasheet import DatasheetOptions, datasheet
+    from ..gyro.characterize import DatasheetOptions, datasheet
 
     check_range("--drive-amplitude", drive_amplitude, 0.0, 0.9, low_open=True)
     check_range("--noise-duration", noise_duration, 0.0, 1e5, unit=" s", low_open=True)

@@ -8,7 +8,9 @@
 - :mod:`~beamgyro.gyro.simulate` — the carrier-resolved closed loop, :class:`GyroRun`;
 - :mod:`~beamgyro.gyro.envelope` — the envelope (slow-time) model with thermal and
   electronics noise;
-- :mod:`~beamgyro.gyro.datasheet` — IEEE-1431-style figures measured on the simulated gyro.
+- :mod:`~beamgyro.gyro.characterize` — IEEE-1431-style figures measured on the simulated gyro
+  (:func:`datasheet`; the module is not named ``datasheet`` so that ``beamgyro.gyro.datasheet``
+  is always the function).
 
 Importing this package loads no numba; the submodules load on first attribute access.
 """
@@ -23,7 +25,8 @@ __all__ = ["GyroOptions", "GyroRun", "LoopOptions", "RateInput", "parse_rate", "
 
 _WHERE = {"GyroOptions": "simulate", "GyroRun": "simulate", "simulate_gyro": "simulate",
           "LoopOptions": "loops", "RateInput": "inputs", "parse_rate": "inputs",
-          "datasheet": "datasheet", "DatasheetOptions": "datasheet", "Datasheet": "datasheet"}
+          "datasheet": "characterize", "DatasheetOptions": "characterize",
+          "Datasheet": "characterize"}
 
 
 def __getattr__(name: str) -> Any:

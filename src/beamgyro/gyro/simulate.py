@@ -69,7 +69,8 @@ class GyroOptions:
         w_c [gaps].
     loops : loop settings.
     steps_per_cycle : DOP853 steps per drive cycle (full).
-    envelope_dt_s : envelope step [s] (None: a 24th of the shortest time constant).
+    envelope_dt_s : envelope step [s] (None: an eighth of the shortest time constant,
+        :func:`beamgyro.gyro.envelope.envelope_step_s`).
     record_rate_hz : record rows per second (block means).
     average_s : final window averaged for the figures [s] (None: the last fifth).
     temperature_k : thermal force at T (envelope only; None: no thermal noise).

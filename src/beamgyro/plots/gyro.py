@@ -96,7 +96,7 @@ def datasheet_curves(ds: object) -> Figure:
     Parameters
     ----------
     ds : Datasheet
-        A measured datasheet (:func:`beamgyro.gyro.datasheet.datasheet`).
+        A measured datasheet (:func:`beamgyro.gyro.characterize.datasheet`).
 
     Returns
     -------

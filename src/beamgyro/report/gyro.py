@@ -14,7 +14,7 @@ import math
 
 from .. import plots
 from ..device import Device
-from ..gyro.datasheet import DatasheetOptions, datasheet
+from ..gyro.characterize import DatasheetOptions, datasheet
 from ..gyro.simulate import GyroOptions, simulate_gyro
 from ..operating import memo, rom_at
 from .base import ReproductionRow, Section, Table, fmt
