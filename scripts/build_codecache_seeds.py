@@ -51,7 +51,10 @@ def main() -> int:
     build()
     codecache.SEED_DIRECTORY.mkdir(exist_ok=True)
     for name, key in entries():
-        doc = json.loads(codecache.entry_path(name, key).read_text())
+        path = codecache.entry_path(name, key)
+        if not path.exists():  # answered by a shipped entry that is still current
+            path = codecache.seed_path(name, key.portable)
+        doc = json.loads(path.read_text())
         doc["key"] = key.portable
         doc["checksum"] = codecache._checksum(doc)
         target = codecache.seed_path(name, key.portable)

@@ -24,7 +24,7 @@ from beamgyro.rom.model import ReducedOrderModel
 
 # the module (the package re-exports a function of the same name)
 sfm = importlib.import_module("beamgyro.perturbation.derivation")
-sfw = importlib.import_module("beamgyro.perturbation.slow_flow")
+sfw = importlib.import_module("beamgyro.perturbation.modulation")
 
 
 @pytest.fixture

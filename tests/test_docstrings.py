@@ -32,7 +32,7 @@ CHECKS = {"GL02", "GL03", "GL08", "SS01", "SS02", "SS03", "SS06", "PR01", "PR02"
 #: the standard; the list only grows)
 VALIDATED = (
     "beamgyro.bifurcation",
-    "beamgyro.bifurcation.family",
+    "beamgyro.bifurcation.families",
     "beamgyro.bifurcation.folds",
     "beamgyro.bifurcation.opmap",
     "beamgyro.bifurcation.parameter",
@@ -58,12 +58,12 @@ VALIDATED = (
     "beamgyro.device",
     "beamgyro.dynamics",
     "beamgyro.dynamics.attractors",
-    "beamgyro.dynamics.basin",
+    "beamgyro.dynamics.basins",
     "beamgyro.dynamics.kernels",
     "beamgyro.dynamics.model",
     "beamgyro.dynamics.options",
-    "beamgyro.dynamics.separatrix",
-    "beamgyro.dynamics.simulate",
+    "beamgyro.dynamics.separatrices",
+    "beamgyro.dynamics.simulation",
     "beamgyro.dynamics.thresholds",
     "beamgyro.equilibrium",
     "beamgyro.fem",
@@ -114,7 +114,7 @@ VALIDATED = (
     "beamgyro.perturbation.mms",
     "beamgyro.perturbation.nonlinearity",
     "beamgyro.perturbation.response",
-    "beamgyro.perturbation.slow_flow",
+    "beamgyro.perturbation.modulation",
     "beamgyro.plots",
     "beamgyro.plots.bifurcation",
     "beamgyro.plots.branching",
@@ -131,7 +131,7 @@ VALIDATED = (
     "beamgyro.plots.rotating",
     "beamgyro.plots.shooting",
     "beamgyro.plots.statics",
-    "beamgyro.plots.structure",
+    "beamgyro.plots.schematic",
     "beamgyro.report",
     "beamgyro.report.base",
     "beamgyro.report.bifurcation",
@@ -264,7 +264,7 @@ def test_the_checker_catches_an_undocumented_parameter():
 
 
 #: modules whose docstring examples run as doctests
-DOCTESTED = ("beamgyro.device", "beamgyro.dynamics.model", "beamgyro.dynamics.separatrix",
+DOCTESTED = ("beamgyro.device", "beamgyro.dynamics.model", "beamgyro.dynamics.separatrices",
              "beamgyro.model", "beamgyro.modes", "beamgyro.noise.linear", "beamgyro.operating",
              "beamgyro.results", "beamgyro.shooting.response", "beamgyro.units")
 

@@ -81,8 +81,8 @@ def test_loop_margins_are_comfortable_and_python_control_agrees(am_small):
 
 
 def test_drive_loop_locks_on_the_slow_flow_backbone_and_holds_the_setpoint(rom):
+    from beamgyro.perturbation.modulation import SlowFlow
     from beamgyro.perturbation.nonlinearity import effective_nonlinearity
-    from beamgyro.perturbation.slow_flow import SlowFlow
 
     amp = 0.15
     run = simulate_gyro(rom, GyroOptions(rate="0", duration_s=0.2, drive_amplitude=amp))

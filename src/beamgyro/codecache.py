@@ -1,7 +1,7 @@
 """Disk cache of the numeric code generated from the symbolic derivations.
 
 The sympy derivations (ROM coefficients, :mod:`beamgyro.rom.derive`; multiple-scales slow
-flow, :mod:`beamgyro.perturbation.slow_flow`) take from half a second to a few seconds and end
+flow, :mod:`beamgyro.perturbation.modulation`) take from half a second to a few seconds and end
 in :func:`sympy.lambdify`. A new process (every CLI call) skips them by loading the generated
 Python source of those functions from one file per derivation, so sympy is not even imported.
 

@@ -11,7 +11,7 @@ any operating-point field, the operating map (docs/bifurcation.md).
 
 from __future__ import annotations
 
-from .family import PARAMETERS, canonical_parameter, family
+from .families import PARAMETERS, canonical_parameter, family
 from .folds import Cusp, FoldBranch, FoldLocusResult, fold_locus, parse_parameters
 from .opmap import REGIONS, OperatingMapResult, operating_map
 from .parameter import OPERATING_PARAMETERS, parameter_response

@@ -37,7 +37,7 @@ from ..continuation import continue_branch
 from ..continuation.folds import continue_fold_curve
 from ..device import DeviceError, check_number
 from ..results import jsonable
-from .family import PARAMETERS, Family, canonical_parameter, family
+from .families import PARAMETERS, Family, canonical_parameter, family
 
 __all__ = ["Cusp", "FoldBranch", "FoldLocusResult", "fold_locus", "parse_parameters"]
 
@@ -51,7 +51,7 @@ class FoldBranch:
     Attributes
     ----------
     parameters : names (p1, p2).
-    p1, p2 : parameter values along the curve (units of :data:`~.family.PARAMETERS`).
+    p1, p2 : parameter values along the curve (units of :data:`~.families.PARAMETERS`).
     drive_max, sense_max : max over a period of w_c (v_c) at each fold [gap fraction].
     cusp_test : normal-form test function (changes sign at a cusp).
     states : the fold states (method's variables).
@@ -106,7 +106,7 @@ class Cusp:
     Attributes
     ----------
     parameters : names (p1, p2).
-    p1, p2 : parameter values at the cusp (units of :data:`~.family.PARAMETERS`).
+    p1, p2 : parameter values at the cusp (units of :data:`~.families.PARAMETERS`).
     drive_max : max over a period of w_c at the cusp [gap fraction].
     cusp_test : value of the normal-form test function there (≈ 0).
     """

@@ -1,7 +1,7 @@
 """The operating map: where in the (σ, V_AC) plane the gyroscope can be driven safely.
 
 Every grid point is labelled from *all* steady states of the slow flow there (the roots of the
-normal-form polynomial, :meth:`~beamgyro.perturbation.slow_flow.SlowFlow.steady_candidates`,
+normal-form polynomial, :meth:`~beamgyro.perturbation.modulation.SlowFlow.steady_candidates`,
 each classified by the eigenvalues of eq. 4.51) and the physical contact limit of the drive
 (:func:`beamgyro.statics.contact_limit`: the body strikes the electrode):
 
@@ -261,7 +261,7 @@ def operating_map(
         cusps, and the basin integrity (when ``basin_grid``).
     """
     from ..perturbation import multivaluedness_onset
-    from ..perturbation.slow_flow import SlowFlow
+    from ..perturbation.modulation import SlowFlow
     from ..statics import contact_limit
 
     t0 = time.perf_counter()

@@ -5,7 +5,7 @@ At fixed forcing (σ [Hz] from the effective drive frequency at each parameter v
 full ROM (shooting) — is continued by the one engine in the rotation rate [deg/s], the drive
 or sense DC voltage [V] or the quality factor of both axes, with its stability and folds
 (e.g. the drive amplitude against Ω up to the rotation instability, or the jump in V_DC).
-The ROM at each value is the base ROM at that operating point (:mod:`.family`); both ends of
+The ROM at each value is the base ROM at that operating point (:mod:`.families`); both ends of
 the range are checked first by :func:`beamgyro.operating.rom_at` (the one validity check).
 """
 
@@ -21,7 +21,7 @@ from ..continuation import continue_branch
 from ..device import DeviceError, check_number
 from ..operating import OperatingPoint, rom_at
 from ..response import ResponseBranch, ResponsePoint, ResponseResult
-from .family import PARAMETERS, Family, canonical_parameter, family
+from .families import PARAMETERS, Family, canonical_parameter, family
 
 __all__ = ["OPERATING_PARAMETERS", "parameter_response"]
 
@@ -79,7 +79,7 @@ def parameter_response(
         The ROM (its device's operating point gives the other fields).
     parameter : str
         "rate" [deg/s], "drive_dc" / "sense_dc" [V] or "q" (both axes), or an alias of
-        :func:`~beamgyro.bifurcation.family.canonical_parameter`.
+        :func:`~beamgyro.bifurcation.families.canonical_parameter`.
     start, stop : float
         The parameter range (either order), in the parameter's unit.
     sigma_hz : float, optional

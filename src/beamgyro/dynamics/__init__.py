@@ -33,7 +33,7 @@ from __future__ import annotations
 
 from ..numerics.orbit import PeriodicOrbit
 from .attractors import PeriodicAttractor, find_attractors
-from .basin import BasinResult, basin
+from .basins import BasinResult, basin
 from .model import (
     FAILED,
     NOT_COMPUTED,
@@ -50,8 +50,8 @@ from .model import (
     total_energy,
 )
 from .options import BasinOptions, DynamicPullInOptions, SimulationOptions, ThresholdOptions
-from .separatrix import SeparatrixResult, separatrix
-from .simulate import SimulationResult, simulate
+from .separatrices import SeparatrixResult, separatrix
+from .simulation import SimulationResult, simulate
 from .thresholds import DynamicPullInResult, ThresholdResult, dynamic_pull_in, threshold_velocity
 
 __all__ = [

@@ -33,7 +33,7 @@ from .model import (
     forcing_model,
     state_from_body_center,
 )
-from .separatrix import (
+from .separatrices import (
     separatrix,
 )
 

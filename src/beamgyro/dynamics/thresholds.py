@@ -29,7 +29,7 @@ from .model import (
     state_from_body_center,
 )
 from .options import DynamicPullInOptions, ThresholdOptions, resolve
-from .simulate import (
+from .simulation import (
     _check_int,
 )
 

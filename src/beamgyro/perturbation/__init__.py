@@ -2,7 +2,7 @@
 
 * :mod:`~beamgyro.perturbation.mms` — a general sympy multiple-scales engine (weakly nonlinear
   oscillators, inertial and parametric terms, 1:1 internal resonance, second order).
-* :mod:`~beamgyro.perturbation.slow_flow` — the ROM about its static equilibrium, the derived
+* :mod:`~beamgyro.perturbation.modulation` — the ROM about its static equilibrium, the derived
   slow flow (polar, Cartesian, Jacobian), steady states, τ (eq. 4.52).
 * :mod:`~beamgyro.perturbation.response` — frequency- and force-response with all branches,
   stability and folds (one continuation engine: :mod:`beamgyro.continuation`), onset of
@@ -30,6 +30,7 @@ an independent cross-check in ``tests/test_perturbation.py`` (skipped when not i
 from __future__ import annotations
 
 from .derivation import RomSlowFlowDerivation, derive_rom_slow_flow
+from .modulation import SlowFlow, SteadyState, slow_flow
 from .nonlinearity import (
     NonlinearityCurve,
     effective_nonlinearity,
@@ -46,7 +47,6 @@ from .response import (
     multivaluedness_onset,
     onset_of_multivaluedness,
 )
-from .slow_flow import SlowFlow, SteadyState, slow_flow
 
 __all__ = [
     "MultipleScalesProblem",

@@ -5,7 +5,7 @@ disk-cached numeric functions.
 ROM rows written about the static equilibrium; :func:`_compiled` lambdifies the result once per
 process and stores the generated code in :mod:`beamgyro.codecache`, keyed by the hash of this
 module and :mod:`.mms`, so a new process neither derives nor imports sympy. The equations,
-scaling and normal form are described in :mod:`beamgyro.perturbation.slow_flow`.
+scaling and normal form are described in :mod:`beamgyro.perturbation.modulation`.
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ __all__ = ["NonlinearityCurve", "effective_nonlinearity", "effective_nonlinearit
            "printed_effective_nonlinearity"]
 
 from .derivation import Form
-from .slow_flow import SlowFlow, _rom_parameters
+from .modulation import SlowFlow, _rom_parameters
 
 
 def effective_nonlinearity(rom: Any, normalization: str = "modal", form: Form = "taylor"

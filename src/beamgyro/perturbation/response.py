@@ -4,7 +4,7 @@ Every branch is traced with the one continuation engine (:func:`beamgyro.continu
 continue_branch`) on the Cartesian slow flow (eqs. 4.46–4.50) with its Jacobian (4.51) for
 stability. Branches are seeded and audited with *all* steady states of the slow flow, which the
 normal-form polynomial gives exactly at any σ and V_AC
-(:meth:`~beamgyro.perturbation.slow_flow.SlowFlow.steady_states`): the parameter range is
+(:meth:`~beamgyro.perturbation.modulation.SlowFlow.steady_states`): the parameter range is
 scanned, and any steady state not lying on a traced branch (an isolated branch, or a part of
 the curve that left the range and came back) starts a new continuation in both directions.
 
@@ -26,7 +26,7 @@ import numpy as np
 from ..continuation import continue_branch
 from ..device import DeviceError, check_number
 from ..response import ResponseBranch, ResponsePoint, ResponseResult
-from .slow_flow import SlowFlow
+from .modulation import SlowFlow
 
 __all__ = [
     "MultivaluednessOnset",
@@ -56,7 +56,7 @@ class PerturbationOptions:
     max_steps : maximal continuation steps per branch.
     tol : Newton tolerance of the continuation.
     max_branches : most branches traced.
-    form : slow-flow derivation, "taylor" or "multiplied" (:mod:`.slow_flow`).
+    form : slow-flow derivation, "taylor" or "multiplied" (:mod:`.modulation`).
     samples : phases per forcing period for the amplitudes.
     """
 

@@ -3,7 +3,7 @@
 A *family* is the residual ``R(u; p)`` of one response method with some parameters free:
 
 * ``"perturbation"``: the Cartesian slow flow (thesis eqs. 4.46–4.50, Jacobian 4.51) of
-  :class:`~beamgyro.perturbation.slow_flow.SlowFlow`, ``u`` its state scaled by a fixed
+  :class:`~beamgyro.perturbation.modulation.SlowFlow`, ``u`` its state scaled by a fixed
   amplitude, ``R`` scaled by the drive half-bandwidth; stability: eigenvalues (continuous);
 * ``"shooting"``: the period map ``P(x) = Φ_T(x) − x`` of the full ROM on the one compiled
   core (:class:`~beamgyro.shooting.flow._RomFlow`, ``numerics.integrate_fixed`` with the
@@ -259,7 +259,7 @@ class PerturbationFamily(Family):
     def __init__(self, rom: Any, free: tuple[str, ...], base: Mapping[str, float],
                  form: str = "taylor") -> None:
         super().__init__(rom, free, base)
-        from ..perturbation.slow_flow import SlowFlow
+        from ..perturbation.modulation import SlowFlow
 
         self.form = form
         self.n = 4
@@ -272,7 +272,7 @@ class PerturbationFamily(Family):
                       self.base["q"])] = sf
 
     def _build(self, rom: Any) -> Any:
-        from ..perturbation.slow_flow import SlowFlow
+        from ..perturbation.modulation import SlowFlow
 
         try:
             return SlowFlow(rom, self.base["vac"], self.form)

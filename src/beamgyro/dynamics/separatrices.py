@@ -147,7 +147,7 @@ def separatrix(rom: ReducedOrderModel, axis: str = "drive", damped: bool = False
     points : int, optional
         Samples per half of the homoclinic orbit and per outer branch (≥ 8).
     velocity_limit : float, optional
-        Largest |ẇ_c| (nondimensional) of the traced branches (default 3× the undamped
+        Largest abs(ẇ_c) (nondimensional) of the traced branches (default 3× the undamped
         separatrix velocity).
 
     Returns

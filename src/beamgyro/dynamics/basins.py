@@ -32,10 +32,10 @@ from .model import (
     state_from_body_center,
 )
 from .options import BasinOptions, resolve
-from .separatrix import (
+from .separatrices import (
     separatrix,
 )
-from .simulate import (
+from .simulation import (
     _check_int,
 )
 
@@ -133,7 +133,7 @@ class BasinResult:
         the attractors along ``attractor``; integrity measures along ``attractor`` (one entry
         per attractor) or ``integrity_point`` (undamped: one entry around the centre)."""
         from ..results import PHASE, dataset, label, var
-        from .simulate import attractor_variables
+        from .simulation import attractor_variables
 
         grid = ("wcdot", "wc")
         idim = "attractor" if len(self.integrity) == len(self.attractors) else \

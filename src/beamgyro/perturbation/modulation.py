@@ -40,8 +40,8 @@ Normal form
 -----------
 For this ROM every f_i has the form λ_i A_i + ν_i A_i² Ā_i + κ_ij A_j + F_i e^{iσT₂} (checked
 symbolically). With X_i = x_i − i y_i the steady states satisfy
-(λ_i − iσ + ν_i |X_i|²/4) X_i + κ_ij X_j + 2F_i = 0, which :meth:`SlowFlow.steady_states`
-reduces to one real polynomial in ρ_p = |X_p|² (degree 9; a cubic in ρ_q without rotation) to
+(λ_i − iσ + ν_i abs(X_i)²/4) X_i + κ_ij X_j + 2F_i = 0, which :meth:`SlowFlow.steady_states`
+reduces to one real polynomial in ρ_p = abs(X_p)² (degree 9; a cubic in ρ_q without rotation) to
 find *all* steady states at a given σ and V_AC.
 
 Effective nonlinearity
@@ -235,9 +235,9 @@ class SlowFlow:
 
         Returns a dict with ``Q`` (numpy Polynomial), ``rhs`` (steady states are the positive
         roots of Q(r) = rhs), ``rhs_per_volt2`` (rhs = rhs_per_volt2 · V_AC²), ``scale``,
-        ``variable`` ("rho_p" = |X_p|² when the drive couples into the sense, Ω ≠ 0, else
-        "rho_q" = |X_q|² with X_p = 0), ``state`` (r -> Cartesian u at this V_AC) and
-        ``rho_q`` (r -> |X_q|², independent of V_AC).
+        ``variable`` ("rho_p" = abs(X_p)² when the drive couples into the sense, Ω ≠ 0, else
+        "rho_q" = abs(X_q)² with X_p = 0), ``state`` (r -> Cartesian u at this V_AC) and
+        ``rho_q`` (r -> abs(X_q)², independent of V_AC).
         """
         nf = self._nf1
         v = self.vac if vac is None else float(vac)
