@@ -282,6 +282,27 @@ def test_local_cluster_and_external_scheduler_give_the_same_dataset(external_sch
         run_designs(THESIS, [{}], ["pull_in"], scheduler="tcp://127.0.0.1:1")
 
 
+def test_montecarlo_and_optimize_on_the_external_scheduler_equal_the_serial_ones(
+        external_scheduler):
+    """Issue 12 item 5: Monte Carlo and optimisation evaluate their designs on the same engine:
+    on an external cluster they give what the serial run gives."""
+    import xarray as xr
+
+    from beamgyro.design.montecarlo import MonteCarloOptions, monte_carlo
+    from beamgyro.design.optimize import OptimizeOptions, optimize
+
+    opts = MonteCarloOptions(samples=6, seed=3, metrics=("mismatch", "pull_in_margin"))
+    tols = ["process.over_etch=0.05um", "beam.thickness=2%"]
+    serial = monte_carlo(THESIS, tols, opts, scheduler="synchronous")
+    remote = monte_carlo(THESIS, tols, opts, scheduler=external_scheduler)
+    xr.testing.assert_identical(serial.to_xarray(), remote.to_xarray())
+    oo = OptimizeOptions(population=4, generations=1, seed=1)
+    args = (THESIS, ["beam.width=9.8um:10.2um"], ["mismatch"], ["pull_in_margin>=3"], oo)
+    a = optimize(*args, scheduler="synchronous")
+    b = optimize(*args, scheduler=external_scheduler)
+    assert a.best == b.best and a.objective == b.objective and a.evaluations == b.evaluations
+
+
 # -- CLI -----------------------------------------------------------------------------------
 def test_sweep_cli_equals_the_single_device_commands(tmp_path):
     """A sweep's numbers are the single-device commands' numbers for the same device."""
