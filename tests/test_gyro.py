@@ -129,6 +129,33 @@ def test_rebalance_and_am_give_the_same_rate(rom, am_small):
     assert env.figures["rate_estimate_deg_s"] == pytest.approx(20.0, rel=1e-3)
 
 
+def test_rebalance_works_on_mismatched_modes():
+    """Force-to-rebalance at a 102 Hz mode split (Δτ_s ≈ 19): the PI's zero on the detuned
+    sense pole keeps the loop stable (a real zero left a lightly damped fast pole that the
+    sampling delay destabilised: contact); the rate equals the AM readout's and the sense
+    motion is nulled, in both fidelities; the designed loop keeps its margins."""
+    from beamgyro.gyro.loops import design_loops
+    from beamgyro.gyro.plant import gyro_plant
+
+    mis = rom_at(Device.thesis(), OperatingPoint(sense_dc=8.0, quality_factor=2000.0))
+    pl = gyro_plant(mis)
+    w = pl.backbone_omega(0.1)
+    assert abs(pl.omega_sense - w) * pl.tau_sense > 10  # far from matched
+    d = design_loops(pl, LoopOptions(), 0.1)
+    assert d.rebalance_kp_imag != 0.0 and d.rebalance_phase_margin_deg > 45
+    am = simulate_gyro(mis, GyroOptions(readout="am", rate="50", duration_s=0.6))
+    full = simulate_gyro(mis, GyroOptions(readout="rebalance", rate="50", duration_s=0.6))
+    assert full.success and full.figures["locked"], full.message
+    assert full.figures["rate_estimate_deg_s"] == pytest.approx(
+        am.figures["rate_estimate_deg_s"], rel=3e-3)
+    zs = np.hypot(full.channel("sense_re"), full.channel("sense_im"))[-20:].mean()
+    zs_open = np.hypot(am.channel("sense_re"), am.channel("sense_im"))[-20:].mean()
+    assert zs < 1e-2 * zs_open
+    env = simulate_gyro(mis, GyroOptions(readout="rebalance", rate="50", duration_s=2.0,
+                                         fidelity="envelope"))
+    assert env.success and env.figures["rate_estimate_deg_s"] == pytest.approx(50.0, rel=1e-3)
+
+
 # -- imperfections: bias and quadrature -------------------------------------------------------
 @pytest.mark.parametrize("field, zeta, channel, other", [
     ("damping_coupling", 1e-3, "rate_estimate_deg_s", "quadrature_deg_s"),

@@ -309,14 +309,16 @@ def _bandwidth_closed_form(plant: GyroPlant, options: DatasheetOptions) -> float
         wm = 2 * math.pi * f * plant.kappa  # nondimensional modulation frequency
         lp = 1.0 / abs(1 + 1j * f / flp) if flp > 0 else 1.0
         if options.readout == "rebalance":
-            # closed loop T = CP̃/(1 + CP̃) of the PI C = K_p + K_i/s on the sense envelope
+            # closed loop T = CP̃/(1 + CP̃) of the PI C = ω_c/p + ω_c/s on the sense envelope
             # P̃ = p/(s + p), p = 1/τ_s − iΔ (Δ = ω_p − ω: the drive's backbone detuning);
             # in-phase output of a real rate: (T(iω_m) + conj T(−iω_m))/2
             wr = options.loops.rebalance_bandwidth / plant.tau_sense
             pole = 1.0 / plant.tau_sense - 1j * (plant.omega_sense - w)
 
+            kp = wr / pole  # the designed zero on the detuned pole (gyro.loops)
+
             def t_of(sv: complex) -> complex:
-                cp = (wr * plant.tau_sense + wr / sv) * pole / (sv + pole)
+                cp = (kp + wr / sv) * pole / (sv + pole)
                 return cp / (1 + cp)
 
             return lp * abs(0.5 * (t_of(1j * wm) + np.conj(t_of(-1j * wm))))

@@ -35,6 +35,7 @@ Q has one-sided PSD 2 S_n (variance S_n/Δt per sample of Δt) plus a 1/f part 2
 
 from __future__ import annotations
 
+import cmath
 import math
 import time
 from collections.abc import Callable
@@ -87,8 +88,8 @@ def envelope_step_s(plant: Any, options: Any) -> float:
     return min(taus) / 8.0 * plant.kappa
 
 
-def rebalance_gains(kp: float, ki: float, tau: float, t_c: float, dt: float
-                    ) -> tuple[float, float]:
+def rebalance_gains(kp: complex, ki: float, tau: complex, t_c: float, dt: float
+                    ) -> tuple[complex, float]:
     """PI gains of the rebalance loop sampled every ``dt`` equivalent to its gains every ``t_c``.
 
     The electronics update ũ_k = −P₀⁻¹(K_p e_k + Σ_{j≤k} K_i e_j Δt) once per sample and hold
@@ -107,12 +108,14 @@ def rebalance_gains(kp: float, ki: float, tau: float, t_c: float, dt: float
 
     Parameters
     ----------
-    kp : float
-        Designed proportional gain K_p = ω_c τ (nondimensional).
+    kp : complex
+        Designed proportional gain K_p = ω_c τ (nondimensional; complex, ω_c/a, when the
+        modes are mismatched, :func:`beamgyro.gyro.loops.design_loops`).
     ki : float
         Designed integral gain K_i = ω_c [per unit nondimensional time].
-    tau : float
-        Sense envelope time constant τ_s = 2m/c [nondimensional time].
+    tau : complex
+        Sense envelope time constant τ_s = 2m/c [nondimensional time]; with mismatched
+        modes the complex 1/a, a = 1/τ_s − iΔ (:meth:`GyroPlant.sense_pole`).
     t_c : float
         Sample time of the designed loop, one drive cycle [nondimensional time].
     dt : float
@@ -120,17 +123,28 @@ def rebalance_gains(kp: float, ki: float, tau: float, t_c: float, dt: float
 
     Returns
     -------
-    kp_dt : float
-        Proportional gain at the step ``dt`` (nondimensional).
+    kp_dt : complex
+        Proportional gain at the step ``dt`` (nondimensional; real for a real ``tau``).
     ki_dt : float
         Integral gain at the step ``dt`` [per unit nondimensional time].
     """
-    p_c = 1.0 - (kp + ki * t_c) * -math.expm1(-t_c / tau)
-    if not 0.0 < p_c < 1.0:  # no equivalent first-order loop: keep the design
+    if complex(kp).imag == 0.0 and complex(tau).imag == 0.0:
+        kp, tau = float(complex(kp).real), float(complex(tau).real)
+        p_c = 1.0 - (kp + ki * t_c) * -math.expm1(-t_c / tau)
+        if not 0.0 < p_c < 1.0:  # no equivalent first-order loop: keep the design
+            return kp, ki
+        one_p = -math.expm1(dt / t_c * math.log(p_c))  # 1 − p_c^{Δt/t_c}
+        a = math.exp(-dt / tau)
+        return a * one_p / -math.expm1(-dt / tau), one_p / dt
+    # mismatched modes: the plant pole e^{−Δt/τ} is complex (1/τ = 1/τ_s − iΔ); the zero is
+    # placed on it the same way, the closed-loop pole on |p_c|^{Δt/t_c} (real: K_i stays real)
+    tau = complex(tau)
+    p_c = abs(1.0 - (kp + ki * t_c) * (1.0 - cmath.exp(-t_c / tau)))
+    if not 0.0 < p_c < 1.0:
         return kp, ki
-    one_p = -math.expm1(dt / t_c * math.log(p_c))  # 1 − p_c^{Δt/t_c}
-    a = math.exp(-dt / tau)
-    return a * one_p / -math.expm1(-dt / tau), one_p / dt
+    one_p = -math.expm1(dt / t_c * math.log(p_c))
+    a = cmath.exp(-dt / tau)
+    return a * one_p / (1.0 - a), one_p / dt
 
 
 class _Flicker:
@@ -203,9 +217,11 @@ def run_envelope_model(plant: Any, cfg: np.ndarray, st: np.ndarray, rate: Any, o
     dt = dt_s / plant.kappa
     if int(cfg[kn.C_MODE]) == kn.REBALANCE:  # the loop sampled every step (rebalance_gains)
         cfg = cfg.copy()
-        cfg[kn.C_RKP], cfg[kn.C_RKI] = rebalance_gains(
-            cfg[kn.C_RKP], cfg[kn.C_RKI], plant.tau_sense, 2.0 * math.pi / cfg[kn.C_OSC_D],
-            dt)
+        w_c = cfg[kn.C_OSC_D]
+        kp, cfg[kn.C_RKI] = rebalance_gains(
+            complex(cfg[kn.C_RKP], cfg[kn.C_RKPI]), cfg[kn.C_RKI],
+            1.0 / plant.sense_pole(w_c), 2.0 * math.pi / w_c, dt)
+        cfg[kn.C_RKP], cfg[kn.C_RKPI] = complex(kp).real, complex(kp).imag
     total = int(math.ceil(options.duration_s / dt_s))
     every = record_every(1.0 / dt_s, options.record_rate_hz)
     rng = np.random.default_rng(options.seed)

@@ -64,7 +64,8 @@ C_MODE, C_GATE, C_QNULL, C_LP, C_DEG = 0, 1, 2, 3, 4
 C_OSC_D, C_OSC_S = 5, 12
 C_REF, C_P0I, C_FB = 19, 21, 23  # complex pairs: r̃ per deg/s, 1/P₀, b
 C_RKP, C_RKI, C_UMAX, C_KS, C_RHO, C_FMAX = 25, 26, 27, 28, 29, 30
-N_CFG = 31
+C_RKPI = 31  # imaginary part of the rebalance K_p (the zero on the detuned sense pole)
+N_CFG = 32
 # -- state vector (st) ------------------------------------------------------------------------
 # oscillator blocks: ω, PLL integrator, V, AGC integrator, phase error, amplitude
 S_OSC_D, S_OSC_S = 0, 6
@@ -131,7 +132,8 @@ def electronics(dt, zd, zs, st, cfg):
             e = (e * np.conj(d)).real * d
         ri = complex(st[S_RI], st[S_RI + 1])
         p0i = complex(cfg[C_P0I], cfg[C_P0I + 1])
-        u = -p0i * (cfg[C_RKP] * e + ri + cfg[C_RKI] * e * dt)
+        kp = complex(cfg[C_RKP], cfg[C_RKPI])
+        u = -p0i * (kp * e + ri + cfg[C_RKI] * e * dt)
         umax = cfg[C_UMAX]
         if abs(u) <= umax:
             ri += cfg[C_RKI] * e * dt

@@ -92,7 +92,8 @@ class LoopDesign:
 
     Attributes
     ----------
-    pll_kp, pll_ki, agc_kp, agc_ki, rebalance_kp, rebalance_ki : PI gains.
+    pll_kp, pll_ki, agc_kp, agc_ki, rebalance_kp, rebalance_ki : PI gains (the rebalance
+        K_p's real part; K_i is real).
     pll_bandwidth_hz, agc_bandwidth_hz, rebalance_bandwidth_hz, lowpass_hz : crossovers [Hz].
     pll_phase_margin_deg, pll_gain_margin_db : phase [deg] and gain [dB] margins of the
         sampled PLL (inf where the loop gain does not cross 1 or the phase −180°).
@@ -101,6 +102,8 @@ class LoopDesign:
     sample_time_s : electronics sample time of the carrier-resolved model (one drive cycle
         at the set-point's backbone frequency) [s].
     vac_max_v, sense_vac_max_v : output limits [V].
+    rebalance_kp_imag : imaginary part of the rebalance K_p = ω_c/a (a the detuned sense
+        envelope pole, :meth:`GyroPlant.sense_pole`; 0 at matched modes).
     """
 
     pll_kp: float
@@ -122,6 +125,7 @@ class LoopDesign:
     sample_time_s: float
     vac_max_v: float
     sense_vac_max_v: float
+    rebalance_kp_imag: float = 0.0
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary."""
@@ -163,14 +167,29 @@ def loop_transfer(kp: float, ki: float, gain: float, tau: float, dt: float) -> A
     return pi * pd / z
 
 
-def _margins(kp: float, ki: float, gain: float, tau: float, dt: float) -> tuple[float, float]:
+def _margins(kp: complex, ki: float, gain: float, tau: complex, dt: float
+             ) -> tuple[float, float]:
     """(phase margin [deg], gain margin [dB]) of :func:`loop_transfer`, evaluated in closed
     form on a dense grid up to Nyquist (P_zoh(z) = g(1 − a)/(z − a), a = e^{−Δt/τ}; the
-    tests check it against python-control's ``margin``), crossings interpolated."""
-    w = np.geomspace(1e-4 / tau, math.pi / dt, 6000)
+    tests check it against python-control's ``margin``), crossings interpolated. A complex
+    ``kp`` and ``tau`` (the detuned rebalance envelope, 1/τ = 1/τ_s − iΔ) give a loop whose
+    response at −ω is not the conjugate of that at ω: the worse of both sides is returned."""
+    pm, gm_db = math.inf, math.inf
+    sides = (1.0,) if complex(kp).imag == 0 and complex(tau).imag == 0 else (1.0, -1.0)
+    for side in sides:
+        p, g = _margins_side(complex(kp), ki, gain, complex(tau), dt, side)
+        pm, gm_db = min(pm, p), min(gm_db, g)
+    return pm, gm_db
+
+
+def _margins_side(kp: complex, ki: float, gain: float, tau: complex, dt: float,
+                  side: float) -> tuple[float, float]:
+    w = side * np.geomspace(1e-4 / abs(tau), math.pi / dt, 6000)
     z = np.exp(1j * w * dt)
-    a = math.exp(-dt / tau)
+    a = np.exp(-dt / tau)
     loop = (kp + ki * dt / (z - 1.0)) * gain * (1.0 - a) / (z - a) / z
+    if side < 0:  # the mirror image: phase measured the same way round
+        loop = np.conj(loop)
     mag = np.abs(loop)
     ph = np.unwrap(np.angle(loop))
     pm = gm_db = math.inf
@@ -221,15 +240,21 @@ def design_loops(plant: Any, options: LoopOptions, drive_amplitude: float) -> Lo
     dt = 2.0 * math.pi / omega
     pll_kp, pll_ki = w_pll, w_pll / tau_d
     agc_kp, agc_ki = w_agc * tau_d / g_d, w_agc / g_d
-    reb_kp, reb_ki = w_reb * tau_s, w_reb
+    # rebalance: the PI's zero on the sense envelope's pole a = 1/τ_s − iΔ (complex when the
+    # modes are mismatched): K_p = ω_c/a, K_i = ω_c gives the loop ω_c/s at any mismatch. A
+    # real zero at 1/τ_s (K_p = ω_c τ_s) leaves at Δτ_s ≫ 1 a fast closed-loop pole near
+    # −(1 + K_p)a, damped by only ~1/(Δτ_s), which the sampling delay destabilises.
+    pole = plant.sense_pole(omega)
+    reb_kpc, reb_ki = w_reb / pole, w_reb
     pm_p, gm_p = _margins(pll_kp, pll_ki, tau_d, tau_d, dt)
     pm_a, gm_a = _margins(agc_kp, agc_ki, g_d, tau_d, dt)
-    pm_r, gm_r = _margins(reb_kp, reb_ki, 1.0, tau_s, dt)
+    pm_r, gm_r = _margins(reb_kpc, reb_ki, 1.0, 1.0 / pole, dt)
     hz = 1.0 / (2.0 * math.pi * plant.kappa)
     rom = plant.rom
     vmax = options.vac_max_v if options.vac_max_v is not None else 0.2 * rom.drive_dc
     smax = options.sense_vac_max_v if options.sense_vac_max_v is not None else max(
         rom.sense_dc, 1e-3)
-    return LoopDesign(pll_kp, pll_ki, agc_kp, agc_ki, reb_kp, reb_ki, w_pll * hz, w_agc * hz,
-                      w_reb * hz, options.lowpass * wh_s * hz, pm_p, gm_p, pm_a, gm_a, pm_r,
-                      gm_r, dt * plant.kappa, float(vmax), float(smax))
+    return LoopDesign(pll_kp, pll_ki, agc_kp, agc_ki, reb_kpc.real, reb_ki, w_pll * hz,
+                      w_agc * hz, w_reb * hz, options.lowpass * wh_s * hz, pm_p, gm_p, pm_a,
+                      gm_a, pm_r, gm_r, dt * plant.kappa, float(vmax), float(smax),
+                      reb_kpc.imag)

@@ -165,6 +165,14 @@ class GyroPlant:
         zs = self.chi @ (self.sense_receptance(omega) @ fc)
         return complex(zs / (self.gamma @ xq))
 
+    def sense_pole(self, omega: float) -> complex:
+        """Pole a = 1/τ_s − i(ω_p − ω) of the sense envelope P₀a/(s + a) demodulated at ω.
+
+        The sense mode seen through the demodulation at ω: a first-order envelope whose pole
+        is detuned by the mismatch ω_p − ω (nondimensional; real when the modes are matched).
+        """
+        return complex(1.0 / self.tau_sense, -(self.omega_sense - omega))
+
     def sense_gain(self, omega: float) -> complex:
         """P₀ = z_s per volt of sense-electrode AC voltage Re(ũ e^{iθ}) at ω (complex)."""
         _, s = self._blocks()

@@ -99,6 +99,7 @@ def electronics_setup(plant: Any, design: LoopDesign, options: LoopOptions, read
     cfg[kn.C_P0I:kn.C_P0I + 2] = ((1 / p0).real, (1 / p0).imag)
     cfg[kn.C_FB:kn.C_FB + 2] = (fb.real, fb.imag)
     cfg[kn.C_RKP], cfg[kn.C_RKI] = design.rebalance_kp, design.rebalance_ki
+    cfg[kn.C_RKPI] = design.rebalance_kp_imag
     cfg[kn.C_UMAX] = design.sense_vac_max_v
     nd = plant.n_drive
     # whirl coordinates: circular in (q, p √(m_p/m_q)) (the Coriolis coupling symmetric)
