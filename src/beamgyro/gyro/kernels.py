@@ -106,9 +106,22 @@ def _oscillator(dt, zre, zim, st, cfg, so, co, gate):
 
 @njit(cache=True)
 def electronics(dt, zd, zs, st, cfg):
-    """One sample of the loop electronics (module doc); ``zd``, ``zs`` complex demodulated
-    drive and sense deflections (the sense one against the sense NCO in FM), dt̂ the sample
-    time. Updates ``st`` in place."""
+    """One sample of the loop electronics (module doc); updates ``st`` in place.
+
+    Parameters
+    ----------
+    dt : float
+        Sample time dt̂ [nondimensional time].
+    zd : complex
+        Demodulated drive body-centre deflection z_d = I − iQ [gap].
+    zs : complex
+        Demodulated sense deflection z_s [gap] (against the sense NCO in FM).
+    st : numpy.ndarray
+        Electronics state, shape (N_STATE,) (layout: the ``S_*`` offsets).
+    cfg : numpy.ndarray
+        Electronics configuration, shape (N_CFG,) (layout: the ``C_*`` offsets;
+        :func:`beamgyro.gyro.readout.electronics_setup`).
+    """
     gate = cfg[C_GATE]
     _oscillator(dt, zd.real, zd.imag, st, cfg, S_OSC_D, C_OSC_D, gate)
     mode = int(cfg[C_MODE])
@@ -189,10 +202,42 @@ def run_full(y, p, x, st, cfg, t_hat, n_samples, n_steps, kappa, rcode, rprm, rt
              rtab_r, rec_every, rec, acc):
     """Carrier-resolved closed loop for ``n_samples`` drive-NCO cycles from time ``t_hat``.
 
-    ``y`` (2n,) plant state, ``p`` packed model (zero rate; its Ω̂_e and V_AC are overwritten
-    every cycle), ``x`` loop vector, ``st`` / ``cfg`` electronics, rate input (``rcode`` ...,
-    deg/s of seconds), ``rec`` output rows, ``acc`` (N_REC + 1) the open block (acc[N_REC]
-    counts its samples). Returns (status, t̂, samples done, rows written).
+    Parameters
+    ----------
+    y : numpy.ndarray
+        Plant state (s, ṡ), shape (2n,), advanced in place [gap, gap per unit time].
+    p : numpy.ndarray
+        Packed model at zero rate (:mod:`beamgyro.numerics.packed`); its Ω̂_e and V_AC
+        entries are overwritten every cycle.
+    x : numpy.ndarray
+        Loop vector of :func:`beamgyro.numerics.closed_loop.loop_cycle` (the ``X_*`` offsets).
+    st, cfg : numpy.ndarray
+        Electronics state and configuration (:func:`electronics`).
+    t_hat : float
+        Start time t̂ [nondimensional time].
+    n_samples : int
+        Drive-NCO cycles to run.
+    n_steps : int
+        DOP853 steps per cycle.
+    kappa : float
+        Seconds per unit of nondimensional time.
+    rcode : int
+        Rate-input kind (:mod:`beamgyro.gyro.inputs`).
+    rprm : numpy.ndarray
+        Rate-input parameters [deg/s, s, Hz].
+    rtab_t, rtab_r : numpy.ndarray
+        Tabulated rate input: times [s] and rates [deg/s] (CSV inputs).
+    rec_every : int
+        Samples per record row.
+    rec : numpy.ndarray
+        Record rows, shape (rows, N_REC), written in place.
+    acc : numpy.ndarray
+        The open block's sums, shape (N_REC + 1,) (``acc[N_REC]`` counts its samples).
+
+    Returns
+    -------
+    tuple
+        (status code, t̂ reached, samples done, rows written).
     """
     m = y.shape[0]
     K = np.empty((13, m))
@@ -313,12 +358,56 @@ def run_envelope(a, mass, damp, stiff, gyro, k2, bd, bs, gam, chi, nd, kap, sig_
                  acc, thermal, elec, w0):
     """Envelope closed loop for ``n_samples`` steps of dt̂ from ``t_hat`` (module doc).
 
-    ``a`` (n,) complex envelope (in place); matrices of the linearisation (M, C, K tangent,
-    G, K₂), first-harmonic force per volt on the drive (``bd``) and sense (``bs``) electrode,
-    read-outs γ̃, χ̃ (n,), ``nd`` drive coordinates, backbone κ (``kap``, ω = ω_q(1 + κA²)),
-    ``sig_th`` (n,) thermal-force increment scale √(4θC dt̂), ``thermal`` (n_samples, 2n) and
-    ``elec`` (n_samples, 2) standard-normal / scaled electronics noise, ``w0`` static w_c.
-    Returns (status, t̂, samples done, rows written).
+    Parameters
+    ----------
+    a : numpy.ndarray
+        Complex envelope a (s = s₀ + Re(a e^{iθ})), shape (n,), advanced in place [gap].
+    mass, damp, stiff, gyro, k2 : numpy.ndarray
+        Matrices of the linearisation, shape (n, n): M, C, the tangent K, G and K₂ (the
+        rate-squared stiffness).
+    bd, bs : numpy.ndarray
+        First-harmonic generalized force per volt of the drive and sense electrodes, (n,).
+    gam, chi : numpy.ndarray
+        Read-outs γ̃ and χ̃ of the drive and sense body-centre deflections, shape (n,).
+    nd : int
+        Number of drive coordinates.
+    kap : float
+        Backbone coefficient κ (ω = ω_q(1 + κA²)).
+    sig_th : numpy.ndarray
+        Thermal-force increment scale √(4θC dt̂), shape (n,).
+    st, cfg : numpy.ndarray
+        Electronics state and configuration (:func:`electronics`).
+    t_hat : float
+        Start time t̂ [nondimensional time].
+    n_samples : int
+        Steps to run.
+    dt : float
+        Step dt̂ [nondimensional time].
+    kappa : float
+        Seconds per unit of nondimensional time.
+    rcode : int
+        Rate-input kind (:mod:`beamgyro.gyro.inputs`).
+    rprm : numpy.ndarray
+        Rate-input parameters [deg/s, s, Hz].
+    rtab_t, rtab_r : numpy.ndarray
+        Tabulated rate input: times [s] and rates [deg/s] (CSV inputs).
+    rec_every : int
+        Steps per record row.
+    rec : numpy.ndarray
+        Record rows, shape (rows, N_REC), written in place.
+    acc : numpy.ndarray
+        The open block's sums, shape (N_REC + 1,) (``acc[N_REC]`` counts its samples).
+    thermal : numpy.ndarray
+        Standard-normal thermal draws, shape (n_samples, 2n).
+    elec : numpy.ndarray
+        Scaled electronics noise of the sense demodulator, shape (n_samples, 2) [gap].
+    w0 : float
+        Static body-centre deflection w_c of the drive [gap].
+
+    Returns
+    -------
+    tuple
+        (status code, t̂ reached, samples done, rows written).
     """
     n = a.shape[0]
     binv = np.empty((n, n), dtype=np.complex128)
