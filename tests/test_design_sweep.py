@@ -303,6 +303,31 @@ def test_montecarlo_and_optimize_on_the_external_scheduler_equal_the_serial_ones
     assert a.best == b.best and a.objective == b.objective and a.evaluations == b.evaluations
 
 
+def test_consecutive_runs_on_one_client_are_complete():
+    """Runs one after another on the same client (a Monte Carlo's batches, an optimiser's
+    generations, a benchmark after a serial reference) each get every chunk: the scattered
+    base device has a key of its own per run (with dask's content-hash key, the second run
+    after a serial run of the same device lost all its chunks: cancelled, no exception)."""
+    from beamgyro.design.engine import _client
+
+    base = Device.thesis()
+    first = [{"beam.width": 10e-6 * (1 + 0.001 * k)} for k in range(4)]
+    second = [{"beam.width": 10e-6 * (1 - 0.001 * k)} for k in range(12)]
+    refs = [run_designs(base, d, None, scheduler="synchronous") for d in (first, second)]
+    client, closers = _client(None, 1)
+    try:
+        a = run_designs(base, first, None, scheduler=client, chunk=1)
+        b = run_designs(base, second, None, scheduler=client)
+    finally:
+        for c in closers:
+            c.close()
+    for got, ref, designs in ((a, refs[0], first), (b, refs[1], second)):
+        assert got.attrs["n_computed"] + got.attrs["n_failed"] == len(designs), \
+            got.attrs["message"]
+        for m in ref.attrs["metrics"].split(","):
+            assert np.array_equal(got[m].values, ref[m].values, equal_nan=True), m
+
+
 # -- CLI -----------------------------------------------------------------------------------
 def test_sweep_cli_equals_the_single_device_commands(tmp_path):
     """A sweep's numbers are the single-device commands' numbers for the same device."""

@@ -115,6 +115,7 @@ VALIDATED = (
     "beamgyro.perturbation.derivation",
     "beamgyro.perturbation.mms",
     "beamgyro.perturbation.nonlinearity",
+    "beamgyro.perturbation.onset",
     "beamgyro.perturbation.response",
     "beamgyro.perturbation.modulation",
     "beamgyro.plots",

@@ -403,7 +403,10 @@ def _run_dask(scheduler: Any, n_workers: int, base: Device, designs: list, names
     run = uuid.uuid4().hex  # task keys unique to this run: a key of an earlier run that the
     # scheduler is still forgetting must never be reused (its new future would never finish)
     try:
-        base_f = client.scatter(base, broadcast=True) if todo else None
+        # hash=False: a key of its own; the content-hash key would be the same in every run
+        # on this client, and a run started while the scheduler forgets the previous run's
+        # copy lost all its chunks (cancelled, no exception)
+        base_f = client.scatter(base, broadcast=True, hash=False) if todo else None
         for k in todo:
             a, b = bounds[k]
             fut = client.submit(evaluate_chunk, base_f, designs[a:b], names, op,
@@ -418,7 +421,8 @@ def _run_dask(scheduler: Any, n_workers: int, base: Device, designs: list, names
                     exc = fut.exception()
                 except Exception as err:  # noqa: BLE001 - cancelled / lost: say so
                     exc = err
-                errors[k] = " ".join(f"chunk failed: {type(exc).__name__}: {exc}".split())[:300]
+                why = f"{type(exc).__name__}: {exc}" if exc is not None else f"task {fut.status}"
+                errors[k] = " ".join(f"chunk failed: {why}".split())[:300]
             fut.release()
     finally:
         for fut in futures:

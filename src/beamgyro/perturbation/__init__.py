@@ -5,8 +5,8 @@
 * :mod:`~beamgyro.perturbation.modulation` — the ROM about its static equilibrium, the derived
   slow flow (polar, Cartesian, Jacobian), steady states, τ (eq. 4.52).
 * :mod:`~beamgyro.perturbation.response` — frequency- and force-response with all branches,
-  stability and folds (one continuation engine: :mod:`beamgyro.continuation`), onset of
-  multi-valuedness.
+  stability and folds (one continuation engine: :mod:`beamgyro.continuation`).
+* :mod:`~beamgyro.perturbation.onset` — onset of multi-valuedness (the cusp, section 4.6).
 
 Decision on OSCILATE
 --------------------
@@ -37,15 +37,13 @@ from .nonlinearity import (
     effective_nonlinearity_curve,
     printed_effective_nonlinearity,
 )
+from .onset import MultivaluednessOnset, multivaluedness_onset, onset_of_multivaluedness
 from .response import (
-    MultivaluednessOnset,
     PerturbationOptions,
     default_sigma_range,
     default_vac_max,
     force_response,
     frequency_response,
-    multivaluedness_onset,
-    onset_of_multivaluedness,
 )
 
 __all__ = [
