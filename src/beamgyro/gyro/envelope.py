@@ -217,10 +217,11 @@ def run_envelope_model(plant: Any, cfg: np.ndarray, st: np.ndarray, rate: Any, o
     dt = dt_s / plant.kappa
     if int(cfg[kn.C_MODE]) == kn.REBALANCE:  # the loop sampled every step (rebalance_gains)
         cfg = cfg.copy()
-        w_c = cfg[kn.C_OSC_D]
+        # the pole at the set-point's backbone frequency, as the design placed the zero there
+        pole = plant.sense_pole(plant.backbone_omega(cfg[kn.C_OSC_D + 5]))
         kp, cfg[kn.C_RKI] = rebalance_gains(
-            complex(cfg[kn.C_RKP], cfg[kn.C_RKPI]), cfg[kn.C_RKI],
-            1.0 / plant.sense_pole(w_c), 2.0 * math.pi / w_c, dt)
+            complex(cfg[kn.C_RKP], cfg[kn.C_RKPI]), cfg[kn.C_RKI], 1.0 / pole,
+            2.0 * math.pi / cfg[kn.C_OSC_D], dt)
         cfg[kn.C_RKP], cfg[kn.C_RKPI] = complex(kp).real, complex(kp).imag
     total = int(math.ceil(options.duration_s / dt_s))
     every = record_every(1.0 / dt_s, options.record_rate_hz)
