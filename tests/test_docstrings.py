@@ -108,6 +108,7 @@ VALIDATED = (
     "beamgyro.numerics.newton",
     "beamgyro.numerics.orbit",
     "beamgyro.numerics.packed",
+    "beamgyro.numerics.roots",
     "beamgyro.numerics.status",
     "beamgyro.numerics.tableau",
     "beamgyro.operating",
@@ -269,8 +270,9 @@ def test_the_checker_catches_an_undocumented_parameter():
 
 #: modules whose docstring examples run as doctests
 DOCTESTED = ("beamgyro.device", "beamgyro.dynamics.model", "beamgyro.dynamics.separatrices",
-             "beamgyro.model", "beamgyro.modes", "beamgyro.noise.linear", "beamgyro.operating",
-             "beamgyro.results", "beamgyro.shooting.response", "beamgyro.units")
+             "beamgyro.model", "beamgyro.modes", "beamgyro.noise.linear",
+             "beamgyro.numerics.roots", "beamgyro.operating", "beamgyro.results",
+             "beamgyro.shooting.response", "beamgyro.units")
 
 
 @pytest.mark.parametrize("module", DOCTESTED)

@@ -24,11 +24,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .device import Device, DeviceError
 from .equilibrium import equilibrium_deflections, pull_in_voltage, static_structure
 from .model import Axis, AxisParameters, NondimensionalModel, check_axis, groups_of
+from .numerics.roots import brentq
 
 __all__ = [
     "ModeShape",

@@ -27,9 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import eig
-from scipy.optimize import brentq
 
 from .device import DeviceError
+from .numerics.roots import brentq
 from .tuning import TuningResult, tune_drive_dc, tune_sense_dc
 
 __all__ = [

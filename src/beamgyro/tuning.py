@@ -12,10 +12,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from scipy.optimize import brentq
-
 from .device import Device, DeviceError
 from .modes import natural_frequencies
+from .numerics.roots import brentq
 from .statics import pull_in
 
 __all__ = ["TuningResult", "tune_drive_dc", "tune_sense_dc"]

@@ -85,7 +85,7 @@ class RotationLimit:
 
 def _divergence_rate_hat(groups: NondimensionalModel, axis: str) -> float:
     """Lowest Ω̂ where 1/C(Ω̂) of ``axis`` (exact statics) reaches zero; ``inf`` if none."""
-    from scipy.optimize import brentq  # only on a cache miss (the import is slow)
+    from .numerics.roots import brentq
 
     ax = groups.axis(axis)
 

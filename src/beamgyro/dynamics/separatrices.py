@@ -8,10 +8,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import quad, solve_ivp
-from scipy.optimize import brentq
 
 from ..device import DeviceError
 from ..model import check_axis
+from ..numerics.roots import brentq
 from ..rom.model import ReducedOrderModel
 from .model import (
     AxisOscillator,

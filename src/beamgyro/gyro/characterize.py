@@ -298,7 +298,7 @@ def predictions(rom: Any, options: DatasheetOptions, plant: GyroPlant | None = N
 
 def _bandwidth_closed_form(plant: GyroPlant, options: DatasheetOptions) -> float:
     """−3 dB rate bandwidth [Hz] of the linear 2-DOF model with the readout's filters."""
-    from scipy.optimize import brentq
+    from ..numerics.roots import brentq
 
     a = options.drive_amplitude
     w = plant.backbone_omega(a)

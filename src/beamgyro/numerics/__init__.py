@@ -7,7 +7,8 @@
 - :mod:`~beamgyro.numerics.integrate` — one Runge-Kutta step, an adaptive and a fixed-step driver;
 - :mod:`~beamgyro.numerics.newton` — the one Newton solver of period maps;
 - :mod:`~beamgyro.numerics.orbit` — :class:`PeriodicOrbit`, the one periodic-orbit result;
-- :mod:`~beamgyro.numerics.status` — the one table of status codes.
+- :mod:`~beamgyro.numerics.status` — the one table of status codes;
+- :mod:`~beamgyro.numerics.roots` — Brent's bracketed scalar root (no SciPy import).
 
 The analysis packages keep only what is theirs: the batched basin classifier
 (:mod:`beamgyro.dynamics.kernels`) and the stochastic split-step (:mod:`beamgyro.noise.kernels`).
