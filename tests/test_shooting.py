@@ -326,3 +326,31 @@ def test_cli_orbit_json():
         assert abs(max(o["drive"]) - o["drive_max"]) < 1e-4
     bad = runner.invoke(app, ["orbit", "--sigma", "0", "--initial", "1,2"])
     assert bad.exit_code == 2
+
+
+def test_hermite_extremes_of_many_rows_equal_one_row_at_a_time():
+    """The batched amplitude refinement gives each point its one-signal value, bit for bit,
+    and the refinement is 4th order: halving the step divides the error of the max by ~16."""
+    from beamgyro.shooting.generic import _hermite_extremes, _hermite_extremes_rows
+
+    rng = np.random.default_rng(3)
+    rows, k = 40, 65
+    omega = rng.uniform(0.5, 2.0, size=(rows, 1))
+    tau = np.linspace(0.0, 2 * np.pi, k)[None, :] / omega  # a different period per row
+    amp, phase = rng.normal(size=(rows, 3)), rng.uniform(0, 2 * np.pi, size=(rows, 3))
+    harm = np.arange(1, 4)
+    y = sum(amp[:, [j]] * np.sin(harm[j] * omega * tau + phase[:, [j]]) for j in range(3))
+    dy = sum(amp[:, [j]] * harm[j] * omega * np.cos(harm[j] * omega * tau + phase[:, [j]])
+             for j in range(3))
+    mx, mn = _hermite_extremes_rows(tau, y, dy)
+    for i in range(rows):
+        assert (mx[i], mn[i]) == _hermite_extremes(tau[i], y[i], dy[i])
+    errors = []
+    for k in (17, 33, 65):
+        t = np.linspace(0.0, 2 * np.pi, k)
+        shift = 0.5 * (t[1] - t[0])  # the peaks fall half-way between samples
+        top, bottom = _hermite_extremes(t, np.sin(t + shift), np.cos(t + shift))
+        errors.append(max(1.0 - top, 1.0 + bottom))
+        assert 1.0 - np.max(np.sin(t + shift)) > 100 * errors[-1]  # the samples alone
+    assert 0.0 <= errors[-1] < errors[1] < errors[0] < 1e-4
+    assert errors[0] / errors[1] > 8 and errors[1] / errors[2] > 8

@@ -23,6 +23,7 @@ from .generic import (
     _Contact,
     _continue,
     _hermite_extremes,
+    _hermite_extremes_rows,
     _newton,
 )
 from .orbits import (
@@ -41,10 +42,12 @@ from .orbits import (
 # the gyroscope ROM: frequency- and force-response by continuation
 # =============================================================================================
 def _branch_arrays(flow: _RomFlow, br: OrbitBranch) -> dict[str, np.ndarray]:
-    """Amplitudes of every branch point (one stored integration per point)."""
+    """Amplitudes of every branch point (one stored integration per point; the Hermite
+    refinement of all points at once)."""
     d = flow.d
     m = br.n_points
     out = {k: np.full(m, np.nan) for k in ("dmax", "dmin", "smax", "smin")}
+    done, rows = [], []
     for i in range(m):
         try:
             t, traj, dtraj = flow.trajectory(br.state[i], float(br.parameter[i]),
@@ -55,8 +58,12 @@ def _branch_arrays(flow: _RomFlow, br: OrbitBranch) -> dict[str, np.ndarray]:
             break
         w, v = d.center(traj)
         dw, dv = d.center(dtraj)
-        out["dmax"][i], out["dmin"][i] = _hermite_extremes(t, w, dw)
-        out["smax"][i], out["smin"][i] = _hermite_extremes(t, v, dv)
+        done.append(i)
+        rows.append((t, w, dw, v, dv))
+    if done:  # every trajectory has flow.n_steps + 1 samples
+        t, w, dw, v, dv = (np.array(col) for col in zip(*rows, strict=True))
+        out["dmax"][done], out["dmin"][done] = _hermite_extremes_rows(t, w, dw)
+        out["smax"][done], out["smin"][done] = _hermite_extremes_rows(t, v, dv)
     return out
 
 
