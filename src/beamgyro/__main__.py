@@ -4,6 +4,8 @@
 Ctrl-C would otherwise end the process with a Python traceback or by signal: while the CLI is
 still being imported (status 130 and one line ``interrupted: ...``), and after the command has
 finished and written its output (the process ends at once with the command's own status).
+Before the interpreter exits, the live objects are frozen (:func:`gc.freeze`), so the final
+garbage collections do not walk them.
 Inside a command, SIGINT is handled by the command itself (``cli.common.friendly_errors``,
 ``beamgyro.interrupt``). In-process use of :data:`beamgyro.cli.app` (tests, notebooks) does
 not go through :func:`main` and keeps the caller's SIGINT handling.
@@ -11,6 +13,7 @@ not go through :func:`main` and keeps the caller's SIGINT handling.
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -39,6 +42,13 @@ def main() -> None:
     except SystemExit as done:
         code = done.code if isinstance(done.code, int) else (0 if done.code is None else 1)
         signal.signal(signal.SIGINT, lambda *_: _exit_now(code))
+        # The command is over: move every live object to the permanent generation, so the
+        # interpreter's final garbage collections do not traverse them. Those collections
+        # walked the object graph of numba's type system and took 0.2-0.3 s of a 2 s
+        # command. Nothing is lost: atexit handlers and weakref finalizers (temporary
+        # directories) still run, modules are still torn down, the standard streams are
+        # flushed, and the CLI closes its files itself.
+        gc.freeze()
         raise
 
 
