@@ -234,3 +234,24 @@ def test_report_sigint_writes_the_finished_sections(warm, tmp_path):
     text = md.read_text()
     assert "## Interrupted" in text and "(marked interrupted)" in err
     assert "Interrupted" in (rep / "report.html").read_text()
+
+
+def test_the_program_exits_with_its_status_and_complete_files(tmp_path):
+    """After a command the program freezes its objects (gc.freeze) and exits: the JSON on
+    stdout and the netCDF file are complete, the exit status is the command's."""
+    import json
+
+    import xarray as xr
+
+    nc = tmp_path / "modes.nc"
+    ok = subprocess.run(CLI + ["modes", "--json", "--save", str(nc)], capture_output=True,
+                        text=True, timeout=300, env=ENV)
+    assert ok.returncode == 0, ok.stderr
+    data = json.loads(ok.stdout)
+    with xr.open_dataset(nc) as ds:
+        assert ds.sizes["mode"] >= 1
+        np.testing.assert_allclose(ds["frequencies_hz"].values[0],
+                                   data["frequencies_hz"][0], rtol=1e-12)
+    bad = subprocess.run(CLI + ["modes", "--drive-dc", "-1"], capture_output=True, text=True,
+                         timeout=300, env=ENV)
+    assert bad.returncode == 2 and bad.stderr.startswith("error: ")
