@@ -14,8 +14,9 @@ commit before a change), interleaved in the same run, so both see the same machi
 The shooting case is issue 10's cold target: the fresh-process
 ``frequency-response --method shooting --vac 1.2 --sigma-min -600 --sigma-max 300`` within a
 third of AUTO-07p's 5.7 s for the same branch (start-up included), i.e. at most
-:data:`SHOOTING_TARGET_S`; its line at the end gives the best time, the target and the ratio
-to the baseline. ``--only-shooting`` times just that case and the baseline.
+:data:`SHOOTING_TARGET_S`; its line at the end gives the median and the best time, the target
+(judged on the median) and the ratio to the baseline. ``--only-shooting`` times just that
+case and the baseline.
 
 One untimed warm-up run per case fills the disk caches (generated ROM and slow-flow code,
 numba kernels, byte code) so the numbers are those of an installed tool's every call.
@@ -121,10 +122,11 @@ def main() -> None:
     for prefix in ("", "[other] "):
         label = prefix + SHOOTING_LABEL
         if label in times:
-            lo = min(times[label])
-            print(f"{prefix}issue-10 target: shooting command best {lo:.3f} s vs target "
-                  f"{SHOOTING_TARGET_S:.2f} s ({'met' if lo <= SHOOTING_TARGET_S else 'not met'}); "
-                  f"{lo / base_min:.2f} x the baseline's best {base_min:.3f} s")
+            lo, med = min(times[label]), statistics.median(times[label])
+            verdict = "met" if med <= SHOOTING_TARGET_S else "not met"
+            print(f"{prefix}issue-10 target: shooting command median {med:.3f} s (best "
+                  f"{lo:.3f} s) vs target {SHOOTING_TARGET_S:.2f} s ({verdict}, judged on the "
+                  f"median); {lo / base_min:.2f} x the baseline's best {base_min:.3f} s")
 
 
 if __name__ == "__main__":
