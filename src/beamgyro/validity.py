@@ -39,6 +39,7 @@ import numpy as np
 from .device import VOLTAGE_RANGE, Device, DeviceError, check_number
 from .equilibrium import pull_in_voltage, static_structure
 from .model import NondimensionalModel, groups_of
+from .numerics.roots import brentq
 
 if TYPE_CHECKING:
     from .operating import OperatingPoint
@@ -85,8 +86,6 @@ class RotationLimit:
 
 def _divergence_rate_hat(groups: NondimensionalModel, axis: str) -> float:
     """Lowest Ω̂ where 1/C(Ω̂) of ``axis`` (exact statics) reaches zero; ``inf`` if none."""
-    from .numerics.roots import brentq
-
     ax = groups.axis(axis)
 
     def inv(rate_hat: float) -> float:

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from ..device import DeviceError, check_number
+from ..numerics.roots import brentq
 from .loops import LoopOptions
 from .plant import GyroPlant, gyro_plant
 from .simulate import DEFAULT_DRIVE_AMPLITUDE, GyroOptions, simulate_gyro
@@ -298,8 +299,6 @@ def predictions(rom: Any, options: DatasheetOptions, plant: GyroPlant | None = N
 
 def _bandwidth_closed_form(plant: GyroPlant, options: DatasheetOptions) -> float:
     """−3 dB rate bandwidth [Hz] of the linear 2-DOF model with the readout's filters."""
-    from ..numerics.roots import brentq
-
     a = options.drive_amplitude
     w = plant.backbone_omega(a)
     fh = plant.sense_half_bandwidth_hz
