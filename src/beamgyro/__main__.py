@@ -44,7 +44,7 @@ def main() -> None:
         signal.signal(signal.SIGINT, lambda *_: _exit_now(code))
         # The command is over: move every live object to the permanent generation, so the
         # interpreter's final garbage collections do not traverse them. Those collections
-        # walked the object graph of numba's type system and took 0.2-0.3 s of a 2 s
+        # walked the object graph of numba's type system and took 0.15-0.3 s of a 2 s
         # command. Nothing is lost: atexit handlers and weakref finalizers (temporary
         # directories) still run, modules are still torn down, the standard streams are
         # flushed, and the CLI closes its files itself.
