@@ -7,7 +7,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import quad, solve_ivp
 
 from ..device import DeviceError
 from ..model import check_axis
@@ -177,6 +176,8 @@ def separatrix(rom: ReducedOrderModel, axis: str = "drive", damped: bool = False
     axis = check_axis(axis)
     if points < 8:
         raise DeviceError(f"points = {points}: must be >= 8")
+    from scipy.integrate import quad, solve_ivp  # on use: the import takes 0.25 s
+
     osc = axis_oscillator(rom, axis, damped=damped)
     eq = osc.equilibria()
     if len(eq) < 2:

@@ -10,7 +10,6 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ..device import DeviceError
 from ..interrupt import check, deferred, next_chunk
@@ -355,6 +354,8 @@ def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float =
             msg = (f"interrupted at t̂ = {t_stop:.6g} (cycle {t_stop / st.period:.4g} of "
                    f"{cycles}); the samples so far are kept")
     elif method == "DOP853":
+        from scipy.integrate import solve_ivp  # the reference path only (0.25 s import)
+
         t_eval = np.arange(cycles * spc + 1) * (st.period / spc)
         sol = solve_ivp(reference_rhs(st.rom, ac_squared), (0.0, t_eval[-1]), x0,
                         method="DOP853", t_eval=t_eval, args=(st.omega_e,), rtol=rtol, atol=atol,
