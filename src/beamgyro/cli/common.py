@@ -22,7 +22,6 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import typer
 from rich.console import Console
-from rich.table import Table
 from typer.core import TyperGroup
 
 try:  # typer >= 0.24 vendors click; its exceptions are these
@@ -36,6 +35,7 @@ from ..device import Device, DeviceError
 from ..fileio import IMAGE_SUFFIXES, atomic_path, output_errors, writable_problem
 from ..operating import OperatingPoint, rom_at
 from ..results import NETCDF_SUFFIXES, jsonable
+from .tables import Table, fold_help_tables
 
 if TYPE_CHECKING:
     from ..rom.model import ReducedOrderModel
@@ -97,6 +97,12 @@ class _Group(TyperGroup):
     def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
         return super().parse_args(ctx, _rename_deprecated(list(args)))
 
+    def _prints_help(self, argv: list[str]) -> bool:
+        """Whether this call prints a help page (``--help``, or a group without a command)."""
+        if "--help" in argv or not argv:
+            return True
+        return len(argv) == 1 and hasattr(self.commands.get(argv[0]), "list_commands")
+
     def main(self, args: Any = None, prog_name: str | None = None,
              complete_var: str | None = None, standalone_mode: bool = True,
              **extra: Any) -> Any:
@@ -110,6 +116,8 @@ class _Group(TyperGroup):
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         argv = list(sys.argv[1:] if args is None else args)
+        if self._prints_help(argv):
+            fold_help_tables()
         try:
             code = super().main(argv, prog_name, complete_var, standalone_mode=False, **extra)
         except click_exceptions.NoArgsIsHelpError as exc:  # the help was printed already

@@ -48,7 +48,7 @@ def _print_metrics(as_json: bool) -> None:
     if as_json:
         emit_json({"metrics": rows})
         return
-    from rich.table import Table
+    from .tables import Table
 
     t = Table(title="design metrics (--metrics a,b,c)")
     for col in ("name", "unit", "cost", "quantity", "single-device source"):
@@ -91,7 +91,7 @@ def metrics_cmd(
     if as_json:
         emit_json(out)
     else:
-        from rich.table import Table
+        from .tables import Table
 
         t = Table(title="design metrics")
         for col in ("metric", "value", "unit", "quantity / why not"):
@@ -261,7 +261,7 @@ def sweep_cmd(
             out["designs_omitted"] = f"{n} designs (more than {JSON_DESIGNS_MAX}): see --save"
         emit_json(out)
     else:
-        from rich.table import Table
+        from .tables import Table
 
         t = Table(title=f"sweep: {n} designs ({sampling.value}), {out['n_computed']} "
                   f"evaluated, {out['n_failed']} with a failed metric")

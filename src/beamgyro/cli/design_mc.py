@@ -169,7 +169,7 @@ def montecarlo_cmd(
 
 
 def _print_montecarlo(res: Any) -> None:
-    from rich.table import Table
+    from .tables import Table
 
     t = Table(title=f"Monte Carlo: {res.options.samples} designs, seed {res.options.seed}")
     for col in ("metric", "unit", "mean", "std", "p05", "p50", "p95", "failed"):

@@ -6,7 +6,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.table import Table
 
 from ..fileio import atomic_write, output_errors
 from ..interrupt import raise_if_interrupted
@@ -24,6 +23,7 @@ from .common import (
     path_callback,
     save_dataset,
 )
+from .tables import Table
 
 
 @app.command()

@@ -9,7 +9,6 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.table import Table
 
 from ..device import VOLTAGE_RANGE
 from ..interrupt import raise_if_interrupted
@@ -35,6 +34,7 @@ from .common import (
     save_dataset,
     save_figure,
 )
+from .tables import Table
 
 
 class ResponseMethod(StrEnum):

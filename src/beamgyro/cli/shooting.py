@@ -90,7 +90,7 @@ def orbit_cmd(
     if as_json:
         emit_json(res.to_dict())
     else:
-        from rich.table import Table
+        from .tables import Table
 
         t = Table(title=f"periodic orbits at σ = {sigma:g} Hz, V_AC = {rom.drive_ac:g} V")
         for col in ("#", "stable", "w_c max", "w_c (max−min)/2", "v_c max", "max |μ|"):
