@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 import string
 import subprocess
 import sys
@@ -540,3 +541,29 @@ def test_thesis_device_and_cli_import_need_neither_pint_nor_sympy():
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
+
+
+def test_with_fields_sets_toml_paths_like_a_device_file():
+    """``Device.with_fields`` equals the device file with those lines edited (issue 22)."""
+    import tomllib
+
+    from beamgyro.device import Device, DeviceError
+
+    dev = Device.thesis()
+    new = dev.with_fields({"beam.width": "9 um", "operation.drive_dc": 12.0,
+                           "imperfections.stiffness_coupling": 1e-5})
+    data = tomllib.loads(dev.to_toml())
+    data["beam"]["width"] = "9 um"
+    data["operation"]["drive_dc"] = "12 V"
+    data.setdefault("imperfections", {})["stiffness_coupling"] = 1e-5
+    assert new == Device.from_dict(data)
+    assert new.beam.width == 9e-6 and dev.beam.width == 10e-6  # the original is unchanged
+    assert dev.with_fields({}) is dev
+    for bad, words in (({"beam": 1}, "field = 'beam'"), ({"beamx.width": 1}, "table of"),
+                       ({"beam.widthx": 1}, "beam.widthx = 1: unknown key"),
+                       ({"beam.width": "9 V"}, "beam.width"), ({"beam.width": -1}, "> 0")):
+        with pytest.raises(DeviceError, match=re.escape(words)):
+            dev.with_fields(bad)
+    bare = dev.model_copy(update={"body": None})
+    with pytest.raises(DeviceError, match=re.escape("no [body] table")):
+        bare.with_fields({"body.width": "1 um"})

@@ -59,6 +59,7 @@ import json
 import os
 import stat
 import tomllib
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -217,6 +218,41 @@ class Device(BaseModel):
         op = self.operation.model_dump()
         op.update(changes)
         return self.model_copy(update={"operation": op})
+
+    def with_fields(self, changes: Mapping[str, Any]) -> Device:
+        """Copy with device-file fields changed, named by their TOML path (a notebook helper).
+
+        ``dev.with_fields({"beam.width": "9 um", "operation.drive_dc": 12.0})``: each key is
+        ``<table>.<key>`` as in the device file, each value a unit string (``"9 um"``) or an
+        SI number. The copy is validated as a device file is: an unknown table or key, a bad
+        value or a change of a ``body.*`` field of a bare beam raises one
+        :class:`~beamgyro.device.DeviceError` line naming the field.
+
+        Parameters
+        ----------
+        changes : mapping of str to str or float
+            ``{"table.key": value}``.
+
+        Returns
+        -------
+        Device
+            The changed, validated device (``self`` when ``changes`` is empty).
+        """
+        if not changes:
+            return self
+        data = self.model_dump()
+        for name, value in changes.items():
+            table, dot, key = str(name).partition(".")
+            if not dot or not key or "." in key or table not in type(self).model_fields \
+                    or table == "name":
+                tables = ", ".join(t for t in type(self).model_fields if t != "name")
+                raise DeviceError(f"field = {short_repr(name)}: must be <table>.<key> with a "
+                                  f"table of {tables}")
+            if data.get(table) is None:
+                raise DeviceError(f"{name} = {short_repr(value)}: the device has no [{table}] "
+                                  "table")
+            data[table][key] = value
+        return Device(**data)
 
     # -- derived body properties -------------------------------------------------------------
     @property

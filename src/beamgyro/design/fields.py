@@ -262,19 +262,9 @@ def apply_changes(device: Device, changes: Mapping[str, Any]) -> Device:
         raise TypeError(f"device must be a Device, not {type(device).__name__}")
     if not changes:
         return device
-    data = device.model_dump()
-    for name, value in changes.items():
-        check_field(name)
-        section, key = name.split(".")
-        if isinstance(value, str):
-            value = parse_value(name, value)
-        else:
-            value = check_number(name, value)
-        if data.get(section) is None:
-            raise DeviceError(f"{name} = {short_repr(value)}: the device has no [{section}] "
-                              "table")
-        data[section][key] = value
-    return Device(**data)
+    parsed = {check_field(name): parse_value(name, value) if isinstance(value, str)
+              else check_number(name, value) for name, value in changes.items()}
+    return device.with_fields(parsed)
 
 
 def is_finite(value: float) -> bool:  # small helper shared by the design modules
