@@ -337,3 +337,50 @@ def test_figures_show_the_spec_limits_and_the_indices():
     heights = [p.get_height() for p in fig2.axes[1].patches]
     assert heights == pytest.approx([mc.sensitivity.total[0, 0]])
     assert mc.yield_fraction == pytest.approx(np.mean(1000.0 * mc.sample.x[:, 0] <= 5.0))
+
+
+def test_yield_objective_needs_no_yield_floor_and_its_value_is_the_sample_fraction(tmp_path):
+    """``--objective yield`` with the default ``--min-yield`` (issue 22: "no feasible design").
+
+    The constraint is met by about half of the tolerance samples at best, below the 0.9 floor
+    that applies to other objectives; maximising the yield must still give a design, whose
+    yield is recounted here with the single-device pull-in on each perturbed design.
+    """
+    from beamgyro.design.fields import apply_changes
+    from beamgyro.design.montecarlo import DEFAULT_TOLERANCES
+    from beamgyro.design.optimize import OptimizeOptions, optimize
+    from beamgyro.design.process import changes_from_factors, factor_matrix, parse_tolerances
+    from beamgyro.statics import pull_in
+
+    opts = OptimizeOptions(population=4, generations=2, robust=6, seed=3)
+    res = optimize(THESIS, ["beam.width=9.5um:10.5um"], ["yield"], ["pull_in_margin>=3.9"],
+                   opts, scheduler="synchronous")
+    assert res.success, res.message
+    y = res.objective["max:yield"]
+    tols = parse_tolerances(list(DEFAULT_TOLERANCES), THESIS)
+    x = factor_matrix([t.factor for t in tols], 6, 3)
+    dev = apply_changes(THESIS, res.best)
+    count = 0
+    for ch in changes_from_factors(dev, tols, x):
+        d = apply_changes(dev, res.best | ch)
+        count += pull_in(d, "drive").voltage_v / d.operation.drive_dc >= 3.9
+    assert y == pytest.approx(count / 6, abs=1e-12)
+    assert 0.0 < y < 0.9  # the 0.9 floor would have left no feasible design
+    best = res.history[:, 1]
+    assert len(best) == 2 and np.all(np.diff(best) >= 0) and best[-1] == pytest.approx(y)
+    with pytest.raises(DeviceError, match="min_yield"):
+        OptimizeOptions(min_yield=0.0)
+
+
+def test_optimize_plot_with_one_objective_draws_its_convergence(tmp_path):
+    png = tmp_path / "conv.png"
+    res = runner.invoke(app, ["optimize", "--vary", "beam.width=9.5um:10.5um", "--objective",
+                              "arw", "--population", "4", "--generations", "2",
+                              "--scheduler", "synchronous", "--plot", str(png), "--json"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.stdout)
+    assert png.stat().st_size > 5000
+    hist = data["history"]
+    assert [h["evaluations"] for h in hist] == [4, 8]
+    assert hist[-1]["best"] == pytest.approx(data["objective"]["min:arw"])
+    assert hist[1]["best"] <= hist[0]["best"]

@@ -220,8 +220,9 @@ def optimize_cmd(
         help="Optimise over N tolerance samples per candidate: the 95th percentile of the "
         "objective, subject to the yield of the constraints >= --min-yield (0: nominal).")]
     = 0,
-    min_yield: Annotated[float, typer.Option(
-        "--min-yield", help="Smallest yield of the constraints in a --robust run.")] = 0.9,
+    min_yield: Annotated[float | None, typer.Option(
+        "--min-yield", help="Smallest yield of the constraints in a --robust run (default "
+        "0.9; none when the objective is the yield itself).")] = None,
     tolerance: Annotated[list[str] | None, typer.Option(
         "--tolerance", metavar="FIELD=SIGMA",
         help="Tolerances of --robust (as in montecarlo; default: its default set).")] = None,
@@ -252,7 +253,7 @@ def optimize_cmd(
     if robust:
         check_limit("optimize", "--robust", robust)
     check_seed("--seed", seed)
-    if not 0.0 < min_yield <= 1.0:
+    if min_yield is not None and not 0.0 < min_yield <= 1.0:
         raise DeviceError(f"--min-yield = {min_yield!r}: must be in (0, 1]")
     engine = _engine(scheduler, workers, "optimize")
     base = load_device(device)
@@ -267,10 +268,11 @@ def optimize_cmd(
                        progress=prog, **engine)
     if out is not None and res.device is not None:
         res.device.save_toml(out)
-    if plot is not None and len(objs) > 1 and res.pareto:
-        from ..plots.design_mc import pareto_front
+    if plot is not None:  # a Pareto front, or with one objective its convergence
+        from ..plots.design_mc import optimization_history, pareto_front
 
-        save_figure(pareto_front(res), plot, quiet=as_json)
+        fig = pareto_front(res) if len(objs) > 1 and res.pareto else optimization_history(res)
+        save_figure(fig, plot, quiet=as_json)
     save_dataset(res, save, quiet=as_json)
     if as_json:
         emit_json(res.to_dict())

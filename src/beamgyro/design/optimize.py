@@ -43,6 +43,8 @@ __all__ = ["Objective", "OptimizeOptions", "OptimizeResult", "optimize", "parse_
 
 #: name of the robust objective "fraction of tolerance samples meeting every constraint"
 YIELD = "yield"
+#: least yield of a robust run unless the objective is the yield (:class:`OptimizeOptions`)
+DEFAULT_MIN_YIELD = 0.9
 
 
 @dataclass(frozen=True)
@@ -103,22 +105,30 @@ class OptimizeOptions:
     generations : number of generations (>= 1).
     seed : seed of the optimiser and of the robust tolerance samples.
     robust : N tolerance samples per candidate (0: nominal optimisation).
-    min_yield : least yield of a robust run, in (0, 1].
+    min_yield : least yield of a robust run, in (0, 1]; None (default): 0.9, or no floor
+        when an objective is the yield itself (maximising it; a floor it cannot reach would
+        leave no feasible design, issue 22).
     """
 
     population: int = 16
     generations: int = 10
     seed: int = 0
     robust: int = 0
-    min_yield: float = 0.9
+    min_yield: float | None = None
 
     def __post_init__(self) -> None:
         for name, low in (("population", 4), ("generations", 1), ("robust", 0)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise DeviceError(f"{name} = {v!r}: must be an integer >= {low}")
-        if not 0.0 < self.min_yield <= 1.0:
+        if self.min_yield is not None and not 0.0 < self.min_yield <= 1.0:
             raise DeviceError(f"min_yield = {self.min_yield!r}: must be in (0, 1]")
+
+    def yield_floor(self, objectives: Sequence[Objective]) -> float:
+        """The least yield a robust candidate must reach (:attr:`min_yield` resolved)."""
+        if self.min_yield is not None:
+            return self.min_yield
+        return 0.0 if any(o.metric == YIELD for o in objectives) else DEFAULT_MIN_YIELD
 
 
 @dataclass(frozen=True)
@@ -150,6 +160,9 @@ class OptimizeResult:
     success, message : False when interrupted, when no feasible design was found or when
         the chosen design violates a constraint at its nominal value (nominal runs).
     reasons : metric -> why it failed at the chosen design.
+    history : (n_batches, 2) convergence record: designs evaluated so far and the best
+        feasible value of the first objective after each population (NaN while none is
+        feasible; a percentile or the yield when robust).
     """
 
     varies: tuple[Vary, ...]
@@ -166,6 +179,7 @@ class OptimizeResult:
     success: bool
     message: str
     reasons: dict[str, str] = field(default_factory=dict)
+    history: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form: ``best``, ``objective``, ``constraints``, ``metrics``, ``pareto``, ..."""
@@ -174,11 +188,12 @@ class OptimizeResult:
                 "reasons": dict(self.reasons), "pareto": list(self.pareto),
                 "varies": [v.to_dict() for v in self.varies],
                 "objectives": list(self.objectives), "evaluations": self.evaluations,
-                "robust": self.robust, "success": self.success, "message": self.message}
+                "robust": self.robust, "success": self.success, "message": self.message,
+                "history": [{"evaluations": int(n), "best": float(b)} for n, b in self.history]}
 
     def to_xarray(self):  # -> xarray.Dataset
         """The Pareto set (one point for one objective) over ``point``: the varied fields
-        and the objective values."""
+        and the objective values; the convergence record over ``batch``."""
         from ..results import dataset, var
         from .fields import field_long_name, field_unit
 
@@ -191,6 +206,13 @@ class OptimizeResult:
             data[f"objective:{k}"] = var("point", [p["objectives"][k] for p in pts], "1"
                                          if k.endswith(YIELD) else _unit(k.split(":")[-1]),
                                          f"optimised value of {k}")
+        if len(self.history):
+            first = self.objectives[0]
+            data["history_evaluations"] = var("batch", self.history[:, 0], "1",
+                                              "designs evaluated so far")
+            data["history_best"] = var("batch", self.history[:, 1], "1" if first.endswith(YIELD)
+                                       else _unit(first.split(":")[-1]),
+                                       f"best feasible {first} so far")
         return dataset(data, attrs={"evaluations": self.evaluations, "robust": self.robust,
                                     "success": self.success, "message": self.message,
                                     "best_device": "" if self.device is None
@@ -218,6 +240,8 @@ class _Evaluator:
         self.deviations = (factor_matrix([t.factor for t in self.tolerances], options.robust,
                                          options.seed) if options.robust else None)
         self.evaluations = 0
+        self.best = math.inf  # best feasible minimised value of the first objective so far
+        self.history: list[tuple[int, float]] = []
 
     def fields(self, u: np.ndarray) -> dict[str, float]:
         return {v.field: float(v.scale(float(np.clip(ui, 0.0, 1.0))))
@@ -271,7 +295,14 @@ class _Evaluator:
                       for c in self.constraints]
                 g_out[i] = [min(g, 1e30) for g in gs] + [g_finite]
             else:
-                g_out[i] = [self.options.min_yield - float(np.mean(ok)), g_finite]
+                g_out[i] = [self.options.yield_floor(self.objectives) - float(np.mean(ok)),
+                            g_finite]
+        feasible = np.all(g_out <= 0.0, axis=1)
+        if feasible.any():
+            self.best = min(self.best, float(f_out[feasible, 0].min()))
+        sense = self.objectives[0].sense
+        self.history.append((self.evaluations,
+                             sense * self.best if math.isfinite(self.best) else math.nan))
         return f_out, g_out
 
 
@@ -357,7 +388,7 @@ def optimize(base: Device, varies: Sequence[Vary | str], objectives: Sequence[st
             message = "no feasible design found (every candidate violates a constraint)"
         return OptimizeResult(tuple(vs), tuple(o.label for o in objs), {}, None, {}, {}, [],
                               [], np.empty((0, len(objs))), ev.evaluations, options.robust,
-                              False, message)
+                              False, message, history=np.array(ev.history).reshape(-1, 2))
     xs = np.atleast_2d(res.X)
     fs = np.atleast_2d(res.F)
     choice = 0
@@ -390,4 +421,5 @@ def optimize(base: Device, varies: Sequence[Vary | str], objectives: Sequence[st
         else np.empty((0, len(objs)))
     return OptimizeResult(tuple(vs), labels, best, device, dict(rec.values),
                           objective_values(fs[choice]), cons_out, pareto, pf,
-                          ev.evaluations, options.robust, ok, message, dict(rec.reasons))
+                          ev.evaluations, options.robust, ok, message, dict(rec.reasons),
+                          np.array(ev.history).reshape(-1, 2))

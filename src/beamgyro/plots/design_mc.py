@@ -1,5 +1,6 @@
 """Figures of the fabrication-tolerance and optimisation capability (issue 12): Monte-Carlo
-histograms with the spec limits, Sobol' index bars, the Pareto front."""
+histograms with the spec limits, Sobol' index bars, the Pareto front, the convergence of a
+single-objective optimisation."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["montecarlo_histograms", "pareto_front", "sobol_bars"]
+__all__ = ["montecarlo_histograms", "optimization_history", "pareto_front", "sobol_bars"]
 
 
 def montecarlo_histograms(result: Any, metrics: Sequence[str] | None = None,
@@ -138,5 +139,38 @@ def pareto_front(result: Any) -> Figure:
         ax.set_ylabel(names[1])
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def optimization_history(result: Any) -> Figure:
+    """Convergence of a single-objective :class:`~beamgyro.design.optimize.OptimizeResult`.
+
+    The best feasible value of the objective against the number of designs evaluated (one
+    point per population), the chosen design's value as a dashed line.
+
+    Parameters
+    ----------
+    result : OptimizeResult
+        The optimisation result (its ``history``, ``objectives`` and ``objective``).
+
+    Returns
+    -------
+    Figure
+        The convergence curve (empty axes when no population was evaluated).
+    """
+    fig, ax = plt.subplots(figsize=(5.0, 3.6))
+    h = np.asarray(result.history, dtype=float).reshape(-1, 2)
+    name = result.objectives[0] if result.objectives else "objective"
+    if len(h):
+        ax.plot(h[:, 0], h[:, 1], "o-", ms=4, label=f"best feasible {name}")
+    if name in result.objective:
+        ax.axhline(result.objective[name], color="r", ls="--", lw=1,
+                   label=f"chosen design: {result.objective[name]:.4g}")
+    ax.set_xlabel("designs evaluated")
+    ax.set_ylabel(name)
+    ax.grid(alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
