@@ -85,12 +85,13 @@ def multivaluedness_onset(rom: Any, sigma_hz: tuple[float, float] | None = None,
         V_AC and σ of the cusp, and the amplitudes there.
     """
     sf = SlowFlow(rom, None, form)
-    if sigma_hz is None:
-        lo, hi = default_sigma_range(sf, 4.0 * max(sf.vac, 0.1))
-    else:
-        lo, hi = float(sigma_hz[0]), float(sigma_hz[1])
     nf = sf.normal_form(1.0)
     h = abs(nf["lambda"][0].real)
+    if sigma_hz is None:
+        windows = [_resonance_window(sf, nf, h), default_sigma_range(sf, 4.0 * max(sf.vac, 0.1))]
+    else:
+        windows = [(float(sigma_hz[0]), float(sigma_hz[1]))]
+    lo, hi = min(w[0] for w in windows), max(w[1] for w in windows)
     # fixed r-scale: the drive ρ at which the backbone detunes by one half-bandwidth
     K = abs((nf["nu"][0] / 4).imag)
     if K == 0:
@@ -110,29 +111,9 @@ def multivaluedness_onset(rom: Any, sigma_hz: tuple[float, float] | None = None,
               if Q(r) > 0 and _physical(sf, sp_, r, max_drive_amplitude)]
         return rs, sp_
 
-    grid = np.linspace(lo, hi, scan_points)
-    has = [len(crit(float(s))[0]) >= 2 for s in grid]
     candidates = []
-    for k in range(len(grid) - 1):
-        if has[k] != has[k + 1]:
-            a, b = float(grid[k]), float(grid[k + 1])
-            inside_a = has[k]
-            for _ in range(60):
-                m = 0.5 * (a + b)
-                if (len(crit(m)[0]) >= 2) == inside_a:
-                    a = m
-                else:
-                    b = m
-            s_in = a
-            rs, sp_ = crit(s_in)
-            if len(rs) < 2:
-                continue
-            # the merging pair: the two closest critical points
-            pairs = sorted((abs(rs[i + 1] - rs[i]), i) for i in range(len(rs) - 1))
-            i = pairs[0][1]
-            r_c = 0.5 * (rs[i] + rs[i + 1])
-            vc = math.sqrt(sp_["Q"](r_c) / sp_["rhs_per_volt2"])
-            candidates.append((vc, s_in, r_c))
+    for w_lo, w_hi in windows:
+        candidates += _cusps(crit, sf, np.linspace(w_lo, w_hi, scan_points))
     if not candidates:
         return MultivaluednessOnset(math.nan, math.nan, math.nan, math.nan, math.nan, False,
                                     f"no cusp in sigma = [{lo:.6g}, {hi:.6g}] Hz; widen the "
@@ -144,6 +125,55 @@ def multivaluedness_onset(rom: Any, sigma_hz: tuple[float, float] | None = None,
     return MultivaluednessOnset(vc, s_c, float(amp["drive_amplitude"][0]),
                                 float(amp["sense_amplitude"][0]),
                                 float(amp["drive_dynamic_amplitude"][0]), True, "ok")
+
+
+def _resonance_window(sf: SlowFlow, nf: dict, h: float) -> tuple[float, float]:
+    """σ window [Hz] of the cusp: the linear resonances ± the Coriolis split ± 8 bandwidths.
+
+    The cusp of a Duffing-type normal form lies √3 half-bandwidths from the linear resonance
+    (Nayfeh & Mook, Nonlinear Oscillations, §4.1), whatever the Q; a window scaled by the
+    bandwidth finds it at Q = 10,000 where one scaled by a large V_AC's backbone (the
+    second window) has samples more than a bandwidth apart.
+    """
+    hz = sf.rom.groups.hz_from_nondim(1.0)
+    split = math.sqrt(abs(nf["kappa"][0] * nf["kappa"][1])) * hz
+    bw = 2 * h * hz
+    d = sf.detuning_hz
+    return (float(min(d[0], d[1]) - split - 8 * bw), float(max(d[0], d[1]) + split + 8 * bw))
+
+
+def _cusps(crit: Any, sf: SlowFlow, grid: np.ndarray) -> list[tuple[float, float, float]]:
+    """(V_AC, σ, r) of each σ of ``grid`` where a pair of critical points is born or merges.
+
+    Every change of the number of critical points between two samples is a cusp: a pair of
+    folds is born there. Counting only "two or more" (as before issue 22) missed the cusp of
+    the physical pair while an unphysical pair at large amplitude was present (the Q = 10,000
+    test device: onset 45 V reported for 0.2 mV).
+    """
+    counts = [len(crit(float(s))[0]) for s in grid]
+    candidates = []
+    for k in range(len(grid) - 1):
+        if counts[k] != counts[k + 1]:
+            a, b = float(grid[k]), float(grid[k + 1])
+            inside_a = counts[k] > counts[k + 1]
+            n_a = counts[k]
+            for _ in range(60):
+                m = 0.5 * (a + b)
+                if len(crit(m)[0]) == n_a:
+                    a = m
+                else:
+                    b = m
+            s_in = a if inside_a else b
+            rs, sp_ = crit(s_in)
+            if len(rs) < 2:
+                continue
+            # the merging pair: the two critical points closest on a log scale
+            pairs = sorted((math.log(rs[i + 1] / rs[i]), i) for i in range(len(rs) - 1))
+            i = pairs[0][1]
+            r_c = 0.5 * (rs[i] + rs[i + 1])
+            vc = math.sqrt(sp_["Q"](r_c) / sp_["rhs_per_volt2"])
+            candidates.append((vc, s_in, r_c))
+    return candidates
 
 
 def onset_of_multivaluedness(rom: Any, **options: Any) -> float:
