@@ -152,3 +152,43 @@ def test_onset_of_multivaluedness_is_where_the_response_gets_folds(name):
     # and it is the first cusp: at half the voltage no folds anywhere near the resonance
     half = frequency_response(rom, vac=0.5 * on.vac_v)
     assert len(half.folds) == 0, [f.parameter for f in half.folds]
+
+
+#: every analysis command, with options that keep it short; {sigma} is the device's cusp σ
+COMMANDS = [
+    "modes --json", "modes --axis sense --json", "static --axis sense --dc 1 --json",
+    "pull-in --json", "pull-in --method galerkin --modes 2 --json", "frequencies --rate 180 --json",
+    "scale-factor --json", "instability --json", "tune --sense-dc 2 --json",
+    "frequency-response --method perturbation --json",
+    "frequency-response --method shooting --json",
+    "frequency-response --method harmonic-balance --harmonics 3 --json",
+    "force-response --method perturbation --sigma {sigma} --json",
+    "orbit --sigma {sigma} --json", "backbone --points 20 --json", "fold-locus --json",
+    "parameter-response --parameter rate --from 0 --to 100 --sigma {sigma} --json",
+    "simulate --cycles 40 --json", "basin --grid 6 --cycles 20 --json", "separatrix --json",
+    "dynamic-pull-in --undamped --json", "noise --json", "metrics --json",
+    "device show --json", "fem modes --json",
+]
+
+
+@pytest.mark.parametrize("name", OTHER_DEVICES)
+def test_every_command_runs_on_the_device_and_its_status_is_its_success(name):
+    """No internal error; exit 0 with success, or exit 1 with success false and a message."""
+    import json
+
+    from beamgyro.cli import app
+    from beamgyro.operating import rom_at
+    from beamgyro.perturbation import multivaluedness_onset
+
+    dev = other_device(name)
+    path = f"tests/devices/{name}.toml"
+    sigma = multivaluedness_onset(rom_at(dev)).sigma_hz
+    for cmd in COMMANDS:
+        args = cmd.format(sigma=f"{sigma:.6g}").split() + ["--device", path]
+        res = runner.invoke(app, args)
+        assert res.exit_code in (0, 1), (cmd, res.output[-500:])
+        data = json.loads(res.stdout)
+        ok = data.get("success", True) if isinstance(data, dict) else True
+        assert (res.exit_code == 0) == bool(ok), (cmd, res.exit_code, data.get("message"))
+        if not ok:
+            assert data.get("message"), cmd
