@@ -103,7 +103,9 @@ def test_instability_json_band_is_unstable_inside():
 
 def test_tune_json_matches_exact_frequencies():
     out = _json("tune", "--sense-dc", "3")
-    assert set(out) == {"drive_dc_v", "sense_dc_v", "frequency_hz"}
+    assert {"drive_dc_v", "sense_dc_v", "frequency_hz", "pull_in_v", "pull_in_margin",
+            "warnings", "success"} <= set(out)
+    assert out["success"] is True and out["pull_in_margin"] > 1 / 0.9
     assert out["sense_dc_v"] == 3.0
     assert out["drive_dc_v"] == pytest.approx(10.731, abs=1e-3)  # thesis §4.4.1
     dev = Device.thesis()

@@ -87,6 +87,7 @@ VALIDATED = (
     "beamgyro.gyro.simulate",
     "beamgyro.harmonic",
     "beamgyro.harmonic.backbone",
+    "beamgyro.harmonic.backbone_tuning",
     "beamgyro.harmonic.core",
     "beamgyro.harmonic.generic",
     "beamgyro.harmonic.rom",

@@ -145,20 +145,62 @@ def tune(
     None,
     drive_dc: Annotated[float | None, typer.Option("--drive-dc", help="Drive DC [V]: find the "
                                                    "sense DC instead.")] = None,
+    amplitude: Annotated[float | None, typer.Option(
+        "--amplitude", help="Drive dynamic amplitude (max - min)/2 of w_c [gap fraction]: "
+        "match the sense frequency to the drive backbone at this amplitude instead of the "
+        "linear drive frequency (default: linear tuning).")] = None,
+    max_fraction: Annotated[float, typer.Option(
+        "--max-pull-in-fraction", help="Flag (exit 1) a tuned voltage above this fraction "
+        "of the tuned axis' static pull-in.")] = 0.9,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
 ) -> None:
-    """DC tuning: the voltage that matches the effective drive and sense frequencies."""
+    """DC tuning: the voltage that matches the effective drive and sense frequencies.
+
+    JSON: "drive_dc_v", "sense_dc_v", "frequency_hz", "tuned_axis", "tuned_voltage_v",
+    "pull_in_v" (static pull-in of the tuned axis), "pull_in_margin" (pull_in_v /
+    tuned_voltage_v), "max_pull_in_fraction", with --amplitude "amplitude",
+    "backbone_frequency_hz", "linear_tuning_v", "linear_phase_error_deg" (the sense phase
+    error the linear tuning leaves at that amplitude; null without --amplitude), "warnings",
+    "success", "message". Exit 1 when the tuned voltage is above --max-pull-in-fraction of
+    its pull-in (default 0.9: margin below 1.11).
+    """
     from ..rotating import tune_drive_dc, tune_sense_dc
 
     dev = load_device(device)
     if (sense_dc is None) == (drive_dc is None):
         raise DeviceError("tune: give exactly one of --sense-dc or --drive-dc")
-    res = tune_drive_dc(dev, sense_dc) if sense_dc is not None else tune_sense_dc(dev, drive_dc)
-    save_dataset(res, save, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
+    check_range("--max-pull-in-fraction", max_fraction, 0.0, 1.0, low_open=True)
+    if amplitude is None:
+        res = (tune_drive_dc(dev, sense_dc, max_fraction) if sense_dc is not None
+               else tune_sense_dc(dev, drive_dc, max_fraction))
+        note = "frequencies matched with the exact DC-loaded eigenproblem"
     else:
-        print_table("matched DC voltages", res.to_dict())
-        console.print("frequencies matched with the exact DC-loaded eigenproblem")
+        from ..harmonic.backbone_tuning import (
+            tune_drive_dc_at_amplitude,
+            tune_sense_dc_at_amplitude,
+        )
+
+        check_range("--amplitude", amplitude, 0.0, 0.99)
+        res = (tune_drive_dc_at_amplitude(dev, sense_dc, amplitude,
+                                          max_pull_in_fraction=max_fraction)
+               if sense_dc is not None else
+               tune_sense_dc_at_amplitude(dev, drive_dc, amplitude,
+                                          max_pull_in_fraction=max_fraction))
+        note = (f"sense frequency matched to the drive backbone at amplitude {amplitude:g} "
+                "(harmonic balance); the linear tuning would leave a sense phase error of "
+                f"{res.linear_phase_error_deg:.3g} deg")
+    save_dataset(res, save, quiet=as_json)
+    out = res.to_dict()
+    if as_json:
+        emit_json(out)
+    else:
+        rows = {k: v for k, v in out.items() if v is not None and k not in (
+            "warnings", "success", "message")}
+        print_table("matched DC voltages", rows)
+        console.print(note, markup=False, highlight=False)
+        for w in res.warnings:
+            console.print(f"warning: {w}", markup=False, highlight=False)
+    if not res.success:
+        raise typer.Exit(code=1)

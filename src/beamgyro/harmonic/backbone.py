@@ -37,7 +37,8 @@ from ..continuation import continue_branch
 from ..device import DeviceError
 from .core import Basis, HarmonicProblem, SecondOrderSystem
 
-__all__ = ["BackboneResult", "ConservativeSystem", "backbone", "conservative_backbone"]
+__all__ = ["BackboneResult", "ConservativeSystem", "backbone", "backbone_shift",
+           "conservative_backbone"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -462,3 +463,74 @@ def backbone(
         branch_amplitude=curves.get("branch_amplitude", np.zeros(0)),
         branch_frequency=np.array([hz(float(w)) for w in curves.get("branch_omega", [])]),
         branch_energy_fraction=curves.get("branch_energy_fraction", np.zeros(0)))
+
+
+def backbone_shift(rom: Any, amplitude: float, axis: str = "drive", *,
+                   harmonics: int = 24) -> tuple[float, float]:
+    """Backbone frequency of one axis at one dynamic amplitude, and its shift from linear.
+
+    The conservative orbits of :func:`backbone` are continued from the linear mode only as
+    far as the amplitude needs (first-harmonic amplitude up to 1.5 ``amplitude`` + 0.01, or
+    the homoclinic limit) and the frequency at ``amplitude`` is the monotone (PCHIP)
+    interpolation of the continued points in (max − min)/2 of w_c (v_c).
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The ROM at the operating point (its DC voltage on the axis).
+    amplitude : float
+        Dynamic amplitude (max − min)/2 of the body-centre deflection [gap fraction], >= 0.
+    axis : {"drive", "sense"}, optional
+        The axis.
+    harmonics : int, optional
+        H of the harmonic balance.
+
+    Returns
+    -------
+    frequency_hz : float
+        Backbone frequency at ``amplitude`` [Hz] (the linear one at 0).
+    shift_hz : float
+        ``frequency_hz`` minus the ROM's linear frequency about the DC equilibrium [Hz]
+        (negative: softening).
+
+    Raises
+    ------
+    DeviceError
+        For a negative or non-finite amplitude, or one the conservative orbits do not reach
+        (beyond the homoclinic orbit: the axis pulls in dynamically first).
+    """
+    from ..device import check_number
+    from ..model import check_axis
+
+    axis = check_axis(axis)
+    amp = check_number("amplitude", amplitude, nonnegative=True, high=1.0)
+    sysm, erange = _axis_system(rom, axis)
+    hz = rom.groups.hz_from_nondim
+    if amp == 0.0:
+        curves, _, _ = conservative_backbone(sysm, harmonics=harmonics, energy_range=erange,
+                                             amplitude_max=2e-3, points=4)
+        om = float(curves["omega_linear"])
+        return hz(om), 0.0
+    a_cap = 1.5 * amp + 0.01
+    if erange is None:
+        a_cap = min(a_cap, 0.9 * (1.0 - float(sysm.observable @ sysm.rest)))
+    start = min(1e-3, 0.5 * amp)
+    curves, msg, ok = conservative_backbone(sysm, harmonics=harmonics, energy_range=erange,
+                                            amplitude_start=start, amplitude_max=a_cap,
+                                            points=8)
+    a_b = np.asarray(curves["branch_amplitude"], float)
+    om_b = np.asarray(curves["branch_omega"], float)
+    if a_b.size < 2 or not a_b.max() >= amp:
+        reach = float(a_b.max()) if a_b.size else 0.0
+        raise DeviceError(f"amplitude = {amp:g}: beyond the {axis} backbone of this operating "
+                          f"point (the conservative orbits reach {reach:.4g} gap: {msg})")
+    order = np.argsort(a_b)
+    a_s, om_s = a_b[order], om_b[order]
+    keep = np.concatenate([[True], np.diff(a_s) > 0])
+    om_lin = float(curves["omega_linear"])
+    a_k = np.concatenate([[0.0], a_s[keep]]) if a_s[0] > 0 else a_s[keep]
+    om_k = np.concatenate([[om_lin], om_s[keep]]) if a_s[0] > 0 else om_s[keep]
+    from scipy.interpolate import PchipInterpolator
+
+    om = float(PchipInterpolator(a_k, om_k)(amp))
+    return hz(om), hz(om) - hz(om_lin)
