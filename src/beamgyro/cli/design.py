@@ -67,6 +67,9 @@ def metrics_cmd(
     list_only: Annotated[bool, typer.Option(
         "--list", help="Only list the available metrics (name, unit, cost, source).")] =
     False,
+    retune: Annotated[bool, typer.Option(
+        "--retune", help="Set the drive DC to the device's own tuning voltage first.")] =
+    False,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
@@ -84,7 +87,7 @@ def metrics_cmd(
         _print_metrics(as_json)
         return
     names = resolve_metrics(metrics, "--metrics")
-    rec = evaluate(load_device(device), names)
+    rec = evaluate(load_device(device), names, retune=retune)
     save_dataset(rec, save, quiet=as_json)
     out = {"values": rec.values, "units": {m: METRICS[m].unit for m in names},
            "reasons": rec.reasons, "success": rec.success, "message": rec.message}
@@ -185,6 +188,10 @@ def sweep_cmd(
         help="Worker processes of the local cluster (default: the available cores).")] = None,
     chunk: Annotated[int | None, typer.Option(
         help="Designs per dask task (default: about 8 tasks per worker, at most 64).")] = None,
+    retune: Annotated[bool, typer.Option(
+        "--retune", help="Set each design's drive DC to its own tuning voltage (the drive DC "
+        "matching the sense frequency at its sense DC) before its metrics are computed "
+        "(default: every design keeps the device file's drive_dc).")] = False,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     plot: PlotOpt = None,
@@ -196,8 +203,8 @@ def sweep_cmd(
     With --save, finished designs are journalled in PATH.nc.journal/ as they complete; the
     same command run again after an interrupt resumes from it (the journal is removed once
     the dataset is written). JSON: {"success", "message", "sampling", "n_designs",
-    "n_computed", "n_failed", "vary", "metrics": {name: {"unit", "min", "max", "mean",
-    "n_valid"}}, "designs": [{field: SI value, metric: value, "reasons": {...}}, ...]}.
+    "n_computed", "n_failed", "vary", "retune", "metrics": {name: {"unit", "min", "max",
+    "mean", "n_valid"}}, "designs": [{field: SI value, metric: value, "reasons": {...}}, ...]}.
     """
     from ..design.fields import parse_vary
     from ..design.metrics import resolve_metrics
@@ -221,7 +228,7 @@ def sweep_cmd(
     base = load_device(device)
     store = journal_of(save) if save is not None else None
     kwargs: dict[str, Any] = {"scheduler": scheduler, "workers": workers, "chunk": chunk,
-                              "store": store}
+                              "store": store, "retune": retune}
     if as_json:
         ds = sweep(base, varies, names, sampling=sampling.value, samples=samples, seed=seed,
                    **kwargs)
@@ -253,7 +260,7 @@ def sweep_cmd(
         "success": success, "message": str(ds.attrs["message"]), "sampling": sampling.value,
         "seed": seed, "n_designs": n, "n_computed": int(ds.attrs["n_computed"]),
         "n_failed": int(ds.attrs["n_failed"]), "vary": [v.to_dict() for v in varies],
-        "metrics": summary}
+        "retune": retune, "metrics": summary}
     if as_json:
         if n <= JSON_DESIGNS_MAX:
             out["designs"] = _records(ds, fields, names)

@@ -45,6 +45,11 @@ StoreOpt = Annotated[Path | None, typer.Option(
     "--store", metavar="DIR", callback=path_callback("store", kind="dir"),
     help="Journal folder: finished designs are written there as they complete; the same "
     "command again resumes an interrupted run without recomputing them.")]
+RetuneOpt = Annotated[bool, typer.Option(
+    "--retune", help="Set each design's drive DC to its own tuning voltage (the drive DC "
+    "matching the sense frequency at its sense DC) before its metrics are computed: "
+    "pull_in_margin is then the margin at the design's own operating point. Default: every "
+    "design keeps the device file's drive_dc.")]
 MetricsOpt = Annotated[str | None, typer.Option(
     "--metrics", help="Comma-separated metric names (see 'beamgyro metrics'); default: "
     "mismatch, tuning_voltage, pull_in, pull_in_margin, scale_factor, arw.")]
@@ -113,6 +118,7 @@ def montecarlo_cmd(
         "--method", help="Sampling: random, sobol (scrambled Sobol' points) or lhs.")]
     = "random",
     metrics: MetricsOpt = None,
+    retune: RetuneOpt = False,
     scheduler: SchedulerOpt = None,
     workers: WorkersOpt = None,
     store: StoreOpt = None,
@@ -125,7 +131,7 @@ def montecarlo_cmd(
 
     JSON: "yield", "samples", "metrics" {name: {"mean", "std", "p05", "p50", "p95", "min",
     "max", "valid", "failed"}}, "constraints" (pass rates), "failure_reasons", "tolerances",
-    "sensitivity" (with --sobol), "success", "message".
+    "sensitivity" (with --sobol), "retune", "success", "message".
     """
     from ..design.montecarlo import DEFAULT_TOLERANCES, MonteCarloOptions, monte_carlo
     from ..design.process import parse_tolerances
@@ -151,7 +157,7 @@ def montecarlo_cmd(
                                 sobol=sobol, sobol_samples=sobol_samples)
     with progress_bar("montecarlo", quiet=as_json) as prog:
         res = monte_carlo(base, tols, options, the_spec, store=store, progress=prog,
-                          **engine)
+                          retune=retune, **engine)
     if plot is not None:
         from ..plots.design_mc import montecarlo_histograms
 
@@ -230,6 +236,7 @@ def optimize_cmd(
     generations: Annotated[int, typer.Option("--generations", help="Generations.")] = 10,
     seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
     metrics: MetricsOpt = None,
+    retune: RetuneOpt = False,
     scheduler: SchedulerOpt = None,
     workers: WorkersOpt = None,
     device: DeviceOpt = None,
@@ -240,7 +247,9 @@ def optimize_cmd(
     """Optimise varied fields for objectives under constraints (pymoo GA / NSGA-II).
 
     JSON: "best" (field -> SI value), "objective", "constraints" (value, met), "metrics" (of
-    the best design, nominal), "pareto" (several objectives), "evaluations", "success".
+    the best design, nominal), "pareto" (several objectives), "evaluations", "retune",
+    "drive_dc_v" (of the chosen design: its tuning voltage with --retune, written to --out),
+    "success".
     """
     from ..design.fields import parse_vary
     from ..design.metrics import resolve_metrics
@@ -264,7 +273,7 @@ def optimize_cmd(
                               robust=robust, min_yield=min_yield)
     with progress_bar("optimize", quiet=as_json) as prog:
         res = optimize(base, vs, objs, cons, options, tolerance, report_metrics=extra,
-                       progress=prog, **engine)
+                       progress=prog, retune=retune, **engine)
     if out is not None and res.device is not None:
         res.device.save_toml(out)
     if plot is not None and len(objs) > 1 and res.pareto:
@@ -282,7 +291,8 @@ def optimize_cmd(
         rows |= {c["label"]: f"{c['value']:.6g} ({'met' if c['met'] else 'VIOLATED'})"
                  for c in res.constraints}
         rows |= {f"metric {k}": v for k, v in res.metrics.items()}
-        rows |= {"evaluations": res.evaluations, "message": res.message}
+        rows |= {"drive_dc_v": res.device.operation.drive_dc if res.device else None,
+                 "evaluations": res.evaluations, "message": res.message}
         if out is not None and res.device is not None:
             rows["written"] = str(out)
         print_table("optimum", rows)

@@ -42,7 +42,7 @@ Dataset layout
 * ``computed`` (1 where the design was evaluated; 0 after an interrupt);
 * attrs: ``base_device`` (TOML), ``metrics``, ``fields``, ``n_designs``, ``n_computed``,
   ``n_failed`` (designs with at least one NaN metric), ``success`` (every design evaluated),
-  ``message``.
+  ``message``, ``retune`` (1: each design's drive DC was set to its own tuning voltage).
 """
 
 from __future__ import annotations
@@ -63,7 +63,8 @@ from ..operating import OperatingPoint
 from .fields import check_field, field_long_name, field_unit
 from .metrics import METRICS, evaluate, resolve_metrics
 
-__all__ = ["Journal", "default_chunk", "default_workers", "evaluate_chunk", "run_designs"]
+__all__ = ["Journal", "check_retune", "default_chunk", "default_workers", "evaluate_chunk",
+           "run_designs"]
 
 Progress = Callable[[int, int], None]
 
@@ -110,8 +111,8 @@ def default_chunk(n_designs: int, workers: int) -> int:
 
 
 def evaluate_chunk(base: Device, changes: Sequence[Mapping[str, float]],
-                   metrics: Sequence[str], op: OperatingPoint | None = None
-                   ) -> dict[str, dict[str, list]]:
+                   metrics: Sequence[str], op: OperatingPoint | None = None,
+                   retune: bool = False) -> dict[str, dict[str, list]]:
     """Metrics of a list of designs (the task a worker runs).
 
     Parameters
@@ -125,6 +126,9 @@ def evaluate_chunk(base: Device, changes: Sequence[Mapping[str, float]],
         Metric names (:data:`~beamgyro.design.metrics.METRICS`), already resolved.
     op : OperatingPoint, optional
         Operating-point override applied to every design (after its changes).
+    retune : bool, optional
+        Set each design's drive DC to its own tuning voltage before its metrics
+        (:func:`~beamgyro.design.metrics.evaluate`).
 
     Returns
     -------
@@ -147,7 +151,7 @@ def evaluate_chunk(base: Device, changes: Sequence[Mapping[str, float]],
                     values[m].append(math.nan)
                     reasons[m].append(f"design: {exc}")
                 continue
-            rec = evaluate(dev, metrics, op)
+            rec = evaluate(dev, metrics, op, retune=retune)
             for m in metrics:
                 values[m].append(rec.values[m])
                 reasons[m].append(rec.reasons.get(m, ""))
@@ -240,8 +244,11 @@ class Journal:
 
 
 def _fingerprint(base: Device, changes: Sequence[Mapping[str, float]],
-                 metrics: Sequence[str], op: OperatingPoint | None, chunk: int) -> str:
+                 metrics: Sequence[str], op: OperatingPoint | None, chunk: int,
+                 retune: bool = False) -> str:
     h = hashlib.sha256()
+    if retune:  # (runs without it keep the fingerprints of their journals)
+        h.update(b"retune")
     h.update(base.model_dump_json().encode())
     h.update(json.dumps(list(metrics)).encode())
     h.update(json.dumps(asdict(op) if op is not None else None, sort_keys=True).encode())
@@ -275,7 +282,8 @@ def run_designs(base: Device, changes: Sequence[Mapping[str, float]],
                 metrics: Sequence[str] | str | None = None, *,
                 scheduler: Any = None, workers: int | None = None,
                 store: str | os.PathLike | None = None, progress: Progress | None = None,
-                chunk: int | None = None, op: OperatingPoint | None = None):
+                chunk: int | None = None, op: OperatingPoint | None = None,
+                retune: bool = False):
     """Metrics of every design ``apply_changes(base, changes[i])``, as an xarray Dataset.
 
     Parameters
@@ -303,6 +311,12 @@ def run_designs(base: Device, changes: Sequence[Mapping[str, float]],
         Designs per task (default :func:`default_chunk`; a resumed store keeps its own).
     op : OperatingPoint, optional
         Operating-point override applied to every design (after its changes).
+    retune : bool, optional
+        Set each design's drive DC to its own tuning voltage (the drive DC matching the
+        sense frequency at its sense DC) before its metrics are computed
+        (:func:`~beamgyro.design.metrics.evaluate`); a design that cannot be tuned has every
+        metric NaN with the reason. ``operation.drive_dc`` may then be neither varied nor
+        overridden (DeviceError).
 
     Returns
     -------
@@ -315,6 +329,9 @@ def run_designs(base: Device, changes: Sequence[Mapping[str, float]],
         raise TypeError(f"base must be a Device, not {type(base).__name__}")
     names = resolve_metrics(metrics)
     designs = _check_changes(changes)
+    retune = bool(retune)
+    if retune:
+        check_retune(designs, op)
     n = len(designs)
     serial = isinstance(scheduler, str) and scheduler == "synchronous"
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
@@ -327,7 +344,7 @@ def run_designs(base: Device, changes: Sequence[Mapping[str, float]],
         raise DeviceError(f"chunk = {chunk!r}: must be an integer >= 1")
     journal = None
     if store is not None:
-        fp = _fingerprint(base, designs, names, op, chunk)
+        fp = _fingerprint(base, designs, names, op, chunk, retune)
         journal = Journal(Path(store), fp, n, chunk, names)
         chunk = journal.chunk
     bounds = [(s, min(s + chunk, n)) for s in range(0, n, chunk)]
@@ -357,13 +374,35 @@ def run_designs(base: Device, changes: Sequence[Mapping[str, float]],
         if todo and serial:
             for k in todo:
                 a, b = bounds[k]
-                finished(k, evaluate_chunk(base, designs[a:b], names, op))
+                finished(k, evaluate_chunk(base, designs[a:b], names, op, retune))
         elif todo:
-            _run_dask(scheduler, n_workers, base, designs, names, op, bounds, todo, finished,
-                      errors)
+            _run_dask(scheduler, n_workers, base, designs, names, (op, retune), bounds, todo,
+                      finished, errors)
     except KeyboardInterrupt:
         interrupted = True
-    return _dataset(base, designs, names, bounds, results, errors, interrupted, journal)
+    ds = _dataset(base, designs, names, bounds, results, errors, interrupted, journal)
+    ds.attrs["retune"] = int(retune)
+    return ds
+
+
+def check_retune(changes: Sequence[Mapping[str, float]], op: OperatingPoint | None = None
+                 ) -> None:
+    """DeviceError when a re-tuned run also sets the drive DC (a varied field or ``op``).
+
+    Parameters
+    ----------
+    changes : sequence of dict of str to float
+        The designs' field changes.
+    op : OperatingPoint, optional
+        The run's operating-point override.
+    """
+    if op is not None and getattr(op, "drive_dc", None) is not None:
+        raise DeviceError(f"drive_dc = {op.drive_dc!r}: not with retune (each design's drive "
+                          "DC is its own tuning voltage)")
+    for ch in changes:
+        if "operation.drive_dc" in ch:
+            raise DeviceError("operation.drive_dc: cannot be varied with retune (each "
+                              "design's drive DC is its own tuning voltage)")
 
 
 def _client(scheduler: Any, n_workers: int) -> tuple[Any, list]:
@@ -394,8 +433,8 @@ def _client(scheduler: Any, n_workers: int) -> tuple[Any, list]:
 
 
 def _run_dask(scheduler: Any, n_workers: int, base: Device, designs: list, names: tuple,
-              op: OperatingPoint | None, bounds: list, todo: list, finished: Callable,
-              errors: dict) -> None:
+              op_retune: tuple[OperatingPoint | None, bool], bounds: list, todo: list,
+              finished: Callable, errors: dict) -> None:
     import distributed
 
     client, closers = _client(scheduler, n_workers)
@@ -409,7 +448,7 @@ def _run_dask(scheduler: Any, n_workers: int, base: Device, designs: list, names
         base_f = client.scatter(base, broadcast=True, hash=False) if todo else None
         for k in todo:
             a, b = bounds[k]
-            fut = client.submit(evaluate_chunk, base_f, designs[a:b], names, op,
+            fut = client.submit(evaluate_chunk, base_f, designs[a:b], names, *op_retune,
                                 key=f"beamgyro-design-{run}-{k}", retries=RETRIES, pure=False)
             futures[fut] = k
         for fut in distributed.as_completed(list(futures)):

@@ -21,6 +21,9 @@ tuning_voltage                 V           ``tune --sense-dc V_v``: drive DC tha
 pull_in                        V           ``pull-in --axis drive`` (exact, rate 0)
 pull_in_sense                  V           ``pull-in --axis sense``
 pull_in_margin                 1           pull_in / operating drive DC V_w
+tuned_pull_in_margin           1           pull_in / tuning_voltage (the design's own
+                                           operating point; ``tune --sense-dc V_v``:
+                                           ``pull_in_margin``)
 contact_limit                  V           :func:`beamgyro.statics.contact_limit` (drive)
 scale_factor                   Hz/(deg/s)  ``scale-factor`` (Coriolis slope of the split)
 instability_low / _high        deg/s       ``instability`` (band edges; NaN: no band)
@@ -30,6 +33,16 @@ max_single_valued_amplitude    1           drive amplitude (gap) at that onset (
 arw_nonlinear                  deg/h^0.5   ``noise``: ``arw_nonlinear_deg_per_sqrt_h``
                                            (full ROM about its periodic orbit; expensive)
 =============================  ==========  ================================================
+
+Re-tuning (``retune=True`` of :func:`evaluate`, ``--retune`` of ``metrics``, ``sweep``,
+``montecarlo``, ``optimize``): each design's drive DC is first set to its own tuning voltage
+(the drive DC matching the sense frequency at the design's sense DC,
+:func:`beamgyro.tuning.tune_drive_dc`), then every metric is computed at that operating
+point; ``pull_in_margin`` then equals ``tuned_pull_in_margin`` and ``mismatch`` is 0 to the
+root finder's tolerance. A design that cannot be tuned has every metric NaN with the reason
+``retune: not tunable: ...``. Without re-tuning the file's ``operation.drive_dc`` is kept for
+every design, so ``pull_in_margin`` measures the margin at a voltage that may not tune the
+design at all (issue 22); ``tuned_pull_in_margin`` never depends on it.
 
 Cheap metrics are closed forms and one-dimensional root finds on the exact statics and
 eigenproblem (no ODE solve); expensive ones run the slow flow or shooting. Intermediate
@@ -56,6 +69,7 @@ __all__ = [
     "evaluate",
     "metric_table",
     "resolve_metrics",
+    "retuned",
 ]
 
 Cost = Literal["cheap", "expensive"]
@@ -103,9 +117,11 @@ class _Design:
     """One design being evaluated: the device and the intermediate results its metrics
     share (computed at most once each, on first use)."""
 
-    def __init__(self, device: Device) -> None:
+    def __init__(self, device: Device, tuning: Any = None) -> None:
         self.device = device
         self._frequencies = _LazyFrequencies(self)
+        if tuning is not None:  # already tuned (retune): the same root, not found twice
+            self.__dict__["tuning"] = tuning
 
     @cached_property
     def groups(self) -> Any:
@@ -187,6 +203,10 @@ def _margin(d: _Design) -> float:
     return d.pull_in_drive / vdc
 
 
+def _tuned_margin(d: _Design) -> float:
+    return d.pull_in_drive / d.tuning.drive_dc_v
+
+
 def _pull_in_sense(d: _Design) -> float:
     from ..statics import pull_in
 
@@ -256,6 +276,9 @@ METRICS: dict[str, Metric] = {m.name: m for m in [
     _m("pull_in_sense", _pull_in_sense, "V", "static pull-in voltage (sense)",
        source="pull-in --axis sense"),
     _m("pull_in_margin", _margin, "1", "static pull-in voltage / operating drive DC"),
+    _m("tuned_pull_in_margin", _tuned_margin, "1",
+       "static pull-in voltage / the design's own tuning voltage",
+       source="tune --sense-dc V_v: pull_in_margin"),
     _m("contact_limit", _contact, "V", "static voltage at electrode contact (drive)",
        source="statics.contact_limit"),
     _m("scale_factor", _scale_factor, "Hz/(deg/s)", "Coriolis slope of the modal split",
@@ -375,14 +398,48 @@ def _one_line(text: str, limit: int = 300) -> str:
     return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
+def retuned(device: Device) -> tuple[Device, Any]:
+    """``device`` with its drive DC set to its own tuning voltage, and that tuning.
+
+    The drive DC matching the drive frequency to the sense frequency at the device's sense
+    DC (:func:`beamgyro.tuning.tune_drive_dc`; module doc, "Re-tuning").
+
+    Parameters
+    ----------
+    device : Device
+        The design.
+
+    Returns
+    -------
+    device : Device
+        The same design with ``operation.drive_dc`` = the tuning voltage [V].
+    tuning : TuningResult
+        The tuning (voltages, matched frequency, pull-in margin).
+
+    Raises
+    ------
+    DeviceError
+        ``retune: not tunable: ...`` when the design cannot be tuned.
+    """
+    from ..rotating import tune_drive_dc
+
+    try:
+        tuning = tune_drive_dc(device, device.operation.sense_dc)
+    except DeviceError as exc:
+        raise DeviceError(f"retune: not tunable: {exc}") from None
+    return device.with_operation(drive_dc=tuning.drive_dc_v), tuning
+
+
 def evaluate(device: Device, metrics: Sequence[str] | str | None = None,
-             op: OperatingPoint | None = None) -> DesignRecord:
+             op: OperatingPoint | None = None, *, retune: bool = False) -> DesignRecord:
     """The ``metrics`` (names; None: the cheap ones) of ``device`` at ``op``.
 
     ``op`` overrides the device's operating point (:class:`beamgyro.operating.
-    OperatingPoint`; an invalid override makes every metric NaN with the reason). A metric
-    that fails for this design is NaN with a one-line reason; nothing here raises for a
-    design, only for unknown metric names (DeviceError) or wrong types.
+    OperatingPoint`; an invalid override makes every metric NaN with the reason). With
+    ``retune`` the drive DC is then set to the design's own tuning voltage (:func:`retuned`)
+    before any metric is computed. A metric that fails for this design is NaN with a
+    one-line reason; nothing here raises for a design, only for unknown metric names
+    (DeviceError) or wrong types.
 
     Parameters
     ----------
@@ -392,6 +449,8 @@ def evaluate(device: Device, metrics: Sequence[str] | str | None = None,
         Metric names (:func:`resolve_metrics`; None: :data:`CHEAP`).
     op : OperatingPoint, optional
         Operating-point override (None: the device's own operating point).
+    retune : bool, optional
+        Set the drive DC to the design's tuning voltage first (module doc).
 
     Returns
     -------
@@ -402,12 +461,16 @@ def evaluate(device: Device, metrics: Sequence[str] | str | None = None,
     names = resolve_metrics(metrics)
     values: dict[str, float] = {}
     reasons: dict[str, str] = {}
+    tuning = None
     try:
         dev = device_at(device, op)
+        if retune:
+            dev, tuning = retuned(dev)
     except DeviceError as exc:
-        msg = _one_line(f"operating point: {exc}")
+        text = str(exc)
+        msg = _one_line(text if text.startswith("retune:") else f"operating point: {text}")
         return DesignRecord(dict.fromkeys(names, math.nan), dict.fromkeys(names, msg))
-    design = _Design(dev)
+    design = _Design(dev, tuning)
     for name in names:
         try:
             val = float(METRICS[name].function(design))

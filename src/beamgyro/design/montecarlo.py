@@ -251,6 +251,7 @@ class MonteCarloResult:
             "seed": self.options.seed,
             "method": self.options.method,
             "sensitivity": None if self.sensitivity is None else self.sensitivity.to_dict(),
+            "retune": bool(self.dataset.attrs.get("retune", 0)),
             "success": self.success,
             "message": self.message,
         }
@@ -394,9 +395,10 @@ def monte_carlo(base: Device, tolerances: Sequence[Tolerance | str] | None = Non
         :data:`~beamgyro.design.process.OVER_ETCH`).
     **engine
         Keyword arguments of :func:`beamgyro.design.engine.run_designs` (``scheduler``,
-        ``workers``, ``progress``); ``store`` is a folder holding the journals of the
-        samples (``store/samples``) and of the Sobol' design (``store/sobol``): the same
-        call again resumes both.
+        ``workers``, ``progress``, ``retune``: each sample's drive DC set to its own tuning
+        voltage before its metrics, the Sobol' designs too); ``store`` is a folder holding
+        the journals of the samples (``store/samples``) and of the Sobol' design
+        (``store/sobol``): the same call again resumes both.
 
     Returns
     -------

@@ -22,6 +22,12 @@ at least ``min_yield``. The objective ``yield`` maximises that fraction itself.
 
 With several objectives the design written out (``best``) is the front's compromise: the
 point nearest the ideal point in objectives normalised to [0, 1] over the front.
+
+Re-tuning (``retune=True``, ``optimize --retune``): every candidate (and every tolerance
+sample of a robust run) is evaluated with its drive DC set to its own tuning voltage
+(:func:`beamgyro.design.metrics.retuned`), so ``pull_in_margin`` is the margin at the
+voltage the design will run at; the chosen ``device`` (``--out BEST.toml``) carries that
+tuned drive DC. Without it every candidate keeps the base device's ``operation.drive_dc``.
 """
 
 from __future__ import annotations
@@ -147,9 +153,12 @@ class OptimizeResult:
     pareto_objectives : (n_front, n_objectives) objective values of ``pareto``.
     evaluations : designs evaluated.
     robust : tolerance samples per candidate (0: nominal).
-    success, message : False when interrupted, when no feasible design was found or when
-        the chosen design violates a constraint at its nominal value (nominal runs).
+    success, message : False when interrupted, when no feasible design was found, when
+        the chosen design violates a constraint at its nominal value (nominal runs) or
+        cannot be tuned (``retune``).
     reasons : metric -> why it failed at the chosen design.
+    retune : whether each design's drive DC was set to its own tuning voltage (``device``
+        then carries the tuned drive DC).
     """
 
     varies: tuple[Vary, ...]
@@ -166,10 +175,14 @@ class OptimizeResult:
     success: bool
     message: str
     reasons: dict[str, str] = field(default_factory=dict)
+    retune: bool = False
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON form: ``best``, ``objective``, ``constraints``, ``metrics``, ``pareto``, ..."""
+        """JSON form: ``best``, ``objective``, ``constraints``, ``metrics``, ``pareto``,
+        ``retune``, ``drive_dc_v`` (of the chosen device), ..."""
         return {"best": dict(self.best), "objective": dict(self.objective),
+                "retune": self.retune,
+                "drive_dc_v": None if self.device is None else self.device.operation.drive_dc,
                 "constraints": list(self.constraints), "metrics": dict(self.metrics),
                 "reasons": dict(self.reasons), "pareto": list(self.pareto),
                 "varies": [v.to_dict() for v in self.varies],
@@ -299,7 +312,8 @@ def optimize(base: Device, varies: Sequence[Vary | str], objectives: Sequence[st
     report_metrics : sequence of str, optional
         Extra metrics reported at the chosen design.
     **engine
-        ``scheduler``, ``workers``, ``progress`` of :func:`run_designs`.
+        ``scheduler``, ``workers``, ``progress``, ``retune`` of :func:`run_designs`
+        (``retune``: module doc).
 
     Returns
     -------
@@ -322,6 +336,11 @@ def optimize(base: Device, varies: Sequence[Vary | str], objectives: Sequence[st
     if any(o.metric == YIELD for o in objs) and not options.robust:
         raise DeviceError("--objective = yield: needs --robust N (tolerance samples)")
     cons = [c if isinstance(c, Constraint) else parse_constraint(c) for c in constraints]
+    retune = bool(engine.get("retune", False))
+    if retune:
+        from .engine import check_retune
+
+        check_retune([{v.field: v.low} for v in vs])
     tols: list[Tolerance] = []
     if options.robust:
         from .montecarlo import DEFAULT_TOLERANCES
@@ -357,7 +376,7 @@ def optimize(base: Device, varies: Sequence[Vary | str], objectives: Sequence[st
             message = "no feasible design found (every candidate violates a constraint)"
         return OptimizeResult(tuple(vs), tuple(o.label for o in objs), {}, None, {}, {}, [],
                               [], np.empty((0, len(objs))), ev.evaluations, options.robust,
-                              False, message)
+                              False, message, retune=retune)
     xs = np.atleast_2d(res.X)
     fs = np.atleast_2d(res.F)
     choice = 0
@@ -372,11 +391,17 @@ def optimize(base: Device, varies: Sequence[Vary | str], objectives: Sequence[st
 
     best = ev.fields(xs[choice])
     device = apply_changes(base, best)
-    from .metrics import evaluate
+    from .metrics import evaluate, retuned
 
+    untunable = ""
+    if retune:
+        try:
+            device, _ = retuned(device)
+        except DeviceError as exc:
+            untunable = str(exc)
     names = list(dict.fromkeys([*ev.metrics, *(report_metrics or ())]))
     names = [n for n in names if n != YIELD]
-    rec = evaluate(device, names)
+    rec = evaluate(device, names, retune=bool(untunable))
     cons_out = [{**c.to_dict(), "value": rec.values[c.metric],
                  "met": bool(c.passes([rec.values[c.metric]])[0])} for c in cons]
     pareto = []
@@ -386,8 +411,11 @@ def optimize(base: Device, varies: Sequence[Vary | str], objectives: Sequence[st
     ok = all(c["met"] for c in cons_out) or bool(options.robust)
     if not ok:
         message = "the chosen design violates a constraint at its nominal value"
+    if untunable:
+        ok, message = False, f"the chosen design cannot be tuned ({untunable})"
     pf = np.array([[p["objectives"][k] for k in labels] for p in pareto]) if pareto \
         else np.empty((0, len(objs)))
     return OptimizeResult(tuple(vs), labels, best, device, dict(rec.values),
                           objective_values(fs[choice]), cons_out, pareto, pf,
-                          ev.evaluations, options.robust, ok, message, dict(rec.reasons))
+                          ev.evaluations, options.robust, ok, message, dict(rec.reasons),
+                          retune)
