@@ -21,6 +21,16 @@ An optional ``mass`` overrides density x volume (useful for point masses). Omitt
 gives a bare cantilever. The electrode force always acts at the body's centre of mass; the
 electrode area is ``electrodes.length * electrodes.width`` and is independent of the body model.
 
+Per-axis electrodes
+-------------------
+``[electrodes]`` may give each axis its own electrode: ``drive_electrode_length``,
+``drive_electrode_width`` (the out-of-plane drive electrode, facing the body's +z face),
+``sense_electrode_length``, ``sense_electrode_width`` (the side sense electrode, facing its
++y face). Each is optional; an axis' own key takes precedence over the shared ``length`` /
+``width``, which remain the default of both axes (a file with only the shared keys is the
+device it always was). ``length`` (``width``) may be left out only when both axes give their
+own. The areas are ``electrodes.drive_area`` and ``electrodes.sense_area``.
+
 Validity ranges (SI, inclusive; ``_Section.RANGES``)
 ----------------------------------------------------
 Every quantity must lie in the range the model is meant for; outside it a :class:`DeviceError`
@@ -313,10 +323,20 @@ class Device(BaseModel):
             "",
         ]
         e = self.electrodes
+        lines.append("[electrodes]")
+        if e.width is not None:
+            lines.append(f"width = {q(e.width * 1e6, 'um')}")
+        if e.length is not None:
+            lines.append(f"length = {q(e.length * 1e6, 'um')}        # along x (area = length "
+                         "* width)")
+        per_axis = [k for k in e.PER_AXIS if getattr(e, k) is not None]
+        for key in per_axis:
+            lines.append(f"{key} = {q(getattr(e, key) * 1e6, 'um')}")
+        if not per_axis:
+            lines += ["# optional per-axis electrodes (default: length and width above):",
+                      "# drive_electrode_length, drive_electrode_width, "
+                      "sense_electrode_length, sense_electrode_width"]
         lines += [
-            "[electrodes]",
-            f"width = {q(e.width * 1e6, 'um')}",
-            f"length = {q(e.length * 1e6, 'um')}        # along x (area = length * width)",
             f"drive_gap = {q(e.drive_gap * 1e6, 'um')}",
             f"sense_gap = {q(e.sense_gap * 1e6, 'um')}",
             f"permittivity = {q(e.permittivity, 'F/m')}",

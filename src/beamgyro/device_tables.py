@@ -219,36 +219,104 @@ class Material(_Section):
 class Electrodes(_Section):
     """Parallel-plate electrodes acting at the body's centre of mass (area = length x width).
 
+    Each axis has its own electrode; ``length`` and ``width`` are the dimensions of both
+    unless an axis overrides them: ``drive_electrode_length`` / ``drive_electrode_width``
+    (the out-of-plane drive electrode facing the body's +z face) and
+    ``sense_electrode_length`` / ``sense_electrode_width`` (the side electrode facing its
+    +y face). Precedence: an axis' own key, else the shared one; ``length`` (``width``) may
+    be omitted only when both axes give their own. The areas are
+    :attr:`drive_area` = drive length x drive width and :attr:`sense_area` likewise.
+
     Attributes
     ----------
-    width, length : float
-        Electrode dimensions [m] (``length`` along x).
+    width, length : float or None
+        Electrode dimensions of both axes [m] (``length`` along x); None only when both
+        axes override them.
     drive_gap, sense_gap : float
         Gaps g_w and g_v [m] at rest.
     permittivity : float
         ε of the gap [F/m].
+    drive_electrode_length, drive_electrode_width : float or None
+        Drive electrode dimensions [m] (None: ``length`` / ``width``).
+    sense_electrode_length, sense_electrode_width : float or None
+        Sense electrode dimensions [m] (None: ``length`` / ``width``).
     """
 
-    width: float
-    length: float
+    width: float | None = None
+    length: float | None = None
     drive_gap: float
     sense_gap: float
     permittivity: float = 8.854187817e-12
+    drive_electrode_length: float | None = None
+    drive_electrode_width: float | None = None
+    sense_electrode_length: float | None = None
+    sense_electrode_width: float | None = None
     UNITS = {
         "width": "m",
         "length": "m",
         "drive_gap": "m",
         "sense_gap": "m",
         "permittivity": "F/m",
+        "drive_electrode_length": "m",
+        "drive_electrode_width": "m",
+        "sense_electrode_length": "m",
+        "sense_electrode_width": "m",
     }
-    POSITIVE = ("width", "length", "drive_gap", "sense_gap", "permittivity")
-    RANGES = dict.fromkeys(("width", "length", "drive_gap", "sense_gap"), LENGTH_RANGE) | {
-        "permittivity": PERMITTIVITY_RANGE}
+    PER_AXIS: ClassVar[tuple[str, ...]] = (
+        "drive_electrode_length", "drive_electrode_width", "sense_electrode_length",
+        "sense_electrode_width")
+    POSITIVE = ("width", "length", "drive_gap", "sense_gap", "permittivity", *PER_AXIS)
+    RANGES = dict.fromkeys(("width", "length", "drive_gap", "sense_gap", *PER_AXIS),
+                           LENGTH_RANGE) | {"permittivity": PERMITTIVITY_RANGE}
+
+    @model_validator(mode="after")
+    def _check_dimensions(self) -> Electrodes:
+        for dim in ("length", "width"):
+            if getattr(self, dim) is None and any(
+                    getattr(self, f"{axis}_electrode_{dim}") is None
+                    for axis in ("drive", "sense")):
+                raise ValueError(f"{dim}: required value is missing (or give both "
+                                 f"drive_electrode_{dim} and sense_electrode_{dim})")
+        return self
+
+    def dimension(self, axis: str, dim: str) -> float:
+        """The electrode ``dim`` ("length" or "width") of ``axis`` [m] (precedence: class doc).
+
+        Parameters
+        ----------
+        axis : {"drive", "sense"}
+            The axis.
+        dim : {"length", "width"}
+            The dimension.
+
+        Returns
+        -------
+        float
+            The axis' own value, else the shared one [m].
+        """
+        own = getattr(self, f"{axis}_electrode_{dim}")
+        return float(own if own is not None else getattr(self, dim))
+
+    def axis_area(self, axis: str) -> float:
+        """Electrode area of ``axis`` [m^2]: its length x its width."""
+        return self.dimension(axis, "length") * self.dimension(axis, "width")
+
+    @property
+    def drive_area(self) -> float:
+        """Drive electrode area [m^2] (drive length x drive width)."""
+        return self.axis_area("drive")
+
+    @property
+    def sense_area(self) -> float:
+        """Sense electrode area [m^2] (sense length x sense width)."""
+        return self.axis_area("sense")
 
     @property
     def area(self) -> float:
-        """Electrode area A = length * width [m^2]."""
-        return self.length * self.width
+        """Electrode area of both axes [m^2] when they share it; NaN when :attr:`drive_area`
+        and :attr:`sense_area` differ (use those)."""
+        a = self.drive_area
+        return a if a == self.sense_area else math.nan
 
 
 class Operation(_Section):

@@ -7,7 +7,9 @@ Scaling (thesis eqs. 2.65-2.66, generalised to arbitrary electrodes and gaps):
 * Δ = a/b, α = b²/(12 L²) (drive rotary inertia J_Bηη/(m L²); sense: α Δ²),
 * M̂ = M/(m L), ê = e/L, Ĵ = J/(m L³), Ω̂ = κ Ω,
 * β_w = ε A_w L³ / (2 EI_w g_w³), β_v = ε A_v L³ / (2 EI_w g_v³): the nondimensional
-  electrostatic force at the body's centre of mass is F̂ = β V² / (1 − ŵ_c)².
+  electrostatic force at the body's centre of mass is F̂ = β V² / (1 − ŵ_c)², A_w and A_v the
+  drive and sense electrode areas (``electrodes.drive_area``, ``electrodes.sense_area``: one
+  area for both unless the device file gives per-axis electrode dimensions).
 
 With the thesis' electrode of area A = e h (eq. 2.52) and a = Δ b, β_w = ν ê / Δ with ν of eq. 2.66
 (the thesis multiplies every equation by Δ). Sense bending stiffness is Δ² times the drive one.
@@ -300,8 +302,8 @@ def _groups(device: Device) -> NondimensionalModel:
         j_eta=j_eta / (mL * L**2),
         j_zeta=j_zeta / (mL * L**2),
         gap_ratio=el.sense_gap / el.drive_gap,
-        beta_drive=el.permittivity * el.area * L**3 / (2.0 * ei_w * el.drive_gap**3),
-        beta_sense=el.permittivity * el.area * L**3 / (2.0 * ei_w * el.sense_gap**3),
+        beta_drive=el.permittivity * el.drive_area * L**3 / (2.0 * ei_w * el.drive_gap**3),
+        beta_sense=el.permittivity * el.sense_area * L**3 / (2.0 * ei_w * el.sense_gap**3),
         beam_mass=mL,
         drive_stiffness_scale=ei_w / L**3,
     )

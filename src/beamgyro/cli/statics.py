@@ -67,17 +67,20 @@ def device_show(device: DeviceOpt = None, as_json: JsonOpt = False) -> None:
     """The device as read and validated (SI units), imperfections included. JSON: the
     sections {"name", "beam", "body", "material", "electrodes", "operation",
     "imperfections"} with SI values (``imperfections.sidewall_skew`` in rad, plus
-    ``sidewall_skew_deg``)."""
+    ``sidewall_skew_deg``; ``electrodes`` adds the areas of each axis, ``drive_area`` and
+    ``sense_area`` [m²], its per-axis keys null where the shared length / width apply)."""
     dev = load_device(device)
     data = dev.model_dump()
     data["imperfections"]["sidewall_skew_deg"] = dev.imperfections.sidewall_skew_deg
+    data["electrodes"]["drive_area"] = dev.electrodes.drive_area
+    data["electrodes"]["sense_area"] = dev.electrodes.sense_area
     if as_json:
         emit_json(data)
         return
     rows: dict = {"name": dev.name}
     for section, values in data.items():
         if isinstance(values, dict):
-            rows |= {f"{section}.{k}": v for k, v in values.items()}
+            rows |= {f"{section}.{k}": v for k, v in values.items() if v is not None}
         elif section != "name":
             rows[section] = values
     print_table(f"device {dev.name} (SI)", rows)

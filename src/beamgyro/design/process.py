@@ -21,9 +21,15 @@ value. Two kinds:
     electrodes.sense_gap  +2     body sidewall and electrode sidewall both recede
     ====================  =====  ==================================================
 
+    The per-axis electrode lengths ``electrodes.drive_electrode_length`` and
+    ``electrodes.sense_electrode_length`` (where the device gives them) move as
+    ``electrodes.length`` (−2); the per-axis widths as ``electrodes.width`` (unchanged), so
+    a device written with per-axis keys equal to the shared ones samples the same designs.
     Not changed: every thickness (beam, body: the device-layer thickness, not etched
-    laterally; see ``process.thickness``) and ``electrodes.width`` (the plate's extent h
-    across the gap is the structural thickness, set by the device layer). The table is a
+    laterally; see ``process.thickness``) and the electrode widths (the plate's extent h
+    across the gap is the structural thickness, set by the device layer; a process whose
+    out-of-plane drive plate overlap is bounded by the body's etched sidewalls passes
+    ``over_etch=OVER_ETCH | {"electrodes.drive_electrode_width": -2.0}``). The table is a
     parameter (``over_etch=`` of :func:`sample_tolerances`) for a process that differs.
     A negative δ is an under-etch.
 
@@ -88,6 +94,8 @@ OVER_ETCH: dict[str, float] = {
     "body.width": -2.0,
     "body.length": -2.0,
     "electrodes.length": -2.0,
+    "electrodes.drive_electrode_length": -2.0,
+    "electrodes.sense_electrode_length": -2.0,
     "electrodes.drive_gap": 2.0,
     "electrodes.sense_gap": 2.0,
 }

@@ -187,19 +187,21 @@ class ElectrodePatch:
 def electrode_patch(geometry: SolidGeometry, device: Device, axis: str) -> ElectrodePatch:
     """Where the electrode of ``axis`` acts on the solid.
 
-    The 1D model puts the force ε A V² / (2 (g − w_c)²), A = electrodes.length × width, at the
-    body's centre of mass (:mod:`beamgyro.rom.model`). The consistent surface load is a patch
-    of that size centred on the centroid's projection on the body face facing the electrode:
-    the +z face (drive) or the +y face (sense), electrodes.length along x and electrodes.width
-    across. A patch larger than the face is clipped to it. Without a body the patch is the
-    last electrodes.length of the beam face (the 1D force acts at the tip).
+    The 1D model puts the force ε A V² / (2 (g − w_c)²), A the axis' electrode area
+    (``electrodes.drive_area`` / ``sense_area``: its length × width,
+    :meth:`beamgyro.device.Electrodes.dimension`), at the body's centre of mass
+    (:mod:`beamgyro.rom.model`). The consistent surface load is a patch of that size centred
+    on the centroid's projection on the body face facing the electrode: the +z face (drive)
+    or the +y face (sense), the axis' electrode length along x and its width across. A patch
+    larger than the face is clipped to it. Without a body the patch is the last electrode
+    length of the beam face (the 1D force acts at the tip).
 
     Parameters
     ----------
     geometry : SolidGeometry
         The solid (:meth:`SolidGeometry.from_device`).
     device : Device
-        Gives the electrode length and width [m].
+        Gives the axis' electrode length and width [m].
     axis : {"drive", "sense"}
         The electrode's axis.
 
@@ -210,20 +212,21 @@ def electrode_patch(geometry: SolidGeometry, device: Device, axis: str) -> Elect
     """
     axis = check_axis(axis)
     g, el = geometry, device.electrodes
+    length, width = el.dimension(axis, "length"), el.dimension(axis, "width")
     comp = 2 if axis == "drive" else 1
     if g.has_body:
         x0, x1 = g.length, g.length + g.body_length
         cross = g.body_width if axis == "drive" else g.body_thickness
         face = 0.5 * (g.body_thickness if axis == "drive" else g.body_width)
         xc = 0.5 * (x0 + x1)
-        xr = (max(x0, xc - 0.5 * el.length), min(x1, xc + 0.5 * el.length))
+        xr = (max(x0, xc - 0.5 * length), min(x1, xc + 0.5 * length))
     else:
         cross = g.width if axis == "drive" else g.thickness
         face = 0.5 * (g.thickness if axis == "drive" else g.width)
-        xr = (max(0.0, g.length - el.length), g.length)
-    half = 0.5 * min(el.width, cross)
+        xr = (max(0.0, g.length - length), g.length)
+    half = 0.5 * min(width, cross)
     patch = ElectrodePatch(axis, comp, face, xr, (-half, half), 1.0)
-    return ElectrodePatch(axis, comp, face, xr, (-half, half), el.area / patch.area)
+    return ElectrodePatch(axis, comp, face, xr, (-half, half), el.axis_area(axis) / patch.area)
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,7 @@ def _view(ax, device: Device, lateral: str, gap_scale: float) -> None:
     else:
         centre = L
     gap = (el.sense_gap if lateral == "y" else el.drive_gap) * _UM * gap_scale
-    le = el.length * _UM
+    le = el.dimension("sense" if lateral == "y" else "drive", "length") * _UM
     thick = 0.25 * max(top, 1.0)
     ax.add_patch(Rectangle((centre - le / 2, top + gap), le, thick, color="tab:orange",
                            label="sense electrode" if lateral == "y" else "drive electrode"))
