@@ -107,7 +107,7 @@ class TuningResult:
             return [f"the tuned {self.tuned_axis} DC {self.tuned_voltage_v:.6g} V is "
                     f"{100 * frac:.4g} % of its static pull-in {self.pull_in_v:.6g} V (above "
                     f"{100 * self.max_pull_in_fraction:g} %: pull-in margin "
-                    f"{self.pull_in_margin:.4g} < {1 / self.max_pull_in_fraction:.4g})"]
+                    f"{self.pull_in_margin:.6g} < {1 / self.max_pull_in_fraction:.4g})"]
         return []
 
     @property
@@ -137,6 +137,8 @@ class TuningResult:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset of the matched voltages and frequency (0-d variables)."""
+        import numpy as np
+
         from .results import dataset, var
 
         amp = math.nan if self.amplitude is None else self.amplitude
@@ -144,7 +146,11 @@ class TuningResult:
             "drive_dc_v": var((), self.drive_dc_v, "V", "drive DC voltage"),
             "sense_dc_v": var((), self.sense_dc_v, "V", "sense DC voltage"),
             "frequency_hz": var((), self.frequency_hz, "Hz", "matched natural frequency"),
+            "tuned_voltage_v": var((), self.tuned_voltage_v, "V",
+                                   "DC voltage of the tuned axis"),
             "pull_in_v": var((), self.pull_in_v, "V", "static pull-in of the tuned axis"),
+            "max_pull_in_fraction": var((), self.max_pull_in_fraction, "1",
+                                        "tuned voltage / pull-in above which it is flagged"),
             "pull_in_margin": var((), self.pull_in_margin, "1",
                                   "static pull-in / tuned DC voltage"),
             "amplitude": var((), amp, "1", "drive dynamic amplitude (gap fraction)"),
@@ -153,7 +159,9 @@ class TuningResult:
             "linear_tuning_v": var((), self.linear_tuning_v, "V",
                                    "tuned voltage of the linear tuning"),
             "linear_phase_error_deg": var((), self.linear_phase_error_deg, "deg",
-                                          "sense phase error left by the linear tuning")},
+                                          "sense phase error left by the linear tuning"),
+            "warnings": var("warning", np.asarray(self.warnings, dtype=str), "",
+                            "why the tuning is flagged")},
             attrs={"tuned_axis": self.tuned_axis, "success": self.success,
                    "message": self.message})
 
