@@ -17,7 +17,9 @@ f the exact DC-loaded linear frequencies (:func:`beamgyro.modes.natural_frequenc
 Δf_bb the backbone shift of the ROM at V_w (backbone frequency minus the ROM's own linear
 frequency; at A = 0 it is 0 and the result is the linear tuning exactly). The backbone
 depends on V_w, so this is one coupled scalar condition, solved by Brent's method
-(:mod:`beamgyro.numerics.roots`) on a bracket found from the linear tuning. With a drive DC
+(:mod:`beamgyro.numerics.roots`) on [0, linear tuning voltage]: the backbone of the ROM's
+conservative drive axis (linear structure, exact electrostatic force) lies below its linear
+frequency, so the amplitude-aware drive DC is below the linear one. With a drive DC
 given, the sense DC is found whose exact linear frequency equals the drive backbone
 frequency at that drive DC (no coupling).
 """
@@ -40,10 +42,6 @@ from ..tuning import (
 from .backbone import backbone_shift
 
 __all__ = ["drive_backbone_hz", "tune_drive_dc_at_amplitude", "tune_sense_dc_at_amplitude"]
-
-#: most bracket-widening steps above the linear tuning (hardening backbones)
-_MAX_WIDEN = 40
-
 
 def drive_backbone_hz(device: Device, drive_dc: float, sense_dc: float, amplitude: float,
                       harmonics: int = 24) -> float:
@@ -129,21 +127,10 @@ def tune_drive_dc_at_amplitude(device: Device, sense_dc: float, amplitude: float
             raise DeviceError(f"amplitude = {amp:g}: the drive backbone is below the sense "
                               f"frequency {target:.6g} Hz even at 0 V drive DC")
         v = brentq(g, 0.0, v_lin, xtol=1e-12, rtol=1e-12)
-    else:  # hardening: more DC, up to the drive pull-in
-        lo, hi, vp = v_lin, v_lin, lin.pull_in_v
-        for _ in range(_MAX_WIDEN):
-            hi = lo + 0.5 * (vp - lo)
-            try:
-                if g(hi) <= 0.0:
-                    break
-            except DeviceError:
-                pass
-            lo = hi
-        else:
-            raise DeviceError(f"amplitude = {amp:g}: no drive DC below pull-in "
-                              f"({vp:.6g} V) brings the drive backbone down to {target:.6g} Hz")
-        v = brentq(g, lo, hi, xtol=1e-12, rtol=1e-12)
-    f_bb_lin = drive_backbone_hz(device, v_lin, lin.sense_dc_v, amp, harmonics)
+    else:  # the ROM's conservative drive axis only softens (electrostatic force)
+        raise DeviceError(f"amplitude = {amp:g}: the drive backbone lies above the linear "
+                          "frequency (a hardening backbone); not supported")
+    f_bb_lin = g_lin + target
     q_s = device.operation.quality_factor_sense
     return replace(lin, drive_dc_v=float(v), amplitude=amp,
                    backbone_frequency_hz=float(g(v) + target) if amp > 0 else target,
