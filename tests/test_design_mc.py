@@ -57,7 +57,9 @@ def test_over_etch_narrows_widths_and_widens_gaps_together():
         assert dev.beam.thickness == THESIS.beam.thickness
         assert dev.body.thickness == THESIS.body.thickness
         assert dev.electrodes.width == THESIS.electrodes.width
-    assert set(s.changes[0]) == set(OVER_ETCH)
+    # every over-etched field the device has (no per-axis electrode keys on the thesis device)
+    assert set(s.changes[0]) == set(OVER_ETCH) - {"electrodes.drive_electrode_length",
+                                                  "electrodes.sense_electrode_length"}
 
 
 def test_thickness_is_one_layer_and_deviations_add():
