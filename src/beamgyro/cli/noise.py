@@ -130,11 +130,15 @@ def noise_cmd(
                 "arw_linear_deg_per_sqrt_h", "arw_nonlinear_deg_per_sqrt_h",
                 "scale_factor_linear_gap_per_deg_s", "scale_factor_nonlinear_gap_per_deg_s",
                 "drive_amplitude_linear", "drive_amplitude_nonlinear", "analytic_message",
-                "outcome", "success",
+                "analytic_disagrees", "demodulation_phase_rad", "outcome", "success",
                 "message", "wall_s", "speed")} | {
                 "ci_level": sd["allan"]["ci_level"], "tau_arw_s": sd["allan"]["tau_arw_s"],
                 "edf": sd["allan"]["edf"]},
         }
+        if sim.outcome != "ok" or sim.analytic_disagrees:  # the simulation's verdict
+            data["success"] = False
+            note = f"simulation: {sim.message}"
+            data["message"] = note if data["message"] == "ok" else f"{data['message']}; {note}"
     if plot is not None:
         from .. import plots
 
@@ -162,5 +166,5 @@ def noise_cmd(
         if plot is not None:
             console.print(f"wrote {plot}")
     raise_if_interrupted(sim, "the rate record so far was analysed and printed / saved")
-    if (sim is not None and sim.outcome != "ok") or not data.get("success", True):
+    if not data.get("success", True):
         raise typer.Exit(code=1)

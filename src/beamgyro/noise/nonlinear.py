@@ -183,9 +183,10 @@ def nonlinear_mtn(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0
     if len(states) > 1:
         msg = (f"multi-valued response at σ = {sigma_hz:g} Hz ({len(states)} steady states): "
                "the stable state with the largest drive amplitude is used")
-    nf1 = sf1.normal_form(vac)
-    kap_pq = nf1["kappa"][1] / rate1   # per unit Ω̂
-    kap_qp = nf1["kappa"][0] / rate1
+    # rate channel only: the Coriolis coefficient is the *change* of κ with Ω̂. At zero rate
+    # κ holds the quadrature coupling of the imperfections (ζ_k: in phase with the drive
+    # displacement), which is not rate signal and must not be counted as such (issue 22).
+    kap_pq, kap_qp = coriolis_coefficients(nf0, sf1.normal_form(vac), rate1)
     xq = complex(pick.u[0], -pick.u[1])
     rate = 0.0
     for _ in range(8):
@@ -213,6 +214,32 @@ def nonlinear_mtn(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0
         drive_amplitude_linear=lin.drive_amplitude, stable=bool(pick.stable),
         n_drive_states=len(states), success=True, message=msg,
         arw_deg_per_sqrt_h=lin.arw_deg_per_sqrt_h * mtn / lin.mtn_deg_s)
+
+
+def coriolis_coefficients(nf0: dict, nf1: dict, rate1: float) -> tuple[complex, complex]:
+    """Coriolis coefficients κ'_pq, κ'_qp of the slow flow per unit Ω̂: dκ/dΩ̂ (rate channel).
+
+    κ_ij(Ω̂) = κ⁰_ij + Ω̂ κ'_ij: κ⁰ is the rate-independent coupling of the imperfections (the
+    quadrature of ζ_k, in phase with the drive displacement), κ' the Coriolis coupling (in
+    phase with the drive velocity). Only κ' converts rate into sense signal, so the scale factor
+    of every slow-flow noise figure is built on it (issue 22: the total κ(Ω̂₁)/Ω̂₁ counted the
+    quadrature as rate and made the ARW fall as 1/ζ_k).
+
+    Parameters
+    ----------
+    nf0, nf1 : dict
+        Normal forms (:meth:`beamgyro.perturbation.SlowFlow.normal_form`) at zero rate and at
+        the rate Ω̂₁.
+    rate1 : float
+        Ω̂₁, the nondimensional rate of ``nf1`` (nonzero).
+
+    Returns
+    -------
+    kappa_pq, kappa_qp : complex
+        κ'_pq (drive into sense) and κ'_qp (sense back into drive) per unit Ω̂.
+    """
+    d = (np.asarray(nf1["kappa"]) - np.asarray(nf0["kappa"])) / rate1
+    return complex(d[1]), complex(d[0])
 
 
 def _slow_flows(pert: Any, rom: Any, vac: float, form: str) -> tuple[Any, Any, float]:

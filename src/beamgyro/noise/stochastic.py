@@ -50,10 +50,13 @@ class NoiseSimulationResult:
     excitation_hz, vac_v, temperature_k : operating point.
     time_s, rate_deg_s : rate output record (zero input rate, thermal noise only).
     sense_power : mean v_c² per block [gap²] (equipartition checks).
-    scale_factor_gap_per_deg_s : abs(sense amplitude) per °/s from the noise-free calibration.
+    scale_factor_gap_per_deg_s : rate-channel scale factor abs(d(sense amplitude)/dΩ) per °/s
+        from the noise-free calibration (symmetric difference of runs at ±Ω_cal: the
+        quadrature and any bias cancel).
     scale_factor_analytic_gap_per_deg_s : the same from the analysis of the model simulated
         (``analytic_model``).
-    demodulation_phase_rad : phase of the Coriolis response relative to cos Ω_e t.
+    demodulation_phase_rad : phase of the rate channel (the Coriolis response, d(I, Q)/dΩ)
+        relative to cos Ω_e t; the rate is the projection of (I, Q) on it.
     drive_amplitude, drive_amplitude_analytic : simulated / analytic (model simulated) first
         harmonic abs(w_c) [gap].
     allan : AllanResult (ARW with its confidence interval).
@@ -72,10 +75,15 @@ class NoiseSimulationResult:
     drive_amplitude_linear, drive_amplitude_nonlinear : both analytic drive amplitudes abs(w_c)
         [gap] (same two analyses).
     analytic_message : "ok" or why the periodic-orbit analysis has no value.
+    analytic_disagrees : True when the Allan analysis succeeded and the analytic ARW of the
+        model simulated lies outside the simulated ARW's confidence interval (then
+        ``success=False`` and the message says so).
     sense_time_constant_s : τ_c = 2 m_p/c_p.
     outcome : "ok", "contact" (pull-in during the run), "nonfinite" or "interrupted".
-    success, message : True when the run completed (``outcome="ok"``) and the Allan analysis
-        succeeded; the message joins the notes of the run ("ok" when there are none).
+    success, message : True when the run completed (``outcome="ok"``), the Allan analysis
+        succeeded and the analytic ARW of the model simulated lies inside the simulated ARW's
+        confidence interval (False, with a message saying so, when it does not); the message
+        joins the notes of the run ("ok" when there are none).
     wall_s, speed : wall-clock seconds and simulated seconds per wall-clock second (the
         periodic-orbit reference, ~0.1 s, is in ``wall_s`` but not in ``speed``).
     """
@@ -114,6 +122,7 @@ class NoiseSimulationResult:
     drive_amplitude_linear: float = math.nan
     drive_amplitude_nonlinear: float = math.nan
     analytic_message: str = "ok"
+    analytic_disagrees: bool = False
 
     @property
     def arw_deg_per_sqrt_h(self) -> float:
@@ -248,9 +257,13 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
     2. Drive V_w = V_DC + V_AC cos Ω_e t at f_q + σ; synchronous demodulation of v_c with
        cos/sin Ω_e t, boxcar low-pass over whole forcing periods (rate samples at about
        ``output_rate_hz``).
-    3. A noise-free run at ``calibration_rate_deg_s`` gives the scale factor and the phase of
-       the Coriolis response; the rate is the projection of (I, Q) on that direction.
-    4. Allan deviation and ARW (:func:`allan_analysis`).
+    3. Noise-free runs at ±``calibration_rate_deg_s`` give the rate channel: the scale factor
+       and the phase of the Coriolis response, d(I, Q)/dΩ by their symmetric difference (the
+       rate-independent sense motion, e.g. the quadrature of ``stiffness_coupling`` in phase
+       with the drive displacement, cancels); the rate is the projection of (I, Q) on that
+       direction, so quadrature is rejected.
+    4. Allan deviation and ARW (:func:`allan_analysis`), compared with the analytic ARW of the
+       model simulated: outside the interval the result has ``success=False`` and says so.
 
     Parameters
     ----------
@@ -318,7 +331,7 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
     if npp < 4:
         raise DeviceError(f"steps_per_period = {steps_per_period!r}: must be >= 4")
     r0 = _rom_at_rate(rom, 0.0)
-    rc = _rom_at_rate(rom, cal_deg * _DEG)
+    rc = (_rom_at_rate(rom, cal_deg * _DEG), _rom_at_rate(rom, -cal_deg * _DEG))
     fe, om = _excitation(r0, sigma_hz)
     kappa = r0.groups.kappa
     h = 2.0 * math.pi / (om * npp)
@@ -331,7 +344,7 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
     if noise_axes == "sense":
         rows[: r0.n_drive] = 0.0
     st_noise = _stepper(r0, om, h, vac, theta, rows)
-    st_cal = _stepper(rc, om, h, vac, theta, None)
+    st_cal = tuple(_stepper(r, om, h, vac, theta, None) for r in rc)
     if nonlinear:
         _check_kernel_force(st_noise, r0, vac)
     lin = linear_mtn(r0, vac_v=vac, sigma_hz=sigma_hz, temperature_k=temperature_k,
@@ -346,16 +359,22 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
     rng = np.random.default_rng(seed)
     messages: list[str] = []
 
-    # calibration (noise free): scale factor and phase of the Coriolis response
-    cal = _Runner(rc, st_cal, vac, npp, spb, nonlinear, 0.5 * h)
-    xc = st_cal.x_steady.copy()
+    # calibration (noise free) of the rate channel: d(I, Q)/dΩ by the symmetric difference of
+    # runs at ±Ω_cal. Its magnitude is the scale factor, its direction the demodulation phase
+    # of the Coriolis response; the rate-independent sense motion (the quadrature of ζ_k, in
+    # phase with the drive displacement, and any bias) cancels and is not counted as rate.
     n_cal = burn + max(4, int(math.ceil(2.0 * tau_c * fs)) if nonlinear else 4)
-    out_c, got_c, ok_c = cal.run(xc, n_cal, None)
-    if not ok_c or got_c <= burn:
-        return _failed_sim(model, duration_s, seed, npp, fs, fe, vac, temperature_k, lin,
-                           cal.status, _ended("calibration run", cal.status), t_wall, orb)
-    iq = out_c[burn:, :2].mean(axis=0) / cal_deg
-    wq = out_c[burn:, 3:5].mean(axis=0)
+    iq_pm, wq_pm = [], []
+    for r_c, st_c in zip(rc, st_cal, strict=True):
+        cal = _Runner(r_c, st_c, vac, npp, spb, nonlinear, 0.5 * h)
+        out_c, got_c, ok_c = cal.run(st_c.x_steady.copy(), n_cal, None)
+        if not ok_c or got_c <= burn:
+            return _failed_sim(model, duration_s, seed, npp, fs, fe, vac, temperature_k, lin,
+                               cal.status, _ended("calibration run", cal.status), t_wall, orb)
+        iq_pm.append(out_c[burn:, :2].mean(axis=0))
+        wq_pm.append(out_c[burn:, 3:5].mean(axis=0))
+    iq = (iq_pm[0] - iq_pm[1]) / (2.0 * cal_deg)
+    wq = 0.5 * (wq_pm[0] + wq_pm[1])
     sf = float(np.hypot(*iq))
     phase = float(math.atan2(iq[1], iq[0]))
 
@@ -390,19 +409,22 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
                             "V_DC = 0): no scale factor, no rate record")
     if not allan.success:
         messages.append(allan.message)
-    sf_lin = abs(st_cal.signal) / (cal_deg * _DEG * kappa) * _DEG * kappa  # per °/s
+    sf_lin = abs(st_cal[0].signal - st_cal[1].signal) / (2.0 * cal_deg)  # per °/s
     a_sim = float(np.hypot(*wq))
     if nonlinear and orb.success and abs(a_sim / orb.drive_amplitude - 1.0) > 1e-2:
         messages.append(f"the simulated drive amplitude {a_sim:.5g} is not the analysed "
                         f"periodic orbit's {orb.drive_amplitude:.5g} (another branch?): "
                         "arw_analytic_deg_per_sqrt_h does not apply")
-    wall = time.perf_counter() - t_wall
     if nonlinear:
         an = ("periodic orbit", orb.arw_deg_per_sqrt_h, orb.scale_factor_gap_per_deg_s,
               orb.drive_amplitude, orb.rate_noise_density_deg_s_per_sqrt_hz)
     else:
         an = ("linear", lin.arw_deg_per_sqrt_h, sf_lin, lin.drive_amplitude,
               lin.rate_noise_density_deg_s_per_sqrt_hz)
+    disagreement = _analytic_disagreement(allan, an[1], an[0])
+    if disagreement:
+        messages.append(disagreement)
+    wall = time.perf_counter() - t_wall
     return NoiseSimulationResult(
         model=model, duration_s=got / fs, seed=seed, steps_per_period=npp, sample_rate_hz=fs,
         excitation_hz=fe, vac_v=vac, temperature_k=temperature_k, time_s=t, rate_deg_s=rate,
@@ -414,10 +436,44 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
         / float(np.hypot(*wq)) if np.hypot(*wq) > 0 else math.inf,
         rate_noise_density_analytic=an[4],
         sense_time_constant_s=tau_c, outcome=outcome,
-        success=outcome == "ok" and allan.success,
+        success=outcome == "ok" and allan.success and not disagreement,
         message="; ".join(messages) or "ok", wall_s=wall,
         speed=(got / fs) / max(wall - t_an, 1e-9),
+        analytic_disagrees=disagreement is not None,
         **_analytic_fields(an[0], lin, sf_lin, orb))
+
+
+def _analytic_disagreement(allan: AllanResult, arw_analytic: float, analytic_model: str
+                          ) -> str | None:
+    """Why a simulated ARW disagrees with the analytic ARW of the model simulated, or None.
+
+    The simulation and its analysis are two methods for one quantity: an analytic value
+    outside the simulated ARW's confidence interval means one of them is wrong (or, with
+    probability 1 − ``ci_level`` for an honest run, a statistical outlier: a longer record or
+    another seed tells which). No verdict without an Allan analysis or an analytic value.
+
+    Parameters
+    ----------
+    allan : AllanResult
+        The Allan analysis of the simulated rate record (its ARW and interval).
+    arw_analytic : float
+        The analytic ARW [°/√h] of the model simulated.
+    analytic_model : str
+        Name of that analysis ("linear" or "periodic orbit"), for the message.
+
+    Returns
+    -------
+    str or None
+        The message, or None when the analytic value lies inside the interval (or no
+        comparison is possible).
+    """
+    lo, hi = allan.ci
+    if not (allan.success and math.isfinite(arw_analytic) and math.isfinite(lo)
+            and math.isfinite(hi)) or lo <= arw_analytic <= hi:
+        return None
+    return (f"the simulated ARW {allan.arw_deg_per_sqrt_h:.4g} °/√h disagrees with the "
+            f"analytic ARW {arw_analytic:.4g} °/√h ({analytic_model}): outside its "
+            f"{100 * allan.ci_level:g} % interval [{lo:.4g}, {hi:.4g}]")
 
 
 def _ended(stage: str, status: str) -> str:

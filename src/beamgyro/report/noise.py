@@ -17,7 +17,8 @@ from ..noise import (
 from ..operating import OperatingPoint, memo, rom_at
 from .base import ReproductionRow, Section, Table, fmt
 
-__all__ = ["ORDER", "ROWS", "SECTIONS", "noise_rows", "noise_section"]
+__all__ = ["ORDER", "ROWS", "SECTIONS", "arw_caption", "curve_caption", "noise_rows",
+           "noise_section"]
 
 ORDER = 70
 
@@ -112,9 +113,8 @@ def noise_section(device: Device) -> Section:
         c63[f"V_w = {vw:g} V, V_v = {vv:g} V, Q = 800"] = _curve(r)
     blocks += [
         "MTNΩ vs V_AC (Figs. 6.2-6.3 kind), physically consistent values; the dotted line is "
-        "the onset of multi-valuedness (slow flow), which bounds V_AC. Nonlinear ≥ linear: "
-        "the softening drive responds less at the linear resonance; the ratio reaches 1.328 at "
-        "the onset for every operating point (the thesis' Tables give 1.316-1.331).",
+        "the onset of multi-valuedness (slow flow), which bounds V_AC. "
+        + curve_caption([*c62.values(), *c63.values()]),
         ("fig6_2_mtn_vs_vac_quality_factor", plots.mtn_vs_vac(c62)),
         ("fig6_3_mtn_vs_vac_matched_points", plots.mtn_vs_vac(c63)),
     ]
@@ -137,16 +137,89 @@ def noise_section(device: Device) -> Section:
         "simulation is compared with the analytic ARW of the model it integrates: the linear "
         "propagator with the linear analysis (linearisation about the static equilibrium), "
         "the full ROM with its linearisation about the periodic orbit (shooting: the drive's "
-        "first harmonic sets the scale factor, the sense and its noise are linear). The "
-        "full ROM's drive amplitude is smaller where the softening matters, hence its larger "
-        "ARW; the thesis' slow-flow value is a few % higher still near the onset of "
-        "multi-valuedness (third-order multiple scales, docs/errata_noise.md).",
+        "first harmonic sets the scale factor, the sense and its noise are linear). Every "
+        "ARW is the rate channel's (in phase with the drive velocity; quadrature rejected). "
+        + arw_caption(lin.arw_deg_per_sqrt_h, lin.drive_amplitude,
+                      orb.arw_deg_per_sqrt_h if orb.success else math.nan,
+                      orb.drive_amplitude if orb.success else math.nan,
+                      nl.arw_deg_per_sqrt_h if nl.success else math.nan),
         Table(["model", "record [s]", "ARW [°/√h]", "95 % CI", "analytic, same model",
                "inside CI", "linear analysis", "full ROM (periodic orbit)",
                "drive amplitude w_c", "simulated s / wall s"], rows),
         ("allan_deviation", plots.allan_deviation(sims)),
     ]
     return Section("Mechanical-thermal noise (thesis chapter 6)", blocks)
+
+
+def _compare(value: float, reference: float) -> str:
+    """'12.3 % above', '4.5 % below' or 'equal to' (to 0.05 %)."""
+    rel = value / reference - 1.0
+    if abs(rel) < 5e-4:
+        return "equal to"
+    return f"{100 * abs(rel):.3g} % {'above' if rel > 0 else 'below'}"
+
+
+def curve_caption(curves: list) -> str:
+    """The sentence on nonlinear vs linear MTNΩ of the curves, computed from their values.
+
+    Parameters
+    ----------
+    curves : list of MTNCurve
+        The curves of the figures (:func:`beamgyro.noise.mtn_vs_vac`).
+
+    Returns
+    -------
+    str
+        Where the slow-flow MTNΩ lies relative to the linear one (ratio range over all
+        points and at each curve's largest V_AC), or a note that there is no nonlinear value.
+    """
+    import numpy as np
+
+    ratios, tops = [], []
+    for c in curves:
+        r = np.asarray(c.nonlinear_deg_s, float) / np.asarray(c.linear_deg_s, float)
+        r = r[np.isfinite(r)]
+        if r.size:
+            ratios.append(r)
+            tops.append(float(r[-1]))
+    if not ratios:
+        return "No nonlinear (slow-flow) value: the curves are linear only."
+    allr = np.concatenate(ratios)
+    lo, hi = float(allr.min()), float(allr.max())
+    where = "above" if lo >= 1.0 else "below" if hi <= 1.0 else "on both sides of"
+    return (f"Nonlinear (slow flow) / linear MTNΩ: {lo:.4g} to {hi:.4g} over these points "
+            f"(nonlinear {where} linear); at the largest V_AC of each curve "
+            f"{min(tops):.4g} to {max(tops):.4g}.")
+
+
+def arw_caption(arw_linear: float, drive_linear: float, arw_orbit: float, drive_orbit: float,
+                arw_slow_flow: float) -> str:
+    """The sentence comparing the analytic ARWs of the device, computed from their values.
+
+    Parameters
+    ----------
+    arw_linear, drive_linear : float
+        ARW [°/√h] and drive amplitude [gap] of the linear analysis.
+    arw_orbit, drive_orbit : float
+        The same about the full ROM's periodic orbit (NaN when there is none).
+    arw_slow_flow : float
+        ARW [°/√h] implied by the slow-flow MTNΩ (NaN when there is none).
+
+    Returns
+    -------
+    str
+        The comparison (the noise-equivalent rate scales as 1/drive amplitude).
+    """
+    if not math.isfinite(arw_orbit):
+        return "No periodic orbit of the full ROM: no nonlinear analytic ARW."
+    out = (f"The full ROM's ARW {arw_orbit:.4g} °/√h is {_compare(arw_orbit, arw_linear)} the "
+           f"linear {arw_linear:.4g} °/√h (drive amplitude {drive_orbit:.4g} vs "
+           f"{drive_linear:.4g} gap)")
+    if math.isfinite(arw_slow_flow):
+        out += (f"; the slow flow's {arw_slow_flow:.4g} °/√h is "
+                f"{_compare(arw_slow_flow, arw_orbit)} the full ROM's (third-order multiple "
+                "scales, docs/errata_noise.md)")
+    return out + "."
 
 
 def _fig61(device: Device) -> list:
