@@ -407,11 +407,25 @@ def _positive_roots(coef_in: np.ndarray) -> list[float]:
     coef = np.trim_zeros(np.asarray(coef_in, dtype=float), "b")
     if coef.size < 2:
         return []
-    roots = np.polynomial.polynomial.polyroots(coef / np.max(np.abs(coef)))
+    c = coef / np.max(np.abs(coef))
+    roots = np.polynomial.polynomial.polyroots(c)
     out = []
     for r in roots:
         if r.real > 0 and abs(r.imag) <= 1e-6 * max(abs(r), 1e-12):
             out.append(float(r.real))
+    if out or not (c[0] < 0 < c[-1]):
+        return sorted(out)
+    # Q(r) − rhs goes from −rhs < 0 at r = 0 to +∞: there is a positive root, but
+    # coefficients spanning many decades (a weak coupling: tiny ζ_k with a frequency mismatch)
+    # make the companion matrix of polyroots lose it; the balanced companion matrix of
+    # np.roots keeps it. Used only when polyroots found none (roots checked by residual).
+    for r in np.roots(c[::-1]):
+        x = float(r.real)
+        if not (x > 0 and abs(r.imag) <= 1e-6 * max(abs(r), 1e-12)):
+            continue
+        terms = c * x ** np.arange(c.size)
+        if abs(terms.sum()) <= 1e-9 * np.abs(terms).sum() and x not in out:
+            out.append(x)
     return sorted(out)
 
 
