@@ -152,7 +152,35 @@ def test_linear_simulation_demodulates_at_the_coriolis_phase():
     assert abs(diff) < 1e-3
     assert sim.scale_factor_gap_per_deg_s == pytest.approx(
         sim.scale_factor_linear_gap_per_deg_s, rel=1e-3)
-    assert sim.analytic_within_ci
+    assert sim.analytic_within_ci and not sim.analytic_disagrees
+
+
+def test_the_read_out_factor_is_the_time_domain_allan_deviation_of_white_noise_plus_a_tone():
+    """Second method: allantools' overlapping Allan deviation of a synthetic record (white
+    noise of one-sided PSD S₀ plus a tone, the narrow line a mismatched sense resonance puts
+    at the offset abs(f_s − f_d)) against the frequency-domain integral of readout_factor."""
+    import allantools
+    import numpy as np
+
+    from beamgyro.noise.allan import readout_factor
+
+    fs, n, s0, amp, f0, tau = 1000.0, 2_000_000, 1.0, 60.0, 37.3, 0.25
+    rng = np.random.default_rng(0)
+    t = np.arange(n) / fs
+    y = rng.standard_normal(n) * math.sqrt(s0 * fs / 2) + amp * np.sin(2 * math.pi * f0 * t)
+    _, ad, _, _ = allantools.oadev(y, rate=fs, data_type="freq", taus=[tau])
+    measured = ad[0] * math.sqrt(tau) / math.sqrt(s0 / 2)
+    width = 0.01                     # ≪ 1/τ: the line is a tone for the Allan filter
+    power = amp**2 / 2
+
+    def psd(f):
+        return s0 + power * (2 / (math.pi * width)) / (1 + (2 * (f - f0) / width) ** 2)
+
+    predicted = readout_factor(psd, tau, peak_hz=f0, width_hz=width)
+    assert predicted > 1.3           # the tone matters here
+    assert predicted == pytest.approx(measured, rel=2e-2)
+    assert readout_factor(lambda f: np.full(np.shape(f), 2.0), tau) == pytest.approx(1.0,
+                                                                                    rel=1e-3)
 
 
 def _inflated_reference(monkeypatch, factor: float = 3.0) -> None:

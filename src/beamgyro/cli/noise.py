@@ -130,7 +130,8 @@ def noise_cmd(
                 "arw_linear_deg_per_sqrt_h", "arw_nonlinear_deg_per_sqrt_h",
                 "scale_factor_linear_gap_per_deg_s", "scale_factor_nonlinear_gap_per_deg_s",
                 "drive_amplitude_linear", "drive_amplitude_nonlinear", "analytic_message",
-                "analytic_disagrees", "demodulation_phase_rad", "outcome", "success",
+                "analytic_disagrees", "arw_analytic_readout_deg_per_sqrt_h",
+                "demodulation_phase_rad", "outcome", "success",
                 "message", "wall_s", "speed")} | {
                 "ci_level": sd["allan"]["ci_level"], "tau_arw_s": sd["allan"]["tau_arw_s"],
                 "edf": sd["allan"]["edf"]},

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,6 +70,49 @@ def _envelope_shape(tau: float, tau_c: float) -> float:
         return 1.0
     x = tau / tau_c
     return 1.0 - (3.0 - 4.0 * math.exp(-x) + math.exp(-2.0 * x)) / (2.0 * x)
+
+
+def readout_factor(psd: Callable[[np.ndarray], np.ndarray], tau_s: float, tau_c_s: float = 0.0,
+                   *, peak_hz: float = 0.0, width_hz: float = 0.0) -> float:
+    """Ratio of the ARW :func:`allan_analysis` reads at τ to the white level of a noise PSD.
+
+    The expected overlapping Allan variance of a rate process with one-sided PSD S(f) is
+    σ²(τ) = ∫₀^∞ S(f) 2 sin⁴(π f τ)/(π f τ)² df (block averages of whole periods change
+    nothing: an Allan variance at τ = m T_b of block averages is the continuous one). The
+    ARW read at τ is σ(τ) √(τ/shape(τ, τ_c)) (:func:`allan_analysis`), the white level
+    √(S(0)/2). Their ratio is 1 for white noise and for the sense envelope of a matched sensor
+    (the shape correction is exact there); a mismatched sensor's sense resonance, demodulated
+    to the offset abs(f_s − f_d), adds ∝ 1/τ² and makes it > 1 at small τ.
+
+    Parameters
+    ----------
+    psd : callable
+        S(f) [any unit²/Hz] of an array of frequencies f ≥ 0 [Hz].
+    tau_s : float
+        Averaging time τ [s] (> 0).
+    tau_c_s : float, optional
+        Envelope time constant of the sense resonator [s] (as in :func:`allan_analysis`).
+    peak_hz, width_hz : float, optional
+        Where the PSD has a resonance peak and its full half-power width [Hz] (resolved by
+        the quadrature grid; 0: none).
+
+    Returns
+    -------
+    float
+        The ratio (dimensionless).
+    """
+    f_exact = 40.0 / tau_s    # beyond it sin⁴ is replaced by its mean 3/8 (error ≲ 1e-3)
+    grids = [np.linspace(0.0, f_exact, 20001)[1:],
+             np.geomspace(f_exact, 20.0 * max(peak_hz + width_hz, f_exact), 4001)[1:]]
+    if width_hz > 0.0:
+        grids.append(np.linspace(max(peak_hz - 60.0 * width_hz, 1e-9 * f_exact),
+                                 peak_hz + 60.0 * width_hz, 8001))
+    f = np.unique(np.concatenate(grids))
+    x = math.pi * f * tau_s
+    h = np.where(f < f_exact, 2.0 * np.sin(x) ** 4, 0.75) / x**2
+    var = float(np.trapezoid(np.asarray(psd(f), dtype=float) * h, f))
+    white = float(np.asarray(psd(np.zeros(1)), dtype=float)[0])
+    return math.sqrt(var * tau_s / _envelope_shape(tau_s, tau_c_s) / (white / 2.0))
 
 
 def allan_analysis(rate_deg_s: np.ndarray, sample_rate_hz: float, tau_c_s: float = 0.0, *,

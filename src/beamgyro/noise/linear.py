@@ -215,6 +215,45 @@ class LinearGyroscope:
         return float(abs(amp) ** 2 * 4.0 * theta[0] * self.damping[i, i] * tu
                      * self.mass[i, i] ** 2)
 
+    def rate_noise_psd(self, omega: float, offset: np.ndarray) -> np.ndarray:
+        """One-sided PSD of the demodulated rate channel at baseband offsets (physical).
+
+        The sense read-out noise v_c, demodulated at the carrier ω (any phase: the noise is
+        stationary) and divided by the rate-channel scale factor abs(signal per rate), has at
+        baseband angular offset δ the PSD (S_v(ω + δ) + S_v(abs(ω − δ)))/abs(signal)²; at
+        δ = 0 it is ρ², the square of :meth:`rate_noise_density`. Away from δ = 0 it holds the
+        sense resonance, at δ = abs(ω_s − ω) for a mismatched sensor.
+
+        Parameters
+        ----------
+        omega : float
+            Carrier (drive) frequency [rad per time unit].
+        offset : ndarray
+            Baseband angular offsets δ ≥ 0 [rad per time unit].
+
+        Returns
+        -------
+        ndarray
+            PSD [(rad/s)²/Hz], same shape as ``offset``.
+        """
+        d = np.asarray(offset, dtype=float)
+        sig = abs(self.signal_per_rate(omega))
+        if sig == 0.0:
+            return np.full(d.shape, math.inf)
+        s_v = self._sense_noise_psd(omega + d.ravel()) + self._sense_noise_psd(
+            np.abs(omega - d.ravel()))
+        return (s_v / sig**2 / self.time_unit_s**2).reshape(d.shape)
+
+    def _sense_noise_psd(self, omegas: np.ndarray) -> np.ndarray:
+        """:meth:`output_noise_psd` (physical) at many frequencies at once."""
+        _, s = self._blocks()
+        w = np.asarray(omegas, dtype=float)[:, None, None]
+        z = self.stiffness[s, s] - w**2 * self.mass[s, s] + 1j * w * self.damping[s, s]
+        hv = np.linalg.solve(np.swapaxes(z, 1, 2), np.broadcast_to(
+            self.readout.astype(complex), (w.shape[0], self.readout.size))[..., None])[..., 0]
+        q = 4.0 * self.thermal_energy[s] * np.diag(self.damping[s, s]) * self.time_unit_s
+        return np.real(np.einsum("ki,i,ki->k", hv, q, np.conj(hv)))
+
     def noise_equivalent_rate(self, omega: float, bandwidth_hz: float,
                               convention: Convention = "physical") -> float:
         """MTNΩ [rad/s]: rate whose sense amplitude equals the rms noise response in BW (6.15)."""

@@ -235,8 +235,10 @@ def coriolis_coefficients(nf0: dict, nf1: dict, rate1: float) -> tuple[complex, 
 
     Returns
     -------
-    kappa_pq, kappa_qp : complex
-        κ'_pq (drive into sense) and κ'_qp (sense back into drive) per unit Ω̂.
+    kappa_pq : complex
+        κ'_pq (drive into sense) per unit Ω̂.
+    kappa_qp : complex
+        κ'_qp (sense back into drive) per unit Ω̂.
     """
     d = (np.asarray(nf1["kappa"]) - np.asarray(nf0["kappa"])) / rate1
     return complex(d[1]), complex(d[0])

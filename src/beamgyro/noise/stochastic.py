@@ -16,6 +16,7 @@ from ..interrupt import check, compiled, deferred
 from .allan import (
     AllanResult,
     allan_analysis,
+    readout_factor,
 )
 from .labels import to_dataset
 from .linear import (
@@ -23,6 +24,7 @@ from .linear import (
     BOLTZMANN,
     DEFAULT_TEMPERATURE_K,
     TEMPERATURE_RANGE_K,
+    LinearGyroscope,
     LinearNoiseResult,
     SimModel,
     _excitation,
@@ -75,9 +77,14 @@ class NoiseSimulationResult:
     drive_amplitude_linear, drive_amplitude_nonlinear : both analytic drive amplitudes abs(w_c)
         [gap] (same two analyses).
     analytic_message : "ok" or why the periodic-orbit analysis has no value.
-    analytic_disagrees : True when the Allan analysis succeeded and the analytic ARW of the
-        model simulated lies outside the simulated ARW's confidence interval (then
-        ``success=False`` and the message says so).
+    arw_analytic_readout_deg_per_sqrt_h : the analytic ARW as the Allan read-out at τ* sees
+        it (:func:`beamgyro.noise.allan.readout_factor` of the linear sense-noise PSD, times
+        ``arw_analytic_deg_per_sqrt_h``): equal to it for a matched sensor, a few % above at
+        short τ* on a mismatched one (the demodulated sense resonance); NaN without an Allan
+        analysis. The value the simulated ARW is judged against.
+    analytic_disagrees : True when the Allan analysis succeeded and
+        ``arw_analytic_readout_deg_per_sqrt_h`` lies outside the simulated ARW's confidence
+        interval (then ``success=False`` and the message says so).
     sense_time_constant_s : τ_c = 2 m_p/c_p.
     outcome : "ok", "contact" (pull-in during the run), "nonfinite" or "interrupted".
     success, message : True when the run completed (``outcome="ok"``), the Allan analysis
@@ -123,6 +130,7 @@ class NoiseSimulationResult:
     drive_amplitude_nonlinear: float = math.nan
     analytic_message: str = "ok"
     analytic_disagrees: bool = False
+    arw_analytic_readout_deg_per_sqrt_h: float = math.nan
 
     @property
     def arw_deg_per_sqrt_h(self) -> float:
@@ -421,7 +429,10 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
     else:
         an = ("linear", lin.arw_deg_per_sqrt_h, sf_lin, lin.drive_amplitude,
               lin.rate_noise_density_deg_s_per_sqrt_hz)
-    disagreement = _analytic_disagreement(allan, an[1], an[0])
+    readout = math.nan
+    if allan.success and math.isfinite(an[1]):
+        readout = an[1] * _readout_factor(r0, om, vac, temperature_k, boltzmann, allan, tau_c)
+    disagreement = _analytic_disagreement(allan, an[1], readout, an[0])
     if disagreement:
         messages.append(disagreement)
     wall = time.perf_counter() - t_wall
@@ -440,24 +451,44 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
         message="; ".join(messages) or "ok", wall_s=wall,
         speed=(got / fs) / max(wall - t_an, 1e-9),
         analytic_disagrees=disagreement is not None,
+        arw_analytic_readout_deg_per_sqrt_h=readout,
         **_analytic_fields(an[0], lin, sf_lin, orb))
 
 
-def _analytic_disagreement(allan: AllanResult, arw_analytic: float, analytic_model: str
-                          ) -> str | None:
+def _readout_factor(rom: Any, omega: float, vac: float, temperature_k: float,
+                    boltzmann: float, allan: AllanResult, tau_c: float) -> float:
+    """What the Allan read-out at τ* makes of the analytic white level (sense noise PSD of the
+    linearisation; 1 for a matched sensor, > 1 where a mismatched sense resonance beats)."""
+    lg = LinearGyroscope.from_rom(rom, vac, temperature_k, boltzmann)
+    nd, tu = lg.n_drive, lg.time_unit_s
+    f_s = math.sqrt(lg.stiffness[nd, nd] / lg.mass[nd, nd]) / (2.0 * math.pi * tu)
+    f_d = omega / (2.0 * math.pi * tu)
+
+    def psd(f: np.ndarray) -> np.ndarray:
+        return lg.rate_noise_psd(omega, 2.0 * math.pi * tu * f)
+
+    return readout_factor(psd, allan.tau_arw_s, tau_c, peak_hz=abs(f_s - f_d),
+                          width_hz=lg.sense_bandwidth_hz())
+
+
+def _analytic_disagreement(allan: AllanResult, arw_analytic: float, arw_readout: float,
+                           analytic_model: str) -> str | None:
     """Why a simulated ARW disagrees with the analytic ARW of the model simulated, or None.
 
-    The simulation and its analysis are two methods for one quantity: an analytic value
-    outside the simulated ARW's confidence interval means one of them is wrong (or, with
-    probability 1 − ``ci_level`` for an honest run, a statistical outlier: a longer record or
-    another seed tells which). No verdict without an Allan analysis or an analytic value.
+    The simulation and its analysis are two methods for one quantity: the analytic value (as
+    the Allan read-out at τ* sees it, ``arw_readout``) outside the simulated ARW's confidence
+    interval means one of them is wrong (or, with probability 1 − ``ci_level`` for an honest
+    run, a statistical outlier: a longer record or another seed tells which). No verdict
+    without an Allan analysis or an analytic value.
 
     Parameters
     ----------
     allan : AllanResult
         The Allan analysis of the simulated rate record (its ARW and interval).
     arw_analytic : float
-        The analytic ARW [°/√h] of the model simulated.
+        The analytic ARW [°/√h] of the model simulated (white level).
+    arw_readout : float
+        The same as the Allan read-out at τ* sees it [°/√h].
     analytic_model : str
         Name of that analysis ("linear" or "periodic orbit"), for the message.
 
@@ -468,11 +499,13 @@ def _analytic_disagreement(allan: AllanResult, arw_analytic: float, analytic_mod
         comparison is possible).
     """
     lo, hi = allan.ci
-    if not (allan.success and math.isfinite(arw_analytic) and math.isfinite(lo)
-            and math.isfinite(hi)) or lo <= arw_analytic <= hi:
+    if not (allan.success and math.isfinite(arw_readout) and math.isfinite(lo)
+            and math.isfinite(hi)) or lo <= arw_readout <= hi:
         return None
+    seen = ("" if abs(arw_readout / arw_analytic - 1.0) < 1e-3 else
+            f"; {arw_readout:.4g} °/√h as the read-out at τ* = {allan.tau_arw_s:.3g} s sees it")
     return (f"the simulated ARW {allan.arw_deg_per_sqrt_h:.4g} °/√h disagrees with the "
-            f"analytic ARW {arw_analytic:.4g} °/√h ({analytic_model}): outside its "
+            f"analytic ARW {arw_analytic:.4g} °/√h ({analytic_model}{seen}): outside its "
             f"{100 * allan.ci_level:g} % interval [{lo:.4g}, {hi:.4g}]")
 
 
