@@ -244,6 +244,8 @@ def test_report_captions_are_computed_from_the_numbers():
     above = curve_caption([curve([1.0, 0.5], [1.1, 0.6]), curve([2.0, 1.0], [2.0, 1.3])])
     assert "nonlinear above linear" in above and "1 to 1.3" in above
     assert "1.2 to 1.3." in above            # at the largest V_AC of each curve
+    same = curve_caption([curve([1.0, 0.5], [1.0, 0.6]), curve([2.0, 1.0], [2.0, 1.2])])
+    assert "each curve 1.2." in same
     assert "linear only" in curve_caption([curve([1.0, 0.5], [math.nan, math.nan])])
     text = arw_caption(1.0, 0.01, 1.05, 0.0095, 1.0)
     assert "5 % above the linear" in text and "4.76 % below the full ROM's" in text

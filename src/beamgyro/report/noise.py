@@ -187,9 +187,15 @@ def curve_caption(curves: list) -> str:
     allr = np.concatenate(ratios)
     lo, hi = float(allr.min()), float(allr.max())
     where = "above" if lo >= 1.0 else "below" if hi <= 1.0 else "on both sides of"
-    return (f"Nonlinear (slow flow) / linear MTNΩ: {lo:.4g} to {hi:.4g} over these points "
+    return (f"Nonlinear (slow flow) / linear MTNΩ: {_span(lo, hi)} over these points "
             f"(nonlinear {where} linear); at the largest V_AC of each curve "
-            f"{min(tops):.4g} to {max(tops):.4g}.")
+            f"{_span(min(tops), max(tops))}.")
+
+
+def _span(lo: float, hi: float) -> str:
+    """'a to b', or 'a' when both print alike."""
+    a, b = f"{lo:.4g}", f"{hi:.4g}"
+    return a if a == b else f"{a} to {b}"
 
 
 def arw_caption(arw_linear: float, drive_linear: float, arw_orbit: float, drive_orbit: float,
