@@ -286,15 +286,16 @@ def test_rate_bandwidth_matched_is_the_sense_half_bandwidth(rom):
 
 
 def test_rate_bandwidth_mismatched_follows_the_closed_form(rom):
-    from beamgyro.gyro.characterize import DatasheetOptions, _bandwidth_closed_form
+    from beamgyro.gyro.characterize import DatasheetOptions
+    from beamgyro.gyro.closed_forms import bandwidth_closed_form
     from beamgyro.gyro.plant import gyro_plant
 
     mis = rom_at(Device.thesis(), OperatingPoint(sense_dc=8.0, quality_factor=2000.0))
     pl = gyro_plant(mis)
     df = abs(pl.drive_frequency_hz - pl.sense_frequency_hz)
     assert df > 8 * pl.sense_half_bandwidth_hz
-    bw = _bandwidth_closed_form(pl, DatasheetOptions(drive_amplitude=0.02,
-                                                     loops=LoopOptions(lowpass=0.0)))
+    bw = bandwidth_closed_form(pl, DatasheetOptions(drive_amplitude=0.02,
+                                                    loops=LoopOptions(lowpass=0.0)))
     # Δ ≫ damping: the sidebands at ω ± ω_m see H ∝ 1/(Δ ∓ ω_m), the in-phase gain is
     # Δ²/|Δ² − ω_m²| (a peak at the split), −3 dB beyond it at ω_m = Δ √(1 + √2)
     assert bw == pytest.approx(df * math.sqrt(1 + math.sqrt(2)), rel=0.03)

@@ -217,6 +217,15 @@ def datasheet_cmd(
         help="Fidelity of the scale-factor and bias runs.")] = FidelityChoice.full,
     rate_cap: Annotated[float, typer.Option(
         help="Largest rate of the test [deg/s] (the input range is at most this).")] = 1000.0,
+    sf_duration: Annotated[float | None, typer.Option(
+        help="Fixed length of each scale-factor / bias run [s], in (0, 60] (default: "
+        "automatic, until the drive is locked and the output settled).")] = None,
+    settle_tolerance: Annotated[float, typer.Option(
+        help="Settling tolerance: the largest change of the output between the last two "
+        "averaging windows, a fraction of the input range, in (0, 0.1].")] = 2e-5,
+    duration_cap: Annotated[float | None, typer.Option(
+        help="Longest automatic run [s] (default: 4 x the estimated lock + settling time, "
+        "at most the fidelity's limit).")] = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
     save: SaveOpt = None,
@@ -225,8 +234,13 @@ def datasheet_cmd(
     """IEEE-1431-style datasheet measured on the simulated gyroscope (docs/gyro.md).
 
     JSON: scale_factor, scale_factor_nonlinearity_ppm, input_range_deg_s (and what limits
-    it), bias_deg_s, quadrature_deg_s, bandwidth_hz, arw_deg_per_sqrt_h,
-    bias_instability_deg_per_h; "conditions" of each test and the analytic "predictions".
+    it), bias_deg_s, quadrature_deg_s, zero_rate_phase_deg, drive_frequency_hz,
+    lock_time_s, bandwidth_hz, arw_deg_per_sqrt_h, bias_instability_deg_per_h;
+    "conditions" of each test (the lock time used and the settling estimate under
+    "lock"), the analytic "predictions" (with the device's imperfections) and the
+    "comparison" of each figure (measured, predicted, relative_difference, agrees). Runs
+    last until the drive is locked and the output settled; exit 1 when a run did not lock
+    or settle (the message names the loop).
     """
     from ..gyro.characterize import DatasheetOptions, datasheet
 
@@ -239,6 +253,11 @@ def datasheet_cmd(
     if pickoff_gain is not None:
         check_range("--pickoff-gain", pickoff_gain, 0.0, math.inf, low_open=True)
     check_limit("datasheet", "--sf-points", sf_points)
+    if sf_duration is not None:
+        check_range("--sf-duration", sf_duration, 0.0, 60.0, unit=" s", low_open=True)
+    check_range("--settle-tolerance", settle_tolerance, 0.0, 0.1, low_open=True)
+    if duration_cap is not None:
+        check_range("--duration-cap", duration_cap, 0.0, 1e5, unit=" s", low_open=True)
     check_seed("--seed", seed)
     rom = load_rom(device, operating_point(quality_factor=quality_factor, drive_dc=drive_dc,
                                            sense_dc=sense_dc))
@@ -248,7 +267,8 @@ def datasheet_cmd(
                             readout_noise_corner_hz=noise_corner,
                             pickoff_gain_v_per_gap=pickoff_gain, seed=seed,
                             sf_points=sf_points or 9, sf_fidelity=sf_fidelity.value,
-                            rate_cap_deg_s=rate_cap)
+                            rate_cap_deg_s=rate_cap, sf_duration_s=sf_duration,
+                            settle_tolerance=settle_tolerance, duration_cap_s=duration_cap)
     status = err_console.status("datasheet ...")
     with status:
         ds = datasheet(rom, opts, progress=lambda s: status.update(f"datasheet: {s}"))
@@ -264,10 +284,10 @@ def datasheet_cmd(
         for k, v in ds.figures.items():
             if isinstance(v, dict | list):
                 continue
-            pred = ds.predictions.get(k)
-            rows[k] = v if pred is None or isinstance(v, str) else (
-                f"{v:.6g}   (predicted {pred:.6g})" if isinstance(v, float) and isinstance(
-                    pred, float) else v)
+            c = ds.comparison.get(k)
+            rows[k] = v if c is None else f"{v:.6g}   (predicted {c['predicted']:.6g}" + (
+                ", disagrees)" if c["agrees"] is False else ")")
+        rows["success"], rows["message"] = ds.success, ds.message
         print_table(f"datasheet ({readout.value})", rows)
         if plot is not None:
             console.print(f"wrote {plot}")

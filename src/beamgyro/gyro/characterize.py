@@ -2,30 +2,47 @@
 
 Procedure (each figure keeps its conditions in :attr:`Datasheet.conditions`):
 
+0. **Durations from the device** — every closed-loop run lasts until the drive is locked
+   (PLL phase and AGC amplitude within the lock tolerances of
+   :class:`~beamgyro.gyro.loops.LoopOptions`) and its output settled (the rate and quadrature
+   means of the last two averaging windows differ by less than ``settle_tolerance`` × the
+   input range): it starts from the estimate of :func:`beamgyro.gyro.settling.settling_estimate`
+   (the drive's rise, the AGC and PLL settling from their designed bandwidths, the slowest time
+   constant of the loops and the readout: τ = 2Q/ω of both axes, the low-pass, the rebalance
+   loop) and doubles up to a cap (:data:`beamgyro.gyro.settling.CAP_FACTOR` × the estimate, or
+   ``duration_cap_s``). A run that does not lock or settle makes the datasheet
+   ``success: false`` with a message naming the loop (drive PLL, AGC, FM sense loop) or the
+   output; when the zero-rate run fails the remaining tests are not run. ``sf_duration_s``
+   fixes the duration instead (no extension; the same check). The bandwidth and noise runs
+   read their records after the lock time measured in the zero-rate run plus the settling
+   time.
 1. **Input range** — the smallest of: the rotation-rate stability limit Ω_c of the structure
    (:func:`beamgyro.validity.rotation_limit`); for ``am`` the rate at which the sense motion
    reaches the linearity limit ``sense_linear_limit`` (gap fraction) of the parallel-plate
    pick-off; for ``rebalance`` the rate at which the feedback voltage reaches its limit; and
    the ``rate_cap_deg_s`` of the test.
 2. **Scale factor and its nonlinearity** — constant-rate runs at ``sf_points`` rates over
-   ± the input range (carrier-resolved model by default), the settled output averaged; a
-   least-squares straight line gives the scale factor (raw output per °/s: AM sense/drive
-   ratio, rebalance feedback volts, FM split Hz) and the nonlinearity = largest residual over
-   the full-scale output, in ppm.
-3. **Bias and quadrature** — the settled output of a zero-rate run (same fidelity).
+   ± the input range (carrier-resolved model by default), the settled output averaged over
+   the last window; a least-squares straight line gives the scale factor (raw output per
+   °/s: AM sense/drive ratio, rebalance feedback volts, FM split Hz) and the nonlinearity =
+   largest residual over the full-scale output, in ppm.
+3. **Bias and quadrature** — the settled output of the zero-rate run (same fidelity).
 4. **Bandwidth** — sine-rate runs (envelope model) at log-spaced frequencies; the output
    amplitude by a least-squares sine fit over whole periods, normalised by the lowest
    frequency's; the −3 dB frequency interpolated in log f.
 5. **Noise** — a zero-rate record (envelope model) with the thermal force at T and the
-   electronics noise (white density and 1/f corner at the pick-off); its overlapping Allan
-   deviation (:func:`beamgyro.noise.allan.allan_analysis`) gives the angle random walk (with
-   its confidence interval) and the bias instability min σ(τ)/0.664 over the τ with at least
-   ten averages (IEEE 952; an upper bound flagged ``bias_instability_resolved = false`` when
+   electronics noise (white density and 1/f corner at the pick-off), ``noise_duration_s``
+   long after the lock and settling time; its overlapping Allan deviation
+   (:func:`beamgyro.noise.allan.allan_analysis`) gives the angle random walk (with its
+   confidence interval) and the bias instability min σ(τ)/0.664 over the τ with at least ten
+   averages (IEEE 952; an upper bound flagged ``bias_instability_resolved = false`` when
    σ(τ) still falls at the longest of them).
 
-Each figure has its analytic prediction beside it (:func:`predictions`): the linear 2-DOF
-closed forms of :mod:`beamgyro.gyro.plant` and the linear noise theory of
-:func:`beamgyro.noise.linear.linear_mtn`.
+Each figure has its analytic prediction beside it (:func:`beamgyro.gyro.closed_forms.predictions`:
+the linear 2-DOF model with the device's imperfections, the linear noise theory) and the two
+are compared in :attr:`Datasheet.comparison` (measured, predicted, difference, relative
+difference, tolerance, agrees; :data:`AGREEMENT`); a disagreement beyond its tolerance is
+named in the message (the measurement itself stays ``success: true``).
 """
 
 from __future__ import annotations
@@ -39,12 +56,14 @@ from typing import Any
 import numpy as np
 
 from ..device import DeviceError, check_number
-from ..numerics.roots import brentq
+from .closed_forms import input_range, predictions, raw_scale, scale_factor_rates
 from .loops import LoopOptions
-from .plant import GyroPlant, gyro_plant
+from .plant import gyro_plant
+from .settling import run_settled, settling_estimate
 from .simulate import DEFAULT_DRIVE_AMPLITUDE, GyroOptions, simulate_gyro
 
-__all__ = ["Datasheet", "DatasheetOptions", "datasheet", "predictions"]
+__all__ = ["AGREEMENT", "Datasheet", "DatasheetOptions", "compare", "datasheet",
+           "input_range", "predictions"]
 
 
 @dataclass(frozen=True)
@@ -59,7 +78,14 @@ class DatasheetOptions:
     sf_fidelity : ``"full"`` or ``"envelope"``: model of the scale-factor and bias runs.
     sf_points : number of constant-rate runs of the scale-factor test (3 to 41), over
         ± the input range (FM: 0 to the input range).
-    sf_duration_s : length of each scale-factor run [s] (its last quarter averaged).
+    sf_duration_s : length of each scale-factor and bias run [s], an explicit override
+        (None: automatic, until locked and settled, module doc step 0); with a fixed
+        duration the window averaged is the estimate's, at most a quarter of the run.
+    settle_tolerance : settling tolerance of the outputs, a fraction of the input range (the
+        change between the last two averaging windows; also the relative tolerance ε of the
+        settling-time estimate).
+    duration_cap_s : longest automatic run [s] (None: :data:`~beamgyro.gyro.settling.CAP_FACTOR`
+        × the estimated run length, at most the fidelity's limit).
     rate_cap_deg_s : largest rate of the test [°/s] (an input-range limit).
     sense_linear_limit : AM: sense motion [gap fraction] at which the pick-off stops being
         linear (an input-range limit).
@@ -80,7 +106,9 @@ class DatasheetOptions:
     loops: LoopOptions = field(default_factory=LoopOptions)
     sf_fidelity: str = "full"
     sf_points: int = 9
-    sf_duration_s: float = 0.25
+    sf_duration_s: float | None = None
+    settle_tolerance: float = 2e-5
+    duration_cap_s: float | None = None
     rate_cap_deg_s: float = 1000.0
     sense_linear_limit: float = 0.05
     bw_amplitude_fraction: float = 0.1
@@ -102,7 +130,11 @@ class DatasheetOptions:
             raise DeviceError(f"sf_points = {self.sf_points!r}: must be an integer in [3, 41]")
         if not isinstance(self.bw_points, int) or not 3 <= self.bw_points <= 41:
             raise DeviceError(f"bw_points = {self.bw_points!r}: must be an integer in [3, 41]")
-        check_number("sf_duration_s", self.sf_duration_s, positive=True, high=60.0)
+        if self.sf_duration_s is not None:
+            check_number("sf_duration_s", self.sf_duration_s, positive=True, high=60.0)
+        check_number("settle_tolerance", self.settle_tolerance, positive=True, high=0.1)
+        if self.duration_cap_s is not None:
+            check_number("duration_cap_s", self.duration_cap_s, positive=True, high=1e5)
         check_number("rate_cap_deg_s", self.rate_cap_deg_s, positive=True, high=1e6)
         check_number("sense_linear_limit", self.sense_linear_limit, positive=True, high=0.5)
         check_number("bw_amplitude_fraction", self.bw_amplitude_fraction, positive=True,
@@ -127,6 +159,10 @@ class Datasheet:
     conditions : the conditions of each test (fidelity, rates, frequencies, durations, noise
         settings, loop settings).
     predictions : the analytic prediction of each figure (:func:`predictions`).
+    comparison : per figure: ``measured``, ``predicted``, ``difference``,
+        ``relative_difference`` (to the predicted; NaN when it is 0), ``tolerance`` (absolute,
+        in the figure's unit), ``agrees`` (None where no comparison is meaningful) and
+        ``rule`` (:func:`compare`).
     sf_rates_deg_s, sf_outputs : rates of the scale-factor runs [°/s] and the settled rate
         estimate of each [°/s].
     bw_frequencies_hz, bw_gain : frequencies of the bandwidth runs [Hz] and the output
@@ -141,6 +177,7 @@ class Datasheet:
     figures: dict[str, Any]
     conditions: dict[str, Any]
     predictions: dict[str, Any]
+    comparison: dict[str, Any]
     sf_rates_deg_s: np.ndarray
     sf_outputs: np.ndarray
     bw_frequencies_hz: np.ndarray
@@ -152,11 +189,12 @@ class Datasheet:
     wall_s: float
 
     def to_dict(self) -> dict:
-        """JSON: the figures at the top level, then conditions and predictions."""
+        """JSON: the figures at the top level, then conditions, predictions, comparison."""
         from ..results import jsonable
 
         return jsonable(self.figures | {
             "conditions": self.conditions, "predictions": self.predictions,
+            "comparison": self.comparison,
             "scale_factor_test": {"rate_deg_s": self.sf_rates_deg_s,
                                   "output": self.sf_outputs},
             "bandwidth_test": {"frequency_hz": self.bw_frequencies_hz, "gain": self.bw_gain},
@@ -180,45 +218,6 @@ class Datasheet:
         return ds
 
 
-def _raw_scale(plant: GyroPlant, readout: str, amplitude: float, rom: Any) -> tuple[float, str]:
-    """Nominal raw output per calibrated °/s and its unit."""
-    w = plant.backbone_omega(amplitude)
-    ref = plant.sense_ratio_per_deg_s(w)
-    if readout == "am":
-        return abs(ref), "sense/drive amplitude ratio per deg/s"
-    if readout == "rebalance":
-        return abs(ref) * amplitude / abs(plant.sense_gain(w)), "V (feedback) per deg/s"
-    from ..rotating import scale_factor
-
-    return scale_factor(rom).scale_factor_hz_per_deg_s, "Hz (split) per deg/s"
-
-
-def input_range(plant: GyroPlant, options: DatasheetOptions, rom: Any
-                ) -> tuple[float, str]:
-    """(input range [deg/s], what limits it) (module doc, step 1)."""
-    from ..validity import check_rate, rotation_limit
-
-    try:  # a few static solves show the cap below the limit (no scan for Ω_c)
-        check_rate(rom.device, options.rate_cap_deg_s)
-        limit = math.inf
-    except DeviceError:
-        limit = rotation_limit(rom.device).rate_deg_s
-    limits = {"rotation-rate instability": limit, "test rate cap": options.rate_cap_deg_s}
-    w = plant.backbone_omega(options.drive_amplitude)
-    ref = abs(plant.sense_ratio_per_deg_s(w))
-    if options.readout == "am":
-        limits["sense linearity (pick-off)"] = options.sense_linear_limit / (
-            ref * options.drive_amplitude)
-    elif options.readout == "rebalance":
-        from .loops import design_loops
-
-        umax = design_loops(plant, options.loops, options.drive_amplitude).sense_vac_max_v
-        limits["feedback saturation"] = umax * abs(plant.sense_gain(w)) / (
-            ref * options.drive_amplitude)
-    name = min(limits, key=lambda k: limits[k])
-    return float(limits[name]), name
-
-
 def _sine_gain(run: Any, amp: float, freq: float, settle_s: float) -> tuple[float, float]:
     """(gain, phase [rad]) of the rate output of a sine-rate run: least-squares sine fit over
     the whole periods after ``settle_s``."""
@@ -234,117 +233,90 @@ def _sine_gain(run: Any, amp: float, freq: float, settle_s: float) -> tuple[floa
     return float(math.hypot(coef[0], coef[1]) / amp), float(math.atan2(coef[1], coef[0]))
 
 
-def predictions(rom: Any, options: DatasheetOptions, plant: GyroPlant | None = None
-                ) -> dict[str, Any]:
-    """Analytic predictions of the datasheet figures (linear 2-DOF model, linear noise).
+
+#: Agreement rules of :func:`compare`: figure -> (relative tolerance, absolute floor and its
+#: meaning). The floors: bias and quadrature 2e-4 of the input range (a carrier-resolved
+#: run's demodulation phase of ~0.3° leaks that much of a 30 °/s quadrature into the rate);
+#: the nonlinearity 100 ppm (the carrier-resolved model's electrostatic and V_AC² effects,
+#: not in the linear model); the drive frequency a tenth of the drive half-bandwidth.
+AGREEMENT: dict[str, tuple[float, str]] = {
+    "scale_factor": (0.01, "1 % of the predicted"),
+    "scale_factor_calibrated": (0.01, "1 % of the predicted"),
+    "scale_factor_nonlinearity_ppm": (0.3, "30 % of the predicted, at least 100 ppm"),
+    "input_range_deg_s": (1e-9, "the same limits"),
+    "bias_deg_s": (0.03, "3 % of the predicted, at least 2e-4 of the input range"),
+    "quadrature_deg_s": (0.03, "3 % of the predicted, at least 2e-4 of the input range"),
+    "zero_rate_phase_deg": (0.0, "3 degrees (compared where the zero-rate output exceeds "
+                            "the bias floor)"),
+    "drive_frequency_hz": (0.0, "a tenth of the drive half-bandwidth"),
+    "bandwidth_hz": (0.05, "5 % of the predicted"),
+    "arw_deg_per_sqrt_h": (0.03, "inside the confidence interval widened by 3 %"),
+    "bias_instability_deg_per_h": (0.2, "20 % of the predicted (an unresolved measurement: "
+                                   "an upper bound of the predicted)"),
+}
+
+
+def compare(figures: dict[str, Any], predicted: dict[str, Any], *, floor_deg_s: float,
+            drive_half_bandwidth_hz: float) -> dict[str, Any]:
+    """Measured beside predicted for every figure (:data:`AGREEMENT`).
 
     Parameters
     ----------
-    rom : ReducedOrderModel
-        The gyroscope's model at its operating point.
-    options : DatasheetOptions
-        The test conditions.
-    plant : GyroPlant, optional
-        The plant of ``rom`` (default: :func:`~beamgyro.gyro.plant.gyro_plant`).
+    figures : dict
+        The measured figures (:attr:`Datasheet.figures`).
+    predicted : dict
+        The predictions (:func:`predictions`).
+    floor_deg_s : float
+        Absolute floor of the bias and quadrature tolerance [°/s].
+    drive_half_bandwidth_hz : float
+        Drive half-bandwidth f_q/(2Q) [Hz] (the drive-frequency tolerance).
 
     Returns
     -------
     dict
-        ``scale_factor`` (raw output per °/s) and ``scale_factor_units``,
-        ``scale_factor_nonlinearity_ppm`` (0), ``input_range_deg_s`` and
-        ``input_range_limited_by``, ``bias_deg_s`` and ``quadrature_deg_s`` (0: an ideal
-        device), ``bandwidth_hz`` (−3 dB of the linear model with the readout's filters),
-        ``arw_deg_per_sqrt_h`` (thermal and electronics parts combined) with
-        ``arw_thermal_deg_per_sqrt_h`` (:func:`beamgyro.noise.linear.linear_mtn` scaled to the
-        drive amplitude) and ``arw_electronics_deg_per_sqrt_h`` (NaN for FM),
-        ``bias_instability_deg_per_h`` (of the 1/f electronics noise; NaN for FM),
-        ``drive_frequency_hz`` (backbone frequency at the set-point) and ``notes``.
+        Per figure: ``measured``, ``predicted``, ``difference`` (measured − predicted),
+        ``relative_difference`` (NaN for a zero prediction), ``tolerance`` (absolute),
+        ``agrees`` (None where not comparable: a NaN on either side), ``rule``.
     """
-    from ..noise.linear import linear_mtn
-
-    plant = plant or gyro_plant(rom)
-    a = options.drive_amplitude
-    w = plant.backbone_omega(a)
-    ref = plant.sense_ratio_per_deg_s(w)
-    raw, unit = _raw_scale(plant, options.readout, a, plant.rom)
-    lin = linear_mtn(plant.rom)
-    arw_th = lin.arw_deg_per_sqrt_h * lin.drive_amplitude / a if lin.success else math.nan
-    gain = (options.pickoff_gain_v_per_gap if options.pickoff_gain_v_per_gap is not None
-            else plant.rom.sense_dc)
-    s_n = (options.readout_noise_v_per_sqrt_hz / gain) ** 2
-    if options.readout == "fm":
-        arw_e = math.nan
-        bi = math.nan
-    else:
-        rho_e = math.sqrt(2.0 * s_n) / (abs(ref) * a)  # deg/s/√Hz
-        arw_e = 60.0 * rho_e / math.sqrt(2.0)
-        h = 2.0 * s_n * options.readout_noise_corner_hz / (abs(ref) * a) ** 2
-        # one-sided rate PSD h/f: σ floor √(2 ln2 h) = 0.664 B (IEEE 952) -> B = √(π h)
-        bi = math.sqrt(math.pi * h) * 3600.0 if h > 0 else 0.0
-    bw = _bandwidth_closed_form(plant, options)
-    rng, lim = input_range(plant, options, rom)
-    return {"scale_factor": raw, "scale_factor_units": unit,
-            "scale_factor_nonlinearity_ppm": 0.0, "input_range_deg_s": rng,
-            "input_range_limited_by": lim, "bias_deg_s": 0.0, "quadrature_deg_s": 0.0,
-            "bandwidth_hz": bw, "arw_deg_per_sqrt_h": math.hypot(arw_th, arw_e)
-            if math.isfinite(arw_e) else arw_th,
-            "arw_thermal_deg_per_sqrt_h": arw_th, "arw_electronics_deg_per_sqrt_h": arw_e,
-            "bias_instability_deg_per_h": bi,
-            "drive_frequency_hz": float(plant.hz(w)),
-            "notes": "linear 2-DOF closed forms at the backbone frequency (plant.py); ARW from "
-                     "noise.linear.linear_mtn scaled to the drive amplitude; an ideal device "
-                     "has no bias or quadrature; the bandwidth of AM is the linear sense "
-                     "envelope response with the output filter, of rebalance the closed loop"}
+    out: dict[str, Any] = {}
+    for key, (rel, rule) in AGREEMENT.items():
+        m, p = figures.get(key, math.nan), predicted.get(key, math.nan)
+        if not isinstance(m, int | float) or not isinstance(p, int | float):
+            continue
+        m, p = float(m), float(p)
+        tol = rel * abs(p)
+        if key == "scale_factor_nonlinearity_ppm":
+            tol = max(tol, 100.0)
+        elif key in ("bias_deg_s", "quadrature_deg_s"):
+            tol = max(tol, floor_deg_s)
+        elif key == "zero_rate_phase_deg":
+            tol = 3.0
+        elif key == "drive_frequency_hz":
+            tol = 0.1 * drive_half_bandwidth_hz
+        diff = m - p
+        if key == "zero_rate_phase_deg":
+            diff = (diff + 180.0) % 360.0 - 180.0
+        agrees: bool | None = None
+        if math.isfinite(m) and math.isfinite(p):
+            agrees = abs(diff) <= tol
+            if key == "arw_deg_per_sqrt_h":
+                lo, hi = figures.get("arw_ci_deg_per_sqrt_h", [math.nan, math.nan])
+                tol = math.nan
+                agrees = bool((1 - rel) * lo <= p <= (1 + rel) * hi)
+            elif key == "bias_instability_deg_per_h" and not figures.get(
+                    "bias_instability_resolved", False):
+                agrees = p <= m * (1 + rel)
+        out[key] = {"measured": m, "predicted": p, "difference": diff,
+                    "relative_difference": diff / abs(p) if p != 0 else math.nan,
+                    "tolerance": tol, "agrees": agrees, "rule": rule}
+    return out
 
 
-def _bandwidth_closed_form(plant: GyroPlant, options: DatasheetOptions) -> float:
-    """−3 dB rate bandwidth [Hz] of the linear 2-DOF model with the readout's filters."""
-    a = options.drive_amplitude
-    w = plant.backbone_omega(a)
-    fh = plant.sense_half_bandwidth_hz
-    flp = options.loops.lowpass * fh
-
-    def gain(f: float) -> float:
-        wm = 2 * math.pi * f * plant.kappa  # nondimensional modulation frequency
-        lp = 1.0 / abs(1 + 1j * f / flp) if flp > 0 else 1.0
-        if options.readout == "rebalance":
-            # closed loop T = CP̃/(1 + CP̃) of the PI C = ω_c/p + ω_c/s on the sense envelope
-            # P̃ = p/(s + p), p = 1/τ_s − iΔ (Δ = ω_p − ω: the drive's backbone detuning);
-            # in-phase output of a real rate: (T(iω_m) + conj T(−iω_m))/2
-            wr = options.loops.rebalance_bandwidth / plant.tau_sense
-            pole = 1.0 / plant.tau_sense - 1j * (plant.omega_sense - w)
-
-            kp = wr / pole  # the designed zero on the detuned pole (gyro.loops)
-
-            def t_of(sv: complex) -> complex:
-                cp = (kp + wr / sv) * pole / (sv + pole)
-                return cp / (1 + cp)
-
-            return lp * abs(0.5 * (t_of(1j * wm) + np.conj(t_of(-1j * wm))))
-        if options.readout == "fm":
-            wr = options.loops.pll_bandwidth / plant.tau_drive
-            return lp / abs(1 + 1j * wm / wr)
-        # AM: in-phase output of a rate Ω cos(w_m t): sidebands at w ± w_m
-        r0 = plant.sense_ratio_per_deg_s(w)
-        rp = _ratio_at(plant, w, wm)
-        rm = _ratio_at(plant, w, -wm)
-        c = 0.5 * (rp / r0 + np.conj(rm / r0))
-        return lp * abs(c)
-
-    lo, hi = 1e-3 * fh, 1e3 * fh
-    try:
-        return float(brentq(lambda f: gain(f) - 1 / math.sqrt(2), lo, hi, xtol=1e-9 * fh))
-    except ValueError:
+def _zero_rate_phase(bias: float, quad: float, floor: float) -> float:
+    """The angle of bias − i·quadrature [°] (NaN below the floor)."""
+    if not (math.isfinite(bias) and math.isfinite(quad)) or math.hypot(bias, quad) <= floor:
         return math.nan
-
-
-def _ratio_at(plant: GyroPlant, w: float, wm: float) -> complex:
-    """Sense response at w + wm to the Coriolis force of the drive motion at w, per z_d."""
-    d, s = slice(0, plant.n_drive), slice(plant.n_drive, plant.mass.shape[0])
-    xq = plant.drive_shape(w)
-    fc = -1j * w * plant.deg * (plant.gyroscopic[s, d] @ xq)
-    zs = plant.chi @ (plant.sense_receptance(w + wm) @ fc)
-    return complex(zs / (plant.gamma @ xq))
+    return math.degrees(math.atan2(-quad, bias))
 
 
 def datasheet(rom: Any, options: DatasheetOptions | None = None, *,
@@ -363,130 +335,186 @@ def datasheet(rom: Any, options: DatasheetOptions | None = None, *,
     Returns
     -------
     Datasheet
-        The measured figures, their conditions and analytic predictions, and the test
-        curves (scale factor, bandwidth, Allan deviation).
+        The measured figures, their conditions, analytic predictions and comparison, and the
+        test curves (scale factor, bandwidth, Allan deviation); ``success`` false when a run
+        did not lock or settle (the message names the loop or output).
     """
     from ..noise.allan import allan_analysis
+    from ..operating import memo
 
     options = options or DatasheetOptions()
     t_start = time.perf_counter()
-    from ..operating import memo
-
     plant = memo(gyro_plant, rom)
     say = progress or (lambda s: None)
     a = options.drive_amplitude
-    raw, unit = _raw_scale(plant, options.readout, a, plant.rom)
+    raw, unit = raw_scale(plant, options.readout, a)
     rng, lim = input_range(plant, options, rom)
+    est = settling_estimate(plant, options.loops, options.readout, a,
+                            options.settle_tolerance, options.sf_fidelity)
+    forced = options.sf_duration_s is not None
+    cap = options.duration_cap_s if options.duration_cap_s is not None else est.cap_s
+    tol = options.settle_tolerance * rng
+    window = min(est.window_s, 0.25 * options.sf_duration_s) if forced else est.window_s
+    first = options.sf_duration_s if forced else min(est.run_s, cap)
     base = GyroOptions(readout=options.readout, drive_amplitude=a, loops=options.loops,
-                       fidelity=options.sf_fidelity, duration_s=options.sf_duration_s,
-                       average_s=0.25 * options.sf_duration_s, record_rate_hz=2000.0)
-    # 2-3. scale factor, nonlinearity, bias, quadrature
-    rates = np.linspace(-rng, rng, options.sf_points)
-    if options.readout == "fm":
-        rates = np.linspace(0.0, rng, options.sf_points)
-    outs, quads, ok, msgs = [], [], True, []
-    for r in rates:
-        say(f"scale factor: {r:.4g} deg/s")
-        run = simulate_gyro(rom, replace(base, rate=repr(float(r))), plant=plant)
-        ok &= run.success
-        if not run.success:
-            msgs.append(f"SF run at {r:g} deg/s: {run.message}")
-        outs.append(run.figures["rate_estimate_deg_s"])
-        quads.append(run.figures["quadrature_deg_s"])
-    outs_a = np.asarray(outs, float)
+                       fidelity=options.sf_fidelity, duration_s=first, average_s=window,
+                       record_rate_hz=2000.0)
+    # 2-3. scale factor, nonlinearity, bias, quadrature: the zero-rate run first
+    rates = scale_factor_rates(rng, options)
     zero = int(np.argmin(np.abs(rates)))
-    fit = np.polyfit(rates, outs_a, 1)
-    resid = outs_a - np.polyval(fit, rates)
-    span = abs(fit[0]) * float(np.max(np.abs(rates)))
-    nl_ppm = float(np.max(np.abs(resid)) / span * 1e6) if span > 0 else math.nan
-    bias = float(outs_a[zero]) if rates[zero] == 0 else float(fit[1])
+    outs = np.full(rates.size, math.nan)
+    quads = np.full(rates.size, math.nan)
+    runs_s = np.full(rates.size, math.nan)
+    ok, msgs, aborted, dur = True, [], False, first
+    drive_hz, t_lock = math.nan, math.nan
+    for k, i in enumerate([zero] + [j for j in range(rates.size) if j != zero]):
+        say(f"scale factor: {rates[i]:.4g} deg/s")
+        run, st = run_settled(rom, replace(base, rate=repr(float(rates[i]))), plant, dur, cap,
+                              window, tol, extend=not forced)
+        outs[i] = run.figures["rate_estimate_deg_s"]
+        quads[i] = run.figures["quadrature_deg_s"]
+        runs_s[i] = run.options.duration_s
+        if k == 0:
+            t_lock, drive_hz = st.lock_time_s, run.figures["drive_frequency_hz"]
+        if not st.ok:
+            ok = False
+            msgs.append(f"scale-factor run at {rates[i]:g} deg/s "
+                        f"({run.options.duration_s:.4g} s): {st.message}")
+            if k == 0:
+                aborted = True
+                msgs.append("the other tests were not run")
+                break
+        dur = max(dur, run.options.duration_s)  # the next runs start where this one settled
+    lock_cond = {"automatic": not forced, "estimate": est.to_dict(), "lock_time_s": t_lock,
+                 "cap_s": cap, "window_s": window, "settle_tolerance_deg_s": tol,
+                 "lock_phase_rad": options.loops.lock_phase_rad,
+                 "lock_amplitude": options.loops.lock_amplitude}
+    fin = np.isfinite(outs)
+    if fin.sum() >= 2:
+        fit = np.polyfit(rates[fin], outs[fin], 1)
+        resid = outs[fin] - np.polyval(fit, rates[fin])
+        span = abs(fit[0]) * float(np.max(np.abs(rates[fin])))
+        nl_ppm = float(np.max(np.abs(resid)) / span * 1e6) if span > 0 else math.nan
+    else:
+        fit, nl_ppm = np.array([math.nan, math.nan]), math.nan
+    bias = float(outs[zero]) if rates[zero] == 0 else float(fit[1])
     quad = float(quads[zero])
-    # 4. bandwidth (envelope)
+    # 4. bandwidth (envelope), read after the lock and the settling
     fh = plant.sense_half_bandwidth_hz
     freqs = fh * np.logspace(-1.0, 1.3, options.bw_points)
     amp_r = options.bw_amplitude_fraction * rng
+    lock_used = max(t_lock, est.lock_s) if math.isfinite(t_lock) else est.lock_s
+    settle_bw = lock_used + math.log(1e3) * est.time_constant_s
+    bw_fail: list[str] = []
+
     def sine_gain(f: float) -> float:
         say(f"bandwidth: {f:.4g} Hz")
-        settle = 0.2 + 8.0 * plant.tau_sense * plant.kappa
-        dur = settle + max(6.0 / f, 8.0 * plant.tau_sense * plant.kappa)
-        run = simulate_gyro(rom, replace(base, fidelity="envelope", duration_s=dur,
-                                         rate=f"sine:{amp_r!r}:{float(f)!r}",
+        dur_f = settle_bw + max(6.0 / f, 8.0 * plant.tau_sense * plant.kappa)
+        run = simulate_gyro(rom, replace(base, fidelity="envelope", duration_s=dur_f,
+                                         average_s=None, rate=f"sine:{amp_r!r}:{float(f)!r}",
                                          record_rate_hz=max(200.0, 40.0 * f)), plant=plant)
-        return _sine_gain(run, amp_r, f, settle)[0]
+        if not (run.success and run.figures["locked"]
+                and run.figures["lock_time_s"] <= settle_bw):
+            bw_fail.append(f"{f:.4g} Hz")
+        return _sine_gain(run, amp_r, f, settle_bw)[0]
 
-    gains = [sine_gain(f) for f in freqs]
-    g = np.asarray(gains) / gains[0]
-    bw = math.nan
-    below = np.flatnonzero(g < 1 / math.sqrt(2))
-    if below.size and below[0] > 0:  # refine the bracket: bisection in log f
-        lo, hi = float(freqs[below[0] - 1]), float(freqs[below[0]])
-        for _ in range(5):
-            mid = math.sqrt(lo * hi)
-            if sine_gain(mid) / gains[0] < 1 / math.sqrt(2):
-                hi = mid
-            else:
-                lo = mid
-        bw = math.sqrt(lo * hi)
-    # 5. noise (envelope)
-    say("noise record")
-    nrun = simulate_gyro(rom, replace(
-        base, fidelity="envelope", duration_s=options.noise_duration_s, rate="0",
-        record_rate_hz=min(200.0, 20.0 * fh), temperature_k=options.temperature_k,
-        readout_noise_v_per_sqrt_hz=options.readout_noise_v_per_sqrt_hz,
-        readout_noise_corner_hz=options.readout_noise_corner_hz,
-        pickoff_gain_v_per_gap=options.pickoff_gain_v_per_gap, seed=options.seed),
-        plant=plant)
-    t = nrun.time_s
-    settle = 0.2 + 20 * plant.tau_sense * plant.kappa
-    sel = t > settle
-    y = nrun.channel("rate_deg_s")[sel]
-    fs = 1.0 / float(np.median(np.diff(t)))
-    tau_c = plant.tau_sense * plant.kappa * (1 + 1 / max(options.loops.lowpass, 1e-12)) \
-        if options.loops.lowpass > 0 else plant.tau_sense * plant.kappa
-    if options.readout == "rebalance":
-        tau_c = plant.tau_sense * plant.kappa / options.loops.rebalance_bandwidth + (
-            plant.tau_sense * plant.kappa / options.loops.lowpass if options.loops.lowpass
-            else 0.0)
-    al = allan_analysis(y, fs, tau_c)
-    ad = np.asarray(al.adev_deg_s)
+    nan_arr = np.full(0, math.nan)
+    g, bw, al, ad = np.full(freqs.size, math.nan), math.nan, None, nan_arr
+    settle_n = lock_used + est.settle_s
+    if not aborted:
+        gains = [sine_gain(f) for f in freqs]
+        g = np.asarray(gains) / gains[0]
+        below = np.flatnonzero(g < 1 / math.sqrt(2))
+        if below.size and below[0] > 0:  # refine the bracket: bisection in log f
+            lo, hi = float(freqs[below[0] - 1]), float(freqs[below[0]])
+            for _ in range(5):
+                mid = math.sqrt(lo * hi)
+                if sine_gain(mid) / gains[0] < 1 / math.sqrt(2):
+                    hi = mid
+                else:
+                    lo = mid
+            bw = math.sqrt(lo * hi)
+        if bw_fail:
+            ok = False
+            msgs.append("bandwidth runs at " + ", ".join(bw_fail) + ": the drive did not "
+                        f"lock before the fit window ({settle_bw:.4g} s)")
+        # 5. noise (envelope): noise_duration_s after the lock and settling
+        say("noise record")
+        nrun = simulate_gyro(rom, replace(
+            base, fidelity="envelope", duration_s=settle_n + options.noise_duration_s,
+            average_s=None, rate="0", record_rate_hz=min(200.0, 20.0 * fh),
+            temperature_k=options.temperature_k,
+            readout_noise_v_per_sqrt_hz=options.readout_noise_v_per_sqrt_hz,
+            readout_noise_corner_hz=options.readout_noise_corner_hz,
+            pickoff_gain_v_per_gap=options.pickoff_gain_v_per_gap, seed=options.seed),
+            plant=plant)
+        t = nrun.time_s
+        sel = t > settle_n
+        y = nrun.channel("rate_deg_s")[sel]
+        fs = 1.0 / float(np.median(np.diff(t)))
+        tau_c = plant.tau_sense * plant.kappa * (1 + 1 / max(options.loops.lowpass, 1e-12)) \
+            if options.loops.lowpass > 0 else plant.tau_sense * plant.kappa
+        if options.readout == "rebalance":
+            tau_c = plant.tau_sense * plant.kappa / options.loops.rebalance_bandwidth + (
+                plant.tau_sense * plant.kappa / options.loops.lowpass if options.loops.lowpass
+                else 0.0)
+        al = allan_analysis(y, fs, tau_c)
+        ad = np.asarray(al.adev_deg_s)
+        if not nrun.success:
+            ok = False
+            msgs.append(f"noise run: {nrun.message}")
+        elif not (nrun.figures["locked"] and nrun.figures["lock_time_s"] <= settle_n):
+            ok = False
+            msgs.append(f"noise run: the drive did not lock before {settle_n:.4g} s")
     # the minimum over τ with at least ten averages (longer τ scatter low)
-    usable = np.flatnonzero(np.asarray(al.tau_s) <= (t[-1] - settle) / 10.0)
-    if usable.size:
-        i_min = int(usable[np.argmin(ad[usable])])
-        bi = float(ad[i_min] / 0.664 * 3600.0)
-        resolved = bool(i_min < usable[-1])
-    else:
-        bi, resolved = math.nan, False
+    bi, resolved = math.nan, False
+    if al is not None:
+        usable = np.flatnonzero(np.asarray(al.tau_s) <= options.noise_duration_s / 10.0)
+        if usable.size:
+            i_min = int(usable[np.argmin(ad[usable])])
+            bi = float(ad[i_min] / 0.664 * 3600.0)
+            resolved = bool(i_min < usable[-1])
+    floor = 2e-4 * rng
     figs = {
         "scale_factor": float(fit[0]) * raw, "scale_factor_units": unit,
         "scale_factor_calibrated": float(fit[0]),
         "scale_factor_nonlinearity_ppm": nl_ppm, "input_range_deg_s": rng,
         "input_range_limited_by": lim, "bias_deg_s": bias, "quadrature_deg_s": quad,
-        "bandwidth_hz": bw, "arw_deg_per_sqrt_h": al.arw_deg_per_sqrt_h,
-        "arw_ci_deg_per_sqrt_h": list(al.ci),
+        "zero_rate_phase_deg": _zero_rate_phase(bias, quad, floor),
+        "drive_frequency_hz": drive_hz, "lock_time_s": t_lock,
+        "bandwidth_hz": bw, "arw_deg_per_sqrt_h": al.arw_deg_per_sqrt_h if al else math.nan,
+        "arw_ci_deg_per_sqrt_h": list(al.ci) if al else [math.nan, math.nan],
         "bias_instability_deg_per_h": bi, "bias_instability_resolved": resolved,
         "readout": options.readout, "drive_amplitude": a}
     cond = {
-        "drive_amplitude_setpoint": a, "readout": options.readout,
+        "drive_amplitude_setpoint": a, "readout": options.readout, "lock_time_s": t_lock,
+        "lock": lock_cond,
         "scale_factor": {"fidelity": options.sf_fidelity, "rates_deg_s": rates.tolist(),
-                         "run_s": options.sf_duration_s,
-                         "averaged_s": 0.25 * options.sf_duration_s, "fit": "least squares"},
+                         "run_s": runs_s.tolist(), "averaged_s": window,
+                         "fit": "least squares"},
         "bias": {"rate_deg_s": 0.0, "fidelity": options.sf_fidelity,
-                 "run_s": options.sf_duration_s},
+                 "run_s": float(runs_s[zero]), "averaged_s": window},
         "bandwidth": {"fidelity": "envelope", "amplitude_deg_s": amp_r,
-                      "frequencies_hz": freqs.tolist(), "criterion": "-3 dB of the lowest"},
+                      "frequencies_hz": freqs.tolist(), "criterion": "-3 dB of the lowest",
+                      "fit_after_s": settle_bw},
         "noise": {"fidelity": "envelope", "duration_s": options.noise_duration_s,
-                  "temperature_k": options.temperature_k,
+                  "analysed_after_s": settle_n, "temperature_k": options.temperature_k,
                   "readout_noise_v_per_sqrt_hz": options.readout_noise_v_per_sqrt_hz,
                   "readout_noise_corner_hz": options.readout_noise_corner_hz,
                   "pickoff_gain_v_per_gap": options.pickoff_gain_v_per_gap
                   if options.pickoff_gain_v_per_gap is not None else rom.sense_dc,
-                  "seed": options.seed, "sample_rate_hz": fs, "tau_arw_s": al.tau_arw_s,
-                  "ci_level": al.ci_level, "allan_message": al.message},
+                  "seed": options.seed, "sample_rate_hz": fs if al else math.nan,
+                  "tau_arw_s": al.tau_arw_s if al else math.nan,
+                  "ci_level": al.ci_level if al else math.nan,
+                  "allan_message": al.message if al else "not run"},
         "loops": options.loops.__dict__ if hasattr(options.loops, "__dict__") else {}}
-    ok &= nrun.success
-    if not nrun.success:
-        msgs.append(f"noise run: {nrun.message}")
     pred = predictions(rom, options, plant)
-    return Datasheet(figs, cond, pred, rates, outs_a, freqs, g, np.asarray(al.tau_s), ad,
-                     bool(ok), "; ".join(msgs) or "ok", time.perf_counter() - t_start)
+    comp = compare(figs, pred, floor_deg_s=floor,
+                   drive_half_bandwidth_hz=plant.drive_half_bandwidth_hz)
+    off = [f"{k} {v['measured']:.5g} vs {v['predicted']:.5g}" for k, v in comp.items()
+           if v["agrees"] is False]
+    if off:
+        msgs.append("measured and predicted disagree: " + ", ".join(off))
+    return Datasheet(figs, cond, pred, comp, rates, outs, freqs, g,
+                     np.asarray(al.tau_s) if al else nan_arr, ad, bool(ok),
+                     "; ".join(msgs) or "ok", time.perf_counter() - t_start)

@@ -20,6 +20,7 @@ The calibrations of the readouts are complex transfer ratios of this linear 2-DO
 
 from __future__ import annotations
 
+import cmath
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -177,6 +178,125 @@ class GyroPlant:
         """P₀ = z_s per volt of sense-electrode AC voltage Re(ũ e^{iθ}) at ω (complex)."""
         _, s = self._blocks()
         return complex(self.chi @ (self.sense_receptance(omega) @ self.sense_force[s]))
+
+    def zero_rate_ratios(self, omega: float) -> dict[str, complex]:
+        """Zero-rate sense/drive ratios z_s/z_d of the drive/sense couplings, by source.
+
+        The closed form of the linear 2-DOF model (docs/imperfections.md, section 4): the
+        drive motion X_q at ω (per volt, :meth:`drive_shape`) forces the sense rows of the
+        linearisation with −iωC_pq X_q (the damping coupling ζ_c: in phase with the drive
+        velocity, like the Coriolis force), −K_pq X_q (the tangent coupling stiffness: ζ_k,
+        the sidewall skew and the DC drive-force leak, in phase with the drive displacement)
+        and the sense part of the drive force b_d (the AC drive-force leak λ, in phase with
+        the drive force); each goes through the sense receptance to χ·X_p.
+
+        Parameters
+        ----------
+        omega : float
+            Drive frequency ω (nondimensional).
+
+        Returns
+        -------
+        dict
+            ``{"damping": r_c, "stiffness": r_k, "force": r_f}``: the complex z_s/z_d of each
+            source (z = I − iQ); zero for the perfect device.
+        """
+        d, s = self._blocks()
+        xq = self.drive_shape(omega)
+        zd = self.gamma @ xq
+        hs = self.sense_receptance(omega)
+        forces = {"damping": -1j * omega * (self.damping[s, d] @ xq),
+                  "stiffness": -(self.stiffness[s, d] @ xq).astype(complex),
+                  "force": self.drive_force[s].astype(complex)}
+        return {k: complex(self.chi @ (hs @ f) / zd) for k, f in forces.items()}
+
+    def zero_rate_output(self, omega: float) -> dict[str, Any]:
+        """Bias and quadrature of the readout [°/s] from the couplings (closed form).
+
+        The readout divides z_s/z_d by its calibration r̃ (:meth:`sense_ratio_per_deg_s`, the
+        same receptance): rate = Re, quadrature = −Im of Σ r/r̃ over the sources of
+        :meth:`zero_rate_ratios`. For one drive and one sense mode this is the
+        docs/imperfections.md form: bias C_pq/G_pq, quadrature K_pq/(ωG_pq) (per Ω̂ of
+        1 °/s), the force leak b_d,p/(−iωG_pq X_q).
+
+        Parameters
+        ----------
+        omega : float
+            Drive frequency ω (nondimensional), the calibration's (the set-point backbone).
+
+        Returns
+        -------
+        dict
+            ``bias_deg_s``, ``quadrature_deg_s`` [°/s]; ``phase_deg``: the phase of the
+            zero-rate output from the rate axis (0: in phase with the Coriolis force, −90:
+            with the drive displacement; NaN when zero) [°]; ``terms``: the bias and
+            quadrature of each source (``damping``, ``stiffness``, ``force``).
+        """
+        ref = self.sense_ratio_per_deg_s(omega)
+        parts = {k: v / ref for k, v in self.zero_rate_ratios(omega).items()}
+        total = sum(parts.values(), 0j)
+        return {"bias_deg_s": total.real, "quadrature_deg_s": -total.imag,
+                "phase_deg": math.degrees(cmath.phase(total)) if total != 0 else math.nan,
+                "terms": {k: {"bias_deg_s": v.real, "quadrature_deg_s": -v.imag}
+                          for k, v in parts.items()}}
+
+    def locked_steady_state(self, rate_deg_s: float, amplitude: float
+                            ) -> tuple[complex, float]:
+        """The linear 2-DOF steady state the drive PLL locks on, with the sense back-action.
+
+        The full linearisation at the rate (:meth:`impedance`, drive block stiffened by the
+        backbone, K_dd(1 + κA²)², as in the envelope model) forced by b_d at ω; the PLL holds
+        the drive displacement 90° behind the force, z_d = −i abs(z_d): the root of Re z_d(ω)
+        nearest the backbone ω_bb. The Coriolis back-action of the sense motion on the
+        drive moves that ω when the sense is detuned from it (at matched modes and
+        Q = 1000, a 1000 °/s rate by 0.3 Hz), which makes the AM output non-linear in the
+        rate.
+
+        Parameters
+        ----------
+        rate_deg_s : float
+            Rotation rate [°/s].
+        amplitude : float
+            Drive set-point A [gaps] (the backbone).
+
+        Returns
+        -------
+        ratio : complex
+            z_s/z_d at the locked frequency.
+        omega : float
+            The locked drive frequency (nondimensional).
+        """
+        from ..numerics.roots import brentq
+
+        d, s = self._blocks()
+        stiff = self.stiffness.copy()
+        stiff[d, d] *= (1.0 + self.backbone * amplitude**2) ** 2
+        om = rate_deg_s * self.deg
+        force = self.drive_force.astype(complex)
+
+        def solve(w: float) -> np.ndarray:
+            z = (stiff + om**2 * self.rate_stiffness2 - w**2 * self.mass
+                 + 1j * w * (self.damping + om * self.gyroscopic))
+            return np.linalg.solve(z, force)
+
+        def zd(w: float) -> complex:
+            return complex(self.gamma @ solve(w)[d])
+
+        w0 = self.backbone_omega(amplitude)
+        span = 4.0 / self.tau_drive + 2.0 * abs(om * self.gyroscopic[s, d]).max() / self.mass[
+            0, 0]
+        grid = np.linspace(w0 - span, w0 + span, 161)
+        vals = [zd(w) for w in grid]
+        roots = []
+        for i in range(grid.size - 1):
+            if vals[i].real * vals[i + 1].real < 0:
+                r = brentq(lambda w: zd(w).real, grid[i], grid[i + 1],
+                           xtol=1e-13 * w0)
+                if zd(r).imag < 0:  # the PLL's point: I = 0, Q > 0 (z_d = I − iQ)
+                    roots.append(r)
+        w = min(roots, key=lambda r: abs(r - w0)) if roots else w0
+        x = solve(w)
+        return complex((self.chi @ x[s]) / (self.gamma @ x[d])), float(w)
 
     def coriolis_force_per_deg_s(self, omega: float) -> float:
         """Coriolis generalized force magnitude on the sense per unit drive w_c and deg/s."""

@@ -22,7 +22,8 @@ def gyro_run(run: object) -> Figure:
     Returns
     -------
     matplotlib.figure.Figure
-        Three panels over time [s], the lock time marked: the drive amplitude [gaps] with
+        Three panels over time [s], the lock time marked and labelled (the title says
+        when the drive did not lock): the drive amplitude [gaps] with
         its set-point and V_AC [V] (AGC); the NCO frequency minus the linear drive frequency
         [Hz] and the phase error [rad] (PLL); the input rate and (not for FM) the rate and
         quadrature estimates [°/s].
@@ -37,8 +38,11 @@ def gyro_run(run: object) -> Figure:
     ax2 = ax.twinx()
     ax2.plot(t, run.channel("vac_v"), color="C1", lw=1, label="V_AC")
     ax2.set_ylabel("V_AC [V]", color="C1")
-    ax.legend(fontsize=7, loc="lower right")
     lock = run.figures.get("lock_time_s")
+    locked = lock is not None and math.isfinite(lock)
+    if locked:
+        ax.axvline(lock, color="0.6", lw=0.8, ls=":", label=f"drive locked at {lock:.3g} s")
+    ax.legend(fontsize=7, loc="lower right")
     ax = axs[1]
     f = run.channel("drive_omega_hat") / (2 * math.pi * kappa)
     ax.plot(t, f - run.plant_summary["drive_frequency_hz"], color="C2")
@@ -53,12 +57,16 @@ def gyro_run(run: object) -> Figure:
         ax.plot(t, run.channel("quadrature_deg_s"), color="C4", lw=0.8, label="quadrature")
     ax.set_ylabel("rate [°/s]")
     ax.set_xlabel("time [s]")
+    if locked:
+        ax.axvline(lock, color="0.6", lw=0.8, ls=":", label=f"lock {lock:.3g} s")
     ax.legend(fontsize=7)
     for a in axs:
         a.grid(alpha=0.3)
-        if lock is not None and math.isfinite(lock):
-            a.axvline(lock, color="0.6", lw=0.8, ls=":")
-    axs[0].set_title(f"{run.options.readout} readout, {run.options.fidelity} model", fontsize=9)
+    if locked:
+        axs[1].axvline(lock, color="0.6", lw=0.8, ls=":")
+    state = f"drive locked at {lock:.3g} s" if locked else "drive NOT locked"
+    axs[0].set_title(f"{run.options.readout} readout, {run.options.fidelity} model; {state}",
+                     fontsize=9)
     fig.tight_layout()
     return fig
 

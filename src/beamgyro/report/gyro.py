@@ -1,6 +1,10 @@
 """Report section of the gyroscope in operation: start-up, rate step, Allan deviation, datasheet.
 
-The start-up figure shows the rate step (0 → 100 °/s at 0.2 s) in its last panel.
+The start-up figure shows the rate step 0 → 100 °/s in its last panel. The step comes after
+the drive has locked: at the lock time estimated from the device
+(:func:`beamgyro.gyro.settling.settling_estimate`) plus two of its slowest time constants,
+moved later (once) when the run shows a later lock; the run lasts until the output has
+settled after the step. The figure marks and labels the lock time.
 
 Everything runs on the envelope model (a few tenths of a second): the carrier-resolved model
 gives the same figures (tests/test_gyro.py) at a hundred times the cost. No thesis numbers
@@ -15,7 +19,10 @@ import math
 from .. import plots
 from ..device import Device
 from ..gyro.characterize import DatasheetOptions, datasheet
-from ..gyro.simulate import GyroOptions, simulate_gyro
+from ..gyro.loops import LoopOptions
+from ..gyro.plant import gyro_plant
+from ..gyro.settling import settling_estimate
+from ..gyro.simulate import DEFAULT_DRIVE_AMPLITUDE, GyroOptions, simulate_gyro
 from ..operating import memo, rom_at
 from .base import ReproductionRow, Section, Table, fmt
 
@@ -31,6 +38,23 @@ def _run(rom, readout: str, rate: str, duration: float):
                                           fidelity="envelope", record_rate_hz=2000.0))
 
 
+def _step_run(rom, readout: str):
+    """(run, step time [s]) of the 0 → 100 °/s rate step after the drive's lock."""
+    plant = memo(gyro_plant, rom)
+    est = settling_estimate(plant, LoopOptions(), readout, DEFAULT_DRIVE_AMPLITUDE, 1e-4,
+                            "envelope")
+    t_step = float(f"{est.lock_s + 2.0 * est.time_constant_s:.3g}")
+    for _ in range(2):
+        run = memo(_run, rom, readout, f"step:0:100:{t_step!r}",
+                   t_step + est.settle_s + est.window_s)
+        t_lock = run.figures["lock_time_s"]
+        if run.figures["locked"] and t_lock < t_step:
+            break
+        later = t_lock if math.isfinite(t_lock) else 2.0 * t_step
+        t_step = float(f"{later + 2.0 * est.time_constant_s:.3g}")
+    return run, t_step
+
+
 def _val(x: object, digits: int = 5) -> str:
     if isinstance(x, float):
         return fmt(x, digits) if math.isfinite(x) else "—"
@@ -40,8 +64,8 @@ def _val(x: object, digits: int = 5) -> str:
 def gyro_section(device: Device) -> Section:
     """Closed-loop operation of the device (AM and rebalance readouts) and its datasheet.
 
-    Envelope model: a rate step 0 → 100 °/s at 0.2 s with each readout, and the quick
-    datasheet test set of the AM readout.
+    Envelope model: a rate step 0 → 100 °/s after the drive's lock with each readout (module
+    doc), and the quick datasheet test set of the AM readout.
 
     Parameters
     ----------
@@ -56,10 +80,11 @@ def gyro_section(device: Device) -> Section:
         beside its analytic predictions and the datasheet curves.
     """
     rom = rom_at(device)
-    am = memo(_run, rom, "am", "step:0:100:0.2", 0.35)
-    reb = memo(_run, rom, "rebalance", "step:0:100:0.2", 0.35)
+    am, t_step = _step_run(rom, "am")
+    reb, t_step_reb = _step_run(rom, "rebalance")
     ds = memo(datasheet, rom, DatasheetOptions(**_QUICK))
     f, d = am.figures, am.design
+    lock_est = ds.conditions["lock"]["estimate"]["lock_s"]
     rows = []
     for key, label in (("scale_factor", "scale factor"),
                        ("scale_factor_nonlinearity_ppm", "scale-factor nonlinearity [ppm]"),
@@ -79,11 +104,14 @@ def gyro_section(device: Device) -> Section:
         "sense motion is read open loop (AM, synchronous demodulation against the drive) or "
         "nulled by force-to-rebalance. Loop bandwidths are fractions of the half-bandwidths "
         "f/(2Q); gains and margins from python-control (docs/gyro.md). Envelope model, A = "
-        f"{am.options.drive_amplitude:g} gap, rate step 0 → 100 °/s at 0.2 s.",
+        f"{am.options.drive_amplitude:g} gap, rate step 0 → 100 °/s at {t_step:.3g} s "
+        f"(rebalance: {t_step_reb:.3g} s), after the drive locked"
+        f"{'' if am.figures['locked'] else ' — the AM run did NOT lock'}.",
         Table(["quantity", "value"], [
             ["locked drive frequency [Hz] (backbone prediction)",
              f"{fmt(f['drive_frequency_hz'], 8)} ({fmt(ds.predictions['drive_frequency_hz'], 8)})"],
-            ["lock time [s]", _val(f["lock_time_s"], 4)],
+            ["lock time [s] (estimate from the loop bandwidths)",
+             f"{_val(f['lock_time_s'], 4)} ({_val(lock_est, 3)})"],
             ["V_AC held by the AGC [V]", _val(f["vac_v"], 5)],
             ["PLL / AGC / rebalance bandwidth [Hz]",
              f"{fmt(d.pll_bandwidth_hz, 4)} / {fmt(d.agc_bandwidth_hz, 4)} / "
