@@ -513,7 +513,7 @@ def datasheet(rom: Any, options: DatasheetOptions | None = None, *,
                    drive_half_bandwidth_hz=plant.drive_half_bandwidth_hz)
     off = [f"{k} {v['measured']:.5g} vs {v['predicted']:.5g}" for k, v in comp.items()
            if v["agrees"] is False]
-    if off:
+    if off and not aborted:
         msgs.append("measured and predicted disagree: " + ", ".join(off))
     return Datasheet(figs, cond, pred, comp, rates, outs, freqs, g,
                      np.asarray(al.tau_s) if al else nan_arr, ad, bool(ok),

@@ -158,7 +158,7 @@ def predicted_outputs(plant: GyroPlant, options: Any, rates: np.ndarray
     w = plant.backbone_omega(a)
     ref = plant.sense_ratio_per_deg_s(w)
     if options.readout == "rebalance":  # the sense nulled: no back-action, linear in the rate
-        z = plant.zero_rate_output(w)
+        z = plant.zero_rate_output(w, a)
         quad = z["quadrature_deg_s"] if options.loops.quadrature_nulling else 0.0
         return rates + z["bias_deg_s"], np.full(rates.shape, quad)
     est = np.array([plant.locked_steady_state(float(r), a)[0] / ref for r in rates])
@@ -226,7 +226,7 @@ def predictions(rom: Any, options: Any, plant: GyroPlant | None = None) -> dict[
         bi = math.sqrt(math.pi * h) * 3600.0 if h > 0 else 0.0
     bw = bandwidth_closed_form(plant, options)
     rng, lim = input_range(plant, options, rom)
-    zero = plant.zero_rate_output(w)
+    zero = plant.zero_rate_output(w, a)
     perfect = all(v == 0.0 for v in rom.device.imperfections.model_dump().values())
     if options.readout == "fm":
         slope, nl = 1.0, 0.0

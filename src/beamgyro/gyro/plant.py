@@ -179,11 +179,13 @@ class GyroPlant:
         _, s = self._blocks()
         return complex(self.chi @ (self.sense_receptance(omega) @ self.sense_force[s]))
 
-    def zero_rate_ratios(self, omega: float) -> dict[str, complex]:
+    def zero_rate_ratios(self, omega: float, amplitude: float = 0.0) -> dict[str, complex]:
         """Zero-rate sense/drive ratios z_s/z_d of the drive/sense couplings, by source.
 
         The closed form of the linear 2-DOF model (docs/imperfections.md, section 4): the
-        drive motion X_q at ω (per volt, :meth:`drive_shape`) forces the sense rows of the
+        locked drive motion X_q at ω (per volt, the drive rows alone with the drive block
+        stiffened by the backbone, K_dd(1 + κA²)², so that at ω = ω_bb the displacement lags
+        the force by 90° as the PLL holds it) forces the sense rows of the
         linearisation with −iωC_pq X_q (the damping coupling ζ_c: in phase with the drive
         velocity, like the Coriolis force), −K_pq X_q (the tangent coupling stiffness: ζ_k,
         the sidewall skew and the DC drive-force leak, in phase with the drive displacement)
@@ -194,6 +196,8 @@ class GyroPlant:
         ----------
         omega : float
             Drive frequency ω (nondimensional).
+        amplitude : float, optional
+            Drive set-point A [gaps] (the backbone stiffening of the drive rows).
 
         Returns
         -------
@@ -202,7 +206,9 @@ class GyroPlant:
             source (z = I − iQ); zero for the perfect device.
         """
         d, s = self._blocks()
-        xq = self.drive_shape(omega)
+        z = self.impedance(omega)[d, d]
+        z += ((1.0 + self.backbone * amplitude**2) ** 2 - 1.0) * self.stiffness[d, d]
+        xq = np.linalg.solve(z, self.drive_force[d].astype(complex))
         zd = self.gamma @ xq
         hs = self.sense_receptance(omega)
         forces = {"damping": -1j * omega * (self.damping[s, d] @ xq),
@@ -210,7 +216,7 @@ class GyroPlant:
                   "force": self.drive_force[s].astype(complex)}
         return {k: complex(self.chi @ (hs @ f) / zd) for k, f in forces.items()}
 
-    def zero_rate_output(self, omega: float) -> dict[str, Any]:
+    def zero_rate_output(self, omega: float, amplitude: float = 0.0) -> dict[str, Any]:
         """Bias and quadrature of the readout [°/s] from the couplings (closed form).
 
         The readout divides z_s/z_d by its calibration r̃ (:meth:`sense_ratio_per_deg_s`, the
@@ -223,6 +229,8 @@ class GyroPlant:
         ----------
         omega : float
             Drive frequency ω (nondimensional), the calibration's (the set-point backbone).
+        amplitude : float, optional
+            Drive set-point A [gaps] (:meth:`zero_rate_ratios`).
 
         Returns
         -------
@@ -233,7 +241,7 @@ class GyroPlant:
             quadrature of each source (``damping``, ``stiffness``, ``force``).
         """
         ref = self.sense_ratio_per_deg_s(omega)
-        parts = {k: v / ref for k, v in self.zero_rate_ratios(omega).items()}
+        parts = {k: v / ref for k, v in self.zero_rate_ratios(omega, amplitude).items()}
         total = sum(parts.values(), 0j)
         return {"bias_deg_s": total.real, "quadrature_deg_s": -total.imag,
                 "phase_deg": math.degrees(cmath.phase(total)) if total != 0 else math.nan,
