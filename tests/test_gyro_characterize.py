@@ -234,3 +234,31 @@ def test_cli_datasheet_json_and_forced_duration(tmp_path):
     assert r.exit_code == 1 and json.loads(r.stdout)["success"] is False
     r = CliRunner().invoke(app, [*args, "--sf-duration", "-1"])
     assert r.exit_code == 2 and "--sf-duration" in r.output
+
+
+# -- the report's time-domain figures ---------------------------------------------------------
+@pytest.mark.parametrize("name", ["designer", "lowq_rect"])
+def test_report_rate_step_comes_after_the_lock_and_the_figure_labels_it(name):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from beamgyro import plots
+    from beamgyro.report.gyro import _step_run
+
+    rom = _rom(name)
+    for readout in ("am", "rebalance"):
+        run, t_step = _step_run(rom, readout)
+        f = run.figures
+        assert f["locked"] and f["lock_time_s"] < t_step, (f["lock_time_s"], t_step)
+        # settled after the step: the linear 2-DOF reading of 100 °/s (AM: the back-action's
+        # bend; rebalance: the rate itself)
+        expected = _direct_output(rom, 100.0).real if readout == "am" else 100.0
+        if name == "designer":  # (lowq_rect's envelope AM: see docs/gyro.md, flagged)
+            assert f["rate_estimate_deg_s"] == pytest.approx(expected, rel=1e-3)
+        elif readout == "rebalance":
+            assert f["rate_estimate_deg_s"] == pytest.approx(expected, rel=1e-3)
+    fig = plots.gyro_run(run)
+    labels = [t.get_text() for ax in fig.axes if ax.get_legend()
+              for t in ax.get_legend().get_texts()]
+    assert any("locked at" in s for s in labels) and "drive locked at" in fig.axes[0].get_title()
+    matplotlib.pyplot.close(fig)

@@ -160,7 +160,8 @@ class Datasheet:
         settings, loop settings).
     predictions : the analytic prediction of each figure (:func:`predictions`).
     comparison : per figure: ``measured``, ``predicted``, ``difference``,
-        ``relative_difference`` (to the predicted; NaN when it is 0), ``tolerance`` (absolute,
+        ``relative_difference`` (to the predicted; NaN when it is not above the figure's
+        absolute floor), ``tolerance`` (absolute,
         in the figure's unit), ``agrees`` (None where no comparison is meaningful) and
         ``rule`` (:func:`compare`).
     sf_rates_deg_s, sf_outputs : rates of the scale-factor runs [°/s] and the settled rate
@@ -275,7 +276,8 @@ def compare(figures: dict[str, Any], predicted: dict[str, Any], *, floor_deg_s: 
     -------
     dict
         Per figure: ``measured``, ``predicted``, ``difference`` (measured − predicted),
-        ``relative_difference`` (NaN for a zero prediction), ``tolerance`` (absolute),
+        ``relative_difference`` (NaN for a prediction not above the figure's absolute floor:
+        0, numerical noise), ``tolerance`` (absolute),
         ``agrees`` (None where not comparable: a NaN on either side), ``rule``.
     """
     out: dict[str, Any] = {}
@@ -285,11 +287,13 @@ def compare(figures: dict[str, Any], predicted: dict[str, Any], *, floor_deg_s: 
             continue
         m, p = float(m), float(p)
         tol = rel * abs(p)
+        floor = 0.0  # below it the relative difference means nothing (NaN)
         if key == "scale_factor_nonlinearity_ppm":
-            tol = max(tol, 100.0)
+            floor = 100.0
         elif key in ("bias_deg_s", "quadrature_deg_s"):
-            tol = max(tol, floor_deg_s)
-        elif key == "zero_rate_phase_deg":
+            floor = floor_deg_s
+        tol = max(tol, floor)
+        if key == "zero_rate_phase_deg":
             tol = 3.0
         elif key == "drive_frequency_hz":
             tol = 0.1 * drive_half_bandwidth_hz
@@ -307,7 +311,7 @@ def compare(figures: dict[str, Any], predicted: dict[str, Any], *, floor_deg_s: 
                     "bias_instability_resolved", False):
                 agrees = p <= m * (1 + rel)
         out[key] = {"measured": m, "predicted": p, "difference": diff,
-                    "relative_difference": diff / abs(p) if p != 0 else math.nan,
+                    "relative_difference": diff / abs(p) if abs(p) > floor else math.nan,
                     "tolerance": tol, "agrees": agrees, "rule": rule}
     return out
 
