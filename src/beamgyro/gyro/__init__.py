@@ -8,6 +8,10 @@
 - :mod:`~beamgyro.gyro.simulate` — the carrier-resolved closed loop, :class:`GyroRun`;
 - :mod:`~beamgyro.gyro.envelope` — the envelope (slow-time) model with thermal and
   electronics noise;
+- :mod:`~beamgyro.gyro.settling` — lock and settling time from the device; runs until locked
+  and settled;
+- :mod:`~beamgyro.gyro.closed_forms` — the datasheet's predictions (linear 2-DOF with the
+  imperfections, linear noise);
 - :mod:`~beamgyro.gyro.characterize` — IEEE-1431-style figures measured on the simulated gyro
   (:func:`datasheet`; the module is not named ``datasheet`` so that ``beamgyro.gyro.datasheet``
   is always the function).

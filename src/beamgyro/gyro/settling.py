@@ -277,7 +277,8 @@ def run_settled(rom: Any, options: Any, plant: Any, duration_s: float, cap_s: fl
         Settling tolerance [°/s] (:func:`check_settled`).
     extend : bool, optional
         Double the duration while not locked or settled (False: one run of ``duration_s``,
-        an explicit duration).
+        an explicit duration); a run that ends early (contact, non-finite, interrupted) is
+        not repeated.
 
     Returns
     -------
@@ -293,6 +294,6 @@ def run_settled(rom: Any, options: Any, plant: Any, duration_s: float, cap_s: fl
         run = simulate_gyro(rom, replace(options, duration_s=dur, average_s=window_s),
                             plant=plant)
         st = check_settled(run, window_s, tolerance_deg_s)
-        if st.ok or not extend or dur >= cap_s or run.outcome in ("contact", "interrupted"):
+        if st.ok or not extend or dur >= cap_s or run.outcome != "ok":
             return run, st
         dur = min(2.0 * dur, cap_s)
