@@ -240,6 +240,10 @@ def predictions(rom: Any, options: Any, plant: GyroPlant | None = None) -> dict[
         qnull = options.readout == "am" or options.loops.quadrature_nulling
         quad = zero["quadrature_deg_s"] if qnull else 0.0
         phase, terms = zero["phase_deg"], zero["terms"]
+    # numerical noise of a zero prediction (the perfect device, a linear output) reads 0
+    bias = 0.0 if abs(bias) <= 1e-9 * rng else bias
+    quad = 0.0 if abs(quad) <= 1e-9 * rng else quad
+    nl = 0.0 if abs(nl) <= 1e-6 else nl
     return {"scale_factor": slope * raw, "scale_factor_units": unit,
             "scale_factor_calibrated": slope,
             "scale_factor_nonlinearity_ppm": nl, "input_range_deg_s": rng,

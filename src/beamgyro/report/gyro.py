@@ -93,7 +93,9 @@ def gyro_section(device: Device) -> Section:
                        ("bandwidth_hz", "bandwidth (−3 dB) [Hz]"),
                        ("arw_deg_per_sqrt_h", "angle random walk [°/√h]"),
                        ("bias_instability_deg_per_h", "bias instability [°/h]")):
-        rows.append([label, _val(ds.figures.get(key)), _val(ds.predictions.get(key))])
+        c = ds.comparison.get(key, {})
+        rows.append([label, _val(ds.figures.get(key)), _val(ds.predictions.get(key)),
+                     {True: "yes", False: "NO"}.get(c.get("agrees"), "—")])
     rows[0][0] = f"scale factor [{ds.figures['scale_factor_units']}]"
     rows[2][2] += f" ({ds.figures['input_range_limited_by']})"
     if not ds.figures.get("bias_instability_resolved", False):
@@ -129,7 +131,7 @@ def gyro_section(device: Device) -> Section:
         f"sine frequencies, a {_QUICK['noise_duration_s']:g} s zero-rate record at 298.15 K, "
         "electronics noise off) beside the analytic predictions (linear 2-DOF closed forms, "
         "linear noise theory scaled to A). `beamgyro datasheet` runs the full test set.",
-        Table(["figure", "measured", "predicted"], rows),
+        Table(["figure", "measured", "predicted", "agrees (docs/gyro.md)"], rows),
         ("gyro_datasheet", plots.datasheet_curves(ds)),
     ]
     return Section("Gyroscope in operation (closed loop)", blocks)
