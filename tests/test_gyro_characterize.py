@@ -193,8 +193,8 @@ def test_rebalance_datasheet_on_the_mismatched_low_q_device():
     assert ds.figures["scale_factor_calibrated"] == pytest.approx(1.0, rel=1e-4)
     assert ds.figures["bias_deg_s"] == pytest.approx(_direct_output(rom, 0.0).real, rel=1e-3)
     assert ds.comparison["bias_deg_s"]["agrees"] and ds.comparison["scale_factor"]["agrees"]
-    # the sense 3.2 kHz below a 9.6 kHz drive: the first-order envelope of the rebalance
-    # loop (measured) and its detuned-pole closed form (predicted) part by a third; the
+    # the sense 3.2 kHz below a 9.6 kHz drive: the rebalance loop's bandwidth in the envelope
+    # model (measured) and its detuned-pole closed form (predicted) part by half; the
     # datasheet flags it in its message (measured vs predicted), still a valid measurement
     bw = ds.comparison["bandwidth_hz"]
     assert bw["agrees"] is False and abs(bw["relative_difference"]) > 0.1
@@ -253,12 +253,23 @@ def test_report_rate_step_comes_after_the_lock_and_the_figure_labels_it(name):
         # settled after the step: the linear 2-DOF reading of 100 °/s (AM: the back-action's
         # bend; rebalance: the rate itself)
         expected = _direct_output(rom, 100.0).real if readout == "am" else 100.0
-        if name == "designer":  # (lowq_rect's envelope AM: see docs/gyro.md, flagged)
-            assert f["rate_estimate_deg_s"] == pytest.approx(expected, rel=1e-3)
-        elif readout == "rebalance":
-            assert f["rate_estimate_deg_s"] == pytest.approx(expected, rel=1e-3)
+        assert f["rate_estimate_deg_s"] == pytest.approx(expected, rel=1e-3)
     fig = plots.gyro_run(run)
     labels = [t.get_text() for ax in fig.axes if ax.get_legend()
               for t in ax.get_legend().get_texts()]
     assert any("locked at" in s for s in labels) and "drive locked at" in fig.axes[0].get_title()
     matplotlib.pyplot.close(fig)
+
+
+def test_envelope_model_keeps_the_static_gain_of_a_far_mismatched_sense():
+    """lowq_rect: sense 3.2 kHz below a 9.6 kHz drive. The envelope model's steady state is the
+    linear 2-DOF one (the old diagonal detuning 2ωm(ω_p − ω) read 83.07 °/s for 100); the
+    carrier-resolved model agrees."""
+    rom = _rom("lowq_rect", stiffness_coupling=1e-5)
+    ref = _direct_output(rom, 100.0)
+    for fid, tol in (("envelope", 1e-4), ("full", 1e-3)):
+        run = simulate_gyro(rom, GyroOptions(rate="100", duration_s=0.3, fidelity=fid,
+                                             average_s=0.05))
+        assert run.figures["locked"]
+        assert run.figures["rate_estimate_deg_s"] == pytest.approx(ref.real, rel=tol)
+        assert run.figures["quadrature_deg_s"] == pytest.approx(-ref.imag, rel=tol)

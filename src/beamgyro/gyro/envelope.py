@@ -15,9 +15,14 @@ sense-electrode voltage Re(ũ e^{iθ})). N(a) is the drive's averaged nonlineari
 its backbone (multiple scales,
 :func:`beamgyro.perturbation.nonlinearity.effective_nonlinearity`):
 N_q = ((1 + κA²)² − 1) K_qq a_q with A = abs(γ a_q), so that the free drive oscillates at
-ω_q(1 + κA²). The diagonal detuning k_ii − ω²m_ii is taken as 2ωm_ii(√(k_ii/m_ii) − ω):
-the same to first order in Δ = ω_i − ω, but exact for a mode far from the carrier, which
-first-order averaging alone misplaces by Δ²/(2ω) (0.26 Hz at Δ = 102 Hz). The thermal force of
+ω_q(1 + κA²). The impedance K_e − ω²M + iωC_e is exact (the steady state is the linear
+one, at any mismatch); the diagonal of B = 2iωM + C_e is replaced by
+Z_ii/(c_ii/(2m_ii) − iΔ_i), Δ_i = ω_i − ω, ω_i = √(k_ii/m_ii), which places each mode's pole
+exactly: the same to first order in Δ_i, but exact for a mode far from the carrier, which
+first-order averaging alone misplaces by Δ²/(2ω) (0.26 Hz at Δ = 102 Hz). (Until issue 22 the
+detuning k_ii − ω²m_ii itself was replaced by 2ωm_ii(ω_i − ω), which places the pole too but
+scales a far mode's static gain by 2ω/(ω_i + ω): AM read 83.07 °/s for 100 on a sense 3.2 kHz
+below a 9.6 kHz drive.) The thermal force of
 one-sided PSD 4θC (fluctuation-dissipation, as in
 :mod:`beamgyro.noise`) enters as the complex envelope F_n = F_r + iF_i with independent white
 parts of intensity 4θC each (2f cos θ, −2f sin θ averaged). The drive and sense demodulators

@@ -23,8 +23,9 @@ update per sample from the demodulated body-centre deflections z = I − iQ (w =
 Plants: :func:`run_full` — the carrier-resolved ROM, one NCO cycle per sample
 (:func:`beamgyro.numerics.closed_loop.loop_cycle`); :func:`run_envelope` — the complex
 envelope a (s = s₀ + Re(a e^{iθ})) of the linearised ROM with the backbone nonlinearity,
-first-order averaging (2iωM + C_e) ȧ = f − (K_e − ω²M + iωC_e) a − N(a) (diagonal detuning
-k − ω²m taken as 2ωm(√(k/m) − ω), exact for a mode far from the carrier), RK4 steps with the
+first-order averaging (2iωM + C_e) ȧ = f − (K_e − ω²M + iωC_e) a − N(a) (the diagonal of
+2iωM + C_e set to place each mode's pole exactly, the impedance exact: right for a mode far
+from the carrier, :mod:`beamgyro.gyro.envelope`), RK4 steps with the
 thermal force held over each step (the increment ΔW/Δt) and electronics noise added to the
 sense demodulator per step (docs/gyro.md).
 
@@ -438,20 +439,22 @@ def run_envelope(a, mass, damp, stiff, gyro, k2, bd, bs, gam, chi, nd, kap, sig_
                 ce = damp[i, j] + om * gyro[i, j]
                 kz[i, j] = complex(stiff[i, j] + om * om * k2[i, j] - w * w * mass[i, j],
                                    w * ce)
-            # the diagonal detuning exact for a mode Δ away from the carrier:
-            # k − ω²m → 2ωm(ω_i − ω), ω_i = √(k/m) (first-order averaging alone misplaces it
-            # by Δ²/(2ω); the same to first order in Δ)
-            kd = stiff[i, i] + om * om * k2[i, i]
-            if kd > 0.0 and mass[i, i] > 0.0:
-                kz[i, i] = complex(2.0 * w * mass[i, i] * (math.sqrt(kd / mass[i, i]) - w),
-                                   kz[i, i].imag)
         # B = 2iωM + C_e maps forces to ȧ: refreshed when ω moved by 1e-7 or the rate changed
-        # (the detuning K_e − ω²M in Z is exact every step)
+        # (Z = K_e − ω²M + iωC_e is exact every step: the steady state is the linear one).
+        # Its diagonal places each mode's pole exactly, B_ii = Z_ii/(c_ii/(2m_ii) − iΔ_i),
+        # Δ_i = ω_i − ω, ω_i = √(k_ii/m_ii): 2iωm_ii + c_ii to first order in Δ_i, exact for a
+        # mode far from the carrier (first-order averaging alone misplaces it by Δ²/(2ω), and
+        # 2ωm(ω_i − ω) in Z instead would scale its static gain by 2ω/(ω_i + ω))
         if abs(w - w_b) > 1e-7 * w or om != om_b:
             w_b, om_b = w, om
             for i in range(n):
                 for j in range(n):
                     bmat[i, j] = complex(damp[i, j] + om * gyro[i, j], 2.0 * w * mass[i, j])
+                kd = stiff[i, i] + om * om * k2[i, i]
+                den = complex(0.5 * (damp[i, i] + om * gyro[i, i]) / mass[i, i],
+                              -(math.sqrt(kd / mass[i, i]) - w)) if kd > 0.0 else 0.0j
+                if abs(den) > 0.0:
+                    bmat[i, i] = kz[i, i] / den
             if n == 2:
                 det = bmat[0, 0] * bmat[1, 1] - bmat[0, 1] * bmat[1, 0]
                 binv[0, 0] = bmat[1, 1] / det
