@@ -193,12 +193,24 @@ def test_rebalance_datasheet_on_the_mismatched_low_q_device():
     assert ds.figures["scale_factor_calibrated"] == pytest.approx(1.0, rel=1e-4)
     assert ds.figures["bias_deg_s"] == pytest.approx(_direct_output(rom, 0.0).real, rel=1e-3)
     assert ds.comparison["bias_deg_s"]["agrees"] and ds.comparison["scale_factor"]["agrees"]
-    # the sense 3.2 kHz below a 9.6 kHz drive: the rebalance loop's bandwidth in the envelope
-    # model (measured) and its detuned-pole closed form (predicted) part by half; the
-    # datasheet flags it in its message (measured vs predicted), still a valid measurement
+    # the sense 3.2 kHz below a 9.6 kHz drive: the sampled rebalance loop realises a
+    # closed-loop pole of 84 Hz, twice the design's crossover; the closed form uses it
     bw = ds.comparison["bandwidth_hz"]
-    assert bw["agrees"] is False and abs(bw["relative_difference"]) > 0.1
-    assert "disagree: bandwidth_hz" in ds.message
+    assert bw["agrees"] and bw["predicted"] > 50.0, bw
+    assert ds.message == "ok"
+
+
+def test_carrier_resolved_rebalance_on_the_far_mismatched_device():
+    """The PI re-discretised for the drive-cycle sample (its zero on the sampled sense pole):
+    with the continuous design's gains the loop ended in electrode contact at 0.14 s."""
+    rom = _rom("lowq_rect")
+    run = simulate_gyro(rom, GyroOptions(readout="rebalance", rate="100", duration_s=0.3,
+                                         average_s=0.05))
+    assert run.success and run.figures["locked"], run.message
+    assert run.figures["rate_estimate_deg_s"] == pytest.approx(100.0, rel=1e-4)
+    zs = np.hypot(run.channel("sense_re"), run.channel("sense_im"))[-20:].mean()
+    assert zs < 1e-3 * abs(gyro_plant(rom).sense_ratio_per_deg_s(
+        gyro_plant(rom).backbone_omega(0.1))) * 100 * 0.1
 
 
 def test_high_q_device_out_of_lock_reports_failure_within_the_cap():

@@ -292,7 +292,10 @@ def bandwidth_closed_form(plant: GyroPlant, options: Any) -> float:
             # closed loop T = CP̃/(1 + CP̃) of the PI C = ω_c/p + ω_c/s on the sense envelope
             # P̃ = p/(s + p), p = 1/τ_s − iΔ (Δ = ω_p − ω: the drive's backbone detuning);
             # in-phase output of a real rate: (T(iω_m) + conj T(−iω_m))/2
-            wr = options.loops.rebalance_bandwidth / plant.tau_sense
+            # ω_c: the closed-loop pole the sampled loop realises, p_c per drive cycle t_c
+            # (gyro.envelope.rebalance_gains keeps it in both fidelities): the design's
+            # crossover to O(ω_c t_c) at matched modes, twice it on a sense far from the drive
+            wr = _realised_rebalance_crossover(plant, options, w)
             pole = 1.0 / plant.tau_sense - 1j * (plant.omega_sense - w)
 
             kp = wr / pole  # the designed zero on the detuned pole (gyro.loops)
@@ -317,6 +320,21 @@ def bandwidth_closed_form(plant: GyroPlant, options: Any) -> float:
         return float(brentq(lambda f: gain(f) - 1 / math.sqrt(2), lo, hi, xtol=1e-9 * fh))
     except ValueError:
         return math.nan
+
+
+def _realised_rebalance_crossover(plant: GyroPlant, options: Any, w: float) -> float:
+    """−ln(p_c)/t_c: the closed-loop pole of the rebalance PI sampled every drive cycle t_c
+    with the designed gains (nondimensional), p_c = abs(1 − (K_p + K_i t_c)(1 − e^{−a t_c}))
+    (a the detuned sense pole); the designed crossover when p_c is not in (0, 1)."""
+    import cmath
+
+    from .loops import design_loops
+
+    d = design_loops(plant, options.loops, options.drive_amplitude)
+    t_c = 2.0 * math.pi / w
+    kp = complex(d.rebalance_kp, d.rebalance_kp_imag)
+    p_c = abs(1.0 - (kp + d.rebalance_ki * t_c) * (1.0 - cmath.exp(-t_c * plant.sense_pole(w))))
+    return -math.log(p_c) / t_c if 0.0 < p_c < 1.0 else d.rebalance_ki
 
 
 def _ratio_at(plant: GyroPlant, w: float, wm: float) -> complex:

@@ -251,6 +251,8 @@ def simulate_gyro(rom: Any, options: GyroOptions | None = None, *,
     design = design_loops(plant, options.loops, options.drive_amplitude)
     cfg, st = electronics_setup(plant, design, options.loops, options.readout,
                                 options.drive_amplitude)
+    if options.fidelity == "full" and options.readout == "rebalance":
+        cfg = _cycle_rebalance_gains(plant, cfg, options.drive_amplitude)
     t0 = time.perf_counter()
     if options.fidelity == "full":
         rec, t_end, status = _run_full(plant, cfg, st, rate, options, progress)
@@ -271,6 +273,27 @@ def simulate_gyro(rom: Any, options: GyroOptions | None = None, *,
         msg = "the drive loop did not lock (phase / amplitude outside the lock tolerance)"
     return GyroRun(rec, figs, design, options, outcome, ok, msg, wall, t_end,
                    _plant_summary(plant))
+
+
+def _cycle_rebalance_gains(plant: GyroPlant, cfg: np.ndarray, amplitude: float) -> np.ndarray:
+    """The rebalance PI re-discretised for the drive-cycle sample t_c (a copy of ``cfg``).
+
+    :func:`~beamgyro.gyro.envelope.rebalance_gains` at Δt = t_c: the PI's zero on the sampled
+    sense pole e^{−a t_c} (a = 1/τ_s − iΔ, :meth:`GyroPlant.sense_pole`), the closed-loop pole
+    of the designed gains kept. With matched modes (a t_c ≪ 1) it moves the zero from
+    τ/(τ + t_c) to e^{−t_c/τ}, a change of order (t_c/τ)²; with the sense far from the drive
+    (lowq_rect: Δ t_c = 2.1 rad per cycle) the continuous design's zero misses the sampled
+    pole and the loop ended in electrode contact (issue 22).
+    """
+    from .envelope import rebalance_gains
+
+    cfg = cfg.copy()
+    w = plant.backbone_omega(amplitude)
+    t_c = 2.0 * math.pi / w
+    kp, cfg[kn.C_RKI] = rebalance_gains(complex(cfg[kn.C_RKP], cfg[kn.C_RKPI]),
+                                        cfg[kn.C_RKI], 1.0 / plant.sense_pole(w), t_c, t_c)
+    cfg[kn.C_RKP], cfg[kn.C_RKPI] = complex(kp).real, complex(kp).imag
+    return cfg
 
 
 def record_every(sample_rate_hz: float, record_rate_hz: float) -> int:
