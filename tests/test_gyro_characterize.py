@@ -51,7 +51,8 @@ def _direct(rom, rate_deg_s: float, amp: float = 0.1) -> complex:
 
     grid = np.linspace(w0 * (1 - 2e-3), w0 * (1 + 2e-3), 4000)
     zd = np.array([r0.gamma @ sol(w)[:nd] for w in grid])
-    i = [j for j in range(grid.size - 1) if zd[j].real * zd[j + 1].real <= 0
+    # Re z_d falling through 0 as through a lone resonance: the PLL's stable points
+    i = [j for j in range(grid.size - 1) if zd[j].real > 0 >= zd[j + 1].real
          and zd[j].imag < 0]
     j = min(i, key=lambda j: abs(grid[j] - w0))
     lo, hi = grid[j], grid[j + 1]
@@ -285,3 +286,19 @@ def test_envelope_model_keeps_the_static_gain_of_a_far_mismatched_sense():
         assert run.figures["locked"]
         assert run.figures["rate_estimate_deg_s"] == pytest.approx(ref.real, rel=tol)
         assert run.figures["quadrature_deg_s"] == pytest.approx(-ref.imag, rel=tol)
+
+
+def test_high_q_scale_factor_with_a_strong_back_action_and_a_disturbed_drive():
+    """Q = 10,000 at A = 0.02: the Coriolis coupling exceeds the damping (several PLL points);
+    the settled AM outputs follow the linear 2-DOF steady state down to 0.31 of the rate at
+    the 827 °/s range. The sine rates of the bandwidth test move the drive amplitude beyond
+    its 1 % lock tolerance: the datasheet says so."""
+    rom = _rom("highq_tuned")
+    ds = datasheet(rom, DatasheetOptions(**{**QUICK, "drive_amplitude": 0.02,
+                                            "sf_points": 5}))
+    assert "scale-factor run" not in ds.message  # every SF run locked and settled
+    direct = np.array([_direct_output(rom, float(r), 0.02).real for r in ds.sf_rates_deg_s])
+    assert ds.sf_outputs == pytest.approx(direct, rel=1e-3, abs=1e-3)
+    assert ds.sf_outputs[-1] / ds.sf_rates_deg_s[-1] < 0.35
+    assert ds.comparison["scale_factor"]["agrees"]
+    assert not ds.success and "bandwidth runs" in ds.message and "amplitude error" in ds.message

@@ -59,7 +59,7 @@ from ..device import DeviceError, check_number
 from .closed_forms import input_range, predictions, raw_scale, scale_factor_rates
 from .loops import LoopOptions
 from .plant import gyro_plant
-from .settling import run_settled, settling_estimate
+from .settling import lock_errors, run_settled, settling_estimate
 from .simulate import DEFAULT_DRIVE_AMPLITUDE, GyroOptions, simulate_gyro
 
 __all__ = ["AGREEMENT", "Datasheet", "DatasheetOptions", "compare", "datasheet",
@@ -417,9 +417,14 @@ def datasheet(rom: Any, options: DatasheetOptions | None = None, *,
         run = simulate_gyro(rom, replace(base, fidelity="envelope", duration_s=dur_f,
                                          average_s=None, rate=f"sine:{amp_r!r}:{float(f)!r}",
                                          record_rate_hz=max(200.0, 40.0 * f)), plant=plant)
-        if not (run.success and run.figures["locked"]
-                and run.figures["lock_time_s"] <= settle_bw):
-            bw_fail.append(f"{f:.4g} Hz")
+        if not run.success:
+            bw_fail.append(f"{f:.4g} Hz ({run.message})")
+        elif not run.figures["locked"]:
+            perr, aerr = lock_errors(run)
+            bw_fail.append(f"{f:.4g} Hz (not locked at the end: phase error {perr:.3g} rad, "
+                           f"amplitude error {100 * aerr:.3g} %)")
+        elif run.figures["lock_time_s"] > settle_bw:
+            bw_fail.append(f"{f:.4g} Hz (locked at {run.figures['lock_time_s']:.4g} s)")
         return _sine_gain(run, amp_r, f, settle_bw)[0]
 
     nan_arr = np.full(0, math.nan)
@@ -440,8 +445,8 @@ def datasheet(rom: Any, options: DatasheetOptions | None = None, *,
             bw = math.sqrt(lo * hi)
         if bw_fail:
             ok = False
-            msgs.append("bandwidth runs at " + ", ".join(bw_fail) + ": the drive did not "
-                        f"lock before the fit window ({settle_bw:.4g} s)")
+            msgs.append(f"bandwidth runs: the drive was not locked over the fit window "
+                        f"(from {settle_bw:.4g} s) at " + ", ".join(bw_fail))
         # 5. noise (envelope): noise_duration_s after the lock and settling
         say("noise record")
         nrun = simulate_gyro(rom, replace(

@@ -255,10 +255,12 @@ class GyroPlant:
         The full linearisation at the rate (:meth:`impedance`, drive block stiffened by the
         backbone, K_dd(1 + κA²)², as in the envelope model) forced by b_d at ω; the PLL holds
         the drive displacement 90° behind the force, z_d = −i abs(z_d): the root of Re z_d(ω)
-        nearest the backbone ω_bb. The Coriolis back-action of the sense motion on the
-        drive moves that ω when the sense is detuned from it (at matched modes and
-        Q = 1000, a 1000 °/s rate by 0.3 Hz), which makes the AM output non-linear in the
-        rate.
+        nearest the backbone ω_bb among those where Re z_d falls with ω, as through a lone
+        resonance (the others are unstable points of the PLL; with the sense matched and
+        the Coriolis coupling beyond the damping, Q = 10,000 at 827 °/s, there are several).
+        The Coriolis back-action of the sense motion on the drive moves that ω when the sense
+        is detuned from it (at matched modes and Q = 1000, a 1000 °/s rate by 0.3 Hz), which
+        makes the AM output non-linear in the rate.
 
         Parameters
         ----------
@@ -297,7 +299,8 @@ class GyroPlant:
         vals = [zd(w) for w in grid]
         roots = []
         for i in range(grid.size - 1):
-            if vals[i].real * vals[i + 1].real < 0:
+            # the PLL's stable points: Re z_d falling through 0 (as through a lone resonance)
+            if vals[i].real > 0 >= vals[i + 1].real:
                 r = brentq(lambda w: zd(w).real, grid[i], grid[i + 1],
                            xtol=1e-13 * w0)
                 if zd(r).imag < 0:  # the PLL's point: I = 0, Q > 0 (z_d = I − iQ)

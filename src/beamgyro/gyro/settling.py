@@ -43,8 +43,8 @@ import numpy as np
 
 from .loops import LoopOptions, design_loops
 
-__all__ = ["CAP_FACTOR", "Settling", "SettlingEstimate", "check_settled", "run_settled",
-           "settling_estimate"]
+__all__ = ["CAP_FACTOR", "Settling", "SettlingEstimate", "check_settled", "lock_errors",
+           "run_settled", "settling_estimate"]
 
 #: the automatic duration cap: this many times the estimated run length.
 CAP_FACTOR = 4.0
@@ -183,6 +183,27 @@ def _window_mean(t: np.ndarray, y: np.ndarray, lo: float, hi: float) -> float:
     return float(np.mean(y[sel])) if sel.any() else math.nan
 
 
+def lock_errors(run: Any) -> tuple[float, float]:
+    """The drive's lock-detector errors at the end of a run.
+
+    Parameters
+    ----------
+    run : GyroRun
+        The run.
+
+    Returns
+    -------
+    phase_error_rad : float
+        abs(PLL phase error) of the last record row [rad].
+    amplitude_error : float
+        abs(amplitude − set-point)/set-point of the last record row.
+    """
+    aset = run.options.drive_amplitude
+    perr = abs(float(run.channel("phase_error_rad")[-1]))
+    aerr = abs(float(run.channel("drive_amplitude")[-1]) - aset) / aset
+    return perr, aerr
+
+
 def check_settled(run: Any, window_s: float, tolerance_deg_s: float) -> Settling:
     """Whether a run is locked and its output settled (module doc).
 
@@ -213,8 +234,7 @@ def check_settled(run: Any, window_s: float, tolerance_deg_s: float) -> Settling
     aset = run.options.drive_amplitude
     locked = bool(run.figures.get("locked", False)) and t_lock <= start
     if t.size and not locked:
-        perr = abs(float(run.channel("phase_error_rad")[-1]))
-        aerr = abs(float(run.channel("drive_amplitude")[-1]) - aset) / aset
+        perr, aerr = lock_errors(run)
         why = []
         if not perr < loops.lock_phase_rad:
             why.append(f"the drive PLL did not lock (phase error {perr:.3g} rad, tolerance "
