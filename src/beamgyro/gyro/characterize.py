@@ -60,7 +60,7 @@ from .closed_forms import input_range, predictions, raw_scale, scale_factor_rate
 from .loops import LoopOptions
 from .plant import gyro_plant
 from .settling import lock_errors, run_settled, settling_estimate
-from .simulate import DEFAULT_DRIVE_AMPLITUDE, GyroOptions, simulate_gyro
+from .simulate import DEFAULT_DRIVE_AMPLITUDE, DURATION_MAX_S, GyroOptions, simulate_gyro
 
 __all__ = ["AGREEMENT", "Datasheet", "DatasheetOptions", "compare", "datasheet",
            "input_range", "predictions"]
@@ -85,7 +85,7 @@ class DatasheetOptions:
         change between the last two averaging windows; also the relative tolerance ε of the
         settling-time estimate).
     duration_cap_s : longest automatic run [s] (None: :data:`~beamgyro.gyro.settling.CAP_FACTOR`
-        × the estimated run length, at most the fidelity's limit).
+        × the estimated run length; at most the fidelity's limit, 60 s carrier-resolved).
     rate_cap_deg_s : largest rate of the test [°/s] (an input-range limit).
     sense_linear_limit : AM: sense motion [gap fraction] at which the pick-off stops being
         linear (an input-range limit).
@@ -356,7 +356,8 @@ def datasheet(rom: Any, options: DatasheetOptions | None = None, *,
     est = settling_estimate(plant, options.loops, options.readout, a,
                             options.settle_tolerance, options.sf_fidelity)
     forced = options.sf_duration_s is not None
-    cap = options.duration_cap_s if options.duration_cap_s is not None else est.cap_s
+    cap = min(options.duration_cap_s, DURATION_MAX_S[options.sf_fidelity]) \
+        if options.duration_cap_s is not None else est.cap_s
     tol = options.settle_tolerance * rng
     window = min(est.window_s, 0.25 * options.sf_duration_s) if forced else est.window_s
     first = options.sf_duration_s if forced else min(est.run_s, cap)
