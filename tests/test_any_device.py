@@ -192,3 +192,27 @@ def test_every_command_runs_on_the_device_and_its_status_is_its_success(name):
         assert (res.exit_code == 0) == bool(ok), (cmd, res.exit_code, data.get("message"))
         if not ok:
             assert data.get("message"), cmd
+
+
+def test_gyro_runs_until_locked_by_default_and_an_unlocked_run_is_no_success():
+    """``gyro`` on the Q = 1000 designer device: the drive locks at about 0.32 s (issue 22).
+
+    The old fixed 0.3 s ended before lock with ``success: true``; now the default duration
+    comes from the device and a run too short to lock exits 1 saying so.
+    """
+    import json
+
+    from beamgyro.cli import app
+
+    path = "tests/devices/designer.toml"
+    base = ["gyro", "--fidelity", "envelope", "--device", path, "--json"]
+    short = runner.invoke(app, [*base, "--duration", "0.2"])
+    assert short.exit_code == 1, short.output
+    data = json.loads(short.stdout)
+    assert data["success"] is False and "did not lock" in data["message"]
+    auto = runner.invoke(app, [*base, "--rate", "step:0:100:0.5"])
+    assert auto.exit_code == 0, auto.output
+    data = json.loads(auto.stdout)
+    assert data["success"] and data["locked"]
+    assert data["lock_time_s"] < 0.5 < data["simulated_s"]
+    assert data["rate_estimate_deg_s"] == pytest.approx(100.0, rel=2e-3)

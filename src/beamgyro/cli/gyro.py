@@ -106,8 +106,10 @@ def gyro_cmd(
     rate: Annotated[str, typer.Option(
         help="Rate input [deg/s]: a number, step:FROM:TO:AT, sine:AMPLITUDE:FREQ[:OFFSET], "
         "ramp:FROM:TO:DURATION or file:PATH (CSV t, rate).")] = "0",
-    duration: Annotated[float, typer.Option(
-        help="Simulated time [s] (full: up to 60, envelope: up to 1e5).")] = 0.3,
+    duration: Annotated[float | None, typer.Option(
+        help="Simulated time [s] (full: up to 60, envelope: up to 1e5; default: from the "
+        "device, until the drive has locked and the output settled after the rate "
+        "input's last change).")] = None,
     fidelity: Annotated[FidelityChoice, typer.Option(
         help="full: carrier-resolved ROM with the exact electrostatic force; envelope: "
         "complex amplitudes in slow time (much faster; noise).")] = FidelityChoice.full,
@@ -145,12 +147,17 @@ def gyro_cmd(
     amplitude ratio per deg/s; otherwise its calibration), loop gains and margins; --save
     writes the time series.
     """
+    from dataclasses import replace
+
     from ..gyro.inputs import parse_rate
+    from ..gyro.plant import gyro_plant
     from ..gyro.simulate import DURATION_MAX_S, GyroOptions, simulate_gyro
+    from ..operating import memo
 
     spec = parse_rate(rate)
-    check_range("--duration", duration, 0.0, DURATION_MAX_S[fidelity.value], unit=" s",
-                low_open=True)
+    if duration is not None:
+        check_range("--duration", duration, 0.0, DURATION_MAX_S[fidelity.value], unit=" s",
+                    low_open=True)
     check_range("--drive-amplitude", drive_amplitude, 0.0, 0.9, low_open=True)
     check_limit("gyro", "--steps-per-cycle", steps_per_cycle)
     check_seed("--seed", seed)
@@ -169,12 +176,21 @@ def gyro_cmd(
                    quadrature_nulling)
     rom = load_rom(device, operating_point(quality_factor=quality_factor, drive_dc=drive_dc,
                                            sense_dc=sense_dc))
-    opts = GyroOptions(readout=readout.value, rate=spec, duration_s=duration,
+    opts = GyroOptions(readout=readout.value, rate=spec, duration_s=duration or 1.0,
                        fidelity=fidelity.value, drive_amplitude=drive_amplitude, loops=loops,
                        steps_per_cycle=steps_per_cycle or 24, temperature_k=temperature,
                        readout_noise_v_per_sqrt_hz=readout_noise,
                        readout_noise_corner_hz=noise_corner,
                        pickoff_gain_v_per_gap=pickoff_gain, seed=seed)
+    if duration is None:
+        from ..device import DeviceError
+        from ..gyro.settling import automatic_duration
+
+        duration = automatic_duration(memo(gyro_plant, rom), opts)
+        if not math.isfinite(duration):
+            raise DeviceError(f"--drive-amplitude = {drive_amplitude!r}: the AGC cannot reach "
+                              "this set-point at its voltage limit")
+        opts = replace(opts, duration_s=duration)
     with _bar(f"gyro ({fidelity.value})", duration) as cb:
         run = simulate_gyro(rom, opts, progress=cb)
     if plot is not None:

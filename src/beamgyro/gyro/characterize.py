@@ -418,7 +418,7 @@ def datasheet(rom: Any, options: DatasheetOptions | None = None, *,
         run = simulate_gyro(rom, replace(base, fidelity="envelope", duration_s=dur_f,
                                          average_s=None, rate=f"sine:{amp_r!r}:{float(f)!r}",
                                          record_rate_hz=max(200.0, 40.0 * f)), plant=plant)
-        if not run.success:
+        if run.outcome != "ok":
             bw_fail.append(f"{f:.4g} Hz ({run.message})")
         elif not run.figures["locked"]:
             perr, aerr = lock_errors(run)
@@ -470,7 +470,7 @@ def datasheet(rom: Any, options: DatasheetOptions | None = None, *,
                 else 0.0)
         al = allan_analysis(y, fs, tau_c)
         ad = np.asarray(al.adev_deg_s)
-        if not nrun.success:
+        if nrun.outcome != "ok":
             ok = False
             msgs.append(f"noise run: {nrun.message}")
         elif not (nrun.figures["locked"] and nrun.figures["lock_time_s"] <= settle_n):

@@ -43,8 +43,8 @@ import numpy as np
 
 from .loops import LoopOptions, design_loops
 
-__all__ = ["CAP_FACTOR", "Settling", "SettlingEstimate", "check_settled", "lock_errors",
-           "run_settled", "settling_estimate"]
+__all__ = ["CAP_FACTOR", "Settling", "SettlingEstimate", "automatic_duration", "check_settled",
+           "lock_errors", "run_settled", "settling_estimate"]
 
 #: the automatic duration cap: this many times the estimated run length.
 CAP_FACTOR = 4.0
@@ -229,7 +229,7 @@ def check_settled(run: Any, window_s: float, tolerance_deg_s: float) -> Settling
     start = t_end - 2.0 * window_s
     t_lock = float(run.figures.get("lock_time_s", math.nan))
     reasons = []
-    if not run.success:
+    if run.outcome != "ok":  # ended early; a run that merely did not lock is judged below
         reasons.append(run.message)
     aset = run.options.drive_amplitude
     locked = bool(run.figures.get("locked", False)) and t_lock <= start
@@ -268,8 +268,8 @@ def check_settled(run: Any, window_s: float, tolerance_deg_s: float) -> Settling
                        f" output did not settle (changed by {change:.3g} deg/s between the "
                        f"last two {window_s:.3g} s windows, tolerance {tolerance_deg_s:.3g} "
                        "deg/s)")
-    ok = locked and settled and run.success
-    return Settling(bool(locked and run.success), bool(settled), t_lock, float(change),
+    ok = locked and settled and run.outcome == "ok"
+    return Settling(bool(locked and run.outcome == "ok"), bool(settled), t_lock, float(change),
                     float(tolerance_deg_s), float(window_s), t_end,
                     "ok" if ok else "; ".join(reasons))
 
@@ -317,3 +317,50 @@ def run_settled(rom: Any, options: Any, plant: Any, duration_s: float, cap_s: fl
         if st.ok or not extend or dur >= cap_s or run.outcome != "ok":
             return run, st
         dur = min(2.0 * dur, cap_s)
+
+
+#: relative settling tolerance of :func:`automatic_duration` (the ``gyro`` command's default run)
+AUTO_TOLERANCE = 1e-3
+
+
+def automatic_duration(plant: Any, options: Any) -> float:
+    """Length [s] of a closed-loop run that locks, settles and shows its rate input settled.
+
+    The estimated run length (:func:`settling_estimate`, relative tolerance
+    :data:`AUTO_TOLERANCE`) or, when the rate input changes later (the time of a step, the
+    end of a ramp, the last row of a file, a sine's ten periods after lock), that time plus
+    the settling and two averaging windows; at most the fidelity's duration limit. The
+    ``gyro`` command's default ``--duration`` (issue 22: a fixed 0.3 s ended before the
+    drive of a Q = 1000 device had locked).
+
+    Parameters
+    ----------
+    plant : GyroPlant
+        The plant of the run.
+    options : GyroOptions
+        The run's settings (readout, rate input, set-point, loops, fidelity).
+
+    Returns
+    -------
+    float
+        The duration [s] (infinite when the AGC cannot reach its set-point).
+    """
+    from .inputs import parse_rate
+    from .simulate import DURATION_MAX_S
+
+    est = settling_estimate(plant, options.loops, options.readout, options.drive_amplitude,
+                            AUTO_TOLERANCE, options.fidelity)
+    if not est.reachable:
+        return math.inf
+    rate = options.rate if not isinstance(options.rate, str) else parse_rate(options.rate)
+    event = 0.0
+    if rate.kind == "step":
+        event = rate.params[2]
+    elif rate.kind == "ramp":
+        event = rate.params[2]
+    elif rate.kind == "file":
+        event = float(rate.table_t[-1])
+    elif rate.kind == "sine" and rate.params[1] > 0:
+        event = est.lock_s + 10.0 / rate.params[1]
+    tail = est.settle_s + 2.0 * est.window_s
+    return float(min(max(est.run_s, event + tail), DURATION_MAX_S[options.fidelity]))

@@ -146,7 +146,9 @@ class GyroRun:
     design : the loop design (gains, margins).
     options : the run's settings.
     outcome : ``"ok"``, ``"contact"``, ``"non-finite"`` or ``"interrupted"``.
-    success : True when the outcome is ``"ok"``.
+    success : True when the outcome is ``"ok"`` and the drive loop is locked at the end (a
+        run that did not lock has no valid rate estimate: ``success`` False, issue 22; its
+        record is complete, ``outcome`` stays ``"ok"``).
     message : "ok", what stopped the run, or that the drive loop did not lock.
     wall_s : wall time of the simulation [s].
     simulated_s : simulated time reached [s].
@@ -270,7 +272,10 @@ def simulate_gyro(rom: Any, options: GyroOptions | None = None, *,
            "non-finite": "the state became non-finite",
            "interrupted": "interrupted: the record so far is kept"}[status]
     if ok and not figs["locked"]:
-        msg = "the drive loop did not lock (phase / amplitude outside the lock tolerance)"
+        ok = False
+        msg = ("the drive loop did not lock (phase / amplitude outside the lock tolerance); "
+               "the rate estimate is not valid: run longer (the datasheet derives the lock "
+               "time from the device)")
     return GyroRun(rec, figs, design, options, outcome, ok, msg, wall, t_end,
                    _plant_summary(plant))
 
