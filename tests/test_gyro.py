@@ -345,6 +345,32 @@ def test_electronics_flicker_gives_the_allan_floor_of_its_psd(rom):
     assert ad == pytest.approx(math.sqrt(2 * math.log(2) * h), rel=0.1)
 
 
+def test_seeded_envelope_noise_does_not_depend_on_the_chunk_sizes(rom, monkeypatch):
+    """A seed fixes the realisation: the same record whatever the compiled chunks' sizes.
+
+    The chunk size follows the wall clock (``interrupt.next_chunk``); the thermal, white and
+    each flicker component's stream are drawn in order, so the record is the same (before
+    issue 22 the sources shared one stream interleaved per chunk).
+    """
+    import beamgyro.gyro.envelope as envelope
+
+    opts = GyroOptions(fidelity="envelope", duration_s=0.5, drive_amplitude=0.1,
+                       temperature_k=300.0, readout_noise_v_per_sqrt_hz=1e-6,
+                       readout_noise_corner_hz=20.0, seed=7, envelope_dt_s=2e-5)
+    first = simulate_gyro(rom, opts)
+    assert opts.duration_s / opts.envelope_dt_s > 4 * 4096  # several chunks either way
+    sizes = iter([257, 5000, 300, 1 << 14] * 1000)
+    monkeypatch.setattr(envelope, "next_chunk", lambda *a, **k: next(sizes))
+    again = simulate_gyro(rom, opts)
+    assert first.record.shape == again.record.shape
+    # the same realisation: the compiled steps' arithmetic differs by chunk in the last bits
+    # (growing to 1e-6 of a channel's spread here); another realisation differs by O(1) of it
+    spread = first.record.std(axis=0) + 1e-300
+    assert np.max(np.abs(first.record - again.record) / spread) < 1e-4
+    other = simulate_gyro(rom, GyroOptions(**{**opts.__dict__, "seed": 8}))
+    assert not np.array_equal(first.record, other.record)
+
+
 # -- FM ---------------------------------------------------------------------------------------
 def test_fm_readout_matches_the_fm_calibration(rom):
     from beamgyro.rotating import split_from_rate

@@ -157,7 +157,6 @@ class _Flicker:
 
     def __init__(self, s_n: float, corner_hz: float, dt_s: float, duration_s: float,
                  rng: np.random.Generator) -> None:
-        self.rng = rng
         f_lo = 0.1 / max(duration_s, dt_s)
         f_hi = min(0.5 / dt_s, max(10.0 * corner_hz, 10.0 * f_lo))
         ratio = math.sqrt(10.0)
@@ -167,13 +166,14 @@ class _Flicker:
         self.decay = np.exp(-2 * math.pi * self.f * dt_s)
         self.kick = math.sqrt(sigma2) * np.sqrt(1 - self.decay**2)
         self.state = math.sqrt(sigma2) * rng.standard_normal((n, 2))
+        self.streams = rng.spawn(n)  # one per component: chunk sizes do not reorder draws
 
     def draw(self, steps: int) -> np.ndarray:
         from scipy.signal import lfilter
 
         out = np.zeros((steps, 2))
         for k in range(self.f.size):
-            xi = self.rng.standard_normal((steps, 2)) * self.kick[k]
+            xi = self.streams[k].standard_normal((steps, 2)) * self.kick[k]
             for c in range(2):
                 y, zf = lfilter([1.0], [1.0, -self.decay[k]], xi[:, c],
                                 zi=[self.decay[k] * self.state[k, c]])
@@ -230,7 +230,9 @@ def run_envelope_model(plant: Any, cfg: np.ndarray, st: np.ndarray, rate: Any, o
         cfg[kn.C_RKP], cfg[kn.C_RKPI] = complex(kp).real, complex(kp).imag
     total = int(math.ceil(options.duration_s / dt_s))
     every = record_every(1.0 / dt_s, options.record_rate_hz)
-    rng = np.random.default_rng(options.seed)
+    # one independent stream per noise source (and per flicker component), each drawn in
+    # order: the realisation of a seed does not depend on the wall-clock-sized chunks
+    rng_th, rng_white, rng_flicker = np.random.default_rng(options.seed).spawn(3)
     sig_th = np.zeros(n)
     noisy_th = options.temperature_k is not None
     if noisy_th:
@@ -242,7 +244,8 @@ def run_envelope_model(plant: Any, cfg: np.ndarray, st: np.ndarray, rate: Any, o
             else max(plant.rom.sense_dc, 1e-12))
     s_n = (options.readout_noise_v_per_sqrt_hz / gain) ** 2
     white = math.sqrt(s_n / dt_s)
-    flicker = (_Flicker(s_n, options.readout_noise_corner_hz, dt_s, options.duration_s, rng)
+    flicker = (_Flicker(s_n, options.readout_noise_corner_hz, dt_s, options.duration_s,
+                        rng_flicker)
                if s_n > 0 and options.readout_noise_corner_hz > 0 else None)
     a = np.zeros(n, dtype=np.complex128)
     acc = np.zeros(kn.N_REC + 1)
@@ -259,9 +262,9 @@ def run_envelope_model(plant: Any, cfg: np.ndarray, st: np.ndarray, rate: Any, o
             while done < total:
                 check()
                 nc = min(chunk, total - done)
-                thermal = rng.standard_normal((nc, 2 * n)) if noisy_th else empty2
+                thermal = rng_th.standard_normal((nc, 2 * n)) if noisy_th else empty2
                 if s_n > 0:
-                    elec = white * rng.standard_normal((nc, 2))
+                    elec = white * rng_white.standard_normal((nc, 2))
                     if flicker is not None:
                         elec += flicker.draw(nc)
                 else:
