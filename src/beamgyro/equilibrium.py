@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
+from .contact import edge_deflection
 from .device import Device
 from .model import AxisParameters, NondimensionalModel
 
@@ -79,7 +80,7 @@ class StaticStructure:
     ----------
     compliance : w_c per unit nondimensional force (C).
     tip_ratio : (w(1) + 2ê w'(1)) / w_c, deflection of the structure's tip (the body's far end,
-        the thesis' contact point) relative to its centre of mass.
+        the contact point of :mod:`beamgyro.contact`) relative to its centre of mass.
     beam_end_ratio : w(1) / w_c, deflection of the beam's end relative to the centre of mass.
     initial_state : (0, 0, w''(0), w'''(0)) per unit force.
     matrix : field matrix A (state derivative = A state).
@@ -148,7 +149,7 @@ def _static_structure(s: float, jb: float, e: float, mass: float, dj: float,
     y0.flags.writeable = False
     A.flags.writeable = False
     compliance = y1[0] + e * y1[1]
-    tip = y1[0] + 2.0 * e * y1[1]
+    tip = edge_deflection(y1[0], y1[1], e)  # the one contact formula (beamgyro.contact)
     return StaticStructure(
         compliance=float(compliance),
         tip_ratio=float(tip / compliance),

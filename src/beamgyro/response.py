@@ -7,6 +7,16 @@ likewise for v_c; ``drive_dynamic_amplitude`` / ``sense_dynamic_amplitude`` are 
 The detuning σ is in Hz relative to the effective drive frequency ω_q of the ROM's linearisation
 (``ReducedOrderModel.effective_frequencies_hz()[0]``): Ω_e = 2π (f_q + σ). The thesis labels
 σ in "kHz" where the magnitudes only make sense in Hz (docs/errata.md).
+
+Validity (docs/robustness.md): every method's result carries ``validity`` (a dict) and
+``warnings`` (a list of lines), filled by :func:`assess_validity`. A point whose body edge
+reaches the electrode (:mod:`beamgyro.contact`; centre amplitude at or beyond γ₁/e₁ of the
+gap) is flagged in its branch's ``beyond_contact`` and makes the result ``success`` False:
+such a steady state does not exist physically. Shooting and harmonic balance end their
+branches there (a ``"contact"`` special point); multiple scales continues its algebraic slow
+flow past it, so its points are flagged. Multiple scales is also checked against its own
+amplitude bound (:data:`WEAK_NONLINEARITY_BOUND`, a warning) and every method against
+operation near pull-in (:func:`beamgyro.validity.operating_warnings`, a warning).
 """
 
 from __future__ import annotations
@@ -21,7 +31,35 @@ import numpy as np
 
 from .results import jsonable as _jsonable
 
-__all__ = ["ResponseBranch", "ResponsePoint", "ResponseResult"]
+__all__ = ["WEAK_NONLINEARITY_BOUND", "ResponseBranch", "ResponsePoint", "ResponseResult",
+           "assess_validity", "weak_nonlinearity_error"]
+
+WEAK_NONLINEARITY_ERROR = 0.05
+WEAK_NONLINEARITY_BOUND = 0.3425916819988613
+"""Amplitude bound of the multiple-scales (weakly nonlinear) response: the largest excursion
+towards the electrode, x = (w_max − w_s)/(1 − w_s) (w_s the static deflection, 1 − w_s the gap
+left at rest), at which the cubic Taylor expansion of the plate force that the slow flow is
+built on (1 + 2x + 3x² + 4x³ for (1 − x)⁻²) falls short of the exact force by
+:data:`WEAK_NONLINEARITY_ERROR` = 5 %: its relative error is 5x⁴ − 4x⁵
+(:func:`weak_nonlinearity_error`), 5 % at x = 0.3426. Beyond it the response is flagged with a
+warning (not an error: the slow flow is still the cubic model's exact steady state)."""
+
+
+def weak_nonlinearity_error(x: float | np.ndarray) -> float | np.ndarray:
+    """Relative shortfall of the cubic expansion of (1 − x)⁻², 1 − (1 + 2x + 3x² + 4x³)(1 − x)².
+
+    Parameters
+    ----------
+    x : float or ndarray
+        Excursion towards the electrode over the gap left at rest, (w − w_s)/(1 − w_s).
+
+    Returns
+    -------
+    float or ndarray
+        5x⁴ − 4x⁵ (the closed form of the difference).
+    """
+    x = np.asarray(x, dtype=float)
+    return 5.0 * x**4 - 4.0 * x**5
 
 ParameterName = Literal["sigma_hz", "vac_v"]
 
@@ -51,6 +89,10 @@ class ResponseBranch:
     period_multiple : period of the branch's orbits in forcing periods (1: T-periodic, the
         ordinary response; 2: the period-2T branch born at a period-doubling, ...). The
         amplitudes are max/min over the whole period_multiple·T orbit.
+    beyond_contact : per point, True where the body edge reaches the electrode
+        (:func:`assess_validity`; None before the check).
+    beyond_weak_nonlinearity : per point, True beyond :data:`WEAK_NONLINEARITY_BOUND`
+        (multiple scales only; None otherwise).
     """
 
     parameter_name: ParameterName
@@ -63,6 +105,8 @@ class ResponseBranch:
     multipliers_abs_max: np.ndarray | None = None
     extra: dict[str, np.ndarray] = field(default_factory=dict)
     period_multiple: int = 1
+    beyond_contact: np.ndarray | None = None
+    beyond_weak_nonlinearity: np.ndarray | None = None
 
     def to_dict(self) -> dict:
         """JSON shape of one branch (``beamgyro frequency-response --json``)."""
@@ -77,6 +121,10 @@ class ResponseBranch:
         if self.multipliers_abs_max is not None:
             out["multipliers_abs_max"] = self.multipliers_abs_max
         out["period_multiple"] = int(self.period_multiple)
+        for name in ("beyond_contact", "beyond_weak_nonlinearity"):
+            flags = getattr(self, name)
+            if flags is not None:
+                out[name] = [bool(f) for f in flags]
         return _jsonable(out)
 
 
@@ -148,6 +196,15 @@ class ResponseResult:
         Every other located bifurcation.
     seconds : float
         Wall time [s].
+    validity : dict
+        The validity checks (:func:`assess_validity`): ``contact_limit_drive`` /
+        ``contact_limit_sense`` (centre deflections [gap] at which the body edge touches),
+        ``max_drive_edge`` / ``max_sense_edge`` (largest edge deflection of any point [gap]),
+        ``beyond_contact``, ``near_pull_in``, ``valid``; multiple scales also
+        ``weak_nonlinearity_bound``, ``max_weak_nonlinearity_excursion``,
+        ``beyond_weak_nonlinearity``.
+    warnings : list of str
+        Soft flags in words (amplitude bound of multiple scales, operation near pull-in).
     """
 
     kind: Literal["frequency-response", "force-response"]
@@ -159,6 +216,8 @@ class ResponseResult:
     message: str
     special_points: list[ResponsePoint] = field(default_factory=list)
     seconds: float = 0.0
+    validity: dict = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def n_points(self) -> int:
@@ -178,6 +237,8 @@ class ResponseResult:
             "message": self.message,
             "n_points": self.n_points,
             "seconds": self.seconds,
+            "validity": self.validity,
+            "warnings": list(self.warnings),
         })
 
     def to_json(self, path: str | Path) -> Path:
@@ -251,4 +312,88 @@ class ResponseResult:
         return dataset(data, coords, attrs={
             "kind": self.kind, "method": self.method, "success": self.success,
             "message": self.message, "seconds": self.seconds, "n_branches": len(br),
-            "swept_parameter": pname})
+            "swept_parameter": pname, "warnings": "; ".join(self.warnings),
+            "valid": int(bool(self.validity.get("valid", True)))})
+
+
+def assess_validity(result: ResponseResult, rom: object, *,
+                    weak_nonlinearity: bool = False) -> ResponseResult:
+    """``result`` with its validity checks: edge contact, amplitude bound, near pull-in.
+
+    * Contact (:mod:`beamgyro.contact`): a point whose drive (sense) amplitude reaches the
+      centre deflection at which the body edge touches, γ₁/e₁ of the first mode
+      (:meth:`~beamgyro.rom.model.ReducedOrderModel.centre_at_contact`, exact for one mode
+      per axis), is flagged in ``beyond_contact``; any such point makes ``success`` False
+      and the message says so.
+    * ``weak_nonlinearity`` (multiple scales): points beyond :data:`WEAK_NONLINEARITY_BOUND`
+      are flagged in ``beyond_weak_nonlinearity`` with one warning.
+    * Operation near pull-in (:func:`beamgyro.validity.operating_warnings`): a warning.
+
+    Parameters
+    ----------
+    result : ResponseResult
+        The response as computed.
+    rom : ReducedOrderModel
+        The model it was computed on (operating point, mode shapes).
+    weak_nonlinearity : bool, optional
+        Also check the multiple-scales amplitude bound.
+
+    Returns
+    -------
+    ResponseResult
+        A copy with ``validity``, ``warnings``, the per-point flags and, on contact,
+        ``success`` False and the message extended.
+    """
+    import dataclasses
+
+    from .validity import operating_warnings
+
+    limits = (rom.centre_at_contact("drive"), rom.centre_at_contact("sense"))
+    ws, vs = (float(v) for v in rom.center_deflections(rom.static_equilibrium_cached))
+    branches, beyond, weak = [], False, False
+    edge_max = [-math.inf, -math.inf]
+    x_max = -math.inf
+    for b in result.branches:
+        wa, va = np.asarray(b.drive_amplitude, float), np.asarray(b.sense_amplitude, float)
+        flags = (wa >= limits[0]) | (va >= limits[1])
+        beyond |= bool(flags.any())
+        if wa.size:
+            edge_max[0] = max(edge_max[0], float(np.nanmax(wa)) / limits[0])
+            edge_max[1] = max(edge_max[1], float(np.nanmax(va)) / limits[1])
+        changes: dict = {"beyond_contact": flags}
+        if weak_nonlinearity:
+            x = np.maximum((wa - ws) / (1.0 - ws), (va - vs) / (1.0 - vs))
+            wflags = x > WEAK_NONLINEARITY_BOUND
+            weak |= bool(wflags.any())
+            if x.size:
+                x_max = max(x_max, float(np.nanmax(x)))
+            changes["beyond_weak_nonlinearity"] = wflags
+        branches.append(dataclasses.replace(b, **changes))
+    warnings = list(result.warnings)
+    validity = {"contact_limit_drive": limits[0], "contact_limit_sense": limits[1],
+                "max_drive_edge": edge_max[0] if math.isfinite(edge_max[0]) else None,
+                "max_sense_edge": edge_max[1] if math.isfinite(edge_max[1]) else None,
+                "beyond_contact": beyond}
+    if weak_nonlinearity:
+        validity |= {"weak_nonlinearity_bound": WEAK_NONLINEARITY_BOUND,
+                     "max_weak_nonlinearity_excursion": x_max if math.isfinite(x_max)
+                     else None, "beyond_weak_nonlinearity": weak}
+        if weak:
+            warnings.append(
+                f"multiple scales beyond its amplitude validity: excursions up to "
+                f"{x_max:.3g} of the gap left at rest (bound {WEAK_NONLINEARITY_BOUND:.3g}: "
+                f"the cubic force expansion errs by more than "
+                f"{100 * WEAK_NONLINEARITY_ERROR:g} %); check with shooting or harmonic "
+                "balance")
+    pull = operating_warnings(rom.device, groups=rom.groups)
+    validity["near_pull_in"] = bool(pull)
+    warnings += pull
+    validity["valid"] = not beyond
+    success, message = result.success, result.message
+    if beyond:
+        success = False
+        message += (f"; part of the response reaches electrode contact: the body edge touches "
+                    f"at w_c = {limits[0]:.4g} (drive) / v_c = {limits[1]:.4g} (sense), "
+                    "outside the model's validity (points flagged in beyond_contact)")
+    return dataclasses.replace(result, branches=branches, validity=validity,
+                               warnings=warnings, success=success, message=message)

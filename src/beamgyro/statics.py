@@ -28,6 +28,7 @@ from typing import Literal
 
 import numpy as np
 
+from .contact import centre_at_contact
 from .device import Device, DeviceError
 from .equilibrium import (
     StaticStructure,
@@ -434,7 +435,7 @@ def contact_limit(device: Device, axis: str = "drive", rate_deg_s: float = 0.0, 
     axis = check_axis(axis)
     groups = groups_of(device, groups)
     st = _structure(device, axis, rate_deg_s, groups)
-    u = min(1.0, 1.0 / st.tip_ratio)
+    u = centre_at_contact(1.0, st.tip_ratio)  # the body edge touches (beamgyro.contact)
     beta = groups.axis(axis).beta
     volts = math.sqrt(max(u * (1 - u) ** 2, 0.0) / (st.compliance * beta))
     return ContactLimit(axis, u, volts)

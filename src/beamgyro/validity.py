@@ -15,6 +15,13 @@ a command was given) is inside the model's validity when
 The AC amplitude gets no up-front bound beyond (1): whether the driven motion reaches the
 electrode is what the response analyses compute, and they say so in their result.
 
+Warnings (not errors): a DC voltage above :data:`PULL_IN_WARNING_FRACTION` (90 %) of its
+axis' static pull-in is *operation near pull-in* (:func:`operating_warnings`): the static
+stiffness has almost vanished (it goes to zero as sqrt(1 − V/V_P)), so frequencies, the
+response and the contact margin change steeply with any small change of voltage, gap or
+stiffness. Results that use the operating point carry the warning (``warnings`` in the
+response results' JSON, docs/robustness.md).
+
 Errors are :class:`~beamgyro.device.DeviceError` with one line
 ``<field> = <value>: <rule>``. ``<field>`` is the CLI option spelling (``--rate``,
 ``--drive-dc``, ``--sense-dc``, ``--vac``) for a value given as an override, and the device
@@ -51,8 +58,15 @@ __all__ = [
     "check_forcing_frequency",
     "check_operating_point",
     "check_rate",
+    "operating_warnings",
+    "PULL_IN_WARNING_FRACTION",
     "rotation_limit",
 ]
+
+PULL_IN_WARNING_FRACTION = 0.9
+"""DC voltage, as a fraction of the static pull-in voltage of its axis (exact structure, at
+the operating rate), above which operation is flagged as near pull-in
+(:func:`operating_warnings`)."""
 
 #: CLI spelling of each :class:`~beamgyro.operating.OperatingPoint` field
 OPTION_NAMES = {"drive_dc": "--drive-dc", "sense_dc": "--sense-dc", "drive_ac": "--vac",
@@ -348,3 +362,40 @@ def check_forcing_frequency(rom: object, sigma_hz: float, name: str = "sigma_hz"
                           f"{MAX_FORCING_RATIO * fq:.6g} Hz (the one-mode model's range)")
     return sigma
 
+
+
+def operating_warnings(device: Device, *, groups: NondimensionalModel | None = None
+                       ) -> list[str]:
+    """Warnings of the device's operating point: each axis' DC near its static pull-in.
+
+    A DC voltage above :data:`PULL_IN_WARNING_FRACTION` of the exact static pull-in voltage
+    of its axis at the operating rate (:func:`beamgyro.statics.pull_in`, method ``exact``)
+    gets one line ``operation.<axis>_dc = <V> V is <p> % of the static pull-in voltage ...``.
+    Points beyond pull-in are errors of :func:`check_operating_point`, not warnings.
+
+    Parameters
+    ----------
+    device : Device
+        The device at its operating point.
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
+
+    Returns
+    -------
+    list of str
+        One warning per axis operated near pull-in (empty when none).
+    """
+    groups = groups_of(device, groups)
+    op = device.operation
+    rate_hat = groups.rate_hat_from_deg_s(op.rotation_rate_deg_s)
+    out = []
+    for axis, volts in (("drive", op.drive_dc), ("sense", op.sense_dc)):
+        ax = groups.axis(axis)
+        comp = static_structure(groups, ax, rate_hat).compliance
+        vp = pull_in_voltage(comp, ax.beta)
+        if math.isfinite(vp) and volts > PULL_IN_WARNING_FRACTION * vp:
+            out.append(f"operation.{axis}_dc = {volts:g} V is {100 * volts / vp:.4g} % of the "
+                       f"static pull-in voltage {vp:.6g} V (> {100 * PULL_IN_WARNING_FRACTION:g}"
+                       " %): operation near pull-in, the results are sensitive to small "
+                       "changes of voltage, gap or stiffness")
+    return out

@@ -20,7 +20,7 @@ import numpy as np
 from ..continuation import continue_branch
 from ..device import DeviceError, check_number
 from ..operating import OperatingPoint, rom_at
-from ..response import ResponseBranch, ResponsePoint, ResponseResult
+from ..response import ResponseBranch, ResponsePoint, ResponseResult, assess_validity
 from .families import PARAMETERS, Family, canonical_parameter, family
 
 __all__ = ["OPERATING_PARAMETERS", "parameter_response"]
@@ -179,19 +179,13 @@ def _note(res: Any, fam: Family) -> tuple[str, bool, bool]:
 def _assemble(fam: Family, results: list[Any], notes: list[tuple[str, bool, bool]], key: str,
               sigma: float, vac: float, interrupted: bool, t0: float, seeded: bool,
               failures: list[str]) -> ResponseResult:
-    from ..statics import contact_limit
-
     branches, folds, others = [], [], []
-    contact = contact_limit(fam.rom.device, "drive").center_deflection
-    beyond = False
     for res, (_, _, hit) in zip(results, notes, strict=True):
         P = res.parameter[:, None]
         amp = fam.amplitude_arrays(res.u, P)
         mu = None
         if fam.stability_kind == "discrete" and res.eigenvalues:
             mu = np.array([float(np.max(np.abs(e))) for e in res.eigenvalues])
-        if fam.method == "perturbation":
-            beyond |= bool(np.any(amp["drive_max"] >= contact))
         branches.append(ResponseBranch(
             parameter_name=key, parameter=res.parameter.copy(),  # type: ignore[arg-type]
             drive_amplitude=amp["drive_max"], sense_amplitude=amp["sense_max"],
@@ -218,13 +212,12 @@ def _assemble(fam: Family, results: list[Any], notes: list[tuple[str, bool, bool
         msg = "the continuation did not start: " + "; ".join(failures)
     else:
         msg = "; ".join(f"branch {i}: {n[0]}" for i, n in enumerate(notes))
-    if beyond:
-        ok = False
-        msg += (f"; part of the response exceeds the physical contact limit w_c = "
-                f"{contact:.4g} (the structure would strike the electrode)")
     fixed = {"sigma_hz": sigma, "vac_v": vac}
     fixed |= {PARAMETERS[k].key: val for k, val in fam.base.items()
               if k not in ("sigma", "vac") and k not in fam.free}
-    return ResponseResult("parameter-response", fam.method, branches, folds,  # type: ignore[arg-type]
-                          fixed, ok, msg, others, time.perf_counter() - t0)
+    # the one validity check (body-edge contact, the multiple-scales amplitude bound)
+    return assess_validity(ResponseResult("parameter-response", fam.method, branches,  # type: ignore[arg-type]
+                                          folds, fixed, ok, msg, others,
+                                          time.perf_counter() - t0),
+                           fam.rom, weak_nonlinearity=fam.method == "perturbation")
 

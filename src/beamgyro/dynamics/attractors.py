@@ -56,14 +56,16 @@ class _Setup:
     model: np.ndarray
     scale: np.ndarray
     ac_squared: bool = True
+    contact: str = "edge"
 
 
 def _setup(rom: ReducedOrderModel, vac: float | None, sigma_hz: float, damped: bool,
-           ac_squared: bool = True) -> _Setup:
+           ac_squared: bool = True, contact: str = "edge") -> _Setup:
     r = forcing_model(rom, vac, damped)
     om = forcing_frequency(r, sigma_hz)
     return _Setup(r, float(r.drive_ac), float(sigma_hz), bool(damped), om, 2 * math.pi / om,
-                  compiled_model(r, om, ac_squared), _scale(r, om), bool(ac_squared))
+                  compiled_model(r, om, ac_squared, contact), _scale(r, om), bool(ac_squared),
+                  contact)
 
 
 def _map(st: _Setup, X: np.ndarray, periods: int, rtol: float, atol: float
@@ -216,8 +218,8 @@ def _dedupe(st: _Setup, found: list[tuple[np.ndarray, int, np.ndarray]], tol: fl
 def find_attractors(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.0,
                     *, damped: bool = True, seeds: Sequence[Sequence[float]] | None = None,
                     max_cycles: int = 3000, max_period: int = 4, include_unstable: bool = False,
-                    use_shooting: bool = True, ac_squared: bool = True
-                    ) -> list[PeriodicAttractor]:
+                    use_shooting: bool = True, ac_squared: bool = True,
+                    contact: str = "edge") -> list[PeriodicAttractor]:
     """Periodic attractors of the forced model at (σ [Hz], V_AC [V]), smallest drive first.
 
     (1) The primary orbits: from :func:`beamgyro.shooting.periodic_orbits` when that module
@@ -255,13 +257,15 @@ def find_attractors(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: 
         Take the primary orbits from :func:`beamgyro.shooting.periodic_orbits`.
     ac_squared : bool, optional
         Keep the V_AC² cos² term of V_w² (the exact model).
+    contact : {"edge", "centre"}, optional
+        Contact point of the integrations (:mod:`beamgyro.contact`).
 
     Returns
     -------
     list of PeriodicOrbit
         The attractors, stable ones first, each group by increasing drive amplitude.
     """
-    st = _setup(rom, vac, sigma_hz, damped, ac_squared)
+    st = _setup(rom, vac, sigma_hz, damped, ac_squared, contact)
     if not damped:
         return []
     key = _cache_key(st, seeds, max_cycles, max_period, use_shooting)
@@ -290,7 +294,7 @@ def _cache_key(st: _Setup, seeds: Any, max_cycles: int, max_period: int, use_sho
         "damping": r.damping.tolist(), "sigma": st.sigma_hz, "seeds": None if seeds is None
         else np.asarray(seeds, dtype=float).tolist(), "cycles": max_cycles,
         "period": max_period, "shooting": use_shooting, "ac2": st.ac_squared,
-        "vac": st.vac}, sort_keys=True)
+        "vac": st.vac, "contact": st.contact}, sort_keys=True)
     return hashlib.sha256(payload.encode()).hexdigest()
 
 
@@ -365,7 +369,7 @@ def _attractor_sets(st: _Setup, attractors: Sequence[PeriodicAttractor] | None
     if not st.damped:
         return [], 0.0
     allo = find_attractors(st.rom, None, st.sigma_hz, damped=True, include_unstable=True,
-                           ac_squared=st.ac_squared)
+                           ac_squared=st.ac_squared, contact=st.contact)
     atts = [a for a in allo if a.stable]
     return atts, _capture_radius(st, atts, [a for a in allo if not a.stable])
 

@@ -11,6 +11,7 @@ import zipfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -225,7 +226,7 @@ def _meta_key(st: _Setup, wc: np.ndarray, wv: np.ndarray, sense: tuple[float, fl
                                                                       st.rom.n_sense],
         "vac": st.vac, "sigma": st.sigma_hz, "damped": st.damped, "wc": wc.tolist(),
         "wcdot": wv.tolist(), "sense": list(sense), "cycles": cycles, "rtol": rtol,
-        "atol": atol, "ac2": st.ac_squared}, sort_keys=True)
+        "atol": atol, "ac2": st.ac_squared, "contact": st.contact}, sort_keys=True)
     return hashlib.sha256(payload.encode()).hexdigest()
 
 
@@ -302,7 +303,8 @@ def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.
           grid: int | tuple[int, int] | None = None, cycles: int | None = None,
           capture_radius: float | None = None, capture_cycles: int | None = None,
           rtol: float | None = None, atol: float | None = None,
-          checkpoint: str | Path | None = None) -> BasinResult:
+          checkpoint: str | Path | None = None,
+          contact: Literal["edge", "centre"] | None = None) -> BasinResult:
     """Basin of attraction over a grid of (w_c(0), ẇ_c(0)) at (σ [Hz], V_AC [V]).
 
     The compiled batched integrator advances one grid row (all ẇ_c(0) equal) at a time, all
@@ -354,6 +356,8 @@ def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.
     checkpoint : str or Path, optional
         An npz file: finished rows are written after each row; an existing file with the
         same settings is resumed (its rows are not recomputed).
+    contact : {"edge", "centre"}, optional
+        Overrides ``options.contact`` (the contact point of label −1, :mod:`beamgyro.contact`).
 
     Returns
     -------
@@ -363,11 +367,11 @@ def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.
     t_start = time.perf_counter()
     opts = resolve(BasinOptions, options, grid=grid, cycles=cycles,
                    capture_radius=capture_radius, capture_cycles=capture_cycles, rtol=rtol,
-                   atol=atol, checkpoint=checkpoint)
+                   atol=atol, checkpoint=checkpoint, contact=contact)
     grid, cycles, capture_radius = opts.grid, opts.cycles, opts.capture_radius
     capture_cycles, rtol, atol, checkpoint = (opts.capture_cycles, opts.rtol, opts.atol,
                                               opts.checkpoint)
-    st = _setup(rom, vac, sigma_hz, damped, ac_squared)
+    st = _setup(rom, vac, sigma_hz, damped, ac_squared, opts.contact)
     nx, ny = (grid, grid) if isinstance(grid, int) else grid
     nx, ny = _check_int("grid", nx, 2), _check_int("grid", ny, 2)
     cycles = _check_int("cycles", cycles, 1)

@@ -15,7 +15,8 @@ from ..model import check_axis
 from ..rom.model import ReducedOrderModel
 
 PULL_IN = -1
-"""Basin label: the trajectory reached contact (w_c or v_c = 1)."""
+"""Basin label: the trajectory reached contact (the body edge, or with ``contact="centre"`` its
+centre, at the gap: :mod:`beamgyro.contact`)."""
 NOT_COMPUTED = -3
 """Basin label: the row was not computed (interrupted run)."""
 FAILED = -4
@@ -90,8 +91,8 @@ def forcing_frequency(rom: ReducedOrderModel, sigma_hz: float) -> float:
     return rom.groups.nondim_from_hz(f_q + sigma_hz)
 
 
-def compiled_model(rom: ReducedOrderModel, omega_e: float, ac_squared: bool = True
-                   ) -> np.ndarray:
+def compiled_model(rom: ReducedOrderModel, omega_e: float, ac_squared: bool = True,
+                   contact: str = "edge") -> np.ndarray:
     """The model packed for the compiled integrator (:func:`beamgyro.numerics.packed.pack`).
 
     ``ac_squared=False`` drops the V_AC² cos²(Ω̂_e t̂) part of V_w² (see :func:`reference_rhs`).
@@ -104,6 +105,9 @@ def compiled_model(rom: ReducedOrderModel, omega_e: float, ac_squared: bool = Tr
         Nondimensional forcing frequency Ω̂_e (:func:`forcing_frequency`).
     ac_squared : bool, optional
         Keep the V_AC² cos² term of V_w² (the exact model).
+    contact : {"edge", "centre"}, optional
+        Contact point (:mod:`beamgyro.contact`): the body's far edge reaching the gap
+        (default) or its centre.
 
     Returns
     -------
@@ -112,7 +116,7 @@ def compiled_model(rom: ReducedOrderModel, omega_e: float, ac_squared: bool = Tr
     """
     from ..numerics.packed import pack
 
-    return pack(rom, omega_e, ac_squared=ac_squared)
+    return pack(rom, omega_e, ac_squared=ac_squared, contact=contact)
 
 
 def reference_rhs(rom: ReducedOrderModel, ac_squared: bool = True) -> Callable:

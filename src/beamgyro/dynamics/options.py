@@ -32,6 +32,9 @@ class SimulationOptions:
         Integrator tolerances.
     classify : bool
         Match the final state against the periodic attractors.
+    contact : {"edge", "centre"}
+        Contact point (:mod:`beamgyro.contact`): the body's far edge (default) or its centre
+        (the thesis' chapter-5 pull-in).
     """
 
     samples_per_cycle: int = 32
@@ -39,6 +42,7 @@ class SimulationOptions:
     rtol: float = 1e-10
     atol: float = 1e-13
     classify: bool = True
+    contact: Literal["edge", "centre"] = "edge"
 
 
 @dataclass(frozen=True)
@@ -59,6 +63,9 @@ class BasinOptions:
         Integrator tolerances.
     checkpoint : str or Path or None
         An npz file keeping finished rows (resumable), or None.
+    contact : {"edge", "centre"}
+        Contact point (:mod:`beamgyro.contact`): the body's far edge (default) or its centre
+        (the thesis' chapter-5 pull-in).
     """
 
     grid: int | tuple[int, int] = 200
@@ -68,6 +75,7 @@ class BasinOptions:
     rtol: float = 1e-7
     atol: float = 1e-10
     checkpoint: str | Path | None = None
+    contact: Literal["edge", "centre"] = "edge"
 
 
 @dataclass(frozen=True)
@@ -82,11 +90,15 @@ class ThresholdOptions:
         Bisection tolerance (absolute, in the units of the bisected body-centre component).
     step : float or None
         Upward scan step before the bisection (None: bisect the bracket directly).
+    contact : {"edge", "centre"}
+        Contact point (:mod:`beamgyro.contact`): the body's far edge (default) or its centre
+        (the thesis' chapter-5 pull-in).
     """
 
     cycles: int = 3000
     tol: float = 1e-5
     step: float | None = None
+    contact: Literal["edge", "centre"] = "edge"
 
 
 @dataclass(frozen=True)
@@ -99,10 +111,14 @@ class DynamicPullInOptions:
         Bisection tolerance relative to the static pull-in voltage.
     max_periods : float
         Natural periods integrated per trial voltage.
+    contact : {"edge", "centre"}
+        Contact point (:mod:`beamgyro.contact`): the body's far edge (default) or its centre
+        (the thesis' chapter-5 pull-in).
     """
 
     rel_tol: float = 1e-8
     max_periods: float = 40.0
+    contact: Literal["edge", "centre"] = "edge"
 
 
 def resolve(cls: type[O], options: O | None, **overrides: Any) -> O:

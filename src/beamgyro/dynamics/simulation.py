@@ -284,7 +284,8 @@ def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float =
              ac_squared: bool = True, options: SimulationOptions | None = None,
              samples_per_cycle: int | None = None,
              method: Literal["compiled", "DOP853"] | None = None, rtol: float | None = None,
-             atol: float | None = None, classify: bool | None = None) -> SimulationResult:
+             atol: float | None = None, classify: bool | None = None,
+             contact: Literal["edge", "centre"] | None = None) -> SimulationResult:
     """Integrate the ROM for ``cycles`` forcing periods from a body-centre initial condition.
 
     Parameters
@@ -320,6 +321,9 @@ def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float =
         Override the integrator tolerances of ``options``.
     classify : bool, optional
         Overrides ``options.classify`` (match the final state against the attractors).
+    contact : {"edge", "centre"}, optional
+        Overrides ``options.contact``: the run stops when the body's far edge (default, the
+        one criterion of :mod:`beamgyro.contact`) or its centre reaches the gap.
 
     Returns
     -------
@@ -332,10 +336,10 @@ def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float =
     """
     t_start = time.perf_counter()
     opts = resolve(SimulationOptions, options, samples_per_cycle=samples_per_cycle,
-                   method=method, rtol=rtol, atol=atol, classify=classify)
+                   method=method, rtol=rtol, atol=atol, classify=classify, contact=contact)
     method, rtol, atol, classify = opts.method, opts.rtol, opts.atol, opts.classify
     samples_per_cycle = opts.samples_per_cycle
-    st = _setup(rom, vac, sigma_hz, damped, ac_squared)
+    st = _setup(rom, vac, sigma_hz, damped, ac_squared, opts.contact)
     cycles = _check_int("cycles", cycles, 1)
     spc = _check_int("samples_per_cycle", samples_per_cycle, 4)
     x0 = _rest_state(st.rom) if initial is None else state_from_body_center(st.rom, initial)
@@ -359,7 +363,7 @@ def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float =
         t_eval = np.arange(cycles * spc + 1) * (st.period / spc)
         sol = solve_ivp(reference_rhs(st.rom, ac_squared), (0.0, t_eval[-1]), x0,
                         method="DOP853", t_eval=t_eval, args=(st.omega_e,), rtol=rtol, atol=atol,
-                        events=st.rom.contact_events())
+                        events=st.rom.contact_events(criterion=opts.contact))
         times, states = sol.t, sol.y.T
         for axis, te, ye in zip(("drive", "sense"), sol.t_events, sol.y_events, strict=True):
             if len(te):

@@ -7,6 +7,7 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -109,7 +110,8 @@ def threshold_velocity(rom: ReducedOrderModel, vac: float | None, sigma_hz: floa
                        attractors: Sequence[PeriodicAttractor] | None = None,
                        ac_squared: bool = True, options: ThresholdOptions | None = None,
                        cycles: int | None = None, tol: float | None = None,
-                       step: float | None = None) -> ThresholdResult:
+                       step: float | None = None,
+                       contact: Literal["edge", "centre"] | None = None) -> ThresholdResult:
     """First change of outcome of one initial body-centre component (default ẇ_c(0)).
 
     The other components are ``initial``. The outcome of a run is contact (pull-in) or capture by an
@@ -147,15 +149,18 @@ def threshold_velocity(rom: ReducedOrderModel, vac: float | None, sigma_hz: floa
         Overrides ``options.tol``.
     step : float, optional
         Overrides ``options.step``.
+    contact : {"edge", "centre"}, optional
+        Overrides ``options.contact`` (the contact point of the outcome "contact").
 
     Returns
     -------
     ThresholdResult
         The threshold, its final bracket and the outcomes on either side.
     """
-    opts = resolve(ThresholdOptions, options, cycles=cycles, tol=tol, step=step)
+    opts = resolve(ThresholdOptions, options, cycles=cycles, tol=tol, step=step,
+                   contact=contact)
     cycles, tol, step = opts.cycles, opts.tol, opts.step
-    st = _setup(rom, vac, sigma_hz, damped, ac_squared)
+    st = _setup(rom, vac, sigma_hz, damped, ac_squared, opts.contact)
     component = _check_int("component", component, 0)
     if component > 3:
         raise ValueError(f"component = {component}: must be 0..3 (w_c, ẇ_c, v_c, v̇_c)")
@@ -264,7 +269,8 @@ class DynamicPullInResult:
 
 def dynamic_pull_in(rom: ReducedOrderModel, axis: str = "drive", *, damped: bool = True,
                     options: DynamicPullInOptions | None = None, rel_tol: float | None = None,
-                    max_periods: float | None = None) -> DynamicPullInResult:
+                    max_periods: float | None = None,
+                    contact: Literal["edge", "centre"] | None = None) -> DynamicPullInResult:
     """Dynamic pull-in under a DC step on ``axis`` (other axis at its static equilibrium).
 
     The axis starts undeflected at rest (s = 0, ṡ = 0) and its DC voltage steps to V at
@@ -287,6 +293,9 @@ def dynamic_pull_in(rom: ReducedOrderModel, axis: str = "drive", *, damped: bool
         Overrides ``options.rel_tol``.
     max_periods : float, optional
         Overrides ``options.max_periods``.
+    contact : {"edge", "centre"}, optional
+        Overrides ``options.contact``: contact is the body's far edge (default) or its centre
+        reaching the gap (:mod:`beamgyro.contact`).
 
     Returns
     -------
@@ -295,7 +304,8 @@ def dynamic_pull_in(rom: ReducedOrderModel, axis: str = "drive", *, damped: bool
     """
     from ..statics import pull_in
 
-    opts = resolve(DynamicPullInOptions, options, rel_tol=rel_tol, max_periods=max_periods)
+    opts = resolve(DynamicPullInOptions, options, rel_tol=rel_tol, max_periods=max_periods,
+                   contact=contact)
     rel_tol, max_periods = opts.rel_tol, opts.max_periods
 
     axis = check_axis(axis)
@@ -329,7 +339,7 @@ def dynamic_pull_in(rom: ReducedOrderModel, axis: str = "drive", *, damped: bool
     def contact(volts: float) -> tuple[bool, float]:
         r = forcing_model(rom.with_operation(check=False, **{f"{axis}_dc": volts}), None,
                           damped)
-        model = compiled_model(r, 0.0)
+        model = compiled_model(r, 0.0, contact=opts.contact)
         _, status, t_stop = k.advance_batch(x0[None, :].copy(), 0.0, t_end, model, 1e-11,
                                             1e-14, 10**8)
         return istatus.is_contact(status[0]), float(t_stop[0])

@@ -244,6 +244,8 @@ def run_envelope_model(plant: Any, cfg: np.ndarray, st: np.ndarray, rate: Any, o
     acc[kn.N_REC - 1] = -np.inf
     chi = np.ascontiguousarray(plant.chi)
     gam = np.ascontiguousarray(plant.gamma)
+    edge = np.ascontiguousarray(np.concatenate(plant.rom.edge_factors), dtype=float)
+    edge0 = np.ascontiguousarray(plant.rom.edge_deflections(plant.s0), dtype=float)
     t_hat, done, status = 0.0, 0, "ok"
     rows: list[np.ndarray] = []
     chunk = 4096
@@ -268,11 +270,11 @@ def run_envelope_model(plant: Any, cfg: np.ndarray, st: np.ndarray, rate: Any, o
                     plant.rate_stiffness2, plant.drive_force, plant.sense_force, gam, chi, nd,
                     plant.backbone, sig_th, st, cfg, t_hat, nc, dt, plant.kappa, rate.code,
                     rate.param_array, rate.table_t, rate.table_rate, every, rec, acc, thermal,
-                    elec, plant.w0)
+                    elec, plant.w0, edge, edge0)
                 rows.append(rec[:nr].copy())
                 done += got
                 if code != istatus.OK:
-                    status = "non-finite"
+                    status = "contact" if istatus.is_contact(code) else "non-finite"
                     break
                 chunk = next_chunk(nc, time.perf_counter() - t1, lo=256, hi=1 << 20)
                 if progress is not None:
@@ -281,6 +283,4 @@ def run_envelope_model(plant: Any, cfg: np.ndarray, st: np.ndarray, rate: Any, o
     except KeyboardInterrupt:
         status = "interrupted"
     rec = np.concatenate(rows) if rows else np.zeros((0, kn.N_REC))
-    if status == "ok" and rec.shape[0] and rec[:, 15].max() >= 1.0:
-        status = "contact"
     return rec, t_hat * plant.kappa, status

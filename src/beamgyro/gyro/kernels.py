@@ -52,7 +52,7 @@ from ..numerics.closed_loop import (
     loop_cycle,
 )
 from ..numerics.packed import P_OM, P_VAC
-from ..numerics.status import NONFINITE, OK
+from ..numerics.status import DRIVE_CONTACT, NONFINITE, OK, SENSE_CONTACT
 from .inputs import rate_value
 
 __all__ = ["N_CFG", "N_REC", "N_STATE", "electronics", "run_envelope", "run_full"]
@@ -355,7 +355,7 @@ def _slope(a, out, binv, kz, kdd, bd, vac, fs, nd, kap, gam, tmp):
 @njit(cache=True)
 def run_envelope(a, mass, damp, stiff, gyro, k2, bd, bs, gam, chi, nd, kap, sig_th, st, cfg,
                  t_hat, n_samples, dt, kappa, rcode, rprm, rtab_t, rtab_r, rec_every, rec,
-                 acc, thermal, elec, w0):
+                 acc, thermal, elec, w0, edge, edge0):
     """Envelope closed loop for ``n_samples`` steps of dt̂ from ``t_hat`` (module doc).
 
     Parameters
@@ -403,6 +403,12 @@ def run_envelope(a, mass, damp, stiff, gyro, k2, bd, bs, gam, chi, nd, kap, sig_
         Scaled electronics noise of the sense demodulator, shape (n_samples, 2) [gap].
     w0 : float
         Static body-centre deflection w_c of the drive [gap].
+    edge : numpy.ndarray
+        Coefficients of the body's far edge, drive then sense, shape (n,)
+        (:attr:`beamgyro.rom.model.ReducedOrderModel.edge_factors`).
+    edge0 : numpy.ndarray
+        Static edge deflections (w_edge, v_edge) [gap]; the run stops with the contact code
+        when w_edge0 + |e_q·a| or v_edge0 + |e_p·a| reaches the gap (:mod:`beamgyro.contact`).
 
     Returns
     -------
@@ -499,6 +505,16 @@ def run_envelope(a, mass, damp, stiff, gyro, k2, bd, bs, gam, chi, nd, kap, sig_
         if not (math.isfinite(zd.real) and math.isfinite(zd.imag) and math.isfinite(zs.real)
                 and math.isfinite(zs.imag)):
             return NONFINITE, t_hat, k, rows
+        ze = 0.0j
+        for i in range(nd):
+            ze += edge[i] * a[i]
+        if edge0[0] + abs(ze) >= 1.0:
+            return DRIVE_CONTACT, t_hat, k, rows
+        ze = 0.0j
+        for j in range(nd, n):
+            ze += edge[j] * a[j]
+        if edge0[1] + abs(ze) >= 1.0:
+            return SENSE_CONTACT, t_hat, k, rows
         if elec.shape[0] > 0:
             zs += complex(elec[k, 0], -elec[k, 1])
         wmax = w0 + abs(zd)

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..device import DeviceError, check_number
-from ..response import ResponseBranch, ResponsePoint, ResponseResult
+from ..response import ResponseBranch, ResponsePoint, ResponseResult, assess_validity
 from .core import Basis, HarmonicProblem, SecondOrderSystem
 from .generic import HarmonicBranch, continue_harmonic
 
@@ -42,8 +42,9 @@ class HarmonicOptions:
     hill_harmonics : harmonics H_s ≤ H of the Hill matrix (default min(H, 3): the central
         Floquet exponents converge much faster than the orbit; docs/harmonic_balance.md).
     ac_squared : keep the V_AC² cos² τ part of the electrostatic force (exact model, default).
-    contact_threshold : a reconstructed orbit whose w_c or v_c reaches this gap fraction is
-        contact (dynamic pull-in); the branch stops there (as shooting, default 0.99).
+    contact_threshold : a reconstructed orbit whose body edge (w_edge or v_edge,
+        :mod:`beamgyro.contact`) reaches this gap fraction is contact; the branch stops there
+        (as shooting; default 1.0: the far edge touches the electrode).
     """
 
     harmonics: int = DEFAULT_HARMONICS
@@ -58,7 +59,7 @@ class HarmonicOptions:
     stability: bool = True
     hill_harmonics: int | None = 3
     ac_squared: bool = True
-    contact_threshold: float = 0.99
+    contact_threshold: float = 1.0
 
 
 def _options(**kw: Any) -> HarmonicOptions:
@@ -155,19 +156,26 @@ class RomSystem:
 
 
 class _Extremes:
-    """Max and min of w_c, v_c of reconstructed orbits (fine grid + Hermite refinement)."""
+    """Max and min of w_c, v_c of reconstructed orbits (fine grid + Hermite refinement).
 
-    def __init__(self, sysm: RomSystem, basis: Basis, points: int | None = None) -> None:
+    ``factors`` (drive, sense) replaces the body-centre factors (γ, χ) by those of another
+    point of the body: the far edge of :mod:`beamgyro.contact` for the contact test.
+    """
+
+    def __init__(self, sysm: RomSystem, basis: Basis, points: int | None = None,
+                 factors: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         npt = points or max(128, 8 * basis.harmonics)
         self.tau = np.linspace(0.0, 2.0 * math.pi, npt + 1)
         self.e = basis.evaluation(self.tau)
         self.de = self.e @ basis.D
         self.dde = self.de @ basis.D
         self.sysm = sysm
+        g, c = (sysm.gamma, sysm.chi) if factors is None else factors
+        self.g, self.c = np.asarray(g, dtype=float), np.asarray(c, dtype=float)
 
     def centre(self, coeffs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         s, ds = self.e @ coeffs, self.de @ coeffs
-        nd, g, c = self.sysm.nd, self.sysm.gamma, self.sysm.chi
+        nd, g, c = self.sysm.nd, self.g, self.c
         return s[:, :nd] @ g, ds[:, :nd] @ g, s[:, nd:] @ c, ds[:, nd:] @ c
 
     def __call__(self, coeffs: np.ndarray) -> tuple[float, float, float, float]:
@@ -182,8 +190,8 @@ class _Extremes:
         """
         c = np.asarray(coeffs, dtype=float)
         nd = self.sysm.nd
-        obs = np.stack([np.concatenate([self.sysm.gamma, np.zeros(c.shape[2] - nd)]),
-                        np.concatenate([np.zeros(nd), self.sysm.chi])], axis=1)  # (n, 2)
+        obs = np.stack([np.concatenate([self.g, np.zeros(c.shape[2] - nd)]),
+                        np.concatenate([np.zeros(nd), self.c])], axis=1)  # (n, 2)
         yc = c @ obs                                     # (k, m, 2) series of w_c, v_c
         y = np.einsum("tm,kmj->kjt", self.e, yc)         # (k, 2, t)
         d1 = np.einsum("tm,kmj->kjt", self.de, yc)
@@ -240,8 +248,9 @@ def _collect(sysm: RomSystem, ext: _Extremes, branches: list[HarmonicBranch], ki
     msg = "; ".join(f"branch {i}: {b.message}" for i, b in enumerate(branches))
     if note:
         msg = f"{note}; {msg}" if msg else note
-    return ResponseResult(kind, "harmonic-balance", rbs, folds, fixed,  # type: ignore[arg-type]
-                          success, msg, others, time.perf_counter() - t0)
+    return assess_validity(ResponseResult(kind, "harmonic-balance", rbs, folds,  # type: ignore[arg-type]
+                                          fixed, success, msg, others,
+                                          time.perf_counter() - t0), sysm.rom)
 
 
 def _start(sysm: RomSystem, prob: HarmonicProblem, p: float, opts: HarmonicOptions,
@@ -277,7 +286,7 @@ def _sweep(sysm: RomSystem, lo: float, hi: float, opts: HarmonicOptions, scale: 
            progress: Callable | None, start_high: bool) -> tuple[list[HarmonicBranch], str]:
     basis = Basis(opts.harmonics, opts.samples)
     prob = HarmonicProblem(sysm.system, basis, opts.hill_harmonics)
-    ext = _Extremes(sysm, basis, 64)
+    ext = _Extremes(sysm, basis, 64, factors=sysm.rom.edge_factors)  # the body edge
     thr = opts.contact_threshold
 
     def inside(c: np.ndarray) -> bool:

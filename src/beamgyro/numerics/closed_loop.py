@@ -21,7 +21,8 @@ Everything else (the exact electrostatic force, the device's matrices — and wh
 packed model adds to them) is the packed right-hand side itself. :func:`loop_cycle` integrates
 one NCO cycle with fixed DOP853 steps (the stage and solution helpers of
 :mod:`beamgyro.numerics.integrate`) and returns the integrate-and-dump demodulation of the
-body-centre deflections over the cycle.
+body-centre deflections over the cycle; it stops with the contact code at the step where the
+body's far edge (the packed contact point, :mod:`beamgyro.contact`) reaches the electrode.
 
 Loop vector ``x`` layout (:data:`LOOP_SCALARS`, then M⁻¹G and M⁻¹K₂ row-major, n × n each).
 """
@@ -35,7 +36,20 @@ import numpy as np
 from numba import njit
 
 from .integrate import _solution, _stage_state
-from .packed import P_BV, P_BW, P_N, P_OM, P_VAC, P_VDC, P_VV, centre, o_first_order, rhs
+from .packed import (
+    P_BV,
+    P_BW,
+    P_N,
+    P_OM,
+    P_THR,
+    P_VAC,
+    P_VDC,
+    P_VV,
+    centre,
+    contact_point,
+    o_first_order,
+    rhs,
+)
 from .status import DRIVE_CONTACT, NONFINITE, OK, SENSE_CONTACT
 from .tableau import N_STAGES, C
 
@@ -193,7 +207,8 @@ def loop_cycle(y, p, x, n_steps, K, ynew, ytmp, dem):
     -------
     int
         A :mod:`beamgyro.numerics.status` code: OK, ``NONFINITE``, ``DRIVE_CONTACT`` or
-        ``SENSE_CONTACT``.
+        ``SENSE_CONTACT`` (at a step end where the packed contact point, the body's far edge
+        of :mod:`beamgyro.contact`, reaches the packed ``contact_threshold``).
     """
     m = y.shape[0]
     h = 2.0 * math.pi / p[P_OM] / n_steps
@@ -205,6 +220,7 @@ def loop_cycle(y, p, x, n_steps, K, ynew, ytmp, dem):
     if flag != OK:
         return flag
     scale = 2.0 / n_steps
+    thr = p[p.shape[0] + P_THR]
     for k in range(n_steps):
         flag = _step(k * h, y, h, K, ynew, ytmp, p, x)
         if flag != OK:
@@ -215,9 +231,10 @@ def loop_cycle(y, p, x, n_steps, K, ynew, ytmp, dem):
         wc, vc = centre(y, p)
         if not (math.isfinite(wc) and math.isfinite(vc)):
             return NONFINITE
-        if wc >= 1.0:
+        wk, vk = contact_point(y, p)  # the body edge (beamgyro.contact)
+        if wk >= thr:
             return DRIVE_CONTACT
-        if vc >= 1.0:
+        if vk >= thr:
             return SENSE_CONTACT
         dem[8] = max(dem[8], wc)
         dem[9] = max(dem[9], vc)

@@ -20,11 +20,14 @@ Two step functions share the stage and solution helpers: :func:`rk_step_time` wi
 sensitivity, τ). Each step has its one right-hand side, so numba optimises it for that one (a
 run-time dispatch over all three made the phase step four times slower).
 
-Contact is an outcome (status codes of :mod:`beamgyro.numerics.status`): an adaptive step whose
-stages reach the electrode is retried with a quarter of the step; the trajectory stops with
-the contact code once within :data:`CONTACT_EPS` of the gap or when the step underflows next to
-it. The fixed-step driver stops at a step point whose w_c or v_c reaches the packed contact
-threshold.
+Contact is an outcome (status codes of :mod:`beamgyro.numerics.status`). The contact point is
+the packed one (the body's far edge, :mod:`beamgyro.contact`, or the centre) and contact is
+its deflection reaching the packed ``contact_threshold``. An adaptive step that carries it
+past the threshold is shortened (secant in time) until it lands within :data:`CONTACT_EPS`
+of it, where the trajectory stops with the contact code; a step whose stages reach the
+parallel-plate singularity (the centre at the gap) is retried with a quarter of the step,
+and one that underflows next to it is contact too. The fixed-step driver stops at a step
+point whose contact point reaches the threshold.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .packed import P_THR, centre, phase_derivative, rhs
+from .packed import P_THR, centre, contact_point, phase_derivative, rhs
 from .status import DRIVE_CONTACT, MAX_STEPS, NONFINITE, OK, SENSE_CONTACT, UNDERFLOW
 from .tableau import E3, E5, N_STAGES, A, B, C
 
@@ -232,6 +235,12 @@ def advance(y, f, t, t_end, h_abs, rtol, atol, max_steps, p, K, ynew, ytmp):
     """
     m = y.shape[0]
     steps = 0
+    thr = p[p.shape[0] + P_THR]
+    wk, vk = contact_point(y, p)
+    if wk >= thr - CONTACT_EPS:  # the start is at or beyond contact
+        return DRIVE_CONTACT, t, h_abs, steps
+    if vk >= thr - CONTACT_EPS:
+        return SENSE_CONTACT, t, h_abs, steps
     while t < t_end:
         if steps >= max_steps:
             return MAX_STEPS, t, h_abs, steps
@@ -256,14 +265,23 @@ def advance(y, f, t, t_end, h_abs, rtol, atol, max_steps, p, K, ynew, ytmp):
                 h_abs = max(h_abs, h_new)
             else:
                 h_abs = h_new
+            wk, vk = contact_point(ynew, p)
+            over = max(wk, vk) - thr
+            if over > CONTACT_EPS and h > H_MIN * max(1.0, abs(t)):
+                # the contact point crossed the threshold inside the step: land on it (secant)
+                w0, v0 = contact_point(y, p)
+                k0 = w0 if wk - thr >= vk - thr else v0
+                rise = over + thr - k0
+                frac = (thr - k0) / rise if rise > 0.0 else 0.5
+                h_abs = h * min(0.99, max(0.01, frac))
+                continue
             t = t + h
             for i in range(m):
                 y[i] = ynew[i]
                 f[0, i] = K[N_STAGES, i]
-            wc, vc = centre(y, p)
-            if wc >= 1.0 - CONTACT_EPS:
+            if wk >= thr - CONTACT_EPS:
                 return DRIVE_CONTACT, t, h_abs, steps
-            if vc >= 1.0 - CONTACT_EPS:
+            if vk >= thr - CONTACT_EPS:
                 return SENSE_CONTACT, t, h_abs, steps
         else:
             h_abs = h * max(MIN_FACTOR, SAFETY * err**ERROR_EXPONENT)
@@ -309,9 +327,10 @@ def _fixed(variational, size, x0, p, n_steps, store):
         wc, vc = centre(y, p)
         if not (math.isfinite(wc) and math.isfinite(vc)):
             return y, NONFINITE, traj, dtraj, ext
-        if wc >= threshold:
+        wk, vk = contact_point(y, p)
+        if wk >= threshold:
             return y, DRIVE_CONTACT, traj, dtraj, ext
-        if vc >= threshold:
+        if vk >= threshold:
             return y, SENSE_CONTACT, traj, dtraj, ext
         ext[0] = max(ext[0], wc)
         ext[1] = min(ext[1], wc)

@@ -49,6 +49,7 @@ __all__ = [
     "TRAILER",
     "centre",
     "centre_about",
+    "contact_point",
     "drive_voltage_squared",
     "pack",
     "phase_derivative",
@@ -67,12 +68,14 @@ SCALARS = ("n", "n_drive", "beta_drive", "beta_sense", "drive_dc", "drive_ac", "
 ARRAYS = (("minv", "n*n"), ("damping", "n*n"), ("stiffness", "n*n"), ("rate_force", "n"),
           ("gamma", "n_drive"), ("chi", "n-n_drive"), ("minv_stiffness", "n*n"),
           ("minv_damping", "n*n"), ("minv_rate_force", "n"), ("minv_gamma", "n"),
-          ("minv_chi", "n"))
+          ("minv_chi", "n"), ("contact", "n"))
 """Blocks after the header, in order: M⁻¹, C_eff = C + Ω̂G, K_eff = K + K_Ω (row-major),
 f_rate, γ, χ (γ and χ contiguous: the body-centre factors of all n coordinates), then the
 same premultiplied by M⁻¹ for the first-order form: M⁻¹K_eff, M⁻¹C_eff, M⁻¹f_rate,
 M⁻¹[γ; λ̂χ] (the generalized direction of the drive electrode force, leak included),
-M⁻¹[0; χ]."""
+M⁻¹[0; χ], and last the coefficients of the contact point (drive then sense): the body's far
+edge e_i = ψ_i(1) + 2ê ψ_i'(1) (:mod:`beamgyro.contact`), or γ, χ for the centre criterion.
+Last, it leaves every offset before it where it was."""
 TRAILER = ("drive_force_leak", "contact_threshold", "sensitivity")
 """Entries after the blocks (index −3, −2, −1): the drive-force leak λ̂ (the sense forces get
 λ̂ β_w V_w² χ/(1 − w_c)²; read by the time form and the noise kernel, the phase form has it in
@@ -116,6 +119,12 @@ def o_gamma(n):
 
 
 @njit(cache=True, inline="always")
+def o_contact(n):
+    """Offset of the contact-point coefficients (the last block)."""
+    return P_HEAD + 5 * n * n + 5 * n
+
+
+@njit(cache=True, inline="always")
 def o_first_order(n):
     """Offset of M⁻¹K_eff; M⁻¹C_eff, M⁻¹f_rate, M⁻¹[γ;0], M⁻¹[0;χ] follow."""
     return P_HEAD + 3 * n * n + 2 * n
@@ -123,7 +132,8 @@ def o_first_order(n):
 
 # -- Python side ------------------------------------------------------------------------------
 def pack(rom: Any, omega_e: float, *, drive_ac: float | None = None, ac_squared: bool = True,
-         contact_threshold: float = 1.0, sensitivity: int = 0) -> np.ndarray:
+         contact_threshold: float = 1.0, sensitivity: int = 0,
+         contact: str = "edge") -> np.ndarray:
     """The packed vector of ``rom`` (a :class:`~beamgyro.rom.model.ReducedOrderModel`).
 
     Parameters
@@ -137,9 +147,13 @@ def pack(rom: Any, omega_e: float, *, drive_ac: float | None = None, ac_squared:
     ac_squared : bool, optional
         Keep the V_AC² cos² θ part of V_w² (exact model).
     contact_threshold : float, optional
-        Gap fraction at which the fixed-step integrator reports contact.
+        Gap fraction of the contact point at which the integrators report contact (1: the
+        body edge touches the electrode).
     sensitivity : int, optional
         Parameter of the variational sensitivity (0: Ω̂_e, 1: V_AC).
+    contact : {"edge", "centre"}, optional
+        The contact point (:meth:`ReducedOrderModel.contact_factors`): the body's far edge
+        (the one criterion, :mod:`beamgyro.contact`) or its centre (thesis chapter 5).
 
     Returns
     -------
@@ -172,6 +186,7 @@ def pack(rom: Any, omega_e: float, *, drive_ac: float | None = None, ac_squared:
         "gamma": rom.gamma, "chi": rom.chi, "minv_stiffness": minv @ stiffness,
         "minv_damping": minv @ damping, "minv_rate_force": minv @ rate_force,
         "minv_gamma": minv @ e_gamma, "minv_chi": minv @ e_chi,
+        "contact": np.concatenate(rom.contact_factors(contact)),
     }
     sizes = _sizes(rom.n_dof, rom.n_drive)
     parts = [np.array([float(values[k]) for k in SCALARS])]
@@ -335,6 +350,38 @@ def centre(y, p):
     for j in range(nd, n):
         vc += p[o_g + j] * y[j]
     return wc, vc
+
+
+@njit(cache=True, inline="always")
+def contact_point(y, p):
+    """(w_k, v_k): deflections of the contact point of a state whose first n entries are s.
+
+    The point is the body's far edge (:mod:`beamgyro.contact`) or, for a model packed with
+    ``contact="centre"``, its centre; contact is w_k or v_k reaching the packed
+    ``contact_threshold``.
+
+    Parameters
+    ----------
+    y : ndarray, shape (≥ n,)
+        A state whose first n entries are the modal coordinates s.
+    p : ndarray
+        Packed model (its ``contact`` block).
+
+    Returns
+    -------
+    wk, vk : float
+        Drive and sense deflections of the contact point [gap fractions].
+    """
+    n = int(p[P_N])
+    nd = int(p[P_ND])
+    o_c = o_contact(n)
+    wk = 0.0
+    for i in range(nd):
+        wk += p[o_c + i] * y[i]
+    vk = 0.0
+    for j in range(nd, n):
+        vk += p[o_c + j] * y[j]
+    return wk, vk
 
 
 @njit(cache=True, inline="always")

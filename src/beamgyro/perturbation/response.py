@@ -25,7 +25,7 @@ import numpy as np
 
 from ..continuation import continue_branch
 from ..device import DeviceError, check_number
-from ..response import ResponseBranch, ResponsePoint, ResponseResult
+from ..response import ResponseBranch, ResponsePoint, ResponseResult, assess_validity
 from .modulation import SlowFlow
 
 __all__ = [
@@ -223,14 +223,9 @@ def _result(sf: SlowFlow, kind: str, branches: list[_Branch], U: float, fixed: d
     out: list[ResponseBranch] = []
     folds: list[ResponsePoint] = []
     special: list[ResponsePoint] = []
-    from ..statics import contact_limit
-
-    contact = contact_limit(sf.rom.device, "drive").center_deflection
-    beyond = False
     for b in branches:
         u = U * b.u
         amp = sf.amplitudes(u, samples)
-        beyond |= bool(np.any(amp["drive_amplitude"] >= contact))
         out.append(ResponseBranch(
             parameter_name=pname, parameter=np.asarray(b.p, float),
             drive_amplitude=amp["drive_amplitude"], sense_amplitude=amp["sense_amplitude"],
@@ -260,15 +255,13 @@ def _result(sf: SlowFlow, kind: str, branches: list[_Branch], U: float, fixed: d
         bad = [b.message for b in branches if not b.success]
         if bad:
             msg += "; continuation stopped early: " + bad[0]
-    if beyond:  # outside the model's validity: the curve is computed, but not a valid result
-        ok = False
-        msg += (f"; part of the response exceeds the physical contact limit "
-                f"w_c = {contact:.4g} (the structure would strike the electrode)")
-    return ResponseResult(
+    # outside the model's validity (body-edge contact: success False; beyond the amplitude
+    # bound of the expansion or near pull-in: warnings): the curve is computed and flagged
+    return assess_validity(ResponseResult(
         kind="frequency-response" if kind == "sigma" else "force-response",
         method="perturbation", branches=out, folds=folds, fixed=fixed, success=ok,
         message=msg, special_points=special, seconds=time.perf_counter() - t0,
-    )
+    ), sf.rom, weak_nonlinearity=True)
 
 
 def _fixed(sf: SlowFlow) -> dict[str, float]:

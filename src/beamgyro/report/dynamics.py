@@ -44,14 +44,26 @@ def _rom(device: Device) -> ReducedOrderModel:
     return rom_at(device)
 
 
+def _contact(device: Device) -> str:
+    """Contact point of this section's runs (:mod:`beamgyro.contact`).
+
+    The thesis' chapter 5 counts pull-in when the body *centre* reaches the gap: its safe basin
+    reaches the saddle w_S = 0.893, beyond the centre deflection 0.881 at which the body edge
+    touches. Its reproduction (the thesis device) keeps that criterion deliberately, so its
+    rows keep their numbers (docs/robustness.md); every other device gets the one criterion,
+    the body's far edge.
+    """
+    return "centre" if device == Device.thesis() else "edge"
+
+
 def _atts(device: Device, vac: float, sigma: float) -> list[PeriodicAttractor]:
-    return memo(find_attractors, rom_at(device), vac, sigma)
+    return memo(find_attractors, rom_at(device), vac, sigma, contact=_contact(device))
 
 
 def _run_sim(device: Device, vac: float, sigma: float, ic: tuple[float, ...],
              cycles: int) -> SimulationResult:
     return simulate(rom_at(device), vac, sigma, ic, cycles, samples_per_cycle=24,
-                    attractors=_atts(device, vac, sigma))
+                    attractors=_atts(device, vac, sigma), contact=_contact(device))
 
 
 def _sim(device: Device, vac: float, sigma: float, ic: Sequence[float],
@@ -62,6 +74,7 @@ def _sim(device: Device, vac: float, sigma: float, ic: Sequence[float],
 def _run_threshold(device: Device, vac: float, sigma: float, ic: tuple[float, ...],
                    lo: float, hi: float, step: float) -> Any:
     return threshold_velocity(rom_at(device), vac, sigma, ic, (lo, hi), step=step, tol=2e-5,
+                              contact=_contact(device),
                               attractors=_atts(device, vac, sigma))
 
 
@@ -191,7 +204,8 @@ def _case_c(device: Device) -> dict:
         # as the thesis' 0.0744 ... 0.0768
         window = np.linspace(th1.value + 1e-5, th1.value + 0.0024, 25)
         runs = [simulate(_rom(device), veq, -245.0, (0.2786, float(v), 0.0008, 0.0), _RUN,
-                         samples_per_cycle=4, classify=False) for v in window]
+                         samples_per_cycle=4, classify=False, contact=_contact(device))
+                for v in window]
         out["window"] = (window, runs)
         picks = [th1.value - 0.0012]
         pulled = [v for v, r in zip(window, runs, strict=True) if r.outcome == "contact"]
@@ -209,12 +223,15 @@ def _case_c(device: Device) -> dict:
 def _basins(device: Device) -> dict:
     def run(device: Device) -> dict:
         rom = _rom(device)
+        con = _contact(device)
         sep = separatrix(rom)
         sepd = separatrix(rom, damped=True)
         cases = {
-            "undamped-unforced": basin(rom, 0.0, 0.0, damped=False, grid=_GRID, cycles=_CYCLES),
-            "damped-unforced": basin(rom, 0.0, 0.0, grid=_GRID, cycles=_CYCLES),
+            "undamped-unforced": basin(rom, 0.0, 0.0, damped=False, grid=_GRID, cycles=_CYCLES,
+                                       contact=con),
+            "damped-unforced": basin(rom, 0.0, 0.0, grid=_GRID, cycles=_CYCLES, contact=con),
             "damped-forced (V_AC = 0.3 V, σ = 500 Hz)": basin(rom, 0.3, 500.0, grid=_GRID,
+                                                              contact=con,
                                                               cycles=_CYCLES),
         }
         rest = float(rom.center_deflections(rom.static_equilibrium_cached)[1])
@@ -225,8 +242,8 @@ def _basins(device: Device) -> dict:
             start = 0.5 * (sep.center[0] + sep.saddle[0])
             right[name] = threshold_velocity(
                 rom, vac, sig, (start, 0.0, rest, 0.0), (start, 0.999),
-                component=0, step=0.02, tol=1e-5, damped=damped)
-        dpi = {d: dynamic_pull_in(rom, damped=d) for d in (False, True)}
+                component=0, step=0.02, tol=1e-5, damped=damped, contact=con)
+        dpi = {d: dynamic_pull_in(rom, damped=d, contact=con) for d in (False, True)}
         return {"sep": sep, "sepd": sepd, "basins": cases, "right": right, "dpi": dpi}
     return memo(run, device)
 

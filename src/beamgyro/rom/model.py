@@ -20,7 +20,10 @@ to the sense forces of :meth:`ReducedOrderModel.electrostatic_force`. All zero f
 device, which leaves every coefficient exactly as it was.
 
 The state vector for integration is x = (s, ṡ). The body-centre displacement is
-w_c = γ·q, v_c = χ·p (gap fractions); contact is w_c ≥ 1 or v_c ≥ 1.
+w_c = γ·q, v_c = χ·p (gap fractions); the force is singular at w_c = 1 or v_c = 1. Contact is
+the far edge of the body reaching the electrode (:mod:`beamgyro.contact`, the one criterion):
+w_edge = e_q·q ≥ 1 or v_edge = e_p·p ≥ 1 with the edge coefficients e_i = ψ_i(1) + 2ê ψ_i'(1)
+of the mode shapes (:attr:`ReducedOrderModel.edge_factors`).
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from ..contact import Criterion, centre_at_contact, check_criterion, edge_coefficients
 from ..device import Device, DeviceError
 from ..equilibrium import check_operating_point
 from ..model import NondimensionalModel, nondimensionalize
@@ -193,6 +197,59 @@ class ReducedOrderModel:
         s = np.asarray(s)
         return s[..., : self.n_drive] @ self.gamma, s[..., self.n_drive:] @ self.chi
 
+    # -- contact (beamgyro.contact: the body's far edge) -------------------------------------
+    @functools.cached_property
+    def edge_factors(self) -> tuple[np.ndarray, np.ndarray]:
+        """Edge coefficients (e_q, e_p): w_edge = e_q·q, v_edge = e_p·p [gap fractions].
+
+        e_i = ψ_i(1) + 2ê ψ_i'(1) of the assumed mode shapes
+        (:func:`beamgyro.contact.edge_coefficients`), beside γ_i = ψ_i(1) + ê ψ_i'(1).
+        """
+        e = self.groups.eccentricity
+        return (edge_coefficients(self.drive_shapes, e), edge_coefficients(self.sense_shapes, e))
+
+    def contact_factors(self, criterion: Criterion = "edge") -> tuple[np.ndarray, np.ndarray]:
+        """Coefficients of the contact point per axis: the edge (default) or the centre (γ, χ).
+
+        Parameters
+        ----------
+        criterion : {"edge", "centre"}, optional
+            The body's far edge (:mod:`beamgyro.contact`) or its centre (thesis chapter 5).
+
+        Returns
+        -------
+        tuple of ndarray
+            (drive coefficients (n_drive,), sense coefficients (n_sense,)).
+        """
+        return self.edge_factors if check_criterion(criterion) == "edge" else (self.gamma,
+                                                                                 self.chi)
+
+    def edge_deflections(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Deflections (w_edge, v_edge) [gap fractions] of the body's far edge, s (..., n)."""
+        s = np.asarray(s)
+        eq, ep = self.edge_factors
+        return s[..., : self.n_drive] @ eq, s[..., self.n_drive:] @ ep
+
+    def centre_at_contact(self, axis: str = "drive") -> float:
+        """Body-centre deflection [gap] at which the edge touches, γ₁/e₁ of the first mode.
+
+        Exact for one mode per axis (the edge is then proportional to the centre); with more
+        modes the edge is e·q, not a function of w_c alone (use :meth:`edge_deflections`).
+
+        Parameters
+        ----------
+        axis : {"drive", "sense"}, optional
+            The axis.
+
+        Returns
+        -------
+        float
+            The centre deflection at edge contact (gap fraction).
+        """
+        i = 0 if axis == "drive" else 1
+        centre = (self.gamma, self.chi)[i][0]
+        return centre_at_contact(centre, self.edge_factors[i][0])
+
     # -- forces ------------------------------------------------------------------------------
     @property
     def imperfect(self) -> bool:
@@ -289,23 +346,37 @@ class ReducedOrderModel:
         jac[n:, n:] = -minv @ cg
         return jac
 
-    def contact_events(self, threshold: float = 1.0 - 1e-6) -> tuple:
-        """solve_ivp events for pull-in: ``threshold`` − w_c and ``threshold`` − v_c.
+    def contact_events(self, threshold: float = 1.0 - 1e-6,
+                       criterion: Criterion = "edge") -> tuple:
+        """solve_ivp events for contact: ``threshold`` − w_edge and ``threshold`` − v_edge.
 
-        Terminal, crossing downward. The electrostatic force is singular at w_c = 1, so no
-        integrator reaches the gap itself; a threshold just below it marks the runaway (the
-        remaining time to the gap is negligible). Pass the physical contact limit of
-        :func:`beamgyro.statics.contact_limit` to stop when the body's far end touches instead.
+        Terminal, crossing downward. The contact point is the body's far edge
+        (:mod:`beamgyro.contact`; ``criterion="centre"``: its centre, where the
+        electrostatic force is singular, so no integrator reaches the gap itself and a
+        threshold just below it marks the runaway).
+
+        Parameters
+        ----------
+        threshold : float, optional
+            Gap fraction of the contact point that ends the integration.
+        criterion : {"edge", "centre"}, optional
+            The contact point (:meth:`contact_factors`).
+
+        Returns
+        -------
+        tuple
+            (drive event, sense event).
         """
         if not 0.0 < threshold <= 1.0:
             raise ValueError(f"threshold = {threshold!r}: must be in (0, 1]")
         n, nd = self.n_dof, self.n_drive
+        cq, cp = self.contact_factors(criterion)
 
         def drive_contact(t: float, x: np.ndarray, *args: Any) -> float:
-            return threshold - float(self.gamma @ x[:nd])
+            return threshold - float(cq @ x[:nd])
 
         def sense_contact(t: float, x: np.ndarray, *args: Any) -> float:
-            return threshold - float(self.chi @ x[nd:n])
+            return threshold - float(cp @ x[nd:n])
 
         for ev in (drive_contact, sense_contact):
             ev.terminal = True  # type: ignore[attr-defined]

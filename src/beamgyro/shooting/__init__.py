@@ -33,10 +33,10 @@ f_q = ``rom.effective_frequencies_hz()[0]``, Ω̂_e = ``rom.groups.nondim_from_h
 the ROM state is x = (q, p, q̇, ṗ) (modal coordinates, nondimensional time); the orbit is given
 from forcing phase 0 (V_w = V_DC + V_AC at t̂ = 0). Amplitudes are body-centre displacements
 w_c = γ q, v_c = χ p as gap fractions: ``drive_max`` = max over the period (static part
-included), dynamic amplitude = (max − min)/2. Contact (w_c or v_c reaching the gap during the
-period — in practice ``contact_threshold`` = 0.99 of it, where the 1/(1 − w_c)² force is singular —
-or Newton driven there) is an outcome of the result, never an exception: a branch stops there
-with a message and a ``"contact"`` special point.
+included), dynamic amplitude = (max − min)/2. Contact (the body's far edge reaching the gap
+during the period, :mod:`beamgyro.contact` — ``contact_threshold`` = 1 of it, at a centre
+deflection γ₁/e₁ < 1 — or Newton driven there) is an outcome of the result, never an
+exception: a branch stops there with a message and a ``"contact"`` special point.
 """
 
 from __future__ import annotations

@@ -45,9 +45,10 @@ class ShootingOptions:
     ac_squared : keep the V_AC² cos²(Ω_e t) part of the electrostatic force (the exact model,
         default). ``False`` drops it (V_w² → V_DC² + 2 V_DC V_AC cos Ω_e t): the reading that
         reproduces the thesis' chapter-5 numbers (docs/errata_shooting.md).
-    contact_threshold : an orbit whose w_c or v_c reaches this gap fraction counts as contact
-        (dynamic pull-in): the force ∝ 1/(1 − w_c)² is singular at 1 and the orbit is touching
-        for any practical purpose. 1.0 = only the gap itself.
+    contact_threshold : an orbit whose body edge (w_edge or v_edge, the one contact criterion
+        of :mod:`beamgyro.contact`) reaches this gap fraction counts as contact: the branch
+        ends there (``kind="contact"``). 1.0 (default) = the body's far edge touches the
+        electrode, at w_c = γ₁/e₁ < 1 of the gap (before the 1/(1 − w_c)² singularity).
     switch : branch switching (:mod:`beamgyro.shooting.switching`): continue the period-2T
         branch born at every period-doubling point and the other branch at every simple
         branch point found, and add them to the response (``period_multiple`` 2, 4, ...).
@@ -72,7 +73,7 @@ class ShootingOptions:
     two_sided: bool = True
     samples: int = 257
     ac_squared: bool = True
-    contact_threshold: float = 0.99
+    contact_threshold: float = 1.0
     switch: bool = False
     switch_epsilon: float = 1e-5
     max_period_multiple: int = 2
@@ -168,7 +169,7 @@ class _RomFlow:
         if out[1] != status.OK:
             sigma_s = f"σ = {sigma:.6g} Hz, V_AC = {vac:.6g} V"
             thr = self.opts.contact_threshold
-            raise _Contact((f"w_c or v_c reached {thr:g} of the gap during the period"
+            raise _Contact((f"the body edge reached {thr:g} of the gap during the period"
                             if status.is_contact(out[1]) else status.describe(out[1]))
                            + f" at {sigma_s}")
         return out
@@ -282,18 +283,8 @@ class _RomFlow:
             om = d.omega(p)
             return -_TWO_PI / om**2 * d.domega_dsigma
 
-        thr = self.opts.contact_threshold
-
-        def drive_contact(t: float, x: np.ndarray, p: float) -> float:
-            return thr - float(d.gamma @ x[: d.nd])
-
-        def sense_contact(t: float, x: np.ndarray, p: float) -> float:
-            return thr - float(d.chi @ x[d.nd: n])
-
-        for ev in (drive_contact, sense_contact):
-            ev.terminal = True  # type: ignore[attr-defined]
-            ev.direction = -1  # type: ignore[attr-defined]
-        system = ForcedSystem(rhs, jac, period, dfdp, dperiod, (drive_contact, sense_contact))
+        events = d.rom.contact_events(self.opts.contact_threshold)  # the body edge
+        system = ForcedSystem(rhs, jac, period, dfdp, dperiod, events)
         self._scipy["system"] = system
         return system
 

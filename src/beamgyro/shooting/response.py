@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..device import DeviceError, check_number
-from ..response import ResponseBranch, ResponsePoint, ResponseResult
+from ..response import ResponseBranch, ResponsePoint, ResponseResult, assess_validity
 from .flow import (
     ShootingOptions,
     _options,
@@ -131,8 +131,9 @@ def _collect(flow: _RomFlow, branches: list[OrbitBranch], kind: str, fixed: dict
     msg = "; ".join(f"branch {i}: {b.message}" for i, b in enumerate(branches))
     if extra_msg:
         msg = f"{extra_msg}; {msg}" if msg else extra_msg
-    return ResponseResult(kind, "shooting", rbs, folds, fixed, success, msg,  # type: ignore[arg-type]
-                          others, time.perf_counter() - t0)
+    return assess_validity(ResponseResult(kind, "shooting", rbs, folds, fixed,  # type: ignore[arg-type]
+                                          success, msg, others, time.perf_counter() - t0),
+                           flow.d.rom)
 
 
 def _sweep(flow: _RomFlow, lo: float, hi: float, opts: ShootingOptions, scale: float,
