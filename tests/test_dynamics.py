@@ -127,14 +127,20 @@ def test_compiled_matches_solve_ivp_time_history(rom, ac_squared):
 
 
 def test_pull_in_outcome_and_cycle(rom):
-    ic = (0.95, 0.3, 0.0008, 0.0)  # beyond the saddle, moving out
+    ic = (0.85, 0.3, 0.0008, 0.0)  # just below the body-edge contact (0.881), moving out
     a = dy.simulate(rom, 0.3, 500.0, ic, 5, classify=False)
     b = dy.simulate(rom, 0.3, 500.0, ic, 5, method="DOP853", rtol=1e-11, atol=1e-13,
                     classify=False)
     assert a.outcome == b.outcome == "contact"
     assert a.pull_in_cycle == b.pull_in_cycle == 1
     assert a.contact_axis == "drive"
-    assert a.pull_in_time == pytest.approx(b.pull_in_time, rel=1e-5)
+    # the compiled run lands within CONTACT_EPS = 1e-6 of the edge contact (secant in time)
+    assert a.pull_in_time == pytest.approx(b.pull_in_time, rel=1e-4)
+    assert a.pull_in_time > 0
+    # it stops where the body edge reaches the gap (beamgyro.contact), before the centre does
+    edge = rom.centre_at_contact("drive")
+    assert a.drive[-1] == pytest.approx(edge, abs=2e-6)
+    assert b.drive[-1] == pytest.approx(edge, abs=2e-6)
     assert a.final_drive_amplitude is None
 
 
@@ -167,7 +173,8 @@ def test_basin_labels_match_solve_ivp(rom):
 
 
 def test_undamped_basin_is_the_homoclinic_interior(rom):
-    b = dy.basin(rom, 0.0, 0.0, damped=False, grid=(41, 31), cycles=6)
+    """With the thesis' centre criterion the safe basin is the homoclinic interior."""
+    b = dy.basin(rom, 0.0, 0.0, damped=False, grid=(41, 31), cycles=6, contact="centre")
     sep = dy.separatrix(rom)
     ww, vv = np.meshgrid(b.wc, b.wcdot)
     inside = (dy.drive_plane_energy(rom, ww, vv) < sep.energy_saddle) & (ww < sep.saddle[0])
@@ -209,9 +216,14 @@ def test_small_forcing_attractor_is_linear_response(rom):
 
 
 def test_threshold_bisection_brackets_outcomes(rom):
-    """The threshold's two sides give the two outcomes with the reference integrator too."""
+    """The threshold's two sides give the two outcomes with the reference integrator too.
+
+    The start lies beyond the body-edge contact (w_c = 0.881 on the thesis device), between
+    it and the saddle: the thesis' centre criterion (pull-in = the centre reaching the gap).
+    """
     ic = (0.95, 0.0, 0.0008, 0.0)
-    th = dy.threshold_velocity(rom, 0.3, 500.0, ic, (-0.3, 0.3), cycles=1200, tol=1e-4)
+    th = dy.threshold_velocity(rom, 0.3, 500.0, ic, (-0.3, 0.3), cycles=1200, tol=1e-4,
+                               contact="centre")
     assert th.success
     assert {th.outcome_below, th.outcome_above} == {"attractor 0", "contact"}
     st = dy.forcing_model(rom, 0.3)
@@ -220,7 +232,8 @@ def test_threshold_bisection_brackets_outcomes(rom):
                       (th.bracket[1] + 2e-3, th.outcome_above)):
         x0 = dy.state_from_body_center(st, (ic[0], v, ic[2], ic[3]))
         sol = solve_ivp(st.rhs, (0, 30 * 2 * math.pi / om), x0, args=(om,), method="DOP853",
-                        rtol=1e-11, atol=1e-13, events=st.contact_events())
+                        rtol=1e-11, atol=1e-13,
+                        events=st.contact_events(criterion="centre"))
         got = "contact" if any(len(t) for t in sol.t_events) else "attractor 0"
         assert got == expect
 

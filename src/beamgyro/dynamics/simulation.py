@@ -361,18 +361,25 @@ def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float =
         from scipy.integrate import solve_ivp  # the reference path only (0.25 s import)
 
         t_eval = np.arange(cycles * spc + 1) * (st.period / spc)
-        sol = solve_ivp(reference_rhs(st.rom, ac_squared), (0.0, t_eval[-1]), x0,
-                        method="DOP853", t_eval=t_eval, args=(st.omega_e,), rtol=rtol, atol=atol,
-                        events=st.rom.contact_events(criterion=opts.contact))
-        times, states = sol.t, sol.y.T
-        for axis, te, ye in zip(("drive", "sense"), sol.t_events, sol.y_events, strict=True):
-            if len(te):
-                contact_axis = axis
-                times = np.append(times, te[0])
-                states = np.vstack([states, ye[0]])
+        events = st.rom.contact_events(criterion=opts.contact)
+        at_start = [ev(0.0, x0) <= 0.0 for ev in events]  # starts at or beyond contact
+        if any(at_start):  # as the compiled path: the one sample, contact at t̂ = 0
+            contact_axis = "drive" if at_start[0] else "sense"
+            times, states, status_ok, msg = np.zeros(1), x0[None, :].copy(), True, "ok"
+        else:
+            sol = solve_ivp(reference_rhs(st.rom, ac_squared), (0.0, t_eval[-1]), x0,
+                            method="DOP853", t_eval=t_eval, args=(st.omega_e,), rtol=rtol,
+                            atol=atol, events=events)
+            times, states = sol.t, sol.y.T
+            for axis, te, ye in zip(("drive", "sense"), sol.t_events, sol.y_events,
+                                    strict=True):
+                if len(te):
+                    contact_axis = axis
+                    times = np.append(times, te[0])
+                    states = np.vstack([states, ye[0]])
+            status_ok, msg = sol.status >= 0, ("ok" if sol.status >= 0 else sol.message)
         t_stop = float(times[-1])
-        ok = sol.status >= 0
-        msg = "ok" if ok else sol.message
+        ok = bool(status_ok)
     else:
         raise DeviceError(f"method = {method!r}: must be 'compiled' or 'DOP853'")
     bc = body_center(st.rom, states)
