@@ -272,7 +272,9 @@ def test_thesis_force_response_period_doubling_switch() -> None:
     from beamgyro.shooting.flow import _options, _RomData, _RomFlow
 
     rom = rom_at(Device.thesis())
-    res = force_response(rom, -245.0, vac_max=10.5, switch=True, ds=0.1, ds_max=0.5)
+    # the PD lies past the body-edge contact (w_c = 0.881): followed with the centre criterion
+    past = {"contact": "centre", "contact_threshold": 0.99}
+    res = force_response(rom, -245.0, vac_max=10.5, switch=True, ds=0.1, ds_max=0.5, **past)
     pm = [b.period_multiple for b in res.branches]
     assert 1 in pm and 2 in pm
     pd = [p for p in res.special_points if p.kind == "period-doubling"]
@@ -286,11 +288,17 @@ def test_thesis_force_response_period_doubling_switch() -> None:
     # not T-periodic, 2T-periodic
     k = b2.parameter.size // 2
     x, v = b2.extra["state"][k], float(b2.parameter[k])
-    flow = _RomFlow(_RomData(rom), "vac_v", -245.0, _options(method="scipy"))
+    flow = _RomFlow(_RomData(rom, "centre"), "vac_v", -245.0, _options(method="scipy", **past))
     x1 = flow(x, v)[0]
     x2 = flow(x1, v)[0]
     assert np.max(abs(x1 - x)) > 1e-4
     assert np.max(abs(x2 - x)) < 1e-3 * np.max(abs(x1 - x))
+    # with the one criterion (the body edge) the period-1 branch ends in contact before the PD
+    edge = force_response(rom, -245.0, vac_max=10.5, ds=0.1, ds_max=0.5)
+    assert any(p.kind == "contact" for p in edge.special_points)
+    assert edge.branches[0].parameter.max() < pd1[0].parameter
+    assert np.max(edge.branches[0].drive_amplitude) < rom.centre_at_contact("drive") + 1e-5
+    assert edge.success and edge.validity["valid"]
 
 
 def test_cli_switch_needs_shooting() -> None:

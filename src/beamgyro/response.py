@@ -45,6 +45,12 @@ built on (1 + 2x + 3x² + 4x³ for (1 − x)⁻²) falls short of the exact forc
 warning (not an error: the slow flow is still the cubic model's exact steady state)."""
 
 
+CONTACT_TOLERANCE = 1e-5
+"""Gap fraction by which a response point may pass the contact limit before it is flagged:
+the branches of shooting and harmonic balance end *at* the contact, located by their
+integrators to about 1e-6 of the gap (the maximum between fixed steps is interpolated)."""
+
+
 def weak_nonlinearity_error(x: float | np.ndarray) -> float | np.ndarray:
     """Relative shortfall of the cubic expansion of (1 − x)⁻², 1 − (1 + 2x + 3x² + 4x³)(1 − x)².
 
@@ -323,7 +329,7 @@ def assess_validity(result: ResponseResult, rom: object, *,
     * Contact (:mod:`beamgyro.contact`): a point whose drive (sense) amplitude reaches the
       centre deflection at which the body edge touches, γ₁/e₁ of the first mode
       (:meth:`~beamgyro.rom.model.ReducedOrderModel.centre_at_contact`, exact for one mode
-      per axis), is flagged in ``beyond_contact``; any such point makes ``success`` False
+      per axis) by more than :data:`CONTACT_TOLERANCE`, is flagged in ``beyond_contact``; any such point makes ``success`` False
       and the message says so.
     * ``weak_nonlinearity`` (multiple scales): points beyond :data:`WEAK_NONLINEARITY_BOUND`
       are flagged in ``beyond_weak_nonlinearity`` with one warning.
@@ -355,7 +361,7 @@ def assess_validity(result: ResponseResult, rom: object, *,
     x_max = -math.inf
     for b in result.branches:
         wa, va = np.asarray(b.drive_amplitude, float), np.asarray(b.sense_amplitude, float)
-        flags = (wa >= limits[0]) | (va >= limits[1])
+        flags = (wa >= limits[0] + CONTACT_TOLERANCE) | (va >= limits[1] + CONTACT_TOLERANCE)
         beyond |= bool(flags.any())
         if wa.size:
             edge_max[0] = max(edge_max[0], float(np.nanmax(wa)) / limits[0])

@@ -344,7 +344,8 @@ class ShootingFamily(Family):
         from ..shooting.flow import _RomData, _RomFlow
 
         try:
-            return _RomFlow(_RomData(rom), "sigma_hz", self.base["vac"], self.opts)
+            return _RomFlow(_RomData(rom, self.opts.contact), "sigma_hz", self.base["vac"],
+                            self.opts)
         except DeviceError as exc:
             raise _Invalid(str(exc)) from None
 

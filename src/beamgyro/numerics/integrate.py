@@ -27,7 +27,8 @@ past the threshold is shortened (secant in time) until it lands within :data:`CO
 of it, where the trajectory stops with the contact code; a step whose stages reach the
 parallel-plate singularity (the centre at the gap) is retried with a quarter of the step,
 and one that underflows next to it is contact too. The fixed-step driver stops at a step
-point whose contact point reaches the threshold.
+point whose contact point reaches the threshold, or whose maximum between two step points
+(the parabola through the value and the slopes at the two ends) does.
 """
 
 from __future__ import annotations
@@ -320,6 +321,7 @@ def _fixed(variational, size, x0, p, n_steps, store):
     ext[2] = -np.inf
     ext[3] = np.inf
     threshold = p[p.shape[0] + P_THR]
+    wk_prev, vk_prev, dw_prev, dv_prev = 0.0, 0.0, 0.0, 0.0
     flag = phase_derivative(0.0, y, K, 0, p, variational)
     if flag != OK:
         return y, flag, traj, dtraj, ext
@@ -328,10 +330,17 @@ def _fixed(variational, size, x0, p, n_steps, store):
         if not (math.isfinite(wc) and math.isfinite(vc)):
             return y, NONFINITE, traj, dtraj, ext
         wk, vk = contact_point(y, p)
+        dw, dv = contact_point(K[0], p)  # their phase derivatives (the FSAL stage)
+        if step > 0:  # a maximum between the step points: the parabola of the two slopes
+            if dw < 0.0 < dw_prev:
+                wk = max(wk, wk_prev - dw_prev * dw_prev * h / (2.0 * (dw - dw_prev)))
+            if dv < 0.0 < dv_prev:
+                vk = max(vk, vk_prev - dv_prev * dv_prev * h / (2.0 * (dv - dv_prev)))
         if wk >= threshold:
             return y, DRIVE_CONTACT, traj, dtraj, ext
         if vk >= threshold:
             return y, SENSE_CONTACT, traj, dtraj, ext
+        wk_prev, vk_prev, dw_prev, dv_prev = contact_point(y, p) + (dw, dv)
         ext[0] = max(ext[0], wc)
         ext[1] = min(ext[1], wc)
         ext[2] = max(ext[2], vc)

@@ -7,7 +7,8 @@ from dataclasses import dataclass, field
 
 from matplotlib.figure import Figure
 
-__all__ = ["ReproductionRow", "Section", "Table", "fmt", "rows_to_markdown"]
+__all__ = ["ReproductionRow", "Section", "Table", "contact_criterion", "fmt",
+           "rows_to_markdown"]
 
 
 def fmt(x: float, digits: int = 6) -> str:
@@ -139,3 +140,28 @@ def rows_to_markdown(rows: list[ReproductionRow]) -> str:
             f"{rd_s} | {r.explanation} |"
         )
     return "\n".join(out)
+
+
+def contact_criterion(device: object) -> str:
+    """Contact point of the report's dynamic runs on ``device`` (:mod:`beamgyro.contact`).
+
+    The thesis' chapter 5 counts pull-in when the body *centre* reaches the gap: its safe
+    basin reaches the saddle w_S = 0.893 and its shooting branches the period-doubling near
+    dynamic pull-in, beyond the centre deflection 0.881 at which the body edge touches. Its
+    reproduction (the thesis device) keeps that criterion deliberately, so its rows keep their
+    numbers (docs/robustness.md); every other device gets the one criterion, the body's far
+    edge.
+
+    Parameters
+    ----------
+    device : Device
+        The report's device.
+
+    Returns
+    -------
+    str
+        ``"centre"`` for the thesis device, ``"edge"`` otherwise.
+    """
+    from ..device import Device
+
+    return "centre" if device == Device.thesis() else "edge"

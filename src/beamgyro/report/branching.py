@@ -15,7 +15,7 @@ from .. import plots
 from ..device import Device
 from ..operating import memo, rom_at
 from ..shooting import force_response
-from .base import Section, Table, fmt
+from .base import Section, Table, contact_criterion, fmt
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "branching_rows", "branching_section"]
 
@@ -26,7 +26,11 @@ VAC_MAX = 10.5
 
 def _switched(device: Device):  # -> ResponseResult
     # coarse steps on the period-1 branch (the report's time budget); the PD location is the
-    # same to 1e-6 V as with the default steps
+    # same to 1e-6 V as with the default steps. On the thesis device the branch is followed
+    # past the body-edge contact (its centre criterion, contact_criterion): the PD lies there
+    if contact_criterion(device) == "centre":
+        return memo(force_response, rom_at(device), SIGMA_HZ, VAC_MAX, switch=True, ds=0.1,
+                    ds_max=0.5, contact="centre", contact_threshold=0.99)
     return memo(force_response, rom_at(device), SIGMA_HZ, VAC_MAX, switch=True, ds=0.1,
                 ds_max=0.5)
 

@@ -29,7 +29,7 @@ from ..dynamics import (
 )
 from ..operating import memo, rom_at
 from ..rom.model import ReducedOrderModel
-from .base import ReproductionRow, Section, Table, fmt
+from .base import ReproductionRow, Section, Table, contact_criterion, fmt
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "dynamics_rows", "jumps_section", "safe_basin_section"]
 
@@ -44,26 +44,14 @@ def _rom(device: Device) -> ReducedOrderModel:
     return rom_at(device)
 
 
-def _contact(device: Device) -> str:
-    """Contact point of this section's runs (:mod:`beamgyro.contact`).
-
-    The thesis' chapter 5 counts pull-in when the body *centre* reaches the gap: its safe basin
-    reaches the saddle w_S = 0.893, beyond the centre deflection 0.881 at which the body edge
-    touches. Its reproduction (the thesis device) keeps that criterion deliberately, so its
-    rows keep their numbers (docs/robustness.md); every other device gets the one criterion,
-    the body's far edge.
-    """
-    return "centre" if device == Device.thesis() else "edge"
-
-
 def _atts(device: Device, vac: float, sigma: float) -> list[PeriodicAttractor]:
-    return memo(find_attractors, rom_at(device), vac, sigma, contact=_contact(device))
+    return memo(find_attractors, rom_at(device), vac, sigma, contact=contact_criterion(device))
 
 
 def _run_sim(device: Device, vac: float, sigma: float, ic: tuple[float, ...],
              cycles: int) -> SimulationResult:
     return simulate(rom_at(device), vac, sigma, ic, cycles, samples_per_cycle=24,
-                    attractors=_atts(device, vac, sigma), contact=_contact(device))
+                    attractors=_atts(device, vac, sigma), contact=contact_criterion(device))
 
 
 def _sim(device: Device, vac: float, sigma: float, ic: Sequence[float],
@@ -74,7 +62,7 @@ def _sim(device: Device, vac: float, sigma: float, ic: Sequence[float],
 def _run_threshold(device: Device, vac: float, sigma: float, ic: tuple[float, ...],
                    lo: float, hi: float, step: float) -> Any:
     return threshold_velocity(rom_at(device), vac, sigma, ic, (lo, hi), step=step, tol=2e-5,
-                              contact=_contact(device),
+                              contact=contact_criterion(device),
                               attractors=_atts(device, vac, sigma))
 
 
@@ -204,7 +192,7 @@ def _case_c(device: Device) -> dict:
         # as the thesis' 0.0744 ... 0.0768
         window = np.linspace(th1.value + 1e-5, th1.value + 0.0024, 25)
         runs = [simulate(_rom(device), veq, -245.0, (0.2786, float(v), 0.0008, 0.0), _RUN,
-                         samples_per_cycle=4, classify=False, contact=_contact(device))
+                         samples_per_cycle=4, classify=False, contact=contact_criterion(device))
                 for v in window]
         out["window"] = (window, runs)
         picks = [th1.value - 0.0012]
@@ -223,7 +211,7 @@ def _case_c(device: Device) -> dict:
 def _basins(device: Device) -> dict:
     def run(device: Device) -> dict:
         rom = _rom(device)
-        con = _contact(device)
+        con = contact_criterion(device)
         sep = separatrix(rom)
         sepd = separatrix(rom, damped=True)
         cases = {

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -49,6 +49,10 @@ class ShootingOptions:
         of :mod:`beamgyro.contact`) reaches this gap fraction counts as contact: the branch
         ends there (``kind="contact"``). 1.0 (default) = the body's far edge touches the
         electrode, at w_c = γ₁/e₁ < 1 of the gap (before the 1/(1 − w_c)² singularity).
+    contact : the contact point of ``contact_threshold``: "edge" (the body's far edge, the one
+        criterion, default) or "centre" (the body centre: the thesis' chapter-5 pull-in, to
+        follow branches past the physical contact, with ``contact_threshold`` < 1 where the
+        force is singular).
     switch : branch switching (:mod:`beamgyro.shooting.switching`): continue the period-2T
         branch born at every period-doubling point and the other branch at every simple
         branch point found, and add them to the response (``period_multiple`` 2, 4, ...).
@@ -74,6 +78,7 @@ class ShootingOptions:
     samples: int = 257
     ac_squared: bool = True
     contact_threshold: float = 1.0
+    contact: Literal["edge", "centre"] = "edge"
     switch: bool = False
     switch_epsilon: float = 1e-5
     max_period_multiple: int = 2
@@ -97,23 +102,26 @@ def _options(**kw: Any) -> ShootingOptions:
         raise DeviceError(f"switch_epsilon = {opts.switch_epsilon!r}: must be in (0, 0.1]")
     if not 0.0 < opts.contact_threshold <= 1.0:
         raise DeviceError(f"contact_threshold = {opts.contact_threshold}: must be in (0, 1]")
+    if opts.contact not in ("edge", "centre"):
+        raise DeviceError(f"contact = {opts.contact!r}: must be 'edge' or 'centre'")
     return opts
 
 
 class _RomData:
     """The ROM packed for the compiled core, and its forcing-frequency conversion."""
 
-    def __init__(self, rom: Any) -> None:
+    def __init__(self, rom: Any, contact: str = "edge") -> None:
         from ..numerics.packed import pack
 
         self.rom = rom
+        self.contact = contact
         self.n = rom.n_dof
         self.nd = rom.n_drive
         self.gamma = np.ascontiguousarray(rom.gamma, dtype=float)
         self.chi = np.ascontiguousarray(rom.chi, dtype=float)
         self.f_q = float(rom.effective_frequencies_hz()[0])
         self.domega_dsigma = float(rom.groups.nondim_from_hz(1.0))
-        self.packed = pack(rom, self.omega(0.0))
+        self.packed = pack(rom, self.omega(0.0), contact=contact)
         # fixed-step explicit integration of N > 1 modes: keep h·ω̂_max <= 2 for the highest
         # (stiff, quasi-statically forced) mode; one mode per axis never needs more than 64
         self.stable_steps = int(math.ceil(math.pi * float(np.max(rom.natural_omega))
@@ -169,7 +177,8 @@ class _RomFlow:
         if out[1] != status.OK:
             sigma_s = f"σ = {sigma:.6g} Hz, V_AC = {vac:.6g} V"
             thr = self.opts.contact_threshold
-            raise _Contact((f"the body edge reached {thr:g} of the gap during the period"
+            point = "body edge" if self.opts.contact == "edge" else "body centre"
+            raise _Contact((f"the {point} reached {thr:g} of the gap during the period"
                             if status.is_contact(out[1]) else status.describe(out[1]))
                            + f" at {sigma_s}")
         return out
@@ -283,7 +292,7 @@ class _RomFlow:
             om = d.omega(p)
             return -_TWO_PI / om**2 * d.domega_dsigma
 
-        events = d.rom.contact_events(self.opts.contact_threshold)  # the body edge
+        events = d.rom.contact_events(self.opts.contact_threshold, self.opts.contact)
         system = ForcedSystem(rhs, jac, period, dfdp, dperiod, events)
         self._scipy["system"] = system
         return system

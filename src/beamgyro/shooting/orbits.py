@@ -257,7 +257,7 @@ def periodic_orbit(
     opts = _options(**options)
     sigma_hz = check_number("sigma_hz", sigma_hz)
     vac = _check_vac(rom.drive_ac if vac is None else vac)
-    data = _RomData(rom)
+    data = _RomData(rom, opts.contact)
     if data.f_q + sigma_hz <= 0:
         raise DeviceError(f"sigma_hz = {sigma_hz}: the forcing frequency f_q + σ must be > 0")
     flow = _RomFlow(data, "sigma_hz", vac, opts)

@@ -230,7 +230,7 @@ def frequency_response(
     if not lo < hi:
         raise DeviceError(f"sigma_hz = {tuple(sigma_hz)}: needs lo < hi")
     t0 = time.perf_counter()
-    data = _RomData(rom)
+    data = _RomData(rom, opts.contact)
     if data.f_q + lo <= 0:
         raise DeviceError(f"sigma_hz = {tuple(sigma_hz)}: the forcing frequency f_q + σ must "
                           "stay > 0")
@@ -280,7 +280,7 @@ def force_response(
     if not lo < hi:
         raise DeviceError(f"vac_min, vac_max = {lo}, {hi}: needs vac_min < vac_max")
     t0 = time.perf_counter()
-    data = _RomData(rom)
+    data = _RomData(rom, opts.contact)
     if data.f_q + sigma_hz <= 0:
         raise DeviceError(f"sigma_hz = {sigma_hz}: the forcing frequency f_q + σ must be > 0")
     flow = _RomFlow(data, "vac_v", sigma_hz, opts)
@@ -372,7 +372,7 @@ def periodic_orbits(
         if not lo < sigma_hz < hi:
             raise DeviceError(f"sigma_range_hz = {(lo, hi)}: must contain sigma_hz = {sigma_hz}")
         response = frequency_response(rom, vac, (lo, hi), progress, **options)
-    flow = _RomFlow(_RomData(rom), "sigma_hz", vac, opts)
+    flow = _RomFlow(_RomData(rom, opts.contact), "sigma_hz", vac, opts)
     orbits = _orbits_on_response(flow, response, sigma_hz, opts)
     msg = f"{len(orbits)} periodic orbit(s) at σ = {sigma_hz:g} Hz ({response.message})"
     return OrbitsResult(sigma_hz, vac, orbits, bool(orbits), msg, time.perf_counter() - t0)
