@@ -329,8 +329,8 @@ def assess_validity(result: ResponseResult, rom: object, *,
     * Contact (:mod:`beamgyro.contact`): a point whose drive (sense) amplitude reaches the
       centre deflection at which the body edge touches, γ₁/e₁ of the first mode
       (:meth:`~beamgyro.rom.model.ReducedOrderModel.centre_at_contact`, exact for one mode
-      per axis) by more than :data:`CONTACT_TOLERANCE`, is flagged in ``beyond_contact``; any such point makes ``success`` False
-      and the message says so.
+      per axis) by more than :data:`CONTACT_TOLERANCE`, is flagged in ``beyond_contact``;
+      any such point makes ``success`` False and the message says so.
     * ``weak_nonlinearity`` (multiple scales): points beyond :data:`WEAK_NONLINEARITY_BOUND`
       are flagged in ``beyond_weak_nonlinearity`` with one warning.
     * Operation near pull-in (:func:`beamgyro.validity.operating_warnings`): a warning.
