@@ -37,6 +37,7 @@ VALIDATED = (
     "beamgyro.bifurcation.opmap",
     "beamgyro.bifurcation.parameter",
     "beamgyro.codecache",
+    "beamgyro.contact",
     "beamgyro.continuation",
     "beamgyro.continuation.corrector",
     "beamgyro.continuation.engine",

@@ -80,8 +80,8 @@ def edge_deflection(beam_end: float | np.ndarray, beam_slope: float | np.ndarray
     beam_slope : float or ndarray
         Slope w'(1) of the beam tip (same units per beam length L).
     eccentricity : float
-        ê = e/L, the distance from the beam tip to the body's centre of mass (half the body
-        length L_M/2, over L; 0 for a tip point mass).
+        Eccentricity ê = e/L, the distance from the beam tip to the body's centre of mass
+        (half the body length L_M/2, over L; 0 for a tip point mass).
 
     Returns
     -------
@@ -99,7 +99,7 @@ def edge_coefficients(shapes: Sequence[Callable[..., float]], eccentricity: floa
     shapes : sequence of ModeShape
         Mode shapes callable as ``shape(x, derivative)`` (:class:`beamgyro.modes.ModeShape`).
     eccentricity : float
-        ê = e/L.
+        Eccentricity ê = e/L.
 
     Returns
     -------

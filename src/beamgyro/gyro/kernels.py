@@ -408,7 +408,8 @@ def run_envelope(a, mass, damp, stiff, gyro, k2, bd, bs, gam, chi, nd, kap, sig_
         (:attr:`beamgyro.rom.model.ReducedOrderModel.edge_factors`).
     edge0 : numpy.ndarray
         Static edge deflections (w_edge, v_edge) [gap]; the run stops with the contact code
-        when w_edge0 + |e_q·a| or v_edge0 + |e_p·a| reaches the gap (:mod:`beamgyro.contact`).
+        when the static edge deflection plus the modulus of the edge envelope (e_q·a or
+        e_p·a) reaches the gap (:mod:`beamgyro.contact`).
 
     Returns
     -------
