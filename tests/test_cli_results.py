@@ -54,6 +54,10 @@ def _same(out: dict, ds: xr.Dataset, skip: tuple[str, ...] = ()) -> None:
         if value == [] and key not in ds.variables:  # e.g. "attractors": [] -> dimension of 0
             assert ds.sizes[key.rstrip("s")] == 0, key
             continue
+        if key in ds.variables and isinstance(value, list) and value \
+                and isinstance(value[0], str):  # a list of lines: a label variable
+            assert [str(v) for v in ds[key].values] == value, key
+            continue
         if key in ds.variables:
             got = ds[key].values
             want = np.array([math.nan if v is None else v for v in np.ravel(value)]

@@ -309,6 +309,8 @@ class ResponseResult:
         for k, v in self.fixed.items():
             u, n = _PARAMETERS.get(k, ("1", k))
             data[k] = var((), v, u, f"{n} (fixed)")
+        data["warnings"] = label("warning", list(self.warnings),
+                                 "validity warnings (docs/robustness.md)")
         coords = {
             pname: var("point", cat("parameter"), unit, long_name),
             "branch": var("point", np.concatenate(
@@ -318,7 +320,7 @@ class ResponseResult:
         return dataset(data, coords, attrs={
             "kind": self.kind, "method": self.method, "success": self.success,
             "message": self.message, "seconds": self.seconds, "n_branches": len(br),
-            "swept_parameter": pname, "warnings": "; ".join(self.warnings),
+            "swept_parameter": pname,
             "valid": int(bool(self.validity.get("valid", True)))})
 
 
