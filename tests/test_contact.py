@@ -59,7 +59,7 @@ def test_contact_limit_from_the_exact_static_shape(any_device):
         for rate in (0.0, 5e4):
             st = static_structure(g, g.axis(axis), g.rate_hat_from_deg_s(rate))
 
-            def w(x):
+            def w(x, st=st):
                 return float(st.shape(x)[0])
 
             centre, edge = w(1.0) + e * _slope(w), w(1.0) + lm * _slope(w)

@@ -153,6 +153,7 @@ def _print(res: Any) -> None:
         "largest sense amplitude [gap]": peak_s,
         "success": res.success,
         "message": res.message,
+        **{f"warning {i + 1}": w for i, w in enumerate(getattr(res, "warnings", []))},
         "seconds": res.seconds,
     })
     if res.folds:

@@ -46,6 +46,7 @@ from ..numerics.packed import (
     P_VV,
     centre,
     centre_about,
+    contact_point_about,
     drive_voltage_squared,
     o_gamma,
     plate_force,
@@ -222,11 +223,10 @@ def run_blocks(x, k0, n_blocks, steps_per_block, n_per_period, phi, zre, zim, ch
         out[b, 2] = a_p * inv
         out[b, 3] = 2.0 * w_i * inv
         out[b, 4] = 2.0 * w_q * inv
-        # contact check on the linear path too (once per block, at the block end)
-        if not nonlinear:
-            wc, vc = centre_about(x, s0, p)
-            if wc >= 1.0:
-                return DRIVE_CONTACT, b + 1
-            if vc >= 1.0:
-                return SENSE_CONTACT, b + 1
+        # contact of the body edge (beamgyro.contact; once per block, at the block end)
+        wc, vc = contact_point_about(x, s0, p)
+        if wc >= 1.0:
+            return DRIVE_CONTACT, b + 1
+        if vc >= 1.0:
+            return SENSE_CONTACT, b + 1
     return OK, n_blocks

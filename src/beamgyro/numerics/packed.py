@@ -50,6 +50,7 @@ __all__ = [
     "centre",
     "centre_about",
     "contact_point",
+    "contact_point_about",
     "drive_voltage_squared",
     "pack",
     "phase_derivative",
@@ -381,6 +382,36 @@ def contact_point(y, p):
     vk = 0.0
     for j in range(nd, n):
         vk += p[o_c + j] * y[j]
+    return wk, vk
+
+
+@njit(cache=True, inline="always")
+def contact_point_about(y, s0, p):
+    """(w_k, v_k) of the contact point of s = s0 + y (:func:`contact_point`).
+
+    Parameters
+    ----------
+    y : ndarray, shape (≥ n,)
+        Deviation from ``s0`` (first n entries used).
+    s0 : ndarray, shape (n,)
+        Static equilibrium s_s.
+    p : ndarray
+        Packed model (its ``contact`` block).
+
+    Returns
+    -------
+    wk, vk : float
+        Drive and sense deflections of the contact point of s0 + y [gap fractions].
+    """
+    n = int(p[P_N])
+    nd = int(p[P_ND])
+    o_c = o_contact(n)
+    wk = 0.0
+    for i in range(nd):
+        wk += p[o_c + i] * (s0[i] + y[i])
+    vk = 0.0
+    for j in range(nd, n):
+        vk += p[o_c + j] * (s0[j] + y[j])
     return wk, vk
 
 
