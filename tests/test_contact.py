@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import DEVICE_DIR as DEVICES
 from conftest import other_device
 
 from beamgyro.device import Device
@@ -117,6 +118,46 @@ def test_designer_closed_loop_at_drive_amplitude_0_8_ends_in_contact():
     peak = float(np.max(run.record[:, 15]))  # drive_max: largest w_c of a record block
     limit = contact_limit(rom.device).center_deflection
     assert 0.7 < peak <= limit + 1e-3  # it stopped where the edge touched, below w_c = 1
+
+
+def test_designer_full_closed_loop_stops_where_the_edge_touches():
+    """Carrier-resolved loop: contact at the step where w_c reaches γ₁/e₁ (not 1)."""
+    from beamgyro.gyro.simulate import GyroOptions, simulate_gyro
+    from beamgyro.operating import rom_at
+
+    rom = rom_at(other_device("designer"))
+    run = simulate_gyro(rom, GyroOptions(fidelity="full", drive_amplitude=0.8,
+                                         duration_s=2.0))
+    assert run.outcome == "contact" and run.simulated_s < 2.0
+    limit = rom.centre_at_contact("drive")
+    # the last record row is the block of the contact; its largest w_c is the last step's,
+    # within one of the 24 steps per cycle below the edge contact
+    assert limit - 5e-3 < float(run.record[-1, 15]) < limit
+
+
+def test_cli_simulate_reaches_contact_at_the_edge(tmp_path):
+    """``simulate`` on the designer device: an undamped orbit whose turning point lies between
+    the edge contact and the saddle (energy reference) ends in contact."""
+    from typer.testing import CliRunner
+
+    import beamgyro.dynamics as dy
+    from beamgyro.cli import app
+    from beamgyro.numerics.roots import brentq
+    from beamgyro.operating import rom_at
+
+    path = str(DEVICES / "designer.toml")
+    rom = rom_at(other_device("designer"))
+    sep = dy.separatrix(rom)
+    w_turn = 0.5 * (rom.centre_at_contact("drive") + sep.saddle[0])
+    ws, vs = (float(v) for v in rom.center_deflections(rom.static_equilibrium_cached))
+    level = float(dy.drive_plane_energy(rom, w_turn, 0.0))
+    v0 = brentq(lambda v: float(dy.drive_plane_energy(rom, ws, v)) - level, 0.0, 10.0)
+    res = CliRunner().invoke(app, ["simulate", "-d", path, "--vac", "0", "--undamped",
+                                   f"--initial={ws!r},{v0!r},{vs!r},0", "--cycles", "3",
+                                   "--no-classify", "--json"])
+    out = json.loads(res.stdout)
+    assert out["outcome"] == "contact" and out["contact_axis"] == "drive", res.output
+    assert out["pull_in_cycle"] == 1
 
 
 @pytest.mark.parametrize("name", ["designer", "lowq_rect"])
