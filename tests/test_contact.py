@@ -282,3 +282,19 @@ def test_operation_near_pull_in_warns(name):
     assert fr.validity["near_pull_in"] and any("near pull-in" in w for w in fr.warnings)
     assert json.loads(json.dumps(fr.to_dict()))["warnings"]
     assert math.isfinite(vp)
+
+
+def test_report_table_flags_multiple_scales_past_contact():
+    """The issue's report table (peak drive 133 % and 230 % of the gap) says they are invalid."""
+    from beamgyro.report import perturbation as rp
+    from beamgyro.report.base import Table
+
+    sec = rp.frequency_response_section(other_device("designer"))
+    table = next(b for b in sec.blocks if isinstance(b, Table))
+    col = table.header.index("validity")
+    peak = table.header.index("peak drive [% gap]")
+    limit = 100 * contact_limit(other_device("designer")).center_deflection
+    for row in table.rows:
+        past = float(row[peak]) > limit + 1.0
+        assert row[col].startswith("invalid") == past, row
+    assert sum(r[col].startswith("invalid") for r in table.rows) >= 2

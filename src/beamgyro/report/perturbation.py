@@ -24,6 +24,16 @@ def _peaks(res: Any) -> tuple[float, float]:
     return d, s
 
 
+def _validity_text(res: Any) -> str:
+    """The response's validity flags in words (``ResponseResult.validity``)."""
+    v = res.validity
+    if v.get("beyond_contact"):
+        return f"invalid: past edge contact (edge {100 * v['max_drive_edge']:.3g} % gap)"
+    if v.get("beyond_weak_nonlinearity"):
+        return "beyond the multiple-scales amplitude bound"
+    return "ok"
+
+
 def _fold_text(res: Any, unit: str) -> str:
     if not res.folds:
         return "none"
@@ -113,7 +123,7 @@ def frequency_response_section(device: Device) -> Section:
             res[f"{key} = {val:g} {unit}"] = out
             d, s = _peaks(out)
             table.append([fig_name.split("_")[0], f"{key} = {val:g} {unit}", fmt(100 * d, 4),
-                          fmt(100 * s, 4), _fold_text(out, "Hz")])
+                          fmt(100 * s, 4), _fold_text(out, "Hz"), _validity_text(out)])
         blocks.append((fig_name, plots.frequency_response(res, device=device_at(device, point),
                                                           title=title)))
 
@@ -131,7 +141,7 @@ def frequency_response_section(device: Device) -> Section:
     return Section(
         "Frequency-response by multiple scales (thesis 4.4, Figs. 4.2–4.5)",
         [head, Table(["figure", "case", "peak drive [% gap]", "peak sense [% gap]",
-                      "folds σ (drive amplitude)"], table)] + blocks,
+                      "folds σ (drive amplitude)", "validity"], table)] + blocks,
     )
 
 
@@ -178,14 +188,14 @@ def vac_quality_section(device: Device) -> Section:
         resq[f"Q = {q}"] = memo(frequency_response, r, vac=0.43)
     fig48 = plots.frequency_response(resq, device=mdev,
                                      title="effect of Q at V_AC = 0.43 V, matched DC (Fig. 4.8)")
-    rows = [[k, fmt(100 * _peaks(v)[0], 4), _fold_text(v, "Hz")] for k, v in
-            (res | resq).items()]
+    rows = [[k, fmt(100 * _peaks(v)[0], 4), _fold_text(v, "Hz"), _validity_text(v)]
+            for k, v in (res | resq).items()]
     onset = memo(multivaluedness_onset, rom)
     return Section(
         "Effect of the AC voltage and the quality factor (thesis 4.6, Figs. 4.7–4.8)",
         [f"The frequency-response becomes multi-valued above V_AC = {onset.vac_v:.4g} V "
          f"(cusp at σ = {onset.sigma_hz:.4g} Hz; thesis: near 0.43 V).",
-         Table(["case", "peak drive [% gap]", "folds σ (drive amplitude)"], rows),
+         Table(["case", "peak drive [% gap]", "folds σ (drive amplitude)", "validity"], rows),
          ("fig4_7_vac_effect", fig47), ("fig4_8_quality_factor", fig48)],
     )
 
