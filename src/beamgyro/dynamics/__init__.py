@@ -13,7 +13,10 @@ Conventions
   (w_c, ẇ_c, v_c, v̇_c) = (γ q, γ q̇, χ p, χ ṗ): displacements are gap fractions, velocities
   are nondimensional (gap fractions per unit t̂, the thesis' units). With more than one mode
   per axis the body-centre values are put on the first mode of each axis.
-* Pull-in (contact) is w_c or v_c reaching 1: an outcome, never an exception.
+* Pull-in (contact) is the body's far edge reaching the gap (:mod:`beamgyro.contact`; at a
+  body-centre deflection γ₁/e₁ < 1; ``contact="centre"``: the centre reaching it, the thesis'
+  chapter-5 definition): an outcome, never an exception. A start at or beyond it is contact at
+  t̂ = 0.
 * ``damped=False`` zeroes the damping in a private copy of the model; ``vac=0`` removes the
   forcing.
 * Distances between Poincaré points are measured in body-centre coordinates with velocities

@@ -20,7 +20,11 @@ the Python one is :meth:`ReducedOrderModel.electrostatic_force`)
     V_w² = V_DC² + 2 V_DC V_AC cos θ + k₂ V_AC² cos² θ,   θ = Ω̂_e t̂,
 
 k₂ = 1 the exact model, 0 the thesis' chapter-5 reading without the V_AC² term. w_c = γ·q,
-v_c = χ·p are the body-centre deflections (gap fractions); w_c or v_c ≥ 1 is contact.
+v_c = χ·p are the body-centre deflections (gap fractions); at w_c or v_c ≥ 1 the force is
+singular (the right-hand sides return the contact code). Contact itself is the packed contact
+point (the ``contact`` block: the body's far edge, :mod:`beamgyro.contact`) reaching the
+packed ``contact_threshold``, checked by the drivers (:mod:`beamgyro.numerics.integrate`,
+:mod:`beamgyro.numerics.closed_loop`).
 Imperfections (:mod:`beamgyro.rom.imperfections`): the coupling damping and stiffness are
 inside the ``damping`` and ``stiffness`` blocks (full n × n matrices), the drive-force leak λ̂
 is the trailer entry ``drive_force_leak`` (0: the perfect device, the same arithmetic).
