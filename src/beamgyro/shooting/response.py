@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..device import DeviceError, check_number
-from ..response import ResponseBranch, ResponsePoint, ResponseResult
+from ..response import ResponseBranch, ResponsePoint, ResponseResult, assess_validity
 from .flow import (
     ShootingOptions,
     _options,
@@ -131,8 +131,9 @@ def _collect(flow: _RomFlow, branches: list[OrbitBranch], kind: str, fixed: dict
     msg = "; ".join(f"branch {i}: {b.message}" for i, b in enumerate(branches))
     if extra_msg:
         msg = f"{extra_msg}; {msg}" if msg else extra_msg
-    return ResponseResult(kind, "shooting", rbs, folds, fixed, success, msg,  # type: ignore[arg-type]
-                          others, time.perf_counter() - t0)
+    return assess_validity(ResponseResult(kind, "shooting", rbs, folds, fixed,  # type: ignore[arg-type]
+                                          success, msg, others, time.perf_counter() - t0),
+                           flow.d.rom)
 
 
 def _sweep(flow: _RomFlow, lo: float, hi: float, opts: ShootingOptions, scale: float,
@@ -229,7 +230,7 @@ def frequency_response(
     if not lo < hi:
         raise DeviceError(f"sigma_hz = {tuple(sigma_hz)}: needs lo < hi")
     t0 = time.perf_counter()
-    data = _RomData(rom)
+    data = _RomData(rom, opts.contact)
     if data.f_q + lo <= 0:
         raise DeviceError(f"sigma_hz = {tuple(sigma_hz)}: the forcing frequency f_q + σ must "
                           "stay > 0")
@@ -279,7 +280,7 @@ def force_response(
     if not lo < hi:
         raise DeviceError(f"vac_min, vac_max = {lo}, {hi}: needs vac_min < vac_max")
     t0 = time.perf_counter()
-    data = _RomData(rom)
+    data = _RomData(rom, opts.contact)
     if data.f_q + sigma_hz <= 0:
         raise DeviceError(f"sigma_hz = {sigma_hz}: the forcing frequency f_q + σ must be > 0")
     flow = _RomFlow(data, "vac_v", sigma_hz, opts)
@@ -371,7 +372,7 @@ def periodic_orbits(
         if not lo < sigma_hz < hi:
             raise DeviceError(f"sigma_range_hz = {(lo, hi)}: must contain sigma_hz = {sigma_hz}")
         response = frequency_response(rom, vac, (lo, hi), progress, **options)
-    flow = _RomFlow(_RomData(rom), "sigma_hz", vac, opts)
+    flow = _RomFlow(_RomData(rom, opts.contact), "sigma_hz", vac, opts)
     orbits = _orbits_on_response(flow, response, sigma_hz, opts)
     msg = f"{len(orbits)} periodic orbit(s) at σ = {sigma_hz:g} Hz ({response.message})"
     return OrbitsResult(sigma_hz, vac, orbits, bool(orbits), msg, time.perf_counter() - t0)
