@@ -280,8 +280,16 @@ def test_contact_is_the_outcome_of_a_run_that_reaches_the_electrode():
                                          component=0, step=0.05, tol=1e-4, damped=False)
     assert th.outcome_above == "contact"
     # starting at rest, the undamped unforced drive reaches the electrode once it starts
-    # beyond the saddle (energy; the gyroscopic coupling does no work)
-    assert th.value == pytest.approx(sep.saddle[0], abs=1e-3)
+    # beyond the saddle (energy; the gyroscopic coupling does no work) -- or beyond the
+    # deflection at which the body's edge touches, when that comes first (issue 22: the one
+    # contact criterion; 0.881 < saddle 0.893 on the thesis device)
+    edge = rom.centre_at_contact("drive")
+    assert edge < sep.saddle[0]
+    assert th.value == pytest.approx(edge, abs=1e-3)
+    centre = dynamics_pkg.threshold_velocity(rom, 0.0, 0.0, inside, (inside[0], 0.999),
+                                             component=0, step=0.05, tol=1e-4, damped=False,
+                                             contact="centre")
+    assert centre.value == pytest.approx(sep.saddle[0], abs=1e-3)
 
 
 # -- options objects of the global dynamics ------------------------------------------------------
