@@ -108,6 +108,7 @@ VALIDATED = (
     "beamgyro.noise.summary",
     "beamgyro.numerics",
     "beamgyro.numerics.closed_loop",
+    "beamgyro.numerics.equations",
     "beamgyro.numerics.integrate",
     "beamgyro.numerics.newton",
     "beamgyro.numerics.orbit",

@@ -179,7 +179,8 @@ def test_zero_imperfections_leave_the_rom_and_the_packed_model_unchanged():
 
 
 def test_packed_model_carries_the_imperfections():
-    from beamgyro.numerics.packed import pack, phase_rhs, rhs, unpack
+    from beamgyro.numerics.equations import phase_rhs, rhs
+    from beamgyro.numerics.packed import pack, unpack
 
     dev = _imperfect(damping_coupling=0.02, stiffness_coupling=0.003, sidewall_skew="0.2 deg",
                      drive_force_leak=0.05)

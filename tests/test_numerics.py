@@ -78,7 +78,8 @@ def test_pack_unpack_round_trip_follows_the_specification(modes):
 
 @pytest.mark.parametrize("modes", [1, 2])
 def test_compiled_rhs_equals_the_rom_rhs(modes):
-    from beamgyro.numerics.packed import pack, phase_rhs, rhs
+    from beamgyro.numerics.equations import phase_rhs, rhs
+    from beamgyro.numerics.packed import pack
 
     rom = _rom(modes).with_operation(drive_ac=0.9)
     om = 0.8
@@ -129,8 +130,9 @@ def test_variational_equations_match_finite_differences_of_the_period_map():
 
 
 def test_adaptive_driver_matches_solve_ivp_and_reports_contact():
+    from beamgyro.numerics.equations import rhs
     from beamgyro.numerics.integrate import advance
-    from beamgyro.numerics.packed import pack, rhs
+    from beamgyro.numerics.packed import pack
 
     rom = _rom(1).with_operation(drive_ac=1.0)
     om = rom.groups.nondim_from_hz(rom.effective_frequencies_hz()[0])

@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from ..numerics.equations import rhs as _packed_rhs
 from ..numerics.integrate import advance as _advance
-from ..numerics.packed import rhs as _packed_rhs
 from ..numerics.status import DRIVE_CONTACT, OK, SENSE_CONTACT
 from ..numerics.tableau import N_STAGES
 

@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..numerics.equations import drive_voltage_squared, plate_force
 from ..numerics.packed import (
     P_BV,
     P_BW,
@@ -47,9 +48,7 @@ from ..numerics.packed import (
     centre,
     centre_about,
     contact_point_about,
-    drive_voltage_squared,
     o_gamma,
-    plate_force,
 )
 from ..numerics.status import DRIVE_CONTACT, NONFINITE, OK, SENSE_CONTACT
 

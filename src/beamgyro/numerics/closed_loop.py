@@ -6,7 +6,7 @@ voltage V_DC + V_AC cos(Ω̂_e t̂) is the numerically controlled oscillator (NC
 loop over one of its cycles (the loop electronics are discrete-time: they update V_AC and
 Ω̂_e = ω_NCO once per drive cycle, at NCO phase 0, so within a cycle t̂ is the time since the
 cycle began and the packed forcing is exact). Two terms are added to
-:func:`beamgyro.numerics.packed.rhs`, read from the loop vector ``x`` (:func:`pack_loop`):
+:func:`beamgyro.numerics.equations.rhs`, read from the loop vector ``x`` (:func:`pack_loop`):
 
 * the base rate Ω̂ (held over the cycle): −M⁻¹ (Ω̂ G ṡ + Ω̂² K₂ s), K₂ = ∂²K_Ω/∂Ω̂² / 2
   (K_Ω is quadratic in the rate about the beam axis);
@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from .equations import rhs
 from .integrate import _solution, _stage_state
 from .packed import (
     P_BV,
@@ -48,7 +49,6 @@ from .packed import (
     centre,
     contact_point,
     o_first_order,
-    rhs,
 )
 from .status import DRIVE_CONTACT, NONFINITE, OK, SENSE_CONTACT
 from .tableau import N_STAGES, C
@@ -100,7 +100,7 @@ def pack_loop(rom: Any, s0: np.ndarray) -> np.ndarray:
 def loop_rhs(t, y, out, row, p, x):
     """Time derivative dy/dt̂ of y = (s, ṡ): the packed right-hand side plus the loop terms.
 
-    :func:`~beamgyro.numerics.packed.rhs` with the rate terms −M⁻¹(Ω̂ G ṡ + Ω̂² K₂ s) and
+    :func:`~beamgyro.numerics.equations.rhs` with the rate terms −M⁻¹(Ω̂ G ṡ + Ω̂² K₂ s) and
     the extra sense- and drive-electrode plate forces (module doc) added to the velocity
     rows.
 
@@ -122,7 +122,7 @@ def loop_rhs(t, y, out, row, p, x):
     Returns
     -------
     int
-        OK, or the contact code of :func:`~beamgyro.numerics.packed.rhs` (``out`` not
+        OK, or the contact code of :func:`~beamgyro.numerics.equations.rhs` (``out`` not
         written then).
     """
     flag = rhs(t, y, out, row, p)

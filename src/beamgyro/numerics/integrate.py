@@ -8,15 +8,15 @@ drivers:
   (E. Hairer, S. P. Nørsett, G. Wanner, *Solving ODEs I*, §II.10), the controller of
   ``dop853.f`` / SciPy's ``DOP853`` (safety 0.9, factor limits 0.2-10, exponent −1/8); steps
   are shortened to land exactly on the requested end time (sampling / Poincaré times), so no
-  dense output is needed. Time variable t̂ (:func:`beamgyro.numerics.packed.rhs`).
+  dense output is needed. Time variable t̂ (:func:`beamgyro.numerics.equations.rhs`).
 * :func:`integrate_fixed` — fixed steps over one forcing period in the phase τ
-  (:func:`beamgyro.numerics.packed.phase_rhs`), optionally with the variational equations: a
+  (:func:`beamgyro.numerics.equations.phase_rhs`), optionally with the variational equations: a
   fixed step keeps the period map smooth in the state and the parameters, which Newton and the
   continuation's fold location need.
 
 Two step functions share the stage and solution helpers: :func:`rk_step_time` with
-:func:`~beamgyro.numerics.packed.rhs` (state, t̂) and :func:`rk_step_phase` with
-:func:`~beamgyro.numerics.packed.phase_derivative` (state, or state + monodromy + parameter
+:func:`~beamgyro.numerics.equations.rhs` (state, t̂) and :func:`rk_step_phase` with
+:func:`~beamgyro.numerics.equations.phase_derivative` (state, or state + monodromy + parameter
 sensitivity, τ). Each step has its one right-hand side, so numba optimises it for that one (a
 run-time dispatch over all three made the phase step four times slower).
 
@@ -38,7 +38,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .packed import P_THR, centre, contact_point, phase_derivative, rhs
+from .equations import phase_derivative, rhs
+from .packed import P_THR, centre, contact_point
 from .status import DRIVE_CONTACT, MAX_STEPS, NONFINITE, OK, SENSE_CONTACT, UNDERFLOW
 from .tableau import E3, E5, N_STAGES, A, B, C
 
@@ -96,7 +97,7 @@ def rk_step_phase(variational, t, y, h, K, ynew, ytmp, p):
     ----------
     variational : bool
         Whether y is the augmented state (x, Φ, S) of
-        :func:`~beamgyro.numerics.packed.phase_derivative`.
+        :func:`~beamgyro.numerics.equations.phase_derivative`.
     t : float
         Phase τ at the start of the step.
     y : ndarray, shape (m,)
