@@ -36,24 +36,50 @@ def report(
         "--sections", metavar="TOPIC,...",
         help="Only these topics, e.g. 'statics,rotating' (default: all; the names are the "
              "report/ modules, 'reproduction' last).")] = None,
+    spec: Annotated[Path | None, typer.Option(
+        "--spec", metavar="SPEC.toml",
+        help="Spec file ([spec] table of min_<metric> / max_<metric> keys, as for "
+             "'montecarlo --spec'): the report shows whether this device meets each "
+             "constraint (default: the default spec).")] = None,
+    vac: Annotated[str | None, typer.Option(
+        "--vac", metavar="V[,V...]",
+        help="AC drive voltages [V] of the response families (default: 0.5, 1.5, 3 × this "
+             "device's onset of multi-valuedness).")] = None,
+    sigma: Annotated[str | None, typer.Option(
+        "--sigma", metavar="HZ[,HZ...]",
+        help="Detunings σ [Hz] of the force-responses (default: the middle of this "
+             "device's fold ranges).")] = None,
+    reproduction: Annotated[bool | None, typer.Option(
+        "--reproduction/--no-reproduction",
+        help="Include the thesis reproduction table (default: only for the thesis "
+             "device).")] = None,
 ) -> None:
     """Write the design report (Markdown + HTML with figures) for the device.
 
+    Its operating values (V_AC, σ, Q, DC voltages, rates) are derived from the device
+    (beamgyro.report.values); --vac / --sigma override them.
+
     JSON: {"markdown", "html", "figures", "sections": [{"title", "ok", "message"}],
-    "failed_sections", "seconds", "success", "message"}.
+    "failed_sections", "seconds", "success", "message", "values"}.
     """
-    from ..report import build_report, section_builders
+    from ..report import build_report, default_builders, report_values, section_builders
+    from ..report.values import parse_values
 
     names = None if sections is None else [n.strip() for n in sections.split(",") if n.strip()]
     builders = section_builders(names)
+    vacs = None if vac is None else parse_values("vac", vac, positive=True)
+    sigmas = None if sigma is None else parse_values("sigma", sigma)
     check_output("out", out, kind="dir")  # also the default, which the callback may not see
     dev = load_device(device)
+    values = report_values(dev, vacs, sigmas, spec, reproduction)
+    if names is None:
+        builders = default_builders(values)
     if as_json:
-        res = build_report(dev, out, builders)
-        emit_json(res.to_dict())
+        res = build_report(dev, out, builders, values=values)
+        emit_json(res.to_dict() | {"values": values.to_dict()})
     else:
         with console.status("building report") as status:
-            res = build_report(dev, out, builders,
+            res = build_report(dev, out, builders, values=values,
                                progress=lambda name: status.update(f"section: {name}"))
         console.print(f"wrote {res.markdown} and {res.html} ({len(res.figures)} figures, "
                       f"{res.seconds:.1f} s)")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import html
 import importlib
+import inspect
 import io
 import pickle
 import pkgutil
@@ -29,23 +30,27 @@ from ..interrupt import check, deferred
 from ..units import short_repr
 from .base import ReproductionRow, Section, Table
 from .reproduction import reproduction_rows, reproduction_section
+from .values import ReportValues, report_values
 
 __all__ = [
     "ROW_BUILDERS",
     "SECTION_BUILDERS",
     "ReportResult",
+    "ReportValues",
     "SectionStatus",
     "ReproductionRow",
     "Section",
     "Table",
     "build_report",
+    "default_builders",
+    "report_values",
     "reproduction_rows",
     "row_builders",
     "section_builders",
     "topic_names",
 ]
 
-_NOT_TOPICS = {"base", "reproduction"}
+_NOT_TOPICS = {"base", "reproduction", "values"}
 # every other module here is a capability's topic: ``SECTIONS``, ``ROWS`` and ``ORDER``
 TOPICS = sorted(
     (importlib.import_module(f"{__name__}.{m.name}") for m in pkgutil.iter_modules(__path__)
@@ -53,7 +58,7 @@ TOPICS = sorted(
     key=lambda mod: getattr(mod, "ORDER", 100),
 )
 
-SECTION_BUILDERS: list[Callable[[Device], Section]] = [
+SECTION_BUILDERS: list[Callable[..., Section]] = [
     b for topic in TOPICS for b in topic.SECTIONS
 ] + [reproduction_section]
 ROW_BUILDERS: list[Callable[[], list[ReproductionRow]]] = [
@@ -80,7 +85,7 @@ def _check_topics(topics: list[str]) -> None:
                               + ", ".join(names))
 
 
-def section_builders(topics: list[str] | None = None) -> list[Callable[[Device], Section]]:
+def section_builders(topics: list[str] | None = None) -> list[Callable[..., Section]]:
     """The section builders of the named topics (all when ``None``), in report order.
 
     An unknown name raises ``DeviceError("sections = <name>: must be one of ...")``.
@@ -119,6 +124,33 @@ def row_builders(topics: list[str] | None = None) -> list[Callable[[], list[Repr
         return list(ROW_BUILDERS)
     _check_topics(topics)
     return [b for t in TOPICS if t.__name__.rsplit(".", 1)[1] in topics for b in t.ROWS]
+
+
+def default_builders(values: ReportValues) -> list[Callable[..., Section]]:
+    """Every topic's section builders; the reproduction table only where ``values`` asks for it.
+
+    Parameters
+    ----------
+    values : ReportValues
+        The report's values (:attr:`ReportValues.reproduction`: by default True for the thesis
+        device only).
+
+    Returns
+    -------
+    list of callable
+        The section builders, in report order.
+    """
+    return [b for b in SECTION_BUILDERS
+            if b is not reproduction_section or values.reproduction]
+
+
+def _takes_values(build: Callable[..., Section]) -> bool:
+    """Whether a builder takes the report's values (``(device, values)``) or only the device."""
+    try:
+        params = list(inspect.signature(build).parameters.values())
+    except (TypeError, ValueError):
+        return False
+    return len(params) >= 2 or any(p.kind is p.VAR_POSITIONAL for p in params)
 
 
 @dataclass(frozen=True)
@@ -297,7 +329,8 @@ _CSS = (
 )
 
 
-def _add_section(build: Callable[[Device], Section], device: Device, out: Path, md: list,
+def _add_section(build: Callable[..., Section], device: Device, values: ReportValues,
+                 out: Path, md: list,
                  body: list, figures: list[Path], pending: dict, renderer: _Renderer,
                  failed: list[str], statuses: list[SectionStatus],
                  progress: Callable[[str], None] | None) -> int:
@@ -308,7 +341,7 @@ def _add_section(build: Callable[[Device], Section], device: Device, out: Path, 
     if progress:
         progress(name)
     try:
-        sec = build(device)
+        sec = build(device, values) if _takes_values(build) else build(device)
         status = SectionStatus(sec.title)
     except Exception as exc:  # noqa: BLE001 - one failing section must not lose the rest
         failed.append(name)
@@ -340,8 +373,9 @@ def _add_section(build: Callable[[Device], Section], device: Device, out: Path, 
 def build_report(
     device: Device,
     out_dir: str | Path = "beamgyro-report",
-    builders: list[Callable[[Device], Section]] | None = None,
+    builders: list[Callable[..., Section]] | None = None,
     progress: Callable[[str], None] | None = None,
+    values: ReportValues | None = None,
 ) -> ReportResult:
     """Write ``report.md`` (+ PNG figures) and a self-contained ``report.html`` to ``out_dir``.
 
@@ -360,10 +394,14 @@ def build_report(
     out_dir : str or pathlib.Path, optional
         Output folder (created when missing).
     builders : list of callable, optional
-        Section builders ``(device) -> Section`` to run (default: every topic's,
-        :func:`section_builders`).
+        Section builders ``(device, values) -> Section`` (or ``(device) -> Section``) to run
+        (default: :func:`default_builders`: every topic's, the reproduction table only for
+        the thesis device or with ``values.reproduction``).
     progress : callable, optional
         Called with the progress of a long run.
+    values : ReportValues, optional
+        The operating values of the report (default: :func:`report_values` of ``device``,
+        derived from the device).
 
     Returns
     -------
@@ -371,13 +409,16 @@ def build_report(
         The paths written, the figures, the sections built (with why one failed) and the time.
     """
     with output_errors("out", out_dir):
-        return _build_report(device, Path(out_dir), builders, progress)
+        return _build_report(device, Path(out_dir), builders, progress, values)
 
 
 def _build_report(device: Device, out: Path,
-                  builders: list[Callable[[Device], Section]] | None,
-                  progress: Callable[[str], None] | None) -> ReportResult:
+                  builders: list[Callable[..., Section]] | None,
+                  progress: Callable[[str], None] | None,
+                  values: ReportValues | None) -> ReportResult:
     t0 = time.perf_counter()
+    if values is None:
+        values = report_values(device)
     out.mkdir(parents=True, exist_ok=True)
     md_path, html_path = out / "report.md", out / "report.html"
     md = [f"# beamgyro design report: {device.name}", ""]
@@ -395,13 +436,13 @@ def _build_report(device: Device, out: Path,
                 atomic_write(path, renderer.result(job))
                 del pending[path]
 
-    todo = builders or SECTION_BUILDERS
+    todo = builders or default_builders(values)
     n_done = 0
     try:
         with deferred():  # SIGINT answered at the next compiled chunk or between sections
             for build in todo:
                 check()
-                n_done += _add_section(build, device, out, md, body, figures, pending,
+                n_done += _add_section(build, device, values, out, md, body, figures, pending,
                                        renderer, failed, statuses, progress)
                 flush(wait=False)
                 atomic_write(md_path, "\n".join(md))

@@ -1,6 +1,6 @@
 """Report section of the bifurcation capability: fold loci with cusps, the operating map.
 
-Both fold loci of the thesis device in the (σ, V_AC) plane — perturbation (slow flow) and
+Both fold loci of the device in the (σ, V_AC) plane — perturbation (slow flow) and
 shooting (full ROM) — with their cusps, and the operating map built from the slow-flow steady
 states and the loci (coarse grid; the basin-integrity contours are left to
 ``beamgyro operating-map --basin-grid``, seconds per point). Results are shared through
@@ -12,41 +12,50 @@ from __future__ import annotations
 from ..device import Device
 from ..operating import memo, rom_at
 from .base import ReproductionRow, Section, Table, fmt
+from .values import THESIS_CASES, ReportValues, report_values
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "bifurcation_rows", "bifurcation_section"]
 
 ORDER = 58
 
-#: σ window [Hz] of the report's shooting locus (its upper fold runs on towards the static
-#: saddle at large negative σ, which the figure does not need)
-_WINDOW = (-450.0, 50.0)
-
-
-def _shooting_locus(rom: object) -> object:
-    """The shooting locus seeded by the shooting section's memoised response at 1.2 V."""
+def _shooting_locus(rom: object, seed: float, sigma_range: tuple[float, float],
+                    vac_max: float, window: tuple[float, float]) -> object:
+    """The shooting locus seeded by the shooting section's memoised response at ``seed`` V
+    (``window``: its σ range; the upper fold runs on towards the static saddle at large
+    negative σ, which the figure does not need)."""
     from ..bifurcation import fold_locus
     from ..shooting import frequency_response
 
-    fr = memo(frequency_response, rom, 1.2, (-300.0, 200.0), ac_squared=True)
-    return fold_locus(rom, "shooting", vac_max=1.3, seed=1.2, seed_response=fr, ds_max=0.2,
-                      p1_range=_WINDOW)
+    fr = memo(frequency_response, rom, seed, tuple(sigma_range), ac_squared=True)
+    return fold_locus(rom, "shooting", vac_max=vac_max, seed=seed, seed_response=fr,
+                      ds_max=0.2, p1_range=tuple(window))
 
 
-def _loci(rom: object) -> dict:
-    """Both fold loci of the report (memoised: shared by the section and the rows)."""
+def _loci(rom: object, values: ReportValues | None = None) -> dict:
+    """Both fold loci of the report (memoised: shared by the section and the rows; None: the
+    thesis' cases)."""
     from ..bifurcation import fold_locus
 
+    if values is None:
+        seed, rng = THESIS_CASES["vacs"][-1], THESIS_CASES["sigma_range"]
+        vmax, window = THESIS_CASES["locus_vac_max"], THESIS_CASES["locus_window"]
+    else:
+        seed, rng = values.vacs[-1], values.sigma_range
+        vmax, window = values.locus_vac_max, values.locus_window
     return {"perturbation": memo(fold_locus, rom, "perturbation", ds_max=0.15),
-            "shooting": memo(_shooting_locus, rom)}
+            "shooting": memo(_shooting_locus, rom, seed, rng, vmax, window)}
 
 
-def bifurcation_section(device: Device) -> Section:
+def bifurcation_section(device: Device, values: ReportValues | None = None) -> Section:
     """Fold loci (both methods), cusps, timings and the operating map.
 
     Parameters
     ----------
     device : Device
         The device of the report.
+    values : ReportValues, optional
+        The report's operating values (the seed V_AC and σ window of the shooting locus;
+        default: derived from ``device``).
 
     Returns
     -------
@@ -56,8 +65,9 @@ def bifurcation_section(device: Device) -> Section:
     from .. import plots
     from ..bifurcation import operating_map
 
+    values = values or report_values(device)
     rom = rom_at(device)
-    loci = _loci(rom)
+    loci = _loci(rom, values)
     rows = []
     for m, r in loci.items():
         if r.cusps:
@@ -73,8 +83,9 @@ def bifurcation_section(device: Device) -> Section:
         "The folds (jump points) of the frequency-response, continued in two parameters with "
         "the minimally augmented system on the one continuation engine "
         "(`beamgyro fold-locus`, docs/bifurcation.md). Below the cusp the response is "
-        "single-valued; the perturbation cusp is the onset of multi-valuedness (thesis §4.6, "
-        "0.43 V). Shooting curves end where the orbit reaches the electrode.")
+        "single-valued; the perturbation cusp is the onset of multi-valuedness (thesis §4.6"
+        + (", 0.43 V" if values.thesis else f"; this device: {values.onset_vac_v:.4g} V")
+        + "). Shooting curves end where the orbit reaches the electrode.")
     sec.blocks.append(Table(["method", "cusp σ [Hz]", "cusp V_AC [V]", "max w_c at the cusp",
                              "points", "time [s]"], rows))
     sec.blocks.append(("fold_loci", plots.fold_locus(loci)))

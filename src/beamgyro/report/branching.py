@@ -1,10 +1,11 @@
-"""Report section of branch switching (issue 13): the period-doubling near contact.
+"""Report section of branch switching (issue 13): period-doubling of the force-response.
 
-The thesis device's shooting force-response at σ = −245 Hz (the thesis' Fig. 5.5 case) has a
-period-doubling near contact; the section switches to the period-2T branch there, continues
-it, and reports its own period-doubling (the start of a cascade) and where it reaches contact.
-No reproduction row: the thesis reports no period-doubling (its chapter 5 locates cyclic folds
-only), so there is no thesis number to compare with.
+The shooting force-response at the report's last σ (:mod:`beamgyro.report.values`; the
+thesis device: σ = −245 Hz, the thesis' Fig. 5.5 case, where it has a period-doubling near
+contact) with branch switching: at a period-doubling the section switches to the period-2T
+branch, continues it, and reports its own period-doubling (the start of a cascade) and where
+it reaches contact. No reproduction row: the thesis reports no period-doubling (its chapter 5
+locates cyclic folds only), so there is no thesis number to compare with.
 """
 
 from __future__ import annotations
@@ -15,37 +16,43 @@ from .. import plots
 from ..device import Device
 from ..operating import memo, rom_at
 from ..shooting import force_response
+from ..statics import contact_limit
 from .base import Section, Table, fmt
+from .values import ReportValues, report_values
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "branching_rows", "branching_section"]
 
 ORDER = 57
-SIGMA_HZ = -245.0
-VAC_MAX = 10.5
 
 
-def _switched(device: Device):  # -> ResponseResult
+def _switched(device: Device, sigma_hz: float, vac_max: float):  # -> ResponseResult
     # coarse steps on the period-1 branch (the report's time budget); the PD location is the
     # same to 1e-6 V as with the default steps
-    return memo(force_response, rom_at(device), SIGMA_HZ, VAC_MAX, switch=True, ds=0.1,
+    return memo(force_response, rom_at(device), sigma_hz, vac_max, switch=True, ds=0.1,
                 ds_max=0.5)
 
 
-def branching_section(device: Device) -> Section:
+def branching_section(device: Device, values: ReportValues | None = None) -> Section:
     """Period-doubling of the force-response, the switched period-2T branch and its PD.
 
     Parameters
     ----------
     device : Device
         The device.
+    values : ReportValues, optional
+        The report's operating values (σ and the V_AC end; default: derived).
 
     Returns
     -------
     Section
         The report section.
     """
+    values = values or report_values(device)
+    sigma = values.sigmas[-1]
     t0 = time.perf_counter()
-    res = _switched(device)
+    res = _switched(device, sigma, values.switch_vac_max)
+    lim = contact_limit(device, "drive").center_deflection
+    pds = [p for p in res.special_points if p.kind == "period-doubling"]
     rows = []
     for p in res.special_points:
         if p.kind in ("period-doubling", "branch-point", "neimark-sacker", "contact"):
@@ -57,19 +64,32 @@ def branching_section(device: Device) -> Section:
                        f"{b.parameter.min():.4f} – {b.parameter.max():.4f}",
                        str(b.parameter.size), str(int(b.stable.sum()))]
                       for i, b in enumerate(res.branches)])
+    if not pds:
+        where = (f"No period-doubling on the force-response up to V_AC = "
+                 f"{values.switch_vac_max:g} V.")
+    else:
+        beyond = [p for p in pds if p.drive_amplitude > lim]
+        first = min(pds, key=lambda p: p.parameter)
+        where = (f"{len(pds)} period-doubling{'s' if len(pds) > 1 else ''}; the first at "
+                 f"V_AC = {first.parameter:.4g} V, max w_c {first.drive_amplitude:.4g} gap"
+                 + (f", beyond the physical limit of the drive electrode (w_c = {lim:.4g}), "
+                    "close to dynamic pull-in" if first in beyond else
+                    f", below the physical limit of the drive electrode (w_c = {lim:.4g})")
+                 + ".")
     blocks: list = [
-        f"Shooting force-response at σ = {SIGMA_HZ:g} Hz with branch switching "
+        f"Shooting force-response at σ = {sigma:g} Hz with branch switching "
         "(`beamgyro force-response --method shooting --switch`, docs/branch_switching.md): "
         "at a period-doubling (a Floquet multiplier through −1) the period-2T orbits are "
         "started along the eigenvector of −1 on the 2T map and continued with the same "
         "engine; their own period-doublings are reported (the cascade). The thesis reports "
         "no period-doubling (chapter 5 locates cyclic folds), so there is no reproduction "
-        "row. The period-doubling lies beyond the physical limit of the drive electrode "
-        "(max w_c above it), close to dynamic pull-in.",
+        f"row. {where}",
         branches,
-        Table(["special point", "on branch", "V_AC [V]", "max w_c", "θ/2π"], rows),
+        Table(["special point", "on branch", "V_AC [V]", "max w_c", "θ/2π"], rows)
+        if rows else "No special points (period-doubling, branch point, Neimark-Sacker, "
+        "contact) on the branches.",
         ("switched_branches", plots.switched_branches(
-            res, title=f"σ = {SIGMA_HZ:g} Hz: period-doubling and the period-2T branch")),
+            res, title=f"σ = {sigma:g} Hz: period-doubling and the period-2T branch")),
         f"{res.message.split('; branch 0')[0] if not res.success else ''}"
         f"Computed in {res.seconds:.2f} s (section {time.perf_counter() - t0:.2f} s).",
     ]

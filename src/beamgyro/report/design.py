@@ -22,6 +22,7 @@ from ..design.montecarlo import (
 from ..device import Device
 from ..operating import memo
 from .base import Section, Table, fmt
+from .values import ReportValues, report_values
 
 __all__ = ["ORDER", "REPORT_METRICS", "ROWS", "SECTIONS", "design_rows", "montecarlo_section"]
 
@@ -36,8 +37,8 @@ REPORT_SAMPLES = 64
 REPORT_SOBOL_BASE = 8
 
 
-def _run(device: Device):  # -> MonteCarloResult (memoised per device)
-    spec = default_spec()
+def _run(device: Device, spec=None):  # -> MonteCarloResult (memoised per device and spec)
+    spec = default_spec() if spec is None else spec
     options = MonteCarloOptions(samples=REPORT_SAMPLES, seed=0, method="sobol",
                                 metrics=REPORT_METRICS, sobol=True,
                                 sobol_samples=REPORT_SOBOL_BASE,
@@ -45,13 +46,15 @@ def _run(device: Device):  # -> MonteCarloResult (memoised per device)
     return monte_carlo(device, DEFAULT_TOLERANCES, options, spec, scheduler="synchronous")
 
 
-def montecarlo_section(device: Device) -> Section:
+def montecarlo_section(device: Device, values: ReportValues | None = None) -> Section:
     """Monte Carlo under :data:`~beamgyro.design.montecarlo.DEFAULT_TOLERANCES`.
 
     Parameters
     ----------
     device : Device
         The device of the report.
+    values : ReportValues, optional
+        The report's values (its spec, :attr:`ReportValues.spec`; None: the default spec).
 
     Returns
     -------
@@ -59,7 +62,8 @@ def montecarlo_section(device: Device) -> Section:
         The report section: tolerance, metric-statistics, constraint and (with indices) Sobol'
         tables, the yield and the histogram figure.
     """
-    res = memo(_run, device)
+    values = values or report_values(device)
+    res = memo(_run, device, values.spec)
     tol_rows = [[t.name, (f"{100 * t.sigma:g} %" if t.relative else
                           f"{t.sigma * 1e6:g} µm" if t.units == "m" else f"{t.sigma:g}"),
                  t.distribution] for t in res.tolerances]
@@ -67,7 +71,10 @@ def montecarlo_section(device: Device) -> Section:
                   str(s.failed)] for m, s in res.stats.items()]
     con_rows = [[c.constraint.label, fmt(c.pass_rate, 3), str(c.undefined)]
                 for c in res.yield_result.constraints]
-    spec_text = ", ".join(f"{k} = {v}" for k, v in DEFAULT_SPEC.items())
+    spec_text = ("the default spec (" + ", ".join(f"{k} = {v}" for k, v in DEFAULT_SPEC.items())
+                 + ")" if values.spec is None else
+                 f"the spec {values.spec.source} ("
+                 + ", ".join(c.label for c in values.spec.constraints) + ")")
     blocks: list = [
         f"Fabrication-tolerance Monte Carlo of this device: {res.options.samples} designs "
         "(scrambled Sobol' points) of the process model (one over-etch per design narrows "
@@ -77,7 +84,7 @@ def montecarlo_section(device: Device) -> Section:
         Table(["tolerance", "σ", "distribution"], tol_rows),
         Table(["metric", "unit", "mean", "std", "p05", "p95", "failed"], stat_rows),
         Table(["constraint", "pass rate", "undefined"], con_rows),
-        f"Yield against the default spec ({spec_text}): "
+        f"Yield against {spec_text}: "
         f"{fmt(res.yield_fraction, 3)}. A design fails the tuning-voltage limit when DC "
         "tuning cannot match it at all (its drive axis is already softer than the sense "
         "axis: the drive DC only softens) or needs more than the limit.",

@@ -30,6 +30,7 @@ from ..dynamics import (
 from ..operating import memo, rom_at
 from ..rom.model import ReducedOrderModel
 from .base import ReproductionRow, Section, Table, fmt
+from .values import THESIS_CASES, ReportValues, report_values
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "dynamics_rows", "jumps_section", "safe_basin_section"]
 
@@ -206,54 +207,68 @@ def _case_c(device: Device) -> dict:
 # ---------------------------------------------------------------------------------------------
 # safe basins (§5.6.1)
 # ---------------------------------------------------------------------------------------------
-def _basins(device: Device) -> dict:
-    def run(device: Device) -> dict:
+def _forced_name(forcing: tuple[float, float]) -> str:
+    return f"damped-forced (V_AC = {forcing[0]:g} V, σ = {forcing[1]:g} Hz)"
+
+
+def _basins(device: Device, forcing: tuple[float, float] = THESIS_CASES["basin_forcing"]
+            ) -> dict:
+    """Separatrices, the three basins, their right limits and the DC-step dynamic pull-in;
+    ``forcing``: (V_AC [V], σ [Hz]) of the damped-forced basin."""
+    def run(device: Device, forcing: tuple[float, float]) -> dict:
         rom = _rom(device)
         sep = separatrix(rom)
         sepd = separatrix(rom, damped=True)
+        vac_f, sig_f = forcing
+        forced = _forced_name(forcing)
         cases = {
             "undamped-unforced": basin(rom, 0.0, 0.0, damped=False, grid=_GRID, cycles=_CYCLES),
             "damped-unforced": basin(rom, 0.0, 0.0, grid=_GRID, cycles=_CYCLES),
-            "damped-forced (V_AC = 0.3 V, σ = 500 Hz)": basin(rom, 0.3, 500.0, grid=_GRID,
-                                                              cycles=_CYCLES),
+            forced: basin(rom, vac_f, sig_f, grid=_GRID, cycles=_CYCLES),
         }
         rest = float(rom.center_deflections(rom.static_equilibrium_cached)[1])
         right = {}
         for name, (vac, sig, damped) in {
                 "damped-unforced": (0.0, 0.0, True),
-                "damped-forced (V_AC = 0.3 V, σ = 500 Hz)": (0.3, 500.0, True)}.items():
+                forced: (vac_f, sig_f, True)}.items():
             start = 0.5 * (sep.center[0] + sep.saddle[0])
             right[name] = threshold_velocity(
                 rom, vac, sig, (start, 0.0, rest, 0.0), (start, 0.999),
                 component=0, step=0.02, tol=1e-5, damped=damped)
         dpi = {d: dynamic_pull_in(rom, damped=d) for d in (False, True)}
         return {"sep": sep, "sepd": sepd, "basins": cases, "right": right, "dpi": dpi}
-    return memo(run, device)
+    return memo(run, device, tuple(forcing))
 
 
-def safe_basin_section(device: Device) -> Section:
+def safe_basin_section(device: Device, values: ReportValues | None = None) -> Section:
     """Figs. 5.8-5.10: separatrices, basins, safe-basin numbers, DC-step dynamic pull-in.
 
     Parameters
     ----------
     device : Device
         The device.
+    values : ReportValues, optional
+        The report's operating values (the forcing of the damped-forced basin; default:
+        derived from ``device``).
 
     Returns
     -------
     Section
         The report section.
     """
-    d = _basins(device)
+    values = values or report_values(device)
+    d = _basins(device, values.basin_forcing)
+    vac_f, sig_f = values.basin_forcing
+    q = f"Q = {values.quality_factor_drive:g}"
     sep, sepd, b = d["sep"], d["sepd"], d["basins"]
     names = list(b)
     fig58 = plots.phase_portrait(sep, b[names[0]], energy_levels=6,
                                  title="Fig. 5.8 kind: undamped-unforced (sense at rest)")
     fig59 = plots.phase_portrait(sepd, b[names[1]],
-                                 title="Fig. 5.9 kind: damped-unforced, Q = 400")
+                                 title=f"Fig. 5.9 kind: damped-unforced, {q}")
     fig510 = plots.phase_portrait(sep, b[names[2]],
-                                  title="Fig. 5.10 kind: damped-forced, V_AC = 0.3 V,\n"
-                                  "σ = 500 Hz (— unforced homoclinic orbit)")
+                                  title=f"Fig. 5.10 kind: damped-forced, V_AC = {vac_f:g} V,\n"
+                                  f"σ = {sig_f:g} Hz (— unforced homoclinic orbit)")
     rows = []
     for name, res in b.items():
         r = d["right"].get(name)
@@ -262,7 +277,7 @@ def safe_basin_section(device: Device) -> Section:
         rows.append([name, fmt(res.safe_fraction, 4), fmt(res.safe_area_ratio, 4),
                      ", ".join(fmt(x, 4) for x in res.integrity), rl])
     dpi = d["dpi"]
-    dp_rows = [[("undamped" if not k else "damped (Q = 400)"), fmt(v.voltage_v, 7),
+    dp_rows = [[("undamped" if not k else f"damped ({q})"), fmt(v.voltage_v, 7),
                 fmt(v.static_pull_in_v, 7), fmt(v.ratio, 7)] for k, v in dpi.items()]
     return Section("Global dynamics: separatrices, safe basins, dynamic pull-in (thesis §5.6.1)", [
         "Drive plane (w_c, ẇ_c), body-centre coordinates: w_c in gap fractions, ẇ_c in "
@@ -289,9 +304,8 @@ def safe_basin_section(device: Device) -> Section:
         Table(["case", "safe fraction of the window", "safe area / homoclinic area",
                "integrity (LIM)", "right limit on ẇ_c(0) = 0"], rows),
         "Integrity (local integrity measure): radius of the largest disk around the attractor "
-        "(velocity scaled by Ω̂_e) free of pull-in points, divided by w_S − w_C. As in the "
-        "thesis, the undamped-unforced case is a very good approximation of the safe basin: "
-        "damping and the small forcing only widen it slightly.",
+        "(velocity scaled by Ω̂_e) free of pull-in points, divided by w_S − w_C. "
+        + _basin_comparison(b, names),
         "DC step (from rest, undeflected) on the drive, sense at rest: the smallest step "
         "voltage that reaches contact, by bisection on the full ROM. Undamped, the "
         "single-mode model is a parallel-plate oscillator: V_dyn / V_static = sqrt(27/32) = "
@@ -301,19 +315,78 @@ def safe_basin_section(device: Device) -> Section:
     ])
 
 
-def jumps_section(device: Device) -> Section:
+def _basin_comparison(b: dict, names: list[str]) -> str:
+    """How well the undamped-unforced basin approximates the damped-forced one (computed)."""
+    und, forced = b[names[0]], b[names[2]]
+    ratio = forced.safe_area_ratio / und.safe_area_ratio if und.safe_area_ratio else math.nan
+    if not math.isfinite(ratio):
+        return ""
+    trend = "widen" if ratio > 1 else "shrink"
+    return (f"The damped-forced safe area is {ratio:.3f} × the undamped-unforced one: damping "
+            f"and the forcing {trend} the safe basin by {100 * abs(ratio - 1):.1f} %"
+            + (" (the thesis: the undamped-unforced case is a very good approximation)."
+               if abs(ratio - 1) < 0.1 else "."))
+
+
+def _jumps_of_device(device: Device, values: ReportValues) -> Section:
+    """Fig. 5.11 kind at the report's largest V_AC and orbit σ: the attractors there and
+    long runs from beside each (a device other than the thesis one)."""
+    vac, sigma = values.vacs[-1], values.orbit_sigmas[-1]
+    q = max(values.quality_factor_drive, values.quality_factor_sense)
+    cycles = int(min(max(_RUN, 3 * q), 30000))  # about 3 Q cycles: the transient decays
+    title = "Jumps and dynamic pull-in (thesis §5.6.2 kind)"
+    blocks: list = [
+        f"Long-time integration of the full ROM (compiled DOP853) at V_AC = {vac:g} V, "
+        f"σ = {sigma:g} Hz (the report's largest V_AC and the middle of its fold range) over "
+        f"{cycles} forcing cycles (about 3 Q), from 0.03 gap beside each periodic attractor "
+        "at forcing phase 0 (shooting orbits plus long runs); the final state is matched to "
+        "the attractors. The thesis' own initial conditions (Figs. 5.12-5.16) belong to the "
+        "thesis device (`beamgyro report` of it)."]
+    try:
+        atts = _atts(device, vac, sigma)
+    except DeviceError as exc:
+        blocks.append(f"Not computed for this device: {exc}")
+        return Section(title, blocks)
+    if not atts:
+        blocks.append("No periodic attractor found there.")
+        return Section(title, blocks)
+    sims, titles, rows = [], [], []
+    for k, a in enumerate(atts):
+        p = a.poincare
+        sim = _sim(device, vac, sigma, (float(p[0]) + 0.03, float(p[1]), float(p[2]), 0.0),
+                   cycles)
+        sims.append(sim)
+        outcome = _outcome(sim)
+        titles.append(f"start 0.03 beside the {_orbit_name(atts, k).split(' (')[0]}: "
+                      f"{outcome}")
+        rows.append([_orbit_name(atts, k), f"{float(p[0]):.4f}", outcome])
+    blocks += [Table(["attractor", "w_c at phase 0", "run from w_c + 0.03"], rows),
+               ("fig5_11_large_orbit", plots.time_histories(sims, titles))]
+    return Section(title, blocks)
+
+
+def jumps_section(device: Device, values: ReportValues | None = None) -> Section:
     """Figs. 5.11-5.16: time histories, jumps between the orbits and dynamic pull-in.
+
+    The thesis' cases (initial conditions of Figs. 5.11-5.16) for the thesis device; for any
+    other device the attractors at the report's largest V_AC and orbit σ and runs from beside
+    each.
 
     Parameters
     ----------
     device : Device
         The device.
+    values : ReportValues, optional
+        The report's operating values (default: derived from ``device``).
 
     Returns
     -------
     Section
         The report section.
     """
+    values = values or report_values(device)
+    if not values.thesis:
+        return _jumps_of_device(device, values)
     blocks: list = [
         "Long-time integration of the full ROM (compiled DOP853, rtol 1e-10) from body-centre "
         "initial conditions at forcing phase 0; the final state is matched to the periodic "
@@ -466,8 +539,8 @@ def dynamics_rows() -> list[ReproductionRow]:
     device = Device.thesis()
     d = _basins(device)
     sep = d["sep"]
-    forced = d["basins"]["damped-forced (V_AC = 0.3 V, σ = 500 Hz)"]
-    r = d["right"]["damped-forced (V_AC = 0.3 V, σ = 500 Hz)"]
+    forced = d["basins"][_forced_name(THESIS_CASES["basin_forcing"])]
+    r = d["right"][_forced_name(THESIS_CASES["basin_forcing"])]
     und = d["basins"]["undamped-unforced"]
     rows = [
         ReproductionRow("§5.6.1 Fig. 5.10", "right limit of the damped-forced safe basin "

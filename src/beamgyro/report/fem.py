@@ -47,6 +47,9 @@ def fem_section(device: Device) -> Section:
         rows, pins = compare_geometries(default_variants(device))
     except DeviceError as exc:  # e.g. a point-mass body model: no solid to mesh
         return Section("3D finite-element cross-check", [f"Not available: {exc}"])
+    drive = pins["drive"]
+    lumped = drive["fe_lumped_v"] / drive["exact_v"] - 1
+    local = drive["fe_local_v"] / drive["fe_lumped_v"] - 1
     table = Table(
         ["geometry", "L/max(a,b)", "1D drive / sense [Hz]", "FE − 1D drive", "FE − 1D sense",
          "stiff body: drive / sense", "FE error est.", "DOF"],
@@ -77,9 +80,9 @@ def fem_section(device: Device) -> Section:
         "electrode patch of the body face, pull-in by displacement control): with the "
         "lumped gap the FE reproduces the 1D lumped relation at w = g/3; the local gap "
         "(the body rotates, so the gap varies along the electrode) lowers V_PI. Level 0 "
-        "is about 0.25 % stiff in V_PI (V_PI ∝ √k like the frequencies, whose level-0 "
-        "error is ≈ 0.25 %), so the lumped FE value is the 1D one within the "
-        "discretisation error and the local-gap effect is about −0.5 %.",
+        "is stiff in V_PI by about the level-0 error of the frequencies (V_PI ∝ √k); on "
+        f"this device the lumped FE value differs from the 1D one by {_pct(lumped)} (drive) "
+        f"and the local-gap effect (local vs lumped FE gap) is {_pct(local)}.",
         pin,
     ])
 

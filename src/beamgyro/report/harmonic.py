@@ -1,5 +1,5 @@
 """Report section of the harmonic-balance capability: convergence in H against shooting, the
-HB branch against the shooting branch, and the drive backbone over the thesis responses.
+HB branch against the shooting branch, and the drive backbone over the shooting responses.
 
 One reproduction row: the thesis' cyclic fold at V_AC = 1.2 V (§5.6.2, found there by
 shooting) located by harmonic balance; the thesis has no harmonic-balance or backbone numbers
@@ -23,14 +23,13 @@ from ..operating import memo, rom_at
 from ..shooting import frequency_response as shooting_frequency_response
 from ..shooting import periodic_orbits
 from .base import ReproductionRow, Section, Table
+from .values import ReportValues, report_values
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "harmonic_rows", "harmonic_section"]
 
 ORDER = 55
 
-_RANGE = (-300.0, 200.0)
-_VACS = (0.3, 0.7, 1.2)
-_SIGMAS = (-250.0, -160.0, 0.0, 100.0)
+_RANGE = (-300.0, 200.0)  # the thesis device's window (reproduction row)
 
 
 def _coefficients(rom, orbit, h: int) -> np.ndarray:
@@ -46,8 +45,9 @@ def _coefficients(rom, orbit, h: int) -> np.ndarray:
     return out
 
 
-def _convergence(rom, vac: float, sh) -> tuple[Table, dict[int, float]]:
-    orbits = [o for s in _SIGMAS for o in periodic_orbits(rom, s, vac, response=sh).orbits]
+def _convergence(rom, vac: float, sh, sigmas: tuple[float, ...]
+                 ) -> tuple[Table, dict[int, float]]:
+    orbits = [o for s in sigmas for o in periodic_orbits(rom, s, vac, response=sh).orbits]
     rows, errs = [], {}
     for h in range(1, 9):
         sysm = RomSystem(rom, "sigma_hz", vac, _options(harmonics=h))
@@ -69,13 +69,15 @@ def _convergence(rom, vac: float, sh) -> tuple[Table, dict[int, float]]:
                   "max |Δμ| (Hill vs monodromy)"], rows), errs
 
 
-def harmonic_section(device: Device) -> Section:
+def harmonic_section(device: Device, values: ReportValues | None = None) -> Section:
     """HB vs shooting (convergence in H, branch, timing) and the drive backbone overlay.
 
     Parameters
     ----------
     device : Device
         The device of the report.
+    values : ReportValues, optional
+        The report's operating values (V_AC, σ window and orbit σ; default: derived).
 
     Returns
     -------
@@ -83,13 +85,16 @@ def harmonic_section(device: Device) -> Section:
         The report section: the HB-vs-shooting tables (convergence in H, branch) and the
         convergence and backbone figures.
     """
+    values = values or report_values(device)
     rom = rom_at(device)
-    vac = _VACS[-1]
-    shooting = {f"V_AC = {v:g} V": memo(shooting_frequency_response, rom, v, _RANGE,
-                                        ac_squared=True) for v in _VACS}
+    vac = values.vacs[-1]
+    window = values.sigma_range
+    sigmas = values.harmonic_sigmas
+    shooting = {f"V_AC = {v:g} V": memo(shooting_frequency_response, rom, v, window,
+                                        ac_squared=True) for v in values.vacs}
     sh = shooting[f"V_AC = {vac:g} V"]
-    hb = memo(hb_frequency_response, rom, vac, _RANGE)
-    conv, errs = _convergence(rom, vac, sh)
+    hb = memo(hb_frequency_response, rom, vac, window)
+    conv, errs = _convergence(rom, vac, sh, sigmas)
     fold_rows = []
     for name, res in (("shooting", sh), (f"harmonic balance, H = {DEFAULT_HARMONICS}", hb)):
         folds = "; ".join(f"{f.parameter:.3f} Hz @ {f.drive_amplitude:.4f}" for f in res.folds)
@@ -106,7 +111,7 @@ def harmonic_section(device: Device) -> Section:
         "continuation engine; stability from Hill's method (eigenvalues of the Hill matrix, the "
         "physical 2n picked by the eigenvector criterion). docs/harmonic_balance.md.",
         f"**Convergence in H** — V_AC = {vac:g} V, orbits of every shooting branch crossing "
-        f"σ = {', '.join(f'{s:g}' for s in _SIGMAS)} Hz (stable and unstable): HB orbit by "
+        f"σ = {', '.join(f'{s:g}' for s in sigmas)} Hz (stable and unstable): HB orbit by "
         "Newton at the same σ from the shooting orbit's Fourier coefficients, compared with the "
         "shooting orbit (max and min of w_c over the period, Floquet multipliers).",
         conv,

@@ -16,6 +16,7 @@ from ..noise import (
 )
 from ..operating import OperatingPoint, memo, rom_at
 from .base import ReproductionRow, Section, Table, fmt
+from .values import ReportValues, report_values
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "noise_rows", "noise_section"]
 
@@ -51,19 +52,22 @@ def _curve(rom, points: int = 8):
                 vac_max_v=vmax if math.isfinite(vmax) else None)
 
 
-def noise_section(device: Device) -> Section:
+def noise_section(device: Device, values: ReportValues | None = None) -> Section:
     """Linear/nonlinear MTNΩ of the device, Figs. 6.1-6.3 kinds, an Allan deviation plot.
 
     Parameters
     ----------
     device : Device
         The device.
+    values : ReportValues, optional
+        The report's operating values (Q range, matched DC points, rate; default: derived).
 
     Returns
     -------
     Section
         The report section.
     """
+    values = values or report_values(device)
     rom = rom_at(device)
     op = device.operation
     lin = linear_mtn(rom)
@@ -101,15 +105,18 @@ def noise_section(device: Device) -> Section:
         ]),
     ]
     # Fig. 6.1: perturbation vs shooting frequency-responses at Ω = 180 °/s
-    blocks += _fig61(device)
+    pairs = values.tuned_pairs or ((op.drive_dc, op.sense_dc),)
+    vw0, vv0 = pairs[0]
+    blocks += _fig61(device, values, vw0, vv0)
     # Figs. 6.2 / 6.3: MTNΩ vs V_AC up to the onset of multi-valuedness
     c62, c63 = {}, {}
-    for q in (400, 600, 800):
-        r = rom_at(device, _table_point(q, 10.731, 3.0))
-        c62[f"Q_D = Q_S = {q}, V_w = 10.731 V, V_v = 3 V"] = _curve(r)
-    for vw, vv in ((10.731, 3.0), (11.4, 5.0), (12.335, 7.0)):
-        r = rom_at(device, _table_point(800, vw, vv))
-        c63[f"V_w = {vw:g} V, V_v = {vv:g} V, Q = 800"] = _curve(r)
+    for q in values.q_values:
+        r = rom_at(device, _table_point(q, vw0, vv0))
+        c62[f"Q_D = Q_S = {q:g}, V_w = {vw0:g} V, V_v = {vv0:g} V"] = _curve(r)
+    q_hi = values.q_values[-1]
+    for vw, vv in pairs:
+        r = rom_at(device, _table_point(q_hi, vw, vv))
+        c63[f"V_w = {vw:g} V, V_v = {vv:g} V, Q = {q_hi:g}"] = _curve(r)
     blocks += [
         "MTNΩ vs V_AC (Figs. 6.2-6.3 kind), physically consistent values; the dotted line is "
         "the onset of multi-valuedness (slow flow), which bounds V_AC. Nonlinear ≥ linear: "
@@ -149,27 +156,40 @@ def noise_section(device: Device) -> Section:
     return Section("Mechanical-thermal noise (thesis chapter 6)", blocks)
 
 
-def _fig61(device: Device) -> list:
+def _fig61(device: Device, values: ReportValues, vw: float, vv: float) -> list:
     from ..perturbation import frequency_response as pert_fr
     from ..perturbation import onset_of_multivaluedness
     from ..shooting import frequency_response as shoot_fr
+    from .values import onset_of
+
+    def rounded(v: float) -> float:  # the thesis' 0.01 V; else three digits, rounded down
+        if values.thesis:
+            return round(v, 2)
+        step = 10.0 ** (math.floor(math.log10(v)) - 2)
+        return float(f"{math.floor(v / step) * step:.3g}")
+
     panels = {}
-    for q in (400, 600, 800):
-        r = rom_at(device, _table_point(q, 10.731, 3.0, rate_deg_s=180.0))
-        onset = onset_of_multivaluedness(r)
-        for vac in (round(onset, 2), round(1.6 * onset, 2)):
+    rate = values.rates[0]
+    for q in values.q_values:
+        r = rom_at(device, _table_point(q, vw, vv, rate_deg_s=rate))
+        onset = onset_of_multivaluedness(r) if values.thesis else onset_of(r)[0]
+        if not math.isfinite(onset):
+            continue
+        for vac in (rounded(onset), rounded(1.6 * onset)):
             from ..perturbation import default_sigma_range
 
             lo, hi = default_sigma_range(r, vac)
             p = pert_fr(r, vac, sigma_hz=(lo, hi))
             s = shoot_fr(r, vac, sigma_hz=(lo, hi))
-            panels[f"Q = {q}, V_AC = {vac:g} V"] = (p, s)
+            panels[f"Q = {q:g}, V_AC = {vac:g} V"] = (p, s)
     note = ""
     return [
-        "Frequency-responses at V_w = 10.731 V, V_v = 3 V, Ω = 180 °/s (Fig. 6.1 kind): "
+        f"Frequency-responses at V_w = {vw:g} V, V_v = {vv:g} V, Ω = {rate:g} °/s "
+        "(Fig. 6.1 kind): "
         "circles multiple scales, line shooting (dashed unstable)" + note + ". At the first "
-        "V_AC of each Q (the onset rounded to 0.01 V) the response is single-valued; above it "
-        "an unstable branch appears.",
+        "V_AC of each Q (the onset rounded to "
+        + ("0.01 V" if values.thesis else "3 digits, down")
+        + ") the response is single-valued; above it an unstable branch appears.",
         ("fig6_1_frequency_response_perturbation_vs_shooting",
          plots.frequency_response_comparison(panels)),
     ]

@@ -10,6 +10,7 @@ import numpy as np
 from ..device import Device
 from ..operating import OperatingPoint, device_at, memo, rom_at
 from .base import ReproductionRow, Section, Table, fmt
+from .values import ReportValues, report_values
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "perturbation_rows"]
 
@@ -31,7 +32,7 @@ def _fold_text(res: Any, unit: str) -> str:
                      for f in res.folds)
 
 
-def slow_flow_section(device: Device) -> Section:
+def slow_flow_section(device: Device, values: ReportValues | None = None) -> Section:
     """Derivation summary, normal-form coefficients, τ check against eq. 4.52, Fig. 4.1."""
     from .. import plots
     from ..perturbation import (
@@ -65,6 +66,11 @@ def slow_flow_section(device: Device) -> Section:
         ["cusp detuning, drive amplitude", f"{fmt(onset.sigma_hz, 5)} Hz, "
          f"{fmt(100 * onset.drive_amplitude, 4)} % of the gap", ""],
     ]
+    values = values or report_values(device)
+    if not math.isclose(values.onset_vac_v, onset.vac_v, rel_tol=1e-6):
+        rows.append(["onset used by this report (first folds of the responses)",
+                     f"{fmt(values.onset_vac_v, 6)} V at σ = {fmt(values.onset_sigma_hz, 5)} Hz",
+                     ""])
     curve = effective_nonlinearity_curve(rom, points=45)
     fig = plots.effective_nonlinearity_vs_dc(curve, device.operation.drive_dc)
     return Section(
@@ -91,11 +97,15 @@ def slow_flow_section(device: Device) -> Section:
     )
 
 
-def frequency_response_section(device: Device) -> Section:
-    """Figs. 4.2–4.5: frequency-response for increasing V_AC and Ω, matched DC."""
+def frequency_response_section(device: Device, values: ReportValues | None = None) -> Section:
+    """Figs. 4.2–4.5: frequency-response for increasing V_AC and Ω, equal DC voltages.
+
+    V_AC, rates and DC voltages from ``values`` (default: derived from ``device``).
+    """
     from .. import plots
     from ..perturbation import frequency_response
 
+    values = values or report_values(device)
     op = device.operation
     blocks: list[Any] = []
     table = []
@@ -112,17 +122,19 @@ def frequency_response_section(device: Device) -> Section:
                 out = memo(frequency_response, r, vac=r.drive_ac)
             res[f"{key} = {val:g} {unit}"] = out
             d, s = _peaks(out)
-            table.append([fig_name.split("_")[0], f"{key} = {val:g} {unit}", fmt(100 * d, 4),
+            table.append(["Fig. " + ".".join(fig_name[3:].split("_")[:2]) + " kind",
+                          f"{key} = {val:g} {unit}", fmt(100 * d, 4),
                           fmt(100 * s, 4), _fold_text(out, "Hz")])
         blocks.append((fig_name, plots.frequency_response(res, device=device_at(device, point),
                                                           title=title)))
 
-    vacs = [0.3, 0.7, 1.2]
+    vacs = list(values.vacs)
     family(OperatingPoint(), vacs, "vac", "V", "fig4_2_frequency_response_vac",
            f"V_w = {op.drive_dc:g} V, V_v = {op.sense_dc:g} V, Ω = {op.rotation_rate_deg_s:g} °/s")
-    family(OperatingPoint(), [180.0, 1800.0, 18000.0], "Ω", "°/s",
+    family(OperatingPoint(), list(values.rates), "Ω", "°/s",
            "fig4_3_frequency_response_rate", f"V_AC = {op.drive_ac:g} V, increasing Ω")
-    for vdc, name in ((3.0, "fig4_4_matched_dc_3V"), (op.drive_dc, "fig4_5_matched_dc")):
+    for vdc, name in ((op.sense_dc, f"fig4_4_matched_dc_{op.sense_dc:g}V"),
+                      (op.drive_dc, "fig4_5_matched_dc")):
         family(OperatingPoint(drive_dc=vdc, sense_dc=vdc), vacs, "vac", "V", name,
                f"matched DC V_w = V_v = {vdc:g} V, Ω = {op.rotation_rate_deg_s:g} °/s")
     head = "Frequency-response curves (solid: stable, dashed: unstable, ×: folds), " \
@@ -135,57 +147,69 @@ def frequency_response_section(device: Device) -> Section:
     )
 
 
-def force_response_section(device: Device) -> Section:
-    """Fig. 4.6: force-response at σ = −147 Hz (caption) and −245 Hz (text)."""
+def force_response_section(device: Device, values: ReportValues | None = None) -> Section:
+    """Fig. 4.6: force-response at the report's σ (the thesis device: −147 Hz, the caption,
+    and −245 Hz, the text)."""
     from .. import plots
     from ..perturbation import force_response
 
+    values = values or report_values(device)
     op = device.operation
     rows, blocks = [], []
-    for sigma in (-147.0, -245.0):
+    for sigma in values.sigmas:
         res = {}
         for label, r in (("matched frequencies", rom_at(device)),
                          ("matched DC", rom_at(device, OperatingPoint(sense_dc=op.drive_dc)))):
             out = memo(force_response, r, sigma)
             res[label] = out
             rows.append([f"{sigma:g}", label, _fold_text(out, "V")])
-        blocks.append((f"fig4_6_force_response_sigma{int(-sigma)}",
+        blocks.append((f"fig4_6_force_response_sigma{abs(round(sigma))}"
+                       + ("p" if sigma > 0 else ""),
                        plots.force_response(res, device=device,
                                             title=f"force-response, σ = {sigma:g} Hz")))
+    text = (f"V_AC swept at fixed σ ({values.sigma_basis}); matched DC: V_v = V_w = "
+            f"{op.drive_dc:g} V.")
+    if values.thesis:
+        text += (" The thesis prints σ = −0.245 kHz in the text and −0.147 kHz in the caption "
+                 "of Fig. 4.6; its fold voltages 1.888 V and 0.822 V are reproduced at "
+                 "σ = −147 Hz (for both matched frequencies and matched DC, as the thesis "
+                 "says).")
     return Section(
         "Force-response (thesis 4.5, Fig. 4.6)",
-        ["V_AC swept at fixed σ. The thesis prints σ = −0.245 kHz in the text and −0.147 kHz "
-         "in the caption of Fig. 4.6; its fold voltages 1.888 V and 0.822 V are reproduced "
-         "at σ = −147 Hz (for both matched frequencies and matched DC, as the thesis says).",
-         Table(["σ [Hz]", "case", "fold voltages (drive amplitude)"], rows)] + blocks,
+        [text, Table(["σ [Hz]", "case", "fold voltages (drive amplitude)"], rows)] + blocks,
     )
 
 
-def vac_quality_section(device: Device) -> Section:
-    """Figs. 4.7 and 4.8: effect of V_AC (0.13–1.03 V) and of Q (200–1000)."""
+def vac_quality_section(device: Device, values: ReportValues | None = None) -> Section:
+    """Figs. 4.7 and 4.8: effect of V_AC (about the device's onset) and of Q (about its Q)."""
     from .. import plots
     from ..perturbation import frequency_response, multivaluedness_onset
 
+    values = values or report_values(device)
     rom = rom_at(device)
     op = device.operation
-    res = {f"V_AC = {v:g} V": memo(frequency_response, rom, vac=v)
-           for v in (0.13, 0.43, 0.73, 1.03)}
+    res = {f"V_AC = {v:g} V": memo(frequency_response, rom, vac=v) for v in values.vac_sweep}
     fig47 = plots.frequency_response(res, device=device, title="effect of V_AC (Fig. 4.7)")
     mdev = device_at(device, OperatingPoint(sense_dc=op.drive_dc))
     resq = {}
-    for q in (200, 400, 600, 800, 1000):
+    for q in values.q_sweep:
         r = rom_at(device, OperatingPoint(sense_dc=op.drive_dc, quality_factor=q))
-        resq[f"Q = {q}"] = memo(frequency_response, r, vac=0.43)
-    fig48 = plots.frequency_response(resq, device=mdev,
-                                     title="effect of Q at V_AC = 0.43 V, matched DC (Fig. 4.8)")
+        resq[f"Q = {q:g}"] = memo(frequency_response, r, vac=values.vac_q)
+    fig48 = plots.frequency_response(
+        resq, device=mdev,
+        title=f"effect of Q at V_AC = {values.vac_q:g} V, matched DC (Fig. 4.8)")
     rows = [[k, fmt(100 * _peaks(v)[0], 4), _fold_text(v, "Hz")] for k, v in
             (res | resq).items()]
     onset = memo(multivaluedness_onset, rom)
+    text = (f"The frequency-response becomes multi-valued above V_AC = {onset.vac_v:.4g} V "
+            f"(cusp at σ = {onset.sigma_hz:.4g} Hz, max w_c {onset.drive_amplitude:.3g} gap"
+            + ("; thesis: near 0.43 V)." if values.thesis else ")."))
+    if onset.drive_amplitude >= values.contact_limit:
+        text += (f" That is beyond the contact limit w_c = {values.contact_limit:.3g}: the "
+                 "response of this device stays single-valued up to contact.")
     return Section(
         "Effect of the AC voltage and the quality factor (thesis 4.6, Figs. 4.7–4.8)",
-        [f"The frequency-response becomes multi-valued above V_AC = {onset.vac_v:.4g} V "
-         f"(cusp at σ = {onset.sigma_hz:.4g} Hz; thesis: near 0.43 V).",
-         Table(["case", "peak drive [% gap]", "folds σ (drive amplitude)"], rows),
+        [text, Table(["case", "peak drive [% gap]", "folds σ (drive amplitude)"], rows),
          ("fig4_7_vac_effect", fig47), ("fig4_8_quality_factor", fig48)],
     )
 

@@ -15,6 +15,7 @@ from ..rotating import (
     tune_drive_dc,
 )
 from .base import ReproductionRow, Section, Table, fmt
+from .values import ReportValues, report_values
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "rotating_rows", "rotating_section"]
 
@@ -36,26 +37,33 @@ def _variant(device: Device, width_ratio: float | None = None,
 _UNLOADED = OperatingPoint(drive_dc=0.0, sense_dc=0.0)
 
 
-def rotating_section(device: Device) -> Section:
+def rotating_section(device: Device, values: ReportValues | None = None) -> Section:
     """Figs. 3.4-3.8: modal frequencies, instability band, split, DC loading; FM numbers.
+
+    Body width ratios 1/3, 2/3 and 1 × the device's, eccentricities 0.5, 1 and 1.5 × its
+    own (for the thesis device the thesis' 5, 10, 15 and 0.05, 0.1, 0.15).
 
     Parameters
     ----------
     device : Device
         The device.
+    values : ReportValues, optional
+        The report's operating values (the rate range; default: derived from ``device``).
 
     Returns
     -------
     Section
         The report section.
     """
-    rates = np.linspace(0.0, 36000.0, 41)
+    values = values or report_values(device)
+    rates = np.linspace(0.0, values.rate_sweep_max, 41)
     ratio = device.body.width / device.beam.width if device.body else 1.0
     ecc = device.eccentricity / device.beam.length
     widths = {f"a_M/a = {r:g}": rom_at(_variant(device, width_ratio=r), _UNLOADED)
-              for r in sorted({5.0, 10.0, round(ratio, 6)})} if device.body else {}
+              for r in sorted({round(m * ratio, 6) for m in (1 / 3, 2 / 3, 1.0)})
+              } if device.body else {}
     eccs = {f"ê = {e:g}": rom_at(_variant(device, eccentricity=e), _UNLOADED)
-            for e in sorted({0.05, round(ecc, 6), 0.15})} if device.body else {}
+            for e in sorted({round(m * ecc, 6) for m in (0.5, 1.0, 1.5)})} if device.body else {}
     fam = {}
     if widths:
         fam[f"width ratio (ê = {ecc:g}, 0 V)"] = {k: frequency_sweep(r, rates)
@@ -84,13 +92,15 @@ def rotating_section(device: Device) -> Section:
                 sw, (band.lower_rate_deg_s, band.upper_rate_deg_s))),
         ]
     op = device.operation
-    tuned = memo(tune_drive_dc, device, op.sense_dc)
     dcs = {
         "V_w = V_v = 0 V": (0.0, 0.0),
         f"V_w = V_v = {op.sense_dc:g} V": (op.sense_dc, op.sense_dc),
-        f"V_w = {tuned.drive_dc_v:.5g} V, V_v = {op.sense_dc:g} V (matched)":
-            (tuned.drive_dc_v, op.sense_dc),
     }
+    tuned = values.tuned_drive_dc_v
+    if tuned is not None:
+        dcs[f"V_w = {tuned:.5g} V, V_v = {op.sense_dc:g} V (matched)"] = (tuned, op.sense_dc)
+    else:
+        blocks.append(f"No matched DC loading: {values.tuning_note}.")
     dc_roms = {k: rom_at(device, OperatingPoint(drive_dc=a, sense_dc=b))
                for k, (a, b) in dcs.items()}
     dc_sweeps = {"DC loading": {k: frequency_sweep(r, rates) for k, r in dc_roms.items()}}

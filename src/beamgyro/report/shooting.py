@@ -2,8 +2,9 @@
 
 Figures 5.1-5.7 kinds: shooting frequency-responses compared with the perturbation solution
 (or, for ROMs with more than one mode per axis, where the slow flow does not apply, with the
-linear forced response of the ROM's linearisation, said so in the text), the force-response at
-σ = −245 Hz, the steady-state orbits at σ = 0 and −190 Hz and their Floquet multipliers.
+linear forced response of the ROM's linearisation, said so in the text), the force-response and
+the steady-state orbits with their Floquet multipliers, at the report's V_AC and σ
+(:mod:`beamgyro.report.values`; the thesis device: σ = −245 Hz, orbits at 0 and −190 Hz).
 Reproduction rows: the chapter-5 turning point, cyclic fold and jump numbers.
 """
 
@@ -22,12 +23,12 @@ from ..rom.model import ReducedOrderModel
 from ..shooting import force_response, frequency_response, linear_orbit, periodic_orbits
 from ..statics import contact_limit
 from .base import ReproductionRow, Section, Table, fmt
+from .values import ReportValues, report_values
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "shooting_rows", "shooting_section"]
 
 ORDER = 50
 
-_VACS = (0.3, 0.7, 1.2)
 _RANGE = (-300.0, 200.0)
 _RANGE_DC = (-350.0, 150.0)
 
@@ -71,6 +72,20 @@ def _saddle(rom: ReducedOrderModel) -> float:
     roots = np.roots([1.0, -2.0, 1.0, -c])
     real = sorted(r.real for r in roots if abs(r.imag) < 1e-9 and 1 / 3 < r.real < 1)
     return real[0] if real else math.nan
+
+
+def _dc_range(device: Device, point: OperatingPoint, values: ReportValues
+              ) -> tuple[float, float]:
+    """σ window [Hz] of the equal-DC responses: the thesis' for the thesis device, else the
+    slow flow's default window (which holds the shifted sense resonance) at the largest V_AC."""
+    if values.thesis:
+        return _RANGE_DC
+    pert = _perturbation()
+    try:
+        lo, hi = pert.default_sigma_range(rom_at(device, point), values.vac_top)
+    except DeviceError:
+        return values.sigma_range
+    return round(lo, 1), round(hi, 1)
 
 
 def _fr(rom: ReducedOrderModel, vac: float, lo: float, hi: float, ac_squared: bool = True
@@ -135,19 +150,24 @@ def _compare_table(results: dict[str, ResponseResult], refs: dict, kind: str) ->
                   "difference"], rows)
 
 
-def shooting_section(device: Device) -> Section:
+def shooting_section(device: Device, values: ReportValues | None = None) -> Section:
     """Figs. 5.1-5.7 kinds: shooting vs reference responses, force-response, orbits.
 
     Parameters
     ----------
     device : Device
         The device.
+    values : ReportValues, optional
+        The report's operating values (V_AC, σ, rates, DC voltages; default: derived).
 
     Returns
     -------
     Section
         The report section.
     """
+    values = values or report_values(device)
+    vacs = values.vacs
+    lo, hi = values.sigma_range
     op = device.operation
     lim = contact_limit(device, "drive").center_deflection
     rom = rom_at(device)
@@ -162,8 +182,8 @@ def shooting_section(device: Device) -> Section:
         "the period (static part included). σ is in Hz (the thesis prints \"kHz\").",
     ]
     # Fig 5.1: matched frequencies
-    cases = {f"V_AC = {v:g} V": (v, OperatingPoint()) for v in _VACS}
-    res51, ref51, kind = _family(device, cases, *_RANGE)
+    cases = {f"V_AC = {v:g} V": (v, OperatingPoint()) for v in vacs}
+    res51, ref51, kind = _family(device, cases, lo, hi)
     blocks += [
         f"**Fig. 5.1 kind** — V_w = {op.drive_dc:g} V, V_v = {op.sense_dc:g} V, "
         f"Ω = {op.rotation_rate_deg_s:g} °/s, Q = {op.quality_factor_drive:g}. "
@@ -174,20 +194,20 @@ def shooting_section(device: Device) -> Section:
         _compare_table(res51, ref51, kind),
     ]
     # Fig 5.2: increasing rate
-    cases = {f"Ω = {r:g} °/s": (0.3, OperatingPoint(rate_deg_s=r)) for r in
-             (180.0, 1800.0, 18000.0)}
-    res52, ref52, kind = _family(device, cases, *_RANGE)
+    cases = {f"Ω = {r:g} °/s": (vacs[0], OperatingPoint(rate_deg_s=r)) for r in values.rates}
+    res52, ref52, kind = _family(device, cases, lo, hi)
     blocks += [
-        "**Fig. 5.2 kind** — V_AC = 0.3 V, increasing rotation rate.",
+        f"**Fig. 5.2 kind** — V_AC = {vacs[0]:g} V, increasing rotation rate.",
         ("fig5_2_frequency_response_rate",
          plots.shooting_response(res52, ref52, reference_label=kind, hlines=hl)),
         _compare_table(res52, ref52, kind),
     ]
     # Figs 5.3/5.4: matched DC voltages
-    for fig, dc in (("5_3", 3.0), ("5_4", 10.731)):
+    res54: dict = {}
+    for fig, dc in (("5_3", op.sense_dc), ("5_4", op.drive_dc)):
         matched = OperatingPoint(drive_dc=dc, sense_dc=dc)
-        cases = {f"V_w = V_v = {dc:g} V, V_AC = {v:g} V": (v, matched) for v in _VACS}
-        res, ref, kind = _family(device, cases, *_RANGE_DC)
+        cases = {f"V_w = V_v = {dc:g} V, V_AC = {v:g} V": (v, matched) for v in vacs}
+        res, ref, kind = _family(device, cases, *_dc_range(device, matched, values))
         rom_dc = rom_at(device, matched)
         blocks += [
             f"**Fig. {fig.replace('_', '.')} kind** — matched DC voltages V_w = V_v = {dc:g} V "
@@ -201,46 +221,54 @@ def shooting_section(device: Device) -> Section:
             _fold_table(res),
             _compare_table(res, ref, kind),
         ]
-        if dc == 10.731:
+        if dc == op.drive_dc:
             res54 = res
     # Fig 5.5: force response
-    fres = memo(force_response, rom, -245.0, vac_max=5.0, ac_squared=True)
+    sig5 = values.sigmas[-1]
+    vmax = values.force_vac_max
+    fres = memo(force_response, rom, sig5, vac_max=vmax, ac_squared=True)
     pert = _perturbation()
+    slabel = f"σ = {sig5:g} Hz".replace("-", "−")
     try:
-        fref = {"σ = −245 Hz": memo(pert.force_response, rom, -245.0, vac_max=5.0)}
+        fref = {slabel: memo(pert.force_response, rom, sig5, vac_max=vmax)}
     except DeviceError:  # single-mode slow flow only
         fref = None
     folds = "; ".join(f"{f.parameter:.4g} V @ {f.drive_amplitude:.4f}" for f in fres.folds)
     blocks += [
-        "**Fig. 5.5 kind** — force-response at σ = −245 Hz (V_AC swept 0 → 5 V through the "
-        f"turning points): turning points {folds or '—'}."
+        f"**Fig. 5.5 kind** — force-response at {slabel} (V_AC swept 0 → {vmax:g} V through "
+        f"the turning points): turning points {folds or '—'}."
         + ("" if fref else " (No perturbation reference: the slow flow is single-mode.)"),
         ("fig5_5_force_response", plots.shooting_response(
-            {"σ = −245 Hz": fres}, fref, reference_label="perturbation", hlines=hl)),
+            {slabel: fres}, fref, reference_label="perturbation", hlines=hl)),
     ]
-    # Figs 5.6 / 5.7: orbits at σ = 0 and −190 Hz
-    for fig, family, dc in (("5_6", res51, None), ("5_7", res54, 10.731)):
+    # Figs 5.6 / 5.7: orbits at the report's orbit σ (thesis: 0 and −190 Hz)
+    s_orb = values.orbit_sigmas
+    s_text = " and ".join(f"{x:g}" for x in s_orb).replace("-", "−")
+    for fig, family, dc in (("5_6", res51, None), ("5_7", res54, op.drive_dc)):
         panels = {}
         for label, res in family.items():
             vac = res.fixed["vac_v"]
             r_ = rom_at(device, OperatingPoint(drive_dc=dc, sense_dc=dc)) if dc else rom
-            for sg in (0.0, -190.0):
+            for sg in s_orb:
                 panels[f"{label}, σ = {sg:g} Hz"] = periodic_orbits(r_, sg, vac,
                                                                     response=res).orbits
         blocks += [
             f"**Fig. {fig.replace('_', '.')} kind** — steady-state orbits v_c vs w_c "
             + ("(matched frequencies)" if dc is None else f"(matched DC {dc:g} V)")
-            + " at σ = 0 and −190 Hz; stable solid, unstable dashed.",
+            + f" at σ = {s_text} Hz; stable solid, unstable dashed.",
             (f"fig{fig}_orbits", plots.orbit_portraits(panels)),
         ]
         if fig == "5_6":
-            mult = {k: v for k, v in panels.items() if "1.2" in k and "-190" in k}
+            top = f"V_AC = {vacs[-1]:g} V"
+            mult = {k: v for k, v in panels.items()
+                    if k == f"{top}, σ = {s_orb[-1]:g} Hz"}
+            n_orb = sum(len(v) for v in mult.values())
             blocks += [
-                "Floquet multipliers of the three orbits at σ = −190 Hz, V_AC = 1.2 V (stable: "
-                "all inside the unit circle; the unstable orbit has one real multiplier > 1), and "
-                "the largest modulus along the V_AC = 1.2 V branch (it crosses 1 at the folds).",
-                ("fig5_floquet_multipliers",
-                 plots.floquet_diagram(mult, res51[f"V_AC = {_VACS[-1]:g} V"])),
+                f"Floquet multipliers of the {n_orb} orbit{'s' if n_orb != 1 else ''} at "
+                f"σ = {s_orb[-1]:g} Hz, {top} (stable: all inside the unit circle; an unstable "
+                "orbit has one real multiplier > 1), and the largest modulus along the "
+                f"{top} branch (it crosses 1 at the folds).".replace("-", "−"),
+                ("fig5_floquet_multipliers", plots.floquet_diagram(mult, res51[top])),
             ]
     return Section("Periodic orbits by shooting: Floquet stability and cyclic folds "
                    "(thesis chapter 5)", blocks)

@@ -7,6 +7,7 @@ from ..device import Device
 from ..modes import frequency_vs_dc, natural_frequencies
 from ..statics import contact_limit, pull_in, static_curve, static_deflection
 from .base import ReproductionRow, Section, Table, fmt
+from .values import ReportValues, report_values
 
 __all__ = ["ROWS", "SECTIONS", "statics_modes_rows", "statics_section", "summary_section"]
 
@@ -19,19 +20,56 @@ def _with_delta(device: Device, delta: float) -> Device:
     return device.model_copy(update={"beam": beam})
 
 
-def summary_section(device: Device) -> Section:
-    """Frequencies, mismatch, pull-in and contact limit of the device.
+def _values_table(v: ReportValues) -> Table:
+    """The report's operating values and where each comes from."""
+    def volts(xs: tuple[float, ...]) -> str:
+        return ", ".join(f"{x:.4g}" for x in xs)
+
+    onset = (f"{v.onset_vac_v:.4g} V at σ = {v.onset_sigma_hz:.4g} Hz, max w_c "
+             f"{v.onset_drive_amplitude:.3g} gap" if v.onset_vac_v == v.onset_vac_v
+             else "not found")
+    folds = "; ".join(f"{x:.4g} V: " + (f"{f[0]:.4g} … {f[1]:.4g} Hz" if f else "no fold")
+                      for x, f in zip(v.vacs, v.fold_ranges, strict=True))
+    tuned = (f"{v.tuned_drive_dc_v:.6g} V" if v.tuned_drive_dc_v is not None
+             else f"not tunable: {v.tuning_note}")
+    return Table(["operating value", "value", "from"], [
+        ["onset of multi-valuedness (cusp)", onset, "slow flow (perturbation.onset)"],
+        ["contact limit of the drive (body edge)", f"{v.contact_limit:.4g} gap",
+         "statics.contact_limit"],
+        ["V_AC of the response families", f"{volts(v.vacs)} V", v.vac_basis],
+        ["fold range in σ at each V_AC", folds, "slow-flow frequency-response"],
+        ["σ of the force-responses", f"{volts(v.sigmas)} Hz", v.sigma_basis],
+        ["quality factors Q_D, Q_S (figures: Q)",
+         f"{v.quality_factor_drive:g}, {v.quality_factor_sense:g} ({volts(v.q_values)})",
+         "device file"],
+        ["static pull-in drive / sense", f"{v.drive_pull_in_v:.6g} / {v.sense_pull_in_v:.6g} V",
+         "statics.pull_in"],
+        ["matched-DC drive voltage at the file's sense DC", tuned, "tuning.tune_drive_dc"],
+        ["rotation stability limit Ω_c", f"{v.rotation_limit_deg_s:.5g} °/s",
+         "validity.rotation_limit"],
+        ["rates of the response families", f"{volts(v.rates)} °/s",
+         "the thesis' rates (thesis device)" if v.thesis else
+         "10⁻⁵, 10⁻⁴, 10⁻³ × Ω_c"],
+    ])
+
+
+def summary_section(device: Device, values: ReportValues | None = None) -> Section:
+    """Frequencies, mismatch, pull-in and contact limit of the device, and the report's
+    operating values (:mod:`beamgyro.report.values`).
 
     Parameters
     ----------
     device : Device
         The device.
+    values : ReportValues, optional
+        The report's operating values (default: derived from ``device``).
 
     Returns
     -------
     Section
         The report section.
     """
+    values = values or report_values(device)
     op = device.operation
     rows = []
     freq = {}
@@ -66,24 +104,32 @@ def summary_section(device: Device) -> Section:
             table,
             f"Drive − sense frequency mismatch at the operating DC voltages: "
             f"**{_fmt(mismatch, 5)} Hz**.",
+            "Operating values of this report, derived from this device "
+            "(`beamgyro report --vac/--sigma` override them"
+            + (f"; overridden here: {', '.join(values.overrides)}" if values.overrides else "")
+            + "):",
+            _values_table(values),
         ],
     )
 
 
-def statics_section(device: Device) -> Section:
-    """Fig. 3.1 (with Δ = 0.9/1/1.1), Fig. 3.2 and Fig. 3.3 kinds.
+def statics_section(device: Device, values: ReportValues | None = None) -> Section:
+    """Fig. 3.1 (with 0.9, 1, 1.1 × the device's Δ), Fig. 3.2 and Fig. 3.3 kinds.
 
     Parameters
     ----------
     device : Device
         The device.
+    values : ReportValues, optional
+        The report's operating values (the rates of Fig. 3.3; default: derived).
 
     Returns
     -------
     Section
         The report section.
     """
-    deltas = (0.9, 1.0, 1.1)
+    d0 = device.beam.width / device.beam.thickness  # this device's Δ, and ±10 %
+    deltas = tuple(round(m * d0, 4) for m in (0.9, 1.0, 1.1))
     devs = {f"Δ = {d:g}": _with_delta(device, d) for d in deltas}
     curves = {ax: {lab: static_curve(dv, ax) for lab, dv in devs.items()}
               for ax in ("drive", "sense")}
@@ -91,7 +137,7 @@ def statics_section(device: Device) -> Section:
     fcurves = {ax: {lab: frequency_vs_dc(dv, ax) for lab, dv in devs.items()}
                for ax in ("drive", "sense")}
     fig32 = plots.frequency_vs_dc(fcurves)
-    rates = (18.0, 1800.0, 18000.0, 180000.0)
+    rates = (values or report_values(device)).static_rates
     exact = {r: static_curve(device, "drive", 120, r, "exact") for r in rates}
     single = {r: static_curve(device, "drive", 120, r, "single-mode") for r in rates}
     fig33 = plots.stationary_comparison(exact, single)
@@ -102,7 +148,7 @@ def statics_section(device: Device) -> Section:
         [
             "Static deflection of the body centre vs DC voltage: solid stable, dashed unstable "
             "branch; dash-dotted: physical contact limit (structure tip w(1) + 2ê w'(1) = 1). "
-            "The width of the beam is varied (Δ = a/b).",
+            f"The width of the beam is varied about this device's Δ = a/b = {d0:.4g}.",
             ("fig3_1_static_deflection", fig31),
             "First natural frequency vs DC voltage up to pull-in, where it vanishes.",
             ("fig3_2_frequency_vs_dc", fig32),
