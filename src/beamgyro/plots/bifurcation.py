@@ -31,8 +31,13 @@ def _draw_locus(ax: Any, res: Any, label: str | None = None) -> None:
         ax.plot(*tp, "v", ms=5, color=style.get("color", "k"))
     for c in res.cusps:
         ax.plot(c.p1, c.p2, "o", ms=6, mfc="white", mec=style.get("color", "k"))
+        # every further cusp label on these axes one line lower, with a leader line: the
+        # cusps of two methods lie close together
+        k = sum(1 for t in ax.texts if t.get_text().startswith("cusp"))
         ax.annotate(f"cusp ({c.p1:.4g}, {c.p2:.4g})", (c.p1, c.p2), fontsize=7,
-                    xytext=(4, -10), textcoords="offset points")
+                    color=style.get("color", "k"), xytext=(6, -12 - 12 * k),
+                    textcoords="offset points",
+                    arrowprops=dict(arrowstyle="-", lw=0.5, color="0.5") if k else None)
     ax.set_xlabel(_LABELS.get(PARAMETERS[res.parameters[0]].key, res.parameters[0]))
     ax.set_ylabel(_LABELS.get(PARAMETERS[res.parameters[1]].key, res.parameters[1]))
 

@@ -49,13 +49,15 @@ def montecarlo_histograms(result: Any, metrics: Sequence[str] | None = None,
         v = v[np.isfinite(v)]
         if v.size:
             ax.hist(v, bins=bins, color="C0", alpha=0.8)
-        for p in (s.p05, s.p95):
+        for k, p in enumerate((s.p05, s.p95)):
             if math.isfinite(p):
-                ax.axvline(p, color="0.4", ls=":", lw=1)
+                ax.axvline(p, color="0.4", ls=":", lw=1,
+                           label=f"{'p05' if k == 0 else 'p95'} = {p:.4g}")
         for c in (spec.constraints if spec is not None else ()):
             if c.metric == name:
                 ax.axvline(c.limit, color="C3", ls="--", lw=1.5, label=c.label)
-                ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
         unit = "" if s.units in ("1", "") else f" [{s.units}]"
         ax.set_xlabel(f"{name}{unit}")
         ax.set_ylabel("designs")
@@ -83,7 +85,12 @@ def _sobol_axes(ax: Any, sens: Any, total: bool = True) -> None:
     ax.set_xticks(x + width * (len(sens.metrics) - 1) / 2, sens.factors, rotation=20,
                   fontsize=7, ha="right")
     ax.set_ylabel("total Sobol' index S_T" if total else "first-order Sobol' index S_1")
-    ax.set_ylim(0, 1.05)
+    # the axis from the data: small-sample estimates (and their error bars) can exceed 1 or
+    # fall below 0, and a bar must not be clipped
+    top = np.nan_to_num(np.asarray(values, float) + np.abs(np.asarray(conf, float)))
+    low = np.nan_to_num(np.asarray(values, float) - np.abs(np.asarray(conf, float)))
+    ax.set_ylim(min(0.0, 1.05 * float(np.min(low, initial=0.0))),
+                max(1.05, 1.05 * float(np.max(top, initial=0.0))))
     ax.grid(alpha=0.3, axis="y")
     ax.legend(fontsize=6)
 

@@ -58,6 +58,9 @@ def gyro_run(run: object) -> Figure:
         a.grid(alpha=0.3)
         if lock is not None and math.isfinite(lock):
             a.axvline(lock, color="0.6", lw=0.8, ls=":")
+    if lock is not None and math.isfinite(lock):
+        axs[0].annotate(f"lock {lock:.3g} s", (lock, 1.0), xycoords=("data", "axes fraction"),
+                        xytext=(3, -9), textcoords="offset points", fontsize=7, color="0.35")
     axs[0].set_title(f"{run.options.readout} readout, {run.options.fidelity} model", fontsize=9)
     fig.tight_layout()
     return fig

@@ -109,7 +109,7 @@ def shooting_response(
                 styles = ("-", "-.", ":")
                 for k, (name, val) in enumerate(hlines.items()):
                     ax.axhline(val, ls=styles[k % 3], color="C3" if k == 0 else "0.4", lw=0.9,
-                               label=name)
+                               label=f"{name} = {val:.3g}")
             ax.set_xlabel(_AXIS_LABEL.get(pname, pname))
             sym = "w_c" if axis == "drive" else "v_c"
             ax.set_ylabel(f"{sym} {'max' if not key else '(max − min)/2'} [gap]")

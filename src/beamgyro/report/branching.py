@@ -64,12 +64,15 @@ def branching_section(device: Device, values: ReportValues | None = None) -> Sec
                        f"{b.parameter.min():.4f} – {b.parameter.max():.4f}",
                        str(b.parameter.size), str(int(b.stable.sum()))]
                       for i, b in enumerate(res.branches)])
+    title = "Branch switching: period doubling"
     if not pds:
         where = (f"No period-doubling on the force-response up to V_AC = "
                  f"{values.switch_vac_max:g} V.")
     else:
         beyond = [p for p in pds if p.drive_amplitude > lim]
         first = min(pds, key=lambda p: p.parameter)
+        if first in beyond:
+            title += " near contact"
         where = (f"{len(pds)} period-doubling{'s' if len(pds) > 1 else ''}; the first at "
                  f"V_AC = {first.parameter:.4g} V, max w_c {first.drive_amplitude:.4g} gap"
                  + (f", beyond the physical limit of the drive electrode (w_c = {lim:.4g}), "
@@ -93,7 +96,7 @@ def branching_section(device: Device, values: ReportValues | None = None) -> Sec
         f"{res.message.split('; branch 0')[0] if not res.success else ''}"
         f"Computed in {res.seconds:.2f} s (section {time.perf_counter() - t0:.2f} s).",
     ]
-    return Section("Branch switching: period doubling near contact", blocks)
+    return Section(title, blocks)
 
 
 def branching_rows() -> list:

@@ -363,8 +363,9 @@ def _tuning(device: Device) -> tuple[float | None, str, tuple[tuple[float, float
     return tuned, note, tuple(pairs)
 
 
-def _derive(device: Device) -> ReportValues:
-    """The derived values of ``device`` (no overrides; memoised per device)."""
+def _derive(device: Device, given_vacs: tuple[float, ...] | None = None) -> ReportValues:
+    """The derived values of ``device`` (memoised per device); ``given_vacs``: the V_AC of
+    ``--vac``, from which σ and the V_AC-dependent ranges are then derived."""
     from ..perturbation import default_sigma_range, frequency_response
     from ..statics import contact_limit, pull_in
     from ..validity import rotation_limit
@@ -390,7 +391,12 @@ def _derive(device: Device) -> ReportValues:
                           f"(the slow flow's cusp, {o_v:.4g} V at max w_c {o_a:.3g} gap, is "
                           "not the first)")
             o_v, o_s, o_a = found
-    if thesis:
+    if given_vacs is not None:
+        vacs, basis = tuple(given_vacs), "given by --vac"
+        sweep, vac_q = vacs, vacs[0]
+        if thesis:
+            sweep, vac_q = THESIS_CASES["vac_sweep"], THESIS_CASES["vac_q"]
+    elif thesis:
         vacs = THESIS_CASES["vacs"]
         basis = "the thesis' V_AC (thesis device)"
         sweep, vac_q = THESIS_CASES["vac_sweep"], THESIS_CASES["vac_q"]
@@ -417,7 +423,7 @@ def _derive(device: Device) -> ReportValues:
             res = memo(frequency_response, rom, vac=v)
             folds.append(_fold_range(res))
             peaks.append(_peak_sigma(res))
-        sig_range = (THESIS_CASES["sigma_range"] if thesis else
+        sig_range = (THESIS_CASES["sigma_range"] if thesis and given_vacs is None else
                      tuple(round(x, 1) for x in default_sigma_range(rom, max(vacs))))
     else:
         folds = [None] * len(vacs)
@@ -429,16 +435,17 @@ def _derive(device: Device) -> ReportValues:
         sigmas = THESIS_CASES["sigmas"]
         s_basis = "the thesis' σ (thesis device)"
     else:
-        sigmas = tuple(_sig(m, 3) for m in mids[1:])
+        at = vacs[1:] if len(vacs) > 1 else vacs
+        sigmas = tuple(_sig(m, 3) for m in mids[len(vacs) - len(at):])
         s_basis = ("the middle of the fold range (or the peak where there is no fold) of the "
-                   f"frequency-response at V_AC = {', '.join(f'{v:g}' for v in vacs[1:])} V")
+                   f"frequency-response at V_AC = {', '.join(f'{v:g}' for v in at)} V")
     q = float(op.quality_factor_drive)
     tuned, tnote, pairs = _tuning(device)
     rate = op.rotation_rate_deg_s
     vp_d = float(pull_in(device, "drive", rate).voltage_v)
     vp_s = float(pull_in(device, "sense", rate).voltage_v)
     omega_c = float(rotation_limit(device).rate_deg_s)
-    if thesis:
+    if thesis and given_vacs is None:
         t = THESIS_CASES
         return ReportValues(
             True, True, o_v, o_s, o_a, limit, basis, vacs, sweep, vac_q, sigmas, s_basis,
@@ -451,6 +458,15 @@ def _derive(device: Device) -> ReportValues:
     rates = tuple(_sig(f * oc) for f in RATE_FRACTIONS)
     lo, hi = sig_range
     width = hi - lo
+    if thesis:  # with --vac: the thesis' other cases, the V_AC and their folds as given
+        t = THESIS_CASES
+        return ReportValues(
+            True, True, o_v, o_s, o_a, limit, basis, vacs, sweep, vac_q, sigmas, s_basis,
+            tuple(folds), sig_range, q, float(op.quality_factor_sense), t["q_values"],
+            t["q_sweep"], vp_d, vp_s, tuned, tnote, t["tuned_pairs"], omega_c, t["rates"],
+            t["static_rates"], t["rate_sweep_max"], t["orbit_sigmas"], t["force_vac_max"],
+            t["switch_vac_max"], t["basin_forcing"], t["harmonic_sigmas"],
+            _sig(1.08 * max(vacs), 3), t["locus_window"])
     return ReportValues(
         False, False, o_v, o_s, o_a, limit, basis, vacs, sweep, vac_q, sigmas, s_basis,
         tuple(folds), sig_range, q, float(op.quality_factor_sense),
@@ -490,21 +506,20 @@ def report_values(device: Device, vac: tuple[float, ...] | str | None = None,
     """
     from ..design.spec import Spec, load_spec
 
-    base = memo(_derive, device)
     changes: dict[str, Any] = {}
     over: list[str] = []
+    vals = None
     if vac is not None:
         vals = parse_values("vac", vac, positive=True) if isinstance(vac, str) else tuple(
             check_number("vac", float(v)) for v in vac)
-        if not vals or any(v <= 0 for v in vals):
+        if not 1 <= len(vals) <= MAX_VALUES or any(v <= 0 for v in vals):
             raise DeviceError(f"vac = {short_repr(vac)}: must be 1 to {MAX_VALUES} numbers > 0")
-        changes.update(vacs=vals, vac_basis="given by --vac", vac_q=vals[0],
-                       fold_ranges=_folds_at(device, vals))
         over.append("--vac")
+    base = memo(_derive, device, vals)
     if sigma is not None:
         vals = parse_values("sigma", sigma) if isinstance(sigma, str) else tuple(
             check_number("sigma", float(v)) for v in sigma)
-        if not vals:
+        if not 1 <= len(vals) <= MAX_VALUES:
             raise DeviceError(f"sigma = {short_repr(sigma)}: must be 1 to {MAX_VALUES} numbers")
         changes.update(sigmas=vals, sigma_basis="given by --sigma",
                        orbit_sigmas=(0.0, vals[-1]))
@@ -516,14 +531,4 @@ def report_values(device: Device, vac: tuple[float, ...] | str | None = None,
     if over:
         changes["overrides"] = tuple(over)
     return replace(base, **changes) if changes else base
-
-
-def _folds_at(device: Device, vacs: tuple[float, ...]) -> tuple:
-    from ..perturbation import frequency_response
-
-    try:
-        return tuple(_fold_range(memo(frequency_response, rom_at(device), vac=v))
-                     for v in vacs)
-    except DeviceError:
-        return (None,) * len(vacs)
 
