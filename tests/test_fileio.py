@@ -316,7 +316,7 @@ def test_report_json_summary(tmp_path, monkeypatch):
     assert res.exit_code == 1, res.output  # a section failed: not a full report
     data = json.loads(res.stdout)
     assert set(data) == {"markdown", "html", "figures", "sections", "failed_sections",
-                         "seconds", "success", "message"}
+                         "seconds", "success", "message", "values"}
     assert data["markdown"] == str(out / "report.md") and Path(data["html"]).is_file()
     assert data["sections"] == [
         {"title": "fine section", "ok": True, "message": "ok"},

@@ -100,3 +100,262 @@ def test_structure_figure_draws_both_views():
     assert len(fig.axes) == 2
     with pytest.raises(TypeError, match="must be a Device"):
         structure(object())
+
+
+# -----------------------------------------------------------------------------------------
+# issue 22: the report is about the user's device
+# -----------------------------------------------------------------------------------------
+def _file_table(name):
+    """The [operation] table of a test device file, read with tomllib (not through Device)."""
+    import tomllib
+    from pathlib import Path
+
+    path = Path(__file__).parent / "devices" / f"{name}.toml"
+    return tomllib.loads(path.read_text())["operation"]
+
+
+@pytest.mark.parametrize("name", ["designer", "lowq_rect"])
+def test_operating_values_are_derived_from_the_device(name):
+    """V_AC from the device's own onset (perturbation.onset), σ inside its folds, Q from the
+    file, the matched DC from tuning.py, pull-in from statics, rates below Ω_c."""
+    from conftest import other_device
+
+    from beamgyro.operating import rom_at
+    from beamgyro.perturbation import frequency_response, multivaluedness_onset
+    from beamgyro.report.values import Q_MULTIPLES, VAC_MULTIPLES, report_values
+    from beamgyro.statics import pull_in
+    from beamgyro.tuning import tune_drive_dc
+    from beamgyro.validity import rotation_limit
+
+    dev = other_device(name)
+    v = report_values(dev)
+    assert not v.thesis and not v.reproduction
+    onset = multivaluedness_onset(rom_at(dev))
+    assert onset.success
+    for vac, m in zip(v.vacs, VAC_MULTIPLES, strict=True):
+        assert vac == pytest.approx(m * onset.vac_v, rel=5e-3)
+    # the V_AC straddle the onset: single-valued below it, two folds above it
+    folds = [frequency_response(rom_at(dev), vac=x).folds for x in v.vacs]
+    assert len(folds[0]) == 0 and len(folds[1]) >= 2 and len(folds[2]) >= 2
+    for sigma, f in zip(v.sigmas, folds[1:], strict=True):
+        lo, hi = sorted(x.parameter for x in f)[::len(f) - 1]
+        assert lo < sigma < hi  # σ of the force-responses inside the fold range
+    q_file = float(_file_table(name)["quality_factor_drive"])
+    assert v.quality_factor_drive == q_file
+    assert v.q_values == pytest.approx([m * q_file for m in Q_MULTIPLES])
+    tuned = tune_drive_dc(dev, dev.operation.sense_dc).drive_dc_v
+    assert v.tuned_drive_dc_v == pytest.approx(tuned, rel=1e-12)
+    if name == "designer":  # the file says: drive DC tuned to 14.5999 V
+        assert v.tuned_drive_dc_v == pytest.approx(14.5999, abs=1e-3)
+    assert v.drive_pull_in_v == pytest.approx(pull_in(dev, "drive").voltage_v, rel=1e-9)
+    omega_c = rotation_limit(dev).rate_deg_s
+    assert max(v.rates) < 2e-3 * omega_c and max(v.static_rates) < 2e-2 * omega_c
+
+
+def test_operating_values_of_a_high_q_device_straddle_its_onset():
+    """Q = 10,000: the slow flow's cusp search returns a cusp beyond contact; the report's onset
+    is where the responses first fold (the V_AC below it single-valued, above it folded)."""
+    from conftest import other_device
+
+    from beamgyro.operating import rom_at
+    from beamgyro.perturbation import frequency_response
+    from beamgyro.report.values import report_values
+
+    dev = other_device("highq_tuned")
+    v = report_values(dev)
+    rom = rom_at(dev)
+    assert v.onset_drive_amplitude < v.contact_limit
+    assert not frequency_response(rom, vac=0.98 * v.onset_vac_v).folds
+    assert len(frequency_response(rom, vac=1.02 * v.onset_vac_v).folds) >= 2
+    assert v.fold_ranges[0] is None and v.fold_ranges[1] is not None
+
+
+def test_the_thesis_device_keeps_the_thesis_cases():
+    from beamgyro.report.values import THESIS_CASES, is_thesis_device, report_values
+
+    dev = Device.thesis().model_copy(update={"name": "renamed"})
+    assert is_thesis_device(dev)
+    v = report_values(dev)
+    assert v.thesis and v.reproduction
+    assert v.vacs == THESIS_CASES["vacs"] and v.sigmas == THESIS_CASES["sigmas"]
+    assert v.tuned_drive_dc_v == pytest.approx(10.731, abs=1e-3)  # the thesis' printed value
+
+
+@pytest.mark.parametrize("name", ["designer", "lowq_rect"])
+def test_report_of_a_device_carries_no_thesis_constants(name, tmp_path):
+    """A non-thesis device's report: its own V_AC, σ, Q in the tables and titles; no thesis
+    number or canned sentence; no reproduction table."""
+    from conftest import other_device
+
+    from beamgyro.report import default_builders, section_builders
+    from beamgyro.report.dynamics import jumps_section
+    from beamgyro.report.reproduction import reproduction_section
+    from beamgyro.report.values import report_values
+
+    dev = other_device(name)
+    v = report_values(dev)
+    assert reproduction_section not in default_builders(v)
+    topics = ["statics", "spec", "perturbation"] + (["branching"] if name == "designer" else [])
+    builders = section_builders(topics) + ([jumps_section] if name == "designer" else [])
+    res = build_report(dev, tmp_path, builders, values=v)
+    assert res.success, res.message
+    md = res.markdown.read_text()
+    thesis = ["10.731", "Q = 400", "Q = 600", "Q = 800", "0.43 V", "−245", "-245",
+              "18000 °/s", "lies beyond the physical limit", "Thesis reproduction", "1.888"]
+    if name == "designer":  # (lowq_rect's own σ happens to round to −147 Hz)
+        thesis += ["−147", "-147"]
+    for thesis_text in thesis:
+        assert thesis_text not in md, thesis_text
+    for vac in v.vacs:
+        assert f"V_AC = {vac:g} V" in md or f"vac = {vac:g} V" in md
+    for sigma in v.sigmas:
+        assert f"| {sigma:g} |" in md  # the force-response table
+    assert f"Q = {v.quality_factor_drive:g}" in md
+    for q in v.q_values:
+        assert f"Q = {q:g}" in md
+
+
+def test_reproduction_section_for_the_thesis_device_or_on_request(tmp_path, monkeypatch):
+    from conftest import other_device
+
+    from beamgyro.report import default_builders, reproduction
+    from beamgyro.report.base import ReproductionRow
+    from beamgyro.report.values import report_values
+
+    assert reproduction.reproduction_section in default_builders(report_values(Device.thesis()))
+    dev = other_device("designer")
+    assert reproduction.reproduction_section not in default_builders(report_values(dev))
+    asked = report_values(dev, reproduction=True)
+    assert reproduction.reproduction_section in default_builders(asked)
+    # the CLI: --reproduction adds the table (rows stubbed: the real ones take minutes)
+    from typer.testing import CliRunner
+
+    from beamgyro.cli import app
+
+    monkeypatch.setattr(reproduction, "reproduction_rows",
+                        lambda builders=None: [ReproductionRow("§x", "stub", 1.0, 1.0, "V")])
+    path = str(tmp_path.parent / f"{tmp_path.name}_dev.toml")
+    dev.save_toml(path)
+    out = tmp_path / "r"
+    res = CliRunner().invoke(app, ["report", "--device", path, "--sections", "spec",
+                                   "--reproduction", "--out", str(out), "--json"])
+    assert res.exit_code == 0, res.output
+    titles = [s["title"] for s in json.loads(res.stdout)["sections"]]
+    assert titles[-1] == "Thesis reproduction"
+    res = CliRunner().invoke(app, ["report", "--device", path, "--sections", "spec",
+                                   "--out", str(out), "--json"])
+    assert "Thesis reproduction" not in [s["title"] for s in json.loads(res.stdout)["sections"]]
+
+
+def test_report_options_vac_sigma_spec(tmp_path):
+    """--vac / --sigma replace the derived values everywhere they are shown; --spec gives the
+    pass/fail of each constraint (the designer's tuning voltage 14.5999 V fails <= 12 V)."""
+    from typer.testing import CliRunner
+
+    from beamgyro.cli import app
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text('[spec]\nmax_tuning_voltage = "12 V"\nmin_pull_in_margin = 2\n')
+    dev = str(tmp_path.parent / f"{tmp_path.name}_designer.toml")
+    from conftest import other_device
+
+    other_device("designer").save_toml(dev)
+    out = tmp_path / "r"
+    runner = CliRunner()
+    res = runner.invoke(app, ["report", "--device", dev, "--sections", "statics,spec,perturbation",
+                              "--vac", "0.05,0.12", "--sigma=-33.5", "--spec", str(spec),
+                              "--out", str(out), "--json"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.stdout)
+    assert data["values"]["vacs"] == [0.05, 0.12] and data["values"]["sigmas"] == [-33.5]
+    assert data["values"]["overrides"] == ["--vac", "--sigma"]
+    md = (out / "report.md").read_text()
+    assert "given by --vac" in md and "given by --sigma" in md
+    assert "V_AC = 0.12 V" in md and "| -33.5 |" in md
+    assert "tuning_voltage <= 12 V | 14.5999 V | FAIL" in md
+    assert "pull_in_margin >= 2" in md and "fails 1 of 2 constraints" in md
+    for args, field in ((["--vac", "0.1,x"], "vac"), (["--vac", "-0.1"], "vac"),
+                        (["--sigma", "nan"], "sigma"), (["--spec", str(tmp_path / "no.toml")],
+                                                        "spec file")):
+        bad = runner.invoke(app, ["report", "--device", dev, "--sections", "spec",
+                                  "--out", str(out)] + args)
+        assert bad.exit_code == 2, bad.output
+        assert bad.output.strip().startswith(f"error: {field}")
+
+
+def test_sobol_axis_is_taken_from_the_data():
+    """A total index above 1 (small-sample estimate) is not clipped by the axis."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from beamgyro.plots.design_mc import sobol_bars
+
+    sens = SimpleNamespace(metrics=("m",), factors=("a", "b"),
+                           total=np.array([[1.4, 0.2]]), total_conf=np.array([[0.3, 0.1]]),
+                           first_order=np.array([[1.2, -0.3]]),
+                           first_order_conf=np.array([[0.2, 0.1]]))
+    fig = sobol_bars(sens)
+    (lo1, hi1), (lo2, hi2) = (ax.get_ylim() for ax in fig.axes[:2])  # S_1, S_T panels
+    assert hi1 >= 1.2 + 0.2 and lo1 <= -0.3 - 0.1  # bar + error bar inside the axes
+    assert hi2 >= 1.4 + 0.3 and lo2 <= 0.0
+    plt.close(fig)
+
+
+def test_cusp_labels_of_two_loci_do_not_overlap():
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from beamgyro.plots import fold_locus
+
+    def locus(method, p1, p2):
+        # loci spanning 100 Hz and 0.3 V, as the designer's: its two cusps (−15.3 Hz,
+        # 0.101 V) and (−15.0 Hz, 0.095 V) lie a label's height apart
+        b = SimpleNamespace(p1=np.array([p1, p1 - 100]), p2=np.array([p2, p2 + 0.3]),
+                            drive_max=np.array([0.2, 0.3]))
+        return SimpleNamespace(method=method, branches=[b], turning_points=[],
+                               cusps=[SimpleNamespace(p1=p1, p2=p2)],
+                               parameters=("sigma", "vac"))
+
+    fig = fold_locus({"perturbation": locus("perturbation", -15.3, 0.101),
+                      "shooting": locus("shooting", -15.0, 0.095)})
+    fig.canvas.draw()
+    from matplotlib.text import Text
+
+    # the text boxes themselves (an annotation's extent includes its leader line)
+    boxes = [Text.get_window_extent(t) for t in fig.axes[0].texts
+             if t.get_text().startswith("cusp")]
+    assert len(boxes) == 2 and not boxes[0].overlaps(boxes[1])
+    plt.close(fig)
+
+
+def test_limit_lines_and_percentiles_are_labelled():
+    """The physical-limit line of the shooting figures and the p05/p95 lines of the Monte Carlo
+    histograms carry their values in the legend."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from beamgyro.plots import shooting_response
+    from beamgyro.response import ResponseBranch, ResponseResult
+
+    sig = np.linspace(-10, 10, 5)
+    amp = np.full(5, 0.1)
+    br = ResponseBranch("sigma_hz", sig, amp, amp, amp, amp, np.ones(5, bool))
+    res = ResponseResult("frequency-response", "shooting", [br], [], {"vac_v": 0.1}, True, "ok")
+    fig = shooting_response({"case": res}, hlines={"physical limit": 0.775})
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert "physical limit = 0.775" in labels
+    plt.close(fig)
+    from beamgyro.plots.design_mc import montecarlo_histograms
+
+    vals = np.linspace(1.0, 2.0, 21)
+    stats = SimpleNamespace(p05=1.05, p95=1.95, units="1", failed=0, valid=21)
+    mc = SimpleNamespace(stats={"x": stats}, dataset={"x": SimpleNamespace(values=vals)},
+                         sensitivity=None, yield_result=SimpleNamespace(spec=None),
+                         options=SimpleNamespace(samples=21), yield_fraction=1.0)
+    fig = montecarlo_histograms(mc)
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert labels == ["p05 = 1.05", "p95 = 1.95"]
+    plt.close(fig)

@@ -74,6 +74,8 @@ def report(
     values = report_values(dev, vacs, sigmas, spec, reproduction)
     if names is None:
         builders = default_builders(values)
+    elif reproduction and "reproduction" not in names:
+        builders += section_builders(["reproduction"])
     if as_json:
         res = build_report(dev, out, builders, values=values)
         emit_json(res.to_dict() | {"values": values.to_dict()})
