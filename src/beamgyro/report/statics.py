@@ -54,8 +54,9 @@ def _values_table(v: ReportValues) -> Table:
 
 
 def summary_section(device: Device, values: ReportValues | None = None) -> Section:
-    """Frequencies, mismatch, pull-in and contact limit of the device, and the report's
-    operating values (:mod:`beamgyro.report.values`).
+    """Frequencies, mismatch, pull-in, contact limit and the report's operating values.
+
+    The operating values come from :mod:`beamgyro.report.values` (derived from the device).
 
     Parameters
     ----------

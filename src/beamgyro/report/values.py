@@ -492,7 +492,7 @@ def report_values(device: Device, vac: tuple[float, ...] | str | None = None,
         V_AC values [V] replacing the derived ones (``--vac``; text as
         :func:`parse_values`).
     sigma : tuple of float or str, optional
-        σ values [Hz] of the force-responses replacing the derived ones (``--sigma``).
+        Detunings σ [Hz] of the force-responses replacing the derived ones (``--sigma``).
     spec : Spec or str or pathlib.Path, optional
         The spec to check the device against (a :class:`~beamgyro.design.spec.Spec` or a spec
         file, :func:`beamgyro.design.spec.load_spec`); None: the default spec.
