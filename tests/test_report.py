@@ -359,3 +359,22 @@ def test_limit_lines_and_percentiles_are_labelled():
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert labels == ["p05 = 1.05", "p95 = 1.95"]
     plt.close(fig)
+
+
+def test_lock_time_line_is_annotated():
+    """The dotted lock-time line of the closed-loop figure says what it is and when."""
+    from conftest import other_device
+
+    from beamgyro.gyro.simulate import GyroOptions, simulate_gyro
+    from beamgyro.operating import rom_at
+    from beamgyro.plots import gyro_run
+
+    run = simulate_gyro(rom_at(other_device("designer")),
+                        GyroOptions(readout="am", rate="0", duration_s=0.45,
+                                    fidelity="envelope", record_rate_hz=2000.0))
+    lock = run.figures["lock_time_s"]
+    assert lock == lock  # locked within the run (not NaN)
+    fig = gyro_run(run)
+    texts = [t.get_text() for t in fig.axes[0].texts]
+    assert f"lock {lock:.3g} s" in texts
+    plt.close(fig)
