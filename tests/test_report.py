@@ -168,6 +168,12 @@ def test_operating_values_of_a_high_q_device_straddle_its_onset():
     assert not frequency_response(rom, vac=0.98 * v.onset_vac_v).folds
     assert len(frequency_response(rom, vac=1.02 * v.onset_vac_v).folds) >= 2
     assert v.fold_ranges[0] is None and v.fold_ranges[1] is not None
+    # a second method: the cusp of the two-parameter fold locus (seeded above the onset)
+    from beamgyro.bifurcation import fold_locus
+
+    locus = fold_locus(rom, "perturbation", ds_max=0.15, seed=v.vacs[-1], vac_max=2 * v.vacs[-1])
+    assert locus.cusps
+    assert v.onset_vac_v == pytest.approx(min(c.p2 for c in locus.cusps), rel=2e-3)
 
 
 def test_the_thesis_device_keeps_the_thesis_cases():

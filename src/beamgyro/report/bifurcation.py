@@ -36,13 +36,20 @@ def _loci(rom: object, values: ReportValues | None = None) -> dict:
     thesis' cases)."""
     from ..bifurcation import fold_locus
 
-    if values is None:
+    if values is None or values.thesis:
         seed, rng = THESIS_CASES["vacs"][-1], THESIS_CASES["sigma_range"]
         vmax, window = THESIS_CASES["locus_vac_max"], THESIS_CASES["locus_window"]
+        if values is not None:
+            seed, vmax = values.vacs[-1], values.locus_vac_max
+        pert = memo(fold_locus, rom, "perturbation", ds_max=0.15)
     else:
         seed, rng = values.vacs[-1], values.sigma_range
         vmax, window = values.locus_vac_max, values.locus_window
-    return {"perturbation": memo(fold_locus, rom, "perturbation", ds_max=0.15),
+        # seeded at the report's largest V_AC (above this device's onset), not at the
+        # default seed (twice the slow flow's cusp, which may lie beyond contact)
+        pert = memo(fold_locus, rom, "perturbation", ds_max=0.15, seed=seed,
+                    vac_max=2 * seed)
+    return {"perturbation": pert,
             "shooting": memo(_shooting_locus, rom, seed, rng, vmax, window)}
 
 

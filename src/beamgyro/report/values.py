@@ -476,7 +476,7 @@ def _derive(device: Device, given_vacs: tuple[float, ...] | None = None) -> Repo
         (0.0, _sig(mids[-1], 3)), _sig(4 * max(vacs), 3), _sig(9 * max(vacs), 3),
         (vacs[0], round(hi + 0.6 * width, 1)),
         tuple(round(lo + f * width, 1) for f in (0.1, 0.28, 0.6, 0.8)),
-        _sig(1.08 * max(vacs), 3), (round(lo - 0.3 * width, 1), round(lo + 0.7 * width, 1)))
+        _sig(1.08 * max(vacs), 3), (round(lo - 0.3 * width, 1), hi))
 
 
 def report_values(device: Device, vac: tuple[float, ...] | str | None = None,
