@@ -118,6 +118,7 @@ def _file_table(name):
 def test_operating_values_are_derived_from_the_device(name):
     """V_AC from the device's own onset (perturbation.onset), σ inside its folds, Q from the
     file, the matched DC from tuning.py, pull-in from statics, rates below Ω_c."""
+    import numpy as np
     from conftest import other_device
 
     from beamgyro.operating import rom_at
@@ -132,14 +133,29 @@ def test_operating_values_are_derived_from_the_device(name):
     assert not v.thesis and not v.reproduction
     onset = multivaluedness_onset(rom_at(dev))
     assert onset.success
-    for vac, m in zip(v.vacs, VAC_MULTIPLES, strict=True):
-        assert vac == pytest.approx(m * onset.vac_v, rel=5e-3)
-    # the V_AC straddle the onset: single-valued below it, two folds above it
-    folds = [frequency_response(rom_at(dev), vac=x).folds for x in v.vacs]
-    assert len(folds[0]) == 0 and len(folds[1]) >= 2 and len(folds[2]) >= 2
-    for sigma, f in zip(v.sigmas, folds[1:], strict=True):
-        lo, hi = sorted(x.parameter for x in f)[::len(f) - 1]
-        assert lo < sigma < hi  # σ of the force-responses inside the fold range
+    responses = [frequency_response(rom_at(dev), vac=x) for x in v.vacs]
+    folds = [r.folds for r in responses]
+    if name == "designer":
+        for vac, m in zip(v.vacs, VAC_MULTIPLES, strict=True):
+            assert vac == pytest.approx(m * onset.vac_v, rel=5e-3)
+        # the V_AC straddle the onset: single-valued below it, two folds above it
+        assert len(folds[0]) == 0 and len(folds[1]) >= 2 and len(folds[2]) >= 2
+        for sigma, f in zip(v.sigmas, folds[1:], strict=True):
+            lo, hi = sorted(x.parameter for x in f)[::len(f) - 1]
+            assert lo < sigma < hi  # σ of the force-responses inside the fold range
+    else:
+        # Q = 100: the cusp lies at 0.75 gap (contact: 0.80); 1.5 and 3 × the onset would
+        # drive the body beyond contact, so the largest V_AC peaks at PEAK_CAP × the contact
+        # limit (statics) and every response stays single-valued
+        from beamgyro.report.values import PEAK_CAP
+        from beamgyro.statics import contact_limit
+
+        limit = contact_limit(dev, "drive").center_deflection
+        peak = max(float(np.max(b.drive_amplitude)) for b in responses[-1].branches)
+        assert peak == pytest.approx(PEAK_CAP * limit, rel=2e-2)
+        assert max(v.vacs) < onset.vac_v and not any(folds)
+        assert v.vacs == pytest.approx([0.25 * v.vacs[-1], 0.5 * v.vacs[-1], v.vacs[-1]],
+                                       rel=5e-3)
     q_file = float(_file_table(name)["quality_factor_drive"])
     assert v.quality_factor_drive == q_file
     assert v.q_values == pytest.approx([m * q_file for m in Q_MULTIPLES])

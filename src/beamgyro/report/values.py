@@ -37,7 +37,7 @@ from ..device import Device, DeviceError, check_number
 from ..operating import memo, rom_at
 from ..units import short_repr
 
-__all__ = ["CONTACT_FRACTIONS", "MAX_VALUES", "Q_MULTIPLES", "RATE_FRACTIONS",
+__all__ = ["CONTACT_FRACTIONS", "MAX_VALUES", "PEAK_CAP", "Q_MULTIPLES", "RATE_FRACTIONS",
            "THESIS_CASES", "VAC_MULTIPLES", "ReportValues", "is_thesis_device", "onset_of",
            "parse_values", "report_values"]
 
@@ -49,6 +49,9 @@ VAC_SWEEP_MULTIPLES = (0.3, 1.0, 1.7, 2.4)
 #: linear resonant drive amplitudes (fractions of the contact limit) of the V_AC values of a
 #: device whose response stays single-valued up to contact
 CONTACT_FRACTIONS = (0.1, 0.3, 0.6)
+#: largest peak drive amplitude of the report's responses, as a fraction of the contact limit
+#: (the V_AC multiples are capped where their peak would pass it)
+PEAK_CAP = 0.8
 #: quality factors of the report as multiples of the file's drive Q
 Q_MULTIPLES = (0.5, 1.0, 2.0)
 #: response rates as fractions of the rotation stability limit Ω_c
@@ -320,6 +323,25 @@ def _onset(rom: Any) -> Any:
     return min(found, key=lambda o: o.vac_v)
 
 
+def _vac_at_peak(rom: Any, target: float, v_hi: float, steps: int = 12) -> float | None:
+    """V_AC [V] below ``v_hi`` whose slow-flow frequency-response peaks at a drive amplitude
+    ``target`` [gap] (bisection; None when the peak at ``v_hi`` stays below ``target``)."""
+    from ..perturbation import frequency_response
+
+    def peak(v: float) -> float:
+        res = memo(frequency_response, rom, vac=v)
+        return max((float(np.nanmax(b.drive_amplitude)) for b in res.branches
+                    if b.parameter.size), default=0.0)
+
+    if peak(v_hi) <= target:
+        return None
+    lo, hi = 0.0, v_hi
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if peak(mid) <= target else (lo, mid)
+    return lo
+
+
 def _onset_by_bisection(rom: Any, v_hi: float,
                         steps: int = 14) -> tuple[float, float, float] | None:
     """(V_AC [V], σ [Hz], max w_c [gap]) where the slow-flow frequency-response first has a
@@ -406,6 +428,21 @@ def _derive(device: Device, given_vacs: tuple[float, ...] | None = None) -> Repo
                  f"multi-valuedness {o_v:.4g} V ({onset_note})")
         sweep = tuple(_sig(m * o_v, 3) for m in VAC_SWEEP_MULTIPLES)
         vac_q = _sig(o_v, 3)
+        cap = _vac_at_peak(rom, PEAK_CAP * limit, max(vacs)) if slow_flow else None
+        if cap is not None:  # the largest multiples would drive the body beyond contact
+            top = f"{PEAK_CAP:g} × the contact limit"
+            if cap > o_v:
+                vacs = (vacs[0], _sig(0.5 * (o_v + cap), 3), _sig(cap, 3))
+                basis = (f"0.5 × this device's onset of multi-valuedness {o_v:.4g} V "
+                         f"({onset_note}), and above it up to the V_AC {_sig(cap, 3):g} V whose "
+                         f"peak drive amplitude is {top} (3 × the onset would exceed contact)")
+            else:
+                vacs = tuple(_sig(f * cap, 3) for f in (0.25, 0.5, 1.0))
+                basis = (f"0.25, 0.5, 1 × the V_AC {_sig(cap, 3):g} V whose peak drive "
+                         f"amplitude is {top}: this device's onset of multi-valuedness "
+                         f"({o_v:.4g} V, max w_c {o_a:.3g} gap) lies above that")
+            sweep = tuple(_sig(f * max(vacs), 3) for f in (0.1, 0.25, 0.5, 1.0))
+            vac_q = vacs[1]
     else:
         vpg = _linear_volts_per_gap(rom)
         vacs = tuple(_sig(f * limit * vpg, 3) for f in CONTACT_FRACTIONS)
