@@ -4,7 +4,10 @@ A report is a list of :class:`Section` objects, each made by one builder functio
 capability has a topic module here (``statics``, ``rotating``, ...) exporting ``SECTIONS``
 (section builders) and ``ROWS`` (thesis-reproduction row builders); this package assembles them.
 A section holds paragraphs, tables and figures; the same structure is rendered to Markdown
-(figures as PNG files beside it) and to HTML (figures embedded as base64 PNG).
+(figures as PNG files beside it) and to HTML (figures embedded as base64 PNG). Builders take
+``(device, values)``: the report's operating values (:mod:`beamgyro.report.values`), derived
+once from the device, so that every section is about the device it is given; the thesis
+reproduction table is included for the thesis device only (or on request).
 """
 
 from __future__ import annotations
