@@ -167,8 +167,8 @@ def force_response_section(device: Device, values: ReportValues | None = None) -
                        + ("p" if sigma > 0 else ""),
                        plots.force_response(res, device=device,
                                             title=f"force-response, σ = {sigma:g} Hz")))
-    text = (f"V_AC swept at fixed σ ({values.sigma_basis}); matched DC: V_v = V_w = "
-            f"{op.drive_dc:g} V.")
+    text = (f"V_AC swept at fixed σ = {', '.join(f'{x:g}' for x in values.sigmas)} Hz, "
+            f"{values.sigma_basis}; matched DC: V_v = V_w = {op.drive_dc:g} V.")
     if values.thesis:
         text += (" The thesis prints σ = −0.245 kHz in the text and −0.147 kHz in the caption "
                  "of Fig. 4.6; its fold voltages 1.888 V and 0.822 V are reproduced at "

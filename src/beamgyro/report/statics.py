@@ -47,7 +47,7 @@ def _values_table(v: ReportValues) -> Table:
         ["matched-DC drive voltage at the file's sense DC", tuned, "tuning.tune_drive_dc"],
         ["rotation stability limit Ω_c", f"{v.rotation_limit_deg_s:.5g} °/s",
          "validity.rotation_limit"],
-        ["rates of the response families", f"{volts(v.rates)} °/s",
+        ["rates of the response families", ", ".join(f"{x:.6g}" for x in v.rates) + " °/s",
          "the thesis' rates (thesis device)" if v.thesis else
          "10⁻⁵, 10⁻⁴, 10⁻³ × Ω_c"],
     ])
