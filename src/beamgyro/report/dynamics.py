@@ -333,12 +333,12 @@ def _jumps_of_device(device: Device, values: ReportValues) -> Section:
     long runs from beside each (a device other than the thesis one)."""
     vac, sigma = values.vacs[-1], values.orbit_sigmas[-1]
     q = max(values.quality_factor_drive, values.quality_factor_sense)
-    cycles = int(min(max(_RUN, 3 * q), 30000))  # about 3 Q cycles: the transient decays
+    cycles = int(min(max(_RUN, 3 * q), 30000))  # at least 3 Q cycles: the transient decays
     title = "Jumps and dynamic pull-in (thesis §5.6.2 kind)"
     blocks: list = [
         f"Long-time integration of the full ROM (compiled DOP853) at V_AC = {vac:g} V, "
-        f"σ = {sigma:g} Hz (the report's largest V_AC and the middle of its fold range) over "
-        f"{cycles} forcing cycles (about 3 Q), from 0.03 gap beside each periodic attractor "
+        f"σ = {sigma:g} Hz (the report's largest V_AC and the σ of its orbit figures) over "
+        f"{cycles} forcing cycles (at least 3 Q), from 0.03 gap beside each periodic attractor "
         "at forcing phase 0 (shooting orbits plus long runs); the final state is matched to "
         "the attractors. The thesis' own initial conditions (Figs. 5.12-5.16) belong to the "
         "thesis device (`beamgyro report` of it)."]
