@@ -400,3 +400,28 @@ def test_lock_time_line_is_annotated():
     texts = [t.get_text() for t in fig.axes[0].texts]
     assert f"lock {lock:.3g} s" in texts
     plt.close(fig)
+
+
+def test_fem_comparison_is_cached_in_a_fresh_cache_folder(tmp_path, monkeypatch):
+    """The report's FE numbers are written to the disk cache even when its folder does not
+    exist yet (a fresh home), and read back instead of recomputed (FE stubbed: the caching
+    is what is tested)."""
+    from beamgyro.fem import compare
+
+    monkeypatch.setenv("BEAMGYRO_CACHE_DIR", str(tmp_path / "new" / "cache"))
+    monkeypatch.delenv("BEAMGYRO_NO_CACHE", raising=False)
+    calls = []
+
+    def fake_compute(dev, level, poisson):
+        calls.append(dev.name)
+        return compare.GeometryComparison(dev.name, 20.0, *([1000.0] * 8), 100)
+
+    monkeypatch.setattr(compare, "_compute", fake_compute)
+    monkeypatch.setattr(compare, "fem_pull_in", lambda dev, axis, opts: (40.0,))
+    devs = [Device.thesis()]
+    first = compare.compare_geometries(devs)
+    assert calls == [Device.thesis().name]
+    assert list((tmp_path / "new" / "cache").glob("fem_compare_*.json"))
+    second = compare.compare_geometries(devs)
+    assert calls == [Device.thesis().name]  # read from the cache, not recomputed
+    assert second[1] == first[1] and second[0][0].fe_drive_hz == 1000.0

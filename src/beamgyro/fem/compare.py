@@ -225,6 +225,7 @@ def compare_geometries(devices: list[Device], level: int = 1, poisson: float = 0
     if enabled():
         doc = {"key": key, "rows": [r.__dict__ for r in rows], "pull_in": pins}
         try:
+            path.parent.mkdir(parents=True, exist_ok=True)  # a fresh home has no cache folder
             atomic_write(path, json.dumps(doc, allow_nan=True))
         except OSError:  # a read-only cache directory just means no caching
             pass
