@@ -289,7 +289,12 @@ def test_report_table_flags_multiple_scales_past_contact():
     from beamgyro.report import perturbation as rp
     from beamgyro.report.base import Table
 
-    sec = rp.frequency_response_section(other_device("designer"))
+    from beamgyro.report.values import report_values
+
+    dev = other_device("designer")
+    # the report derives its V_AC from the device now (issue 22 item 8); the issue's table
+    # came from the thesis' 0.3 / 0.7 / 1.2 V, passed here explicitly
+    sec = rp.frequency_response_section(dev, report_values(dev, vac=(0.3, 0.7, 1.2)))
     table = next(b for b in sec.blocks if isinstance(b, Table))
     col = table.header.index("validity")
     peak = table.header.index("peak drive [% gap]")

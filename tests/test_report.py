@@ -397,8 +397,9 @@ def test_lock_time_line_is_annotated():
     lock = run.figures["lock_time_s"]
     assert lock == lock  # locked within the run (not NaN)
     fig = gyro_run(run)
-    texts = [t.get_text() for t in fig.axes[0].texts]
-    assert f"lock {lock:.3g} s" in texts
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert f"drive locked at {lock:.3g} s" in legend
+    assert f"drive locked at {lock:.3g} s" in fig.axes[0].get_title()
     plt.close(fig)
 
 
