@@ -482,28 +482,20 @@ def _derive(device: Device, given_vacs: tuple[float, ...] | None = None) -> Repo
     vp_d = float(pull_in(device, "drive", rate).voltage_v)
     vp_s = float(pull_in(device, "sense", rate).voltage_v)
     omega_c = float(rotation_limit(device).rate_deg_s)
-    if thesis and given_vacs is None:
+    if thesis:  # the thesis' cases; with --vac, the fold-locus seed above the V_AC given
         t = THESIS_CASES
+        locus_vac = t["locus_vac_max"] if given_vacs is None else _sig(1.08 * max(vacs), 3)
         return ReportValues(
             True, True, o_v, o_s, o_a, limit, basis, vacs, sweep, vac_q, sigmas, s_basis,
             tuple(folds), sig_range, q, float(op.quality_factor_sense), t["q_values"],
             t["q_sweep"], vp_d, vp_s, tuned, tnote, t["tuned_pairs"], omega_c, t["rates"],
             t["static_rates"], t["rate_sweep_max"], t["orbit_sigmas"], t["force_vac_max"],
             t["switch_vac_max"], t["basin_forcing"], t["harmonic_sigmas"],
-            t["locus_vac_max"], t["locus_window"])
+            locus_vac, t["locus_window"])
     oc = omega_c if math.isfinite(omega_c) else 1e7  # no divergence: rates of the thesis' scale
     rates = tuple(_sig(f * oc) for f in RATE_FRACTIONS)
     lo, hi = sig_range
     width = hi - lo
-    if thesis:  # with --vac: the thesis' other cases, the V_AC and their folds as given
-        t = THESIS_CASES
-        return ReportValues(
-            True, True, o_v, o_s, o_a, limit, basis, vacs, sweep, vac_q, sigmas, s_basis,
-            tuple(folds), sig_range, q, float(op.quality_factor_sense), t["q_values"],
-            t["q_sweep"], vp_d, vp_s, tuned, tnote, t["tuned_pairs"], omega_c, t["rates"],
-            t["static_rates"], t["rate_sweep_max"], t["orbit_sigmas"], t["force_vac_max"],
-            t["switch_vac_max"], t["basin_forcing"], t["harmonic_sigmas"],
-            _sig(1.08 * max(vacs), 3), t["locus_window"])
     return ReportValues(
         False, False, o_v, o_s, o_a, limit, basis, vacs, sweep, vac_q, sigmas, s_basis,
         tuple(folds), sig_range, q, float(op.quality_factor_sense),
