@@ -33,7 +33,8 @@ def test_the_gallery_has_one_script_per_capability():
                      "plot_dynamic_pull_in", "plot_noise_allan", "plot_harmonic_balance_backbone",
                      "plot_branch_switching", "plot_fold_locus_operating_map",
                      "plot_galerkin_convergence", "plot_montecarlo_yield",
-                     "plot_gyro_closed_loop", "plot_design_sweep", "plot_fem_crosscheck"):
+                     "plot_gyro_closed_loop", "plot_design_sweep", "plot_fem_crosscheck",
+                     "plot_your_own_device"):
         assert required in names
     for p in SCRIPTS:  # sphinx-gallery needs a title block
         text = p.read_text()
