@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from matplotlib.figure import Figure
 
 __all__ = ["ReproductionRow", "Section", "Table", "contact_criterion", "fmt",
-           "rows_to_markdown"]
+           "is_thesis_device", "rows_to_markdown"]
 
 
 def fmt(x: float, digits: int = 6) -> str:
@@ -162,6 +162,23 @@ def contact_criterion(device: object) -> str:
     str
         ``"centre"`` for the thesis device, ``"edge"`` otherwise.
     """
+    return "centre" if is_thesis_device(device) else "edge"
+
+
+def is_thesis_device(device: object) -> bool:
+    """Whether ``device`` is the thesis device (:meth:`Device.thesis`; the name may differ).
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+
+    Returns
+    -------
+    bool
+        True when every field but the name equals the thesis device's.
+    """
     from ..device import Device
 
-    return "centre" if device == Device.thesis() else "edge"
+    return (device.model_dump(exclude={"name"})
+            == Device.thesis().model_dump(exclude={"name"}))

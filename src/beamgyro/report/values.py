@@ -36,6 +36,7 @@ import numpy as np
 from ..device import Device, DeviceError, check_number
 from ..operating import memo, rom_at
 from ..units import short_repr
+from .base import is_thesis_device
 
 __all__ = ["CONTACT_FRACTIONS", "MAX_VALUES", "PEAK_CAP", "Q_MULTIPLES", "RATE_FRACTIONS",
            "THESIS_CASES", "VAC_MULTIPLES", "ReportValues", "is_thesis_device", "onset_of",
@@ -198,23 +199,6 @@ class ReportValues:
         d = {k: v for k, v in self.__dict__.items() if k != "spec"}
         d["spec"] = None if self.spec is None else self.spec.to_dict()
         return jsonable(d)
-
-
-def is_thesis_device(device: Device) -> bool:
-    """Whether ``device`` is the thesis device (:meth:`Device.thesis`; the name may differ).
-
-    Parameters
-    ----------
-    device : Device
-        The device.
-
-    Returns
-    -------
-    bool
-        True when every field but the name equals the thesis device's.
-    """
-    return (device.model_dump(exclude={"name"})
-            == Device.thesis().model_dump(exclude={"name"}))
 
 
 def parse_values(field_name: str, text: str, *, positive: bool = False) -> tuple[float, ...]:
