@@ -25,7 +25,7 @@ from scipy.integrate import solve_ivp
 
 from beamgyro import dynamics as dy
 from beamgyro.device import Device
-from beamgyro.rom.model import ReducedOrderModel
+from beamgyro.rom.reduced import ReducedOrderModel
 
 
 def lean_rhs(rom: ReducedOrderModel):

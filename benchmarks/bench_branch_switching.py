@@ -27,9 +27,9 @@ def _best(fn, repeat: int = 2) -> tuple[float, object]:
 
 def main() -> None:
     from beamgyro.device import Device
-    from beamgyro.operating import rom_at
+    from beamgyro.rom.build import rom_at
     from beamgyro.shooting import force_response
-    from beamgyro.shooting.switching import (
+    from beamgyro.shooting.branch_switching import (
         SwitchOptions,
         continue_period_map,
         switch_period_doubling,

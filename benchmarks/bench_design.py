@@ -67,7 +67,7 @@ def per_metric(n: int) -> None:
     # the frequency scan: scalar determinant vs the numpy.linalg.det baseline
     import numpy as np
 
-    from beamgyro import modes
+    from beamgyro.structure import modes
 
     fast = modes._boundary_det
 

@@ -30,7 +30,7 @@ from scipy.integrate import solve_ivp
 
 from beamgyro.bifurcation import fold_locus
 from beamgyro.device import Device
-from beamgyro.operating import rom_at
+from beamgyro.rom.build import rom_at
 from beamgyro.shooting import frequency_response
 
 

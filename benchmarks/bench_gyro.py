@@ -27,12 +27,12 @@ import time
 import numpy as np
 
 from beamgyro.device import Device
-from beamgyro.gyro import kernels as kn
+from beamgyro.gyro import electronics as kn
 from beamgyro.gyro.loops import design_loops
 from beamgyro.gyro.plant import gyro_plant
 from beamgyro.gyro.readout import electronics_setup
 from beamgyro.gyro.simulate import GyroOptions, simulate_gyro
-from beamgyro.operating import rom_at
+from beamgyro.rom.build import rom_at
 
 
 def solve_ivp_closed_loop(rom, seconds: float, rate_deg_s: float = 10.0,

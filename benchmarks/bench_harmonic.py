@@ -27,8 +27,8 @@ from beamgyro.device import Device
 from beamgyro.harmonic import frequency_response as hb_fr
 from beamgyro.harmonic import harmonic_orbit
 from beamgyro.harmonic.core import Basis
-from beamgyro.harmonic.rom import RomSystem, _Extremes, _options
-from beamgyro.operating import rom_at
+from beamgyro.harmonic.rom import Extremes, RomSystem, harmonic_options
+from beamgyro.rom.build import rom_at
 from beamgyro.shooting import frequency_response as sh_fr
 from beamgyro.shooting import periodic_orbits
 
@@ -100,8 +100,8 @@ def main() -> None:
     for h in range(1, args.hmax + 1):
         row = []
         for vac in (0.3, 1.2):
-            sysm = RomSystem(rom, "sigma_hz", vac, _options(harmonics=h))
-            ext = _Extremes(sysm, Basis(h))
+            sysm = RomSystem(rom, "sigma_hz", vac, harmonic_options(harmonics=h))
+            ext = Extremes(sysm, Basis(h))
             emax = emin = 0.0
             for o in refs[vac]:
                 c, _, ok, _ = harmonic_orbit(sysm.system, coefficients_of(rom, o, h),

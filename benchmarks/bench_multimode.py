@@ -7,7 +7,7 @@ method, both timed here): building the ROM (warm coefficient cache; the first bu
 3- to 5-mode ROM runs the sympy derivation once, minutes, then it is on disk), the Galerkin
 static pull-in, and a shooting frequency-response branch (V_AC = 0.3 V, σ ∈ [−20, 20] Hz) —
 the compiled variational integration grows with (2N)². The convergence table of the report
-(:func:`beamgyro.galerkin.galerkin_convergence`) is timed at the end.
+(:func:`beamgyro.statics.convergence.galerkin_convergence`) is timed at the end.
 """
 
 from __future__ import annotations
@@ -15,11 +15,11 @@ from __future__ import annotations
 import argparse
 import time
 
-from beamgyro import operating
 from beamgyro.device import Device
-from beamgyro.galerkin import galerkin_convergence
+from beamgyro.rom import build as operating
 from beamgyro.shooting import frequency_response
 from beamgyro.statics import pull_in
+from beamgyro.statics.convergence import galerkin_convergence
 
 
 def _timed(fn, *args, **kwargs):

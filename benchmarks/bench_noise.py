@@ -25,7 +25,7 @@ import numpy as np
 
 from beamgyro.device import Device
 from beamgyro.noise import simulate_noise, thermal_energy
-from beamgyro.rom.model import ReducedOrderModel
+from beamgyro.rom.reduced import ReducedOrderModel
 
 
 def _em_setup(rom: ReducedOrderModel, steps_per_period: int):

@@ -22,7 +22,7 @@ from scipy.optimize import fsolve
 from beamgyro.device import Device
 from beamgyro.perturbation import frequency_response, slow_flow
 from beamgyro.perturbation.derivation import _compiled, derive_rom_slow_flow
-from beamgyro.rom.model import ReducedOrderModel
+from beamgyro.rom.reduced import ReducedOrderModel
 
 
 def main() -> None:

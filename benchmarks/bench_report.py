@@ -1,11 +1,11 @@
 """Benchmark of ``beamgyro report`` on the thesis device: seconds per section and row builder.
 
 Run: ``python benchmarks/bench_report.py [--repeat N]`` (warm disk caches: run the report or
-this benchmark once first, so numba's and :mod:`beamgyro.codecache`'s files exist). Runs
+this benchmark once first, so numba's and :mod:`beamgyro._core.codecache`'s files exist). Runs
 :func:`beamgyro.report.build_report` as the CLI does and times each section from its progress
 callbacks (the last one up to the return: it includes waiting for the figure renderer and
 writing the HTML). The plain baseline, run in the same process after
-:func:`beamgyro.operating.clear` and with the attractor cache emptied (no shared results): the
+:func:`beamgyro.rom.build.clear` and with the attractor cache emptied (no shared results): the
 thesis reproduction rows alone (``beamgyro reproduce``'s computation, row builders timed one by
 one). Prints the section table, the total and the ratio report / reproduce; with ``--repeat``
 the medians (the first run of a process also pays the imports and the loading of compiled code).
@@ -18,9 +18,9 @@ import statistics
 import tempfile
 import time
 
-from beamgyro import operating
 from beamgyro.device import Device
 from beamgyro.report import ROW_BUILDERS, SECTION_BUILDERS, build_report
+from beamgyro.rom import build as operating
 
 
 def _name(fn) -> str:

@@ -27,7 +27,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
 from beamgyro.device import Device
-from beamgyro.rom.model import ReducedOrderModel
+from beamgyro.rom.reduced import ReducedOrderModel
 from beamgyro.shooting import frequency_response, linear_orbit
 
 

@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt
 
 from beamgyro import plots, shooting
 from beamgyro.device import Device
-from beamgyro.operating import rom_at
+from beamgyro.rom.build import rom_at
 
 rom = rom_at(Device.thesis())
 res = shooting.force_response(rom, -245.0, vac_max=10.5, switch=True)

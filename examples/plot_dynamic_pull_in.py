@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 from beamgyro import plots
 from beamgyro.device import Device
 from beamgyro.dynamics import dynamic_pull_in, simulate
-from beamgyro.operating import rom_at
+from beamgyro.rom.build import rom_at
 
 rom = rom_at(Device.thesis())
 for damped in (False, True):

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 
 from beamgyro import perturbation, plots, shooting
 from beamgyro.device import Device
-from beamgyro.operating import rom_at
+from beamgyro.rom.build import rom_at
 
 try:
     from _fast import pick

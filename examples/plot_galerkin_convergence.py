@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 
 from beamgyro import plots
 from beamgyro.device import Device
-from beamgyro.galerkin import galerkin_convergence
+from beamgyro.statics.convergence import galerkin_convergence
 
 conv = galerkin_convergence(Device.thesis(), n_max=5)
 print(conv.to_dict().keys())

@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt
 from beamgyro import plots
 from beamgyro.device import Device
 from beamgyro.gyro import DatasheetOptions, GyroOptions, datasheet, simulate_gyro
-from beamgyro.operating import rom_at
+from beamgyro.rom.build import rom_at
 
 try:
     from _fast import pick

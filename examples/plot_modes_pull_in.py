@@ -11,8 +11,8 @@ import matplotlib.pyplot as plt
 
 from beamgyro import plots
 from beamgyro.device import Device
-from beamgyro.modes import frequency_vs_dc, natural_frequencies
 from beamgyro.statics import pull_in, static_curve
+from beamgyro.structure.modes import frequency_vs_dc, natural_frequencies
 
 try:
     from _fast import pick

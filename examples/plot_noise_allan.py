@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 from beamgyro import plots
 from beamgyro.device import Device
 from beamgyro.noise import linear_mtn, simulate_noise
-from beamgyro.operating import rom_at
+from beamgyro.rom.build import rom_at
 
 try:
     from _fast import pick

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 
 from beamgyro import plots, shooting
 from beamgyro.device import Device
-from beamgyro.operating import rom_at
+from beamgyro.rom.build import rom_at
 
 rom = rom_at(Device.thesis())
 res = shooting.periodic_orbits(rom, -140.0, 1.2)

@@ -12,7 +12,7 @@ import numpy as np
 
 from beamgyro import plots
 from beamgyro.device import Device
-from beamgyro.operating import rom_at
+from beamgyro.rom.build import rom_at
 from beamgyro.rotating import (
     frequency_sweep,
     instability_band,

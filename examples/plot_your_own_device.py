@@ -16,10 +16,10 @@ import matplotlib.pyplot as plt
 from beamgyro import plots
 from beamgyro.device import Device
 from beamgyro.harmonic.backbone_tuning import tune_drive_dc_at_amplitude
-from beamgyro.operating import rom_at
 from beamgyro.perturbation import frequency_response, multivaluedness_onset
+from beamgyro.rom.build import rom_at
 from beamgyro.statics import contact_limit, pull_in
-from beamgyro.tuning import tune_drive_dc
+from beamgyro.statics.tuning import tune_drive_dc
 
 try:
     from _fast import pick

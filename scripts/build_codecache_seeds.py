@@ -1,4 +1,4 @@
-"""Rebuild the generated-code entries shipped with the package (beamgyro/_codecache_seeds).
+"""Rebuild the generated-code entries shipped with the package (beamgyro/_core/_codecache_seeds).
 
 Usage::
 
@@ -6,7 +6,7 @@ Usage::
 
 Derives (or loads from the user cache) every derivation the package uses -- the ROM
 coefficients with 1 to 5 modes per axis and both slow-flow forms -- and writes each entry to
-:data:`beamgyro.codecache.SEED_DIRECTORY` under its portable key (no sympy version), removing
+:data:`beamgyro._core.codecache.SEED_DIRECTORY` under its portable key (no sympy version), removing
 stale entries of the same derivations. Run it after changing ``rom/derive.py``,
 ``rom/kinematics.py``, ``perturbation/derivation.py`` or ``perturbation/mms.py``; the test
 ``tests/test_codecache.py::test_shipped_entries_are_current`` says when it is needed. A cold
@@ -19,9 +19,9 @@ import json
 import sys
 import time
 
-from beamgyro import codecache
+from beamgyro._core import codecache
 from beamgyro.perturbation import derivation
-from beamgyro.rom import numeric
+from beamgyro.rom import coefficients
 
 MODES = range(1, 6)
 FORMS = ("taylor", "multiplied")
@@ -29,7 +29,7 @@ FORMS = ("taylor", "multiplied")
 
 def entries() -> list[tuple[str, codecache.DerivationKey]]:
     """(name, key) of every shipped derivation."""
-    out = [(numeric._cache_name(n, n), numeric._cache_key(n, n)) for n in MODES]
+    out = [(coefficients._cache_name(n, n), coefficients._cache_key(n, n)) for n in MODES]
     out += [(f"slow_flow_{form}", derivation._cache_key(form)) for form in FORMS]
     return out
 
@@ -38,7 +38,7 @@ def build() -> None:
     """Make sure every entry is in the user cache (deriving it when cold)."""
     for n in MODES:
         t0 = time.perf_counter()
-        numeric.numeric_evaluator(n, n)
+        coefficients.numeric_evaluator(n, n)
         print(f"rom {n}x{n}: {time.perf_counter() - t0:.1f} s", flush=True)
     for form in FORMS:
         derivation._compiled(form)

@@ -24,9 +24,9 @@ from scipy.optimize import brentq
 from test_modes import ritz_frequencies
 from typer.testing import CliRunner
 
-from beamgyro.modes import natural_frequencies
 from beamgyro.statics import pull_in
-from beamgyro.tuning import tune_drive_dc
+from beamgyro.statics.tuning import tune_drive_dc
+from beamgyro.structure.modes import natural_frequencies
 
 runner = CliRunner()
 
@@ -125,9 +125,9 @@ def test_onset_of_multivaluedness_is_where_the_response_gets_folds(name):
     On the Q = 10,000 device the scan once saw only an unphysical pair of critical points
     and reported 45 V for an onset of 0.19 mV (issue 22).
     """
-    from beamgyro.operating import rom_at
     from beamgyro.perturbation import frequency_response, multivaluedness_onset
     from beamgyro.perturbation.modulation import SlowFlow
+    from beamgyro.rom.build import rom_at
 
     dev = other_device(name)
     rom = rom_at(dev)
@@ -177,8 +177,8 @@ def test_every_command_runs_on_the_device_and_its_status_is_its_success(name):
     import json
 
     from beamgyro.cli import app
-    from beamgyro.operating import rom_at
     from beamgyro.perturbation import multivaluedness_onset
+    from beamgyro.rom.build import rom_at
 
     dev = other_device(name)
     path = f"tests/devices/{name}.toml"

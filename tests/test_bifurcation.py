@@ -1,4 +1,4 @@
-"""Tests of :mod:`beamgyro.bifurcation` and :mod:`beamgyro.continuation.folds`.
+"""Tests of :mod:`beamgyro.bifurcation` and :mod:`beamgyro.continuation.fold_curves`.
 
 References: the closed-form fold conditions and cusp of the averaged Duffing oscillator;
 ``multivaluedness_onset`` (the normal-form polynomial's discriminant, an independent route to
@@ -17,9 +17,10 @@ import numpy as np
 import pytest
 
 from beamgyro.continuation import continue_branch
-from beamgyro.continuation.folds import continue_fold_curve
+from beamgyro.continuation.fold_curves import continue_fold_curve
 from beamgyro.device import Device, DeviceError
-from beamgyro.operating import OperatingPoint, rom_at
+from beamgyro.device.operating_point import OperatingPoint
+from beamgyro.rom.build import rom_at
 
 ZETA, K = 0.05, 0.3  # damping ratio and backbone coefficient (3α/8) of the Duffing slow flow
 

@@ -15,10 +15,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from beamgyro.continuation import continue_branch
-from beamgyro.continuation.switching import branch_point_tangents, correct_on_hyperplane
-from beamgyro.response import ResponseBranch, ResponsePoint, ResponseResult
+from beamgyro.continuation.branching import branch_point_tangents, correct_on_hyperplane
+from beamgyro.rom.response import ResponseBranch, ResponsePoint, ResponseResult
 from beamgyro.shooting import ForcedSystem, continue_orbits, shoot
-from beamgyro.shooting.switching import (
+from beamgyro.shooting.branch_switching import (
     MultipleFlow,
     SwitchOptions,
     continue_period_map,
@@ -267,9 +267,9 @@ def test_neimark_sacker_of_a_forced_linear_oscillator() -> None:
 # ----------------------------------------------------------------------------------------
 def test_thesis_force_response_period_doubling_switch() -> None:
     from beamgyro.device import Device
-    from beamgyro.operating import rom_at
+    from beamgyro.rom.build import rom_at
     from beamgyro.shooting import force_response
-    from beamgyro.shooting.flow import _options, _RomData, _RomFlow
+    from beamgyro.shooting.flow import RomData, RomFlow, shooting_options
 
     rom = rom_at(Device.thesis())
     # the PD lies past the body-edge contact (w_c = 0.881): followed with the centre criterion
@@ -288,7 +288,8 @@ def test_thesis_force_response_period_doubling_switch() -> None:
     # not T-periodic, 2T-periodic
     k = b2.parameter.size // 2
     x, v = b2.extra["state"][k], float(b2.parameter[k])
-    flow = _RomFlow(_RomData(rom, "centre"), "vac_v", -245.0, _options(method="scipy", **past))
+    flow = RomFlow(RomData(rom, "centre"), "vac_v", -245.0,
+                   shooting_options(method="scipy", **past))
     x1 = flow(x, v)[0]
     x2 = flow(x1, v)[0]
     assert np.max(abs(x1 - x)) > 1e-4

@@ -280,7 +280,7 @@ def test_drive_dc_sense_dc_spelling():
     assert _freq("--dc-drive=10.5", "--sense-dc=3.2") == new
     # the ROM at those voltages independently: same lower frequency
     from beamgyro import Device
-    from beamgyro.rom.model import ReducedOrderModel
+    from beamgyro.rom.reduced import ReducedOrderModel
     from beamgyro.rotating import modal_frequencies
 
     rom = ReducedOrderModel.from_device(Device.thesis().with_operation(drive_dc=10.5,

@@ -95,7 +95,7 @@ def test_instability_json_band_is_unstable_inside():
     for rate in (0.5 * (lo + hi), 1.1 * hi):
         res = runner.invoke(app, ["frequencies", "--rate", repr(rate), "--json"])
         assert res.exit_code == 2 and res.stderr.startswith("error: "), res.output
-    from beamgyro.operating import rom_at
+    from beamgyro.rom.build import rom_at
     from beamgyro.rotating import modal_frequencies
 
     assert modal_frequencies(rom_at(Device.thesis()), 0.5 * (lo + hi)).stable is False

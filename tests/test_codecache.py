@@ -1,4 +1,4 @@
-"""Tests of the generated-code disk cache (beamgyro.codecache) and its two users.
+"""Tests of the generated-code disk cache (beamgyro._core.codecache) and its two users.
 
 The ROM coefficient cache is also tested in tests/test_rom_derive.py. Here: the slow-flow
 (multiple-scales) cache gives the fresh derivation's numbers, a corrupt or altered file is
@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from beamgyro import codecache
+from beamgyro._core import codecache
 from beamgyro.device import Device
-from beamgyro.rom.model import ReducedOrderModel
+from beamgyro.rom.reduced import ReducedOrderModel
 
 # the module (the package re-exports a function of the same name)
 sfm = importlib.import_module("beamgyro.perturbation.derivation")
@@ -128,13 +128,13 @@ def test_concurrent_writers_of_one_entry_leave_a_valid_file(cache_dir):
 
 
 def _rom_frequencies() -> tuple[float, float]:
-    from beamgyro.rom import numeric
+    from beamgyro.rom import coefficients
 
-    numeric.numeric_evaluator.cache_clear()
+    coefficients.numeric_evaluator.cache_clear()
     try:
         return ReducedOrderModel.from_device(Device.thesis()).effective_frequencies_hz()
     finally:
-        numeric.numeric_evaluator.cache_clear()
+        coefficients.numeric_evaluator.cache_clear()
 
 
 def test_altered_rom_cache_with_consistent_checksum_never_changes_frequencies(
@@ -142,13 +142,13 @@ def test_altered_rom_cache_with_consistent_checksum_never_changes_frequencies(
     """An edited coefficient function whose checksum was recomputed (an accident or a tool
     that keeps the file consistent) is caught by its probe: the ROM frequencies are those of
     the fresh derivation (an older main once gave 19309.8 Hz instead of 20340.4 Hz)."""
-    from beamgyro.rom import numeric
+    from beamgyro.rom import coefficients
 
     monkeypatch.setenv("BEAMGYRO_NO_CACHE", "1")
     fresh = _rom_frequencies()
     monkeypatch.delenv("BEAMGYRO_NO_CACHE")
     assert _rom_frequencies() == fresh  # cold: derived and written
-    name, key = numeric._cache_name(1, 1), numeric._cache_key(1, 1)
+    name, key = coefficients._cache_name(1, 1), coefficients._cache_key(1, 1)
     path = codecache.entry_path(name, key)
     doc = json.loads(path.read_text())
     src = doc["functions"]["coefficients"]["source"]
@@ -299,9 +299,10 @@ def test_slow_flow_key_changes_with_the_derivation_source(tmp_path, monkeypatch)
 
 def test_warm_process_needs_no_sympy(cache_dir):
     """With a warm cache a new process computes the perturbation response without sympy."""
-    code = ("import sys, pathlib\nfrom beamgyro import Device, codecache\n"
+    code = ("import sys, pathlib\nfrom beamgyro import Device\n"
+            "from beamgyro._core import codecache\n"
             "if sys.argv[1] == 'no-seeds': codecache.SEED_DIRECTORY = pathlib.Path('/no-seeds')\n"
-            "from beamgyro.rom.model import ReducedOrderModel\n"
+            "from beamgyro.rom.reduced import ReducedOrderModel\n"
             "from beamgyro.perturbation import frequency_response\n"
             "r = frequency_response(ReducedOrderModel.from_device(Device.thesis()), vac=1.2)\n"
             "print(len(r.folds), 'sympy' in sys.modules)")
@@ -326,9 +327,9 @@ def test_warm_process_needs_no_sympy(cache_dir):
 # shipped entries (codecache.SEED_DIRECTORY)
 # -----------------------------------------------------------------------------------------
 def _shipped() -> list[tuple[str, codecache.DerivationKey]]:
-    from beamgyro.rom import numeric
+    from beamgyro.rom import coefficients
 
-    out = [(numeric._cache_name(n, n), numeric._cache_key(n, n)) for n in range(1, 6)]
+    out = [(coefficients._cache_name(n, n), coefficients._cache_key(n, n)) for n in range(1, 6)]
     return out + [(f"slow_flow_{f}", sfm._cache_key(f)) for f in ("taylor", "multiplied")]
 
 
@@ -358,7 +359,7 @@ def test_portable_key_leaves_out_the_sympy_version(tmp_path, monkeypatch):
 
 def test_a_cold_user_cache_uses_the_shipped_entry_and_matches_a_fresh_derivation(
         tmp_path, monkeypatch):
-    from beamgyro.rom import derive, numeric
+    from beamgyro.rom import coefficients, derive
 
     monkeypatch.setenv("BEAMGYRO_NO_CACHE", "1")
     fresh = _rom_frequencies()  # derived now, no cache of any kind
@@ -370,15 +371,15 @@ def test_a_cold_user_cache_uses_the_shipped_entry_and_matches_a_fresh_derivation
 
     monkeypatch.setattr(derive, "derive_equations", no_derivation)
     assert _rom_frequencies() == pytest.approx(fresh, rel=1e-12)
-    numeric.numeric_evaluator.cache_clear()
+    coefficients.numeric_evaluator.cache_clear()
     try:  # a 3-mode model (minutes to derive) loads at once
-        assert len(numeric.numeric_evaluator(3, 3)[1]) > 0
+        assert len(coefficients.numeric_evaluator(3, 3)[1]) > 0
     finally:
-        numeric.numeric_evaluator.cache_clear()
+        coefficients.numeric_evaluator.cache_clear()
     # an edited shipped entry is not trusted (the probe), and then it is derived
     seeds = tmp_path / "seeds"
     seeds.mkdir()
-    name, key = numeric._cache_name(1, 1), numeric._cache_key(1, 1)
+    name, key = coefficients._cache_name(1, 1), coefficients._cache_key(1, 1)
     doc = json.loads(codecache.seed_path(name, key.portable).read_text())
     src = doc["functions"]["coefficients"]["source"]
     doc["functions"]["coefficients"]["source"] = src.replace(

@@ -18,10 +18,10 @@ from conftest import DEVICE_DIR as DEVICES
 from conftest import other_device
 
 from beamgyro.device import Device
-from beamgyro.equilibrium import static_structure
-from beamgyro.model import nondimensionalize
-from beamgyro.rom.model import ReducedOrderModel
+from beamgyro.rom.reduced import ReducedOrderModel
 from beamgyro.statics import contact_limit, pull_in
+from beamgyro.structure.equilibrium import static_structure
+from beamgyro.structure.groups import nondimensionalize
 
 H = 1e-5  # finite-difference step in x̂
 
@@ -108,7 +108,7 @@ def test_multimode_edge_converges_to_the_exact_static_edge(any_device):
 def test_designer_closed_loop_at_drive_amplitude_0_8_ends_in_contact():
     """The issue's case: the AGC drives w_c beyond the edge contact (0.775): contact, not ok."""
     from beamgyro.gyro.simulate import GyroOptions, simulate_gyro
-    from beamgyro.operating import rom_at
+    from beamgyro.rom.build import rom_at
 
     rom = rom_at(other_device("designer"))
     run = simulate_gyro(rom, GyroOptions(fidelity="envelope", drive_amplitude=0.8,
@@ -123,7 +123,7 @@ def test_designer_closed_loop_at_drive_amplitude_0_8_ends_in_contact():
 def test_designer_full_closed_loop_stops_where_the_edge_touches():
     """Carrier-resolved loop: contact at the step where w_c reaches γ₁/e₁ (not 1)."""
     from beamgyro.gyro.simulate import GyroOptions, simulate_gyro
-    from beamgyro.operating import rom_at
+    from beamgyro.rom.build import rom_at
 
     rom = rom_at(other_device("designer"))
     run = simulate_gyro(rom, GyroOptions(fidelity="full", drive_amplitude=0.8,
@@ -143,7 +143,7 @@ def test_cli_simulate_reaches_contact_at_the_edge(tmp_path):
     import beamgyro.dynamics as dy
     from beamgyro.cli import app
     from beamgyro.numerics.roots import brentq
-    from beamgyro.operating import rom_at
+    from beamgyro.rom.build import rom_at
 
     path = str(DEVICES / "designer.toml")
     rom = rom_at(other_device("designer"))
@@ -167,7 +167,7 @@ def test_simulate_stops_at_the_edge_energy_reference(name):
     the centre criterion it stays bounded."""
     import beamgyro.dynamics as dy
     from beamgyro.numerics.roots import brentq
-    from beamgyro.operating import rom_at
+    from beamgyro.rom.build import rom_at
 
     rom = rom_at(other_device(name))
     sep = dy.separatrix(rom)
@@ -195,7 +195,7 @@ def test_basin_labels_points_reaching_the_edge_as_contact():
     """Undamped unforced basin: safe iff the energy orbit's turning point is below the edge."""
     import beamgyro.dynamics as dy
     from beamgyro.numerics.roots import brentq
-    from beamgyro.operating import rom_at
+    from beamgyro.rom.build import rom_at
 
     rom = rom_at(other_device("designer"))
     sep = dy.separatrix(rom)
@@ -219,7 +219,7 @@ def test_perturbation_response_past_contact_is_flagged_and_shooting_stops_there(
     σ = −300 Hz (flagged, success False); shooting ends its branch at it at σ = 0 (a contact
     point; at σ = −300 Hz the full ROM folds back below it)."""
     from beamgyro import perturbation, shooting
-    from beamgyro.operating import rom_at
+    from beamgyro.rom.build import rom_at
 
     rom = rom_at(other_device("designer"))
     limit = rom.centre_at_contact("drive")
@@ -247,7 +247,7 @@ def test_perturbation_response_past_contact_is_flagged_and_shooting_stops_there(
 # validity flags
 # -------------------------------------------------------------------------------------------
 def test_weak_nonlinearity_bound_is_the_cubic_expansion_error():
-    from beamgyro.response import (
+    from beamgyro.rom.response import (
         WEAK_NONLINEARITY_BOUND,
         WEAK_NONLINEARITY_ERROR,
         weak_nonlinearity_error,
@@ -263,8 +263,8 @@ def test_weak_nonlinearity_bound_is_the_cubic_expansion_error():
 @pytest.mark.parametrize("name", ["designer", "lowq_rect"])
 def test_operation_near_pull_in_warns(name):
     from beamgyro import perturbation
-    from beamgyro.operating import rom_at
-    from beamgyro.validity import PULL_IN_WARNING_FRACTION, operating_warnings
+    from beamgyro.rom.build import rom_at
+    from beamgyro.structure.validity import PULL_IN_WARNING_FRACTION, operating_warnings
 
     dev = other_device(name)
     rate = dev.operation.rotation_rate_deg_s
@@ -288,7 +288,6 @@ def test_report_table_flags_multiple_scales_past_contact():
     """The issue's report table (peak drive 133 % and 230 % of the gap) says they are invalid."""
     from beamgyro.report import perturbation as rp
     from beamgyro.report.base import Table
-
     from beamgyro.report.values import report_values
 
     dev = other_device("designer")

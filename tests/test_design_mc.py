@@ -250,7 +250,7 @@ def test_montecarlo_cli_json(tmp_path):
 # -- optimisation ---------------------------------------------------------------------------
 def test_optimum_meets_its_constraints_by_the_single_device_functions(tmp_path):
     from beamgyro.noise import linear_mtn
-    from beamgyro.operating import rom_at
+    from beamgyro.rom.build import rom_at
     from beamgyro.statics import pull_in
 
     out = tmp_path / "best.toml"

@@ -21,9 +21,9 @@ from beamgyro.design.engine import run_designs
 from beamgyro.design.fields import apply_changes
 from beamgyro.design.metrics import evaluate
 from beamgyro.device import Device, DeviceError
-from beamgyro.modes import natural_frequencies
 from beamgyro.statics import pull_in
-from beamgyro.tuning import tune_drive_dc
+from beamgyro.statics.tuning import tune_drive_dc
+from beamgyro.structure.modes import natural_frequencies
 
 runner = CliRunner()
 

@@ -90,11 +90,11 @@ def test_fields_parse_and_apply():
 # -- metrics -------------------------------------------------------------------------------
 def test_metrics_equal_the_single_device_functions():
     """Each cheap metric is the public function's number for the same device (exactly)."""
-    from beamgyro.modes import natural_frequencies
     from beamgyro.noise import linear_mtn
-    from beamgyro.operating import rom_at
+    from beamgyro.rom.build import rom_at
     from beamgyro.rotating import instability_band, scale_factor, tune_drive_dc
     from beamgyro.statics import contact_limit, pull_in
+    from beamgyro.structure.modes import natural_frequencies
 
     dev = apply_changes(THESIS, {"beam.width": 10.05e-6, "electrodes.drive_gap": 2.1e-6})
     rec = evaluate(dev)  # the cheap set

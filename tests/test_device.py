@@ -18,6 +18,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from beamgyro._core import units
 from beamgyro.device import Beam, Body, Device, DeviceError, Electrodes, Operation
 
 UM = 1e-6
@@ -508,19 +509,19 @@ def test_bare_beam_has_no_body():
 # fast unit path (no pint for the common units) == pint, bit for bit
 # ----------------------------------------------------------------------------------------
 def test_fast_unit_factors_are_pints_factors():
-    from beamgyro import device as dv
+    from beamgyro._core import units as dv
 
     for (text, unit), factor in dv._FAST_FACTORS.items():
         assert dv._pint_to_float(1.0, text, unit) == factor, (text, unit)
 
 
 @settings(max_examples=200, deadline=None)
-@given(key=st.sampled_from(sorted(__import__("beamgyro.device").device._FAST_FACTORS)),
+@given(key=st.sampled_from(sorted(units._FAST_FACTORS)),
        mag=st.floats(-1e6, 1e6, allow_nan=False), digits=st.integers(1, 17),
        scale=st.integers(-8, 8))
 def test_fast_unit_path_equals_pint(key, mag, digits, scale):
     """Every value parsed by the fast path is the float pint gives (including the rounding)."""
-    from beamgyro import device as dv
+    from beamgyro._core import units as dv
 
     text, unit = key
     num = repr(float(f"{mag:.{digits}g}") * 10.0**scale)

@@ -27,7 +27,7 @@ from typer.testing import CliRunner
 
 from beamgyro.cli import app
 from beamgyro.device import Device, DeviceError, check_number
-from beamgyro.model import nondimensionalize
+from beamgyro.structure.groups import nondimensionalize
 
 THESIS_TOML = Device.thesis().to_toml()
 HANG = "1 " + "m" * 30 + "!"  # exponential backtracking in the old unit pattern
@@ -127,7 +127,7 @@ def test_long_strings_are_rejected_before_parsing():
     ("1 m * m / m", "m", 1.0), ("  7   um  ", "m", 7e-6),
 ])
 def test_accepted_spellings_still_parse(text, unit, expected):
-    from beamgyro.device import _to_float
+    from beamgyro._core.units import _to_float
 
     assert _to_float(text, unit) == pytest.approx(expected, rel=1e-14)
 

@@ -32,7 +32,7 @@ def test_site_builds_without_warnings_and_lists_every_command(tmp_path):
         names += [f"{name} {sub}" for sub in cmd.commands] if hasattr(cmd, "commands") else [name]
     for name in names:
         assert f"beamgyro {name}" in cli, name
-    assert (out / "api" / "generated" / "beamgyro.validity.html").exists()
+    assert (out / "api" / "generated" / "beamgyro.structure.validity.html").exists()
     _every_public_name_is_rendered(out / "api" / "generated")
 
 

@@ -18,7 +18,7 @@ from typer.testing import CliRunner
 
 from beamgyro import dynamics as dy
 from beamgyro.device import Device, DeviceError
-from beamgyro.rom.model import ReducedOrderModel
+from beamgyro.rom.reduced import ReducedOrderModel
 from beamgyro.statics import static_deflection
 
 
@@ -137,7 +137,8 @@ def test_pull_in_outcome_and_cycle(rom):
     # the compiled run lands within CONTACT_EPS = 1e-6 of the edge contact (secant in time)
     assert a.pull_in_time == pytest.approx(b.pull_in_time, rel=1e-4)
     assert a.pull_in_time > 0
-    # it stops where the body edge reaches the gap (beamgyro.contact), before the centre does
+    # it stops where the body edge reaches the gap (beamgyro.structure.contact), before the centre
+    # does
     edge = rom.centre_at_contact("drive")
     assert a.drive[-1] == pytest.approx(edge, abs=2e-6)
     assert b.drive[-1] == pytest.approx(edge, abs=2e-6)

@@ -22,8 +22,8 @@ from beamgyro.design.fields import FIELDS, apply_changes
 from beamgyro.design.process import changes_from_factors, parse_tolerances
 from beamgyro.device import Device, DeviceError
 from beamgyro.fem.mesh import SolidGeometry, electrode_patch
-from beamgyro.model import nondimensionalize
 from beamgyro.statics import pull_in
+from beamgyro.structure.groups import nondimensionalize
 
 runner = CliRunner()
 

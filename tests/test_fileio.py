@@ -1,4 +1,4 @@
-"""Safe file output (beamgyro.fileio) and the CLI's output paths: every bad path is one line
+"""Safe file output (beamgyro._core.files) and the CLI's output paths: every bad path is one line
 ``error: <option> = ...`` before anything is computed or printed; writes are atomic under
 unique temporary names; a damaged basin checkpoint is one line, never overwritten."""
 
@@ -13,7 +13,7 @@ import pytest
 from concurrency import run_writers  # tests/concurrency.py
 from typer.testing import CliRunner
 
-from beamgyro import fileio
+from beamgyro._core import files as fileio
 from beamgyro.cli import app
 from beamgyro.device import DeviceError
 

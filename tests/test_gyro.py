@@ -15,10 +15,11 @@ import numpy as np
 import pytest
 
 from beamgyro.device import Device, DeviceError
+from beamgyro.device.operating_point import OperatingPoint
 from beamgyro.gyro.inputs import parse_rate
 from beamgyro.gyro.loops import LoopOptions
 from beamgyro.gyro.simulate import GyroOptions, simulate_gyro
-from beamgyro.operating import OperatingPoint, rom_at
+from beamgyro.rom.build import rom_at
 
 DEG = math.pi / 180.0
 

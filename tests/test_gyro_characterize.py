@@ -21,7 +21,7 @@ from beamgyro.gyro.loops import LoopOptions
 from beamgyro.gyro.plant import gyro_plant
 from beamgyro.gyro.settling import CAP_FACTOR, run_settled, settling_estimate
 from beamgyro.gyro.simulate import GyroOptions, simulate_gyro
-from beamgyro.operating import rom_at
+from beamgyro.rom.build import rom_at
 
 DEG = math.pi / 180.0
 QUICK = dict(sf_fidelity="envelope", sf_points=3, bw_points=3, noise_duration_s=5.0)

@@ -28,7 +28,7 @@ from beamgyro.harmonic import (
     harmonic_orbit,
 )
 from beamgyro.harmonic.backbone import ConservativeSystem, backbone, conservative_backbone
-from beamgyro.operating import rom_at
+from beamgyro.rom.build import rom_at
 from beamgyro.shooting import ForcedSystem, periodic_orbits, shoot
 from beamgyro.shooting import frequency_response as shooting_fr
 from beamgyro.shooting.generic import _ScipyFlow
@@ -137,11 +137,11 @@ def responses(rom):
 def _hb_orbits_at(rom, res, sigma):
     """max w_c of every HB orbit at σ: branch crossings refined by Newton at σ, sorted."""
     from beamgyro.harmonic.core import Basis
-    from beamgyro.harmonic.rom import RomSystem, _Extremes, _options
+    from beamgyro.harmonic.rom import Extremes, RomSystem, harmonic_options
 
     h = 6
-    sysm = RomSystem(rom, "sigma_hz", res.fixed["vac_v"], _options(harmonics=h))
-    ext = _Extremes(sysm, Basis(h))
+    sysm = RomSystem(rom, "sigma_hz", res.fixed["vac_v"], harmonic_options(harmonics=h))
+    ext = Extremes(sysm, Basis(h))
     out = []
     for b in res.branches:
         s, c = b.parameter, b.extra["coefficients"]
@@ -184,19 +184,19 @@ def test_convergence_in_h_is_monotone_and_reaches_shooting(rom, responses):
     o = periodic_orbits(rom, sigma, vac, response=responses[vac][0]).orbits[-1]
     assert o.success and o.drive_max > 0.5
     from beamgyro.harmonic.core import Basis
-    from beamgyro.harmonic.rom import RomSystem, _Extremes, _options
+    from beamgyro.harmonic.rom import Extremes, RomSystem, harmonic_options
 
     errs = []
     c = None
     for h in range(1, 9):
-        sysm = RomSystem(rom, "sigma_hz", vac, _options(harmonics=h))
+        sysm = RomSystem(rom, "sigma_hz", vac, harmonic_options(harmonics=h))
         guess = np.zeros((3, rom.n_dof))
         guess[0] = rom.static_equilibrium_cached
         guess[1, 0] = (o.drive_max - o.drive_min) / 2 / rom.gamma[0]
         c, mu, ok, _ = harmonic_orbit(sysm.system, guess if c is None else c, sigma,
                                       harmonics=h)
         assert ok
-        errs.append(abs(_Extremes(sysm, Basis(h))(c)[0] - o.drive_max))
+        errs.append(abs(Extremes(sysm, Basis(h))(c)[0] - o.drive_max))
     errs = np.array(errs)
     assert errs[-1] < 1e-5 and errs[-1] < 1e-3 * errs[0]
     assert np.all(errs[1:] < 1.5 * errs[:-1])  # monotone-ish
@@ -284,7 +284,7 @@ def _energy_integral_frequency(rom, osc, amp: float) -> float:
 
 
 def test_rom_backbone_matches_the_energy_integral_period(rom):
-    from beamgyro.dynamics.model import axis_oscillator
+    from beamgyro.dynamics.system import axis_oscillator
 
     for axis in ("drive", "sense"):
         bb = backbone(rom, axis, points=6, energy_fraction=0.9)

@@ -16,7 +16,7 @@ import pytest
 from scipy.integrate import quad
 
 from beamgyro.device import Device, DeviceError
-from beamgyro.operating import rom_at
+from beamgyro.rom.build import rom_at
 from beamgyro.rom.imperfections import section_product_of_inertia
 
 

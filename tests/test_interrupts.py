@@ -1,4 +1,4 @@
-"""SIGINT during long runs (beamgyro.interrupt): unit tests and the real CLI in subprocesses.
+"""SIGINT during long runs (beamgyro._core.interrupts): unit tests and the real CLI in subprocesses.
 
 Every long command must stop promptly on SIGINT, keep what finished and exit 130 with one
 line ``interrupted: ...`` on stderr (no traceback, no numba ``SystemError``); the chunked
@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 import beamgyro
-from beamgyro import interrupt
+from beamgyro._core import interrupts as interrupt
 from beamgyro.device import Device
-from beamgyro.operating import rom_at
+from beamgyro.rom.build import rom_at
 
 SRC = str(Path(beamgyro.__file__).resolve().parents[1])
 ENV = dict(os.environ, PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""),
@@ -102,8 +102,8 @@ def rom():
 def test_chunked_simulation_is_bitwise_one_call(rom):
     from beamgyro.dynamics import simulate
     from beamgyro.dynamics.attractors import _setup
-    from beamgyro.dynamics.kernels import simulate_one
-    from beamgyro.dynamics.model import _rest_state
+    from beamgyro.dynamics.compiled import simulate_one
+    from beamgyro.dynamics.system import _rest_state
 
     for vac, sigma, cycles in ((None, 0.0, 30), (0.6, 30.0, 25)):
         res = simulate(rom, vac, sigma, None, cycles, classify=False)
@@ -111,16 +111,16 @@ def test_chunked_simulation_is_bitwise_one_call(rom):
         times, states, nf, _, _ = simulate_one(_rest_state(st.rom), 0.0, st.period, cycles,
                                                32, st.model, 1e-10, 1e-13, 10**9)
         assert np.array_equal(res.t, times[:nf])
-        from beamgyro.dynamics.model import body_center
+        from beamgyro.dynamics.system import body_center
 
         assert np.array_equal(res.drive, body_center(st.rom, states[:nf])[:, 0])
 
 
 def test_basin_in_blocks_is_bitwise_one_call_per_row(rom):
     from beamgyro.dynamics import basin
-    from beamgyro.dynamics import kernels as raw
+    from beamgyro.dynamics import compiled as raw
     from beamgyro.dynamics.attractors import _setup
-    from beamgyro.dynamics.model import state_from_body_center
+    from beamgyro.dynamics.system import state_from_body_center
 
     res = basin(rom, None, 0.0, grid=(9, 3), cycles=15)
     st = _setup(rom, None, 0.0, True, True)

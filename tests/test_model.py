@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from beamgyro.device import Device, DeviceError
-from beamgyro.model import (
+from beamgyro.structure.groups import (
     check_axis,
     deg_s_from_rad_s,
     nondimensionalize,

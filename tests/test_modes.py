@@ -22,8 +22,8 @@ from scipy.linalg import eigh
 from scipy.optimize import brentq
 
 from beamgyro.device import Device, DeviceError
-from beamgyro.model import nondimensionalize
-from beamgyro.modes import ModeShape, axis_eigenproblem, natural_frequencies
+from beamgyro.structure.groups import nondimensionalize
+from beamgyro.structure.modes import ModeShape, axis_eigenproblem, natural_frequencies
 
 # ----------------------------------------------------------------------------------------
 # hand-computed groups of the reference device (SI -> nondimensional)
@@ -453,9 +453,9 @@ def test_result_to_dict():
 def test_frequency_vs_dc_tracking_equals_the_full_scan():
     """Fig. 3.2 tracks the first root from the previous voltage; the full determinant scan of
     ``axis_eigenproblem`` at each voltage must give the same frequencies."""
-    from beamgyro.equilibrium import equilibrium_deflections, static_structure
-    from beamgyro.model import nondimensionalize
-    from beamgyro.modes import axis_eigenproblem, electrostatic_stiffness, frequency_vs_dc
+    from beamgyro.structure.equilibrium import equilibrium_deflections, static_structure
+    from beamgyro.structure.groups import nondimensionalize
+    from beamgyro.structure.modes import axis_eigenproblem, electrostatic_stiffness, frequency_vs_dc
 
     dev = Device.thesis()
     for axis in ("drive", "sense"):

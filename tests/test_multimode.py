@@ -1,7 +1,8 @@
 """Multi-mode Galerkin ROM (issue 14 item 1): convergence to the exact solution with N.
 
 References: the exact linear structure (statics "exact" method, exact eigenproblem of
-beamgyro.modes); the single-mode statics (a second implementation, eqs. 3.45-3.46); theory:
+beamgyro.structure.modes); the single-mode statics (a second implementation, eqs. 3.45-3.46);
+theory:
 Rayleigh-Ritz bounds (static compliance from below, hence pull-in from above; frequencies from
 above), both monotone in nested bases; unloaded assumed modes are exact eigenfunctions.
 """
@@ -16,9 +17,10 @@ from typer.testing import CliRunner
 
 from beamgyro.cli import app
 from beamgyro.device import Device, DeviceError
-from beamgyro.galerkin import galerkin_convergence, galerkin_frequencies
-from beamgyro.modes import natural_frequencies
 from beamgyro.statics import pull_in, static_deflection
+from beamgyro.statics.convergence import galerkin_convergence
+from beamgyro.statics.galerkin import galerkin_frequencies
+from beamgyro.structure.modes import natural_frequencies
 
 RUNNER = CliRunner()
 
@@ -139,7 +141,7 @@ def test_cli_modes_errors_are_one_line(args, expected):
 
 def test_dynamic_pull_in_of_the_two_mode_model():
     from beamgyro.dynamics import dynamic_pull_in
-    from beamgyro.operating import rom_at
+    from beamgyro.rom.build import rom_at
 
     dev = Device.thesis()
     res = dynamic_pull_in(rom_at(dev, n_modes=2), "drive", damped=False, rel_tol=1e-4)
@@ -151,13 +153,13 @@ def test_dynamic_pull_in_of_the_two_mode_model():
 
 
 def test_shooting_steps_follow_the_highest_mode():
-    from beamgyro.operating import rom_at
-    from beamgyro.shooting.flow import ShootingOptions, _RomData, _RomFlow
+    from beamgyro.rom.build import rom_at
+    from beamgyro.shooting.flow import RomData, RomFlow, ShootingOptions
 
     dev = Device.thesis()
-    one = _RomFlow(_RomData(rom_at(dev)), "sigma_hz", 0.3, ShootingOptions())
+    one = RomFlow(RomData(rom_at(dev)), "sigma_hz", 0.3, ShootingOptions())
     assert one.n_steps == ShootingOptions().n_steps  # the single-mode model is unchanged
-    data = _RomData(rom_at(dev, n_modes=4))
-    flow = _RomFlow(data, "sigma_hz", 0.3, ShootingOptions())
+    data = RomData(rom_at(dev, n_modes=4))
+    flow = RomFlow(data, "sigma_hz", 0.3, ShootingOptions())
     h = 2 * np.pi / data.omega(0.0) / flow.n_steps
     assert h * np.max(data.rom.natural_omega) <= 2.0 + 1e-12 and flow.n_steps > 64

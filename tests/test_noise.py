@@ -32,7 +32,7 @@ from beamgyro.noise import (
     simulate_noise,
     thermal_energy,
 )
-from beamgyro.rom.model import ReducedOrderModel
+from beamgyro.rom.reduced import ReducedOrderModel
 
 KB, T = BOLTZMANN, 298.15
 
@@ -187,7 +187,7 @@ def test_ou_propagator_is_exact_for_the_scalar_ou_process():
 
 
 def test_compiled_electrostatic_force_matches_the_rom():
-    from beamgyro.noise.kernels import electrostatic_remainder
+    from beamgyro.noise.split_step import electrostatic_remainder
     from beamgyro.numerics.packed import pack
 
     rom = thesis_rom()

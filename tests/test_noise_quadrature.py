@@ -28,7 +28,7 @@ from beamgyro.noise import (
     periodic_orbit_noise,
     simulate_noise,
 )
-from beamgyro.operating import rom_at
+from beamgyro.rom.build import rom_at
 
 ZETA_K = (1e-6, 1e-5)
 DEVICES = ("designer", "lowq_rect")

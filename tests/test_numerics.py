@@ -18,7 +18,7 @@ from beamgyro.numerics.newton import (
     solve_period_map,
 )
 from beamgyro.numerics.orbit import PeriodicOrbit
-from beamgyro.rom.model import ReducedOrderModel
+from beamgyro.rom.reduced import ReducedOrderModel
 
 
 @lru_cache(maxsize=4)

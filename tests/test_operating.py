@@ -1,4 +1,4 @@
-"""The one owner of the operating point (beamgyro.operating) and the CLI's shared options."""
+"""The one owner of the operating point (beamgyro.rom.build) and the CLI's shared options."""
 
 from __future__ import annotations
 
@@ -9,12 +9,14 @@ import pytest
 from typer.testing import CliRunner
 
 import beamgyro.dynamics as dynamics_pkg
-from beamgyro import operating
+from beamgyro._core.memo import memo
 from beamgyro.cli import app
 from beamgyro.device import Device, DeviceError
-from beamgyro.operating import OperatingPoint, device_at, memo, rom_at, rom_key
-from beamgyro.rom import numeric as derive  # where ReducedOrderModel takes its coefficients
-from beamgyro.rom.model import ReducedOrderModel
+from beamgyro.device.operating_point import OperatingPoint, device_at
+from beamgyro.rom import build as operating
+from beamgyro.rom import coefficients as derive  # where ReducedOrderModel takes its coefficients
+from beamgyro.rom.build import rom_at, rom_key
+from beamgyro.rom.reduced import ReducedOrderModel
 
 runner = CliRunner()
 

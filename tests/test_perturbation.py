@@ -33,7 +33,7 @@ from beamgyro.perturbation import (
     printed_effective_nonlinearity,
     slow_flow,
 )
-from beamgyro.rom.model import ReducedOrderModel
+from beamgyro.rom.reduced import ReducedOrderModel
 
 
 @lru_cache(maxsize=1)

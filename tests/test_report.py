@@ -121,12 +121,12 @@ def test_operating_values_are_derived_from_the_device(name):
     import numpy as np
     from conftest import other_device
 
-    from beamgyro.operating import rom_at
     from beamgyro.perturbation import frequency_response, multivaluedness_onset
     from beamgyro.report.values import Q_MULTIPLES, VAC_MULTIPLES, report_values
+    from beamgyro.rom.build import rom_at
     from beamgyro.statics import pull_in
-    from beamgyro.tuning import tune_drive_dc
-    from beamgyro.validity import rotation_limit
+    from beamgyro.statics.tuning import tune_drive_dc
+    from beamgyro.structure.validity import rotation_limit
 
     dev = other_device(name)
     v = report_values(dev)
@@ -173,9 +173,9 @@ def test_operating_values_of_a_high_q_device_straddle_its_onset():
     is where the responses first fold (the V_AC below it single-valued, above it folded)."""
     from conftest import other_device
 
-    from beamgyro.operating import rom_at
     from beamgyro.perturbation import frequency_response
     from beamgyro.report.values import report_values
+    from beamgyro.rom.build import rom_at
 
     dev = other_device("highq_tuned")
     v = report_values(dev)
@@ -360,7 +360,7 @@ def test_limit_lines_and_percentiles_are_labelled():
     import numpy as np
 
     from beamgyro.plots import shooting_response
-    from beamgyro.response import ResponseBranch, ResponseResult
+    from beamgyro.rom.response import ResponseBranch, ResponseResult
 
     sig = np.linspace(-10, 10, 5)
     amp = np.full(5, 0.1)
@@ -388,8 +388,8 @@ def test_lock_time_line_is_annotated():
     from conftest import other_device
 
     from beamgyro.gyro.simulate import GyroOptions, simulate_gyro
-    from beamgyro.operating import rom_at
     from beamgyro.plots import gyro_run
+    from beamgyro.rom.build import rom_at
 
     run = simulate_gyro(rom_at(other_device("designer")),
                         GyroOptions(readout="am", rate="0", duration_s=0.45,

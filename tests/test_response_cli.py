@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 from beamgyro.cli import app
 from beamgyro.device import Device
 from beamgyro.perturbation import force_response, frequency_response
-from beamgyro.rom.model import ReducedOrderModel
+from beamgyro.rom.reduced import ReducedOrderModel
 
 runner = CliRunner()
 _original = ReducedOrderModel.from_device.__func__

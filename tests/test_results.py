@@ -12,8 +12,10 @@ import pytest
 xr = pytest.importorskip("xarray")
 pytest.importorskip("netCDF4")
 
-from beamgyro import Device, modes, results, rotating, statics  # noqa: E402
-from beamgyro.rom.model import ReducedOrderModel  # noqa: E402
+from beamgyro import Device, rotating, statics  # noqa: E402
+from beamgyro._core import serialize as results  # noqa: E402
+from beamgyro.rom.reduced import ReducedOrderModel  # noqa: E402
+from beamgyro.structure import modes  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -64,9 +66,9 @@ def scalars_match(ds, d: dict, units: dict):
 
 
 def test_jsonable_is_strict_and_shared():
-    from beamgyro import response
     from beamgyro.cli import common
     from beamgyro.noise import linear
+    from beamgyro.rom import response
 
     x = {"a": np.array([1.0, np.nan]), "b": (np.float32(2.5), np.int64(3)),
          "c": [float("inf"), {"d": np.bool_(True)}], "e": "text"}
@@ -247,7 +249,7 @@ def test_response_shooting(tmp_path, rom):
 
 
 def test_response_empty_has_zero_points(tmp_path):
-    from beamgyro.response import ResponseResult
+    from beamgyro.rom.response import ResponseResult
 
     res = ResponseResult("frequency-response", "perturbation", [], [], {"vac_v": 1.0}, False,
                          "no steady state found")

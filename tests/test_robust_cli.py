@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-import beamgyro.modes
+import beamgyro.structure.modes
 from beamgyro.cli import app
 from beamgyro.cli.common import EXIT_INTERNAL, EXIT_INTERRUPTED
 
@@ -63,7 +63,7 @@ def test_an_unexpected_exception_is_one_line(monkeypatch):
     def boom(*args, **kwargs):
         raise ZeroDivisionError("float division by zero")
 
-    monkeypatch.setattr(beamgyro.modes, "natural_frequencies", boom)
+    monkeypatch.setattr(beamgyro.structure.modes, "natural_frequencies", boom)
     res = runner.invoke(app, ["modes", "--json"])
     assert res.exit_code == EXIT_INTERNAL
     lines = _lines(res.stderr)
@@ -78,7 +78,7 @@ def test_an_interrupt_is_one_line(monkeypatch):
     def stop(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(beamgyro.modes, "natural_frequencies", stop)
+    monkeypatch.setattr(beamgyro.structure.modes, "natural_frequencies", stop)
     res = runner.invoke(app, ["modes"])
     assert res.exit_code == EXIT_INTERRUPTED
     lines = _lines(res.stderr)

@@ -15,6 +15,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from sympy.physics.vector import ReferenceFrame, dynamicsymbols
 
+from beamgyro.rom.coefficients import numeric_coefficients
 from beamgyro.rom.derive import (
     AXES,
     OMEGA_PAIRS,
@@ -22,7 +23,6 @@ from beamgyro.rom.derive import (
     electrostatic_force_vector,
     gyroscopic_matrix,
     modal_quantities,
-    numeric_coefficients,
     rate_accel_matrix,
     rate_force_vector,
     stiffness_matrix,
@@ -610,7 +610,8 @@ def test_generated_code_cache_matches_derivation_and_recovers(tmp_path, monkeypa
     file is regenerated instead of failing."""
     import numpy as np
 
-    from beamgyro import codecache
+    from beamgyro._core import codecache
+    from beamgyro.rom import coefficients
     from beamgyro.rom import derive as d
 
     monkeypatch.setenv("BEAMGYRO_CACHE_DIR", str(tmp_path))
@@ -622,14 +623,14 @@ def test_generated_code_cache_matches_derivation_and_recovers(tmp_path, monkeypa
     values = {n: float(rng.uniform(0.1, 2.0)) for n in arg_names}
     direct = d._numeric_function(derived)[0](values)
     for attempt in ("generate", "load", "corrupt"):
-        d.numeric_evaluator.cache_clear()
+        coefficients.numeric_evaluator.cache_clear()
         if attempt == "corrupt":
             for f in tmp_path.glob("rom_coefficients_*.json"):
                 f.write_text("this is not python")
-        evaluate, names = d.numeric_evaluator(1, 1)
+        evaluate, names = coefficients.numeric_evaluator(1, 1)
         assert names == arg_names
         got = evaluate(values)
         for key, val in direct.items():
             np.testing.assert_allclose(got[key], val, rtol=1e-14, atol=1e-300)
         assert list(tmp_path.glob("rom_coefficients_1x1_*.json")), attempt
-    d.numeric_evaluator.cache_clear()
+    coefficients.numeric_evaluator.cache_clear()

@@ -1,4 +1,4 @@
-"""Verification of :class:`beamgyro.rom.model.ReducedOrderModel` (numeric single-mode ROM).
+"""Verification of :class:`beamgyro.rom.reduced.ReducedOrderModel` (numeric single-mode ROM).
 
 References used here are independent of the module under test:
 
@@ -25,7 +25,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from beamgyro import Device, natural_frequencies, static_deflection
-from beamgyro.rom.model import ReducedOrderModel
+from beamgyro.rom.reduced import ReducedOrderModel
 
 RTOL_COEFF = 1e-9  # modal coefficients: quadrature (ours 400 nodes vs the module's 200)
 

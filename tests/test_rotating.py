@@ -27,7 +27,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from beamgyro import Device, DeviceError, natural_frequencies, static_deflection
-from beamgyro.rom.model import ReducedOrderModel
+from beamgyro.rom.reduced import ReducedOrderModel
 from beamgyro.rotating import (
     characteristic_polynomial,
     instability_band,

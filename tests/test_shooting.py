@@ -17,7 +17,7 @@ from scipy.integrate import solve_ivp
 
 from beamgyro.continuation import locate_fold
 from beamgyro.device import Device, DeviceError
-from beamgyro.rom.model import ReducedOrderModel
+from beamgyro.rom.reduced import ReducedOrderModel
 from beamgyro.shooting import (
     ForcedSystem,
     continue_orbits,
@@ -27,7 +27,7 @@ from beamgyro.shooting import (
     periodic_orbits,
     shoot,
 )
-from beamgyro.shooting.flow import _options, _RomData, _RomFlow
+from beamgyro.shooting.flow import RomData, RomFlow, shooting_options
 
 
 # -----------------------------------------------------------------------------------------
@@ -184,13 +184,13 @@ def fr12(rom):
 @pytest.mark.parametrize("ac_squared", [True, False])
 @pytest.mark.parametrize("pname", ["sigma_hz", "vac_v"])
 def test_compiled_flow_matches_scipy_reference(rom, pname, ac_squared):
-    data = _RomData(rom)
+    data = RomData(rom)
     fixed, p = (1.2, -150.0) if pname == "sigma_hz" else (-150.0, 1.2)
     s0 = rom.static_equilibrium_cached
     x = np.array([s0[0] + 0.15, s0[1] + 1e-4, 0.05, 1e-5])  # w_c swings to ≈ 0.4
     out = {}
     for method in ("compiled", "scipy"):
-        flow = _RomFlow(data, pname, fixed, _options(method=method, ac_squared=ac_squared))
+        flow = RomFlow(data, pname, fixed, shooting_options(method=method, ac_squared=ac_squared))
         out[method] = flow(x, p)
     for a, b in zip(out["compiled"], out["scipy"], strict=True):
         assert np.max(np.abs(a - b)) <= 1e-8 * np.max(np.abs(b))
@@ -331,7 +331,7 @@ def test_cli_orbit_json():
 def test_hermite_extremes_of_many_rows_equal_one_row_at_a_time():
     """The batched amplitude refinement gives each point its one-signal value, bit for bit,
     and the refinement is 4th order: halving the step divides the error of the max by ~16."""
-    from beamgyro.shooting.generic import _hermite_extremes, _hermite_extremes_rows
+    from beamgyro.shooting.generic import hermite_extremes, hermite_extremes_rows
 
     rng = np.random.default_rng(3)
     rows, k = 40, 65
@@ -342,14 +342,14 @@ def test_hermite_extremes_of_many_rows_equal_one_row_at_a_time():
     y = sum(amp[:, [j]] * np.sin(harm[j] * omega * tau + phase[:, [j]]) for j in range(3))
     dy = sum(amp[:, [j]] * harm[j] * omega * np.cos(harm[j] * omega * tau + phase[:, [j]])
              for j in range(3))
-    mx, mn = _hermite_extremes_rows(tau, y, dy)
+    mx, mn = hermite_extremes_rows(tau, y, dy)
     for i in range(rows):
-        assert (mx[i], mn[i]) == _hermite_extremes(tau[i], y[i], dy[i])
+        assert (mx[i], mn[i]) == hermite_extremes(tau[i], y[i], dy[i])
     errors = []
     for k in (17, 33, 65):
         t = np.linspace(0.0, 2 * np.pi, k)
         shift = 0.5 * (t[1] - t[0])  # the peaks fall half-way between samples
-        top, bottom = _hermite_extremes(t, np.sin(t + shift), np.cos(t + shift))
+        top, bottom = hermite_extremes(t, np.sin(t + shift), np.cos(t + shift))
         errors.append(max(1.0 - top, 1.0 + bottom))
         assert 1.0 - np.max(np.sin(t + shift)) > 100 * errors[-1]  # the samples alone
     assert 0.0 <= errors[-1] < errors[1] < errors[0] < 1e-4

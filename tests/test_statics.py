@@ -20,8 +20,6 @@ from numpy.polynomial import legendre as Leg
 from scipy.integrate import solve_bvp
 
 from beamgyro.device import Device, DeviceError
-from beamgyro.equilibrium import static_structure
-from beamgyro.model import nondimensionalize
 from beamgyro.statics import (
     check_operating_point,
     contact_limit,
@@ -30,6 +28,8 @@ from beamgyro.statics import (
     static_deflection,
     structure_compliance,
 )
+from beamgyro.structure.equilibrium import static_structure
+from beamgyro.structure.groups import nondimensionalize
 
 # ----------------------------------------------------------------------------------------
 # hand-computed SI data of the reference device

@@ -21,14 +21,15 @@ from scipy.optimize import brentq
 from typer.testing import CliRunner
 
 from beamgyro.cli import app
+from beamgyro.device.operating_point import OperatingPoint
 from beamgyro.harmonic.backbone_tuning import (
     tune_drive_dc_at_amplitude,
     tune_sense_dc_at_amplitude,
 )
-from beamgyro.modes import natural_frequencies
-from beamgyro.operating import OperatingPoint, rom_at
+from beamgyro.rom.build import rom_at
 from beamgyro.statics import static_deflection
-from beamgyro.tuning import MAX_PULL_IN_FRACTION, tune_drive_dc
+from beamgyro.statics.tuning import MAX_PULL_IN_FRACTION, tune_drive_dc
+from beamgyro.structure.modes import natural_frequencies
 
 runner = CliRunner()
 NEAR = DEVICE_DIR / "near_pull_in.toml"

@@ -16,10 +16,15 @@ from typer.testing import CliRunner
 from beamgyro import Device, pull_in
 from beamgyro.cli import app
 from beamgyro.device import DeviceError
-from beamgyro.operating import OperatingPoint, rom_at
+from beamgyro.device.operating_point import OperatingPoint
+from beamgyro.rom.build import rom_at
 from beamgyro.rotating import instability_band
 from beamgyro.statics import single_mode_compliance, static_deflection, structure_compliance
-from beamgyro.validity import check_forcing_frequency, check_operating_point, rotation_limit
+from beamgyro.structure.validity import (
+    check_forcing_frequency,
+    check_operating_point,
+    rotation_limit,
+)
 
 runner = CliRunner()
 
@@ -101,7 +106,7 @@ def test_rate_just_inside_passes_just_outside_is_rejected(dev):
 
 def test_rate_check_without_the_limit_decides_as_the_limit(dev):
     """The fast path (no limit located) never passes a rate the limit rejects."""
-    from beamgyro import validity
+    from beamgyro.structure import validity
 
     lim = rotation_limit(dev).rate_deg_s
     for frac in (0.0, 1e-3, 0.5, 0.999, 1.0001, 2.0):

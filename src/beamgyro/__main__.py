@@ -7,7 +7,7 @@ finished and written its output (the process ends at once with the command's own
 Before the interpreter exits, the live objects are frozen (:func:`gc.freeze`), so the final
 garbage collections do not walk them.
 Inside a command, SIGINT is handled by the command itself (``cli.common.friendly_errors``,
-``beamgyro.interrupt``). In-process use of :data:`beamgyro.cli.app` (tests, notebooks) does
+``beamgyro._core.interrupts``). In-process use of :data:`beamgyro.cli.app` (tests, notebooks) does
 not go through :func:`main` and keeps the caller's SIGINT handling.
 """
 
@@ -34,7 +34,7 @@ def main() -> None:
     """Run the CLI as a program (see the module docstring)."""
     signal.signal(signal.SIGINT,
                   lambda *_: _exit_now(130, "interrupted: before the command started\n"))
-    from .cli import app
+    from beamgyro.cli import app
 
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:

@@ -11,10 +11,16 @@ any operating-point field, the operating map (docs/bifurcation.md).
 
 from __future__ import annotations
 
-from .families import PARAMETERS, canonical_parameter, family
-from .folds import Cusp, FoldBranch, FoldLocusResult, fold_locus, parse_parameters
-from .opmap import REGIONS, OperatingMapResult, operating_map
-from .parameter import OPERATING_PARAMETERS, parameter_response
+from beamgyro.bifurcation.families import PARAMETERS, canonical_parameter, family
+from beamgyro.bifurcation.fold_loci import (
+    Cusp,
+    FoldBranch,
+    FoldLocusResult,
+    fold_locus,
+    parse_parameters,
+)
+from beamgyro.bifurcation.opmap import REGIONS, OperatingMapResult, operating_map
+from beamgyro.bifurcation.parameter import OPERATING_PARAMETERS, parameter_response
 
 __all__ = [
     "OPERATING_PARAMETERS",

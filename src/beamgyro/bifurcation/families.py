@@ -6,14 +6,14 @@ A *family* is the residual ``R(u; p)`` of one response method with some paramete
   :class:`~beamgyro.perturbation.modulation.SlowFlow`, ``u`` its state scaled by a fixed
   amplitude, ``R`` scaled by the drive half-bandwidth; stability: eigenvalues (continuous);
 * ``"shooting"``: the period map ``P(x) = Φ_T(x) − x`` of the full ROM on the one compiled
-  core (:class:`~beamgyro.shooting.flow._RomFlow`, ``numerics.integrate_fixed`` with the
+  core (:class:`~beamgyro.shooting.flow.RomFlow`, ``numerics.integrate_fixed`` with the
   variational equations), ``J = Φ(T) − I``; stability: Floquet multipliers (discrete).
 
 Parameters (:data:`PARAMETERS`): the forcing, σ [Hz] and V_AC [V], and the operating-point
 fields drive DC, sense DC [V], rotation rate [deg/s] and the quality factor of both axes.
 An operating-point value is applied to the base ROM with
-:meth:`~beamgyro.rom.model.ReducedOrderModel.with_operation` (the modal coefficients are
-reused: the same as :func:`beamgyro.operating.rom_at` at that point, without its validity
+:meth:`~beamgyro.rom.reduced.ReducedOrderModel.with_operation` (the modal coefficients are
+reused: the same as :func:`beamgyro.rom.build.rom_at` at that point, without its validity
 check, which callers run once on the range ends); the models are cached per value. The
 detuning σ is always measured from the effective drive frequency of the ROM at the current
 operating point (as in every response).
@@ -29,8 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from ..device import DeviceError
-from ..operating import OperatingPoint
+from beamgyro.device import DeviceError
+from beamgyro.device.operating_point import OperatingPoint
 
 __all__ = ["PARAMETERS", "Family", "canonical_parameter", "family"]
 
@@ -259,7 +259,7 @@ class PerturbationFamily(Family):
     def __init__(self, rom: Any, free: tuple[str, ...], base: Mapping[str, float],
                  form: str = "taylor") -> None:
         super().__init__(rom, free, base)
-        from ..perturbation.modulation import SlowFlow
+        from beamgyro.perturbation.modulation import SlowFlow
 
         self.form = form
         self.n = 4
@@ -272,7 +272,7 @@ class PerturbationFamily(Family):
                       self.base["q"])] = sf
 
     def _build(self, rom: Any) -> Any:
-        from ..perturbation.modulation import SlowFlow
+        from beamgyro.perturbation.modulation import SlowFlow
 
         try:
             return SlowFlow(rom, self.base["vac"], self.form)
@@ -334,23 +334,23 @@ class ShootingFamily(Family):
     def __init__(self, rom: Any, free: tuple[str, ...], base: Mapping[str, float],
                  **options: Any) -> None:
         super().__init__(rom, free, base)
-        from ..shooting.flow import _options
+        from beamgyro.shooting.flow import shooting_options
 
-        self.opts = _options(**options)
+        self.opts = shooting_options(**options)
         self.n = 2 * rom.n_dof
         self.eye = np.eye(self.n)
 
     def _build(self, rom: Any) -> Any:
-        from ..shooting.flow import _RomData, _RomFlow
+        from beamgyro.shooting.flow import RomData, RomFlow
 
         try:
-            return _RomFlow(_RomData(rom, self.opts.contact), "sigma_hz", self.base["vac"],
+            return RomFlow(RomData(rom, self.opts.contact), "sigma_hz", self.base["vac"],
                             self.opts)
         except DeviceError as exc:
             raise _Invalid(str(exc)) from None
 
     def flow(self, p: np.ndarray) -> tuple[Any, dict[str, float]]:
-        """(the ``_RomFlow`` in σ at this V_AC, the values) at free parameters ``p``."""
+        """(the ``RomFlow`` in σ at this V_AC, the values) at free parameters ``p``."""
         vals = self.values(p)
         fl = self.model(vals)
         fl.fixed = vals["vac"]
@@ -358,7 +358,7 @@ class ShootingFamily(Family):
 
     def _evaluate(self, u: np.ndarray, vals: dict[str, float]
                   ) -> tuple[np.ndarray, np.ndarray]:
-        from ..shooting.generic import _Contact
+        from beamgyro.shooting.generic import Contact
 
         fl = self.model(vals)
         fl.fixed = vals["vac"]
@@ -366,23 +366,23 @@ class ShootingFamily(Family):
             raise _Invalid("forcing frequency f_q + sigma <= 0")
         try:
             xt, phi, _ = fl(u, vals["sigma"])
-        except _Contact as exc:
+        except Contact as exc:
             raise _Invalid(str(exc)) from None
         return xt - u, phi - self.eye
 
     def amplitudes(self, u: np.ndarray, p: np.ndarray) -> dict[str, float]:
-        from ..shooting.generic import _Contact, _hermite_extremes
+        from beamgyro.shooting.generic import Contact, hermite_extremes
 
         fl, vals = self.flow(p)
         try:
             t, traj, dtraj = fl.trajectory(np.asarray(u, dtype=float), vals["sigma"],
                                            fl.n_steps + 1)
-        except _Contact:
+        except Contact:
             return {k: math.nan for k in ("drive_max", "drive_min", "sense_max", "sense_min")}
         w, v = fl.d.center(traj)
         dw, dv = fl.d.center(dtraj)
-        dmax, dmin = _hermite_extremes(t, w, dw)
-        smax, smin = _hermite_extremes(t, v, dv)
+        dmax, dmin = hermite_extremes(t, w, dw)
+        smax, smin = hermite_extremes(t, v, dv)
         return {"drive_max": dmax, "drive_min": dmin, "sense_max": smax, "sense_min": smin}
 
     def bounded(self, u: np.ndarray, p: np.ndarray, cap: float) -> bool:

@@ -30,9 +30,9 @@ from typing import Any
 
 import numpy as np
 
-from ..device import DeviceError, check_number
-from ..results import jsonable
-from .folds import FoldLocusResult, fold_locus
+from beamgyro._core.serialize import jsonable
+from beamgyro.bifurcation.fold_loci import FoldLocusResult, fold_locus
+from beamgyro.device import DeviceError, check_number
 
 __all__ = ["REGIONS", "OperatingMapResult", "operating_map"]
 
@@ -110,7 +110,7 @@ class OperatingMapResult:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labels and amplitudes on (vac_v, sigma_hz); fold loci along ``point``."""
-        from ..results import dataset, var
+        from beamgyro._core.serialize import dataset, var
 
         g = ("vac_v", "sigma_hz")
         data: dict[str, Any] = {
@@ -178,7 +178,7 @@ def _labels(sf: Any, sigma: np.ndarray, vac: np.ndarray, contact: float
 def _integrity(rom: Any, sigma: np.ndarray, vac: np.ndarray, labels_at: Callable,
                grid: int, cycles: int) -> tuple[np.ndarray, bool]:
     """Integrity of the safe attractor per coarse point, and whether it was interrupted."""
-    from ..dynamics import basin
+    from beamgyro.dynamics import basin
 
     out = np.full((vac.size, sigma.size), np.nan)
     try:
@@ -205,7 +205,7 @@ def _integrity(rom: Any, sigma: np.ndarray, vac: np.ndarray, labels_at: Callable
 def _default_window(sf: Any, rom: Any, v_hi: float, loci: dict[str, FoldLocusResult]
                     ) -> tuple[float, float]:
     """The perturbation window at the top V_AC, narrowed to the fold loci ± a few bandwidths."""
-    from ..perturbation import default_sigma_range
+    from beamgyro.perturbation import default_sigma_range
 
     lo, hi = default_sigma_range(sf, v_hi)
     lo = max(lo, -0.9 * sf.frequency_hz)
@@ -260,9 +260,9 @@ def operating_map(
         Region labels on the grid, stable-state counts, safe amplitudes, the fold loci and
         cusps, and the basin integrity (when ``basin_grid``).
     """
-    from ..perturbation import multivaluedness_onset
-    from ..perturbation.modulation import SlowFlow
-    from ..statics import contact_limit
+    from beamgyro.perturbation import multivaluedness_onset
+    from beamgyro.perturbation.modulation import SlowFlow
+    from beamgyro.statics import contact_limit
 
     t0 = time.perf_counter()
     nx, ny = (grid, grid) if isinstance(grid, int) else grid

@@ -6,7 +6,7 @@ full ROM (shooting) — is continued by the one engine in the rotation rate [deg
 or sense DC voltage [V] or the quality factor of both axes, with its stability and folds
 (e.g. the drive amplitude against Ω up to the rotation instability, or the jump in V_DC).
 The ROM at each value is the base ROM at that operating point (:mod:`.families`); both ends of
-the range are checked first by :func:`beamgyro.operating.rom_at` (the one validity check).
+the range are checked first by :func:`beamgyro.rom.build.rom_at` (the one validity check).
 """
 
 from __future__ import annotations
@@ -17,11 +17,12 @@ from typing import Any
 
 import numpy as np
 
-from ..continuation import continue_branch
-from ..device import DeviceError, check_number
-from ..operating import OperatingPoint, rom_at
-from ..response import ResponseBranch, ResponsePoint, ResponseResult, assess_validity
-from .families import PARAMETERS, Family, canonical_parameter, family
+from beamgyro.bifurcation.families import PARAMETERS, Family, canonical_parameter, family
+from beamgyro.continuation import continue_branch
+from beamgyro.device import DeviceError, check_number
+from beamgyro.device.operating_point import OperatingPoint
+from beamgyro.rom.build import rom_at
+from beamgyro.rom.response import ResponseBranch, ResponsePoint, ResponseResult, assess_validity
 
 __all__ = ["OPERATING_PARAMETERS", "parameter_response"]
 
@@ -41,11 +42,11 @@ def _rom_at_value(rom: Any, name: str, value: float, label: str) -> Any:
 def _seeds(fam: Family, p0: float, sigma: float, vac: float) -> list[np.ndarray]:
     if fam.method == "perturbation":
         return fam.states(np.array([p0]))  # type: ignore[attr-defined]
-    from ..shooting.orbits import _start
+    from beamgyro.shooting.orbits import start_orbit
 
     flow = fam.model(fam.values(np.array([p0])))
     flow.fixed = vac
-    x0, _ = _start(flow, sigma, fam.opts)  # type: ignore[attr-defined]
+    x0, _ = start_orbit(flow, sigma, fam.opts)  # type: ignore[attr-defined]
     return [] if x0 is None else [x0]
 
 
@@ -120,7 +121,7 @@ def parameter_response(
     v = check_number("vac", rom.drive_ac if vac is None else vac)
     if v < 0:
         raise DeviceError(f"vac = {v!r}: must be >= 0 V")
-    from ..validity import check_forcing_frequency
+    from beamgyro.structure.validity import check_forcing_frequency
 
     check_forcing_frequency(rom_a, sigma, "--sigma")
     fam = family(rom_a, method, (name,), vac=v, sigma_hz=sigma, **options)

@@ -25,7 +25,7 @@ import sys
 if "numpy" not in sys.modules:  # before numpy / scipy load their OpenBLAS
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from .common import PANELS, app, panel_of_module
+from beamgyro.cli.common import PANELS, app, panel_of_module
 
 
 def _import_order(name: str) -> tuple[int, int, str]:

@@ -9,9 +9,8 @@ from typing import Annotated, Any
 
 import typer
 
-from ..device import VOLTAGE_RANGE, DeviceError
-from ..interrupt import raise_if_interrupted
-from .common import (
+from beamgyro._core.interrupts import raise_if_interrupted
+from beamgyro.cli.common import (
     DeviceOpt,
     DriveDcOpt,
     JsonOpt,
@@ -33,6 +32,7 @@ from .common import (
     save_dataset,
     save_figure,
 )
+from beamgyro.device import VOLTAGE_RANGE, DeviceError
 
 HELP_PANEL = "Bifurcations"
 
@@ -100,8 +100,8 @@ def fold_locus_cmd(
     JSON: {"branches": [{"sigma_hz": [...], "vac_v": [...], "drive_max": [...]}],
     "cusps": [{"sigma_hz": ..., "vac_v": ...}], ...} (keys of the chosen parameters).
     """
-    from ..bifurcation import fold_locus, parse_parameters
-    from ..validity import check_forcing_frequency
+    from beamgyro.bifurcation import fold_locus, parse_parameters
+    from beamgyro.structure.validity import check_forcing_frequency
 
     pair = parse_parameters(parameters)
     check_range("--vac-max", vac_max, *VOLTAGE_RANGE, unit=" V", low_open=True)
@@ -116,7 +116,7 @@ def fold_locus_cmd(
                          progress=cb)
 
     def figure(r: Any) -> Any:
-        from .. import plots
+        from beamgyro import plots
 
         return plots.fold_locus(r)
 
@@ -163,7 +163,7 @@ def parameter_response_cmd(
     "stable": [...], ...}], "folds": [...], "fixed": {...}, ...}; <key> is rate_deg_s,
     drive_dc_v, sense_dc_v or quality_factor.
     """
-    from ..bifurcation import parameter_response
+    from beamgyro.bifurcation import parameter_response
 
     check_range("--vac", vac, *VOLTAGE_RANGE, unit=" V")
     rom = load_rom(device, operating_point(rate_deg_s=rate, drive_dc=drive_dc,
@@ -174,7 +174,7 @@ def parameter_response_cmd(
                                  method=method.value, progress=cb)
 
     def figure(r: Any) -> Any:
-        from .. import plots
+        from beamgyro import plots
 
         return plots.parameter_response(r)
 
@@ -219,7 +219,7 @@ def operating_map_cmd(
     JSON: {"sigma_hz": [...], "vac_v": [...], "labels": [[...]] (rows: V_AC), "regions":
     {...}, "fold_locus": {...}, "cusps": [...], "basin_integrity": {...}, ...}.
     """
-    from ..bifurcation import operating_map
+    from beamgyro.bifurcation import operating_map
 
     check_limit("operating-map", "--grid", grid)
     if basin_grid:
@@ -234,7 +234,7 @@ def operating_map_cmd(
     rom = load_rom(device, operating_point(rate_deg_s=rate, drive_dc=drive_dc,
                                            sense_dc=sense_dc, quality_factor=quality_factor))
     if srange is not None:
-        from ..validity import check_forcing_frequency
+        from beamgyro.structure.validity import check_forcing_frequency
 
         for v in srange:
             check_forcing_frequency(rom, v, "--sigma-range")
@@ -243,7 +243,7 @@ def operating_map_cmd(
                         shooting=shooting)
 
     def figure(r: Any) -> Any:
-        from .. import plots
+        from beamgyro import plots
 
         return plots.operating_map(r)
 

@@ -31,14 +31,15 @@ except ImportError:  # pragma: no cover - older typer on the real click
     import click
     from click import exceptions as click_exceptions
 
-from ..device import Device, DeviceError
-from ..fileio import IMAGE_SUFFIXES, atomic_path, output_errors, writable_problem
-from ..operating import OperatingPoint, rom_at
-from ..results import NETCDF_SUFFIXES, jsonable
-from .tables import Table, fold_help_tables
+from beamgyro._core.files import IMAGE_SUFFIXES, atomic_path, output_errors, writable_problem
+from beamgyro._core.serialize import NETCDF_SUFFIXES, jsonable
+from beamgyro.cli.tables import Table, fold_help_tables
+from beamgyro.device import Device, DeviceError
+from beamgyro.device.operating_point import OperatingPoint
+from beamgyro.rom.build import rom_at
 
 if TYPE_CHECKING:
-    from ..rom.model import ReducedOrderModel
+    from beamgyro.rom.reduced import ReducedOrderModel
 
 #: help panels in the order of the analysis -> the ``cli`` modules whose commands they list
 PANELS: dict[str, tuple[str, ...]] = {
@@ -242,7 +243,7 @@ def use_agg_backend() -> None:
 
 def _print_version(value: bool) -> None:
     if value:
-        from .. import __version__
+        from beamgyro import __version__
 
         typer.echo(f"beamgyro {__version__}")
         raise typer.Exit()
@@ -287,7 +288,7 @@ def fail(message: str) -> None:
 def path_callback(field: str, kind: Literal["file", "dir"] = "file",
                   suffixes: tuple[str, ...] = ()) -> Callable[[Path | None], Path | None]:
     """A typer option callback checking an output path while the command line is read
-    (:func:`beamgyro.fileio.writable_problem`): a bad path is the one line
+    (:func:`beamgyro._core.files.writable_problem`): a bad path is the one line
     ``error: <field> = <path>: <reason>`` (exit 2) before anything is computed or printed."""
 
     def check(path: Path | None) -> Path | None:
@@ -323,7 +324,7 @@ def save_dataset(result: Any, path: Path | None, quiet: bool = False) -> None:
     (exit 2, via :func:`friendly_errors`) and leaves no file behind."""
     if path is None:
         return
-    from ..results import write_netcdf
+    from beamgyro._core.serialize import write_netcdf
 
     try:
         write_netcdf(result, path)
@@ -361,7 +362,7 @@ def operating_point(*, drive_dc: float | None = None, sense_dc: float | None = N
 def load_rom(path: Path | None, point: OperatingPoint | None = None,
              n_modes: int | None = None) -> ReducedOrderModel:
     """The ROM of ``--device`` at the command's operating point, from the one owner
-    (:func:`beamgyro.operating.rom_at`); ``rom.device`` is the device at that point.
+    (:func:`beamgyro.rom.build.rom_at`); ``rom.device`` is the device at that point.
     ``n_modes``: assumed modes per axis (``--modes``, checked by :func:`check_limit`;
     None: one)."""
     return rom_at(load_device(path), point, n_modes=1 if n_modes is None else n_modes)
@@ -373,7 +374,7 @@ ModesOpt = Annotated[int | None, typer.Option(
 
 
 def emit_json(data: dict) -> None:
-    """Print ``data`` as strict JSON on stdout (:func:`beamgyro.results.jsonable`)."""
+    """Print ``data`` as strict JSON on stdout (:func:`beamgyro._core.serialize.jsonable`)."""
     sys.stdout.write(json.dumps(jsonable(data), indent=2) + "\n")
 
 
@@ -385,7 +386,7 @@ def friendly_errors(func: Callable) -> Callable:
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from ..interrupt import reset
+        from beamgyro._core.interrupts import reset
 
         reset()  # SIGINTs of an earlier command in this process are not this one's
         try:

@@ -10,9 +10,8 @@ from typing import Annotated, Any
 
 import typer
 
-from ..device import DeviceError
-from ..interrupt import raise_if_interrupted
-from .common import (
+from beamgyro._core.interrupts import raise_if_interrupted
+from beamgyro.cli.common import (
     DeviceOpt,
     JsonOpt,
     PlotOpt,
@@ -28,6 +27,7 @@ from .common import (
     save_dataset,
     save_figure,
 )
+from beamgyro.device import DeviceError
 
 HELP_PANEL = "Design space"
 
@@ -42,13 +42,13 @@ class SamplingChoice(StrEnum):
 
 
 def _print_metrics(as_json: bool) -> None:
-    from ..design.metrics import metric_table
+    from beamgyro.design.metrics import metric_table
 
     rows = metric_table()
     if as_json:
         emit_json({"metrics": rows})
         return
-    from .tables import Table
+    from beamgyro.cli.tables import Table
 
     t = Table(title="design metrics (--metrics a,b,c)")
     for col in ("name", "unit", "cost", "quantity", "single-device source"):
@@ -81,7 +81,7 @@ def metrics_cmd(
     "success", "message"}; with --list (or --metrics list): {"metrics": [{"name", "unit",
     "long_name", "cost", "source"}, ...]}.
     """
-    from ..design.metrics import METRICS, evaluate, resolve_metrics
+    from beamgyro.design.metrics import METRICS, evaluate, resolve_metrics
 
     if list_only or (metrics is not None and metrics.strip() == "list"):
         _print_metrics(as_json)
@@ -94,7 +94,7 @@ def metrics_cmd(
     if as_json:
         emit_json(out)
     else:
-        from .tables import Table
+        from beamgyro.cli.tables import Table
 
         t = Table(title="design metrics")
         for col in ("metric", "value", "unit", "quantity / why not"):
@@ -129,7 +129,7 @@ def remove_journal(folder: Path) -> None:
 def _summary(ds: Any, names: tuple[str, ...]) -> dict[str, dict]:
     import numpy as np
 
-    from ..design.metrics import METRICS
+    from beamgyro.design.metrics import METRICS
 
     out = {}
     for m in names:
@@ -206,9 +206,9 @@ def sweep_cmd(
     "n_computed", "n_failed", "vary", "retune", "metrics": {name: {"unit", "min", "max",
     "mean", "n_valid"}}, "designs": [{field: SI value, metric: value, "reasons": {...}}, ...]}.
     """
-    from ..design.fields import parse_vary
-    from ..design.metrics import resolve_metrics
-    from ..design.sweep import design_changes, sweep
+    from beamgyro.design.fields import parse_vary
+    from beamgyro.design.metrics import resolve_metrics
+    from beamgyro.design.sweep import design_changes, sweep
 
     if metrics is not None and metrics.strip() == "list":
         _print_metrics(as_json)
@@ -250,7 +250,7 @@ def sweep_cmd(
     if success and store is not None:
         remove_journal(store)
     if plot is not None:
-        from ..plots.design import sweep_map
+        from beamgyro.plots.design import sweep_map
 
         save_figure(sweep_map(ds, names[:4]), plot, quiet=as_json)
     fields = [v.field for v in varies]
@@ -268,7 +268,7 @@ def sweep_cmd(
             out["designs_omitted"] = f"{n} designs (more than {JSON_DESIGNS_MAX}): see --save"
         emit_json(out)
     else:
-        from .tables import Table
+        from beamgyro.cli.tables import Table
 
         t = Table(title=f"sweep: {n} designs ({sampling.value}), {out['n_computed']} "
                   f"evaluated, {out['n_failed']} with a failed metric")
@@ -287,7 +287,7 @@ def sweep_cmd(
                                                    "evaluated (not kept: --save keeps a "
                                                    "journal for a resumed run)")
     if ds.attrs.get("interrupted", 0):
-        from ..interrupt import Interrupted
+        from beamgyro._core.interrupts import Interrupted
 
         raise Interrupted(note)
     raise_if_interrupted(None, note)

@@ -11,10 +11,9 @@ from typing import Annotated, Any
 
 import typer
 
-from ..device import DeviceError
-from ..interrupt import raise_if_interrupted
-from ..units import short_repr
-from .common import (
+from beamgyro._core.interrupts import raise_if_interrupted
+from beamgyro._core.units import short_repr
+from beamgyro.cli.common import (
     DeviceOpt,
     JsonOpt,
     PlotOpt,
@@ -30,7 +29,8 @@ from .common import (
     save_dataset,
     save_figure,
 )
-from .common import app as app
+from beamgyro.cli.common import app as app
+from beamgyro.device import DeviceError
 
 HELP_PANEL = "Design space"
 
@@ -133,16 +133,16 @@ def montecarlo_cmd(
     "max", "valid", "failed"}}, "constraints" (pass rates), "failure_reasons", "tolerances",
     "sensitivity" (with --sobol), "retune", "success", "message".
     """
-    from ..design.montecarlo import DEFAULT_TOLERANCES, MonteCarloOptions, monte_carlo
-    from ..design.process import parse_tolerances
-    from ..design.sensitivity import _check_base
-    from ..design.spec import load_spec
+    from beamgyro.design.montecarlo import DEFAULT_TOLERANCES, MonteCarloOptions, monte_carlo
+    from beamgyro.design.process import parse_tolerances
+    from beamgyro.design.sensitivity import check_base_samples
+    from beamgyro.design.spec import load_spec
 
     check_limit("montecarlo", "--samples", samples)
     check_seed("--seed", seed)
     if sobol:
         try:
-            _check_base(sobol_samples)
+            check_base_samples(sobol_samples)
         except DeviceError:
             raise DeviceError(f"--sobol-samples = {sobol_samples!r}: must be a power of 2 in "
                               "[2, 65536]") from None
@@ -150,7 +150,7 @@ def montecarlo_cmd(
     base = load_device(device)
     tols = parse_tolerances(list(tolerance or DEFAULT_TOLERANCES), base)
     the_spec = load_spec(spec) if spec is not None else None
-    from ..design.metrics import resolve_metrics
+    from beamgyro.design.metrics import resolve_metrics
 
     names = None if metrics is None else resolve_metrics(metrics, "--metrics")
     options = MonteCarloOptions(samples=samples, seed=seed, method=method, metrics=names,
@@ -159,7 +159,7 @@ def montecarlo_cmd(
         res = monte_carlo(base, tols, options, the_spec, store=store, progress=prog,
                           retune=retune, **engine)
     if plot is not None:
-        from ..plots.design_mc import montecarlo_histograms
+        from beamgyro.plots.design_mc import montecarlo_histograms
 
         save_figure(montecarlo_histograms(res), plot, quiet=as_json)
     save_dataset(res, save, quiet=as_json)
@@ -175,7 +175,7 @@ def montecarlo_cmd(
 
 
 def _print_montecarlo(res: Any) -> None:
-    from .tables import Table
+    from beamgyro.cli.tables import Table
 
     t = Table(title=f"Monte Carlo: {res.options.samples} designs, seed {res.options.seed}")
     for col in ("metric", "unit", "mean", "std", "p05", "p50", "p95", "failed"):
@@ -252,10 +252,10 @@ def optimize_cmd(
     "drive_dc_v" (of the chosen design: its tuning voltage with --retune, written to --out),
     "success".
     """
-    from ..design.fields import parse_vary
-    from ..design.metrics import resolve_metrics
-    from ..design.optimize import OptimizeOptions, optimize, parse_objective
-    from ..design.spec import parse_constraint
+    from beamgyro.design.fields import parse_vary
+    from beamgyro.design.metrics import resolve_metrics
+    from beamgyro.design.optimize import OptimizeOptions, optimize, parse_objective
+    from beamgyro.design.spec import parse_constraint
 
     check_limit("optimize", "--population", population)
     check_limit("optimize", "--generations", generations)
@@ -278,7 +278,7 @@ def optimize_cmd(
     if out is not None and res.device is not None:
         res.device.save_toml(out)
     if plot is not None:  # a Pareto front, or with one objective its convergence
-        from ..plots.design_mc import optimization_history, pareto_front
+        from beamgyro.plots.design_mc import optimization_history, pareto_front
 
         fig = pareto_front(res) if len(objs) > 1 and res.pareto else optimization_history(res)
         save_figure(fig, plot, quiet=as_json)
@@ -286,7 +286,7 @@ def optimize_cmd(
     if as_json:
         emit_json(res.to_dict())
     else:
-        from .common import print_table
+        from beamgyro.cli.common import print_table
 
         rows: dict[str, Any] = {f: v for f, v in res.best.items()}
         rows |= {f"objective {k}": v for k, v in res.objective.items()}

@@ -12,9 +12,8 @@ from typing import Annotated
 
 import typer
 
-from ..device import DeviceError
-from ..interrupt import raise_if_interrupted
-from .common import (
+from beamgyro._core.interrupts import raise_if_interrupted
+from beamgyro.cli.common import (
     SIMULATE_SAMPLES_MAX,
     AxisChoice,
     DeviceOpt,
@@ -39,6 +38,7 @@ from .common import (
     save_dataset,
     save_figure,
 )
+from beamgyro.device import DeviceError
 
 VacOpt = Annotated[float | None, typer.Option(
     "--vac", help="AC drive amplitude V_AC [V] (default: the device's; 0 = unforced).")]
@@ -100,8 +100,8 @@ def simulate_cmd(
     "t", "drive", "sense", ...}: t in nondimensional time t̂, drive/sense = w_c, v_c (gap
     fractions), drive_velocity/sense_velocity nondimensional (thesis units).
     """
-    from ..dynamics import simulate
-    from ..validity import check_forcing_frequency
+    from beamgyro.dynamics import simulate
+    from beamgyro.structure.validity import check_forcing_frequency
 
     check_limit("simulate", "--cycles", cycles)
     check_limit("simulate", "--samples-per-cycle", samples)
@@ -116,7 +116,7 @@ def simulate_cmd(
                    ac_squared=ac_squared)
     save_dataset(res, save, quiet=as_json)
     if plot is not None:
-        from ..plots.dynamics import time_history
+        from beamgyro.plots.dynamics import time_history
 
         save_figure(time_history(res), plot, quiet=as_json)
     if as_json:
@@ -172,8 +172,8 @@ def basin_cmd(
     ``--vac 0 --undamped`` is the conservative case (Fig. 5.8), ``--vac 0`` the damped-unforced
     one (Fig. 5.9). JSON: {"safe_fraction", "attractors", "labels", "wc", "wcdot", ...}.
     """
-    from ..dynamics import basin
-    from ..validity import check_forcing_frequency
+    from beamgyro.dynamics import basin
+    from beamgyro.structure.validity import check_forcing_frequency
 
     check_limit("basin", "--grid", grid)
     check_limit("basin", "--cycles", cycles)
@@ -203,7 +203,7 @@ def basin_cmd(
                         progress=prog, ac_squared=ac_squared)  # type: ignore[arg-type]
     save_dataset(res, save, quiet=as_json)
     if plot is not None:
-        from ..plots.dynamics import basin_of_attraction
+        from beamgyro.plots.dynamics import basin_of_attraction
 
         save_figure(basin_of_attraction(res), plot, quiet=as_json)
     if as_json:
@@ -247,14 +247,14 @@ def separatrix_cmd(
     JSON: {"center": [wc, 0], "saddle": [wc, 0], "max_velocity", "curve": [[wc, wcdot], ...]}
     with wcdot in nondimensional time (thesis units).
     """
-    from ..dynamics import separatrix
+    from beamgyro.dynamics import separatrix
 
     check_limit("separatrix", "--points", points)
     rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
     res = separatrix(rom, axis.value, damped=damped, points=points)
     save_dataset(res, save, quiet=as_json)
     if plot is not None:
-        from ..plots.dynamics import phase_portrait
+        from beamgyro.plots.dynamics import phase_portrait
 
         save_figure(phase_portrait(res), plot, quiet=as_json)
     if as_json:
@@ -287,7 +287,7 @@ def dynamic_pull_in_cmd(
     Undamped, the single-mode model is a parallel-plate oscillator: ratio sqrt(27/32) ≈ 0.9186.
     ``--modes N``: the N-mode ROM, compared with its own (N-mode Galerkin) static pull-in.
     """
-    from ..dynamics import dynamic_pull_in
+    from beamgyro.dynamics import dynamic_pull_in
 
     check_limit("dynamic-pull-in", "--modes", n_modes)
     rom = _rom(device, drive_dc, sense_dc, rate, quality_factor, n_modes)

@@ -11,8 +11,7 @@ from typing import Annotated, Any
 
 import typer
 
-from ..device import DeviceError
-from .common import (
+from beamgyro.cli.common import (
     EXIT_NO_RESULT,
     AxisChoice,
     DeviceOpt,
@@ -29,6 +28,7 @@ from .common import (
     save_dataset,
     save_figure,
 )
+from beamgyro.device import DeviceError
 
 HELP_PANEL = "Model fidelity"
 
@@ -73,8 +73,8 @@ BodyFactorOpt = Annotated[float, typer.Option(
 def _options(refine: int | None, elements: int | None, element_type: ElementChoice,
              material: MaterialChoice, poisson: float, body_stiffness: float,
              command: str) -> tuple[Any, Any]:
-    from ..fem.elasticity import MaterialOptions
-    from ..fem.mesh import MeshOptions
+    from beamgyro.fem.elasticity import MaterialOptions
+    from beamgyro.fem.mesh import MeshOptions
 
     check_limit(f"fem {command}", "--refine", refine)
     check_limit(f"fem {command}", "--elements", elements)
@@ -115,8 +115,8 @@ def modes_cmd(
     JSON: drive_frequency_hz, sense_frequency_hz (first bending mode of each axis), modes (the
     other modes: index, type, order, frequency_hz, fractions), dofs, element, refinement, ...
     """
-    from ..fem.modal import ModalOptions
-    from ..fem.refine import modes_with_estimate
+    from beamgyro.fem.modal import ModalOptions
+    from beamgyro.fem.refine import modes_with_estimate
 
     check_limit("fem modes", "--count", count)
     mesh, mat = _options(refine, elements, element_type, material, poisson, body_stiffness,
@@ -128,7 +128,7 @@ def modes_cmd(
                                   progress=cb)
     save_dataset(res, save, quiet=as_json)
     if plot is not None:
-        from ..plots import fem_mode_shapes
+        from beamgyro.plots import fem_mode_shapes
 
         save_figure(fem_mode_shapes(res), plot, quiet=as_json)
     if as_json:
@@ -178,8 +178,8 @@ def static_cmd(
 
     Beyond pull-in there is no equilibrium: outcome "contact", success false, exit 1.
     """
-    from ..device import check_number
-    from ..fem.static import FemStaticOptions, fem_static
+    from beamgyro.device import check_number
+    from beamgyro.fem.static import FemStaticOptions, fem_static
 
     volts = check_number("--dc", dc, nonnegative=True, high=1e4)
     mesh, mat = _options(refine, elements, element_type, material, poisson, body_stiffness,

@@ -10,8 +10,8 @@ from typing import Annotated, Any
 
 import typer
 
-from ..interrupt import raise_if_interrupted
-from .common import (
+from beamgyro._core.interrupts import raise_if_interrupted
+from beamgyro.cli.common import (
     DeviceOpt,
     DriveDcOpt,
     JsonOpt,
@@ -68,7 +68,7 @@ SeedOpt = Annotated[int, typer.Option(help="Random seed of the noise, in [0, 2**
 
 def _loops(pll: float | None, agc: float | None, reb: float | None, lowpass: float | None,
            qnull: bool) -> Any:
-    from ..gyro.loops import LoopOptions
+    from beamgyro.gyro.loops import LoopOptions
 
     kw: dict[str, Any] = {"quadrature_nulling": qnull}
     for name, val, flag in (("pll_bandwidth", pll, "--pll-bandwidth"),
@@ -149,10 +149,10 @@ def gyro_cmd(
     """
     from dataclasses import replace
 
-    from ..gyro.inputs import parse_rate
-    from ..gyro.plant import gyro_plant
-    from ..gyro.simulate import DURATION_MAX_S, GyroOptions, simulate_gyro
-    from ..operating import memo
+    from beamgyro._core.memo import memo
+    from beamgyro.gyro.inputs import parse_rate
+    from beamgyro.gyro.plant import gyro_plant
+    from beamgyro.gyro.simulate import DURATION_MAX_S, GyroOptions, simulate_gyro
 
     spec = parse_rate(rate)
     if duration is not None:
@@ -168,7 +168,7 @@ def gyro_cmd(
     if pickoff_gain is not None:
         check_range("--pickoff-gain", pickoff_gain, 0.0, math.inf, low_open=True)
     if fidelity is FidelityChoice.full and (temperature is not None or readout_noise > 0):
-        from ..device import DeviceError
+        from beamgyro.device import DeviceError
 
         raise DeviceError("--temperature / --readout-noise: noise is simulated by "
                           "--fidelity envelope only")
@@ -183,8 +183,8 @@ def gyro_cmd(
                        readout_noise_corner_hz=noise_corner,
                        pickoff_gain_v_per_gap=pickoff_gain, seed=seed)
     if duration is None:
-        from ..device import DeviceError
-        from ..gyro.settling import automatic_duration
+        from beamgyro.device import DeviceError
+        from beamgyro.gyro.settling import automatic_duration
 
         duration = automatic_duration(memo(gyro_plant, rom), opts)
         if not math.isfinite(duration):
@@ -194,7 +194,7 @@ def gyro_cmd(
     with _bar(f"gyro ({fidelity.value})", duration) as cb:
         run = simulate_gyro(rom, opts, progress=cb)
     if plot is not None:
-        from ..plots.gyro import gyro_run
+        from beamgyro.plots.gyro import gyro_run
 
         save_figure(gyro_run(run), plot, quiet=True)
     save_dataset(run, save, quiet=as_json)
@@ -258,7 +258,7 @@ def datasheet_cmd(
     last until the drive is locked and the output settled; exit 1 when a run did not lock
     or settle (the message names the loop).
     """
-    from ..gyro.characterize import DatasheetOptions, datasheet
+    from beamgyro.gyro.characterize import DatasheetOptions, datasheet
 
     check_range("--drive-amplitude", drive_amplitude, 0.0, 0.9, low_open=True)
     check_range("--noise-duration", noise_duration, 0.0, 1e5, unit=" s", low_open=True)
@@ -289,7 +289,7 @@ def datasheet_cmd(
     with status:
         ds = datasheet(rom, opts, progress=lambda s: status.update(f"datasheet: {s}"))
     if plot is not None:
-        from ..plots.gyro import datasheet_curves
+        from beamgyro.plots.gyro import datasheet_curves
 
         save_figure(datasheet_curves(ds), plot, quiet=True)
     save_dataset(ds, save, quiet=as_json)

@@ -7,8 +7,8 @@ from typing import Annotated
 
 import typer
 
-from ..interrupt import raise_if_interrupted
-from .common import (
+from beamgyro._core.interrupts import raise_if_interrupted
+from beamgyro.cli.common import (
     AxisChoice,
     DeviceOpt,
     DriveDcOpt,
@@ -57,8 +57,8 @@ def backbone_cmd(
     JSON: {"drive_dynamic_amplitude": [...], "frequency_hz": [...], ...} (sense:
     "sense_dynamic_amplitude"); amplitude = (max − min)/2 of w_c (v_c) in gaps.
     """
-    from ..device import DeviceError
-    from ..harmonic.backbone import backbone
+    from beamgyro.device import DeviceError
+    from beamgyro.harmonic.backbone import backbone
 
     check_limit("backbone", "--points", points)
     check_limit("backbone", "--harmonics", harmonics)
@@ -77,9 +77,9 @@ def backbone_cmd(
             status.stop()
     save_dataset(res, save, quiet=as_json)
     if plot is not None:
-        from ..harmonic import frequency_response
-        from ..perturbation import default_sigma_range
-        from ..plots.harmonic import backbone_overlay
+        from beamgyro.harmonic import frequency_response
+        from beamgyro.perturbation import default_sigma_range
+        from beamgyro.plots.harmonic import backbone_overlay
 
         fr = frequency_response(rom, None, default_sigma_range(rom, None))
         save_figure(backbone_overlay(res, fr, rom.device), plot, quiet=as_json)

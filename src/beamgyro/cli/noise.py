@@ -9,8 +9,8 @@ from typing import Annotated
 
 import typer
 
-from ..interrupt import raise_if_interrupted
-from .common import (
+from beamgyro._core.interrupts import raise_if_interrupted
+from beamgyro.cli.common import (
     NOISE_DURATION_MAX_S,
     DeviceOpt,
     DriveDcOpt,
@@ -85,8 +85,8 @@ def noise_cmd(
     takes the N-mode ROM for the linear analysis and ``--simulate``; the slow-flow analysis
     is single-mode and needs ``--no-nonlinear`` there.
     """
-    from ..noise import mtn_vs_vac, noise_summary, simulate_noise
-    from ..validity import check_forcing_frequency
+    from beamgyro.noise import mtn_vs_vac, noise_summary, simulate_noise
+    from beamgyro.structure.validity import check_forcing_frequency
 
     check_range("--vac", vac, 0.0, math.inf, unit=" V")
     if simulate:
@@ -94,7 +94,7 @@ def noise_cmd(
                     low_open=True)
         check_seed("--seed", seed)
         check_limit("noise", "--steps-per-period", steps_per_period)
-    from ..device import DeviceError
+    from beamgyro.device import DeviceError
 
     check_limit("noise", "--modes", n_modes)
     if n_modes is not None and n_modes > 1 and nonlinear_analysis:
@@ -141,7 +141,7 @@ def noise_cmd(
             note = f"simulation: {sim.message}"
             data["message"] = note if data["message"] == "ok" else f"{data['message']}; {note}"
     if plot is not None:
-        from .. import plots
+        from beamgyro import plots
 
         if sim is not None:
             fig = plots.allan_deviation(sim)

@@ -7,9 +7,9 @@ from typing import Annotated
 
 import typer
 
-from ..fileio import atomic_write, output_errors
-from ..interrupt import raise_if_interrupted
-from .common import (
+from beamgyro._core.files import atomic_write, output_errors
+from beamgyro._core.interrupts import raise_if_interrupted
+from beamgyro.cli.common import (
     DeviceOpt,
     JsonOpt,
     OutDirOpt,
@@ -23,7 +23,7 @@ from .common import (
     path_callback,
     save_dataset,
 )
-from .tables import Table
+from beamgyro.cli.tables import Table
 
 
 @app.command()
@@ -62,8 +62,8 @@ def report(
     JSON: {"markdown", "html", "figures", "sections": [{"title", "ok", "message"}],
     "failed_sections", "seconds", "success", "message", "values"}.
     """
-    from ..report import build_report, default_builders, report_values, section_builders
-    from ..report.values import parse_values
+    from beamgyro.report import build_report, default_builders, report_values, section_builders
+    from beamgyro.report.values import parse_values
 
     names = None if sections is None else [n.strip() for n in sections.split(",") if n.strip()]
     builders = section_builders(names)
@@ -120,13 +120,13 @@ def reproduce(
     The rows compare this code with the thesis, so they are computed for the thesis device
     (:meth:`beamgyro.Device.thesis`) only; ``report --device FILE`` reports another device.
     """
-    from ..report import row_builders
-    from ..report.reproduction import reproduction_rows, rows_to_markdown
+    from beamgyro.report import row_builders
+    from beamgyro.report.reproduction import reproduction_rows, rows_to_markdown
 
     names = None if sections is None else [n.strip() for n in sections.split(",") if n.strip()]
     rows = reproduction_rows() if names is None else reproduction_rows(row_builders(names))
     if save is not None:
-        from ..report.reproduction import rows_to_xarray
+        from beamgyro.report.reproduction import rows_to_xarray
 
         save_dataset(rows_to_xarray(rows), save, quiet=as_json)
     if out is not None:

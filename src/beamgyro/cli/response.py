@@ -10,9 +10,8 @@ from typing import Annotated, Any
 
 import typer
 
-from ..device import VOLTAGE_RANGE
-from ..interrupt import raise_if_interrupted
-from .common import (
+from beamgyro._core.interrupts import raise_if_interrupted
+from beamgyro.cli.common import (
     DeviceOpt,
     DriveDcOpt,
     JsonOpt,
@@ -34,7 +33,8 @@ from .common import (
     save_dataset,
     save_figure,
 )
-from .tables import Table
+from beamgyro.cli.tables import Table
+from beamgyro.device import VOLTAGE_RANGE
 
 
 class ResponseMethod(StrEnum):
@@ -58,8 +58,8 @@ HarmonicsOpt = Annotated[int | None, typer.Option(
 def _harmonic_options(method: ResponseMethod, harmonics: int | None, command: str
                       ) -> dict[str, Any]:
     """``{"harmonics": H}`` for the harmonic-balance method (DeviceError for other methods)."""
-    from ..device import DeviceError
-    from .common import check_limit
+    from beamgyro.cli.common import check_limit
+    from beamgyro.device import DeviceError
 
     check_limit(command, "--harmonics", harmonics)
     if harmonics is None:
@@ -74,7 +74,7 @@ def _switch_kwargs(method: ResponseMethod, switch: bool) -> dict[str, Any]:
     if not switch:
         return {}
     if method is not ResponseMethod.shooting:
-        from ..device import DeviceError
+        from beamgyro.device import DeviceError
 
         raise DeviceError(f"--switch = true: needs --method shooting (not {method.value})")
     return {"switch": True}
@@ -84,7 +84,7 @@ def _rom(device: Path | None, rate: float | None, drive_dc: float | None,
          sense_dc: float | None, q: float | None, n_modes: int | None = None,
          command: str = "frequency-response",
          method: ResponseMethod = ResponseMethod.shooting) -> tuple[Any, Any]:
-    from ..device import DeviceError
+    from beamgyro.device import DeviceError
 
     check_limit(command, "--modes", n_modes)
     if n_modes is not None and n_modes > 1 and method is ResponseMethod.perturbation:
@@ -100,15 +100,15 @@ def _single_mode(rom: Any) -> Any:
     default windows (σ range, V_AC range) are single-mode."""
     if rom.n_dof == 2:
         return rom
-    from ..operating import rom_at
+    from beamgyro.rom.build import rom_at
 
     return rom_at(rom.device)
 
 
 def _check_window(rom: Any, sigma_min: float | None, sigma_max: float | None) -> None:
     """The σ window: finite, forcing frequency f_q + σ > 0, increasing (DeviceError)."""
-    from ..device import DeviceError
-    from ..validity import check_forcing_frequency
+    from beamgyro.device import DeviceError
+    from beamgyro.structure.validity import check_forcing_frequency
 
     for name, val in (("--sigma-min", sigma_min), ("--sigma-max", sigma_max)):
         if val is not None:
@@ -179,7 +179,7 @@ def _finish(res: Any, dev: Any, as_json: bool, plot: Path | None,
             save: Path | None = None) -> None:
     save_dataset(res, save, quiet=as_json)
     if plot is not None:
-        from .. import plots
+        from beamgyro import plots
 
         save_figure(plots.response_curves(res, device=dev), plot, quiet=as_json)
     if as_json:
@@ -228,7 +228,7 @@ def frequency_response_cmd(
         window = (sigma_min, sigma_max)  # no default window needed (nothing to derive)
     elif sigma_min is not None or sigma_max is not None or method is not \
             ResponseMethod.perturbation:
-        from ..perturbation import default_sigma_range
+        from beamgyro.perturbation import default_sigma_range
 
         lo, hi = default_sigma_range(_single_mode(rom), vac)
         window = (lo if sigma_min is None else sigma_min, hi if sigma_max is None else sigma_max)
@@ -263,8 +263,8 @@ def force_response_cmd(
 
     ``--modes N`` (shooting only): the N-mode ROM.
     """
-    from ..device import DeviceError
-    from ..validity import check_forcing_frequency
+    from beamgyro.device import DeviceError
+    from beamgyro.structure.validity import check_forcing_frequency
 
     extra = {**_switch_kwargs(method, switch),
              **_harmonic_options(method, harmonics, "force-response")}
@@ -280,7 +280,7 @@ def force_response_cmd(
     if vac_max is not None:
         kwargs["vac_max"] = vac_max
     elif method is not ResponseMethod.perturbation:
-        from ..perturbation import default_vac_max
+        from beamgyro.perturbation import default_vac_max
 
         kwargs["vac_max"] = default_vac_max(_single_mode(rom), sigma)
     status, cb = _progress(as_json, "force-response")

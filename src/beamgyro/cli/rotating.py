@@ -8,8 +8,7 @@ from typing import Annotated
 
 import typer
 
-from ..device import DeviceError
-from .common import (
+from beamgyro.cli.common import (
     DeviceOpt,
     DriveDcOpt,
     JsonOpt,
@@ -30,6 +29,7 @@ from .common import (
     save_dataset,
     save_figure,
 )
+from beamgyro.device import DeviceError
 
 
 def _rom(device_path: Path | None, dc_drive: float | None = None,
@@ -61,9 +61,9 @@ def frequencies(
     """
     import numpy as np
 
-    from ..operating import OperatingPoint
-    from ..rotating import frequency_sweep, modal_frequencies
-    from ..validity import check_operating_point
+    from beamgyro.device.operating_point import OperatingPoint
+    from beamgyro.rotating import frequency_sweep, modal_frequencies
+    from beamgyro.structure.validity import check_operating_point
 
     check_range("--rate-max", rate_max, 0.0, 1e12, unit=" deg/s", low_open=True)
     check_limit("frequencies", "--modes", n_modes)
@@ -73,7 +73,7 @@ def frequencies(
     res = modal_frequencies(rom, rate)
     save_dataset(res, save, quiet=as_json)
     if plot is not None:
-        from .. import plots
+        from beamgyro import plots
 
         top = rate_max if rate_max is not None else max(abs(rate), 36000.0)
         sw = frequency_sweep(rom, np.linspace(0.0, top, 60))
@@ -96,12 +96,12 @@ def fm_rate(
     save: SaveOpt = None,
 ) -> None:
     """Rotation rate from a measured modal frequency split (FM calibration, eq. 3.66)."""
-    from ..rotating import rate_from_split
+    from beamgyro.rotating import rate_from_split
 
     rate = rate_from_split(_rom(device, dc_drive, dc_sense), split_hz)
     out = {"rate_deg_s": rate, "split_hz": split_hz}
     if save is not None:
-        from ..results import scalar_dataset
+        from beamgyro._core.serialize import scalar_dataset
 
         save_dataset(scalar_dataset(out, {"rate_deg_s": "deg/s", "split_hz": "Hz"}, {
             "rate_deg_s": "rotation rate", "split_hz": "measured modal frequency split"}),
@@ -115,7 +115,7 @@ def scale_factor_cmd(device: DeviceOpt = None, as_json: JsonOpt = False,
                      save: SaveOpt = None, dc_drive: DriveDcOpt = None,
                      dc_sense: SenseDcOpt = None) -> None:
     """Mechanical scale factor of the modal split (Hz per deg/s)."""
-    from ..rotating import scale_factor
+    from beamgyro.rotating import scale_factor
 
     sf = scale_factor(_rom(device, dc_drive, dc_sense))
     save_dataset(sf, save, quiet=as_json)
@@ -129,7 +129,7 @@ def instability(device: DeviceOpt = None, as_json: JsonOpt = False,
                 save: SaveOpt = None, dc_drive: DriveDcOpt = None,
                 dc_sense: SenseDcOpt = None) -> None:
     """Rotation-rate instability band (eqs. 3.60-3.61); null when there is none."""
-    from ..rotating import instability_band
+    from beamgyro.rotating import instability_band
 
     band = instability_band(_rom(device, dc_drive, dc_sense))
     save_dataset(band, save, quiet=as_json)
@@ -166,7 +166,7 @@ def tune(
     "success", "message". Exit 1 when the tuned voltage is above --max-pull-in-fraction of
     its pull-in (default 0.9: margin below 1.11).
     """
-    from ..rotating import tune_drive_dc, tune_sense_dc
+    from beamgyro.rotating import tune_drive_dc, tune_sense_dc
 
     dev = load_device(device)
     if (sense_dc is None) == (drive_dc is None):
@@ -177,7 +177,7 @@ def tune(
                else tune_sense_dc(dev, drive_dc, max_fraction))
         note = "frequencies matched with the exact DC-loaded eigenproblem"
     else:
-        from ..harmonic.backbone_tuning import (
+        from beamgyro.harmonic.backbone_tuning import (
             tune_drive_dc_at_amplitude,
             tune_sense_dc_at_amplitude,
         )

@@ -11,9 +11,8 @@ from typing import Annotated
 
 import typer
 
-from ..device import DeviceError
-from ..interrupt import raise_if_interrupted
-from .common import (
+from beamgyro._core.interrupts import raise_if_interrupted
+from beamgyro.cli.common import (
     DeviceOpt,
     JsonOpt,
     PlotOpt,
@@ -29,6 +28,7 @@ from .common import (
     save_dataset,
     save_figure,
 )
+from beamgyro.device import DeviceError
 
 
 @app.command("orbit")
@@ -67,11 +67,11 @@ def orbit_cmd(
     JSON: an "orbits" list; each orbit has "stable", "multipliers" (pairs re, im),
     "drive_max", "sense_max", "t" (nondimensional time), "drive" (w_c), "sense" (v_c), ...
     """
-    from ..shooting import periodic_orbits
+    from beamgyro.shooting import periodic_orbits
 
     if method not in ("compiled", "scipy"):
         raise DeviceError(f"method = {method!r}: must be 'compiled' or 'scipy'")
-    from ..validity import check_forcing_frequency
+    from beamgyro.structure.validity import check_forcing_frequency
 
     init = parse_number_list("--initial", initial, 4) if initial is not None else None
     rom = load_rom(device, operating_point(drive_dc=dc_drive, sense_dc=dc_sense,
@@ -81,7 +81,7 @@ def orbit_cmd(
     res = periodic_orbits(rom, sigma, rom.drive_ac, initial_center=init, method=method,
                           ac_squared=ac_squared)
     if plot is not None:
-        from .. import plots
+        from beamgyro import plots
 
         fig = plots.orbit_portraits({f"σ = {sigma:g} Hz, V_AC = {rom.drive_ac:g} V":
                                      res.orbits}, ncols=1)
@@ -90,7 +90,7 @@ def orbit_cmd(
     if as_json:
         emit_json(res.to_dict())
     else:
-        from .tables import Table
+        from beamgyro.cli.tables import Table
 
         t = Table(title=f"periodic orbits at σ = {sigma:g} Hz, V_AC = {rom.drive_ac:g} V")
         for col in ("#", "stable", "w_c max", "w_c (max−min)/2", "v_c max", "max |μ|"):

@@ -7,9 +7,8 @@ from typing import Annotated
 
 import typer
 
-from ..device import Device, DeviceError
-from ..fileio import output_errors
-from .common import (
+from beamgyro._core.files import output_errors
+from beamgyro.cli.common import (
     EXIT_NO_RESULT,
     AxisChoice,
     DeviceOpt,
@@ -28,6 +27,7 @@ from .common import (
     print_table,
     save_dataset,
 )
+from beamgyro.device import Device, DeviceError
 
 
 def _galerkin_modes(command: str, method: StaticMethod, n_modes: int | None) -> int:
@@ -104,15 +104,15 @@ def modes(
     With ``--modes N``: the N-mode Galerkin ROM's frequencies instead (the first min(count,
     N); Rayleigh-Ritz upper bounds of the exact ones), same JSON keys.
     """
-    from ..modes import natural_frequencies
-    from ..validity import check_dc
+    from beamgyro.structure.modes import natural_frequencies
+    from beamgyro.structure.validity import check_dc
 
     check_limit("modes", "--count", count)
     check_limit("modes", "--modes", n_modes)
     dev = load_device(device)
     volts = 0.0 if dc is None else check_dc(dev, axis.value, dc, 0.0, "--dc")
     if n_modes is not None:
-        from ..galerkin import galerkin_frequencies
+        from beamgyro.statics.galerkin import galerkin_frequencies
 
         res = galerkin_frequencies(dev, axis.value, n_modes, volts, count)
     else:
@@ -144,8 +144,8 @@ def static(
     Beyond static pull-in there is no equilibrium: ``success`` false, a message naming V_PI,
     exit status 1.
     """
-    from ..statics import static_deflection
-    from ..validity import check_rate
+    from beamgyro.statics import static_deflection
+    from beamgyro.structure.validity import check_rate
 
     modes_n = _galerkin_modes("static", method, n_modes)
     dev = load_device(device)
@@ -174,8 +174,8 @@ def pull_in_cmd(
 ) -> None:
     """Static pull-in voltage and centre deflection (``--method galerkin --modes N``: the
     N-mode ROM, an upper bound that decreases to the exact value)."""
-    from ..statics import pull_in
-    from ..validity import check_rate
+    from beamgyro.statics import pull_in
+    from beamgyro.structure.validity import check_rate
 
     modes_n = _galerkin_modes("pull-in", method, n_modes)
     dev = load_device(device)

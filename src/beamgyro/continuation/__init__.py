@@ -50,10 +50,10 @@ both ``Phi_T(x) - x`` and the monodromy matrix) can be cached by the caller on t
 
 from __future__ import annotations
 
-from .engine import continue_branch
-from .events import locate_fold
-from .folds import CuspPoint, FoldCurve, continue_fold_curve
-from .results import SPECIAL_POINT_KINDS, ContinuationResult, SpecialPoint
+from beamgyro.continuation.engine import continue_branch
+from beamgyro.continuation.events import locate_fold
+from beamgyro.continuation.fold_curves import CuspPoint, FoldCurve, continue_fold_curve
+from beamgyro.continuation.results import SPECIAL_POINT_KINDS, ContinuationResult, SpecialPoint
 
 __all__ = [
     "SPECIAL_POINT_KINDS",

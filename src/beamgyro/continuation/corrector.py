@@ -8,11 +8,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .results import (
-    _EPS,
-    JacobianFn,
-    ResidualFn,
-)
+from beamgyro.continuation.results import _EPS, JacobianFn, ResidualFn
 
 
 class _Solver:

@@ -8,20 +8,16 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .corrector import (
-    _Solver,
-)
-from .events import _classify, _locate_event
-from .results import (
+from beamgyro.continuation.corrector import _Solver
+from beamgyro.continuation.events import _classify, _locate_event
+from beamgyro.continuation.results import (
     ContinuationResult,
     JacobianFn,
     ResidualFn,
     SpecialPoint,
     StabilityFn,
 )
-from .stability import (
-    _stability_info,
-)
+from beamgyro.continuation.stability import _stability_info
 
 
 def continue_branch(

@@ -8,20 +8,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .corrector import (
-    _illinois,
-    _Solver,
-)
-from .results import (
-    _EPS,
-    JacobianFn,
-    ResidualFn,
-    SpecialPoint,
-    StabilityFn,
-)
-from .stability import (
-    _stability_info,
-)
+from beamgyro.continuation.corrector import _illinois, _Solver
+from beamgyro.continuation.results import _EPS, JacobianFn, ResidualFn, SpecialPoint, StabilityFn
+from beamgyro.continuation.stability import _stability_info
 
 
 def _classify(

@@ -17,9 +17,9 @@
 
 from __future__ import annotations
 
-from .engine import run_designs
-from .fields import FIELDS, Vary, apply_changes, parse_vary
-from .metrics import CHEAP, METRICS, DesignRecord, Metric, evaluate, resolve_metrics
+from beamgyro.design.engine import run_designs
+from beamgyro.design.fields import FIELDS, Vary, apply_changes, parse_vary
+from beamgyro.design.metrics import CHEAP, METRICS, DesignRecord, Metric, evaluate, resolve_metrics
 
 __all__ = [
     "CHEAP",

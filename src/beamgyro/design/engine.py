@@ -58,10 +58,10 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from ..device import Device, DeviceError
-from ..operating import OperatingPoint
-from .fields import check_field, field_long_name, field_unit
-from .metrics import METRICS, evaluate, resolve_metrics
+from beamgyro.design.fields import check_field, field_long_name, field_unit
+from beamgyro.design.metrics import METRICS, evaluate, resolve_metrics
+from beamgyro.device import Device, DeviceError
+from beamgyro.device.operating_point import OperatingPoint
 
 __all__ = ["Journal", "check_retune", "default_chunk", "default_workers", "evaluate_chunk",
            "run_designs"]
@@ -137,7 +137,7 @@ def evaluate_chunk(base: Device, changes: Sequence[Mapping[str, float]],
         per design in the order of ``changes`` (reason "" where the value is valid); a
         design whose field changes are invalid has every metric NaN with that reason.
     """
-    from .fields import apply_changes
+    from beamgyro.design.fields import apply_changes
 
     values: dict[str, list] = {m: [] for m in metrics}
     reasons: dict[str, list] = {m: [] for m in metrics}
@@ -205,7 +205,7 @@ class Journal:
                                   "delete it")
             self.chunk = int(old["chunk"])
         else:
-            from ..fileio import atomic_write
+            from beamgyro._core.files import atomic_write
 
             try:
                 self.folder.mkdir(parents=False, exist_ok=True)
@@ -235,7 +235,7 @@ class Journal:
 
     def save(self, k: int, result: dict) -> None:
         """Write chunk ``k`` atomically (floats as their shortest exact repr)."""
-        from ..fileio import atomic_write
+        from beamgyro._core.files import atomic_write
 
         vals = {m: [None if math.isnan(v) else v for v in vs]
                 for m, vs in result["values"].items()}
@@ -479,7 +479,7 @@ def _dataset(base: Device, designs: list[dict], names: tuple, bounds: list,
              journal: Journal | None):  # -> xarray.Dataset
     import numpy as np
 
-    from ..results import dataset, var
+    from beamgyro._core.serialize import dataset, var
 
     n = len(designs)
     vals = {m: np.full(n, np.nan) for m in names}

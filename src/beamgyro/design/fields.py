@@ -3,7 +3,8 @@
 A *field* is a dotted name ``<section>.<key>`` of a :class:`~beamgyro.device.Device` quantity:
 ``beam.width``, ``electrodes.drive_gap``, ``material.youngs_modulus``, ``operation.drive_dc``,
 ... (:data:`FIELDS`). Values are SI floats (m, Pa, kg/m^3, F/m, V, rad/s, 1); on the command
-line they are unit strings parsed by :mod:`beamgyro.units` (``9um``, ``169 GPa``, ``18 deg/s``).
+line they are unit strings parsed by :mod:`beamgyro._core.units` (``9um``, ``169 GPa``, ``18
+deg/s``).
 
 ``--vary`` syntax (:func:`parse_vary`)::
 
@@ -21,8 +22,17 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from ..device import Beam, Body, Device, DeviceError, Electrodes, Material, Operation, check_number
-from ..units import parse_quantity, short_repr
+from beamgyro._core.units import parse_quantity, short_repr
+from beamgyro.device import (
+    Beam,
+    Body,
+    Device,
+    DeviceError,
+    Electrodes,
+    Material,
+    Operation,
+    check_number,
+)
 
 __all__ = [
     "FIELDS",
@@ -51,7 +61,7 @@ def _fields() -> dict[str, str]:
     return out
 
 
-#: every design field -> its SI unit (as :mod:`beamgyro.units` spells it)
+#: every design field -> its SI unit (as :mod:`beamgyro._core.units` spells it)
 FIELDS: dict[str, str] = _fields()
 
 
@@ -192,7 +202,7 @@ def parse_vary(text: str, option: str = "--vary") -> Vary:
     Parameters
     ----------
     text : str
-        ``FIELD=LO:HI[:N]``, LO and HI with units (:mod:`beamgyro.units`) or SI numbers.
+        ``FIELD=LO:HI[:N]``, LO and HI with units (:mod:`beamgyro._core.units`) or SI numbers.
     option : str, optional
         The option name errors are reported under.
 

@@ -37,7 +37,7 @@ arw_nonlinear                  deg/h^0.5   ``noise``: ``arw_nonlinear_deg_per_sq
 Re-tuning (``retune=True`` of :func:`evaluate`, ``--retune`` of ``metrics``, ``sweep``,
 ``montecarlo``, ``optimize``): each design's drive DC is first set to its own tuning voltage
 (the drive DC matching the sense frequency at the design's sense DC,
-:func:`beamgyro.tuning.tune_drive_dc`), then every metric is computed at that operating
+:func:`beamgyro.statics.tuning.tune_drive_dc`), then every metric is computed at that operating
 point; ``pull_in_margin`` then equals ``tuned_pull_in_margin`` and ``mismatch`` is 0 to the
 root finder's tolerance. A design that cannot be tuned has every metric NaN with the reason
 ``retune: not tunable: ...``. Without re-tuning the file's ``operation.drive_dc`` is kept for
@@ -57,8 +57,8 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Literal
 
-from ..device import Device, DeviceError
-from ..operating import OperatingPoint, device_at
+from beamgyro.device import Device, DeviceError
+from beamgyro.device.operating_point import OperatingPoint, device_at
 
 __all__ = [
     "ALIASES",
@@ -125,13 +125,13 @@ class _Design:
 
     @cached_property
     def groups(self) -> Any:
-        from ..model import nondimensionalize
+        from beamgyro.structure.groups import nondimensionalize
 
         return nondimensionalize(self.device)
 
     @cached_property
     def rom(self) -> Any:
-        from ..operating import rom_at
+        from beamgyro.rom.build import rom_at
 
         try:
             return rom_at(self.device)
@@ -143,13 +143,13 @@ class _Design:
 
     @cached_property
     def pull_in_drive(self) -> float:
-        from ..statics import pull_in
+        from beamgyro.statics import pull_in
 
         return pull_in(self.device, "drive", groups=self.groups).voltage_v
 
     @cached_property
     def tuning(self) -> Any:
-        from ..rotating import tune_drive_dc
+        from beamgyro.rotating import tune_drive_dc
 
         try:
             return tune_drive_dc(self.device, self.device.operation.sense_dc)
@@ -158,14 +158,14 @@ class _Design:
 
     @cached_property
     def band(self) -> Any:
-        from ..rotating import instability_band
+        from beamgyro.rotating import instability_band
 
         return instability_band(self.rom)
 
     @cached_property
     def onset(self) -> Any:
-        from ..operating import memo
-        from ..perturbation import multivaluedness_onset
+        from beamgyro._core.memo import memo
+        from beamgyro.perturbation import multivaluedness_onset
 
         res = memo(multivaluedness_onset, self.rom)
         if not res.success or not math.isfinite(res.vac_v):
@@ -179,7 +179,7 @@ class _LazyFrequencies(dict):
         self.design = design
 
     def __missing__(self, key: tuple[str, bool]) -> float:
-        from ..modes import natural_frequencies
+        from beamgyro.structure.modes import natural_frequencies
 
         axis, loaded = key
         d = self.design
@@ -208,19 +208,19 @@ def _tuned_margin(d: _Design) -> float:
 
 
 def _pull_in_sense(d: _Design) -> float:
-    from ..statics import pull_in
+    from beamgyro.statics import pull_in
 
     return pull_in(d.device, "sense", groups=d.groups).voltage_v
 
 
 def _contact(d: _Design) -> float:
-    from ..statics import contact_limit
+    from beamgyro.statics import contact_limit
 
     return contact_limit(d.device, "drive", groups=d.groups).voltage_v
 
 
 def _scale_factor(d: _Design) -> float:
-    from ..rotating import scale_factor
+    from beamgyro.rotating import scale_factor
 
     return scale_factor(d.rom).scale_factor_hz_per_deg_s
 
@@ -233,7 +233,7 @@ def _band_edge(d: _Design, which: str) -> float:
 
 
 def _arw(d: _Design) -> float:
-    from ..noise import linear_mtn
+    from beamgyro.noise import linear_mtn
 
     res = linear_mtn(d.rom)
     if not res.success:
@@ -242,7 +242,7 @@ def _arw(d: _Design) -> float:
 
 
 def _arw_nonlinear(d: _Design) -> float:
-    from ..noise import periodic_orbit_noise
+    from beamgyro.noise import periodic_orbit_noise
 
     res = periodic_orbit_noise(d.rom)
     if not res.success:
@@ -340,7 +340,7 @@ def resolve_metrics(metrics: str | Iterable[str] | None, field_name: str = "metr
         name = str(item).strip()
         name = ALIASES.get(name, name)
         if name not in METRICS:
-            from ..units import short_repr
+            from beamgyro._core.units import short_repr
 
             raise DeviceError(f"{field_name} = {short_repr(str(item).strip())}: unknown metric "
                               f"(one of {', '.join(METRICS)})")
@@ -376,7 +376,7 @@ class DesignRecord:
 
     def to_dict(self) -> dict:
         """JSON-ready form: values (NaN -> null), reasons, success."""
-        from ..results import jsonable
+        from beamgyro._core.serialize import jsonable
 
         return jsonable({"values": dict(self.values), "reasons": dict(self.reasons),
                          "success": self.success})
@@ -384,7 +384,7 @@ class DesignRecord:
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset: one 0-d variable per metric (units, long name), reasons in
         ``<metric>_reason`` text variables."""
-        from ..results import dataset, var
+        from beamgyro._core.serialize import dataset, var
 
         data = {k: var((), v, METRICS[k].unit, METRICS[k].long_name)
                 for k, v in self.values.items()}
@@ -402,7 +402,7 @@ def retuned(device: Device) -> tuple[Device, Any]:
     """``device`` with its drive DC set to its own tuning voltage, and that tuning.
 
     The drive DC matching the drive frequency to the sense frequency at the device's sense
-    DC (:func:`beamgyro.tuning.tune_drive_dc`; module doc, "Re-tuning").
+    DC (:func:`beamgyro.statics.tuning.tune_drive_dc`; module doc, "Re-tuning").
 
     Parameters
     ----------
@@ -421,7 +421,7 @@ def retuned(device: Device) -> tuple[Device, Any]:
     DeviceError
         ``retune: not tunable: ...`` when the design cannot be tuned.
     """
-    from ..rotating import tune_drive_dc
+    from beamgyro.rotating import tune_drive_dc
 
     try:
         tuning = tune_drive_dc(device, device.operation.sense_dc)
@@ -434,7 +434,7 @@ def evaluate(device: Device, metrics: Sequence[str] | str | None = None,
              op: OperatingPoint | None = None, *, retune: bool = False) -> DesignRecord:
     """The ``metrics`` (names; None: the cheap ones) of ``device`` at ``op``.
 
-    ``op`` overrides the device's operating point (:class:`beamgyro.operating.
+    ``op`` overrides the device's operating point (:class:`beamgyro.rom.build.
     OperatingPoint`; an invalid override makes every metric NaN with the reason). With
     ``retune`` the drive DC is then set to the design's own tuning voltage (:func:`retuned`)
     before any metric is computed. A metric that fails for this design is NaN with a

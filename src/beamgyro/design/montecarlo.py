@@ -41,16 +41,16 @@ from typing import Any
 
 import numpy as np
 
-from ..device import Device, DeviceError
-from .process import (
+from beamgyro.design.process import (
     SAMPLING_METHODS,
     Tolerance,
     ToleranceSample,
     parse_tolerances,
     sample_tolerances,
 )
-from .sensitivity import SensitivityResult, device_evaluator, sobol_indices
-from .spec import Spec, YieldResult, yield_of
+from beamgyro.design.sensitivity import SensitivityResult, device_evaluator, sobol_indices
+from beamgyro.design.spec import Spec, YieldResult, yield_of
+from beamgyro.device import Device, DeviceError
 
 __all__ = [
     "DEFAULT_METRICS",
@@ -89,7 +89,7 @@ def default_spec() -> Spec:
     Spec
         Tuning voltage <= 15 V and pull-in margin >= 2, ``source`` "default".
     """
-    from .spec import parse_spec
+    from beamgyro.design.spec import parse_spec
 
     return parse_spec({"spec": DEFAULT_SPEC}, source="default")
 
@@ -281,7 +281,7 @@ class MonteCarloResult:
 
 
 def _metric_names(options: MonteCarloOptions, spec: Spec | None) -> tuple[str, ...]:
-    from .metrics import resolve_metrics
+    from beamgyro.design.metrics import resolve_metrics
 
     names = list(resolve_metrics(options.metrics if options.metrics is not None
                                  else DEFAULT_METRICS))
@@ -293,7 +293,7 @@ def _metric_names(options: MonteCarloOptions, spec: Spec | None) -> tuple[str, .
 
 def _units(name: str) -> str:
     try:
-        from .metrics import METRICS
+        from beamgyro.design.metrics import METRICS
 
         return METRICS[name].unit
     except (ImportError, KeyError):
@@ -301,7 +301,7 @@ def _units(name: str) -> str:
 
 
 def _callable_dataset(outputs: Mapping[str, np.ndarray], n: int):  # -> xarray.Dataset
-    from ..results import dataset, var
+    from beamgyro._core.serialize import dataset, var
 
     data = {}
     for name, y in outputs.items():
@@ -314,7 +314,7 @@ def _callable_dataset(outputs: Mapping[str, np.ndarray], n: int):  # -> xarray.D
 
 def _with_deviations(ds: Any, sample: ToleranceSample):  # -> xarray.Dataset
     """``ds`` (one design per element along ``design``) with each design's deviations."""
-    from ..results import label, var
+    from beamgyro._core.serialize import label, var
 
     units = [t.factor.units for t in sample.tolerances]
     ds = ds.assign_coords(tolerance=label("tolerance", sample.names, "tolerance"),
@@ -357,7 +357,7 @@ def _shared_cluster(engine: dict[str, Any], shared: bool) -> Iterator[dict[str, 
     if not shared or engine.get("scheduler") is not None:
         yield engine
         return
-    from .engine import _client, default_workers
+    from beamgyro.design.engine import _client, default_workers
 
     client, closers = _client(None, engine.get("workers") or default_workers())
     try:
@@ -425,7 +425,7 @@ def monte_carlo(base: Device, tolerances: Sequence[Tolerance | str] | None = Non
             names = tuple(outputs)
             ds = _callable_dataset(outputs, options.samples)
         else:
-            from .engine import run_designs
+            from beamgyro.design.engine import run_designs
 
             names = _metric_names(options, spec)
             ds = run_designs(base, sample.changes, list(names),

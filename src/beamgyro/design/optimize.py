@@ -39,11 +39,11 @@ from typing import Any
 
 import numpy as np
 
-from ..device import Device, DeviceError
-from ..units import short_repr
-from .fields import Vary, apply_changes, parse_vary
-from .process import Tolerance, changes_from_factors, factor_matrix, parse_tolerances
-from .spec import Constraint, parse_constraint
+from beamgyro._core.units import short_repr
+from beamgyro.design.fields import Vary, apply_changes, parse_vary
+from beamgyro.design.process import Tolerance, changes_from_factors, factor_matrix, parse_tolerances
+from beamgyro.design.spec import Constraint, parse_constraint
+from beamgyro.device import Device, DeviceError
 
 __all__ = ["Objective", "OptimizeOptions", "OptimizeResult", "optimize", "parse_objective"]
 
@@ -85,7 +85,7 @@ def parse_objective(text: str) -> Objective:
     Objective
         The canonical metric and its sense.
     """
-    from .metrics import resolve_metrics
+    from beamgyro.design.metrics import resolve_metrics
 
     if not isinstance(text, str) or not text.strip():
         raise DeviceError(f"--objective = {short_repr(text)}: must be a metric name, "
@@ -207,8 +207,8 @@ class OptimizeResult:
     def to_xarray(self):  # -> xarray.Dataset
         """The Pareto set (one point for one objective) over ``point``: the varied fields
         and the objective values; the convergence record over ``batch``."""
-        from ..results import dataset, var
-        from .fields import field_long_name, field_unit
+        from beamgyro._core.serialize import dataset, var
+        from beamgyro.design.fields import field_long_name, field_unit
 
         pts = self.pareto or [{"fields": self.best, "objectives": self.objective}]
         data = {}
@@ -233,7 +233,7 @@ class OptimizeResult:
 
 
 def _unit(metric: str) -> str:
-    from .metrics import METRICS
+    from beamgyro.design.metrics import METRICS
 
     return METRICS[metric].unit if metric in METRICS else "1"
 
@@ -272,7 +272,7 @@ class _Evaluator:
                                                             self.deviations)]
 
     def __call__(self, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        from .engine import run_designs
+        from beamgyro.design.engine import run_designs
 
         per = [self.designs(u) for u in pop]
         flat = [d for ds in per for d in ds]
@@ -369,12 +369,12 @@ def optimize(base: Device, varies: Sequence[Vary | str], objectives: Sequence[st
     cons = [c if isinstance(c, Constraint) else parse_constraint(c) for c in constraints]
     retune = bool(engine.get("retune", False))
     if retune:
-        from .engine import check_retune
+        from beamgyro.design.engine import check_retune
 
         check_retune([{v.field: v.low} for v in vs])
     tols: list[Tolerance] = []
     if options.robust:
-        from .montecarlo import DEFAULT_TOLERANCES
+        from beamgyro.design.montecarlo import DEFAULT_TOLERANCES
 
         tols = parse_tolerances(list(tolerances or DEFAULT_TOLERANCES), base)
     ev = _Evaluator(base, vs, objs, cons, options, tols, engine)
@@ -423,7 +423,7 @@ def optimize(base: Device, varies: Sequence[Vary | str], objectives: Sequence[st
 
     best = ev.fields(xs[choice])
     device = apply_changes(base, best)
-    from .metrics import evaluate, retuned
+    from beamgyro.design.metrics import evaluate, retuned
 
     untunable = ""
     if retune:

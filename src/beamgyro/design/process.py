@@ -67,8 +67,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..device import Device, DeviceError, check_number
-from ..units import parse_quantity, short_repr
+from beamgyro._core.units import parse_quantity, short_repr
+from beamgyro.device import Device, DeviceError, check_number
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -206,7 +206,7 @@ _PROCESS = ("process.over_etch", "process.thickness")
 
 def _field_unit(name: str) -> str | None:
     """Unit of the design field ``name`` (:data:`beamgyro.design.fields.FIELDS`), or None."""
-    from .fields import FIELDS
+    from beamgyro.design.fields import FIELDS
 
     return FIELDS.get(name)
 

@@ -31,8 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from ..device import Device, DeviceError
-from .process import Factor, Tolerance, changes_from_factors
+from beamgyro.design.process import Factor, Tolerance, changes_from_factors
+from beamgyro.device import Device, DeviceError
 
 __all__ = [
     "SensitivityResult",
@@ -68,7 +68,7 @@ def salib_problem(factors: Sequence[Factor]) -> dict[str, Any]:
             "bounds": [list(b) for b in bounds], "dists": list(dists)}
 
 
-def _check_base(n: int) -> int:
+def check_base_samples(n: int) -> int:
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 2 <= n <= \
             MAX_BASE_SAMPLES or n & (n - 1):
         raise DeviceError(f"sobol base samples = {n!r}: must be a power of 2 in "
@@ -97,7 +97,7 @@ def saltelli_points(factors: Sequence[Factor], n: int, seed: int | None = 0) -> 
 
     if not factors:
         raise DeviceError("sensitivity: at least one factor (tolerance) is required")
-    return sobol_sample.sample(salib_problem(factors), _check_base(n),
+    return sobol_sample.sample(salib_problem(factors), check_base_samples(n),
                                calc_second_order=False, scramble=True, seed=seed)
 
 
@@ -169,7 +169,7 @@ class SensitivityResult:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Dataset over (metric, factor) with S1, ST and their confidence half-widths."""
-        from ..results import dataset, label, var
+        from beamgyro._core.serialize import dataset, label, var
 
         dims = ("metric", "factor")
         return dataset(
@@ -298,7 +298,7 @@ def device_evaluator(base: Device, tolerances: Sequence[Tolerance],
         ``evaluate(X) -> {metric: (n,) values}`` (NaN where a design failed); raises
         KeyboardInterrupt when the engine run was interrupted.
     """
-    from .engine import run_designs
+    from beamgyro.design.engine import run_designs
 
     def evaluate(x: np.ndarray) -> dict[str, np.ndarray]:
         changes = changes_from_factors(base, tolerances, x, over_etch=over_etch)
@@ -308,7 +308,7 @@ def device_evaluator(base: Device, tolerances: Sequence[Tolerance],
         names = [str(k) for k, v in ds.data_vars.items()
                  if np.issubdtype(v.dtype, np.floating) and not str(k).endswith("_reason")]
         if metrics is not None:
-            from .metrics import resolve_metrics
+            from beamgyro.design.metrics import resolve_metrics
 
             names = list(resolve_metrics(metrics))
         return {m: np.asarray(ds[m].values, dtype=float).ravel() for m in names}

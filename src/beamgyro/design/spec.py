@@ -32,8 +32,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..device import DeviceError, _read_device_text, check_number
-from ..units import MAX_QUANTITY_CHARS, short_repr, short_text
+from beamgyro._core.units import MAX_QUANTITY_CHARS, short_repr, short_text
+from beamgyro.device import DeviceError, check_number, read_device_text
 
 __all__ = [
     "Constraint",
@@ -60,14 +60,14 @@ def metric_units() -> dict[str, str]:
     dict of str to str
         Every metric and every alias of one (:data:`beamgyro.design.metrics.ALIASES`).
     """
-    from .metrics import ALIASES, METRICS
+    from beamgyro.design.metrics import ALIASES, METRICS
 
     out = {name: m.unit for name, m in METRICS.items()}
     return out | {alias: out[name] for alias, name in ALIASES.items() if name in out}
 
 
 def _canonical(name: str) -> str:
-    from .metrics import ALIASES
+    from beamgyro.design.metrics import ALIASES
 
     return ALIASES.get(name, name)
 
@@ -120,9 +120,9 @@ def convert_value(value: Any, unit: str, where: str) -> float:
     if not src and dst:
         raise DeviceError(f"{where} = {short_repr(value)}: missing unit; expected a quantity "
                           f"in {unit}")
-    from ..units import _unit_registry
+    from beamgyro._core.units import unit_registry
 
-    reg = _unit_registry()
+    reg = unit_registry()
     try:
         q = reg.Quantity(number, src)
         out = float(q.to(dst or "dimensionless").magnitude)
@@ -185,7 +185,7 @@ class Constraint:
 
 def _check_metric(name: str, where: str, value: Any, units: Mapping[str, str]) -> str:
     if name not in units:
-        from .metrics import METRICS
+        from beamgyro.design.metrics import METRICS
 
         known = [m for m in METRICS if m in units] or sorted(units)
         raise DeviceError(f"{where} = {short_repr(value)}: unknown metric {short_repr(name)}; "
@@ -324,7 +324,7 @@ def load_spec(path: str | Path, units: Mapping[str, str] | None = None) -> Spec:
 
 def _read_spec_text(path: Path) -> str:
     try:
-        return _read_device_text(path)
+        return read_device_text(path)
     except DeviceError as exc:
         raise DeviceError(str(exc).replace("device file", "spec file", 1)) from None
 

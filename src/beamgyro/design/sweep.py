@@ -29,9 +29,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..device import Device, DeviceError
-from .engine import run_designs
-from .fields import Vary
+from beamgyro.design.engine import run_designs
+from beamgyro.design.fields import Vary
+from beamgyro.device import Device, DeviceError
 
 __all__ = ["MAX_DESIGNS", "SAMPLINGS", "design_changes", "sweep", "to_grid"]
 

@@ -13,17 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from ..device import DeviceError
-from ..numerics import status as istatus
-from ..numerics.newton import (
-    MapContact,
-    NewtonOptions,
-    finite_difference_map,
-    solve_period_map,
-)
-from ..numerics.orbit import PeriodicOrbit
-from ..rom.model import ReducedOrderModel
-from .model import (
+from beamgyro.device import DeviceError
+from beamgyro.dynamics.separatrices import separatrix
+from beamgyro.dynamics.system import (
     _kernels,
     _rest_state,
     _scale,
@@ -33,9 +25,15 @@ from .model import (
     forcing_model,
     state_from_body_center,
 )
-from .separatrices import (
-    separatrix,
+from beamgyro.numerics import status as istatus
+from beamgyro.numerics.newton import (
+    MapContact,
+    NewtonOptions,
+    finite_difference_map,
+    solve_period_map,
 )
+from beamgyro.numerics.orbit import PeriodicOrbit
+from beamgyro.rom.reduced import ReducedOrderModel
 
 # ---------------------------------------------------------------------------------------------
 # attractors
@@ -173,12 +171,12 @@ def _shooting_attractors(st: _Setup) -> list[PeriodicAttractor] | None:
     """Orbits from :func:`beamgyro.shooting.periodic_orbits` at (σ, V_AC).
 
     The frequency-response they lie on is computed once per (model, V_AC, window of
-    :func:`_response_window`) and shared (:func:`beamgyro.operating.memo`). None when
+    :func:`_response_window`) and shared (:func:`beamgyro._core.memo.memo`). None when
     shooting does not apply to this model (it raises DeviceError, e.g. options it does not
     support); the caller then finds the attractors by long integration.
     """
-    from .. import shooting
-    from ..operating import memo
+    from beamgyro import shooting
+    from beamgyro._core.memo import memo
 
     try:
         resp = memo(shooting.frequency_response, st.rom, st.vac, _response_window(st.sigma_hz),
@@ -258,7 +256,7 @@ def find_attractors(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: 
     ac_squared : bool, optional
         Keep the V_AC² cos² term of V_w² (the exact model).
     contact : {"edge", "centre"}, optional
-        Contact point of the integrations (:mod:`beamgyro.contact`).
+        Contact point of the integrations (:mod:`beamgyro.structure.contact`).
 
     Returns
     -------

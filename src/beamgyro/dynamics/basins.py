@@ -15,30 +15,26 @@ from typing import Literal
 
 import numpy as np
 
-from ..device import DeviceError, check_number
-from ..interrupt import check, deferred, next_chunk
-from ..rom.model import ReducedOrderModel
-from .attractors import (
+from beamgyro._core.interrupts import check, deferred, next_chunk
+from beamgyro.device import DeviceError, check_number
+from beamgyro.dynamics.attractors import (
     PeriodicAttractor,
     _attractor_sets,
     _make_attractor,
     _Setup,
     _setup,
 )
-from .model import (
+from beamgyro.dynamics.options import BasinOptions, resolve
+from beamgyro.dynamics.separatrices import separatrix
+from beamgyro.dynamics.simulation import _check_int
+from beamgyro.dynamics.system import (
     NOT_COMPUTED,
     _kernels,
     _rest_state,
     body_center,
     state_from_body_center,
 )
-from .options import BasinOptions, resolve
-from .separatrices import (
-    separatrix,
-)
-from .simulation import (
-    _check_int,
-)
+from beamgyro.rom.reduced import ReducedOrderModel
 
 
 # ---------------------------------------------------------------------------------------------
@@ -133,8 +129,8 @@ class BasinResult:
         """Labelled dataset on the grid (``wcdot``, ``wc``): labels, convergence, pull-in cycle;
         the attractors along ``attractor``; integrity measures along ``attractor`` (one entry
         per attractor) or ``integrity_point`` (undamped: one entry around the centre)."""
-        from ..results import PHASE, dataset, label, var
-        from .simulation import attractor_variables
+        from beamgyro._core.serialize import PHASE, dataset, label, var
+        from beamgyro.dynamics.simulation import attractor_variables
 
         grid = ("wcdot", "wc")
         idim = "attractor" if len(self.integrity) == len(self.attractors) else \
@@ -238,10 +234,10 @@ _CHECKPOINT_KEYS = ("key", "radius", "att_state", "att_period", "att_mult") + _C
 def _save_checkpoint(path: Path, key: str, arrays: dict[str, np.ndarray],
                      atts: list[PeriodicAttractor], radius: float) -> None:
     """Write the checkpoint atomically under a unique temporary name
-    (:func:`beamgyro.fileio.atomic_path`): the file is always a complete checkpoint, also when
+    (:func:`beamgyro._core.files.atomic_path`): the file is always a complete checkpoint, also when
     two runs share it (the last writer wins; each run keeps its own rows in memory, so both
     results are correct). A failed write is ``DeviceError("checkpoint = ...: reason")``."""
-    from ..fileio import atomic_path, output_errors
+    from beamgyro._core.files import atomic_path, output_errors
 
     att = {
         "att_state": np.array([a.state for a in atts]).reshape(len(atts), -1),
@@ -312,7 +308,7 @@ def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.
     its Poincaré point has stayed within ``capture_radius`` of attractor k for
     ``capture_cycles`` periods (label k). ``cycles`` caps the periods per trajectory.
 
-    SIGINT (:mod:`beamgyro.interrupt`; answered between blocks of cells of about 0.15 s) or
+    SIGINT (:mod:`beamgyro._core.interrupts`; answered between blocks of cells of about 0.15 s) or
     KeyboardInterrupt returns the partial result (``success=False``, message starting with
     "interrupted"); the checkpoint keeps every finished row, and a rerun resumes from it to
     the result of an uninterrupted run (the trajectories are independent, so the blocks do
@@ -357,7 +353,8 @@ def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.
         An npz file: finished rows are written after each row; an existing file with the
         same settings is resumed (its rows are not recomputed).
     contact : {"edge", "centre"}, optional
-        Overrides ``options.contact`` (the contact point of label −1, :mod:`beamgyro.contact`).
+        Overrides ``options.contact`` (the contact point of label −1,
+        :mod:`beamgyro.structure.contact`).
 
     Returns
     -------
@@ -423,7 +420,7 @@ def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.
     interrupted = False
     block = min(nx, 4 * numba.get_num_threads())  # cells per compiled call (next_chunk)
     try:
-        with deferred():  # SIGINT is answered between blocks of cells (beamgyro.interrupt)
+        with deferred():  # SIGINT is answered between blocks of cells (beamgyro._core.interrupts)
             for j in range(ny):
                 if rows[j]:
                     continue

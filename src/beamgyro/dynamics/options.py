@@ -33,7 +33,8 @@ class SimulationOptions:
     classify : bool
         Match the final state against the periodic attractors.
     contact : {"edge", "centre"}
-        Contact point (:mod:`beamgyro.contact`): the body's far edge (default) or its centre
+        Contact point (:mod:`beamgyro.structure.contact`): the body's far edge (default) or its
+        centre
         (the thesis' chapter-5 pull-in).
     """
 
@@ -64,7 +65,8 @@ class BasinOptions:
     checkpoint : str or Path or None
         An npz file keeping finished rows (resumable), or None.
     contact : {"edge", "centre"}
-        Contact point (:mod:`beamgyro.contact`): the body's far edge (default) or its centre
+        Contact point (:mod:`beamgyro.structure.contact`): the body's far edge (default) or its
+        centre
         (the thesis' chapter-5 pull-in).
     """
 
@@ -91,7 +93,8 @@ class ThresholdOptions:
     step : float or None
         Upward scan step before the bisection (None: bisect the bracket directly).
     contact : {"edge", "centre"}
-        Contact point (:mod:`beamgyro.contact`): the body's far edge (default) or its centre
+        Contact point (:mod:`beamgyro.structure.contact`): the body's far edge (default) or its
+        centre
         (the thesis' chapter-5 pull-in).
     """
 
@@ -112,7 +115,8 @@ class DynamicPullInOptions:
     max_periods : float
         Natural periods integrated per trial voltage.
     contact : {"edge", "centre"}
-        Contact point (:mod:`beamgyro.contact`): the body's far edge (default) or its centre
+        Contact point (:mod:`beamgyro.structure.contact`): the body's far edge (default) or its
+        centre
         (the thesis' chapter-5 pull-in).
     """
 

@@ -8,14 +8,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..device import DeviceError
-from ..model import check_axis
-from ..numerics.roots import brentq
-from ..rom.model import ReducedOrderModel
-from .model import (
-    AxisOscillator,
-    axis_oscillator,
-)
+from beamgyro.device import DeviceError
+from beamgyro.dynamics.system import AxisOscillator, axis_oscillator
+from beamgyro.numerics.roots import brentq
+from beamgyro.rom.reduced import ReducedOrderModel
+from beamgyro.structure.groups import check_axis
 
 
 # ---------------------------------------------------------------------------------------------
@@ -80,7 +77,7 @@ class SeparatrixResult:
         """Labelled dataset: ``curve`` along ``curve_point`` × ``phase`` (w_c, dw_c/dt_hat);
         the other branches concatenated along ``branch_point`` with a ``branch`` index; the
         eigenvalues as real and imaginary parts along ``eigenvalue``."""
-        from ..results import dataset, label, var
+        from beamgyro._core.serialize import dataset, label, var
 
         pieces = [np.asarray(b, dtype=float).reshape(-1, 2) for b in self.branches]
         pts = np.vstack(pieces) if pieces else np.zeros((0, 2))
@@ -165,7 +162,7 @@ def separatrix(rom: ReducedOrderModel, axis: str = "drive", damped: bool = False
     energy:
 
     >>> from beamgyro.device import Device
-    >>> from beamgyro.operating import rom_at
+    >>> from beamgyro.rom.build import rom_at
     >>> res = separatrix(rom_at(Device.thesis()))
     >>> round(res.center[0], 4), round(res.saddle[0], 4)
     (0.0105, 0.8928)

@@ -11,25 +11,19 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..device import DeviceError
-from ..interrupt import check, deferred, next_chunk
-from ..numerics import status as istatus
-from ..rom.model import ReducedOrderModel
-from .attractors import (
-    PeriodicAttractor,
-    _attractor_sets,
-    _map,
-    _Setup,
-    _setup,
-)
-from .model import (
+from beamgyro._core.interrupts import check, deferred, next_chunk
+from beamgyro.device import DeviceError
+from beamgyro.dynamics.attractors import PeriodicAttractor, _attractor_sets, _map, _Setup, _setup
+from beamgyro.dynamics.options import SimulationOptions, resolve
+from beamgyro.dynamics.system import (
     _kernels,
     _rest_state,
     body_center,
     reference_rhs,
     state_from_body_center,
 )
-from .options import SimulationOptions, resolve
+from beamgyro.numerics import status as istatus
+from beamgyro.rom.reduced import ReducedOrderModel
 
 
 # ---------------------------------------------------------------------------------------------
@@ -133,7 +127,7 @@ class SimulationResult:
         Body-centre displacements are gap fractions, velocities and t̂ nondimensional (t̂ =
         t/κ). Values that are None (no pull-in, not settled) are NaN or omitted from attrs.
         """
-        from ..results import PHASE, dataset, label, var
+        from beamgyro._core.serialize import PHASE, dataset, label, var
 
         t = "t_hat"
         gap = "(gap fraction)"
@@ -195,9 +189,9 @@ def attractor_variables(attractors: Sequence[PeriodicAttractor]) -> dict[str, tu
     -------
     dict
         Variable name (``attractor_poincare``, ``attractor_period``, ...) to its
-        :func:`beamgyro.results.var` tuple (``attractor_source`` a label).
+        :func:`beamgyro._core.serialize.var` tuple (``attractor_source`` a label).
     """
-    from ..results import label, var
+    from beamgyro._core.serialize import label, var
 
     a = list(attractors)
     gap = "(gap fraction)"
@@ -249,7 +243,7 @@ def _classify(st: _Setup, x_end: np.ndarray, atts: Sequence[PeriodicAttractor],
 
 def _simulate_compiled(st: _Setup, x0: np.ndarray, cycles: int, spc: int, rtol: float,
                        atol: float) -> tuple[np.ndarray, np.ndarray, int, int, float, bool]:
-    """The compiled run in chunks of samples (:func:`beamgyro.interrupt.next_chunk`), bit for
+    """The compiled run in chunks of samples (:func:`beamgyro._core.interrupts.next_chunk`), bit for
     bit ``simulate_one``. Returns (times, states, n_filled, status, t_stop, interrupted);
     a SIGINT stops it between chunks with the samples so far."""
     k = _kernels()
@@ -323,14 +317,14 @@ def simulate(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float =
         Overrides ``options.classify`` (match the final state against the attractors).
     contact : {"edge", "centre"}, optional
         Overrides ``options.contact``: the run stops when the body's far edge (default, the
-        one criterion of :mod:`beamgyro.contact`) or its centre reaches the gap.
+        one criterion of :mod:`beamgyro.structure.contact`) or its centre reaches the gap.
 
     Returns
     -------
     SimulationResult
         The time series and Poincaré points in body-centre coordinates. Contact is the outcome
         "contact", with the cycle it happened in (``success`` stays True; it is False only when
-        the integrator fails or the run is interrupted). A SIGINT (:mod:`beamgyro.interrupt`)
+        the integrator fails or the run is interrupted). A SIGINT (:mod:`beamgyro._core.interrupts`)
         stops the compiled run between chunks of about 0.15 s: the result keeps the samples so
         far, ``success`` False and a message starting with "interrupted".
     """

@@ -11,17 +11,11 @@ from typing import Literal
 
 import numpy as np
 
-from ..device import DeviceError
-from ..model import check_axis
-from ..numerics import status as istatus
-from ..rom.model import ReducedOrderModel
-from .attractors import (
-    PeriodicAttractor,
-    _attractor_sets,
-    _Setup,
-    _setup,
-)
-from .model import (
+from beamgyro.device import DeviceError
+from beamgyro.dynamics.attractors import PeriodicAttractor, _attractor_sets, _Setup, _setup
+from beamgyro.dynamics.options import DynamicPullInOptions, ThresholdOptions, resolve
+from beamgyro.dynamics.simulation import _check_int
+from beamgyro.dynamics.system import (
     _BODY,
     _kernels,
     axis_oscillator,
@@ -29,10 +23,9 @@ from .model import (
     forcing_model,
     state_from_body_center,
 )
-from .options import DynamicPullInOptions, ThresholdOptions, resolve
-from .simulation import (
-    _check_int,
-)
+from beamgyro.numerics import status as istatus
+from beamgyro.rom.reduced import ReducedOrderModel
+from beamgyro.structure.groups import check_axis
 
 
 # ---------------------------------------------------------------------------------------------
@@ -77,7 +70,7 @@ class ThresholdResult:
         """Labelled dataset: threshold and bracket (``bound`` lower/upper); outcomes in attrs.
 
         Components are body-centre values: gap fractions or nondimensional velocities."""
-        from ..results import dataset, label, var
+        from beamgyro._core.serialize import dataset, label, var
 
         return dataset(
             {"value": var((), self.value, "1", f"threshold of {self.component}"),
@@ -253,7 +246,7 @@ class DynamicPullInResult:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset of the dynamic and static pull-in voltages (0-d variables)."""
-        from ..results import dataset, var
+        from beamgyro._core.serialize import dataset, var
 
         return dataset(
             {"voltage_v": var((), self.voltage_v, "V", "dynamic pull-in DC step voltage"),
@@ -295,14 +288,14 @@ def dynamic_pull_in(rom: ReducedOrderModel, axis: str = "drive", *, damped: bool
         Overrides ``options.max_periods``.
     contact : {"edge", "centre"}, optional
         Overrides ``options.contact``: contact is the body's far edge (default) or its centre
-        reaching the gap (:mod:`beamgyro.contact`).
+        reaching the gap (:mod:`beamgyro.structure.contact`).
 
     Returns
     -------
     DynamicPullInResult
         The dynamic pull-in voltage beside the static one.
     """
-    from ..statics import pull_in
+    from beamgyro.statics import pull_in
 
     opts = resolve(DynamicPullInOptions, options, rel_tol=rel_tol, max_periods=max_periods,
                    contact=contact)

@@ -3,13 +3,13 @@
 For a device and variants of its beam (the same body, electrodes and material), the first drive
 and sense frequencies of
 
-* the 1D exact model (:func:`beamgyro.modes.natural_frequencies`, unloaded),
+* the 1D exact model (:func:`beamgyro.structure.modes.natural_frequencies`, unloaded),
 * the FE solid at level L with its two-level refinement estimate (levels L − 1, L),
 * the FE solid with the body's cells 1000 × stiffer (the 1D model's rigid body),
 
 and, for the device itself, the static pull-in voltages (FE local and lumped gap, 1D exact).
 FE at report accuracy costs seconds per geometry, so the numbers are cached as one JSON file
-per (device, geometries, options) in :func:`beamgyro.codecache.cache_directory` (key: the hash
+per (device, geometries, options) in :func:`beamgyro._core.codecache.cache_directory` (key: the hash
 of the FE sources and of the 1D model's (modes, equilibrium, statics, model), the scikit-fem
 version, the device serialisation and the options;
 ``BEAMGYRO_NO_CACHE=1`` disables it). A file that does not parse or whose key differs is
@@ -24,12 +24,12 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..device import Device
-from .elasticity import MaterialOptions
-from .mesh import MeshOptions
-from .modal import ModalOptions, fem_modes
-from .refine import estimate_from
-from .static import FemStaticOptions, fem_pull_in
+from beamgyro.device import Device
+from beamgyro.fem.elasticity import MaterialOptions
+from beamgyro.fem.mesh import MeshOptions
+from beamgyro.fem.modal import ModalOptions, fem_modes
+from beamgyro.fem.refine import estimate_from
+from beamgyro.fem.static import FemStaticOptions, fem_pull_in
 
 __all__ = ["GeometryComparison", "compare_geometries", "default_variants", "variant"]
 
@@ -141,7 +141,8 @@ def _key(devices: list[Device], level: int, poisson: float) -> str:
 
     h = hashlib.sha256()
     pkg = Path(__file__).parents[1]
-    one_d = [pkg / f for f in ("modes.py", "equilibrium.py", "statics.py", "model.py")]
+    one_d = [pkg / f for f in ("structure/modes.py", "structure/equilibrium.py",
+                               "statics/deflection.py", "structure/groups.py")]
     for src in [*sorted(Path(__file__).parent.glob("*.py")), *one_d]:
         h.update(src.read_bytes())
     h.update(f"|skfem={getattr(skfem, '__version__', '?')}|{level}|{poisson!r}|".encode())
@@ -197,9 +198,9 @@ def compare_geometries(devices: list[Device], level: int = 1, poisson: float = 0
         ``{axis: {"fe_local_v", "fe_lumped_v", "exact_v"}}`` for ``"drive"`` and ``"sense"``:
         the FE pull-in voltage with the local and the lumped gap and the 1D exact one [V].
     """
-    from ..codecache import cache_directory, enabled
-    from ..fileio import atomic_write
-    from ..statics import pull_in
+    from beamgyro._core.codecache import cache_directory, enabled
+    from beamgyro._core.files import atomic_write
+    from beamgyro.statics import pull_in
 
     key = _key(devices, level, poisson) + f"_{pull_in_level}"
     path = cache_directory() / f"fem_compare_{key}.json"

@@ -34,8 +34,8 @@ from typing import Literal
 
 import numpy as np
 
-from ..device import Device, DeviceError, check_number
-from .mesh import SolidMesh
+from beamgyro.device import Device, DeviceError, check_number
+from beamgyro.fem.mesh import SolidMesh
 
 __all__ = [
     "DEFAULT_POISSON",

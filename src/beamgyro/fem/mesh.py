@@ -25,8 +25,8 @@ from typing import Literal
 
 import numpy as np
 
-from ..device import Device, DeviceError, check_number
-from ..model import Axis, check_axis
+from beamgyro.device import Device, DeviceError, check_number
+from beamgyro.structure.groups import Axis, check_axis
 
 __all__ = [
     "ElementType",
@@ -190,7 +190,7 @@ def electrode_patch(geometry: SolidGeometry, device: Device, axis: str) -> Elect
     The 1D model puts the force ε A V² / (2 (g − w_c)²), A the axis' electrode area
     (``electrodes.drive_area`` / ``sense_area``: its length × width,
     :meth:`beamgyro.device.Electrodes.dimension`), at the body's centre of mass
-    (:mod:`beamgyro.rom.model`). The consistent surface load is a patch of that size centred
+    (:mod:`beamgyro.rom.reduced`). The consistent surface load is a patch of that size centred
     on the centroid's projection on the body face facing the electrode: the +z face (drive)
     or the +y face (sense), the axis' electrode length along x and its width across. A patch
     larger than the face is clipped to it. Without a body the patch is the last electrode

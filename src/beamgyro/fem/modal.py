@@ -30,9 +30,9 @@ from typing import Any
 
 import numpy as np
 
-from ..device import Device, DeviceError
-from .elasticity import ElasticSystem, MaterialOptions, assemble
-from .mesh import MeshOptions, build_mesh
+from beamgyro.device import Device, DeviceError
+from beamgyro.fem.elasticity import ElasticSystem, MaterialOptions, assemble
+from beamgyro.fem.mesh import MeshOptions, build_mesh
 
 __all__ = [
     "FRACTION_LABELS",
@@ -184,7 +184,7 @@ class FemModesResult:
     body_stiffness_factor : see :class:`MaterialOptions`.
     axial_youngs_modulus_pa : E of the material along the beam [Pa].
     exact_1d_drive_hz, exact_1d_sense_hz : the 1D exact model's first frequencies
-        (:func:`beamgyro.modes.natural_frequencies`, unloaded) for comparison.
+        (:func:`beamgyro.structure.modes.natural_frequencies`, unloaded) for comparison.
     refinement : :class:`~beamgyro.fem.refine.RefinementEstimate` or None.
     seconds : wall time of this analysis [s].
     success : False when the first bending mode of an axis is not among the modes computed.
@@ -259,7 +259,7 @@ class FemModesResult:
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset: frequencies, types and fractions per ``mode``; the mean section
         displacements of each mode along ``x`` (mass-normalised shapes)."""
-        from ..results import dataset, label, var
+        from beamgyro._core.serialize import dataset, label, var
 
         n = len(self.frequencies_hz)
         data = {
@@ -338,8 +338,8 @@ def fem_modes(device: Device, options: ModalOptions | None = None, *,
     FemModesResult
         ``success`` False when the first bending mode of an axis is not among the modes.
     """
-    from ..modes import natural_frequencies
-    from .elasticity import axial_youngs_modulus
+    from beamgyro.fem.elasticity import axial_youngs_modulus
+    from beamgyro.structure.modes import natural_frequencies
 
     options = options or ModalOptions()
     t0 = time.perf_counter()

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..device import Device
-from .modal import FemModesResult, ModalOptions, fem_modes
+from beamgyro.device import Device
+from beamgyro.fem.modal import FemModesResult, ModalOptions, fem_modes
 
 __all__ = [
     "ASSUMED_ORDER",

@@ -1,7 +1,7 @@
 """Electrostatic equilibrium and pull-in of the 3D solid.
 
 Load: the parallel-plate pressure of the electrode of one axis (thesis eq. 2.52 per unit area,
-the law of the 1D model's one electrostatic force in :mod:`beamgyro.rom.model`)
+the law of the 1D model's one electrostatic force in :mod:`beamgyro.rom.reduced`)
 
     p = ε V² / (2 (g − w)²)
 
@@ -30,10 +30,10 @@ from typing import Literal
 
 import numpy as np
 
-from ..device import Device, DeviceError, check_number
-from ..model import Axis, check_axis
-from .elasticity import ElasticSystem, MaterialOptions, assemble, vector_dofs
-from .mesh import ElectrodePatch, MeshOptions, build_mesh, electrode_patch
+from beamgyro.device import Device, DeviceError, check_number
+from beamgyro.fem.elasticity import ElasticSystem, MaterialOptions, assemble, vector_dofs
+from beamgyro.fem.mesh import ElectrodePatch, MeshOptions, build_mesh, electrode_patch
+from beamgyro.structure.groups import Axis, check_axis
 
 __all__ = ["Electrode", "FemStaticOptions", "FemStaticResult", "fem_pull_in", "fem_static"]
 
@@ -212,7 +212,7 @@ class FemStaticResult:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Scalar dataset of the result (gap fractions dimensionless, voltages in V)."""
-        from ..results import scalar_dataset
+        from beamgyro._core.serialize import scalar_dataset
 
         d = self.to_dict()
         units = {k: "1" for k in d if "deflection" in k} | {
@@ -360,7 +360,7 @@ def fem_static(device: Device, axis: str = "drive", dc_voltage: float = 0.0,
     FemStaticResult
         outcome "contact", ``success`` False beyond static pull-in (no equilibrium).
     """
-    from ..statics import pull_in, static_deflection
+    from beamgyro.statics import pull_in, static_deflection
 
     axis = check_axis(axis)
     volts = check_number("dc", dc_voltage, nonnegative=True, high=1e4)

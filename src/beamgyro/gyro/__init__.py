@@ -4,7 +4,7 @@
 - :mod:`~beamgyro.gyro.plant` — the ROM as the electronics see it (packed, linearised);
 - :mod:`~beamgyro.gyro.loops` — PLL, AGC and rebalance loop design (python-control margins);
 - :mod:`~beamgyro.gyro.readout` — AM, force-to-rebalance and FM readouts;
-- :mod:`~beamgyro.gyro.kernels` — the compiled discrete-time electronics and plant drivers;
+- :mod:`~beamgyro.gyro.electronics` — the compiled discrete-time electronics and plant drivers;
 - :mod:`~beamgyro.gyro.simulate` — the carrier-resolved closed loop, :class:`GyroRun`;
 - :mod:`~beamgyro.gyro.envelope` — the envelope (slow-time) model with thermal and
   electronics noise;

@@ -17,7 +17,8 @@ Procedure (each figure keeps its conditions in :attr:`Datasheet.conditions`):
    read their records after the lock time measured in the zero-rate run plus the settling
    time.
 1. **Input range** — the smallest of: the rotation-rate stability limit Ω_c of the structure
-   (:func:`beamgyro.validity.rotation_limit`); for ``am`` the rate at which the sense motion
+   (:func:`beamgyro.structure.validity.rotation_limit`); for ``am`` the rate at which the sense
+   motion
    reaches the linearity limit ``sense_linear_limit`` (gap fraction) of the parallel-plate
    pick-off; for ``rebalance`` the rate at which the feedback voltage reaches its limit; and
    the ``rate_cap_deg_s`` of the test.
@@ -55,12 +56,17 @@ from typing import Any
 
 import numpy as np
 
-from ..device import DeviceError, check_number
-from .closed_forms import input_range, predictions, raw_scale, scale_factor_rates
-from .loops import LoopOptions
-from .plant import gyro_plant
-from .settling import lock_errors, run_settled, settling_estimate
-from .simulate import DEFAULT_DRIVE_AMPLITUDE, DURATION_MAX_S, GyroOptions, simulate_gyro
+from beamgyro.device import DeviceError, check_number
+from beamgyro.gyro.closed_forms import input_range, predictions, raw_scale, scale_factor_rates
+from beamgyro.gyro.loops import LoopOptions
+from beamgyro.gyro.plant import gyro_plant
+from beamgyro.gyro.settling import lock_errors, run_settled, settling_estimate
+from beamgyro.gyro.simulate import (
+    DEFAULT_DRIVE_AMPLITUDE,
+    DURATION_MAX_S,
+    GyroOptions,
+    simulate_gyro,
+)
 
 __all__ = ["AGREEMENT", "Datasheet", "DatasheetOptions", "compare", "datasheet",
            "input_range", "predictions"]
@@ -191,7 +197,7 @@ class Datasheet:
 
     def to_dict(self) -> dict:
         """JSON: the figures at the top level, then conditions, predictions, comparison."""
-        from ..results import jsonable
+        from beamgyro._core.serialize import jsonable
 
         return jsonable(self.figures | {
             "conditions": self.conditions, "predictions": self.predictions,
@@ -204,7 +210,7 @@ class Datasheet:
 
     def to_xarray(self):  # -> xarray.Dataset
         """The test curves as a labelled dataset, the figures as attributes."""
-        from ..results import dataset, netcdf_attrs, var
+        from beamgyro._core.serialize import dataset, netcdf_attrs, var
 
         ds = dataset({
             "sf_output": var("sf_rate", self.sf_outputs, "1", "raw output of the SF test"),
@@ -343,8 +349,8 @@ def datasheet(rom: Any, options: DatasheetOptions | None = None, *,
         test curves (scale factor, bandwidth, Allan deviation); ``success`` false when a run
         did not lock or settle (the message names the loop or output).
     """
-    from ..noise.allan import allan_analysis
-    from ..operating import memo
+    from beamgyro._core.memo import memo
+    from beamgyro.noise.allan import allan_analysis
 
     options = options or DatasheetOptions()
     t_start = time.perf_counter()

@@ -30,9 +30,9 @@ from typing import Any
 
 import numpy as np
 
-from ..device import DeviceError
-from ..numerics.roots import brentq
-from .plant import GyroPlant, gyro_plant
+from beamgyro.device import DeviceError
+from beamgyro.gyro.plant import GyroPlant, gyro_plant
+from beamgyro.numerics.roots import brentq
 
 __all__ = ["bandwidth_closed_form", "input_range", "predicted_outputs", "predictions",
            "raw_scale", "scale_factor_rates"]
@@ -64,7 +64,7 @@ def raw_scale(plant: GyroPlant, readout: str, amplitude: float) -> tuple[float, 
         return abs(ref), "sense/drive amplitude ratio per deg/s"
     if readout == "rebalance":
         return abs(ref) * amplitude / abs(plant.sense_gain(w)), "V (feedback) per deg/s"
-    from ..rotating import scale_factor
+    from beamgyro.rotating import scale_factor
 
     return scale_factor(plant.rom).scale_factor_hz_per_deg_s, "Hz (split) per deg/s"
 
@@ -88,7 +88,7 @@ def input_range(plant: GyroPlant, options: Any, rom: Any) -> tuple[float, str]:
     limited_by : str
         The limit that sets it.
     """
-    from ..validity import check_rate, rotation_limit
+    from beamgyro.structure.validity import check_rate, rotation_limit
 
     try:  # a few static solves show the cap below the limit (no scan for Ω_c)
         check_rate(rom.device, options.rate_cap_deg_s)
@@ -102,7 +102,7 @@ def input_range(plant: GyroPlant, options: Any, rom: Any) -> tuple[float, str]:
         limits["sense linearity (pick-off)"] = options.sense_linear_limit / (
             ref * options.drive_amplitude)
     elif options.readout == "rebalance":
-        from .loops import design_loops
+        from beamgyro.gyro.loops import design_loops
 
         umax = design_loops(plant, options.loops, options.drive_amplitude).sense_vac_max_v
         limits["feedback saturation"] = umax * abs(plant.sense_gain(w)) / (
@@ -203,7 +203,7 @@ def predictions(rom: Any, options: Any, plant: GyroPlant | None = None) -> dict[
         ``bias_instability_deg_per_h`` (of the 1/f electronics noise; NaN for FM),
         ``drive_frequency_hz`` (backbone frequency at the set-point) and ``notes``.
     """
-    from ..noise.linear import linear_mtn
+    from beamgyro.noise.linear import linear_mtn
 
     plant = plant or gyro_plant(rom)
     a = options.drive_amplitude
@@ -328,7 +328,7 @@ def _realised_rebalance_crossover(plant: GyroPlant, options: Any, w: float) -> f
     (a the detuned sense pole); the designed crossover when p_c is not in (0, 1)."""
     import cmath
 
-    from .loops import design_loops
+    from beamgyro.gyro.loops import design_loops
 
     d = design_loops(plant, options.loops, options.drive_amplitude)
     t_c = 2.0 * math.pi / w

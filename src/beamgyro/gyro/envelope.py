@@ -26,7 +26,7 @@ below a 9.6 kHz drive.) The thermal force of
 one-sided PSD 4θC (fluctuation-dissipation, as in
 :mod:`beamgyro.noise`) enters as the complex envelope F_n = F_r + iF_i with independent white
 parts of intensity 4θC each (2f cos θ, −2f sin θ averaged). The drive and sense demodulators
-read z_d = γ·a_q, z_s = χ·a_p directly; the electronics (:mod:`beamgyro.gyro.kernels`) are
+read z_d = γ·a_q, z_s = χ·a_p directly; the electronics (:mod:`beamgyro.gyro.electronics`) are
 the same as in the carrier-resolved model, sampled every envelope step, the rebalance PI with
 its gains re-discretised for that step (:func:`rebalance_gains`: the closed-loop pole of the
 drive-cycle-sampled loop at any step).
@@ -48,8 +48,9 @@ from typing import Any
 
 import numpy as np
 
-from ..interrupt import check, deferred, next_chunk
-from . import kernels as kn
+from beamgyro._core.interrupts import check, deferred, next_chunk
+from beamgyro.gyro import electronics as kn
+from beamgyro.gyro.inputs import record_every
 
 __all__ = ["envelope_step_s", "rebalance_gains", "run_envelope_model"]
 
@@ -192,11 +193,11 @@ def run_envelope_model(plant: Any, cfg: np.ndarray, st: np.ndarray, rate: Any, o
     plant : GyroPlant
         The linearised plant (:func:`beamgyro.gyro.plant.gyro_plant`).
     cfg : numpy.ndarray
-        Electronics configuration (:data:`beamgyro.gyro.kernels.N_CFG`,
+        Electronics configuration (:data:`beamgyro.gyro.electronics.N_CFG`,
         :func:`beamgyro.gyro.readout.electronics_setup`); not modified (the rebalance gains
         are re-discretised for the envelope step on a copy, :func:`rebalance_gains`).
     st : numpy.ndarray
-        Electronics state (:data:`beamgyro.gyro.kernels.N_STATE`), advanced in place.
+        Electronics state (:data:`beamgyro.gyro.electronics.N_STATE`), advanced in place.
     rate : RateInput
         The rate input [deg/s of s] (:func:`beamgyro.gyro.inputs.parse_rate`).
     options : GyroOptions
@@ -207,14 +208,13 @@ def run_envelope_model(plant: Any, cfg: np.ndarray, st: np.ndarray, rate: Any, o
     Returns
     -------
     record : numpy.ndarray
-        (rows, :data:`beamgyro.gyro.kernels.N_REC`) block means, column 0 the time [s].
+        (rows, :data:`beamgyro.gyro.electronics.N_REC`) block means, column 0 the time [s].
     t_end_s : float
         Simulated time reached [s].
     outcome : str
         ``"ok"``, ``"contact"``, ``"non-finite"`` or ``"interrupted"``.
     """
-    from ..numerics import status as istatus
-    from .simulate import record_every
+    from beamgyro.numerics import status as istatus
 
     n = plant.mass.shape[0]
     nd = plant.n_drive
@@ -236,7 +236,7 @@ def run_envelope_model(plant: Any, cfg: np.ndarray, st: np.ndarray, rate: Any, o
     sig_th = np.zeros(n)
     noisy_th = options.temperature_k is not None
     if noisy_th:
-        from ..noise.linear import thermal_energy
+        from beamgyro.noise.linear import thermal_energy
 
         theta = np.asarray(thermal_energy(plant.rom, options.temperature_k), float)
         sig_th = np.sqrt(4.0 * theta * np.diag(plant.damping) * dt)

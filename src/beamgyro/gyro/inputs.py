@@ -27,10 +27,10 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from ..device import DeviceError
-from ..units import short_repr
+from beamgyro._core.units import short_repr
+from beamgyro.device import DeviceError
 
-__all__ = ["KINDS", "RATE_MAX_DEG_S", "RateInput", "parse_rate", "rate_value"]
+__all__ = ["KINDS", "RATE_MAX_DEG_S", "RateInput", "parse_rate", "rate_value", "record_every"]
 
 RATE_MAX_DEG_S = 1e6
 """Largest abs(rate) a spec may name [deg/s]."""
@@ -284,3 +284,21 @@ def _values(ts, code, prm, tab_t, tab_r):
     for i in range(ts.shape[0]):
         out[i] = rate_value(ts[i], code, prm, tab_t, tab_r)
     return out
+
+
+def record_every(sample_rate_hz: float, record_rate_hz: float) -> int:
+    """Samples per record row: the sample rate over the record rate, at least 1.
+
+    Parameters
+    ----------
+    sample_rate_hz : float
+        Rate of the simulation's samples [Hz].
+    record_rate_hz : float
+        Rate of the recorded rows [Hz].
+
+    Returns
+    -------
+    int
+        Samples per row.
+    """
+    return max(1, int(round(sample_rate_hz / record_rate_hz)))

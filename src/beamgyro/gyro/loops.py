@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from ..device import DeviceError, check_number
+from beamgyro.device import DeviceError, check_number
 
 __all__ = ["LoopDesign", "LoopOptions", "design_loops", "loop_transfer"]
 
@@ -129,7 +129,7 @@ class LoopDesign:
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary."""
-        from ..results import jsonable
+        from beamgyro._core.serialize import jsonable
 
         return jsonable(asdict(self))
 

@@ -276,7 +276,7 @@ class GyroPlant:
         omega : float
             The locked drive frequency (nondimensional).
         """
-        from ..numerics.roots import brentq
+        from beamgyro.numerics.roots import brentq
 
         d, s = self._blocks()
         stiff = self.stiffness.copy()
@@ -338,10 +338,10 @@ def gyro_plant(rom: Any) -> GyroPlant:
         the natural frequencies, envelope time constants, drive backbone and thermal
         energies (module doc).
     """
-    from ..noise.linear import thermal_energy
-    from ..numerics.closed_loop import pack_loop
-    from ..numerics.packed import pack
-    from ..perturbation.nonlinearity import effective_nonlinearity
+    from beamgyro.noise.linear import thermal_energy
+    from beamgyro.numerics.closed_loop import pack_loop
+    from beamgyro.numerics.packed import pack
+    from beamgyro.perturbation.nonlinearity import effective_nonlinearity
 
     r0 = rom if rom.rate_vector == (0.0, 0.0, 0.0) else rom.with_operation(
         check=False, rotation_rate=0.0)

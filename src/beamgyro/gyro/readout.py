@@ -30,7 +30,7 @@ Three readouts share the drive loop (PLL + AGC, :mod:`beamgyro.gyro.loops`):
     (abs(Ω) is read).
 
 :func:`electronics_setup` fills the compiled electronics' configuration and initial state
-(:mod:`beamgyro.gyro.kernels`); :func:`estimates` reduces a record to the run's figures.
+(:mod:`beamgyro.gyro.electronics`); :func:`estimates` reduces a record to the run's figures.
 """
 
 from __future__ import annotations
@@ -40,8 +40,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from . import kernels as kn
-from .loops import LoopDesign, LoopOptions
+from beamgyro.gyro import electronics as kn
+from beamgyro.gyro.loops import LoopDesign, LoopOptions
 
 __all__ = ["READOUTS", "Readout", "electronics_setup", "estimates", "fm_rate_table"]
 
@@ -75,7 +75,7 @@ def electronics_setup(plant: Any, design: LoopDesign, options: LoopOptions, read
     Returns
     -------
     cfg : ndarray, shape (N_CFG,)
-        Configuration vector of :mod:`beamgyro.gyro.kernels`.
+        Configuration vector of :mod:`beamgyro.gyro.electronics`.
     st : ndarray, shape (N_STATE,)
         Initial electronics state.
     """
@@ -151,7 +151,7 @@ def fm_rate_table(rom: Any, rate_max_deg_s: float, points: int = 200
     rate : ndarray
         Rate abs(Ω) of each split [°/s].
     """
-    from ..rotating import split_from_rate
+    from beamgyro.rotating import split_from_rate
 
     rates = np.linspace(0.0, rate_max_deg_s, points)
     splits = np.array([split_from_rate(rom, float(r)) for r in rates])
@@ -226,8 +226,8 @@ def estimates(plant: Any, rec: np.ndarray, readout: str, drive_amplitude: float,
         split = float(plant.hz(np.mean(w[:, 12]) - omega))
         rate = nan
         if rom is not None:
-            from ..device import DeviceError
-            from ..rotating import rate_from_split
+            from beamgyro.device import DeviceError
+            from beamgyro.rotating import rate_from_split
 
             try:
                 rate = rate_from_split(rom, abs(split))

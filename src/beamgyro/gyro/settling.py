@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from .loops import LoopOptions, design_loops
+from beamgyro.gyro.loops import LoopOptions, design_loops
 
 __all__ = ["CAP_FACTOR", "Settling", "SettlingEstimate", "automatic_duration", "check_settled",
            "lock_errors", "run_settled", "settling_estimate"]
@@ -82,7 +82,7 @@ class SettlingEstimate:
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary."""
-        from ..results import jsonable
+        from beamgyro._core.serialize import jsonable
 
         return jsonable(asdict(self))
 
@@ -111,7 +111,7 @@ def settling_estimate(plant: Any, loops: LoopOptions, readout: str, drive_amplit
     SettlingEstimate
         The estimated times [s] (infinite when the set-point cannot be reached).
     """
-    from .simulate import DURATION_MAX_S
+    from beamgyro.gyro.simulate import DURATION_MAX_S
 
     design = design_loops(plant, loops, drive_amplitude)
     k = plant.kappa
@@ -173,7 +173,7 @@ class Settling:
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary."""
-        from ..results import jsonable
+        from beamgyro._core.serialize import jsonable
 
         return jsonable(asdict(self))
 
@@ -307,7 +307,7 @@ def run_settled(rom: Any, options: Any, plant: Any, duration_s: float, cap_s: fl
     settling : Settling
         Its lock and settling check.
     """
-    from .simulate import simulate_gyro
+    from beamgyro.gyro.simulate import simulate_gyro
 
     dur = min(duration_s, cap_s) if extend else duration_s
     while True:
@@ -345,8 +345,8 @@ def automatic_duration(plant: Any, options: Any) -> float:
     float
         The duration [s] (infinite when the AGC cannot reach its set-point).
     """
-    from .inputs import parse_rate
-    from .simulate import DURATION_MAX_S
+    from beamgyro.gyro.inputs import parse_rate
+    from beamgyro.gyro.simulate import DURATION_MAX_S
 
     est = settling_estimate(plant, options.loops, options.readout, options.drive_amplitude,
                             AUTO_TOLERANCE, options.fidelity)

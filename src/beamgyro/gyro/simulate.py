@@ -3,7 +3,7 @@
 ``fidelity="full"``: the carrier-resolved reduced-order model with the exact electrostatic
 force, integrated by the compiled core (:mod:`beamgyro.numerics.closed_loop`: the packed
 right-hand side plus the rate and sense-electrode terms, fixed DOP853 steps) one drive-NCO
-cycle at a time; the discrete-time electronics (:mod:`beamgyro.gyro.kernels`) update between
+cycle at a time; the discrete-time electronics (:mod:`beamgyro.gyro.electronics`) update between
 cycles, like a real gyroscope's, from the integrate-and-dump demodulation of the cycle.
 ``fidelity="envelope"``: the envelope model of :mod:`beamgyro.gyro.envelope` with the same
 electronics (orders of magnitude faster; thermal and electronics noise).
@@ -23,13 +23,13 @@ from typing import Any
 
 import numpy as np
 
-from ..device import DeviceError, check_number
-from ..interrupt import check, deferred, next_chunk
-from . import kernels as kn
-from .inputs import RateInput, parse_rate
-from .loops import LoopDesign, LoopOptions, design_loops
-from .plant import GyroPlant, gyro_plant
-from .readout import READOUTS, electronics_setup, estimates
+from beamgyro._core.interrupts import check, deferred, next_chunk
+from beamgyro.device import DeviceError, check_number
+from beamgyro.gyro import electronics as kn
+from beamgyro.gyro.inputs import RateInput, parse_rate, record_every
+from beamgyro.gyro.loops import LoopDesign, LoopOptions, design_loops
+from beamgyro.gyro.plant import GyroPlant, gyro_plant
+from beamgyro.gyro.readout import READOUTS, electronics_setup, estimates
 
 __all__ = ["CHANNELS", "GyroOptions", "GyroRun", "simulate_gyro"]
 
@@ -179,7 +179,7 @@ class GyroRun:
 
     def to_dict(self) -> dict:
         """JSON-ready summary (no time series)."""
-        from ..results import jsonable
+        from beamgyro._core.serialize import jsonable
 
         o = self.options
         return jsonable(self.figures | {
@@ -192,7 +192,7 @@ class GyroRun:
 
     def to_xarray(self):  # -> xarray.Dataset
         """The record along ``time`` (units in attrs) with the figures as attributes."""
-        from ..results import dataset, netcdf_attrs, var
+        from beamgyro._core.serialize import dataset, netcdf_attrs, var
 
         t = self.record[:, 0]
         data = {name: var("time", self.record[:, i], unit, long)
@@ -214,7 +214,7 @@ def _plant_summary(plant: GyroPlant) -> dict[str, float]:
 
 
 def _check_rate(rom: Any, rate: RateInput) -> None:
-    from ..validity import check_rate
+    from beamgyro.structure.validity import check_rate
 
     check_rate(rom.device, rate.peak_deg_s(), "rate (peak)")
 
@@ -247,7 +247,7 @@ def simulate_gyro(rom: Any, options: GyroOptions | None = None, *,
     rate = options.rate_input
     _check_rate(rom, rate)
     if plant is None:
-        from ..operating import memo
+        from beamgyro._core.memo import memo
 
         plant = memo(gyro_plant, rom)
     design = design_loops(plant, options.loops, options.drive_amplitude)
@@ -259,7 +259,7 @@ def simulate_gyro(rom: Any, options: GyroOptions | None = None, *,
     if options.fidelity == "full":
         rec, t_end, status = _run_full(plant, cfg, st, rate, options, progress)
     else:
-        from .envelope import run_envelope_model
+        from beamgyro.gyro.envelope import run_envelope_model
 
         rec, t_end, status = run_envelope_model(plant, cfg, st, rate, options, progress)
     wall = time.perf_counter() - t0
@@ -290,7 +290,7 @@ def _cycle_rebalance_gains(plant: GyroPlant, cfg: np.ndarray, amplitude: float) 
     (lowq_rect: Δ t_c = 2.1 rad per cycle) the continuous design's zero misses the sampled
     pole and the loop ended in electrode contact (issue 22).
     """
-    from .envelope import rebalance_gains
+    from beamgyro.gyro.envelope import rebalance_gains
 
     cfg = cfg.copy()
     w = plant.backbone_omega(amplitude)
@@ -301,15 +301,10 @@ def _cycle_rebalance_gains(plant: GyroPlant, cfg: np.ndarray, amplitude: float) 
     return cfg
 
 
-def record_every(sample_rate_hz: float, record_rate_hz: float) -> int:
-    """Samples per record row."""
-    return max(1, int(round(sample_rate_hz / record_rate_hz)))
-
-
 def _run_full(plant: GyroPlant, cfg: np.ndarray, st: np.ndarray, rate: RateInput,
               options: GyroOptions, progress: Callable[[float, float], object] | None
               ) -> tuple[np.ndarray, float, str]:
-    from ..numerics import status as istatus
+    from beamgyro.numerics import status as istatus
 
     n = plant.mass.shape[0]
     y = np.zeros(2 * n)

@@ -6,7 +6,7 @@ evaluated at N ≥ 2H+1 phase samples and projected back (AFT), its Jacobian lik
 time-domain Jacobian. Orbits are continued in σ or V_AC with the one continuation engine
 (:mod:`beamgyro.continuation`); stability is Hill's method (the Floquet exponents from the
 eigenvalues of the Hill matrix, the physical 2n picked by the eigenvector criterion).
-Responses are the shared :class:`beamgyro.response.ResponseResult` (``method =
+Responses are the shared :class:`beamgyro.rom.response.ResponseResult` (``method =
 "harmonic-balance"``). Backbone curves (undamped, unforced nonlinear normal modes) are in
 :mod:`beamgyro.harmonic.backbone`. Method notes: docs/harmonic_balance.md.
 
@@ -16,9 +16,14 @@ system), rom.py (the ROM, options, responses), backbone.py (backbone curves).
 
 from __future__ import annotations
 
-from .core import Basis, HarmonicProblem, SecondOrderSystem, hill_multipliers
-from .generic import HarmonicBranch, continue_harmonic, harmonic_orbit
-from .rom import DEFAULT_HARMONICS, HarmonicOptions, force_response, frequency_response
+from beamgyro.harmonic.core import Basis, HarmonicProblem, SecondOrderSystem, hill_multipliers
+from beamgyro.harmonic.generic import HarmonicBranch, continue_harmonic, harmonic_orbit
+from beamgyro.harmonic.rom import (
+    DEFAULT_HARMONICS,
+    HarmonicOptions,
+    force_response,
+    frequency_response,
+)
 
 __all__ = [
     "DEFAULT_HARMONICS",

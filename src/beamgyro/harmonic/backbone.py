@@ -33,9 +33,9 @@ from typing import Any
 
 import numpy as np
 
-from ..continuation import continue_branch
-from ..device import DeviceError
-from .core import Basis, HarmonicProblem, SecondOrderSystem
+from beamgyro.continuation import continue_branch
+from beamgyro.device import DeviceError
+from beamgyro.harmonic.core import Basis, HarmonicProblem, SecondOrderSystem
 
 __all__ = ["BackboneResult", "ConservativeSystem", "backbone", "backbone_shift",
            "conservative_backbone"]
@@ -105,7 +105,7 @@ class BackboneResult:
 
     def to_dict(self) -> dict:
         """``{"<axis>_dynamic_amplitude": [...], "frequency_hz": [...], ...}``."""
-        from ..results import jsonable
+        from beamgyro._core.serialize import jsonable
 
         return jsonable({
             "axis": self.axis,
@@ -122,7 +122,7 @@ class BackboneResult:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Dataset over ``point`` (amplitude coordinate) with units in attrs."""
-        from ..results import dataset, var
+        from beamgyro._core.serialize import dataset, var
 
         ax = self.axis or "drive"
         c = "w_c" if ax == "drive" else "v_c"
@@ -430,7 +430,7 @@ def backbone(
         amplitude = (max − min)/2 of w_c (v_c) [gap fraction], frequency [Hz]; at A → 0 the
         frequency is the DC-loaded linear frequency of the axis.
     """
-    from ..model import check_axis
+    from beamgyro.structure.groups import check_axis
 
     axis = check_axis(axis)
     if not 0.0 < energy_fraction < 1.0:
@@ -499,8 +499,8 @@ def backbone_shift(rom: Any, amplitude: float, axis: str = "drive", *,
         For a negative or non-finite amplitude, or one the conservative orbits do not reach
         (beyond the homoclinic orbit: the axis pulls in dynamically first).
     """
-    from ..device import check_number
-    from ..model import check_axis
+    from beamgyro.device import check_number
+    from beamgyro.structure.groups import check_axis
 
     axis = check_axis(axis)
     amp = check_number("amplitude", amplitude, nonnegative=True, high=1.0)

@@ -1,19 +1,20 @@
 """DC tuning at an operating amplitude: the sense frequency matched to the drive backbone.
 
-The linear tuning (:mod:`beamgyro.tuning`) matches the linear (vanishing-amplitude) drive and
+The linear tuning (:mod:`beamgyro.statics.tuning`) matches the linear (vanishing-amplitude) drive
+and
 sense frequencies. A drive mode oscillating at the dynamic amplitude A (max − min)/2 of w_c, in
 gaps) runs at its backbone frequency f_bb(V_w, A) (:func:`beamgyro.harmonic.backbone.
 backbone_shift`: electrostatic softening lowers it), so the sense mode, driven by the Coriolis
 force at that frequency, is off resonance by f_s − f_bb and the rate signal leaves the
 demodulation phase by atan((f_s² − f_bb²)/(f_bb f_s/Q_S))
-(:func:`beamgyro.tuning.sense_phase_error_deg`).
+(:func:`beamgyro.statics.tuning.sense_phase_error_deg`).
 
 Which DC is tuned is as in ``beamgyro tune``: with a sense DC given, the drive DC V_w is found
 such that
 
     f_drive(V_w) + Δf_bb(V_w, A) = f_sense(V_v),
 
-f the exact DC-loaded linear frequencies (:func:`beamgyro.modes.natural_frequencies`) and
+f the exact DC-loaded linear frequencies (:func:`beamgyro.structure.modes.natural_frequencies`) and
 Δf_bb the backbone shift of the ROM at V_w (backbone frequency minus the ROM's own linear
 frequency; at A = 0 it is 0 and the result is the linear tuning exactly). The backbone
 depends on V_w, so this is one coupled scalar condition, solved by Brent's method
@@ -28,10 +29,12 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from ..device import Device, DeviceError, check_number
-from ..numerics.roots import brentq
-from ..operating import OperatingPoint, rom_at
-from ..tuning import (
+from beamgyro.device import Device, DeviceError, check_number
+from beamgyro.device.operating_point import OperatingPoint
+from beamgyro.harmonic.backbone import backbone_shift
+from beamgyro.numerics.roots import brentq
+from beamgyro.rom.build import rom_at
+from beamgyro.statics.tuning import (
     MAX_PULL_IN_FRACTION,
     TuningResult,
     sense_phase_error_deg,
@@ -39,7 +42,6 @@ from ..tuning import (
     tune_sense_dc,
     tune_to,
 )
-from .backbone import backbone_shift
 
 __all__ = ["drive_backbone_hz", "tune_drive_dc_at_amplitude", "tune_sense_dc_at_amplitude"]
 
@@ -66,7 +68,7 @@ def drive_backbone_hz(device: Device, drive_dc: float, sense_dc: float, amplitud
     float
         The drive backbone frequency [Hz].
     """
-    from ..modes import natural_frequencies
+    from beamgyro.structure.modes import natural_frequencies
 
     f_lin = float(natural_frequencies(device, "drive", 1, drive_dc).frequencies_hz[0])
     if amplitude == 0.0:
@@ -96,7 +98,7 @@ def tune_drive_dc_at_amplitude(device: Device, sense_dc: float, amplitude: float
     harmonics : int, optional
         H of the harmonic balance of the backbone.
     max_pull_in_fraction : float, optional
-        Flag threshold of the tuned voltage (:data:`beamgyro.tuning.MAX_PULL_IN_FRACTION`).
+        Flag threshold of the tuned voltage (:data:`beamgyro.statics.tuning.MAX_PULL_IN_FRACTION`).
 
     Returns
     -------
@@ -155,7 +157,7 @@ def tune_sense_dc_at_amplitude(device: Device, drive_dc: float, amplitude: float
     harmonics : int, optional
         H of the harmonic balance of the backbone.
     max_pull_in_fraction : float, optional
-        Flag threshold of the tuned voltage (:data:`beamgyro.tuning.MAX_PULL_IN_FRACTION`).
+        Flag threshold of the tuned voltage (:data:`beamgyro.statics.tuning.MAX_PULL_IN_FRACTION`).
 
     Returns
     -------

@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..continuation import ContinuationResult, continue_branch
-from .core import Basis, HarmonicProblem, SecondOrderSystem
+from beamgyro.continuation import ContinuationResult, continue_branch
+from beamgyro.harmonic.core import Basis, HarmonicProblem, SecondOrderSystem
 
 __all__ = ["HarmonicBranch", "continue_harmonic", "harmonic_orbit"]
 

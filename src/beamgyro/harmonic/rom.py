@@ -12,10 +12,10 @@ from typing import Any
 
 import numpy as np
 
-from ..device import DeviceError, check_number
-from ..response import ResponseBranch, ResponsePoint, ResponseResult, assess_validity
-from .core import Basis, HarmonicProblem, SecondOrderSystem
-from .generic import HarmonicBranch, continue_harmonic
+from beamgyro.device import DeviceError, check_number
+from beamgyro.harmonic.core import Basis, HarmonicProblem, SecondOrderSystem
+from beamgyro.harmonic.generic import HarmonicBranch, continue_harmonic
+from beamgyro.rom.response import ResponseBranch, ResponsePoint, ResponseResult, assess_validity
 
 __all__ = ["DEFAULT_HARMONICS", "HarmonicOptions", "force_response", "frequency_response"]
 
@@ -43,7 +43,8 @@ class HarmonicOptions:
         Floquet exponents converge much faster than the orbit; docs/harmonic_balance.md).
     ac_squared : keep the V_AC² cos² τ part of the electrostatic force (exact model, default).
     contact_threshold : a reconstructed orbit whose body edge (w_edge or v_edge,
-        :mod:`beamgyro.contact`) reaches this gap fraction is contact; the branch stops there
+        :mod:`beamgyro.structure.contact`) reaches this gap fraction is contact; the branch stops
+        there
         (as shooting; default 1.0: the far edge touches the electrode).
     """
 
@@ -62,7 +63,7 @@ class HarmonicOptions:
     contact_threshold: float = 1.0
 
 
-def _options(**kw: Any) -> HarmonicOptions:
+def harmonic_options(**kw: Any) -> HarmonicOptions:
     names = {f.name for f in fields(HarmonicOptions)}
     for k, v in kw.items():
         if k not in names:
@@ -86,7 +87,7 @@ class RomSystem:
     ω² M s'' + ω (C + Ω̂G) s' + (K + K_Ω) s = f_rate + f_el(s, V_w(τ)),
     V_w(τ)² = V_DC² + 2 V_DC V_AC cos τ + k₂ V_AC² cos² τ (k₂ = 1 exact, 0 without the AC²
     term), with the one electrostatic force of the ROM
-    (:meth:`~beamgyro.rom.model.ReducedOrderModel.electrostatic_force_samples`).
+    (:meth:`~beamgyro.rom.reduced.ReducedOrderModel.electrostatic_force_samples`).
     ``pname`` = "sigma_hz" (ω = Ω̂_e(f_q + σ), V_AC fixed) or "vac_v" (V_AC = p, σ fixed).
     """
 
@@ -155,11 +156,11 @@ class RomSystem:
         return out
 
 
-class _Extremes:
+class Extremes:
     """Max and min of w_c, v_c of reconstructed orbits (fine grid + Hermite refinement).
 
     ``factors`` (drive, sense) replaces the body-centre factors (γ, χ) by those of another
-    point of the body: the far edge of :mod:`beamgyro.contact` for the contact test.
+    point of the body: the far edge of :mod:`beamgyro.structure.contact` for the contact test.
     """
 
     def __init__(self, sysm: RomSystem, basis: Basis, points: int | None = None,
@@ -214,7 +215,7 @@ class _Extremes:
         return float(max(np.max(w), np.max(v)))
 
 
-def _response_branch(sysm: RomSystem, ext: _Extremes, br: HarmonicBranch) -> ResponseBranch:
+def _response_branch(sysm: RomSystem, ext: Extremes, br: HarmonicBranch) -> ResponseBranch:
     m = br.n_points
     a = ext.batch(br.coefficients) if m else np.zeros((0, 4))
     mu = br.multipliers
@@ -232,7 +233,7 @@ def _response_branch(sysm: RomSystem, ext: _Extremes, br: HarmonicBranch) -> Res
     )
 
 
-def _collect(sysm: RomSystem, ext: _Extremes, branches: list[HarmonicBranch], kind: str,
+def _collect(sysm: RomSystem, ext: Extremes, branches: list[HarmonicBranch], kind: str,
              fixed: dict, t0: float, note: str) -> ResponseResult:
     rbs, folds, others = [], [], []
     for br in branches:
@@ -257,7 +258,7 @@ def _start(sysm: RomSystem, prob: HarmonicProblem, p: float, opts: HarmonicOptio
            avoid: np.ndarray | None) -> np.ndarray | None:
     """A converged orbit at p: Newton from the static equilibrium (the linear response is its
     first step), else a homotopy in V_AC from 0 at the same σ (frequency-responses)."""
-    from .generic import harmonic_orbit
+    from beamgyro.harmonic.generic import harmonic_orbit
 
     h = opts.harmonics
     s0 = sysm.static_coefficients(h)
@@ -286,7 +287,7 @@ def _sweep(sysm: RomSystem, lo: float, hi: float, opts: HarmonicOptions, scale: 
            progress: Callable | None, start_high: bool) -> tuple[list[HarmonicBranch], str]:
     basis = Basis(opts.harmonics, opts.samples)
     prob = HarmonicProblem(sysm.system, basis, opts.hill_harmonics)
-    ext = _Extremes(sysm, basis, 64, factors=sysm.rom.edge_factors)  # the body edge
+    ext = Extremes(sysm, basis, 64, factors=sysm.rom.edge_factors)  # the body edge
     thr = opts.contact_threshold
 
     def inside(c: np.ndarray) -> bool:
@@ -325,7 +326,7 @@ def _sweep(sysm: RomSystem, lo: float, hi: float, opts: HarmonicOptions, scale: 
 
 
 def _check_rom(rom: Any) -> None:
-    from ..rom.model import ReducedOrderModel
+    from beamgyro.rom.reduced import ReducedOrderModel
 
     if not isinstance(rom, ReducedOrderModel):
         raise TypeError(f"rom must be a ReducedOrderModel, not {type(rom).__name__}")
@@ -369,7 +370,7 @@ def frequency_response(
         method; folds from the engine; contact stops a branch (``kind="contact"``).
     """
     _check_rom(rom)
-    opts = _options(**options)
+    opts = harmonic_options(**options)
     vac = _check_vac(rom.drive_ac if vac is None else vac)
     lo, hi = (check_number("sigma_hz", s) for s in sigma_hz)
     if not lo < hi:
@@ -381,7 +382,7 @@ def frequency_response(
                           "stay > 0")
     scale = opts.parameter_scale or sysm.f_q / rom.device.operation.quality_factor_drive
     branches, note = _sweep(sysm, lo, hi, opts, scale, progress, True)
-    ext = _Extremes(sysm, Basis(opts.harmonics, opts.samples))
+    ext = Extremes(sysm, Basis(opts.harmonics, opts.samples))
     return _collect(sysm, ext, branches, "frequency-response", {"vac_v": vac}, t0, note)
 
 
@@ -421,7 +422,7 @@ def force_response(
         ``method="harmonic-balance"``, parameter ``vac_v``; as :func:`frequency_response`.
     """
     _check_rom(rom)
-    opts = _options(**options)
+    opts = harmonic_options(**options)
     sigma_hz = check_number("sigma_hz", sigma_hz)
     lo, hi = _check_vac(vac_min, "vac_min"), _check_vac(vac_max, "vac_max")
     if not lo < hi:
@@ -432,6 +433,6 @@ def force_response(
         raise DeviceError(f"sigma_hz = {sigma_hz}: the forcing frequency f_q + σ must be > 0")
     scale = opts.parameter_scale or 0.5
     branches, note = _sweep(sysm, lo, hi, opts, scale, progress, False)
-    ext = _Extremes(sysm, Basis(opts.harmonics, opts.samples))
+    ext = Extremes(sysm, Basis(opts.harmonics, opts.samples))
     return _collect(sysm, ext, branches, "force-response", {"sigma_hz": sigma_hz}, t0, note)
 

@@ -54,8 +54,8 @@ Units: the ROM is nondimensional (t̂ = t/κ, gap fractions); rates at the API b
 
 from __future__ import annotations
 
-from .allan import AllanResult, allan_analysis
-from .linear import (
+from beamgyro.noise.allan import AllanResult, allan_analysis
+from beamgyro.noise.linear import (
     BOLTZMANN,
     DEFAULT_TEMPERATURE_K,
     LinearGyroscope,
@@ -65,16 +65,16 @@ from .linear import (
     sense_bandwidth_hz,
     thermal_energy,
 )
-from .nonlinear import (
+from beamgyro.noise.nonlinear import (
     NonlinearNoiseResult,
     OrbitNoiseResult,
     nonlinear_mtn,
     periodic_orbit_noise,
     single_valued_vac_max,
 )
-from .propagator import linear_steady_orbit, ou_propagator
-from .stochastic import NoiseSimulationResult, simulate_noise
-from .summary import MTNCurve, NoiseSummary, mtn_vs_vac, noise_summary
+from beamgyro.noise.propagator import linear_steady_orbit, ou_propagator
+from beamgyro.noise.stochastic import NoiseSimulationResult, simulate_noise
+from beamgyro.noise.summary import MTNCurve, NoiseSummary, mtn_vs_vac, noise_summary
 
 __all__ = [
     "BOLTZMANN",

@@ -9,10 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .labels import to_dataset
-from .linear import (
-    _jsonable,
-)
+from beamgyro.noise.labels import to_dataset
+from beamgyro.noise.linear import _jsonable
 
 
 @dataclass(frozen=True)
@@ -65,7 +63,24 @@ class AllanResult:
                           title="overlapping Allan deviation and angle random walk")
 
 
-def _envelope_shape(tau: float, tau_c: float) -> float:
+def envelope_shape(tau: float, tau_c: float) -> float:
+    """Allan variance of low-passed white rate noise relative to the unfiltered one.
+
+    The factor 1 − (3 − 4e^{−x} + e^{−2x}) / (2x), x = τ/τ_c, of a first-order low-pass of
+    time constant τ_c (→ 1 for τ ≫ τ_c).
+
+    Parameters
+    ----------
+    tau : float
+        Averaging time τ [s].
+    tau_c : float
+        Time constant τ_c of the low-pass [s] (≤ 0: no filter).
+
+    Returns
+    -------
+    float
+        The factor, in [0, 1].
+    """
     if tau_c <= 0:
         return 1.0
     x = tau / tau_c
@@ -112,7 +127,7 @@ def readout_factor(psd: Callable[[np.ndarray], np.ndarray], tau_s: float, tau_c_
     h = np.where(f < f_exact, 2.0 * np.sin(x) ** 4, 0.75) / x**2
     var = float(np.trapezoid(np.asarray(psd(f), dtype=float) * h, f))
     white = float(np.asarray(psd(np.zeros(1)), dtype=float)[0])
-    return math.sqrt(var * tau_s / _envelope_shape(tau_s, tau_c_s) / (white / 2.0))
+    return math.sqrt(var * tau_s / envelope_shape(tau_s, tau_c_s) / (white / 2.0))
 
 
 def allan_analysis(rate_deg_s: np.ndarray, sample_rate_hz: float, tau_c_s: float = 0.0, *,
@@ -166,7 +181,7 @@ def allan_analysis(rate_deg_s: np.ndarray, sample_rate_hz: float, tau_c_s: float
     tau_star = float(t[i])
     edf = float(allantools.edf_greenhall(alpha=0, d=2, m=int(round(tau_star / tau0)), N=n,
                                          overlapping=True, modified=False))
-    shape = _envelope_shape(tau_star, tau_c_s)
+    shape = envelope_shape(tau_star, tau_c_s)
     n_arw = float(ad[i]) * math.sqrt(tau_star / shape)
     lo_q, hi_q = (1 - ci_level) / 2, (1 + ci_level) / 2
     lo = n_arw * math.sqrt(edf / chi2.ppf(hi_q, edf))

@@ -9,8 +9,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..device import DeviceError, check_number
-from .labels import to_dataset
+from beamgyro.device import DeviceError, check_number
+from beamgyro.noise.labels import to_dataset
 
 BOLTZMANN = 1.38e-23
 """Boltzmann constant [J/K] as printed in eq. 1.1 (CODATA: 1.380649e-23)."""
@@ -44,7 +44,7 @@ def _rom_at_rate(rom: Any, rate_rad_s: float) -> Any:
 
 
 def _jsonable(x: Any) -> Any:
-    from ..results import jsonable  # the one JSON sanitiser
+    from beamgyro._core.serialize import jsonable
 
     return jsonable(x)
 
@@ -362,7 +362,7 @@ def linear_mtn(rom: Any, *, vac_v: float | None = None, sigma_hz: float = 0.0,
     The thesis device at its operating point (V_AC = 0.3 V, excitation at f_q):
 
     >>> from beamgyro.device import Device
-    >>> from beamgyro.operating import rom_at
+    >>> from beamgyro.rom.build import rom_at
     >>> res = linear_mtn(rom_at(Device.thesis()))
     >>> res.success, round(res.mtn_deg_s, 3), round(res.arw_deg_per_sqrt_h, 2)
     (True, 0.453, 3.81)
@@ -446,7 +446,7 @@ def mtn_closed_form(rom: Any, *, vac_v: float | None = None,
     At resonance the closed form agrees with the matrix analysis of :func:`linear_mtn`:
 
     >>> from beamgyro.device import Device
-    >>> from beamgyro.operating import rom_at
+    >>> from beamgyro.rom.build import rom_at
     >>> rom = rom_at(Device.thesis())
     >>> bool(abs(mtn_closed_form(rom) / linear_mtn(rom).mtn_deg_s - 1.0) < 1e-9)
     True

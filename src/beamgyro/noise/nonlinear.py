@@ -9,9 +9,9 @@ from typing import Any
 
 import numpy as np
 
-from ..device import check_number
-from .labels import to_dataset
-from .linear import (
+from beamgyro.device import check_number
+from beamgyro.noise.labels import to_dataset
+from beamgyro.noise.linear import (
     _DEG,
     BOLTZMANN,
     DEFAULT_TEMPERATURE_K,
@@ -30,7 +30,7 @@ from .linear import (
 # =============================================================================================
 def _perturbation() -> Any:
     """The multiple-scales module (imported on first use: it compiles its slow flow)."""
-    from .. import perturbation
+    from beamgyro import perturbation
 
     return perturbation
 
@@ -256,7 +256,7 @@ def single_valued_vac_max(rom: Any, **options: Any) -> tuple[float, str]:
 
     Delegates to ``beamgyro.perturbation.multivaluedness_onset`` (the cusp of the fold curve of
     the slow flow, thesis §4.6 and Fig. 6.1); returns (V_AC, "ok" or the reason it failed).
-    The onset is computed once per model and options (:func:`beamgyro.operating.memo`, shared
+    The onset is computed once per model and options (:func:`beamgyro._core.memo.memo`, shared
     with every other caller that memoises it).
 
     Parameters
@@ -274,7 +274,7 @@ def single_valued_vac_max(rom: Any, **options: Any) -> tuple[float, str]:
     message : str
         "ok", or the reason the onset search failed.
     """
-    from ..operating import memo
+    from beamgyro._core.memo import memo
 
     fn = _perturbation().multivaluedness_onset
     res = memo(fn, _rom_at_rate(rom, rom.device.operation.rotation_rate), **options)
@@ -400,7 +400,7 @@ def periodic_orbit_noise(rom: Any, *, vac_v: float | None = None, sigma_hz: floa
     """
     from scipy.integrate import solve_ivp
 
-    from ..device import DeviceError
+    from beamgyro.device import DeviceError
 
     sigma_hz = check_number("sigma_hz", sigma_hz)
     vac = rom.drive_ac if vac_v is None else check_number("vac_v", vac_v, nonnegative=True)
@@ -421,7 +421,7 @@ def periodic_orbit_noise(rom: Any, *, vac_v: float | None = None, sigma_hz: floa
     if vac == 0.0 or r0.drive_dc == 0.0:
         return failed("no-drive", "no drive motion (V_AC = 0 or V_DC = 0)")
     try:
-        from ..shooting import periodic_orbit
+        from beamgyro.shooting import periodic_orbit
 
         orb = periodic_orbit(r0, sigma_hz, vac)
     except DeviceError as exc:

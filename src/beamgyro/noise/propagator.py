@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
-from ..device import check_number
-from ..numerics.orbit import PeriodicOrbit
+from beamgyro.device import check_number
+from beamgyro.numerics.orbit import PeriodicOrbit
 
 
 # =============================================================================================
@@ -120,7 +120,7 @@ def linear_steady_orbit(rom: Any, sigma_hz: float = 0.0, vac_v: float | None = N
     PeriodicOrbit
         ``source="linear"``.
     """
-    from .linear import _excitation
+    from beamgyro.noise.linear import _excitation
 
     vac = float(rom.drive_ac if vac_v is None else check_number("vac_v", vac_v))
     fe, omega = _excitation(rom, sigma_hz)
@@ -185,7 +185,7 @@ def _stepper(rom: Any, omega: float, h: float, vac: float, theta: np.ndarray,
     ke = rom.electrostatic_stiffness(s0, rom.drive_dc, rom.sense_dc)
     f0 = np.asarray(rom.electrostatic_force(s0, rom.drive_dc, rom.sense_dc), float)
     c = np.ascontiguousarray
-    from ..numerics.packed import pack
+    from beamgyro.numerics.packed import pack
 
     return _Stepper(c(phi), c(z.real), c(z.imag), c(chol), x_steady, stat, c(minv), c(s0),
                     c(ke, dtype=float), c(f0), c(fac), complex(rom.chi @ xa[rom.n_drive:]),

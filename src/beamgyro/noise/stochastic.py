@@ -11,15 +11,11 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..device import DeviceError, check_number
-from ..interrupt import check, compiled, deferred
-from .allan import (
-    AllanResult,
-    allan_analysis,
-    readout_factor,
-)
-from .labels import to_dataset
-from .linear import (
+from beamgyro._core.interrupts import check, compiled, deferred
+from beamgyro.device import DeviceError, check_number
+from beamgyro.noise.allan import AllanResult, allan_analysis, readout_factor
+from beamgyro.noise.labels import to_dataset
+from beamgyro.noise.linear import (
     _DEG,
     BOLTZMANN,
     DEFAULT_TEMPERATURE_K,
@@ -33,11 +29,8 @@ from .linear import (
     linear_mtn,
     thermal_energy,
 )
-from .nonlinear import OrbitNoiseResult, periodic_orbit_noise
-from .propagator import (
-    _Stepper,
-    _stepper,
-)
+from beamgyro.noise.nonlinear import OrbitNoiseResult, periodic_orbit_noise
+from beamgyro.noise.propagator import _Stepper, _stepper
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,7 +170,7 @@ class NoiseSimulationResult:
 
 def _check_kernel_force(st: _Stepper, rom: Any, vac: float) -> None:
     """The compiled remainder must reproduce ``rom.electrostatic_force`` (the one place)."""
-    from .kernels import electrostatic_remainder
+    from beamgyro.noise.split_step import electrostatic_remainder
 
     n = rom.n_dof
     y = 1e-3 * np.linspace(0.5, 1.5, n)
@@ -207,8 +200,8 @@ class _Runner:
     def run(self, x: np.ndarray, n_blocks: int, rng: np.random.Generator | None,
             progress: Callable[[int, int], object] | None = None, done0: int = 0,
             total: int = 0) -> tuple[np.ndarray, int, bool]:
-        from ..numerics import status as istatus
-        from .kernels import run_blocks
+        from beamgyro.noise.split_step import run_blocks
+        from beamgyro.numerics import status as istatus
 
         d = x.size
         out = np.zeros((n_blocks, 5))
@@ -219,7 +212,7 @@ class _Runner:
         interrupted = False
         try:
             # SIGINT only recorded: run_blocks (in place) is called inside the deferred
-            # context and the request is answered between chunks (beamgyro.interrupt)
+            # context and the request is answered between chunks (beamgyro._core.interrupts)
             with deferred():
                 while done < n_blocks:
                     check()
@@ -259,7 +252,7 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
 
     1. Thermal force on every axis with ⟨f_i f_j⟩ = 2 θ_i C_ij δ(t̂ − t̂') (two-sided PSD
        2 k_B T c, module doc), integrated by the exponential Strang splitting of
-       :mod:`beamgyro.noise.kernels` (linear part exact in distribution for any step, the
+       :mod:`beamgyro.noise.split_step` (linear part exact in distribution for any step, the
        electrostatic remainder as half kicks). ``model="linear"`` drops the remainder (exact
        propagator of the linearised ROM); ``"nonlinear"`` is the full ROM (thesis eqs. 5.3-5.6).
     2. Drive V_w = V_DC + V_AC cos Ω_e t at f_q + σ; synchronous demodulation of v_c with
@@ -308,7 +301,7 @@ def simulate_noise(rom: Any, *, duration_s: float = 10.0, seed: int | None = 0,
         transient; used by the equipartition test).
     progress : callable, optional
         ``progress(blocks_done, blocks_total)`` after every chunk. A SIGINT
-        (:mod:`beamgyro.interrupt`, answered between chunks) or KeyboardInterrupt returns
+        (:mod:`beamgyro._core.interrupts`, answered between chunks) or KeyboardInterrupt returns
         the partial record (``outcome="interrupted"``, message starting with "interrupted").
 
     Returns

@@ -10,14 +10,10 @@ from typing import Any
 
 import numpy as np
 
-from ..device import check_number
-from .labels import to_dataset
-from .linear import (
-    DEFAULT_TEMPERATURE_K,
-    _jsonable,
-    linear_mtn,
-)
-from .nonlinear import (
+from beamgyro.device import check_number
+from beamgyro.noise.labels import to_dataset
+from beamgyro.noise.linear import DEFAULT_TEMPERATURE_K, _jsonable, linear_mtn
+from beamgyro.noise.nonlinear import (
     _perturbation,
     _slow_flows,
     nonlinear_mtn,
@@ -168,7 +164,7 @@ def contact_problem(rom: Any, drive_amplitude: float | None, what: str) -> str |
     str or None
         The reason, or None when the motion stays below the contact limit.
     """
-    from ..statics import contact_limit, static_deflection
+    from beamgyro.statics import contact_limit, static_deflection
 
     if drive_amplitude is None or not math.isfinite(drive_amplitude):
         return None

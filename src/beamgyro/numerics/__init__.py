@@ -11,7 +11,8 @@
 - :mod:`~beamgyro.numerics.roots` — Brent's bracketed scalar root (no SciPy import).
 
 The analysis packages keep only what is theirs: the batched basin classifier
-(:mod:`beamgyro.dynamics.kernels`) and the stochastic split-step (:mod:`beamgyro.noise.kernels`).
+(:mod:`beamgyro.dynamics.compiled`) and the stochastic split-step
+(:mod:`beamgyro.noise.split_step`).
 Importing this package does not import numba; the compiled modules load on first use.
 """
 

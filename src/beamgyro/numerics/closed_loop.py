@@ -22,7 +22,7 @@ packed model adds to them) is the packed right-hand side itself. :func:`loop_cyc
 one NCO cycle with fixed DOP853 steps (the stage and solution helpers of
 :mod:`beamgyro.numerics.integrate`) and returns the integrate-and-dump demodulation of the
 body-centre deflections over the cycle; it stops with the contact code at the step where the
-body's far edge (the packed contact point, :mod:`beamgyro.contact`) reaches the electrode.
+body's far edge (the packed contact point, :mod:`beamgyro.structure.contact`) reaches the electrode.
 
 Loop vector ``x`` layout (:data:`LOOP_SCALARS`, then M⁻¹G and M⁻¹K₂ row-major, n × n each).
 """
@@ -35,9 +35,9 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from .equations import rhs
-from .integrate import _solution, _stage_state
-from .packed import (
+from beamgyro.numerics.equations import rhs
+from beamgyro.numerics.integrate import _solution, _stage_state
+from beamgyro.numerics.packed import (
     P_BV,
     P_BW,
     P_N,
@@ -50,8 +50,8 @@ from .packed import (
     contact_point,
     o_first_order,
 )
-from .status import DRIVE_CONTACT, NONFINITE, OK, SENSE_CONTACT
-from .tableau import N_STAGES, C
+from beamgyro.numerics.status import DRIVE_CONTACT, NONFINITE, OK, SENSE_CONTACT
+from beamgyro.numerics.tableau import N_STAGES, C
 
 __all__ = ["LOOP_SCALARS", "N_DEMOD", "loop_cycle", "loop_rhs", "pack_loop"]
 
@@ -208,7 +208,7 @@ def loop_cycle(y, p, x, n_steps, K, ynew, ytmp, dem):
     int
         A :mod:`beamgyro.numerics.status` code: OK, ``NONFINITE``, ``DRIVE_CONTACT`` or
         ``SENSE_CONTACT`` (at a step end where the packed contact point, the body's far edge
-        of :mod:`beamgyro.contact`, reaches the packed ``contact_threshold``).
+        of :mod:`beamgyro.structure.contact`, reaches the packed ``contact_threshold``).
     """
     m = y.shape[0]
     h = 2.0 * math.pi / p[P_OM] / n_steps
@@ -231,7 +231,7 @@ def loop_cycle(y, p, x, n_steps, K, ynew, ytmp, dem):
         wc, vc = centre(y, p)
         if not (math.isfinite(wc) and math.isfinite(vc)):
             return NONFINITE
-        wk, vk = contact_point(y, p)  # the body edge (beamgyro.contact)
+        wk, vk = contact_point(y, p)  # the body edge (beamgyro.structure.contact)
         if wk >= thr:
             return DRIVE_CONTACT
         if vk >= thr:

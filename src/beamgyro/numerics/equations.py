@@ -1,7 +1,7 @@
 """Compiled equations of motion on the packed model (:mod:`beamgyro.numerics.packed`).
 
 The equations (thesis eqs. 5.3-5.6, re-derived in :mod:`beamgyro.rom.derive`; Python reference
-:meth:`beamgyro.rom.model.ReducedOrderModel.rhs`) are
+:meth:`beamgyro.rom.reduced.ReducedOrderModel.rhs`) are
 
     s̈ = M⁻¹ (f_rate + f_el(s, t̂) − C_eff ṡ − K_eff s),   C_eff = C + Ω̂ G,  K_eff = K + K_Ω(Ω̂),
 
@@ -15,7 +15,7 @@ the Python one is :meth:`ReducedOrderModel.electrostatic_force`)
 k₂ = 1 the exact model, 0 the thesis' chapter-5 reading without the V_AC² term. w_c = γ·q,
 v_c = χ·p are the body-centre deflections (gap fractions); at w_c or v_c ≥ 1 the force is
 singular (the right-hand sides return the contact code). Contact itself is the packed contact
-point (the ``contact`` block: the body's far edge, :mod:`beamgyro.contact`) reaching the
+point (the ``contact`` block: the body's far edge, :mod:`beamgyro.structure.contact`) reaching the
 packed ``contact_threshold``, checked by the drivers (:mod:`beamgyro.numerics.integrate`,
 :mod:`beamgyro.numerics.closed_loop`).
 Imperfections (:mod:`beamgyro.rom.imperfections`): the coupling damping and stiffness are
@@ -35,7 +35,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .packed import (
+from beamgyro.numerics.packed import (
     P_BV,
     P_BW,
     P_HEAD,
@@ -52,7 +52,7 @@ from .packed import (
     o_first_order,
     o_gamma,
 )
-from .status import DRIVE_CONTACT, OK, SENSE_CONTACT
+from beamgyro.numerics.status import DRIVE_CONTACT, OK, SENSE_CONTACT
 
 __all__ = ["drive_voltage_squared", "phase_derivative", "phase_rhs", "phase_variational",
            "plate_force", "rhs"]

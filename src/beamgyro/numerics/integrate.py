@@ -21,7 +21,8 @@ sensitivity, τ). Each step has its one right-hand side, so numba optimises it f
 run-time dispatch over all three made the phase step four times slower).
 
 Contact is an outcome (status codes of :mod:`beamgyro.numerics.status`). The contact point is
-the packed one (the body's far edge, :mod:`beamgyro.contact`, or the centre) and contact is
+the packed one (the body's far edge, :mod:`beamgyro.structure.contact`, or the centre) and contact
+is
 its deflection reaching the packed ``contact_threshold``. An adaptive step that carries it
 past the threshold is shortened (secant in time) until it lands within :data:`CONTACT_EPS`
 of it, where the trajectory stops with the contact code; a step whose stages reach the
@@ -38,10 +39,17 @@ import math
 import numpy as np
 from numba import njit
 
-from .equations import phase_derivative, rhs
-from .packed import P_THR, centre, contact_point
-from .status import DRIVE_CONTACT, MAX_STEPS, NONFINITE, OK, SENSE_CONTACT, UNDERFLOW
-from .tableau import E3, E5, N_STAGES, A, B, C
+from beamgyro.numerics.equations import phase_derivative, rhs
+from beamgyro.numerics.packed import P_THR, centre, contact_point
+from beamgyro.numerics.status import (
+    DRIVE_CONTACT,
+    MAX_STEPS,
+    NONFINITE,
+    OK,
+    SENSE_CONTACT,
+    UNDERFLOW,
+)
+from beamgyro.numerics.tableau import E3, E5, N_STAGES, A, B, C
 
 __all__ = ["CONTACT_EPS", "advance", "error_norm", "integrate_fixed", "rk_step_phase",
            "rk_step_time"]

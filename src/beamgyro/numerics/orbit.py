@@ -5,7 +5,7 @@ classification in global dynamics (:func:`beamgyro.dynamics.find_attractors`) an
 analysis (the linear periodic steady state the stochastic simulation starts on,
 :func:`beamgyro.noise.propagator.linear_steady_orbit`) all return this type.
 
-Amplitude vocabulary (the same as the responses of :mod:`beamgyro.response`): ``drive_max`` /
+Amplitude vocabulary (the same as the responses of :mod:`beamgyro.rom.response`): ``drive_max`` /
 ``drive_min`` are the extremes of w_c over the orbit, static part included (gap fractions);
 ``drive_amplitude`` is ``drive_max`` (the responses' name for it); ``drive_dynamic_amplitude``
 is (max − min)/2. Likewise for the sense axis (v_c).
@@ -197,7 +197,7 @@ class PeriodicOrbit:
 
     def to_xarray(self) -> Any:
         """The orbit as an :class:`xarray.Dataset` (dimension ``t_hat``; units in ``attrs``)."""
-        from ..results import PHASE, dataset, var
+        from beamgyro._core.serialize import PHASE, dataset, var
 
         mu = np.asarray(self.multipliers, dtype=complex)
         names = ("w_c", "w_c_dot", "v_c", "v_c_dot")

@@ -47,7 +47,8 @@ f_rate, γ, χ (γ and χ contiguous: the body-centre factors of all n coordinat
 same premultiplied by M⁻¹ for the first-order form: M⁻¹K_eff, M⁻¹C_eff, M⁻¹f_rate,
 M⁻¹[γ; λ̂χ] (the generalized direction of the drive electrode force, leak included),
 M⁻¹[0; χ], and last the coefficients of the contact point (drive then sense): the body's far
-edge e_i = ψ_i(1) + 2ê ψ_i'(1) (:mod:`beamgyro.contact`), or γ, χ for the centre criterion.
+edge e_i = ψ_i(1) + 2ê ψ_i'(1) (:mod:`beamgyro.structure.contact`), or γ, χ for the centre
+criterion.
 Last, it leaves every offset before it where it was."""
 TRAILER = ("drive_force_leak", "contact_threshold", "sensitivity")
 """Entries after the blocks (index −3, −2, −1): the drive-force leak λ̂ (the sense forces get
@@ -107,7 +108,7 @@ def o_first_order(n):
 def pack(rom: Any, omega_e: float, *, drive_ac: float | None = None, ac_squared: bool = True,
          contact_threshold: float = 1.0, sensitivity: int = 0,
          contact: str = "edge") -> np.ndarray:
-    """The packed vector of ``rom`` (a :class:`~beamgyro.rom.model.ReducedOrderModel`).
+    """The packed vector of ``rom`` (a :class:`~beamgyro.rom.reduced.ReducedOrderModel`).
 
     Parameters
     ----------
@@ -126,7 +127,7 @@ def pack(rom: Any, omega_e: float, *, drive_ac: float | None = None, ac_squared:
         Parameter of the variational sensitivity (0: Ω̂_e, 1: V_AC).
     contact : {"edge", "centre"}, optional
         The contact point (:meth:`ReducedOrderModel.contact_factors`): the body's far edge
-        (the one criterion, :mod:`beamgyro.contact`) or its centre (thesis chapter 5).
+        (the one criterion, :mod:`beamgyro.structure.contact`) or its centre (thesis chapter 5).
 
     Returns
     -------
@@ -280,7 +281,7 @@ def centre(y, p):
 def contact_point(y, p):
     """(w_k, v_k): deflections of the contact point of a state whose first n entries are s.
 
-    The point is the body's far edge (:mod:`beamgyro.contact`) or, for a model packed with
+    The point is the body's far edge (:mod:`beamgyro.structure.contact`) or, for a model packed with
     ``contact="centre"``, its centre; contact is w_k or v_k reaching the packed
     ``contact_threshold``.
 

@@ -7,7 +7,7 @@ operation for operation, so it returns the same root, bit for bit, after the sam
 function calls as :func:`scipy.optimize.brentq` (``tests/test_roots.py`` checks that on a
 set of functions). Why our own: importing :mod:`scipy.optimize` takes about 0.25 s (its
 array-API docstring machinery), which was a tenth of a cold ``beamgyro`` command whose only
-use of it was the frequency scan's root polishing (:mod:`beamgyro.modes`). Every bracketed
+use of it was the frequency scan's root polishing (:mod:`beamgyro.structure.modes`). Every bracketed
 scalar root of the package goes through this one function.
 
 References

@@ -29,16 +29,20 @@ an independent cross-check in ``tests/test_perturbation.py`` (skipped when not i
 
 from __future__ import annotations
 
-from .derivation import RomSlowFlowDerivation, derive_rom_slow_flow
-from .modulation import SlowFlow, SteadyState, slow_flow
-from .nonlinearity import (
+from beamgyro.perturbation.derivation import RomSlowFlowDerivation, derive_rom_slow_flow
+from beamgyro.perturbation.modulation import SlowFlow, SteadyState, slow_flow
+from beamgyro.perturbation.nonlinearity import (
     NonlinearityCurve,
     effective_nonlinearity,
     effective_nonlinearity_curve,
     printed_effective_nonlinearity,
 )
-from .onset import MultivaluednessOnset, multivaluedness_onset, onset_of_multivaluedness
-from .response import (
+from beamgyro.perturbation.onset import (
+    MultivaluednessOnset,
+    multivaluedness_onset,
+    onset_of_multivaluedness,
+)
+from beamgyro.perturbation.response import (
     PerturbationOptions,
     default_sigma_range,
     default_vac_max,
@@ -75,7 +79,7 @@ _MMS_NAMES = ("MultipleScalesProblem", "MultipleScalesResult", "derive_multiple_
 def __getattr__(name: str):
     """The sympy engine (:mod:`.mms`) is imported on first use, not with the package."""
     if name in _MMS_NAMES:
-        from . import mms
+        from beamgyro.perturbation import mms
 
         return getattr(mms, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

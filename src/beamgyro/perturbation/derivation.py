@@ -3,7 +3,7 @@ disk-cached numeric functions.
 
 :func:`derive_rom_slow_flow` runs the multiple-scales engine (:mod:`.mms`) on the single-mode
 ROM rows written about the static equilibrium; :func:`_compiled` lambdifies the result once per
-process and stores the generated code in :mod:`beamgyro.codecache`, keyed by the hash of this
+process and stores the generated code in :mod:`beamgyro._core.codecache`, keyed by the hash of this
 module and :mod:`.mms`, so a new process neither derives nor imports sympy. The equations,
 scaling and normal form are described in :mod:`beamgyro.perturbation.modulation`.
 """
@@ -16,13 +16,13 @@ from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
-from .. import codecache
-from ..device import DeviceError
+from beamgyro._core import codecache
+from beamgyro.device import DeviceError
 
 if TYPE_CHECKING:  # pragma: no cover
     import sympy as sp
 
-    from .mms import MultipleScalesProblem, MultipleScalesResult
+    from beamgyro.perturbation.mms import MultipleScalesProblem, MultipleScalesResult
 
 __all__ = ["RomSlowFlowDerivation", "derive_rom_slow_flow"]
 
@@ -90,7 +90,7 @@ def _rom_problem(form: Form) -> tuple[MultipleScalesProblem, dict[str, sp.Symbol
     """
     import sympy as sp
 
-    from .mms import MultipleScalesProblem
+    from beamgyro.perturbation.mms import MultipleScalesProblem
 
     eps, C = _sym("epsilon"), _sym("C")
     sig, vac = _sym("sigma"), _sym("V_ac")
@@ -184,7 +184,7 @@ def derive_rom_slow_flow(form: Form = "taylor") -> RomSlowFlowDerivation:
     """
     import sympy as sp
 
-    from .mms import derive_multiple_scales
+    from beamgyro.perturbation.mms import derive_multiple_scales
 
     prob, sy, coef = _rom_problem(form)
     res = derive_multiple_scales(prob)
@@ -266,7 +266,7 @@ def _compiled(form: Form) -> _Compiled:
 
     Two stages: ``coef(params) -> flow parameters`` (the expansion coefficients of the ROM
     about its static equilibrium, then ω, δ_q, δ_p) and the flows in those. The lambdified
-    code is stored by :mod:`beamgyro.codecache` (keyed by the hash of this module and
+    code is stored by :mod:`beamgyro._core.codecache` (keyed by the hash of this module and
     :mod:`.mms`), so a new process neither derives nor imports sympy.
     """
     if form not in ("taylor", "multiplied"):

@@ -2,7 +2,7 @@ r"""Slow flow (modulation equations) of the single-mode ROM near primary resonan
 
 Equations
 ---------
-Per axis i (0 = drive q, 1 = sense p, one mode each) the ROM row is (:mod:`beamgyro.rom.model`)
+Per axis i (0 = drive q, 1 = sense p, one mode each) the ROM row is (:mod:`beamgyro.rom.reduced`)
 
 .. math::
     m_i \ddot s_i + c_i \dot s_i + \hat\Omega g_i \dot s_j + k_i s_i + k_{ij} s_j
@@ -62,7 +62,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..device import DeviceError
+from beamgyro.device import DeviceError
 
 if TYPE_CHECKING:  # pragma: no cover
 
@@ -70,7 +70,13 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["SlowFlow", "SteadyState", "slow_flow"]
 
-from .derivation import _AXES, Form, RomSlowFlowDerivation, _compiled, derive_rom_slow_flow
+from beamgyro.perturbation.derivation import (
+    _AXES,
+    Form,
+    RomSlowFlowDerivation,
+    _compiled,
+    derive_rom_slow_flow,
+)
 
 
 # -------------------------------------------------------------------------------------------
@@ -356,7 +362,7 @@ class SlowFlow:
         return wq, wp
 
     def amplitudes(self, u: np.ndarray, samples: int = 48) -> dict[str, np.ndarray]:
-        """Response amplitudes of steady states u (n, 4) per the :mod:`beamgyro.response` rule.
+        """Response amplitudes of steady states u (n, 4) per the :mod:`beamgyro.rom.response` rule.
 
         drive_amplitude = max over a period of w_c (static + dynamic), sense likewise;
         ``*_dynamic_amplitude`` = (max − min)/2. Extremes are found on ``samples`` phases and

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..device import DeviceError
+from beamgyro.device import DeviceError
 
 if TYPE_CHECKING:  # pragma: no cover
 
@@ -18,8 +18,8 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["NonlinearityCurve", "effective_nonlinearity", "effective_nonlinearity_curve",
            "printed_effective_nonlinearity"]
 
-from .derivation import Form
-from .modulation import SlowFlow, _rom_parameters
+from beamgyro.perturbation.derivation import Form
+from beamgyro.perturbation.modulation import SlowFlow, _rom_parameters
 
 
 def effective_nonlinearity(rom: Any, normalization: str = "modal", form: Form = "taylor"
@@ -111,7 +111,7 @@ class NonlinearityCurve:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset along ``voltage_v``."""
-        from ..results import dataset, var
+        from beamgyro._core.serialize import dataset, var
 
         v = "voltage_v"
         return dataset(
@@ -143,7 +143,7 @@ def effective_nonlinearity_curve(rom: Any, points: int = 60, v_max_fraction: flo
     NonlinearityCurve
         τ, κ_gap and the drive frequency per voltage.
     """
-    from ..statics import pull_in
+    from beamgyro.statics import pull_in
 
     vp = pull_in(rom.device, "drive", rom.device.operation.rotation_rate_deg_s,
                  "single-mode").voltage_v

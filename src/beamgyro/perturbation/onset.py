@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from .modulation import SlowFlow
-from .response import _physical, _positive_real_roots, default_sigma_range
+from beamgyro.perturbation.modulation import SlowFlow
+from beamgyro.perturbation.response import _physical, _positive_real_roots, default_sigma_range
 
 __all__ = ["MultivaluednessOnset", "multivaluedness_onset", "onset_of_multivaluedness"]
 
@@ -46,7 +46,7 @@ class MultivaluednessOnset:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset (0-d variables; success and message in attrs)."""
-        from ..results import scalar_dataset
+        from beamgyro._core.serialize import scalar_dataset
 
         d = {k: v for k, v in self.to_dict().items() if k not in ("success", "message")}
         return scalar_dataset(d, {"vac_v": "V", "sigma_hz": "Hz", "drive_amplitude": "1",

@@ -8,7 +8,7 @@ normal-form polynomial gives exactly at any σ and V_AC
 scanned, and any steady state not lying on a traced branch (an isolated branch, or a part of
 the curve that left the range and came back) starts a new continuation in both directions.
 
-Amplitudes follow :mod:`beamgyro.response`: the largest body-centre deflection over a forcing
+Amplitudes follow :mod:`beamgyro.rom.response`: the largest body-centre deflection over a forcing
 period of the reconstructed second-order solution (eqs. 4.39–4.40, static part included) and
 (max − min)/2.
 """
@@ -23,10 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from ..continuation import continue_branch
-from ..device import DeviceError, check_number
-from ..response import ResponseBranch, ResponsePoint, ResponseResult, assess_validity
-from .modulation import SlowFlow
+from beamgyro.continuation import continue_branch
+from beamgyro.device import DeviceError, check_number
+from beamgyro.perturbation.modulation import SlowFlow
+from beamgyro.rom.response import ResponseBranch, ResponsePoint, ResponseResult, assess_validity
 
 __all__ = [
     "PerturbationOptions",
@@ -307,7 +307,7 @@ def default_sigma_range(rom_or_flow: Any, vac: float | None = None) -> tuple[flo
 
 
 def _delegate(name: str, *args: Any, **kwargs: Any) -> ResponseResult:
-    from .. import shooting
+    from beamgyro import shooting
 
     return getattr(shooting, name)(*args, **kwargs)
 

@@ -22,7 +22,7 @@ _REGION_COLORS = ("#d9f0d3", "#fee391", "#fdae6b", "#de2d26", "#bdbdbd")
 
 
 def _draw_locus(ax: Any, res: Any, label: str | None = None) -> None:
-    from ..bifurcation import PARAMETERS
+    from beamgyro.bifurcation import PARAMETERS
 
     style = _STYLE.get(res.method, {})
     for k, b in enumerate(res.branches):
@@ -89,7 +89,7 @@ def parameter_response(result: Any, device: Any = None) -> Figure:
     Figure
         The response panels with the parameter (name and unit) on the x axes.
     """
-    from .response import response_curves
+    from beamgyro.plots.response import response_curves
 
     fig = response_curves(result, device=device)
     pname = result.branches[0].parameter_name if result.branches else ""
@@ -112,7 +112,7 @@ def operating_map(result: Any) -> Figure:
         The region map with the loci and, when computed, the basin integrity (contours, or
         values on a grid too small for contours).
     """
-    from ..bifurcation import REGIONS
+    from beamgyro.bifurcation import REGIONS
 
     fig, ax = plt.subplots(figsize=(7.5, 5.2))
     cmap = ListedColormap(_REGION_COLORS)

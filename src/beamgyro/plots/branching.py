@@ -8,7 +8,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..response import ResponseResult
+from beamgyro.rom.response import ResponseResult
 
 __all__ = ["switched_branches"]
 

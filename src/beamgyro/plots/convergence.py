@@ -6,7 +6,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..galerkin import GalerkinConvergence
+from beamgyro.statics.convergence import GalerkinConvergence
 
 __all__ = ["galerkin_convergence"]
 
@@ -19,7 +19,7 @@ def galerkin_convergence(conv: GalerkinConvergence) -> Figure:
     Parameters
     ----------
     conv : GalerkinConvergence
-        A :func:`~beamgyro.galerkin.galerkin_convergence` result.
+        A :func:`~beamgyro.statics.convergence.galerkin_convergence` result.
 
     Returns
     -------

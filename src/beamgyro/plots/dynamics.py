@@ -10,7 +10,7 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from ..dynamics import BasinResult, SeparatrixResult, SimulationResult
+from beamgyro.dynamics import BasinResult, SeparatrixResult, SimulationResult
 
 __all__ = ["basin_of_attraction", "phase_portrait", "time_histories", "time_history"]
 

@@ -40,7 +40,7 @@ def backbone_overlay(backbones: Any, response: Any = None, device: Any = None,
     """
     bbs = [backbones] if not isinstance(backbones, Sequence) else list(backbones)
     if response is not None:
-        from .response import response_curves
+        from beamgyro.plots.response import response_curves
 
         fig = response_curves(response, device, dynamic=True)
         axs = fig.axes[:2]

@@ -71,7 +71,7 @@ def allan_deviation(sims: object | Sequence[object]) -> Figure:
     matplotlib.figure.Figure
         The figure.
     """
-    from ..noise.allan import _envelope_shape
+    from beamgyro.noise.allan import envelope_shape
 
     if not isinstance(sims, Sequence):
         sims = [sims]
@@ -89,7 +89,7 @@ def allan_deviation(sims: object | Sequence[object]) -> Figure:
         ax.loglog(tau, n_an / np.sqrt(tau), "--", color=color, lw=1,
                   label=f"analytic ARW {s.arw_analytic_deg_per_sqrt_h:.3g} °/√h "
                   f"({s.analytic_model})")
-        shape = np.array([_envelope_shape(t, s.sense_time_constant_s) for t in tau])
+        shape = np.array([envelope_shape(t, s.sense_time_constant_s) for t in tau])
         ax.loglog(tau, n_an * np.sqrt(shape / tau), ":", color=color, lw=1)
         if math.isfinite(a.arw_deg_per_sqrt_h):
             t0 = a.tau_arw_s

@@ -6,7 +6,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..perturbation.nonlinearity import NonlinearityCurve
+from beamgyro.perturbation.nonlinearity import NonlinearityCurve
 
 __all__ = ["effective_nonlinearity_vs_dc"]
 

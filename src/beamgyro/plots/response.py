@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..response import ResponseResult
+from beamgyro.rom.response import ResponseResult
 
 __all__ = ["force_response", "frequency_response", "response_curves"]
 
@@ -49,7 +49,7 @@ def _segments(mask: np.ndarray) -> list[slice]:
 
 def _limit_lines(ax: Any, device: Any, axis: str, ymax: float) -> None:
     """Physical-limit and static-saddle lines; noted in the corner when far off scale."""
-    from ..statics import contact_limit, static_deflection
+    from beamgyro.statics import contact_limit, static_deflection
 
     cl = contact_limit(device, axis).center_deflection
     volts = device.operation.drive_dc if axis == "drive" else device.operation.sense_dc

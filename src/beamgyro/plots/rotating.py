@@ -8,8 +8,8 @@ import matplotlib.pyplot as plt
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from ..rotating import FrequencySweep
-from .statics import MARKERS
+from beamgyro.plots.statics import MARKERS
+from beamgyro.rotating import FrequencySweep
 
 __all__ = ["instability_band_plot", "modal_frequencies_vs_rate", "split_vs_rate"]
 

@@ -6,7 +6,7 @@ import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 from matplotlib.patches import FancyArrowPatch, Rectangle
 
-from ..device import Device
+from beamgyro.device import Device
 
 __all__ = ["structure"]
 

@@ -8,8 +8,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..response import ResponseBranch, ResponseResult
-from ..shooting import Orbit
+from beamgyro.rom.response import ResponseBranch, ResponseResult
+from beamgyro.shooting import Orbit
 
 __all__ = ["floquet_diagram", "orbit_portraits", "shooting_response"]
 

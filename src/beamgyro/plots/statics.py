@@ -7,8 +7,8 @@ from collections.abc import Mapping, Sequence
 import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
-from ..modes import FrequencyCurve
-from ..statics import StaticCurve
+from beamgyro.statics import StaticCurve
+from beamgyro.structure.modes import FrequencyCurve
 
 __all__ = ["frequency_vs_dc", "static_deflection", "stationary_comparison"]
 
@@ -55,7 +55,7 @@ def frequency_vs_dc(curves: Mapping[str, Mapping[str, FrequencyCurve]]) -> Figur
     Parameters
     ----------
     curves : mapping
-        Axis to ``{label: FrequencyCurve}`` (:func:`beamgyro.modes.frequency_vs_dc`).
+        Axis to ``{label: FrequencyCurve}`` (:func:`beamgyro.structure.modes.frequency_vs_dc`).
 
     Returns
     -------

@@ -14,11 +14,9 @@ from __future__ import annotations
 
 import base64
 import html
-import importlib
 import inspect
 import io
 import pickle
-import pkgutil
 import time
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -27,13 +25,13 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from ..device import Device, DeviceError
-from ..fileio import atomic_write, output_errors
-from ..interrupt import check, deferred
-from ..units import short_repr
-from .base import ReproductionRow, Section, Table
-from .reproduction import reproduction_rows, reproduction_section
-from .values import ReportValues, report_values
+from beamgyro._core.files import atomic_write, output_errors
+from beamgyro._core.interrupts import check, deferred
+from beamgyro.device import Device
+from beamgyro.report.base import ReproductionRow, Section, Table
+from beamgyro.report.reproduction import reproduction_rows, reproduction_section
+from beamgyro.report.topics import ROW_BUILDERS, TOPICS, check_topics, row_builders, topic_names
+from beamgyro.report.values import ReportValues, report_values
 
 __all__ = [
     "ROW_BUILDERS",
@@ -53,39 +51,9 @@ __all__ = [
     "topic_names",
 ]
 
-_NOT_TOPICS = {"base", "reproduction", "values"}
-# every other module here is a capability's topic: ``SECTIONS``, ``ROWS`` and ``ORDER``
-TOPICS = sorted(
-    (importlib.import_module(f"{__name__}.{m.name}") for m in pkgutil.iter_modules(__path__)
-     if m.name not in _NOT_TOPICS),
-    key=lambda mod: getattr(mod, "ORDER", 100),
-)
-
 SECTION_BUILDERS: list[Callable[..., Section]] = [
     b for topic in TOPICS for b in topic.SECTIONS
 ] + [reproduction_section]
-ROW_BUILDERS: list[Callable[[], list[ReproductionRow]]] = [
-    b for topic in TOPICS for b in topic.ROWS
-]
-
-
-def topic_names() -> list[str]:
-    """Names of the report's topics in report order (``reproduction`` last), e.g. "statics".
-
-    Returns
-    -------
-    list of str
-        The topic names.
-    """
-    return [t.__name__.rsplit(".", 1)[1] for t in TOPICS] + ["reproduction"]
-
-
-def _check_topics(topics: list[str]) -> None:
-    names = topic_names()
-    for name in topics:
-        if name not in names:
-            raise DeviceError(f"sections = {short_repr(name)}: must be one of "
-                              + ", ".join(names))
 
 
 def section_builders(topics: list[str] | None = None) -> list[Callable[..., Section]]:
@@ -105,28 +73,9 @@ def section_builders(topics: list[str] | None = None) -> list[Callable[..., Sect
     """
     if topics is None:
         return list(SECTION_BUILDERS)
-    _check_topics(topics)
+    check_topics(topics)
     out = [b for t in TOPICS if t.__name__.rsplit(".", 1)[1] in topics for b in t.SECTIONS]
     return out + ([reproduction_section] if "reproduction" in topics else [])
-
-
-def row_builders(topics: list[str] | None = None) -> list[Callable[[], list[ReproductionRow]]]:
-    """The reproduction-row builders of the named topics (all when ``None``), in table order.
-
-    Parameters
-    ----------
-    topics : list of str, optional
-        Topic names (:func:`topic_names`); None: all.
-
-    Returns
-    -------
-    list of callable
-        Builders ``() -> list[ReproductionRow]``.
-    """
-    if topics is None:
-        return list(ROW_BUILDERS)
-    _check_topics(topics)
-    return [b for t in TOPICS if t.__name__.rsplit(".", 1)[1] in topics for b in t.ROWS]
 
 
 def default_builders(values: ReportValues) -> list[Callable[..., Section]]:
@@ -339,7 +288,7 @@ def _add_section(build: Callable[..., Section], device: Device, values: ReportVa
                  progress: Callable[[str], None] | None) -> int:
     """Build one section and append it to ``md`` / ``body`` (figures queued for rendering);
     a failing builder gives a "(failed)" section. A SIGINT while it is built drops it (the
-    caller's :func:`~beamgyro.interrupt.check`). Returns 1."""
+    caller's :func:`~beamgyro._core.interrupts.check`). Returns 1."""
     name = build.__name__.replace("_section", "")
     if progress:
         progress(name)
@@ -382,12 +331,12 @@ def build_report(
 ) -> ReportResult:
     """Write ``report.md`` (+ PNG figures) and a self-contained ``report.html`` to ``out_dir``.
 
-    Each section is written as soon as it is built. A SIGINT (:mod:`beamgyro.interrupt`)
+    Each section is written as soon as it is built. A SIGINT (:mod:`beamgyro._core.interrupts`)
     stops the run at the next compiled chunk or between sections: the section being built is
     dropped, the finished ones are written (``report.md`` and ``report.html``) with a closing
     section saying the report was interrupted, and the result has ``success`` False and a
     message starting with "interrupted". Every file is written atomically
-    (:func:`beamgyro.fileio.atomic_write`); a failure to write is
+    (:func:`beamgyro._core.files.atomic_write`); a failure to write is
     ``DeviceError("out = <dir>: <reason>")``.
 
     Parameters

@@ -143,7 +143,7 @@ def rows_to_markdown(rows: list[ReproductionRow]) -> str:
 
 
 def contact_criterion(device: object) -> str:
-    """Contact point of the report's dynamic runs on ``device`` (:mod:`beamgyro.contact`).
+    """Contact point of the report's dynamic runs on ``device`` (:mod:`beamgyro.structure.contact`).
 
     The thesis' chapter 5 counts pull-in when the body *centre* reaches the gap: its safe
     basin reaches the saddle w_S = 0.893 and its shooting branches the period-doubling near
@@ -178,7 +178,7 @@ def is_thesis_device(device: object) -> bool:
     bool
         True when every field but the name equals the thesis device's.
     """
-    from ..device import Device
+    from beamgyro.device import Device
 
     return (device.model_dump(exclude={"name"})
             == Device.thesis().model_dump(exclude={"name"}))

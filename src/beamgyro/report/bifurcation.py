@@ -4,15 +4,16 @@ Both fold loci of the device in the (σ, V_AC) plane — perturbation (slow flow
 shooting (full ROM) — with their cusps, and the operating map built from the slow-flow steady
 states and the loci (coarse grid; the basin-integrity contours are left to
 ``beamgyro operating-map --basin-grid``, seconds per point). Results are shared through
-:func:`beamgyro.operating.memo`.
+:func:`beamgyro._core.memo.memo`.
 """
 
 from __future__ import annotations
 
-from ..device import Device
-from ..operating import memo, rom_at
-from .base import ReproductionRow, Section, Table, fmt
-from .values import THESIS_CASES, ReportValues, report_values
+from beamgyro._core.memo import memo
+from beamgyro.device import Device
+from beamgyro.report.base import ReproductionRow, Section, Table, fmt
+from beamgyro.report.values import THESIS_CASES, ReportValues, report_values
+from beamgyro.rom.build import rom_at
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "bifurcation_rows", "bifurcation_section"]
 
@@ -23,8 +24,8 @@ def _shooting_locus(rom: object, seed: float, sigma_range: tuple[float, float],
     """The shooting locus seeded by the shooting section's memoised response at ``seed`` V
     (``window``: its σ range; the upper fold runs on towards the static saddle at large
     negative σ, which the figure does not need)."""
-    from ..bifurcation import fold_locus
-    from ..shooting import frequency_response
+    from beamgyro.bifurcation import fold_locus
+    from beamgyro.shooting import frequency_response
 
     fr = memo(frequency_response, rom, seed, tuple(sigma_range), ac_squared=True)
     return fold_locus(rom, "shooting", vac_max=vac_max, seed=seed, seed_response=fr,
@@ -34,7 +35,7 @@ def _shooting_locus(rom: object, seed: float, sigma_range: tuple[float, float],
 def _loci(rom: object, values: ReportValues | None = None) -> dict:
     """Both fold loci of the report (memoised: shared by the section and the rows; None: the
     thesis' cases)."""
-    from ..bifurcation import fold_locus
+    from beamgyro.bifurcation import fold_locus
 
     if values is None or values.thesis:
         seed, rng = THESIS_CASES["vacs"][-1], THESIS_CASES["sigma_range"]
@@ -69,8 +70,8 @@ def bifurcation_section(device: Device, values: ReportValues | None = None) -> S
     Section
         The report section: fold-locus and cusp tables and the locus and operating-map figures.
     """
-    from .. import plots
-    from ..bifurcation import operating_map
+    from beamgyro import plots
+    from beamgyro.bifurcation import operating_map
 
     values = values or report_values(device)
     rom = rom_at(device)

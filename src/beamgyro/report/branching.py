@@ -12,13 +12,14 @@ from __future__ import annotations
 
 import time
 
-from .. import plots
-from ..device import Device
-from ..operating import memo, rom_at
-from ..shooting import force_response
-from ..statics import contact_limit
-from .base import Section, Table, contact_criterion, fmt
-from .values import ReportValues, report_values
+from beamgyro import plots
+from beamgyro._core.memo import memo
+from beamgyro.device import Device
+from beamgyro.report.base import Section, Table, contact_criterion, fmt
+from beamgyro.report.values import ReportValues, report_values
+from beamgyro.rom.build import rom_at
+from beamgyro.shooting import force_response
+from beamgyro.statics import contact_limit
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "branching_rows", "branching_section"]
 

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from .. import plots
-from ..device import Device
-from ..galerkin import galerkin_convergence
-from ..operating import memo
-from .base import ReproductionRow, Section, Table, fmt
+from beamgyro import plots
+from beamgyro._core.memo import memo
+from beamgyro.device import Device
+from beamgyro.report.base import ReproductionRow, Section, Table, fmt
+from beamgyro.statics.convergence import galerkin_convergence
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "convergence_rows", "convergence_section"]
 

@@ -11,18 +11,18 @@ from __future__ import annotations
 
 import math
 
-from .. import plots
-from ..design.montecarlo import (
+from beamgyro import plots
+from beamgyro._core.memo import memo
+from beamgyro.design.montecarlo import (
     DEFAULT_SPEC,
     DEFAULT_TOLERANCES,
     MonteCarloOptions,
     default_spec,
     monte_carlo,
 )
-from ..device import Device
-from ..operating import memo
-from .base import Section, Table, fmt
-from .values import ReportValues, report_values
+from beamgyro.device import Device
+from beamgyro.report.base import Section, Table, fmt
+from beamgyro.report.values import ReportValues, report_values
 
 __all__ = ["ORDER", "REPORT_METRICS", "ROWS", "SECTIONS", "design_rows", "montecarlo_section"]
 

@@ -15,9 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import plots
-from ..device import Device, DeviceError
-from ..dynamics import (
+from beamgyro import plots
+from beamgyro._core.memo import memo
+from beamgyro.device import Device, DeviceError
+from beamgyro.dynamics import (
     PeriodicAttractor,
     SimulationResult,
     basin,
@@ -27,10 +28,10 @@ from ..dynamics import (
     simulate,
     threshold_velocity,
 )
-from ..operating import memo, rom_at
-from ..rom.model import ReducedOrderModel
-from .base import ReproductionRow, Section, Table, contact_criterion, fmt
-from .values import THESIS_CASES, ReportValues, report_values
+from beamgyro.report.base import ReproductionRow, Section, Table, contact_criterion, fmt
+from beamgyro.report.values import THESIS_CASES, ReportValues, report_values
+from beamgyro.rom.build import rom_at
+from beamgyro.rom.reduced import ReducedOrderModel
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "dynamics_rows", "jumps_section", "safe_basin_section"]
 
@@ -119,7 +120,7 @@ def _switch_cycle(sim: SimulationResult, atts: Sequence[PeriodicAttractor]) -> i
 # ---------------------------------------------------------------------------------------------
 def _lower_fold_245(device: Device) -> float | None:
     """Our first force-response turning point at σ = −245 Hz (shooting), if available."""
-    from ..shooting import force_response
+    from beamgyro.shooting import force_response
 
     try:
         fr = memo(force_response, rom_at(device), -245.0, 3.0, 0.0)

@@ -10,9 +10,9 @@ cores).
 
 from __future__ import annotations
 
-from ..device import Device, DeviceError
-from ..fem.compare import compare_geometries, default_variants, trust_limit
-from .base import ReproductionRow, Section, Table, fmt
+from beamgyro.device import Device, DeviceError
+from beamgyro.fem.compare import compare_geometries, default_variants, trust_limit
+from beamgyro.report.base import ReproductionRow, Section, Table, fmt
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "fem_rows", "fem_section"]
 

@@ -16,15 +16,16 @@ from __future__ import annotations
 
 import math
 
-from .. import plots
-from ..device import Device
-from ..gyro.characterize import DatasheetOptions, datasheet
-from ..gyro.loops import LoopOptions
-from ..gyro.plant import gyro_plant
-from ..gyro.settling import settling_estimate
-from ..gyro.simulate import DEFAULT_DRIVE_AMPLITUDE, GyroOptions, simulate_gyro
-from ..operating import memo, rom_at
-from .base import ReproductionRow, Section, Table, fmt
+from beamgyro import plots
+from beamgyro._core.memo import memo
+from beamgyro.device import Device
+from beamgyro.gyro.characterize import DatasheetOptions, datasheet
+from beamgyro.gyro.loops import LoopOptions
+from beamgyro.gyro.plant import gyro_plant
+from beamgyro.gyro.settling import settling_estimate
+from beamgyro.gyro.simulate import DEFAULT_DRIVE_AMPLITUDE, GyroOptions, simulate_gyro
+from beamgyro.report.base import ReproductionRow, Section, Table, fmt
+from beamgyro.rom.build import rom_at
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "gyro_rows", "gyro_section"]
 

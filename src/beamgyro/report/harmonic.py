@@ -12,18 +12,19 @@ import math
 
 import numpy as np
 
-from .. import plots
-from ..device import Device
-from ..harmonic import DEFAULT_HARMONICS, harmonic_orbit
-from ..harmonic import frequency_response as hb_frequency_response
-from ..harmonic.backbone import backbone
-from ..harmonic.core import Basis
-from ..harmonic.rom import RomSystem, _Extremes, _options
-from ..operating import memo, rom_at
-from ..shooting import frequency_response as shooting_frequency_response
-from ..shooting import periodic_orbits
-from .base import ReproductionRow, Section, Table
-from .values import ReportValues, report_values
+from beamgyro import plots
+from beamgyro._core.memo import memo
+from beamgyro.device import Device
+from beamgyro.harmonic import DEFAULT_HARMONICS, harmonic_orbit
+from beamgyro.harmonic import frequency_response as hb_frequency_response
+from beamgyro.harmonic.backbone import backbone
+from beamgyro.harmonic.core import Basis
+from beamgyro.harmonic.rom import Extremes, RomSystem, harmonic_options
+from beamgyro.report.base import ReproductionRow, Section, Table
+from beamgyro.report.values import ReportValues, report_values
+from beamgyro.rom.build import rom_at
+from beamgyro.shooting import frequency_response as shooting_frequency_response
+from beamgyro.shooting import periodic_orbits
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "harmonic_rows", "harmonic_section"]
 
@@ -50,8 +51,8 @@ def _convergence(rom, vac: float, sh, sigmas: tuple[float, ...]
     orbits = [o for s in sigmas for o in periodic_orbits(rom, s, vac, response=sh).orbits]
     rows, errs = [], {}
     for h in range(1, 9):
-        sysm = RomSystem(rom, "sigma_hz", vac, _options(harmonics=h))
-        ext = _Extremes(sysm, Basis(h))
+        sysm = RomSystem(rom, "sigma_hz", vac, harmonic_options(harmonics=h))
+        ext = Extremes(sysm, Basis(h))
         emax = emin = emu = 0.0
         for o in orbits:
             c, mu, ok, _ = harmonic_orbit(sysm.system, _coefficients(rom, o, h), o.sigma_hz,

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 
-from .. import plots
-from ..device import Device
-from ..noise import (
+from beamgyro import plots
+from beamgyro._core.memo import memo
+from beamgyro.device import Device
+from beamgyro.device.operating_point import OperatingPoint
+from beamgyro.noise import (
     linear_mtn,
     mtn_vs_vac,
     nonlinear_mtn,
@@ -14,9 +16,9 @@ from ..noise import (
     simulate_noise,
     single_valued_vac_max,
 )
-from ..operating import OperatingPoint, memo, rom_at
-from .base import ReproductionRow, Section, Table, fmt
-from .values import ReportValues, report_values
+from beamgyro.report.base import ReproductionRow, Section, Table, fmt
+from beamgyro.report.values import ReportValues, report_values
+from beamgyro.rom.build import rom_at
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "arw_caption", "curve_caption", "noise_rows",
            "noise_section"]
@@ -236,10 +238,10 @@ def arw_caption(arw_linear: float, drive_linear: float, arw_orbit: float, drive_
 
 
 def _fig61(device: Device, values: ReportValues, vw: float, vv: float) -> list:
-    from ..perturbation import frequency_response as pert_fr
-    from ..perturbation import onset_of_multivaluedness
-    from ..shooting import frequency_response as shoot_fr
-    from .values import onset_of
+    from beamgyro.perturbation import frequency_response as pert_fr
+    from beamgyro.perturbation import onset_of_multivaluedness
+    from beamgyro.report.values import onset_of
+    from beamgyro.shooting import frequency_response as shoot_fr
 
     def rounded(v: float) -> float:  # the thesis' 0.01 V; else three digits, rounded down
         if values.thesis:
@@ -255,7 +257,7 @@ def _fig61(device: Device, values: ReportValues, vw: float, vv: float) -> list:
         if not math.isfinite(onset):
             continue
         for vac in (rounded(onset), rounded(1.6 * onset)):
-            from ..perturbation import default_sigma_range
+            from beamgyro.perturbation import default_sigma_range
 
             lo, hi = default_sigma_range(r, vac)
             p = pert_fr(r, vac, sigma_hz=(lo, hi))

@@ -7,10 +7,12 @@ from typing import Any
 
 import numpy as np
 
-from ..device import Device
-from ..operating import OperatingPoint, device_at, memo, rom_at
-from .base import ReproductionRow, Section, Table, fmt
-from .values import ReportValues, report_values
+from beamgyro._core.memo import memo
+from beamgyro.device import Device
+from beamgyro.device.operating_point import OperatingPoint, device_at
+from beamgyro.report.base import ReproductionRow, Section, Table, fmt
+from beamgyro.report.values import ReportValues, report_values
+from beamgyro.rom.build import rom_at
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "perturbation_rows"]
 
@@ -44,8 +46,8 @@ def _fold_text(res: Any, unit: str) -> str:
 
 def slow_flow_section(device: Device, values: ReportValues | None = None) -> Section:
     """Derivation summary, normal-form coefficients, τ check against eq. 4.52, Fig. 4.1."""
-    from .. import plots
-    from ..perturbation import (
+    from beamgyro import plots
+    from beamgyro.perturbation import (
         effective_nonlinearity_curve,
         multivaluedness_onset,
         printed_effective_nonlinearity,
@@ -112,8 +114,8 @@ def frequency_response_section(device: Device, values: ReportValues | None = Non
 
     V_AC, rates and DC voltages from ``values`` (default: derived from ``device``).
     """
-    from .. import plots
-    from ..perturbation import frequency_response
+    from beamgyro import plots
+    from beamgyro.perturbation import frequency_response
 
     values = values or report_values(device)
     op = device.operation
@@ -160,8 +162,8 @@ def frequency_response_section(device: Device, values: ReportValues | None = Non
 def force_response_section(device: Device, values: ReportValues | None = None) -> Section:
     """Fig. 4.6: force-response at the report's σ (the thesis device: −147 Hz, the caption,
     and −245 Hz, the text)."""
-    from .. import plots
-    from ..perturbation import force_response
+    from beamgyro import plots
+    from beamgyro.perturbation import force_response
 
     values = values or report_values(device)
     op = device.operation
@@ -192,8 +194,8 @@ def force_response_section(device: Device, values: ReportValues | None = None) -
 
 def vac_quality_section(device: Device, values: ReportValues | None = None) -> Section:
     """Figs. 4.7 and 4.8: effect of V_AC (about the device's onset) and of Q (about its Q)."""
-    from .. import plots
-    from ..perturbation import frequency_response, multivaluedness_onset
+    from beamgyro import plots
+    from beamgyro.perturbation import frequency_response, multivaluedness_onset
 
     values = values or report_values(device)
     rom = rom_at(device)
@@ -233,7 +235,7 @@ def perturbation_rows() -> list[ReproductionRow]:
     list of ReproductionRow
         The rows of the thesis device.
     """
-    from ..perturbation import (
+    from beamgyro.perturbation import (
         force_response,
         frequency_response,
         multivaluedness_onset,

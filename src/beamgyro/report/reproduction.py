@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 
-from ..device import Device
-from .base import ReproductionRow, Section, Table, rows_to_markdown
+from beamgyro.device import Device
+from beamgyro.report.base import ReproductionRow, Section, Table, rows_to_markdown
 
 __all__ = ["reproduction_rows", "reproduction_section", "rows_to_markdown", "rows_to_xarray"]
 
@@ -31,7 +31,7 @@ def reproduction_rows(
         The rows, in builder order.
     """
     if builders is None:
-        from . import ROW_BUILDERS as builders  # the registry lives in the package
+        from beamgyro.report.topics import ROW_BUILDERS as builders  # imports every topic
     rows: list[ReproductionRow] = []
     for build in builders:
         rows.extend(build())
@@ -57,7 +57,7 @@ def rows_to_xarray(rows: list[ReproductionRow]):  # -> xarray.Dataset
     """
     import math
 
-    from ..results import dataset, label, var
+    from beamgyro._core.serialize import dataset, label, var
 
     def num(v: float | str) -> float:
         return float(v) if isinstance(v, int | float) else math.nan

@@ -4,18 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import plots
-from ..device import Device
-from ..operating import OperatingPoint, memo, rom_at
-from ..rotating import (
+from beamgyro import plots
+from beamgyro._core.memo import memo
+from beamgyro.device import Device
+from beamgyro.device.operating_point import OperatingPoint
+from beamgyro.report.base import ReproductionRow, Section, Table, fmt
+from beamgyro.report.values import ReportValues, report_values
+from beamgyro.rom.build import rom_at
+from beamgyro.rotating import (
     frequency_sweep,
     instability_band,
     modal_frequencies,
     scale_factor,
     tune_drive_dc,
 )
-from .base import ReproductionRow, Section, Table, fmt
-from .values import ReportValues, report_values
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "rotating_rows", "rotating_section"]
 

@@ -15,15 +15,17 @@ from typing import Any
 
 import numpy as np
 
-from .. import plots
-from ..device import Device, DeviceError
-from ..operating import OperatingPoint, memo, rom_at
-from ..response import ResponseBranch, ResponseResult
-from ..rom.model import ReducedOrderModel
-from ..shooting import force_response, frequency_response, linear_orbit, periodic_orbits
-from ..statics import contact_limit
-from .base import ReproductionRow, Section, Table, fmt
-from .values import ReportValues, report_values
+from beamgyro import plots
+from beamgyro._core.memo import memo
+from beamgyro.device import Device, DeviceError
+from beamgyro.device.operating_point import OperatingPoint
+from beamgyro.report.base import ReproductionRow, Section, Table, fmt
+from beamgyro.report.values import ReportValues, report_values
+from beamgyro.rom.build import rom_at
+from beamgyro.rom.reduced import ReducedOrderModel
+from beamgyro.rom.response import ResponseBranch, ResponseResult
+from beamgyro.shooting import force_response, frequency_response, linear_orbit, periodic_orbits
+from beamgyro.statics import contact_limit
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "shooting_rows", "shooting_section"]
 
@@ -35,7 +37,7 @@ _RANGE_DC = (-350.0, 150.0)
 
 def _perturbation() -> Any:
     """The multiple-scales module (the reference method of Figs. 5.1-5.5)."""
-    from .. import perturbation
+    from beamgyro import perturbation
 
     return perturbation
 

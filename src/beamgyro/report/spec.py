@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import math
 
-from ..device import Device
-from .base import Section, Table, fmt
-from .values import ReportValues, report_values
+from beamgyro.device import Device
+from beamgyro.report.base import Section, Table, fmt
+from beamgyro.report.values import ReportValues, report_values
 
 __all__ = ["ORDER", "ROWS", "SECTIONS", "spec_rows", "spec_section"]
 
@@ -35,8 +35,8 @@ def spec_section(device: Device, values: ReportValues | None = None) -> Section:
     Section
         The report section: one row per constraint (metric value, limit, pass / fail).
     """
-    from ..design.metrics import evaluate
-    from ..design.montecarlo import default_spec
+    from beamgyro.design.metrics import evaluate
+    from beamgyro.design.montecarlo import default_spec
 
     values = values or report_values(device)
     spec = values.spec if values.spec is not None else default_spec()

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from .. import plots
-from ..device import Device
-from ..modes import frequency_vs_dc, natural_frequencies
-from ..statics import contact_limit, pull_in, static_curve, static_deflection
-from .base import ReproductionRow, Section, Table, fmt
-from .values import ReportValues, report_values
+from beamgyro import plots
+from beamgyro.device import Device
+from beamgyro.report.base import ReproductionRow, Section, Table, fmt
+from beamgyro.report.values import ReportValues, report_values
+from beamgyro.statics import contact_limit, pull_in, static_curve, static_deflection
+from beamgyro.structure.modes import frequency_vs_dc, natural_frequencies
 
 __all__ = ["ROWS", "SECTIONS", "statics_modes_rows", "statics_section", "summary_section"]
 

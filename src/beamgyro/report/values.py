@@ -13,10 +13,10 @@ about the device it is given:
   and third V_AC (the peak where there is no fold), the σ window of the responses from
   :func:`beamgyro.perturbation.default_sigma_range` at the largest V_AC;
 * Q: the file's drive Q and the range Q/2, Q, 2Q;
-* the matched-DC tuning voltage (:func:`beamgyro.tuning.tune_drive_dc`; or not tunable, with
+* the matched-DC tuning voltage (:func:`beamgyro.statics.tuning.tune_drive_dc`; or not tunable, with
   the reason) and the static pull-in (:func:`beamgyro.statics.pull_in`);
 * rotation rates: decades below the rotation stability limit Ω_c
-  (:func:`beamgyro.validity.rotation_limit`, the start of the instability band).
+  (:func:`beamgyro.structure.validity.rotation_limit`, the start of the instability band).
 
 The thesis device (:meth:`beamgyro.Device.thesis`) keeps the thesis' own cases
 (:data:`THESIS_CASES`: V_AC = 0.3, 0.7, 1.2 V, σ = −147, −245 Hz, Q = 400, 600, 800, ...), so
@@ -33,10 +33,11 @@ from typing import Any
 
 import numpy as np
 
-from ..device import Device, DeviceError, check_number
-from ..operating import memo, rom_at
-from ..units import short_repr
-from .base import is_thesis_device
+from beamgyro._core.memo import memo
+from beamgyro._core.units import short_repr
+from beamgyro.device import Device, DeviceError, check_number
+from beamgyro.report.base import is_thesis_device
+from beamgyro.rom.build import rom_at
 
 __all__ = ["CONTACT_FRACTIONS", "MAX_VALUES", "PEAK_CAP", "Q_MULTIPLES", "RATE_FRACTIONS",
            "THESIS_CASES", "VAC_MULTIPLES", "ReportValues", "is_thesis_device", "onset_of",
@@ -194,7 +195,7 @@ class ReportValues:
 
     def to_dict(self) -> dict:
         """JSON-ready form (the spec as its constraints' labels)."""
-        from ..results import jsonable
+        from beamgyro._core.serialize import jsonable
 
         d = {k: v for k, v in self.__dict__.items() if k != "spec"}
         d["spec"] = None if self.spec is None else self.spec.to_dict()
@@ -252,7 +253,7 @@ def _peak_sigma(res: Any) -> float:
 
 def _linear_volts_per_gap(rom: Any) -> float:
     """V_AC per gap of linear resonant drive amplitude (σ = 0, small-V_AC limit)."""
-    from ..shooting import linear_orbit
+    from beamgyro.shooting import linear_orbit
 
     v_ref = 1e-3
     _, _, amp = linear_orbit(rom, 0.0, v_ref)
@@ -278,7 +279,7 @@ def onset_of(rom: Any) -> tuple[float, float, float]:
     tuple of float
         (V_AC [V], σ [Hz], max w_c [gap]) at the onset; NaN where none was found.
     """
-    from ..statics import contact_limit
+    from beamgyro.statics import contact_limit
 
     limit = float(contact_limit(rom.device, "drive").center_deflection)
     o = _onset(rom)
@@ -294,7 +295,7 @@ def _onset(rom: Any) -> Any:
     :func:`~beamgyro.perturbation.multivaluedness_onset` and of a window of ±30 half-bandwidths
     about the drive and sense resonances (at a high Q the default window, sized at a large
     V_AC, is so wide that its scan steps over the narrow fold interval of the true cusp)."""
-    from ..perturbation import multivaluedness_onset, slow_flow
+    from beamgyro.perturbation import multivaluedness_onset, slow_flow
 
     sf = memo(slow_flow, rom)
     h_hz = abs(sf.normal_form(1.0)["lambda"][0].real) * rom.groups.hz_from_nondim(1.0)
@@ -310,7 +311,7 @@ def _onset(rom: Any) -> Any:
 def _vac_at_peak(rom: Any, target: float, v_hi: float, steps: int = 12) -> float | None:
     """V_AC [V] below ``v_hi`` whose slow-flow frequency-response peaks at a drive amplitude
     ``target`` [gap] (bisection; None when the peak at ``v_hi`` stays below ``target``)."""
-    from ..perturbation import frequency_response
+    from beamgyro.perturbation import frequency_response
 
     def peak(v: float) -> float:
         res = memo(frequency_response, rom, vac=v)
@@ -330,7 +331,7 @@ def _onset_by_bisection(rom: Any, v_hi: float,
                         steps: int = 14) -> tuple[float, float, float] | None:
     """(V_AC [V], σ [Hz], max w_c [gap]) where the slow-flow frequency-response first has a
     pair of folds, by bisection in V_AC below ``v_hi`` (None: no fold at ``v_hi``)."""
-    from ..perturbation import frequency_response
+    from beamgyro.perturbation import frequency_response
 
     def folds(v: float) -> Any:
         res = memo(frequency_response, rom, vac=v)
@@ -351,7 +352,7 @@ def _onset_by_bisection(rom: Any, v_hi: float,
 
 
 def _tuning(device: Device) -> tuple[float | None, str, tuple[tuple[float, float], ...]]:
-    from ..tuning import tune_drive_dc
+    from beamgyro.statics.tuning import tune_drive_dc
 
     sense_dc = device.operation.sense_dc
     try:
@@ -372,9 +373,9 @@ def _tuning(device: Device) -> tuple[float | None, str, tuple[tuple[float, float
 def _derive(device: Device, given_vacs: tuple[float, ...] | None = None) -> ReportValues:
     """The derived values of ``device`` (memoised per device); ``given_vacs``: the V_AC of
     ``--vac``, from which σ and the V_AC-dependent ranges are then derived."""
-    from ..perturbation import default_sigma_range, frequency_response
-    from ..statics import contact_limit, pull_in
-    from ..validity import rotation_limit
+    from beamgyro.perturbation import default_sigma_range, frequency_response
+    from beamgyro.statics import contact_limit, pull_in
+    from beamgyro.structure.validity import rotation_limit
 
     op = device.operation
     thesis = is_thesis_device(device)
@@ -517,7 +518,7 @@ def report_values(device: Device, vac: tuple[float, ...] | str | None = None,
     ReportValues
         The values every section uses.
     """
-    from ..design.spec import Spec, load_spec
+    from beamgyro.design.spec import Spec, load_spec
 
     changes: dict[str, Any] = {}
     over: list[str] = []

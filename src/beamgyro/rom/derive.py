@@ -91,7 +91,7 @@ from typing import Any
 
 import sympy as sp
 
-from .kinematics import (
+from beamgyro.rom.kinematics import (
     _chain_dt,
     _cos2,
     _kinetic_density,
@@ -100,17 +100,12 @@ from .kinematics import (
     _section_frame,
     _sin2,
 )
-from .numeric import (
-    _TIP_NAMES,
-    AXES,
-    OMEGA_PAIRS,
+from beamgyro.rom.names import _TIP_NAMES, AXES, OMEGA_PAIRS
+from beamgyro.rom.numeric import (
     _make_evaluator,
-    cache_directory,
     electrostatic_force_vector,
     gyroscopic_matrix,
     modal_quantities,
-    numeric_coefficients,
-    numeric_evaluator,
     rate_accel_matrix,
     rate_force_vector,
     stiffness_matrix,
@@ -122,10 +117,7 @@ __all__ = [
     "PARAMETER_NAMES",
     "DerivedEquations",
     "derive_equations",
-    "cache_directory",
     "modal_quantities",
-    "numeric_coefficients",
-    "numeric_evaluator",
     "stiffness_matrix",
     "gyroscopic_matrix",
     "rate_accel_matrix",

@@ -31,8 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from ..device import DeviceError
-from ..modes import ModeShape, gauss_legendre
+from beamgyro.device import DeviceError
+from beamgyro.structure.modes import ModeShape, gauss_legendre
 
 __all__ = [
     "coupling_terms",

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 
 import sympy as sp
 
-from .numeric import _LINEAR_NAMES, _QUADRATIC_NAMES
+from beamgyro.rom.names import _LINEAR_NAMES, _QUADRATIC_NAMES
 
 
 # --------------------------------------------------------------------------------------------

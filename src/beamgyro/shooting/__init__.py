@@ -28,22 +28,22 @@ Two paths compute the period map and its derivatives:
     on any :class:`ForcedSystem` (generic right-hand side and Jacobian), see :func:`shoot` and
     :func:`continue_orbits`.
 
-Conventions (as :mod:`beamgyro.response`): σ [Hz] is measured from the effective drive frequency
+Conventions (as :mod:`beamgyro.rom.response`): σ [Hz] is measured from the effective drive frequency
 f_q = ``rom.effective_frequencies_hz()[0]``, Ω̂_e = ``rom.groups.nondim_from_hz(f_q + σ)``;
 the ROM state is x = (q, p, q̇, ṗ) (modal coordinates, nondimensional time); the orbit is given
 from forcing phase 0 (V_w = V_DC + V_AC at t̂ = 0). Amplitudes are body-centre displacements
 w_c = γ q, v_c = χ p as gap fractions: ``drive_max`` = max over the period (static part
 included), dynamic amplitude = (max − min)/2. Contact (the body's far edge reaching the gap
-during the period, :mod:`beamgyro.contact` — ``contact_threshold`` = 1 of it, at a centre
+during the period, :mod:`beamgyro.structure.contact` — ``contact_threshold`` = 1 of it, at a centre
 deflection γ₁/e₁ < 1 — or Newton driven there) is an outcome of the result, never an
 exception: a branch stops there with a message and a ``"contact"`` special point.
 """
 
 from __future__ import annotations
 
-from ..numerics.orbit import PeriodicOrbit
-from .flow import ShootingOptions
-from .generic import (
+from beamgyro.numerics.orbit import PeriodicOrbit
+from beamgyro.shooting.flow import ShootingOptions
+from beamgyro.shooting.generic import (
     ForcedSystem,
     OrbitBranch,
     PeriodicSolution,
@@ -51,8 +51,8 @@ from .generic import (
     floquet_multipliers,
     shoot,
 )
-from .orbits import Orbit, OrbitsResult, linear_orbit, periodic_orbit
-from .response import force_response, frequency_response, periodic_orbits
+from beamgyro.shooting.orbits import Orbit, OrbitsResult, linear_orbit, periodic_orbit
+from beamgyro.shooting.response import force_response, frequency_response, periodic_orbits
 
 __all__ = [
     "ForcedSystem",

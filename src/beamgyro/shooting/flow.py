@@ -9,14 +9,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..device import DeviceError
-from .generic import (
-    _TWO_PI,
-    ForcedSystem,
-    Method,
-    _Contact,
-    _ScipyFlow,
-)
+from beamgyro.device import DeviceError
+from beamgyro.shooting.generic import _TWO_PI, Contact, ForcedSystem, Method, _ScipyFlow
 
 
 # =============================================================================================
@@ -46,14 +40,15 @@ class ShootingOptions:
         default). ``False`` drops it (V_w² → V_DC² + 2 V_DC V_AC cos Ω_e t): the reading that
         reproduces the thesis' chapter-5 numbers (docs/errata_shooting.md).
     contact_threshold : an orbit whose body edge (w_edge or v_edge, the one contact criterion
-        of :mod:`beamgyro.contact`) reaches this gap fraction counts as contact: the branch
+        of :mod:`beamgyro.structure.contact`) reaches this gap fraction counts as contact: the
+        branch
         ends there (``kind="contact"``). 1.0 (default) = the body's far edge touches the
         electrode, at w_c = γ₁/e₁ < 1 of the gap (before the 1/(1 − w_c)² singularity).
     contact : the contact point of ``contact_threshold``: "edge" (the body's far edge, the one
         criterion, default) or "centre" (the body centre: the thesis' chapter-5 pull-in, to
         follow branches past the physical contact, with ``contact_threshold`` < 1 where the
         force is singular).
-    switch : branch switching (:mod:`beamgyro.shooting.switching`): continue the period-2T
+    switch : branch switching (:mod:`beamgyro.shooting.branch_switching`): continue the period-2T
         branch born at every period-doubling point and the other branch at every simple
         branch point found, and add them to the response (``period_multiple`` 2, 4, ...).
     switch_epsilon : start distance ε of a period-doubled branch along the eigenvector of
@@ -84,7 +79,19 @@ class ShootingOptions:
     max_period_multiple: int = 2
 
 
-def _options(**kw: Any) -> ShootingOptions:
+def shooting_options(**kw: Any) -> ShootingOptions:
+    """Validated :class:`ShootingOptions` from keyword overrides.
+
+    Parameters
+    ----------
+    **kw
+        Fields of :class:`ShootingOptions` to override.
+
+    Returns
+    -------
+    ShootingOptions
+        The options; an unknown name or a value outside its rule raises DeviceError.
+    """
     names = {f.name for f in fields(ShootingOptions)}
     for k, v in kw.items():
         if k not in names:
@@ -107,11 +114,19 @@ def _options(**kw: Any) -> ShootingOptions:
     return opts
 
 
-class _RomData:
-    """The ROM packed for the compiled core, and its forcing-frequency conversion."""
+class RomData:
+    """The ROM packed for the compiled core, and its forcing-frequency conversion.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The ROM at its operating point.
+    contact : {"edge", "centre"}, optional
+        The contact point of the terminal event.
+    """
 
     def __init__(self, rom: Any, contact: str = "edge") -> None:
-        from ..numerics.packed import pack
+        from beamgyro.numerics.packed import pack
 
         self.rom = rom
         self.contact = contact
@@ -137,13 +152,25 @@ class _RomData:
         return x[..., : self.nd] @ self.gamma, x[..., self.nd: self.n] @ self.chi
 
 
-class _RomFlow:
-    """Period map of the ROM for parameter ``pname`` ("sigma_hz" or "vac_v").
+class RomFlow:
+    """Period map of the ROM for parameter ``pname``: the problem object of a shooting branch.
 
-    ``fixed`` is the other parameter (V_AC for σ, σ for V_AC).
+    The continuation in :mod:`beamgyro.shooting.response` and the fold loci of
+    :mod:`beamgyro.bifurcation` both take it (BifurcationKit's problem object).
+
+    Parameters
+    ----------
+    data : RomData
+        The packed ROM.
+    pname : {"sigma_hz", "vac_v"}
+        The continuation parameter.
+    fixed : float
+        The other parameter (V_AC [V] for σ, σ [Hz] for V_AC).
+    opts : ShootingOptions
+        The method's settings.
     """
 
-    def __init__(self, data: _RomData, pname: str, fixed: float, opts: ShootingOptions) -> None:
+    def __init__(self, data: RomData, pname: str, fixed: float, opts: ShootingOptions) -> None:
         self.d = data
         self.pname = pname
         self.fixed = float(fixed)
@@ -161,10 +188,10 @@ class _RomFlow:
     # -- compiled path -----------------------------------------------------------------------
     def _kernel(self, x: np.ndarray, p: float, variational: bool, store: bool,
                 n_steps: int | None = None):
-        from ..interrupt import compiled
-        from ..numerics import status
-        from ..numerics.integrate import integrate_fixed
-        from ..numerics.packed import with_forcing
+        from beamgyro._core.interrupts import compiled
+        from beamgyro.numerics import status
+        from beamgyro.numerics.integrate import integrate_fixed
+        from beamgyro.numerics.packed import with_forcing
 
         d = self.d
         sigma, vac = self.point(p)
@@ -178,7 +205,7 @@ class _RomFlow:
             sigma_s = f"σ = {sigma:.6g} Hz, V_AC = {vac:.6g} V"
             thr = self.opts.contact_threshold
             point = "body edge" if self.opts.contact == "edge" else "body centre"
-            raise _Contact((f"the {point} reached {thr:g} of the gap during the period"
+            raise Contact((f"the {point} reached {thr:g} of the gap during the period"
                             if status.is_contact(out[1]) else status.describe(out[1]))
                            + f" at {sigma_s}")
         return out
@@ -207,7 +234,7 @@ class _RomFlow:
             self.n_steps = want
 
     def advance(self, x: np.ndarray, p: float, periods: int) -> np.ndarray:
-        """State after ``periods`` forcing periods from x (time integration; _Contact raised)."""
+        """State after ``periods`` forcing periods from x (time integration; Contact raised)."""
         y = np.asarray(x, dtype=float)
         if self.opts.method == "scipy":
             flow = self._scipy_flow(p)

@@ -11,9 +11,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..continuation import ContinuationResult, continue_branch
-from ..numerics.newton import MapContact, NewtonOptions, solve_period_map
-from ..numerics.orbit import PeriodicOrbit
+from beamgyro.continuation import ContinuationResult, continue_branch
+from beamgyro.numerics.newton import MapContact, NewtonOptions, solve_period_map
+from beamgyro.numerics.orbit import PeriodicOrbit
 
 Method = Literal["compiled", "scipy"]
 _TWO_PI = 2.0 * math.pi
@@ -22,7 +22,7 @@ _TWO_PI = 2.0 * math.pi
 # =============================================================================================
 # errors and small helpers
 # =============================================================================================
-_Contact = MapContact
+Contact = MapContact
 """The trajectory reached w_c = 1 or v_c = 1 (or left the domain) during the period."""
 
 PeriodicSolution = PeriodicOrbit
@@ -72,24 +72,51 @@ def neimark_sacker_ratio(multipliers: np.ndarray) -> float:
     return float(abs(np.angle(m)) / _TWO_PI)
 
 
-def _hermite_extremes(tau: np.ndarray, y: np.ndarray, dy: np.ndarray) -> tuple[float, float]:
+def hermite_extremes(tau: np.ndarray, y: np.ndarray, dy: np.ndarray) -> tuple[float, float]:
     """Max and min of a sampled smooth signal y(τ) (with dy/dτ) by cubic Hermite refinement.
 
     Every interval's cubic Hermite interpolant is maximised/minimised in closed form (error
     O(h⁴) instead of the O(h²) of the samples alone). One signal of
-    :func:`_hermite_extremes_rows`.
+    :func:`hermite_extremes_rows`.
+
+    Parameters
+    ----------
+    tau : ndarray
+        Sample times (increasing).
+    y : ndarray
+        The signal at ``tau``.
+    dy : ndarray
+        Its derivative dy/dτ at ``tau``.
+
+    Returns
+    -------
+    tuple of float
+        (max, min).
     """
-    mx, mn = _hermite_extremes_rows(tau, y, dy)
+    mx, mn = hermite_extremes_rows(tau, y, dy)
     return float(mx), float(mn)
 
 
-def _hermite_extremes_rows(tau: np.ndarray, y: np.ndarray, dy: np.ndarray
+def hermite_extremes_rows(tau: np.ndarray, y: np.ndarray, dy: np.ndarray
                            ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_hermite_extremes` of every row of ``y`` (..., k) at once (samples on the last
-    axis, ``tau`` broadcasting against ``y``): (max, min) arrays of shape ``y.shape[:-1]``.
+    """:func:`hermite_extremes` of every row of ``y`` at once.
 
     Element for element the same arithmetic as one row at a time (and a max of maxima is
     the max of the union), so each row's result is bit for bit its one-signal value.
+
+    Parameters
+    ----------
+    tau : ndarray
+        Sample times on the last axis, broadcasting against ``y``.
+    y : ndarray
+        Signals (..., k), samples on the last axis.
+    dy : ndarray
+        Their derivatives, shaped as ``y``.
+
+    Returns
+    -------
+    tuple of ndarray
+        (max, min), each of shape ``y.shape[:-1]``.
     """
     h = np.diff(tau, axis=-1)
     y0, y1 = y[..., :-1], y[..., 1:]
@@ -184,13 +211,13 @@ class _ScipyFlow:
         events = [self._wrap_event(ev, p) for ev in sysm.events]
         for ev in events:
             if ev(0.0, y0) <= 0.0:
-                raise _Contact("the initial state is beyond a terminal event (contact)")
+                raise Contact("the initial state is beyond a terminal event (contact)")
         from scipy.integrate import solve_ivp  # the reference path only (slow to import)
 
         sol = solve_ivp(fun, (0.0, period), y0, method="DOP853", rtol=self.rtol,
                         atol=self.atol, dense_output=dense, events=events or None)
         if sol.status == 1 or not sol.success or not np.all(np.isfinite(sol.y[:, -1])):
-            raise _Contact(sol.message if sol.status != 1 else "terminal event (contact)")
+            raise Contact(sol.message if sol.status != 1 else "terminal event (contact)")
         return sol, period
 
     @staticmethod
@@ -251,7 +278,7 @@ def _settle(flow: Any, x0: np.ndarray, p: float, tol: float, max_iter: int,
     while done < max_periods:
         try:
             y = flow.advance(y, p, chunk)
-        except _Contact:
+        except Contact:
             return (y, None, math.inf, res[3], "contact",
                     f"Newton did not converge from the initial state and the motion from it "
                     f"reaches the electrode within {done + chunk} forcing periods (contact: "
@@ -341,7 +368,7 @@ class OrbitBranch:
     continuation : the engine's raw result.
     period_multiple : the orbits' period in forcing periods (1: T-periodic; 2: the branch
         born at a period-doubling, continued on the 2T map; see
-        :mod:`beamgyro.shooting.switching`). The
+        :mod:`beamgyro.shooting.branch_switching`). The
         state, multipliers and stability are those of the ``period_multiple``·T map.
     """
 
@@ -388,7 +415,7 @@ class _CachedProblem:
         if key != self.key:
             try:
                 self.value = self.flow(u, p)
-            except _Contact as exc:
+            except Contact as exc:
                 self.contacts += 1
                 self.last_contact = str(exc)
                 self.value = None
@@ -454,7 +481,7 @@ def _continue(
         if ev is None:
             try:
                 ev = floquet_multipliers(flow(sp.u, sp.parameter)[1])
-            except _Contact:
+            except Contact:
                 ev = np.full(dim, np.nan, dtype=complex)
         entry = {"kind": _KIND_NAMES.get(sp.kind, sp.kind), "parameter": sp.parameter,
                  "state": sp.u, "multipliers": np.asarray(ev), "index": sp.index,

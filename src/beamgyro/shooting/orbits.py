@@ -9,21 +9,16 @@ from typing import Any
 
 import numpy as np
 
-from ..device import DeviceError, check_number
-from ..numerics.orbit import PeriodicOrbit
-from .flow import (
-    ShootingOptions,
-    _options,
-    _RomData,
-    _RomFlow,
-)
-from .generic import (
-    _Contact,
+from beamgyro.device import DeviceError, check_number
+from beamgyro.numerics.orbit import PeriodicOrbit
+from beamgyro.shooting.flow import RomData, RomFlow, ShootingOptions, shooting_options
+from beamgyro.shooting.generic import (
+    Contact,
     _continue,
-    _hermite_extremes,
     _newton,
     _settle,
     floquet_multipliers,
+    hermite_extremes,
 )
 
 # =============================================================================================
@@ -70,7 +65,7 @@ class OrbitsResult:
     def to_xarray(self) -> Any:
         """Every orbit along an ``orbit`` dimension (samples along ``sample``, NaN-padded to
         the longest orbit; ``t_hat`` is a per-orbit variable). Units in ``attrs``."""
-        from ..results import PHASE, dataset, var
+        from beamgyro._core.serialize import PHASE, dataset, var
 
         k = max((o.t.size for o in self.orbits), default=0)
         m = max((np.asarray(o.multipliers).size for o in self.orbits), default=0)
@@ -160,7 +155,7 @@ def linear_orbit(rom: Any, sigma_hz: float, vac: float | None = None
     return x0, s0, amp
 
 
-def _build_orbit(flow: _RomFlow, x: np.ndarray, p: float, phi: np.ndarray | None, outcome: str,
+def _build_orbit(flow: RomFlow, x: np.ndarray, p: float, phi: np.ndarray | None, outcome: str,
                  message: str, it: int, rn: float, samples: int) -> Orbit:
     d = flow.d
     sigma, vac = flow.point(p)
@@ -184,8 +179,8 @@ def _build_orbit(flow: _RomFlow, x: np.ndarray, p: float, phi: np.ndarray | None
             drive_dot, sense_dot = d.center(traj[:, d.n:])
             ddrive, dsense = d.center(dtraj)
             body = np.column_stack([drive, drive_dot, sense, sense_dot])
-            ext = (*_hermite_extremes(t, drive, ddrive), *_hermite_extremes(t, sense, dsense))
-        except _Contact as exc:
+            ext = (*hermite_extremes(t, drive, ddrive), *hermite_extremes(t, sense, dsense))
+        except Contact as exc:
             ok, outcome, message = False, "contact", str(exc)
     return PeriodicOrbit(
         state=x.copy(), center_state=center, sigma_hz=float(sigma), vac_v=float(vac),
@@ -196,7 +191,7 @@ def _build_orbit(flow: _RomFlow, x: np.ndarray, p: float, phi: np.ndarray | None
         trajectory=traj)
 
 
-def _center_to_state(data: _RomData, center: np.ndarray, rom: Any) -> np.ndarray:
+def _center_to_state(data: RomData, center: np.ndarray, rom: Any) -> np.ndarray:
     """(w_c, ẇ_c, v_c, v̇_c) → (q, p, q̇, ṗ) (single mode per axis; the rest at rest/static)."""
     center = np.asarray(center, dtype=float).ravel()
     if center.size != 4:
@@ -254,13 +249,13 @@ def periodic_orbit(
         With ``outcome="contact"`` when Newton is driven to the electrode (no crash).
     """
     _check_rom(rom)
-    opts = _options(**options)
+    opts = shooting_options(**options)
     sigma_hz = check_number("sigma_hz", sigma_hz)
     vac = _check_vac(rom.drive_ac if vac is None else vac)
-    data = _RomData(rom, opts.contact)
+    data = RomData(rom, opts.contact)
     if data.f_q + sigma_hz <= 0:
         raise DeviceError(f"sigma_hz = {sigma_hz}: the forcing frequency f_q + σ must be > 0")
-    flow = _RomFlow(data, "sigma_hz", vac, opts)
+    flow = RomFlow(data, "sigma_hz", vac, opts)
     if initial_center is not None:
         x0 = _center_to_state(data, initial_center, rom)
     elif initial is not None:
@@ -269,7 +264,7 @@ def periodic_orbit(
             raise DeviceError(f"initial = {x0.tolist()}: needs {2 * data.n} values")
     else:
         # linear forced response as the guess; if Newton fails, ramp V_AC up from 0 at this σ
-        start, msg0 = _start(flow, sigma_hz, opts)
+        start, msg0 = start_orbit(flow, sigma_hz, opts)
         if start is None:
             x0 = linear_orbit(rom, sigma_hz, vac)[0]
             return _build_orbit(flow, x0, sigma_hz, None, "no-convergence", msg0, 0, math.nan,
@@ -283,12 +278,26 @@ def _same_orbit(a: np.ndarray, b: np.ndarray) -> bool:
     return float(np.max(np.abs(a - b))) <= 1e-6 * (1.0 + float(np.max(np.abs(a))))
 
 
-def _start(flow: _RomFlow, p: float, opts: ShootingOptions, avoid: np.ndarray | None = None
-           ) -> tuple[np.ndarray | None, str]:
+def start_orbit(flow: RomFlow, p: float, opts: ShootingOptions,
+                avoid: np.ndarray | None = None) -> tuple[np.ndarray | None, str]:
     """Periodic orbit at the branch start: linear guess + Newton, else a V_AC ramp from 0.
 
-    ``avoid``: an orbit already known at p (the end of another branch); a start converging to
-    it is rejected in favour of the ramp.
+    Parameters
+    ----------
+    flow : RomFlow
+        The period map.
+    p : float
+        The parameter value of the start.
+    opts : ShootingOptions
+        Newton tolerance and iterations.
+    avoid : ndarray, optional
+        An orbit already known at p (the end of another branch); a start converging to it is
+        rejected in favour of the ramp.
+
+    Returns
+    -------
+    tuple
+        (initial state of the orbit or None, message).
     """
     d = flow.d
     sigma, vac = flow.point(p)
@@ -301,7 +310,7 @@ def _start(flow: _RomFlow, p: float, opts: ShootingOptions, avoid: np.ndarray | 
     if flow.pname == "vac_v":
         return None, msg
     # ramp V_AC from 0 at this σ (force-response) and take its end point
-    ramp = _RomFlow(d, "vac_v", sigma, opts)
+    ramp = RomFlow(d, "vac_v", sigma, opts)
     ramp.n_steps = flow.n_steps
     br = _continue(ramp, 2 * d.n, np.concatenate([d.rom.static_equilibrium_cached,
                                                   np.zeros(d.n)]), 0.0,

@@ -10,38 +10,33 @@ from typing import Any
 
 import numpy as np
 
-from ..device import DeviceError, check_number
-from ..response import ResponseBranch, ResponsePoint, ResponseResult, assess_validity
-from .flow import (
-    ShootingOptions,
-    _options,
-    _RomData,
-    _RomFlow,
-)
-from .generic import (
+from beamgyro.device import DeviceError, check_number
+from beamgyro.rom.response import ResponseBranch, ResponsePoint, ResponseResult, assess_validity
+from beamgyro.shooting.flow import RomData, RomFlow, ShootingOptions, shooting_options
+from beamgyro.shooting.generic import (
+    Contact,
     OrbitBranch,
-    _Contact,
     _continue,
-    _hermite_extremes,
-    _hermite_extremes_rows,
     _newton,
+    hermite_extremes,
+    hermite_extremes_rows,
 )
-from .orbits import (
+from beamgyro.shooting.orbits import (
     Orbit,
     OrbitsResult,
     _build_orbit,
     _check_rom,
     _check_vac,
     _same_orbit,
-    _start,
     periodic_orbit,
+    start_orbit,
 )
 
 
 # =============================================================================================
 # the gyroscope ROM: frequency- and force-response by continuation
 # =============================================================================================
-def _branch_arrays(flow: _RomFlow, br: OrbitBranch) -> dict[str, np.ndarray]:
+def _branch_arrays(flow: RomFlow, br: OrbitBranch) -> dict[str, np.ndarray]:
     """Amplitudes of every branch point (one stored integration per point; the Hermite
     refinement of all points at once)."""
     d = flow.d
@@ -52,7 +47,7 @@ def _branch_arrays(flow: _RomFlow, br: OrbitBranch) -> dict[str, np.ndarray]:
         try:
             t, traj, dtraj = flow.trajectory(br.state[i], float(br.parameter[i]),
                                              flow.n_steps + 1)
-        except _Contact:
+        except Contact:
             continue
         except KeyboardInterrupt:  # keep the branch; the remaining amplitudes stay NaN
             break
@@ -62,21 +57,21 @@ def _branch_arrays(flow: _RomFlow, br: OrbitBranch) -> dict[str, np.ndarray]:
         rows.append((t, w, dw, v, dv))
     if done:  # every trajectory has flow.n_steps + 1 samples
         t, w, dw, v, dv = (np.array(col) for col in zip(*rows, strict=True))
-        out["dmax"][done], out["dmin"][done] = _hermite_extremes_rows(t, w, dw)
-        out["smax"][done], out["smin"][done] = _hermite_extremes_rows(t, v, dv)
+        out["dmax"][done], out["dmin"][done] = hermite_extremes_rows(t, w, dw)
+        out["smax"][done], out["smin"][done] = hermite_extremes_rows(t, v, dv)
     return out
 
 
-def _flow_of(flow: _RomFlow, br: OrbitBranch) -> Any:
+def _flow_of(flow: RomFlow, br: OrbitBranch) -> Any:
     """The branch's period map: the one-period flow, or its period_multiple-fold composition."""
     if br.period_multiple == 1:
         return flow
-    from .switching import MultipleFlow
+    from beamgyro.shooting.branch_switching import MultipleFlow
 
     return MultipleFlow(flow, br.period_multiple)
 
 
-def _response_branch(flow: _RomFlow, br: OrbitBranch) -> ResponseBranch:
+def _response_branch(flow: RomFlow, br: OrbitBranch) -> ResponseBranch:
     a = _branch_arrays(flow, br)
     mu = br.multipliers
     return ResponseBranch(
@@ -94,7 +89,7 @@ def _response_branch(flow: _RomFlow, br: OrbitBranch) -> ResponseBranch:
     )
 
 
-def _special_points(flow: _RomFlow, br: OrbitBranch) -> tuple[list[ResponsePoint],
+def _special_points(flow: RomFlow, br: OrbitBranch) -> tuple[list[ResponsePoint],
                                                                 list[ResponsePoint]]:
     folds, others = [], []
     for sp in br.special_points:
@@ -104,9 +99,9 @@ def _special_points(flow: _RomFlow, br: OrbitBranch) -> tuple[list[ResponsePoint
             t, traj, dtraj = flow.trajectory(sp["state"], p, flow.n_steps + 1)
             w, v = flow.d.center(traj)
             dw, dv = flow.d.center(dtraj)
-            dmax = _hermite_extremes(t, w, dw)[0]
-            smax = _hermite_extremes(t, v, dv)[0]
-        except _Contact:
+            dmax = hermite_extremes(t, w, dw)[0]
+            smax = hermite_extremes(t, v, dv)[0]
+        except Contact:
             pass
         ratio = sp.get("frequency_ratio")
         pt = ResponsePoint(flow.pname, p, dmax, smax, sp["kind"],  # type: ignore[arg-type]
@@ -116,7 +111,7 @@ def _special_points(flow: _RomFlow, br: OrbitBranch) -> tuple[list[ResponsePoint
     return folds, others
 
 
-def _collect(flow: _RomFlow, branches: list[OrbitBranch], kind: str, fixed: dict, t0: float,
+def _collect(flow: RomFlow, branches: list[OrbitBranch], kind: str, fixed: dict, t0: float,
              extra_msg: str = "") -> ResponseResult:
     rbs, folds, others = [], [], []
     for br in branches:
@@ -136,10 +131,33 @@ def _collect(flow: _RomFlow, branches: list[OrbitBranch], kind: str, fixed: dict
                            flow.d.rom)
 
 
-def _sweep(flow: _RomFlow, lo: float, hi: float, opts: ShootingOptions, scale: float,
-           ds_default: float, ds_max_default: float, progress: Callable | None,
-           start_high: bool) -> tuple[list[OrbitBranch], str]:
-    """Continue from one end of [lo, hi]; then from the other end if that is a new orbit."""
+def sweep_branches(flow: RomFlow, lo: float, hi: float, opts: ShootingOptions, scale: float,
+                   ds_default: float, ds_max_default: float, progress: Callable | None,
+                   start_high: bool) -> tuple[list[OrbitBranch], str]:
+    """Continue from one end of [lo, hi]; then from the other end if that is a new orbit.
+
+    Parameters
+    ----------
+    flow : RomFlow
+        The period map (the problem).
+    lo, hi : float
+        The parameter interval.
+    opts : ShootingOptions
+        The method's settings (``ds`` / ``ds_max`` override the defaults).
+    scale : float
+        Parameter scale of the arclength.
+    ds_default, ds_max_default : float
+        Step and largest step when ``opts`` does not set them.
+    progress : callable or None
+        Progress callback.
+    start_high : bool
+        Start at ``hi`` (else at ``lo``).
+
+    Returns
+    -------
+    tuple
+        (the branches, a note on how the sweep ended).
+    """
     n2 = 2 * flow.d.n
     ends = (hi, lo) if start_high else (lo, hi)
     branches: list[OrbitBranch] = []
@@ -152,7 +170,7 @@ def _sweep(flow: _RomFlow, lo: float, hi: float, opts: ShootingOptions, scale: f
             last = branches[0]
             if last.n_points and abs(last.parameter[-1] - p_start) < 1e-9 * max(1, abs(p_start)):
                 avoid = last.state[-1]  # the first branch already ends here on this orbit
-        x0, msg = _start(flow, p_start, opts, avoid)
+        x0, msg = start_orbit(flow, p_start, opts, avoid)
         if x0 is None:
             if k == 0 or avoid is None:
                 notes.append(f"no periodic orbit found to start from at {flow.pname} = "
@@ -171,7 +189,7 @@ def _sweep(flow: _RomFlow, lo: float, hi: float, opts: ShootingOptions, scale: f
         if br.outcome == "interrupted":
             break
     if opts.switch and not any(b.outcome == "interrupted" for b in branches):
-        from .switching import SwitchOptions, switch_all
+        from beamgyro.shooting.branch_switching import SwitchOptions, switch_all
 
         sw = SwitchOptions(p_min=lo, p_max=hi, ds=opts.ds or ds_default, ds_min=opts.ds_min,
                            ds_max=opts.ds_max or ds_max_default, max_steps=opts.max_steps,
@@ -218,26 +236,26 @@ def frequency_response(
     Examples
     --------
     >>> from beamgyro.device import Device
-    >>> from beamgyro.operating import rom_at
+    >>> from beamgyro.rom.build import rom_at
     >>> res = frequency_response(rom_at(Device.thesis()), vac=0.3, sigma_hz=(-60.0, 40.0))
     >>> res.success, res.kind, len(res.folds)
     (True, 'frequency-response', 0)
     """
     _check_rom(rom)
-    opts = _options(**options)
+    opts = shooting_options(**options)
     vac = _check_vac(rom.drive_ac if vac is None else vac)
     lo, hi = (check_number("sigma_hz", s) for s in sigma_hz)
     if not lo < hi:
         raise DeviceError(f"sigma_hz = {tuple(sigma_hz)}: needs lo < hi")
     t0 = time.perf_counter()
-    data = _RomData(rom, opts.contact)
+    data = RomData(rom, opts.contact)
     if data.f_q + lo <= 0:
         raise DeviceError(f"sigma_hz = {tuple(sigma_hz)}: the forcing frequency f_q + σ must "
                           "stay > 0")
-    flow = _RomFlow(data, "sigma_hz", vac, opts)
+    flow = RomFlow(data, "sigma_hz", vac, opts)
     bw = data.f_q / rom.device.operation.quality_factor_drive
     scale = opts.parameter_scale or bw
-    branches, note = _sweep(flow, lo, hi, opts, scale, 0.02, 0.08, progress, True)
+    branches, note = sweep_branches(flow, lo, hi, opts, scale, 0.02, 0.08, progress, True)
     return _collect(flow, branches, "frequency-response", {"vac_v": vac}, t0, note)
 
 
@@ -274,23 +292,23 @@ def force_response(
         ``kind="force-response"``, parameter ``vac_v``, ``fixed={"sigma_hz": σ}``.
     """
     _check_rom(rom)
-    opts = _options(**options)
+    opts = shooting_options(**options)
     sigma_hz = check_number("sigma_hz", sigma_hz)
     lo, hi = _check_vac(vac_min), _check_vac(vac_max)
     if not lo < hi:
         raise DeviceError(f"vac_min, vac_max = {lo}, {hi}: needs vac_min < vac_max")
     t0 = time.perf_counter()
-    data = _RomData(rom, opts.contact)
+    data = RomData(rom, opts.contact)
     if data.f_q + sigma_hz <= 0:
         raise DeviceError(f"sigma_hz = {sigma_hz}: the forcing frequency f_q + σ must be > 0")
-    flow = _RomFlow(data, "vac_v", sigma_hz, opts)
+    flow = RomFlow(data, "vac_v", sigma_hz, opts)
     scale = opts.parameter_scale or 0.5
     # low end first: at V_AC = 0 the orbit is the static equilibrium
-    branches, note = _sweep(flow, lo, hi, opts, scale, 0.02, 0.08, progress, False)
+    branches, note = sweep_branches(flow, lo, hi, opts, scale, 0.02, 0.08, progress, False)
     return _collect(flow, branches, "force-response", {"sigma_hz": sigma_hz}, t0, note)
 
 
-def _orbits_on_response(flow: _RomFlow, fr: ResponseResult, sigma_hz: float,
+def _orbits_on_response(flow: RomFlow, fr: ResponseResult, sigma_hz: float,
                         opts: ShootingOptions) -> list[Orbit]:
     """Refine every crossing of σ by the branches of ``fr`` with Newton at fixed σ."""
     found: list[np.ndarray] = []
@@ -336,7 +354,7 @@ def periodic_orbits(
     Parameters
     ----------
     rom : ReducedOrderModel
-        The reduced-order model at its operating point (:func:`beamgyro.operating.rom_at`).
+        The reduced-order model at its operating point (:func:`beamgyro.rom.build.rom_at`).
     sigma_hz : float
         Detuning σ [Hz] from the drive frequency.
     vac : float, optional
@@ -365,14 +383,14 @@ def periodic_orbits(
         o = periodic_orbit(rom, sigma_hz, vac, initial_center=initial_center, **options)
         return OrbitsResult(sigma_hz, vac, [o] if o.success else [], o.success, o.message,
                             time.perf_counter() - t0)
-    opts = _options(**options)
+    opts = shooting_options(**options)
     if response is None:
         lo, hi = sigma_range_hz or (min(sigma_hz - 400.0, -400.0),
                                     max(sigma_hz + 400.0, 300.0))
         if not lo < sigma_hz < hi:
             raise DeviceError(f"sigma_range_hz = {(lo, hi)}: must contain sigma_hz = {sigma_hz}")
         response = frequency_response(rom, vac, (lo, hi), progress, **options)
-    flow = _RomFlow(_RomData(rom, opts.contact), "sigma_hz", vac, opts)
+    flow = RomFlow(RomData(rom, opts.contact), "sigma_hz", vac, opts)
     orbits = _orbits_on_response(flow, response, sigma_hz, opts)
     msg = f"{len(orbits)} periodic orbit(s) at σ = {sigma_hz:g} Hz ({response.message})"
     return OrbitsResult(sigma_hz, vac, orbits, bool(orbits), msg, time.perf_counter() - t0)

@@ -59,7 +59,7 @@ Input rules
 -----------
 A device file is a regular file of at most 1 MiB of UTF-8 TOML; the name is at most 200
 characters without control characters. Quantity strings are at most 100 characters and are
-parsed in linear time (:mod:`beamgyro.units`). Every error is one :class:`DeviceError` line
+parsed in linear time (:mod:`beamgyro._core.units`). Every error is one :class:`DeviceError` line
 that names the field and echoes at most 60 characters of the value.
 """
 
@@ -75,16 +75,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from .units import (  # noqa: F401 - the parser's internals stay importable from here
-    _FAST_FACTORS,
-    _SIGNIFICANT_DIGITS,
-    _pint_to_float,
-    _to_float,
-    _unit_registry,
-    parse_quantity,
-    short_repr,
-    short_text,
-)
+from beamgyro._core.units import short_repr, short_text
 
 __all__ = [
     "Beam",
@@ -99,20 +90,9 @@ __all__ = [
 ]
 
 
-from .device_tables import (  # noqa: F401 - the tables and ranges stay importable from here
-    COUPLING_RANGE,
-    DENSITY_RANGE,
-    LEAK_RANGE,
-    LENGTH_RANGE,
-    MASS_RANGE,
+from beamgyro.device.tables import (
     MAX_FILE_BYTES,
     MAX_NAME_CHARS,
-    MODULUS_RANGE,
-    PERMITTIVITY_RANGE,
-    QUALITY_RANGE,
-    RATE_RANGE,
-    SKEW_RANGE,
-    VOLTAGE_RANGE,
     Beam,
     Body,
     DeviceError,
@@ -121,12 +101,11 @@ from .device_tables import (  # noqa: F401 - the tables and ranges stay importab
     Material,
     Operation,
     _format_validation_error,
-    _Section,
     check_number,
 )
 
 
-def _read_device_text(path: Path) -> str:
+def read_device_text(path: Path) -> str:
     """The text of a device file: a regular file of at most :data:`MAX_FILE_BYTES` bytes of
     UTF-8 (a leading byte-order mark is dropped); :class:`DeviceError` otherwise. The file's
     type is checked before it is opened, so a FIFO or a device never blocks the reader."""
@@ -215,6 +194,11 @@ class Device(BaseModel):
             raise ValueError(f"name = {short_repr(name)}: must not contain control characters "
                              "(newline, tab, ...)")
         return name
+
+    def memo_key(self) -> tuple[str]:
+        """Canonical key: the serialisation (the result cache :func:`beamgyro._core.memo.memo`
+        keys a Device argument by it)."""
+        return (self.model_dump_json(),)
 
     def model_copy(self, *, update: dict[str, Any] | None = None, deep: bool = False) -> Device:
         """Copy with ``update`` applied and *re-validated* (unlike pydantic's default)."""
@@ -315,7 +299,7 @@ class Device(BaseModel):
         """Load a device file (format: see ``beamgyro device init``)."""
         path = Path(path)
         try:
-            data = tomllib.loads(_read_device_text(path))
+            data = tomllib.loads(read_device_text(path))
         except tomllib.TOMLDecodeError as exc:
             raise DeviceError(f"device file {short_repr(str(path))}: not valid TOML "
                               f"({short_text(str(exc), 120)})") from None
@@ -402,9 +386,9 @@ class Device(BaseModel):
         return "\n".join(lines)
 
     def save_toml(self, path: str | Path) -> Path:
-        """Write :meth:`to_toml` to ``path`` atomically (:func:`beamgyro.fileio.atomic_write`:
+        """Write :meth:`to_toml` to ``path`` atomically (:func:`beamgyro._core.files.atomic_write`:
         a reader sees the old or the new file, never part of one); returns the path."""
-        from .fileio import atomic_write
+        from beamgyro._core.files import atomic_write
 
         return atomic_write(path, self.to_toml())
 

@@ -5,7 +5,7 @@ Three methods, both axes (parameterised by ``axis``), and the N-mode Galerkin mo
 ``"exact"``
     the linear beam - rigid body under the force at its centre of mass, with rotation rate
     (eqs. 3.40-3.43, re-derived; for Ω = 0 the closed form of eqs. 3.12-3.24). The exact
-    equilibrium obeys w_c (1 − w_c)² = C β V² (see :mod:`beamgyro.equilibrium`).
+    equilibrium obeys w_c (1 − w_c)² = C β V² (see :mod:`beamgyro.structure.equilibrium`).
 ``"single-mode"``
     the single-mode static equation (eqs. 3.45-3.46): with the unloaded mode ψ,
     (K − Ω̂² N) q = β V² γ / (1 − γ q)², γ = ψ(1) + ê ψ'(1), i.e. the same lumped relation with the
@@ -13,7 +13,7 @@ Three methods, both axes (parameterised by ``axis``), and the N-mode Galerkin mo
 
 ``"galerkin"``
     the same relation with the compliance of the N-mode ROM (``n_modes`` = 1 to 5 assumed modes
-    per axis, :mod:`beamgyro.galerkin`); N = 1 is the single-mode model, V_PI decreases
+    per axis, :mod:`beamgyro.statics.galerkin`); N = 1 is the single-mode model, V_PI decreases
     monotonically to the exact value as N grows (docs/multimode.md).
 
 All deflections are fractions of the gap at the body's centre of mass (w_c, v_c) unless named
@@ -28,19 +28,18 @@ from typing import Literal
 
 import numpy as np
 
-from .contact import centre_at_contact
-from .device import Device, DeviceError
-from .equilibrium import (
+from beamgyro.device import Device, DeviceError
+from beamgyro.rom.numeric import modal_quantities
+from beamgyro.structure.contact import centre_at_contact
+from beamgyro.structure.equilibrium import (
     StaticStructure,
-    check_operating_point,
     equilibrium_deflections,
     pull_in_voltage,
     static_structure,
 )
-from .model import Axis, NondimensionalModel, check_axis, groups_of
-from .modes import natural_frequencies
-from .rom.numeric import modal_quantities
-from .validity import check_rate
+from beamgyro.structure.groups import Axis, NondimensionalModel, check_axis, groups_of
+from beamgyro.structure.modes import natural_frequencies
+from beamgyro.structure.validity import check_operating_point, check_rate
 
 __all__ = [
     "ContactLimit",
@@ -62,7 +61,7 @@ def _check_method(method: str, n_modes: int = 1) -> Method:
     if method not in ("exact", "single-mode", "galerkin"):
         raise ValueError(f"method = {method!r}: must be 'exact', 'single-mode' or 'galerkin'")
     if method == "galerkin":
-        from .galerkin import check_modes
+        from beamgyro.statics.galerkin import check_modes
 
         check_modes(n_modes)
     elif n_modes != 1:
@@ -134,7 +133,7 @@ def structure_compliance(
     method = _check_method(method, n_modes)
     rate_deg_s = _check_rate(rate_deg_s)
     if method == "galerkin":
-        from .galerkin import galerkin_compliance
+        from beamgyro.statics.galerkin import galerkin_compliance
 
         return galerkin_compliance(device, axis, rate_deg_s, n_modes)
     if method == "single-mode":
@@ -196,7 +195,7 @@ class StaticResult:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset of the equilibrium (0-d variables; axis, method, ... in attrs)."""
-        from .results import dataset, var
+        from beamgyro._core.serialize import dataset, var
 
         gap = "(gap fraction)"
         return dataset(
@@ -232,7 +231,7 @@ def static_deflection(
     ``dc_voltage=None`` takes the device's operating DC of that axis. Beyond pull-in the result
     has ``stable=False``, ``success=False``, NaN deflections and a message naming V_PI (no
     exception). A rotation rate beyond the structure's stability limit raises DeviceError
-    (:func:`beamgyro.validity.check_rate`).
+    (:func:`beamgyro.structure.validity.check_rate`).
 
     Parameters
     ----------
@@ -326,7 +325,7 @@ class PullInResult:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset: pull-in voltage and centre deflection (0-d variables)."""
-        from .results import dataset, var
+        from beamgyro._core.serialize import dataset, var
 
         return dataset(
             {"voltage_v": var((), self.voltage_v, "V", "static pull-in voltage"),
@@ -403,7 +402,7 @@ class ContactLimit:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset: centre deflection and voltage at contact (0-d variables)."""
-        from .results import dataset, var
+        from beamgyro._core.serialize import dataset, var
 
         return dataset(
             {"center_deflection": var((), self.center_deflection, "1",
@@ -435,7 +434,7 @@ def contact_limit(device: Device, axis: str = "drive", rate_deg_s: float = 0.0, 
     axis = check_axis(axis)
     groups = groups_of(device, groups)
     st = _structure(device, axis, rate_deg_s, groups)
-    u = centre_at_contact(1.0, st.tip_ratio)  # the body edge touches (beamgyro.contact)
+    u = centre_at_contact(1.0, st.tip_ratio)  # the body edge touches (beamgyro.structure.contact)
     beta = groups.axis(axis).beta
     volts = math.sqrt(max(u * (1 - u) ** 2, 0.0) / (st.compliance * beta))
     return ContactLimit(axis, u, volts)
@@ -468,7 +467,7 @@ class StaticCurve:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset: centre deflection (``branch`` stable/unstable, ``voltage_v``)."""
-        from .results import dataset, label, var
+        from beamgyro._core.serialize import dataset, label, var
 
         return dataset(
             {"center_deflection": var(("branch", "voltage_v"),

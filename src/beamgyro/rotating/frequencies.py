@@ -17,7 +17,7 @@ measured split s = ω̂₂ − ω̂₁ through s² = h₂/h₄ − 2 √(c/h₄)
 quadratic eigenvalue problem.
 
 All public functions take rates in deg/s and return frequencies in Hz. The DC tuning that
-matches the two axes is :mod:`beamgyro.tuning` (re-exported here).
+matches the two axes is :mod:`beamgyro.statics.tuning` (re-exported here).
 """
 
 from __future__ import annotations
@@ -28,9 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import eig
 
-from .device import DeviceError
-from .numerics.roots import brentq
-from .tuning import TuningResult, tune_drive_dc, tune_sense_dc
+from beamgyro.device import DeviceError
+from beamgyro.numerics.roots import brentq
+from beamgyro.statics.tuning import TuningResult, tune_drive_dc, tune_sense_dc
 
 __all__ = [
     "CharacteristicPolynomial",
@@ -95,7 +95,7 @@ class CharacteristicPolynomial:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset of the six nondimensional coefficients (0-d variables)."""
-        from .results import dataset, var
+        from beamgyro._core.serialize import dataset, var
 
         names = {"h4": "coefficient of omega^4", "h20": "h2 at zero rate",
                  "h22": "coefficient of Omega^2 in h2", "c0": "c at zero rate",
@@ -174,7 +174,7 @@ class FrequencyResult:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset: the two modal frequencies, split, and λ ± Ω along ``inertial``."""
-        from .results import dataset, var
+        from beamgyro._core.serialize import dataset, var
 
         return dataset(
             {"lower_hz": var((), self.lower_hz, "Hz", "lower rotating-frame modal frequency"),
@@ -227,7 +227,7 @@ def modal_frequencies(rom, rate_deg_s: float) -> FrequencyResult:
     Parameters
     ----------
     rom : ReducedOrderModel
-        The reduced-order model at its operating point (:func:`beamgyro.operating.rom_at`).
+        The reduced-order model at its operating point (:func:`beamgyro.rom.build.rom_at`).
     rate_deg_s : float
         Rotation rate Ω [deg/s].
 
@@ -270,7 +270,7 @@ def split_from_rate(rom, rate_deg_s: float) -> float:
     Parameters
     ----------
     rom : ReducedOrderModel
-        The reduced-order model at its operating point (:func:`beamgyro.operating.rom_at`).
+        The reduced-order model at its operating point (:func:`beamgyro.rom.build.rom_at`).
     rate_deg_s : float
         Rotation rate Ω [deg/s].
 
@@ -295,7 +295,7 @@ def rate_from_split(rom, split_hz: float) -> float:
     Parameters
     ----------
     rom : ReducedOrderModel
-        The reduced-order model at its operating point (:func:`beamgyro.operating.rom_at`).
+        The reduced-order model at its operating point (:func:`beamgyro.rom.build.rom_at`).
     split_hz : float
         Measured modal split [Hz].
 
@@ -365,7 +365,7 @@ class ScaleFactor:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset of the four numbers (0-d variables)."""
-        from .results import dataset, var
+        from beamgyro._core.serialize import dataset, var
 
         return dataset({
             "scale_factor_hz_per_deg_s": var((), self.scale_factor_hz_per_deg_s, "Hz/(deg/s)",
@@ -383,7 +383,7 @@ def scale_factor(rom) -> ScaleFactor:
     Parameters
     ----------
     rom : ReducedOrderModel
-        The reduced-order model at its operating point (:func:`beamgyro.operating.rom_at`).
+        The reduced-order model at its operating point (:func:`beamgyro.rom.build.rom_at`).
 
     Returns
     -------
@@ -418,7 +418,7 @@ class InstabilityBand:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset: band edges (NaN without a band; ``attrs["has_band"]`` 0/1)."""
-        from .results import dataset, var
+        from beamgyro._core.serialize import dataset, var
 
         return dataset(
             {"lower_rate_deg_s": var((), self.lower_rate_deg_s, "deg/s",
@@ -484,7 +484,7 @@ class FrequencySweep:
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset along ``rate_deg_s``."""
-        from .results import dataset, var
+        from beamgyro._core.serialize import dataset, var
 
         r = "rate_deg_s"
         return dataset(
@@ -502,7 +502,7 @@ def frequency_sweep(rom, rates_deg_s: np.ndarray) -> FrequencySweep:
     Parameters
     ----------
     rom : ReducedOrderModel
-        The reduced-order model at its operating point (:func:`beamgyro.operating.rom_at`).
+        The reduced-order model at its operating point (:func:`beamgyro.rom.build.rom_at`).
     rates_deg_s : ndarray
         Rotation rates [deg/s].
 

@@ -1,0 +1,393 @@
+"""The tables of a device file: beam, body, material, electrodes, operation, imperfections.
+
+Each ``[table]`` of a device TOML file is one validated pydantic model here (SI values; unit
+strings parsed by :mod:`beamgyro._core.units`), with the validity ranges of its quantities and the
+error type of bad input, :class:`DeviceError`. :class:`beamgyro.device.Device` assembles them;
+the file format, the ranges and the input rules are described in :mod:`beamgyro.device`, which
+re-exports every name of this module.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar, Literal
+
+from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
+
+from beamgyro._core.errors import DeviceError, check_number
+from beamgyro._core.units import parse_quantity, short_repr, short_text
+
+__all__ = [
+    "Beam",
+    "Body",
+    "check_number",
+    "DeviceError",
+    "Electrodes",
+    "Imperfections",
+    "Material",
+    "Operation",
+]
+
+
+#: validity ranges in SI, (lowest, highest) inclusive, of the quantity fields (see module doc)
+LENGTH_RANGE = (1e-9, 1.0)  # m
+MASS_RANGE = (1e-18, 1.0)  # kg
+MODULUS_RANGE = (1e3, 1e13)  # Pa
+DENSITY_RANGE = (1.0, 1e5)  # kg/m^3
+PERMITTIVITY_RANGE = (1e-13, 1e-8)  # F/m
+VOLTAGE_RANGE = (0.0, 1e4)  # V
+RATE_RANGE = (-1e7, 1e7)  # rad/s
+QUALITY_RANGE = (1e-3, 1e15)  # 1e15 stands for "undamped"
+COUPLING_RANGE = (-1.0, 1.0)  # dimensionless; |ζ| = 1 is excluded (indefinite pair)
+SKEW_RANGE = (-math.radians(10.0), math.radians(10.0))  # rad
+LEAK_RANGE = (-1.0, 1.0)  # dimensionless
+#: longest device name [characters]
+MAX_NAME_CHARS = 200
+#: largest device file [bytes]
+MAX_FILE_BYTES = 1 << 20
+
+
+class _Section(BaseModel):
+    """A table of the device file: unit conversion (:data:`UNITS`), signs and the validity
+    ranges (:data:`RANGES`, SI, inclusive) of its quantity fields."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_assignment=True)
+    UNITS: ClassVar[dict[str, str]] = {}
+    POSITIVE: ClassVar[tuple[str, ...]] = ()
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ()
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {}
+
+    def __init__(self, **data: Any) -> None:
+        try:
+            super().__init__(**data)
+        except ValidationError as exc:
+            raise DeviceError(
+                _format_validation_error(exc, prefix=f"{type(self).__name__.lower()}.")
+            ) from None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _convert_units(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        out = dict(data)
+        for key, unit in cls.UNITS.items():
+            if key in out and out[key] is not None:
+                out[key] = parse_quantity(out[key], unit, key)
+        return out
+
+    @model_validator(mode="after")
+    def _check_ranges(self) -> _Section:
+        for key in self.POSITIVE:
+            val = getattr(self, key)
+            if val is not None and not val > 0:
+                raise ValueError(f"{key} = {val!r}: must be > 0")
+        for key in self.NONNEGATIVE:
+            val = getattr(self, key)
+            if val is not None and not val >= 0:
+                raise ValueError(f"{key} = {val!r}: must be >= 0")
+        for key, (lo, hi) in self.RANGES.items():
+            val = getattr(self, key)
+            if val is None or lo <= val <= hi:
+                continue
+            unit = self.UNITS[key]
+            unit = "" if unit == "dimensionless" else f" {unit}"
+            rule = f"must be >= {lo:g}{unit}" if val < lo else f"must be <= {hi:g}{unit}"
+            raise ValueError(f"{key} = {val:.6g}{unit}: {rule} (the model's validity range)")
+        return self
+
+
+class Beam(_Section):
+    """Cantilever beam [m]: ``width`` a along y (sense), ``thickness`` b along z (drive).
+
+    Attributes
+    ----------
+    length : float
+        L [m], from the clamp to the body.
+    width : float
+        a [m], along y (the sense bending direction).
+    thickness : float
+        b [m], along z (the drive bending direction).
+    """
+
+    length: float
+    width: float
+    thickness: float
+    UNITS = {"length": "m", "width": "m", "thickness": "m"}
+    POSITIVE = ("length", "width", "thickness")
+    RANGES = dict.fromkeys(UNITS, LENGTH_RANGE)
+
+
+class Body(_Section):
+    """Rigid end body [m]; its centroid lies ``length/2`` beyond the beam tip (see module doc).
+
+    Attributes
+    ----------
+    length, width, thickness : float
+        Box dimensions [m] along x, y and z.
+    model : {"rigid-body", "eccentric-point-mass", "tip-point-mass"}
+        How the body enters the equations (module doc).
+    mass : float or None
+        Overrides density x volume [kg] when given.
+    """
+
+    length: float
+    width: float
+    thickness: float
+    model: Literal["rigid-body", "eccentric-point-mass", "tip-point-mass"] = "rigid-body"
+    mass: float | None = None
+    UNITS = {"length": "m", "width": "m", "thickness": "m", "mass": "kg"}
+    POSITIVE = ("length", "width", "thickness", "mass")
+    RANGES = dict.fromkeys(("length", "width", "thickness"), LENGTH_RANGE) | {"mass": MASS_RANGE}
+
+
+class Material(_Section):
+    """Linear elastic material: Young's modulus [Pa] and density [kg/m^3].
+
+    Attributes
+    ----------
+    youngs_modulus : float
+        E [Pa].
+    density : float
+        ρ [kg/m^3].
+    """
+
+    youngs_modulus: float
+    density: float
+    UNITS = {"youngs_modulus": "Pa", "density": "kg/m^3"}
+    POSITIVE = ("youngs_modulus", "density")
+    RANGES = {"youngs_modulus": MODULUS_RANGE, "density": DENSITY_RANGE}
+
+
+class Electrodes(_Section):
+    """Parallel-plate electrodes acting at the body's centre of mass (area = length x width).
+
+    Each axis has its own electrode; ``length`` and ``width`` are the dimensions of both
+    unless an axis overrides them: ``drive_electrode_length`` / ``drive_electrode_width``
+    (the out-of-plane drive electrode facing the body's +z face) and
+    ``sense_electrode_length`` / ``sense_electrode_width`` (the side electrode facing its
+    +y face). Precedence: an axis' own key, else the shared one; ``length`` (``width``) may
+    be omitted only when both axes give their own. The areas are
+    :attr:`drive_area` = drive length x drive width and :attr:`sense_area` likewise.
+
+    Attributes
+    ----------
+    width, length : float or None
+        Electrode dimensions of both axes [m] (``length`` along x); None only when both
+        axes override them.
+    drive_gap, sense_gap : float
+        Gaps g_w and g_v [m] at rest.
+    permittivity : float
+        ε of the gap [F/m].
+    drive_electrode_length, drive_electrode_width : float or None
+        Drive electrode dimensions [m] (None: ``length`` / ``width``).
+    sense_electrode_length, sense_electrode_width : float or None
+        Sense electrode dimensions [m] (None: ``length`` / ``width``).
+    """
+
+    width: float | None = None
+    length: float | None = None
+    drive_gap: float
+    sense_gap: float
+    permittivity: float = 8.854187817e-12
+    drive_electrode_length: float | None = None
+    drive_electrode_width: float | None = None
+    sense_electrode_length: float | None = None
+    sense_electrode_width: float | None = None
+    UNITS = {
+        "width": "m",
+        "length": "m",
+        "drive_gap": "m",
+        "sense_gap": "m",
+        "permittivity": "F/m",
+        "drive_electrode_length": "m",
+        "drive_electrode_width": "m",
+        "sense_electrode_length": "m",
+        "sense_electrode_width": "m",
+    }
+    PER_AXIS: ClassVar[tuple[str, ...]] = (
+        "drive_electrode_length", "drive_electrode_width", "sense_electrode_length",
+        "sense_electrode_width")
+    POSITIVE = ("width", "length", "drive_gap", "sense_gap", "permittivity", *PER_AXIS)
+    RANGES = dict.fromkeys(("width", "length", "drive_gap", "sense_gap", *PER_AXIS),
+                           LENGTH_RANGE) | {"permittivity": PERMITTIVITY_RANGE}
+
+    @model_validator(mode="after")
+    def _check_dimensions(self) -> Electrodes:
+        for dim in ("length", "width"):
+            if getattr(self, dim) is None and any(
+                    getattr(self, f"{axis}_electrode_{dim}") is None
+                    for axis in ("drive", "sense")):
+                raise ValueError(f"{dim}: required value is missing (or give both "
+                                 f"drive_electrode_{dim} and sense_electrode_{dim})")
+        return self
+
+    def dimension(self, axis: str, dim: str) -> float:
+        """The electrode ``dim`` ("length" or "width") of ``axis`` [m] (precedence: class doc).
+
+        Parameters
+        ----------
+        axis : {"drive", "sense"}
+            The axis.
+        dim : {"length", "width"}
+            The dimension.
+
+        Returns
+        -------
+        float
+            The axis' own value, else the shared one [m].
+        """
+        own = getattr(self, f"{axis}_electrode_{dim}")
+        return float(own if own is not None else getattr(self, dim))
+
+    def axis_area(self, axis: str) -> float:
+        """Electrode area of ``axis`` [m^2]: its length x its width."""
+        return self.dimension(axis, "length") * self.dimension(axis, "width")
+
+    @property
+    def drive_area(self) -> float:
+        """Drive electrode area [m^2] (drive length x drive width)."""
+        return self.axis_area("drive")
+
+    @property
+    def sense_area(self) -> float:
+        """Sense electrode area [m^2] (sense length x sense width)."""
+        return self.axis_area("sense")
+
+    @property
+    def area(self) -> float:
+        """Electrode area of both axes [m^2] when they share it; NaN when :attr:`drive_area`
+        and :attr:`sense_area` differ (use those)."""
+        a = self.drive_area
+        return a if a == self.sense_area else math.nan
+
+
+class Operation(_Section):
+    """Operating point: DC/AC voltages [V], base rotation rate [rad/s], quality factors [-].
+
+    Attributes
+    ----------
+    drive_dc, sense_dc : float
+        DC voltages V_w, V_v [V].
+    drive_ac : float
+        AC drive amplitude V_AC [V].
+    rotation_rate : float
+        Base rotation rate Ω about the beam axis [rad/s] (TOML: any rate unit).
+    quality_factor_drive, quality_factor_sense : float
+        Q of each axis.
+    """
+
+    drive_dc: float = 0.0
+    sense_dc: float = 0.0
+    drive_ac: float = 0.0
+    rotation_rate: float = 0.0
+    quality_factor_drive: float = 400.0
+    quality_factor_sense: float = 400.0
+    UNITS = {
+        "drive_dc": "V",
+        "sense_dc": "V",
+        "drive_ac": "V",
+        "rotation_rate": "rad/s",
+        "quality_factor_drive": "dimensionless",
+        "quality_factor_sense": "dimensionless",
+    }
+    POSITIVE = ("quality_factor_drive", "quality_factor_sense")
+    NONNEGATIVE = ("drive_dc", "sense_dc", "drive_ac")
+    RANGES = dict.fromkeys(("drive_dc", "sense_dc", "drive_ac"), VOLTAGE_RANGE) | {
+        "rotation_rate": RATE_RANGE,
+        "quality_factor_drive": QUALITY_RANGE,
+        "quality_factor_sense": QUALITY_RANGE,
+    }
+
+    @property
+    def rotation_rate_deg_s(self) -> float:
+        """Base rotation rate Ω [deg/s] (to 12 significant digits: the rad/s value is stored
+        rounded to 15, so 18 °/s reads back as 18.0 rather than 17.99999999999998)."""
+        return float(f"{math.degrees(self.rotation_rate):.12g}")
+
+
+class Imperfections(_Section):
+    """Fabrication imperfections of the drive/sense pair (all zero: the perfect device).
+
+    ``damping_coupling`` ζ_c, ``stiffness_coupling`` ζ_k (dimensionless, abs(ζ) < 1): symmetric
+    coupling of the first drive and sense modes, c_qp = ζ_c √(c_q c_p), k_qp = ζ_k √(k_q k_p)
+    (c: modal damping, k: DC-loaded modal stiffness at the operating point). ``sidewall_skew``
+    [rad] (a unit string such as ``"0.1 deg"``): sidewall angle of a parallelogram beam section,
+    I_yz = tan θ · a b³ / 12. ``drive_force_leak`` (dimensionless, abs(λ) ≤ 1): the sense axis
+    feels λ times the drive electrode force. See docs/imperfections.md.
+
+    Attributes
+    ----------
+    damping_coupling, stiffness_coupling : float
+        ζ_c and ζ_k.
+    sidewall_skew : float
+        θ [rad].
+    drive_force_leak : float
+        λ.
+    """
+
+    damping_coupling: float = 0.0
+    stiffness_coupling: float = 0.0
+    sidewall_skew: float = 0.0
+    drive_force_leak: float = 0.0
+    UNITS = {
+        "damping_coupling": "dimensionless",
+        "stiffness_coupling": "dimensionless",
+        "sidewall_skew": "rad",
+        "drive_force_leak": "dimensionless",
+    }
+    RANGES = {"damping_coupling": COUPLING_RANGE, "stiffness_coupling": COUPLING_RANGE,
+              "sidewall_skew": SKEW_RANGE, "drive_force_leak": LEAK_RANGE}
+
+    @model_validator(mode="after")
+    def _check_strict(self) -> Imperfections:
+        for key in ("damping_coupling", "stiffness_coupling"):
+            val = getattr(self, key)
+            if abs(val) >= 1.0:
+                raise ValueError(f"{key} = {val:.6g}: must satisfy |{key}| < 1 (a coupling "
+                                 "of the drive/sense pair)")
+        return self
+
+    @property
+    def any(self) -> bool:
+        """True when some imperfection is non-zero."""
+        return any(getattr(self, k) != 0.0 for k in self.UNITS)
+
+    @property
+    def sidewall_skew_deg(self) -> float:
+        """Sidewall skew θ [deg] (to 12 significant digits, as ``rotation_rate_deg_s``)."""
+        return float(f"{math.degrees(self.sidewall_skew):.12g}")
+
+
+def _format_validation_error(exc: ValidationError, prefix: str = "") -> str:
+    """The problems as one line, ``section.field = value: rule; ...``: keys and values are
+    echoed by :func:`short_repr`, each problem is cut to 200 characters and problems beyond
+    about 300 characters are counted, not listed."""
+    parts = []
+    for err in exc.errors():
+        inner = (err.get("ctx") or {}).get("error")
+        if isinstance(inner, DeviceError):
+            parts.append(short_text(str(inner), 200))
+            continue
+        loc = prefix + ".".join(short_text(str(p)) for p in err["loc"])
+        loc = loc.rstrip(".")
+        msg = short_text(err["msg"].removeprefix("Value error, "), 160)
+        value = short_repr(err.get("input"))
+        if err["type"] == "extra_forbidden":
+            part = f"{loc} = {value}: unknown key"
+        elif err["type"] == "missing":
+            part = f"{loc}: required value is missing"
+        elif err["type"] == "value_error":
+            # our validators phrase messages as "field = value: rule"
+            head = loc.rsplit(".", 1)[0] + "." if "." in loc or prefix else ""
+            part = f"{prefix}{msg}" if prefix and not err["loc"] else f"{head}{msg}"
+        else:
+            part = f"{loc} = {value}: {msg}"
+        parts.append(short_text(part.replace("\n", " "), 200))
+    shown = parts[:1]
+    for part in parts[1:]:
+        if len("; ".join([*shown, part])) > 300:
+            break
+        shown.append(part)
+    more = len(parts) - len(shown)
+    return "; ".join(shown) + (f" (and {more} more problem{'s' * (more > 1)})" if more else "")

@@ -1,0 +1,36 @@
+"""Statics of the gyroscope: static deflection, pull-in, contact limit, N-mode Galerkin, DC tuning.
+
+* :mod:`.deflection` — static deflection (exact / single-mode / galerkin), pull-in, contact
+  limit, static curves (the public statics API, re-exported here);
+* :mod:`.galerkin` — the N-mode Galerkin model: compliance, pull-in, DC-loaded frequencies;
+* :mod:`.convergence` — its convergence to the exact solution (docs/multimode.md);
+* :mod:`.tuning` — the DC voltage that matches one axis' frequency to the other's.
+"""
+
+from beamgyro.statics.deflection import (
+    ContactLimit,
+    PullInResult,
+    StaticCurve,
+    StaticResult,
+    check_operating_point,
+    contact_limit,
+    pull_in,
+    single_mode_compliance,
+    static_curve,
+    static_deflection,
+    structure_compliance,
+)
+
+__all__ = [
+    "ContactLimit",
+    "PullInResult",
+    "StaticCurve",
+    "StaticResult",
+    "check_operating_point",
+    "contact_limit",
+    "pull_in",
+    "single_mode_compliance",
+    "static_curve",
+    "static_deflection",
+    "structure_compliance",
+]

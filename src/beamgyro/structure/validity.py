@@ -1,0 +1,402 @@
+"""Validity of an operating point: the one check every analysis runs before it starts.
+
+An operating point (a device plus the :class:`~beamgyro.device.operating_point.OperatingPoint`
+overrides
+a command was given) is inside the model's validity when
+
+1. every override is a finite number (voltages also ``>= 0``);
+2. the rotation rate is below the **rotation-rate stability limit** Ω_c of the unloaded
+   structure: the lowest ``|Ω|`` at which the exact static compliance of either axis diverges
+   (the structure turns statically unstable under rotation alone). Ω_c lies just below the
+   onset of the instability band of :func:`beamgyro.rotating.instability_band` for the
+   unloaded one-mode ROM (a Rayleigh-Ritz upper bound of Ω_c);
+3. each DC voltage is below the exact static pull-in voltage of its axis *at that rate*
+   (:func:`beamgyro.statics.pull_in`, method ``exact``).
+
+The AC amplitude gets no up-front bound beyond (1): whether the driven motion reaches the
+electrode is what the response analyses compute, and they say so in their result.
+
+Warnings (not errors): a DC voltage above :data:`PULL_IN_WARNING_FRACTION` (90 %) of its
+axis' static pull-in is *operation near pull-in* (:func:`operating_warnings`): the static
+stiffness has almost vanished (it goes to zero as sqrt(1 − V/V_P)), so frequencies, the
+response and the contact margin change steeply with any small change of voltage, gap or
+stiffness. Results that use the operating point carry the warning (``warnings`` in the
+response results' JSON, docs/robustness.md).
+
+Errors are :class:`~beamgyro.device.DeviceError` with one line
+``<field> = <value>: <rule>``. ``<field>`` is the CLI option spelling (``--rate``,
+``--drive-dc``, ``--sense-dc``, ``--vac``) for a value given as an override, and the device
+file field (``operation.drive_dc``) for a value taken from the device.
+
+:func:`rotation_limit` is memoised per geometry (a bounded cache). The check (2) does not
+need the limit itself: a rate below the first point of the limit's bracketing scan that shows
+no divergence is below the limit, which a few static solves show (the limit is located only
+when that does not settle it); the rest is a few 4 × 4 matrix exponentials, so the check is
+cheap enough to run on every call.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from beamgyro.device import VOLTAGE_RANGE, Device, DeviceError, check_number
+from beamgyro.numerics.roots import brentq
+from beamgyro.structure.equilibrium import pull_in_voltage, static_structure
+from beamgyro.structure.groups import NondimensionalModel, groups_of
+
+if TYPE_CHECKING:
+    from beamgyro.device.operating_point import OperatingPoint
+
+__all__ = [
+    "OPTION_NAMES",
+    "RotationLimit",
+    "check_dc",
+    "check_forcing_frequency",
+    "check_operating_point",
+    "check_rate",
+    "operating_warnings",
+    "PULL_IN_WARNING_FRACTION",
+    "rotation_limit",
+]
+
+PULL_IN_WARNING_FRACTION = 0.9
+"""DC voltage, as a fraction of the static pull-in voltage of its axis (exact structure, at
+the operating rate), above which operation is flagged as near pull-in
+(:func:`operating_warnings`)."""
+
+#: CLI spelling of each :class:`~beamgyro.device.operating_point.OperatingPoint` field
+OPTION_NAMES = {"drive_dc": "--drive-dc", "sense_dc": "--sense-dc", "drive_ac": "--vac",
+                "rate_deg_s": "--rate", "quality_factor": "--quality-factor",
+                "quality_factor_drive": "--quality-factor",
+                "quality_factor_sense": "--quality-factor"}
+#: device-file field of each operating-point field (values not overridden)
+DEVICE_FIELDS = {"drive_dc": "operation.drive_dc", "sense_dc": "operation.sense_dc",
+                 "drive_ac": "operation.drive_ac", "rate_deg_s": "operation.rotation_rate"}
+
+_LIMITS: OrderedDict[str, RotationLimit] = OrderedDict()
+_LIMITS_SIZE = 16
+_SCAN_RATIO = 1.1  # geometric step of the bracketing scan in Ω̂
+_SCAN_START, _SCAN_STOP = 1e-3, 1e4  # Ω̂ range scanned (beyond: no divergence, limit = inf)
+
+
+@dataclass(frozen=True)
+class RotationLimit:
+    """Rotation-rate stability limit of the unloaded structure.
+
+    Attributes
+    ----------
+    rate_deg_s : Ω_c [deg/s], the lowest rate at which an axis' exact static compliance
+        diverges (``inf`` when no axis softens enough).
+    axis : the axis that loses stability first ("drive" or "sense"; "" when none).
+    """
+
+    rate_deg_s: float
+    axis: str
+
+
+def _divergence_rate_hat(groups: NondimensionalModel, axis: str) -> float:
+    """Lowest Ω̂ where 1/C(Ω̂) of ``axis`` (exact statics) reaches zero; ``inf`` if none."""
+    ax = groups.axis(axis)
+
+    def inv(rate_hat: float) -> float:
+        try:
+            return 1.0 / static_structure(groups, ax, rate_hat).compliance
+        except np.linalg.LinAlgError:  # singular boundary matrix: the compliance diverges
+            return 0.0
+
+    lo, f_lo = 0.0, inv(0.0)
+    hi = _SCAN_START
+    while hi < _SCAN_STOP:
+        f_hi = inv(hi)
+        if not f_hi > 0:
+            return float(brentq(inv, lo, hi, xtol=1e-15, rtol=1e-13)) if f_lo > 0 else lo
+        lo, f_lo, hi = hi, f_hi, hi * _SCAN_RATIO
+    return math.inf
+
+
+def _no_divergence_up_to(groups: NondimensionalModel, axis: str, rate_hat: float) -> bool:
+    """True when the scan of :func:`_divergence_rate_hat` stays positive up to its first grid
+    point >= ``rate_hat``: then the limit Ω̂_c (a root above the last positive grid point, or
+    ``inf``) exceeds ``rate_hat``. False means only "not shown": compute the limit itself."""
+    ax = groups.axis(axis)
+
+    def positive(r: float) -> bool:
+        try:
+            return static_structure(groups, ax, r).compliance > 0
+        except np.linalg.LinAlgError:
+            return False
+
+    if not positive(0.0):
+        return False
+    hi = _SCAN_START
+    while hi < _SCAN_STOP:
+        if not positive(hi):
+            return False
+        if hi >= rate_hat:
+            return True
+        hi *= _SCAN_RATIO
+    return True
+
+
+def _below_limit(device: Device, rate_deg_s: float, groups: NondimensionalModel | None) -> bool:
+    """Whether |rate| < Ω_c is shown without locating Ω_c (the same decision as comparing with
+    :func:`rotation_limit`, which a check at a small rate does not need: a few static solves
+    instead of a scan up to the limit). False: not shown, compare with the limit."""
+    key = device.model_dump_json(exclude={"operation"})
+    if key in _LIMITS:
+        return False
+    groups = groups_of(device, groups)
+    rate_hat = groups.rate_hat_from_deg_s(abs(rate_deg_s)) * (1.0 + 1e-9)  # strict margin
+    return all(_no_divergence_up_to(groups, axis, rate_hat) for axis in ("drive", "sense"))
+
+
+def rotation_limit(device: Device, groups: NondimensionalModel | None = None) -> RotationLimit:
+    """The rotation-rate stability limit Ω_c of ``device``'s structure (memoised per geometry).
+
+    Independent of the operating point: the structure alone (no DC load) under rotation about
+    the beam axis.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
+
+    Returns
+    -------
+    RotationLimit
+        Ω_c [deg/s] and the axis that loses stability first.
+    """
+    key = device.model_dump_json(exclude={"operation"})
+    hit = _LIMITS.get(key)
+    if hit is not None:
+        _LIMITS.move_to_end(key)
+        return hit
+    groups = groups_of(device, groups)
+    rates = {axis: _divergence_rate_hat(groups, axis) for axis in ("drive", "sense")}
+    axis = min(rates, key=lambda a: rates[a])
+    rate_hat = rates[axis]
+    out = (RotationLimit(math.inf, "") if math.isinf(rate_hat) else
+           RotationLimit(groups.rate_deg_s_from_hat(rate_hat), axis))
+    _LIMITS[key] = out
+    while len(_LIMITS) > _LIMITS_SIZE:
+        _LIMITS.popitem(last=False)
+    return out
+
+
+def _finite(name: str, value: float, *, nonnegative: bool = False, unit: str = "") -> float:
+    """:func:`~beamgyro.device.check_number` (a finite number), then the sign with ``unit``."""
+    val = check_number(name, value)
+    if nonnegative and val < 0:
+        raise DeviceError(f"{name} = {val:g}{unit}: must be >= 0")
+    return val
+
+
+def check_rate(device: Device, rate_deg_s: float, name: str = "rate_deg_s", *,
+               groups: NondimensionalModel | None = None) -> float:
+    """``rate_deg_s`` as a float if it is finite and below the stability limit ``|Ω| < Ω_c``.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    rate_deg_s : float
+        Rotation rate [deg/s].
+    name : str, optional
+        Name of the field in the message.
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
+
+    Returns
+    -------
+    float
+        ``rate_deg_s``.
+
+    Raises
+    ------
+    DeviceError
+        ``<name> = <value>: ...`` naming the limit and the axis that loses stability.
+    """
+    rate = _finite(name, rate_deg_s)
+    if _below_limit(device, rate, groups):
+        return rate
+    lim = rotation_limit(device, groups)
+    if abs(rate) >= lim.rate_deg_s:
+        raise DeviceError(
+            f"{name} = {rate:g} deg/s: beyond the rotation-rate stability limit "
+            f"{lim.rate_deg_s:.6g} deg/s (there the {lim.axis} axis turns statically unstable "
+            "under rotation alone; see 'beamgyro instability')")
+    return rate
+
+
+def check_dc(device: Device, axis: str, volts: float, rate_deg_s: float | None = None,
+             name: str | None = None, *, groups: NondimensionalModel | None = None) -> float:
+    """``volts`` if it is a finite DC voltage >= 0 below the exact static pull-in of ``axis``.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    axis : {"drive", "sense"}
+        The axis the voltage is applied to.
+    volts : float
+        DC voltage [V].
+    rate_deg_s : float, optional
+        Rotation rate [deg/s] (default: the device's); must already be valid (:func:`check_rate`).
+    name : str, optional
+        Name of the field in the message (default: the device field of the axis).
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
+
+    Returns
+    -------
+    float
+        ``volts``.
+
+    Raises
+    ------
+    DeviceError
+        ``<name> = <value> V: ...`` naming the axis and its pull-in voltage at that rate.
+    """
+    name = name or f"{axis}_dc"
+    v = _finite(name, volts, nonnegative=True, unit=" V")
+    groups = groups_of(device, groups)
+    rate = device.operation.rotation_rate_deg_s if rate_deg_s is None else rate_deg_s
+    ax = groups.axis(axis)
+    comp = static_structure(groups, ax, groups.rate_hat_from_deg_s(rate)).compliance
+    at = f" at {rate:g} deg/s" if rate else ""
+    if not comp > 0:  # between the exact limit and its bracket: no static stiffness
+        raise DeviceError(f"{name} = {v:g} V: the {axis} axis has no static stiffness{at} "
+                          "(statically unstable under rotation)")
+    vp = pull_in_voltage(comp, ax.beta)
+    if v >= vp:
+        raise DeviceError(
+            f"{name} = {v:g} V: at or beyond the static pull-in voltage of the {axis} axis, "
+            f"{vp:.6g} V{at}: no equilibrium to start from")
+    return v
+
+
+def check_operating_point(device: Device, point: OperatingPoint | None = None, *,
+                          groups: NondimensionalModel | None = None) -> None:
+    """Raise :class:`DeviceError` unless ``device`` at ``point`` is inside the model's validity.
+
+    Checks, in order: finite overrides (voltages >= 0), the rate below
+    :func:`rotation_limit`, each DC voltage below its axis' static pull-in at that rate (see
+    the module docstring). Fields are named by their CLI option when ``point`` overrides them,
+    else by the device field.
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    point : OperatingPoint, optional
+        Overrides of the operating point; None checks the device's own.
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
+    """
+    def label(field: str) -> str:
+        given = point is not None and getattr(point, field, None) is not None
+        return OPTION_NAMES[field] if given else DEVICE_FIELDS[field]
+
+    if point is not None:
+        for field in ("drive_dc", "sense_dc", "drive_ac"):
+            val = getattr(point, field)
+            if val is not None:
+                val = _finite(OPTION_NAMES[field], val, nonnegative=True, unit=" V")
+                if val > VOLTAGE_RANGE[1]:
+                    raise DeviceError(f"{OPTION_NAMES[field]} = {val:g} V: must be <= "
+                                      f"{VOLTAGE_RANGE[1]:g} V (the model's validity range)")
+        if point.rate_deg_s is not None:  # before applying it: the limit is the geometry's
+            check_rate(device, point.rate_deg_s, OPTION_NAMES["rate_deg_s"], groups=groups)
+        target = point.apply(device)
+        if target is not device:
+            groups = None
+    else:
+        target = device
+    groups = groups_of(target, groups)
+    op = target.operation
+    rate = check_rate(target, op.rotation_rate_deg_s, label("rate_deg_s"), groups=groups)
+    check_dc(target, "drive", op.drive_dc, rate, label("drive_dc"), groups=groups)
+    check_dc(target, "sense", op.sense_dc, rate, label("sense_dc"), groups=groups)
+
+
+#: highest forcing frequency, in drive natural frequencies: the one-mode-per-axis ROM is a
+#: model of the motion near the first modes (a cantilever's second mode is at ~6.3 f_q)
+MAX_FORCING_RATIO = 10.0
+
+
+def check_forcing_frequency(rom: object, sigma_hz: float, name: str = "sigma_hz") -> float:
+    """``sigma_hz`` if it is finite and the forcing frequency f_q + σ is in (0, 10 f_q].
+
+    f_q is the drive natural frequency of the ROM's linearisation at zero rate
+    (``rom.effective_frequencies_hz()[0]``), the reference of every detuning σ; the upper
+    bound is :data:`MAX_FORCING_RATIO` f_q.
+
+    Parameters
+    ----------
+    rom : ReducedOrderModel
+        The model whose drive frequency is the reference.
+    sigma_hz : float
+        Detuning σ [Hz].
+    name : str, optional
+        Name of the field in the message.
+
+    Returns
+    -------
+    float
+        ``sigma_hz``.
+    """
+    sigma = _finite(name, sigma_hz)
+    fq = float(rom.effective_frequencies_hz()[0])  # type: ignore[attr-defined]
+    if not fq + sigma > 0:
+        raise DeviceError(f"{name} = {sigma:g} Hz: the forcing frequency f_q + σ = "
+                          f"{fq + sigma:.6g} Hz must be > 0 (f_q = {fq:.6g} Hz)")
+    if not fq + sigma <= MAX_FORCING_RATIO * fq:
+        raise DeviceError(f"{name} = {sigma:g} Hz: the forcing frequency f_q + σ = "
+                          f"{fq + sigma:.6g} Hz must be <= {MAX_FORCING_RATIO:g} f_q = "
+                          f"{MAX_FORCING_RATIO * fq:.6g} Hz (the one-mode model's range)")
+    return sigma
+
+
+
+def operating_warnings(device: Device, *, groups: NondimensionalModel | None = None
+                       ) -> list[str]:
+    """Warnings of the device's operating point: each axis' DC near its static pull-in.
+
+    A DC voltage above :data:`PULL_IN_WARNING_FRACTION` of the exact static pull-in voltage
+    of its axis at the operating rate (:func:`beamgyro.statics.pull_in`, method ``exact``)
+    gets one line ``operation.<axis>_dc = <V> V is <p> % of the static pull-in voltage ...``.
+    Points beyond pull-in are errors of :func:`check_operating_point`, not warnings.
+
+    Parameters
+    ----------
+    device : Device
+        The device at its operating point.
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
+
+    Returns
+    -------
+    list of str
+        One warning per axis operated near pull-in (empty when none).
+    """
+    groups = groups_of(device, groups)
+    op = device.operation
+    rate_hat = groups.rate_hat_from_deg_s(op.rotation_rate_deg_s)
+    out = []
+    for axis, volts in (("drive", op.drive_dc), ("sense", op.sense_dc)):
+        ax = groups.axis(axis)
+        comp = static_structure(groups, ax, rate_hat).compliance
+        vp = pull_in_voltage(comp, ax.beta)
+        if math.isfinite(vp) and volts > PULL_IN_WARNING_FRACTION * vp:
+            out.append(f"operation.{axis}_dc = {volts:g} V is {100 * volts / vp:.4g} % of the "
+                       f"static pull-in voltage {vp:.6g} V (> {100 * PULL_IN_WARNING_FRACTION:g}"
+                       " %): operation near pull-in, the results are sensitive to small "
+                       "changes of voltage, gap or stiffness")
+    return out
