@@ -14,7 +14,8 @@ Three analyses, one set of conventions:
    V_AC (:func:`single_valued_vac_max`).
 3. **Stochastic simulation** (beyond the thesis, :func:`simulate_noise`): the ROM with a thermal
    force on each axis, driven at resonance, synchronously demodulated, converted to rate with a
-   simulated (noise-free) calibration, Allan deviation (allantools ``oadev``) and angle random
+   simulated (noise-free) calibration, overlapping Allan deviation
+   (:func:`.allan.overlapping_adev`, the estimator of allantools' ``oadev``) and angle random
    walk with a confidence interval. It is compared with the analytic ARW of the model it
    integrates: the linear analysis for ``model="linear"``, the full ROM linearised about its
    periodic orbit (:func:`periodic_orbit_noise`) for ``model="nonlinear"``. The slow flow's

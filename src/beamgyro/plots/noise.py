@@ -56,10 +56,10 @@ def allan_deviation(sims: object | Sequence[object]) -> Figure:
     """Allan deviation of simulated rate records with the analytic white-noise line.
 
     ``sims``: one or several :class:`beamgyro.noise.NoiseSimulationResult`. Error bars are the
-    1-σ errors of allantools; the square marks the ARW read-out with its confidence interval;
-    dashed: the analytic white level N/√τ of the model simulated (linear analysis, or the full
-    ROM linearised about its periodic orbit), dotted: the same seen through the sense
-    resonator's envelope response.
+    1-σ errors σ/√n of :func:`beamgyro.noise.allan.overlapping_adev`; the square marks the
+    ARW read-out with its confidence interval; dashed: the analytic white level N/√τ of the
+    model simulated (linear analysis, or the full ROM linearised about its periodic orbit),
+    dotted: the same seen through the sense resonator's envelope response.
 
     Parameters
     ----------

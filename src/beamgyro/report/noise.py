@@ -140,7 +140,8 @@ def noise_section(device: Device, values: ReportValues | None = None) -> Section
     blocks += [
         "Stochastic simulation (beyond the thesis): thermal force on both axes, drive at "
         "f_q, synchronous demodulation, rate from a noise-free calibration, overlapping Allan "
-        "deviation (allantools) and ARW read at τ* ≥ 20 τ_c with its 95 % interval. Each "
+        "deviation (octave τ, allantools' estimator) and ARW read at τ* ≥ 20 τ_c with its 95 % "
+        "interval. Each "
         "simulation is compared with the analytic ARW of the model it integrates: the linear "
         "propagator with the linear analysis (linearisation about the static equilibrium), "
         "the full ROM with its linearisation about the periodic orbit (shooting: the drive's "
