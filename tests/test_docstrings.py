@@ -68,6 +68,7 @@ VALIDATED = (
     "beamgyro.dynamics.simulation",
     "beamgyro.dynamics.thresholds",
     "beamgyro.equilibrium",
+    "beamgyro.extras",
     "beamgyro.fem",
     "beamgyro.fem.compare",
     "beamgyro.fem.elasticity",

@@ -32,6 +32,7 @@ except ImportError:  # pragma: no cover - older typer on the real click
     from click import exceptions as click_exceptions
 
 from ..device import Device, DeviceError
+from ..extras import MissingExtraError
 from ..fileio import IMAGE_SUFFIXES, atomic_path, output_errors, writable_problem
 from ..operating import OperatingPoint, rom_at
 from ..results import NETCDF_SUFFIXES, jsonable
@@ -125,6 +126,9 @@ class _Group(TyperGroup):
         except click.ClickException as exc:
             _print_line(f"error: {usage_error_line(exc, argv)}")
             code = exc.exit_code
+        except MissingExtraError as exc:  # an optional extra (beamgyro.extras) not installed
+            _print_line(f"error: {exc}")
+            code = EXIT_BAD_INPUT
         except (typer.Abort, KeyboardInterrupt):  # end of input; SIGINT outside a command
             _print_line("interrupted")
             code = EXIT_INTERRUPTED
@@ -278,6 +282,17 @@ DeviceOpt = Annotated[
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print machine-readable JSON.")]
 
 
+def require_cluster(command: str, scheduler: Any) -> None:
+    """MissingExtraError (exit 2) when ``command`` would run on a dask cluster (``--scheduler``
+    not ``synchronous``) and the optional ``cluster`` extra is not installed; checked before
+    anything is computed."""
+    if scheduler == "synchronous":
+        return
+    from ..design.engine import require_dask
+
+    require_dask(command, hint="--scheduler synchronous: in this process, without dask")
+
+
 def fail(message: str) -> None:
     """Print ``error: message`` (one line on stderr) and exit with status 2."""
     _print_line(f"error: {message}")
@@ -378,10 +393,11 @@ def emit_json(data: dict) -> None:
 
 
 def friendly_errors(func: Callable) -> Callable:
-    """A command's ways out, each one line on stderr: DeviceError (bad input) -> ``error: ...``
-    and exit 2; KeyboardInterrupt (SIGINT) -> ``interrupted: <note>`` and exit 130, where the
-    note is the exception's ``note`` attribute (what was kept, how to resume); MemoryError ->
-    exit 2 asking for smaller sizes."""
+    """A command's ways out, each one line on stderr: DeviceError (bad input) and
+    MissingExtraError (an optional extra not installed, :mod:`beamgyro.extras`) ->
+    ``error: ...`` and exit 2; KeyboardInterrupt (SIGINT) -> ``interrupted: <note>`` and
+    exit 130, where the note is the exception's ``note`` attribute (what was kept, how to
+    resume); MemoryError -> exit 2 asking for smaller sizes."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -390,7 +406,7 @@ def friendly_errors(func: Callable) -> Callable:
         reset()  # SIGINTs of an earlier command in this process are not this one's
         try:
             return func(*args, **kwargs)
-        except DeviceError as exc:
+        except (DeviceError, MissingExtraError) as exc:
             _print_line(f"error: {exc}")
             raise typer.Exit(code=EXIT_BAD_INPUT) from None
         except KeyboardInterrupt as exc:

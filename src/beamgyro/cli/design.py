@@ -25,6 +25,7 @@ from .common import (
     err_console,
     friendly_errors,
     load_device,
+    require_cluster,
     save_dataset,
     save_figure,
 )
@@ -224,6 +225,7 @@ def sweep_cmd(
     check_seed("--seed", seed)
     if scheduler is not None and not scheduler.strip():
         raise DeviceError("--scheduler = '': give an address such as tcp://127.0.0.1:8786")
+    require_cluster("sweep", scheduler)
     design_changes(varies, sampling.value, samples, seed)  # reject bad sizes before starting
     base = load_device(device)
     store = journal_of(save) if save is not None else None

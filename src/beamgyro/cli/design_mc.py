@@ -12,6 +12,7 @@ from typing import Annotated, Any
 import typer
 
 from ..device import DeviceError
+from ..extras import require_extra
 from ..interrupt import raise_if_interrupted
 from ..units import short_repr
 from .common import (
@@ -27,6 +28,7 @@ from .common import (
     friendly_errors,
     load_device,
     path_callback,
+    require_cluster,
     save_dataset,
     save_figure,
 )
@@ -87,6 +89,7 @@ def _engine(scheduler: str | None, workers: int | None, command: str) -> dict[st
             len(scheduler) > 300 or not _ADDRESS.match(scheduler)):
         raise DeviceError(f"--scheduler = {short_repr(scheduler)}: must be an address "
                           "tcp://HOST:PORT or 'synchronous'")
+    require_cluster(command, scheduler)
     return {"scheduler": scheduler, "workers": workers}
 
 
@@ -264,6 +267,7 @@ def optimize_cmd(
     check_seed("--seed", seed)
     if min_yield is not None and not 0.0 < min_yield <= 1.0:
         raise DeviceError(f"--min-yield = {min_yield!r}: must be in (0, 1]")
+    require_extra("pymoo", "optimize", "optimize")
     engine = _engine(scheduler, workers, "optimize")
     base = load_device(device)
     vs = [parse_vary(v) for v in vary]

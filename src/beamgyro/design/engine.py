@@ -18,6 +18,11 @@ a :class:`distributed.Client`
 ``"synchronous"``
     in this process, one chunk after the other (tests, debugging, no dask at all).
 
+dask is an optional extra (``pip install 'beamgyro[cluster]'``, :mod:`beamgyro.extras`):
+only ``"synchronous"`` runs without it; the others raise
+:class:`~beamgyro.extras.MissingExtraError` (one line naming the extra) before anything is
+computed.
+
 The journal (``store``)
 -----------------------
 With a ``store`` folder every finished chunk is written there as it completes (one small
@@ -59,12 +64,13 @@ from pathlib import Path
 from typing import Any
 
 from ..device import Device, DeviceError
+from ..extras import require_extra
 from ..operating import OperatingPoint
 from .fields import check_field, field_long_name, field_unit
 from .metrics import METRICS, evaluate, resolve_metrics
 
 __all__ = ["Journal", "check_retune", "default_chunk", "default_workers", "evaluate_chunk",
-           "run_designs"]
+           "require_dask", "run_designs"]
 
 Progress = Callable[[int, int], None]
 
@@ -75,6 +81,28 @@ MAX_DESIGNS = 10_000_000
 #: seconds to wait for an external scheduler to answer
 CONNECT_TIMEOUT_S = 30.0
 _NOT_COMPUTED = "not computed (the run was interrupted)"
+#: what needs the ``cluster`` extra, and the way round it (messages of :func:`require_dask`)
+_CLUSTER_RUN = "a design run on a dask cluster"
+_CLUSTER_HINT = "scheduler='synchronous': in this process, without dask"
+
+
+def require_dask(what: str = _CLUSTER_RUN, hint: str = _CLUSTER_HINT) -> Any:
+    """The ``distributed`` module; MissingExtraError naming the ``cluster`` extra without it.
+
+    Parameters
+    ----------
+    what : str, optional
+        The feature, for the message (a CLI command names itself: "sweep").
+    hint : str, optional
+        The way to do without dask, for the message.
+
+    Returns
+    -------
+    module
+        ``distributed``.
+    """
+    require_extra("dask", "cluster", what, hint=hint)
+    return require_extra("distributed", "cluster", what, hint=hint)
 
 
 def default_workers() -> int:
@@ -334,6 +362,8 @@ def run_designs(base: Device, changes: Sequence[Mapping[str, float]],
         check_retune(designs, op)
     n = len(designs)
     serial = isinstance(scheduler, str) and scheduler == "synchronous"
+    if not serial:
+        require_dask()
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or not 1 <= workers <= 1024):
         raise DeviceError(f"workers = {workers!r}: must be an integer in [1, 1024]")
@@ -407,7 +437,7 @@ def check_retune(changes: Sequence[Mapping[str, float]], op: OperatingPoint | No
 
 def _client(scheduler: Any, n_workers: int) -> tuple[Any, list]:
     """(client, things to close) for ``scheduler``."""
-    import distributed
+    distributed = require_dask()
 
     if isinstance(scheduler, distributed.Client):
         return scheduler, []
@@ -435,7 +465,7 @@ def _client(scheduler: Any, n_workers: int) -> tuple[Any, list]:
 def _run_dask(scheduler: Any, n_workers: int, base: Device, designs: list, names: tuple,
               op_retune: tuple[OperatingPoint | None, bool], bounds: list, todo: list,
               finished: Callable, errors: dict) -> None:
-    import distributed
+    distributed = require_dask()
 
     client, closers = _client(scheduler, n_workers)
     futures: dict[Any, int] = {}

@@ -3,9 +3,11 @@
 The design variables are varied fields with ranges (``--vary beam.width=8um:12um``,
 :func:`beamgyro.design.fields.parse_vary`); the optimiser works on the unit cube and maps it
 onto the ranges. Every population is evaluated through the one design engine
-(:func:`beamgyro.design.engine.run_designs`: dask.distributed, a local cluster by default).
+(:func:`beamgyro.design.engine.run_designs`: dask.distributed, a local cluster by default;
+``scheduler="synchronous"`` in this process).
 
-Optimisers (pymoo, not written here): one objective -> a genetic algorithm
+Optimisers (pymoo, not written here; the optional ``optimize`` extra,
+``pip install 'beamgyro[optimize]'``, :mod:`beamgyro.extras`): one objective -> a genetic algorithm
 (:class:`pymoo.algorithms.soo.nonconvex.ga.GA`), several -> NSGA-II
 (:class:`pymoo.algorithms.moo.nsga2.NSGA2`) and its Pareto front. Constraints
 (``pull_in_margin>=2``, ``tuning_voltage<=15V``; :func:`beamgyro.design.spec.
@@ -40,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from ..device import Device, DeviceError
+from ..extras import require_extra
 from ..units import short_repr
 from .fields import Vary, apply_changes, parse_vary
 from .process import Tolerance, changes_from_factors, factor_matrix, parse_tolerances
@@ -352,6 +355,7 @@ def optimize(base: Device, varies: Sequence[Vary | str], objectives: Sequence[st
         The chosen design, its metrics and constraints, and the Pareto front of a
         multi-objective run.
     """
+    require_extra("pymoo", "optimize", "optimize (pymoo's GA / NSGA-II)")
     from pymoo.core.problem import Problem
     from pymoo.optimize import minimize
 

@@ -15,7 +15,8 @@ K_p = ω_c for the PLL, ω_c τ_d/G_d for the AGC, ω_c τ_s for the rebalance l
 zero-order hold, one sample of computation delay) and reports their gain and phase margins;
 :func:`loop_transfer` is the same loop as a python-control transfer function (the tests check
 the margins with ``control.margin``; python-control is not imported on the run path, its
-import alone costs about a second).
+import alone costs about a second; it is the optional ``control`` extra,
+``pip install 'beamgyro[control]'``).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from ..device import DeviceError, check_number
+from ..extras import require_extra
 
 __all__ = ["LoopDesign", "LoopOptions", "design_loops", "loop_transfer"]
 
@@ -157,8 +159,13 @@ def loop_transfer(kp: float, ki: float, gain: float, tau: float, dt: float) -> A
     -------
     control.TransferFunction
         The discrete-time open-loop transfer function L(z), sample time ``dt``.
+
+    Raises
+    ------
+    beamgyro.extras.MissingExtraError
+        Without python-control (the optional ``control`` extra).
     """
-    import control
+    control = require_extra("control", "control", "loop_transfer (python-control)")
 
     plant = control.tf([gain], [tau, 1.0])
     pd = control.c2d(plant, dt, method="zoh")
