@@ -288,7 +288,6 @@ def test_report_table_flags_multiple_scales_past_contact():
     """The issue's report table (peak drive 133 % and 230 % of the gap) says they are invalid."""
     from beamgyro.report import perturbation as rp
     from beamgyro.report.base import Table
-
     from beamgyro.report.values import report_values
 
     dev = other_device("designer")
