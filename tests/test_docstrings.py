@@ -79,6 +79,7 @@ VALIDATED = (
     "beamgyro.dynamics.simulation",
     "beamgyro.dynamics.thresholds",
     "beamgyro.structure.equilibrium",
+    "beamgyro._core.extras",
     "beamgyro.fem",
     "beamgyro.fem.compare",
     "beamgyro.fem.elasticity",

@@ -31,6 +31,7 @@ except ImportError:  # pragma: no cover - older typer on the real click
     import click
     from click import exceptions as click_exceptions
 
+from beamgyro._core.extras import MissingExtraError
 from beamgyro._core.files import IMAGE_SUFFIXES, atomic_path, output_errors, writable_problem
 from beamgyro._core.serialize import NETCDF_SUFFIXES, jsonable
 from beamgyro.cli.tables import Table, fold_help_tables
@@ -126,6 +127,9 @@ class _Group(TyperGroup):
         except click.ClickException as exc:
             _print_line(f"error: {usage_error_line(exc, argv)}")
             code = exc.exit_code
+        except MissingExtraError as exc:  # an optional extra (beamgyro._core.extras) not installed
+            _print_line(f"error: {exc}")
+            code = EXIT_BAD_INPUT
         except (typer.Abort, KeyboardInterrupt):  # end of input; SIGINT outside a command
             _print_line("interrupted")
             code = EXIT_INTERRUPTED
@@ -279,6 +283,17 @@ DeviceOpt = Annotated[
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print machine-readable JSON.")]
 
 
+def require_cluster(command: str, scheduler: Any) -> None:
+    """MissingExtraError (exit 2) when ``command`` would run on a dask cluster (``--scheduler``
+    not ``synchronous``) and the optional ``cluster`` extra is not installed; checked before
+    anything is computed."""
+    if scheduler == "synchronous":
+        return
+    from beamgyro.design.engine import require_dask
+
+    require_dask(command, hint="--scheduler synchronous: in this process, without dask")
+
+
 def fail(message: str) -> None:
     """Print ``error: message`` (one line on stderr) and exit with status 2."""
     _print_line(f"error: {message}")
@@ -379,10 +394,11 @@ def emit_json(data: dict) -> None:
 
 
 def friendly_errors(func: Callable) -> Callable:
-    """A command's ways out, each one line on stderr: DeviceError (bad input) -> ``error: ...``
-    and exit 2; KeyboardInterrupt (SIGINT) -> ``interrupted: <note>`` and exit 130, where the
-    note is the exception's ``note`` attribute (what was kept, how to resume); MemoryError ->
-    exit 2 asking for smaller sizes."""
+    """A command's ways out, each one line on stderr: DeviceError (bad input) and
+    MissingExtraError (an optional extra not installed, :mod:`beamgyro._core.extras`) ->
+    ``error: ...`` and exit 2; KeyboardInterrupt (SIGINT) -> ``interrupted: <note>`` and
+    exit 130, where the note is the exception's ``note`` attribute (what was kept, how to
+    resume); MemoryError -> exit 2 asking for smaller sizes."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -391,7 +407,7 @@ def friendly_errors(func: Callable) -> Callable:
         reset()  # SIGINTs of an earlier command in this process are not this one's
         try:
             return func(*args, **kwargs)
-        except DeviceError as exc:
+        except (DeviceError, MissingExtraError) as exc:
             _print_line(f"error: {exc}")
             raise typer.Exit(code=EXIT_BAD_INPUT) from None
         except KeyboardInterrupt as exc:
