@@ -18,7 +18,8 @@ def test_readme_python_example_runs():
 def test_readme_shell_examples_parse_as_pasted_in_bash(tmp_path):
     """Each ```bash block, pasted into bash, passes the words we mean to ``beamgyro``.
 
-    ``beamgyro`` (and ``python``, ``ruff``, ``dask``, ``sphinx-build``) are replaced by a shell function
+    ``beamgyro`` (and ``python``, ``ruff``, ``dask``, ``sphinx-build``) are replaced by a shell
+    function
     that records its arguments; an unquoted ``>=`` or ``<=`` would be a redirection in bash
     (issue 22: ``--constraint pull_in_margin>=2`` wrote a file ``=2``), so the check is that
     no file other than the record appears and every recorded argument is one the block spells.
