@@ -191,3 +191,15 @@ def test_public_api_reachable():
     from beamgyro.rom.reduced import ReducedOrderModel
 
     assert bg.rom_at is rom_at and bg.ReducedOrderModel is ReducedOrderModel
+
+
+def test_the_command_line_starts_light():
+    """``import beamgyro.cli`` (every command, ``--help`` too) loads none of the heavy
+    libraries: the layers import the ROM, SciPy and numba where they are used (a layout
+    change once put SciPy on the path of ``--help`` through rom.build)."""
+    code = ("import sys, beamgyro.cli\n"
+            "print(sorted(m for m in ('scipy', 'numba', 'matplotlib', 'sympy', 'xarray', 'pint')"
+            " if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "[]", out

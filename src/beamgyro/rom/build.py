@@ -15,12 +15,18 @@ bounded (LRU) and process-wide; :func:`clear` empties them.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from beamgyro._core import memo as _memo
 from beamgyro._core.memo import LRU, MISSING
 from beamgyro.device.device import Device
 from beamgyro.device.operating_point import OperatingPoint, device_at
-from beamgyro.rom.reduced import ReducedOrderModel, modes_pair
-from beamgyro.structure.validity import check_operating_point
+
+if TYPE_CHECKING:
+    from beamgyro.rom.reduced import ReducedOrderModel
+
+# The ROM and the validity check (numpy, SciPy, the exact structure) are imported by rom_at on
+# its first call, not here: the CLI imports this module for every command, ``--help`` too.
 
 __all__ = ["clear", "rom_at", "rom_key"]
 
@@ -65,6 +71,9 @@ def rom_at(device: Device, point: OperatingPoint | None = None, *,
     ReducedOrderModel
         The model (the same object for the same device, point and modes).
     """
+    from beamgyro.rom.reduced import ReducedOrderModel, modes_pair
+    from beamgyro.structure.validity import check_operating_point
+
     if point is not None and not isinstance(point, OperatingPoint):
         raise TypeError(f"point must be an OperatingPoint or None, not {type(point).__name__}")
     if point is not None:  # the overrides' own rules first, named by their CLI options
