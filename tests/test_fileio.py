@@ -349,3 +349,16 @@ def test_every_command_takes_json_and_device_where_one_applies():
     assert {"report", "reproduce", "device init", "basin"} <= set(seen)
     res = runner.invoke(app, ["reproduce", "--help"], terminal_width=200)
     assert "thesis device" in res.stdout
+
+
+@pytest.mark.parametrize("kind", ["file", "dir"])
+@pytest.mark.parametrize("empty", ["", "   ", b""])
+def test_an_empty_path_is_refused_not_taken_for_the_current_folder(kind, empty, tmp_path,
+                                                                  monkeypatch):
+    from beamgyro._core.files import check_writable, writable_problem
+
+    monkeypatch.chdir(tmp_path)
+    assert writable_problem(empty, kind) == "must not be empty"
+    with pytest.raises(DeviceError, match=r"^store = .*: must not be empty$"):
+        check_writable("store", empty, kind)
+    assert list(tmp_path.iterdir()) == []

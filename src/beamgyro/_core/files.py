@@ -90,6 +90,8 @@ def writable_problem(path: str | os.PathLike, kind: Literal["file", "dir"] = "fi
     str or None
         The reason (e.g. ``"no such folder"``), or None.
     """
+    if isinstance(path, str | bytes) and not path.strip():
+        return "must not be empty"  # Path("") is the current folder: never taken for a name
     path = Path(path)
     if kind == "file" and path.name in ("", ".", ".."):
         return "is not a file name"
