@@ -7,30 +7,5 @@
 * :mod:`.tuning` — the DC voltage that matches one axis' frequency to the other's.
 """
 
-from beamgyro.statics.deflection import (
-    ContactLimit,
-    PullInResult,
-    StaticCurve,
-    StaticResult,
-    check_operating_point,
-    contact_limit,
-    pull_in,
-    single_mode_compliance,
-    static_curve,
-    static_deflection,
-    structure_compliance,
-)
-
-__all__ = [
-    "ContactLimit",
-    "PullInResult",
-    "StaticCurve",
-    "StaticResult",
-    "check_operating_point",
-    "contact_limit",
-    "pull_in",
-    "single_mode_compliance",
-    "static_curve",
-    "static_deflection",
-    "structure_compliance",
-]
+from beamgyro.statics.deflection import *  # noqa: F403 - the package's public API
+from beamgyro.statics.deflection import __all__ as __all__

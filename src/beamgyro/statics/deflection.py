@@ -49,6 +49,7 @@ __all__ = [
     "check_operating_point",
     "contact_limit",
     "pull_in",
+    "single_mode_compliance",
     "static_curve",
     "static_deflection",
     "structure_compliance",
@@ -81,6 +82,22 @@ def single_mode_compliance(device: Device, axis: Axis, rate_deg_s: float = 0.0, 
     """Single-mode centre compliance γ² / (K − Ω̂² N) with the unloaded mode (eqs. 3.45-3.46).
 
     K = s Γ'' and N = Γ − j_B Γ' + M̂ γ² − (Ĵ_ξξ − Ĵ_other) ψ'(1)² (coefficient of Ω̂² q).
+
+    Parameters
+    ----------
+    device : Device
+        The device.
+    axis : {"drive", "sense"}
+        The axis.
+    rate_deg_s : float, optional
+        Rotation rate Ω [deg/s].
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when the caller has them.
+
+    Returns
+    -------
+    float
+        The nondimensional compliance of the body centre (gap fractions per unit force).
     """
     groups = groups_of(device, groups)
     ax = groups.axis(axis)
