@@ -215,11 +215,11 @@ def test_cli_noise_simulate_exits_1_when_the_simulation_disagrees(monkeypatch):
             "--device", str(DEVICE_DIR / "designer.toml")]
     ok = CliRunner().invoke(app, args)
     assert ok.exit_code == 0, ok.output
-    assert json.loads(ok.output)["simulation"]["analytic_disagrees"] is False
+    assert json.loads(ok.stdout)["simulation"]["analytic_disagrees"] is False
     _inflated_reference(monkeypatch)
     bad = CliRunner().invoke(app, args)
     assert bad.exit_code == 1, bad.output
-    data = json.loads(bad.output)
+    data = json.loads(bad.stdout)  # (stderr: the one "no valid result" line)
     assert data["success"] is False and data["simulation"]["analytic_disagrees"] is True
     assert "disagrees with the analytic ARW" in data["message"]
 

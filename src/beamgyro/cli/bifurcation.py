@@ -3,13 +3,11 @@
 
 from __future__ import annotations
 
-import contextlib
 from enum import StrEnum
 from typing import Annotated, Any
 
 import typer
 
-from beamgyro._core.interrupts import raise_if_interrupted
 from beamgyro.cli.common import (
     DeviceOpt,
     DriveDcOpt,
@@ -22,16 +20,13 @@ from beamgyro.cli.common import (
     app,
     check_limit,
     check_range,
-    console,
-    emit_json,
     friendly_errors,
     load_rom,
     operating_point,
     parse_number_list,
     print_table,
-    save_dataset,
-    save_figure,
 )
+from beamgyro.cli.finish import finish, progress
 from beamgyro.device import VOLTAGE_RANGE, DeviceError
 
 HELP_PANEL = "Bifurcations"
@@ -46,28 +41,9 @@ MethodOpt = Annotated[Method, typer.Option(
     "--method", help="perturbation (slow flow, ch. 4) or shooting (full ROM orbits, ch. 5).")]
 
 
-def _status(as_json: bool, label: str) -> tuple[Any, Any]:
-    if as_json:
-        return contextlib.nullcontext(), None
-    status = console.status(f"{label} ...")
-
-    def cb(i: int, p: float, *_: Any) -> None:
-        status.update(f"{label}: point {i}, parameter {p:.6g}")
-
-    return status, cb
-
-
 def _finish(res: Any, as_json: bool, save: Any, plot: Any, figure: Any, table: Any) -> None:
-    if plot is not None:
-        save_figure(figure(res), plot, quiet=as_json)
-    save_dataset(res, save, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
-        table(res)
-    raise_if_interrupted(res, "the points finished so far were printed / saved")
-    if not res.success:
-        raise typer.Exit(code=1)
+    finish(res, as_json=as_json, save=save, plot=plot, figure=lambda: figure(res),
+           table=lambda: table(res), note="the points finished so far were printed / saved")
 
 
 # -------------------------------------------------------------------------------------------
@@ -110,8 +86,7 @@ def fold_locus_cmd(
                                            sense_dc=sense_dc, quality_factor=quality_factor))
     if sigma is not None:
         check_forcing_frequency(rom, sigma, "--sigma")
-    status, cb = _status(as_json, "fold locus")
-    with status:
+    with progress("fold locus", quiet=as_json) as cb:
         res = fold_locus(rom, method.value, pair, vac_max=vac_max, sigma_hz=sigma, vac=vac,
                          progress=cb)
 
@@ -168,8 +143,7 @@ def parameter_response_cmd(
     check_range("--vac", vac, *VOLTAGE_RANGE, unit=" V")
     rom = load_rom(device, operating_point(rate_deg_s=rate, drive_dc=drive_dc,
                                            sense_dc=sense_dc, quality_factor=quality_factor))
-    status, cb = _status(as_json, "parameter response")
-    with status:
+    with progress("parameter response", quiet=as_json) as cb:
         res = parameter_response(rom, parameter, start, stop, sigma_hz=sigma, vac=vac,
                                  method=method.value, progress=cb)
 
@@ -238,9 +212,10 @@ def operating_map_cmd(
 
         for v in srange:
             check_forcing_frequency(rom, v, "--sigma-range")
-    res = operating_map(rom, sigma_range=srange, vac_range=vrange, grid=grid,
-                        basin_grid=basin_grid, basin_cells=8, basin_cycles=20,
-                        shooting=shooting)
+    with progress("operating map", quiet=as_json):  # no callback: a pulsing bar, the time
+        res = operating_map(rom, sigma_range=srange, vac_range=vrange, grid=grid,
+                            basin_grid=basin_grid, basin_cells=8, basin_cycles=20,
+                            shooting=shooting)
 
     def figure(r: Any) -> Any:
         from beamgyro import plots

@@ -125,18 +125,18 @@ class _Group(TyperGroup):
         except click_exceptions.NoArgsIsHelpError as exc:  # the help was printed already
             code = exc.exit_code
         except click.ClickException as exc:
-            _print_line(f"error: {usage_error_line(exc, argv)}")
+            print_line(f"error: {usage_error_line(exc, argv)}")
             code = exc.exit_code
         except MissingExtraError as exc:  # an optional extra (beamgyro._core.extras) not installed
-            _print_line(f"error: {exc}")
+            print_line(f"error: {exc}")
             code = EXIT_BAD_INPUT
         except (typer.Abort, KeyboardInterrupt):  # end of input; SIGINT outside a command
-            _print_line("interrupted")
+            print_line("interrupted")
             code = EXIT_INTERRUPTED
         except Exception as exc:  # noqa: BLE001 - the last resort: no traceback for users
             if os.environ.get("BEAMGYRO_DEBUG", "") not in ("", "0"):
                 raise
-            _print_line(f"internal error: {type(exc).__name__}: {exc} (this is a bug in "
+            print_line(f"internal error: {type(exc).__name__}: {exc} (this is a bug in "
                         "beamgyro; please report it; BEAMGYRO_DEBUG=1 shows the traceback)")
             code = EXIT_INTERNAL
         sys.exit(code if isinstance(code, int) else 0)
@@ -172,7 +172,8 @@ def one_line(message: str, limit: int = MAX_MESSAGE) -> str:
     return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
-def _print_line(message: str) -> None:
+def print_line(message: str) -> None:
+    """``message`` as one line (:func:`one_line`) on stderr."""
     err_console.print(one_line(message), markup=False, highlight=False, soft_wrap=True)
 
 
@@ -276,10 +277,6 @@ class StaticMethod(StrEnum):
     galerkin = "galerkin"
 
 
-DeviceOpt = Annotated[
-    Path | None,
-    typer.Option("--device", "-d", help="Device TOML file (default: the thesis device)."),
-]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print machine-readable JSON.")]
 
 
@@ -296,22 +293,62 @@ def require_cluster(command: str, scheduler: Any) -> None:
 
 def fail(message: str) -> None:
     """Print ``error: message`` (one line on stderr) and exit with status 2."""
-    _print_line(f"error: {message}")
+    print_line(f"error: {message}")
     raise typer.Exit(code=EXIT_BAD_INPUT)
 
 
-def path_callback(field: str, kind: Literal["file", "dir"] = "file",
-                  suffixes: tuple[str, ...] = ()) -> Callable[[Path | None], Path | None]:
-    """A typer option callback checking an output path while the command line is read
-    (:func:`beamgyro._core.files.writable_problem`): a bad path is the one line
-    ``error: <field> = <path>: <reason>`` (exit 2) before anything is computed or printed."""
+#: what a path option checks: ``file`` / ``dir`` an output (writable), ``read`` an input
+PathKind = Literal["file", "dir", "read"]
 
-    def check(path: Path | None) -> Path | None:
-        if path is not None and (reason := writable_problem(path, kind, suffixes)) is not None:
+
+def path_callback(field: str, kind: PathKind = "file",
+                  suffixes: tuple[str, ...] = ()) -> Callable[[str | Path | None], Path | None]:
+    """The typer callback of a path option: the value as a :class:`~pathlib.Path`, checked
+    while the command line is read, before anything is computed or printed.
+
+    Every path: an empty one (``--save ""``) is the one line ``error: <field> = '': must not
+    be empty`` (exit 2); it would otherwise be the current folder. Outputs (``kind`` "file"
+    or "dir", :func:`beamgyro._core.files.writable_problem`): a path that cannot take the
+    output is ``error: <field> = <path>: <reason>``. Inputs (``kind`` "read") are read and
+    checked by their loaders.
+
+    The option must hand the callback the text as typed: typer turns ``""`` into
+    ``Path(".")`` before a callback sees it, so declare path options with
+    :func:`path_option` (a ``parser`` that keeps the text). A default (a Path) is checked too.
+    """
+
+    def check(value: str | Path | None) -> Path | None:
+        if value is None:
+            return None
+        if isinstance(value, str) and value == "":
+            fail(f"{field} = '': must not be empty")
+        path = Path(value)
+        if kind != "read" and (reason := writable_problem(path, kind, suffixes)) is not None:
             fail(f"{field} = {path}: {reason}")
         return path
 
     return check
+
+
+def _keep_text(value: str) -> str:
+    """The ``parser`` of a path option: the text as typed (the callback makes the Path)."""
+    return value
+
+
+def path_option(*names: str, field: str, kind: PathKind = "file",
+                suffixes: tuple[str, ...] = (), metavar: str | None = None,
+                **kwargs: Any) -> Any:
+    """``typer.Option(*names, ...)`` of a path: :func:`path_callback` sees the text as typed
+    (an empty path is refused); ``metavar`` defaults to PATH (DIR for a folder)."""
+    return typer.Option(*names, parser=_keep_text, callback=path_callback(field, kind, suffixes),
+                        metavar=metavar or ("DIR" if kind == "dir" else "PATH"), **kwargs)
+
+
+def path_argument(*, field: str, kind: PathKind = "file", suffixes: tuple[str, ...] = (),
+                  metavar: str | None = None, **kwargs: Any) -> Any:
+    """:func:`path_option` for a positional argument (``device init PATH``)."""
+    return typer.Argument(parser=_keep_text, callback=path_callback(field, kind, suffixes),
+                          metavar=metavar or "PATH", **kwargs)
 
 
 def check_output(field: str, path: Path | None, kind: Literal["file", "dir"] = "file",
@@ -320,17 +357,17 @@ def check_output(field: str, path: Path | None, kind: Literal["file", "dir"] = "
     return path_callback(field, kind, suffixes)(path)
 
 
-_check_save = path_callback("save", suffixes=NETCDF_SUFFIXES)
-
-SaveOpt = Annotated[Path | None, typer.Option(
-    "--save", metavar="PATH.nc", callback=_check_save,
+DeviceOpt = Annotated[Path | None, path_option(
+    "--device", "-d", field="device", kind="read",
+    help="Device TOML file (default: the thesis device).")]
+SaveOpt = Annotated[Path | None, path_option(
+    "--save", field="save", suffixes=NETCDF_SUFFIXES, metavar="PATH.nc",
     help="Also write the result as a labelled netCDF file (xarray dataset with units).")]
-PlotOpt = Annotated[Path | None, typer.Option(
-    "--plot", metavar="PATH.png", callback=path_callback("plot", suffixes=IMAGE_SUFFIXES),
+PlotOpt = Annotated[Path | None, path_option(
+    "--plot", field="plot", suffixes=IMAGE_SUFFIXES, metavar="PATH.png",
     help="Write a PNG figure here (or .pdf, .svg, ... by the file name).")]
-OutDirOpt = Annotated[Path, typer.Option(
-    "--out", callback=path_callback("out", kind="dir"),
-    help="Output directory (created when missing).")]
+OutDirOpt = Annotated[Path, path_option(
+    "--out", field="out", kind="dir", help="Output directory (created when missing).")]
 
 
 def save_dataset(result: Any, path: Path | None, quiet: bool = False) -> None:
@@ -408,14 +445,14 @@ def friendly_errors(func: Callable) -> Callable:
         try:
             return func(*args, **kwargs)
         except (DeviceError, MissingExtraError) as exc:
-            _print_line(f"error: {exc}")
+            print_line(f"error: {exc}")
             raise typer.Exit(code=EXIT_BAD_INPUT) from None
         except KeyboardInterrupt as exc:
             note = getattr(exc, "note", "") or "stopped before the result was complete"
-            _print_line(f"interrupted: {note}")
+            print_line(f"interrupted: {note}")
             raise typer.Exit(code=EXIT_INTERRUPTED) from None
         except MemoryError:
-            _print_line("error: not enough memory for this run; reduce its sizes (grid, "
+            print_line("error: not enough memory for this run; reduce its sizes (grid, "
                         "cycles, points, duration)")
             raise typer.Exit(code=EXIT_BAD_INPUT) from None
 
@@ -433,7 +470,7 @@ def save_figure(fig: Any, path: Path, quiet: bool = False) -> None:
     finally:
         plt.close(fig)
     if not quiet:
-        console.print(f"wrote {path}")
+        console.print(f"wrote {path}", markup=False, highlight=False)
 
 
 def print_table(title: str, rows: dict[str, Any]) -> None:

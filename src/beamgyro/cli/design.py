@@ -10,7 +10,6 @@ from typing import Annotated, Any
 
 import typer
 
-from beamgyro._core.interrupts import raise_if_interrupted
 from beamgyro.cli.common import (
     DeviceOpt,
     JsonOpt,
@@ -20,14 +19,11 @@ from beamgyro.cli.common import (
     check_limit,
     check_seed,
     console,
-    emit_json,
-    err_console,
     friendly_errors,
     load_device,
     require_cluster,
-    save_dataset,
-    save_figure,
 )
+from beamgyro.cli.finish import finish, progress
 from beamgyro.device import DeviceError
 
 HELP_PANEL = "Design space"
@@ -46,17 +42,18 @@ def _print_metrics(as_json: bool) -> None:
     from beamgyro.design.metrics import metric_table
 
     rows = metric_table()
-    if as_json:
-        emit_json({"metrics": rows})
-        return
-    from beamgyro.cli.tables import Table
 
-    t = Table(title="design metrics (--metrics a,b,c)")
-    for col in ("name", "unit", "cost", "quantity", "single-device source"):
-        t.add_column(col)
-    for r in rows:
-        t.add_row(r["name"], r["unit"], r["cost"], r["long_name"], r["source"])
-    console.print(t)
+    def table() -> None:
+        from beamgyro.cli.tables import Table
+
+        t = Table(title="design metrics (--metrics a,b,c)")
+        for col in ("name", "unit", "cost", "quantity", "single-device source"):
+            t.add_column(col)
+        for r in rows:
+            t.add_row(r["name"], r["unit"], r["cost"], r["long_name"], r["source"])
+        console.print(t)
+
+    finish({"metrics": rows}, as_json=as_json, table=table)
 
 
 @app.command("metrics")
@@ -89,12 +86,10 @@ def metrics_cmd(
         return
     names = resolve_metrics(metrics, "--metrics")
     rec = evaluate(load_device(device), names, retune=retune)
-    save_dataset(rec, save, quiet=as_json)
     out = {"values": rec.values, "units": {m: METRICS[m].unit for m in names},
            "reasons": rec.reasons, "success": rec.success, "message": rec.message}
-    if as_json:
-        emit_json(out)
-    else:
+
+    def table() -> None:
         from beamgyro.cli.tables import Table
 
         t = Table(title="design metrics")
@@ -105,8 +100,8 @@ def metrics_cmd(
             t.add_row(m, "—" if not math.isfinite(v) else f"{v:.10g}", METRICS[m].unit,
                       rec.reasons.get(m, METRICS[m].long_name))
         console.print(t)
-    if not rec.success:
-        raise typer.Exit(code=1)
+
+    finish(rec, as_json=as_json, save=save, data=out, table=table)
 
 
 def journal_of(save: Path) -> Path:
@@ -231,30 +226,10 @@ def sweep_cmd(
     store = journal_of(save) if save is not None else None
     kwargs: dict[str, Any] = {"scheduler": scheduler, "workers": workers, "chunk": chunk,
                               "store": store, "retune": retune}
-    if as_json:
+    with progress("sweep", unit="designs", quiet=as_json) as cb:
         ds = sweep(base, varies, names, sampling=sampling.value, samples=samples, seed=seed,
-                   **kwargs)
-    else:
-        from rich.progress import BarColumn, Progress, TimeRemainingColumn
-
-        with Progress("[progress.description]{task.description}", BarColumn(),
-                      "{task.completed}/{task.total} designs", TimeRemainingColumn(),
-                      console=err_console, transient=True) as bar:
-            task = bar.add_task("sweep", total=None)
-
-            def prog(done: int, total: int) -> None:
-                bar.update(task, completed=done, total=total)
-
-            ds = sweep(base, varies, names, sampling=sampling.value, samples=samples,
-                       seed=seed, progress=prog, **kwargs)
+                   progress=cb, **kwargs)
     success = bool(ds.attrs.get("success", 0))
-    save_dataset(ds, save, quiet=as_json)
-    if success and store is not None:
-        remove_journal(store)
-    if plot is not None:
-        from beamgyro.plots.design import sweep_map
-
-        save_figure(sweep_map(ds, names[:4]), plot, quiet=as_json)
     fields = [v.field for v in varies]
     summary = _summary(ds, names)
     n = int(ds.attrs["n_designs"])
@@ -268,8 +243,13 @@ def sweep_cmd(
             out["designs"] = _records(ds, fields, names)
         else:
             out["designs_omitted"] = f"{n} designs (more than {JSON_DESIGNS_MAX}): see --save"
-        emit_json(out)
-    else:
+
+    def figure():
+        from beamgyro.plots.design import sweep_map
+
+        return sweep_map(ds, names[:4])
+
+    def table() -> None:
         from beamgyro.cli.tables import Table
 
         t = Table(title=f"sweep: {n} designs ({sampling.value}), {out['n_computed']} "
@@ -284,14 +264,13 @@ def sweep_cmd(
         console.print(t)
         if not success:
             console.print(out["message"], markup=False, highlight=False)
+
     note = (f"{out['n_computed']} of {n} designs kept in {store}; run the same command again "
             "to resume") if store is not None else (f"{out['n_computed']} of {n} designs "
                                                    "evaluated (not kept: --save keeps a "
                                                    "journal for a resumed run)")
-    if ds.attrs.get("interrupted", 0):
-        from beamgyro._core.interrupts import Interrupted
-
-        raise Interrupted(note)
-    raise_if_interrupted(None, note)
-    if not success:
-        raise typer.Exit(code=1)
+    # an interrupted sweep's message starts with "interrupted" (success false)
+    finish(out, as_json=as_json, save=save, plot=plot, figure=figure, table=table,
+           dataset=lambda: ds, note=note)
+    if store is not None:  # complete and written to --save: the journal has done its job
+        remove_journal(store)

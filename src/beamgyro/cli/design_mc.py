@@ -4,15 +4,12 @@
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
 from beamgyro._core.extras import require_extra
-from beamgyro._core.interrupts import raise_if_interrupted
 from beamgyro._core.units import short_repr
 from beamgyro.cli.common import (
     DeviceOpt,
@@ -22,16 +19,13 @@ from beamgyro.cli.common import (
     check_limit,
     check_seed,
     console,
-    emit_json,
-    err_console,
     friendly_errors,
     load_device,
-    path_callback,
+    path_option,
     require_cluster,
-    save_dataset,
-    save_figure,
 )
 from beamgyro.cli.common import app as app
+from beamgyro.cli.finish import finish, progress
 from beamgyro.device import DeviceError
 
 HELP_PANEL = "Design space"
@@ -43,8 +37,8 @@ SchedulerOpt = Annotated[str | None, typer.Option(
     "Default: a LocalCluster sized to the machine.")]
 WorkersOpt = Annotated[int | None, typer.Option(
     "--workers", help="Worker processes of the default LocalCluster (default: the cores).")]
-StoreOpt = Annotated[Path | None, typer.Option(
-    "--store", metavar="DIR", callback=path_callback("store", kind="dir"),
+StoreOpt = Annotated[Path | None, path_option(
+    "--store", field="store", kind="dir",
     help="Journal folder: finished designs are written there as they complete; the same "
     "command again resumes an interrupted run without recomputing them.")]
 RetuneOpt = Annotated[bool, typer.Option(
@@ -55,26 +49,6 @@ RetuneOpt = Annotated[bool, typer.Option(
 MetricsOpt = Annotated[str | None, typer.Option(
     "--metrics", help="Comma-separated metric names (see 'beamgyro metrics'); default: "
     "mismatch, tuning_voltage, pull_in, pull_in_margin, scale_factor, arw.")]
-
-
-@contextmanager
-def progress_bar(label: str, quiet: bool = False) -> Iterator[Callable[[int, int], None] | None]:
-    """A rich progress bar on stderr (a terminal; none otherwise); yields the
-    ``progress(done, total)`` callback."""
-    if not err_console.is_terminal:
-        yield None
-        return
-    from rich.progress import BarColumn, Progress, TimeRemainingColumn
-
-    with Progress("[progress.description]{task.description}", BarColumn(),
-                  "{task.completed}/{task.total} designs", TimeRemainingColumn(),
-                  console=err_console, transient=quiet) as bar:
-        task = bar.add_task(label, total=None)
-
-        def update(done: int, total: int) -> None:
-            bar.update(task, completed=done, total=total)
-
-        yield update
 
 
 _ADDRESS = re.compile(r"^(?:(?:tcp|tls|inproc|ucx|ws|wss)://)?[A-Za-z0-9_.\-\[\]:]*?"
@@ -106,8 +80,8 @@ def montecarlo_cmd(
         "(device layer), or any device field, relative (beam.thickness=2%) or absolute "
         "(electrodes.drive_gap=0.05um); normal by default, ':uniform' for ±value. Default: "
         "process.over_etch=0.05um, process.thickness=2%, material.youngs_modulus=1%.")] = None,
-    spec: Annotated[Path | None, typer.Option(
-        "--spec", metavar="SPEC.toml",
+    spec: Annotated[Path | None, path_option(
+        "--spec", field="spec", kind="read", metavar="SPEC.toml",
         help="Spec file ([spec] max_tuning_voltage = \"15 V\", min_pull_in_margin = 2, ...) "
         "for the yield; without it the yield is the fraction of designs whose every metric "
         "was computed.")] = None,
@@ -158,23 +132,19 @@ def montecarlo_cmd(
     names = None if metrics is None else resolve_metrics(metrics, "--metrics")
     options = MonteCarloOptions(samples=samples, seed=seed, method=method, metrics=names,
                                 sobol=sobol, sobol_samples=sobol_samples)
-    with progress_bar("montecarlo", quiet=as_json) as prog:
-        res = monte_carlo(base, tols, options, the_spec, store=store, progress=prog,
+    with progress("montecarlo", unit="designs", quiet=as_json) as cb:
+        res = monte_carlo(base, tols, options, the_spec, store=store, progress=cb,
                           retune=retune, **engine)
-    if plot is not None:
+
+    def figure():
         from beamgyro.plots.design_mc import montecarlo_histograms
 
-        save_figure(montecarlo_histograms(res), plot, quiet=as_json)
-    save_dataset(res, save, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
-        _print_montecarlo(res)
-    raise_if_interrupted(res, (f"the finished designs are in {store}; rerun the same command "
-                               "to resume") if store is not None else
-                         "finished designs were summarised (--store DIR keeps them)")
-    if not res.success:
-        raise typer.Exit(code=1)
+        return montecarlo_histograms(res)
+
+    finish(res, as_json=as_json, save=save, plot=plot, figure=figure,
+           table=lambda: _print_montecarlo(res),
+           note=(f"the finished designs are in {store}; rerun the same command to resume")
+           if store is not None else "finished designs were summarised (--store DIR keeps them)")
 
 
 def _print_montecarlo(res: Any) -> None:
@@ -221,8 +191,8 @@ def optimize_cmd(
         "--constraint", metavar="NAME>=VALUE",
         help="Constraint name>=value[unit] or name<=value[unit] (repeatable), e.g. "
         "pull_in_margin>=2, tuning_voltage<=15V.")] = None,
-    out: Annotated[Path | None, typer.Option(
-        "--out", metavar="BEST.toml", callback=path_callback("out", suffixes=(".toml",)),
+    out: Annotated[Path | None, path_option(
+        "--out", field="out", suffixes=(".toml",), metavar="BEST.toml",
         help="Write the best design as a device TOML file.")] = None,
     robust: Annotated[int, typer.Option(
         "--robust", metavar="N",
@@ -276,20 +246,18 @@ def optimize_cmd(
     extra = None if metrics is None else resolve_metrics(metrics, "--metrics")
     options = OptimizeOptions(population=population, generations=generations, seed=seed,
                               robust=robust, min_yield=min_yield)
-    with progress_bar("optimize", quiet=as_json) as prog:
+    with progress("optimize", unit="designs", quiet=as_json) as cb:
         res = optimize(base, vs, objs, cons, options, tolerance, report_metrics=extra,
-                       progress=prog, retune=retune, **engine)
+                       progress=cb, retune=retune, **engine)
     if out is not None and res.device is not None:
         res.device.save_toml(out)
-    if plot is not None:  # a Pareto front, or with one objective its convergence
+
+    def figure():  # a Pareto front, or with one objective its convergence
         from beamgyro.plots.design_mc import optimization_history, pareto_front
 
-        fig = pareto_front(res) if len(objs) > 1 and res.pareto else optimization_history(res)
-        save_figure(fig, plot, quiet=as_json)
-    save_dataset(res, save, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
+        return pareto_front(res) if len(objs) > 1 and res.pareto else optimization_history(res)
+
+    def table() -> None:
         from beamgyro.cli.common import print_table
 
         rows: dict[str, Any] = {f: v for f, v in res.best.items()}
@@ -302,6 +270,6 @@ def optimize_cmd(
         if out is not None and res.device is not None:
             rows["written"] = str(out)
         print_table("optimum", rows)
-    raise_if_interrupted(res, "no optimum (the optimisation was stopped)")
-    if not res.success:
-        raise typer.Exit(code=1)
+
+    finish(res, as_json=as_json, save=save, plot=plot, figure=figure, table=table,
+           note="no optimum (the optimisation was stopped)")

@@ -12,7 +12,6 @@ from typing import Annotated
 
 import typer
 
-from beamgyro._core.interrupts import raise_if_interrupted
 from beamgyro.cli.common import (
     SIMULATE_SAMPLES_MAX,
     AxisChoice,
@@ -27,17 +26,14 @@ from beamgyro.cli.common import (
     SenseDcOpt,
     app,
     check_limit,
-    console,
-    emit_json,
     friendly_errors,
     load_rom,
     operating_point,
     parse_number_list,
-    path_callback,
+    path_option,
     print_table,
-    save_dataset,
-    save_figure,
 )
+from beamgyro.cli.finish import finish, progress
 from beamgyro.device import DeviceError
 
 VacOpt = Annotated[float | None, typer.Option(
@@ -114,24 +110,23 @@ def simulate_cmd(
     res = simulate(rom, vac, sigma, ic, cycles, damped=not undamped,
                    samples_per_cycle=samples, method=method, classify=classify,  # type: ignore
                    ac_squared=ac_squared)
-    save_dataset(res, save, quiet=as_json)
-    if plot is not None:
+
+    def figure():
         from beamgyro.plots.dynamics import time_history
 
-        save_figure(time_history(res), plot, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
+        return time_history(res)
+
+    def table() -> None:
         d = res.to_dict(series=False)
         print_table("simulation (gap fractions; velocities nondimensional)", {
             k: d[k] for k in ("outcome", "pull_in_cycle", "contact_axis",
                               "final_drive_amplitude", "final_sense_amplitude",
                               "classification", "vac_v", "sigma_hz", "initial", "method",
                               "message")} | {"seconds": round(res.seconds, 3)})
-    raise_if_interrupted(res, f"{res.t[-1] / res.period:.4g} of {cycles} cycles simulated "
-                         "(the samples so far were printed / saved)")
-    if not res.success:
-        raise typer.Exit(code=1)
+
+    finish(res, as_json=as_json, save=save, plot=plot, figure=figure, table=table,
+           note=f"{res.t[-1] / res.period:.4g} of {cycles} cycles simulated (the samples so "
+           "far were printed / saved)")
 
 
 @app.command("basin")
@@ -152,8 +147,8 @@ def basin_cmd(
     sense: Annotated[str | None, typer.Option(
         "--sense", help="'vc,vcdot' of every grid point (default: static v_c at rest).")] =
     None,
-    checkpoint: Annotated[Path | None, typer.Option(
-        "--checkpoint", callback=path_callback("checkpoint"),
+    checkpoint: Annotated[Path | None, path_option(
+        "--checkpoint", field="checkpoint", metavar="PATH.npz",
         help="npz file keeping finished rows; an interrupted run with the same settings "
         "resumes from it (written atomically: runs sharing one file each give their own "
         "correct result; the file keeps the last run's rows).")] = None,
@@ -183,32 +178,17 @@ def basin_cmd(
     si = None if sense is None else tuple(parse_number_list("--sense", sense, 2))
     rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
     check_forcing_frequency(rom, sigma, "--sigma")
-    if as_json:
+    with progress("basin", grid, unit="rows", quiet=as_json) as cb:
         res = basin(rom, vac, sigma, damped=not undamped, grid=grid, cycles=cycles,
                     wc_range=wr, wcdot_range=vr, sense_initial=si, checkpoint=checkpoint,
-                    ac_squared=ac_squared)  # type: ignore[arg-type]
-    else:
-        from rich.progress import BarColumn, Progress, TimeRemainingColumn
+                    progress=cb, ac_squared=ac_squared)  # type: ignore[arg-type]
 
-        with Progress("[progress.description]{task.description}", BarColumn(),
-                      "{task.completed}/{task.total} rows", TimeRemainingColumn(),
-                      console=console) as bar:
-            task = bar.add_task("basin", total=grid)
-
-            def prog(done: int, total: int) -> None:
-                bar.update(task, completed=done, total=total)
-
-            res = basin(rom, vac, sigma, damped=not undamped, grid=grid, cycles=cycles,
-                        wc_range=wr, wcdot_range=vr, sense_initial=si, checkpoint=checkpoint,
-                        progress=prog, ac_squared=ac_squared)  # type: ignore[arg-type]
-    save_dataset(res, save, quiet=as_json)
-    if plot is not None:
+    def figure():
         from beamgyro.plots.dynamics import basin_of_attraction
 
-        save_figure(basin_of_attraction(res), plot, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
+        return basin_of_attraction(res)
+
+    def table() -> None:
         print_table("basin of attraction", {
             "safe fraction": res.safe_fraction,
             "safe area / homoclinic area": res.safe_area_ratio,
@@ -216,12 +196,12 @@ def basin_cmd(
             "attractors (drive amplitude)": [a.drive_amplitude for a in res.attractors],
             "capture radius": res.capture_radius, "rows done": f"{res.rows_done}/{grid}",
             "message": res.message, "seconds": round(res.seconds, 2)})
+
     kept = f"{res.rows_done}/{len(res.wcdot)} rows"
-    raise_if_interrupted(res, f"{kept} kept in {checkpoint}; rerun the same command to resume"
-                         if checkpoint is not None else f"{kept} computed (not kept: "
-                         "--checkpoint FILE keeps finished rows for a resumed run)")
-    if not res.success:
-        raise typer.Exit(code=1)
+    finish(res, as_json=as_json, save=save, plot=plot, figure=figure, table=table,
+           note=f"{kept} kept in {checkpoint}; rerun the same command to resume"
+           if checkpoint is not None else f"{kept} computed (not kept: --checkpoint FILE "
+           "keeps finished rows for a resumed run)")
 
 
 @app.command("separatrix")
@@ -252,20 +232,21 @@ def separatrix_cmd(
     check_limit("separatrix", "--points", points)
     rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
     res = separatrix(rom, axis.value, damped=damped, points=points)
-    save_dataset(res, save, quiet=as_json)
-    if plot is not None:
+
+    def figure():
         from beamgyro.plots.dynamics import phase_portrait
 
-        save_figure(phase_portrait(res), plot, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
+        return phase_portrait(res)
+
+    def table() -> None:
         print_table(f"{axis.value} separatrix ({'damped' if damped else 'undamped'})", {
             "centre w_C": res.center[0], "saddle w_S": res.saddle[0],
             "left turning point w_L": res.left_turning_point,
             "max velocity (nondimensional)": res.max_velocity,
             "energy at saddle": res.energy_saddle, "enclosed area": res.area,
             "message": res.message})
+
+    finish(res, as_json=as_json, save=save, plot=plot, figure=figure, table=table)
 
 
 @app.command("dynamic-pull-in")
@@ -292,12 +273,5 @@ def dynamic_pull_in_cmd(
     check_limit("dynamic-pull-in", "--modes", n_modes)
     rom = _rom(device, drive_dc, sense_dc, rate, quality_factor, n_modes)
     res = dynamic_pull_in(rom, axis.value, damped=not undamped)
-    save_dataset(res, save, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
-        print_table(f"{axis.value} dynamic pull-in ({'undamped' if undamped else 'damped'})",
-                     res.to_dict())
-    raise_if_interrupted(res)
-    if not res.success:
-        raise typer.Exit(code=1)
+    finish(res, as_json=as_json, save=save,
+           table=f"{axis.value} dynamic pull-in ({'undamped' if undamped else 'damped'})")

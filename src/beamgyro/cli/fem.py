@@ -5,14 +5,12 @@ A typer sub-app (``beamgyro fem ...``) registered on :data:`beamgyro.cli.common.
 
 from __future__ import annotations
 
-import contextlib
 from enum import StrEnum
 from typing import Annotated, Any
 
 import typer
 
 from beamgyro.cli.common import (
-    EXIT_NO_RESULT,
     AxisChoice,
     DeviceOpt,
     JsonOpt,
@@ -20,14 +18,11 @@ from beamgyro.cli.common import (
     SaveOpt,
     app,
     check_limit,
-    console,
-    emit_json,
     friendly_errors,
     load_device,
     print_table,
-    save_dataset,
-    save_figure,
 )
+from beamgyro.cli.finish import finish, progress
 from beamgyro.device import DeviceError
 
 HELP_PANEL = "Model fidelity"
@@ -84,13 +79,6 @@ def _options(refine: int | None, elements: int | None, element_type: ElementChoi
     return mesh, mat
 
 
-def _status(as_json: bool, label: str) -> tuple[Any, Any]:
-    if as_json:
-        return contextlib.nullcontext(), None
-    status = console.status(f"{label} ...")
-    return status, lambda text: status.update(f"{label}: {text}")
-
-
 @fem_app.command("modes")
 @friendly_errors
 def modes_cmd(
@@ -122,18 +110,16 @@ def modes_cmd(
     mesh, mat = _options(refine, elements, element_type, material, poisson, body_stiffness,
                          "modes")
     dev = load_device(device)
-    status, cb = _status(as_json, "fem modes")
-    with status:
+    with progress("fem modes", quiet=as_json) as cb:
         res = modes_with_estimate(dev, ModalOptions(mesh, mat, count), study=study,
                                   progress=cb)
-    save_dataset(res, save, quiet=as_json)
-    if plot is not None:
+
+    def figure():
         from beamgyro.plots import fem_mode_shapes
 
-        save_figure(fem_mode_shapes(res), plot, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
+        return fem_mode_shapes(res)
+
+    def table() -> None:
         d = res.to_dict()
         ref = d["refinement"]
         print_table("FE modes", {
@@ -147,8 +133,8 @@ def modes_cmd(
                                      for m in d["modes"]),
             "DOF / cells / element": f"{d['dofs']} / {d['cells']} / {d['element']}",
             "message": d["message"]})
-    if not res.success:
-        raise typer.Exit(code=EXIT_NO_RESULT)
+
+    finish(res, as_json=as_json, save=save, plot=plot, figure=figure, table=table)
 
 
 @fem_app.command("static")
@@ -186,16 +172,9 @@ def static_cmd(
                          "static")
     dev = load_device(device)
     opts = FemStaticOptions(mesh, mat, gap.value, pull_in=pull_in)
-    status, cb = _status(as_json, "fem static")
-    with status:
+    with progress("fem static", quiet=as_json) as cb:
         res = fem_static(dev, axis.value, volts, opts, progress=cb)
-    save_dataset(res, save, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
-        print_table(f"FE static ({axis.value})", res.to_dict())
-    if not res.success:
-        raise typer.Exit(code=EXIT_NO_RESULT)
+    finish(res, as_json=as_json, save=save, table=f"FE static ({axis.value})")
 
 
 __all__ = ["DeviceError", "fem_app"]

@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import contextlib
 import math
-from collections.abc import Iterator
 from enum import StrEnum
 from typing import Annotated, Any
 
 import typer
 
-from beamgyro._core.interrupts import raise_if_interrupted
 from beamgyro.cli.common import (
     DeviceOpt,
     DriveDcOpt,
@@ -23,16 +20,12 @@ from beamgyro.cli.common import (
     check_limit,
     check_range,
     check_seed,
-    console,
-    emit_json,
-    err_console,
     friendly_errors,
     load_rom,
     operating_point,
     print_table,
-    save_dataset,
-    save_figure,
 )
+from beamgyro.cli.finish import finish, progress
 
 HELP_PANEL = "Gyroscope in operation"
 
@@ -81,22 +74,6 @@ def _loops(pll: float | None, agc: float | None, reb: float | None, lowpass: flo
         check_range("--lowpass", lowpass, 0.0, 1e4)
         kw["lowpass"] = lowpass
     return LoopOptions(**kw)
-
-
-@contextlib.contextmanager
-def _bar(label: str, total: float) -> Iterator[Any]:
-    """A rich progress bar on stderr; yields the progress(done, total) callback."""
-    from rich.progress import BarColumn, Progress, TimeRemainingColumn
-
-    with Progress("[progress.description]{task.description}", BarColumn(),
-                  "{task.completed:.3g}/{task.total:.3g} s", TimeRemainingColumn(),
-                  console=err_console, transient=True) as bar:
-        task = bar.add_task(label, total=total)
-
-        def cb(done: float, tot: float) -> None:
-            bar.update(task, completed=done, total=tot)
-
-        yield cb
 
 
 @app.command("gyro")
@@ -191,24 +168,20 @@ def gyro_cmd(
             raise DeviceError(f"--drive-amplitude = {drive_amplitude!r}: the AGC cannot reach "
                               "this set-point at its voltage limit")
         opts = replace(opts, duration_s=duration)
-    with _bar(f"gyro ({fidelity.value})", duration) as cb:
+    with progress(f"gyro ({fidelity.value})", duration, unit="s", quiet=as_json) as cb:
         run = simulate_gyro(rom, opts, progress=cb)
-    if plot is not None:
+
+    def figure():
         from beamgyro.plots.gyro import gyro_run
 
-        save_figure(gyro_run(run), plot, quiet=True)
-    save_dataset(run, save, quiet=as_json)
-    data = run.to_dict()
-    if as_json:
-        emit_json(data)
-    else:
+        return gyro_run(run)
+
+    def table() -> None:
         print_table(f"gyroscope in operation ({readout.value}, {fidelity.value})",
-                    {k: v for k, v in data.items() if not isinstance(v, dict | list)})
-        if plot is not None:
-            console.print(f"wrote {plot}")
-    raise_if_interrupted(run, "the record so far was printed / saved")
-    if not run.success:
-        raise typer.Exit(code=1)
+                    {k: v for k, v in run.to_dict().items() if not isinstance(v, dict | list)})
+
+    finish(run, as_json=as_json, save=save, plot=plot, figure=figure, table=table,
+           note="the record so far was printed / saved")
 
 
 @app.command("datasheet")
@@ -285,17 +258,15 @@ def datasheet_cmd(
                             sf_points=sf_points or 9, sf_fidelity=sf_fidelity.value,
                             rate_cap_deg_s=rate_cap, sf_duration_s=sf_duration,
                             settle_tolerance=settle_tolerance, duration_cap_s=duration_cap)
-    status = err_console.status("datasheet ...")
-    with status:
-        ds = datasheet(rom, opts, progress=lambda s: status.update(f"datasheet: {s}"))
-    if plot is not None:
+    with progress("datasheet", quiet=as_json) as cb:
+        ds = datasheet(rom, opts, progress=cb)
+
+    def figure():
         from beamgyro.plots.gyro import datasheet_curves
 
-        save_figure(datasheet_curves(ds), plot, quiet=True)
-    save_dataset(ds, save, quiet=as_json)
-    if as_json:
-        emit_json(ds.to_dict())
-    else:
+        return datasheet_curves(ds)
+
+    def table() -> None:
         rows = {}
         for k, v in ds.figures.items():
             if isinstance(v, dict | list):
@@ -305,10 +276,8 @@ def datasheet_cmd(
                 ", disagrees)" if c["agrees"] is False else ")")
         rows["success"], rows["message"] = ds.success, ds.message
         print_table(f"datasheet ({readout.value})", rows)
-        if plot is not None:
-            console.print(f"wrote {plot}")
-    raise_if_interrupted(None, "the datasheet was stopped")
-    if not ds.success:
-        raise typer.Exit(code=1)
+
+    finish(ds, as_json=as_json, save=save, plot=plot, figure=figure, table=table,
+           note="the datasheet was stopped")
 
 

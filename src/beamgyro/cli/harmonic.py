@@ -7,7 +7,6 @@ from typing import Annotated
 
 import typer
 
-from beamgyro._core.interrupts import raise_if_interrupted
 from beamgyro.cli.common import (
     AxisChoice,
     DeviceOpt,
@@ -19,15 +18,12 @@ from beamgyro.cli.common import (
     SenseDcOpt,
     app,
     check_limit,
-    console,
-    emit_json,
     friendly_errors,
     load_rom,
     operating_point,
     print_table,
-    save_dataset,
-    save_figure,
 )
+from beamgyro.cli.finish import finish, progress
 
 HELP_PANEL = "Forced response"
 
@@ -66,26 +62,19 @@ def backbone_cmd(
         raise DeviceError(f"--energy-fraction = {energy_fraction!r}: must be in (0, 1)")
     rom = load_rom(device, operating_point(rate_deg_s=rate, drive_dc=drive_dc,
                                            sense_dc=sense_dc))
-    status = None if as_json else console.status(f"{axis.value} backbone ...")
-    if status is not None:
-        status.start()
-    try:
+    with progress(f"{axis.value} backbone", quiet=as_json) as cb:
         res = backbone(rom, axis.value, points=points, harmonics=harmonics,
-                       energy_fraction=energy_fraction)
-    finally:
-        if status is not None:
-            status.stop()
-    save_dataset(res, save, quiet=as_json)
-    if plot is not None:
+                       energy_fraction=energy_fraction, progress=cb)
+
+    def figure():
         from beamgyro.harmonic import frequency_response
         from beamgyro.perturbation import default_sigma_range
         from beamgyro.plots.harmonic import backbone_overlay
 
         fr = frequency_response(rom, None, default_sigma_range(rom, None))
-        save_figure(backbone_overlay(res, fr, rom.device), plot, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
+        return backbone_overlay(res, fr, rom.device)
+
+    def table() -> None:
         amp = res.dynamic_amplitude
         print_table(f"{axis.value} backbone (harmonic balance, H = {res.harmonics})", {
             "linear frequency [Hz]": res.linear_frequency_hz,
@@ -93,7 +82,7 @@ def backbone_cmd(
             "largest amplitude [gap]": float(amp[-1]) if amp.size else float("nan"),
             "frequency there [Hz]": float(res.frequency_hz[-1]) if amp.size else float("nan"),
             "success": res.success, "message": res.message, "seconds": res.seconds})
-    raise_if_interrupted(res, "the backbone points finished so far were printed / saved")
-    if not res.success:
-        raise typer.Exit(code=1)
+
+    finish(res, as_json=as_json, save=save, plot=plot, figure=figure, table=table,
+           note="the backbone points finished so far were printed / saved")
 

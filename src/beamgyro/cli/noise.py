@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from beamgyro._core.interrupts import raise_if_interrupted
+from beamgyro._core.files import IMAGE_SUFFIXES
 from beamgyro.cli.common import (
     NOISE_DURATION_MAX_S,
     DeviceOpt,
@@ -22,15 +22,13 @@ from beamgyro.cli.common import (
     check_limit,
     check_range,
     check_seed,
-    console,
-    emit_json,
     friendly_errors,
     load_rom,
     operating_point,
+    path_option,
     print_table,
-    save_dataset,
-    save_figure,
 )
+from beamgyro.cli.finish import finish, progress
 
 
 class SimModelChoice(StrEnum):
@@ -68,8 +66,9 @@ def noise_cmd(
     nonlinear_analysis: Annotated[bool, typer.Option(
         "--nonlinear/--no-nonlinear", help="Slow-flow (multiple scales) MTN and onset of "
         "multi-valuedness.")] = True,
-    plot: Annotated[Path | None, typer.Option(help="Write a PNG: Allan deviation with "
-                                              "--simulate, else MTN vs V_AC.")] = None,
+    plot: Annotated[Path | None, path_option(
+        "--plot", field="plot", suffixes=IMAGE_SUFFIXES, metavar="PATH.png",
+        help="Write a PNG: Allan deviation with --simulate, else MTN vs V_AC.")] = None,
     n_modes: ModesOpt = None,
     device: DeviceOpt = None,
     as_json: JsonOpt = False,
@@ -109,13 +108,10 @@ def noise_cmd(
                          bandwidth_hz=bandwidth, nonlinear=nonlinear_analysis)
     sim = None
     if simulate:
-        def _progress(done: int, total: int) -> None:
-            if not as_json:
-                console.print(f"  simulated {done}/{total} blocks", end="\r")
-
-        sim = simulate_noise(rom, duration_s=duration, seed=seed, model=model.value,
-                             vac_v=vac, sigma_hz=sigma, temperature_k=temperature,
-                             steps_per_period=steps_per_period, progress=_progress)
+        with progress("noise simulation", unit="blocks", quiet=as_json) as cb:
+            sim = simulate_noise(rom, duration_s=duration, seed=seed, model=model.value,
+                                 vac_v=vac, sigma_hz=sigma, temperature_k=temperature,
+                                 steps_per_period=steps_per_period, progress=cb)
         sd = sim.to_dict()
         data |= {
             "simulated_arw_deg_per_sqrt_h": sd["simulated_arw_deg_per_sqrt_h"],
@@ -140,32 +136,32 @@ def noise_cmd(
             data["success"] = False
             note = f"simulation: {sim.message}"
             data["message"] = note if data["message"] == "ok" else f"{data['message']}; {note}"
-    if plot is not None:
+
+    def figure():
         from beamgyro import plots
 
         if sim is not None:
-            fig = plots.allan_deviation(sim)
-        else:
-            curve = mtn_vs_vac(rom, nonlinear=nonlinear_analysis, temperature_k=temperature,
-                               bandwidth_hz=bandwidth)
-            fig = plots.mtn_vs_vac({dev.name: curve})
-        save_figure(fig, plot, quiet=True)
-    if save is not None:
+            return plots.allan_deviation(sim)
+        curve = mtn_vs_vac(rom, nonlinear=nonlinear_analysis, temperature_k=temperature,
+                           bandwidth_hz=bandwidth)
+        return plots.mtn_vs_vac({dev.name: curve})
+
+    def dataset():
         ds = data.to_xarray()
         if sim is not None:  # the simulation's record and Allan curve, prefixed
             sds = sim.to_xarray()
             sds = sds.rename({k: f"simulation_{k}" for k in sds.data_vars})
             ds = ds.merge(sds, combine_attrs="drop_conflicts")
-        save_dataset(ds, save, quiet=as_json)
-    if as_json:
-        emit_json(data)
-    else:
+        return ds
+
+    def table() -> None:
         rows = {k: v for k, v in data.items() if not isinstance(v, dict)}
         print_table("mechanical-thermal noise", rows)
         if sim is not None:
             print_table("stochastic simulation", data["simulation"])
-        if plot is not None:
-            console.print(f"wrote {plot}")
-    raise_if_interrupted(sim, "the rate record so far was analysed and printed / saved")
-    if not data.get("success", True):
-        raise typer.Exit(code=1)
+
+    # an interrupted simulation makes ``data`` unsuccessful, its message "simulation:
+    # interrupted ...": finish reports the interrupt
+    finish(data, as_json=as_json, save=save, plot=plot, figure=figure, table=table,
+           data=data, dataset=dataset,
+           note="the rate record so far was analysed and printed / saved")

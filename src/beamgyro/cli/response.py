@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import math
 from enum import StrEnum
 from pathlib import Path
@@ -10,7 +9,6 @@ from typing import Annotated, Any
 
 import typer
 
-from beamgyro._core.interrupts import raise_if_interrupted
 from beamgyro.cli.common import (
     DeviceOpt,
     DriveDcOpt,
@@ -25,14 +23,12 @@ from beamgyro.cli.common import (
     check_limit,
     check_range,
     console,
-    emit_json,
     friendly_errors,
     load_rom,
     operating_point,
     print_table,
-    save_dataset,
-    save_figure,
 )
+from beamgyro.cli.finish import finish, progress
 from beamgyro.cli.tables import Table
 from beamgyro.device import VOLTAGE_RANGE
 
@@ -127,18 +123,6 @@ def _engine(method: ResponseMethod, name: str) -> Any:
     return getattr(importlib.import_module(f"beamgyro.{pkg}"), name)
 
 
-def _progress(as_json: bool, label: str) -> tuple[Any, Any]:
-    """(context manager, callback): a rich status line, or nothing with --json."""
-    if as_json:
-        return contextlib.nullcontext(), None
-    status = console.status(f"{label} ...")
-
-    def cb(i: int, p: float, u: Any) -> None:
-        status.update(f"{label}: point {i}, parameter {p:.6g}")
-
-    return status, cb
-
-
 def _print(res: Any) -> None:
     pname = res.branches[0].parameter_name if res.branches else "parameter"
     peak_d = max((float(b.drive_amplitude.max()) for b in res.branches if b.parameter.size),
@@ -177,18 +161,13 @@ def _print(res: Any) -> None:
 
 def _finish(res: Any, dev: Any, as_json: bool, plot: Path | None,
             save: Path | None = None) -> None:
-    save_dataset(res, save, quiet=as_json)
-    if plot is not None:
+    def figure() -> Any:
         from beamgyro import plots
 
-        save_figure(plots.response_curves(res, device=dev), plot, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
-        _print(res)
-    raise_if_interrupted(res, "the branch points finished so far were printed / saved")
-    if not res.success:
-        raise typer.Exit(code=1)
+        return plots.response_curves(res, device=dev)
+
+    finish(res, as_json=as_json, save=save, plot=plot, figure=figure, table=lambda: _print(res),
+           note="the branch points finished so far were printed / saved")
 
 
 @app.command("frequency-response")
@@ -232,8 +211,7 @@ def frequency_response_cmd(
 
         lo, hi = default_sigma_range(_single_mode(rom), vac)
         window = (lo if sigma_min is None else sigma_min, hi if sigma_max is None else sigma_max)
-    status, cb = _progress(as_json, "frequency-response")
-    with status:
+    with progress("frequency-response", quiet=as_json) as cb:
         res = fn(rom, vac=vac, sigma_hz=window, progress=cb, **extra)
     _finish(res, dev, as_json, plot, save)
 
@@ -283,7 +261,6 @@ def force_response_cmd(
         from beamgyro.perturbation import default_vac_max
 
         kwargs["vac_max"] = default_vac_max(_single_mode(rom), sigma)
-    status, cb = _progress(as_json, "force-response")
-    with status:
+    with progress("force-response", quiet=as_json) as cb:
         res = fn(rom, sigma, progress=cb, **kwargs)
     _finish(res, dev, as_json, plot, save)

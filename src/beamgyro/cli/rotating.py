@@ -20,15 +20,13 @@ from beamgyro.cli.common import (
     check_limit,
     check_range,
     console,
-    emit_json,
     friendly_errors,
     load_device,
     load_rom,
     operating_point,
     print_table,
-    save_dataset,
-    save_figure,
 )
+from beamgyro.cli.finish import finish
 from beamgyro.device import DeviceError
 
 
@@ -71,18 +69,16 @@ def frequencies(
     # the rate analysed must itself be a valid operating point (stability limit, pull-in)
     check_operating_point(rom.device, OperatingPoint(rate_deg_s=rate))
     res = modal_frequencies(rom, rate)
-    save_dataset(res, save, quiet=as_json)
-    if plot is not None:
+
+    def figure():
         from beamgyro import plots
 
         top = rate_max if rate_max is not None else max(abs(rate), 36000.0)
         sw = frequency_sweep(rom, np.linspace(0.0, top, 60))
-        save_figure(plots.modal_frequencies_vs_rate({"modal frequencies": {"ROM": sw}}), plot,
-                    quiet=True)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
-        print_table(f"modal frequencies at {rate:g} °/s", res.to_dict())
+        return plots.modal_frequencies_vs_rate({"modal frequencies": {"ROM": sw}})
+
+    finish(res, as_json=as_json, save=save, plot=plot, figure=figure,
+           table=f"modal frequencies at {rate:g} °/s")
 
 
 @app.command("fm-rate")
@@ -100,13 +96,14 @@ def fm_rate(
 
     rate = rate_from_split(_rom(device, dc_drive, dc_sense), split_hz)
     out = {"rate_deg_s": rate, "split_hz": split_hz}
-    if save is not None:
+
+    def dataset():
         from beamgyro._core.serialize import scalar_dataset
 
-        save_dataset(scalar_dataset(out, {"rate_deg_s": "deg/s", "split_hz": "Hz"}, {
-            "rate_deg_s": "rotation rate", "split_hz": "measured modal frequency split"}),
-            save, quiet=as_json)
-    emit_json(out) if as_json else print_table("FM rate", out)
+        return scalar_dataset(out, {"rate_deg_s": "deg/s", "split_hz": "Hz"}, {
+            "rate_deg_s": "rotation rate", "split_hz": "measured modal frequency split"})
+
+    finish(out, as_json=as_json, save=save, dataset=dataset, table="FM rate")
 
 
 @app.command("scale-factor")
@@ -118,9 +115,7 @@ def scale_factor_cmd(device: DeviceOpt = None, as_json: JsonOpt = False,
     from beamgyro.rotating import scale_factor
 
     sf = scale_factor(_rom(device, dc_drive, dc_sense))
-    save_dataset(sf, save, quiet=as_json)
-    res = sf.to_dict()
-    emit_json(res) if as_json else print_table("scale factor", res)
+    finish(sf, as_json=as_json, save=save, table="scale factor")
 
 
 @app.command()
@@ -132,9 +127,7 @@ def instability(device: DeviceOpt = None, as_json: JsonOpt = False,
     from beamgyro.rotating import instability_band
 
     band = instability_band(_rom(device, dc_drive, dc_sense))
-    save_dataset(band, save, quiet=as_json)
-    res = band.to_dict()
-    emit_json(res) if as_json else print_table("instability band [deg/s]", res)
+    finish(band, as_json=as_json, save=save, table="instability band [deg/s]")
 
 
 @app.command()
@@ -191,16 +184,13 @@ def tune(
         note = (f"sense frequency matched to the drive backbone at amplitude {amplitude:g} "
                 "(harmonic balance); the linear tuning would leave a sense phase error of "
                 f"{res.linear_phase_error_deg:.3g} deg")
-    save_dataset(res, save, quiet=as_json)
-    out = res.to_dict()
-    if as_json:
-        emit_json(out)
-    else:
-        rows = {k: v for k, v in out.items() if v is not None and k not in (
+
+    def table() -> None:
+        rows = {k: v for k, v in res.to_dict().items() if v is not None and k not in (
             "warnings", "success", "message")}
         print_table("matched DC voltages", rows)
         console.print(note, markup=False, highlight=False)
         for w in res.warnings:
             console.print(f"warning: {w}", markup=False, highlight=False)
-    if not res.success:
-        raise typer.Exit(code=1)
+
+    finish(res, as_json=as_json, save=save, table=table)

@@ -11,7 +11,6 @@ from typing import Annotated
 
 import typer
 
-from beamgyro._core.interrupts import raise_if_interrupted
 from beamgyro.cli.common import (
     DeviceOpt,
     JsonOpt,
@@ -20,14 +19,12 @@ from beamgyro.cli.common import (
     SaveOpt,
     app,
     console,
-    emit_json,
     friendly_errors,
     load_rom,
     operating_point,
     parse_number_list,
-    save_dataset,
-    save_figure,
 )
+from beamgyro.cli.finish import finish, progress
 from beamgyro.device import DeviceError
 
 
@@ -78,18 +75,17 @@ def orbit_cmd(
                                            rate_deg_s=rate, drive_ac=vac,
                                            quality_factor=quality_factor))
     check_forcing_frequency(rom, sigma, "--sigma")
-    res = periodic_orbits(rom, sigma, rom.drive_ac, initial_center=init, method=method,
-                          ac_squared=ac_squared)
-    if plot is not None:
+    with progress("orbit", quiet=as_json) as cb:
+        res = periodic_orbits(rom, sigma, rom.drive_ac, initial_center=init, method=method,
+                              ac_squared=ac_squared, progress=cb)
+
+    def figure():
         from beamgyro import plots
 
-        fig = plots.orbit_portraits({f"σ = {sigma:g} Hz, V_AC = {rom.drive_ac:g} V":
-                                     res.orbits}, ncols=1)
-        save_figure(fig, plot, quiet=True)
-    save_dataset(res, save, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
+        return plots.orbit_portraits({f"σ = {sigma:g} Hz, V_AC = {rom.drive_ac:g} V":
+                                      res.orbits}, ncols=1)
+
+    def table() -> None:
         from beamgyro.cli.tables import Table
 
         t = Table(title=f"periodic orbits at σ = {sigma:g} Hz, V_AC = {rom.drive_ac:g} V")
@@ -103,6 +99,6 @@ def orbit_cmd(
                       f"{o.multipliers_abs_max:.6f}", mus)
         console.print(t)
         console.print(res.message, markup=False, highlight=False)
-    raise_if_interrupted(res, "the orbits found so far were printed")
-    if not res.success:
-        raise typer.Exit(code=1)
+
+    finish(res, as_json=as_json, save=save, plot=plot, figure=figure, table=table,
+           note="the orbits found so far were printed")

@@ -9,7 +9,6 @@ import typer
 
 from beamgyro._core.files import output_errors
 from beamgyro.cli.common import (
-    EXIT_NO_RESULT,
     AxisChoice,
     DeviceOpt,
     JsonOpt,
@@ -18,15 +17,14 @@ from beamgyro.cli.common import (
     StaticMethod,
     app,
     check_limit,
-    check_output,
     console,
     device_app,
-    emit_json,
     friendly_errors,
     load_device,
+    path_argument,
     print_table,
-    save_dataset,
 )
+from beamgyro.cli.finish import finish
 from beamgyro.device import Device, DeviceError
 
 
@@ -42,23 +40,21 @@ def _galerkin_modes(command: str, method: StaticMethod, n_modes: int | None) -> 
 @device_app.command("init")
 @friendly_errors
 def device_init(
-    path: Annotated[Path, typer.Argument(
-        metavar="PATH.toml", help="Where to write the file.")] = Path("device.toml"),
+    path: Annotated[Path, path_argument(
+        field="path", suffixes=(".toml",), metavar="PATH.toml",
+        help="Where to write the file.")] = Path("device.toml"),
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
     as_json: JsonOpt = False,
 ) -> None:
     """Write the reference (thesis) device file for editing (no --device: it is the start of
     one). JSON: {"path", "name", "written"}."""
-    check_output("path", path, suffixes=(".toml",))
     if path.exists() and not force:
         raise DeviceError(f"path = {str(path)!r}: file exists (use --force to overwrite)")
     dev = Device.thesis().model_copy(update={"name": path.stem})
     with output_errors("path", path):
         dev.save_toml(path)
-    if as_json:
-        emit_json({"path": str(path), "name": dev.name, "written": True})
-    else:
-        console.print(f"wrote {path}", markup=False, highlight=False)
+    finish({"path": str(path), "name": dev.name, "written": True}, as_json=as_json,
+           table=lambda: console.print(f"wrote {path}", markup=False, highlight=False))
 
 
 @device_app.command("show")
@@ -74,16 +70,17 @@ def device_show(device: DeviceOpt = None, as_json: JsonOpt = False) -> None:
     data["imperfections"]["sidewall_skew_deg"] = dev.imperfections.sidewall_skew_deg
     data["electrodes"]["drive_area"] = dev.electrodes.drive_area
     data["electrodes"]["sense_area"] = dev.electrodes.sense_area
-    if as_json:
-        emit_json(data)
-        return
-    rows: dict = {"name": dev.name}
-    for section, values in data.items():
-        if isinstance(values, dict):
-            rows |= {f"{section}.{k}": v for k, v in values.items() if v is not None}
-        elif section != "name":
-            rows[section] = values
-    print_table(f"device {dev.name} (SI)", rows)
+
+    def table() -> None:
+        rows: dict = {"name": dev.name}
+        for section, values in data.items():
+            if isinstance(values, dict):
+                rows |= {f"{section}.{k}": v for k, v in values.items() if v is not None}
+            elif section != "name":
+                rows[section] = values
+        print_table(f"device {dev.name} (SI)", rows)
+
+    finish(data, as_json=as_json, table=table)
 
 
 @app.command()
@@ -117,13 +114,7 @@ def modes(
         res = galerkin_frequencies(dev, axis.value, n_modes, volts, count)
     else:
         res = natural_frequencies(dev, axis.value, count, volts)
-    save_dataset(res, save, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
-        print_table(f"{axis.value} modes", res.to_dict())
-    if not res.success:
-        raise typer.Exit(code=1)
+    finish(res, as_json=as_json, save=save, table=f"{axis.value} modes")
 
 
 @app.command()
@@ -151,13 +142,7 @@ def static(
     dev = load_device(device)
     check_rate(dev, rate, "--rate")
     res = static_deflection(dev, axis.value, dc, rate, method.value, n_modes=modes_n)
-    save_dataset(res, save, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
-        print_table(f"{axis.value} static equilibrium", res.to_dict())
-    if not res.success:
-        raise typer.Exit(code=EXIT_NO_RESULT)
+    finish(res, as_json=as_json, save=save, table=f"{axis.value} static equilibrium")
 
 
 @app.command("pull-in")
@@ -181,10 +166,6 @@ def pull_in_cmd(
     dev = load_device(device)
     check_rate(dev, rate, "--rate")
     res = pull_in(dev, axis.value, rate, method.value, n_modes=modes_n)
-    save_dataset(res, save, quiet=as_json)
-    if as_json:
-        emit_json(res.to_dict())
-    else:
-        print_table(f"{axis.value} static pull-in", res.to_dict())
+    finish(res, as_json=as_json, save=save, table=f"{axis.value} static pull-in")
 
 
