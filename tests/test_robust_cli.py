@@ -94,7 +94,13 @@ def test_messages_are_cut():
 
 @pytest.fixture(scope="module")
 def fuzz_files(tmp_path_factory):
-    return cli_fuzz.prepare(tmp_path_factory.mktemp("fuzz"))
+    """The fuzz's files; the fuzz runs in their folder, so that a relative output path (or
+    one a command would take as the current folder) never writes into the checkout."""
+    root = tmp_path_factory.mktemp("fuzz")
+    files = cli_fuzz.prepare(root)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.chdir(root)
+        yield files
 
 
 def test_every_command_is_fuzzed():
