@@ -137,7 +137,7 @@ class _Group(TyperGroup):
             if os.environ.get("BEAMGYRO_DEBUG", "") not in ("", "0"):
                 raise
             print_line(f"internal error: {type(exc).__name__}: {exc} (this is a bug in "
-                        "beamgyro; please report it; BEAMGYRO_DEBUG=1 shows the traceback)")
+                       "beamgyro; please report it; BEAMGYRO_DEBUG=1 shows the traceback)")
             code = EXIT_INTERNAL
         sys.exit(code if isinstance(code, int) else 0)
 
@@ -453,7 +453,7 @@ def friendly_errors(func: Callable) -> Callable:
             raise typer.Exit(code=EXIT_INTERRUPTED) from None
         except MemoryError:
             print_line("error: not enough memory for this run; reduce its sizes (grid, "
-                        "cycles, points, duration)")
+                       "cycles, points, duration)")
             raise typer.Exit(code=EXIT_BAD_INPUT) from None
 
     return wrapper
