@@ -45,18 +45,18 @@ def counted(monkeypatch):
     """Empty caches; count ROM constructions and symbolic-coefficient evaluations."""
     operating.clear()
     calls = {"from_device": 0, "numeric_coefficients": 0}
-    orig_fd = ReducedOrderModel.from_device.__func__
+    orig_fd = ReducedOrderModel._build.__func__  # the build of a new geometry's ROM
     orig_nc = derive.numeric_coefficients
 
-    def from_device(cls, device, n_modes=1, check=True):
+    def from_device(cls, device, groups, nd, ns):
         calls["from_device"] += 1
-        return orig_fd(cls, device, n_modes, check)
+        return orig_fd(cls, device, groups, nd, ns)
 
     def numeric_coefficients(*args, **kwargs):
         calls["numeric_coefficients"] += 1
         return orig_nc(*args, **kwargs)
 
-    monkeypatch.setattr(ReducedOrderModel, "from_device", classmethod(from_device))
+    monkeypatch.setattr(ReducedOrderModel, "_build", classmethod(from_device))
     monkeypatch.setattr(derive, "numeric_coefficients", numeric_coefficients)
     yield calls
     operating.clear()

@@ -201,14 +201,29 @@ class Device(BaseModel):
         return (self.model_dump_json(),)
 
     def model_copy(self, *, update: dict[str, Any] | None = None, deep: bool = False) -> Device:
-        """Copy with ``update`` applied and *re-validated* (unlike pydantic's default)."""
-        data = self.model_dump()
+        """Copy with ``update`` applied and *validated* (unlike pydantic's default, which
+        copies the fields as they are, so a ``model_copy(update=...)`` would be a way around
+        the validity ranges of every table).
+
+        Each updated table is validated from its values (a table object is dumped first, so
+        an unvalidated one, e.g. pydantic's ``model_construct``, is checked too); the tables
+        not updated are this device's, validated when it was built (frozen since), and are
+        shared. The physics of the operating point (rate below the rotation limit, DC below
+        pull-in) is not a property of the tables: :func:`beamgyro.rom.build.rom_at` and every
+        analysis check it (:mod:`beamgyro.structure.validity`). ``deep`` is ignored (the
+        tables are immutable).
+        """
+        data: dict[str, Any] = {key: getattr(self, key) for key in type(self).model_fields}
         for key, val in (update or {}).items():
             data[key] = val.model_dump() if isinstance(val, BaseModel) else val
         return Device(**data)
 
     def with_operation(self, **changes: Any) -> Device:
-        """Copy with operating-point fields changed (values as unit strings or SI numbers)."""
+        """Copy with operating-point fields changed (values as unit strings or SI numbers).
+
+        Only the new :class:`Operation` is validated (:meth:`model_copy`); the geometry
+        tables are shared with this device.
+        """
         op = self.operation.model_dump()
         op.update(changes)
         return self.model_copy(update={"operation": op})

@@ -4,6 +4,11 @@ Every CLI command and report section gets its :class:`~beamgyro.rom.reduced.Redu
 from :func:`rom_at`. The cache is keyed on the device's canonical serialisation
 (``Device.model_dump_json``, pydantic, deterministic) and the number of modes:
 
+* the walk goes down once: the nondimensional groups are computed once per geometry (or
+  taken from that geometry's ROM), checked with the operating point
+  (:func:`~beamgyro.structure.validity.check_overrides`, then
+  :func:`~beamgyro.structure.validity.check_applied`) and passed on to the modes (two exact
+  eigenproblems, only for a new geometry) and the ROM;
 * the same device and operating point return the *same* ROM object;
 * the same geometry at another operating point reuses the modal coefficients of a ROM already
   built (:meth:`ReducedOrderModel.at_device`: no eigenproblem, no derivation), which is
@@ -20,7 +25,8 @@ from beamgyro._core.memo import LRU, MISSING
 from beamgyro.device.device import Device
 from beamgyro.device.operating_point import OperatingPoint, device_at
 from beamgyro.rom.reduced import ReducedOrderModel, modes_pair
-from beamgyro.structure.validity import check_operating_point
+from beamgyro.structure.groups import nondimensionalize
+from beamgyro.structure.validity import check_applied, check_overrides
 
 __all__ = ["clear", "rom_at", "rom_key"]
 
@@ -67,21 +73,32 @@ def rom_at(device: Device, point: OperatingPoint | None = None, *,
     """
     if point is not None and not isinstance(point, OperatingPoint):
         raise TypeError(f"point must be an OperatingPoint or None, not {type(point).__name__}")
-    if point is not None:  # the overrides' own rules first, named by their CLI options
-        check_operating_point(device, point)
-    target = device_at(device, point)
     nd, ns = modes_pair(n_modes)
+    if point is None:  # the commonest call: the device's own point, built before
+        rom = _ROMS.get_lru((device.model_dump_json(), nd, ns))
+        if rom is not MISSING:
+            return rom
+    # the geometry's base ROM holds its groups (the groups and the modal coefficients depend
+    # on neither the operating point nor the imperfections): then nothing is recomputed
+    gkey = (_geometry_key(device), nd, ns)
+    base = _BASES.get_lru(gkey)
+    groups = None if base is MISSING else base.groups
+    if point is not None:  # the overrides' own rules first, named by their CLI options
+        if groups is None:
+            groups = nondimensionalize(device)
+        check_overrides(device, point, groups=groups)
+    target = device_at(device, point)
     key = (target.model_dump_json(), nd, ns)
     rom = _ROMS.get_lru(key)
-    if rom is not MISSING:
+    if rom is not MISSING:  # built (hence checked) at this very point before
         return rom
-    gkey = (_geometry_key(target), nd, ns)
-    base = _BASES.get_lru(gkey)
+    groups = check_applied(target, point, groups=groups)  # the one check; computes the
+    # groups only when neither the base nor the overrides did
     if base is MISSING:
-        rom = ReducedOrderModel.from_device(target, n_modes)
+        rom = ReducedOrderModel._build(target, groups, nd, ns)
         _BASES.put(gkey, rom)
     else:
-        rom = base.at_device(target)
+        rom = base._at(target, groups)
     _ROMS.put(key, rom)
     return rom
 

@@ -46,7 +46,7 @@ from beamgyro.structure.contact import (
     check_criterion,
     edge_coefficients,
 )
-from beamgyro.structure.groups import NondimensionalModel, nondimensionalize
+from beamgyro.structure.groups import NondimensionalModel, groups_of
 from beamgyro.structure.modes import ModeShape, natural_frequencies
 from beamgyro.structure.validity import check_operating_point
 
@@ -109,17 +109,29 @@ class ReducedOrderModel:
     # -- construction -----------------------------------------------------------------------
     @classmethod
     def from_device(
-        cls, device: Device, n_modes: int | tuple[int, int] = 1, check: bool = True
+        cls, device: Device, n_modes: int | tuple[int, int] = 1, check: bool = True, *,
+        groups: NondimensionalModel | None = None,
     ) -> ReducedOrderModel:
         """ROM with ``n_modes`` assumed modes per axis (the unloaded exact modes).
 
-        Raises :class:`DeviceError` when an operating DC voltage is at or beyond pull-in
-        (``check=False`` skips that check).
+        Raises :class:`DeviceError` when the operating point is outside the model's validity
+        (:func:`beamgyro.structure.validity.check_operating_point`). ``check=False`` skips
+        that check: for a model deliberately built beyond the exact structure's validity
+        (tests, the ROM's own pull-in); every analysis gets its ROM from
+        :func:`beamgyro.rom.build.rom_at`, which checks. ``groups``: the device's
+        nondimensional groups (or its geometry's), when already computed.
         """
         nd, ns = modes_pair(n_modes)
-        g = nondimensionalize(device)
+        g = groups_of(device, groups)
         if check:
             check_operating_point(device, groups=g)
+        return cls._build(device, g, nd, ns)
+
+    @classmethod
+    def _build(cls, device: Device, g: NondimensionalModel, nd: int, ns: int
+               ) -> ReducedOrderModel:
+        """The walk below the check: the unloaded modes of both axes (one eigenproblem
+        each), their modal integrals, the generated coefficients, the operating matrices."""
         md = natural_frequencies(device, "drive", nd, 0.0, groups=g)
         ms = natural_frequencies(device, "sense", ns, 0.0, groups=g)
         quantities = numeric.modal_quantities(md.mode_shapes, ms.mode_shapes, g.eccentricity)
@@ -144,7 +156,7 @@ class ReducedOrderModel:
         mass = np.asarray(coeffs["mass"], dtype=float)
         q_factor = np.array([op.quality_factor_drive] * nd + [op.quality_factor_sense] * ns)
         damping = np.diag(np.diag(mass) * omega0 / q_factor)
-        rate = (g.kappa * op.rotation_rate, 0.0, 0.0)
+        rate = (g.rate_hat_from_rad_s(op.rotation_rate), 0.0, 0.0)  # Ω̂ = κ Ω, Ω in rad/s
         rom = cls(
             device=device, groups=g, n_drive=nd, n_sense=ns, coefficients=coeffs,
             drive_shapes=dshapes, sense_shapes=sshapes, natural_omega=omega0,
@@ -164,7 +176,14 @@ class ReducedOrderModel:
                                    drive_force_leak=leak)
 
     def with_operation(self, check: bool = True, **changes: Any) -> ReducedOrderModel:
-        """Same device geometry at another operating point (``Operation`` field names)."""
+        """Same device geometry at another operating point (``Operation`` field names, SI
+        values or unit strings: ``rotation_rate`` in rad/s or ``"18 deg/s"``).
+
+        The new point is checked (:func:`beamgyro.structure.validity.check_operating_point`,
+        with this ROM's groups: nothing is recomputed); ``check=False`` skips that, only for
+        an analysis that probes the model beyond the exact structure's validity on purpose
+        and says why where it does.
+        """
         return self.at_device(self.device.with_operation(**changes), check=check)
 
     def memo_key(self) -> tuple:
@@ -180,18 +199,23 @@ class ReducedOrderModel:
         The modal coefficients are reused (the assumed modes are the unloaded, non-rotating
         ones, so they do not depend on the operating point): the result equals
         :meth:`from_device` of ``device``. Damping is rebuilt from ``device``'s Q.
+        ``check=False``: see :meth:`with_operation`.
         """
         if not isinstance(device, Device):
             raise TypeError(f"device must be a Device, not {type(device).__name__}")
-        same = {"operation", "imperfections"}  # the modal coefficients do not depend on them
-        if device is not self.device and (device.model_dump(exclude=same)
-                                          != self.device.model_dump(exclude=same)):
+        # the groups (and the modal coefficients) do not depend on the operating point or the
+        # imperfections; only their device does
+        try:
+            groups = self.groups.for_device(device)
+        except ValueError:
             raise ValueError("at_device: the device's geometry differs from this ROM's; "
-                             "build a new one with ReducedOrderModel.from_device")
-        # the groups do not depend on the operating point; only their device does
-        groups = dataclasses.replace(self.groups, device=device)
+                             "build a new one with ReducedOrderModel.from_device") from None
         if check:
             check_operating_point(device, groups=groups)
+        return self._at(device, groups)
+
+    def _at(self, device: Device, groups: NondimensionalModel) -> ReducedOrderModel:
+        """:meth:`at_device` below its check (``groups``: those of ``device``)."""
         return self._assemble(device, groups, self.n_drive, self.n_sense, self.coefficients,
                               self.drive_shapes, self.sense_shapes, self.natural_omega)
 

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from beamgyro.device import Device, DeviceError
 from beamgyro.numerics.roots import brentq
 from beamgyro.statics import pull_in
+from beamgyro.structure.groups import NondimensionalModel, groups_of
 from beamgyro.structure.modes import natural_frequencies
 
 __all__ = [
@@ -192,11 +193,12 @@ def sense_phase_error_deg(sense_hz: float, drive_hz: float, quality_factor: floa
                                    drive_hz * sense_hz / quality_factor))
 
 
-def _frequency(device: Device, axis: str, volts: float) -> float:
-    return float(natural_frequencies(device, axis, 1, volts).frequencies_hz[0])
+def _frequency(device: Device, axis: str, volts: float, groups: NondimensionalModel) -> float:
+    return float(natural_frequencies(device, axis, 1, volts, groups=groups).frequencies_hz[0])
 
 
-def check_fixed_dc(device: Device, fixed_axis: str, fixed_dc: float) -> float:
+def check_fixed_dc(device: Device, fixed_axis: str, fixed_dc: float, *,
+                   groups: NondimensionalModel | None = None) -> float:
     """``fixed_dc`` if it lies in [0, static pull-in) of ``fixed_axis``, else DeviceError.
 
     Parameters
@@ -207,6 +209,8 @@ def check_fixed_dc(device: Device, fixed_axis: str, fixed_dc: float) -> float:
         The axis whose DC voltage is given.
     fixed_dc : float
         Its DC voltage [V].
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
 
     Returns
     -------
@@ -214,7 +218,7 @@ def check_fixed_dc(device: Device, fixed_axis: str, fixed_dc: float) -> float:
         ``fixed_dc`` as a float.
     """
     fixed_dc = float(fixed_dc)
-    vp_fixed = pull_in(device, fixed_axis).voltage_v
+    vp_fixed = pull_in(device, fixed_axis, groups=groups).voltage_v
     if not (math.isfinite(fixed_dc) and 0 <= fixed_dc < vp_fixed):
         raise DeviceError(
             f"{fixed_axis}_dc = {fixed_dc!r}: must be in [0, {vp_fixed:.6g}) V (static pull-in)"
@@ -223,7 +227,8 @@ def check_fixed_dc(device: Device, fixed_axis: str, fixed_dc: float) -> float:
 
 
 def tune_to(device: Device, axis: str, target_hz: float, fixed_dc: float,
-            max_pull_in_fraction: float = MAX_PULL_IN_FRACTION) -> TuningResult:
+            max_pull_in_fraction: float = MAX_PULL_IN_FRACTION, *,
+            groups: NondimensionalModel | None = None) -> TuningResult:
     """DC voltage of ``axis`` whose exact DC-loaded frequency is ``target_hz``.
 
     The other axis keeps ``fixed_dc``. The one bracketed root find of every tuning (linear
@@ -241,6 +246,9 @@ def tune_to(device: Device, axis: str, target_hz: float, fixed_dc: float,
         DC voltage of the other axis [V].
     max_pull_in_fraction : float, optional
         Flag threshold (:data:`MAX_PULL_IN_FRACTION`).
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed (computed once here
+        otherwise, not once per frequency of the root find).
 
     Returns
     -------
@@ -253,11 +261,12 @@ def tune_to(device: Device, axis: str, target_hz: float, fixed_dc: float,
         When the axis is already below the target at 0 V (DC tuning only lowers it).
     """
     fixed_axis = "sense" if axis == "drive" else "drive"
+    groups = groups_of(device, groups)
 
     def f(v: float) -> float:
-        return _frequency(device, axis, v) - target_hz
+        return _frequency(device, axis, v, groups) - target_hz
 
-    vp_tuned = pull_in(device, axis).voltage_v
+    vp_tuned = pull_in(device, axis, groups=groups).voltage_v
     f0 = f(0.0)
     if f0 < 0:
         raise DeviceError(
@@ -280,16 +289,18 @@ def _check_fraction(value: float) -> float:
 
 
 def _tune(device: Device, fixed_axis: str, fixed_dc: float,
-          max_pull_in_fraction: float) -> TuningResult:
+          max_pull_in_fraction: float, groups: NondimensionalModel | None) -> TuningResult:
     tuned_axis = "drive" if fixed_axis == "sense" else "sense"
     frac = _check_fraction(max_pull_in_fraction)
-    fixed_dc = check_fixed_dc(device, fixed_axis, fixed_dc)
-    target = _frequency(device, fixed_axis, fixed_dc)
-    return tune_to(device, tuned_axis, target, fixed_dc, frac)
+    groups = groups_of(device, groups)
+    fixed_dc = check_fixed_dc(device, fixed_axis, fixed_dc, groups=groups)
+    target = _frequency(device, fixed_axis, fixed_dc, groups)
+    return tune_to(device, tuned_axis, target, fixed_dc, frac, groups=groups)
 
 
 def tune_drive_dc(device: Device, sense_dc: float,
-                  max_pull_in_fraction: float = MAX_PULL_IN_FRACTION) -> TuningResult:
+                  max_pull_in_fraction: float = MAX_PULL_IN_FRACTION, *,
+                  groups: NondimensionalModel | None = None) -> TuningResult:
     """Drive DC voltage whose exact DC-loaded drive frequency equals the sense frequency.
 
     The thesis' matched operating points, e.g. 10.731 V for a sense DC of 3 V.
@@ -303,6 +314,8 @@ def tune_drive_dc(device: Device, sense_dc: float,
     max_pull_in_fraction : float, optional
         Tuned voltage / static pull-in above which the result is flagged (``success``
         False; :data:`MAX_PULL_IN_FRACTION`).
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
 
     Returns
     -------
@@ -315,11 +328,12 @@ def tune_drive_dc(device: Device, sense_dc: float,
         When ``sense_dc`` is outside [0, V_P) or the drive axis is already softer than the
         sense axis at 0 V (DC tuning can only lower a frequency).
     """
-    return _tune(device, "sense", sense_dc, max_pull_in_fraction)
+    return _tune(device, "sense", sense_dc, max_pull_in_fraction, groups)
 
 
 def tune_sense_dc(device: Device, drive_dc: float,
-                  max_pull_in_fraction: float = MAX_PULL_IN_FRACTION) -> TuningResult:
+                  max_pull_in_fraction: float = MAX_PULL_IN_FRACTION, *,
+                  groups: NondimensionalModel | None = None) -> TuningResult:
     """Sense DC voltage matching the sense frequency to the drive frequency at ``drive_dc``.
 
     Parameters
@@ -331,10 +345,12 @@ def tune_sense_dc(device: Device, drive_dc: float,
     max_pull_in_fraction : float, optional
         Tuned voltage / static pull-in above which the result is flagged
         (:data:`MAX_PULL_IN_FRACTION`).
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups, when already computed.
 
     Returns
     -------
     TuningResult
         Both DC voltages [V], the matched frequency [Hz], the sense pull-in and margin.
     """
-    return _tune(device, "drive", drive_dc, max_pull_in_fraction)
+    return _tune(device, "drive", drive_dc, max_pull_in_fraction, groups)

@@ -20,6 +20,7 @@ implementation per analysis, parameterised by axis.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -31,11 +32,13 @@ __all__ = [
     "AXES",
     "Axis",
     "AxisParameters",
+    "GEOMETRY_TABLES",
     "NondimensionalModel",
     "deg_s_from_rad_s",
     "groups_of",
     "nondimensionalize",
     "rad_s_from_deg_s",
+    "same_geometry",
 ]
 
 Axis = Literal["drive", "sense"]
@@ -194,9 +197,18 @@ class NondimensionalModel:
         """Nondimensional angular frequency ω̂ from a frequency [Hz]."""
         return 2.0 * math.pi * frequency_hz * self.kappa
 
+    def rate_hat_from_rad_s(self, rate_rad_s: float) -> float:
+        """Nondimensional rotation rate Ω̂ = κ Ω from rad/s (the device's SI value)."""
+        return self.kappa * rate_rad_s
+
     def rate_hat_from_deg_s(self, rate_deg_s: float) -> float:
-        """Nondimensional rotation rate Ω̂ = κ Ω from deg/s."""
+        """Nondimensional rotation rate Ω̂ = κ Ω from deg/s (a value at the user boundary)."""
         return self.kappa * rad_s_from_deg_s(rate_deg_s)
+
+    @property
+    def rate_hat(self) -> float:
+        """Ω̂ = κ Ω of the device's operating rate (from its SI value in rad/s)."""
+        return self.rate_hat_from_rad_s(self.device.operation.rotation_rate)
 
     def rate_deg_s_from_hat(self, rate_hat: float) -> float:
         """Rotation rate [deg/s] from the nondimensional Ω̂."""
@@ -206,30 +218,92 @@ class NondimensionalModel:
         """Physical time [s] from nondimensional time."""
         return t_hat * self.kappa
 
+    # -- the same geometry at another operating point ---------------------------------------
+    def for_device(self, device: Device) -> NondimensionalModel:
+        """These groups bound to ``device``, which must have their geometry.
+
+        The groups depend on the beam, body, material and electrodes only
+        (:data:`GEOMETRY_TABLES`), not on the operating point or the imperfections: a device
+        at another operating point has the same numbers, and only :meth:`axis` (voltages,
+        Q) reads the device. Nothing is recomputed.
+
+        Parameters
+        ----------
+        device : Device
+            A device with the same geometry tables (any operating point, imperfections or
+            name).
+
+        Returns
+        -------
+        NondimensionalModel
+            ``self`` when ``device`` is its device, else a copy bound to ``device``.
+
+        Raises
+        ------
+        ValueError
+            When ``device`` has another geometry (compute its groups instead).
+        """
+        if device is self.device:
+            return self
+        if not same_geometry(device, self.device):
+            raise ValueError("groups were computed for another device geometry")
+        return dataclasses.replace(self, device=device)
+
+
+#: the tables of a device the nondimensional groups are computed from
+GEOMETRY_TABLES = ("beam", "body", "material", "electrodes")
+
+
+def same_geometry(a: Device, b: Device) -> bool:
+    """Whether two devices have the same :data:`GEOMETRY_TABLES` (hence the same groups).
+
+    Parameters
+    ----------
+    a, b : Device
+        The devices.
+
+    Returns
+    -------
+    bool
+        True when beam, body, material and electrodes are equal (operating point,
+        imperfections and name may differ).
+    """
+    return a is b or all(getattr(a, t) == getattr(b, t) for t in GEOMETRY_TABLES)
+
 
 def groups_of(device: Device, groups: NondimensionalModel | None = None
               ) -> NondimensionalModel:
     """The nondimensional groups of ``device``, computed unless the caller has them.
+
+    The one place the walk of a device decides whether to compute its groups: a function
+    that takes a ``device`` and an optional ``groups`` calls this, so groups computed once
+    (by :func:`beamgyro.rom.build.rom_at`, the validity check or the caller) are passed down
+    instead of computed again.
 
     Parameters
     ----------
     device : Device
         The device.
     groups : NondimensionalModel, optional
-        Groups already computed for ``device`` (returned as they are).
+        Groups already computed for ``device``, or for a device of the same geometry at
+        another operating point (bound to ``device`` by
+        :meth:`NondimensionalModel.for_device`, nothing recomputed).
 
     Returns
     -------
     NondimensionalModel
-        ``groups``, or :func:`nondimensionalize` of ``device``.
+        ``groups`` (bound to ``device``), or :func:`nondimensionalize` of ``device``.
+
+    Raises
+    ------
+    ValueError
+        When ``groups`` belong to another geometry.
     """
     if groups is None:
         return nondimensionalize(device)
     if not isinstance(groups, NondimensionalModel):
         raise TypeError(f"groups must be a NondimensionalModel, not {type(groups).__name__}")
-    if groups.device is not device and groups.device != device:
-        raise ValueError("groups were computed for another device")
-    return groups
+    return groups.for_device(device)
 
 
 #: the inputs each group is computed from (named when a group is not finite)

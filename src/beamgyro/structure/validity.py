@@ -33,6 +33,15 @@ need the limit itself: a rate below the first point of the limit's bracketing sc
 no divergence is below the limit, which a few static solves show (the limit is located only
 when that does not settle it); the rest is a few 4 × 4 matrix exponentials, so the check is
 cheap enough to run on every call.
+
+Rates (docs/architecture.md, Conventions): the device's own rate is its SI value in rad/s
+(``operation.rotation_rate``), converted once to Ω̂ = κ Ω as the ROM converts it; a rate the
+user gave (an override, an argument) is in deg/s; messages show deg/s.
+
+The walk: :func:`check_overrides` (the overrides' own rules, before they are applied) and
+:func:`check_applied` (the device at its point; returns the groups it used) are the two
+halves of :func:`check_operating_point`; :func:`beamgyro.rom.build.rom_at` calls them with
+the groups it computed once and passes those groups on to the modes and the ROM.
 """
 
 from __future__ import annotations
@@ -47,7 +56,7 @@ import numpy as np
 from beamgyro.device import VOLTAGE_RANGE, Device, DeviceError, check_number
 from beamgyro.numerics.roots import brentq
 from beamgyro.structure.equilibrium import pull_in_voltage, static_structure
-from beamgyro.structure.groups import NondimensionalModel, groups_of
+from beamgyro.structure.groups import NondimensionalModel, deg_s_from_rad_s, groups_of
 
 if TYPE_CHECKING:
     from beamgyro.device.operating_point import OperatingPoint
@@ -55,9 +64,11 @@ if TYPE_CHECKING:
 __all__ = [
     "OPTION_NAMES",
     "RotationLimit",
+    "check_applied",
     "check_dc",
     "check_forcing_frequency",
     "check_operating_point",
+    "check_overrides",
     "check_rate",
     "operating_warnings",
     "PULL_IN_WARNING_FRACTION",
@@ -93,10 +104,12 @@ class RotationLimit:
     rate_deg_s : Ω_c [deg/s], the lowest rate at which an axis' exact static compliance
         diverges (``inf`` when no axis softens enough).
     axis : the axis that loses stability first ("drive" or "sense"; "" when none).
+    rate_rad_s : Ω_c [rad/s] (the unit of the device's ``operation.rotation_rate``).
     """
 
     rate_deg_s: float
     axis: str
+    rate_rad_s: float = math.inf
 
 
 def _divergence_rate_hat(groups: NondimensionalModel, axis: str) -> float:
@@ -143,16 +156,24 @@ def _no_divergence_up_to(groups: NondimensionalModel, axis: str, rate_hat: float
     return True
 
 
+def _limit_key(device: Device) -> str:
+    return device.model_dump_json(exclude={"operation"})
+
+
+def _shown_below(groups: NondimensionalModel, rate_hat: float) -> bool:
+    """|Ω̂| < Ω̂_c shown by the scan of both axes up to it (no limit located)."""
+    rate_hat = abs(rate_hat) * (1.0 + 1e-9)  # strict margin
+    return all(_no_divergence_up_to(groups, axis, rate_hat) for axis in ("drive", "sense"))
+
+
 def _below_limit(device: Device, rate_deg_s: float, groups: NondimensionalModel | None) -> bool:
     """Whether |rate| < Ω_c is shown without locating Ω_c (the same decision as comparing with
     :func:`rotation_limit`, which a check at a small rate does not need: a few static solves
     instead of a scan up to the limit). False: not shown, compare with the limit."""
-    key = device.model_dump_json(exclude={"operation"})
-    if key in _LIMITS:
+    if _limit_key(device) in _LIMITS:
         return False
     groups = groups_of(device, groups)
-    rate_hat = groups.rate_hat_from_deg_s(abs(rate_deg_s)) * (1.0 + 1e-9)  # strict margin
-    return all(_no_divergence_up_to(groups, axis, rate_hat) for axis in ("drive", "sense"))
+    return _shown_below(groups, groups.rate_hat_from_deg_s(rate_deg_s))
 
 
 def rotation_limit(device: Device, groups: NondimensionalModel | None = None) -> RotationLimit:
@@ -171,9 +192,9 @@ def rotation_limit(device: Device, groups: NondimensionalModel | None = None) ->
     Returns
     -------
     RotationLimit
-        Ω_c [deg/s] and the axis that loses stability first.
+        Ω_c [deg/s and rad/s] and the axis that loses stability first.
     """
-    key = device.model_dump_json(exclude={"operation"})
+    key = _limit_key(device)
     hit = _LIMITS.get(key)
     if hit is not None:
         _LIMITS.move_to_end(key)
@@ -183,7 +204,7 @@ def rotation_limit(device: Device, groups: NondimensionalModel | None = None) ->
     axis = min(rates, key=lambda a: rates[a])
     rate_hat = rates[axis]
     out = (RotationLimit(math.inf, "") if math.isinf(rate_hat) else
-           RotationLimit(groups.rate_deg_s_from_hat(rate_hat), axis))
+           RotationLimit(groups.rate_deg_s_from_hat(rate_hat), axis, rate_hat / groups.kappa))
     _LIMITS[key] = out
     while len(_LIMITS) > _LIMITS_SIZE:
         _LIMITS.popitem(last=False)
@@ -198,45 +219,61 @@ def _finite(name: str, value: float, *, nonnegative: bool = False, unit: str = "
     return val
 
 
-def check_rate(device: Device, rate_deg_s: float, name: str = "rate_deg_s", *,
-               groups: NondimensionalModel | None = None) -> float:
-    """``rate_deg_s`` as a float if it is finite and below the stability limit ``|Ω| < Ω_c``.
+def check_rate(device: Device, rate_deg_s: float | None = None, name: str = "rate_deg_s", *,
+               groups: NondimensionalModel | None = None,
+               rate_rad_s: float | None = None) -> float:
+    """The rate as a float if it is finite and below the stability limit ``|Ω| < Ω_c``.
+
+    The rate is given in deg/s (``rate_deg_s``: a value from the user, an option or an
+    argument of the public API) or in rad/s (``rate_rad_s``: the device's SI
+    ``operation.rotation_rate`` or a rate derived from it inside); either way it is
+    compared with the limit in the unit it came in (one conversion, no round trip).
 
     Parameters
     ----------
     device : Device
         The device.
-    rate_deg_s : float
-        Rotation rate [deg/s].
+    rate_deg_s : float, optional
+        Rotation rate [deg/s] (give this or ``rate_rad_s``).
     name : str, optional
         Name of the field in the message.
     groups : NondimensionalModel, optional
         The device's nondimensional groups, when already computed.
+    rate_rad_s : float, optional
+        Rotation rate [rad/s] (instead of ``rate_deg_s``).
 
     Returns
     -------
     float
-        ``rate_deg_s``.
+        The rate as given (``rate_deg_s`` or ``rate_rad_s``).
 
     Raises
     ------
     DeviceError
-        ``<name> = <value>: ...`` naming the limit and the axis that loses stability.
+        ``<name> = <value> deg/s: ...`` naming the limit and the axis that loses stability.
     """
-    rate = _finite(name, rate_deg_s)
-    if _below_limit(device, rate, groups):
-        return rate
+    if (rate_deg_s is None) == (rate_rad_s is None):
+        raise TypeError("check_rate: give one of rate_deg_s and rate_rad_s")
+    radians = rate_rad_s is not None
+    rate = _finite(name, rate_rad_s if radians else rate_deg_s)
+    if _limit_key(device) not in _LIMITS:  # a small rate: shown below without the limit
+        groups = groups_of(device, groups)
+        if _shown_below(groups, groups.rate_hat_from_rad_s(rate) if radians
+                        else groups.rate_hat_from_deg_s(rate)):
+            return rate
     lim = rotation_limit(device, groups)
-    if abs(rate) >= lim.rate_deg_s:
+    if abs(rate) >= (lim.rate_rad_s if radians else lim.rate_deg_s):
+        shown = deg_s_from_rad_s(rate) if radians else rate
         raise DeviceError(
-            f"{name} = {rate:g} deg/s: beyond the rotation-rate stability limit "
+            f"{name} = {shown:g} deg/s: beyond the rotation-rate stability limit "
             f"{lim.rate_deg_s:.6g} deg/s (there the {lim.axis} axis turns statically unstable "
             "under rotation alone; see 'beamgyro instability')")
     return rate
 
 
 def check_dc(device: Device, axis: str, volts: float, rate_deg_s: float | None = None,
-             name: str | None = None, *, groups: NondimensionalModel | None = None) -> float:
+             name: str | None = None, *, groups: NondimensionalModel | None = None,
+             rate_rad_s: float | None = None) -> float:
     """``volts`` if it is a finite DC voltage >= 0 below the exact static pull-in of ``axis``.
 
     Parameters
@@ -248,11 +285,14 @@ def check_dc(device: Device, axis: str, volts: float, rate_deg_s: float | None =
     volts : float
         DC voltage [V].
     rate_deg_s : float, optional
-        Rotation rate [deg/s] (default: the device's); must already be valid (:func:`check_rate`).
+        Rotation rate [deg/s]; must already be valid (:func:`check_rate`). Default: the
+        device's own rate (its SI value, ``operation.rotation_rate``).
     name : str, optional
         Name of the field in the message (default: the device field of the axis).
     groups : NondimensionalModel, optional
         The device's nondimensional groups, when already computed.
+    rate_rad_s : float, optional
+        Rotation rate [rad/s], instead of ``rate_deg_s``.
 
     Returns
     -------
@@ -267,10 +307,16 @@ def check_dc(device: Device, axis: str, volts: float, rate_deg_s: float | None =
     name = name or f"{axis}_dc"
     v = _finite(name, volts, nonnegative=True, unit=" V")
     groups = groups_of(device, groups)
-    rate = device.operation.rotation_rate_deg_s if rate_deg_s is None else rate_deg_s
+    if rate_deg_s is not None:
+        rate_hat, shown = groups.rate_hat_from_deg_s(rate_deg_s), rate_deg_s
+    else:
+        rad = device.operation.rotation_rate if rate_rad_s is None else rate_rad_s
+        rate_hat = groups.rate_hat_from_rad_s(rad)
+        shown = (device.operation.rotation_rate_deg_s if rate_rad_s is None
+                 else deg_s_from_rad_s(rate_rad_s))
     ax = groups.axis(axis)
-    comp = static_structure(groups, ax, groups.rate_hat_from_deg_s(rate)).compliance
-    at = f" at {rate:g} deg/s" if rate else ""
+    comp = static_structure(groups, ax, rate_hat).compliance
+    at = f" at {shown:g} deg/s" if rate_hat else ""
     if not comp > 0:  # between the exact limit and its bracket: no static stiffness
         raise DeviceError(f"{name} = {v:g} V: the {axis} axis has no static stiffness{at} "
                           "(statically unstable under rotation)")
@@ -282,6 +328,81 @@ def check_dc(device: Device, axis: str, volts: float, rate_deg_s: float | None =
     return v
 
 
+def _check_override_values(point: OperatingPoint) -> None:
+    for field in ("drive_dc", "sense_dc", "drive_ac"):
+        val = getattr(point, field)
+        if val is not None:
+            val = _finite(OPTION_NAMES[field], val, nonnegative=True, unit=" V")
+            if val > VOLTAGE_RANGE[1]:
+                raise DeviceError(f"{OPTION_NAMES[field]} = {val:g} V: must be <= "
+                                  f"{VOLTAGE_RANGE[1]:g} V (the model's validity range)")
+
+
+def check_overrides(device: Device, point: OperatingPoint, *,
+                    groups: NondimensionalModel | None = None) -> None:
+    """The rules of the overrides themselves, before they are applied to ``device``.
+
+    Every overridden voltage is a finite number in [0, 10 kV] and an overridden rate is
+    finite and below ``device``'s :func:`rotation_limit` (the limit is the geometry's, so it
+    is checked before the rate is applied), each named by its CLI option (``--drive-dc``,
+    ``--rate``). The first half of :func:`check_operating_point`; the second,
+    :func:`check_applied`, checks the device at the point.
+
+    Parameters
+    ----------
+    device : Device
+        The device the overrides will be applied to.
+    point : OperatingPoint
+        The overrides.
+    groups : NondimensionalModel, optional
+        The device's nondimensional groups (or those of its geometry), when already
+        computed; used only when the rate is checked.
+    """
+    _check_override_values(point)
+    if point.rate_deg_s is not None:
+        check_rate(device, point.rate_deg_s, OPTION_NAMES["rate_deg_s"], groups=groups)
+
+
+def check_applied(device: Device, point: OperatingPoint | None = None, *,
+                  groups: NondimensionalModel | None = None) -> NondimensionalModel:
+    """Raise :class:`DeviceError` unless ``device`` (already at its operating point) is valid.
+
+    The physics of :func:`check_operating_point`: the device's rate (its SI value in rad/s,
+    ``operation.rotation_rate``) below :func:`rotation_limit`, each DC voltage below its
+    axis' exact static pull-in at that rate. ``point`` only names the fields: by their CLI
+    option where ``point`` overrides them (``device`` is ``point.apply(original)``), else by
+    the device file's field.
+
+    Parameters
+    ----------
+    device : Device
+        The device at the operating point to check.
+    point : OperatingPoint, optional
+        The overrides that gave ``device`` its operating point (for the names only).
+    groups : NondimensionalModel, optional
+        The nondimensional groups of ``device`` or of its geometry, when already computed.
+
+    Returns
+    -------
+    NondimensionalModel
+        The groups of ``device`` (``groups`` bound to it, or computed once here), for the
+        next step of the walk (modes, ROM).
+    """
+    def label(field: str) -> str:
+        given = point is not None and getattr(point, field, None) is not None
+        return OPTION_NAMES[field] if given else DEVICE_FIELDS[field]
+
+    groups = groups_of(device, groups)
+    op = device.operation
+    rad = check_rate(device, name=label("rate_deg_s"), groups=groups,
+                     rate_rad_s=op.rotation_rate)
+    check_dc(device, "drive", op.drive_dc, None, label("drive_dc"), groups=groups,
+             rate_rad_s=rad)
+    check_dc(device, "sense", op.sense_dc, None, label("sense_dc"), groups=groups,
+             rate_rad_s=rad)
+    return groups
+
+
 def check_operating_point(device: Device, point: OperatingPoint | None = None, *,
                           groups: NondimensionalModel | None = None) -> None:
     """Raise :class:`DeviceError` unless ``device`` at ``point`` is inside the model's validity.
@@ -289,7 +410,9 @@ def check_operating_point(device: Device, point: OperatingPoint | None = None, *
     Checks, in order: finite overrides (voltages >= 0), the rate below
     :func:`rotation_limit`, each DC voltage below its axis' static pull-in at that rate (see
     the module docstring). Fields are named by their CLI option when ``point`` overrides them,
-    else by the device field.
+    else by the device field. The two halves are :func:`check_overrides` and
+    :func:`check_applied` (which :func:`beamgyro.rom.build.rom_at` calls with the groups it
+    computed once).
 
     Parameters
     ----------
@@ -300,30 +423,13 @@ def check_operating_point(device: Device, point: OperatingPoint | None = None, *
     groups : NondimensionalModel, optional
         The device's nondimensional groups, when already computed.
     """
-    def label(field: str) -> str:
-        given = point is not None and getattr(point, field, None) is not None
-        return OPTION_NAMES[field] if given else DEVICE_FIELDS[field]
-
+    target = device
     if point is not None:
-        for field in ("drive_dc", "sense_dc", "drive_ac"):
-            val = getattr(point, field)
-            if val is not None:
-                val = _finite(OPTION_NAMES[field], val, nonnegative=True, unit=" V")
-                if val > VOLTAGE_RANGE[1]:
-                    raise DeviceError(f"{OPTION_NAMES[field]} = {val:g} V: must be <= "
-                                      f"{VOLTAGE_RANGE[1]:g} V (the model's validity range)")
-        if point.rate_deg_s is not None:  # before applying it: the limit is the geometry's
-            check_rate(device, point.rate_deg_s, OPTION_NAMES["rate_deg_s"], groups=groups)
+        _check_override_values(point)  # before anything is computed
+        groups = groups_of(device, groups)
+        check_overrides(device, point, groups=groups)
         target = point.apply(device)
-        if target is not device:
-            groups = None
-    else:
-        target = device
-    groups = groups_of(target, groups)
-    op = target.operation
-    rate = check_rate(target, op.rotation_rate_deg_s, label("rate_deg_s"), groups=groups)
-    check_dc(target, "drive", op.drive_dc, rate, label("drive_dc"), groups=groups)
-    check_dc(target, "sense", op.sense_dc, rate, label("sense_dc"), groups=groups)
+    check_applied(target, point, groups=groups)
 
 
 #: highest forcing frequency, in drive natural frequencies: the one-mode-per-axis ROM is a
@@ -388,7 +494,7 @@ def operating_warnings(device: Device, *, groups: NondimensionalModel | None = N
     """
     groups = groups_of(device, groups)
     op = device.operation
-    rate_hat = groups.rate_hat_from_deg_s(op.rotation_rate_deg_s)
+    rate_hat = groups.rate_hat  # from the SI rate (rad/s), as the ROM's Ω̂
     out = []
     for axis, volts in (("drive", op.drive_dc), ("sense", op.sense_dc)):
         ax = groups.axis(axis)
