@@ -363,7 +363,8 @@ def _defaults(rom: Any, pair: tuple[str, str], vac_max: float | None, sigma_hz: 
     elif pair == ("vac", "drive_dc"):
         from beamgyro.statics import pull_in
 
-        vpi = pull_in(rom.device, "drive", op.rotation_rate_deg_s, "exact").voltage_v
+        vpi = pull_in(rom.device, "drive", method="exact", groups=rom.groups,
+                      rate_rad_s=op.rotation_rate).voltage_v
         s = check_number("sigma_hz", sigma_hz) if sigma_hz is not None else (
             2.0 * on.sigma_hz if on.success and math.isfinite(on.sigma_hz) else -2 * bw)
         out |= {"p1_range": (0.0, vmax),

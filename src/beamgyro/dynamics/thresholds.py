@@ -308,8 +308,8 @@ def dynamic_pull_in(rom: ReducedOrderModel, axis: str = "drive", *, damped: bool
     x0 = np.zeros(2 * n)
     osc_o = axis_oscillator(rom, other)
     if n == 2:  # one mode per axis: the single-mode statics
-        static = pull_in(rom.device, axis, rom.device.operation.rotation_rate_deg_s,
-                         method="single-mode", groups=rom.groups).voltage_v
+        static = pull_in(rom.device, axis, method="single-mode", groups=rom.groups,
+                         rate_rad_s=rom.device.operation.rotation_rate).voltage_v
         eq = osc_o.equilibria()
         if len(eq) < 1:
             raise DeviceError(f"{other} DC voltage = {osc_o.voltage:g} V: beyond static pull-in")
@@ -319,9 +319,9 @@ def dynamic_pull_in(rom: ReducedOrderModel, axis: str = "drive", *, damped: bool
             x0[0] = eq[0] / rom.gamma[0]
     else:  # N modes: the N-mode (Galerkin) static pull-in and equilibrium of the other axis
         modes = rom.n_drive if axis == "drive" else rom.n_sense
-        static = pull_in(rom.device, axis, rom.device.operation.rotation_rate_deg_s,
-                         method="galerkin", groups=rom.groups, n_modes=modes).voltage_v
-        unloaded = rom.with_operation(check=False, **{f"{axis}_dc": 0.0})
+        static = pull_in(rom.device, axis, method="galerkin", groups=rom.groups,
+                         n_modes=modes, rate_rad_s=rom.device.operation.rotation_rate).voltage_v
+        unloaded = rom.with_operation(**{f"{axis}_dc": 0.0})
         s_o = unloaded.static_equilibrium()  # DeviceError beyond the other axis' pull-in
         block = slice(nd, n) if other == "sense" else slice(0, nd)
         x0[block] = s_o[block]
@@ -330,6 +330,10 @@ def dynamic_pull_in(rom: ReducedOrderModel, axis: str = "drive", *, damped: bool
     k = _kernels()
 
     def contact(volts: float) -> tuple[bool, float]:
+        # check=False on purpose: the bisection brackets the dynamic pull-in between half and
+        # 1.001 times the ROM's own static pull-in, which lies above the exact structure's
+        # (the validity check's bound); a step to such a voltage is the question asked (does
+        # the motion reach the gap?), not an operating point the analysis starts from
         r = forcing_model(rom.with_operation(check=False, **{f"{axis}_dc": volts}), None,
                           damped)
         model = compiled_model(r, 0.0, contact=opts.contact)

@@ -145,13 +145,16 @@ def effective_nonlinearity_curve(rom: Any, points: int = 60, v_max_fraction: flo
     """
     from beamgyro.statics import pull_in
 
-    vp = pull_in(rom.device, "drive", rom.device.operation.rotation_rate_deg_s,
-                 "single-mode").voltage_v
+    vp = pull_in(rom.device, "drive", method="single-mode", groups=rom.groups,
+                 rate_rad_s=rom.device.operation.rotation_rate).voltage_v
     s = np.linspace(0.0, 1.0, points)
     volts = vp * v_max_fraction * (1.0 - (1.0 - s) ** 2)
     taus, kap, freq = [], [], []
     for v in volts:
         try:
+            # check=False on purpose: the curve spans the single-mode model's own range, up to
+            # its static pull-in, which lies above the exact structure's (the validity
+            # check's bound): thesis Fig. 4.1 plots τ of the ROM up to the ROM's pull-in
             r = rom.with_operation(drive_dc=float(v), check=False)
             sf = SlowFlow(r, 0.0)
             t = sf.tau()

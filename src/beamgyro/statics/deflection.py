@@ -37,7 +37,13 @@ from beamgyro.structure.equilibrium import (
     pull_in_voltage,
     static_structure,
 )
-from beamgyro.structure.groups import Axis, NondimensionalModel, check_axis, groups_of
+from beamgyro.structure.groups import (
+    Axis,
+    NondimensionalModel,
+    check_axis,
+    deg_s_from_rad_s,
+    groups_of,
+)
 from beamgyro.structure.modes import natural_frequencies
 from beamgyro.structure.validity import check_operating_point, check_rate
 
@@ -70,17 +76,29 @@ def _check_method(method: str, n_modes: int = 1) -> Method:
     return method  # type: ignore[return-value]
 
 
-def _check_rate(rate_deg_s: float) -> float:
-    if not math.isfinite(rate_deg_s):
-        raise DeviceError(f"rate_deg_s = {rate_deg_s!r}: must be finite")
-    return float(rate_deg_s)
+def _check_rate(rate: float, name: str = "rate_deg_s") -> float:
+    if not math.isfinite(rate):
+        raise DeviceError(f"{name} = {rate!r}: must be finite")
+    return float(rate)
+
+
+def _rate_hat(groups: NondimensionalModel, rate_deg_s: float,
+              rate_rad_s: float | None) -> float:
+    """Ω̂ of a rate given in deg/s (the user's unit) or, when ``rate_rad_s`` is given, in rad/s
+    (the device's SI unit: a rate taken from ``operation.rotation_rate`` is not rounded
+    through deg/s)."""
+    if rate_rad_s is not None:
+        return groups.rate_hat_from_rad_s(rate_rad_s)
+    return groups.rate_hat_from_deg_s(rate_deg_s)
 
 
 def single_mode_compliance(device: Device, axis: Axis, rate_deg_s: float = 0.0, *,
-                           groups: NondimensionalModel | None = None) -> float:
+                           groups: NondimensionalModel | None = None,
+                           rate_rad_s: float | None = None) -> float:
     """Single-mode centre compliance γ² / (K − Ω̂² N) with the unloaded mode (eqs. 3.45-3.46).
 
     K = s Γ'' and N = Γ − j_B Γ' + M̂ γ² − (Ĵ_ξξ − Ĵ_other) ψ'(1)² (coefficient of Ω̂² q).
+    ``rate_rad_s`` [rad/s], when given, replaces ``rate_deg_s``.
     """
     groups = groups_of(device, groups)
     ax = groups.axis(axis)
@@ -95,13 +113,14 @@ def single_mode_compliance(device: Device, axis: Axis, rate_deg_s: float = 0.0, 
         + groups.mass_ratio * gamma**2
         - ax.spin_inertia_difference * mq["dpsi1_1"] ** 2
     )
-    rate_hat = groups.rate_hat_from_deg_s(rate_deg_s)
+    rate_hat = _rate_hat(groups, rate_deg_s, rate_rad_s)
     return gamma**2 / (stiff - rate_hat**2 * n_rate)
 
 
 def structure_compliance(
     device: Device, axis: str = "drive", rate_deg_s: float = 0.0, method: str = "exact", *,
     groups: NondimensionalModel | None = None, n_modes: int = 1,
+    rate_rad_s: float | None = None,
 ) -> float:
     """Centre-of-mass compliance C (nondimensional) of ``axis`` by ``method``.
 
@@ -123,6 +142,9 @@ def structure_compliance(
         The device's nondimensional groups, when already computed.
     n_modes : int, optional
         Assumed modes per axis of the ``"galerkin"`` method (1 to 5).
+    rate_rad_s : float, optional
+        Rotation rate Ω [rad/s], instead of ``rate_deg_s``: for a rate taken from the
+        device (``operation.rotation_rate``, SI) by an analysis.
 
     Returns
     -------
@@ -131,15 +153,19 @@ def structure_compliance(
     """
     axis = check_axis(axis)
     method = _check_method(method, n_modes)
-    rate_deg_s = _check_rate(rate_deg_s)
+    if rate_rad_s is None:
+        rate_deg_s = _check_rate(rate_deg_s)
+    else:
+        rate_rad_s = _check_rate(rate_rad_s, "rate_rad_s")
     if method == "galerkin":
         from beamgyro.statics.galerkin import galerkin_compliance
 
-        return galerkin_compliance(device, axis, rate_deg_s, n_modes)
+        return galerkin_compliance(device, axis, rate_deg_s, n_modes, rate_rad_s=rate_rad_s)
     if method == "single-mode":
-        return single_mode_compliance(device, axis, rate_deg_s, groups=groups)
+        return single_mode_compliance(device, axis, rate_deg_s, groups=groups,
+                                      rate_rad_s=rate_rad_s)
     groups = groups_of(device, groups)
-    st = static_structure(groups, groups.axis(axis), groups.rate_hat_from_deg_s(rate_deg_s))
+    st = static_structure(groups, groups.axis(axis), _rate_hat(groups, rate_deg_s, rate_rad_s))
     return st.compliance
 
 
@@ -338,6 +364,7 @@ class PullInResult:
 def pull_in(
     device: Device, axis: str = "drive", rate_deg_s: float = 0.0, method: str = "exact", *,
     groups: NondimensionalModel | None = None, n_modes: int = 1,
+    rate_rad_s: float | None = None,
 ) -> PullInResult:
     """Static pull-in voltage V_P = sqrt(4 / (27 C β)) at w_c = 1/3 (Table 3.2).
 
@@ -360,6 +387,10 @@ def pull_in(
         The device's nondimensional groups, when already computed.
     n_modes : int, optional
         Assumed modes per axis of the ``"galerkin"`` method (1 to 5).
+    rate_rad_s : float, optional
+        Rotation rate Ω [rad/s], instead of ``rate_deg_s``: for a rate taken from the
+        device (``operation.rotation_rate``, SI) by an analysis, so that the pull-in is at
+        the ROM's Ω̂ = κ Ω (no round trip through deg/s). The result reports it in deg/s.
 
     Returns
     -------
@@ -369,9 +400,13 @@ def pull_in(
     axis = check_axis(axis)
     method = _check_method(method, n_modes)
     groups = groups_of(device, groups)
-    rate_deg_s = check_rate(device, rate_deg_s, groups=groups)
+    if rate_rad_s is None:
+        rate_deg_s = check_rate(device, rate_deg_s, groups=groups)
+    else:
+        rate_rad_s = check_rate(device, name="rate_rad_s", groups=groups, rate_rad_s=rate_rad_s)
+        rate_deg_s = deg_s_from_rad_s(rate_rad_s)
     comp = structure_compliance(device, axis, rate_deg_s, method, groups=groups,
-                                n_modes=n_modes)
+                                n_modes=n_modes, rate_rad_s=rate_rad_s)
     if not comp > 0:
         raise DeviceError(
             f"rate_deg_s = {rate_deg_s:g}: the structure is statically unstable under rotation "

@@ -124,7 +124,8 @@ def _compliance(rom, axis: Axis, n: int, rate_hat: float) -> float:
     return float(e @ np.linalg.solve(k, e))
 
 
-def galerkin_compliance(device: Device, axis: str, rate_deg_s: float, n_modes: int) -> float:
+def galerkin_compliance(device: Device, axis: str, rate_deg_s: float, n_modes: int, *,
+                        rate_rad_s: float | None = None) -> float:
     """Centre compliance C_N = eᵀ (K − Ω̂²N)⁻¹ e of the N-mode model (module doc).
 
     Parameters
@@ -137,6 +138,8 @@ def galerkin_compliance(device: Device, axis: str, rate_deg_s: float, n_modes: i
         Rotation rate Ω [deg/s] about the beam axis.
     n_modes : int
         Assumed modes per axis, 1 to :data:`MODES_MAX`.
+    rate_rad_s : float, optional
+        Rotation rate Ω [rad/s], instead of ``rate_deg_s`` (a rate taken from the device).
 
     Returns
     -------
@@ -145,7 +148,10 @@ def galerkin_compliance(device: Device, axis: str, rate_deg_s: float, n_modes: i
     """
     axis = check_axis(axis)
     rom = galerkin_rom(device, n_modes)
-    return _compliance(rom, axis, rom.n_drive, rom.groups.rate_hat_from_deg_s(rate_deg_s))
+    g = rom.groups
+    rate_hat = (g.rate_hat_from_deg_s(rate_deg_s) if rate_rad_s is None
+                else g.rate_hat_from_rad_s(rate_rad_s))
+    return _compliance(rom, axis, rom.n_drive, rate_hat)
 
 
 @dataclass(frozen=True)
