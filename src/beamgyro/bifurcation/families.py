@@ -12,9 +12,10 @@ A *family* is the residual ``R(u; p)`` of one response method with some paramete
 Parameters (:data:`PARAMETERS`): the forcing, σ [Hz] and V_AC [V], and the operating-point
 fields drive DC, sense DC [V], rotation rate [deg/s] and the quality factor of both axes.
 An operating-point value is applied to the base ROM with
-:meth:`~beamgyro.rom.reduced.ReducedOrderModel.with_operation` (the modal coefficients are
-reused: the same as :func:`beamgyro.rom.build.rom_at` at that point, without its validity
-check, which callers run once on the range ends); the models are cached per value. The
+:meth:`~beamgyro.rom.reduced.ReducedOrderModel.with_operation` (the modal coefficients and
+the groups are reused: the same as :func:`beamgyro.rom.build.rom_at` at that point, checked
+as it checks; a value outside the model's validity, e.g. a DC voltage beyond the exact static
+pull-in, makes the point not evaluable, as a contact does); the models are cached per value. The
 detuning σ is always measured from the effective drive frequency of the ROM at the current
 operating point (as in every response).
 """
@@ -155,7 +156,10 @@ class Family:
             return self.rom
         if vals["drive_dc"] < 0 or vals["sense_dc"] < 0 or not vals["q"] > 0:
             raise _Invalid("operating point outside the model's range")
-        return self.rom.with_operation(check=False, **changes)
+        try:  # checked (with the base ROM's groups: cheap); outside validity: not evaluable
+            return self.rom.with_operation(**changes)
+        except DeviceError as exc:
+            raise _Invalid(str(exc)) from None
 
     def model(self, vals: Mapping[str, float]) -> Any:
         """The method's model at the operating point of ``vals`` (cached, LRU of 32)."""

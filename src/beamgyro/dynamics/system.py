@@ -63,7 +63,7 @@ def forcing_model(rom: ReducedOrderModel, vac: float | None = None,
         if vac < 0:
             raise DeviceError(f"vac = {vac:g}: must be >= 0 V")
         if vac != rom.drive_ac:
-            rom = rom.with_operation(check=False, drive_ac=vac)
+            rom = rom.with_operation(drive_ac=vac)
     if not damped:
         rom = dataclasses.replace(rom, damping=np.zeros_like(rom.damping))
     return rom

@@ -343,8 +343,7 @@ def gyro_plant(rom: Any) -> GyroPlant:
     from beamgyro.numerics.packed import pack
     from beamgyro.perturbation.nonlinearity import effective_nonlinearity
 
-    r0 = rom if rom.rate_vector == (0.0, 0.0, 0.0) else rom.with_operation(
-        check=False, rotation_rate=0.0)
+    r0 = rom if rom.rate_vector == (0.0, 0.0, 0.0) else rom.with_operation(rotation_rate=0.0)
     nd = r0.n_drive
     s0 = np.asarray(r0.static_equilibrium_cached, dtype=float)
     m, g, k = r0.linear_matrices(0.0)

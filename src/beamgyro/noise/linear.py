@@ -37,10 +37,11 @@ def _convention(convention: str) -> Convention:
 
 
 def _rom_at_rate(rom: Any, rate_rad_s: float) -> Any:
-    """The ROM at another base rate (cheap: coefficients are reused)."""
+    """The ROM at another base rate [rad/s, the device's unit] (cheap: coefficients and
+    groups are reused; the rate is checked against the rotation limit)."""
     if rom.device.operation.rotation_rate == rate_rad_s:
         return rom
-    return rom.with_operation(check=False, rotation_rate=rate_rad_s)
+    return rom.with_operation(rotation_rate=rate_rad_s)
 
 
 def _jsonable(x: Any) -> Any:

@@ -431,7 +431,7 @@ def periodic_orbit_noise(rom: Any, *, vac_v: float | None = None, sigma_hz: floa
     n, nd = r0.n_dof, r0.n_drive
     period = 2.0 * math.pi / om
     t = np.arange(samples) * period / samples
-    rv = r0 if r0.drive_ac == vac else r0.with_operation(check=False, drive_ac=vac)
+    rv = r0 if r0.drive_ac == vac else r0.with_operation(drive_ac=vac)
     sol = solve_ivp(lambda tt, z: rv.rhs(tt, z, om), (0.0, period),
                     np.asarray(orb.state, float), method="DOP853", rtol=1e-11, atol=1e-14,
                     t_eval=t)

@@ -273,7 +273,7 @@ class RomFlow:
         def rom_at(vac: float) -> Any:
             if vac not in roms:
                 roms.clear()
-                roms[vac] = d.rom.with_operation(check=False, drive_ac=vac)
+                roms[vac] = d.rom.with_operation(drive_ac=vac)
             return roms[vac]
 
         k2 = 1.0 if self.opts.ac_squared else 0.0
