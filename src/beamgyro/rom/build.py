@@ -75,7 +75,9 @@ def rom_at(device: Device, point: OperatingPoint | None = None, *,
         raise TypeError(f"point must be an OperatingPoint or None, not {type(point).__name__}")
     nd, ns = modes_pair(n_modes)
     if point is None:  # the commonest call: the device's own point, built before
-        rom = _ROMS.get_lru((device.model_dump_json(), nd, ns))
+        target = device
+        key = (device.model_dump_json(), nd, ns)
+        rom = _ROMS.get_lru(key)
         if rom is not MISSING:
             return rom
     # the geometry's base ROM holds its groups (the groups and the modal coefficients depend
@@ -87,11 +89,11 @@ def rom_at(device: Device, point: OperatingPoint | None = None, *,
         if groups is None:
             groups = nondimensionalize(device)
         check_overrides(device, point, groups=groups)
-    target = device_at(device, point)
-    key = (target.model_dump_json(), nd, ns)
-    rom = _ROMS.get_lru(key)
-    if rom is not MISSING:  # built (hence checked) at this very point before
-        return rom
+        target = device_at(device, point)
+        key = (target.model_dump_json(), nd, ns)
+        rom = _ROMS.get_lru(key)
+        if rom is not MISSING:  # built (hence checked) at this very point before
+            return rom
     groups = check_applied(target, point, groups=groups)  # the one check; computes the
     # groups only when neither the base nor the overrides did
     if base is MISSING:
