@@ -152,7 +152,8 @@ class _Design:
         from beamgyro.rotating import tune_drive_dc
 
         try:
-            return tune_drive_dc(self.device, self.device.operation.sense_dc)
+            return tune_drive_dc(self.device, self.device.operation.sense_dc,
+                                 groups=self.groups)
         except DeviceError as exc:
             raise MetricFailure(f"not tunable: {exc}") from None
 
