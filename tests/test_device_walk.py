@@ -13,6 +13,7 @@ with ``natural_frequencies`` of the device.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -118,17 +119,11 @@ def _assert_identical(a: ReducedOrderModel, b: ReducedOrderModel) -> None:
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert a.rate_vector == b.rate_vector
     assert (a.drive_dc, a.sense_dc, a.drive_ac) == (b.drive_dc, b.sense_dc, b.drive_ac)
-    assert a.groups == dataclasses_replace_device(b.groups, a.device)
+    assert a.groups == dataclasses.replace(b.groups, device=a.device)  # the same numbers
     for key, val in b.coefficients.items():
         if not key.startswith("_"):
             assert _same(a.coefficients[key], val), key
     assert a.effective_frequencies_hz() == b.effective_frequencies_hz()
-
-
-def dataclasses_replace_device(groups, device):
-    import dataclasses
-
-    return dataclasses.replace(groups, device=device)
 
 
 def _same(x, y) -> bool:
@@ -242,7 +237,7 @@ def test_device_model_copy_validates_and_shares_the_tables():
                                                   | {"drive_dc": 8.0}}))
 
 
-# -- one unit convention for rates ------------------------------------------------------------------
+# -- one unit convention for rates -----------------------------------------------------------
 def test_the_check_uses_the_roms_rate():
     """The device's rate enters the check in rad/s, as the ROM's Ω̂ (no deg/s round trip)."""
     dev = Device.thesis().with_operation(rotation_rate=0.1234567890123)  # not a round deg/s
