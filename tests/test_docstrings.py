@@ -173,6 +173,7 @@ VALIDATED = (
     "beamgyro.report.values",
     "beamgyro.rom.response",
     "beamgyro._core.serialize",
+    "beamgyro._core.result",
     "beamgyro.rom",
     "beamgyro.rom.derive",
     "beamgyro.rom.imperfections",
@@ -292,7 +293,7 @@ DOCTESTED = ("beamgyro.device.device", "beamgyro.device.operating_point", "beamg
              "beamgyro.dynamics.system", "beamgyro.dynamics.separatrices",
              "beamgyro.structure.groups", "beamgyro.structure.modes", "beamgyro.noise.linear",
              "beamgyro.numerics.roots", "beamgyro", "beamgyro._core.serialize",
-             "beamgyro.shooting.response", "beamgyro._core.units")
+             "beamgyro.shooting.response", "beamgyro._core.units", "beamgyro._core.result")
 
 
 @pytest.mark.parametrize("module", DOCTESTED)

@@ -346,8 +346,9 @@ def test_every_result_type_has_to_xarray():
         mod = importlib.import_module(f"beamgyro.{name}")
         for attr in mod.__all__:
             cls = getattr(mod, attr)
+            # its own JSON shape (every result has the base's to_dict, beamgyro._core.result)
             if isinstance(cls, type) and dataclasses.is_dataclass(cls) \
-                    and hasattr(cls, "to_dict") and attr not in exempt \
+                    and "to_dict" in vars(cls) and attr not in exempt \
                     and not hasattr(cls, "to_xarray"):
                 missing.append(f"{name}.{attr}")
     assert missing == []

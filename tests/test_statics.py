@@ -223,7 +223,7 @@ def test_static_curve(axis):
     v = curve.voltage_v[1:-1]
     for u in (curve.stable[1:-1], curve.unstable[1:-1]):
         assert np.allclose(u * (1 - u) ** 2, comp * beta * v**2, rtol=1e-9, atol=0)
-    assert curve.contact == contact_limit(dev, axis)
+    assert curve.contact.to_dict() == contact_limit(dev, axis).to_dict()  # results: by value
 
 
 # ----------------------------------------------------------------------------------------

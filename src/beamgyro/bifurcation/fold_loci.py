@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro._core.serialize import jsonable
 from beamgyro.bifurcation.families import PARAMETERS, Family, canonical_parameter, family
 from beamgyro.continuation import continue_branch
@@ -44,8 +45,8 @@ __all__ = ["Cusp", "FoldBranch", "FoldLocusResult", "fold_locus", "parse_paramet
 PAIRS = (("sigma", "vac"), ("vac", "drive_dc"), ("sigma", "q"))
 
 
-@dataclass(frozen=True, eq=False)
-class FoldBranch:
+@dataclass(frozen=True, eq=False, repr=False)
+class FoldBranch(Result):
     """One continued curve of folds.
 
     Attributes
@@ -123,8 +124,8 @@ class Cusp:
         return jsonable({k1: self.p1, k2: self.p2, "drive_max": self.drive_max})
 
 
-@dataclass(frozen=True, eq=False)
-class FoldLocusResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class FoldLocusResult(Result):
     """Fold locus of one method in one parameter pair (``beamgyro fold-locus``).
 
     Attributes

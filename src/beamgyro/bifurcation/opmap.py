@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro._core.serialize import jsonable
 from beamgyro.bifurcation.fold_loci import FoldLocusResult, fold_locus
 from beamgyro.device import DeviceError, check_number
@@ -41,8 +42,8 @@ __all__ = ["REGIONS", "OperatingMapResult", "operating_map"]
 REGIONS = ("single-valued", "bistable", "escape", "pull-in", "undetermined")
 
 
-@dataclass(frozen=True, eq=False)
-class OperatingMapResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class OperatingMapResult(Result):
     """Regions of the (σ, V_AC) plane, the fold loci, cusps and basin integrity.
 
     Attributes

@@ -49,6 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.continuation.corrector import _illinois, _Solver
 from beamgyro.continuation.engine import continue_branch
 from beamgyro.continuation.results import ContinuationResult
@@ -78,8 +79,8 @@ class CuspPoint:
     cusp_test: float
 
 
-@dataclass(frozen=True, eq=False)
-class FoldCurve:
+@dataclass(frozen=True, eq=False, repr=False)
+class FoldCurve(Result):
     """A continued curve of folds of ``R(u; p1, p2) = 0``.
 
     Attributes

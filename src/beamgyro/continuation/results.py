@@ -8,6 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from beamgyro._core.result import Result
+
 ResidualFn = Callable[[np.ndarray, float], np.ndarray]
 JacobianFn = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
 StabilityFn = Callable[[np.ndarray, float, np.ndarray], np.ndarray]
@@ -48,8 +50,8 @@ class SpecialPoint:
     eigenvalues: np.ndarray | None
 
 
-@dataclass(frozen=True, eq=False)
-class ContinuationResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class ContinuationResult(Result):
     """Branch computed by :func:`continue_branch`.
 
     Attributes

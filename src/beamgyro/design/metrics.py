@@ -57,6 +57,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Literal
 
+from beamgyro._core.result import Result
 from beamgyro.device import Device, DeviceError
 from beamgyro.device.operating_point import OperatingPoint, device_at
 
@@ -351,8 +352,8 @@ def resolve_metrics(metrics: str | Iterable[str] | None, field_name: str = "metr
     return tuple(out)
 
 
-@dataclass(frozen=True)
-class DesignRecord:
+@dataclass(frozen=True, eq=False, repr=False)
+class DesignRecord(Result):
     """The metrics of one design.
 
     Attributes

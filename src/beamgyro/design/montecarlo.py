@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.design.process import (
     SAMPLING_METHODS,
     Tolerance,
@@ -197,8 +198,8 @@ def statistics(name: str, values: Any, units: str = "1") -> MetricStatistics:
                             int(v.size - ok.size))
 
 
-@dataclass(frozen=True)
-class MonteCarloResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class MonteCarloResult(Result):
     """Result of :func:`monte_carlo`.
 
     ``dataset``: one element per design along ``design`` (the engine's layout: every

@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from beamgyro._core.extras import require_extra
+from beamgyro._core.result import Result
 from beamgyro._core.units import short_repr
 from beamgyro.design.fields import Vary, apply_changes, parse_vary
 from beamgyro.design.process import Tolerance, changes_from_factors, factor_matrix, parse_tolerances
@@ -141,8 +142,8 @@ class OptimizeOptions:
         return 0.0 if any(o.metric == YIELD for o in objectives) else DEFAULT_MIN_YIELD
 
 
-@dataclass(frozen=True)
-class OptimizeResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class OptimizeResult(Result):
     """Result of :func:`optimize`.
 
     ``best``: field -> SI value of the chosen design, ``device`` that design; ``metrics``: its

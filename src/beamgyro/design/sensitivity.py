@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.design.process import Factor, Tolerance, changes_from_factors
 from beamgyro.device import Device, DeviceError
 
@@ -101,8 +102,8 @@ def saltelli_points(factors: Sequence[Factor], n: int, seed: int | None = 0) -> 
                                calc_second_order=False, scramble=True, seed=seed)
 
 
-@dataclass(frozen=True)
-class SensitivityResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class SensitivityResult(Result):
     """Sobol' indices of each metric (rows) to each factor (columns).
 
     ``first_order`` S_i, ``total`` S_Ti and their confidence half-widths (``*_conf``) are

@@ -32,6 +32,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro._core.units import MAX_QUANTITY_CHARS, short_repr, short_text
 from beamgyro.device import DeviceError, check_number, read_device_text
 
@@ -354,8 +355,8 @@ class ConstraintYield:
                 "passed": self.passed, "samples": self.samples, "undefined": self.undefined}
 
 
-@dataclass(frozen=True)
-class YieldResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class YieldResult(Result):
     """Yield of a set of designs against a spec.
 
     Attributes

@@ -16,6 +16,7 @@ from typing import Literal
 import numpy as np
 
 from beamgyro._core.interrupts import check, deferred, next_chunk
+from beamgyro._core.result import Result
 from beamgyro.device import DeviceError, check_number
 from beamgyro.dynamics.attractors import (
     PeriodicAttractor,
@@ -40,8 +41,8 @@ from beamgyro.rom.reduced import ReducedOrderModel
 # ---------------------------------------------------------------------------------------------
 # basins of attraction
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True, eq=False)
-class BasinResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class BasinResult(Result):
     """Basin of attraction on a grid of drive initial conditions (Figs. 5.8-5.10).
 
     Attributes

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.device import DeviceError
 from beamgyro.dynamics.system import AxisOscillator, axis_oscillator
 from beamgyro.numerics.roots import brentq
@@ -18,8 +19,8 @@ from beamgyro.structure.groups import check_axis
 # ---------------------------------------------------------------------------------------------
 # separatrices
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True, eq=False)
-class SeparatrixResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class SeparatrixResult(Result):
     """Centre/focus, saddle and separatrix of one axis' unforced equation (Figs. 5.8-5.9).
 
     Attributes

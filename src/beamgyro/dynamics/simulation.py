@@ -12,6 +12,7 @@ from typing import Any, Literal
 import numpy as np
 
 from beamgyro._core.interrupts import check, deferred, next_chunk
+from beamgyro._core.result import Result
 from beamgyro.device import DeviceError
 from beamgyro.dynamics.attractors import PeriodicAttractor, _attractor_sets, _map, _Setup, _setup
 from beamgyro.dynamics.options import SimulationOptions, resolve
@@ -29,8 +30,8 @@ from beamgyro.rom.reduced import ReducedOrderModel
 # ---------------------------------------------------------------------------------------------
 # time histories
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True, eq=False)
-class SimulationResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class SimulationResult(Result):
     """Long-time integration from one initial condition (thesis Figs. 5.11-5.16).
 
     Attributes

@@ -11,6 +11,7 @@ from typing import Literal
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.device import DeviceError
 from beamgyro.dynamics.attractors import PeriodicAttractor, _attractor_sets, _Setup, _setup
 from beamgyro.dynamics.options import DynamicPullInOptions, ThresholdOptions, resolve
@@ -31,8 +32,8 @@ from beamgyro.structure.groups import check_axis
 # ---------------------------------------------------------------------------------------------
 # thresholds (jumps between orbits, dynamic pull-in from an initial condition)
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class ThresholdResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class ThresholdResult(Result):
     """Initial-velocity threshold between two outcomes, found by bisection.
 
     ``value`` separates ``outcome_below`` (at ``bracket[0]``) from ``outcome_above``
@@ -209,8 +210,8 @@ def threshold_velocity(rom: ReducedOrderModel, vac: float | None, sigma_hz: floa
 # ---------------------------------------------------------------------------------------------
 # dynamic pull-in under a DC step
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class DynamicPullInResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class DynamicPullInResult(Result):
     """Smallest DC step voltage [V] on ``axis`` that reaches contact (from rest, undeflected).
 
     ``static_pull_in_v`` is the static pull-in of the same model (:func:`beamgyro.statics.pull_in`

@@ -24,6 +24,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from beamgyro._core.result import Result
 from beamgyro.device import Device
 from beamgyro.fem.elasticity import MaterialOptions
 from beamgyro.fem.mesh import MeshOptions
@@ -91,8 +92,8 @@ def default_variants(device: Device) -> list[Device]:
                     body=False)]
 
 
-@dataclass(frozen=True)
-class GeometryComparison:
+@dataclass(frozen=True, eq=False, repr=False)
+class GeometryComparison(Result):
     """FE vs 1D for one geometry.
 
     Frequencies in Hz; ``fe_error_*``: discretisation error estimate of the FE value;

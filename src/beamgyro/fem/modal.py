@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.device import Device, DeviceError
 from beamgyro.fem.elasticity import ElasticSystem, MaterialOptions, assemble
 from beamgyro.fem.mesh import MeshOptions, build_mesh
@@ -165,8 +166,8 @@ def classify_modes(fractions: np.ndarray) -> tuple[list[str], list[int]]:
     return kinds, orders
 
 
-@dataclass(frozen=True)
-class FemModesResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class FemModesResult(Result):
     """FE natural frequencies of the solid, classified (see the module doc).
 
     Attributes

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.device import Device
 from beamgyro.fem.modal import FemModesResult, ModalOptions, fem_modes
 
@@ -82,8 +83,8 @@ def richardson(values: Sequence[float], order: float | None = None) -> tuple[flo
     return ext, abs(v[-1] - ext), p
 
 
-@dataclass(frozen=True)
-class RefinementEstimate:
+@dataclass(frozen=True, eq=False, repr=False)
+class RefinementEstimate(Result):
     """Frequencies of the first drive and sense bending modes on nested meshes.
 
     Attributes

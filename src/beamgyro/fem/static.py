@@ -30,6 +30,7 @@ from typing import Literal
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.device import Device, DeviceError, check_number
 from beamgyro.fem.elasticity import ElasticSystem, MaterialOptions, assemble, vector_dofs
 from beamgyro.fem.mesh import ElectrodePatch, MeshOptions, build_mesh, electrode_patch
@@ -159,8 +160,8 @@ class Electrode:
         return bool(np.max(self._w(u)) >= self.gap * (1.0 - 1e-9))
 
 
-@dataclass(frozen=True)
-class FemStaticResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class FemStaticResult(Result):
     """FE static equilibrium of one axis at a DC voltage, and its static pull-in.
 
     Attributes

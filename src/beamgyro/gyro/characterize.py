@@ -56,6 +56,7 @@ from typing import Any
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.device import DeviceError, check_number
 from beamgyro.gyro.closed_forms import input_range, predictions, raw_scale, scale_factor_rates
 from beamgyro.gyro.loops import LoopOptions
@@ -148,8 +149,8 @@ class DatasheetOptions:
         check_number("noise_duration_s", self.noise_duration_s, positive=True, high=1e5)
 
 
-@dataclass(frozen=True, eq=False)
-class Datasheet:
+@dataclass(frozen=True, eq=False, repr=False)
+class Datasheet(Result):
     """The datasheet figures (``figures``), their conditions and analytic predictions.
 
     Attributes

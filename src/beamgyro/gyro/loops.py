@@ -23,12 +23,13 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from beamgyro._core.extras import require_extra
+from beamgyro._core.result import Result
 from beamgyro.device import DeviceError, check_number
 
 __all__ = ["LoopDesign", "LoopOptions", "design_loops", "loop_transfer"]
@@ -88,8 +89,8 @@ class LoopOptions:
                               "true or false")
 
 
-@dataclass(frozen=True)
-class LoopDesign:
+@dataclass(frozen=True, eq=False, repr=False)
+class LoopDesign(Result):
     """PI gains (nondimensional time) and the margins of the discretised loops.
 
     Attributes
@@ -128,12 +129,6 @@ class LoopDesign:
     vac_max_v: float
     sense_vac_max_v: float
     rebalance_kp_imag: float = 0.0
-
-    def to_dict(self) -> dict:
-        """JSON-ready dictionary."""
-        from beamgyro._core.serialize import jsonable
-
-        return jsonable(asdict(self))
 
 
 def loop_transfer(kp: float, ki: float, gain: float, tau: float, dt: float) -> Any:

@@ -36,11 +36,12 @@ cap is reached; what did not lock or settle is named in the message.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.gyro.loops import LoopOptions, design_loops
 
 __all__ = ["CAP_FACTOR", "Settling", "SettlingEstimate", "automatic_duration", "check_settled",
@@ -50,8 +51,8 @@ __all__ = ["CAP_FACTOR", "Settling", "SettlingEstimate", "automatic_duration", "
 CAP_FACTOR = 4.0
 
 
-@dataclass(frozen=True)
-class SettlingEstimate:
+@dataclass(frozen=True, eq=False, repr=False)
+class SettlingEstimate(Result):
     """The lock and settling time estimate of one readout on one device (module doc) [s].
 
     Attributes
@@ -79,12 +80,6 @@ class SettlingEstimate:
     run_s: float
     cap_s: float
     reachable: bool
-
-    def to_dict(self) -> dict:
-        """JSON-ready dictionary."""
-        from beamgyro._core.serialize import jsonable
-
-        return jsonable(asdict(self))
 
 
 def settling_estimate(plant: Any, loops: LoopOptions, readout: str, drive_amplitude: float,
@@ -140,8 +135,8 @@ def settling_estimate(plant: Any, loops: LoopOptions, readout: str, drive_amplit
                             bool(reachable))
 
 
-@dataclass(frozen=True)
-class Settling:
+@dataclass(frozen=True, eq=False, repr=False)
+class Settling(Result):
     """Lock and settling of one run (:func:`check_settled`).
 
     Attributes
@@ -170,12 +165,6 @@ class Settling:
     def ok(self) -> bool:
         """Locked and settled."""
         return self.locked and self.settled
-
-    def to_dict(self) -> dict:
-        """JSON-ready dictionary."""
-        from beamgyro._core.serialize import jsonable
-
-        return jsonable(asdict(self))
 
 
 def _window_mean(t: np.ndarray, y: np.ndarray, lo: float, hi: float) -> float:

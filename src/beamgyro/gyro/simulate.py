@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from beamgyro._core.interrupts import check, deferred, next_chunk
+from beamgyro._core.result import Result
 from beamgyro.device import DeviceError, check_number
 from beamgyro.gyro import electronics as kn
 from beamgyro.gyro.inputs import RateInput, parse_rate, record_every
@@ -134,8 +135,8 @@ class GyroOptions:
         return self.rate if isinstance(self.rate, RateInput) else parse_rate(self.rate)
 
 
-@dataclass(frozen=True, eq=False)
-class GyroRun:
+@dataclass(frozen=True, eq=False, repr=False)
+class GyroRun(Result):
     """One closed-loop run: the record (:data:`CHANNELS`) and the figures read from it.
 
     Attributes

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.continuation import continue_branch
 from beamgyro.device import DeviceError
 from beamgyro.harmonic.core import Basis, HarmonicProblem, SecondOrderSystem
@@ -64,8 +65,8 @@ class ConservativeSystem:
     domain: Callable[[np.ndarray], bool] | None = None
 
 
-@dataclass(frozen=True, eq=False)
-class BackboneResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class BackboneResult(Result):
     """Frequency against amplitude of the conservative periodic orbits (nonlinear normal mode).
 
     Attributes

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.continuation import ContinuationResult, continue_branch
 from beamgyro.harmonic.core import Basis, HarmonicProblem, SecondOrderSystem
 
@@ -23,8 +24,8 @@ _KIND_NAMES = {"fold": "fold", "period-doubling": "period-doubling",
                "neimark-sacker": "neimark-sacker", "stability": "branch-point", "hopf": "hopf"}
 
 
-@dataclass(frozen=True, eq=False)
-class HarmonicBranch:
+@dataclass(frozen=True, eq=False, repr=False)
+class HarmonicBranch(Result):
     """A continued branch of harmonic-balance orbits.
 
     Attributes

@@ -15,12 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.noise.labels import to_dataset
 from beamgyro.noise.linear import _jsonable
 
 
-@dataclass(frozen=True)
-class AllanResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class AllanResult(Result):
     """Overlapping Allan deviation of a rate record and the angle random walk read from it.
 
     Attributes

@@ -9,6 +9,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.device import DeviceError, check_number
 from beamgyro.noise.labels import to_dataset
 
@@ -271,8 +272,8 @@ class LinearGyroscope:
         return self.noise_equivalent_rate(omega, 2.0, convention)
 
 
-@dataclass(frozen=True)
-class LinearNoiseResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class LinearNoiseResult(Result):
     """Linear MTN analysis at one operating point (eqs. 6.10-6.18).
 
     Attributes
@@ -314,10 +315,6 @@ class LinearNoiseResult:
     sense_time_constant_s: float
     success: bool = True
     message: str = "ok"
-
-    def to_dict(self) -> dict:
-        """JSON-ready dictionary."""
-        return _jsonable(self.__dict__.copy())
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset (units in each variable's ``attrs["units"]``, netCDF-safe)."""

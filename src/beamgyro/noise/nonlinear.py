@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.device import check_number
 from beamgyro.noise.labels import to_dataset
 from beamgyro.noise.linear import (
@@ -18,7 +19,6 @@ from beamgyro.noise.linear import (
     LinearGyroscope,
     LinearNoiseResult,
     _excitation,
-    _jsonable,
     _rom_at_rate,
     linear_mtn,
     thermal_energy,
@@ -35,8 +35,8 @@ def _perturbation() -> Any:
     return perturbation
 
 
-@dataclass(frozen=True)
-class NonlinearNoiseResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class NonlinearNoiseResult(Result):
     """Nonlinear MTNΩ from the slow flow with the noise force (thesis §6.3-6.4).
 
     Attributes
@@ -76,10 +76,6 @@ class NonlinearNoiseResult:
     success: bool
     message: str
     arw_deg_per_sqrt_h: float = math.nan
-
-    def to_dict(self) -> dict:
-        """JSON-ready dictionary."""
-        return _jsonable(self.__dict__.copy())
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset (units in each variable's ``attrs["units"]``, netCDF-safe)."""
@@ -289,8 +285,8 @@ def single_valued_vac_max(rom: Any, **options: Any) -> tuple[float, str]:
 # =============================================================================================
 # small-noise analysis of the full nonlinear ROM: linearisation about its periodic orbit
 # =============================================================================================
-@dataclass(frozen=True)
-class OrbitNoiseResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class OrbitNoiseResult(Result):
     """Noise-equivalent rate and ARW of the full ROM, linearised about its periodic orbit.
 
     The analytic value of what ``simulate_noise(model="nonlinear")`` simulates (small noise):
@@ -341,10 +337,6 @@ class OrbitNoiseResult:
     outcome: str
     success: bool
     message: str
-
-    def to_dict(self) -> dict:
-        """JSON-ready dictionary."""
-        return _jsonable(self.__dict__.copy())
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset (units in each variable's ``attrs["units"]``, netCDF-safe)."""

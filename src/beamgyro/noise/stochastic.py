@@ -12,6 +12,7 @@ from typing import Any, Literal
 import numpy as np
 
 from beamgyro._core.interrupts import check, compiled, deferred
+from beamgyro._core.result import Result
 from beamgyro.device import DeviceError, check_number
 from beamgyro.noise.allan import AllanResult, allan_analysis, readout_factor
 from beamgyro.noise.labels import to_dataset
@@ -33,8 +34,8 @@ from beamgyro.noise.nonlinear import OrbitNoiseResult, periodic_orbit_noise
 from beamgyro.noise.propagator import _Stepper, _stepper
 
 
-@dataclass(frozen=True, eq=False)
-class NoiseSimulationResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class NoiseSimulationResult(Result):
     """Stochastic simulation of the noisy sensor (see :func:`simulate_noise`).
 
     Attributes

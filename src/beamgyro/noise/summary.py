@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.device import check_number
 from beamgyro.noise.labels import to_dataset
 from beamgyro.noise.linear import DEFAULT_TEMPERATURE_K, _jsonable, linear_mtn
@@ -22,10 +23,12 @@ from beamgyro.noise.nonlinear import (
 )
 
 
-class NoiseSummary(dict):
+class NoiseSummary(Result, dict):
     """The result of :func:`noise_summary`: the ``beamgyro noise --json`` dictionary.
 
-    A dict, JSON-ready, with :meth:`to_dict` and :meth:`to_xarray`.
+    A dict, JSON-ready, with :meth:`to_dict` and :meth:`to_xarray` (and the short repr,
+    ``to_json`` and ``save`` of :class:`~beamgyro._core.result.Result`; equality stays a
+    dict's).
     """
 
     def to_dict(self) -> dict:
@@ -40,8 +43,8 @@ class NoiseSummary(dict):
 # =============================================================================================
 # curves and summaries (Figs. 6.2-6.3, CLI)
 # =============================================================================================
-@dataclass(frozen=True, eq=False)
-class MTNCurve:
+@dataclass(frozen=True, eq=False, repr=False)
+class MTNCurve(Result):
     """MTNΩ vs V_AC (Figs. 6.2-6.3): linear and nonlinear, physical and thesis conventions.
 
     Attributes
@@ -62,10 +65,6 @@ class MTNCurve:
     vac_single_valued_max_v: float
     label: str
     message: str
-
-    def to_dict(self) -> dict:
-        """JSON-ready dictionary."""
-        return _jsonable(self.__dict__.copy())
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset: the four MTNΩ curves along ``vac`` [V]."""

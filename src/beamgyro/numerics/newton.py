@@ -24,6 +24,8 @@ from typing import Literal
 
 import numpy as np
 
+from beamgyro._core.result import Result
+
 __all__ = ["MapContact", "NewtonOptions", "NewtonResult", "finite_difference_map",
            "solve_period_map"]
 
@@ -56,8 +58,8 @@ class NewtonOptions:
     max_halvings: int = 10
 
 
-@dataclass(frozen=True, eq=False)
-class NewtonResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class NewtonResult(Result):
     """Outcome of :func:`solve_period_map`.
 
     Attributes

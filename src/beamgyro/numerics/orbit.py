@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from beamgyro._core.result import Result
+
 __all__ = ["PeriodicOrbit", "multiplier_pairs"]
 
 
@@ -38,8 +40,8 @@ def multiplier_pairs(mu: np.ndarray) -> list[list[float]]:
     return [[float(np.real(m)), float(np.imag(m))] for m in np.asarray(mu)]
 
 
-@dataclass(frozen=True, eq=False)
-class PeriodicOrbit:
+@dataclass(frozen=True, eq=False, repr=False)
+class PeriodicOrbit(Result):
     """A periodic orbit of the forced gyroscope ROM.
 
     Attributes

@@ -70,6 +70,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["SlowFlow", "SteadyState", "slow_flow"]
 
+from beamgyro._core.result import Result
 from beamgyro.perturbation.derivation import (
     _AXES,
     Form,
@@ -82,8 +83,8 @@ from beamgyro.perturbation.derivation import (
 # -------------------------------------------------------------------------------------------
 # numeric slow flow of one ROM
 # -------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SteadyState:
+@dataclass(frozen=True, eq=False, repr=False)
+class SteadyState(Result):
     """One steady state of the slow flow: Cartesian state u = (x_q, y_q, x_p, y_p).
 
     Attributes

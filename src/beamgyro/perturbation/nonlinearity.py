@@ -18,6 +18,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["NonlinearityCurve", "effective_nonlinearity", "effective_nonlinearity_curve",
            "printed_effective_nonlinearity"]
 
+from beamgyro._core.result import Result
 from beamgyro.perturbation.derivation import Form
 from beamgyro.perturbation.modulation import SlowFlow, _rom_parameters
 
@@ -85,8 +86,8 @@ def printed_effective_nonlinearity(rom: Any) -> float:
             - w2 / 8 * ((5 * G1 + 2 * G2) * (2 * Q2 * qs + Q1) + 3 * Q2))
 
 
-@dataclass(frozen=True)
-class NonlinearityCurve:
+@dataclass(frozen=True, eq=False, repr=False)
+class NonlinearityCurve(Result):
     """Effective nonlinearity τ vs drive DC voltage (Fig. 4.1 kind).
 
     Attributes

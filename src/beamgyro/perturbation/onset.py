@@ -13,14 +13,15 @@ from typing import Any
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.perturbation.modulation import SlowFlow
 from beamgyro.perturbation.response import _physical, _positive_real_roots, default_sigma_range
 
 __all__ = ["MultivaluednessOnset", "multivaluedness_onset", "onset_of_multivaluedness"]
 
 
-@dataclass(frozen=True)
-class MultivaluednessOnset:
+@dataclass(frozen=True, eq=False, repr=False)
+class MultivaluednessOnset(Result):
     """Onset of multi-valuedness (cusp of the fold curve) of the frequency-response.
 
     Attributes

@@ -27,6 +27,7 @@ from matplotlib.figure import Figure
 
 from beamgyro._core.files import atomic_write, output_errors
 from beamgyro._core.interrupts import check, deferred
+from beamgyro._core.result import Result
 from beamgyro.device import Device
 from beamgyro.report.base import ReproductionRow, Section, Table
 from beamgyro.report.reproduction import reproduction_rows, reproduction_section
@@ -124,8 +125,8 @@ class SectionStatus:
     message: str = "ok"
 
 
-@dataclass(frozen=True)
-class ReportResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class ReportResult(Result):
     """Paths written by :func:`build_report`, the sections built and the time it took.
 
     Attributes

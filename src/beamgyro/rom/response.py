@@ -21,14 +21,13 @@ operation near pull-in (:func:`beamgyro.structure.validity.operating_warnings`, 
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Literal
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro._core.serialize import jsonable as _jsonable
 
 __all__ = ["WEAK_NONLINEARITY_BOUND", "ResponseBranch", "ResponsePoint", "ResponseResult",
@@ -79,8 +78,8 @@ _PARAMETERS = {"sigma_hz": ("Hz", "detuning sigma from the effective drive frequ
                "quality_factor": ("1", "quality factor of both axes")}
 
 
-@dataclass(frozen=True, eq=False)
-class ResponseBranch:
+@dataclass(frozen=True, eq=False, repr=False)
+class ResponseBranch(Result):
     """One continued branch of steady periodic responses.
 
     Attributes
@@ -180,8 +179,8 @@ class ResponsePoint:
         return _jsonable(out)
 
 
-@dataclass(frozen=True, eq=False)
-class ResponseResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class ResponseResult(Result):
     """A frequency-response (σ swept) or force-response (V_AC swept) with all branches.
 
     Attributes
@@ -246,12 +245,6 @@ class ResponseResult:
             "validity": self.validity,
             "warnings": list(self.warnings),
         })
-
-    def to_json(self, path: str | Path) -> Path:
-        """Write :meth:`to_dict` as JSON."""
-        path = Path(path)
-        path.write_text(json.dumps(self.to_dict(), indent=1))
-        return path
 
     def to_xarray(self):  # -> xarray.Dataset
         """Labelled dataset of all branches.

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import eig
 
+from beamgyro._core.result import Result
 from beamgyro.device import DeviceError
 from beamgyro.numerics.roots import brentq
 from beamgyro.statics.tuning import TuningResult, tune_drive_dc, tune_sense_dc
@@ -64,8 +65,8 @@ def _qep_frequencies(mass: np.ndarray, gyro: np.ndarray, stiff: np.ndarray) -> n
     return lam
 
 
-@dataclass(frozen=True)
-class CharacteristicPolynomial:
+@dataclass(frozen=True, eq=False, repr=False)
+class CharacteristicPolynomial(Result):
     """Single-mode characteristic quartic h₄ ω⁴ − h₂ ω² + c = 0 at one rate (nondimensional).
 
     h₂ = h20 + h22 Ω̂², c = c0 + c2 Ω̂² + c4 Ω̂⁴ (eqs. 3.54-3.59, 3.80-3.82 re-derived).
@@ -136,8 +137,8 @@ def characteristic_polynomial(rom) -> CharacteristicPolynomial:
     )
 
 
-@dataclass(frozen=True)
-class FrequencyResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class FrequencyResult(Result):
     """Rotating-frame modal frequencies [Hz] at one rate, and the inertial-frame ones (λ ± Ω).
 
     Attributes
@@ -330,8 +331,8 @@ def rate_from_split(rom, split_hz: float) -> float:
                         xtol=1e-14, rtol=4 * np.finfo(float).eps, maxiter=200))
 
 
-@dataclass(frozen=True)
-class ScaleFactor:
+@dataclass(frozen=True, eq=False, repr=False)
+class ScaleFactor(Result):
     """Mechanical scale factor of the FM gyroscope.
 
     At small rate the split obeys split² = mismatch² + (k Ω)² + O(Ω⁴) (expansion of the
@@ -398,8 +399,8 @@ def scale_factor(rom) -> ScaleFactor:
     return ScaleFactor(k, s1, s1 - s0, s0)
 
 
-@dataclass(frozen=True)
-class InstabilityBand:
+@dataclass(frozen=True, eq=False, repr=False)
+class InstabilityBand(Result):
     """Rotation-rate band [deg/s] where c(Ω) < 0 (eqs. 3.60-3.61); None when there is none.
 
     Attributes
@@ -461,8 +462,8 @@ def instability_band(rom) -> InstabilityBand:
                            g.rate_deg_s_from_hat(math.sqrt(x2)))
 
 
-@dataclass(frozen=True)
-class FrequencySweep:
+@dataclass(frozen=True, eq=False, repr=False)
+class FrequencySweep(Result):
     """Rotating-frame modal frequencies [Hz] over a range of rates [deg/s] (Figs. 3.4-3.8).
 
     Attributes

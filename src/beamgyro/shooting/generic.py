@@ -11,6 +11,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.continuation import ContinuationResult, continue_branch
 from beamgyro.numerics.newton import MapContact, NewtonOptions, solve_period_map
 from beamgyro.numerics.orbit import PeriodicOrbit
@@ -349,8 +350,8 @@ def shoot(
                                  trajectory=traj)
 
 
-@dataclass(frozen=True, eq=False)
-class OrbitBranch:
+@dataclass(frozen=True, eq=False, repr=False)
+class OrbitBranch(Result):
     """A continued branch of periodic orbits (generic; see :func:`continue_orbits`).
 
     Attributes

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.device import DeviceError, check_number
 from beamgyro.numerics.orbit import PeriodicOrbit
 from beamgyro.shooting.flow import RomData, RomFlow, ShootingOptions, shooting_options
@@ -31,8 +32,8 @@ Now :class:`~beamgyro.numerics.orbit.PeriodicOrbit`, shared with attractor class
 noise."""
 
 
-@dataclass(frozen=True, eq=False)
-class OrbitsResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class OrbitsResult(Result):
     """Every periodic orbit found at one point (σ, V_AC) (``beamgyro orbit``).
 
     Attributes

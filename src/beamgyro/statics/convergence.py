@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.device import Device
 from beamgyro.statics.deflection import pull_in
 from beamgyro.statics.galerkin import (
@@ -28,8 +29,8 @@ from beamgyro.structure.validity import check_rate
 __all__ = ["GalerkinConvergence", "galerkin_convergence"]
 
 
-@dataclass(frozen=True)
-class GalerkinConvergence:
+@dataclass(frozen=True, eq=False, repr=False)
+class GalerkinConvergence(Result):
     """Static pull-in and fundamental frequency of the N-mode model against the exact ones.
 
     N = 1..n_max, both axes.

@@ -28,6 +28,7 @@ from typing import Literal
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.device import Device, DeviceError
 from beamgyro.rom.numeric import modal_quantities
 from beamgyro.structure.contact import centre_at_contact
@@ -149,8 +150,8 @@ def _structure(device: Device, axis: Axis, rate_deg_s: float,
     return static_structure(groups, groups.axis(axis), groups.rate_hat_from_deg_s(rate_deg_s))
 
 
-@dataclass(frozen=True)
-class StaticResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class StaticResult(Result):
     """Static equilibrium of one axis at a DC voltage.
 
     Attributes
@@ -289,8 +290,8 @@ def static_deflection(
     )
 
 
-@dataclass(frozen=True)
-class PullInResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class PullInResult(Result):
     """Static pull-in of one axis: voltage [V] and centre deflection (gap fraction).
 
     Attributes
@@ -381,8 +382,8 @@ def pull_in(
     return PullInResult(axis, pull_in_voltage(comp, beta), 1.0 / 3.0, rate_deg_s, method)
 
 
-@dataclass(frozen=True)
-class ContactLimit:
+@dataclass(frozen=True, eq=False, repr=False)
+class ContactLimit(Result):
     """Physical contact: the structure's tip w(1) + 2ê w'(1) reaches the gap (thesis 3.2.1).
 
     Attributes
@@ -440,8 +441,8 @@ def contact_limit(device: Device, axis: str = "drive", rate_deg_s: float = 0.0, 
     return ContactLimit(axis, u, volts)
 
 
-@dataclass(frozen=True)
-class StaticCurve:
+@dataclass(frozen=True, eq=False, repr=False)
+class StaticCurve(Result):
     """Static deflection vs DC voltage: both branches up to pull-in (Fig. 3.1 kind).
 
     Attributes

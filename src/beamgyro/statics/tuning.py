@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from beamgyro._core.result import Result
 from beamgyro.device import Device, DeviceError
 from beamgyro.numerics.roots import brentq
 from beamgyro.statics import pull_in
@@ -47,8 +48,8 @@ __all__ = [
 MAX_PULL_IN_FRACTION = 0.9
 
 
-@dataclass(frozen=True)
-class TuningResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class TuningResult(Result):
     """DC voltages that match the effective drive and sense frequencies.
 
     Attributes

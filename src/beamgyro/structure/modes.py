@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from beamgyro._core.result import Result
 from beamgyro.device import Device, DeviceError
 from beamgyro.numerics.roots import brentq
 from beamgyro.structure.equilibrium import (
@@ -306,8 +307,8 @@ def electrostatic_stiffness(beta: float, voltage: float, center_deflection: floa
     return 2.0 * beta * voltage**2 / (1.0 - center_deflection) ** 3
 
 
-@dataclass(frozen=True)
-class ModesResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class ModesResult(Result):
     """Natural frequencies and mode shapes of one axis about its static equilibrium.
 
     Attributes
@@ -425,8 +426,8 @@ def natural_frequencies(
                        "ok" if ok else f"found {len(omegas)} of {count} modes")
 
 
-@dataclass(frozen=True)
-class FrequencyCurve:
+@dataclass(frozen=True, eq=False, repr=False)
+class FrequencyCurve(Result):
     """First natural frequency of one axis vs DC voltage up to static pull-in (Fig. 3.2 kind).
 
     Attributes
