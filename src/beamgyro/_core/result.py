@@ -153,7 +153,7 @@ def _plain(value: Any) -> Any:
         return {k: _plain(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
         return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray) and np.iscomplexobj(value) or isinstance(
+    if (isinstance(value, np.ndarray) and np.iscomplexobj(value)) or isinstance(
             value, complex | np.complexfloating):
         return {"real": np.real(value), "imag": np.imag(value)}
     if isinstance(value, np.ndarray) and value.dtype == object:
