@@ -26,7 +26,7 @@ _LAZY_NAMES = {
     "ReducedOrderModel": "rom.reduced", "rom_at": "rom.build",
     "PullInResult": "statics", "StaticResult": "statics", "contact_limit": "statics",
     "pull_in": "statics", "static_curve": "statics", "static_deflection": "statics",
-    "memo": "_core.memo",
+    "memo": "_core.memo", "Result": "_core.result",
 }
 
 #: the subpackages, reachable as attributes (``bg.gyro``, ``bg.design``, ...)
@@ -71,6 +71,7 @@ __all__ = [
     "OperatingPoint",
     "PullInResult",
     "ReducedOrderModel",
+    "Result",
     "StaticResult",
     "contact_limit",
     "frequency_vs_dc",
