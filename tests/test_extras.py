@@ -30,7 +30,11 @@ BLOCKED = {"dask": "cluster", "distributed": "cluster", "pymoo": "optimize",
 
 
 def _block(monkeypatch, *names: str) -> None:
+    """Make ``names`` and their submodules unimportable (an earlier test may have imported
+    ``pymoo.core.problem``: blocking ``pymoo`` alone would leave it importable)."""
     for name in names:
+        for loaded in [m for m in sys.modules if m.startswith(name + ".")]:
+            monkeypatch.setitem(sys.modules, loaded, None)
         monkeypatch.setitem(sys.modules, name, None)
 
 
