@@ -8,7 +8,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from beamgyro.continuation.results import _EPS, JacobianFn, ResidualFn
+from beamgyro.continuation.results import _EPS, CorrectorFn, JacobianFn, ResidualFn
 
 
 class _Solver:
@@ -23,8 +23,10 @@ class _Solver:
         tol: float,
         max_newton: int,
         fd_method: str,
+        corrector: CorrectorFn | None = None,
     ) -> None:
         self.res = residual
+        self.custom = corrector
         self.jac = jacobian
         self.n = n
         self.scale = scale
@@ -32,6 +34,7 @@ class _Solver:
         self.max_newton = max_newton
         self.fd_central = fd_method == "central"
         self.n_newton = 0
+        self.n_corrections = 0
         self.A = np.empty((n + 1, n + 1))
         self.rhs = np.empty(n + 1)
         self.e_last = np.zeros(n + 1)
@@ -109,6 +112,11 @@ class _Solver:
         ``reason`` says why. The Jacobians are those of the last evaluated iterate (of the
         converged point itself if ``final_jacobian``).
         """
+        self.n_corrections += 1
+        if self.custom is not None:  # the caller's corrector (e.g. quasi-Newton)
+            out = self.custom(z_guess, z_ref, border, s, max_dev, final_jacobian)
+            self.n_newton += out[3]
+            return out
         n = self.n
         z = z_guess
         rhs = self.rhs

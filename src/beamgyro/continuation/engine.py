@@ -12,6 +12,7 @@ from beamgyro.continuation.corrector import _Solver
 from beamgyro.continuation.events import _classify, _locate_event
 from beamgyro.continuation.results import (
     ContinuationResult,
+    CorrectorFn,
     JacobianFn,
     ResidualFn,
     SpecialPoint,
@@ -44,6 +45,7 @@ def continue_branch(
     max_turn: float = 0.35,
     fd_method: str = "central",
     detect_loops: bool = True,
+    corrector: CorrectorFn | None = None,
 ) -> ContinuationResult:
     """Trace the solution branch of ``residual(u, p) = 0`` by pseudo-arclength continuation.
 
@@ -98,6 +100,14 @@ def continue_branch(
         Finite-difference scheme when ``jacobian`` is ``None``.
     detect_loops : bool
         Stop when the branch returns to its starting point (isolas).
+    corrector : callable, optional
+        ``corrector(z_guess, z_ref, border, s, max_dev, final_jacobian) -> (z, J_u, J_q,
+        iterations, reason)`` in the scaled variables ``z = (u, p / parameter_scale)``:
+        replaces the Newton corrector on the bordered system ``[R(z) = 0; border . (z -
+        z_ref) = s]`` (e.g. a quasi-Newton corrector with cheaper residuals; same contract
+        as the built-in one: ``z`` is ``None`` on failure, ``reason`` says why, the Jacobians
+        are exact ones within ``tol`` of ``z``, of ``z`` itself if ``final_jacobian``). The
+        start correction and the tangents use ``residual`` / ``jacobian``.
 
     Returns
     -------
@@ -119,7 +129,8 @@ def continue_branch(
         raise ValueError("need 0 < ds_min <= ds_max and parameter_scale > 0")
     ds = min(max(abs(float(ds)), ds_min), ds_max)
     scale = float(parameter_scale)
-    solver = _Solver(residual, jacobian, n, scale, float(tol), int(max_newton), fd_method)
+    solver = _Solver(residual, jacobian, n, scale, float(tol), int(max_newton), fd_method,
+                     corrector)
     cos_turn = math.cos(max_turn)
     cos_grow = math.cos(0.5 * max_turn)
 
@@ -128,7 +139,7 @@ def continue_branch(
     eigs: list[np.ndarray] = []
     infos: list[tuple[bool, int, np.ndarray]] = []
     specials: list[SpecialPoint] = []
-    state = {"n_steps": 0}
+    state = {"n_steps": 0, "n_rejected": 0}
 
     def build(success: bool, message: str) -> ContinuationResult:
         if zs:
@@ -148,6 +159,8 @@ def continue_branch(
             message=message,
             n_steps=state["n_steps"],
             n_newton_iterations=solver.n_newton,
+            n_corrections=solver.n_corrections,
+            n_rejected=state["n_rejected"],
         )
 
     def eval_stability(z: np.ndarray, ju: np.ndarray) -> np.ndarray:
@@ -281,6 +294,7 @@ def _run(
                     t_new = None
             if t_new is not None:
                 break
+            state["n_rejected"] += 1
             if ds <= ds_min:
                 return build(False, f"corrector failed at ds={ds:.3g}: {reason}")
             ds = max(0.5 * ds, ds_min)

@@ -11,6 +11,8 @@ import numpy as np
 ResidualFn = Callable[[np.ndarray, float], np.ndarray]
 JacobianFn = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
 StabilityFn = Callable[[np.ndarray, float, np.ndarray], np.ndarray]
+CorrectorFn = Callable[..., tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None, int,
+                                  str]]
 
 SPECIAL_POINT_KINDS = ("fold", "stability", "period-doubling", "neimark-sacker", "hopf")
 
@@ -77,6 +79,11 @@ class ContinuationResult:
         Number of accepted continuation steps (``n_points - 1`` for a started branch).
     n_newton_iterations : int
         Total Newton iterations, including those spent locating special points.
+    n_corrections : int
+        Corrector runs (accepted steps, rejected steps, special-point samples).
+    n_rejected : int
+        Rejected steps (corrector failure or a tangent that turned too much; the step was
+        halved and retried).
     """
 
     u: np.ndarray
@@ -89,6 +96,8 @@ class ContinuationResult:
     message: str
     n_steps: int
     n_newton_iterations: int
+    n_corrections: int = 0
+    n_rejected: int = 0
 
     @property
     def folds(self) -> list[SpecialPoint]:

@@ -56,6 +56,10 @@ class ShootingOptions:
     max_period_multiple : switch at period-doublings only while the new period multiple is
         at most this (2: the period-2T branches; their own period-doublings — the cascade —
         are reported as special points with ``period_multiple`` 2).
+    corrector : the continuation corrector: "newton" (the engine's Newton, the variational
+        equations at every iterate) or "broyden" (:mod:`beamgyro.shooting.corrector`:
+        Broyden updates of the monodromy matrix, the state alone at the intermediate
+        iterates, one variational period at the converged point).
     """
 
     method: Method = "compiled"
@@ -77,6 +81,7 @@ class ShootingOptions:
     switch: bool = False
     switch_epsilon: float = 1e-5
     max_period_multiple: int = 2
+    corrector: Literal["newton", "broyden"] = "newton"
 
 
 def shooting_options(**kw: Any) -> ShootingOptions:
@@ -111,6 +116,8 @@ def shooting_options(**kw: Any) -> ShootingOptions:
         raise DeviceError(f"contact_threshold = {opts.contact_threshold}: must be in (0, 1]")
     if opts.contact not in ("edge", "centre"):
         raise DeviceError(f"contact = {opts.contact!r}: must be 'edge' or 'centre'")
+    if opts.corrector not in ("newton", "broyden"):
+        raise DeviceError(f"corrector = {opts.corrector!r}: must be 'newton' or 'broyden'")
     return opts
 
 
@@ -152,6 +159,21 @@ class RomData:
         return x[..., : self.nd] @ self.gamma, x[..., self.nd: self.n] @ self.chi
 
 
+_PARTS: tuple = ()
+
+
+def _compiled_parts() -> tuple:
+    """The compiled integrator and its helpers, imported on first use (numba loads then)."""
+    global _PARTS
+    from beamgyro._core.interrupts import compiled
+    from beamgyro.numerics import status
+    from beamgyro.numerics.integrate import integrate_fixed
+    from beamgyro.numerics.packed import with_forcing
+
+    _PARTS = (compiled, status, integrate_fixed, with_forcing)
+    return _PARTS
+
+
 class RomFlow:
     """Period map of the ROM for parameter ``pname``: the problem object of a shooting branch.
 
@@ -177,6 +199,10 @@ class RomFlow:
         self.opts = opts
         self.n_steps = max(opts.n_steps, data.stable_steps)
         self._scipy: dict[float, Any] = {}
+        #: period integrations so far: with the variational equations, of the state alone,
+        #: stored trajectories (compiled path)
+        self.counts = {"variational": 0, "state": 0, "trajectory": 0}
+        self._kept: dict[tuple, tuple] | None = None
 
     def point(self, p: float) -> tuple[float, float]:
         """(σ [Hz], V_AC [V]) at parameter p."""
@@ -188,12 +214,10 @@ class RomFlow:
     # -- compiled path -----------------------------------------------------------------------
     def _kernel(self, x: np.ndarray, p: float, variational: bool, store: bool,
                 n_steps: int | None = None):
-        from beamgyro._core.interrupts import compiled
-        from beamgyro.numerics import status
-        from beamgyro.numerics.integrate import integrate_fixed
-        from beamgyro.numerics.packed import with_forcing
-
+        parts = _PARTS or _compiled_parts()
+        compiled, status, integrate_fixed, with_forcing = parts
         d = self.d
+        self.counts["variational" if variational else "trajectory" if store else "state"] += 1
         sigma, vac = self.point(p)
         packed = with_forcing(d.packed, omega_e=d.omega(sigma), drive_ac=vac,
                               ac_squared=self.opts.ac_squared,
@@ -215,14 +239,46 @@ class RomFlow:
         if self.opts.method == "scipy":
             return self._scipy_flow(p)(x, p)
         n2 = 2 * self.d.n
-        y, _, _, _, ext = self._kernel(x, p, True, False)
+        keep = self._kept is not None
+        y, _, traj, dtraj, ext = self._kernel(x, p, True, keep)
+        steps = self.n_steps
         self._adapt(ext)
+        if keep:
+            self._last = (np.array(x, dtype=float), float(p), steps, traj, dtraj)
         xt = y[:n2].copy()
         phi = y[n2:n2 + n2 * n2].reshape(n2, n2).copy()
         sens = y[n2 + n2 * n2:].copy()
         if self.pname == "sigma_hz":
             sens *= self.d.domega_dsigma
         return xt, phi, sens
+
+    def state_map(self, x: np.ndarray, p: float) -> np.ndarray:
+        """x(T) alone, without the variational equations (about half the cost of a call)."""
+        if self.opts.method == "scipy":
+            sol, _ = self._scipy_flow(p)._solve(np.asarray(x, dtype=float), p, False, False)
+            return sol.y[:, -1].copy()
+        y, _, _, _, ext = self._kernel(x, p, False, False)
+        self._adapt(ext)
+        return y[: 2 * self.d.n].copy()
+
+    def keep_trajectories(self) -> None:
+        """From now on every variational integration also stores its trajectory, and
+        :meth:`keep` can hand it to :meth:`trajectory` (one integration less per point)."""
+        if self._kept is None:
+            self._kept = {}
+            self._last: tuple | None = None
+
+    def keep(self, x: np.ndarray, p: float, x_eval: np.ndarray, p_eval: float) -> None:
+        """Let ``trajectory(x, p)`` reuse the last variational integration, from
+        (``x_eval``, ``p_eval``), a point within the corrector's tolerance of (x, p).
+
+        Its trajectory is used only while its step count is the current ``n_steps``;
+        amplitudes then differ from those of (x, p) by the corrector's tolerance."""
+        last = getattr(self, "_last", None)
+        if (self._kept is None or last is None or last[1] != p_eval
+                or not np.array_equal(last[0], x_eval)):
+            return
+        self._kept[(np.asarray(x, dtype=float).tobytes(), float(p))] = last[2:]
 
     def _adapt(self, ext: np.ndarray) -> None:
         """More steps for orbits close to the gap (the force varies like 1/(1 − w_c)²)."""
@@ -254,7 +310,12 @@ class RomFlow:
         if self.opts.method == "scipy":
             return self._scipy_flow(p).trajectory(x, p, samples)
         steps = max(samples - 1, self.n_steps)
-        _, _, traj, dtraj, _ = self._kernel(x, p, False, True, steps)
+        kept = None if self._kept is None else self._kept.get(
+            (np.asarray(x, dtype=float).tobytes(), float(p)))
+        if kept is not None and kept[0] == steps:
+            _, traj, dtraj = kept
+        else:
+            _, _, traj, dtraj, _ = self._kernel(x, p, False, True, steps)
         tau = np.linspace(0.0, _TWO_PI, steps + 1)
         return tau / omega, traj, dtraj * omega
 

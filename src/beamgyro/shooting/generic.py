@@ -409,6 +409,7 @@ class _CachedProblem:
         self.value: tuple | None = None
         self.contacts = 0  # contact events since the last accepted point
         self.last_contact: str = ""
+        self.last_exact: tuple | None = None  # (u, p, J_u, J_p) of the last variational call
 
     def _eval(self, u: np.ndarray, p: float) -> tuple:
         key = (u.tobytes(), float(p))
@@ -420,7 +421,23 @@ class _CachedProblem:
                 self.last_contact = str(exc)
                 self.value = None
             self.key = key
+            if self.value is not None:
+                self.last_exact = (u.copy(), float(p), self.value[1] - self.eye,
+                                   self.value[2])
         return self.value  # type: ignore[return-value]
+
+    def full(self, u: np.ndarray, p: float) -> tuple | None:
+        """(x(T), Φ(T), ∂P/∂p) at (u, p), or None at contact."""
+        return self._eval(u, p)
+
+    def state(self, u: np.ndarray, p: float) -> np.ndarray | None:
+        """x(T) alone at (u, p) (no variational equations), or None at contact."""
+        try:
+            return self.flow.state_map(u, p)
+        except Contact as exc:
+            self.contacts += 1
+            self.last_contact = str(exc)
+            return None
 
     def residual(self, u: np.ndarray, p: float) -> np.ndarray:
         val = self._eval(u, p)
@@ -458,8 +475,18 @@ def _continue(
     u_bounds: Callable | None = None,
     pname: str = "p",
     period_multiple: int = 1,
+    corrector: str = "newton",
 ) -> OrbitBranch:
     prob = _CachedProblem(flow, dim)
+    custom = None
+    if corrector == "broyden" and hasattr(flow, "state_map"):
+        from beamgyro.shooting.corrector import BroydenCorrector
+
+        keep = getattr(flow, "keep", None)
+        if keep is not None:
+            flow.keep_trajectories()
+        custom = BroydenCorrector(prob.full, prob.state, lambda: prob.last_exact, dim,
+                                  parameter_scale, tol, max_newton, keep)
 
     def prog(step: int, p: float, u: np.ndarray) -> None:
         prob.contacts = 0
@@ -471,7 +498,7 @@ def _continue(
         stability_kind="discrete", ds=ds, ds_min=ds_min, ds_max=ds_max, direction=direction,
         p_min=p_min, p_max=p_max, u_bounds=u_bounds, max_steps=max_steps, tol=tol,
         max_newton=max_newton, progress=prog, parameter_scale=parameter_scale,
-        detect_loops=False,
+        detect_loops=False, corrector=custom,
     )
     mus = (np.array([np.asarray(e) for e in res.eigenvalues]) if res.eigenvalues
            else np.empty((0, dim), dtype=complex))

@@ -182,7 +182,7 @@ def sweep_branches(flow: RomFlow, lo: float, hi: float, opts: ShootingOptions, s
                            ds=opts.ds or ds_default, ds_min=opts.ds_min,
                            ds_max=opts.ds_max or ds_max_default, max_steps=opts.max_steps,
                            parameter_scale=scale, tol=opts.tol, progress=progress,
-                           pname=flow.pname)
+                           pname=flow.pname, corrector=opts.corrector)
         except KeyboardInterrupt:  # pragma: no cover - the engine already catches it
             break
         branches.append(br)
