@@ -114,7 +114,10 @@ class _Solver:
         """
         self.n_corrections += 1
         if self.custom is not None:  # the caller's corrector (e.g. quasi-Newton)
-            out = self.custom(z_guess, z_ref, border, s, max_dev, final_jacobian)
+            try:
+                out = self.custom(z_guess, z_ref, border, s, max_dev, final_jacobian)
+            except Exception as exc:  # noqa: BLE001 - user callback failure -> partial branch
+                return None, None, None, 1, f"{type(exc).__name__} in callback: {exc}"
             self.n_newton += out[3]
             return out
         n = self.n
