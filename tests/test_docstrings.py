@@ -186,6 +186,7 @@ VALIDATED = (
     "beamgyro.shooting.orbits",
     "beamgyro.shooting.response",
     "beamgyro.shooting.branch_switching",
+    "beamgyro.shooting.corrector",
     "beamgyro.statics",
     "beamgyro.statics.tuning",
     "beamgyro._core.units",

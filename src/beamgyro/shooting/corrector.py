@@ -46,6 +46,9 @@ __all__ = ["BroydenCorrector"]
 SWITCH_RATIO = 0.5
 #: the known converged points kept for the first Jacobian
 HISTORY = 5
+#: the work of a state-only period in variational periods (its cost: 0.43 for one mode per
+#: axis); the engine's step control and the iteration limit read the work
+STATE_COST = 0.5
 
 
 class BroydenCorrector:
@@ -228,36 +231,41 @@ class BroydenCorrector:
         r_prev = z_prev = None
         steps: list[float] = []
         secant = 0  # secant (state-only) iterates so far
-        for k in range(1, self.max_iter + 1):
+        work = 0.0  # in variational periods: a state-only period counts STATE_COST
+        while True:
+            work += 1.0 if exact else STATE_COST
+            if work > self.max_iter:
+                return self._failed(self.max_iter, f"no convergence in {self.max_iter} Newton "
+                                    "iterations (variational periods)")
             p = float(z[n] * self.scale)
             if exact:
                 ev = self._exact(z)
                 if ev is None:
-                    return None, None, None, k, f"non-finite residual at p={p:.9g}"
+                    return self._failed(work, f"non-finite residual at p={p:.9g}")
                 r, b = ev
             else:
                 xt = self.state(z[:n], p)
                 if xt is None:
-                    return None, None, None, k, f"non-finite residual at p={p:.9g}"
+                    return self._failed(work, f"non-finite residual at p={p:.9g}")
                 r = xt - z[:n]
                 if r_prev is not None:  # Broyden's secant update of [J_u, J_q]
                     dzv = z - z_prev
                     b += np.outer(r - r_prev - b @ dzv, dzv / float(dzv @ dzv))
             if not math.isfinite(float(r.sum())):
-                return None, None, None, k, f"non-finite residual at p={p:.9g}"
+                return self._failed(work, f"non-finite residual at p={p:.9g}")
             A[:n, :] = b
             rhs[:n] = r
             rhs[n] = float(border @ (z - z_ref)) - s
             try:
                 dz = np.linalg.solve(A, rhs)
             except np.linalg.LinAlgError:
-                return None, None, None, k, f"singular bordered Jacobian at p={p:.9g}"
+                return self._failed(work, f"singular bordered Jacobian at p={p:.9g}")
             if not math.isfinite(float(dz.sum())):
-                return None, None, None, k, "non-finite Newton step"
+                return self._failed(work, "non-finite Newton step")
             z_new = z - dz
             dev = z_new - z_guess
             if math.sqrt(float(dev @ dev)) > max_dev:
-                return None, None, None, k, "corrector left the trust region"
+                return self._failed(work, "corrector left the trust region")
             step = float(abs(dz).max())
             steps.append(step)
             if len(steps) == 2 and secant and steps[0] > 0.0:
@@ -267,13 +275,13 @@ class BroydenCorrector:
                 if final_jacobian:  # the Jacobian of the returned point itself
                     ev = self._exact(z_new)
                     if ev is None:
-                        return None, None, None, k, "non-finite residual at the converged point"
+                        return self._failed(work, "non-finite residual at the converged point")
                     b, z = ev[1], z_new
                 self._remember(z, b)
                 if self.on_converged is not None:
                     self.on_converged(z_new[:n], float(z_new[n] * self.scale), z[:n],
                                       float(z[n] * self.scale))
-                return z_new, b[:, :n].copy(), b[:, n].copy(), k, ""
+                return z_new, b[:, :n].copy(), b[:, n].copy(), math.ceil(work), ""
             if not exact:
                 secant += 1
                 ratio = min(step / steps[-2] if len(steps) > 1 else self.first_ratio, 1.0)
@@ -283,5 +291,7 @@ class BroydenCorrector:
                          or ratio * step <= limit)
             r_prev, z_prev = r, z
             z = z_new
-        return (None, None, None, self.max_iter,
-                f"no convergence in {self.max_iter} Newton iterations")
+
+    @staticmethod
+    def _failed(work: float, why: str) -> tuple[None, None, None, int, str]:
+        return None, None, None, math.ceil(work), why

@@ -81,7 +81,7 @@ class ShootingOptions:
     switch: bool = False
     switch_epsilon: float = 1e-5
     max_period_multiple: int = 2
-    corrector: Literal["newton", "broyden"] = "newton"
+    corrector: Literal["newton", "broyden"] = "broyden"
 
 
 def shooting_options(**kw: Any) -> ShootingOptions:
