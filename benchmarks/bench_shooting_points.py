@@ -15,7 +15,8 @@ with the variational equations, of the state alone, and stored trajectories (amp
 point, the rejected steps, and the time per point warm (the whole ``frequency_response``
 call: continuation, multipliers, fold location, amplitudes) — the minimum and the median of
 ``--repeats`` calls, the two correctors interleaved so that a load change hits both alike —
-and the ratio broyden / newton. The load average (``os.getloadavg()``) is printed before and
+and the ratio broyden / newton; also the process CPU time per point (less sensitive to a
+loaded machine than the wall time). The load average (``os.getloadavg()``) is printed before and
 after. Then the agreement of the two branches: the folds, and the points and multipliers where
 the step sequences coincide (the same σ).
 
@@ -74,11 +75,13 @@ def main() -> None:
     results = {c: frequency_response(rom, args.vac, (lo, hi), corrector=c)
                for c in CORRECTORS}  # warm-up (the numba kernels)
     times: dict[str, list[float]] = {c: [] for c in CORRECTORS}
+    cpu: dict[str, list[float]] = {c: [] for c in CORRECTORS}
     for _ in range(args.repeats):
         for c in CORRECTORS:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             results[c] = frequency_response(rom, args.vac, (lo, hi), corrector=c)
             times[c].append(time.perf_counter() - t0)
+            cpu[c].append(time.process_time() - c0)
     load1 = os.getloadavg()
     counts = {c: traced(rom, args.vac, lo, hi, c) for c in CORRECTORS}
 
@@ -107,6 +110,9 @@ def main() -> None:
         "{:12.3f}")
     row("time / point, median [ms]", [1e3 * statistics.median(times[c]) / k
                                       for c, k in zip(CORRECTORS, n, strict=True)], "{:12.3f}")
+    row("CPU time / point, min [ms]", [1e3 * min(cpu[c]) / k for c, k in zip(CORRECTORS, n,
+                                                                             strict=True)],
+        "{:12.3f}")
     row("time / branch, min [s]", [min(times[c]) for c in CORRECTORS], "{:12.4f}")
 
     a, b = (results[c] for c in CORRECTORS)

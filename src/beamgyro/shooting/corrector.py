@@ -3,14 +3,15 @@
 The engine's Newton corrector integrates the variational equations (the monodromy matrix
 Φ(T) and the parameter sensitivity ∂x(T)/∂p) at every iterate: about three variational periods
 per branch point on the thesis branch. A period of the state alone costs less than half of one
-with the variational equations, and the Jacobian [Φ(T) − I, ∂P/∂p] changes smoothly along the
-branch, so this corrector
+with the variational equations (58 µs against 135 µs of CPU for one mode per axis, 64 steps),
+and the Jacobian [Φ(T) − I, ∂P/∂p] changes smoothly along the branch, so this corrector
 
-1. starts from the engine's tangent predictor plus the curvature term of the parabola through
-   the last two branch points (a second-order predictor: its error is about twenty times
-   smaller than the tangent's at the thesis branch's largest steps);
+1. starts from the engine's tangent predictor plus the curvature terms of the cubic
+   z(τ) = z_ref + τ t + τ² c₂ + τ³ c₃ (c ⊥ t, τ the arclength along the tangent t) through the
+   last two accepted points (a parabola through one while there is only one): on the thesis
+   branch at its largest steps its error is 470 times smaller than the tangent's (median);
 2. takes its first Jacobian from the exact Jacobians of the last converged points,
-   interpolated (quadratic Lagrange) in their arclength coordinate along the tangent;
+   interpolated (quadratic Lagrange) in τ;
 3. iterates with the state alone, updating the Jacobian by Broyden's rank-one secant formula
    (C. G. Broyden, *A class of methods for solving nonlinear simultaneous equations*, Math.
    Comp. 19 (1965) 577-593);
@@ -22,10 +23,13 @@ branch, so this corrector
 
 The result has the semantics of the engine's Newton corrector: the returned point is the
 last iterate minus an exact Newton step below the tolerance, and the Jacobian is the exact
-one of that last iterate. A check that does not pass, or a secant iteration that contracts
-poorly, hands over to Newton (a variational period per iterate) for the rest of the
-correction. The iteration count the engine's step control reads is the number of period
-integrations of the correction (state alone or with the variational equations).
+one of that last iterate. A check that does not pass, or a secant iteration whose steps shrink
+by less than :data:`SWITCH_RATIO`, hands over to Newton (a variational period per iterate) for
+the rest of the correction. The iteration count the engine's step control reads (grow the step
+after at most 3, shrink it after 6 or more) and the iteration limit are the correction's work
+in variational periods, a state-only period counting :data:`STATE_COST`: so the step sequence
+follows Newton's (on the thesis branch at V_AC = 1.2 V the first branch's 126 points are
+Newton's, to 1e-14).
 
 The corrector works in the engine's scaled variables z = (u, p / parameter_scale) and its
 bordered system ``[R(z) = 0; border · (z − z_ref) = s]``
@@ -40,15 +44,24 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["BroydenCorrector"]
+__all__ = ["HISTORY", "STATE_COST", "SWITCH_RATIO", "BroydenCorrector"]
 
-#: a secant iteration whose steps shrink by less than this hands over to Newton
+#: a secant iteration whose steps shrink by less than this factor hands over to Newton
 SWITCH_RATIO = 0.5
-#: the known converged points kept for the first Jacobian
+#: the converged points whose exact Jacobians are kept for the first Jacobian
 HISTORY = 5
 #: the work of a state-only period in variational periods (its cost: 0.43 for one mode per
-#: axis); the engine's step control and the iteration limit read the work
+#: axis), read by the engine's step control and the iteration limit
 STATE_COST = 0.5
+
+
+def _solve(a: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+    """a⁻¹ rhs by LAPACK's dgesv (numpy.linalg.solve's routine without its wrapper's cost;
+    the same result), or None if a is singular."""
+    from scipy.linalg.lapack import dgesv  # loaded with numba's first kernel anyway
+
+    _, _, x, info = dgesv(a, rhs)
+    return None if info > 0 else x
 
 
 class BroydenCorrector:
@@ -113,7 +126,7 @@ class BroydenCorrector:
             return z_guess
         d = z_guess - z_ref
         d -= s * border
-        if abs(d).max() > 1e-12 * (1.0 + abs(z_guess).max()):
+        if max(map(abs, d.tolist())) > 1e-12 * (1.0 + max(map(abs, z_guess.tolist()))):
             return z_guess
         back1 = refs[-2] - z_ref
         t1 = float(border @ back1)  # < 0: the previous point lies behind along the tangent
@@ -250,27 +263,27 @@ class BroydenCorrector:
                 r = xt - z[:n]
                 if r_prev is not None:  # Broyden's secant update of [J_u, J_q]
                     dzv = z - z_prev
-                    b += np.outer(r - r_prev - b @ dzv, dzv / float(dzv @ dzv))
-            if not math.isfinite(float(r.sum())):
+                    b += (r - r_prev - b @ dzv)[:, None] * (dzv / float(dzv @ dzv))
+            if not math.isfinite(sum(r.tolist())):
                 return self._failed(work, f"non-finite residual at p={p:.9g}")
             A[:n, :] = b
             rhs[:n] = r
             rhs[n] = float(border @ (z - z_ref)) - s
-            try:
-                dz = np.linalg.solve(A, rhs)
-            except np.linalg.LinAlgError:
+            dz = _solve(A, rhs)
+            if dz is None:
                 return self._failed(work, f"singular bordered Jacobian at p={p:.9g}")
-            if not math.isfinite(float(dz.sum())):
+            dzl = dz.tolist()
+            if not math.isfinite(sum(dzl)):
                 return self._failed(work, "non-finite Newton step")
             z_new = z - dz
             dev = z_new - z_guess
             if math.sqrt(float(dev @ dev)) > max_dev:
                 return self._failed(work, "corrector left the trust region")
-            step = float(abs(dz).max())
+            step = max(map(abs, dzl))
             steps.append(step)
             if len(steps) == 2 and secant and steps[0] > 0.0:
                 self.first_ratio = min(step / steps[0], 1.0)  # how the first step contracts
-            limit = self.tol * (1.0 + float(abs(z_new).max()))
+            limit = self.tol * (1.0 + max(map(abs, z_new.tolist())))
             if exact and step <= limit:  # converged: the exact Jacobian of z, |z_new − z| small
                 if final_jacobian:  # the Jacobian of the returned point itself
                     ev = self._exact(z_new)
