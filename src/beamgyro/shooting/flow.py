@@ -160,6 +160,8 @@ class RomData:
 
 
 _PARTS: tuple = ()
+#: the most bytes of trajectories a flow keeps for the amplitudes (:meth:`RomFlow.keep`)
+KEPT_BYTES = 64 * 2**20
 
 
 def _compiled_parts() -> tuple:
@@ -266,6 +268,7 @@ class RomFlow:
         :meth:`keep` can hand it to :meth:`trajectory` (one integration less per point)."""
         if self._kept is None:
             self._kept = {}
+            self._kept_bytes = 0
             self._last: tuple | None = None
 
     def keep(self, x: np.ndarray, p: float, x_eval: np.ndarray, p_eval: float) -> None:
@@ -273,12 +276,14 @@ class RomFlow:
         (``x_eval``, ``p_eval``), a point within the corrector's tolerance of (x, p).
 
         Its trajectory is used only while its step count is the current ``n_steps``;
-        amplitudes then differ from those of (x, p) by the corrector's tolerance."""
+        amplitudes then differ from those of (x, p) by the corrector's tolerance. At most
+        :data:`KEPT_BYTES` of trajectories are kept (the later ones are integrated again)."""
         last = getattr(self, "_last", None)
         if (self._kept is None or last is None or last[1] != p_eval
-                or not np.array_equal(last[0], x_eval)):
+                or not np.array_equal(last[0], x_eval) or self._kept_bytes > KEPT_BYTES):
             return
         self._kept[(np.asarray(x, dtype=float).tobytes(), float(p))] = last[2:]
+        self._kept_bytes += last[3].nbytes + last[4].nbytes
 
     def _adapt(self, ext: np.ndarray) -> None:
         """More steps for orbits close to the gap (the force varies like 1/(1 − w_c)²)."""
