@@ -128,19 +128,19 @@ class BroydenCorrector:
         d -= s * border
         if max(map(abs, d.tolist())) > 1e-12 * (1.0 + max(map(abs, z_guess.tolist()))):
             return z_guess
-        back1 = refs[-2] - z_ref
-        t1 = float(border @ back1)  # < 0: the previous point lies behind along the tangent
+        back = np.array(refs[-2:-4:-1]) - z_ref  # the previous points, newest first
+        taus = (back @ border).tolist()  # < 0: behind along the tangent
+        t1 = taus[0]
         if t1 >= 0.0:
             return z_guess
-        p1 = back1 - t1 * border
-        t2 = float(border @ (refs[-3] - z_ref)) if len(refs) == 3 else 0.0
-        if t2 < 1.5 * t1:  # z(τ) through both previous points
-            p2 = refs[-3] - z_ref - t2 * border
+        perp = back - np.multiply.outer(taus, border)  # their offsets normal to t
+        if len(taus) == 2 and taus[1] < 1.5 * t1:  # z(τ) through both previous points
+            t2 = taus[1]
             det = t1 * t1 * t2 * t2 * (t2 - t1)
-            bend = (s * s / det) * (p1 * t2 ** 3 - p2 * t1 ** 3) + (s * s * s / det) * (
-                p2 * (t1 * t1) - p1 * (t2 * t2))
+            w = [s * s * t2 * t2 * (t2 - s) / det, s * s * t1 * t1 * (s - t1) / det]
         else:
-            bend = (s * s / (t1 * t1)) * p1
+            w = [s * s / (t1 * t1), 0.0][: len(taus)]
+        bend = np.asarray(w) @ perp
         if math.sqrt(float(bend @ bend)) > 0.25 * abs(s):  # a sharp turn: no polynomial
             return z_guess
         return z_guess + bend
@@ -188,9 +188,11 @@ class BroydenCorrector:
     def _remember(self, z: np.ndarray, b: np.ndarray) -> None:
         """Keep the exact Jacobian ``b`` of the converged point z (the last HISTORY)."""
         hist = self._history
+        if len(hist) == HISTORY:
+            del hist[0]
+            self._points[:-1] = self._points[1:]
+        self._points[len(hist)] = z
         hist.append((z, b))
-        del hist[:-HISTORY]
-        self._points[: len(hist)] = [h[0] for h in hist]
 
     def _exact(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """(residual, exact [J_u, J_q]) at z from one variational integration."""

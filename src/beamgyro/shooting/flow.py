@@ -246,7 +246,7 @@ class RomFlow:
         steps = self.n_steps
         self._adapt(ext)
         if keep:
-            self._last = (np.array(x, dtype=float), float(p), steps, traj, dtraj)
+            self._last = (np.asarray(x, dtype=float).tobytes(), float(p), steps, traj, dtraj)
         xt = y[:n2].copy()
         phi = y[n2:n2 + n2 * n2].reshape(n2, n2).copy()
         sens = y[n2 + n2 * n2:].copy()
@@ -280,7 +280,8 @@ class RomFlow:
         :data:`KEPT_BYTES` of trajectories are kept (the later ones are integrated again)."""
         last = getattr(self, "_last", None)
         if (self._kept is None or last is None or last[1] != p_eval
-                or not np.array_equal(last[0], x_eval) or self._kept_bytes > KEPT_BYTES):
+                or last[0] != np.asarray(x_eval, dtype=float).tobytes()
+                or self._kept_bytes > KEPT_BYTES):
             return
         self._kept[(np.asarray(x, dtype=float).tobytes(), float(p))] = last[2:]
         self._kept_bytes += last[3].nbytes + last[4].nbytes
