@@ -37,6 +37,7 @@ VALIDATED = (
     "beamgyro.device.device",
     "beamgyro.device.operating_point",
     "beamgyro.rom.coefficients",
+    "beamgyro.rom.linear",
     "beamgyro.rom.names",
     "beamgyro.rotating.frequencies",
     "beamgyro.statics.convergence",

@@ -33,6 +33,7 @@ from beamgyro.numerics.newton import (
     solve_period_map,
 )
 from beamgyro.numerics.orbit import PeriodicOrbit
+from beamgyro.rom.linear import forced_response, steady_state
 from beamgyro.rom.reduced import ReducedOrderModel
 
 # ---------------------------------------------------------------------------------------------
@@ -131,20 +132,8 @@ def _linear_response_seeds(st: _Setup, factors: Sequence[float]) -> list[np.ndar
     x0 = _rest_state(rom)
     if st.vac == 0:
         return [x0]
-    m, _, k = rom.linear_matrices(rom.rate_hat)
-    n = rom.n_dof
-    s0 = x0[:n]
-    wc, _ = rom.center_deflections(s0)
-    cf = rom.coefficients
-    f1 = np.zeros(n)
-    f1[: rom.n_drive] = 2 * cf["beta_drive"] * rom.drive_dc * st.vac * rom.gamma / (1 - wc) ** 2
-    om = st.omega_e
-    h = np.linalg.solve(k - om**2 * m + 1j * om * (rom.damping + rom.rate_hat * rom.gyroscopic),
-                        f1.astype(complex))
-    seeds = []
-    for a in factors:
-        seeds.append(np.concatenate([s0 + a * h.real, a * (1j * om * h).real]))
-    return seeds
+    h = forced_response(rom, st.omega_e, st.vac)
+    return [steady_state(h, st.omega_e, x0[: rom.n_dof], a) for a in factors]
 
 
 _WINDOW_GRID = 200.0  # Hz: response windows end on odd multiples of 100 Hz

@@ -340,7 +340,7 @@ def _realised_rebalance_crossover(plant: GyroPlant, options: Any, w: float) -> f
 def _ratio_at(plant: GyroPlant, w: float, wm: float) -> complex:
     """Sense response at w + wm to the Coriolis force of the drive motion at w, per z_d."""
     d, s = slice(0, plant.n_drive), slice(plant.n_drive, plant.mass.shape[0])
-    xq = plant.drive_shape(w)
+    xq = plant.drive_response(w)
     fc = -1j * w * plant.deg * (plant.gyroscopic[s, d] @ xq)
-    zs = plant.chi @ (plant.sense_receptance(w + wm) @ fc)
+    zs = plant.chi @ (plant.sense_transfer(w + wm) @ fc)
     return complex(zs / (plant.gamma @ xq))

@@ -27,17 +27,33 @@ from typing import Any
 
 import numpy as np
 
+from beamgyro.rom.linear import LinearPlant, ac_force, harmonic_response
+
 __all__ = ["GyroPlant", "gyro_plant"]
 
 
 @dataclass(frozen=True, eq=False)
-class GyroPlant:
+class GyroPlant(LinearPlant):
     """Linear and packed data of a ROM for the closed-loop gyroscope (module doc).
 
-    Nondimensional time t̂ = t/κ (``kappa`` [s]); ``deg`` converts deg/s to Ω̂.
+    The linear plant :class:`beamgyro.rom.linear.LinearPlant` of the ROM at zero rate (the
+    same linear 2-DOF model as :class:`beamgyro.noise.LinearGyroscope`, with the drive force
+    per volt) and what the electronics need besides. Nondimensional time t̂ = t/κ
+    (``kappa`` [s]); ``deg`` converts deg/s to Ω̂.
 
     Attributes
     ----------
+    mass, damping, stiffness, gyroscopic : ndarray, shape (n, n)
+        M, C, the tangent stiffness K at s₀ and G of the linearisation (nondimensional).
+    drive_force : ndarray, shape (n,)
+        b_d = 2 V_w ∂f_el/∂(V_w²)(s₀): first-harmonic generalized force per volt of drive
+        AC voltage (noise.linear, eq. 6.6).
+    n_drive : int
+        Number of drive modes (the first rows; the sense modes follow).
+    readout, drive_readout : ndarray
+        χ and γ (also :attr:`chi`, :attr:`gamma`).
+    rate_stiffness2 : ndarray, shape (n, n)
+        K₂, the Ω̂² coefficient of the rate stiffness.
     rom : ReducedOrderModel
         The ROM at zero rate.
     packed : ndarray
@@ -46,20 +62,8 @@ class GyroPlant:
         Loop vector about s₀ (:func:`beamgyro.numerics.closed_loop.pack_loop`).
     s0 : ndarray, shape (n,)
         Static equilibrium (modal coordinates).
-    mass, damping, stiffness, gyroscopic : ndarray, shape (n, n)
-        M, C, the tangent stiffness K at s₀ and G of the linearisation (nondimensional).
-    rate_stiffness2 : ndarray, shape (n, n)
-        K₂, the Ω̂² coefficient of the rate stiffness.
-    drive_force : ndarray, shape (n,)
-        b_d = 2 V_w ∂f_el/∂(V_w²)(s₀): first-harmonic generalized force per volt of drive
-        AC voltage (noise.linear, eq. 6.6).
     sense_force : ndarray, shape (n,)
         b_s = 2 V_v ∂f_el/∂(V_v²)(s₀): the same per volt of sense-electrode AC voltage.
-    gamma, chi : ndarray
-        Read-outs of the body-centre deflections from the drive and the sense modal
-        coordinates, w_c = γ·q, v_c = χ·p [gaps] (shapes (n_drive,), (n − n_drive,)).
-    n_drive : int
-        Number of drive modes (the first rows; the sense modes follow).
     omega_drive, omega_sense : float
         Linear natural frequencies ω_q, ω_p of the drive and sense blocks (nondimensional).
     tau_drive, tau_sense : float
@@ -82,16 +86,7 @@ class GyroPlant:
     packed: np.ndarray = field(repr=False)
     loop: np.ndarray = field(repr=False)
     s0: np.ndarray
-    mass: np.ndarray
-    damping: np.ndarray
-    stiffness: np.ndarray
-    gyroscopic: np.ndarray
-    rate_stiffness2: np.ndarray
-    drive_force: np.ndarray
     sense_force: np.ndarray
-    gamma: np.ndarray
-    chi: np.ndarray
-    n_drive: int
     omega_drive: float
     omega_sense: float
     tau_drive: float
@@ -102,6 +97,16 @@ class GyroPlant:
     deg: float
     w0: float
     v0: float
+
+    @property
+    def gamma(self) -> np.ndarray:
+        """γ, drive read-out w_c = γ·q [gaps] (the :attr:`drive_readout`)."""
+        return self.drive_readout
+
+    @property
+    def chi(self) -> np.ndarray:
+        """χ, sense read-out v_c = χ·p [gaps] (the :attr:`readout`)."""
+        return self.readout
 
     # -- frequencies -----------------------------------------------------------------------
     def hz(self, omega_hat: float | np.ndarray) -> Any:
@@ -132,38 +137,22 @@ class GyroPlant:
         """Backbone ω_q(1 + κA²) at body-centre amplitude A [gaps] (nondimensional)."""
         return self.omega_drive * (1.0 + self.backbone * amplitude**2)
 
-    # -- linear transfer ratios -------------------------------------------------------------
-    def _blocks(self) -> tuple[slice, slice]:
-        return slice(0, self.n_drive), slice(self.n_drive, self.mass.shape[0])
-
+    # -- linear transfer ratios (LinearPlant: drive_response, sense_transfer) ---------------
     def impedance(self, omega: float, rate_deg_s: float = 0.0) -> np.ndarray:
-        """Z(ω) = K_e − ω² M + iω C_e of the full linearisation at a rate."""
-        om = rate_deg_s * self.deg
-        return (self.stiffness + om**2 * self.rate_stiffness2 - omega**2 * self.mass
-                + 1j * omega * (self.damping + om * self.gyroscopic))
-
-    def drive_shape(self, omega: float) -> np.ndarray:
-        """Drive-block response X_q to b_d at ω (per volt), the drive rows alone."""
-        d, _ = self._blocks()
-        z = self.impedance(omega)[d, d]
-        return np.linalg.solve(z, self.drive_force[d].astype(complex))
+        """Z(ω) = K_e − ω² M + iω C_e of the full linearisation at a rate [°/s]."""
+        return self.dynamic_stiffness(omega, rate_deg_s * self.deg)
 
     def drive_gain(self, omega: float) -> float:
         """abs(w_c) per volt of V_AC at ω [gaps/V] (drive rows alone)."""
-        return float(abs(self.gamma @ self.drive_shape(omega)))
-
-    def sense_receptance(self, omega: float) -> np.ndarray:
-        """Sense-block receptance (K_p − ω²M_p + iωC_p)⁻¹."""
-        _, s = self._blocks()
-        return np.linalg.inv(self.impedance(omega)[s, s])
+        return float(abs(self.gamma @ self.drive_response(omega)))
 
     def sense_ratio_per_deg_s(self, omega: float) -> complex:
         """r̃ = z_s/z_d per deg/s: the Coriolis response of the sense body centre over the
         drive's (complex; z = I − iQ), −iω Ω̂ G_pq X_q through the sense receptance."""
         d, s = self._blocks()
-        xq = self.drive_shape(omega)
+        xq = self.drive_response(omega)
         fc = -1j * omega * self.deg * (self.gyroscopic[s, d] @ xq)
-        zs = self.chi @ (self.sense_receptance(omega) @ fc)
+        zs = self.chi @ (self.sense_transfer(omega) @ fc)
         return complex(zs / (self.gamma @ xq))
 
     def sense_pole(self, omega: float) -> complex:
@@ -177,7 +166,7 @@ class GyroPlant:
     def sense_gain(self, omega: float) -> complex:
         """P₀ = z_s per volt of sense-electrode AC voltage Re(ũ e^{iθ}) at ω (complex)."""
         _, s = self._blocks()
-        return complex(self.chi @ (self.sense_receptance(omega) @ self.sense_force[s]))
+        return complex(self.chi @ (self.sense_transfer(omega) @ self.sense_force[s]))
 
     def zero_rate_ratios(self, omega: float, amplitude: float = 0.0) -> dict[str, complex]:
         """Zero-rate sense/drive ratios z_s/z_d of the drive/sense couplings, by source.
@@ -206,11 +195,12 @@ class GyroPlant:
             source (z = I − iQ); zero for the perfect device.
         """
         d, s = self._blocks()
-        z = self.impedance(omega)[d, d]
-        z += ((1.0 + self.backbone * amplitude**2) ** 2 - 1.0) * self.stiffness[d, d]
-        xq = np.linalg.solve(z, self.drive_force[d].astype(complex))
+        kd = self.stiffness[d, d]
+        kd = kd + ((1.0 + self.backbone * amplitude**2) ** 2 - 1.0) * kd
+        xq = harmonic_response(self.mass[d, d], self.damping[d, d], kd, omega,
+                               self.drive_force[d])
         zd = self.gamma @ xq
-        hs = self.sense_receptance(omega)
+        hs = self.sense_transfer(omega)
         forces = {"damping": -1j * omega * (self.damping[s, d] @ xq),
                   "stiffness": -(self.stiffness[s, d] @ xq).astype(complex),
                   "force": self.drive_force[s].astype(complex)}
@@ -282,12 +272,11 @@ class GyroPlant:
         stiff = self.stiffness.copy()
         stiff[d, d] *= (1.0 + self.backbone * amplitude**2) ** 2
         om = rate_deg_s * self.deg
-        force = self.drive_force.astype(complex)
+        stiff = stiff + om**2 * self.rate_stiffness2
+        damp = self.damping + om * self.gyroscopic
 
         def solve(w: float) -> np.ndarray:
-            z = (stiff + om**2 * self.rate_stiffness2 - w**2 * self.mass
-                 + 1j * w * (self.damping + om * self.gyroscopic))
-            return np.linalg.solve(z, force)
+            return harmonic_response(self.mass, damp, stiff, w, self.drive_force)
 
         def zd(w: float) -> complex:
             return complex(self.gamma @ solve(w)[d])
@@ -312,7 +301,7 @@ class GyroPlant:
     def coriolis_force_per_deg_s(self, omega: float) -> float:
         """Coriolis generalized force magnitude on the sense per unit drive w_c and deg/s."""
         d, s = self._blocks()
-        xq = self.drive_shape(omega)
+        xq = self.drive_response(omega)
         return float(np.linalg.norm(omega * self.deg * (self.gyroscopic[s, d] @ xq))
                      / abs(self.gamma @ xq))
 
@@ -349,8 +338,7 @@ def gyro_plant(rom: Any) -> GyroPlant:
     s0 = np.asarray(r0.static_equilibrium_cached, dtype=float)
     m, g, k = r0.linear_matrices(0.0)
     k2 = r0.rate_stiffness((1.0, 0.0, 0.0)) - r0.rate_stiffness((0.0, 0.0, 0.0))
-    bd = 2.0 * r0.drive_dc * np.asarray(r0.electrostatic_force(s0, 1.0, 0.0), dtype=float)
-    bs = 2.0 * r0.sense_dc * np.asarray(r0.electrostatic_force(s0, 0.0, 1.0), dtype=float)
+    bd, bs = ac_force(r0, "drive"), ac_force(r0, "sense")
     wq = _lowest(m[:nd, :nd], k[:nd, :nd])
     wp = _lowest(m[nd:, nd:], k[nd:, nd:])
     c = np.asarray(r0.damping, dtype=float)
@@ -366,8 +354,8 @@ def gyro_plant(rom: Any) -> GyroPlant:
         rom=r0, packed=pack(r0, wq), loop=pack_loop(r0, s0), s0=s0,
         mass=np.asarray(m, float), damping=c, stiffness=np.asarray(k, float),
         gyroscopic=np.asarray(g, float), rate_stiffness2=np.asarray(k2, float),
-        drive_force=bd, sense_force=bs, gamma=np.asarray(r0.gamma, float),
-        chi=np.asarray(r0.chi, float), n_drive=nd, omega_drive=wq, omega_sense=wp,
+        drive_force=bd, sense_force=bs, drive_readout=np.asarray(r0.gamma, float),
+        readout=np.asarray(r0.chi, float), n_drive=nd, omega_drive=wq, omega_sense=wp,
         tau_drive=float(tau_d), tau_sense=float(tau_s), backbone=kap,
         thermal=np.asarray(thermal_energy(r0), float), kappa=kappa,
         deg=kappa * math.pi / 180.0, w0=float(wc0), v0=float(vc0))

@@ -11,6 +11,7 @@ import numpy as np
 
 from beamgyro.device import DeviceError, check_number
 from beamgyro.noise.labels import to_dataset
+from beamgyro.rom.linear import LinearPlant, ac_force, harmonic_response
 
 BOLTZMANN = 1.38e-23
 """Boltzmann constant [J/K] as printed in eq. 1.1 (CODATA: 1.380649e-23)."""
@@ -103,9 +104,11 @@ def sense_bandwidth_hz(rom: Any) -> float:
 # linear analysis (eqs. 6.1-6.18)
 # =============================================================================================
 @dataclass(frozen=True, eq=False)
-class LinearGyroscope:
+class LinearGyroscope(LinearPlant):
     r"""Linear modal gyroscope  M s̈ + (C + Ω G) ṡ + K s = f cos ω t + f_n(t)  (eqs. 6.2-6.3).
 
+    The linear plant :class:`beamgyro.rom.linear.LinearPlant` (its responses: drive
+    response, sense receptance, Coriolis force, signal per rate) with the thermal force.
     Any consistent units: time in ``time_unit_s`` seconds (κ for the ROM, 1 for SI), rate Ω in
     rad per time unit, s = (drive coordinates, sense coordinates). The sense read-out is the
     body-centre deflection v_c = χ·p; the thermal force on row i has one-sided PSD
@@ -124,16 +127,9 @@ class LinearGyroscope:
     drive_readout : (n_drive,) γ, drive read-out w_c = γ·q.
     thermal_energy : (n,) θ.
     time_unit_s : seconds per time unit.
+    rate_stiffness2 : (n, n) Ω² coefficient of the stiffness (keyword; None: zero).
     """
 
-    mass: np.ndarray
-    damping: np.ndarray
-    stiffness: np.ndarray
-    gyroscopic: np.ndarray
-    drive_force: np.ndarray
-    n_drive: int
-    readout: np.ndarray
-    drive_readout: np.ndarray
     thermal_energy: np.ndarray
     time_unit_s: float = 1.0
 
@@ -144,22 +140,18 @@ class LinearGyroscope:
         """Linearisation of the ROM about its static equilibrium at zero rate (eqs. 6.2-6.9).
 
         The first-harmonic drive force is 2 V_DC V_AC ∂f_el/∂(V_w²) at the equilibrium
-        (the V_AC² terms are dropped, as in eq. 6.6).
+        (the V_AC² terms are dropped, as in eq. 6.6: :func:`beamgyro.rom.linear.ac_force`).
         """
         vac = rom.drive_ac if vac_v is None else check_number("vac_v", vac_v, nonnegative=True)
         r0 = _rom_at_rate(rom, 0.0)
         m, g, k = r0.linear_matrices(0.0)
-        s0 = r0.static_equilibrium_cached
-        f1 = 2.0 * r0.drive_dc * vac * np.asarray(r0.electrostatic_force(s0, 1.0, 0.0))
+        f1 = vac * ac_force(r0)
         return cls(np.asarray(m, float), np.asarray(r0.damping, float), np.asarray(k, float),
                    np.asarray(g, float), f1.astype(float), r0.n_drive,
                    np.asarray(r0.chi, float), np.asarray(r0.gamma, float),
                    thermal_energy(r0, temperature_k, boltzmann), float(r0.groups.kappa))
 
-    # -- blocks ------------------------------------------------------------------------------
-    def _blocks(self) -> tuple[slice, slice]:
-        return slice(0, self.n_drive), slice(self.n_drive, self.mass.shape[0])
-
+    # -- frequencies -------------------------------------------------------------------------
     def drive_frequency(self) -> float:
         """Lowest undamped drive frequency ω_q [rad per time unit] (√(K_q/m_q) for one mode)."""
         d, _ = self._blocks()
@@ -170,30 +162,6 @@ class LinearGyroscope:
         """Full half-power width D_p/2π of the first sense mode [Hz]."""
         i = self.n_drive
         return float(self.damping[i, i] / self.mass[i, i] / (2 * math.pi * self.time_unit_s))
-
-    def drive_response(self, omega: float) -> np.ndarray:
-        """Complex drive amplitudes X_q, q(t) = Re(X_q e^{iωt}) (eqs. 6.10-6.13).
-
-        The Coriolis back-action on the drive is neglected (as in eq. 6.2).
-        """
-        d, _ = self._blocks()
-        z = self.stiffness[d, d] - omega**2 * self.mass[d, d] + 1j * omega * self.damping[d, d]
-        return np.linalg.solve(z, self.drive_force[d].astype(complex))
-
-    def sense_transfer(self, omega: float) -> np.ndarray:
-        """Sense receptance H_p(ω) = (K_p − ω² M_p + iω C_p)⁻¹."""
-        _, s = self._blocks()
-        z = self.stiffness[s, s] - omega**2 * self.mass[s, s] + 1j * omega * self.damping[s, s]
-        return np.linalg.inv(z)
-
-    def coriolis_force(self, omega: float) -> np.ndarray:
-        """Complex Coriolis force amplitude on the sense rows per unit rate: −iω G_pq X_q (6.14)."""
-        d, s = self._blocks()
-        return -1j * omega * (self.gyroscopic[s, d] @ self.drive_response(omega))
-
-    def signal_per_rate(self, omega: float) -> complex:
-        """Complex sense read-out amplitude χ·p per unit rate (rad per time unit)."""
-        return complex(self.readout @ (self.sense_transfer(omega) @ self.coriolis_force(omega)))
 
     def output_noise_psd(self, omega: float, convention: Convention = "physical") -> float:
         """One-sided PSD [read-out²/Hz] of v_c at ω due to the thermal sense force.
@@ -247,10 +215,9 @@ class LinearGyroscope:
     def _sense_noise_psd(self, omegas: np.ndarray) -> np.ndarray:
         """:meth:`output_noise_psd` (physical) at many frequencies at once."""
         _, s = self._blocks()
-        w = np.asarray(omegas, dtype=float)[:, None, None]
-        z = self.stiffness[s, s] - w**2 * self.mass[s, s] + 1j * w * self.damping[s, s]
-        hv = np.linalg.solve(np.swapaxes(z, 1, 2), np.broadcast_to(
-            self.readout.astype(complex), (w.shape[0], self.readout.size))[..., None])[..., 0]
+        hv = harmonic_response(self.mass[s, s], self.damping[s, s], self.stiffness[s, s],
+                               np.asarray(omegas, dtype=float).ravel(), self.readout,
+                               side="left")
         q = 4.0 * self.thermal_energy[s] * np.diag(self.damping[s, s]) * self.time_unit_s
         return np.real(np.einsum("ki,i,ki->k", hv, q, np.conj(hv)))
 

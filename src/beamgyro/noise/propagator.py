@@ -12,6 +12,14 @@ import scipy.linalg as sla
 
 from beamgyro.device import check_number
 from beamgyro.numerics.orbit import PeriodicOrbit
+from beamgyro.rom.linear import (
+    ac_force,
+    forced_response,
+    harmonic_response,
+    rom_matrices,
+    state_space,
+    steady_state,
+)
 
 
 # =============================================================================================
@@ -85,16 +93,6 @@ class _Stepper:
     packed: np.ndarray         # the model for the compiled kernel (beamgyro.numerics.packed)
 
 
-def _linear_amplitude(rom: Any, omega: float, vac: float) -> np.ndarray:
-    """Complex modal amplitude X of the linearised ROM's periodic response s − s_s = Re(X e^{iθ})
-    to the first harmonic of the AC force, f_AC = 2 V_DC V_AC ∂f_el/∂(V²) (eqs. 6.10-6.13)."""
-    m, _, k = rom.linear_matrices(rom.rate_hat)
-    s0 = np.asarray(rom.static_equilibrium_cached, float)
-    ceff = rom.damping + rom.rate_hat * rom.gyroscopic
-    fac = 2.0 * rom.drive_dc * vac * np.asarray(rom.electrostatic_force(s0, 1.0, 0.0), float)
-    return np.linalg.solve(k - omega**2 * m + 1j * omega * ceff, fac.astype(complex))
-
-
 def linear_steady_orbit(rom: Any, sigma_hz: float = 0.0, vac_v: float | None = None,
                         samples: int = 257) -> PeriodicOrbit:
     """The periodic steady state of the linearised ROM (the orbit the noise simulation starts on).
@@ -124,8 +122,8 @@ def linear_steady_orbit(rom: Any, sigma_hz: float = 0.0, vac_v: float | None = N
 
     vac = float(rom.drive_ac if vac_v is None else check_number("vac_v", vac_v))
     fe, omega = _excitation(rom, sigma_hz)
-    n, nd = rom.n_dof, rom.n_drive
-    xa = _linear_amplitude(rom, omega, vac)
+    nd = rom.n_drive
+    xa = forced_response(rom, omega, vac)
     s0 = np.asarray(rom.static_equilibrium_cached, float)
     period = 2.0 * math.pi / omega
     t = np.linspace(0.0, period, samples)
@@ -135,11 +133,7 @@ def linear_steady_orbit(rom: Any, sigma_hz: float = 0.0, vac_v: float | None = N
     wc, vc = rom.center_deflections(s)
     wd, vd = rom.center_deflections(sd)
     body = np.column_stack([wc, wd, vc, vd])
-    m, _, k = rom.linear_matrices(rom.rate_hat)
-    a = np.zeros((2 * n, 2 * n))
-    a[:n, n:] = np.eye(n)
-    a[n:, :n] = -np.linalg.solve(m, k)
-    a[n:, n:] = -np.linalg.solve(m, rom.damping + rom.rate_hat * rom.gyroscopic)
+    a, _ = state_space(*rom_matrices(rom))
     mono = sla.expm(a * period)
     mu = np.linalg.eigvals(mono)
     mu = mu[np.argsort(-np.abs(mu), kind="stable")]
@@ -158,16 +152,11 @@ def linear_steady_orbit(rom: Any, sigma_hz: float = 0.0, vac_v: float | None = N
 def _stepper(rom: Any, omega: float, h: float, vac: float, theta: np.ndarray,
              noise_rows: np.ndarray | None) -> _Stepper:
     n = rom.n_dof
-    m, _, k = rom.linear_matrices(rom.rate_hat)
+    m, ceff, k = rom_matrices(rom)
     s0 = np.asarray(rom.static_equilibrium_cached, float)
-    ceff = rom.damping + rom.rate_hat * rom.gyroscopic
     minv = np.linalg.inv(m)
-    a = np.zeros((2 * n, 2 * n))
-    a[:n, n:] = np.eye(n)
-    a[n:, :n] = -minv @ k
-    a[n:, n:] = -minv @ ceff
-    fac = 2.0 * rom.drive_dc * vac * np.asarray(rom.electrostatic_force(s0, 1.0, 0.0), float)
-    b = np.concatenate([np.zeros(n), minv @ fac])
+    fac = vac * ac_force(rom)
+    a, b = state_space(m, ceff, k, fac)
     qc = np.zeros((2 * n, 2 * n))
     if noise_rows is not None:
         dn = np.diag(2.0 * theta * np.diag(rom.damping) * noise_rows)
@@ -175,8 +164,8 @@ def _stepper(rom: Any, omega: float, h: float, vac: float, theta: np.ndarray,
     phi, chol = ou_propagator(a, qc, h)
     rot = complex(math.cos(omega * h), math.sin(omega * h))
     z = np.linalg.solve(1j * omega * np.eye(2 * n) - a, (rot * np.eye(2 * n) - phi) @ b)
-    xa = _linear_amplitude(rom, omega, vac)
-    x_steady = np.concatenate([xa.real, (1j * omega * xa).real])
+    xa = harmonic_response(m, ceff, k, omega, fac)
+    x_steady = steady_state(xa, omega)
     if noise_rows is not None:
         p = sla.solve_continuous_lyapunov(a, -qc)
         stat = _psd_sqrt(0.5 * (p + p.T))

@@ -11,6 +11,7 @@ import numpy as np
 
 from beamgyro.device import DeviceError, check_number
 from beamgyro.numerics.orbit import PeriodicOrbit
+from beamgyro.rom.linear import forced_response, steady_state
 from beamgyro.shooting.flow import RomData, RomFlow, ShootingOptions, shooting_options
 from beamgyro.shooting.generic import (
     Contact,
@@ -123,7 +124,7 @@ def linear_orbit(rom: Any, sigma_hz: float, vac: float | None = None
     The static equilibrium s_s at V_DC, the tangent stiffness K_t = K_eff − ∂f_el/∂s and the
     first-harmonic forcing 2 V_DC V_AC ∂f_el/∂(V²) give s(t̂) = s_s + Re(X e^{iΩ̂_e t̂}) with
     (K_t − Ω̂_e² M + iΩ̂_e C_eff) X = F (thesis eqs. 3.48-3.49 with damping and forcing; the V_AC²
-    terms are dropped).
+    terms are dropped): :func:`beamgyro.rom.linear.forced_response`.
 
     Parameters
     ----------
@@ -143,16 +144,10 @@ def linear_orbit(rom: Any, sigma_hz: float, vac: float | None = None
     X : ndarray
         The (n,) complex modal amplitudes; abs(γ·X_q) is the linear drive dynamic amplitude.
     """
-    vac = rom.drive_ac if vac is None else vac
     s0 = rom.static_equilibrium_cached
     om = rom.groups.nondim_from_hz(rom.effective_frequencies_hz()[0] + sigma_hz)
-    kt = rom.rate_stiffness() - rom.electrostatic_stiffness(s0, rom.drive_dc, rom.sense_dc)
-    ceff = rom.damping + rom.rate_hat * rom.gyroscopic
-    f1 = 2.0 * rom.drive_dc * vac * rom.electrostatic_force(s0, 1.0, 0.0)
-    z = kt - om**2 * rom.mass + 1j * om * ceff
-    amp = np.linalg.solve(z, f1.astype(complex))
-    x0 = np.concatenate([s0 + amp.real, -om * amp.imag])
-    return x0, s0, amp
+    amp = forced_response(rom, om, vac)
+    return steady_state(amp, om, s0), s0, amp
 
 
 def _build_orbit(flow: RomFlow, x: np.ndarray, p: float, phi: np.ndarray | None, outcome: str,
