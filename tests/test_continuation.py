@@ -440,3 +440,81 @@ def test_max_steps_and_parameter_scale() -> None:
     assert r1.parameter[-1] == pytest.approx(0.07, rel=1e-3)
     assert r2.parameter[-1] == pytest.approx(7 * 0.01 * 100 / np.sqrt(2), rel=1e-3)
     np.testing.assert_allclose(np.linalg.norm(r2.tangent, axis=1), 1.0)
+
+
+# ----------------------------------------------------------------------------------------
+# one ContinuationOptions embedded in every method's options (issue 23 item 4)
+# ----------------------------------------------------------------------------------------
+def _method_options():
+    from beamgyro.harmonic.rom import HarmonicOptions, harmonic_options
+    from beamgyro.perturbation.response import PerturbationOptions, _options
+    from beamgyro.shooting.branch_switching import SwitchOptions
+    from beamgyro.shooting.flow import ShootingOptions, shooting_options
+
+    return ((ShootingOptions, shooting_options), (HarmonicOptions, harmonic_options),
+            (PerturbationOptions, lambda **kw: _options(None, kw)), (SwitchOptions, None))
+
+
+def test_every_method_embeds_one_continuation_options_and_keeps_its_flat_names() -> None:
+    import dataclasses
+
+    from beamgyro.continuation import ContinuationOptions
+
+    for cls, helper in _method_options():
+        default = cls()
+        assert isinstance(default.continuation, ContinuationOptions), cls
+        names = cls.flat_continuation_names
+        assert {"ds", "ds_min", "ds_max", "max_steps", "tol"} <= set(names), cls
+        for name in names:  # the old attributes read the embedded settings
+            assert getattr(default, name) == getattr(default.continuation, name)
+        # the old keywords: constructor, dataclasses.replace and the options helper
+        o = cls(ds=0.031, tol=1e-9)
+        assert (o.continuation.ds, o.continuation.tol, o.ds) == (0.031, 1e-9, 0.031)
+        assert o.continuation.ds_min == default.continuation.ds_min  # others untouched
+        r = dataclasses.replace(o, ds_max=0.5)
+        assert (r.continuation.ds, r.continuation.ds_max) == (0.031, 0.5)
+        assert cls(continuation=o.continuation) == o
+        if helper is not None:
+            assert helper(ds=0.031, tol=1e-9) == o
+        with pytest.raises(TypeError):
+            cls(continuation={"ds": 0.1})
+
+
+def test_method_defaults_are_unchanged() -> None:
+    (sh, _), (hb, _), (pt, _), (sw, _) = _method_options()
+    for cls in (sh, hb):
+        c = cls().continuation
+        assert (c.ds, c.ds_min, c.ds_max, c.max_steps, c.parameter_scale, c.tol,
+                c.two_sided) == (None, 1e-6, None, 3000, None, 1e-10, True)
+    c = pt().continuation
+    assert (c.ds, c.ds_min, c.ds_max, c.max_steps, c.tol) == (0.01, 1e-9, 0.04, 4000, 1e-11)
+    c = sw().continuation
+    assert (c.ds, c.ds_min, c.ds_max, c.max_steps, c.parameter_scale, c.tol) == (
+        1e-2, 1e-7, 5e-2, 500, 1.0, 1e-10)
+
+
+def test_unknown_and_foreign_continuation_keywords_are_refused() -> None:
+    from beamgyro.device import DeviceError
+    from beamgyro.shooting.flow import shooting_options
+
+    (_, _), (_, _), (pt, pt_helper), (_, _) = _method_options()
+    with pytest.raises(DeviceError, match="two_sided"):
+        pt_helper(two_sided=False)  # never a multiple-scales option
+    with pytest.raises(TypeError):
+        pt(parameter_scale=2.0)
+    with pytest.raises(DeviceError, match="unknown shooting option"):
+        shooting_options(ds_maximum=0.1)
+
+
+def test_engine_keywords_fill_the_method_defaults_and_drive_the_engine() -> None:
+    from beamgyro.continuation import ContinuationOptions
+
+    kw = ContinuationOptions(max_steps=7).engine_keywords(0.02, 0.08, 3.0)
+    assert kw == {"ds": 0.02, "ds_min": 1e-6, "ds_max": 0.08, "max_steps": 7, "tol": 1e-10,
+                  "parameter_scale": 3.0}
+    kw = ContinuationOptions(ds=0.05, ds_max=0.3, parameter_scale=1.0).engine_keywords(
+        0.02, 0.08, 3.0)
+    assert (kw["ds"], kw["ds_max"], kw["parameter_scale"]) == (0.05, 0.3, 1.0)
+    res = continue_branch(hb_residual, [0.3, 0.0], 0.2, jacobian=hb_jacobian, p_max=2.0,
+                          **ContinuationOptions(max_steps=5).engine_keywords(0.05, 0.1))
+    assert res.n_steps == 5

@@ -40,6 +40,10 @@ they are located with the same Illinois iteration.
 Two-parameter continuation of folds (:func:`continue_fold_curve`, :mod:`.folds`) runs the
 same engine on the minimally augmented system and locates cusps on the fold curves.
 
+The settings the response methods share (steps, bounds, tolerance, two-sided sweeps) are one
+frozen :class:`ContinuationOptions` (:mod:`.options`), embedded as the field ``continuation``
+of ``ShootingOptions``, ``HarmonicOptions``, ``PerturbationOptions`` and ``SwitchOptions``.
+
 Callback contract
 -----------------
 ``jacobian(u, p)`` is always called immediately after ``residual(u, p)`` with identical
@@ -53,10 +57,12 @@ from __future__ import annotations
 from beamgyro.continuation.engine import continue_branch
 from beamgyro.continuation.events import locate_fold
 from beamgyro.continuation.fold_curves import CuspPoint, FoldCurve, continue_fold_curve
+from beamgyro.continuation.options import ContinuationOptions
 from beamgyro.continuation.results import SPECIAL_POINT_KINDS, ContinuationResult, SpecialPoint
 
 __all__ = [
     "SPECIAL_POINT_KINDS",
+    "ContinuationOptions",
     "ContinuationResult",
     "CuspPoint",
     "FoldCurve",

@@ -7,11 +7,16 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
 
+from beamgyro.continuation.options import (
+    CONTINUATION_NAMES,
+    ContinuationOptions,
+    embeds_continuation,
+)
 from beamgyro.device import DeviceError, check_number
 from beamgyro.harmonic.core import Basis, HarmonicProblem, SecondOrderSystem
 from beamgyro.harmonic.generic import HarmonicBranch, continue_harmonic
@@ -25,6 +30,12 @@ DEFAULT_HARMONICS = 6
 MAX_HARMONICS = 64
 
 
+HARMONIC_CONTINUATION = ContinuationOptions()
+"""The harmonic-balance continuation defaults (shooting's: ``ds``, ``ds_max`` None: 0.02,
+0.08)."""
+
+
+@embeds_continuation(HARMONIC_CONTINUATION, CONTINUATION_NAMES)
 @dataclass(frozen=True)
 class HarmonicOptions:
     """Numerical options of the harmonic-balance method (all optional keyword arguments).
@@ -34,10 +45,13 @@ class HarmonicOptions:
     harmonics : H, harmonics of the forcing frequency per coordinate (orbit: n(2H+1) unknowns).
     samples : phase samples N of the alternating frequency/time evaluation (default: the power
         of two ≥ 4H + 4, at least 32).
-    tol : Newton tolerance (relative step size) of the corrector.
-    ds, ds_min, ds_max, parameter_scale, max_steps : continuation settings (as shooting; the
-        parameter unit is the bandwidth f_q/Q_D for σ, 0.5 V for V_AC).
-    two_sided : also continue from the other end of the window when it is on another orbit.
+    continuation : the continuation settings
+        (:class:`~beamgyro.continuation.options.ContinuationOptions`, as shooting's), also
+        accepted as flat keywords and read back as attributes: ``tol`` (Newton tolerance,
+        relative step size, of the corrector and the start), ``ds``, ``ds_min``, ``ds_max``,
+        ``parameter_scale``, ``max_steps`` (the parameter unit is the bandwidth f_q/Q_D for
+        σ, 0.5 V for V_AC), ``two_sided`` (also continue from the other end of the window
+        when it is on another orbit).
     stability : Floquet multipliers by Hill's method (False: all points unclassified, faster).
     hill_harmonics : harmonics H_s ≤ H of the Hill matrix (default min(H, 3): the central
         Floquet exponents converge much faster than the orbit; docs/harmonic_balance.md).
@@ -50,13 +64,7 @@ class HarmonicOptions:
 
     harmonics: int = DEFAULT_HARMONICS
     samples: int | None = None
-    tol: float = 1e-10
-    ds: float | None = None
-    ds_min: float = 1e-6
-    ds_max: float | None = None
-    parameter_scale: float | None = None
-    max_steps: int = 3000
-    two_sided: bool = True
+    continuation: ContinuationOptions = field(default_factory=lambda: HARMONIC_CONTINUATION)
     stability: bool = True
     hill_harmonics: int | None = 3
     ac_squared: bool = True
@@ -64,7 +72,20 @@ class HarmonicOptions:
 
 
 def harmonic_options(**kw: Any) -> HarmonicOptions:
-    names = {f.name for f in fields(HarmonicOptions)}
+    """Validated :class:`HarmonicOptions` from keyword overrides.
+
+    Parameters
+    ----------
+    **kw
+        Fields of :class:`HarmonicOptions` and the flat continuation names (``ds``,
+        ``tol``, ...).
+
+    Returns
+    -------
+    HarmonicOptions
+        The options; an unknown name or a value outside its rule raises DeviceError.
+    """
+    names = {f.name for f in fields(HarmonicOptions)} | set(CONTINUATION_NAMES)
     for k, v in kw.items():
         if k not in names:
             raise DeviceError(f"{k} = {v!r}: unknown harmonic-balance option (known: "
@@ -263,7 +284,7 @@ def _start(sysm: RomSystem, prob: HarmonicProblem, p: float, opts: HarmonicOptio
     h = opts.harmonics
     s0 = sysm.static_coefficients(h)
     c, _, ok, _ = harmonic_orbit(sysm.system, s0, p, harmonics=h, samples=opts.samples,
-                                 tol=opts.tol)
+                                 tol=opts.continuation.tol)
     if ok and (avoid is None or not _same(c, avoid)):
         return c
     if sysm.pname != "sigma_hz":
@@ -271,7 +292,7 @@ def _start(sysm: RomSystem, prob: HarmonicProblem, p: float, opts: HarmonicOptio
     homotopy = RomSystem(sysm.rom, "vac_v", p, opts)
     br = continue_harmonic(homotopy.system, s0, 0.0, harmonics=h, samples=opts.samples,
                            p_min=0.0, p_max=sysm.fixed, ds=0.05, ds_max=0.2, max_steps=400,
-                           parameter_scale=0.5, tol=opts.tol, stability=False)
+                           parameter_scale=0.5, tol=opts.continuation.tol, stability=False)
     if br.n_points and abs(br.parameter[-1] - sysm.fixed) < 1e-9 * max(1.0, sysm.fixed):
         c = br.coefficients[-1]
         if avoid is None or not _same(c, avoid):
@@ -300,7 +321,7 @@ def _sweep(sysm: RomSystem, lo: float, hi: float, opts: HarmonicOptions, scale: 
     branches: list[HarmonicBranch] = []
     notes = []
     for k, p_start in enumerate(ends):
-        if k == 1 and not opts.two_sided:
+        if k == 1 and not opts.continuation.two_sided:
             break
         avoid = None
         if k == 1 and branches:
@@ -315,10 +336,9 @@ def _sweep(sysm: RomSystem, lo: float, hi: float, opts: HarmonicOptions, scale: 
             continue
         br = continue_harmonic(
             sysm.system, c0, p_start, harmonics=opts.harmonics, p_min=lo, p_max=hi,
-            direction=-1 if p_start == hi else 1, ds=opts.ds or 0.02, ds_min=opts.ds_min,
-            ds_max=opts.ds_max or 0.08, max_steps=opts.max_steps, parameter_scale=scale,
-            tol=opts.tol, stability=opts.stability, u_bounds=inside, progress=progress,
-            problem=prob, pname=sysm.pname)
+            direction=-1 if p_start == hi else 1,
+            **opts.continuation.engine_keywords(0.02, 0.08, scale), stability=opts.stability,
+            u_bounds=inside, progress=progress, problem=prob, pname=sysm.pname)
         branches.append(br)
         if br.outcome == "interrupted":
             break
@@ -380,7 +400,8 @@ def frequency_response(
     if sysm.f_q + lo <= 0:
         raise DeviceError(f"sigma_hz = {tuple(sigma_hz)}: the forcing frequency f_q + σ must "
                           "stay > 0")
-    scale = opts.parameter_scale or sysm.f_q / rom.device.operation.quality_factor_drive
+    scale = (opts.continuation.parameter_scale
+             or sysm.f_q / rom.device.operation.quality_factor_drive)
     branches, note = _sweep(sysm, lo, hi, opts, scale, progress, True)
     ext = Extremes(sysm, Basis(opts.harmonics, opts.samples))
     return _collect(sysm, ext, branches, "frequency-response", {"vac_v": vac}, t0, note)
@@ -431,7 +452,7 @@ def force_response(
     sysm = RomSystem(rom, "vac_v", sigma_hz, opts)
     if sysm.f_q + sigma_hz <= 0:
         raise DeviceError(f"sigma_hz = {sigma_hz}: the forcing frequency f_q + σ must be > 0")
-    scale = opts.parameter_scale or 0.5
+    scale = opts.continuation.parameter_scale or 0.5
     branches, note = _sweep(sysm, lo, hi, opts, scale, progress, False)
     ext = Extremes(sysm, Basis(opts.harmonics, opts.samples))
     return _collect(sysm, ext, branches, "force-response", {"sigma_hz": sigma_hz}, t0, note)

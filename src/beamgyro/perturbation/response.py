@@ -18,12 +18,13 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
 
 from beamgyro.continuation import continue_branch
+from beamgyro.continuation.options import ContinuationOptions, embeds_continuation
 from beamgyro.device import DeviceError, check_number
 from beamgyro.perturbation.modulation import SlowFlow
 from beamgyro.rom.response import ResponseBranch, ResponsePoint, ResponseResult, assess_validity
@@ -38,6 +39,13 @@ __all__ = [
 
 Progress = Callable[[int, float, np.ndarray], object] | None
 
+PERTURBATION_CONTINUATION = ContinuationOptions(ds=0.01, ds_min=1e-9, ds_max=0.04,
+                                                max_steps=4000, tol=1e-11)
+"""The multiple-scales continuation defaults (the parameter scale is the swept range)."""
+_FLAT = ("ds", "ds_min", "ds_max", "max_steps", "tol")
+
+
+@embeds_continuation(PERTURBATION_CONTINUATION, _FLAT)
 @dataclass(frozen=True)
 class PerturbationOptions:
     """Numerical options of the multiple-scales responses (like ``ShootingOptions``).
@@ -49,26 +57,25 @@ class PerturbationOptions:
     Attributes
     ----------
     scan_points : parameter samples of the steady-state audit (all steady states there).
-    ds, ds_min, ds_max : continuation arclength steps (scaled by the parameter range).
-    max_steps : maximal continuation steps per branch.
-    tol : Newton tolerance of the continuation.
+    continuation : the continuation settings
+        (:class:`~beamgyro.continuation.options.ContinuationOptions`), also accepted as flat
+        keywords and read back as attributes: ``ds``, ``ds_min``, ``ds_max`` (arclength
+        steps scaled by the parameter range; 0.01, 1e-9, 0.04), ``max_steps`` (per branch,
+        4000), ``tol`` (Newton tolerance of the continuation, 1e-11).
     max_branches : most branches traced.
     form : slow-flow derivation, "taylor" or "multiplied" (:mod:`.modulation`).
     samples : phases per forcing period for the amplitudes.
     """
 
     scan_points: int = 61
-    ds: float = 0.01
-    ds_min: float = 1e-9
-    ds_max: float = 0.04
-    max_steps: int = 4000
-    tol: float = 1e-11
+    continuation: ContinuationOptions = field(
+        default_factory=lambda: PERTURBATION_CONTINUATION)
     max_branches: int = 8
     form: str = "taylor"
     samples: int = 48
 
 
-_OPTION_NAMES = tuple(f.name for f in fields(PerturbationOptions))
+_OPTION_NAMES = tuple(f.name for f in fields(PerturbationOptions)) + _FLAT
 
 
 def _options(options: PerturbationOptions | None, overrides: dict[str, Any]
@@ -138,9 +145,8 @@ def _run(problem: _Problem, uh0: np.ndarray, p0: float, lo: float, hi: float,
 
     return continue_branch(
         problem.residual, uh0, p0, jacobian=problem.jacobian, stability=problem.stability,
-        ds=opts.ds, ds_min=opts.ds_min, ds_max=opts.ds_max, direction=direction,
-        p_min=lo, p_max=hi, max_steps=opts.max_steps, tol=opts.tol,
-        progress=prog, parameter_scale=hi - lo,
+        direction=direction, p_min=lo, p_max=hi, progress=prog,
+        **opts.continuation.engine_keywords(0.01, 0.04, hi - lo),
     )
 
 

@@ -36,12 +36,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from beamgyro.continuation.branching import branch_point_tangents, correct_on_hyperplane
+from beamgyro.continuation.options import ContinuationOptions, embeds_continuation
 from beamgyro.shooting.generic import Contact, OrbitBranch, _CachedProblem, _continue, _newton
 
 __all__ = ["MultipleFlow", "SwitchOptions", "continue_period_map", "forced_system_flow",
@@ -115,10 +116,26 @@ def _multiple(flow: Any) -> int:
     return flow.multiple if isinstance(flow, MultipleFlow) else 1
 
 
+def _steps(opt: SwitchOptions) -> dict[str, Any]:
+    """The continuation keywords of the switched branch (steps, bounds, scale, tolerance;
+    :data:`SWITCH_CONTINUATION`'s where a setting is None)."""
+    d = SWITCH_CONTINUATION
+    out = opt.continuation.engine_keywords(d.ds, d.ds_max, d.parameter_scale)
+    out["parameter_scale"] = float(out["parameter_scale"])
+    return out
+
+
 def _base(flow: Any) -> Any:
     return flow.base if isinstance(flow, MultipleFlow) else flow
 
 
+SWITCH_CONTINUATION = ContinuationOptions(ds=1e-2, ds_min=1e-7, ds_max=5e-2, max_steps=500,
+                                          parameter_scale=1.0, tol=1e-10)
+"""The branch-switching continuation defaults."""
+
+
+@embeds_continuation(SWITCH_CONTINUATION, ("ds", "ds_min", "ds_max", "max_steps",
+                                           "parameter_scale", "tol"))
 @dataclass(frozen=True)
 class SwitchOptions:
     """Options of the branch switching and of the continuation of the switched branch.
@@ -126,8 +143,11 @@ class SwitchOptions:
     Attributes
     ----------
     p_min, p_max : parameter bounds of the switched branch.
-    ds, ds_min, ds_max, max_steps, parameter_scale, tol : continuation settings (as
-        :func:`~beamgyro.shooting.continue_orbits`; ``ds`` is also the BP predictor step).
+    continuation : the continuation settings
+        (:class:`~beamgyro.continuation.options.ContinuationOptions`, as
+        :func:`~beamgyro.shooting.continue_orbits`), also accepted as flat keywords and read
+        back as attributes: ``ds`` (1e-2, also the BP predictor step), ``ds_min`` (1e-7),
+        ``ds_max`` (5e-2), ``max_steps`` (500), ``parameter_scale`` (1), ``tol`` (1e-10).
     epsilon : PD start distance ε along the eigenvector of −1, relative to ``1 + max|x_PD|``
         (retried ×0.1, ×10 when Newton fails).
     pname : parameter name in messages.
@@ -135,12 +155,7 @@ class SwitchOptions:
 
     p_min: float = -math.inf
     p_max: float = math.inf
-    ds: float = 1e-2
-    ds_min: float = 1e-7
-    ds_max: float = 5e-2
-    max_steps: int = 500
-    parameter_scale: float = 1.0
-    tol: float = 1e-10
+    continuation: ContinuationOptions = field(default_factory=lambda: SWITCH_CONTINUATION)
     epsilon: float = 1e-5
     pname: str = "p"
 
@@ -191,7 +206,7 @@ def switch_period_doubling(
     x_pd = np.asarray(point["state"], dtype=float).ravel()
     p_pd = float(point["parameter"])
     dim = x_pd.size
-    scale = float(opt.parameter_scale)
+    scale = _steps(opt)["parameter_scale"]
     try:
         _, mono, sens = flow(x_pd, p_pd)
     except Contact as exc:
@@ -213,7 +228,7 @@ def switch_period_doubling(
         eps = opt.epsilon * x_scale * fac
         start, reason = correct_on_hyperplane(prob.residual, x_pd, p_pd, d, eps,
                                               jacobian=prob.jacobian, parameter_scale=scale,
-                                              tol=opt.tol)
+                                              tol=opt.continuation.tol)
         if start is not None:
             xk = start.u
             try:  # the start must not be a period-k orbit (collapsed onto the old branch)
@@ -234,7 +249,7 @@ def switch_period_doubling(
     s_k, x_k, p_k = eps, start.u, start.parameter
     x0 = None
     while True:
-        res = _newton(flow2, x_k, p_k, opt.tol, 8)
+        res = _newton(flow2, x_k, p_k, opt.continuation.tol, 8)
         # from a point already on the branch a well-conditioned fixed-p Newton takes 1-2
         # steps; more means noise amplified by a multiplier too close to 1: move further out
         if res[4] == "converged" and res[3] <= 2:
@@ -247,7 +262,7 @@ def switch_period_doubling(
         guess = (x_pd + r * (x_k - x_pd), p_pd + r * r * (p_k - p_pd))
         nxt, reason = correct_on_hyperplane(prob.residual, x_pd, p_pd, d, s_next,
                                             jacobian=prob.jacobian, parameter_scale=scale,
-                                            tol=opt.tol, guess=guess,
+                                            tol=opt.continuation.tol, guess=guess,
                                             max_deviation=0.5 * s_next)
         if nxt is None:
             break
@@ -280,9 +295,8 @@ def switch_period_doubling(
         return prev is None or float(r @ prev) > 0.0
 
     br = _continue(flow2_recorded, dim, x0, p0, p_min=opt.p_min, p_max=opt.p_max,
-                   direction=direction, ds=opt.ds, ds_min=opt.ds_min, ds_max=opt.ds_max,
-                   max_steps=opt.max_steps, parameter_scale=scale, tol=opt.tol,
-                   progress=progress, u_bounds=back_on_old_branch, pname=opt.pname,
+                   direction=direction, **_steps(opt), progress=progress,
+                   u_bounds=back_on_old_branch, pname=opt.pname,
                    period_multiple=2 * k)
     note = (f"period-{2 * k}T branch switched at the period-doubling {opt.pname} = {p_pd:.8g} "
             f"(ε = {eps:.3g}, curvature (p − p_PD)/ε² = {curvature:.4g})")
@@ -328,7 +342,8 @@ def switch_branch(
     x_bp = np.asarray(point["state"], dtype=float).ravel()
     p_bp = float(point["parameter"])
     dim = x_bp.size
-    scale = float(opt.parameter_scale)
+    steps = _steps(opt)
+    scale, ds = steps["parameter_scale"], steps["ds"]
     prob = _CachedProblem(flow, dim)
     idx = int(point.get("index", 0))
     tangents = branch.continuation.tangent
@@ -344,8 +359,8 @@ def switch_branch(
         reason = ""
         for fac in (1.0, 0.25, 4.0):
             start, reason = correct_on_hyperplane(
-                prob.residual, x_bp, p_bp, sgn * bt.new, opt.ds * fac, jacobian=prob.jacobian,
-                parameter_scale=scale, tol=opt.tol, max_deviation=0.5 * opt.ds * fac)
+                prob.residual, x_bp, p_bp, sgn * bt.new, ds * fac, jacobian=prob.jacobian,
+                parameter_scale=scale, tol=opt.continuation.tol, max_deviation=0.5 * ds * fac)
             if start is not None:
                 break
         if start is None:
@@ -353,9 +368,8 @@ def switch_branch(
                               f"branch ({reason})", k, dim))
             continue
         br = _continue(flow, dim, start.u, start.parameter, p_min=opt.p_min, p_max=opt.p_max,
-                       direction=start.direction, ds=opt.ds, ds_min=opt.ds_min,
-                       ds_max=opt.ds_max, max_steps=opt.max_steps, parameter_scale=scale,
-                       tol=opt.tol, progress=progress, pname=opt.pname, period_multiple=k)
+                       direction=start.direction, **_steps(opt), progress=progress,
+                       pname=opt.pname, period_multiple=k)
         note = (f"branch switched at the branch point {opt.pname} = {p_bp:.8g} "
                 f"(branching equation a11, a12, a22 = "
                 f"{', '.join(f'{c:.3g}' for c in bt.coefficients)})")
@@ -376,7 +390,7 @@ def _distance(branch: OrbitBranch, x: np.ndarray, p: float, opt: SwitchOptions) 
     last state and its image one base period on (a 2kT orbit seen from its other phase is
     not known here, so the state alone is compared, and the parameter)."""
     dx = float(np.linalg.norm(branch.state[-1] - x))
-    dp = (float(branch.parameter[-1]) - p) / opt.parameter_scale
+    dp = (float(branch.parameter[-1]) - p) / _steps(opt)["parameter_scale"]
     return math.hypot(dx, dp)
 
 
@@ -419,6 +433,7 @@ def switch_all(
         Messages of the switches that found no branch.
     """
     opt = options or SwitchOptions()
+    steps = _steps(opt)
     done: list[dict] = []
     new: list[OrbitBranch] = []
     notes: list[str] = []
@@ -438,13 +453,13 @@ def switch_all(
                 continue
             x = np.asarray(sp["state"], dtype=float)
             x_scale = 1.0 + float(np.max(np.abs(x)))
-            p_tol = 1e-6 * max(1.0, abs(float(sp["parameter"]))) + 1e-9 * opt.parameter_scale
+            p_tol = 1e-6 * max(1.0, abs(float(sp["parameter"]))) + 1e-9 * steps["parameter_scale"]
             sp = {**sp, "period_multiple": m}
             if any(_same_point(sp, q, 1e-5 * x_scale, p_tol) for q in done):
                 continue
             if kind == "period-doubling" and any(
                     b.period_multiple == 2 * m and b.outcome == "returned"
-                    and _distance(b, x, float(sp["parameter"]), opt) <= 2.0 * opt.ds_max
+                    and _distance(b, x, float(sp["parameter"]), opt) <= 2.0 * steps["ds_max"]
                     for b in new):
                 continue  # a period-2kT bubble already closed here
             if len(done) >= max_switches:
@@ -533,6 +548,5 @@ def continue_period_map(
     opt = options or SwitchOptions()
     x0 = np.asarray(x0, dtype=float).ravel()
     return _continue(flow, x0.size, x0, float(p0), p_min=opt.p_min, p_max=opt.p_max,
-                     direction=direction, ds=opt.ds, ds_min=opt.ds_min, ds_max=opt.ds_max,
-                     max_steps=opt.max_steps, parameter_scale=opt.parameter_scale, tol=opt.tol,
-                     progress=progress, pname=opt.pname, period_multiple=period_multiple)
+                     direction=direction, **_steps(opt), progress=progress, pname=opt.pname,
+                     period_multiple=period_multiple)

@@ -4,18 +4,27 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import Any, Literal
 
 import numpy as np
 
+from beamgyro.continuation.options import (
+    CONTINUATION_NAMES,
+    ContinuationOptions,
+    embeds_continuation,
+)
 from beamgyro.device import DeviceError
 from beamgyro.shooting.generic import _TWO_PI, Contact, ForcedSystem, Method, _ScipyFlow
-
 
 # =============================================================================================
 # the gyroscope ROM: compiled and SciPy flows
 # =============================================================================================
+SHOOTING_CONTINUATION = ContinuationOptions()
+"""The shooting methods' continuation defaults (``ds``, ``ds_max`` None: 0.02, 0.08)."""
+
+
+@embeds_continuation(SHOOTING_CONTINUATION, CONTINUATION_NAMES)
 @dataclass(frozen=True)
 class ShootingOptions:
     """Numerical options of the ROM shooting (all optional keyword arguments).
@@ -27,14 +36,17 @@ class ShootingOptions:
         orbits close to contact and, with N > 1 modes per axis, to π ω̂_max / Ω̂_e (stability of
         the explicit steps for the highest mode).
     rtol, atol : solve_ivp tolerances (scipy path).
-    tol : Newton tolerance (relative step size).
     max_iter : Newton iterations of a single orbit.
-    ds, ds_min, ds_max : continuation arclength steps (scaled by ``parameter_scale``).
-    parameter_scale : parameter unit in the arclength (default: the bandwidth f_q/Q_D in Hz for
-        σ, 0.5 V for V_AC).
-    max_steps : maximal continuation steps per branch.
-    two_sided : also continue from the other end of the range when the first branch does not
-        return to the orbit found there (other branches, or beyond a contact gap).
+    continuation : the continuation settings
+        (:class:`~beamgyro.continuation.options.ContinuationOptions`; its ``tol`` is also the
+        Newton tolerance of a single orbit). Its fields are accepted as flat keywords and
+        read back as attributes: ``tol`` (Newton tolerance, relative step size, 1e-10),
+        ``ds``, ``ds_min``, ``ds_max`` (arclength steps scaled by ``parameter_scale``;
+        ``ds``, ``ds_max`` default to 0.02, 0.08), ``parameter_scale`` (parameter unit in
+        the arclength, default: the bandwidth f_q/Q_D in Hz for σ, 0.5 V for V_AC),
+        ``max_steps`` (per branch, 3000), ``two_sided`` (also continue from the other end of
+        the range when the first branch does not return to the orbit found there: other
+        branches, or beyond a contact gap).
     samples : points of each stored orbit trajectory (``periodic_orbit``).
     ac_squared : keep the V_AC² cos²(Ω_e t) part of the electrostatic force (the exact model,
         default). ``False`` drops it (V_w² → V_DC² + 2 V_DC V_AC cos Ω_e t): the reading that
@@ -62,14 +74,8 @@ class ShootingOptions:
     n_steps: int = 64
     rtol: float = 1e-11
     atol: float = 1e-13
-    tol: float = 1e-10
     max_iter: int = 30
-    ds: float | None = None
-    ds_min: float = 1e-6
-    ds_max: float | None = None
-    parameter_scale: float | None = None
-    max_steps: int = 3000
-    two_sided: bool = True
+    continuation: ContinuationOptions = field(default_factory=lambda: SHOOTING_CONTINUATION)
     samples: int = 257
     ac_squared: bool = True
     contact_threshold: float = 1.0
@@ -85,14 +91,15 @@ def shooting_options(**kw: Any) -> ShootingOptions:
     Parameters
     ----------
     **kw
-        Fields of :class:`ShootingOptions` to override.
+        Fields of :class:`ShootingOptions` to override, and the flat continuation names
+        (``ds``, ``ds_max``, ``tol``, ...: :class:`ShootingOptions`' ``continuation``).
 
     Returns
     -------
     ShootingOptions
         The options; an unknown name or a value outside its rule raises DeviceError.
     """
-    names = {f.name for f in fields(ShootingOptions)}
+    names = {f.name for f in fields(ShootingOptions)} | set(CONTINUATION_NAMES)
     for k, v in kw.items():
         if k not in names:
             raise DeviceError(f"{k} = {v!r}: unknown shooting option (known: "

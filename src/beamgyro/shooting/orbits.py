@@ -265,7 +265,8 @@ def periodic_orbit(
             return _build_orbit(flow, x0, sigma_hz, None, "no-convergence", msg0, 0, math.nan,
                                 opts.samples)
         x0 = start
-    x, phi, rn, it, outcome, msg = _settle(flow, x0, sigma_hz, opts.tol, opts.max_iter)
+    x, phi, rn, it, outcome, msg = _settle(flow, x0, sigma_hz, opts.continuation.tol,
+                                              opts.max_iter)
     return _build_orbit(flow, x, sigma_hz, phi, outcome, msg, it, rn, opts.samples)
 
 
@@ -297,7 +298,7 @@ def start_orbit(flow: RomFlow, p: float, opts: ShootingOptions,
     d = flow.d
     sigma, vac = flow.point(p)
     x0 = linear_orbit(d.rom, sigma, vac)[0]
-    x, phi, _, _, outcome, msg = _newton(flow, x0, p, opts.tol, opts.max_iter)
+    x, phi, _, _, outcome, msg = _newton(flow, x0, p, opts.continuation.tol, opts.max_iter)
     if outcome == "converged" and (avoid is None or not _same_orbit(x, avoid)):
         return x, msg
     if outcome == "converged":
@@ -309,9 +310,10 @@ def start_orbit(flow: RomFlow, p: float, opts: ShootingOptions,
     ramp.n_steps = flow.n_steps
     br = _continue(ramp, 2 * d.n, np.concatenate([d.rom.static_equilibrium_cached,
                                                   np.zeros(d.n)]), 0.0,
-                   p_min=-1e-12, p_max=vac, direction=1, ds=0.05, ds_min=opts.ds_min,
-                   ds_max=0.2, max_steps=opts.max_steps, parameter_scale=0.5, tol=opts.tol,
-                   pname="vac_v")
+                   p_min=-1e-12, p_max=vac, direction=1, ds=0.05,
+                   ds_min=opts.continuation.ds_min, ds_max=0.2,
+                   max_steps=opts.continuation.max_steps, parameter_scale=0.5,
+                   tol=opts.continuation.tol, pname="vac_v")
     if br.outcome == "bound" and abs(br.parameter[-1] - vac) < 1e-9:
         x = br.state[-1].copy()
         if avoid is None or not _same_orbit(x, avoid):

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -159,11 +160,13 @@ def sweep_branches(flow: RomFlow, lo: float, hi: float, opts: ShootingOptions, s
         (the branches, a note on how the sweep ended).
     """
     n2 = 2 * flow.d.n
+    cont = opts.continuation
+    steps = cont.engine_keywords(ds_default, ds_max_default, scale)
     ends = (hi, lo) if start_high else (lo, hi)
     branches: list[OrbitBranch] = []
     notes = []
     for k, p_start in enumerate(ends):
-        if k == 1 and not opts.two_sided:
+        if k == 1 and not cont.two_sided:
             break
         avoid = None
         if k == 1 and branches:
@@ -178,10 +181,7 @@ def sweep_branches(flow: RomFlow, lo: float, hi: float, opts: ShootingOptions, s
             continue
         try:
             br = _continue(flow, n2, x0, p_start, p_min=lo, p_max=hi,
-                           direction=-1 if p_start == hi else 1,
-                           ds=opts.ds or ds_default, ds_min=opts.ds_min,
-                           ds_max=opts.ds_max or ds_max_default, max_steps=opts.max_steps,
-                           parameter_scale=scale, tol=opts.tol, progress=progress,
+                           direction=-1 if p_start == hi else 1, **steps, progress=progress,
                            pname=flow.pname)
         except KeyboardInterrupt:  # pragma: no cover - the engine already catches it
             break
@@ -191,10 +191,8 @@ def sweep_branches(flow: RomFlow, lo: float, hi: float, opts: ShootingOptions, s
     if opts.switch and not any(b.outcome == "interrupted" for b in branches):
         from beamgyro.shooting.branch_switching import SwitchOptions, switch_all
 
-        sw = SwitchOptions(p_min=lo, p_max=hi, ds=opts.ds or ds_default, ds_min=opts.ds_min,
-                           ds_max=opts.ds_max or ds_max_default, max_steps=opts.max_steps,
-                           parameter_scale=scale, tol=opts.tol, epsilon=opts.switch_epsilon,
-                           pname=flow.pname)
+        sw = SwitchOptions(p_min=lo, p_max=hi, continuation=replace(cont, **steps),
+                           epsilon=opts.switch_epsilon, pname=flow.pname)
         new, failed = switch_all(flow, branches, sw, opts.max_period_multiple, progress)
         branches += new
         notes += failed
@@ -254,7 +252,7 @@ def frequency_response(
                           "stay > 0")
     flow = RomFlow(data, "sigma_hz", vac, opts)
     bw = data.f_q / rom.device.operation.quality_factor_drive
-    scale = opts.parameter_scale or bw
+    scale = opts.continuation.parameter_scale or bw
     branches, note = sweep_branches(flow, lo, hi, opts, scale, 0.02, 0.08, progress, True)
     return _collect(flow, branches, "frequency-response", {"vac_v": vac}, t0, note)
 
@@ -302,7 +300,7 @@ def force_response(
     if data.f_q + sigma_hz <= 0:
         raise DeviceError(f"sigma_hz = {sigma_hz}: the forcing frequency f_q + σ must be > 0")
     flow = RomFlow(data, "vac_v", sigma_hz, opts)
-    scale = opts.parameter_scale or 0.5
+    scale = opts.continuation.parameter_scale or 0.5
     # low end first: at V_AC = 0 the orbit is the static equilibrium
     branches, note = sweep_branches(flow, lo, hi, opts, scale, 0.02, 0.08, progress, False)
     return _collect(flow, branches, "force-response", {"sigma_hz": sigma_hz}, t0, note)
@@ -321,7 +319,8 @@ def _orbits_on_response(flow: RomFlow, fr: ResponseResult, sigma_hz: float,
                 continue
             frac = (sigma_hz - s[i]) / (s[i + 1] - s[i])
             guess = st[i] + frac * (st[i + 1] - st[i])
-            x, phi, rn, it, outcome, msg = _newton(flow, guess, sigma_hz, opts.tol, opts.max_iter)
+            x, phi, rn, it, outcome, msg = _newton(flow, guess, sigma_hz,
+                                                   opts.continuation.tol, opts.max_iter)
             if outcome != "converged" or any(_same_orbit(x, f) for f in found):
                 continue
             found.append(x)
