@@ -52,6 +52,7 @@ VALIDATED = (
     "beamgyro.structure.contact",
     "beamgyro.continuation",
     "beamgyro.continuation.corrector",
+    "beamgyro.continuation.options",
     "beamgyro.continuation.engine",
     "beamgyro.continuation.events",
     "beamgyro.continuation.fold_curves",

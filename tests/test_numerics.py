@@ -15,6 +15,7 @@ from beamgyro.numerics.newton import (
     MapContact,
     NewtonOptions,
     finite_difference_map,
+    newton_solve,
     solve_period_map,
 )
 from beamgyro.numerics.orbit import PeriodicOrbit
@@ -194,6 +195,111 @@ def test_newton_reports_contact_and_singular_maps_as_outcomes():
     assert res.outcome == "singular"
     res = solve_period_map(touching, np.array([1.5]))
     assert res.outcome == "contact" and res.n_iterations == 0
+
+
+def _circle(x):  # x² + y² = 4 on y = x³: an independent root by the scalar equation
+    return np.array([x[0] ** 2 + x[1] ** 2 - 4.0, x[1] - x[0] ** 3])
+
+
+def _circle_jac(x):
+    return np.array([[2 * x[0], 2 * x[1]], [-3 * x[0] ** 2, 1.0]])
+
+
+def test_newton_solve_converges_quadratically_to_an_independent_root():
+    from scipy.optimize import brentq
+
+    a = brentq(lambda t: t**2 + t**6 - 4.0, 0.5, 2.0, xtol=1e-15)  # x² + x⁶ = 4
+    steps = []
+
+    def fun(x):
+        steps.append(x.copy())
+        return _circle(x)
+
+    res = newton_solve(fun, _circle_jac, np.array([1.0, 1.5]))
+    assert res.success and res.outcome == "converged"
+    np.testing.assert_allclose(res.x, [a, a**3], rtol=1e-14)
+    err = [float(np.max(np.abs(x - [a, a**3]))) for x in steps]
+    # quadratic: e_{k+1} / e_k² stays bounded once close
+    assert err[-1] < 1e-6 and err[-1] <= 10.0 * err[-2] ** 2
+    # the stopping rule: the last step is below tol (1 + max|x|), the one before is not
+    assert res.n_iterations == len(steps)  # no evaluation at the converged point
+
+
+def test_newton_solve_stopping_rules_and_outcomes():
+    x0 = np.array([1.0, 1.5])
+    # an absolute step tolerance far looser than the relative one stops earlier
+    loose = newton_solve(_circle, _circle_jac, x0, NewtonOptions(max_step=np.inf,
+                                                                 backtrack="none",
+                                                                 step_atol=1e-3))
+    tight = newton_solve(_circle, _circle_jac, x0)
+    assert loose.success and loose.n_iterations < tight.n_iterations
+    # the residual rule stops before a step
+    res = newton_solve(_circle, _circle_jac, tight.x, NewtonOptions(
+        max_step=np.inf, backtrack="none", residual_tol=1e-10))
+    assert res.success and res.n_iterations == 0
+    # too few iterations
+    res = newton_solve(_circle, _circle_jac, x0, NewtonOptions(max_iter=2, max_step=np.inf,
+                                                               backtrack="none"))
+    assert res.outcome == "no-convergence" and "2 iterations" in res.message
+    # a singular Jacobian: stop, or a least-squares step (x² = 0 from x = 0 is already solved
+    # in the least-squares sense: the step is zero)
+    sq = (lambda x: np.array([x[0] ** 2]), lambda x: np.array([[2.0 * x[0]]]))
+    assert newton_solve(*sq, np.array([0.0])).outcome == "singular"
+    res = newton_solve(*sq, np.array([0.0]), NewtonOptions(max_step=np.inf, backtrack="none",
+                                                           singular="lstsq"))
+    assert res.success and res.x[0] == 0.0
+    # an iterate outside the valid region
+    res = newton_solve(_circle, _circle_jac, x0, valid=lambda x: x[1] < 1.5)
+    assert res.outcome == "invalid" and not res.success
+
+
+def test_newton_solve_damping_and_backtracking():
+    # arctan(x) = 0 from x = 2: full Newton steps diverge, residual backtracking converges
+    f = (lambda x: np.arctan(x), lambda x: np.array([[1.0 / (1.0 + x[0] ** 2)]]))
+    with np.errstate(over="ignore", invalid="ignore"):
+        full = newton_solve(*f, np.array([2.0]))
+    assert not full.success
+    back = newton_solve(*f, np.array([2.0]), NewtonOptions(max_step=np.inf,
+                                                           backtrack="residual"))
+    assert back.success and abs(back.x[0]) < 1e-12
+    # with backtracking the Jacobian of the solution itself is returned
+    assert back.jacobian[0, 0] == pytest.approx(1.0, abs=1e-20)
+    # a bounded step: max|Δx| <= max_step per iteration
+    xs = []
+    res = newton_solve(lambda x: xs.append(x.copy()) or f[0](x), f[1], np.array([2.0]),
+                       NewtonOptions(max_step=0.5, backtrack="residual"))
+    assert res.success and np.max(np.abs(np.diff(np.array(xs)[:, 0]))) <= 0.5 + 1e-15
+
+    # where the function cannot be evaluated the step is halved ("contact" rule)
+    class Wall(Exception):
+        pass
+
+    def walled(x):
+        if x[0] > 1.0:
+            raise Wall("beyond the wall")
+        return np.array([x[0] - 1.5 + 0.6 * x[0] ** 2])  # root at 0.9221
+
+    res = newton_solve(walled, lambda x: np.array([[1.0 + 1.2 * x[0]]]), np.array([0.0]),
+                       NewtonOptions(max_step=np.inf), failures=(Wall,))
+    assert res.success and res.x[0] == pytest.approx((-1 + math.sqrt(1 + 3.6)) / 1.2)
+    res = newton_solve(walled, lambda x: np.array([[1.0]]), np.array([2.0]),
+                       NewtonOptions(max_step=np.inf), failures=(Wall,))
+    assert res.outcome == "failed-start" and isinstance(res.error, Wall)
+
+
+def test_period_map_newton_is_newton_solve_on_the_map():
+    a = np.array([[0.3, 0.2], [-0.1, 0.5]])
+
+    def pmap(x, _j):
+        return a @ x + 0.1 * np.sin(x) + np.array([1.0, -2.0]), a + 0.1 * np.diag(np.cos(x))
+
+    res = solve_period_map(pmap, np.zeros(2))
+    ref = newton_solve(lambda x: pmap(x, True)[0] - x, lambda x: pmap(x, True)[1] - np.eye(2),
+                       np.zeros(2), NewtonOptions())
+    assert res.success and ref.success and res.n_iterations == ref.n_iterations
+    np.testing.assert_array_equal(res.x, ref.x)
+    # the period map's Jacobian is the monodromy ∂Φ/∂x at the fixed point, not Φ' − I
+    np.testing.assert_array_equal(res.jacobian, pmap(res.x, True)[1])
 
 
 # -- one periodic-orbit type from three sources ----------------------------------------------

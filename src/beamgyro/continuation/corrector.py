@@ -9,6 +9,7 @@ from collections.abc import Callable
 import numpy as np
 
 from beamgyro.continuation.results import _EPS, JacobianFn, ResidualFn
+from beamgyro.numerics.newton import NewtonOptions, newton_solve
 
 
 class _Solver:
@@ -150,31 +151,49 @@ class _Solver:
     def correct_fixed_parameter(
         self, u: np.ndarray, q: float
     ) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None, str]:
-        """Newton in ``u`` at fixed scaled parameter ``q`` (least squares if singular)."""
+        """Newton in ``u`` at fixed scaled parameter ``q`` (least squares if singular).
+
+        The one dense Newton (:func:`beamgyro.numerics.newton.newton_solve`: full steps,
+        ``max|du| <= tol (1 + max|u|)``); the Jacobians returned are those of the last
+        evaluated iterate.
+        """
         n = self.n
-        z = np.append(np.asarray(u, dtype=float), q)
-        for _ in range(self.max_newton):
-            try:
-                f = self.residual(z)
-                if not np.all(np.isfinite(f)):
-                    return None, None, None, "non-finite residual"
-                ju, jq = self.jacobian(z, f)
-                try:
-                    du = np.linalg.solve(ju, f)
-                except np.linalg.LinAlgError:
-                    du = np.linalg.lstsq(ju, f, rcond=None)[0]
-            except Exception as exc:  # noqa: BLE001
-                return None, None, None, f"{type(exc).__name__} in callback: {exc}"
+        zq = np.append(np.zeros(n), q)
+        last: dict[str, np.ndarray] = {}  # f and J_q of the last evaluated iterate
+
+        def z_of(u: np.ndarray) -> np.ndarray:
+            z = zq.copy()
+            z[:n] = u
+            return z
+
+        def fun(u: np.ndarray) -> np.ndarray:
+            last["f"] = f = self.residual(z_of(u))
+            if not np.all(np.isfinite(f)):
+                raise _NonFinite
+            return f
+
+        def jac(u: np.ndarray) -> np.ndarray:  # right after fun(u): the engine's contract
+            ju, last["jq"] = self.jacobian(z_of(u), last["f"])
             self.n_newton += 1
-            if not np.all(np.isfinite(du)):
-                return None, None, None, "non-finite Newton step"
-            z = z.copy()
-            z[:n] -= du
-            if float(np.max(np.abs(du), initial=0.0)) <= self.tol * (
-                1.0 + float(np.max(np.abs(z[:n]), initial=0.0))
-            ):
-                return z, ju, jq, ""
+            return ju
+
+        try:
+            res = newton_solve(fun, jac, np.asarray(u, dtype=float), NewtonOptions(
+                tol=self.tol, max_iter=self.max_newton, max_step=math.inf, backtrack="none",
+                singular="lstsq"))
+        except _NonFinite:
+            return None, None, None, "non-finite residual"
+        except Exception as exc:  # noqa: BLE001
+            return None, None, None, f"{type(exc).__name__} in callback: {exc}"
+        if res.outcome == "converged":
+            return z_of(res.x), res.jacobian, last["jq"], ""
+        if res.message == "Newton diverged":
+            return None, None, None, "non-finite Newton step"
         return None, None, None, f"no convergence in {self.max_newton} Newton iterations"
+
+
+class _NonFinite(Exception):
+    """A non-finite residual in the fixed-parameter corrector."""
 
 
 def _illinois(

@@ -1,18 +1,35 @@
-"""The one Newton solver for fixed points of a period map, P(x) = Φ_T(x) − x = 0 (eq. 1.6).
+"""The one dense Newton solver, f(x) = 0, and its period-map form P(x) = Φ_T(x) − x = 0.
 
-Shooting (analytic monodromy from the variational equations) and attractor refinement in
-global dynamics (finite-difference Jacobian of an m-period Poincaré map) both call
-:func:`solve_period_map`; they differ only in the options they pass:
+:func:`newton_solve` is the package's Newton iteration for dense systems. Its callers differ
+only in the :class:`NewtonOptions` they pass: the period map of shooting and of attractor
+refinement (:func:`solve_period_map`, eq. 1.6), the static equilibrium of the ROM, the
+steady states of the slow flow, the fixed-parameter corrector of the continuation engine.
 
-* ``backtrack="contact"`` — a trial step whose orbit reaches the electrode is halved (the
-  map raises :class:`MapContact`); otherwise the full (step-limited) Newton step is taken.
-* ``backtrack="residual"`` — a trial step is halved until the scaled residual decreases
-  (robust next to cyclic folds, where the map is strongly nonlinear).
+One iteration at x: f = f(x), J = jac(x) (``jac`` is always called right after ``fun`` at
+the same x, so a caller may share work between them), the Newton step Δx = −J⁻¹ f (least
+squares where J is singular with ``singular="lstsq"``), damped to λ = min(1, max_step /
+max abs(w·Δx)), then
 
-Convergence: the accepted step satisfies max abs(scale·Δx) ≤ ``tol``·(1 + max abs(x)), or the scaled
-residual max abs(scale·P(x)) is below ``residual_tol``. ``accept_tol`` (> 0) accepts a point whose
-residual is that small when the iteration stalls (backtracking exhausted or ``max_iter``
-reached). ``scale`` weights the state components (default ones).
+* ``backtrack="none"`` — the step is taken; f and J at the new point are evaluated by the
+  next iteration (a converged run does not evaluate them at the solution: its ``jacobian``
+  is the last one evaluated);
+* ``backtrack="contact"`` — the trial point x + λΔx is evaluated at once; where ``fun``
+  raises one of ``failures`` (the period map: :class:`MapContact`, the orbit reaches the
+  electrode) λ is halved, down to 1e-4;
+* ``backtrack="residual"`` — λ is also halved until the scaled residual decreases (at most
+  ``max_halvings`` times; robust next to cyclic folds, where the map is strongly
+  nonlinear).
+
+With backtracking the accepted point's Jacobian is evaluated before the stopping test, so
+the result carries f and J at the solution.
+
+Stopping rule (the only one): converged when, before a step, the scaled residual max abs(w·f)
+is below ``residual_tol`` (> 0), or when the accepted step satisfies max abs(w·λΔx) ≤
+``tol``·(1 + max abs(x)) — or ≤ ``step_atol`` where that is set (an absolute step
+tolerance); otherwise after ``max_iter`` iterations (or a stalled backtracking) the run
+fails, unless ``accept_tol`` (> 0) accepts a point whose scaled residual is that small. A
+trial point outside ``valid`` or a non-finite iterate stops the run. ``scale`` (w) weights
+the components (default ones).
 """
 
 from __future__ import annotations
@@ -25,7 +42,7 @@ from typing import Literal
 import numpy as np
 
 __all__ = ["MapContact", "NewtonOptions", "NewtonResult", "finite_difference_map",
-           "solve_period_map"]
+           "newton_solve", "solve_period_map"]
 
 
 class MapContact(Exception):
@@ -34,40 +51,59 @@ class MapContact(Exception):
 
 @dataclass(frozen=True)
 class NewtonOptions:
-    """Options of :func:`solve_period_map` (see the module doc).
+    """Options of :func:`newton_solve` and :func:`solve_period_map` (see the module doc).
+
+    The defaults are the period map's (:func:`solve_period_map`); :func:`newton_solve`
+    without options takes full steps, ``NewtonOptions(max_step=inf, backtrack="none")``.
 
     Attributes
     ----------
-    tol : relative step tolerance.
+    tol : relative step tolerance: max abs(w·Δx) ≤ tol·(1 + max abs(x)).
     max_iter : Newton iterations.
     max_step : bound of max abs(scale·Δx) for one iteration (states are O(gap) for the ROM).
-    backtrack : "contact" or "residual".
+    backtrack : "none", "contact" or "residual" (module doc).
     residual_tol : converged when the scaled residual is below it (0: off).
     accept_tol : accept a stalled iteration whose scaled residual is below it (0: off).
     max_halvings : trial-step halvings of the residual backtracking.
+    step_atol : absolute step tolerance, max abs(w·Δx) ≤ step_atol, in place of the relative
+        one (None: the relative rule).
+    singular : "stop" (outcome "singular") or "lstsq" (least-squares step) where J is
+        singular.
     """
 
     tol: float = 1e-10
     max_iter: int = 30
     max_step: float = 0.2
-    backtrack: Literal["contact", "residual"] = "contact"
+    backtrack: Literal["none", "contact", "residual"] = "contact"
     residual_tol: float = 0.0
     accept_tol: float = 0.0
     max_halvings: int = 10
+    step_atol: float | None = None
+    singular: Literal["stop", "lstsq"] = "stop"
+
+
+DENSE = NewtonOptions(max_step=math.inf, backtrack="none")
+"""Plain Newton: full steps, no backtracking (the default of :func:`newton_solve`)."""
 
 
 @dataclass(frozen=True, eq=False)
 class NewtonResult:
-    """Outcome of :func:`solve_period_map`.
+    """Outcome of :func:`newton_solve` / :func:`solve_period_map`.
 
     Attributes
     ----------
-    x : the last iterate (the fixed point when ``success``).
-    jacobian : ∂Φ_T/∂x at ``x`` (the monodromy matrix for a one-period map), or None.
-    residual_norm : abs(Φ_T(x) − x) (2-norm, unscaled) at ``x``.
+    x : the last iterate (the solution when ``success``).
+    jacobian : the Jacobian at ``x`` (of f for :func:`newton_solve` — with backtracking
+        "none", of the last evaluated iterate —; ∂Φ_T/∂x, the monodromy matrix for a
+        one-period map, for :func:`solve_period_map`), or None.
+    residual_norm : abs(f) (2-norm, unscaled) at the last evaluated iterate.
     n_iterations : Newton iterations done.
-    outcome : "converged", "contact", "singular" or "no-convergence".
+    outcome : "converged", "singular", "no-convergence", "invalid" (an iterate outside
+        ``valid``) or, where ``fun`` raised one of ``failures``, "failed-start" (at x0),
+        "failed-step" (along every damped step), "failed-jacobian" (evaluating J at the
+        accepted point); :func:`solve_period_map` calls the last three "contact".
     message : what happened, for people.
+    error : the exception of a failed evaluation (None otherwise).
     """
 
     x: np.ndarray
@@ -76,11 +112,143 @@ class NewtonResult:
     n_iterations: int
     outcome: str
     message: str
+    error: BaseException | None = None
 
     @property
     def success(self) -> bool:
         """True when converged."""
         return self.outcome == "converged"
+
+
+def newton_solve(fun: Callable[[np.ndarray], np.ndarray],
+                 jac: Callable[[np.ndarray], np.ndarray], x0: np.ndarray,
+                 options: NewtonOptions | None = None, *, scale: np.ndarray | None = None,
+                 failures: tuple[type[BaseException], ...] = (),
+                 valid: Callable[[np.ndarray], bool] | None = None) -> NewtonResult:
+    """Newton's method on the dense system f(x) = 0 (the one stopping rule: module doc).
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(x) -> f`` (m,).
+    jac : callable
+        ``jac(x) -> J`` (m, m), called right after ``fun(x)`` at the same x.
+    x0 : ndarray
+        Initial guess.
+    options : NewtonOptions, optional
+        Tolerances, iteration limit, damping and backtracking (default: :data:`DENSE`).
+    scale : ndarray, optional
+        Weights w of the components in the step and residual norms.
+    failures : tuple of exception types, optional
+        Exceptions of ``fun`` / ``jac`` that mean "cannot be evaluated here": a trial step is
+        halved ("contact" / "residual" backtracking), elsewhere the run stops with a
+        "failed-..." outcome. Other exceptions propagate.
+    valid : callable, optional
+        ``valid(x) -> bool`` after every step; False stops the run (outcome "invalid").
+
+    Returns
+    -------
+    NewtonResult
+        The last iterate, the Jacobian, the residual and the outcome.
+    """
+    opt = DENSE if options is None else options
+    x = np.array(x0, dtype=float)
+    w = np.ones(x.size) if scale is None else np.asarray(scale, dtype=float)
+    eager = opt.backtrack != "none"
+
+    def norm(v: np.ndarray) -> float:
+        return float(np.max(np.abs(w * v)))
+
+    def done(outcome: str, message: str, it: int, error: BaseException | None = None
+             ) -> NewtonResult:
+        return NewtonResult(x, j, float(np.linalg.norm(f)), it, outcome, message, error)
+
+    try:
+        f = np.asarray(fun(x), dtype=float)
+        j = np.asarray(jac(x), dtype=float) if eager else None
+    except failures as exc:
+        return NewtonResult(x, None, math.inf, 0, "failed-start",
+                            f"the initial guess cannot be evaluated ({exc})", exc)
+    for it in range(1, opt.max_iter + 1):
+        if f is None:
+            try:
+                f = np.asarray(fun(x), dtype=float)
+            except failures as exc:
+                return NewtonResult(x, None, math.inf, it - 1, "failed-step",
+                                    f"the Newton step leads where f cannot be evaluated ({exc})",
+                                    exc)
+        rn = norm(f)
+        if opt.residual_tol > 0 and rn < opt.residual_tol:
+            return done("converged", f"converged in {it - 1} Newton iterations", it - 1)
+        if j is None:
+            try:
+                j = np.asarray(jac(x), dtype=float)
+            except failures as exc:
+                return done("failed-jacobian", f"the Jacobian cannot be evaluated ({exc})",
+                            it - 1, exc)
+        try:
+            dx = np.linalg.solve(j, -f)
+        except np.linalg.LinAlgError:
+            if opt.singular != "lstsq":
+                return done("singular", "the Jacobian is singular", it)
+            dx = np.linalg.lstsq(j, -f, rcond=None)[0]
+        big = norm(dx)
+        lam = min(1.0, opt.max_step / big) if big > 0 else 1.0
+        if eager:
+            halvings = 0
+            while True:
+                xn = x + lam * dx
+                try:
+                    fn = np.asarray(fun(xn), dtype=float)
+                except failures as exc:
+                    lam *= 0.5
+                    halvings += 1
+                    if lam < 1e-4 or (opt.backtrack == "residual"
+                                      and halvings > opt.max_halvings):
+                        return done("failed-step", f"every damped step fails ({exc})", it, exc)
+                    continue
+                if opt.backtrack == "contact" or norm(fn) < rn:
+                    break
+                lam *= 0.5
+                halvings += 1
+                if halvings >= opt.max_halvings:
+                    if opt.accept_tol > 0 and rn < opt.accept_tol:
+                        return done("converged",
+                                    "converged (residual below the acceptance tolerance)", it)
+                    return done("no-convergence",
+                                "the residual does not decrease along the Newton step", it)
+            try:
+                jn = np.asarray(jac(xn), dtype=float)
+            except failures as exc:
+                return done("failed-jacobian", f"the Jacobian cannot be evaluated ({exc})",
+                            it, exc)
+            x, f, j = xn, fn, jn
+        else:
+            x = x + lam * dx
+            f_last, j_last = f, j
+            f, j = None, None
+        if not np.all(np.isfinite(x)):
+            return NewtonResult(x, None, math.inf, it, "no-convergence", "Newton diverged")
+        if valid is not None and not valid(x):
+            if f is None:
+                f, j = f_last, j_last
+            return done("invalid", "an iterate left the valid region", it)
+        limit = (opt.tol * (1.0 + float(np.max(np.abs(x)))) if opt.step_atol is None
+                 else opt.step_atol)
+        if lam * big <= limit:
+            if f is None:
+                f, j = f_last, j_last
+            return done("converged", f"converged in {it} Newton iterations", it)
+    if f is None:
+        if opt.accept_tol > 0:
+            f = np.asarray(fun(x), dtype=float)
+            j = None
+        else:
+            f, j = f_last, j_last
+    ok = opt.accept_tol > 0 and norm(f) < opt.accept_tol
+    return done("converged" if ok else "no-convergence",
+                "converged (residual below the acceptance tolerance)" if ok
+                else f"no convergence in {opt.max_iter} iterations", opt.max_iter)
 
 
 PeriodMap = Callable[[np.ndarray, bool], tuple[np.ndarray, np.ndarray | None]]
@@ -120,7 +288,7 @@ def finite_difference_map(batch_map: Callable[[np.ndarray], np.ndarray], eps: np
 def solve_period_map(period_map: PeriodMap, x0: np.ndarray,
                      options: NewtonOptions | None = None,
                      scale: np.ndarray | None = None) -> NewtonResult:
-    """Newton iteration on P(x) = Φ_T(x) − x.
+    """Newton iteration on P(x) = Φ_T(x) − x (:func:`newton_solve` on the period map).
 
     Parameters
     ----------
@@ -131,80 +299,49 @@ def solve_period_map(period_map: PeriodMap, x0: np.ndarray,
     x0 : ndarray
         Initial guess.
     options : NewtonOptions, optional
-        Tolerances, iteration limits and the backtracking rule.
+        Tolerances, iteration limits and the backtracking rule (default: damped steps of at
+        most 0.2, halved away from contact).
     scale : ndarray, optional
         Weights of the state components in the step and residual norms.
 
     Returns
     -------
     NewtonResult
-        The last iterate, the Jacobian there, the residual and the outcome.
+        The last iterate, the Jacobian ∂Φ_T/∂x there, the residual and the outcome
+        ("contact" where the orbit reaches the electrode).
     """
     opt = options or NewtonOptions()
-    x = np.array(x0, dtype=float)
-    m = x.size
-    w = np.ones(m) if scale is None else np.asarray(scale, dtype=float)
-    eye = np.eye(m)
+    eye = np.eye(np.size(x0))
+    last: dict[str, np.ndarray | None] = {"x": None, "jac": None}
+    first = [True]
+    pairs: list[tuple[np.ndarray, np.ndarray]] = []  # (Φ'(T) − I, Φ'(T)) handed out
 
-    def norm(v: np.ndarray) -> float:
-        return float(np.max(np.abs(w * v)))
+    def fun(x: np.ndarray) -> np.ndarray:
+        # the first evaluation and every trial point of the contact rule carry Φ'(T) at once
+        xt, jac = period_map(x, first[0] or opt.backtrack == "contact")
+        first[0] = False
+        last["x"], last["jac"] = x, jac
+        return xt - x
 
-    try:
-        xt, jac = period_map(x, True)
-    except MapContact as exc:
-        return NewtonResult(x, None, math.inf, 0, "contact",
-                            f"the initial guess reaches contact ({exc})")
-    for it in range(1, opt.max_iter + 1):
-        r = xt - x
-        rn = norm(r)
-        if opt.residual_tol > 0 and rn < opt.residual_tol:
-            return NewtonResult(x, jac, float(np.linalg.norm(r)), it - 1, "converged",
-                                f"converged in {it - 1} Newton iterations")
-        try:
-            dx = np.linalg.solve(jac - eye, -r)
-        except np.linalg.LinAlgError:
-            return NewtonResult(x, jac, float(np.linalg.norm(r)), it, "singular",
-                                "Φ(T) − I is singular (a multiplier is +1)")
-        big = norm(dx)
-        lam = min(1.0, opt.max_step / big) if big > 0 else 1.0
-        halvings = 0
-        while True:
-            xn = x + lam * dx
-            try:
-                xt_n, jac_n = period_map(xn, opt.backtrack == "contact")
-            except MapContact as exc:
-                lam *= 0.5
-                halvings += 1
-                if lam < 1e-4 or (opt.backtrack == "residual" and halvings > opt.max_halvings):
-                    return NewtonResult(x, jac, float(np.linalg.norm(r)), it, "contact", (
-                        f"Newton is driven to contact with the electrode ({exc}): no periodic "
-                        "orbit near the initial guess (dynamic pull-in)"))
-                continue
-            if opt.backtrack == "contact" or norm(xt_n - xn) < rn:
-                break
-            lam *= 0.5
-            halvings += 1
-            if halvings >= opt.max_halvings:
-                ok = opt.accept_tol > 0 and rn < opt.accept_tol
-                return NewtonResult(x, jac, float(np.linalg.norm(r)), it,
-                                    "converged" if ok else "no-convergence",
-                                    "converged (residual below the acceptance tolerance)" if ok
-                                    else "the residual does not decrease along the Newton step")
-        if jac_n is None:
-            try:
-                xt_n, jac_n = period_map(xn, True)
-            except MapContact as exc:
-                return NewtonResult(x, jac, float(np.linalg.norm(r)), it, "contact",
-                                    f"contact while differencing the map ({exc})")
-        x, xt, jac = xn, xt_n, jac_n
-        if not np.all(np.isfinite(x)):
-            return NewtonResult(x, None, math.inf, it, "no-convergence", "Newton diverged")
-        if lam * big <= opt.tol * (1.0 + float(np.max(np.abs(x)))):
-            return NewtonResult(x, jac, float(np.linalg.norm(xt - x)), it, "converged",
-                                f"converged in {it} Newton iterations")
-    r = xt - x
-    ok = opt.accept_tol > 0 and norm(r) < opt.accept_tol
-    return NewtonResult(x, jac, float(np.linalg.norm(r)), opt.max_iter,
-                        "converged" if ok else "no-convergence",
-                        "converged (residual below the acceptance tolerance)" if ok
-                        else f"no convergence in {opt.max_iter} iterations")
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        if last["x"] is not x or last["jac"] is None:
+            _, last["jac"] = period_map(x, True)
+            last["x"] = x
+        raw = np.asarray(last["jac"], dtype=float)
+        pairs.append((raw - eye, raw))
+        return pairs[-1][0]
+
+    res = newton_solve(fun, jacobian, x0, opt, scale=scale, failures=(MapContact,))
+    mono = next((raw for j, raw in reversed(pairs) if j is res.jacobian), None)
+    messages = {
+        "failed-start": f"the initial guess reaches contact ({res.error})",
+        "failed-step": (f"Newton is driven to contact with the electrode ({res.error}): no "
+                        "periodic orbit near the initial guess (dynamic pull-in)"),
+        "failed-jacobian": f"contact while differencing the map ({res.error})",
+        "singular": "Φ(T) − I is singular (a multiplier is +1)"}
+    if res.outcome in messages:
+        outcome = "singular" if res.outcome == "singular" else "contact"
+        return NewtonResult(res.x, mono, res.residual_norm, res.n_iterations, outcome,
+                            messages[res.outcome], res.error)
+    return NewtonResult(res.x, mono, res.residual_norm, res.n_iterations, res.outcome,
+                        res.message, res.error)

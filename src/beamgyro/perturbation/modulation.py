@@ -63,6 +63,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from beamgyro.device import DeviceError
+from beamgyro.numerics.newton import NewtonOptions, newton_solve
 
 if TYPE_CHECKING:  # pragma: no cover
 
@@ -332,16 +333,14 @@ class SlowFlow:
                 iters: int = 12) -> np.ndarray | None:
         u = np.array(u, dtype=float)
         scale = max(float(np.max(np.abs(u))), 1e-300)
-        for _ in range(iters):
-            f = self.cartesian(u, sigma_hz, vac)
-            J = self.jacobian(u, sigma_hz, vac)
-            try:
-                du = np.linalg.solve(J, f)
-            except np.linalg.LinAlgError:
-                break
-            u = u - du
-            if float(np.max(np.abs(du))) <= 1e-13 * scale:
-                return u
+        # the one dense Newton: full steps, max|Δu| <= 1e-13 max|u₀|
+        res = newton_solve(lambda x: self.cartesian(x, sigma_hz, vac),
+                           lambda x: self.jacobian(x, sigma_hz, vac), u,
+                           NewtonOptions(max_iter=iters, max_step=math.inf, backtrack="none",
+                                         step_atol=1e-13 * scale))
+        u = res.x
+        if res.success:
+            return u
         f = self.cartesian(u, sigma_hz, vac)
         jscale = float(np.max(np.abs(self.jacobian(u, sigma_hz, vac)))) * scale
         return u if float(np.max(np.abs(f))) <= 1e-9 * jscale else None

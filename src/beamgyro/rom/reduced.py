@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from beamgyro.device import Device, DeviceError
+from beamgyro.numerics.newton import NewtonOptions, newton_solve
 from beamgyro.rom import coefficients as generated
 from beamgyro.rom import numeric
 from beamgyro.structure.contact import (
@@ -409,20 +410,23 @@ class ReducedOrderModel:
         k = self.rate_stiffness(rate)
         f_rate = self.rate_force(rate)
         s = np.zeros(self.n_dof)
+
+        def stable_side(s: np.ndarray) -> bool:  # the single-mode pull-in at 1/3 of the gap
+            wc, vc = self.center_deflections(s)
+            return bool(wc < 1.0 / 3.0 + 1e-9 and vc < 1.0 / 3.0 + 1e-9)
+
+        # the one dense Newton, full steps, max|Δs| <= 1e-15 (the modal coordinates of a
+        # stable equilibrium are below one gap: the former rule 1e-15 max(1, max|s|))
+        opts = NewtonOptions(max_iter=50, max_step=math.inf, backtrack="none",
+                             step_atol=1e-15)
         for frac in np.linspace(0.2, 1.0, 5):
             vw, vv = frac * self.drive_dc, frac * self.sense_dc
-            ok = False
-            for _ in range(50):
-                res = k @ s - f_rate - self.electrostatic_force(s, vw, vv)
-                step = np.linalg.solve(k - self.electrostatic_stiffness(s, vw, vv), res)
-                s = s - step
-                wc, vc = self.center_deflections(s)
-                if not (wc < 1.0 / 3.0 + 1e-9 and vc < 1.0 / 3.0 + 1e-9):
-                    break
-                if np.max(np.abs(step)) <= 1e-15 * max(1.0, float(np.max(np.abs(s)))):
-                    ok = True
-                    break
-            if not ok:
+            res = newton_solve(
+                lambda s, vw=vw, vv=vv: k @ s - f_rate - self.electrostatic_force(s, vw, vv),
+                lambda s, vw=vw, vv=vv: k - self.electrostatic_stiffness(s, vw, vv), s, opts,
+                valid=stable_side)
+            s = res.x
+            if not res.success:
                 raise DeviceError(
                     f"operation: no stable static equilibrium of the reduced-order model at "
                     f"V_w = {vw:g} V, V_v = {vv:g} V (beyond the single-mode pull-in)")
