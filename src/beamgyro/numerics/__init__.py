@@ -5,7 +5,7 @@
   equations, the compiled electrostatic force);
 - :mod:`~beamgyro.numerics.tableau` — the DOP853 coefficients (Hairer-Nørsett-Wanner);
 - :mod:`~beamgyro.numerics.integrate` — one Runge-Kutta step, an adaptive and a fixed-step driver;
-- :mod:`~beamgyro.numerics.newton` — the one Newton solver of period maps;
+- :mod:`~beamgyro.numerics.newton` — the one dense Newton solver (and its period-map form);
 - :mod:`~beamgyro.numerics.orbit` — :class:`PeriodicOrbit`, the one periodic-orbit result;
 - :mod:`~beamgyro.numerics.status` — the one table of status codes;
 - :mod:`~beamgyro.numerics.roots` — Brent's bracketed scalar root (no SciPy import).

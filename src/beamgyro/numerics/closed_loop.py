@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit
 
 from beamgyro.numerics.equations import rhs
-from beamgyro.numerics.integrate import _solution, _stage_state
+from beamgyro.numerics.integrate import make_step
 from beamgyro.numerics.packed import (
     P_BV,
     P_BW,
@@ -51,7 +51,7 @@ from beamgyro.numerics.packed import (
     o_first_order,
 )
 from beamgyro.numerics.status import DRIVE_CONTACT, NONFINITE, OK, SENSE_CONTACT
-from beamgyro.numerics.tableau import N_STAGES, C
+from beamgyro.numerics.tableau import N_STAGES
 
 __all__ = ["LOOP_SCALARS", "N_DEMOD", "loop_cycle", "loop_rhs", "pack_loop"]
 
@@ -161,15 +161,7 @@ def loop_rhs(t, y, out, row, p, x):
     return OK
 
 
-@njit(cache=True, fastmath=_FM)
-def _step(t, y, h, K, ynew, ytmp, p, x):
-    for s in range(1, N_STAGES):
-        _stage_state(s, y, h, K, ytmp)
-        flag = loop_rhs(t + C[s] * h, ytmp, K, s, p, x)
-        if flag != OK:
-            return flag
-    _solution(y, h, K, ynew)
-    return loop_rhs(t + h, ynew, K, N_STAGES, p, x)
+_step = make_step(loop_rhs)  # the one DOP853 step (numerics.integrate), extra: the loop vector
 
 
 @njit(cache=True, fastmath=_FM)

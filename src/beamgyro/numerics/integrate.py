@@ -14,11 +14,16 @@ drivers:
   fixed step keeps the period map smooth in the state and the parameters, which Newton and the
   continuation's fold location need.
 
-Two step functions share the stage and solution helpers: :func:`rk_step_time` with
-:func:`~beamgyro.numerics.equations.rhs` (state, t̂) and :func:`rk_step_phase` with
-:func:`~beamgyro.numerics.equations.phase_derivative` (state, or state + monodromy + parameter
-sensitivity, τ). Each step has its one right-hand side, so numba optimises it for that one (a
-run-time dispatch over all three made the phase step four times slower).
+The stage loop is written once, :func:`make_step`: it returns the step of one right-hand
+side ``f(t, y, out, row, p, extra)``, bound at import time (a closure), so numba compiles each
+step for its one right-hand side, inlined, exactly as a copy written for it: the time form
+(:func:`rk_step_time`, :func:`~beamgyro.numerics.equations.rhs`, state and t̂), the phase form
+(:func:`rk_step_phase`, :func:`~beamgyro.numerics.equations.phase_derivative`, state or state +
+monodromy + parameter sensitivity, τ) and the closed-loop plant
+(:mod:`beamgyro.numerics.closed_loop`). A run-time dispatch over the right-hand sides made the
+phase step four times slower; a step taking the right-hand side as a first-class argument
+is 5-70 % slower warm, compiles up to twice as long and cannot be cached on disk by numba
+("dynamic globals"): ``benchmarks/bench_dop853_step.py`` measures the three.
 
 Contact is an outcome (status codes of :mod:`beamgyro.numerics.status`). The contact point is
 the packed one (the body's far edge, :mod:`beamgyro.structure.contact`, or the centre) and contact
@@ -35,6 +40,7 @@ point whose contact point reaches the threshold, or whose maximum between two st
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -51,8 +57,8 @@ from beamgyro.numerics.status import (
 )
 from beamgyro.numerics.tableau import E3, E5, N_STAGES, A, B, C
 
-__all__ = ["CONTACT_EPS", "advance", "error_norm", "integrate_fixed", "rk_step_phase",
-           "rk_step_time"]
+__all__ = ["CONTACT_EPS", "advance", "error_norm", "integrate_fixed", "make_step",
+           "rk_step_phase", "rk_step_time"]
 
 _FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
 SAFETY = 0.9
@@ -94,12 +100,53 @@ def _solution(y, h, K, ynew):
         ynew[i] = y[i] + h * acc
 
 
-@njit(cache=True, fastmath=_FM)
+def make_step(f: Any) -> Any:
+    """The DOP853 step of the right-hand side ``f``: the one stage loop of the package.
+
+    Parameters
+    ----------
+    f : numba dispatcher
+        ``f(t, y, out, row, p, extra) -> status``: writes y' at (t, y) into ``out[row]``
+        (``@njit``, ideally ``inline="always"``); ``extra`` is passed through.
+
+    Returns
+    -------
+    numba dispatcher
+        ``step(t, y, h, K, ynew, ytmp, p, extra) -> status``: one step of size h from
+        (t, y) with K[0] = f(t, y) on entry; fills K[1..12] with the stages, ``ynew`` with the
+        8th-order solution and K[12] with f(t + h, ynew) (first-same-as-last). Not cached
+        itself: it is compiled into, and cached with, the drivers that call it.
+    """
+
+    @njit(fastmath=_FM)
+    def step(t, y, h, K, ynew, ytmp, p, extra):  # pragma: no cover - compiled
+        for s in range(1, N_STAGES):
+            _stage_state(s, y, h, K, ytmp)
+            flag = f(t + C[s] * h, ytmp, K, s, p, extra)
+            if flag != OK:
+                return flag
+        _solution(y, h, K, ynew)
+        return f(t + h, ynew, K, N_STAGES, p, extra)
+
+    return step
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _time_rhs(t, y, out, row, p, extra):
+    return rhs(t, y, out, row, p)
+
+
+_phase_step = make_step(phase_derivative)  # extra: variational
+_time_step = make_step(_time_rhs)
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
 def rk_step_phase(variational, t, y, h, K, ynew, ytmp, p):
     """One DOP853 step of size h of the phase form y' = g(τ, y) from (t, y), K[0] = g(t, y).
 
     Fills K[1..12] with the stages, ``ynew`` with the 8th-order solution and K[12] with
-    g(t + h, ynew) (first-same-as-last).
+    g(t + h, ynew) (first-same-as-last): :func:`make_step` of
+    :func:`~beamgyro.numerics.equations.phase_derivative`.
 
     Parameters
     ----------
@@ -126,16 +173,10 @@ def rk_step_phase(variational, t, y, h, K, ynew, ytmp, p):
     int
         OK or the status of a failed stage.
     """
-    for s in range(1, N_STAGES):
-        _stage_state(s, y, h, K, ytmp)
-        flag = phase_derivative(t + C[s] * h, ytmp, K, s, p, variational)
-        if flag != OK:
-            return flag
-    _solution(y, h, K, ynew)
-    return phase_derivative(t + h, ynew, K, N_STAGES, p, variational)
+    return _phase_step(t, y, h, K, ynew, ytmp, p, variational)
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True, fastmath=_FM, inline="always")
 def rk_step_time(t, y, h, K, ynew, ytmp, p):
     """:func:`rk_step_phase` for the time form y' = rhs(t̂, y) (the same stages and solution).
 
@@ -161,13 +202,7 @@ def rk_step_time(t, y, h, K, ynew, ytmp, p):
     int
         OK or the status of a failed stage.
     """
-    for s in range(1, N_STAGES):
-        _stage_state(s, y, h, K, ytmp)
-        flag = rhs(t + C[s] * h, ytmp, K, s, p)
-        if flag != OK:
-            return flag
-    _solution(y, h, K, ynew)
-    return rhs(t + h, ynew, K, N_STAGES, p)
+    return _time_step(t, y, h, K, ynew, ytmp, p, 0.0)
 
 
 @njit(cache=True, fastmath=_FM)
