@@ -12,6 +12,7 @@ import numpy as np
 from beamgyro._core.result import Result
 from beamgyro.device import DeviceError, check_number
 from beamgyro.numerics.orbit import PeriodicOrbit
+from beamgyro.rom.linear import forced_response, steady_state
 from beamgyro.shooting.flow import RomData, RomFlow, ShootingOptions, shooting_options
 from beamgyro.shooting.generic import (
     Contact,
@@ -124,7 +125,7 @@ def linear_orbit(rom: Any, sigma_hz: float, vac: float | None = None
     The static equilibrium s_s at V_DC, the tangent stiffness K_t = K_eff − ∂f_el/∂s and the
     first-harmonic forcing 2 V_DC V_AC ∂f_el/∂(V²) give s(t̂) = s_s + Re(X e^{iΩ̂_e t̂}) with
     (K_t − Ω̂_e² M + iΩ̂_e C_eff) X = F (thesis eqs. 3.48-3.49 with damping and forcing; the V_AC²
-    terms are dropped).
+    terms are dropped): :func:`beamgyro.rom.linear.forced_response`.
 
     Parameters
     ----------
@@ -144,16 +145,10 @@ def linear_orbit(rom: Any, sigma_hz: float, vac: float | None = None
     X : ndarray
         The (n,) complex modal amplitudes; abs(γ·X_q) is the linear drive dynamic amplitude.
     """
-    vac = rom.drive_ac if vac is None else vac
     s0 = rom.static_equilibrium_cached
     om = rom.groups.nondim_from_hz(rom.effective_frequencies_hz()[0] + sigma_hz)
-    kt = rom.rate_stiffness() - rom.electrostatic_stiffness(s0, rom.drive_dc, rom.sense_dc)
-    ceff = rom.damping + rom.rate_hat * rom.gyroscopic
-    f1 = 2.0 * rom.drive_dc * vac * rom.electrostatic_force(s0, 1.0, 0.0)
-    z = kt - om**2 * rom.mass + 1j * om * ceff
-    amp = np.linalg.solve(z, f1.astype(complex))
-    x0 = np.concatenate([s0 + amp.real, -om * amp.imag])
-    return x0, s0, amp
+    amp = forced_response(rom, om, vac)
+    return steady_state(amp, om, s0), s0, amp
 
 
 def _build_orbit(flow: RomFlow, x: np.ndarray, p: float, phi: np.ndarray | None, outcome: str,
@@ -271,7 +266,8 @@ def periodic_orbit(
             return _build_orbit(flow, x0, sigma_hz, None, "no-convergence", msg0, 0, math.nan,
                                 opts.samples)
         x0 = start
-    x, phi, rn, it, outcome, msg = _settle(flow, x0, sigma_hz, opts.tol, opts.max_iter)
+    x, phi, rn, it, outcome, msg = _settle(flow, x0, sigma_hz, opts.continuation.tol,
+                                              opts.max_iter)
     return _build_orbit(flow, x, sigma_hz, phi, outcome, msg, it, rn, opts.samples)
 
 
@@ -303,7 +299,7 @@ def start_orbit(flow: RomFlow, p: float, opts: ShootingOptions,
     d = flow.d
     sigma, vac = flow.point(p)
     x0 = linear_orbit(d.rom, sigma, vac)[0]
-    x, phi, _, _, outcome, msg = _newton(flow, x0, p, opts.tol, opts.max_iter)
+    x, phi, _, _, outcome, msg = _newton(flow, x0, p, opts.continuation.tol, opts.max_iter)
     if outcome == "converged" and (avoid is None or not _same_orbit(x, avoid)):
         return x, msg
     if outcome == "converged":
@@ -315,9 +311,10 @@ def start_orbit(flow: RomFlow, p: float, opts: ShootingOptions,
     ramp.n_steps = flow.n_steps
     br = _continue(ramp, 2 * d.n, np.concatenate([d.rom.static_equilibrium_cached,
                                                   np.zeros(d.n)]), 0.0,
-                   p_min=-1e-12, p_max=vac, direction=1, ds=0.05, ds_min=opts.ds_min,
-                   ds_max=0.2, max_steps=opts.max_steps, parameter_scale=0.5, tol=opts.tol,
-                   pname="vac_v")
+                   p_min=-1e-12, p_max=vac, direction=1, ds=0.05,
+                   ds_min=opts.continuation.ds_min, ds_max=0.2,
+                   max_steps=opts.continuation.max_steps, parameter_scale=0.5,
+                   tol=opts.continuation.tol, pname="vac_v")
     if br.outcome == "bound" and abs(br.parameter[-1] - vac) < 1e-9:
         x = br.state[-1].copy()
         if avoid is None or not _same_orbit(x, avoid):
