@@ -5,7 +5,8 @@ Ctrl-C would otherwise end the process with a Python traceback or by signal: whi
 still being imported (status 130 and one line ``interrupted: ...``), and after the command has
 finished and written its output (the process ends at once with the command's own status).
 Before the interpreter exits, the live objects are frozen (:func:`gc.freeze`), so the final
-garbage collections do not walk them.
+garbage collections do not walk them. A command that compiles numerical kernels for more
+than a second says so in one line on stderr (:mod:`beamgyro._core.compiling`).
 Inside a command, SIGINT is handled by the command itself (``cli.common.friendly_errors``,
 ``beamgyro._core.interrupts``). In-process use of :data:`beamgyro.cli.app` (tests, notebooks) does
 not go through :func:`main` and keeps the caller's SIGINT handling.
@@ -34,8 +35,11 @@ def main() -> None:
     """Run the CLI as a program (see the module docstring)."""
     signal.signal(signal.SIGINT,
                   lambda *_: _exit_now(130, "interrupted: before the command started\n"))
+    from beamgyro._core.compiling import enable_notice
     from beamgyro.cli import app
+    from beamgyro.cli.warmup import estimates
 
+    enable_notice(estimates())  # one line on stderr when a command compiles kernels
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         app(prog_name="beamgyro")

@@ -38,6 +38,8 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
+from beamgyro._core.compiling import first_call
+
 __all__ = [
     "CHUNK_SECONDS",
     "Guarded",
@@ -174,7 +176,8 @@ def compiled(func: Callable[..., T], *args: Any, **kwargs: Any) -> T:
         What ``func`` returns.
     """
     with deferred():
-        out = func(*args, **kwargs)
+        with first_call(func):  # a background warm-up may be compiling it
+            out = func(*args, **kwargs)
         check()
     return out
 

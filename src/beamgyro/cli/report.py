@@ -24,6 +24,7 @@ from beamgyro.cli.common import (
     save_dataset,
 )
 from beamgyro.cli.tables import Table
+from beamgyro.cli.warmup import groups_for_rows, groups_for_topics, start_background
 
 
 @app.command()
@@ -76,6 +77,8 @@ def report(
         builders = default_builders(values)
     elif reproduction and "reproduction" not in names:
         builders += section_builders(["reproduction"])
+    # a fresh install: helpers compile the kernels of the later sections meanwhile
+    start_background(groups_for_topics(b.__module__.rsplit(".", 1)[1] for b in builders))
     if as_json:
         res = build_report(dev, out, builders, values=values)
         emit_json(res.to_dict() | {"values": values.to_dict()})
@@ -124,7 +127,9 @@ def reproduce(
     from beamgyro.report.reproduction import reproduction_rows, rows_to_markdown
 
     names = None if sections is None else [n.strip() for n in sections.split(",") if n.strip()]
-    rows = reproduction_rows() if names is None else reproduction_rows(row_builders(names))
+    builders = row_builders(names)
+    start_background(groups_for_rows([b.__module__.rsplit(".", 1)[1] for b in builders]))
+    rows = reproduction_rows(builders)
     if save is not None:
         from beamgyro.report.reproduction import rows_to_xarray
 

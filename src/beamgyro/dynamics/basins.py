@@ -414,11 +414,11 @@ def basin(rom: ReducedOrderModel, vac: float | None = None, sigma_hz: float = 0.
         radius = r0 if radius is None else radius
     att_states = (np.ascontiguousarray(np.array([a.state for a in atts]))
                   if atts else np.zeros((0, 2 * st.rom.n_dof)))
-    import numba
+    from beamgyro.dynamics.compiled import threads
 
     k = _kernels()
     interrupted = False
-    block = min(nx, 4 * numba.get_num_threads())  # cells per compiled call (next_chunk)
+    block = min(nx, 4 * threads())  # cells per compiled call (next_chunk)
     try:
         with deferred():  # SIGINT is answered between blocks of cells (beamgyro._core.interrupts)
             for j in range(ny):

@@ -13,17 +13,75 @@ Status codes: :mod:`beamgyro.numerics.status`.
 
 from __future__ import annotations
 
-import numpy as np
-from numba import njit, prange
+import os
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 
+import numpy as np
+
+from beamgyro._core.compiling import first_call, njit
 from beamgyro.numerics.equations import rhs as _packed_rhs
 from beamgyro.numerics.integrate import advance as _advance
 from beamgyro.numerics.status import DRIVE_CONTACT, OK, SENSE_CONTACT
 from beamgyro.numerics.tableau import N_STAGES
 
-__all__ = ["advance_batch", "basin_batch", "simulate_one", "simulate_span", "simulate_start"]
+__all__ = ["advance_batch", "advance_rows", "basin_batch", "basin_rows", "parallel_rows",
+           "simulate_one", "simulate_span", "simulate_start", "threads"]
 
 _FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+
+def threads() -> int:
+    """Threads of the batched kernels: ``NUMBA_NUM_THREADS`` (numba's default: the CPUs).
+
+    Returns
+    -------
+    int
+        At least 1.
+    """
+    try:
+        return max(1, int(os.environ.get("NUMBA_NUM_THREADS") or os.cpu_count() or 1))
+    except ValueError:
+        return max(1, os.cpu_count() or 1)
+
+
+class _Pool:
+    executor: ThreadPoolExecutor | None = None
+    size = 0
+
+
+def parallel_rows(n_rows: int, run: Callable[[int, int], object]) -> None:
+    """Call ``run(lo, hi)`` over blocks of rows 0 <= i < ``n_rows``, in :func:`threads` threads.
+
+    The row kernels release the GIL (``nogil``), so the blocks run side by side; rows are
+    independent, so the result does not depend on the blocks (four per thread, taken in
+    turn by the free threads: trajectories that stop early do not leave a thread idle).
+    This replaces numba's ``parallel=True``: the same parallel run for a fifth of the
+    compile time of a ``prange`` kernel (``benchmarks/profile_firstrun.py``).
+
+    Parameters
+    ----------
+    n_rows : int
+        Number of rows.
+    run : callable
+        ``run(lo, hi)`` computes rows lo <= i < hi in place.
+    """
+    n = threads()
+    if n == 1 or n_rows < 2:
+        if n_rows > 0:
+            run(0, n_rows)
+        return
+    if _Pool.executor is None or _Pool.size != n:
+        if _Pool.executor is not None:
+            _Pool.executor.shutdown(wait=False)
+        _Pool.executor = ThreadPoolExecutor(max_workers=n, thread_name_prefix="beamgyro-rows")
+        _Pool.size = n
+    blocks = min(n_rows, 4 * n)
+    edges = [n_rows * b // blocks for b in range(blocks + 1)]
+    futures = [_Pool.executor.submit(run, lo, hi) for lo, hi in zip(edges, edges[1:], strict=False)
+               if hi > lo]
+    for fut in futures:
+        fut.result()
 
 
 @njit(cache=True, inline="always")
@@ -150,11 +208,12 @@ def simulate_start(x0, t0, period, n_cycles, samples_per_cycle, model):
     return times, states, y, f, flag, _initial_step(y, f, t0, period, model)
 
 
-@njit(cache=True, fastmath=_FM)
 def simulate_one(x0, t0, period, n_cycles, samples_per_cycle, model, rtol, atol, max_steps):
     """One trajectory sampled ``samples_per_cycle`` times per period for ``n_cycles`` periods.
 
-    One :func:`simulate_span` over all samples.
+    :func:`simulate_start` and one :func:`simulate_span` over all samples, called from
+    Python (the same compiled code, so the same bits, as a compiled composition of the two,
+    without a third kernel to compile on a first run).
 
     Parameters
     ----------
@@ -188,20 +247,23 @@ def simulate_one(x0, t0, period, n_cycles, samples_per_cycle, model, rtol, atol,
     t_stop : float
         Time where the run ended (time of contact on contact).
     """
-    times, states, y, f, flag, h_abs = simulate_start(x0, t0, period, n_cycles,
-                                                      samples_per_cycle, model)
+    t0, period, rtol, atol = float(t0), float(period), float(rtol), float(atol)
+    n_cycles, samples_per_cycle = int(n_cycles), int(samples_per_cycle)
+    with first_call(simulate_start):
+        times, states, y, f, flag, h_abs = simulate_start(x0, t0, period, n_cycles,
+                                                          samples_per_cycle, model)
     if flag != OK:
         return times, states, 1, flag, t0
     n_samples = n_cycles * samples_per_cycle + 1
     dt = period / samples_per_cycle
-    nf, status, t, h_abs, _ = simulate_span(y, f, t0, h_abs, max_steps, 1, n_samples, t0, dt,
-                                            times, states, model, rtol, atol)
+    with first_call(simulate_span):
+        nf, status, t, h_abs, _ = simulate_span(y, f, t0, h_abs, int(max_steps), 1, n_samples,
+                                                t0, dt, times, states, model, rtol, atol)
     return times, states, nf, status, t
 
 
-@njit(cache=True, parallel=True, fastmath=_FM)
 def advance_batch(X0, t0, t1, model, rtol, atol, max_steps):
-    """Advance every row of X0 from t0 to t1 (in parallel, numba ``prange``).
+    """Advance every row of X0 from t0 to t1 (rows in parallel: :func:`parallel_rows`).
 
     Parameters
     ----------
@@ -225,11 +287,37 @@ def advance_batch(X0, t0, t1, model, rtol, atol, max_steps):
     t_stop : ndarray, shape (n_traj,)
         Time where each trajectory ended (t1 when OK).
     """
-    n_traj, m = X0.shape
-    X1 = X0.copy()
+    X1 = np.array(X0, dtype=np.float64, order="C", copy=True)
+    n_traj = X1.shape[0]
     status = np.zeros(n_traj, dtype=np.int64)
-    t_stop = np.full(n_traj, t1)
-    for i in prange(n_traj):
+    t_stop = np.full(n_traj, float(t1))
+    t0, t1, rtol, atol, max_steps = float(t0), float(t1), float(rtol), float(atol), \
+        int(max_steps)
+    with first_call(advance_rows):
+        parallel_rows(n_traj, lambda lo, hi: advance_rows(X1, status, t_stop, lo, hi, t0, t1,
+                                                          model, rtol, atol, max_steps))
+    return X1, status, t_stop
+
+
+@njit(cache=True, nogil=True, fastmath=_FM)
+def advance_rows(X1, status, t_stop, lo, hi, t0, t1, model, rtol, atol, max_steps):
+    """Rows lo <= i < hi of :func:`advance_batch`, in place (``X1`` holds the initial states).
+
+    Parameters
+    ----------
+    X1 : ndarray, shape (n_traj, m)
+        States, advanced in place.
+    status : ndarray of int, shape (n_traj,)
+        Receives the status codes.
+    t_stop : ndarray, shape (n_traj,)
+        Receives the stop times (left alone where a trajectory reaches t1).
+    lo, hi : int
+        The rows.
+    t0, t1, model, rtol, atol, max_steps
+        As for :func:`advance_batch`.
+    """
+    m = X1.shape[1]
+    for i in range(lo, hi):
         y = X1[i]
         f, K, ynew, ytmp = _workspace(m)
         flag = _packed_rhs(t0, y, f, 0, model)
@@ -241,7 +329,6 @@ def advance_batch(X0, t0, t1, model, rtol, atol, max_steps):
                                    model, K, ynew, ytmp)
         status[i] = st
         t_stop[i] = t
-    return X1, status, t_stop
 
 
 @njit(cache=True, fastmath=_FM)
@@ -252,10 +339,11 @@ def _scaled_distance(a, b, scale):
     return np.sqrt(d)
 
 
-@njit(cache=True, parallel=True, fastmath=_FM)
 def basin_batch(X0, t0, period, n_cycles, model, rtol, atol, max_steps_per_cycle,
                 attractors, scale, capture_radius, capture_cycles, repeat_tol, max_period):
     """Integrate every row of X0 for up to ``n_cycles`` forcing periods, stopping early.
+
+    The rows run in parallel (:func:`parallel_rows` of :func:`basin_rows`).
 
     A trajectory stops at contact (label −1), when its Poincaré point (t = t0 + kT) has stayed
     within ``capture_radius`` (scaled distance) of row j of ``attractors`` for
@@ -312,8 +400,8 @@ def basin_batch(X0, t0, period, n_cycles, model, rtol, atol, max_steps_per_cycle
     status : ndarray of int, shape (n_traj,)
         A :mod:`beamgyro.numerics.status` code per trajectory.
     """
-    n_traj, m = X0.shape
-    n_att = attractors.shape[0]
+    X0 = np.ascontiguousarray(X0, dtype=np.float64)
+    n_traj = X0.shape[0]
     labels = np.full(n_traj, -2, dtype=np.int64)
     cycles_done = np.zeros(n_traj, dtype=np.int64)
     t_stop = np.zeros(n_traj)
@@ -322,7 +410,44 @@ def basin_batch(X0, t0, period, n_cycles, model, rtol, atol, max_steps_per_cycle
     nearest = np.full(n_traj, -1, dtype=np.int64)
     nearest_d = np.full(n_traj, np.inf)
     status = np.zeros(n_traj, dtype=np.int64)
-    for i in prange(n_traj):
+    args = (float(t0), float(period), int(n_cycles), model, float(rtol), float(atol),
+            int(max_steps_per_cycle), np.ascontiguousarray(attractors, dtype=np.float64),
+            np.ascontiguousarray(scale, dtype=np.float64), float(capture_radius),
+            int(capture_cycles), float(repeat_tol), int(max_period))
+    with first_call(basin_rows):
+        parallel_rows(n_traj, lambda lo, hi: basin_rows(
+            final, lo, hi, *args, labels, cycles_done, t_stop, per, nearest, nearest_d,
+            status))
+    return labels, cycles_done, t_stop, final, per, nearest, nearest_d, status
+
+
+@njit(cache=True, nogil=True, fastmath=_FM)
+def basin_rows(final, lo, hi, t0, period, n_cycles, model, rtol, atol, max_steps_per_cycle,
+               attractors, scale, capture_radius, capture_cycles, repeat_tol, max_period,
+               labels, cycles_done, t_stop, per, nearest, nearest_d, status):
+    """Rows lo <= i < hi of :func:`basin_batch`, in place.
+
+    ``final`` holds the initial states and receives the final ones; ``labels`` (−2),
+    ``cycles_done`` (0), ``t_stop`` (0), ``per`` (0), ``nearest`` (−1), ``nearest_d`` (inf)
+    and ``status`` (0) come initialised as shown and receive :func:`basin_batch`'s results;
+    the other arguments are its own.
+
+    Parameters
+    ----------
+    final : ndarray, shape (n_traj, m)
+        States, integrated in place.
+    lo, hi : int
+        The rows.
+    t0, period, n_cycles, model, rtol, atol, max_steps_per_cycle : float, int or ndarray
+        As for :func:`basin_batch`.
+    attractors, scale, capture_radius, capture_cycles, repeat_tol, max_period : object
+        As for :func:`basin_batch`.
+    labels, cycles_done, t_stop, per, nearest, nearest_d, status : ndarray
+        Receive the results of the rows.
+    """
+    m = final.shape[1]
+    n_att = attractors.shape[0]
+    for i in range(lo, hi):
         y = final[i]
         f, K, ynew, ytmp = _workspace(m)
         hist = np.empty((max_period + 1, m))
@@ -385,4 +510,3 @@ def basin_batch(X0, t0, period, n_cycles, model, rtol, atol, max_steps_per_cycle
                     labels[i] = -3
                     per[i] = found
                     break
-    return labels, cycles_done, t_stop, final, per, nearest, nearest_d, status

@@ -38,8 +38,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from beamgyro._core.compiling import njit
 from beamgyro.gyro.inputs import rate_value
 from beamgyro.numerics.closed_loop import (
     N_DEMOD,

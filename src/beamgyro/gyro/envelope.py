@@ -48,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from beamgyro._core.compiling import first_call
 from beamgyro._core.interrupts import check, deferred, next_chunk
 from beamgyro.gyro import electronics as kn
 from beamgyro.gyro.inputs import record_every
@@ -273,12 +274,13 @@ def run_envelope_model(plant: Any, cfg: np.ndarray, st: np.ndarray, rate: Any, o
                     elec = empty_e
                 rec = np.zeros((nc // every + 2, kn.N_REC))
                 t1 = time.perf_counter()
-                code, t_hat, got, nr = kn.run_envelope(
-                    a, plant.mass, plant.damping, plant.stiffness, plant.gyroscopic,
-                    plant.rate_stiffness2, plant.drive_force, plant.sense_force, gam, chi, nd,
-                    plant.backbone, sig_th, st, cfg, t_hat, nc, dt, plant.kappa, rate.code,
-                    rate.param_array, rate.table_t, rate.table_rate, every, rec, acc, thermal,
-                    elec, plant.w0, edge, edge0)
+                with first_call(kn.run_envelope):  # a warm-up may be compiling it
+                    code, t_hat, got, nr = kn.run_envelope(
+                        a, plant.mass, plant.damping, plant.stiffness, plant.gyroscopic,
+                        plant.rate_stiffness2, plant.drive_force, plant.sense_force, gam, chi,
+                        nd, plant.backbone, sig_th, st, cfg, t_hat, nc, dt, plant.kappa,
+                        rate.code, rate.param_array, rate.table_t, rate.table_rate, every,
+                        rec, acc, thermal, elec, plant.w0, edge, edge0)
                 rows.append(rec[:nr].copy())
                 done += got
                 if code != istatus.OK:

@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
+from beamgyro._core.compiling import njit
 from beamgyro._core.units import short_repr
 from beamgyro.device import DeviceError
 

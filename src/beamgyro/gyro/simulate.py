@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from beamgyro._core.compiling import first_call
 from beamgyro._core.interrupts import check, deferred, next_chunk
 from beamgyro.device import DeviceError, check_number
 from beamgyro.gyro import electronics as kn
@@ -326,10 +327,11 @@ def _run_full(plant: GyroPlant, cfg: np.ndarray, st: np.ndarray, rate: RateInput
                 nc = max(1, min(chunk, left))
                 rec = np.zeros((nc // every + 2, kn.N_REC))
                 t1 = time.perf_counter()
-                code, t_hat, done, nr = kn.run_full(
-                    y, p, x, st, cfg, t_hat, nc, options.steps_per_cycle, plant.kappa,
-                    rate.code, rate.param_array, rate.table_t, rate.table_rate, every, rec,
-                    acc)
+                with first_call(kn.run_full):  # a warm-up may be compiling it
+                    code, t_hat, done, nr = kn.run_full(
+                        y, p, x, st, cfg, t_hat, nc, options.steps_per_cycle, plant.kappa,
+                        rate.code, rate.param_array, rate.table_t, rate.table_rate, every,
+                        rec, acc)
                 rows.append(rec[:nr].copy())
                 if code != istatus.OK:
                     status = "contact" if istatus.is_contact(code) else "non-finite"

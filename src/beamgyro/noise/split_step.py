@@ -31,8 +31,8 @@ out[b] = (⟨2 v cos θ⟩, ⟨2 v sin θ⟩, ⟨v²⟩, ⟨2 w cos θ⟩, ⟨2 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from beamgyro._core.compiling import njit
 from beamgyro.numerics.equations import drive_voltage_squared, plate_force
 from beamgyro.numerics.packed import (
     P_BV,

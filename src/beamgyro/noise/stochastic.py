@@ -200,6 +200,7 @@ class _Runner:
     def run(self, x: np.ndarray, n_blocks: int, rng: np.random.Generator | None,
             progress: Callable[[int, int], object] | None = None, done0: int = 0,
             total: int = 0) -> tuple[np.ndarray, int, bool]:
+        from beamgyro._core.compiling import first_call
         from beamgyro.noise.split_step import run_blocks
         from beamgyro.numerics import status as istatus
 
@@ -218,11 +219,12 @@ class _Runner:
                     check()
                     nb = min(chunk, n_blocks - done)
                     noise = dummy if rng is None else rng.standard_normal((nb * self.spb, d))
-                    status, got = run_blocks(
-                        x, self.k, nb, self.spb, self.n_per_period, st.phi, st.zre, st.zim,
-                        st.chol, noise, rng is not None, self.cos_tab, self.sin_tab,
-                        self.nonlinear, st.packed, st.s0, st.ke, st.f0, st.fac, self.half_h,
-                        out[done:])
+                    with first_call(run_blocks):  # a warm-up may be compiling it
+                        status, got = run_blocks(
+                            x, self.k, nb, self.spb, self.n_per_period, st.phi, st.zre,
+                            st.zim, st.chol, noise, rng is not None, self.cos_tab,
+                            self.sin_tab, self.nonlinear, st.packed, st.s0, st.ke, st.f0,
+                            st.fac, self.half_h, out[done:])
                     self.k += got * self.spb
                     done += got
                     if status != istatus.OK:

@@ -33,8 +33,8 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit
 
+from beamgyro._core.compiling import njit
 from beamgyro.numerics.equations import rhs
 from beamgyro.numerics.integrate import _solution, _stage_state
 from beamgyro.numerics.packed import (

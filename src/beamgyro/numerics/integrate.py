@@ -37,8 +37,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from beamgyro._core.compiling import njit
 from beamgyro.numerics.equations import phase_derivative, rhs
 from beamgyro.numerics.packed import P_THR, centre, contact_point
 from beamgyro.numerics.status import (
