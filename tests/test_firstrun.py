@@ -7,7 +7,9 @@
 * the warm-up's table (:data:`beamgyro.cli.warmup.KERNELS`) names the argument types the
   real call sites use: a fresh process runs each capability briefly and numba's own record
   of what was called (``dispatcher.signatures``) must be exactly the table;
-* ``beamgyro warmup`` compiles them so that a command after it compiles nothing.
+* ``beamgyro warmup`` compiles them so that a command after it compiles nothing;
+* the FE comparison shipped for the thesis device's report is current and equals a fresh
+  computation.
 Speed is measured by ``benchmarks/bench_firstrun.py``, never here.
 """
 
@@ -223,3 +225,48 @@ def test_warmup_compiles_so_that_the_command_does_not(tmp_path):
     bad = subprocess.run([*CLI, "warmup", "--groups", "nope"], env=env, capture_output=True,
                          text=True, timeout=300, cwd=tmp_path)
     assert bad.returncode == 2 and bad.stderr.startswith("error: groups = 'nope'")
+
+
+# ---------------------------------------------------------------------------------------------
+# the shipped FE comparison of the thesis device
+# ---------------------------------------------------------------------------------------------
+def test_the_shipped_fe_comparison_is_current():
+    from beamgyro.device import Device
+    from beamgyro.fem.compare import SEED_DIRECTORY, default_variants, seed_path
+
+    path = seed_path(default_variants(Device.thesis()))
+    assert path.is_file(), ("stale FE seed (a source in its key changed): run "
+                            "PYTHONPATH=src python scripts/build_fem_seeds.py")
+    assert sorted(SEED_DIRECTORY.glob("*.json")) == [path]  # no stale copies shipped
+
+
+def test_the_shipped_fe_comparison_equals_a_fresh_computation(tmp_path, monkeypatch):
+    from beamgyro.device import Device
+    from beamgyro.fem import compare
+
+    devices = compare.default_variants(Device.thesis())
+    monkeypatch.setenv("BEAMGYRO_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.delenv("BEAMGYRO_NO_CACHE", raising=False)
+    seeded_rows, seeded_pins = compare.compare_geometries(devices)  # from the seed
+    assert not list((tmp_path / "cache").glob("*"))  # nothing computed, nothing written
+    monkeypatch.setenv("BEAMGYRO_NO_CACHE", "1")  # no cache, no seed: the FE itself
+    rows, pins = compare.compare_geometries(devices)
+    assert [r.name for r in rows] == [r.name for r in seeded_rows]
+    # eigsh starts from a random vector: two fresh FE runs agree to ~1e-8 in the elastic
+    # frequencies and ~1e-5 in the stiff-body ones (a near-degenerate pair), far below the
+    # FE discretisation error (~1e-3) that the report prints; the rest is deterministic
+    for fresh, seed in zip(rows, seeded_rows, strict=True):
+        assert (seed.name, seed.dofs, seed.slenderness) == (fresh.name, fresh.dofs,
+                                                            fresh.slenderness)
+        for axis in ("drive", "sense"):
+            f = getattr(fresh, f"fe_{axis}_hz")
+            assert getattr(seed, f"exact_{axis}_hz") == pytest.approx(
+                getattr(fresh, f"exact_{axis}_hz"), rel=1e-12)
+            assert getattr(seed, f"fe_{axis}_hz") == pytest.approx(f, rel=1e-7)
+            assert getattr(seed, f"rigid_{axis}_hz") == pytest.approx(
+                getattr(fresh, f"rigid_{axis}_hz"), rel=1e-4)
+            assert getattr(seed, f"fe_error_{axis}_hz") == pytest.approx(
+                getattr(fresh, f"fe_error_{axis}_hz"), abs=1e-6 * f)
+    for axis in ("drive", "sense"):
+        for field, value in pins[axis].items():
+            assert seeded_pins[axis][field] == pytest.approx(value, rel=1e-9), (axis, field)

@@ -14,6 +14,13 @@ of the FE sources and of the 1D model's (modes, equilibrium, statics, model), th
 version, the device serialisation and the options;
 ``BEAMGYRO_NO_CACHE=1`` disables it). A file that does not parse or whose key differs is
 recomputed.
+
+The package ships the numbers of the built-in thesis device's report (:data:`SEED_DIRECTORY`,
+written by ``scripts/build_fem_seeds.py``), so that a fresh install's first report does not
+spend its FE seconds: a missing cache entry is looked up there under the *portable* key (the
+same hash without the scikit-fem version; the seed is what this version of the sources
+computes). ``tests/test_firstrun.py`` fails when the seed is stale (a source in the key
+changed without rebuilding it) or when it differs from a fresh computation.
 """
 
 from __future__ import annotations
@@ -31,10 +38,13 @@ from beamgyro.fem.modal import ModalOptions, fem_modes
 from beamgyro.fem.refine import estimate_from
 from beamgyro.fem.static import FemStaticOptions, fem_pull_in
 
-__all__ = ["GeometryComparison", "compare_geometries", "default_variants", "variant"]
+__all__ = ["SEED_DIRECTORY", "GeometryComparison", "build_seed", "compare_geometries",
+           "default_variants", "seed_path", "variant"]
 
 #: body stiffness factor of the "rigid body" FE runs
 RIGID_FACTOR = 1e3
+#: shipped comparisons (the thesis device's report), ``fem_compare_{portable key}.json``
+SEED_DIRECTORY = Path(__file__).with_name("_seeds")
 
 
 def variant(device: Device, name: str, length: float | None = None,
@@ -136,7 +146,9 @@ class GeometryComparison:
         return getattr(self, f"{which}_{axis}_hz") / ref - 1.0
 
 
-def _key(devices: list[Device], level: int, poisson: float) -> str:
+def _keys(devices: list[Device], level: int, poisson: float, pull_in_level: int
+          ) -> tuple[str, str]:
+    """(cache key, portable key): the portable one leaves out the scikit-fem version."""
     import skfem
 
     h = hashlib.sha256()
@@ -145,10 +157,92 @@ def _key(devices: list[Device], level: int, poisson: float) -> str:
                                "statics/deflection.py", "structure/groups.py")]
     for src in [*sorted(Path(__file__).parent.glob("*.py")), *one_d]:
         h.update(src.read_bytes())
-    h.update(f"|skfem={getattr(skfem, '__version__', '?')}|{level}|{poisson!r}|".encode())
+    h.update(f"|{level}|{poisson!r}|".encode())
     for d in devices:
         h.update(d.model_dump_json().encode())
-    return h.hexdigest()[:24]
+    portable = h.hexdigest()[:24]
+    full = hashlib.sha256(f"{portable}|skfem={getattr(skfem, '__version__', '?')}".encode())
+    return f"{full.hexdigest()[:24]}_{pull_in_level}", f"{portable}_{pull_in_level}"
+
+
+def seed_path(devices: list[Device], level: int = 1, poisson: float = 0.22,
+              pull_in_level: int = 0) -> Path:
+    """Where the shipped comparison of these arguments (of :func:`compare_geometries`) is.
+
+    Parameters
+    ----------
+    devices : list of Device
+        The geometries.
+    level, poisson, pull_in_level
+        As for :func:`compare_geometries`.
+
+    Returns
+    -------
+    pathlib.Path
+        ``SEED_DIRECTORY / "fem_compare_{portable key}.json"`` (it may not exist).
+    """
+    return SEED_DIRECTORY / f"fem_compare_{_keys(devices, level, poisson, pull_in_level)[1]}.json"
+
+
+def _read(path: Path, key: str) -> tuple[list[GeometryComparison], dict] | None:
+    try:
+        doc = json.loads(path.read_text())
+        if doc.get("key") == key:
+            return [GeometryComparison(**r) for r in doc["rows"]], doc["pull_in"]
+    except (OSError, ValueError, TypeError, KeyError):
+        pass
+    return None
+
+
+def _compute_all(devices: list[Device], level: int, poisson: float, pull_in_level: int
+                 ) -> tuple[list[GeometryComparison], dict]:
+    from beamgyro.statics import pull_in
+
+    rows = [_compute(d, level, poisson) for d in devices]
+    dev = devices[0]
+    pins = {}
+    for axis in ("drive", "sense"):
+        base = FemStaticOptions(MeshOptions(level=pull_in_level), MaterialOptions(
+            poisson_ratio=poisson))
+        local = fem_pull_in(dev, axis, base)[0]
+        lumped = fem_pull_in(dev, axis, FemStaticOptions(
+            base.mesh, base.material, gap="lumped"))[0]
+        pins[axis] = {"fe_local_v": local, "fe_lumped_v": lumped,
+                      "exact_v": pull_in(dev, axis).voltage_v}
+    return rows, pins
+
+
+def _document(key: str, rows: list[GeometryComparison], pins: dict) -> str:
+    return json.dumps({"key": key, "rows": [r.__dict__ for r in rows], "pull_in": pins},
+                      allow_nan=True)
+
+
+def build_seed(devices: list[Device] | None = None, level: int = 1, poisson: float = 0.22,
+               pull_in_level: int = 0) -> Path:
+    """Compute a comparison afresh and write it to :data:`SEED_DIRECTORY` (a release step).
+
+    Parameters
+    ----------
+    devices : list of Device, optional
+        The geometries (default: :func:`default_variants` of the thesis device, what the
+        report of the built-in device compares).
+    level, poisson, pull_in_level
+        As for :func:`compare_geometries`.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
+    from beamgyro._core.files import atomic_write
+
+    devices = default_variants(Device.thesis()) if devices is None else devices
+    portable = _keys(devices, level, poisson, pull_in_level)[1]
+    rows, pins = _compute_all(devices, level, poisson, pull_in_level)
+    path = SEED_DIRECTORY / f"fem_compare_{portable}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(path, _document(portable, rows, pins) + "\n")
+    return path
 
 
 def _compute(dev: Device, level: int, poisson: float) -> GeometryComparison:
@@ -175,7 +269,8 @@ def compare_geometries(devices: list[Device], level: int = 1, poisson: float = 0
     """Comparison rows for ``devices`` and the pull-in voltages of the first one.
 
     The pull-in voltages are ``{"fe_local_v", "fe_lumped_v", "exact_v"}`` per axis; all the
-    numbers come from the disk cache when there.
+    numbers come from the disk cache when there, else from the shipped seed
+    (:data:`SEED_DIRECTORY`) when it holds them.
 
     Parameters
     ----------
@@ -200,34 +295,20 @@ def compare_geometries(devices: list[Device], level: int = 1, poisson: float = 0
     """
     from beamgyro._core.codecache import cache_directory, enabled
     from beamgyro._core.files import atomic_write
-    from beamgyro.statics import pull_in
 
-    key = _key(devices, level, poisson) + f"_{pull_in_level}"
+    key, portable = _keys(devices, level, poisson, pull_in_level)
     path = cache_directory() / f"fem_compare_{key}.json"
     if enabled():
-        try:
-            doc = json.loads(path.read_text())
-            if doc.get("key") == key:
-                rows = [GeometryComparison(**r) for r in doc["rows"]]
-                return rows, doc["pull_in"]
-        except (OSError, ValueError, TypeError, KeyError):
-            pass
-    rows = [_compute(d, level, poisson) for d in devices]
-    dev = devices[0]
-    pins = {}
-    for axis in ("drive", "sense"):
-        base = FemStaticOptions(MeshOptions(level=pull_in_level), MaterialOptions(
-            poisson_ratio=poisson))
-        local = fem_pull_in(dev, axis, base)[0]
-        lumped = fem_pull_in(dev, axis, FemStaticOptions(
-            base.mesh, base.material, gap="lumped"))[0]
-        pins[axis] = {"fe_local_v": local, "fe_lumped_v": lumped,
-                      "exact_v": pull_in(dev, axis).voltage_v}
+        for where, name in ((path, key), (SEED_DIRECTORY / f"fem_compare_{portable}.json",
+                                          portable)):
+            hit = _read(where, name)
+            if hit is not None:
+                return hit
+    rows, pins = _compute_all(devices, level, poisson, pull_in_level)
     if enabled():
-        doc = {"key": key, "rows": [r.__dict__ for r in rows], "pull_in": pins}
         try:
             path.parent.mkdir(parents=True, exist_ok=True)  # a fresh home has no cache folder
-            atomic_write(path, json.dumps(doc, allow_nan=True))
+            atomic_write(path, _document(key, rows, pins))
         except OSError:  # a read-only cache directory just means no caching
             pass
     return rows, pins
