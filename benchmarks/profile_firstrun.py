@@ -108,6 +108,13 @@ def main() -> None:
 
     from beamgyro.cli import app
 
+    try:  # as the program does (beamgyro.__main__): the compile notice, background helpers
+        from beamgyro._core.compiling import enable_notice
+        from beamgyro.cli.warmup import estimates
+
+        enable_notice(estimates())
+    except ImportError:  # a checkout from before issue 23's first-run work
+        pass
     t0 = time.perf_counter()
     cpu0 = time.process_time()
     code = 0

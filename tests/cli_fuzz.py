@@ -47,7 +47,7 @@ BASE: dict[str, list[str]] = {
     "gyro": ["--fidelity", "envelope", "--duration", "0.05"],
 }
 #: commands that are too long to run in full: only hostile values, each rejected up front
-HOSTILE_ONLY = {"report", "reproduce", "datasheet"}
+HOSTILE_ONLY = {"report", "reproduce", "datasheet", "warmup"}
 
 #: in-range values of options whose full range would make a run long
 RANGES: dict[str, tuple[float, float]] = {

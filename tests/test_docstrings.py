@@ -48,6 +48,7 @@ VALIDATED = (
     "beamgyro.bifurcation.opmap",
     "beamgyro.bifurcation.parameter",
     "beamgyro._core.codecache",
+    "beamgyro._core.compiling",
     "beamgyro.structure.contact",
     "beamgyro.continuation",
     "beamgyro.continuation.corrector",

@@ -55,6 +55,7 @@ __all__ = [
     "first_call",
     "kernel_name",
     "njit",
+    "notice_enabled",
     "notice_line",
     "try_lock",
 ]
@@ -140,6 +141,17 @@ def enable_notice(estimates: Mapping[str, float] | None = None,
         _NOTICE.stream = stream
 
 
+def notice_enabled() -> bool:
+    """Whether :func:`enable_notice` is in force: this process is the command-line program.
+
+    Returns
+    -------
+    bool
+        True in ``beamgyro`` commands, False in library use (tests, notebooks).
+    """
+    return _NOTICE.enabled
+
+
 def disable_notice() -> None:
     """No compile notice in this process (the default of library use)."""
     _NOTICE.enabled = False
@@ -159,9 +171,11 @@ def expect(kernels: tuple[str, ...] | list[str]) -> None:
 
 
 def announce() -> None:
-    """Write the notice now (once per process, when enabled): a command that has started a
-    background warm-up waits for kernels instead of compiling them, so numba's events would
-    not say it."""
+    """Write the notice now (once per process, when enabled).
+
+    A command that has started a background warm-up waits for kernels instead of compiling
+    them, so numba's events would not say it.
+    """
     with _NOTICE.lock:
         _say()
 
@@ -239,7 +253,7 @@ def _listen() -> None:
 
 
 def njit(*args: Any, **kwargs: Any) -> Any:
-    """numba's ``njit`` (same arguments, same dispatcher), with the compile notice listening.
+    """The ``njit`` of numba (same arguments, same dispatcher), with the notice listening.
 
     Parameters
     ----------

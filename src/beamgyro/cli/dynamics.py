@@ -38,6 +38,7 @@ from beamgyro.cli.common import (
     save_dataset,
     save_figure,
 )
+from beamgyro.cli.warmup import start_background
 from beamgyro.device import DeviceError
 
 VacOpt = Annotated[float | None, typer.Option(
@@ -111,6 +112,8 @@ def simulate_cmd(
     ic = None if initial is None else parse_number_list("--initial", initial, 4)
     rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
     check_forcing_frequency(rom, sigma, "--sigma")
+    if classify and method == "compiled" and not undamped:  # + the attractors (shooting)
+        start_background(("shooting", "dynamics"))
     res = simulate(rom, vac, sigma, ic, cycles, damped=not undamped,
                    samples_per_cycle=samples, method=method, classify=classify,  # type: ignore
                    ac_squared=ac_squared)
@@ -183,6 +186,8 @@ def basin_cmd(
     si = None if sense is None else tuple(parse_number_list("--sense", sense, 2))
     rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
     check_forcing_frequency(rom, sigma, "--sigma")
+    # a fresh install: a helper compiles the basin kernels while the attractors are found
+    start_background(("dynamics",) if undamped else ("shooting", "dynamics"))
     if as_json:
         res = basin(rom, vac, sigma, damped=not undamped, grid=grid, cycles=cycles,
                     wc_range=wr, wcdot_range=vr, sense_initial=si, checkpoint=checkpoint,

@@ -353,7 +353,9 @@ def start_background(groups: Iterable[str], jobs: int | None = None) -> list[str
 
     Call it first thing in a long command, in its own process (it coordinates this
     process's first kernel calls with the helpers through lock files). With every kernel
-    cached, or nothing to do, no helper starts.
+    cached, or nothing to do, no helper starts; nor in library use (tests, notebooks: only
+    the command-line program, :func:`beamgyro.__main__.main`, starts helpers), nor with
+    ``NUMBA_DISABLE_JIT`` set.
 
     Parameters
     ----------
@@ -370,6 +372,9 @@ def start_background(groups: Iterable[str], jobs: int | None = None) -> list[str
     """
     from beamgyro._core import compiling
 
+    if not compiling.notice_enabled() or os.environ.get("NUMBA_DISABLE_JIT", "0") not in (
+            "", "0"):
+        return []
     todo = [k for k in kernels_of(groups) if not cached(k)]
     if not todo:
         return []
