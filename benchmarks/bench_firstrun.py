@@ -1,6 +1,7 @@
 """First-run benchmark: a fresh install's first ``beamgyro report`` and shooting branch.
 
-Run: ``python benchmarks/bench_firstrun.py [--repeats N] [--source TREE] [--full]``.
+Run: ``python benchmarks/bench_firstrun.py [--repeats N] [--source TREE] [--compare OTHER]
+[--full]``.
 
 What a new user meets (issue 23, item 8): a fresh virtual environment with the package
 installed from ``TREE`` (default: this checkout) by ``pip install``, an empty numba cache
@@ -15,8 +16,11 @@ end to end as fresh processes,
 Each cold run gets its own empty cache folders; the cases are interleaved and repeated
 ``N`` times (default 2) and the table gives the minimum with every run and the 1-minute load
 average (``os.getloadavg``) read just before it (the machine is shared: a high load explains
-a slow run). The table also says whether the command wrote the one-line compile notice to
-stderr (expected cold, not warm).
+a slow run), and the CPU seconds of the command and its helpers (less sensitive to the load).
+The table also says whether the command wrote the one-line compile notice to stderr
+(expected cold, not warm). ``--compare OTHER`` installs a second tree (e.g. the commit
+before a change: ``git archive HEAD~3 | tar -x -C /tmp/before``) into its own environment
+and interleaves its runs with the first one's, so that both see the same load.
 
 By default the virtual environment is created with ``--system-site-packages`` and the package
 installed with ``--no-deps`` (the dependencies are those of the interpreter running this
@@ -104,6 +108,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--source", type=Path, default=ROOT,
                     help="the source tree to install (default: this checkout)")
+    ap.add_argument("--compare", type=Path, default=None, metavar="OTHER",
+                    help="a second source tree, installed and timed interleaved")
     ap.add_argument("--full", action="store_true",
                     help="isolated venv, dependencies installed from the index")
     ap.add_argument("--skip-report", action="store_true", help="only the shooting command")
@@ -112,33 +118,40 @@ def main() -> None:
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="bench_firstrun_"))
     try:
-        script = make_venv(tmp / "venv", args.source.resolve(), args.full)
+        trees = [("", args.source.resolve())]
+        if args.compare is not None:
+            trees.append(("[other] ", args.compare.resolve()))
+        scripts = {tag: make_venv(tmp / f"venv{i}", src, args.full)
+                   for i, (tag, src) in enumerate(trees)}
         cases = [SHOOTING] if args.skip_report else [REPORT, SHOOTING]
         rows: dict[tuple[str, str], list[tuple[float, float, bool, float]]] = {}
         for rep in range(args.repeats):
             for label, cmd in cases:
-                caches = tmp / f"caches_{label.split()[0]}_{rep}"
-                work = tmp / f"work_{rep}"
-                work.mkdir(exist_ok=True)
-                for state in ("cold", "warm"):
-                    r = run(script, cmd, caches, work, args.timeout)
-                    rows.setdefault((label, state), []).append(r)
-                    print(f"  run {rep + 1}: {label} {state}: {r[0]:.2f} s, CPU {r[3]:.2f} s "
-                          f"(load {r[1]:.2f}, notice {'yes' if r[2] else 'no'})", flush=True)
-                shutil.rmtree(caches, ignore_errors=True)
+                for i, (tag, _) in enumerate(trees):
+                    caches = tmp / f"caches_{i}_{label.split()[0]}_{rep}"
+                    work = tmp / f"work_{i}_{rep}"
+                    work.mkdir(exist_ok=True)
+                    for state in ("cold", "warm"):
+                        r = run(scripts[tag], cmd, caches, work, args.timeout)
+                        rows.setdefault((tag + label, state), []).append(r)
+                        print(f"  run {rep + 1}: {tag}{label} {state}: {r[0]:.2f} s, CPU "
+                              f"{r[3]:.2f} s (load {r[1]:.2f}, notice "
+                              f"{'yes' if r[2] else 'no'})", flush=True)
+                    shutil.rmtree(caches, ignore_errors=True)
         print(f"\npython {sys.version.split()[0]}, {os.cpu_count()} CPUs, {args.repeats} "
-              f"repeats, source {args.source.resolve()}")
-        print(f"{'command':<40} {'state':<5} {'min s':>7} {'target':>6} {'min CPU':>8}  "
+              f"repeats, source {trees[0][1]}"
+              + (f"; [other] = {trees[1][1]}" if len(trees) > 1 else ""))
+        print(f"{'command':<48} {'state':<5} {'min s':>7} {'target':>6} {'min CPU':>8}  "
               "runs: s (load avg; CPU s) [n: notice on stderr]")
         for (label, state), rs in rows.items():
             lo = min(r[0] for r in rs)
-            target = TARGETS.get((label, state))
+            target = TARGETS.get((label.replace("[other] ", ""), state))
             tgt = "" if target is None else f"{target:.0f}"
             mark = "" if target is None else (" met" if lo <= target else " NOT met")
             runs = ", ".join(f"{t:.2f} ({ld:.2f}; {c:.1f}){' [n]' if n else ''}"
                              for t, ld, n, c in rs)
             short = label.split(" --sigma")[0].replace(" --method shooting", " shooting")
-            print(f"{short:<40} {state:<5} {lo:7.2f} {tgt:>6} "
+            print(f"{short:<48} {state:<5} {lo:7.2f} {tgt:>6} "
                   f"{min(r[3] for r in rs):8.1f}  {runs}{mark}")
         print(f"(shooting: beamgyro {SHOOTING[0]})")
     finally:
