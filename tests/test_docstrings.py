@@ -49,6 +49,7 @@ VALIDATED = (
     "beamgyro.bifurcation.opmap",
     "beamgyro.bifurcation.parameter",
     "beamgyro._core.codecache",
+    "beamgyro._core.compiling",
     "beamgyro.structure.contact",
     "beamgyro.continuation",
     "beamgyro.continuation.corrector",

@@ -27,6 +27,7 @@ from beamgyro.cli.common import (
     print_table,
 )
 from beamgyro.cli.finish import finish, progress
+from beamgyro.cli.warmup import start_background
 from beamgyro.device import VOLTAGE_RANGE, DeviceError
 
 HELP_PANEL = "Bifurcations"
@@ -212,6 +213,8 @@ def operating_map_cmd(
 
         for v in srange:
             check_forcing_frequency(rom, v, "--sigma-range")
+    if basin_grid or shooting:  # a fresh install: a helper compiles the kernels meanwhile
+        start_background(("shooting", "dynamics") if basin_grid else ("shooting",))
     with progress("operating map", quiet=as_json):  # no callback: a pulsing bar, the time
         res = operating_map(rom, sigma_range=srange, vac_range=vrange, grid=grid,
                             basin_grid=basin_grid, basin_cells=8, basin_cycles=20,
