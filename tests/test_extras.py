@@ -29,12 +29,15 @@ BLOCKED = {"dask": "cluster", "distributed": "cluster", "pymoo": "optimize",
            "control": "control"}
 
 
-def _block(monkeypatch, *names: str) -> None:
-    """Make ``names`` and their submodules unimportable (an earlier test may have imported
-    ``pymoo.core.problem``: blocking ``pymoo`` alone would leave it importable)."""
+def _block(monkeypatch, *names: str, submodules: bool = False) -> None:
+    """Make ``names`` unimportable; with ``submodules`` their loaded submodules too (an
+    earlier test may have imported ``pymoo.core.problem``, which blocking ``pymoo`` alone
+    leaves importable). Not for dask: xarray remembers that dask was importable and would
+    then fail on a blocked ``dask.base`` instead of doing without it."""
     for name in names:
-        for loaded in [m for m in sys.modules if m.startswith(name + ".")]:
-            monkeypatch.setitem(sys.modules, loaded, None)
+        if submodules:
+            for loaded in [m for m in sys.modules if m.startswith(name + ".")]:
+                monkeypatch.setitem(sys.modules, loaded, None)
         monkeypatch.setitem(sys.modules, name, None)
 
 
@@ -70,7 +73,7 @@ def test_require_extra_returns_the_module_or_one_line_naming_the_extra(monkeypat
     import math
 
     assert require_extra("math", "cluster", "x") is math
-    _block(monkeypatch, "pymoo")
+    _block(monkeypatch, "pymoo", submodules=True)
     with pytest.raises(MissingExtraError) as err:
         require_extra("pymoo", "optimize", "optimize")
     assert isinstance(err.value, ImportError)

@@ -330,7 +330,8 @@ def test_every_command_takes_json_and_device_where_one_applies():
     import typer
 
     group = typer.main.get_group(app)
-    no_device = {"reproduce", "device init"}  # the thesis device; the start of a device file
+    # the thesis device; the start of a device file; the kernels (no device)
+    no_device = {"reproduce", "device init", "warmup"}
     seen = []
 
     def walk(g, prefix: str = "") -> None:

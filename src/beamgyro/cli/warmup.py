@@ -404,7 +404,7 @@ def start_background(groups: Iterable[str], jobs: int | None = None) -> list[str
     return [k.name for k in todo]
 
 
-@app.command()
+@app.command(rich_help_panel=HELP_PANEL)  # imported early by other cli modules
 @friendly_errors
 def warmup(
     groups: Annotated[str | None, typer.Option(
