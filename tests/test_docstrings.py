@@ -31,6 +31,7 @@ CHECKS = {"GL02", "GL03", "GL08", "SS01", "SS02", "SS03", "SS06", "PR01", "PR02"
 #: modules whose public API is validated (every module as its docstrings are brought up to
 #: the standard; the list only grows)
 VALIDATED = (
+    "beamgyro.shooting.extremes",
     "beamgyro._core.deprecation",
     "beamgyro._core.errors",
     "beamgyro._core.memo",

@@ -331,7 +331,7 @@ def test_cli_orbit_json():
 def test_hermite_extremes_of_many_rows_equal_one_row_at_a_time():
     """The batched amplitude refinement gives each point its one-signal value, bit for bit,
     and the refinement is 4th order: halving the step divides the error of the max by ~16."""
-    from beamgyro.shooting.generic import hermite_extremes, hermite_extremes_rows
+    from beamgyro.shooting.extremes import hermite_extremes, hermite_extremes_rows
 
     rng = np.random.default_rng(3)
     rows, k = 40, 65

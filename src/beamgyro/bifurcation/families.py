@@ -375,7 +375,8 @@ class ShootingFamily(Family):
         return xt - u, phi - self.eye
 
     def amplitudes(self, u: np.ndarray, p: np.ndarray) -> dict[str, float]:
-        from beamgyro.shooting.generic import Contact, hermite_extremes
+        from beamgyro.shooting.extremes import hermite_extremes
+        from beamgyro.shooting.generic import Contact
 
         fl, vals = self.flow(p)
         try:

@@ -13,15 +13,9 @@ from beamgyro._core.result import Result
 from beamgyro.device import DeviceError, check_number
 from beamgyro.numerics.orbit import PeriodicOrbit
 from beamgyro.rom.linear import forced_response, steady_state
+from beamgyro.shooting.extremes import hermite_extremes
 from beamgyro.shooting.flow import RomData, RomFlow, ShootingOptions, shooting_options
-from beamgyro.shooting.generic import (
-    Contact,
-    _continue,
-    _newton,
-    _settle,
-    floquet_multipliers,
-    hermite_extremes,
-)
+from beamgyro.shooting.generic import Contact, _continue, _newton, _settle, floquet_multipliers
 
 # =============================================================================================
 # the gyroscope ROM: orbits

@@ -13,15 +13,9 @@ import numpy as np
 
 from beamgyro.device import DeviceError, check_number
 from beamgyro.rom.response import ResponseBranch, ResponsePoint, ResponseResult, assess_validity
+from beamgyro.shooting.extremes import hermite_extremes, hermite_extremes_rows
 from beamgyro.shooting.flow import RomData, RomFlow, ShootingOptions, shooting_options
-from beamgyro.shooting.generic import (
-    Contact,
-    OrbitBranch,
-    _continue,
-    _newton,
-    hermite_extremes,
-    hermite_extremes_rows,
-)
+from beamgyro.shooting.generic import Contact, OrbitBranch, _continue, _newton
 from beamgyro.shooting.orbits import (
     Orbit,
     OrbitsResult,
