@@ -115,6 +115,7 @@ def main() -> None:
         enable_notice(estimates())
     except ImportError:  # a checkout from before issue 23's first-run work
         pass
+    t_start = time.time()
     t0 = time.perf_counter()
     cpu0 = time.process_time()
     code = 0
@@ -150,9 +151,35 @@ def main() -> None:
         print(f"{'s':>8} {'compile s':>9}  section", file=out)
         for name, dt in sorted(sections, key=lambda s: -s[1]):
             print(f"{dt:8.2f} {by_section.get(name, 0.0):9.2f}  {name}", file=out)
+    helpers = _helper_logs(t_start)
+    if helpers:
+        prof["helpers"] = helpers
+        print(f"{'s':>8}  kernel compiled by a background helper (skipped: the command's)",
+              file=out)
+        for h in helpers:
+            for r in h.get("kernels", []):
+                what = "skipped" if r.get("skipped") else (
+                    "compiled" if r.get("compiled") else "loaded")
+                print(f"{r.get('seconds', 0.0):8.2f}  {r.get('name')} ({what})", file=out)
     if args.out:
         with open(args.out, "w") as f:
             json.dump(prof, f, indent=1)
+
+
+def _helper_logs(since: float) -> list[dict]:
+    """The reports of the background helpers this command started (cli/warmup.py)."""
+    try:
+        from beamgyro._core.codecache import cache_directory
+    except ImportError:
+        return []
+    out = []
+    for path in sorted((cache_directory() / "compile-locks").glob("helper-*.json")):
+        try:
+            if path.stat().st_mtime >= since:
+                out.append(json.loads(path.read_text()))
+        except (OSError, ValueError):
+            continue
+    return out
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ import pytest
 
 import beamgyro
 from beamgyro._core import interrupts as interrupt
+from beamgyro._core.compiling import NOTICE
 from beamgyro.device import Device
 from beamgyro.rom.build import rom_at
 
@@ -156,7 +157,8 @@ def _interrupt(proc: subprocess.Popen, ready, timeout: float = 60.0) -> tuple[st
     dt = time.monotonic() - t0
     assert proc.returncode == 130, (proc.returncode, err)
     assert "Traceback" not in err and "SystemError" not in err, err
-    lines = err.strip().splitlines()
+    # a cold numba cache adds the one compile notice before it (docs/robustness.md)
+    lines = [ln for ln in err.strip().splitlines() if not ln.startswith(NOTICE)]
     assert len(lines) == 1 and lines[0].startswith("interrupted: "), err
     assert dt < PROMPT_S, f"{dt:.2f} s from SIGINT to exit"
     return out, err, dt

@@ -387,11 +387,20 @@ def start_background(groups: Iterable[str], jobs: int | None = None) -> list[str
         return []
     compiling.expect([k.name for k in todo])
     env = dict(os.environ)
-    for part in _spread(names, jobs):
+    logs = _lock_directory()
+    for pattern in ("helper-*.json", "helper-*.log"):  # keep the last few reports
+        for old in sorted(logs.glob(pattern))[:-16]:
+            with contextlib.suppress(OSError):
+                old.unlink()
+    for i, part in enumerate(_spread(names, jobs)):
+        # what the helper did (its JSON: compiled / loaded / skipped, seconds) and its
+        # stderr stay beside the locks: benchmarks/profile_firstrun.py reads them
+        log = logs / f"helper-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}-{i}"
         try:
-            _Background.procs.append(subprocess.Popen(
-                _worker_command(part, background=True), stdin=subprocess.DEVNULL,
-                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env))
+            with open(f"{log}.json", "wb") as out, open(f"{log}.log", "wb") as err:
+                _Background.procs.append(subprocess.Popen(
+                    _worker_command(part, background=True), stdin=subprocess.DEVNULL,
+                    stdout=out, stderr=err, env=env))
         except OSError:  # no helper: the command compiles what it needs itself
             break
     if not _Background.procs:

@@ -68,38 +68,41 @@ def _sizes(n: int, nd: int) -> dict[str, int]:
     return {name: int(eval(size, {}, env)) for name, size in ARRAYS}  # noqa: S307 (own table)
 
 
-@njit(cache=True, inline="always")
+# The offsets are plain (not ``inline="always"``) kernels: LLVM inlines them anyway (the same
+# machine code speed, the same bits), and numba's IR inlining of their many call sites cost a
+# sixth of the shooting kernel's compile time (benchmarks/profile_firstrun.py).
+@njit(cache=True)
 def o_minv(n):
     return P_HEAD
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def o_damping(n):
     return P_HEAD + n * n
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def o_stiffness(n):
     return P_HEAD + 2 * n * n
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def o_force(n):
     return P_HEAD + 3 * n * n
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def o_gamma(n):
     return P_HEAD + 3 * n * n + n
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def o_contact(n):
     """Offset of the contact-point coefficients (the last block)."""
     return P_HEAD + 5 * n * n + 5 * n
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def o_first_order(n):
     """Offset of M⁻¹K_eff; M⁻¹C_eff, M⁻¹f_rate, M⁻¹[γ;0], M⁻¹[0;χ] follow."""
     return P_HEAD + 3 * n * n + 2 * n
