@@ -119,6 +119,15 @@ def test_a_first_call_waits_while_another_process_compiles(tmp_path, monkeypatch
     held = compiling.try_lock(name)  # "the warm-up" compiles it (flock: per open file)
     assert held is not None
     events = []
+    jobs = ["job 1", "job 2"]
+
+    def idle_work():  # what the command does meanwhile (the warm-up's other kernels)
+        if not jobs:
+            return False
+        events.append(jobs.pop(0))
+        return True
+
+    compiling.set_idle_work(idle_work)
 
     def command():
         with compiling.first_call(kernel):
@@ -130,11 +139,12 @@ def test_a_first_call_waits_while_another_process_compiles(tmp_path, monkeypatch
         t = threading.Thread(target=command)
         t.start()
         time.sleep(0.3)
-        assert events == []  # still waiting for the lock
+        assert events == ["job 1", "job 2"]  # the other work done, then waiting
         assert compiling.try_lock(name) is None  # busy: a warm-up would skip it
         events.append("released")
     t.join(10)
-    assert events == ["released", "called", "again"]
+    compiling.set_idle_work(None)
+    assert events == ["job 1", "job 2", "released", "called", "again"]
     with compiling.try_lock(name):  # free again
         pass
     compiling.coordinate(None)

@@ -21,8 +21,10 @@ more for the report, when every later run loads the kernels in a fraction of a s
   call of a kernel in this process wait while another process compiles it, so that it is
   loaded from the cache instead of being compiled twice (on two cores, a duplicate
   compilation costs the command its whole length); :func:`try_lock` is the warm-up's side
-  (skip a kernel someone else is compiling). Without :func:`coordinate` (every command that
-  did not start a warm-up), :func:`first_call` is one global check.
+  (skip a kernel someone else is compiling). While it would wait, the first call does the
+  work :func:`set_idle_work` gave it (the warm-up's kernels from the end of its list), so
+  both cores compile. Without :func:`coordinate` (every command that did not start a
+  warm-up), :func:`first_call` is one global check.
 
 This module imports numba only when a kernel module calls :func:`njit`.
 """
@@ -57,6 +59,7 @@ __all__ = [
     "njit",
     "notice_enabled",
     "notice_line",
+    "set_idle_work",
     "try_lock",
 ]
 
@@ -276,6 +279,7 @@ class _Locks:
     def __init__(self) -> None:
         self.directory: Path | None = None
         self.seen: set[str] = set()
+        self.idle_work: Callable[[], bool] | None = None
 
 
 _LOCKS = _Locks()
@@ -301,6 +305,19 @@ def coordinate(directory: str | Path | None) -> None:
         _LOCKS.directory = None
         return
     _LOCKS.directory = path
+
+
+def set_idle_work(work: Callable[[], bool] | None) -> None:
+    """What a first call does while another process compiles its kernel (instead of idling).
+
+    Parameters
+    ----------
+    work : callable or None
+        ``work()`` does one piece of work (the warm-up: compile one kernel nobody is
+        compiling, under its lock) and returns True, or returns False when there is none
+        left; None: just wait.
+    """
+    _LOCKS.idle_work = work
 
 
 def coordinating() -> bool:
@@ -362,7 +379,15 @@ def first_call(kernel: Any) -> Any:
     except OSError:
         return _EMPTY
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX)  # blocks while another process compiles it
+        while True:  # while another process compiles it: other work, then wait
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                work = _LOCKS.idle_work
+                if work is None or not work():
+                    fcntl.flock(fd, fcntl.LOCK_EX)
+                    break
     except OSError:
         os.close(fd)
         return _EMPTY

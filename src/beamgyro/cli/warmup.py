@@ -335,6 +335,26 @@ def warm_up(groups: Iterable[str] | None = None, jobs: int | None = None,
             "success": ok}
 
 
+class _Steal:
+    """The command's idle work while it waits for a helper: compile the helper's kernels from
+    the end of its list (the helper goes from the start), one per call, each under its lock
+    (a kernel the helper holds is left to it; one it has finished is loaded, which the
+    command needs anyway)."""
+
+    def __init__(self, todo: list[Kernel]) -> None:
+        self.left = list(todo)
+
+    def __call__(self) -> bool:
+        while self.left:
+            kernel = self.left.pop()
+            if _dispatcher(kernel).signatures:
+                continue  # already in this process
+            row = _compile(kernel)
+            if not row["skipped"]:
+                return True
+        return False
+
+
 class _Background:
     procs: list[subprocess.Popen] = []
 
@@ -407,6 +427,7 @@ def start_background(groups: Iterable[str], jobs: int | None = None) -> list[str
         compiling.coordinate(None)
         return []
     atexit.register(_stop_background)
+    compiling.set_idle_work(_Steal(todo))
     if sum(k.seconds for k in todo) >= compiling.NOTICE_AFTER_S:
         compiling.announce()
     return [k.name for k in todo]
