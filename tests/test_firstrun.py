@@ -121,7 +121,7 @@ def test_a_first_call_waits_while_another_process_compiles(tmp_path, monkeypatch
     events = []
     jobs = ["job 1", "job 2"]
 
-    def idle_work():  # what the command does meanwhile (the warm-up's other kernels)
+    def idle_work(seconds):  # what the command does meanwhile (the warm-up's other kernels)
         if not jobs:
             return False
         events.append(jobs.pop(0))
@@ -149,6 +149,30 @@ def test_a_first_call_waits_while_another_process_compiles(tmp_path, monkeypatch
         pass
     compiling.coordinate(None)
     assert compiling.first_call(kernel) is compiling.first_call(len)  # the empty context
+
+
+def test_a_waiting_command_compiles_what_fits_from_the_end_of_the_list(monkeypatch):
+    """The command's idle work takes the helper's kernels from the end (the helper starts at
+    the beginning), only those that should be done before the helper is, each once."""
+    import types
+
+    from beamgyro.cli import warmup
+
+    done = []
+    monkeypatch.setattr(warmup, "_compile",
+                        lambda k: done.append(k.function) or {"skipped": False})
+    monkeypatch.setattr(warmup, "_dispatcher", lambda k: types.SimpleNamespace(signatures=[]))
+    todo = warmup.kernels_of(None)
+    steal = warmup._Steal(todo)
+    assert steal(None) is False and done == []  # unknown time left: just wait
+    budget = min(k.seconds for k in todo)
+    assert steal(budget) is True
+    fits = [k.function for k in todo if k.seconds <= budget]
+    assert done == [fits[-1]]
+    while steal(1e9):
+        pass
+    assert sorted(done) == sorted(k.function for k in todo)  # each once
+    assert done[1:] == [k.function for k in reversed(todo) if k.function != fits[-1]]
 
 
 # ---------------------------------------------------------------------------------------------

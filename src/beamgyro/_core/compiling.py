@@ -279,7 +279,7 @@ class _Locks:
     def __init__(self) -> None:
         self.directory: Path | None = None
         self.seen: set[str] = set()
-        self.idle_work: Callable[[], bool] | None = None
+        self.idle_work: Callable[[float | None], bool] | None = None
 
 
 _LOCKS = _Locks()
@@ -307,15 +307,17 @@ def coordinate(directory: str | Path | None) -> None:
     _LOCKS.directory = path
 
 
-def set_idle_work(work: Callable[[], bool] | None) -> None:
+def set_idle_work(work: Callable[[float | None], bool] | None) -> None:
     """What a first call does while another process compiles its kernel (instead of idling).
 
     Parameters
     ----------
     work : callable or None
-        ``work()`` does one piece of work (the warm-up: compile one kernel nobody is
-        compiling, under its lock) and returns True, or returns False when there is none
-        left; None: just wait.
+        ``work(seconds)`` does one piece of work that should take at most about ``seconds``
+        (the estimated time until the other process is done, from the estimates given to
+        :func:`enable_notice` and the start time in the lock file; None: unknown), e.g.
+        the warm-up's: compile one kernel nobody is compiling, under its lock; it returns
+        True, or False when nothing fits (then the call waits).
     """
     _LOCKS.idle_work = work
 
@@ -385,7 +387,7 @@ def first_call(kernel: Any) -> Any:
                 break
             except BlockingIOError:
                 work = _LOCKS.idle_work
-                if work is None or not work():
+                if work is None or not work(_left(fd, name)):
                     fcntl.flock(fd, fcntl.LOCK_EX)
                     break
     except OSError:
@@ -419,4 +421,21 @@ def try_lock(name: str) -> Any:
     except OSError:
         os.close(fd)
         return None
+    try:  # when it started: a waiting command estimates what is left (first_call)
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{time.time():.3f}".encode(), 0)
+    except OSError:
+        pass
     return _held(fd)
+
+
+def _left(fd: int, name: str) -> float | None:
+    """Estimated seconds until the holder of this lock is done (None: unknown)."""
+    est = _NOTICE.estimates.get(name)
+    try:
+        started = float(os.pread(fd, 32, 0).decode() or "nan")
+    except (OSError, ValueError):
+        return None
+    if est is None or started != started:
+        return None
+    return max(0.0, est - (time.time() - started))

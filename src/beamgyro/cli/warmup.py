@@ -67,7 +67,8 @@ class Kernel:
         ``f2`` C-contiguous float64 arrays of 1 / 2 dimensions, ``i1`` int64 and ``c1`` /
         ``c2`` complex128 arrays.
     seconds : float
-        Typical compile time on two cores [s] (``benchmarks/profile_firstrun.py``).
+        Typical compile time [s] on a quiet two-core machine (``benchmarks/profile_firstrun.py``;
+        the compile notice's ``~N s``, and what the command compiles while it waits).
     """
 
     group: str
@@ -86,19 +87,19 @@ _DYN = "beamgyro.dynamics.compiled"
 _NOISE = "beamgyro.noise.split_step"
 _GYRO = "beamgyro.gyro.electronics"
 KERNELS: tuple[Kernel, ...] = (
-    Kernel("shooting", "beamgyro.numerics.integrate", "integrate_fixed", "f1 f1 b i b", 12.0),
-    Kernel("dynamics", _DYN, "simulate_start", "f1 f f i i f1", 1.0),
-    Kernel("dynamics", _DYN, "simulate_span", "f1 f2 f f i i i f f f1 f2 f1 f f", 6.0),
-    Kernel("dynamics", _DYN, "advance_rows", "f2 i1 f1 i i f f f1 f f i", 2.0),
+    Kernel("shooting", "beamgyro.numerics.integrate", "integrate_fixed", "f1 f1 b i b", 18.0),
+    Kernel("dynamics", _DYN, "simulate_start", "f1 f f i i f1", 2.0),
+    Kernel("dynamics", _DYN, "simulate_span", "f1 f2 f f i i i f f f1 f2 f1 f f", 8.0),
+    Kernel("dynamics", _DYN, "advance_rows", "f2 i1 f1 i i f f f1 f f i", 3.0),
     Kernel("dynamics", _DYN, "basin_rows",
-           "f2 i i f f i f1 f f i f2 f1 f i f i i1 i1 f1 i1 i1 f1 i1", 3.0),
+           "f2 i i f f i f1 f f i f2 f1 f i f i i1 i1 f1 i1 i1 f1 i1", 4.0),
     Kernel("noise", _NOISE, "electrostatic_remainder", "f1 f1 f1 f2 f1 f1 f1 f", 1.0),
     Kernel("noise", _NOISE, "run_blocks",
            "f1 i i i i f2 f1 f1 f2 f2 b f1 f1 b f1 f1 f2 f1 f1 f f2", 3.0),
     Kernel("gyro", _GYRO, "run_envelope",
            "c1 f2 f2 f2 f2 f2 f1 f1 f1 f1 i f f1 f1 f1 f i f f i f1 f1 f1 i f2 f1 f2 f2 f f1 f1",
-           5.0),
-    Kernel("gyro-loop", _GYRO, "run_full", "f1 f1 f1 f1 f1 f i i f i f1 f1 f1 i f2 f1", 14.0),
+           6.0),
+    Kernel("gyro-loop", _GYRO, "run_full", "f1 f1 f1 f1 f1 f i i f i f1 f1 f1 i f2 f1", 17.0),
 )
 """Every kernel called from Python, in the order the report first calls them."""
 
@@ -336,21 +337,25 @@ def warm_up(groups: Iterable[str] | None = None, jobs: int | None = None,
 
 
 class _Steal:
-    """The command's idle work while it waits for a helper: compile the helper's kernels from
-    the end of its list (the helper goes from the start), one per call, each under its lock
-    (a kernel the helper holds is left to it; one it has finished is loaded, which the
-    command needs anyway)."""
+    """The command's idle work while it waits for a helper: compile one of the helper's
+    kernels, from the end of its list (the helper goes from the start), that should be done
+    before the helper is (so that the wait does not get longer), under its lock (a kernel
+    the helper holds is left to it; one it has finished is loaded, which the command needs
+    anyway)."""
 
     def __init__(self, todo: list[Kernel]) -> None:
         self.left = list(todo)
 
-    def __call__(self) -> bool:
-        while self.left:
-            kernel = self.left.pop()
+    def __call__(self, seconds: float | None) -> bool:
+        if seconds is None:
+            return False
+        for kernel in reversed(list(self.left)):
+            if kernel.seconds > seconds:
+                continue
+            self.left.remove(kernel)
             if _dispatcher(kernel).signatures:
                 continue  # already in this process
-            row = _compile(kernel)
-            if not row["skipped"]:
+            if not _compile(kernel)["skipped"]:
                 return True
         return False
 
