@@ -19,9 +19,12 @@ beforehand, several processes side by side:
   cache and coordinate through lock files (:mod:`beamgyro._core.compiling`): whoever
   compiles a kernel holds its lock, the command's first call of a kernel waits while the
   helper compiles it and then loads it from the cache, and the helper skips a kernel the
-  command is compiling. Nothing is compiled twice and nothing waits for a kernel nobody is
-  compiling. With every kernel cached, no helper starts. The helper is stopped when the
-  command ends.
+  command is compiling. While it waits, the command compiles kernels from the end of the
+  helper's list that should be done before the helper is (the estimates of :data:`KERNELS`
+  and the start time in the lock file), so that both cores compile. Nothing is compiled
+  twice and nothing waits for a kernel nobody is compiling. With every kernel cached, no
+  helper starts. The helper is stopped when the command ends; what it did is in
+  ``compile-locks/helper-*.json`` of the cache directory.
 
 The argument types are checked against the real call sites by ``tests/test_firstrun.py``.
 A stale entry costs time, never correctness: the kernel is compiled again at its first call.
