@@ -161,7 +161,7 @@ def test_save_says_wrote_and_every_command_has_it(tmp_path):
     res = _run("pull-in", "--save", str(path))
     assert f"wrote {path}" in res.stdout and path.exists()
     group = typer.main.get_group(app)
-    others = {"report", "device"}  # these write their own files
+    others = {"report", "device", "warmup"}  # own files, or none (warmup: numba's cache)
     for name, cmd in group.commands.items():
         if name not in others and hasattr(cmd, "commands"):  # a sub-app (fem): its commands
             for sub, sub_cmd in cmd.commands.items():
@@ -239,7 +239,7 @@ EXPECTED_PANELS = [
     ("Gyroscope in operation", ["gyro", "datasheet"]),
     ("Model fidelity", ["fem"]),
     ("Design space", ["metrics", "sweep", "montecarlo", "optimize"]),
-    ("Reports", ["report", "reproduce"]),
+    ("Reports", ["report", "reproduce", "warmup"]),
 ]
 
 

@@ -32,7 +32,6 @@ from beamgyro.cli.common import (
     save_dataset,
     save_figure,
 )
-from beamgyro.cli.warmup import start_background
 from beamgyro.device import VOLTAGE_RANGE, DeviceError
 
 HELP_PANEL = "Bifurcations"
@@ -240,6 +239,8 @@ def operating_map_cmd(
         for v in srange:
             check_forcing_frequency(rom, v, "--sigma-range")
     if basin_grid or shooting:  # a fresh install: a helper compiles the kernels meanwhile
+        from beamgyro.cli.warmup import start_background
+
         start_background(("shooting", "dynamics") if basin_grid else ("shooting",))
     res = operating_map(rom, sigma_range=srange, vac_range=vrange, grid=grid,
                         basin_grid=basin_grid, basin_cells=8, basin_cycles=20,

@@ -38,7 +38,6 @@ from beamgyro.cli.common import (
     save_dataset,
     save_figure,
 )
-from beamgyro.cli.warmup import start_background
 from beamgyro.device import DeviceError
 
 VacOpt = Annotated[float | None, typer.Option(
@@ -113,6 +112,8 @@ def simulate_cmd(
     rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
     check_forcing_frequency(rom, sigma, "--sigma")
     if classify and method == "compiled" and not undamped:  # + the attractors (shooting)
+        from beamgyro.cli.warmup import start_background
+
         start_background(("shooting", "dynamics"))
     res = simulate(rom, vac, sigma, ic, cycles, damped=not undamped,
                    samples_per_cycle=samples, method=method, classify=classify,  # type: ignore
@@ -187,6 +188,8 @@ def basin_cmd(
     rom = _rom(device, drive_dc, sense_dc, rate, quality_factor)
     check_forcing_frequency(rom, sigma, "--sigma")
     # a fresh install: a helper compiles the basin kernels while the attractors are found
+    from beamgyro.cli.warmup import start_background
+
     start_background(("dynamics",) if undamped else ("shooting", "dynamics"))
     if as_json:
         res = basin(rom, vac, sigma, damped=not undamped, grid=grid, cycles=cycles,

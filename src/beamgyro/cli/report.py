@@ -24,7 +24,6 @@ from beamgyro.cli.common import (
     save_dataset,
 )
 from beamgyro.cli.tables import Table
-from beamgyro.cli.warmup import groups_for_rows, groups_for_topics, start_background
 
 
 @app.command()
@@ -63,6 +62,7 @@ def report(
     JSON: {"markdown", "html", "figures", "sections": [{"title", "ok", "message"}],
     "failed_sections", "seconds", "success", "message", "values"}.
     """
+    from beamgyro.cli.warmup import groups_for_topics, start_background
     from beamgyro.report import build_report, default_builders, report_values, section_builders
     from beamgyro.report.values import parse_values
 
@@ -123,13 +123,14 @@ def reproduce(
     The rows compare this code with the thesis, so they are computed for the thesis device
     (:meth:`beamgyro.Device.thesis`) only; ``report --device FILE`` reports another device.
     """
+    from beamgyro.cli.warmup import groups_for_rows, start_background
     from beamgyro.report import row_builders
     from beamgyro.report.reproduction import reproduction_rows, rows_to_markdown
 
     names = None if sections is None else [n.strip() for n in sections.split(",") if n.strip()]
-    builders = row_builders(names)
+    builders = row_builders(names)  # a fresh install: a helper compiles meanwhile
     start_background(groups_for_rows([b.__module__.rsplit(".", 1)[1] for b in builders]))
-    rows = reproduction_rows(builders)
+    rows = reproduction_rows() if names is None else reproduction_rows(builders)
     if save is not None:
         from beamgyro.report.reproduction import rows_to_xarray
 
