@@ -14,6 +14,7 @@ Status codes: :mod:`beamgyro.numerics.status`.
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 
@@ -53,11 +54,12 @@ class _Pool:
 def parallel_rows(n_rows: int, run: Callable[[int, int], object]) -> None:
     """Call ``run(lo, hi)`` over blocks of rows 0 <= i < ``n_rows``, in :func:`threads` threads.
 
-    The row kernels release the GIL (``nogil``), so the blocks run side by side; rows are
-    independent, so the result does not depend on the blocks (four per thread, taken in
-    turn by the free threads: trajectories that stop early do not leave a thread idle).
-    This replaces numba's ``parallel=True``: the same parallel run for a fifth of the
-    compile time of a ``prange`` kernel (``benchmarks/profile_firstrun.py``).
+    The row kernels release the GIL (``nogil``), so the blocks run side by side: the calling
+    thread and :func:`threads` − 1 pool threads take the blocks in turn (four per thread, so
+    that trajectories that stop early do not leave a thread idle). Rows are independent, so
+    the result does not depend on the blocks. This replaces numba's ``parallel=True``: the
+    same parallel run for a fifth of the compile time of a ``prange`` kernel
+    (``benchmarks/profile_firstrun.py``), and one thread hand-off per call.
 
     Parameters
     ----------
@@ -66,22 +68,36 @@ def parallel_rows(n_rows: int, run: Callable[[int, int], object]) -> None:
     run : callable
         ``run(lo, hi)`` computes rows lo <= i < hi in place.
     """
-    n = threads()
-    if n == 1 or n_rows < 2:
+    n = min(threads(), n_rows)
+    if n <= 1:
         if n_rows > 0:
             run(0, n_rows)
         return
-    if _Pool.executor is None or _Pool.size != n:
+    if _Pool.executor is None or _Pool.size != n - 1:
         if _Pool.executor is not None:
             _Pool.executor.shutdown(wait=False)
-        _Pool.executor = ThreadPoolExecutor(max_workers=n, thread_name_prefix="beamgyro-rows")
-        _Pool.size = n
+        _Pool.executor = ThreadPoolExecutor(max_workers=n - 1,
+                                            thread_name_prefix="beamgyro-rows")
+        _Pool.size = n - 1
     blocks = min(n_rows, 4 * n)
     edges = [n_rows * b // blocks for b in range(blocks + 1)]
-    futures = [_Pool.executor.submit(run, lo, hi) for lo, hi in zip(edges, edges[1:], strict=False)
-               if hi > lo]
-    for fut in futures:
-        fut.result()
+    taken = iter(range(blocks))
+    lock = threading.Lock()
+
+    def worker() -> None:
+        while True:
+            with lock:
+                b = next(taken, None)
+            if b is None:
+                return
+            run(edges[b], edges[b + 1])
+
+    futures = [_Pool.executor.submit(worker) for _ in range(n - 1)]
+    try:
+        worker()
+    finally:
+        for fut in futures:
+            fut.result()
 
 
 @njit(cache=True, inline="always")
